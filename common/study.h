@@ -1,0 +1,101 @@
+/*
+ * study.h - a resolved study: the events, configurations and run settings
+ * after the JSON spec has been validated and its sweeps expanded.
+ *
+ * Everything here is plain data; spec.c builds it from JSON, wire.c turns it
+ * into / out of the Study protobuf message, and the engine reads it.
+ */
+#ifndef RESIL_STUDY_H
+#define RESIL_STUDY_H
+
+#include "area.h"
+#include <stdbool.h>
+#include <stdint.h>
+
+typedef enum {
+    POLICY_PROXIMITY = 0,
+    POLICY_RANDOM = 1,
+    POLICY_CRITICALITY = 2,
+    POLICY_HYBRID = 3,
+    POLICY_COUNT = 4
+} policy_t;
+
+typedef enum {
+    REPAIR_AFTER = 0,  /* crews start when the hazard window ends (the paper) */
+    REPAIR_DURING = 1  /* crews work in any hour whose max gust < safety_gust */
+} repair_start_t;
+
+const char *policy_name (int policy);     /* "proximity", ...; NULL if bad */
+int policy_from_name (const char *name);  /* -1 when unknown */
+const char *repair_start_name (int rs);   /* "after" / "during" */
+int repair_start_from_name (const char *name);
+
+typedef struct {
+    double theta; /* median gust in m/s at F = 1 and v = 0 */
+    double beta;  /* lognormal log-standard deviation */
+} kind_frag_t;
+
+/* One configuration of the model (MODEL.md sections 3-5). */
+typedef struct {
+    char name[96];
+    double fragility_factor;        /* F, default 0.80 */
+    kind_frag_t kind[KIND_COUNT];
+    double k_v;                     /* default 0.5 */
+    double l_ref;                   /* default 100 m */
+    bool services_overhead;         /* topology ablation; default false */
+    uint32_t crews;                 /* default 12 */
+    double repair_min_h, repair_max_h; /* default 2, 3 */
+    double speed_kmh;               /* default 40 */
+    policy_t policy;                /* default proximity */
+    double w_c, w_b, w_d;           /* hybrid weights, default 1, 1, 1 */
+    double backlog_ramp_h;          /* b(t) = min(1, t / ramp), default 24 */
+    repair_start_t repair_start;    /* default after */
+    double safety_gust;             /* crew-safety gust, default 17 m/s */
+} config_t;
+
+/* Fills a configuration with the MODEL.md defaults and name "reference". */
+void config_defaults (config_t *cfg);
+
+/* An event: hourly patch gusts over its weather window, and the observed
+ * hourly customers-out trajectory when there is one. */
+typedef struct {
+    char name[64];
+    int64_t start_unix;
+    uint32_t n_hours, n_patches;
+    float *gust;          /* n_hours * n_patches, [h * n_patches + p] */
+    uint32_t n_observed;  /* 0 when the event has no observation */
+    uint32_t *observed;   /* hourly customers out, n_observed values */
+} event_t;
+
+/* Allocates the gust and observed arrays of ev (zeroed). 0 / -1. */
+int event_alloc (event_t *ev, uint32_t n_hours, uint32_t n_patches, uint32_t n_observed);
+/* Frees the arrays inside ev (not ev itself). */
+void event_free (event_t *ev);
+
+/* Where the study area comes from. */
+typedef struct {
+    char generator[32]; /* "synthetic" now; importers add more later */
+    char preset[32];    /* "tiny", "city" */
+    uint64_t seed;
+} area_source_t;
+
+typedef struct {
+    char name[96];
+    uint64_t seed;
+    uint32_t episodes;        /* per (event, configuration) */
+    uint32_t unit_episodes;   /* episodes per work unit, default 50 */
+    area_source_t area_source;
+
+    uint32_t n_event_names;   /* events the spec asked for, by name */
+    char (*event_names)[64];
+
+    uint32_t n_configs;
+    config_t *configs;
+
+    double ladder_tolerance;  /* default 0.05 */
+} study_t;
+
+/* Frees what a study_t holds and zeroes it. */
+void study_clear (study_t *s);
+
+#endif
