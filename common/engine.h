@@ -1,0 +1,69 @@
+/*
+ * engine.h - one Monte Carlo episode of the power model (MODEL.md 3-6).
+ *
+ * Three layers with different lifetimes, so that nothing is recomputed on
+ * the per-episode hot path:
+ *   engine_t  - per study area: tree order, subtree customer counts,
+ *               Euler-tour intervals. Built once per worker.
+ *   damage_t  - per (event, damage parameters of a configuration): each
+ *               exposed component's cumulative hazard and the bucketed
+ *               sampler that draws an episode's failures in time
+ *               proportional to the number of failures, not components.
+ *               Cached by the worker with damage_key().
+ *   episode   - engine_run_episode(): sample failures, propagate, restore
+ *               with crews, build the hourly trajectory and metrics.
+ *
+ * Ownership: engine_new borrows the area (it must outlive the engine);
+ * damage_new borrows engine, event and config only for the call. The result
+ * struct owns its trajectory buffer and is reused across episodes.
+ */
+#ifndef RESIL_ENGINE_H
+#define RESIL_ENGINE_H
+
+#include "area.h"
+#include "study.h"
+#include <stddef.h>
+#include <stdint.h>
+
+typedef struct engine_t engine_t;
+typedef struct damage_t damage_t;
+
+typedef struct {
+    double peak;          /* max customers out */
+    double duration;      /* hours from first interruption to last restoration */
+    double auc;           /* exact integral of customers out, customer-hours */
+    uint32_t n_failed;    /* components that failed */
+    uint32_t n_traj;      /* hour marks 0..n_traj-1 from event start */
+    uint32_t *traj;       /* customers out at each hour mark */
+    uint32_t traj_cap;    /* allocated length of traj */
+} episode_result_t;
+
+/* Frees the trajectory buffer of a result and zeroes it. */
+void episode_result_free (episode_result_t *r);
+
+/* Builds the per-area structures. Returns NULL with a message in err when
+ * the area is not a valid radial tree. Caller owns the result. */
+engine_t *engine_new (const area_t *area, char *err, size_t err_len);
+void engine_destroy (engine_t **self_p);
+
+/* 64-bit key of everything in (event, config) that the damage model reads:
+ * equal keys mean damage_new would build identical samplers. */
+uint64_t damage_key (const event_t *ev, const config_t *cfg);
+
+/* Builds the failure sampler for an event under a configuration. Returns
+ * NULL with a message in err on bad input (gust array shape, parameters).
+ * Caller owns the result. */
+damage_t *damage_new (const engine_t *eng, const event_t *ev,
+                      const config_t *cfg, char *err, size_t err_len);
+void damage_destroy (damage_t **self_p);
+
+/* Runs episode `episode` of the event under cfg, seeded by
+ * (study_seed, ev->name, episode, stream). dmg must have been built for the
+ * same event and the damage parameters of cfg. Fills *out (growing its
+ * trajectory buffer as needed). Returns 0, or -1 with a message in err. */
+int engine_run_episode (engine_t *eng, const damage_t *dmg, const event_t *ev,
+                        const config_t *cfg, uint64_t study_seed,
+                        uint32_t episode, episode_result_t *out,
+                        char *err, size_t err_len);
+
+#endif
