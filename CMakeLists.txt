@@ -66,15 +66,14 @@ target_link_libraries(resil_core PUBLIC resil_proto PkgConfig::CZMQ PkgConfig::Z
   PkgConfig::JANSSON PkgConfig::GEOS PkgConfig::LIBPQ PkgConfig::CRYPTO ${MATH_LIB} pthread)
 
 # ---- the programs -------------------------------------------------------
-add_executable(resil-broker broker/main.c)
-target_link_libraries(resil-broker PRIVATE resil_core)
-add_executable(resil-worker workers/main.c)
-target_link_libraries(resil-worker PRIVATE resil_core)
-add_executable(resil-collector collector/main.c)
-target_link_libraries(resil-collector PRIVATE resil_core)
-add_executable(resil cli/main.c)
-target_link_libraries(resil PRIVATE resil_core)
-install(TARGETS resil resil-broker resil-worker resil-collector DESTINATION bin)
+foreach(prog broker:resil-broker workers:resil-worker collector:resil-collector cli:resil)
+  string(REPLACE ":" ";" parts ${prog})
+  list(GET parts 0 dir)
+  list(GET parts 1 exe)
+  add_executable(${exe} ${dir}/main.c)
+  target_link_libraries(${exe} PRIVATE resil_core)
+  install(TARGETS ${exe} DESTINATION bin)
+endforeach()
 
 # ---- benchmarks ---------------------------------------------------------
 file(GLOB RESIL_BENCH_SRC CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/bench/bench_*.c)

@@ -81,6 +81,7 @@ typedef struct {
 
 typedef struct {
     char name[96];
+    char id[128];             /* name + "-" + 12 hex of the spec's hash */
     uint64_t seed;
     uint32_t episodes;        /* per (event, configuration) */
     uint32_t unit_episodes;   /* episodes per work unit, default 50 */

@@ -1,0 +1,38 @@
+/*
+ * broker.h - plans a study into episode work units and leases them to
+ * workers over ZeroMQ (zguide Paranoid Pirate with credit flow control).
+ *
+ * broker_run is the whole program's main loop as a function, so that
+ * resil run and the tests can run it in a thread; resil-broker's main only
+ * parses arguments into broker_args_t.
+ */
+#ifndef RESIL_BROKER_H
+#define RESIL_BROKER_H
+
+#include <czmq.h>
+#include <stdint.h>
+
+typedef struct {
+    const char *study_path;   /* study spec JSON */
+    const char *db_conninfo;  /* libpq conninfo; NULL = PG* environment */
+    const char *bind;         /* ROUTER endpoint, e.g. "tcp://*:5555" */
+    double lease_s;           /* a unit not acknowledged by then is reissued; default 120 */
+    uint32_t heartbeat_ms;    /* default 1000; liveness 3 */
+    int quiet;                /* no progress lines on stderr */
+} broker_args_t;
+
+/* Runs the study to the end: plans units (skipping episodes the database
+ * already holds), serves the study blob, leases units, reissues expired
+ * leases, tells the collector to finalize, says Bye to every peer, returns.
+ * Returns 0 when the study is complete and summarised, 1 on bad input
+ * (spec, study area), 2 on a database error, 3 on an internal error; the
+ * reason is logged. If interrupted (zsys_interrupted or a $TERM on the
+ * actor pipe) it returns 4 with nothing lost: what was stored stays stored. */
+int broker_run (const broker_args_t *args);
+
+/* zactor body running broker_run; args is a broker_args_t* that must outlive
+ * the actor. Signals the pipe when ready, and its exit code as
+ * "DONE <code>" before exiting. */
+void broker_actor (zsock_t *pipe, void *args);
+
+#endif

@@ -1,0 +1,28 @@
+/*
+ * collector.h - receives episode results from workers, stores each episode
+ * exactly once in PostgreSQL, acknowledges units to the broker only after
+ * their transaction commits, and writes the study's summaries when the
+ * broker says every unit is stored.
+ */
+#ifndef RESIL_COLLECTOR_H
+#define RESIL_COLLECTOR_H
+
+#include <czmq.h>
+#include <stdint.h>
+
+typedef struct {
+    const char *broker;       /* broker ROUTER endpoint */
+    const char *bind;         /* PULL endpoint workers push results to */
+    const char *advertise;    /* endpoint given to workers; NULL = bind */
+    const char *db_conninfo;  /* libpq conninfo; NULL = PG* environment */
+    uint32_t heartbeat_ms;    /* default 1000 */
+} collector_args_t;
+
+/* Runs until the broker says Bye after Finalized (0), interrupted (4), or a
+ * database failure it cannot recover from (2). */
+int collector_run (const collector_args_t *args);
+
+/* zactor body running collector_run; signals ready, then "DONE <code>". */
+void collector_actor (zsock_t *pipe, void *args);
+
+#endif

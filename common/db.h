@@ -1,0 +1,51 @@
+/*
+ * db.h - the project's PostgreSQL/PostGIS access (libpq).
+ *
+ * Conventions: every query uses PQexecParams with $n parameters; bulk rows
+ * go through COPY; every function returns 0 on success or -1 with a message
+ * in err naming what failed (the SQL step and the server's reason). A
+ * function that writes does so in one transaction: on error it rolls back
+ * and nothing it was asked to store is half-stored.
+ *
+ * The connection is owned by the caller and passed in; nothing here keeps
+ * global state.
+ */
+#ifndef RESIL_DB_H
+#define RESIL_DB_H
+
+#include "area.h"
+#include "study.h"
+#include <libpq-fe.h>
+#include <stddef.h>
+#include <stdint.h>
+
+/* Connects with a libpq conninfo string or URL (NULL or "" means libpq's
+ * defaults and the PG* environment variables). Returns NULL with the
+ * server's reason in err when the database is unreachable. Caller owns the
+ * connection (PQfinish). */
+PGconn *db_connect (const char *conninfo, char *err, size_t err_len);
+
+/* Applies every schemas/NNN_*.sql migration not yet recorded in
+ * resil.schema_migrations, in order, each in its own transaction, under an
+ * advisory lock so that broker and collector starting together are safe.
+ * The folder is $RESIL_SCHEMA_DIR, else RESIL_SOURCE_DIR "/schemas". */
+int db_migrate (PGconn *conn, char *err, size_t err_len);
+
+/* Stores the resolved study (resil.studies, resil.configs), its events
+ * (resil.events, resil.event_gusts, observed trajectories) and its area
+ * (resil.areas, nodes, components, customers, patches, depots as PostGIS
+ * geometries in area->srid) in one transaction. Idempotent: a study id or
+ * area already stored is left as it is (the area is keyed by its name). */
+int db_store_study (PGconn *conn, const study_t *study, const area_t *area,
+                    const event_t *events, uint32_t n_events,
+                    char *err, size_t err_len);
+
+/* Marks which episodes of a study are already stored: done has
+ * n_events * n_configs * episodes bytes, index
+ * (event * n_configs + config) * episodes + episode, set to 1 when stored.
+ * The caller allocates and zeroes done. */
+int db_stored_episodes (PGconn *conn, const char *study_id, uint32_t n_events,
+                        uint32_t n_configs, uint32_t episodes, uint8_t *done,
+                        char *err, size_t err_len);
+
+#endif

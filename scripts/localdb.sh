@@ -1,0 +1,66 @@
+#!/usr/bin/env bash
+# localdb.sh - a project-owned PostgreSQL 15 + PostGIS cluster, run as the
+# postgres user, listening only on a unix socket inside the data folder.
+#
+#   scripts/localdb.sh start DIR   create (first time) and start; prints the conninfo
+#   scripts/localdb.sh stop DIR
+#   scripts/localdb.sh conninfo DIR
+#
+# The cluster has one database, "resil", with the postgis extension.
+set -euo pipefail
+
+cmd=${1:-}
+dir=${2:-}
+[ -n "$cmd" ] && [ -n "$dir" ] || { echo "usage: $0 start|stop|conninfo DIR" >&2; exit 2; }
+
+pgbin=/usr/lib/postgresql/15/bin
+[ -x "$pgbin/pg_ctl" ] || { echo "localdb: PostgreSQL 15 is not installed ($pgbin/pg_ctl missing); run scripts/deps.sh" >&2; exit 1; }
+
+mkdir -p "$dir"
+dir=$(cd "$dir" && pwd)
+data="$dir/data"
+sock="$dir/run"
+conninfo="host=$sock port=5432 dbname=resil user=postgres"
+
+as_pg() {
+  if [ "$(id -un)" = postgres ]; then "$@"; else runuser -u postgres -- "$@"; fi
+}
+
+case "$cmd" in
+start)
+  mkdir -p "$sock"
+  chown postgres:postgres "$dir" "$sock" 2>/dev/null || true
+  # postgres must be able to reach the folder: open the path's search bits.
+  p="$dir"; while [ "$p" != / ]; do chmod o+x "$p" 2>/dev/null || true; p=$(dirname "$p"); done
+  if [ ! -s "$data/PG_VERSION" ]; then
+    mkdir -p "$data"; chown postgres:postgres "$data"
+    as_pg "$pgbin/initdb" -D "$data" -U postgres -A trust -E UTF8 --locale=C.UTF-8 >"$dir/initdb.log" 2>&1 \
+      || { echo "localdb: initdb failed, see $dir/initdb.log" >&2; exit 1; }
+    cat >>"$data/postgresql.conf" <<CONF
+listen_addresses = ''
+unix_socket_directories = '$sock'
+port = 5432
+fsync = on
+shared_buffers = 256MB
+max_connections = 100
+CONF
+  fi
+  if ! as_pg "$pgbin/pg_ctl" -D "$data" status >/dev/null 2>&1; then
+    as_pg "$pgbin/pg_ctl" -D "$data" -l "$dir/postgres.log" -w -t 60 start >/dev/null \
+      || { echo "localdb: postgres did not start, see $dir/postgres.log" >&2; exit 1; }
+  fi
+  if ! as_pg psql -h "$sock" -U postgres -d postgres -tAc "select 1 from pg_database where datname='resil'" | grep -q 1; then
+    as_pg psql -h "$sock" -U postgres -d postgres -qc "create database resil" >/dev/null
+  fi
+  as_pg psql -h "$sock" -U postgres -d resil -qc "create extension if not exists postgis" >/dev/null
+  echo "$conninfo"
+  ;;
+stop)
+  if [ -s "$data/PG_VERSION" ]; then as_pg "$pgbin/pg_ctl" -D "$data" -m fast -w stop >/dev/null 2>&1 || true; fi
+  ;;
+conninfo)
+  echo "$conninfo"
+  ;;
+*)
+  echo "usage: $0 start|stop|conninfo DIR" >&2; exit 2 ;;
+esac

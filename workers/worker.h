@@ -1,0 +1,28 @@
+/*
+ * worker.h - a stateless worker: connects to a broker, learns the study and
+ * the collector from it, fetches and caches the study blob by content hash,
+ * runs the episode units it is leased and pushes results to the collector.
+ */
+#ifndef RESIL_WORKER_H
+#define RESIL_WORKER_H
+
+#include <czmq.h>
+#include <stdint.h>
+
+typedef struct {
+    const char *broker;       /* broker ROUTER endpoint, e.g. "tcp://host:5555" */
+    const char *name;         /* for logs; NULL = host:pid */
+    uint32_t credit;          /* units held at once (pipeline depth); default 2 */
+    uint32_t heartbeat_ms;    /* default 1000; liveness 3, back-off to 32 s */
+    uint32_t max_retries;     /* reconnects before giving up; 0 = forever */
+} worker_args_t;
+
+/* Runs until the broker says Bye (returns 0), or until interrupted (4), or
+ * until max_retries reconnects failed (5). */
+int worker_run (const worker_args_t *args);
+
+/* zactor body running worker_run; args must outlive the actor. Signals
+ * the pipe when ready, and "DONE <code>" before exiting. */
+void worker_actor (zsock_t *pipe, void *args);
+
+#endif
