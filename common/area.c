@@ -1,0 +1,274 @@
+/*
+ * area.c - allocation and validation of the study area (see area.h).
+ *
+ * Validation is what lets the engine trust the area without re-checking on
+ * its hot path: once area_validate returns 0, every index is in range and
+ * the power graph is a forest of radial feeders.
+ */
+#include "area.h"
+
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+static const char *s_kind_names[KIND_COUNT] = {"primary", "lateral", "secondary", "service"};
+
+const char *comp_kind_name (int kind)
+{
+    if (kind < 0 || kind >= KIND_COUNT)
+        return NULL;
+    return s_kind_names[kind];
+}
+
+int comp_kind_from_name (const char *name)
+{
+    if (!name)
+        return -1;
+    for (int k = 0; k < KIND_COUNT; k++)
+        if (strcmp (name, s_kind_names[k]) == 0)
+            return k;
+    return -1;
+}
+
+area_t *area_new (uint32_t n_nodes, uint32_t n_edges, uint32_t n_feeders,
+                  uint32_t n_customers, uint32_t n_patches, uint32_t n_depots)
+{
+    area_t *self = calloc (1, sizeof *self);
+    if (!self)
+        return NULL;
+    self->n_nodes = n_nodes;
+    self->n_edges = n_edges;
+    self->n_feeders = n_feeders;
+    self->n_customers = n_customers;
+    self->n_patches = n_patches;
+    self->n_depots = n_depots;
+
+    /* calloc(0) may return NULL legitimately; allocate at least one element
+     * so that NULL always means out of memory. */
+#define ALLOC(field, n) \
+    do { \
+        self->field = calloc ((n) != 0 ? (size_t) (n) : 1, sizeof *self->field); \
+        if (!self->field) \
+            goto fail; \
+    } while (0)
+    ALLOC (node_x, n_nodes);
+    ALLOC (node_y, n_nodes);
+    ALLOC (edge_from, n_edges);
+    ALLOC (edge_to, n_edges);
+    ALLOC (edge_kind, n_edges);
+    ALLOC (edge_overhead, n_edges);
+    ALLOC (edge_veg, n_edges);
+    ALLOC (edge_length, n_edges);
+    ALLOC (edge_patch, n_edges);
+    ALLOC (edge_feeder, n_edges);
+    ALLOC (feeder_root, n_feeders);
+    ALLOC (cust_x, n_customers);
+    ALLOC (cust_y, n_customers);
+    ALLOC (cust_count, n_customers);
+    ALLOC (cust_node, n_customers);
+    ALLOC (patch_box, (size_t) n_patches * 4);
+    ALLOC (depot_x, n_depots);
+    ALLOC (depot_y, n_depots);
+#undef ALLOC
+    return self;
+fail:
+    area_destroy (&self);
+    return NULL;
+}
+
+void area_destroy (area_t **self_p)
+{
+    if (!self_p || !*self_p)
+        return;
+    area_t *self = *self_p;
+    free (self->node_x);
+    free (self->node_y);
+    free (self->edge_from);
+    free (self->edge_to);
+    free (self->edge_kind);
+    free (self->edge_overhead);
+    free (self->edge_veg);
+    free (self->edge_length);
+    free (self->edge_patch);
+    free (self->edge_feeder);
+    free (self->feeder_root);
+    free (self->cust_x);
+    free (self->cust_y);
+    free (self->cust_count);
+    free (self->cust_node);
+    free (self->patch_box);
+    free (self->depot_x);
+    free (self->depot_y);
+    free (self);
+    *self_p = NULL;
+}
+
+uint64_t area_total_customers (const area_t *self)
+{
+    uint64_t total = 0;
+    if (!self)
+        return 0;
+    for (uint32_t i = 0; i < self->n_customers; i++)
+        total += self->cust_count[i];
+    return total;
+}
+
+/* Reachability is checked by walking each node up its unique incoming edge
+ * to a root, memoising the root found; a walk that revisits a node of its own
+ * path is a cycle. Iterative, so a long feeder cannot overflow the stack.
+ * O(nodes + edges). */
+static int check_tree (const area_t *self, char *err, size_t err_len)
+{
+    const uint32_t none = UINT32_MAX;
+    int rc = -1;
+    uint32_t *in_edge = malloc ((self->n_nodes ? self->n_nodes : 1) * sizeof *in_edge);
+    uint32_t *root_of = malloc ((self->n_nodes ? self->n_nodes : 1) * sizeof *root_of);
+    uint32_t *path = malloc ((self->n_nodes ? self->n_nodes : 1) * sizeof *path);
+    if (!in_edge || !root_of || !path) {
+        snprintf (err, err_len, "area: out of memory validating %u nodes", self->n_nodes);
+        goto done;
+    }
+    for (uint32_t n = 0; n < self->n_nodes; n++) {
+        in_edge[n] = none;
+        root_of[n] = none;
+    }
+    for (uint32_t e = 0; e < self->n_edges; e++) {
+        uint32_t to = self->edge_to[e];
+        if (in_edge[to] != none) {
+            snprintf (err, err_len,
+                      "area: node %u has two incoming edges (%u and %u); the graph is not radial",
+                      to, in_edge[to], e);
+            goto done;
+        }
+        in_edge[to] = e;
+    }
+    for (uint32_t f = 0; f < self->n_feeders; f++) {
+        uint32_t r = self->feeder_root[f];
+        if (in_edge[r] != none) {
+            snprintf (err, err_len, "area: feeder %u root node %u has incoming edge %u",
+                      f, r, in_edge[r]);
+            goto done;
+        }
+        if (root_of[r] != none) {
+            snprintf (err, err_len, "area: node %u is the root of feeders %u and %u",
+                      r, root_of[r], f);
+            goto done;
+        }
+        root_of[r] = f;
+    }
+    /* A second marker distinguishes "on the current path" from "resolved". */
+    const uint32_t on_path = UINT32_MAX - 1;
+    for (uint32_t n = 0; n < self->n_nodes; n++) {
+        uint32_t len = 0, cur = n, found = none;
+        while (root_of[cur] == none) {
+            if (in_edge[cur] == none) {
+                snprintf (err, err_len,
+                          "area: node %u is not reachable from any feeder root "
+                          "(node %u has no incoming edge and is not a root)", n, cur);
+                goto done;
+            }
+            root_of[cur] = on_path;
+            path[len++] = cur;
+            cur = self->edge_from[in_edge[cur]];
+        }
+        if (root_of[cur] == on_path) {
+            snprintf (err, err_len, "area: node %u lies on a cycle; the graph is not radial", cur);
+            goto done;
+        }
+        found = root_of[cur];
+        for (uint32_t i = 0; i < len; i++)
+            root_of[path[i]] = found;
+    }
+    rc = 0;
+done:
+    free (in_edge);
+    free (root_of);
+    free (path);
+    return rc;
+}
+
+int area_validate (const area_t *self, char *err, size_t err_len)
+{
+    if (!self) {
+        snprintf (err, err_len, "area: NULL area");
+        return -1;
+    }
+    for (uint32_t n = 0; n < self->n_nodes; n++)
+        if (!isfinite (self->node_x[n]) || !isfinite (self->node_y[n])) {
+            snprintf (err, err_len, "area: node %u has a non-finite coordinate", n);
+            return -1;
+        }
+    for (uint32_t e = 0; e < self->n_edges; e++) {
+        if (self->edge_from[e] >= self->n_nodes || self->edge_to[e] >= self->n_nodes) {
+            snprintf (err, err_len, "area: edge %u references node %u/%u, only %u nodes",
+                      e, self->edge_from[e], self->edge_to[e], self->n_nodes);
+            return -1;
+        }
+        if (self->edge_from[e] == self->edge_to[e]) {
+            snprintf (err, err_len, "area: edge %u is a self-loop on node %u", e, self->edge_to[e]);
+            return -1;
+        }
+        if (self->edge_kind[e] >= KIND_COUNT) {
+            snprintf (err, err_len, "area: edge %u has unknown kind %u", e, self->edge_kind[e]);
+            return -1;
+        }
+        if (self->edge_overhead[e] > 1) {
+            snprintf (err, err_len, "area: edge %u overhead flag must be 0 or 1, got %u",
+                      e, self->edge_overhead[e]);
+            return -1;
+        }
+        if (!(self->edge_veg[e] >= 0.0f && self->edge_veg[e] <= 1.0f)) {
+            snprintf (err, err_len, "area: edge %u vegetation exposure must be in [0,1], got %g",
+                      e, (double) self->edge_veg[e]);
+            return -1;
+        }
+        if (!(self->edge_length[e] >= 0.0) || !isfinite (self->edge_length[e])) {
+            snprintf (err, err_len, "area: edge %u length must be a finite value >= 0, got %g",
+                      e, self->edge_length[e]);
+            return -1;
+        }
+        if (self->edge_patch[e] >= self->n_patches) {
+            snprintf (err, err_len, "area: edge %u patch %u out of range (%u patches)",
+                      e, self->edge_patch[e], self->n_patches);
+            return -1;
+        }
+        if (self->edge_feeder[e] >= self->n_feeders) {
+            snprintf (err, err_len, "area: edge %u feeder %u out of range (%u feeders)",
+                      e, self->edge_feeder[e], self->n_feeders);
+            return -1;
+        }
+    }
+    for (uint32_t f = 0; f < self->n_feeders; f++)
+        if (self->feeder_root[f] >= self->n_nodes) {
+            snprintf (err, err_len, "area: feeder %u root node %u out of range (%u nodes)",
+                      f, self->feeder_root[f], self->n_nodes);
+            return -1;
+        }
+    for (uint32_t c = 0; c < self->n_customers; c++) {
+        if (self->cust_node[c] >= self->n_nodes) {
+            snprintf (err, err_len, "area: customer %u on node %u out of range (%u nodes)",
+                      c, self->cust_node[c], self->n_nodes);
+            return -1;
+        }
+        if (!isfinite (self->cust_x[c]) || !isfinite (self->cust_y[c])) {
+            snprintf (err, err_len, "area: customer %u has a non-finite coordinate", c);
+            return -1;
+        }
+    }
+    for (uint32_t p = 0; p < self->n_patches; p++) {
+        const double *b = self->patch_box + 4 * (size_t) p;
+        if (!(b[0] < b[2]) || !(b[1] < b[3])) {
+            snprintf (err, err_len,
+                      "area: patch %u box must have x0 < x1 and y0 < y1, got (%g,%g)-(%g,%g)",
+                      p, b[0], b[1], b[2], b[3]);
+            return -1;
+        }
+    }
+    for (uint32_t d = 0; d < self->n_depots; d++)
+        if (!isfinite (self->depot_x[d]) || !isfinite (self->depot_y[d])) {
+            snprintf (err, err_len, "area: depot %u has a non-finite coordinate", d);
+            return -1;
+        }
+    return check_tree (self, err, err_len);
+}

@@ -1,0 +1,358 @@
+/*
+ * test_e2e_pipeline.c - the real programs end to end: resil-broker,
+ * resil-collector and resil-worker as separate processes over tcp on
+ * loopback, into a real PostgreSQL/PostGIS (a fresh database per scenario).
+ *
+ * What must hold (issue 2): results identical bit for bit whatever the
+ * number of workers; summaries equal an SQL recomputation from
+ * resil.episodes; a broker killed mid-study (and a worker with it) resumes
+ * from what the database holds and ends with the same episodes; a bad spec
+ * or a database that is down fails clearly and writes nothing; resil run
+ * prints the same bytes twice.
+ */
+#include <setjmp.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <cmocka.h>
+
+#include "testutil.h"
+
+static char s_tiny[4096];
+static char s_logdir[4096];
+
+/* The columns that must agree between two runs of one study. */
+static const char *Q_EPISODES =
+    "SELECT event_idx, config_idx, episode, peak, duration, auc, n_failed, trajectory "
+    "FROM resil.episodes ORDER BY 1, 2, 3";
+static const char *Q_SUMMARIES =
+    "SELECT event_idx, config_idx, metric, n, mean, sd, p05, p50, p95, observed, ratio, "
+    "strict_hit, pragmatic_hit FROM resil.summaries ORDER BY 1, 2, 3";
+static const char *Q_LADDERS =
+    "SELECT event_idx, config_idx, n, metric, mean, sd, p05, p50, p95 "
+    "FROM resil.ladders ORDER BY 1, 2, 3, 4";
+static const char *Q_HITS =
+    "SELECT config_idx, metric, n_events, strict_hits, pragmatic_hits "
+    "FROM resil.hit_counts ORDER BY 1, 2";
+static const char *Q_STABLE =
+    "SELECT event_idx, config_idx, tolerance, stable_from_n FROM resil.stabilisation "
+    "ORDER BY 1, 2";
+static const char *Q_SENS =
+    "SELECT family, fragility_factor, metric, mean_ratio, n_events "
+    "FROM resil.sensitivity ORDER BY 1, 2, 3";
+
+typedef struct {
+    pid_t broker, collector, workers[4];
+    int n_workers;
+    char broker_ep[64], collector_ep[64], log[4200];
+} pipeline_t;
+
+static pid_t spawn_broker (pipeline_t *p, const char *conninfo, const char *spec)
+{
+    char *argv[] = {"resil-broker", "--db", (char *) conninfo, "--bind", p->broker_ep,
+                    "--lease", "20", "--heartbeat", "200", "--quiet", (char *) spec, NULL};
+    return tu_spawn (argv, p->log, NULL);
+}
+
+static pid_t spawn_worker (pipeline_t *p, int i)
+{
+    char name[32];
+    snprintf (name, sizeof name, "w%d", i);
+    char *argv[] = {"resil-worker", "--broker", p->broker_ep, "--name", name,
+                    "--heartbeat", "200", NULL};
+    return tu_spawn (argv, p->log, NULL);
+}
+
+/* Starts broker, collector and n workers on fresh loopback ports. */
+static void pipeline_start (pipeline_t *p, const char *conninfo, const char *spec,
+                            int n_workers, const char *tag)
+{
+    memset (p, 0, sizeof *p);
+    snprintf (p->broker_ep, sizeof p->broker_ep, "tcp://127.0.0.1:%d", tu_free_port ());
+    snprintf (p->collector_ep, sizeof p->collector_ep, "tcp://127.0.0.1:%d", tu_free_port ());
+    snprintf (p->log, sizeof p->log, "%s/e2e-%s.log", s_logdir, tag);
+    unlink (p->log);
+    p->broker = spawn_broker (p, conninfo, spec);
+    char *cargv[] = {"resil-collector", "--broker", p->broker_ep, "--bind", p->collector_ep,
+                     "--db", (char *) conninfo, "--heartbeat", "200", NULL};
+    p->collector = tu_spawn (cargv, p->log, NULL);
+    p->n_workers = n_workers;
+    for (int i = 0; i < n_workers; i++)
+        p->workers[i] = spawn_worker (p, i);
+    assert_true (p->broker > 0 && p->collector > 0);
+}
+
+/* Waits for the broker and then for every peer, which leave on its Bye. */
+static int pipeline_wait (pipeline_t *p)
+{
+    int rc = tu_wait (p->broker, 600);
+    int crc = tu_wait (p->collector, 60);
+    int wrc = 0;
+    for (int i = 0; i < p->n_workers; i++)
+        if (p->workers[i] > 0) {
+            int r = tu_wait (p->workers[i], 60);
+            if (r != 0)
+                wrc = r;
+        }
+    if (rc != 0 || crc != 0 || wrc != 0) {
+        tu_dump_file (p->log);
+        fprintf (stderr, "broker rc %d, collector rc %d, worker rc %d\n", rc, crc, wrc);
+    }
+    assert_int_equal (crc, 0);
+    assert_int_equal (wrc, 0);
+    return rc;
+}
+
+static void assert_same (const char *ci_a, const char *ci_b, const char *sql)
+{
+    char *a = tu_query_text (ci_a, sql), *b = tu_query_text (ci_b, sql);
+    assert_non_null (a);
+    assert_non_null (b);
+    assert_true (strlen (a) > 0);
+    if (strcmp (a, b) != 0)
+        fprintf (stderr, "differs: %s\n", sql);
+    assert_string_equal (a, b);
+    free (a);
+    free (b);
+}
+
+/* Two workers and one worker store the same episodes and summaries, and the
+ * stored summaries equal a recomputation in SQL. */
+static void test_two_workers_equal_one (void **state)
+{
+    char db2[64], db1[64], ci2[4096], ci1[4096];
+    assert_int_equal (tu_db_create ("resil_e2e_two", db2, sizeof db2, ci2, sizeof ci2), 0);
+    assert_int_equal (tu_db_create ("resil_e2e_one", db1, sizeof db1, ci1, sizeof ci1), 0);
+
+    pipeline_t p;
+    pipeline_start (&p, ci2, s_tiny, 2, "two-workers");
+    assert_int_equal (pipeline_wait (&p), 0);
+    pipeline_start (&p, ci1, s_tiny, 1, "one-worker");
+    assert_int_equal (pipeline_wait (&p), 0);
+
+    /* Every (event, config, episode) once. */
+    long expected = tu_query_long (
+        ci2, "SELECT count(*) * (SELECT count(*) FROM resil.configs) * "
+             "(SELECT max(episodes) FROM resil.studies) FROM resil.events");
+    assert_true (expected > 0);
+    assert_int_equal (tu_query_long (ci2, "SELECT count(*) FROM resil.episodes"), expected);
+    /* Both workers did some of the work (credit flow spreads units). */
+    assert_true (tu_query_long (ci2, "SELECT count(DISTINCT worker) FROM resil.episodes") == 2);
+
+    assert_same (ci2, ci1, Q_EPISODES);
+    assert_same (ci2, ci1, Q_SUMMARIES);
+    assert_same (ci2, ci1, Q_LADDERS);
+    assert_same (ci2, ci1, Q_HITS);
+    assert_same (ci2, ci1, Q_STABLE);
+    assert_same (ci2, ci1, Q_SENS);
+
+    /* The stored summaries against percentile_cont / avg / stddev_samp over
+     * the stored episodes: the same rows, equal to rounding. */
+    const char *recompute =
+        "WITH v AS ("
+        "  SELECT event_idx, config_idx, 'peak' AS metric, peak AS x FROM resil.episodes"
+        "  UNION ALL SELECT event_idx, config_idx, 'duration', duration FROM resil.episodes"
+        "  UNION ALL SELECT event_idx, config_idx, 'auc', auc FROM resil.episodes),"
+        " r AS (SELECT event_idx, config_idx, metric, count(*) AS n, avg(x) AS mean,"
+        "  stddev_samp(x) AS sd,"
+        "  percentile_cont(0.05) WITHIN GROUP (ORDER BY x) AS p05,"
+        "  percentile_cont(0.50) WITHIN GROUP (ORDER BY x) AS p50,"
+        "  percentile_cont(0.95) WITHIN GROUP (ORDER BY x) AS p95"
+        "  FROM v GROUP BY 1, 2, 3)"
+        " SELECT count(*) FROM r FULL JOIN resil.summaries s USING (event_idx, config_idx, metric)"
+        " WHERE s.n IS DISTINCT FROM r.n"
+        "  OR abs(s.mean - r.mean) > 1e-9 * greatest(1, abs(r.mean))"
+        "  OR abs(coalesce(s.sd, 0) - coalesce(r.sd, 0)) > 1e-9 * greatest(1, abs(r.sd))"
+        "  OR abs(s.p05 - r.p05) > 1e-9 * greatest(1, abs(r.p05))"
+        "  OR abs(s.p50 - r.p50) > 1e-9 * greatest(1, abs(r.p50))"
+        "  OR abs(s.p95 - r.p95) > 1e-9 * greatest(1, abs(r.p95))"
+        "  OR s.n IS NULL OR r.n IS NULL";
+    assert_int_equal (tu_query_long (ci2, recompute), 0);
+    assert_true (tu_query_long (ci2, "SELECT count(*) FROM resil.summaries") > 0);
+
+    /* Hit counts agree with the per-event hits they count. */
+    assert_int_equal (
+        tu_query_long (ci2,
+                       "SELECT count(*) FROM resil.hit_counts h JOIN ("
+                       " SELECT config_idx, metric, count(*) FILTER (WHERE strict_hit) AS s,"
+                       " count(*) FILTER (WHERE pragmatic_hit) AS p FROM resil.summaries"
+                       " GROUP BY 1, 2) x USING (config_idx, metric)"
+                       " WHERE h.strict_hits <> x.s OR h.pragmatic_hits <> x.p"),
+        0);
+    tu_db_drop (db2);
+    tu_db_drop (db1);
+}
+
+/* A bigger single-config study, so that killing mid-way lands mid-way. */
+static void write_resume_spec (char *path, size_t len)
+{
+    snprintf (path, len, "%s/e2e-resume.json", s_logdir);
+    FILE *f = fopen (path, "w");
+    assert_non_null (f);
+    fprintf (f, "{\"name\": \"resume\", \"seed\": 99, \"episodes\": 240, \"unit_episodes\": 4,"
+                " \"area\": {\"generator\": \"synthetic\", \"preset\": \"tiny\", \"seed\": 3},"
+                " \"events\": [\"all\"], \"configs\": [{\"name\": \"reference\"},"
+                " {\"name\": \"crit\", \"policy\": \"criticality\"}]}\n");
+    fclose (f);
+}
+
+/* Kill -9 the broker and one worker mid-study; a new broker resumes from the
+ * database, the surviving worker and the collector reconnect to it, and the
+ * stored episodes equal those of an uninterrupted run. */
+static void test_resume_after_kill (void **state)
+{
+    char spec[4200];
+    write_resume_spec (spec, sizeof spec);
+    char dbk[64], dbc[64], cik[4096], cic[4096];
+    assert_int_equal (tu_db_create ("resil_e2e_kill", dbk, sizeof dbk, cik, sizeof cik), 0);
+    assert_int_equal (tu_db_create ("resil_e2e_clean", dbc, sizeof dbc, cic, sizeof cic), 0);
+
+    pipeline_t p;
+    pipeline_start (&p, cik, spec, 2, "kill");
+    long total = 0, stored = 0;
+    for (int i = 0; i < 3000; i++) {
+        usleep (10000);
+        total = tu_query_long (cik, "SELECT (SELECT count(*) FROM resil.events) * 2 * 240");
+        stored = tu_query_long (cik, "SELECT count(*) FROM resil.episodes");
+        if (total > 0 && stored > total / 10)
+            break;
+    }
+    assert_true (stored > 0);
+    tu_kill (p.broker);
+    tu_kill (p.workers[1]);
+    p.workers[1] = 0;
+    long at_kill = tu_query_long (cik, "SELECT count(*) FROM resil.episodes");
+    fprintf (stderr, "killed broker and a worker at %ld of %ld episodes\n", at_kill, total);
+    /* Nothing stored is lost: the new broker starts from here. */
+    p.broker = spawn_broker (&p, cik, spec);
+    assert_int_equal (pipeline_wait (&p), 0);
+    assert_true (tu_query_long (cik, "SELECT count(*) FROM resil.episodes") == total);
+
+    pipeline_start (&p, cic, spec, 2, "clean");
+    assert_int_equal (pipeline_wait (&p), 0);
+    assert_same (cik, cic, Q_EPISODES);
+    assert_same (cik, cic, Q_SUMMARIES);
+    tu_db_drop (dbk);
+    tu_db_drop (dbc);
+}
+
+static int file_contains (const char *path, const char *needle)
+{
+    FILE *f = fopen (path, "r");
+    if (!f)
+        return 0;
+    char line[4096];
+    int found = 0;
+    while (!found && fgets (line, sizeof line, f))
+        found = strstr (line, needle) != NULL;
+    fclose (f);
+    return found;
+}
+
+/* A malformed spec is refused with the field path, before anything is stored. */
+static void test_bad_spec_writes_nothing (void **state)
+{
+    char db[64], ci[4096];
+    assert_int_equal (tu_db_create ("resil_e2e_bad", db, sizeof db, ci, sizeof ci), 0);
+    char spec[4200];
+    snprintf (spec, sizeof spec, "%s/e2e-bad.json", s_logdir);
+    FILE *f = fopen (spec, "w");
+    fprintf (f, "{\"name\": \"bad\", \"seed\": 1, \"episodes\": 10,"
+                " \"area\": {\"generator\": \"synthetic\", \"preset\": \"tiny\", \"seed\": 1},"
+                " \"events\": [\"all\"], \"configs\": [{\"name\": \"a\"}, {\"name\": \"b\"},"
+                " {\"name\": \"c\", \"crews\": -3}]}\n");
+    fclose (f);
+    pipeline_t p;
+    memset (&p, 0, sizeof p);
+    snprintf (p.broker_ep, sizeof p.broker_ep, "tcp://127.0.0.1:%d", tu_free_port ());
+    snprintf (p.log, sizeof p.log, "%s/e2e-bad.log", s_logdir);
+    unlink (p.log);
+    pid_t b = spawn_broker (&p, ci, spec);
+    assert_int_equal (tu_wait (b, 60), 1);
+    if (!file_contains (p.log, "configs[2].crews"))
+        tu_dump_file (p.log);
+    assert_true (file_contains (p.log, "configs[2].crews"));
+    assert_int_equal (tu_query_long (ci, "SELECT count(*) FROM pg_tables WHERE schemaname = 'resil'"
+                                         " AND tablename = 'studies'") == 0 ||
+                          tu_query_long (ci, "SELECT count(*) FROM resil.studies") == 0,
+                      1);
+
+    /* A database that is down: exit 2 and a message naming the problem. */
+    snprintf (p.log, sizeof p.log, "%s/e2e-dbdown.log", s_logdir);
+    unlink (p.log);
+    b = spawn_broker (&p, "host=/nonexistent-resil-socket-dir port=5999 dbname=x connect_timeout=2",
+                      s_tiny);
+    assert_int_equal (tu_wait (b, 60), 2);
+    if (!file_contains (p.log, "nonexistent-resil-socket-dir"))
+        tu_dump_file (p.log);
+    assert_true (file_contains (p.log, "nonexistent-resil-socket-dir"));
+    tu_db_drop (db);
+}
+
+static char *slurp (const char *path)
+{
+    FILE *f = fopen (path, "r");
+    if (!f)
+        return NULL;
+    fseek (f, 0, SEEK_END);
+    long n = ftell (f);
+    fseek (f, 0, SEEK_SET);
+    char *buf = calloc (1, (size_t) n + 1);
+    if (fread (buf, 1, (size_t) n, f) != (size_t) n)
+        n = 0;
+    fclose (f);
+    return buf;
+}
+
+/* resil run: in-process broker, workers and collector; the summary table on
+ * stdout is the same bytes on a second run (which finds the study stored). */
+static void test_resil_run_deterministic (void **state)
+{
+    char db[64], ci[4096];
+    assert_int_equal (tu_db_create ("resil_e2e_run", db, sizeof db, ci, sizeof ci), 0);
+    char out1[4200], out2[4200], log[4200];
+    snprintf (out1, sizeof out1, "%s/e2e-run-1.out", s_logdir);
+    snprintf (out2, sizeof out2, "%s/e2e-run-2.out", s_logdir);
+    snprintf (log, sizeof log, "%s/e2e-run.log", s_logdir);
+    unlink (out1);
+    unlink (out2);
+    unlink (log);
+    char *argv[] = {"resil", "run", "--db", ci, "--workers", "2", s_tiny, NULL};
+    assert_int_equal (tu_wait (tu_spawn (argv, log, out1), 600), 0);
+    char *argv1[] = {"resil", "run", "--db", ci, "--workers", "1", "--quiet", s_tiny, NULL};
+    assert_int_equal (tu_wait (tu_spawn (argv1, log, out2), 600), 0);
+    char *a = slurp (out1), *b = slurp (out2);
+    assert_non_null (a);
+    assert_non_null (b);
+    assert_true (strlen (a) > 100);
+    /* Every bundled event appears in the table. */
+    char *names = tu_query_text (ci, "SELECT name FROM resil.events ORDER BY event_idx");
+    assert_non_null (names);
+    for (char *line = strtok (names, "\n"); line; line = strtok (NULL, "\n"))
+        assert_non_null (strstr (a, line));
+    free (names);
+    assert_string_equal (a, b);
+    free (a);
+    free (b);
+    tu_db_drop (db);
+}
+
+int main (void)
+{
+    const char *src = getenv ("RESIL_SOURCE_DIR");
+    const char *bin = getenv ("RESIL_BIN_DIR");
+    if (!src || !bin) {
+        fprintf (stderr, "RESIL_SOURCE_DIR and RESIL_BIN_DIR must be set (ctest sets them)\n");
+        return 1;
+    }
+    tu_base_conninfo ();
+    snprintf (s_tiny, sizeof s_tiny, "%s/studies/tiny.json", src);
+    snprintf (s_logdir, sizeof s_logdir, "%s/tests", bin);
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test (test_bad_spec_writes_nothing),
+        cmocka_unit_test (test_two_workers_equal_one),
+        cmocka_unit_test (test_resume_after_kill),
+        cmocka_unit_test (test_resil_run_deterministic),
+    };
+    return cmocka_run_group_tests (tests, NULL, NULL);
+}
