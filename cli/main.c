@@ -32,6 +32,7 @@ static void usage (FILE *out)
 {
     fprintf (out,
              "usage: resil run [options] STUDY.json\n"
+             "       resil report [--db CONNINFO] [--data DIR] STUDY.json\n"
              "       resil --help | --version\n"
              "\n"
              "Runs a study end to end on this machine: broker, N workers and a\n"
@@ -44,6 +45,9 @@ static void usage (FILE *out)
              "                  ./var/pg)\n"
              "  --workers N     local workers (default: one per core)\n"
              "  --quiet         no progress lines on stderr\n"
+             "\n"
+             "report prints the summary table of a study already stored (for example one\n"
+             "run by separate resil-broker / resil-worker / resil-collector programs).\n"
              "\n"
              "exit codes: 0 done, 1 bad input or usage, 2 database error,\n"
              "            3 internal error, 4 interrupted (what was stored stays stored)\n");
@@ -227,6 +231,53 @@ done:
     return rc;
 }
 
+/* resil report: the summary table of a stored study, same bytes as run. */
+static int cmd_report (int argc, char **argv)
+{
+    static struct option opts[] = {{"db", required_argument, NULL, 'd'},
+                                   {"data", required_argument, NULL, 'D'},
+                                   {"help", no_argument, NULL, 'h'},
+                                   {NULL, 0, NULL, 0}};
+    const char *db = NULL, *data = getenv ("RESIL_DATA");
+    int c;
+    optind = 1;
+    while ((c = getopt_long (argc, argv, "", opts, NULL)) != -1) {
+        switch (c) {
+        case 'd': db = optarg; break;
+        case 'D': data = optarg; break;
+        case 'h': usage (stdout); return EXIT_OK;
+        default: usage (stderr); return EXIT_USAGE;
+        }
+    }
+    if (optind != argc - 1) {
+        usage (stderr);
+        return EXIT_USAGE;
+    }
+    char err[1024];
+    study_t study = {0};
+    if (spec_load_file (argv[optind], &study, err, sizeof err) != 0) {
+        fprintf (stderr, "resil: %s\n", err);
+        return EXIT_USAGE;
+    }
+    char conninfo[4096];
+    if (db)
+        snprintf (conninfo, sizeof conninfo, "%s", db);
+    else if (local_db (data ? data : "var/pg", conninfo, sizeof conninfo) != 0) {
+        study_clear (&study);
+        return EXIT_DB;
+    }
+    int rc = EXIT_OK;
+    PGconn *conn = db_connect (conninfo, err, sizeof err);
+    if (!conn || report_summary (conn, study.id, stdout, err, sizeof err) != 0) {
+        fprintf (stderr, "resil: %s\n", err);
+        rc = EXIT_DB;
+    }
+    if (conn)
+        PQfinish (conn);
+    study_clear (&study);
+    return rc;
+}
+
 int main (int argc, char **argv)
 {
     log_init ("resil", LOG_INFO);
@@ -244,6 +295,8 @@ int main (int argc, char **argv)
     }
     if (!strcmp (argv[1], "run"))
         return cmd_run (argc - 1, argv + 1);
+    if (!strcmp (argv[1], "report"))
+        return cmd_report (argc - 1, argv + 1);
     fprintf (stderr, "resil: unknown command '%s' (try resil --help)\n", argv[1]);
     return EXIT_USAGE;
 }
