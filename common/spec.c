@@ -1,0 +1,1072 @@
+/*
+ * spec.c - parses a study spec (JSON), validates every field, expands the
+ * sweeps and computes the study id (see spec.h, docs/study-spec.md).
+ *
+ * The work goes in three passes so that nothing half-built ever escapes:
+ *   1. the run settings (name, seed, episodes, area, events, ...) are read
+ *      and checked;
+ *   2. "defaults" and every configuration are read into ordered lists of
+ *      settings ("leaves", one per scalar field such as crews or
+ *      fragility.primary.theta), each value or sweep element checked;
+ *   3. each configuration's leaves are laid over the defaults' leaves and
+ *      the sweeps multiplied out in field order into config_t values, whose
+ *      names are then checked for uniqueness.
+ * Only when all of that succeeded is the caller's study_t filled in.
+ */
+#include "spec.h"
+
+#include <errno.h>
+#include <jansson.h>
+#include <limits.h>
+#include <openssl/evp.h>
+#include <stdarg.h>
+#include <stdbool.h>
+#include <stddef.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+/* Spec files are small; the cap only keeps a wrong path (a data dump)
+ * from being read whole into memory. */
+#define SPEC_MAX_FILE_BYTES (16u * 1024u * 1024u)
+#define NAME_MAX_LEN 64
+#define CONFIG_NAME_MAX_LEN ((int) sizeof (((config_t *) 0)->name) - 1)
+#define EVENT_NAME_MAX_LEN 63
+#define EPISODES_MAX 1000000
+#define UNIT_EPISODES_MAX 10000
+#define UNIT_EPISODES_DEFAULT 50
+#define CREWS_MAX 10000
+#define LADDER_TOLERANCE_DEFAULT 0.05
+
+static int fail (char *err, size_t err_len, const char *fmt, ...)
+    __attribute__ ((format (printf, 3, 4)));
+
+static int fail (char *err, size_t err_len, const char *fmt, ...)
+{
+    if (err && err_len > 0) {
+        va_list ap;
+        va_start (ap, fmt);
+        vsnprintf (err, err_len, fmt, ap);
+        va_end (ap);
+    }
+    return -1;
+}
+
+/* Writes a short, human-readable rendering of a JSON value for the "got X"
+ * part of a message: numbers as the user would write them, strings quoted,
+ * containers compact and cut at a readable length. */
+static const char *describe (const json_t *v, char *buf, size_t len)
+{
+    if (!v) {
+        snprintf (buf, len, "nothing");
+        return buf;
+    }
+    switch (json_typeof (v)) {
+    case JSON_INTEGER:
+        snprintf (buf, len, "%" JSON_INTEGER_FORMAT, json_integer_value (v));
+        return buf;
+    case JSON_REAL:
+        /* Keep a real recognisable as one: 6.0 is not the integer 6. */
+        snprintf (buf, len, "%.15g", json_real_value (v));
+        if (!strpbrk (buf, ".eEn"))
+            strncat (buf, ".0", len - strlen (buf) - 1);
+        return buf;
+    case JSON_TRUE:
+        snprintf (buf, len, "true");
+        return buf;
+    case JSON_FALSE:
+        snprintf (buf, len, "false");
+        return buf;
+    case JSON_NULL:
+        snprintf (buf, len, "null");
+        return buf;
+    default:
+        break;
+    }
+    char *s = json_dumps (v, JSON_ENCODE_ANY | JSON_COMPACT | JSON_REAL_PRECISION (15));
+    if (!s) {
+        snprintf (buf, len, "(unprintable value)");
+        return buf;
+    }
+    const size_t cut = 60;
+    if (strlen (s) > cut)
+        snprintf (buf, len, "%.*s...", (int) cut, s);
+    else
+        snprintf (buf, len, "%s", s);
+    free (s);
+    return buf;
+}
+
+/* Levenshtein distance, for "did you mean" hints on unknown keys. Keys are
+ * short, so a two-row table on the stack is enough. */
+static size_t edit_distance (const char *a, const char *b)
+{
+    size_t la = strlen (a), lb = strlen (b);
+    if (la > 63 || lb > 63)
+        return 64;
+    size_t prev[64], cur[64];
+    for (size_t j = 0; j <= lb; j++)
+        prev[j] = j;
+    for (size_t i = 1; i <= la; i++) {
+        cur[0] = i;
+        for (size_t j = 1; j <= lb; j++) {
+            size_t sub = prev[j - 1] + (a[i - 1] != b[j - 1]);
+            size_t del = prev[j] + 1, ins = cur[j - 1] + 1;
+            size_t m = sub < del ? sub : del;
+            cur[j] = m < ins ? m : ins;
+        }
+        memcpy (prev, cur, (lb + 1) * sizeof prev[0]);
+    }
+    return prev[lb];
+}
+
+/* The error for a key that is not in known[] (NULL-terminated), with the
+ * nearest known key suggested when it is a likely typo. */
+static int unknown_field (char *err, size_t err_len, const char *where,
+                          const char *key, const char *const *known)
+{
+    const char *best = NULL;
+    size_t best_d = 3; /* suggest only within two edits */
+    for (int i = 0; known[i]; i++) {
+        size_t d = edit_distance (key, known[i]);
+        if (d < best_d) {
+            best_d = d;
+            best = known[i];
+        }
+    }
+    const char *dot = where[0] ? "." : "";
+    if (best)
+        return fail (err, err_len, "%s%s%s: unknown field (did you mean \"%s\"?)",
+                     where, dot, key, best);
+    return fail (err, err_len, "%s%s%s: unknown field", where, dot, key);
+}
+
+static int check_keys (const json_t *obj, const char *where, const char *const *known,
+                       char *err, size_t err_len)
+{
+    const char *key;
+    json_t *v;
+    json_object_foreach ((json_t *) obj, key, v) {
+        bool ok = false;
+        for (int i = 0; known[i] && !ok; i++)
+            ok = strcmp (key, known[i]) == 0;
+        if (!ok)
+            return unknown_field (err, err_len, where, key, known);
+    }
+    return 0;
+}
+
+/* Names are used as file, table and log keys, so they keep to a safe set.
+ * Configuration names also admit the characters that sweep expansion puts
+ * into them ("[", "]", "=", ",", "+"), so that the canonical JSON of an
+ * expanded study parses again. */
+static bool name_ok (const char *s, int max_len, bool config_chars)
+{
+    int n = 0;
+    for (; s[n]; n++) {
+        char c = s[n];
+        bool ok = (c >= 'A' && c <= 'Z') || (c >= 'a' && c <= 'z')
+                  || (c >= '0' && c <= '9') || c == '_' || c == '.' || c == '-';
+        if (!ok && config_chars)
+            ok = c == '[' || c == ']' || c == '=' || c == ',' || c == '+';
+        if (!ok)
+            return false;
+    }
+    return n >= 1 && n <= max_len;
+}
+
+/* ---- the run settings ----------------------------------------------- */
+
+/* Reads an integer field key of obj in [min, max] into *out. A missing
+ * field is an error when required, else *out keeps its default. */
+static int get_int (const json_t *obj, const char *path, const char *key, bool required,
+                    json_int_t min, json_int_t max, const char *rule,
+                    json_int_t *out, char *err, size_t err_len)
+{
+    const char *dot = path[0] ? "." : "";
+    json_t *v = json_object_get (obj, key);
+    if (!v) {
+        if (required)
+            return fail (err, err_len, "%s%s%s: missing", path, dot, key);
+        return 0;
+    }
+    char got[96];
+    if (!json_is_integer (v) || json_integer_value (v) < min || json_integer_value (v) > max)
+        return fail (err, err_len, "%s%s%s: must be %s, got %s", path, dot, key, rule,
+                     describe (v, got, sizeof got));
+    *out = json_integer_value (v);
+    return 0;
+}
+
+static const char *const s_root_keys[] = {
+    "name", "seed", "episodes", "unit_episodes", "area", "events",
+    "ladder_tolerance", "defaults", "configs", NULL
+};
+static const char *const s_area_keys[] = { "generator", "preset", "seed", NULL };
+static const char *const s_presets[] = { "tiny", "city", NULL };
+
+static int parse_area (const json_t *root, area_source_t *a, char *err, size_t err_len)
+{
+    char got[96];
+    json_t *area = json_object_get (root, "area");
+    if (!area)
+        return fail (err, err_len, "area: missing");
+    if (!json_is_object (area))
+        return fail (err, err_len, "area: must be an object, got %s",
+                     describe (area, got, sizeof got));
+    if (check_keys (area, "area", s_area_keys, err, err_len))
+        return -1;
+
+    json_t *gen = json_object_get (area, "generator");
+    if (!gen)
+        return fail (err, err_len, "area.generator: missing");
+    if (!json_is_string (gen) || strcmp (json_string_value (gen), "synthetic") != 0)
+        return fail (err, err_len,
+                     "area.generator: must be \"synthetic\" (the only generator so far), got %s",
+                     describe (gen, got, sizeof got));
+    snprintf (a->generator, sizeof a->generator, "%s", json_string_value (gen));
+
+    json_t *preset = json_object_get (area, "preset");
+    if (!preset)
+        return fail (err, err_len, "area.preset: missing");
+    bool known = false;
+    for (int i = 0; json_is_string (preset) && s_presets[i] && !known; i++)
+        known = strcmp (json_string_value (preset), s_presets[i]) == 0;
+    if (!known)
+        return fail (err, err_len, "area.preset: must be one of tiny, city, got %s",
+                     describe (preset, got, sizeof got));
+    snprintf (a->preset, sizeof a->preset, "%s", json_string_value (preset));
+
+    json_int_t seed = 0;
+    if (get_int (area, "area", "seed", true, 0, LLONG_MAX, "an integer >= 0",
+                 &seed, err, err_len))
+        return -1;
+    a->seed = (uint64_t) seed;
+    return 0;
+}
+
+/* Reads "events" into a new array (caller frees) of *n names. */
+static int parse_events (const json_t *root, char (**names_p)[64], uint32_t *n_p,
+                         char *err, size_t err_len)
+{
+    char got[96];
+    json_t *ev = json_object_get (root, "events");
+    if (!ev)
+        return fail (err, err_len, "events: missing");
+    if (!json_is_array (ev) || json_array_size (ev) == 0)
+        return fail (err, err_len,
+                     "events: must be a non-empty list of event names (or [\"all\"]), got %s",
+                     describe (ev, got, sizeof got));
+    size_t n = json_array_size (ev);
+    if (n > UINT32_MAX)
+        return fail (err, err_len, "events: too many entries");
+    char (*names)[64] = calloc (n, sizeof *names);
+    if (!names)
+        return fail (err, err_len, "events: out of memory");
+    for (size_t i = 0; i < n; i++) {
+        json_t *e = json_array_get (ev, i);
+        if (!json_is_string (e) || !name_ok (json_string_value (e), EVENT_NAME_MAX_LEN, false)) {
+            fail (err, err_len,
+                  "events[%zu]: must be an event name of 1-%d characters from "
+                  "A-Za-z0-9_.-, got %s", i, EVENT_NAME_MAX_LEN, describe (e, got, sizeof got));
+            goto fail;
+        }
+        const char *s = json_string_value (e);
+        if (strcmp (s, "all") == 0 && n > 1) {
+            fail (err, err_len, "events[%zu]: \"all\" must be the only entry when given", i);
+            goto fail;
+        }
+        for (size_t j = 0; j < i; j++)
+            if (strcmp (names[j], s) == 0) {
+                fail (err, err_len, "events[%zu]: duplicate event name \"%s\" (also events[%zu])",
+                      i, s, j);
+                goto fail;
+            }
+        snprintf (names[i], sizeof names[i], "%s", s);
+    }
+    *names_p = names;
+    *n_p = (uint32_t) n;
+    return 0;
+fail:
+    free (names);
+    return -1;
+}
+
+/* ---- configuration fields -------------------------------------------- */
+
+typedef enum {
+    FT_POSITIVE,   /* number > 0 */
+    FT_NONNEG,     /* number >= 0 */
+    FT_CREWS,      /* integer in 1..CREWS_MAX */
+    FT_BOOL,
+    FT_POLICY,
+    FT_REPAIR_START,
+    FT_PAIR        /* [min, max], 0 < min <= max; stored as two doubles */
+} ftype_t;
+
+typedef struct {
+    const char *key;
+    ftype_t type;
+    size_t off; /* offset into config_t */
+} field_t;
+
+/* The scalar fields of a configuration, in the order docs/study-spec.md
+ * lists them. "fragility" and "hybrid" are objects handled separately. */
+static const field_t s_fields[] = {
+    { "fragility_factor", FT_POSITIVE, offsetof (config_t, fragility_factor) },
+    { "k_v", FT_NONNEG, offsetof (config_t, k_v) },
+    { "l_ref", FT_POSITIVE, offsetof (config_t, l_ref) },
+    { "services_overhead", FT_BOOL, offsetof (config_t, services_overhead) },
+    { "crews", FT_CREWS, offsetof (config_t, crews) },
+    { "repair_hours", FT_PAIR, offsetof (config_t, repair_min_h) },
+    { "speed_kmh", FT_POSITIVE, offsetof (config_t, speed_kmh) },
+    { "policy", FT_POLICY, offsetof (config_t, policy) },
+    { "repair_start", FT_REPAIR_START, offsetof (config_t, repair_start) },
+    { "safety_gust", FT_POSITIVE, offsetof (config_t, safety_gust) },
+};
+#define N_FIELDS (sizeof s_fields / sizeof s_fields[0])
+
+static const field_t s_hybrid_fields[] = {
+    { "w_c", FT_NONNEG, offsetof (config_t, w_c) },
+    { "w_b", FT_NONNEG, offsetof (config_t, w_b) },
+    { "w_d", FT_NONNEG, offsetof (config_t, w_d) },
+    { "backlog_ramp_h", FT_POSITIVE, offsetof (config_t, backlog_ramp_h) },
+};
+#define N_HYBRID (sizeof s_hybrid_fields / sizeof s_hybrid_fields[0])
+
+static const char *const s_config_keys[] = {
+    "name", "fragility_factor", "fragility", "k_v", "l_ref", "services_overhead",
+    "crews", "repair_hours", "speed_kmh", "policy", "hybrid", "repair_start",
+    "safety_gust", NULL
+};
+static const char *const s_hybrid_keys[] = { "w_c", "w_b", "w_d", "backlog_ramp_h", NULL };
+/* Indexed by comp_kind_t; kept here rather than taken from area.c so that
+ * the spec layer links without the area module. */
+static const char *const s_kind_keys[] = { "primary", "lateral", "secondary", "service", NULL };
+_Static_assert (KIND_PRIMARY == 0 && KIND_LATERAL == 1 && KIND_SECONDARY == 2
+                && KIND_SERVICE == 3 && KIND_COUNT == 4,
+                "s_kind_keys follows comp_kind_t");
+static const char *const s_frag_keys[] = { "theta", "beta", NULL };
+
+/* One setting of a configuration: a field and either one value or a sweep
+ * list of values, borrowed from the parsed document. */
+typedef struct {
+    char path[48];   /* "crews", "fragility.primary.theta", "hybrid.w_c" */
+    ftype_t type;
+    size_t off;
+    json_t *value;   /* the value, or the sweep list */
+    bool sweep;
+    size_t n;        /* values: list length for a sweep, else 1 */
+} leaf_t;
+
+/* 10 scalar fields + 4 kinds x 2 + 4 hybrid fields is the most a
+ * configuration can set. */
+#define MAX_LEAVES 24
+typedef struct {
+    leaf_t leaf[MAX_LEAVES];
+    int n;
+} leafset_t;
+
+/* Checks one value (not a sweep list) of a field. */
+static int check_value (ftype_t type, const json_t *v, const char *path,
+                        char *err, size_t err_len)
+{
+    char got[96];
+    describe (v, got, sizeof got);
+    switch (type) {
+    case FT_POSITIVE:
+        if (!json_is_number (v) || !(json_number_value (v) > 0))
+            return fail (err, err_len, "%s: must be a positive number, got %s", path, got);
+        return 0;
+    case FT_NONNEG:
+        if (!json_is_number (v) || !(json_number_value (v) >= 0))
+            return fail (err, err_len, "%s: must be a number >= 0, got %s", path, got);
+        return 0;
+    case FT_CREWS:
+        if (!json_is_integer (v) || json_integer_value (v) < 1)
+            return fail (err, err_len, "%s: must be a positive integer, got %s", path, got);
+        if (json_integer_value (v) > CREWS_MAX)
+            return fail (err, err_len, "%s: must be at most %d, got %s", path, CREWS_MAX, got);
+        return 0;
+    case FT_BOOL:
+        if (!json_is_boolean (v))
+            return fail (err, err_len, "%s: must be true or false, got %s", path, got);
+        return 0;
+    case FT_POLICY:
+        if (!json_is_string (v) || policy_from_name (json_string_value (v)) < 0)
+            return fail (err, err_len,
+                         "%s: must be one of proximity, random, criticality, hybrid, got %s",
+                         path, got);
+        return 0;
+    case FT_REPAIR_START:
+        if (!json_is_string (v) || repair_start_from_name (json_string_value (v)) < 0)
+            return fail (err, err_len, "%s: must be one of after, during, got %s", path, got);
+        return 0;
+    case FT_PAIR: {
+        if (!json_is_array (v) || json_array_size (v) != 2
+            || !json_is_number (json_array_get (v, 0))
+            || !json_is_number (json_array_get (v, 1)))
+            return fail (err, err_len, "%s: must be a [min, max] pair of numbers, got %s",
+                         path, got);
+        double lo = json_number_value (json_array_get (v, 0));
+        double hi = json_number_value (json_array_get (v, 1));
+        if (!(lo > 0))
+            return fail (err, err_len, "%s: min must be a positive number, got %g", path, lo);
+        if (lo > hi)
+            return fail (err, err_len, "%s: min %g must not exceed max %g", path, lo, hi);
+        return 0;
+    }
+    }
+    return fail (err, err_len, "%s: unhandled field type", path);
+}
+
+/* A field's value is a sweep when it is a list; for repair_hours, whose
+ * single value is itself a list, when it is a list of lists. */
+static bool is_sweep (ftype_t type, const json_t *v)
+{
+    if (!json_is_array (v))
+        return false;
+    if (type != FT_PAIR)
+        return true;
+    return json_array_size (v) > 0 && json_is_array (json_array_get (v, 0));
+}
+
+static int add_leaf (leafset_t *ls, const char *path, ftype_t type, size_t off,
+                     json_t *v, char *err, size_t err_len)
+{
+    if (ls->n >= MAX_LEAVES)
+        return fail (err, err_len, "%s: too many fields", path);
+    leaf_t *l = &ls->leaf[ls->n];
+    memset (l, 0, sizeof *l);
+    snprintf (l->path, sizeof l->path, "%s", path);
+    l->type = type;
+    l->off = off;
+    l->value = v;
+    l->sweep = is_sweep (type, v);
+    l->n = 1;
+    if (l->sweep) {
+        l->n = json_array_size (v);
+        if (l->n == 0)
+            return fail (err, err_len, "%s: a sweep list must not be empty", path);
+        for (size_t i = 0; i < l->n; i++) {
+            char ep[160];
+            snprintf (ep, sizeof ep, "%s[%zu]", path, i);
+            if (check_value (type, json_array_get (v, i), ep, err, err_len))
+                return -1;
+        }
+    }
+    else if (type == FT_PAIR && json_is_array (v) && json_array_size (v) == 0)
+        return fail (err, err_len,
+                     "%s: must be a [min, max] pair or a non-empty list of pairs, got []", path);
+    else if (check_value (type, v, path, err, err_len))
+        return -1;
+    ls->n++;
+    return 0;
+}
+
+/* Reads the fields of one configuration object (or of "defaults") into ls,
+ * in document order. where is "configs[3]" or "defaults" for messages; the
+ * leaf paths themselves are relative ("crews"). */
+static int read_config (const json_t *obj, const char *where, bool is_defaults,
+                        leafset_t *ls, char *err, size_t err_len)
+{
+    char got[96], path[160], full[224];
+    ls->n = 0;
+    const char *key;
+    json_t *v;
+    json_object_foreach ((json_t *) obj, key, v) {
+        if (strcmp (key, "name") == 0) {
+            if (is_defaults)
+                return fail (err, err_len,
+                             "%s.name: not allowed in defaults (each configuration is "
+                             "named in configs)", where);
+            continue; /* checked by the caller */
+        }
+        bool done = false;
+        for (size_t i = 0; i < N_FIELDS && !done; i++)
+            if (strcmp (key, s_fields[i].key) == 0) {
+                snprintf (full, sizeof full, "%s.%s", where, key);
+                if (add_leaf (ls, full, s_fields[i].type, s_fields[i].off, v, err, err_len))
+                    return -1;
+                done = true;
+            }
+        if (done)
+            continue;
+        if (strcmp (key, "hybrid") == 0) {
+            snprintf (path, sizeof path, "%s.hybrid", where);
+            if (!json_is_object (v))
+                return fail (err, err_len, "%s: must be an object, got %s", path,
+                             describe (v, got, sizeof got));
+            if (check_keys (v, path, s_hybrid_keys, err, err_len))
+                return -1;
+            const char *hk;
+            json_t *hv;
+            json_object_foreach (v, hk, hv) {
+                for (size_t i = 0; i < N_HYBRID; i++)
+                    if (strcmp (hk, s_hybrid_fields[i].key) == 0) {
+                        snprintf (full, sizeof full, "%s.%s", path, hk);
+                        if (add_leaf (ls, full, s_hybrid_fields[i].type,
+                                      s_hybrid_fields[i].off, hv, err, err_len))
+                            return -1;
+                    }
+            }
+            continue;
+        }
+        if (strcmp (key, "fragility") == 0) {
+            snprintf (path, sizeof path, "%s.fragility", where);
+            if (!json_is_object (v))
+                return fail (err, err_len, "%s: must be an object, got %s", path,
+                             describe (v, got, sizeof got));
+            if (check_keys (v, path, s_kind_keys, err, err_len))
+                return -1;
+            const char *kk;
+            json_t *kv;
+            json_object_foreach (v, kk, kv) {
+                int kind = 0;
+                while (strcmp (s_kind_keys[kind], kk) != 0)
+                    kind++; /* check_keys admitted only the names in s_kind_keys */
+                char kpath[192];
+                snprintf (kpath, sizeof kpath, "%s.%s", path, kk);
+                if (!json_is_object (kv))
+                    return fail (err, err_len, "%s: must be an object, got %s", kpath,
+                                 describe (kv, got, sizeof got));
+                if (check_keys (kv, kpath, s_frag_keys, err, err_len))
+                    return -1;
+                const char *fk;
+                json_t *fv;
+                json_object_foreach (kv, fk, fv) {
+                    size_t off = offsetof (config_t, kind) + (size_t) kind * sizeof (kind_frag_t)
+                                 + (strcmp (fk, "theta") == 0 ? offsetof (kind_frag_t, theta)
+                                                              : offsetof (kind_frag_t, beta));
+                    snprintf (full, sizeof full, "%s.%s", kpath, fk);
+                    if (add_leaf (ls, full, FT_POSITIVE, off, fv, err, err_len))
+                        return -1;
+                }
+            }
+            continue;
+        }
+        if (is_defaults) {
+            /* "name" is valid in configs but not here; do not suggest it. */
+            return unknown_field (err, err_len, where, key, s_config_keys + 1);
+        }
+        return unknown_field (err, err_len, where, key, s_config_keys);
+    }
+    /* Leaf paths carry the "configs[i]." prefix for messages; strip it so
+     * that defaults and configurations can be matched field by field. */
+    size_t plen = strlen (where) + 1;
+    for (int i = 0; i < ls->n; i++)
+        memmove (ls->leaf[i].path, ls->leaf[i].path + plen, strlen (ls->leaf[i].path + plen) + 1);
+    return 0;
+}
+
+/* Lays a configuration's leaves over the defaults': a field set in both
+ * keeps the defaults' position with the configuration's value, fields only
+ * the configuration sets follow in its order. That order is the order of
+ * the sweep product and of the name labels. */
+static void merge_leaves (const leafset_t *defaults, const leafset_t *cfg, leafset_t *out)
+{
+    *out = *defaults;
+    for (int i = 0; i < cfg->n; i++) {
+        int j = 0;
+        while (j < out->n && strcmp (out->leaf[j].path, cfg->leaf[i].path) != 0)
+            j++;
+        /* Both sets are bounded by the distinct fields, so out cannot overflow. */
+        out->leaf[j] = cfg->leaf[i];
+        if (j == out->n)
+            out->n++;
+    }
+}
+
+static void apply_value (config_t *c, const leaf_t *l, const json_t *v)
+{
+    char *base = (char *) c + l->off;
+    switch (l->type) {
+    case FT_POSITIVE:
+    case FT_NONNEG:
+        *(double *) base = json_number_value (v);
+        break;
+    case FT_CREWS:
+        *(uint32_t *) base = (uint32_t) json_integer_value (v);
+        break;
+    case FT_BOOL:
+        *(bool *) base = json_is_true (v);
+        break;
+    case FT_POLICY:
+        *(policy_t *) base = (policy_t) policy_from_name (json_string_value (v));
+        break;
+    case FT_REPAIR_START:
+        *(repair_start_t *) base = (repair_start_t) repair_start_from_name (json_string_value (v));
+        break;
+    case FT_PAIR:
+        c->repair_min_h = json_number_value (json_array_get (v, 0));
+        c->repair_max_h = json_number_value (json_array_get (v, 1));
+        break;
+    }
+}
+
+/* Appends "path=value" to a name label; values print with %g. */
+static void label_value (char *buf, size_t len, const leaf_t *l, const json_t *v)
+{
+    switch (l->type) {
+    case FT_POSITIVE:
+    case FT_NONNEG:
+    case FT_CREWS:
+        snprintf (buf, len, "%s=%g", l->path, json_number_value (v));
+        break;
+    case FT_BOOL:
+        snprintf (buf, len, "%s=%s", l->path, json_is_true (v) ? "true" : "false");
+        break;
+    case FT_POLICY:
+    case FT_REPAIR_START:
+        snprintf (buf, len, "%s=%s", l->path, json_string_value (v));
+        break;
+    case FT_PAIR:
+        snprintf (buf, len, "%s=%g-%g", l->path, json_number_value (json_array_get (v, 0)),
+                  json_number_value (json_array_get (v, 1)));
+        break;
+    }
+}
+
+/* Number of configurations a leaf set expands to, saturating above the
+ * limit so that huge products cannot overflow. */
+static size_t expansion_count (const leafset_t *ls)
+{
+    size_t n = 1;
+    for (int i = 0; i < ls->n; i++) {
+        n *= ls->leaf[i].n;
+        if (n > SPEC_MAX_CONFIGS)
+            return SPEC_MAX_CONFIGS + 1;
+    }
+    return n;
+}
+
+/* Writes the expanded configurations of one spec configuration into out
+ * (room for expansion_count entries), first field varying slowest. */
+static int expand (const leafset_t *ls, const char *base_name, const char *where,
+                   config_t *out, char *err, size_t err_len)
+{
+    size_t idx[MAX_LEAVES] = { 0 };
+    size_t count = expansion_count (ls);
+    for (size_t k = 0; k < count; k++) {
+        config_t *c = &out[k];
+        config_defaults (c);
+        char name[512];
+        size_t used = (size_t) snprintf (name, sizeof name, "%s", base_name);
+        bool any = false;
+        for (int i = 0; i < ls->n; i++) {
+            const leaf_t *l = &ls->leaf[i];
+            const json_t *v = l->sweep ? json_array_get (l->value, idx[i]) : l->value;
+            apply_value (c, l, v);
+            if (l->sweep && used < sizeof name) {
+                char lab[160];
+                label_value (lab, sizeof lab, l, v);
+                used += (size_t) snprintf (name + used, sizeof name - used, "%s%s",
+                                           any ? "," : "[", lab);
+                any = true;
+            }
+        }
+        if (any && used < sizeof name)
+            used += (size_t) snprintf (name + used, sizeof name - used, "]");
+        if (used > (size_t) CONFIG_NAME_MAX_LEN)
+            return fail (err, err_len,
+                         "%s: expanded configuration name \"%.*s\" is longer than %d characters",
+                         where, (int) (used < sizeof name ? used : sizeof name - 1), name,
+                         CONFIG_NAME_MAX_LEN);
+        memcpy (c->name, name, used + 1);
+        /* Advance the odometer: the last field varies fastest. */
+        for (int i = ls->n - 1; i >= 0; i--) {
+            if (!ls->leaf[i].sweep)
+                continue;
+            if (++idx[i] < ls->leaf[i].n)
+                break;
+            idx[i] = 0;
+        }
+    }
+    return 0;
+}
+
+typedef struct {
+    const char *name;
+    size_t index;  /* position among the expanded configurations */
+} name_ref_t;
+
+static int cmp_name_ref (const void *a, const void *b)
+{
+    const name_ref_t *x = a, *y = b;
+    int c = strcmp (x->name, y->name);
+    if (c)
+        return c;
+    return (x->index > y->index) - (x->index < y->index);
+}
+
+/* Reports the first configuration, in spec order, whose name an earlier
+ * one already has. origin[k] is the spec configuration that made config k;
+ * swept[i] tells whether spec configuration i was expanded. */
+static int check_unique_names (const config_t *cfgs, size_t n, const size_t *origin,
+                               const bool *swept, char *err, size_t err_len)
+{
+    name_ref_t *refs = malloc ((n ? n : 1) * sizeof *refs);
+    if (!refs)
+        return fail (err, err_len, "configs: out of memory");
+    for (size_t k = 0; k < n; k++)
+        refs[k] = (name_ref_t) { cfgs[k].name, k };
+    qsort (refs, n, sizeof *refs, cmp_name_ref);
+    size_t best_later = SIZE_MAX, best_first = 0;
+    for (size_t k = 1; k < n; k++)
+        if (strcmp (refs[k].name, refs[k - 1].name) == 0 && refs[k].index < best_later) {
+            best_later = refs[k].index;
+            /* refs is sorted by index within a name, so the first holder
+             * of this name is the start of its run. */
+            size_t j = k - 1;
+            while (j > 0 && strcmp (refs[j - 1].name, refs[k].name) == 0)
+                j--;
+            best_first = refs[j].index;
+        }
+    free (refs);
+    if (best_later == SIZE_MAX)
+        return 0;
+    size_t o = origin[best_later];
+    return fail (err, err_len, "configs[%zu]%s: duplicate configuration name \"%s\" "
+                 "(also made by configs[%zu])", o, swept[o] ? "" : ".name",
+                 cfgs[best_later].name, origin[best_first]);
+}
+
+static int parse_configs (const json_t *root, config_t **cfgs_p, uint32_t *n_p,
+                          char *err, size_t err_len)
+{
+    char got[96], where[48];
+    leafset_t defaults = { .n = 0 };
+    json_t *d = json_object_get (root, "defaults");
+    if (d) {
+        if (!json_is_object (d))
+            return fail (err, err_len, "defaults: must be an object, got %s",
+                         describe (d, got, sizeof got));
+        if (read_config (d, "defaults", true, &defaults, err, err_len))
+            return -1;
+    }
+
+    json_t *list = json_object_get (root, "configs");
+    if (!list)
+        return fail (err, err_len, "configs: missing");
+    if (!json_is_array (list) || json_array_size (list) == 0)
+        return fail (err, err_len, "configs: must be a non-empty list of configurations, got %s",
+                     describe (list, got, sizeof got));
+    size_t n_spec = json_array_size (list);
+    if (n_spec > SPEC_MAX_CONFIGS)
+        return fail (err, err_len, "configs: %zu configurations, more than the limit of %d",
+                     n_spec, SPEC_MAX_CONFIGS);
+
+    int rc = -1;
+    leafset_t *sets = calloc (n_spec, sizeof *sets);
+    size_t *counts = calloc (n_spec, sizeof *counts);
+    bool *swept = calloc (n_spec, sizeof *swept);
+    config_t *cfgs = NULL;
+    size_t *origin = NULL;
+    if (!sets || !counts || !swept) {
+        fail (err, err_len, "configs: out of memory");
+        goto done;
+    }
+
+    /* Read and check every configuration before expanding any, so that a
+     * field error is reported before a count error further on. */
+    size_t total = 0;
+    for (size_t i = 0; i < n_spec; i++) {
+        json_t *c = json_array_get (list, i);
+        snprintf (where, sizeof where, "configs[%zu]", i);
+        if (!json_is_object (c)) {
+            fail (err, err_len, "%s: must be an object, got %s", where,
+                  describe (c, got, sizeof got));
+            goto done;
+        }
+        json_t *name = json_object_get (c, "name");
+        if (!name) {
+            fail (err, err_len, "%s.name: missing", where);
+            goto done;
+        }
+        /* Up to the full config_t name, so that expanded names read back. */
+        if (!json_is_string (name)
+            || !name_ok (json_string_value (name), CONFIG_NAME_MAX_LEN, true)) {
+            fail (err, err_len, "%s.name: must be a name of 1-%d characters from "
+                  "A-Za-z0-9_.-[]=,+, got %s", where, CONFIG_NAME_MAX_LEN,
+                  describe (name, got, sizeof got));
+            goto done;
+        }
+        leafset_t own;
+        if (read_config (c, where, false, &own, err, err_len))
+            goto done;
+        merge_leaves (&defaults, &own, &sets[i]);
+        for (int k = 0; k < sets[i].n; k++)
+            swept[i] = swept[i] || sets[i].leaf[k].sweep;
+        counts[i] = expansion_count (&sets[i]);
+        total += counts[i];
+        if (total > SPEC_MAX_CONFIGS)
+            total = SPEC_MAX_CONFIGS + 1;
+    }
+    if (total > SPEC_MAX_CONFIGS) {
+        fail (err, err_len, "configs: the sweeps expand to more than %d configurations",
+              SPEC_MAX_CONFIGS);
+        goto done;
+    }
+
+    cfgs = calloc (total, sizeof *cfgs);
+    origin = calloc (total, sizeof *origin);
+    if (!cfgs || !origin) {
+        fail (err, err_len, "configs: out of memory");
+        goto done;
+    }
+    size_t at = 0;
+    for (size_t i = 0; i < n_spec; i++) {
+        snprintf (where, sizeof where, "configs[%zu]", i);
+        const char *base = json_string_value (json_object_get (json_array_get (list, i), "name"));
+        if (expand (&sets[i], base, where, cfgs + at, err, err_len))
+            goto done;
+        for (size_t k = 0; k < counts[i]; k++)
+            origin[at + k] = i;
+        at += counts[i];
+    }
+    if (check_unique_names (cfgs, total, origin, swept, err, err_len))
+        goto done;
+
+    *cfgs_p = cfgs;
+    *n_p = (uint32_t) total;
+    cfgs = NULL;
+    rc = 0;
+done:
+    free (cfgs);
+    free (origin);
+    free (sets);
+    free (counts);
+    free (swept);
+    return rc;
+}
+
+/* ---- the whole spec --------------------------------------------------- */
+
+static int parse_document (const json_t *root, study_t *s, char *err, size_t err_len)
+{
+    char got[96];
+    if (!json_is_object (root))
+        return fail (err, err_len, "study spec: must be a JSON object, got %s",
+                     describe (root, got, sizeof got));
+    if (check_keys (root, "", s_root_keys, err, err_len))
+        return -1;
+
+    json_t *name = json_object_get (root, "name");
+    if (!name)
+        return fail (err, err_len, "name: missing");
+    if (!json_is_string (name) || !name_ok (json_string_value (name), NAME_MAX_LEN, false))
+        return fail (err, err_len, "name: must be a name of 1-%d characters from A-Za-z0-9_.-, got %s",
+                     NAME_MAX_LEN, describe (name, got, sizeof got));
+    snprintf (s->name, sizeof s->name, "%s", json_string_value (name));
+
+    json_int_t v = 0;
+    if (get_int (root, "", "seed", true, 0, LLONG_MAX, "an integer >= 0",
+                 &v, err, err_len))
+        return -1;
+    s->seed = (uint64_t) v;
+    if (get_int (root, "", "episodes", true, 1, EPISODES_MAX, "an integer in 1..1000000",
+                 &v, err, err_len))
+        return -1;
+    s->episodes = (uint32_t) v;
+    v = UNIT_EPISODES_DEFAULT;
+    if (get_int (root, "", "unit_episodes", false, 1, UNIT_EPISODES_MAX,
+                 "an integer in 1..10000", &v, err, err_len))
+        return -1;
+    s->unit_episodes = (uint32_t) v;
+
+    if (parse_area (root, &s->area_source, err, err_len))
+        return -1;
+    if (parse_events (root, &s->event_names, &s->n_event_names, err, err_len))
+        return -1;
+
+    s->ladder_tolerance = LADDER_TOLERANCE_DEFAULT;
+    json_t *tol = json_object_get (root, "ladder_tolerance");
+    if (tol) {
+        if (!json_is_number (tol) || !(json_number_value (tol) > 0)
+            || !(json_number_value (tol) < 1))
+            return fail (err, err_len,
+                         "ladder_tolerance: must be a number strictly between 0 and 1, got %s",
+                         describe (tol, got, sizeof got));
+        s->ladder_tolerance = json_number_value (tol);
+    }
+
+    if (parse_configs (root, &s->configs, &s->n_configs, err, err_len))
+        return -1;
+    return spec_study_id (s, s->id, sizeof s->id, err, err_len);
+}
+
+int spec_parse_string (const char *json_text, study_t *out, char *err, size_t err_len)
+{
+    memset (out, 0, sizeof *out);
+    if (!json_text)
+        return fail (err, err_len, "study spec: no text given");
+    json_error_t jerr;
+    json_t *root = json_loads (json_text, JSON_REJECT_DUPLICATES, &jerr);
+    if (!root)
+        return fail (err, err_len, "line %d, column %d: %s", jerr.line, jerr.column, jerr.text);
+    study_t s;
+    memset (&s, 0, sizeof s);
+    int rc = parse_document (root, &s, err, err_len);
+    json_decref (root);
+    if (rc) {
+        study_clear (&s);
+        return -1;
+    }
+    *out = s;
+    return 0;
+}
+
+int spec_load_file (const char *path, study_t *out, char *err, size_t err_len)
+{
+    memset (out, 0, sizeof *out);
+    if (!path)
+        return fail (err, err_len, "study spec: no path given");
+    FILE *f = fopen (path, "rb");
+    if (!f)
+        return fail (err, err_len, "%s: cannot open: %s", path, strerror (errno));
+    size_t cap = 4096, len = 0;
+    char *text = malloc (cap);
+    if (!text) {
+        fclose (f);
+        return fail (err, err_len, "%s: out of memory", path);
+    }
+    for (;;) {
+        if (len + 1 >= cap) {
+            if (cap >= SPEC_MAX_FILE_BYTES) {
+                free (text);
+                fclose (f);
+                return fail (err, err_len, "%s: larger than %u bytes; not a study spec",
+                             path, SPEC_MAX_FILE_BYTES);
+            }
+            char *bigger = realloc (text, cap * 2);
+            if (!bigger) {
+                free (text);
+                fclose (f);
+                return fail (err, err_len, "%s: out of memory", path);
+            }
+            text = bigger;
+            cap *= 2;
+        }
+        size_t got = fread (text + len, 1, cap - 1 - len, f);
+        len += got;
+        if (got == 0)
+            break;
+    }
+    int read_err = ferror (f) ? errno : 0;
+    fclose (f);
+    if (read_err) {
+        free (text);
+        return fail (err, err_len, "%s: cannot read: %s", path, strerror (read_err));
+    }
+    text[len] = '\0';
+    if (strlen (text) != len) {
+        free (text);
+        return fail (err, err_len, "%s: contains a NUL byte; not a JSON text", path);
+    }
+
+    char inner[1024];
+    int rc = spec_parse_string (text, out, inner, sizeof inner);
+    free (text);
+    if (rc)
+        return fail (err, err_len, "%s: %s", path, inner);
+    return 0;
+}
+
+/* ---- canonical form and id -------------------------------------------- */
+
+/* json_real refuses NaN and infinities; *ok records any refusal so that
+ * the document is checked once at the end. */
+static json_t *real_or_flag (double x, bool *ok)
+{
+    json_t *r = json_real (x);
+    if (!r)
+        *ok = false;
+    return r;
+}
+
+static json_t *config_json (const config_t *c, bool *ok)
+{
+    json_t *frag = json_object ();
+    for (int k = 0; k < KIND_COUNT; k++) {
+        json_object_set_new (frag, s_kind_keys[k], json_pack ("{s:o*,s:o*}",
+                             "theta", real_or_flag (c->kind[k].theta, ok),
+                             "beta", real_or_flag (c->kind[k].beta, ok)));
+    }
+    const char *pol = policy_name (c->policy);
+    const char *rs = repair_start_name (c->repair_start);
+    if (!pol || !rs)
+        *ok = false;
+    json_t *j = json_pack (
+        "{s:s, s:o*, s:o*, s:o*, s:o*, s:b, s:I, s:[o*,o*], s:o*, s:s, "
+        "s:{s:o*,s:o*,s:o*,s:o*}, s:s, s:o*}",
+        "name", c->name,
+        "fragility_factor", real_or_flag (c->fragility_factor, ok),
+        "fragility", frag,
+        "k_v", real_or_flag (c->k_v, ok),
+        "l_ref", real_or_flag (c->l_ref, ok),
+        "services_overhead", (int) c->services_overhead,
+        "crews", (json_int_t) c->crews,
+        "repair_hours", real_or_flag (c->repair_min_h, ok), real_or_flag (c->repair_max_h, ok),
+        "speed_kmh", real_or_flag (c->speed_kmh, ok),
+        "policy", pol ? pol : "?",
+        "hybrid", "w_c", real_or_flag (c->w_c, ok), "w_b", real_or_flag (c->w_b, ok),
+        "w_d", real_or_flag (c->w_d, ok), "backlog_ramp_h", real_or_flag (c->backlog_ramp_h, ok),
+        "repair_start", rs ? rs : "?",
+        "safety_gust", real_or_flag (c->safety_gust, ok));
+    if (!j)
+        *ok = false;
+    return j;
+}
+
+char *spec_canonical_json (const study_t *s, char *err, size_t err_len)
+{
+    bool ok = true;
+    json_t *events = json_array ();
+    for (uint32_t i = 0; i < s->n_event_names; i++)
+        json_array_append_new (events, json_string (s->event_names[i]));
+    json_t *configs = json_array ();
+    for (uint32_t i = 0; i < s->n_configs; i++) {
+        json_t *c = config_json (&s->configs[i], &ok);
+        if (c)
+            json_array_append_new (configs, c);
+    }
+    /* Seeds above 2^63 - 1 cannot come from a parsed spec (JSON integers
+     * are int64 in jansson); a study built in code keeps its bits. */
+    json_t *doc = json_pack (
+        "{s:s, s:I, s:I, s:I, s:{s:s,s:s,s:I}, s:o, s:o*, s:o}",
+        "name", s->name,
+        "seed", (json_int_t) s->seed,
+        "episodes", (json_int_t) s->episodes,
+        "unit_episodes", (json_int_t) s->unit_episodes,
+        "area", "generator", s->area_source.generator, "preset", s->area_source.preset,
+        "seed", (json_int_t) s->area_source.seed,
+        "events", events,
+        "ladder_tolerance", real_or_flag (s->ladder_tolerance, &ok),
+        "configs", configs);
+    char *text = NULL;
+    if (doc && ok)
+        text = json_dumps (doc, JSON_SORT_KEYS | JSON_COMPACT);
+    json_decref (doc);
+    if (!text)
+        fail (err, err_len, "study %s: cannot be written as JSON (a value that is not a "
+              "finite number, a bad enum, or out of memory)", s->name);
+    return text;
+}
+
+int spec_study_id (const study_t *s, char *id, size_t id_len, char *err, size_t err_len)
+{
+    char *text = spec_canonical_json (s, err, err_len);
+    if (!text)
+        return -1;
+    unsigned char md[EVP_MAX_MD_SIZE];
+    unsigned int md_len = 0;
+    int ok = EVP_Digest (text, strlen (text), md, &md_len, EVP_sha256 (), NULL);
+    free (text);
+    if (!ok || md_len < 6)
+        return fail (err, err_len, "study %s: SHA-256 failed", s->name);
+    int n = snprintf (id, id_len, "%s-%02x%02x%02x%02x%02x%02x", s->name,
+                      md[0], md[1], md[2], md[3], md[4], md[5]);
+    if (n < 0 || (size_t) n >= id_len)
+        return fail (err, err_len, "study %s: id buffer too small", s->name);
+    return 0;
+}
