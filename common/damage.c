@@ -1,0 +1,316 @@
+/*
+ * damage.c - the per-(event, damage parameters) failure sampler of
+ * engine.h (MODEL.md section 3).
+ *
+ * A component's per-hour hazards sum to H_c; it fails within the window
+ * with p_c = 1 - exp(-H_c), in the first hour whose cumulative hazard
+ * exceeds an Exp(1) draw conditioned on being below H_c. That is exactly
+ * the per-hour Bernoulli process with "fails at most once".
+ *
+ * So that an episode costs O(failures) rather than O(components), the
+ * components are bucketed by p_c into power-of-two bands
+ * (2^-(k+1), 2^-k]. Within a band the trials of all its components are
+ * thinned: geometric skipping picks candidates with the band's upper
+ * bound q, each is then accepted with p_c / q, which is exact. A band of m
+ * components costs O(1 + m q) draws, about O(1 + 2 x its expected failures).
+ * The failure hour is found by re-evaluating that one component's hourly
+ * hazards with the same function that summed them.
+ */
+#include "damage.h"
+#include "fragility.h"
+
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+/* Band k holds p in (2^-(k+1), 2^-k]; the last band also takes everything
+ * smaller, which thinning at its bound still samples exactly. */
+#define N_BANDS 64
+
+struct damage_t {
+    uint64_t key;
+    uint32_t n_hours, n_patches;
+    double *ln_g;      /* ln gust per [h * n_patches + p], -inf where gust <= 0 */
+    float *hour_max;   /* spatial max gust per hour */
+    double inv_beta[KIND_COUNT];
+    uint32_t n_comp;   /* exposed components with p_c > 0, in edge order */
+    uint32_t *edge, *patch;
+    uint8_t *kind;
+    double *scale, *ln_theta, *p;
+    uint32_t *by_band; /* component slots in (band, edge) order */
+    uint32_t band_start[N_BANDS + 1];
+    double expected;
+};
+
+static inline uint64_t mix64 (uint64_t h, uint64_t w)
+{
+    uint64_t z = h ^ w;
+    z += 0x9e3779b97f4a7c15ULL;
+    z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ULL;
+    z = (z ^ (z >> 27)) * 0x94d049bb133111ebULL;
+    return z ^ (z >> 31);
+}
+
+static uint64_t dbits (double x)
+{
+    uint64_t u;
+    memcpy (&u, &x, sizeof u);
+    return u;
+}
+
+uint64_t damage_key (const event_t *ev, const config_t *cfg)
+{
+    uint64_t h = 0x64616d616765ULL; /* "damage" */
+    h = mix64 (h, rng_hash_str (ev->name));
+    h = mix64 (h, (uint64_t) ev->n_hours << 32 | ev->n_patches);
+    size_t n = (size_t) ev->n_hours * ev->n_patches;
+    for (size_t i = 0; i < n; i += 2) {
+        uint32_t a, b = 0;
+        memcpy (&a, &ev->gust[i], sizeof a);
+        if (i + 1 < n)
+            memcpy (&b, &ev->gust[i + 1], sizeof b);
+        h = mix64 (h, (uint64_t) a << 32 | b);
+    }
+    h = mix64 (h, dbits (cfg->fragility_factor));
+    for (int k = 0; k < KIND_COUNT; k++) {
+        h = mix64 (h, dbits (cfg->kind[k].theta));
+        h = mix64 (h, dbits (cfg->kind[k].beta));
+    }
+    h = mix64 (h, dbits (cfg->k_v));
+    h = mix64 (h, dbits (cfg->l_ref));
+    h = mix64 (h, cfg->services_overhead ? 1 : 0);
+    return h;
+}
+
+static inline double hour_hazard (const damage_t *self, uint32_t i, uint32_t h)
+{
+    double lg = self->ln_g[(size_t) h * self->n_patches + self->patch[i]];
+    if (lg == -INFINITY)
+        return 0.0;
+    return fragility_hazard_core (self->scale[i], self->ln_theta[i],
+                                  self->inv_beta[self->kind[i]], lg);
+}
+
+static int band_of (double p)
+{
+    int e;
+    double m = frexp (p, &e);
+    int k = (m == 0.5) ? 1 - e : -e;
+    return k < 0 ? 0 : k >= N_BANDS ? N_BANDS - 1 : k;
+}
+
+void damage_destroy (damage_t **self_p)
+{
+    if (!self_p || !*self_p)
+        return;
+    damage_t *self = *self_p;
+    free (self->ln_g);
+    free (self->hour_max);
+    free (self->edge);
+    free (self->patch);
+    free (self->kind);
+    free (self->scale);
+    free (self->ln_theta);
+    free (self->p);
+    free (self->by_band);
+    free (self);
+    *self_p = NULL;
+}
+
+damage_t *damage_new (const engine_t *eng, const event_t *ev,
+                      const config_t *cfg, char *err, size_t err_len)
+{
+    const area_t *area = engine_area (eng);
+    damage_t *self = NULL;
+    uint8_t *tmp_band = NULL;
+    if (fragility_check_config (cfg, err, err_len) != 0)
+        return NULL;
+    if (ev->n_patches != area->n_patches) {
+        snprintf (err, err_len, "event %s: gusts for %u patches, the study area has %u",
+                  ev->name, ev->n_patches, area->n_patches);
+        return NULL;
+    }
+    size_t ng = (size_t) ev->n_hours * ev->n_patches;
+    if (ng > 0 && !ev->gust) {
+        snprintf (err, err_len, "event %s: no gust array", ev->name);
+        return NULL;
+    }
+    for (size_t i = 0; i < ng; i++)
+        if (!isfinite (ev->gust[i])) {
+            snprintf (err, err_len, "event %s: gust of patch %zu in hour %zu is not finite",
+                      ev->name, i % ev->n_patches, i / ev->n_patches);
+            return NULL;
+        }
+
+    self = calloc (1, sizeof *self);
+    if (!self)
+        goto oom;
+    self->key = damage_key (ev, cfg);
+    self->n_hours = ev->n_hours;
+    self->n_patches = ev->n_patches;
+    self->ln_g = malloc ((ng ? ng : 1) * sizeof *self->ln_g);
+    self->hour_max = malloc ((ev->n_hours ? ev->n_hours : 1) * sizeof *self->hour_max);
+    if (!self->ln_g || !self->hour_max)
+        goto oom;
+    for (uint32_t h = 0; h < ev->n_hours; h++) {
+        float mx = 0.0f;
+        for (uint32_t p = 0; p < ev->n_patches; p++) {
+            float g = ev->gust[(size_t) h * ev->n_patches + p];
+            self->ln_g[(size_t) h * ev->n_patches + p] = g > 0.0f ? log ((double) g) : -INFINITY;
+            if (g > mx)
+                mx = g;
+        }
+        self->hour_max[h] = mx;
+    }
+    for (int k = 0; k < KIND_COUNT; k++)
+        self->inv_beta[k] = 1.0 / cfg->kind[k].beta;
+
+    /* Components are kept in edge order (slot n); by_band lists the slots
+     * by band by a counting sort, which keeps edge order within a band, the
+     * order the sampler visits them in. */
+    uint32_t ne = area->n_edges, n = 0;
+    tmp_band = malloc (ne ? ne : 1);
+    self->edge = malloc ((ne ? ne : 1) * sizeof *self->edge);
+    self->patch = malloc ((ne ? ne : 1) * sizeof *self->patch);
+    self->kind = malloc (ne ? ne : 1);
+    self->scale = malloc ((ne ? ne : 1) * sizeof *self->scale);
+    self->ln_theta = malloc ((ne ? ne : 1) * sizeof *self->ln_theta);
+    self->p = malloc ((ne ? ne : 1) * sizeof *self->p);
+    self->by_band = malloc ((ne ? ne : 1) * sizeof *self->by_band);
+    if (!tmp_band || !self->edge || !self->patch || !self->kind || !self->scale
+        || !self->ln_theta || !self->p || !self->by_band)
+        goto oom;
+    uint32_t count[N_BANDS] = {0};
+    for (uint32_t e = 0; e < ne; e++) {
+        if (!fragility_exposed (area, cfg, e) || !(area->edge_length[e] > 0.0))
+            continue;
+        if (area->edge_patch[e] >= area->n_patches || area->edge_kind[e] >= KIND_COUNT) {
+            snprintf (err, err_len, "damage: edge %u has an invalid patch or kind (validate the area)", e);
+            goto fail;
+        }
+        /* Fill slot n first so that hour_hazard can evaluate it; the slot
+         * is reused when the component turns out to have no hazard. */
+        self->edge[n] = e;
+        self->patch[n] = area->edge_patch[e];
+        self->kind[n] = area->edge_kind[e];
+        self->scale[n] = area->edge_length[e] / cfg->l_ref;
+        self->ln_theta[n] = fragility_ln_theta_eff (cfg, area->edge_kind[e], area->edge_veg[e]);
+        double H = 0.0;
+        for (uint32_t h = 0; h < ev->n_hours; h++)
+            H += hour_hazard (self, n, h);
+        if (!(H > 0.0))
+            continue;
+        self->p[n] = -expm1 (-H);
+        self->expected += self->p[n];
+        tmp_band[n] = (uint8_t) band_of (self->p[n]);
+        count[tmp_band[n]]++;
+        n++;
+    }
+    self->n_comp = n;
+    self->band_start[0] = 0;
+    for (int k = 0; k < N_BANDS; k++)
+        self->band_start[k + 1] = self->band_start[k] + count[k];
+    uint32_t cursor[N_BANDS];
+    memcpy (cursor, self->band_start, sizeof cursor);
+    for (uint32_t i = 0; i < n; i++)
+        self->by_band[cursor[tmp_band[i]]++] = i;
+    free (tmp_band);
+    return self;
+oom:
+    snprintf (err, err_len, "damage: out of memory for %u components", area->n_edges);
+fail:
+    free (tmp_band);
+    damage_destroy (&self);
+    return NULL;
+}
+
+/* Hour of failure of component i given that it fails: the first hour whose
+ * cumulative hazard exceeds E, E ~ Exp(1) conditioned on E < H_c. */
+static uint32_t failure_hour (const damage_t *self, uint32_t i, rng_t *r)
+{
+    double target = -log1p (-rng_uniform (r) * self->p[i]);
+    double cum = 0.0;
+    uint32_t last_positive = 0;
+    for (uint32_t h = 0; h < self->n_hours; h++) {
+        double hz = hour_hazard (self, i, h);
+        if (hz > 0.0)
+            last_positive = h;
+        cum += hz;
+        if (cum > target)
+            return h;
+    }
+    /* Rounding can leave target a hair above the summed hazard. */
+    return last_positive;
+}
+
+static int push (uint64_t **buf, size_t *cap, size_t n, uint64_t v)
+{
+    if (n >= *cap) {
+        size_t nc = *cap ? *cap * 2 : 256;
+        uint64_t *p = realloc (*buf, nc * sizeof *p);
+        if (!p)
+            return -1;
+        *buf = p;
+        *cap = nc;
+    }
+    (*buf)[n] = v;
+    return 0;
+}
+
+static int cmp_u64 (const void *a, const void *b)
+{
+    uint64_t x = *(const uint64_t *) a, y = *(const uint64_t *) b;
+    return (x > y) - (x < y);
+}
+
+int64_t damage_sample (const damage_t *self, rng_t *r, uint64_t **buf, size_t *cap,
+                       char *err, size_t err_len)
+{
+    size_t n = 0;
+    for (int k = 0; k < N_BANDS; k++) {
+        uint32_t lo = self->band_start[k], hi = self->band_start[k + 1];
+        if (lo == hi)
+            continue;
+        double q = ldexp (1.0, -k);
+        double log1mq = log1p (-q); /* -inf for q = 1: every component is a trial */
+        double i = (double) lo - 1.0;
+        for (;;) {
+            double skip = (k == 0) ? 0.0 : floor (log (rng_uniform (r)) / log1mq);
+            i += skip + 1.0;
+            if (i >= (double) hi)
+                break;
+            uint32_t c = self->by_band[(uint32_t) i];
+            if (rng_uniform (r) * q >= self->p[c])
+                continue;
+            uint32_t hour = failure_hour (self, c, r);
+            if (push (buf, cap, n++, (uint64_t) hour << 32 | self->edge[c]) != 0) {
+                snprintf (err, err_len, "damage: out of memory for %zu failures", n);
+                return -1;
+            }
+        }
+    }
+    qsort (*buf, n, sizeof **buf, cmp_u64);
+    return (int64_t) n;
+}
+
+const float *damage_hour_max (const damage_t *self, uint32_t *n_hours)
+{
+    *n_hours = self->n_hours;
+    return self->hour_max;
+}
+
+uint32_t damage_n_exposed (const damage_t *self)
+{
+    return self->n_comp;
+}
+
+double damage_expected_failures (const damage_t *self)
+{
+    return self->expected;
+}
+
+uint64_t damage_built_key (const damage_t *self)
+{
+    return self->key;
+}

@@ -1,0 +1,229 @@
+/*
+ * engine.c - one Monte Carlo episode of the power model (see engine.h).
+ *
+ * An episode: draw the failures (damage stream), pre-draw one repair
+ * duration per failed component in (failure hour, edge id) order (repair
+ * stream, so every policy and crew count sees the same duration for the
+ * same component), reset the outage forest, run the crews (policy stream
+ * for the random policy), and turn the step function into metrics. Every
+ * buffer is scratch owned by the engine and fully rewritten, so an episode's
+ * result never depends on the episodes run before it. One engine serves one
+ * thread at a time.
+ */
+#include "engine.h"
+#include "damage.h"
+#include "metrics.h"
+#include "outage.h"
+#include "restore.h"
+#include "rng.h"
+
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+struct engine_t {
+    const area_t *area;
+    outage_tree_t *tree;
+    double *mid_x, *mid_y;  /* repair site of each edge */
+    outage_t *outage;
+    restore_t *restore;
+    /* per-episode scratch */
+    uint64_t *packed;
+    size_t packed_cap;
+    uint32_t job_cap;
+    uint32_t *j_edge, *j_feeder;
+    double *j_t, *j_x, *j_y, *j_dur;
+    uint32_t *next_ok;
+    uint32_t next_ok_cap;
+};
+
+const area_t *engine_area (const engine_t *eng)
+{
+    return eng->area;
+}
+
+void episode_result_free (episode_result_t *r)
+{
+    if (!r)
+        return;
+    free (r->traj);
+    memset (r, 0, sizeof *r);
+}
+
+engine_t *engine_new (const area_t *area, char *err, size_t err_len)
+{
+    if (area_validate (area, err, err_len) != 0)
+        return NULL;
+    engine_t *self = calloc (1, sizeof *self);
+    if (!self) {
+        snprintf (err, err_len, "engine: out of memory");
+        return NULL;
+    }
+    self->area = area;
+    self->tree = outage_tree_new (area, err, err_len);
+    if (!self->tree)
+        goto fail;
+    size_t ne = area->n_edges ? area->n_edges : 1;
+    self->mid_x = malloc (ne * sizeof (double));
+    self->mid_y = malloc (ne * sizeof (double));
+    self->outage = outage_new (self->tree);
+    self->restore = restore_new ();
+    if (!self->mid_x || !self->mid_y || !self->outage || !self->restore) {
+        snprintf (err, err_len, "engine: out of memory for %u edges", area->n_edges);
+        goto fail;
+    }
+    for (uint32_t e = 0; e < area->n_edges; e++) {
+        self->mid_x[e] = 0.5 * (area->node_x[area->edge_from[e]] + area->node_x[area->edge_to[e]]);
+        self->mid_y[e] = 0.5 * (area->node_y[area->edge_from[e]] + area->node_y[area->edge_to[e]]);
+    }
+    return self;
+fail:
+    engine_destroy (&self);
+    return NULL;
+}
+
+void engine_destroy (engine_t **self_p)
+{
+    if (!self_p || !*self_p)
+        return;
+    engine_t *self = *self_p;
+    outage_tree_destroy (&self->tree);
+    outage_destroy (&self->outage);
+    restore_destroy (&self->restore);
+    free (self->mid_x);
+    free (self->mid_y);
+    free (self->packed);
+    free (self->j_edge);
+    free (self->j_feeder);
+    free (self->j_t);
+    free (self->j_x);
+    free (self->j_y);
+    free (self->j_dur);
+    free (self->next_ok);
+    free (self);
+    *self_p = NULL;
+}
+
+static int reserve_jobs (engine_t *self, uint32_t n)
+{
+    if (n <= self->job_cap)
+        return 0;
+    uint32_t cap = self->job_cap ? self->job_cap : 256;
+    while (cap < n)
+        cap *= 2;
+#define GROW(field) \
+    do { \
+        void *p = realloc (self->field, (size_t) cap * sizeof *self->field); \
+        if (!p) \
+            return -1; \
+        self->field = p; \
+    } while (0)
+    GROW (j_edge);
+    GROW (j_feeder);
+    GROW (j_t);
+    GROW (j_x);
+    GROW (j_y);
+    GROW (j_dur);
+#undef GROW
+    self->job_cap = cap;
+    return 0;
+}
+
+/* The restoration fields the damage sampler does not check. */
+static int check_restore_config (const config_t *cfg, char *err, size_t err_len)
+{
+    if (cfg->crews == 0) {
+        snprintf (err, err_len, "%s.crews: must be a positive integer, got 0", cfg->name);
+        return -1;
+    }
+    if (!(cfg->repair_min_h >= 0.0) || !(cfg->repair_max_h >= cfg->repair_min_h)
+        || !isfinite (cfg->repair_max_h)) {
+        snprintf (err, err_len, "%s.repair: need 0 <= repair_min_h <= repair_max_h, got %g, %g",
+                  cfg->name, cfg->repair_min_h, cfg->repair_max_h);
+        return -1;
+    }
+    if (cfg->policy < 0 || cfg->policy >= POLICY_COUNT) {
+        snprintf (err, err_len, "%s.policy: unknown policy %d", cfg->name, (int) cfg->policy);
+        return -1;
+    }
+    if (cfg->repair_start != REPAIR_AFTER && cfg->repair_start != REPAIR_DURING) {
+        snprintf (err, err_len, "%s.repair_start: unknown rule %d", cfg->name, (int) cfg->repair_start);
+        return -1;
+    }
+    if (!isfinite (cfg->safety_gust) || !isfinite (cfg->w_c) || !isfinite (cfg->w_b)
+        || !isfinite (cfg->w_d) || !isfinite (cfg->backlog_ramp_h)) {
+        snprintf (err, err_len, "%s: safety gust, hybrid weights and backlog ramp must be finite",
+                  cfg->name);
+        return -1;
+    }
+    return 0;
+}
+
+int engine_run_episode (engine_t *eng, const damage_t *dmg, const event_t *ev,
+                        const config_t *cfg, uint64_t study_seed,
+                        uint32_t episode, episode_result_t *out,
+                        char *err, size_t err_len)
+{
+    const area_t *area = eng->area;
+    if (damage_built_key (dmg) != damage_key (ev, cfg)) {
+        snprintf (err, err_len,
+                  "engine: the damage sampler was not built for event %s under configuration %s",
+                  ev->name, cfg->name);
+        return -1;
+    }
+    if (check_restore_config (cfg, err, err_len) != 0)
+        return -1;
+
+    rng_t r;
+    rng_seed (&r, study_seed, ev->name, episode, RNG_STREAM_DAMAGE);
+    int64_t nf = damage_sample (dmg, &r, &eng->packed, &eng->packed_cap, err, err_len);
+    if (nf < 0)
+        return -1;
+    uint32_t n = (uint32_t) nf;
+    if (reserve_jobs (eng, n) != 0) {
+        snprintf (err, err_len, "engine: out of memory for %u failures", n);
+        return -1;
+    }
+    rng_seed (&r, study_seed, ev->name, episode, RNG_STREAM_REPAIR);
+    for (uint32_t i = 0; i < n; i++) {
+        uint32_t e = (uint32_t) (eng->packed[i] & 0xffffffffu);
+        eng->j_edge[i] = e;
+        eng->j_t[i] = (double) (eng->packed[i] >> 32);
+        eng->j_x[i] = eng->mid_x[e];
+        eng->j_y[i] = eng->mid_y[e];
+        eng->j_feeder[i] = area->edge_feeder[e];
+        eng->j_dur[i] = rng_range (&r, cfg->repair_min_h, cfg->repair_max_h);
+    }
+    if (outage_reset (eng->outage, n, eng->j_edge, err, err_len) != 0)
+        return -1;
+
+    uint32_t n_hours;
+    const float *hour_max = damage_hour_max (dmg, &n_hours);
+    if (n_hours > eng->next_ok_cap) {
+        uint32_t *p = realloc (eng->next_ok, (size_t) n_hours * sizeof *p);
+        if (!p) {
+            snprintf (err, err_len, "engine: out of memory for %u hours", n_hours);
+            return -1;
+        }
+        eng->next_ok = p;
+        eng->next_ok_cap = n_hours;
+    }
+    restore_window_t win;
+    restore_window_init (&win, eng->next_ok, hour_max, n_hours, cfg);
+
+    restore_jobs_t jobs = {
+        .n = n, .edge = eng->j_edge, .fail_t = eng->j_t, .x = eng->j_x, .y = eng->j_y,
+        .feeder = eng->j_feeder, .duration = eng->j_dur,
+    };
+    rng_seed (&r, study_seed, ev->name, episode, RNG_STREAM_POLICY);
+    if (restore_run (eng->restore, cfg, area->depot_x, area->depot_y, area->n_depots,
+                     area->n_feeders, &jobs, &win, eng->outage, &r, NULL, NULL, err, err_len) != 0)
+        return -1;
+    size_t n_steps;
+    const step_t *steps = restore_steps (eng->restore, &n_steps);
+    if (metrics_compute (steps, n_steps, out, err, err_len) != 0)
+        return -1;
+    out->n_failed = n;
+    return 0;
+}

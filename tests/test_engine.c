@@ -1,0 +1,469 @@
+/*
+ * test_engine.c - the damage sampler and whole episodes.
+ *
+ *   - failure counts match sum p_c (p_c computed here from the per-hour
+ *     probabilities, 1 - prod(1 - P_h), not from the sampler's hazards),
+ *     overall and per component, within 4.5 standard errors;
+ *   - the failure hour follows the per-hour Bernoulli model;
+ *   - common random numbers: configurations differing only in restoration
+ *     fields draw identical failures;
+ *   - bit-for-bit determinism whatever ran before on the engine;
+ *   - an episode on a two-edge area whose metrics are worked out by hand.
+ */
+#include <setjmp.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <cmocka.h>
+
+#include "area.h"
+#include "damage.h"
+#include "engine.h"
+#include "fragility.h"
+#include "rng.h"
+#include "study.h"
+
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+static char err[256];
+
+/* Two feeders; each a chain of 4 primary spans, a lateral off every
+ * primary node and two services per lateral, each service feeding one
+ * premise of 1-3 customers. Lengths vary from 30 m to 600 m so that the
+ * components' p_c fall into many different power-of-two bands. */
+static area_t *small_area (void)
+{
+    const uint32_t per_feeder = 4 * (1 + 1 + 2); /* edges */
+    const uint32_t ne = 2 * per_feeder, nn = ne + 2;
+    area_t *a = area_new (nn, ne, 2, 2 * 8, 2, 1);
+    uint32_t node = 0, edge = 0, cust = 0;
+    for (uint32_t f = 0; f < 2; f++) {
+        uint32_t root = node++;
+        a->feeder_root[f] = root;
+        a->node_x[root] = f * 5000.0;
+        uint32_t prev = root;
+        for (uint32_t i = 0; i < 4; i++) {
+            uint32_t pn = node++;
+            a->node_x[pn] = a->node_x[prev] + 400.0;
+            a->node_y[pn] = 0.0;
+            uint32_t e = edge++;
+            a->edge_from[e] = prev;
+            a->edge_to[e] = pn;
+            a->edge_kind[e] = KIND_PRIMARY;
+            prev = pn;
+            uint32_t ln = node++;
+            a->node_x[ln] = a->node_x[pn];
+            a->node_y[ln] = 300.0;
+            e = edge++;
+            a->edge_from[e] = pn;
+            a->edge_to[e] = ln;
+            a->edge_kind[e] = KIND_LATERAL;
+            for (uint32_t s = 0; s < 2; s++) {
+                uint32_t sn = node++;
+                a->node_x[sn] = a->node_x[ln] + (s ? 30.0 : -30.0);
+                a->node_y[sn] = 330.0;
+                e = edge++;
+                a->edge_from[e] = ln;
+                a->edge_to[e] = sn;
+                a->edge_kind[e] = KIND_SERVICE;
+                a->cust_node[cust] = sn;
+                a->cust_x[cust] = a->node_x[sn];
+                a->cust_y[cust] = a->node_y[sn];
+                a->cust_count[cust] = 1 + (cust % 3);
+                cust++;
+            }
+        }
+    }
+    for (uint32_t e = 0; e < ne; e++) {
+        a->edge_overhead[e] = 1;
+        a->edge_length[e] = 30.0 + (double) ((e * 97) % 571);
+        a->edge_veg[e] = (float) ((e % 5) * 0.25);
+        a->edge_feeder[e] = e / per_feeder;
+        a->edge_patch[e] = e % 2;
+    }
+    a->patch_box[0] = 0; a->patch_box[1] = -1000; a->patch_box[2] = 3000; a->patch_box[3] = 1000;
+    a->patch_box[4] = 3000; a->patch_box[5] = -1000; a->patch_box[6] = 9000; a->patch_box[7] = 1000;
+    a->depot_x[0] = 2500.0;
+    a->depot_y[0] = -500.0;
+    return a;
+}
+
+static void storm (event_t *ev)
+{
+    memset (ev, 0, sizeof *ev);
+    strcpy (ev->name, "test-storm");
+    assert_int_equal (event_alloc (ev, 6, 2, 0), 0);
+    const float g0[6] = {10, 18, 26, 30, 16, 8}, g1[6] = {5, 22, 33, 48, 36, 12};
+    for (int h = 0; h < 6; h++) {
+        ev->gust[h * 2 + 0] = g0[h];
+        ev->gust[h * 2 + 1] = g1[h];
+    }
+}
+
+/* p_c from the per-hour probabilities, independently of damage.c. */
+static double p_window (const area_t *a, const config_t *cfg, const event_t *ev, uint32_t e)
+{
+    if (!fragility_exposed (a, cfg, e))
+        return 0.0;
+    double surv = 1.0;
+    for (uint32_t h = 0; h < ev->n_hours; h++)
+        surv *= 1.0 - fragility_hour_prob (cfg, a->edge_kind[e], a->edge_length[e],
+                                           a->edge_veg[e], ev->gust[h * ev->n_patches + a->edge_patch[e]]);
+    return 1.0 - surv;
+}
+
+static void test_counts (void **state)
+{
+    (void) state;
+    area_t *a = small_area ();
+    engine_t *eng = engine_new (a, err, sizeof err);
+    assert_non_null (eng);
+    event_t ev;
+    storm (&ev);
+    config_t cfg;
+    config_defaults (&cfg);
+    cfg.fragility_factor = 1.1;
+    cfg.services_overhead = true;
+    damage_t *d = damage_new (eng, &ev, &cfg, err, sizeof err);
+    assert_non_null (d);
+
+    double sum_p = 0.0, var = 0.0, pmin = 1.0, pmax = 0.0;
+    for (uint32_t e = 0; e < a->n_edges; e++) {
+        double p = p_window (a, &cfg, &ev, e);
+        sum_p += p;
+        var += p * (1.0 - p);
+        if (p > 0.0 && p < pmin)
+            pmin = p;
+        if (p > pmax)
+            pmax = p;
+    }
+    /* The case is only a test of the bands if p spans many of them. */
+    assert_true (pmax > 0.5 && pmin < 1.0 / 64);
+    assert_true (fabs (damage_expected_failures (d) - sum_p) < 1e-9 * sum_p);
+
+    const uint32_t N = 20000;
+    uint32_t *per_edge = calloc (a->n_edges, sizeof *per_edge);
+    uint64_t *buf = NULL;
+    size_t cap = 0;
+    double total = 0.0;
+    for (uint32_t i = 0; i < N; i++) {
+        rng_t r;
+        rng_seed (&r, 2024, ev.name, i, RNG_STREAM_DAMAGE);
+        int64_t n = damage_sample (d, &r, &buf, &cap, err, sizeof err);
+        assert_true (n >= 0);
+        total += (double) n;
+        for (int64_t k = 0; k < n; k++) {
+            if (k > 0)
+                assert_true (buf[k] > buf[k - 1]); /* (hour, edge) order, no repeats */
+            per_edge[buf[k] & 0xffffffffu]++;
+        }
+    }
+    assert_true (fabs (total - N * sum_p) < 4.5 * sqrt (N * var));
+    for (uint32_t e = 0; e < a->n_edges; e++) {
+        double p = p_window (a, &cfg, &ev, e);
+        double se = sqrt (N * p * (1.0 - p));
+        assert_true (fabs (per_edge[e] - N * p) <= 4.5 * se + 1e-9);
+    }
+    free (buf);
+    free (per_edge);
+    damage_destroy (&d);
+    event_free (&ev);
+    engine_destroy (&eng);
+    area_destroy (&a);
+}
+
+/* One exposed span (the reference keeps services underground, and only
+ * edge 0 is left overhead) over four hours with per-hour probabilities
+ * P_h: it fails in hour h with prod_{h' < h} (1 - P_h') P_h, and never with
+ * prod (1 - P_h). Each cell within 4.5 binomial standard errors. */
+static void test_failure_hour (void **state)
+{
+    (void) state;
+    area_t *a = small_area ();
+    for (uint32_t e = 1; e < a->n_edges; e++)
+        a->edge_overhead[e] = 0;
+    a->edge_length[0] = 100.0;
+    a->edge_veg[0] = 0.0f;
+    engine_t *eng = engine_new (a, err, sizeof err);
+    event_t ev = {0};
+    strcpy (ev.name, "hours");
+    assert_int_equal (event_alloc (&ev, 4, 2, 0), 0);
+    config_t cfg;
+    config_defaults (&cfg);
+    const float g[4] = {65.0f, 0.0f, 75.0f, 70.0f};
+    for (int h = 0; h < 4; h++)
+        ev.gust[h * 2] = ev.gust[h * 2 + 1] = g[h];
+    double P[4], want[5], surv = 1.0;
+    for (int h = 0; h < 4; h++) {
+        P[h] = fragility_hour_prob (&cfg, KIND_PRIMARY, a->edge_length[0], a->edge_veg[0], g[h]);
+        want[h] = surv * P[h];
+        surv *= 1.0 - P[h];
+    }
+    want[4] = surv;
+    assert_true (P[0] > 0.1 && P[2] > 0.1 && P[3] > 0.1 && P[1] == 0.0);
+
+    damage_t *d = damage_new (eng, &ev, &cfg, err, sizeof err);
+    assert_non_null (d);
+    assert_int_equal (damage_n_exposed (d), 1);
+    const uint32_t N = 40000;
+    uint32_t cnt[5] = {0};
+    uint64_t *buf = NULL;
+    size_t cap = 0;
+    for (uint32_t i = 0; i < N; i++) {
+        rng_t r;
+        rng_seed (&r, 5, ev.name, i, RNG_STREAM_DAMAGE);
+        int64_t n = damage_sample (d, &r, &buf, &cap, err, sizeof err);
+        assert_true (n == 0 || n == 1);
+        if (n == 1) {
+            assert_int_equal (buf[0] & 0xffffffffu, 0);
+            cnt[buf[0] >> 32]++;
+        } else
+            cnt[4]++;
+    }
+    assert_int_equal (cnt[1], 0);
+    for (int h = 0; h < 5; h++) {
+        double se = sqrt (N * want[h] * (1.0 - want[h]));
+        assert_true (fabs (cnt[h] - N * want[h]) <= 4.5 * se + 1e-9);
+    }
+    free (buf);
+    damage_destroy (&d);
+    event_free (&ev);
+    engine_destroy (&eng);
+    area_destroy (&a);
+}
+
+static uint64_t failures_of (const damage_t *d, const char *ev_name, uint32_t ep,
+                             uint64_t **buf, size_t *cap, int64_t *n)
+{
+    rng_t r;
+    rng_seed (&r, 77, ev_name, ep, RNG_STREAM_DAMAGE);
+    *n = damage_sample (d, &r, buf, cap, err, sizeof err);
+    uint64_t h = 1469598103934665603ULL;
+    for (int64_t k = 0; k < *n; k++)
+        h = (h ^ (*buf)[k]) * 1099511628211ULL;
+    return h;
+}
+
+/* Common random numbers: crews, repair times, speed, policy, weights and
+ * repair start do not touch the damage key, and two samplers built for the
+ * two configurations draw the same failure list in every episode; the
+ * engine reports the same failure count under both. A change of F does
+ * change the key and the failures. */
+static void test_crn (void **state)
+{
+    (void) state;
+    area_t *a = small_area ();
+    engine_t *eng = engine_new (a, err, sizeof err);
+    event_t ev;
+    storm (&ev);
+    config_t ref, alt, hot;
+    config_defaults (&ref);
+    ref.fragility_factor = 1.1;
+    alt = ref;
+    strcpy (alt.name, "alt");
+    alt.crews = 3;
+    alt.repair_min_h = 1.0;
+    alt.repair_max_h = 5.0;
+    alt.speed_kmh = 20.0;
+    alt.policy = POLICY_RANDOM;
+    alt.repair_start = REPAIR_DURING;
+    alt.w_c = 2.0;
+    alt.backlog_ramp_h = 6.0;
+    hot = ref;
+    hot.fragility_factor = 1.3;
+    assert_true (damage_key (&ev, &ref) == damage_key (&ev, &alt));
+    assert_true (damage_key (&ev, &ref) != damage_key (&ev, &hot));
+
+    damage_t *dr = damage_new (eng, &ev, &ref, err, sizeof err);
+    damage_t *da = damage_new (eng, &ev, &alt, err, sizeof err);
+    damage_t *dh = damage_new (eng, &ev, &hot, err, sizeof err);
+    assert_non_null (dr);
+    assert_non_null (da);
+    assert_non_null (dh);
+    uint64_t *b1 = NULL, *b2 = NULL;
+    size_t c1 = 0, c2 = 0;
+    int differs_hot = 0, nonempty = 0;
+    episode_result_t rr = {0}, ra = {0};
+    for (uint32_t ep = 0; ep < 200; ep++) {
+        int64_t n1, n2;
+        uint64_t h1 = failures_of (dr, ev.name, ep, &b1, &c1, &n1);
+        uint64_t h2 = failures_of (da, ev.name, ep, &b2, &c2, &n2);
+        assert_true (n1 == n2);
+        assert_true (h1 == h2);
+        nonempty += n1 > 0;
+        differs_hot += failures_of (dh, ev.name, ep, &b2, &c2, &n2) != h1;
+        assert_int_equal (engine_run_episode (eng, dr, &ev, &ref, 77, ep, &rr, err, sizeof err), 0);
+        assert_int_equal (engine_run_episode (eng, da, &ev, &alt, 77, ep, &ra, err, sizeof err), 0);
+        assert_int_equal (rr.n_failed, (uint32_t) n1);
+        assert_int_equal (ra.n_failed, (uint32_t) n1);
+    }
+    assert_true (nonempty > 100);
+    assert_true (differs_hot > 50);
+    /* A sampler built for another F is refused. */
+    assert_int_equal (engine_run_episode (eng, dh, &ev, &ref, 77, 0, &rr, err, sizeof err), -1);
+    assert_non_null (strstr (err, "not built"));
+    free (b1);
+    free (b2);
+    episode_result_free (&rr);
+    episode_result_free (&ra);
+    damage_destroy (&dr);
+    damage_destroy (&da);
+    damage_destroy (&dh);
+    event_free (&ev);
+    engine_destroy (&eng);
+    area_destroy (&a);
+}
+
+static int same_result (const episode_result_t *x, const episode_result_t *y)
+{
+    return memcmp (&x->peak, &y->peak, sizeof x->peak) == 0
+           && memcmp (&x->duration, &y->duration, sizeof x->duration) == 0
+           && memcmp (&x->auc, &y->auc, sizeof x->auc) == 0 && x->n_failed == y->n_failed
+           && x->n_traj == y->n_traj
+           && memcmp (x->traj, y->traj, x->n_traj * sizeof *x->traj) == 0;
+}
+
+/* Episodes give identical bytes run forward on one engine and backward on
+ * another engine that also ran other configurations in between, for every
+ * policy. */
+static void test_determinism (void **state)
+{
+    (void) state;
+    area_t *a = small_area ();
+    engine_t *e1 = engine_new (a, err, sizeof err), *e2 = engine_new (a, err, sizeof err);
+    event_t ev;
+    storm (&ev);
+    config_t cfg;
+    config_defaults (&cfg);
+    cfg.fragility_factor = 1.1;
+    cfg.crews = 2;
+    damage_t *d = damage_new (e1, &ev, &cfg, err, sizeof err);
+    enum { N = 30 };
+    episode_result_t fwd[N] = {{0}}, other = {0}, back = {0};
+    for (int p = 0; p < POLICY_COUNT; p++) {
+        cfg.policy = (policy_t) p;
+        for (uint32_t i = 0; i < N; i++)
+            assert_int_equal (engine_run_episode (e1, d, &ev, &cfg, 9, i, &fwd[i], err, sizeof err), 0);
+        config_t noise = cfg;
+        noise.policy = (policy_t) ((p + 1) % POLICY_COUNT);
+        noise.crews = 1;
+        for (uint32_t i = N; i > 0; i--) {
+            assert_int_equal (engine_run_episode (e2, d, &ev, &noise, 9, i + 100, &other, err, sizeof err), 0);
+            assert_int_equal (engine_run_episode (e2, d, &ev, &cfg, 9, i - 1, &back, err, sizeof err), 0);
+            assert_true (same_result (&fwd[i - 1], &back));
+        }
+        /* The metrics agree with the trajectory: the hour marks sample the
+         * step function, so none exceeds the peak, the last mark is 0. */
+        for (uint32_t i = 0; i < N; i++) {
+            assert_true (fwd[i].traj[fwd[i].n_traj - 1] == 0);
+            for (uint32_t m = 0; m < fwd[i].n_traj; m++)
+                assert_true (fwd[i].traj[m] <= fwd[i].peak);
+            assert_true (fwd[i].n_failed == 0 ? fwd[i].duration == 0.0 : 1);
+        }
+    }
+    for (int i = 0; i < N; i++)
+        episode_result_free (&fwd[i]);
+    episode_result_free (&other);
+    episode_result_free (&back);
+    damage_destroy (&d);
+    event_free (&ev);
+    engine_destroy (&e1);
+    engine_destroy (&e2);
+    area_destroy (&a);
+}
+
+/* Two spans: e0 overhead primary 0 -> 1, e1 underground 1 -> 2; 5 customers
+ * on node 1, 7 on node 2. Node 1 at (20 km, 0): e0's midpoint is 10 km
+ * from the depot at the origin, 0.25 h at 40 km/h. Gusts 1000, 10, 30, 0
+ * in the one patch: e0 fails in hour 0 for certain (its hazard is ~70),
+ * the hazard window ends at T0 = 3 (hour 2 is >= 17 m/s). One crew,
+ * repairs of exactly 2 h.
+ *   after:  start 3, restored 3 + 0.25 + 2 = 5.25; 12 out on [0, 5.25):
+ *           peak 12, duration 5.25, AUC 63, marks 0..6 = 12 x 6, 0.
+ *   during: hour 1 (10 m/s) allows a start at 1: restored 3.25,
+ *           AUC 39, marks 0..4 = 12 x 4, 0. */
+static void test_known_episode (void **state)
+{
+    (void) state;
+    area_t *a = area_new (3, 2, 1, 2, 1, 1);
+    a->node_x[1] = 20000.0;
+    a->node_x[2] = 20000.0;
+    a->node_y[2] = 100.0;
+    a->edge_from[0] = 0; a->edge_to[0] = 1;
+    a->edge_from[1] = 1; a->edge_to[1] = 2;
+    a->edge_kind[0] = KIND_PRIMARY;
+    a->edge_kind[1] = KIND_LATERAL;
+    a->edge_overhead[0] = 1;
+    a->edge_length[0] = a->edge_length[1] = 100.0;
+    a->cust_node[0] = 1; a->cust_count[0] = 5;
+    a->cust_node[1] = 2; a->cust_count[1] = 7;
+    a->patch_box[0] = -1e5; a->patch_box[1] = -1e5; a->patch_box[2] = 1e5; a->patch_box[3] = 1e5;
+    engine_t *eng = engine_new (a, err, sizeof err);
+    assert_non_null (eng);
+    event_t ev = {0};
+    strcpy (ev.name, "known");
+    assert_int_equal (event_alloc (&ev, 4, 1, 0), 0);
+    ev.gust[0] = 1000.0f; ev.gust[1] = 10.0f; ev.gust[2] = 30.0f; ev.gust[3] = 0.0f;
+    config_t cfg;
+    config_defaults (&cfg);
+    cfg.crews = 1;
+    cfg.repair_min_h = cfg.repair_max_h = 2.0;
+    damage_t *d = damage_new (eng, &ev, &cfg, err, sizeof err);
+    assert_non_null (d);
+    episode_result_t r = {0};
+    for (uint32_t ep = 0; ep < 5; ep++) {
+        cfg.repair_start = REPAIR_AFTER;
+        assert_int_equal (engine_run_episode (eng, d, &ev, &cfg, 1, ep, &r, err, sizeof err), 0);
+        assert_int_equal (r.n_failed, 1);
+        assert_true (r.peak == 12.0);
+        assert_true (fabs (r.duration - 5.25) < 1e-12);
+        assert_true (fabs (r.auc - 63.0) < 1e-10);
+        assert_int_equal (r.n_traj, 7);
+        for (int m = 0; m < 6; m++)
+            assert_int_equal (r.traj[m], 12);
+        assert_int_equal (r.traj[6], 0);
+        cfg.repair_start = REPAIR_DURING;
+        assert_int_equal (engine_run_episode (eng, d, &ev, &cfg, 1, ep, &r, err, sizeof err), 0);
+        assert_true (fabs (r.duration - 3.25) < 1e-12);
+        assert_true (fabs (r.auc - 39.0) < 1e-10);
+        assert_int_equal (r.n_traj, 5);
+        assert_int_equal (r.traj[3], 12);
+        assert_int_equal (r.traj[4], 0);
+    }
+    /* Calm: nothing fails, trajectory [0]. */
+    ev.gust[0] = 5.0f;
+    ev.gust[2] = 5.0f;
+    damage_t *calm = damage_new (eng, &ev, &cfg, err, sizeof err);
+    assert_int_equal (engine_run_episode (eng, calm, &ev, &cfg, 1, 0, &r, err, sizeof err), 0);
+    assert_int_equal (r.n_failed, 0);
+    assert_true (r.peak == 0.0 && r.duration == 0.0 && r.auc == 0.0);
+    assert_int_equal (r.n_traj, 1);
+    assert_int_equal (r.traj[0], 0);
+    /* Gusts for the wrong number of patches are refused. */
+    ev.n_patches = 2;
+    ev.n_hours = 2;
+    assert_null (damage_new (eng, &ev, &cfg, err, sizeof err));
+    assert_non_null (strstr (err, "patches"));
+    ev.n_patches = 1;
+    ev.n_hours = 4;
+    episode_result_free (&r);
+    damage_destroy (&calm);
+    damage_destroy (&d);
+    event_free (&ev);
+    engine_destroy (&eng);
+    area_destroy (&a);
+}
+
+int main (void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test (test_counts),
+        cmocka_unit_test (test_failure_hour),
+        cmocka_unit_test (test_crn),
+        cmocka_unit_test (test_determinism),
+        cmocka_unit_test (test_known_episode),
+    };
+    return cmocka_run_group_tests (tests, NULL, NULL);
+}
