@@ -3,6 +3,7 @@
  * synthetic area for one bundled event (not a test).
  *
  *   bench_engine [EPISODES [PRESET [EVENT [POLICY]]]]
+ *   bench_engine --strongest      prints the strongest bundled event's name
  *   defaults: 500 city <strongest> proximity
  *
  * Runs the reference configuration (config_defaults; POLICY overrides its
@@ -31,6 +32,10 @@ static double now_s (void)
 
 int main (int argc, char **argv)
 {
+    if (argc == 2 && !strcmp (argv[1], "--strongest")) {
+        puts (storms_strongest ());
+        return 0;
+    }
     uint32_t episodes = argc > 1 ? (uint32_t) strtoul (argv[1], NULL, 10) : 500;
     const char *preset = argc > 2 ? argv[2] : "city";
     /* An empty EVENT argument means the default, so POLICY can be given alone. */
