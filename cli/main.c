@@ -280,7 +280,7 @@ static int cmd_report (int argc, char **argv)
 
 int main (int argc, char **argv)
 {
-    log_init ("resil", LOG_INFO);
+    log_init ("resil", RLOG_INFO);
     if (argc < 2) {
         usage (stderr);
         return EXIT_USAGE;

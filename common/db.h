@@ -48,4 +48,28 @@ int db_stored_episodes (PGconn *conn, const char *study_id, uint32_t n_events,
                         uint32_t n_configs, uint32_t episodes, uint8_t *done,
                         char *err, size_t err_len);
 
+/* ---- Collector additions --------------------------------------------- */
+
+#include "resil.pb-c.h"
+
+/* Stores the episodes of a batch of unit results in one transaction: COPY
+ * into a session temp staging table, then INSERT ... ON CONFLICT DO NOTHING
+ * into resil.episodes, so a unit reissued by the broker and stored twice is
+ * harmless (its first copy stays). Bad values (a non-finite metric, a count
+ * beyond integer range, an empty study id) are refused before anything is
+ * sent. *n_new (may be NULL) gets the number of episode rows actually
+ * inserted. The units are borrowed. On -1 the caller can tell a lost
+ * connection (PQstatus (conn) == CONNECTION_BAD: retry later) from a
+ * refused batch (the data: do not retry as is). */
+int db_store_units (PGconn *conn, const Resil__UnitResult *const *units, size_t n_units,
+                    uint64_t *n_new, char *err, size_t err_len);
+
+/* Computes every summary of a study from its stored episodes with stats.c
+ * (resil.summaries, hit_counts, ladders, stabilisation, sensitivity,
+ * sensitivity_monotone) and replaces the study's rows in those tables in one
+ * transaction, so rerunning it gives identical rows. The ladder tolerance is
+ * resil.studies.spec->'ladder_tolerance', else 0.05. Fails when the study is
+ * not stored. */
+int db_finalize (PGconn *conn, const char *study_id, char *err, size_t err_len);
+
 #endif

@@ -12,14 +12,14 @@
 #include <time.h>
 
 static char s_prog[32] = "resil";
-static log_level_t s_min = LOG_INFO;
+static log_level_t s_min = RLOG_INFO;
 
 static const char *level_name (log_level_t l)
 {
     switch (l) {
-    case LOG_DEBUG: return "debug";
-    case LOG_INFO: return "info";
-    case LOG_WARN: return "warn";
+    case RLOG_DEBUG: return "debug";
+    case RLOG_INFO: return "info";
+    case RLOG_WARN: return "warn";
     default: return "error";
     }
 }

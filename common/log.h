@@ -9,16 +9,17 @@
 #ifndef RESIL_LOG_H
 #define RESIL_LOG_H
 
-typedef enum { LOG_DEBUG = 0, LOG_INFO = 1, LOG_WARN = 2, LOG_ERROR = 3 } log_level_t;
+/* Prefixed: <syslog.h> (pulled in by czmq.h) defines LOG_DEBUG, LOG_INFO... */
+typedef enum { RLOG_DEBUG = 0, RLOG_INFO = 1, RLOG_WARN = 2, RLOG_ERROR = 3 } log_level_t;
 
 void log_init (const char *prog, log_level_t min_level);
 /* msg is the human sentence; fmt (may be NULL) formats extra key=value pairs. */
 void log_msg (log_level_t level, const char *msg, const char *fmt, ...)
     __attribute__ ((format (printf, 3, 4)));
 
-#define log_info(msg, ...) log_msg (LOG_INFO, msg, __VA_ARGS__)
-#define log_warn(msg, ...) log_msg (LOG_WARN, msg, __VA_ARGS__)
-#define log_error(msg, ...) log_msg (LOG_ERROR, msg, __VA_ARGS__)
-#define log_debug(msg, ...) log_msg (LOG_DEBUG, msg, __VA_ARGS__)
+#define log_info(msg, ...) log_msg (RLOG_INFO, msg, __VA_ARGS__)
+#define log_warn(msg, ...) log_msg (RLOG_WARN, msg, __VA_ARGS__)
+#define log_error(msg, ...) log_msg (RLOG_ERROR, msg, __VA_ARGS__)
+#define log_debug(msg, ...) log_msg (RLOG_DEBUG, msg, __VA_ARGS__)
 
 #endif

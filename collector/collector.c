@@ -1,0 +1,540 @@
+/*
+ * collector.c - the collector's main loop (see collector.h).
+ *
+ * Results arrive from workers on a PULL socket and are batched (up to
+ * BATCH_UNITS units or BATCH_MS milliseconds) into one database
+ * transaction; each unit is acknowledged to the broker only after that
+ * transaction committed, so an Ack always means "stored". Anything not
+ * acknowledged - because the database was down or the broker was away - is
+ * reissued by the broker's leases, and storing it again is a no-op (unique
+ * episode key), so nothing is lost and nothing is stored twice.
+ *
+ * The broker link is a DEALER that says Hello, heartbeats, and reconnects
+ * the Paranoid Pirate way when the broker has been silent for
+ * WIRE_LIVENESS heartbeats, with an interval that doubles up to 32 s.
+ */
+#include "collector.h"
+
+#include "db.h"
+#include "wire.h"
+
+/* czmq pulls in <syslog.h>, whose LOG_DEBUG / LOG_INFO macros would
+ * silently replace log.h's levels; this file never uses syslog. */
+#undef LOG_DEBUG
+#undef LOG_INFO
+#include "log.h"
+
+#include <stdbool.h>
+#include <stdio.h>
+#include <string.h>
+#include <unistd.h>
+
+#define BATCH_UNITS 64
+#define BATCH_MS 100
+/* While the database is down results keep arriving; beyond this many
+ * units in memory new ones are dropped unacked (the broker reissues them)
+ * rather than letting the collector grow without bound. */
+#define PENDING_MAX 4096
+#define RECONNECT_MAX_MS 32000
+#define DB_RETRY_MIN_MS 250
+#define DB_RETRY_MAX_MS 10000
+
+typedef struct {
+    const collector_args_t *args;
+    uint32_t heartbeat_ms;
+    zsock_t *pipe;    /* actor pipe, or NULL when run as a program */
+    zsock_t *pull;
+    zsock_t *dealer;
+    zpoller_t *poller;
+    PGconn *db;
+    char endpoint[512];
+    char name[128];
+    char study_id[128]; /* from Welcome; empty until then */
+
+    Resil__Envelope **pending; /* each holds a UnitResult; owned */
+    size_t n_pending;
+    int64_t batch_since;
+
+    int liveness;
+    int64_t heartbeat_at;
+    int64_t broker_check_at;
+    uint32_t reconnect_ms;
+    uint64_t hb_seq;
+
+    int64_t db_retry_at;
+    uint32_t db_backoff_ms;
+} collector_t;
+
+static int send_env (collector_t *self, Resil__Envelope *env)
+{
+    env->version = RESIL_PROTOCOL_VERSION;
+    if (!self->dealer || wire_send (self->dealer, env) != 0) {
+        log_warn ("could not send to the broker", "body=%s", wire_body_name (env));
+        return -1;
+    }
+    return 0;
+}
+
+static void send_hello (collector_t *self)
+{
+    Resil__Envelope env = RESIL__ENVELOPE__INIT;
+    Resil__Hello hello = RESIL__HELLO__INIT;
+    hello.role = RESIL__ROLE__ROLE_COLLECTOR;
+    hello.name = self->name;
+    hello.endpoint = self->endpoint;
+    env.body_case = RESIL__ENVELOPE__BODY_HELLO;
+    env.hello = &hello;
+    send_env (self, &env);
+}
+
+static void send_heartbeat (collector_t *self)
+{
+    Resil__Envelope env = RESIL__ENVELOPE__INIT;
+    Resil__Heartbeat hb = RESIL__HEARTBEAT__INIT;
+    hb.seq = ++self->hb_seq;
+    env.body_case = RESIL__ENVELOPE__BODY_HEARTBEAT;
+    env.heartbeat = &hb;
+    send_env (self, &env);
+}
+
+static void send_ack (collector_t *self, const Resil__UnitResult *ur)
+{
+    Resil__Envelope env = RESIL__ENVELOPE__INIT;
+    Resil__Ack ack = RESIL__ACK__INIT;
+    ack.unit_id = ur->unit_id;
+    ack.study_id = ur->study_id;
+    env.body_case = RESIL__ENVELOPE__BODY_ACK;
+    env.ack = &ack;
+    send_env (self, &env);
+}
+
+static void send_finalized (collector_t *self, const char *study_id, bool ok, const char *reason)
+{
+    Resil__Envelope env = RESIL__ENVELOPE__INIT;
+    Resil__Finalized fin = RESIL__FINALIZED__INIT;
+    fin.study_id = (char *) study_id;
+    fin.ok = ok;
+    fin.reason = (char *) (reason ? reason : "");
+    env.body_case = RESIL__ENVELOPE__BODY_FINALIZED;
+    env.finalized = &fin;
+    send_env (self, &env);
+}
+
+/* (Re)creates the broker link and says Hello on it. */
+static int broker_connect (collector_t *self)
+{
+    if (self->dealer) {
+        zpoller_remove (self->poller, self->dealer);
+        zsock_destroy (&self->dealer);
+    }
+    self->dealer = zsock_new (ZMQ_DEALER);
+    if (!self->dealer)
+        return -1;
+    zsock_set_linger (self->dealer, 0);
+    if (zsock_connect (self->dealer, "%s", self->args->broker) != 0) {
+        log_error ("cannot connect to the broker", "broker=%s", self->args->broker);
+        zsock_destroy (&self->dealer);
+        return -1;
+    }
+    zpoller_add (self->poller, self->dealer);
+    send_hello (self);
+    self->liveness = WIRE_LIVENESS;
+    return 0;
+}
+
+/* Connects to the database and applies migrations. Returns 0, -1 when
+ * the server is unreachable (retry later), -2 when it answered but the
+ * schema cannot be brought up to date (not recoverable by waiting). */
+static int db_open (collector_t *self)
+{
+    char err[512];
+    self->db = db_connect (self->args->db_conninfo, err, sizeof err);
+    if (!self->db) {
+        log_error ("database unavailable; results stay unacknowledged until it is back",
+                   "reason=\"%s\" retry_ms=%u", err, self->db_backoff_ms);
+        return -1;
+    }
+    if (db_migrate (self->db, err, sizeof err) != 0) {
+        bool lost = PQstatus (self->db) == CONNECTION_BAD;
+        log_error ("database migration failed", "reason=\"%s\"", err);
+        PQfinish (self->db);
+        self->db = NULL;
+        return lost ? -1 : -2;
+    }
+    log_info ("database connected", NULL);
+    self->db_backoff_ms = DB_RETRY_MIN_MS;
+    return 0;
+}
+
+static void db_lost (collector_t *self, const char *err)
+{
+    log_error ("database unavailable; results stay unacknowledged until it is back",
+               "reason=\"%s\" pending=%zu", err, self->n_pending);
+    PQfinish (self->db);
+    self->db = NULL;
+    self->db_backoff_ms = DB_RETRY_MIN_MS;
+    self->db_retry_at = zclock_mono () + self->db_backoff_ms;
+}
+
+/* Removes pending[i] (freeing it) keeping the order of the rest. */
+static void pending_drop (collector_t *self, size_t i)
+{
+    wire_free (self->pending[i]);
+    memmove (self->pending + i, self->pending + i + 1,
+             (self->n_pending - i - 1) * sizeof *self->pending);
+    self->n_pending--;
+}
+
+/* Stores what is pending and acknowledges it. A batch the server refuses
+ * for its data is retried unit by unit so one bad unit cannot hold back
+ * the others; a refused unit is logged and dropped unacknowledged. When
+ * the connection is lost, whatever is not stored stays pending. Returns 0
+ * when nothing is left pending. */
+static int flush (collector_t *self)
+{
+    if (self->n_pending == 0)
+        return 0;
+    if (!self->db)
+        return -1;
+    char err[512];
+    const Resil__UnitResult **units = malloc (self->n_pending * sizeof *units);
+    if (!units)
+        return -1;
+    for (size_t i = 0; i < self->n_pending; i++)
+        units[i] = self->pending[i]->result;
+    uint64_t n_new = 0;
+    int rc = db_store_units (self->db, units, self->n_pending, &n_new, err, sizeof err);
+    free (units);
+    if (rc == 0) {
+        log_debug ("batch stored", "units=%zu new_episodes=%llu", self->n_pending,
+                   (unsigned long long) n_new);
+        for (size_t i = 0; i < self->n_pending; i++) {
+            send_ack (self, self->pending[i]->result);
+            wire_free (self->pending[i]);
+        }
+        self->n_pending = 0;
+        return 0;
+    }
+    if (PQstatus (self->db) == CONNECTION_BAD) {
+        db_lost (self, err);
+        return -1;
+    }
+    log_warn ("batch refused; storing its units one by one", "units=%zu reason=\"%s\"",
+              self->n_pending, err);
+    size_t i = 0;
+    while (i < self->n_pending) {
+        const Resil__UnitResult *one[1] = {self->pending[i]->result};
+        if (db_store_units (self->db, one, 1, &n_new, err, sizeof err) == 0) {
+            send_ack (self, one[0]);
+            pending_drop (self, i);
+        } else if (PQstatus (self->db) == CONNECTION_BAD) {
+            db_lost (self, err);
+            return -1;
+        } else {
+            log_error ("result refused by the database; dropped unacknowledged",
+                       "unit=%llu study=%s reason=\"%s\"", (unsigned long long) one[0]->unit_id,
+                       one[0]->study_id, err);
+            pending_drop (self, i);
+        }
+    }
+    return 0;
+}
+
+static void on_result (collector_t *self)
+{
+    zmsg_t *msg = zmsg_recv (self->pull);
+    if (!msg)
+        return;
+    char err[256];
+    zframe_t *frame = zmsg_last (msg);
+    Resil__Envelope *env = frame ? wire_unpack (frame, err, sizeof err) : NULL;
+    if (!frame)
+        snprintf (err, sizeof err, "empty message");
+    zmsg_destroy (&msg);
+    if (!env) {
+        log_warn ("result dropped", "reason=\"%s\"", err);
+        return;
+    }
+    if (env->body_case != RESIL__ENVELOPE__BODY_RESULT || !env->result) {
+        log_warn ("result dropped", "reason=\"unexpected %s message on the results socket\"",
+                  wire_body_name (env));
+        wire_free (env);
+        return;
+    }
+    const Resil__UnitResult *ur = env->result;
+    if (self->study_id[0] && strcmp (ur->study_id, self->study_id) != 0) {
+        log_warn ("result dropped", "reason=\"foreign study\" study=%s expected=%s unit=%llu",
+                  ur->study_id, self->study_id, (unsigned long long) ur->unit_id);
+        wire_free (env);
+        return;
+    }
+    if (self->n_pending >= PENDING_MAX) {
+        log_warn ("result dropped unacknowledged: too many results waiting for the database",
+                  "unit=%llu pending=%zu", (unsigned long long) ur->unit_id, self->n_pending);
+        wire_free (env);
+        return;
+    }
+    if (self->n_pending == 0)
+        self->batch_since = zclock_mono ();
+    self->pending[self->n_pending++] = env;
+}
+
+static void on_finalize (collector_t *self, const Resil__Finalize *f)
+{
+    const char *study = f && f->study_id ? f->study_id : "";
+    char err[512] = "";
+    if (!self->db && db_open (self) != 0) {
+        send_finalized (self, study, false, "database unavailable");
+        return;
+    }
+    if (flush (self) != 0) {
+        send_finalized (self, study, false, "results still waiting for the database");
+        return;
+    }
+    int64_t t0 = zclock_mono ();
+    if (db_finalize (self->db, study, err, sizeof err) != 0) {
+        log_error ("summaries failed", "study=%s reason=\"%s\"", study, err);
+        if (PQstatus (self->db) == CONNECTION_BAD)
+            db_lost (self, err);
+        send_finalized (self, study, false, err);
+        return;
+    }
+    log_info ("summaries stored", "study=%s ms=%lld", study, (long long) (zclock_mono () - t0));
+    send_finalized (self, study, true, "");
+}
+
+/* Handles one broker message. Returns 1 on Bye, else 0. */
+static int on_broker (collector_t *self)
+{
+    zmsg_t *msg = zmsg_recv (self->dealer);
+    if (!msg)
+        return 0;
+    char err[256];
+    zframe_t *frame = zmsg_last (msg);
+    Resil__Envelope *env = frame ? wire_unpack (frame, err, sizeof err) : NULL;
+    if (!frame)
+        snprintf (err, sizeof err, "empty message");
+    zmsg_destroy (&msg);
+    if (!env) {
+        log_warn ("broker message dropped", "reason=\"%s\"", err);
+        return 0;
+    }
+    /* Any valid message proves the broker alive. */
+    self->liveness = WIRE_LIVENESS;
+    self->reconnect_ms = self->heartbeat_ms;
+    self->broker_check_at = zclock_mono () + self->heartbeat_ms;
+    int bye = 0;
+    switch (env->body_case) {
+    case RESIL__ENVELOPE__BODY_WELCOME:
+        if (env->welcome && env->welcome->study_id) {
+            if (strcmp (self->study_id, env->welcome->study_id) != 0)
+                log_info ("broker welcomed us", "study=%s", env->welcome->study_id);
+            snprintf (self->study_id, sizeof self->study_id, "%s", env->welcome->study_id);
+        }
+        break;
+    case RESIL__ENVELOPE__BODY_HEARTBEAT:
+        break;
+    case RESIL__ENVELOPE__BODY_FINALIZE:
+        on_finalize (self, env->finalize);
+        break;
+    case RESIL__ENVELOPE__BODY_BYE:
+        log_info ("broker said bye", "reason=\"%s\"",
+                  env->bye && env->bye->reason ? env->bye->reason : "");
+        bye = 1;
+        break;
+    case RESIL__ENVELOPE__BODY_ERROR:
+        log_warn ("broker reported an error", "code=%u reason=\"%s\"",
+                  env->error ? env->error->code : 0,
+                  env->error && env->error->reason ? env->error->reason : "");
+        /* The broker forgot us (it restarted): introduce ourselves again. */
+        if (env->error && env->error->code == WIRE_ERR_UNKNOWN_PEER)
+            send_hello (self);
+        break;
+    default:
+        log_warn ("broker message dropped",
+                  "reason=\"unexpected %s message for a collector\"", wire_body_name (env));
+        break;
+    }
+    wire_free (env);
+    return bye;
+}
+
+static void collector_free (collector_t *self)
+{
+    for (size_t i = 0; i < self->n_pending; i++)
+        wire_free (self->pending[i]);
+    free (self->pending);
+    zpoller_destroy (&self->poller);
+    zsock_destroy (&self->dealer);
+    zsock_destroy (&self->pull);
+    if (self->db)
+        PQfinish (self->db);
+}
+
+static int run (const collector_args_t *args, zsock_t *pipe)
+{
+    if (!args || !args->broker || !args->bind) {
+        log_error ("collector needs a broker and a bind endpoint", NULL);
+        return 1;
+    }
+    if (args->db_conninfo && *args->db_conninfo) {
+        char *perr = NULL;
+        PQconninfoOption *opts = PQconninfoParse (args->db_conninfo, &perr);
+        if (!opts) {
+            log_error ("bad database conninfo", "reason=\"%s\"", perr ? perr : "out of memory");
+            PQfreemem (perr);
+            return 2;
+        }
+        PQconninfoFree (opts);
+    }
+    collector_t self_s = {0}, *self = &self_s;
+    self->args = args;
+    self->pipe = pipe;
+    self->heartbeat_ms = args->heartbeat_ms ? args->heartbeat_ms : 1000;
+    self->reconnect_ms = self->heartbeat_ms;
+    self->db_backoff_ms = DB_RETRY_MIN_MS;
+    char host[64] = "localhost";
+    gethostname (host, sizeof host - 1);
+    snprintf (self->name, sizeof self->name, "%s:%d", host, (int) getpid ());
+    int rc = 0;
+
+    self->pending = calloc (PENDING_MAX, sizeof *self->pending);
+    self->pull = zsock_new (ZMQ_PULL);
+    self->poller = zpoller_new (NULL);
+    if (!self->pending || !self->pull || !self->poller) {
+        log_error ("collector: out of memory", NULL);
+        rc = 3;
+        goto out;
+    }
+    zsock_set_rcvhwm (self->pull, 10000);
+    if (zsock_bind (self->pull, "%s", args->bind) < 0) {
+        log_error ("cannot bind the results socket", "bind=%s reason=\"%s\"", args->bind,
+                   zmq_strerror (zmq_errno ()));
+        rc = 3;
+        goto out;
+    }
+    if (args->advertise && *args->advertise)
+        snprintf (self->endpoint, sizeof self->endpoint, "%s", args->advertise);
+    else {
+        /* The resolved endpoint gives a concrete port when bind asked for
+         * an ephemeral one ("tcp://127.0.0.1:*"). */
+        char *last = zsock_last_endpoint (self->pull);
+        snprintf (self->endpoint, sizeof self->endpoint, "%s", last ? last : args->bind);
+        free (last);
+    }
+    zpoller_add (self->poller, self->pull);
+    if (pipe)
+        zpoller_add (self->poller, pipe);
+
+    int d = db_open (self);
+    if (d == -2) {
+        rc = 2;
+        goto out;
+    }
+    if (d != 0)
+        self->db_retry_at = zclock_mono () + self->db_backoff_ms;
+    if (broker_connect (self) != 0) {
+        rc = 1;
+        goto out;
+    }
+    log_info ("collector started", "bind=%s advertise=%s broker=%s", args->bind, self->endpoint,
+              args->broker);
+    if (pipe)
+        zsock_signal (pipe, 0);
+    pipe = NULL; /* signalled; do not signal again below */
+
+    int64_t now = zclock_mono ();
+    self->heartbeat_at = now + self->heartbeat_ms;
+    self->broker_check_at = now + self->heartbeat_ms;
+    while (!zsys_interrupted) {
+        now = zclock_mono ();
+        int64_t wake = self->heartbeat_at < self->broker_check_at ? self->heartbeat_at
+                                                                  : self->broker_check_at;
+        if (self->n_pending && self->db && self->batch_since + BATCH_MS < wake)
+            wake = self->batch_since + BATCH_MS;
+        if (!self->db && self->db_retry_at < wake)
+            wake = self->db_retry_at;
+        int timeout = wake > now ? (int) (wake - now) : 0;
+        void *which = zpoller_wait (self->poller, timeout);
+        if (zpoller_terminated (self->poller)) {
+            rc = 4;
+            break;
+        }
+        if (which && which == (void *) self->pipe) {
+            char *cmd = zstr_recv (self->pipe);
+            bool term = !cmd || streq (cmd, "$TERM");
+            zstr_free (&cmd);
+            if (term) {
+                rc = 4;
+                break;
+            }
+        } else if (which == self->pull) {
+            /* Drain what is queued so a burst becomes one batch. */
+            do
+                on_result (self);
+            while (self->n_pending < BATCH_UNITS &&
+                   (zsock_events (self->pull) & ZMQ_POLLIN));
+        } else if (which && which == (void *) self->dealer) {
+            if (on_broker (self)) {
+                flush (self);
+                rc = 0;
+                break;
+            }
+        }
+        now = zclock_mono ();
+        if (!self->db && now >= self->db_retry_at) {
+            d = db_open (self);
+            if (d == -2) {
+                rc = 2;
+                break;
+            }
+            if (d != 0) {
+                self->db_backoff_ms = self->db_backoff_ms * 2 > DB_RETRY_MAX_MS
+                                          ? DB_RETRY_MAX_MS
+                                          : self->db_backoff_ms * 2;
+                self->db_retry_at = now + self->db_backoff_ms;
+            }
+        }
+        if (self->db && self->n_pending &&
+            (self->n_pending >= BATCH_UNITS || now - self->batch_since >= BATCH_MS))
+            flush (self);
+        if (now >= self->heartbeat_at) {
+            send_heartbeat (self);
+            self->heartbeat_at = now + self->heartbeat_ms;
+        }
+        if (now >= self->broker_check_at) {
+            if (--self->liveness <= 0) {
+                log_warn ("broker silent; reconnecting", "after_ms=%u", self->reconnect_ms);
+                if (broker_connect (self) != 0) {
+                    rc = 1;
+                    break;
+                }
+                self->reconnect_ms = self->reconnect_ms * 2 > RECONNECT_MAX_MS
+                                         ? RECONNECT_MAX_MS
+                                         : self->reconnect_ms * 2;
+                self->broker_check_at = now + self->reconnect_ms;
+            } else
+                self->broker_check_at = now + self->heartbeat_ms;
+        }
+    }
+    if (zsys_interrupted && rc == 0)
+        rc = 4;
+    if (rc == 4)
+        log_info ("collector interrupted", "pending_unacked=%zu", self->n_pending);
+out:
+    if (pipe)
+        zsock_signal (pipe, 0);
+    collector_free (self);
+    return rc;
+}
+
+int collector_run (const collector_args_t *args)
+{
+    return run (args, NULL);
+}
+
+void collector_actor (zsock_t *pipe, void *args)
+{
+    int rc = run ((const collector_args_t *) args, pipe);
+    zstr_sendf (pipe, "DONE %d", rc);
+}

@@ -1,0 +1,226 @@
+/*
+ * report.c - the deterministic summary table of a finalized study (see
+ * report.h). Everything printed comes from the resil.* tables, so resil run
+ * and resil report on the same database print the same bytes.
+ */
+#include "report.h"
+
+#include <stdarg.h>
+#include <stdlib.h>
+#include <string.h>
+
+#define METRIC_ORDER "array_position (ARRAY['peak', 'duration', 'auc'], metric)"
+
+static void set_err (char *err, size_t err_len, const char *fmt, ...)
+    __attribute__ ((format (printf, 3, 4)));
+
+static void set_err (char *err, size_t err_len, const char *fmt, ...)
+{
+    if (!err || err_len == 0)
+        return;
+    va_list ap;
+    va_start (ap, fmt);
+    vsnprintf (err, err_len, fmt, ap);
+    va_end (ap);
+    size_t n = strlen (err);
+    while (n > 0 && (err[n - 1] == '\n' || err[n - 1] == ' '))
+        err[--n] = '\0';
+}
+
+static PGresult *query (PGconn *conn, const char *sql, const char *study_id, const char *step,
+                        char *err, size_t err_len)
+{
+    const char *p[1] = {study_id};
+    PGresult *r = PQexecParams (conn, sql, 1, NULL, p, NULL, NULL, 0);
+    if (PQresultStatus (r) != PGRES_TUPLES_OK) {
+        set_err (err, err_len, "report: %s: %s", step, PQresultErrorMessage (r));
+        PQclear (r);
+        return NULL;
+    }
+    return r;
+}
+
+/* Widest value of column col, at least min. */
+static int width (const PGresult *r, int col, int min)
+{
+    int w = min;
+    for (int i = 0; i < PQntuples (r); i++) {
+        int l = (int) strlen (PQgetvalue (r, i, col));
+        if (l > w)
+            w = l;
+    }
+    return w;
+}
+
+/* Decimals per metric: counts of customers and customer-hours to 0.1,
+ * hours to 0.01. */
+static int decimals (const char *metric)
+{
+    return strcmp (metric, "duration") == 0 ? 2 : 1;
+}
+
+static void print_num (FILE *out, const PGresult *r, int row, int col, int w, int dec)
+{
+    if (PQgetisnull (r, row, col))
+        fprintf (out, " %*s", w, "-");
+    else
+        fprintf (out, " %*.*f", w, dec, strtod (PQgetvalue (r, row, col), NULL));
+}
+
+static const char *yes_no (const PGresult *r, int row, int col)
+{
+    if (PQgetisnull (r, row, col))
+        return "-";
+    return PQgetvalue (r, row, col)[0] == 't' ? "yes" : "no";
+}
+
+static int print_summaries (PGconn *conn, const char *study_id, FILE *out, char *err,
+                            size_t err_len)
+{
+    PGresult *r = query (conn,
+                         "SELECT event, config, metric, n, mean, p05, p95, observed, ratio, "
+                         "strict_hit, pragmatic_hit FROM resil.v_summaries WHERE study_id = $1 "
+                         "ORDER BY event_idx, config_idx, " METRIC_ORDER,
+                         study_id, "reading summaries", err, err_len);
+    if (!r)
+        return -1;
+    if (PQntuples (r) == 0) {
+        PQclear (r);
+        set_err (err, err_len, "report: study %s has no summaries (not finalized yet?)",
+                 study_id);
+        return -1;
+    }
+    int we = width (r, 0, 5), wc = width (r, 1, 13);
+    fprintf (out, "%-*s  %-*s  %-8s %6s %14s %14s %14s %14s %8s %6s %9s\n", we, "event", wc,
+             "configuration", "metric", "n", "mean", "p05", "p95", "observed", "ratio", "strict",
+             "pragmatic");
+    for (int i = 0; i < PQntuples (r); i++) {
+        const char *metric = PQgetvalue (r, i, 2);
+        int dec = decimals (metric);
+        fprintf (out, "%-*s  %-*s  %-8s %6s", we, PQgetvalue (r, i, 0), wc, PQgetvalue (r, i, 1),
+                 metric, PQgetvalue (r, i, 3));
+        for (int c = 4; c <= 7; c++)
+            print_num (out, r, i, c, 14, dec);
+        print_num (out, r, i, 8, 8, 3);
+        fprintf (out, " %6s %9s\n", yes_no (r, i, 9), yes_no (r, i, 10));
+    }
+    PQclear (r);
+    return 0;
+}
+
+static int print_hits (PGconn *conn, const char *study_id, FILE *out, char *err, size_t err_len)
+{
+    PGresult *r = query (conn,
+                         "SELECT config, metric, strict_hits, pragmatic_hits, n_events "
+                         "FROM resil.v_hit_counts WHERE study_id = $1 "
+                         "ORDER BY config_idx, " METRIC_ORDER,
+                         study_id, "reading hit counts", err, err_len);
+    if (!r)
+        return -1;
+    int wc = width (r, 0, 13);
+    fprintf (out, "\nhit counts over events with an observation\n");
+    fprintf (out, "%-*s  %-8s %11s %14s %7s\n", wc, "configuration", "metric", "strict_hits",
+             "pragmatic_hits", "events");
+    for (int i = 0; i < PQntuples (r); i++)
+        fprintf (out, "%-*s  %-8s %11s %14s %7s\n", wc, PQgetvalue (r, i, 0),
+                 PQgetvalue (r, i, 1), PQgetvalue (r, i, 2), PQgetvalue (r, i, 3),
+                 PQgetvalue (r, i, 4));
+    PQclear (r);
+    return 0;
+}
+
+static int print_stabilisation (PGconn *conn, const char *study_id, FILE *out, char *err,
+                                size_t err_len)
+{
+    PGresult *r = query (conn,
+                         "SELECT s.event, s.config, s.stable_from_n, s.tolerance, "
+                         " (SELECT n FROM resil.summaries x WHERE x.study_id = s.study_id "
+                         "  AND x.event_idx = s.event_idx AND x.config_idx = s.config_idx "
+                         "  AND x.metric = 'peak') "
+                         "FROM resil.v_stabilisation s WHERE s.study_id = $1 "
+                         "ORDER BY s.event_idx, s.config_idx",
+                         study_id, "reading stabilisation points", err, err_len);
+    if (!r)
+        return -1;
+    int we = width (r, 0, 5), wc = width (r, 1, 13);
+    double tol = PQntuples (r) ? strtod (PQgetvalue (r, 0, 3), NULL) : 0.05;
+    fprintf (out, "\nstabilisation: smallest ladder rung from which mean, p05 and p95 of every "
+                  "metric stay within %.3g of the full count\n",
+             tol);
+    fprintf (out, "%-*s  %-*s  %13s %8s\n", we, "event", wc, "configuration", "stable_from_n",
+             "episodes");
+    for (int i = 0; i < PQntuples (r); i++)
+        fprintf (out, "%-*s  %-*s  %13s %8s\n", we, PQgetvalue (r, i, 0), wc,
+                 PQgetvalue (r, i, 1), PQgetisnull (r, i, 2) ? "-" : PQgetvalue (r, i, 2),
+                 PQgetvalue (r, i, 4));
+    PQclear (r);
+    return 0;
+}
+
+static int print_sensitivity (PGconn *conn, const char *study_id, FILE *out, char *err,
+                              size_t err_len)
+{
+    PGresult *r = query (conn,
+                         "SELECT family_config, fragility_factor, config, metric, mean_ratio, "
+                         " n_events, monotone, direction "
+                         "FROM resil.v_sensitivity WHERE study_id = $1 "
+                         "ORDER BY family, " METRIC_ORDER ", fragility_factor",
+                         study_id, "reading sensitivity", err, err_len);
+    if (!r)
+        return -1;
+    if (PQntuples (r) > 0) {
+        int wf = width (r, 0, 6), wc = width (r, 2, 13);
+        fprintf (out, "\nsensitivity: mean over events of the ratio to observed, by fragility "
+                      "factor F\n");
+        fprintf (out, "%-*s  %-8s %8s  %-*s %10s %7s  %s\n", wf, "family", "metric", "F", wc,
+                 "configuration", "mean_ratio", "events", "monotone in F");
+        for (int i = 0; i < PQntuples (r); i++) {
+            const char *dir = PQgetisnull (r, i, 7) ? "undefined" : PQgetvalue (r, i, 7);
+            fprintf (out, "%-*s  %-8s %8.3f  %-*s", wf, PQgetvalue (r, i, 0),
+                     PQgetvalue (r, i, 3), strtod (PQgetvalue (r, i, 1), NULL), wc,
+                     PQgetvalue (r, i, 2));
+            print_num (out, r, i, 4, 10, 3);
+            if (PQgetisnull (r, i, 6))
+                fprintf (out, " %7s  %s\n", PQgetvalue (r, i, 5), dir);
+            else
+                fprintf (out, " %7s  %s (%s)\n", PQgetvalue (r, i, 5), yes_no (r, i, 6), dir);
+        }
+    }
+    PQclear (r);
+    return 0;
+}
+
+int report_summary (PGconn *conn, const char *study_id, FILE *out, char *err, size_t err_len)
+{
+    if (!conn || !study_id || !out) {
+        set_err (err, err_len, "report: missing connection, study id or output");
+        return -1;
+    }
+    PGresult *r = query (conn,
+                         "SELECT name, episodes, "
+                         " (SELECT count (*) FROM resil.events e WHERE e.study_id = s.study_id), "
+                         " (SELECT count (*) FROM resil.configs c WHERE c.study_id = s.study_id) "
+                         "FROM resil.studies s WHERE study_id = $1",
+                         study_id, "reading the study", err, err_len);
+    if (!r)
+        return -1;
+    if (PQntuples (r) == 0) {
+        PQclear (r);
+        set_err (err, err_len, "report: study %s is not stored", study_id);
+        return -1;
+    }
+    fprintf (out, "study %s (%s): %s events x %s configurations, %s episodes each\n\n", study_id,
+             PQgetvalue (r, 0, 0), PQgetvalue (r, 0, 2), PQgetvalue (r, 0, 3),
+             PQgetvalue (r, 0, 1));
+    PQclear (r);
+    if (print_summaries (conn, study_id, out, err, err_len) != 0 ||
+        print_hits (conn, study_id, out, err, err_len) != 0 ||
+        print_stabilisation (conn, study_id, out, err, err_len) != 0 ||
+        print_sensitivity (conn, study_id, out, err, err_len) != 0)
+        return -1;
+    if (fflush (out) != 0 || ferror (out)) {
+        set_err (err, err_len, "report: writing the table failed");
+        return -1;
+    }
+    return 0;
+}

@@ -1,0 +1,251 @@
+/*
+ * test_db_collector.c - the collector actor against a real database and a
+ * stand-in broker (a ROUTER socket driven by the test): it says Hello with
+ * a reachable endpoint, stores pushed results and acknowledges each unit
+ * only once stored, drops corrupt and foreign messages without acking,
+ * answers Finalize with Finalized(ok) after the summaries are committed,
+ * and exits 0 on Bye.
+ */
+#include <setjmp.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdlib.h>
+
+#include <cmocka.h>
+
+#include "collector.h"
+#include "db.h"
+#include "wire.h"
+#include "testutil.h"
+
+#define STUDY_ID "coll-test-000000000001"
+
+static char s_db[128], s_ci[4096];
+
+static int setup (void **state)
+{
+    (void) state;
+    if (tu_db_create ("resil_test_db_collector", s_db, sizeof s_db, s_ci, sizeof s_ci) != 0)
+        return -1;
+    char err[512];
+    PGconn *c = db_connect (s_ci, err, sizeof err);
+    if (!c || db_migrate (c, err, sizeof err) != 0) {
+        fprintf (stderr, "%s\n", err);
+        return -1;
+    }
+    area_t *a = area_new (2, 1, 1, 1, 1, 1);
+    snprintf (a->name, sizeof a->name, "coll-area");
+    a->srid = 32617;
+    a->node_x[1] = 100;
+    a->edge_from[0] = 0, a->edge_to[0] = 1, a->edge_length[0] = 100;
+    a->cust_node[0] = 1, a->cust_count[0] = 5, a->cust_x[0] = 100, a->cust_y[0] = 1;
+    double box[4] = {-10, -10, 500, 500};
+    memcpy (a->patch_box, box, sizeof box);
+    study_t s = {0};
+    snprintf (s.name, sizeof s.name, "coll-test");
+    snprintf (s.id, sizeof s.id, STUDY_ID);
+    s.episodes = 4;
+    s.unit_episodes = 2;
+    s.n_configs = 1;
+    s.configs = calloc (1, sizeof *s.configs);
+    config_defaults (&s.configs[0]);
+    event_t ev = {0};
+    event_alloc (&ev, 2, 1, 2);
+    snprintf (ev.name, sizeof ev.name, "ev0");
+    ev.observed[1] = 3;
+    int rc = db_store_study (c, &s, a, &ev, 1, err, sizeof err);
+    if (rc != 0)
+        fprintf (stderr, "%s\n", err);
+    event_free (&ev);
+    study_clear (&s);
+    area_destroy (&a);
+    PQfinish (c);
+    return rc;
+}
+
+static int teardown (void **state)
+{
+    (void) state;
+    tu_db_drop (s_db);
+    return 0;
+}
+
+/* Receives one envelope from the collector on the ROUTER, skipping
+ * heartbeats; NULL on timeout. *id gets the routing id (caller destroys). */
+static Resil__Envelope *recv_from (zsock_t *router, zframe_t **id, int timeout_ms)
+{
+    zpoller_t *p = zpoller_new (router, NULL);
+    int64_t end = zclock_mono () + timeout_ms;
+    Resil__Envelope *env = NULL;
+    while (!env && zclock_mono () < end) {
+        if (!zpoller_wait (p, (int) (end - zclock_mono ())))
+            break;
+        zmsg_t *m = zmsg_recv (router);
+        zframe_t *who = zmsg_pop (m);
+        /* Like a broker, answer every message with a heartbeat so the
+         * collector never finds us silent. */
+        Resil__Envelope hb_env = RESIL__ENVELOPE__INIT;
+        Resil__Heartbeat hb = RESIL__HEARTBEAT__INIT;
+        hb_env.body_case = RESIL__ENVELOPE__BODY_HEARTBEAT;
+        hb_env.heartbeat = &hb;
+        if (who)
+            wire_send_to (router, who, &hb_env);
+        zframe_t *body = zmsg_last (m);
+        char err[256];
+        env = body ? wire_unpack (body, err, sizeof err) : NULL;
+        zmsg_destroy (&m);
+        if (env && env->body_case == RESIL__ENVELOPE__BODY_HEARTBEAT) {
+            wire_free (env);
+            env = NULL;
+        }
+        if (env && id) {
+            zframe_destroy (id);
+            *id = who;
+        } else
+            zframe_destroy (&who);
+    }
+    zpoller_destroy (&p);
+    return env;
+}
+
+static Resil__UnitResult *unit (uint64_t id, const char *study, uint32_t start)
+{
+    Resil__UnitResult *u = calloc (1, sizeof *u);
+    resil__unit_result__init (u);
+    u->unit_id = id;
+    u->study_id = strdup (study);
+    u->worker = strdup ("w");
+    u->n_episodes = 2;
+    u->episodes = calloc (2, sizeof *u->episodes);
+    for (int i = 0; i < 2; i++) {
+        Resil__EpisodeResult *e = calloc (1, sizeof *e);
+        resil__episode_result__init (e);
+        e->episode = start + (uint32_t) i;
+        e->peak = 5 * i;
+        e->duration = 2 * i;
+        e->auc = 7 * i;
+        u->episodes[i] = e;
+    }
+    return u;
+}
+
+static void push_unit (zsock_t *push, Resil__UnitResult *u)
+{
+    Resil__Envelope env = RESIL__ENVELOPE__INIT;
+    env.body_case = RESIL__ENVELOPE__BODY_RESULT;
+    env.result = u;
+    assert_int_equal (wire_send (push, &env), 0);
+    resil__unit_result__free_unpacked (u, NULL);
+}
+
+static void send_to (zsock_t *router, zframe_t *id, Resil__Envelope *env)
+{
+    assert_int_equal (wire_send_to (router, id, env), 0);
+}
+
+static void test_collector_round_trip (void **state)
+{
+    (void) state;
+    zsock_t *router = zsock_new (ZMQ_ROUTER);
+    int port = zsock_bind (router, "tcp://127.0.0.1:*");
+    assert_true (port > 0);
+    char broker_ep[64];
+    snprintf (broker_ep, sizeof broker_ep, "tcp://127.0.0.1:%d", port);
+    collector_args_t args = {.broker = broker_ep, .bind = "tcp://127.0.0.1:*",
+                             .db_conninfo = s_ci, .heartbeat_ms = 200};
+    zactor_t *actor = zactor_new (collector_actor, &args);
+    assert_non_null (actor);
+
+    zframe_t *id = NULL;
+    Resil__Envelope *hello = recv_from (router, &id, 10000);
+    assert_non_null (hello);
+    assert_int_equal (hello->body_case, RESIL__ENVELOPE__BODY_HELLO);
+    assert_int_equal (hello->hello->role, RESIL__ROLE__ROLE_COLLECTOR);
+    char endpoint[256];
+    snprintf (endpoint, sizeof endpoint, "%s", hello->hello->endpoint);
+    wire_free (hello);
+    assert_non_null (strstr (endpoint, "tcp://127.0.0.1:"));
+
+    Resil__Envelope env = RESIL__ENVELOPE__INIT;
+    Resil__Welcome welcome = RESIL__WELCOME__INIT;
+    welcome.study_id = STUDY_ID;
+    env.body_case = RESIL__ENVELOPE__BODY_WELCOME;
+    env.welcome = &welcome;
+    send_to (router, id, &env);
+    zclock_sleep (100);
+
+    zsock_t *push = zsock_new (ZMQ_PUSH);
+    assert_int_equal (zsock_connect (push, "%s", endpoint), 0);
+    /* Garbage, a foreign study, two good units and a duplicate of one. */
+    zstr_send (push, "not a protobuf envelope");
+    push_unit (push, unit (99, "another-study", 0));
+    push_unit (push, unit (1, STUDY_ID, 0));
+    push_unit (push, unit (2, STUDY_ID, 2));
+    push_unit (push, unit (1, STUDY_ID, 0));
+
+    int acked[100] = {0}, n_acks = 0;
+    while (n_acks < 3) {
+        Resil__Envelope *a = recv_from (router, NULL, 10000);
+        assert_non_null (a);
+        if (a->body_case == RESIL__ENVELOPE__BODY_ACK) {
+            assert_string_equal (a->ack->study_id, STUDY_ID);
+            assert_true (a->ack->unit_id < 100);
+            acked[a->ack->unit_id]++;
+            n_acks++;
+        }
+        wire_free (a);
+    }
+    assert_int_equal (acked[1], 2);
+    assert_int_equal (acked[2], 1);
+    /* No further Ack comes: the foreign unit is never acknowledged. */
+    Resil__Envelope *extra;
+    while ((extra = recv_from (router, NULL, 600)) != NULL) {
+        assert_int_not_equal (extra->body_case, RESIL__ENVELOPE__BODY_ACK);
+        wire_free (extra);
+    }
+    assert_int_equal (acked[99], 0);
+    assert_int_equal (tu_query_long (s_ci, "SELECT count (*) FROM resil.episodes"), 4);
+
+    Resil__Finalize fin = RESIL__FINALIZE__INIT;
+    fin.study_id = STUDY_ID;
+    env.body_case = RESIL__ENVELOPE__BODY_FINALIZE;
+    env.finalize = &fin;
+    send_to (router, id, &env);
+    Resil__Envelope *done;
+    while ((done = recv_from (router, NULL, 20000)) != NULL &&
+           done->body_case != RESIL__ENVELOPE__BODY_FINALIZED)
+        wire_free (done);
+    assert_non_null (done);
+    assert_int_equal (done->body_case, RESIL__ENVELOPE__BODY_FINALIZED);
+    assert_true (done->finalized->ok);
+    wire_free (done);
+    assert_int_equal (tu_query_long (s_ci, "SELECT count (*) FROM resil.summaries"), 3);
+    assert_int_equal (tu_query_long (s_ci, "SELECT n FROM resil.summaries "
+                                           "WHERE metric = 'peak'"),
+                      4);
+
+    Resil__Bye bye = RESIL__BYE__INIT;
+    bye.reason = "study complete";
+    env.body_case = RESIL__ENVELOPE__BODY_BYE;
+    env.bye = &bye;
+    send_to (router, id, &env);
+    zsock_set_rcvtimeo (zactor_sock (actor), 10000);
+    char *line = zstr_recv (actor);
+    assert_non_null (line);
+    assert_string_equal (line, "DONE 0");
+    zstr_free (&line);
+
+    zactor_destroy (&actor);
+    zframe_destroy (&id);
+    zsock_destroy (&push);
+    zsock_destroy (&router);
+}
+
+int main (void)
+{
+    tu_base_conninfo ();
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test (test_collector_round_trip),
+    };
+    return cmocka_run_group_tests (tests, setup, teardown);
+}
