@@ -15,7 +15,7 @@
 typedef struct {
     const char *study_path;   /* study spec JSON */
     const char *db_conninfo;  /* libpq conninfo; NULL = PG* environment */
-    const char *bind;         /* ROUTER endpoint, e.g. "tcp://*:5555" */
+    const char *bind;         /* ROUTER endpoint, e.g. "tcp://0.0.0.0:5555" */
     double lease_s;           /* a unit not acknowledged by then is reissued; default 120 */
     uint32_t heartbeat_ms;    /* default 1000; liveness 3 */
     int quiet;                /* no progress lines on stderr */

@@ -1,0 +1,69 @@
+#!/usr/bin/env bash
+# pipeline.sh - through-the-pipeline benchmark: the city area, one strong
+# event, the reference configuration, run by resil-broker + resil-collector
+# + 1 and then 2 resil-worker processes over loopback tcp into the local
+# PostgreSQL. Reports episodes/s and each worker's peak RSS (from
+# /proc/PID/status VmHWM, sampled until the worker exits). Each setting runs
+# REPEAT times (default 3) into a fresh database and the median is printed.
+#
+#   bench/pipeline.sh [EPISODES] [REPEAT]
+set -euo pipefail
+here=$(cd "$(dirname "$0")/.." && pwd)
+bin=${RESIL_BIN:-$here/build}
+episodes=${1:-200}
+repeat=${2:-3}
+base=$(bash "$here/scripts/localdb.sh" start "$here/var/benchdb")
+event=$("$bin/bench_engine" --strongest)
+spec=$(mktemp /tmp/resil-bench-XXXXXX.json)
+cat >"$spec" <<JSON
+{"name": "bench-pipeline", "seed": 1, "episodes": $episodes, "unit_episodes": 10,
+ "area": {"generator": "synthetic", "preset": "city", "seed": 7},
+ "events": ["$event"], "configs": [{"name": "reference"}]}
+JSON
+
+hwm() { awk '/VmHWM/ {print $2}' "/proc/$1/status" 2>/dev/null || true; }
+
+run_once() { # workers -> "episodes_per_s wall_seconds peak_kb"
+  local n=$1 port db
+  port=$((20000 + RANDOM % 20000))
+  db="resil_bench_$$"
+  psql "$base" -qc "DROP DATABASE IF EXISTS $db" >/dev/null
+  psql "$base" -qc "CREATE DATABASE $db" >/dev/null
+  local ci="$base dbname=$db"
+  psql "$ci" -qc "CREATE EXTENSION postgis" >/dev/null
+  local t0 t1 wp=() peak=0
+  t0=$(date +%s.%N)
+  "$bin/resil-broker" --db "$ci" --bind "tcp://127.0.0.1:$port" --quiet "$spec" 2>/dev/null & local b=$!
+  "$bin/resil-collector" --broker "tcp://127.0.0.1:$port" --bind "tcp://127.0.0.1:$((port + 1))" --db "$ci" 2>/dev/null & local c=$!
+  for i in $(seq 1 "$n"); do "$bin/resil-worker" --broker "tcp://127.0.0.1:$port" 2>/dev/null & wp+=($!); done
+  while kill -0 "$b" 2>/dev/null; do
+    for p in "${wp[@]}"; do k=$(hwm "$p"); [ -n "$k" ] && [ "$k" -gt "$peak" ] && peak=$k; done
+    sleep 0.2
+  done
+  wait "$b"; t1=$(date +%s.%N)
+  wait "$c" "${wp[@]}" 2>/dev/null || true
+  # Steady-state rate: episodes over the span between the first and the last
+  # stored batch, so study setup (generation, storing the area, blob fetch)
+  # is not counted; the wall time including it is reported too.
+  local rate
+  rate=$(psql "$ci" -tAc "SELECT round((count(*) / greatest(extract(epoch FROM max(stored_at) - min(stored_at)), 1e-3))::numeric, 1) FROM resil.episodes")
+  psql "$base" -qc "DROP DATABASE IF EXISTS $db WITH (FORCE)" >/dev/null
+  echo "$rate $(awk "BEGIN {print $t1 - $t0}") $peak"
+}
+
+median() { sort -n | awk '{a[NR]=$1} END {print (NR % 2) ? a[(NR + 1) / 2] : (a[NR / 2] + a[NR / 2 + 1]) / 2}'; }
+
+echo "pipeline benchmark: city, event $event, reference, $episodes episodes, median of $repeat"
+for n in 1 2; do
+  rates=() secs=() peaks=()
+  for r in $(seq 1 "$repeat"); do
+    read -r e s p < <(run_once "$n")
+    rates+=("$e"); secs+=("$s"); peaks+=("$p")
+  done
+  me=$(printf '%s\n' "${rates[@]}" | median)
+  ms=$(printf '%s\n' "${secs[@]}" | median)
+  mp=$(printf '%s\n' "${peaks[@]}" | median)
+  printf 'workers=%d  episodes/s=%s (steady state)  wall=%.1f s (incl. setup)  worker peak RSS=%.1f MiB\n' \
+    "$n" "$me" "$ms" "$(awk "BEGIN {print $mp / 1024}")"
+done
+rm -f "$spec"

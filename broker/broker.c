@@ -1,0 +1,762 @@
+/*
+ * broker.c - plans a study into episode work units and leases them to
+ * workers over a ZeroMQ ROUTER socket (broker.h, docs/broker.md).
+ *
+ * The shape is zguide's Paranoid Pirate queue with fileio3-style credit:
+ * peers (workers and one collector, DEALER sockets) say Hello; workers are
+ * welcomed only once a collector is known, because their results have
+ * nowhere to go before that; each worker holds at most `credit` units; a
+ * unit is done only when the collector acknowledges it after its database
+ * commit, so a lease that expires or a worker that dies loses nothing - the
+ * unit is simply issued again.
+ *
+ * Unit ids are a pure function of (event, config, episode range) so that an
+ * Ack reaching a restarted broker for a unit its predecessor issued still
+ * names the right episodes.
+ */
+#include "broker.h"
+
+#include "compile.h"
+#include "db.h"
+#include "lease.h"
+/* czmq pulls in <syslog.h>, whose LOG_DEBUG / LOG_INFO macros would
+ * replace log.h's levels. */
+#undef LOG_DEBUG
+#undef LOG_INFO
+#include "log.h"
+#include "spec.h"
+#include "wire.h"
+
+#include <inttypes.h>
+#include <math.h>
+#include <stdbool.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+/* Most units a worker may hold at once, whatever credit it asks for. */
+#define BROKER_MAX_CREDIT 64
+/* A unit reported failed this many times by workers ends the study: the
+ * failure is in the study or the engine, and retrying forever hides it. */
+#define BROKER_MAX_UNIT_ERRORS 3
+/* Progress lines at most this often. */
+#define BROKER_PROGRESS_MS 2000
+
+typedef struct {
+    zframe_t *rid;            /* ROUTER routing id */
+    char key[64];             /* routing id in hex: the lease holder name */
+    char name[64];            /* what the peer calls itself, for logs */
+    int role;                 /* RESIL__ROLE__* */
+    uint32_t credit;          /* worker pipeline depth */
+    uint32_t n_held;          /* units issued and not yet credited back */
+    uint64_t held[BROKER_MAX_CREDIT];
+    int64_t expiry_ms;        /* dead when not heard from by then */
+    bool welcomed;
+} peer_t;
+
+typedef struct {
+    const broker_args_t *args;
+    zsock_t *pipe;            /* actor pipe, NULL when run as a program */
+    zsock_t *router;
+    uint32_t hb_ms;
+    int64_t lease_ms;
+
+    study_t study;
+    area_t *area;
+    event_t *events;
+    uint32_t n_events;
+    uint8_t *blob;
+    size_t blob_len;
+    uint8_t hash[32];
+    char hash_hex[65];
+
+    lease_t *book;
+    uint64_t planned_episodes;
+
+    peer_t **peers;
+    size_t n_peers, cap_peers;
+    size_t rr;                /* round-robin start for dispatch */
+    peer_t *collector;
+    char collector_endpoint[256]; /* where workers push results */
+    bool finalize_sent;
+
+    int64_t next_hb_ms;
+    uint64_t hb_seq;
+    int64_t started_ms, last_progress_ms;
+} broker_t;
+
+/* ---- Peers ----------------------------------------------------------- */
+
+static peer_t *peer_find (broker_t *self, const char *key)
+{
+    for (size_t i = 0; i < self->n_peers; i++)
+        if (strcmp (self->peers[i]->key, key) == 0)
+            return self->peers[i];
+    return NULL;
+}
+
+static peer_t *peer_add (broker_t *self, zframe_t *rid, const char *key)
+{
+    if (self->n_peers == self->cap_peers) {
+        size_t cap = self->cap_peers ? self->cap_peers * 2 : 16;
+        peer_t **p = realloc (self->peers, cap * sizeof *p);
+        if (!p)
+            return NULL;
+        self->peers = p;
+        self->cap_peers = cap;
+    }
+    peer_t *peer = calloc (1, sizeof *peer);
+    if (!peer)
+        return NULL;
+    peer->rid = zframe_dup (rid);
+    snprintf (peer->key, sizeof peer->key, "%s", key);
+    snprintf (peer->name, sizeof peer->name, "%s", key);
+    self->peers[self->n_peers++] = peer;
+    return peer;
+}
+
+/* Forgets a peer: its units go back on the queue at once (a dead worker's
+ * leases need not run out), and a lost collector must say Hello again. */
+static void peer_remove (broker_t *self, peer_t *peer, const char *why)
+{
+    size_t requeued = lease_requeue_holder (self->book, peer->key);
+    log_info ("peer removed", "peer=%s role=%d reason=\"%s\" units_requeued=%zu",
+              peer->name, peer->role, why, requeued);
+    if (self->collector == peer) {
+        self->collector = NULL;
+        self->finalize_sent = false;
+    }
+    for (size_t i = 0; i < self->n_peers; i++)
+        if (self->peers[i] == peer) {
+            self->peers[i] = self->peers[--self->n_peers];
+            break;
+        }
+    zframe_destroy (&peer->rid);
+    free (peer);
+}
+
+static int send_env (broker_t *self, peer_t *peer, const Resil__Envelope *env)
+{
+    if (wire_send_to (self->router, peer->rid, env) != 0) {
+        log_warn ("send failed", "peer=%s body=%s reason=\"%s\"", peer->name,
+                  wire_body_name (env), zmq_strerror (zmq_errno ()));
+        return -1;
+    }
+    return 0;
+}
+
+static void send_error_to (broker_t *self, zframe_t *rid, uint32_t code,
+                           uint64_t unit_id, const char *reason)
+{
+    Resil__Error e = RESIL__ERROR__INIT;
+    e.code = code;
+    e.reason = (char *) reason;
+    e.unit_id = unit_id;
+    Resil__Envelope env = RESIL__ENVELOPE__INIT;
+    env.body_case = RESIL__ENVELOPE__BODY_ERROR;
+    env.error = &e;
+    wire_send_to (self->router, rid, &env);
+}
+
+static void send_bye (broker_t *self, peer_t *peer, const char *reason)
+{
+    Resil__Bye b = RESIL__BYE__INIT;
+    b.reason = (char *) reason;
+    Resil__Envelope env = RESIL__ENVELOPE__INIT;
+    env.body_case = RESIL__ENVELOPE__BODY_BYE;
+    env.bye = &b;
+    send_env (self, peer, &env);
+}
+
+static void send_welcome (broker_t *self, peer_t *peer)
+{
+    Resil__Welcome w = RESIL__WELCOME__INIT;
+    w.study_id = self->study.id;
+    w.blob_hash.data = self->hash;
+    w.blob_hash.len = sizeof self->hash;
+    w.blob_size = self->blob_len;
+    w.collector = peer->role == RESIL__ROLE__ROLE_WORKER ? self->collector_endpoint
+                                                         : (char *) "";
+    w.heartbeat_ms = self->hb_ms;
+    Resil__Envelope env = RESIL__ENVELOPE__INIT;
+    env.body_case = RESIL__ENVELOPE__BODY_WELCOME;
+    env.welcome = &w;
+    if (send_env (self, peer, &env) == 0)
+        peer->welcomed = true;
+}
+
+/* ---- Planning -------------------------------------------------------- */
+
+/* Loads, compiles and stores the study and plans the units the database
+ * does not hold yet. Returns 0, or the exit code (1 input, 2 database,
+ * 3 internal) after logging the reason. */
+static int broker_prepare (broker_t *self)
+{
+    const broker_args_t *args = self->args;
+    char err[1024] = "";
+    if (spec_load_file (args->study_path, &self->study, err, sizeof err) != 0) {
+        log_error ("bad study spec", "reason=\"%s\"", err);
+        return 1;
+    }
+    if (study_compile (&self->study, &self->area, &self->events, &self->n_events,
+                       err, sizeof err) != 0) {
+        log_error ("cannot compile the study", "study=%s reason=\"%s\"",
+                   self->study.id, err);
+        return 1;
+    }
+    if (self->study.unit_episodes == 0)
+        self->study.unit_episodes = 50;
+
+    PGconn *conn = db_connect (args->db_conninfo, err, sizeof err);
+    if (!conn) {
+        /* Name where we tried to go: a wrong host or socket folder is the
+         * commonest cause, and libpq's message alone does not always say. */
+        const char *host = NULL;
+        PQconninfoOption *opts = args->db_conninfo && *args->db_conninfo
+                                     ? PQconninfoParse (args->db_conninfo, NULL)
+                                     : NULL;
+        for (PQconninfoOption *o = opts; o && o->keyword; o++)
+            if (strcmp (o->keyword, "host") == 0 && o->val && *o->val)
+                host = o->val;
+        if (!host)
+            host = getenv ("PGHOST");
+        log_error ("database unreachable", "host=\"%s\" reason=\"%s\"",
+                   host ? host : "(libpq default socket)", err);
+        PQconninfoFree (opts);
+        return 2;
+    }
+    int rc = 0;
+    uint8_t *done = NULL;
+    if (db_migrate (conn, err, sizeof err) != 0
+        || db_store_study (conn, &self->study, self->area, self->events,
+                           self->n_events, err, sizeof err) != 0) {
+        log_error ("database error", "reason=\"%s\"", err);
+        rc = 2;
+        goto out;
+    }
+    const study_t *s = &self->study;
+    size_t n_done = (size_t) self->n_events * s->n_configs * s->episodes;
+    done = calloc (n_done ? n_done : 1, 1);
+    if (!done) {
+        log_error ("out of memory", "what=\"episode map\" bytes=%zu", n_done);
+        rc = 3;
+        goto out;
+    }
+    if (db_stored_episodes (conn, s->id, self->n_events, s->n_configs,
+                            s->episodes, done, err, sizeof err) != 0) {
+        log_error ("database error", "reason=\"%s\"", err);
+        rc = 2;
+        goto out;
+    }
+
+    self->book = lease_new (self->lease_ms);
+    if (!self->book) {
+        rc = 3;
+        goto out;
+    }
+    uint32_t per = s->unit_episodes;
+    uint64_t units_per_pair = (s->episodes + per - 1) / per;
+    uint64_t stored = 0;
+    for (uint32_t e = 0; e < self->n_events; e++)
+        for (uint32_t c = 0; c < s->n_configs; c++)
+            for (uint64_t k = 0; k < units_per_pair; k++) {
+                uint32_t start = (uint32_t) (k * per);
+                uint32_t count = s->episodes - start < per ? s->episodes - start : per;
+                const uint8_t *d =
+                    done + ((size_t) e * s->n_configs + c) * s->episodes + start;
+                uint32_t have = 0;
+                for (uint32_t i = 0; i < count; i++)
+                    have += d[i];
+                stored += have;
+                if (have == count)
+                    continue; /* resume: every episode of it is stored */
+                uint64_t id = ((uint64_t) e * s->n_configs + c) * units_per_pair + k + 1;
+                if (lease_add (self->book, id, e, c, start, count) != 0) {
+                    log_error ("out of memory", "what=\"unit book\"%s", "");
+                    rc = 3;
+                    goto out;
+                }
+                self->planned_episodes += count;
+            }
+    log_info ("study planned",
+              "study=%s events=%u configs=%u episodes=%u units=%zu "
+              "episodes_stored=%" PRIu64 " episodes_to_run=%" PRIu64,
+              s->id, self->n_events, s->n_configs, s->episodes,
+              lease_total (self->book), stored, self->planned_episodes);
+
+    if (wire_study_pack (s, self->area, self->events, self->n_events, &self->blob,
+                         &self->blob_len, self->hash, err, sizeof err) != 0) {
+        log_error ("cannot pack the study blob", "reason=\"%s\"", err);
+        rc = 3;
+        goto out;
+    }
+    wire_hex (self->hash, sizeof self->hash, self->hash_hex);
+    log_info ("study blob ready", "bytes=%zu sha256=%s", self->blob_len, self->hash_hex);
+out:
+    free (done);
+    PQfinish (conn);
+    return rc;
+}
+
+/* ---- Messages -------------------------------------------------------- */
+
+static void on_hello (broker_t *self, peer_t *peer, const Resil__Hello *h)
+{
+    if (h->role != RESIL__ROLE__ROLE_WORKER && h->role != RESIL__ROLE__ROLE_COLLECTOR) {
+        log_warn ("hello with unknown role dropped", "peer=%s role=%d", peer->key, h->role);
+        return;
+    }
+    /* A second Hello on the same socket restarts that peer's session. */
+    lease_requeue_holder (self->book, peer->key);
+    peer->n_held = 0;
+    peer->welcomed = false;
+    peer->role = h->role;
+    if (h->name && *h->name)
+        snprintf (peer->name, sizeof peer->name, "%s", h->name);
+    if (peer->role == RESIL__ROLE__ROLE_WORKER) {
+        peer->credit = h->credit == 0 ? 1 : h->credit;
+        if (peer->credit > BROKER_MAX_CREDIT)
+            peer->credit = BROKER_MAX_CREDIT;
+        log_info ("worker joined", "worker=%s credit=%u collector_known=%s",
+                  peer->name, peer->credit, self->collector ? "yes" : "no");
+        if (self->collector)
+            send_welcome (self, peer);
+        return;
+    }
+    if (!h->endpoint || !*h->endpoint) {
+        log_warn ("collector hello without an endpoint dropped", "peer=%s", peer->name);
+        return;
+    }
+    if (self->collector && self->collector != peer)
+        log_warn ("a new collector replaces the previous one", "old=%s new=%s",
+                  self->collector->name, peer->name);
+    self->collector = peer;
+    self->finalize_sent = false;
+    snprintf (self->collector_endpoint, sizeof self->collector_endpoint, "%s",
+              h->endpoint);
+    log_info ("collector joined", "collector=%s endpoint=%s", peer->name, h->endpoint);
+    send_welcome (self, peer);
+    /* Workers that waited for a collector, or push to an old one, learn the
+     * current endpoint now. */
+    for (size_t i = 0; i < self->n_peers; i++)
+        if (self->peers[i]->role == RESIL__ROLE__ROLE_WORKER)
+            send_welcome (self, self->peers[i]);
+}
+
+static void on_blob_request (broker_t *self, peer_t *peer, const Resil__BlobRequest *r)
+{
+    if (r->blob_hash.len != sizeof self->hash
+        || memcmp (r->blob_hash.data, self->hash, sizeof self->hash) != 0) {
+        send_error_to (self, peer->rid, WIRE_ERR_BLOB, 0, "unknown blob hash");
+        return;
+    }
+    if (r->offset > self->blob_len || r->size == 0 || r->size > WIRE_CHUNK_MAX) {
+        char why[128];
+        snprintf (why, sizeof why, "bad chunk request offset=%" PRIu64 " size=%u",
+                  r->offset, r->size);
+        send_error_to (self, peer->rid, WIRE_ERR_BLOB, 0, why);
+        return;
+    }
+    size_t n = self->blob_len - (size_t) r->offset;
+    if (n > r->size)
+        n = r->size;
+    Resil__BlobChunk c = RESIL__BLOB_CHUNK__INIT;
+    c.blob_hash.data = self->hash;
+    c.blob_hash.len = sizeof self->hash;
+    c.offset = r->offset;
+    c.total = self->blob_len;
+    c.data.data = self->blob + r->offset;
+    c.data.len = n;
+    Resil__Envelope env = RESIL__ENVELOPE__INIT;
+    env.body_case = RESIL__ENVELOPE__BODY_BLOB_CHUNK;
+    env.blob_chunk = &c;
+    send_env (self, peer, &env);
+}
+
+static void on_credit (broker_t *self, peer_t *peer, const Resil__Credit *c)
+{
+    /* Only a unit this worker holds returns credit: a Credit for a unit from
+     * an earlier session (before a reconnect or a broker restart) must not
+     * let the worker be given more than its pipeline depth. */
+    for (uint32_t i = 0; i < peer->n_held; i++)
+        if (peer->held[i] == c->unit_id) {
+            peer->held[i] = peer->held[--peer->n_held];
+            return;
+        }
+    log_debug ("credit for a unit not held ignored", "worker=%s unit=%" PRIu64,
+               peer->name, c->unit_id);
+}
+
+static void on_ack (broker_t *self, peer_t *peer, const Resil__Ack *a)
+{
+    if (!a->study_id || strcmp (a->study_id, self->study.id) != 0) {
+        log_warn ("ack for another study ignored", "from=%s study=%s unit=%" PRIu64,
+                  peer ? peer->name : "unknown", a->study_id ? a->study_id : "",
+                  a->unit_id);
+        return;
+    }
+    int r = lease_ack (self->book, a->unit_id);
+    if (r == 0)
+        log_info ("duplicate ack ignored", "unit=%" PRIu64, a->unit_id);
+    else if (r < 0)
+        log_info ("ack for an unknown unit ignored", "unit=%" PRIu64, a->unit_id);
+}
+
+/* Returns 0, or 3 when a unit failed too often to go on. */
+static int on_error (broker_t *self, peer_t *peer, const Resil__Error *e)
+{
+    log_warn ("peer reported an error", "peer=%s code=%u unit=%" PRIu64 " reason=\"%s\"",
+              peer->name, e->code, e->unit_id, e->reason ? e->reason : "");
+    if (e->unit_id == 0)
+        return 0;
+    int n = lease_fail (self->book, e->unit_id);
+    if (n >= BROKER_MAX_UNIT_ERRORS) {
+        log_error ("unit failed too many times; stopping the study",
+                   "unit=%" PRIu64 " errors=%d reason=\"%s\"", e->unit_id, n,
+                   e->reason ? e->reason : "");
+        return 3;
+    }
+    return 0;
+}
+
+/* Receives and handles one message. Returns -1 to go on, or an exit code
+ * when the study is over (0 done, 2 finalize failed, 3 internal). */
+static int broker_recv (broker_t *self, int64_t now)
+{
+    zmsg_t *msg = zmsg_recv (self->router);
+    if (!msg)
+        return -1;
+    if (zmsg_size (msg) != 2) {
+        log_warn ("message with a bad frame count dropped", "frames=%zu", zmsg_size (msg));
+        zmsg_destroy (&msg);
+        return -1;
+    }
+    zframe_t *rid = zmsg_pop (msg);
+    zframe_t *body = zmsg_pop (msg);
+    zmsg_destroy (&msg);
+    char *key = zframe_strhex (rid);
+    char err[256];
+    Resil__Envelope *env = wire_unpack (body, err, sizeof err);
+    zframe_destroy (&body);
+    int rc = -1;
+    if (!env) {
+        log_warn ("message refused", "peer=%s reason=\"%s\"", key, err);
+        send_error_to (self, rid, WIRE_ERR_BAD_MESSAGE, 0, err);
+        goto out;
+    }
+    peer_t *peer = peer_find (self, key);
+    if (env->body_case == RESIL__ENVELOPE__BODY_ACK) {
+        /* An Ack is a fact about the database whoever carries it (e.g. a
+         * collector still connected from before a broker restart). */
+        on_ack (self, peer, env->ack);
+        if (!peer)
+            send_error_to (self, rid, WIRE_ERR_UNKNOWN_PEER, 0, "say hello first");
+    }
+    if (!peer && env->body_case == RESIL__ENVELOPE__BODY_HELLO)
+        peer = peer_add (self, rid, key);
+    if (!peer) {
+        if (env->body_case != RESIL__ENVELOPE__BODY_ACK
+            && env->body_case != RESIL__ENVELOPE__BODY_BYE) {
+            log_debug ("message from an unknown peer", "peer=%s body=%s", key,
+                       wire_body_name (env));
+            send_error_to (self, rid, WIRE_ERR_UNKNOWN_PEER, 0, "say hello first");
+        }
+        goto out;
+    }
+    peer->expiry_ms = now + (int64_t) WIRE_LIVENESS * self->hb_ms;
+    switch (env->body_case) {
+    case RESIL__ENVELOPE__BODY_HELLO:
+        on_hello (self, peer, env->hello);
+        break;
+    case RESIL__ENVELOPE__BODY_BLOB_REQUEST:
+        on_blob_request (self, peer, env->blob_request);
+        break;
+    case RESIL__ENVELOPE__BODY_CREDIT:
+        on_credit (self, peer, env->credit);
+        break;
+    case RESIL__ENVELOPE__BODY_ACK:
+    case RESIL__ENVELOPE__BODY_HEARTBEAT:
+        break;
+    case RESIL__ENVELOPE__BODY_ERROR:
+        if (on_error (self, peer, env->error) != 0)
+            rc = 3;
+        break;
+    case RESIL__ENVELOPE__BODY_FINALIZED: {
+        const Resil__Finalized *f = env->finalized;
+        if (peer != self->collector || !self->finalize_sent) {
+            log_warn ("unexpected finalized ignored", "peer=%s", peer->name);
+            break;
+        }
+        if (f->ok) {
+            log_info ("study summarised", "study=%s", self->study.id);
+            rc = 0;
+        }
+        else {
+            log_error ("collector could not summarise the study", "study=%s reason=\"%s\"",
+                       self->study.id, f->reason ? f->reason : "");
+            rc = 2;
+        }
+        break;
+    }
+    case RESIL__ENVELOPE__BODY_BYE:
+        peer_remove (self, peer, "said bye");
+        break;
+    default:
+        log_warn ("unexpected message dropped", "peer=%s body=%s", peer->name,
+                  wire_body_name (env));
+        send_error_to (self, rid, WIRE_ERR_BAD_MESSAGE, 0, "unexpected message");
+        break;
+    }
+out:
+    wire_free (env);
+    zstr_free (&key);
+    zframe_destroy (&rid);
+    return rc;
+}
+
+/* ---- Timers and dispatch --------------------------------------------- */
+
+static void send_heartbeats (broker_t *self)
+{
+    Resil__Heartbeat hb = RESIL__HEARTBEAT__INIT;
+    hb.seq = ++self->hb_seq;
+    Resil__Envelope env = RESIL__ENVELOPE__INIT;
+    env.body_case = RESIL__ENVELOPE__BODY_HEARTBEAT;
+    env.heartbeat = &hb;
+    for (size_t i = 0; i < self->n_peers; i++)
+        wire_send_to (self->router, self->peers[i]->rid, &env);
+}
+
+static void reap_dead (broker_t *self, int64_t now)
+{
+    for (size_t i = 0; i < self->n_peers;) {
+        peer_t *p = self->peers[i];
+        if (p->expiry_ms <= now)
+            peer_remove (self, p, "missed heartbeats"); /* swaps in the last */
+        else
+            i++;
+    }
+}
+
+/* Gives queued units to workers with free credit, one unit per worker per
+ * round so that every worker gets work early. */
+static void dispatch (broker_t *self, int64_t now)
+{
+    bool any = true;
+    while (any && lease_queued (self->book) > 0) {
+        any = false;
+        for (size_t k = 0; k < self->n_peers; k++) {
+            peer_t *p = self->peers[(self->rr + k) % self->n_peers];
+            if (p->role != RESIL__ROLE__ROLE_WORKER || !p->welcomed
+                || p->n_held >= p->credit)
+                continue;
+            const lease_unit_t *u = lease_next (self->book, p->key, now);
+            if (!u)
+                return;
+            Resil__WorkUnit w = RESIL__WORK_UNIT__INIT;
+            w.unit_id = u->id;
+            w.study_id = self->study.id;
+            w.blob_hash.data = self->hash;
+            w.blob_hash.len = sizeof self->hash;
+            w.event = u->event;
+            w.config = u->config;
+            w.episode_start = u->episode_start;
+            w.episode_count = u->episode_count;
+            w.attempt = u->attempt;
+            Resil__Envelope env = RESIL__ENVELOPE__INIT;
+            env.body_case = RESIL__ENVELOPE__BODY_WORK;
+            env.work = &w;
+            p->held[p->n_held++] = u->id;
+            if (u->attempt > 1)
+                log_info ("unit reissued", "unit=%" PRIu64 " attempt=%u worker=%s",
+                          u->id, u->attempt, p->name);
+            if (send_env (self, p, &env) != 0) {
+                /* The peer is gone (ROUTER_MANDATORY): requeue at once. */
+                peer_remove (self, p, "unreachable");
+                any = true;
+                break;
+            }
+            any = true;
+        }
+        if (self->n_peers > 0)
+            self->rr = (self->rr + 1) % self->n_peers;
+    }
+}
+
+static size_t live_workers (const broker_t *self)
+{
+    size_t n = 0;
+    for (size_t i = 0; i < self->n_peers; i++)
+        n += self->peers[i]->role == RESIL__ROLE__ROLE_WORKER;
+    return n;
+}
+
+static void progress (broker_t *self, int64_t now, bool force)
+{
+    if (self->args->quiet || (!force && now - self->last_progress_ms < BROKER_PROGRESS_MS))
+        return;
+    self->last_progress_ms = now;
+    double secs = (double) (now - self->started_ms) / 1000.0;
+    uint64_t eps = lease_done_episodes (self->book);
+    double rate = secs > 0 ? (double) eps / secs : 0;
+    uint64_t left = self->planned_episodes - eps;
+    char eta[32];
+    if (left == 0)
+        snprintf (eta, sizeof eta, "0");
+    else if (rate > 0)
+        snprintf (eta, sizeof eta, "%.0f", (double) left / rate);
+    else
+        snprintf (eta, sizeof eta, "unknown");
+    log_info ("progress",
+              "units_done=%zu units_total=%zu episodes_done=%" PRIu64
+              " episodes_per_s=%.1f eta_s=%s live_workers=%zu",
+              lease_done (self->book), lease_total (self->book), eps, rate, eta,
+              live_workers (self));
+}
+
+/* ---- Main loop -------------------------------------------------------- */
+
+static void broker_free (broker_t *self)
+{
+    while (self->n_peers > 0) {
+        peer_t *p = self->peers[--self->n_peers];
+        zframe_destroy (&p->rid);
+        free (p);
+    }
+    free (self->peers);
+    zsock_destroy (&self->router);
+    lease_destroy (&self->book);
+    free (self->blob);
+    for (uint32_t i = 0; self->events && i < self->n_events; i++)
+        event_free (&self->events[i]);
+    free (self->events);
+    area_destroy (&self->area);
+    study_clear (&self->study);
+}
+
+static int broker_loop (broker_t *self)
+{
+    zpoller_t *poller = zpoller_new (self->router, self->pipe, NULL);
+    if (!poller)
+        return 3;
+    int rc = -1;
+    int64_t now = zclock_mono ();
+    self->started_ms = self->last_progress_ms = now;
+    self->next_hb_ms = now + self->hb_ms;
+    while (rc < 0) {
+        now = zclock_mono ();
+        int64_t wait = self->next_hb_ms - now;
+        if (wait < 0)
+            wait = 0;
+        void *which = zpoller_wait (poller, (int) wait);
+        if (zsys_interrupted || zpoller_terminated (poller)) {
+            log_info ("interrupted; stored results stay stored", "units_done=%zu",
+                      lease_done (self->book));
+            rc = 4;
+            break;
+        }
+        now = zclock_mono ();
+        if (which == self->pipe && self->pipe) {
+            char *cmd = zstr_recv (self->pipe);
+            bool term = !cmd || streq (cmd, "$TERM");
+            zstr_free (&cmd);
+            if (term) {
+                rc = 4;
+                break;
+            }
+        }
+        /* Drain everything that is waiting before looking at timers. */
+        while (rc < 0 && which == self->router) {
+            rc = broker_recv (self, now);
+            if (!(zsock_events (self->router) & ZMQ_POLLIN))
+                break;
+        }
+        if (rc >= 0)
+            break;
+        if (now >= self->next_hb_ms) {
+            send_heartbeats (self);
+            self->next_hb_ms = now + self->hb_ms;
+            reap_dead (self, now);
+        }
+        size_t expired = lease_expire (self->book, now);
+        if (expired > 0)
+            log_info ("leases expired", "units=%zu", expired);
+        dispatch (self, now);
+        progress (self, now, false);
+        if (lease_done (self->book) == lease_total (self->book) && self->collector
+            && !self->finalize_sent) {
+            Resil__Finalize f = RESIL__FINALIZE__INIT;
+            f.study_id = self->study.id;
+            Resil__Envelope env = RESIL__ENVELOPE__INIT;
+            env.body_case = RESIL__ENVELOPE__BODY_FINALIZE;
+            env.finalize = &f;
+            if (send_env (self, self->collector, &env) == 0) {
+                self->finalize_sent = true;
+                progress (self, now, true);
+                log_info ("every unit stored; finalizing", "study=%s", self->study.id);
+            }
+        }
+    }
+    zpoller_destroy (&poller);
+    if (rc == 0 || rc == 2 || rc == 3) {
+        /* The study is over one way or the other: release every peer. */
+        const char *why = rc == 0 ? "study complete" : "study stopped";
+        for (size_t i = 0; i < self->n_peers; i++)
+            send_bye (self, self->peers[i], why);
+    }
+    return rc;
+}
+
+static int broker_main (const broker_args_t *args, zsock_t *pipe)
+{
+    broker_t self;
+    memset (&self, 0, sizeof self);
+    self.args = args;
+    self.pipe = pipe;
+    self.hb_ms = args->heartbeat_ms ? args->heartbeat_ms : 1000;
+    double lease_s = args->lease_s > 0 ? args->lease_s : 120;
+    self.lease_ms = (int64_t) llround (lease_s * 1000.0);
+    if (!args->study_path || !args->bind) {
+        log_error ("broker needs a study spec and a bind endpoint", NULL);
+        return 1;
+    }
+    int rc = broker_prepare (&self);
+    if (rc != 0) {
+        broker_free (&self);
+        return rc;
+    }
+    self.router = zsock_new (ZMQ_ROUTER);
+    if (!self.router) {
+        broker_free (&self);
+        return 3;
+    }
+    /* Sends to a vanished peer fail instead of vanishing silently, and the
+     * final Byes get a moment to leave when the socket closes. */
+    zsock_set_router_mandatory (self.router, 1);
+    zsock_set_linger (self.router, 1000);
+    zsock_set_sndhwm (self.router, 0);
+    zsock_set_rcvhwm (self.router, 0);
+    if (zsock_bind (self.router, "%s", args->bind) < 0) {
+        log_error ("cannot bind", "endpoint=%s reason=\"%s\"", args->bind,
+                   zmq_strerror (zmq_errno ()));
+        broker_free (&self);
+        return 1;
+    }
+    log_info ("broker listening", "endpoint=%s study=%s heartbeat_ms=%u lease_s=%.1f",
+              args->bind, self.study.id, self.hb_ms, lease_s);
+    rc = broker_loop (&self);
+    broker_free (&self);
+    return rc;
+}
+
+int broker_run (const broker_args_t *args)
+{
+    return broker_main (args, NULL);
+}
+
+void broker_actor (zsock_t *pipe, void *args)
+{
+    zsock_signal (pipe, 0);
+    int rc = broker_main ((const broker_args_t *) args, pipe);
+    zstr_sendf (pipe, "DONE %d", rc);
+}

@@ -1,0 +1,87 @@
+/*
+ * resil-broker - plans a study and leases its episode units to workers.
+ * Argument parsing only; the program is broker_run (broker.c).
+ */
+#include "broker.h"
+#undef LOG_DEBUG /* from <syslog.h> through czmq.h */
+#undef LOG_INFO
+#include "log.h"
+
+#include <getopt.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+static void usage (FILE *out)
+{
+    fprintf (out,
+             "usage: resil-broker [--db CONNINFO] [--bind EP] [--lease SEC] [--heartbeat MS]\n"
+             "                    [--quiet] STUDY.json\n"
+             "\n"
+             "Plans STUDY.json into episode work units (skipping episodes the database\n"
+             "already holds), serves the study blob and leases the units to resil-worker\n"
+             "processes; resil-collector stores the results.\n"
+             "\n"
+             "  --db CONNINFO    libpq conninfo or URL (default: PG* environment)\n"
+             "  --bind EP        ROUTER endpoint (default tcp://*:5555)\n"
+             "  --lease SEC      reissue a unit not acknowledged within SEC s (default 120)\n"
+             "  --heartbeat MS   heartbeat interval, liveness 3 (default 1000)\n"
+             "  --quiet          no progress lines on stderr\n"
+             "  --help, --version\n"
+             "\n"
+             "exit codes: 0 study complete and summarised, 1 bad input or usage,\n"
+             "            2 database error, 3 internal error, 4 interrupted\n");
+}
+
+int main (int argc, char **argv)
+{
+    log_init ("broker", RLOG_INFO);
+    broker_args_t args = {
+        .db_conninfo = NULL, .bind = "tcp://*:5555", .lease_s = 120, .heartbeat_ms = 1000,
+    };
+    static const struct option opts[] = {
+        {"db", required_argument, NULL, 'd'},
+        {"bind", required_argument, NULL, 'b'},
+        {"lease", required_argument, NULL, 'l'},
+        {"heartbeat", required_argument, NULL, 'H'},
+        {"quiet", no_argument, NULL, 'q'},
+        {"help", no_argument, NULL, 'h'},
+        {"version", no_argument, NULL, 'V'},
+        {NULL, 0, NULL, 0},
+    };
+    int c;
+    while ((c = getopt_long (argc, argv, "", opts, NULL)) != -1) {
+        char *end = NULL;
+        switch (c) {
+        case 'd': args.db_conninfo = optarg; break;
+        case 'b': args.bind = optarg; break;
+        case 'l':
+            args.lease_s = strtod (optarg, &end);
+            if (!end || *end || !(args.lease_s > 0)) {
+                fprintf (stderr, "resil-broker: --lease: must be a positive number of seconds, got '%s'\n", optarg);
+                return 1;
+            }
+            break;
+        case 'H': {
+            long v = strtol (optarg, &end, 10);
+            if (!end || *end || v <= 0 || v > 3600000) {
+                fprintf (stderr, "resil-broker: --heartbeat: must be 1..3600000 ms, got '%s'\n", optarg);
+                return 1;
+            }
+            args.heartbeat_ms = (uint32_t) v;
+            break;
+        }
+        case 'q': args.quiet = 1; break;
+        case 'h': usage (stdout); return 0;
+        case 'V': printf ("resil-broker %s\n", RESIL_VERSION); return 0;
+        default: usage (stderr); return 1;
+        }
+    }
+    if (optind != argc - 1) {
+        fprintf (stderr, "resil-broker: expected exactly one STUDY.json\n");
+        usage (stderr);
+        return 1;
+    }
+    args.study_path = argv[optind];
+    return broker_run (&args);
+}

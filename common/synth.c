@@ -1,0 +1,550 @@
+/*
+ * synth.c - the deterministic synthetic study-area generator (see synth.h).
+ *
+ * Construction, per substation service cell (docs/synthetic.md has the
+ * picture and the numbers):
+ *   - substations sit on a regular grid, each near the centre of its cell;
+ *     the cell is split into blocks and each block is one feeder's
+ *     territory, rooted at its own breaker bus beside the substation;
+ *   - the feeder's primary runs from the substation along streets
+ *     (a Manhattan path) to its block, then as a spine through the block;
+ *   - at every cross street of the spine, laterals branch off on both
+ *     sides; distribution transformers stand along the laterals;
+ *   - each transformer feeds short secondary chains along the block faces;
+ *     every secondary node serves a few premises through one service drop
+ *     each, and every premise holds one customer point (mostly one
+ *     customer, sometimes a multi-unit building of 2-20).
+ *
+ * The generator runs twice with identically seeded structure draws: the
+ * first pass only counts nodes, edges and customers and measures the
+ * footprint, the second writes straight into an area_t allocated with the
+ * exact counts. That keeps the city (a few hundred thousand components) to
+ * one allocation per array and no per-element malloc. Attribute draws
+ * (overhead flags, vegetation jitter, customers per premise) come from a
+ * second generator used only in the writing pass, so they cannot shift the
+ * structure between passes.
+ */
+#include "synth.h"
+#include "rng.h"
+
+#include <math.h>
+#include <stdbool.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+/* HRRR's 3 km grid; patches are aligned to multiples of it in the CRS so
+ * that two areas in the same CRS share patch edges. */
+#define PATCH_SIZE_M 3000.0
+/* Distance kept between a lateral's end and its block edge: the service
+ * drops beyond it (up to 48 m) stay inside the block, so neighbouring
+ * feeders do not interleave and the area stays inside its footprint. */
+#define BLOCK_MARGIN_M 50.0
+/* How far the secondaries of the last lateral can reach along the spine
+ * (two spans of at most 45 m); the spine stops this much short of the
+ * margin for the same reason. */
+#define SEC_REACH_M 90.0
+/* Spacing of the breaker buses of one substation's feeders. */
+#define BUS_SPACING_M 4.0
+/* Lattice spacings of the two octaves of the vegetation field: tree cover
+ * varies between neighbourhoods (2 km) and between a few blocks (500 m). */
+#define VEG_COARSE_M 2000.0
+#define VEG_FINE_M 500.0
+
+typedef struct {
+    const char *name;
+    double x0, y0;             /* south-west corner of the substation grid */
+    uint32_t sub_nx, sub_ny;   /* substations on a grid */
+    double cell_w, cell_h;     /* service cell of one substation */
+    uint32_t blk_nx, blk_ny;   /* feeder blocks per cell, one feeder each */
+    double sub_jitter;         /* max substation offset from its cell centre */
+    double lat_gap[2];         /* spacing of lateral branch points on the spine */
+    double xf_gap[2];          /* spacing of transformers along a lateral */
+    uint32_t sec_chains;       /* secondary chains per transformer: 1 or 2 */
+    uint32_t prem_max;         /* premises per secondary node: 1..prem_max */
+    uint32_t prem_max_core;    /* the same inside the downtown core */
+    double p_multi;            /* share of multi-unit premises */
+    double p_multi_core;
+    double core_x, core_y, core_r; /* downtown centre and radius; r = 0: none */
+    uint32_t n_depots;
+    double depot_f[8][2];      /* depot positions, fractions of the grid extent */
+} preset_t;
+
+/* Underground shares by kind, inside and outside the downtown core. A
+ * resilience analyst expects a dense core to be mostly cabled and the
+ * residential rest mostly overhead; Detroit's own mix is not public, so
+ * these are stated assumptions (docs/synthetic.md). The service flag only
+ * matters for imported data: the topology ablation overrides it. */
+static const double s_underground_core[KIND_COUNT] = {0.70, 0.50, 0.55, 0.80};
+static const double s_underground_rest[KIND_COUNT] = {0.15, 0.08, 0.10, 0.30};
+
+static const preset_t s_presets[] = {
+    {
+        /* Detroit footprint in UTM 17N: 25 km x 20 km, 10 x 7 substations,
+         * 9 feeders each = 630 feeders. Downtown sits near the river in the
+         * south-east, around (331000, 4686500). */
+        .name = "city",
+        .x0 = 315000.0, .y0 = 4680000.0,
+        .sub_nx = 10, .sub_ny = 7,
+        .cell_w = 2500.0, .cell_h = 20000.0 / 7.0,
+        .blk_nx = 3, .blk_ny = 3,
+        .sub_jitter = 150.0,
+        .lat_gap = {130.0, 200.0},
+        .xf_gap = {60.0, 110.0},
+        .sec_chains = 2,
+        .prem_max = 5, .prem_max_core = 6,
+        .p_multi = 0.06, .p_multi_core = 0.22,
+        .core_x = 331000.0, .core_y = 4686500.0, .core_r = 3000.0,
+        .n_depots = 7,
+        .depot_f = {{0.15, 0.20}, {0.50, 0.12}, {0.85, 0.20}, {0.15, 0.80},
+                    {0.50, 0.88}, {0.85, 0.80}, {0.62, 0.45}},
+    },
+    {
+        /* Two substations 1.5 km apart, two feeders each, sparse suburban
+         * density: a few hundred customers, enough structure (primaries,
+         * laterals, secondaries, services) for every code path. */
+        .name = "tiny",
+        .x0 = 325500.0, .y0 = 4687500.0,
+        .sub_nx = 2, .sub_ny = 1,
+        .cell_w = 1500.0, .cell_h = 1000.0,
+        .blk_nx = 2, .blk_ny = 1,
+        .sub_jitter = 0.0,
+        .lat_gap = {170.0, 250.0},
+        .xf_gap = {110.0, 160.0},
+        .sec_chains = 1,
+        .prem_max = 2, .prem_max_core = 2,
+        .p_multi = 0.05, .p_multi_core = 0.05,
+        .core_x = 0.0, .core_y = 0.0, .core_r = 0.0,
+        .n_depots = 2,
+        .depot_f = {{0.25, 0.20}, {0.75, 0.80}},
+    },
+};
+#define PRESET_COUNT ((uint32_t) (sizeof s_presets / sizeof s_presets[0]))
+
+/* A smooth random field on [0, 1]: values on a square lattice, blended with
+ * smoothstep weights, so nearby points get similar values. */
+typedef struct {
+    double x0, y0, step;
+    uint32_t nx, ny;
+    float *v;
+} field_t;
+
+typedef struct {
+    const preset_t *ps;
+    area_t *area;          /* NULL in the counting pass */
+    rng_t rng;             /* structure: identical in both passes */
+    rng_t attr;            /* attributes: writing pass only */
+    field_t veg_coarse, veg_fine;
+    uint32_t n_nodes, n_edges, n_cust, n_feeders;
+    uint32_t root;         /* root node of the feeder being built */
+    double min_x, min_y, max_x, max_y;
+} builder_t;
+
+uint32_t synth_preset_count (void)
+{
+    return PRESET_COUNT;
+}
+
+const char *synth_preset_name (uint32_t i)
+{
+    return i < PRESET_COUNT ? s_presets[i].name : NULL;
+}
+
+static int field_init (field_t *f, double x0, double y0, double w, double h,
+                       double step, rng_t *r)
+{
+    f->x0 = x0;
+    f->y0 = y0;
+    f->step = step;
+    f->nx = (uint32_t) ceil (w / step) + 2;
+    f->ny = (uint32_t) ceil (h / step) + 2;
+    f->v = malloc ((size_t) f->nx * f->ny * sizeof *f->v);
+    if (!f->v)
+        return -1;
+    for (size_t i = 0; i < (size_t) f->nx * f->ny; i++)
+        f->v[i] = (float) rng_uniform (r);
+    return 0;
+}
+
+static double smoothstep (double t)
+{
+    return t * t * (3.0 - 2.0 * t);
+}
+
+static double field_at (const field_t *f, double x, double y)
+{
+    double gx = (x - f->x0) / f->step, gy = (y - f->y0) / f->step;
+    if (gx < 0)
+        gx = 0;
+    if (gy < 0)
+        gy = 0;
+    uint32_t ix = (uint32_t) gx, iy = (uint32_t) gy;
+    if (ix > f->nx - 2)
+        ix = f->nx - 2;
+    if (iy > f->ny - 2)
+        iy = f->ny - 2;
+    double tx = smoothstep (fmin (1.0, gx - ix)), ty = smoothstep (fmin (1.0, gy - iy));
+    const float *row0 = f->v + (size_t) iy * f->nx, *row1 = row0 + f->nx;
+    double a = row0[ix] + (row0[ix + 1] - row0[ix]) * tx;
+    double b = row1[ix] + (row1[ix + 1] - row1[ix]) * tx;
+    return a + (b - a) * ty;
+}
+
+static bool in_core (const preset_t *ps, double x, double y)
+{
+    if (ps->core_r <= 0)
+        return false;
+    double dx = x - ps->core_x, dy = y - ps->core_y;
+    return dx * dx + dy * dy <= ps->core_r * ps->core_r;
+}
+
+/* Vegetation exposure: two octaves of smooth noise, thinned towards the
+ * paved downtown core, plus a little per-span variation (one tree more or
+ * less). */
+static float vegetation_at (builder_t *b, double x, double y)
+{
+    const preset_t *ps = b->ps;
+    double n = 0.6 * field_at (&b->veg_coarse, x, y) + 0.4 * field_at (&b->veg_fine, x, y);
+    double urban = 1.0;
+    if (ps->core_r > 0) {
+        double d = hypot (x - ps->core_x, y - ps->core_y);
+        urban = 0.35 + 0.65 * fmin (1.0, d / (2.5 * ps->core_r));
+    }
+    double v = 1.1 * n * urban + rng_range (&b->attr, -0.08, 0.08);
+    return (float) fmin (1.0, fmax (0.0, v));
+}
+
+static uint32_t add_node (builder_t *b, double x, double y)
+{
+    if (b->area) {
+        b->area->node_x[b->n_nodes] = x;
+        b->area->node_y[b->n_nodes] = y;
+    } else {
+        b->min_x = fmin (b->min_x, x);
+        b->min_y = fmin (b->min_y, y);
+        b->max_x = fmax (b->max_x, x);
+        b->max_y = fmax (b->max_y, y);
+    }
+    return b->n_nodes++;
+}
+
+/* Adds the component from -> to (from upstream). Every span leaving a
+ * feeder root is the substation getaway and is cabled underground, as it is
+ * in practice; otherwise the flag follows the kind and neighbourhood. */
+static void add_edge (builder_t *b, uint32_t from, uint32_t to, int kind, uint32_t feeder)
+{
+    if (b->area) {
+        area_t *a = b->area;
+        uint32_t e = b->n_edges;
+        double x0 = a->node_x[from], y0 = a->node_y[from];
+        double x1 = a->node_x[to], y1 = a->node_y[to];
+        double mx = 0.5 * (x0 + x1), my = 0.5 * (y0 + y1);
+        a->edge_from[e] = from;
+        a->edge_to[e] = to;
+        a->edge_kind[e] = (uint8_t) kind;
+        a->edge_feeder[e] = feeder;
+        a->edge_length[e] = hypot (x1 - x0, y1 - y0);
+        double p_under = in_core (b->ps, mx, my) ? s_underground_core[kind]
+                                                  : s_underground_rest[kind];
+        bool under = rng_uniform (&b->attr) < p_under || from == b->root;
+        a->edge_overhead[e] = under ? 0 : 1;
+        a->edge_veg[e] = vegetation_at (b, mx, my);
+    }
+    b->n_edges++;
+}
+
+static void add_customer (builder_t *b, uint32_t node, double x, double y)
+{
+    if (b->area) {
+        area_t *a = b->area;
+        uint32_t c = b->n_cust;
+        bool core = in_core (b->ps, x, y);
+        double p_multi = core ? b->ps->p_multi_core : b->ps->p_multi;
+        a->cust_x[c] = x;
+        a->cust_y[c] = y;
+        a->cust_node[c] = node;
+        a->cust_count[c] = rng_uniform (&b->attr) < p_multi ? 2 + rng_below (&b->attr, 19) : 1;
+    }
+    b->n_cust++;
+}
+
+/* Runs a chain of components of one kind from node `from` at (*x, *y)
+ * along the unit direction (dx, dy) for `len` metres, with steps drawn from
+ * [lo, hi]; the last step absorbs the remainder so the chain ends exactly at
+ * len. Updates (*x, *y) to the end and returns the last node. */
+static uint32_t add_chain (builder_t *b, uint32_t from, double *x, double *y,
+                           double dx, double dy, double len, double lo, double hi,
+                           int kind, uint32_t feeder)
+{
+    double done = 0;
+    while (len - done > 1e-6) {
+        double rest = len - done;
+        double step = rng_range (&b->rng, lo, hi);
+        if (rest - step < lo)
+            step = rest <= hi ? rest : 0.5 * rest;
+        done += step;
+        *x += dx * step;
+        *y += dy * step;
+        uint32_t n = add_node (b, *x, *y);
+        add_edge (b, from, n, kind, feeder);
+        from = n;
+    }
+    return from;
+}
+
+/* Secondaries and service drops of one transformer at node t (tx, ty):
+ * chains run along (ax, ay), the block face; premises sit beside each
+ * secondary node, offset across the chain by the drop length. */
+static void add_transformer (builder_t *b, uint32_t t, double tx, double ty,
+                             double ax, double ay, uint32_t feeder)
+{
+    const preset_t *ps = b->ps;
+    uint32_t chains = ps->sec_chains;
+    double first_side = ps->sec_chains == 1 && rng_uniform (&b->rng) < 0.5 ? -1.0 : 1.0;
+    uint32_t pmax = in_core (ps, tx, ty) ? ps->prem_max_core : ps->prem_max;
+    for (uint32_t c = 0; c < chains; c++) {
+        double side = c == 0 ? first_side : -first_side;
+        uint32_t nseg = rng_uniform (&b->rng) < 0.4 ? 2 : 1;
+        uint32_t prev = t;
+        double x = tx, y = ty;
+        for (uint32_t s = 0; s < nseg; s++) {
+            double step = rng_range (&b->rng, 30.0, 45.0);
+            x += side * ax * step;
+            y += side * ay * step;
+            uint32_t sn = add_node (b, x, y);
+            add_edge (b, prev, sn, KIND_SECONDARY, feeder);
+            prev = sn;
+            uint32_t np = 1 + rng_below (&b->rng, pmax);
+            for (uint32_t p = 0; p < np; p++) {
+                /* Across the chain is (ay, -ax) or its opposite. */
+                double across = (p % 2 == 0) ? 1.0 : -1.0;
+                double drop = rng_range (&b->rng, 15.0, 40.0);
+                double along = rng_range (&b->rng, -8.0, 8.0);
+                double px = x + across * ay * drop + ax * along;
+                double py = y - across * ax * drop + ay * along;
+                uint32_t pn = add_node (b, px, py);
+                add_edge (b, sn, pn, KIND_SERVICE, feeder);
+                add_customer (b, pn, px, py);
+            }
+        }
+    }
+}
+
+/* A lateral from spine node s at (x, y) along (dx, dy) for len metres, a
+ * transformer at each of its nodes. */
+static void add_lateral (builder_t *b, uint32_t s, double x, double y,
+                         double dx, double dy, double len, uint32_t feeder)
+{
+    const preset_t *ps = b->ps;
+    double done = 0;
+    uint32_t prev = s;
+    while (len - done >= ps->xf_gap[0]) {
+        double step = rng_range (&b->rng, ps->xf_gap[0], ps->xf_gap[1]);
+        if (done + step > len)
+            step = len - done;
+        done += step;
+        x += dx * step;
+        y += dy * step;
+        uint32_t n = add_node (b, x, y);
+        add_edge (b, prev, n, KIND_LATERAL, feeder);
+        prev = n;
+        /* Secondaries run perpendicular to the lateral. */
+        add_transformer (b, n, x, y, dy, dx, feeder);
+    }
+}
+
+/* A spine arm from node s at (x, y) along (dx, dy) for len metres; at each
+ * cross street laterals branch off on both sides, reaching lat_pos metres
+ * on the positive side (-dy, dx) and lat_neg on the other (the distances to
+ * the block edges). */
+static void add_spine (builder_t *b, uint32_t s, double x, double y, double dx, double dy,
+                       double len, double lat_neg, double lat_pos, uint32_t feeder)
+{
+    const preset_t *ps = b->ps;
+    double done = 0;
+    uint32_t prev = s;
+    while (len - done >= ps->lat_gap[0]) {
+        double step = rng_range (&b->rng, ps->lat_gap[0], ps->lat_gap[1]);
+        if (done + step > len)
+            step = len - done;
+        done += step;
+        x += dx * step;
+        y += dy * step;
+        uint32_t n = add_node (b, x, y);
+        add_edge (b, prev, n, KIND_PRIMARY, feeder);
+        prev = n;
+        /* Perpendicular (-dy, dx) is the positive side. */
+        add_lateral (b, n, x, y, -dy, dx, lat_pos, feeder);
+        add_lateral (b, n, x, y, dy, -dx, lat_neg, feeder);
+    }
+}
+
+/* One feeder serving the block [bx0, bx1] x [by0, by1] from the substation
+ * at (sx, sy); k is the feeder's bay at the substation. */
+static void add_feeder (builder_t *b, double sx, double sy, double bx0, double by0,
+                        double bx1, double by1, uint32_t k)
+{
+    uint32_t f = b->n_feeders++;
+    double rx = sx + BUS_SPACING_M * k, ry = sy;
+    uint32_t root = add_node (b, rx, ry);
+    b->root = root;
+    if (b->area)
+        b->area->feeder_root[f] = root;
+
+    const double m = BLOCK_MARGIN_M, reach = m + SEC_REACH_M;
+    const double seg_lo = 150.0, seg_hi = 280.0; /* primary spans on the way */
+    bool inside = bx0 < rx && rx < bx1 && by0 < ry && ry < by1;
+    if (inside) {
+        /* The substation's own block: two spine arms east and west along
+         * the street through the substation, laterals north and south. */
+        add_spine (b, root, rx, ry, 1.0, 0.0, bx1 - reach - rx, ry - by0 - m, by1 - m - ry, f);
+        add_spine (b, root, rx, ry, -1.0, 0.0, rx - bx0 - reach, by1 - m - ry, ry - by0 - m, f);
+        return;
+    }
+    /* The spine runs on the substation's own street when that street
+     * crosses the middle of the block (no dog-leg of a few metres), else on
+     * the street nearest to it, at least 30 % of the block in. */
+    bool vertical = ry < by0 || ry > by1;
+    double ex, ey, dx, dy, spine_len;
+    if (vertical) {
+        double q = 0.3 * (bx1 - bx0);
+        ex = fmin (bx1 - q, fmax (bx0 + q, rx));
+        ey = ry < by0 ? by0 : by1;
+        dx = 0.0;
+        dy = ry < by0 ? 1.0 : -1.0;
+        spine_len = (by1 - by0) - reach;
+    } else {
+        double q = 0.3 * (by1 - by0);
+        ex = rx <= bx0 ? bx0 : bx1;
+        ey = fmin (by1 - q, fmax (by0 + q, ry));
+        dx = rx <= bx0 ? 1.0 : -1.0;
+        dy = 0.0;
+        spine_len = (bx1 - bx0) - reach;
+    }
+    /* A dog-leg shorter than a span is no street: stay on the substation's. */
+    if (fabs (ex - rx) < 60.0)
+        ex = rx;
+    if (fabs (ey - ry) < 60.0)
+        ey = ry;
+    /* Street path from the substation: along x first, then along y. */
+    uint32_t at = root;
+    double x = rx, y = ry;
+    if (fabs (ex - x) > 1.0)
+        at = add_chain (b, at, &x, &y, ex > x ? 1.0 : -1.0, 0.0, fabs (ex - x),
+                        seg_lo, seg_hi, KIND_PRIMARY, f);
+    if (fabs (ey - y) > 1.0)
+        at = add_chain (b, at, &x, &y, 0.0, ey > y ? 1.0 : -1.0, fabs (ey - y),
+                        seg_lo, seg_hi, KIND_PRIMARY, f);
+    /* Half-widths of the block on the positive side (-dy, dx) and the
+     * negative side of the spine. */
+    double pos, neg;
+    if (vertical) {
+        /* (-dy, dx) = (-dy, 0): west when heading north. */
+        pos = dy > 0 ? x - bx0 - m : bx1 - m - x;
+        neg = dy > 0 ? bx1 - m - x : x - bx0 - m;
+    } else {
+        /* (0, dx): north when heading east. */
+        pos = dx > 0 ? by1 - m - y : y - by0 - m;
+        neg = dx > 0 ? y - by0 - m : by1 - m - y;
+    }
+    add_spine (b, at, x, y, dx, dy, spine_len, neg, pos, f);
+}
+
+/* One full pass over the preset: every substation, every feeder. */
+static void build (builder_t *b, uint64_t seed)
+{
+    const preset_t *ps = b->ps;
+    rng_seed64 (&b->rng, seed ^ 0x73796e7468ULL);
+    b->n_nodes = b->n_edges = b->n_cust = b->n_feeders = 0;
+    for (uint32_t j = 0; j < ps->sub_ny; j++)
+        for (uint32_t i = 0; i < ps->sub_nx; i++) {
+            double cx0 = ps->x0 + i * ps->cell_w, cy0 = ps->y0 + j * ps->cell_h;
+            double sx = cx0 + 0.5 * ps->cell_w + rng_range (&b->rng, -1.0, 1.0) * ps->sub_jitter;
+            double sy = cy0 + 0.5 * ps->cell_h + rng_range (&b->rng, -1.0, 1.0) * ps->sub_jitter;
+            double bw = ps->cell_w / ps->blk_nx, bh = ps->cell_h / ps->blk_ny;
+            uint32_t k = 0;
+            for (uint32_t bj = 0; bj < ps->blk_ny; bj++)
+                for (uint32_t bi = 0; bi < ps->blk_nx; bi++, k++)
+                    add_feeder (b, sx, sy, cx0 + bi * bw, cy0 + bj * bh,
+                                cx0 + (bi + 1) * bw, cy0 + (bj + 1) * bh, k);
+        }
+}
+
+static const preset_t *find_preset (const char *name)
+{
+    for (uint32_t i = 0; name && i < PRESET_COUNT; i++)
+        if (strcmp (name, s_presets[i].name) == 0)
+            return &s_presets[i];
+    return NULL;
+}
+
+area_t *synth_area (const char *preset, uint64_t seed, char *err, size_t err_len)
+{
+    const preset_t *ps = find_preset (preset);
+    if (!ps) {
+        char known[128] = "";
+        for (uint32_t i = 0; i < PRESET_COUNT; i++) {
+            strncat (known, i ? ", " : "", sizeof known - strlen (known) - 1);
+            strncat (known, s_presets[i].name, sizeof known - strlen (known) - 1);
+        }
+        snprintf (err, err_len, "synthetic area: unknown preset \"%s\" (known: %s)",
+                  preset ? preset : "(null)", known);
+        return NULL;
+    }
+
+    builder_t b = {.ps = ps, .min_x = INFINITY, .min_y = INFINITY,
+                   .max_x = -INFINITY, .max_y = -INFINITY};
+    area_t *area = NULL;
+    double w = ps->sub_nx * ps->cell_w, h = ps->sub_ny * ps->cell_h;
+    rng_t vr;
+    rng_seed64 (&vr, seed ^ 0x766567ULL);
+    if (field_init (&b.veg_coarse, ps->x0, ps->y0, w, h, VEG_COARSE_M, &vr) != 0 ||
+        field_init (&b.veg_fine, ps->x0, ps->y0, w, h, VEG_FINE_M, &vr) != 0)
+        goto oom;
+
+    build (&b, seed); /* counting pass */
+
+    double px0 = floor (b.min_x / PATCH_SIZE_M) * PATCH_SIZE_M;
+    double py0 = floor (b.min_y / PATCH_SIZE_M) * PATCH_SIZE_M;
+    uint32_t pnx = (uint32_t) floor ((b.max_x - px0) / PATCH_SIZE_M) + 1;
+    uint32_t pny = (uint32_t) floor ((b.max_y - py0) / PATCH_SIZE_M) + 1;
+
+    area = area_new (b.n_nodes, b.n_edges, b.n_feeders, b.n_cust, pnx * pny, ps->n_depots);
+    if (!area)
+        goto oom;
+    snprintf (area->name, sizeof area->name, "synthetic-%s-%llu", ps->name,
+              (unsigned long long) seed);
+    area->srid = 32617;
+    b.area = area;
+    rng_seed64 (&b.attr, seed ^ 0x61747472ULL);
+    build (&b, seed); /* writing pass */
+
+    for (uint32_t py = 0; py < pny; py++)
+        for (uint32_t px = 0; px < pnx; px++) {
+            double *box = area->patch_box + 4 * ((size_t) py * pnx + px);
+            box[0] = px0 + px * PATCH_SIZE_M;
+            box[1] = py0 + py * PATCH_SIZE_M;
+            box[2] = box[0] + PATCH_SIZE_M;
+            box[3] = box[1] + PATCH_SIZE_M;
+        }
+    for (uint32_t e = 0; e < area->n_edges; e++) {
+        double mx = 0.5 * (area->node_x[area->edge_from[e]] + area->node_x[area->edge_to[e]]);
+        double my = 0.5 * (area->node_y[area->edge_from[e]] + area->node_y[area->edge_to[e]]);
+        uint32_t ix = (uint32_t) floor ((mx - px0) / PATCH_SIZE_M);
+        uint32_t iy = (uint32_t) floor ((my - py0) / PATCH_SIZE_M);
+        area->edge_patch[e] = iy * pnx + ix;
+    }
+    for (uint32_t d = 0; d < ps->n_depots; d++) {
+        area->depot_x[d] = ps->x0 + ps->depot_f[d][0] * w;
+        area->depot_y[d] = ps->y0 + ps->depot_f[d][1] * h;
+    }
+    free (b.veg_coarse.v);
+    free (b.veg_fine.v);
+    return area;
+oom:
+    free (b.veg_coarse.v);
+    free (b.veg_fine.v);
+    area_destroy (&area);
+    snprintf (err, err_len, "synthetic area: out of memory building preset \"%s\"", ps->name);
+    return NULL;
+}

@@ -1,0 +1,34 @@
+/*
+ * synth.h - the deterministic synthetic study-area generator: substations,
+ * radial feeders along a street-like grid, laterals, secondaries, one
+ * service drop per premise, customer points, vegetation exposure, 3 km
+ * weather patches and crew depots (MODEL.md section 1).
+ *
+ * The project's default study runs on a generated area so that it needs no
+ * external data; docs/synthetic.md describes the construction and its
+ * numbers. Everything is a pure function of (preset, seed): the same pair
+ * gives identical arrays on any machine.
+ */
+#ifndef RESIL_SYNTH_H
+#define RESIL_SYNTH_H
+
+#include "area.h"
+#include <stddef.h>
+#include <stdint.h>
+
+/* Builds the area of a preset:
+ *   "tiny" - 2 substations, 4 feeders, a few hundred customers, 2 depots,
+ *            for unit and end-to-end tests;
+ *   "city" - Detroit scale (>= 600 feeders, >= 300,000 customers) on a
+ *            25 km x 20 km footprint in EPSG:32617, 7 depots.
+ * Returns a valid area (area_validate holds) named "synthetic-<preset>-<seed>",
+ * or NULL with a message in err for an unknown preset or out of memory.
+ * Caller owns the result (area_destroy). */
+area_t *synth_area (const char *preset, uint64_t seed, char *err, size_t err_len);
+
+/* Number of presets and the name of preset i (NULL when out of range), in a
+ * fixed order, so that error messages and help texts can list them. */
+uint32_t synth_preset_count (void);
+const char *synth_preset_name (uint32_t i);
+
+#endif

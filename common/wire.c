@@ -1,0 +1,650 @@
+/*
+ * wire.c - envelope packing and checking, and the study blob (see wire.h).
+ *
+ * The study blob is a serialized resil.Study. Packing points the protobuf
+ * arrays straight at the area's and events' arrays wherever the C types
+ * agree, so a city area is not copied twice; only the narrower C types
+ * (uint8 kinds, overhead flags) are widened into temporary arrays.
+ */
+#include "wire.h"
+
+#include <openssl/evp.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+static void set_err (char *err, size_t err_len, const char *fmt, ...)
+    __attribute__ ((format (printf, 3, 4)));
+
+static void set_err (char *err, size_t err_len, const char *fmt, ...)
+{
+    if (!err || err_len == 0)
+        return;
+    va_list ap;
+    va_start (ap, fmt);
+    vsnprintf (err, err_len, fmt, ap);
+    va_end (ap);
+}
+
+/* ---- Envelopes ------------------------------------------------------ */
+
+zframe_t *wire_pack (const Resil__Envelope *env)
+{
+    /* A shallow copy lets us stamp the version without writing to the
+     * caller's message; packing only reads the copy. */
+    Resil__Envelope copy = *env;
+    copy.version = RESIL_PROTOCOL_VERSION;
+    size_t size = resil__envelope__get_packed_size (&copy);
+    zframe_t *frame = zframe_new (NULL, size);
+    if (!frame)
+        return NULL;
+    if (size > 0)
+        resil__envelope__pack (&copy, zframe_data (frame));
+    return frame;
+}
+
+Resil__Envelope *wire_unpack (zframe_t *frame, char *err, size_t err_len)
+{
+    if (!frame) {
+        set_err (err, err_len, "missing frame");
+        return NULL;
+    }
+    size_t size = zframe_size (frame);
+    Resil__Envelope *env =
+        resil__envelope__unpack (NULL, size, zframe_data (frame));
+    if (!env) {
+        set_err (err, err_len,
+                 "not a resil Envelope: protobuf decode failed (%zu bytes)", size);
+        return NULL;
+    }
+    if (env->version == 0) {
+        set_err (err, err_len,
+                 "protocol version missing (this build speaks %d)",
+                 RESIL_PROTOCOL_VERSION);
+        resil__envelope__free_unpacked (env, NULL);
+        return NULL;
+    }
+    if (env->version != RESIL_PROTOCOL_VERSION) {
+        set_err (err, err_len,
+                 "protocol version %u not supported (this build speaks %d)",
+                 env->version, RESIL_PROTOCOL_VERSION);
+        resil__envelope__free_unpacked (env, NULL);
+        return NULL;
+    }
+    if (env->body_case == RESIL__ENVELOPE__BODY__NOT_SET) {
+        set_err (err, err_len, "envelope has an empty body");
+        resil__envelope__free_unpacked (env, NULL);
+        return NULL;
+    }
+    return env;
+}
+
+void wire_free (Resil__Envelope *env)
+{
+    if (env)
+        resil__envelope__free_unpacked (env, NULL);
+}
+
+const char *wire_body_name (const Resil__Envelope *env)
+{
+    if (!env)
+        return "none";
+    switch (env->body_case) {
+    case RESIL__ENVELOPE__BODY_HELLO: return "hello";
+    case RESIL__ENVELOPE__BODY_WELCOME: return "welcome";
+    case RESIL__ENVELOPE__BODY_BLOB_REQUEST: return "blob_request";
+    case RESIL__ENVELOPE__BODY_BLOB_CHUNK: return "blob_chunk";
+    case RESIL__ENVELOPE__BODY_WORK: return "work";
+    case RESIL__ENVELOPE__BODY_CREDIT: return "credit";
+    case RESIL__ENVELOPE__BODY_RESULT: return "result";
+    case RESIL__ENVELOPE__BODY_ACK: return "ack";
+    case RESIL__ENVELOPE__BODY_FINALIZE: return "finalize";
+    case RESIL__ENVELOPE__BODY_FINALIZED: return "finalized";
+    case RESIL__ENVELOPE__BODY_HEARTBEAT: return "heartbeat";
+    case RESIL__ENVELOPE__BODY_ERROR: return "error";
+    case RESIL__ENVELOPE__BODY_BYE: return "bye";
+    default: return "none";
+    }
+}
+
+int wire_send (zsock_t *sock, const Resil__Envelope *env)
+{
+    zframe_t *frame = wire_pack (env);
+    if (!frame)
+        return -1;
+    if (zframe_send (&frame, sock, 0) != 0) {
+        zframe_destroy (&frame);
+        return -1;
+    }
+    return 0;
+}
+
+int wire_send_to (zsock_t *router, zframe_t *to, const Resil__Envelope *env)
+{
+    zframe_t *frame = wire_pack (env);
+    if (!frame)
+        return -1;
+    zframe_t *id = zframe_dup (to);
+    if (!id || zframe_send (&id, router, ZFRAME_MORE) != 0) {
+        zframe_destroy (&id);
+        zframe_destroy (&frame);
+        return -1;
+    }
+    if (zframe_send (&frame, router, 0) != 0) {
+        zframe_destroy (&frame);
+        return -1;
+    }
+    return 0;
+}
+
+/* ---- Hashes --------------------------------------------------------- */
+
+int wire_sha256 (const uint8_t *data, size_t len, uint8_t hash[32])
+{
+    EVP_MD_CTX *ctx = EVP_MD_CTX_new ();
+    if (!ctx)
+        return -1;
+    unsigned int out_len = 0;
+    int ok = EVP_DigestInit_ex (ctx, EVP_sha256 (), NULL) == 1
+             && EVP_DigestUpdate (ctx, data, len) == 1
+             && EVP_DigestFinal_ex (ctx, hash, &out_len) == 1 && out_len == 32;
+    EVP_MD_CTX_free (ctx);
+    return ok ? 0 : -1;
+}
+
+void wire_hex (const uint8_t *hash, size_t n, char *out)
+{
+    static const char digits[] = "0123456789abcdef";
+    for (size_t i = 0; i < n; i++) {
+        out[2 * i] = digits[hash[i] >> 4];
+        out[2 * i + 1] = digits[hash[i] & 15];
+    }
+    out[2 * n] = '\0';
+}
+
+/* ---- Study blob: packing -------------------------------------------- */
+
+/* Temporary arrays owned by one wire_study_pack call. */
+typedef struct {
+    uint32_t *edge_kind;
+    protobuf_c_boolean *edge_overhead;
+    Resil__Event *events;
+    Resil__Event **event_ptrs;
+    Resil__Config *configs;
+    Resil__Config **config_ptrs;
+    Resil__KindFragility *kinds;
+    Resil__KindFragility **kind_ptrs;
+    char **event_names;
+} pack_tmp_t;
+
+static void pack_tmp_free (pack_tmp_t *t)
+{
+    free (t->edge_kind);
+    free (t->edge_overhead);
+    free (t->events);
+    free (t->event_ptrs);
+    free (t->configs);
+    free (t->config_ptrs);
+    free (t->kinds);
+    free (t->kind_ptrs);
+    free (t->event_names);
+}
+
+/* protobuf-c's message structs have non-const pointers although packing only
+ * reads through them; this one cast keeps that fact in a single place. */
+#define RO(p) ((void *) (uintptr_t) (p))
+
+int wire_study_pack (const study_t *s, const area_t *a, const event_t *ev,
+                     uint32_t n_ev, uint8_t **blob, size_t *len,
+                     uint8_t hash[32], char *err, size_t err_len)
+{
+    if (!s || !a || (n_ev > 0 && !ev) || !blob || !len || !hash) {
+        set_err (err, err_len, "wire_study_pack: missing argument");
+        return -1;
+    }
+    *blob = NULL;
+    *len = 0;
+    pack_tmp_t t = { 0 };
+
+    Resil__Area area = RESIL__AREA__INIT;
+    area.name = RO (a->name);
+    area.srid = a->srid;
+    area.n_node_x = area.n_node_y = a->n_nodes;
+    area.node_x = RO (a->node_x);
+    area.node_y = RO (a->node_y);
+    area.n_edge_from = area.n_edge_to = area.n_edge_kind = area.n_edge_overhead =
+        area.n_edge_veg = area.n_edge_length = area.n_edge_patch =
+            area.n_edge_feeder = a->n_edges;
+    area.edge_from = RO (a->edge_from);
+    area.edge_to = RO (a->edge_to);
+    area.edge_veg = RO (a->edge_veg);
+    area.edge_length = RO (a->edge_length);
+    area.edge_patch = RO (a->edge_patch);
+    area.edge_feeder = RO (a->edge_feeder);
+    if (a->n_edges > 0) {
+        t.edge_kind = malloc (a->n_edges * sizeof *t.edge_kind);
+        t.edge_overhead = malloc (a->n_edges * sizeof *t.edge_overhead);
+        if (!t.edge_kind || !t.edge_overhead)
+            goto nomem;
+        for (uint32_t i = 0; i < a->n_edges; i++) {
+            t.edge_kind[i] = a->edge_kind[i];
+            if (a->edge_overhead[i] > 1) {
+                set_err (err, err_len,
+                         "area.edge_overhead[%u]: must be 0 or 1, got %u", i,
+                         (unsigned) a->edge_overhead[i]);
+                goto fail;
+            }
+            t.edge_overhead[i] = a->edge_overhead[i];
+        }
+    }
+    area.edge_kind = t.edge_kind;
+    area.edge_overhead = t.edge_overhead;
+    area.n_feeder_root = a->n_feeders;
+    area.feeder_root = RO (a->feeder_root);
+    area.n_cust_x = area.n_cust_y = area.n_cust_count = area.n_cust_node =
+        a->n_customers;
+    area.cust_x = RO (a->cust_x);
+    area.cust_y = RO (a->cust_y);
+    area.cust_count = RO (a->cust_count);
+    area.cust_node = RO (a->cust_node);
+    area.n_patch_box = (size_t) a->n_patches * 4;
+    area.patch_box = RO (a->patch_box);
+    area.n_depot_x = area.n_depot_y = a->n_depots;
+    area.depot_x = RO (a->depot_x);
+    area.depot_y = RO (a->depot_y);
+
+    Resil__Study st = RESIL__STUDY__INIT;
+    st.name = RO (s->name);
+    st.id = RO (s->id);
+    st.seed = s->seed;
+    st.episodes = s->episodes;
+    st.unit_episodes = s->unit_episodes;
+    st.area_generator = RO (s->area_source.generator);
+    st.area_preset = RO (s->area_source.preset);
+    st.area_seed = s->area_source.seed;
+    st.ladder_tolerance = s->ladder_tolerance;
+    st.area = &area;
+
+    if (s->n_event_names > 0) {
+        t.event_names = malloc (s->n_event_names * sizeof *t.event_names);
+        if (!t.event_names)
+            goto nomem;
+        for (uint32_t i = 0; i < s->n_event_names; i++)
+            t.event_names[i] = RO (s->event_names[i]);
+    }
+    st.n_event_names = s->n_event_names;
+    st.event_names = t.event_names;
+
+    if (n_ev > 0) {
+        t.events = calloc (n_ev, sizeof *t.events);
+        t.event_ptrs = calloc (n_ev, sizeof *t.event_ptrs);
+        if (!t.events || !t.event_ptrs)
+            goto nomem;
+    }
+    for (uint32_t i = 0; i < n_ev; i++) {
+        Resil__Event *e = &t.events[i];
+        resil__event__init (e);
+        e->name = RO (ev[i].name);
+        e->start_unix = ev[i].start_unix;
+        e->n_hours = ev[i].n_hours;
+        e->n_patches = ev[i].n_patches;
+        e->n_gust = (size_t) ev[i].n_hours * ev[i].n_patches;
+        e->gust = RO (ev[i].gust);
+        if (e->n_gust > 0 && !e->gust) {
+            set_err (err, err_len, "events[%u].gust: missing array", i);
+            goto fail;
+        }
+        e->n_observed = ev[i].n_observed;
+        e->observed = RO (ev[i].observed);
+        if (e->n_observed > 0 && !e->observed) {
+            set_err (err, err_len, "events[%u].observed: missing array", i);
+            goto fail;
+        }
+        t.event_ptrs[i] = e;
+    }
+    st.n_events = n_ev;
+    st.events = t.event_ptrs;
+
+    if (s->n_configs > 0) {
+        t.configs = calloc (s->n_configs, sizeof *t.configs);
+        t.config_ptrs = calloc (s->n_configs, sizeof *t.config_ptrs);
+        t.kinds = calloc ((size_t) s->n_configs * KIND_COUNT, sizeof *t.kinds);
+        t.kind_ptrs =
+            calloc ((size_t) s->n_configs * KIND_COUNT, sizeof *t.kind_ptrs);
+        if (!t.configs || !t.config_ptrs || !t.kinds || !t.kind_ptrs)
+            goto nomem;
+    }
+    for (uint32_t i = 0; i < s->n_configs; i++) {
+        const config_t *c = &s->configs[i];
+        Resil__Config *m = &t.configs[i];
+        resil__config__init (m);
+        m->name = RO (c->name);
+        m->fragility_factor = c->fragility_factor;
+        for (int k = 0; k < KIND_COUNT; k++) {
+            Resil__KindFragility *kf = &t.kinds[(size_t) i * KIND_COUNT + k];
+            resil__kind_fragility__init (kf);
+            kf->theta = c->kind[k].theta;
+            kf->beta = c->kind[k].beta;
+            t.kind_ptrs[(size_t) i * KIND_COUNT + k] = kf;
+        }
+        m->n_kind = KIND_COUNT;
+        m->kind = &t.kind_ptrs[(size_t) i * KIND_COUNT];
+        m->k_v = c->k_v;
+        m->l_ref = c->l_ref;
+        m->services_overhead = c->services_overhead;
+        m->crews = c->crews;
+        m->repair_min_h = c->repair_min_h;
+        m->repair_max_h = c->repair_max_h;
+        m->speed_kmh = c->speed_kmh;
+        m->policy = (uint32_t) c->policy;
+        m->w_c = c->w_c;
+        m->w_b = c->w_b;
+        m->w_d = c->w_d;
+        m->backlog_ramp_h = c->backlog_ramp_h;
+        m->repair_start = (uint32_t) c->repair_start;
+        m->safety_gust = c->safety_gust;
+        t.config_ptrs[i] = m;
+    }
+    st.n_configs = s->n_configs;
+    st.configs = t.config_ptrs;
+
+    size_t size = resil__study__get_packed_size (&st);
+    uint8_t *out = malloc (size > 0 ? size : 1);
+    if (!out)
+        goto nomem;
+    resil__study__pack (&st, out);
+    if (wire_sha256 (out, size, hash) != 0) {
+        free (out);
+        set_err (err, err_len, "SHA-256 of the study blob failed");
+        goto fail;
+    }
+    pack_tmp_free (&t);
+    *blob = out;
+    *len = size;
+    return 0;
+
+nomem:
+    set_err (err, err_len, "out of memory packing the study blob");
+fail:
+    pack_tmp_free (&t);
+    return -1;
+}
+
+/* ---- Study blob: unpacking ------------------------------------------ */
+
+/* Copies a decoded string into a fixed buffer, refusing one that would not
+ * fit so that a round trip never silently truncates. */
+static int copy_str (char *dst, size_t cap, const char *src, const char *what,
+                     char *err, size_t err_len)
+{
+    size_t n = src ? strlen (src) : 0;
+    if (n >= cap) {
+        set_err (err, err_len, "%s: %zu characters, at most %zu fit", what, n,
+                 cap - 1);
+        return -1;
+    }
+    memcpy (dst, src ? src : "", n);
+    dst[n] = '\0';
+    return 0;
+}
+
+static area_t *unpack_area (const Resil__Area *m, char *err, size_t err_len)
+{
+    if (!m) {
+        set_err (err, err_len, "study blob: area missing");
+        return NULL;
+    }
+    size_t nn = m->n_node_x, ne = m->n_edge_from, nc = m->n_cust_x;
+    if (m->n_node_y != nn) {
+        set_err (err, err_len, "study blob: area node arrays differ in length");
+        return NULL;
+    }
+    if (m->n_edge_to != ne || m->n_edge_kind != ne || m->n_edge_overhead != ne
+        || m->n_edge_veg != ne || m->n_edge_length != ne
+        || m->n_edge_patch != ne || m->n_edge_feeder != ne) {
+        set_err (err, err_len, "study blob: area edge arrays differ in length");
+        return NULL;
+    }
+    if (m->n_cust_y != nc || m->n_cust_count != nc || m->n_cust_node != nc) {
+        set_err (err, err_len,
+                 "study blob: area customer arrays differ in length");
+        return NULL;
+    }
+    if (m->n_patch_box % 4 != 0) {
+        set_err (err, err_len,
+                 "study blob: area patch boxes not a multiple of 4 values");
+        return NULL;
+    }
+    if (m->n_depot_y != m->n_depot_x) {
+        set_err (err, err_len, "study blob: area depot arrays differ in length");
+        return NULL;
+    }
+    if (nn > UINT32_MAX || ne > UINT32_MAX || nc > UINT32_MAX) {
+        set_err (err, err_len, "study blob: area too large");
+        return NULL;
+    }
+    for (size_t i = 0; i < ne; i++)
+        if (m->edge_kind[i] >= KIND_COUNT) {
+            set_err (err, err_len, "study blob: area.edge_kind[%zu] = %u is not a kind",
+                     i, m->edge_kind[i]);
+            return NULL;
+        }
+    area_t *a = area_new ((uint32_t) nn, (uint32_t) ne,
+                          (uint32_t) m->n_feeder_root, (uint32_t) nc,
+                          (uint32_t) (m->n_patch_box / 4),
+                          (uint32_t) m->n_depot_x);
+    if (!a) {
+        set_err (err, err_len, "out of memory unpacking the study area");
+        return NULL;
+    }
+    if (copy_str (a->name, sizeof a->name, m->name, "area.name", err, err_len) != 0) {
+        area_destroy (&a);
+        return NULL;
+    }
+    a->srid = m->srid;
+    if (nn) {
+        memcpy (a->node_x, m->node_x, nn * sizeof (double));
+        memcpy (a->node_y, m->node_y, nn * sizeof (double));
+    }
+    if (ne) {
+        memcpy (a->edge_from, m->edge_from, ne * sizeof (uint32_t));
+        memcpy (a->edge_to, m->edge_to, ne * sizeof (uint32_t));
+        memcpy (a->edge_veg, m->edge_veg, ne * sizeof (float));
+        memcpy (a->edge_length, m->edge_length, ne * sizeof (double));
+        memcpy (a->edge_patch, m->edge_patch, ne * sizeof (uint32_t));
+        memcpy (a->edge_feeder, m->edge_feeder, ne * sizeof (uint32_t));
+        for (size_t i = 0; i < ne; i++) {
+            a->edge_kind[i] = (uint8_t) m->edge_kind[i];
+            a->edge_overhead[i] = m->edge_overhead[i] ? 1 : 0;
+        }
+    }
+    if (m->n_feeder_root)
+        memcpy (a->feeder_root, m->feeder_root,
+                m->n_feeder_root * sizeof (uint32_t));
+    if (nc) {
+        memcpy (a->cust_x, m->cust_x, nc * sizeof (double));
+        memcpy (a->cust_y, m->cust_y, nc * sizeof (double));
+        memcpy (a->cust_count, m->cust_count, nc * sizeof (uint32_t));
+        memcpy (a->cust_node, m->cust_node, nc * sizeof (uint32_t));
+    }
+    if (m->n_patch_box)
+        memcpy (a->patch_box, m->patch_box, m->n_patch_box * sizeof (double));
+    if (m->n_depot_x) {
+        memcpy (a->depot_x, m->depot_x, m->n_depot_x * sizeof (double));
+        memcpy (a->depot_y, m->depot_y, m->n_depot_x * sizeof (double));
+    }
+    return a;
+}
+
+static int unpack_config (const Resil__Config *m, config_t *c, uint32_t i,
+                          char *err, size_t err_len)
+{
+    char what[48];
+    snprintf (what, sizeof what, "configs[%u].name", i);
+    if (copy_str (c->name, sizeof c->name, m->name, what, err, err_len) != 0)
+        return -1;
+    if (m->n_kind != KIND_COUNT) {
+        set_err (err, err_len,
+                 "study blob: configs[%u] has %zu kind fragilities, expected %d",
+                 i, m->n_kind, KIND_COUNT);
+        return -1;
+    }
+    if (m->policy >= POLICY_COUNT) {
+        set_err (err, err_len, "study blob: configs[%u].policy = %u is not a policy",
+                 i, m->policy);
+        return -1;
+    }
+    if (m->repair_start > REPAIR_DURING) {
+        set_err (err, err_len,
+                 "study blob: configs[%u].repair_start = %u is not a rule", i,
+                 m->repair_start);
+        return -1;
+    }
+    c->fragility_factor = m->fragility_factor;
+    for (int k = 0; k < KIND_COUNT; k++) {
+        c->kind[k].theta = m->kind[k]->theta;
+        c->kind[k].beta = m->kind[k]->beta;
+    }
+    c->k_v = m->k_v;
+    c->l_ref = m->l_ref;
+    c->services_overhead = m->services_overhead != 0;
+    c->crews = m->crews;
+    c->repair_min_h = m->repair_min_h;
+    c->repair_max_h = m->repair_max_h;
+    c->speed_kmh = m->speed_kmh;
+    c->policy = (policy_t) m->policy;
+    c->w_c = m->w_c;
+    c->w_b = m->w_b;
+    c->w_d = m->w_d;
+    c->backlog_ramp_h = m->backlog_ramp_h;
+    c->repair_start = (repair_start_t) m->repair_start;
+    c->safety_gust = m->safety_gust;
+    return 0;
+}
+
+static void free_events (event_t *ev, uint32_t n)
+{
+    if (!ev)
+        return;
+    for (uint32_t i = 0; i < n; i++)
+        event_free (&ev[i]);
+    free (ev);
+}
+
+int wire_study_unpack (const uint8_t *blob, size_t len, study_t *s,
+                       area_t **a, event_t **ev, uint32_t *n_ev,
+                       char *err, size_t err_len)
+{
+    if (!blob || !s || !a || !ev || !n_ev) {
+        set_err (err, err_len, "wire_study_unpack: missing argument");
+        return -1;
+    }
+    Resil__Study *m = resil__study__unpack (NULL, len, blob);
+    if (!m) {
+        set_err (err, err_len,
+                 "study blob: protobuf decode failed (%zu bytes)", len);
+        return -1;
+    }
+    area_t *area = NULL;
+    event_t *events = NULL;
+    uint32_t n_events = 0;
+    study_t st;
+    memset (&st, 0, sizeof st);
+
+    if (copy_str (st.name, sizeof st.name, m->name, "study.name", err, err_len)
+        || copy_str (st.id, sizeof st.id, m->id, "study.id", err, err_len)
+        || copy_str (st.area_source.generator, sizeof st.area_source.generator,
+                     m->area_generator, "study.area_generator", err, err_len)
+        || copy_str (st.area_source.preset, sizeof st.area_source.preset,
+                     m->area_preset, "study.area_preset", err, err_len))
+        goto fail;
+    st.seed = m->seed;
+    st.episodes = m->episodes;
+    st.unit_episodes = m->unit_episodes;
+    st.area_source.seed = m->area_seed;
+    st.ladder_tolerance = m->ladder_tolerance;
+
+    if (m->n_event_names > 0) {
+        st.event_names = calloc (m->n_event_names, sizeof *st.event_names);
+        if (!st.event_names)
+            goto nomem;
+        st.n_event_names = (uint32_t) m->n_event_names;
+        for (size_t i = 0; i < m->n_event_names; i++) {
+            char what[48];
+            snprintf (what, sizeof what, "study.event_names[%zu]", i);
+            if (copy_str (st.event_names[i], sizeof st.event_names[i],
+                          m->event_names[i], what, err, err_len) != 0)
+                goto fail;
+        }
+    }
+    if (m->n_configs > 0) {
+        st.configs = calloc (m->n_configs, sizeof *st.configs);
+        if (!st.configs)
+            goto nomem;
+        st.n_configs = (uint32_t) m->n_configs;
+        for (size_t i = 0; i < m->n_configs; i++)
+            if (unpack_config (m->configs[i], &st.configs[i], (uint32_t) i,
+                               err, err_len) != 0)
+                goto fail;
+    }
+
+    area = unpack_area (m->area, err, err_len);
+    if (!area)
+        goto fail;
+
+    if (m->n_events > 0) {
+        events = calloc (m->n_events, sizeof *events);
+        if (!events)
+            goto nomem;
+    }
+    for (size_t i = 0; i < m->n_events; i++) {
+        const Resil__Event *e = m->events[i];
+        if ((uint64_t) e->n_hours * e->n_patches != e->n_gust) {
+            set_err (err, err_len,
+                     "study blob: events[%zu] has %zu gusts, expected %u hours x %u patches",
+                     i, e->n_gust, e->n_hours, e->n_patches);
+            goto fail;
+        }
+        if (e->n_observed > UINT32_MAX) {
+            set_err (err, err_len, "study blob: events[%zu] observed too long", i);
+            goto fail;
+        }
+        if (event_alloc (&events[i], e->n_hours, e->n_patches,
+                         (uint32_t) e->n_observed) != 0)
+            goto nomem;
+        n_events = (uint32_t) i + 1;
+        char what[48];
+        snprintf (what, sizeof what, "events[%zu].name", i);
+        if (copy_str (events[i].name, sizeof events[i].name, e->name, what, err,
+                      err_len) != 0)
+            goto fail;
+        events[i].start_unix = e->start_unix;
+        events[i].n_hours = e->n_hours;
+        events[i].n_patches = e->n_patches;
+        events[i].n_observed = (uint32_t) e->n_observed;
+        if (e->n_gust)
+            memcpy (events[i].gust, e->gust, e->n_gust * sizeof (float));
+        if (e->n_observed)
+            memcpy (events[i].observed, e->observed,
+                    e->n_observed * sizeof (uint32_t));
+    }
+    n_events = (uint32_t) m->n_events;
+
+    resil__study__free_unpacked (m, NULL);
+    *s = st;
+    *a = area;
+    *ev = events;
+    *n_ev = n_events;
+    return 0;
+
+nomem:
+    set_err (err, err_len, "out of memory unpacking the study blob");
+fail:
+    free_events (events, n_events);
+    area_destroy (&area);
+    free (st.event_names);
+    free (st.configs);
+    resil__study__free_unpacked (m, NULL);
+    return -1;
+}

@@ -1,0 +1,90 @@
+/*
+ * resil-worker - a stateless worker that runs the episode units a broker
+ * leases it. Argument parsing only; the program is worker_run (worker.c).
+ */
+#include "worker.h"
+#undef LOG_DEBUG /* from <syslog.h> through czmq.h */
+#undef LOG_INFO
+#include "log.h"
+
+#include <getopt.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+static void usage (FILE *out)
+{
+    fprintf (out,
+             "usage: resil-worker --broker EP [--credit N] [--name NAME] [--max-retries N]\n"
+             "                    [--heartbeat MS]\n"
+             "\n"
+             "Connects to a resil-broker, learns the study and the collector from it,\n"
+             "fetches the study blob once and runs the episode units it is given.\n"
+             "\n"
+             "  --broker EP       broker endpoint, e.g. tcp://host:5555 (required)\n"
+             "  --credit N        units held at once, the pipeline depth (default 2)\n"
+             "  --name NAME       name in logs and results (default host:pid)\n"
+             "  --max-retries N   reconnects to a silent broker before giving up\n"
+             "                    (default 0 = forever; back-off 1 s doubling to 32 s)\n"
+             "  --heartbeat MS    heartbeat until the broker says otherwise (default 1000)\n"
+             "  --help, --version\n"
+             "\n"
+             "exit codes: 0 the broker said bye, 1 bad usage, 3 internal error,\n"
+             "            4 interrupted, 5 broker unreachable after --max-retries\n");
+}
+
+static int parse_u32 (const char *opt, const char *s, uint32_t min, uint32_t *out)
+{
+    char *end = NULL;
+    long long v = strtoll (s, &end, 10);
+    if (!end || *end || v < (long long) min || v > 1000000000LL) {
+        fprintf (stderr, "resil-worker: %s: must be an integer >= %u, got '%s'\n", opt, min, s);
+        return -1;
+    }
+    *out = (uint32_t) v;
+    return 0;
+}
+
+int main (int argc, char **argv)
+{
+    log_init ("worker", RLOG_INFO);
+    worker_args_t args = {.broker = NULL, .name = NULL, .credit = 2, .heartbeat_ms = 1000};
+    static const struct option opts[] = {
+        {"broker", required_argument, NULL, 'b'},
+        {"credit", required_argument, NULL, 'c'},
+        {"name", required_argument, NULL, 'n'},
+        {"max-retries", required_argument, NULL, 'r'},
+        {"heartbeat", required_argument, NULL, 'H'},
+        {"help", no_argument, NULL, 'h'},
+        {"version", no_argument, NULL, 'V'},
+        {NULL, 0, NULL, 0},
+    };
+    int c;
+    while ((c = getopt_long (argc, argv, "", opts, NULL)) != -1) {
+        switch (c) {
+        case 'b': args.broker = optarg; break;
+        case 'c':
+            if (parse_u32 ("--credit", optarg, 1, &args.credit) != 0)
+                return 1;
+            break;
+        case 'n': args.name = optarg; break;
+        case 'r':
+            if (parse_u32 ("--max-retries", optarg, 0, &args.max_retries) != 0)
+                return 1;
+            break;
+        case 'H':
+            if (parse_u32 ("--heartbeat", optarg, 1, &args.heartbeat_ms) != 0)
+                return 1;
+            break;
+        case 'h': usage (stdout); return 0;
+        case 'V': printf ("resil-worker %s\n", RESIL_VERSION); return 0;
+        default: usage (stderr); return 1;
+        }
+    }
+    if (optind != argc || !args.broker) {
+        fprintf (stderr, "resil-worker: --broker EP is required and takes no operands\n");
+        usage (stderr);
+        return 1;
+    }
+    return worker_run (&args);
+}
