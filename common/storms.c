@@ -57,7 +57,7 @@ static const storm_t s_storms[] = {
          * post-frontal gusting. */
         .name = "2023-03-03-front", .year = 2023, .month = 3, .day = 3, .hour = 15,
         .n_hours = 30, .heading_deg = 70.0, .speed_kmh = 55.0, .t_pass_h = 9.0,
-        .amp = 25.0, .lead_h = 0.5, .trail_h = 5.0,
+        .amp = 26.0, .lead_h = 0.5, .trail_h = 5.0,
         .life_peak_h = 9.0, .life_rise_h = 5.0, .life_decay_h = 9.0,
         .swath_km = 0.0, .swath_off_km = 0.0, .cell_km = 12.0, .texture = 0.12,
         .bg_mean = 8.0,
@@ -66,7 +66,7 @@ static const storm_t s_storms[] = {
         /* Fast spring squall line from the south-west, short and sharp. */
         .name = "2023-03-25-squall", .year = 2023, .month = 3, .day = 25, .hour = 18,
         .n_hours = 20, .heading_deg = 50.0, .speed_kmh = 65.0, .t_pass_h = 7.0,
-        .amp = 22.0, .lead_h = 0.3, .trail_h = 2.0,
+        .amp = 23.0, .lead_h = 0.3, .trail_h = 2.0,
         .life_peak_h = 7.0, .life_rise_h = 3.0, .life_decay_h = 4.0,
         .swath_km = 0.0, .swath_off_km = 0.0, .cell_km = 8.0, .texture = 0.15,
         .bg_mean = 8.0,
@@ -76,7 +76,7 @@ static const storm_t s_storms[] = {
          * confined to a swath about 15 km wide just south of the centre. */
         .name = "2023-08-24-derecho", .year = 2023, .month = 8, .day = 24, .hour = 20,
         .n_hours = 14, .heading_deg = 100.0, .speed_kmh = 60.0, .t_pass_h = 4.4,
-        .amp = 32.0, .lead_h = 0.5, .trail_h = 1.5,
+        .amp = 34.0, .lead_h = 0.5, .trail_h = 1.5,
         .life_peak_h = 4.5, .life_rise_h = 2.0, .life_decay_h = 3.0,
         .swath_km = 7.0, .swath_off_km = 1.0, .cell_km = 5.0, .texture = 0.20,
         .bg_mean = 7.0,

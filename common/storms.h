@@ -39,7 +39,8 @@ int storms_event (const char *name, const area_t *area, event_t *out,
 /* 1 when the event is wind-typed (MODEL.md section 2): in at least 2 hours
  * of the window the spatial p95 of patch gusts is >= 17 m/s or the spatial
  * max is >= 22 m/s; p95 by linear interpolation (percentile_cont). 0
- * otherwise, and for an event without gusts. */
+ * otherwise, for an event without gusts, and when the n_patches scratch
+ * buffer cannot be allocated. */
 int storms_wind_typed (const event_t *ev);
 
 /* The end of the hazard window as an hour index: one past the last hour

@@ -21,10 +21,10 @@
  * study overrides any of them per configuration.
  */
 static const kind_frag_t s_default_frag[KIND_COUNT] = {
-    [KIND_PRIMARY]   = { .theta = 62.0, .beta = 0.22 },
-    [KIND_LATERAL]   = { .theta = 58.0, .beta = 0.24 },
-    [KIND_SECONDARY] = { .theta = 54.0, .beta = 0.26 },
-    [KIND_SERVICE]   = { .theta = 50.0, .beta = 0.28 },
+    [KIND_PRIMARY]   = { .theta = 85.0, .beta = 0.39 },
+    [KIND_LATERAL]   = { .theta = 82.0, .beta = 0.36 },
+    [KIND_SECONDARY] = { .theta = 78.0, .beta = 0.33 },
+    [KIND_SERVICE]   = { .theta = 74.0, .beta = 0.31 },
 };
 
 static const char *const s_policy_names[POLICY_COUNT] = {

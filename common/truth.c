@@ -30,11 +30,11 @@ static const struct {
     const char *event;
     double fragility_factor;
 } s_truth_f[] = {
-    {"2023-03-03-front", 0.72},
-    {"2023-03-25-squall", 0.62},
-    {"2023-08-24-derecho", 1.08},
-    {"2024-10-31-front", 0.90},
-    {"2024-04-02-gale", 1.00},
+    {"2023-03-03-front", 0.75},
+    {"2023-03-25-squall", 0.74},
+    {"2023-08-24-derecho", 0.92},
+    {"2024-10-31-front", 0.80},
+    {"2024-04-02-gale", 0.86},
 };
 #define TRUTH_F_DEFAULT 0.85
 
