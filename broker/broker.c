@@ -80,6 +80,14 @@ typedef struct {
     char collector_endpoint[256]; /* where workers push results */
     bool finalize_sent;
 
+    /* Recent "say hello first" answers, so that a burst of queued messages
+     * from a peer that predates this broker gets one answer, not hundreds. */
+    struct {
+        char key[64];
+        int64_t at_ms;
+    } told[16];
+    size_t told_next;
+
     int64_t next_hb_ms;
     uint64_t hb_seq;
     int64_t started_ms, last_progress_ms;
@@ -187,6 +195,17 @@ static void send_welcome (broker_t *self, peer_t *peer)
 
 /* ---- Planning -------------------------------------------------------- */
 
+/* Reasons from libpq and the spec parser may hold double quotes, which
+ * would end the quoted reason="..." value of a log line early. */
+static void unquote (char *s)
+{
+    for (; *s; s++)
+        if (*s == '"')
+            *s = '\'';
+        else if (*s == '\n')
+            *s = ' ';
+}
+
 /* Loads, compiles and stores the study and plans the units the database
  * does not hold yet. Returns 0, or the exit code (1 input, 2 database,
  * 3 internal) after logging the reason. */
@@ -195,11 +214,13 @@ static int broker_prepare (broker_t *self)
     const broker_args_t *args = self->args;
     char err[1024] = "";
     if (spec_load_file (args->study_path, &self->study, err, sizeof err) != 0) {
+        unquote (err);
         log_error ("bad study spec", "reason=\"%s\"", err);
         return 1;
     }
     if (study_compile (&self->study, &self->area, &self->events, &self->n_events,
                        err, sizeof err) != 0) {
+        unquote (err);
         log_error ("cannot compile the study", "study=%s reason=\"%s\"",
                    self->study.id, err);
         return 1;
@@ -220,6 +241,7 @@ static int broker_prepare (broker_t *self)
                 host = o->val;
         if (!host)
             host = getenv ("PGHOST");
+        unquote (err);
         log_error ("database unreachable", "host=\"%s\" reason=\"%s\"",
                    host ? host : "(libpq default socket)", err);
         PQconninfoFree (opts);
@@ -230,6 +252,7 @@ static int broker_prepare (broker_t *self)
     if (db_migrate (conn, err, sizeof err) != 0
         || db_store_study (conn, &self->study, self->area, self->events,
                            self->n_events, err, sizeof err) != 0) {
+        unquote (err);
         log_error ("database error", "reason=\"%s\"", err);
         rc = 2;
         goto out;
@@ -244,6 +267,7 @@ static int broker_prepare (broker_t *self)
     }
     if (db_stored_episodes (conn, s->id, self->n_events, s->n_configs,
                             s->episodes, done, err, sizeof err) != 0) {
+        unquote (err);
         log_error ("database error", "reason=\"%s\"", err);
         rc = 2;
         goto out;
@@ -330,17 +354,20 @@ static void on_hello (broker_t *self, peer_t *peer, const Resil__Hello *h)
     if (self->collector && self->collector != peer)
         log_warn ("a new collector replaces the previous one", "old=%s new=%s",
                   self->collector->name, peer->name);
+    bool moved = strcmp (self->collector_endpoint, h->endpoint) != 0;
     self->collector = peer;
     self->finalize_sent = false;
     snprintf (self->collector_endpoint, sizeof self->collector_endpoint, "%s",
               h->endpoint);
     log_info ("collector joined", "collector=%s endpoint=%s", peer->name, h->endpoint);
     send_welcome (self, peer);
-    /* Workers that waited for a collector, or push to an old one, learn the
-     * current endpoint now. */
-    for (size_t i = 0; i < self->n_peers; i++)
-        if (self->peers[i]->role == RESIL__ROLE__ROLE_WORKER)
-            send_welcome (self, self->peers[i]);
+    /* Workers that waited for a collector, or push to an old endpoint,
+     * learn the current one now. */
+    for (size_t i = 0; i < self->n_peers; i++) {
+        peer_t *w = self->peers[i];
+        if (w->role == RESIL__ROLE__ROLE_WORKER && (moved || !w->welcomed))
+            send_welcome (self, w);
+    }
 }
 
 static void on_blob_request (broker_t *self, peer_t *peer, const Resil__BlobRequest *r)
@@ -402,6 +429,19 @@ static void on_ack (broker_t *self, peer_t *peer, const Resil__Ack *a)
         log_info ("ack for an unknown unit ignored", "unit=%" PRIu64, a->unit_id);
 }
 
+/* Asks an unknown peer to say Hello, at most once per heartbeat interval. */
+static void tell_unknown (broker_t *self, zframe_t *rid, const char *key, int64_t now)
+{
+    size_t n = sizeof self->told / sizeof self->told[0];
+    for (size_t i = 0; i < n; i++)
+        if (strcmp (self->told[i].key, key) == 0 && now - self->told[i].at_ms < self->hb_ms)
+            return;
+    snprintf (self->told[self->told_next].key, sizeof self->told[0].key, "%s", key);
+    self->told[self->told_next].at_ms = now;
+    self->told_next = (self->told_next + 1) % n;
+    send_error_to (self, rid, WIRE_ERR_UNKNOWN_PEER, 0, "say hello first");
+}
+
 /* Returns 0, or 3 when a unit failed too often to go on. */
 static int on_error (broker_t *self, peer_t *peer, const Resil__Error *e)
 {
@@ -450,7 +490,7 @@ static int broker_recv (broker_t *self, int64_t now)
          * collector still connected from before a broker restart). */
         on_ack (self, peer, env->ack);
         if (!peer)
-            send_error_to (self, rid, WIRE_ERR_UNKNOWN_PEER, 0, "say hello first");
+            tell_unknown (self, rid, key, now);
     }
     if (!peer && env->body_case == RESIL__ENVELOPE__BODY_HELLO)
         peer = peer_add (self, rid, key);
@@ -459,7 +499,7 @@ static int broker_recv (broker_t *self, int64_t now)
             && env->body_case != RESIL__ENVELOPE__BODY_BYE) {
             log_debug ("message from an unknown peer", "peer=%s body=%s", key,
                        wire_body_name (env));
-            send_error_to (self, rid, WIRE_ERR_UNKNOWN_PEER, 0, "say hello first");
+            tell_unknown (self, rid, key, now);
         }
         goto out;
     }
@@ -634,6 +674,59 @@ static void broker_free (broker_t *self)
     study_clear (&self->study);
 }
 
+/* After the study ends, answers every message with Bye for a while. A
+ * worker still connected from before a broker restart may not have said
+ * Hello to this broker yet; without this it would keep waiting for a
+ * broker that is gone. Within this window every connected peer sends at
+ * least one heartbeat. */
+static void linger_bye (broker_t *self, zpoller_t *poller, const char *why)
+{
+    int64_t window = 2 * (int64_t) WIRE_LIVENESS * self->hb_ms;
+    if (window < 1000)
+        window = 1000;
+    int64_t end = zclock_mono () + window;
+    Resil__Bye b = RESIL__BYE__INIT;
+    b.reason = (char *) why;
+    Resil__Envelope env = RESIL__ENVELOPE__INIT;
+    env.body_case = RESIL__ENVELOPE__BODY_BYE;
+    env.bye = &b;
+    for (;;) {
+        int64_t left = end - zclock_mono ();
+        if (left <= 0 || zsys_interrupted)
+            break;
+        void *which = zpoller_wait (poller, (int) left);
+        if (zpoller_terminated (poller))
+            break;
+        if (which == self->pipe && self->pipe) {
+            char *cmd = zstr_recv (self->pipe);
+            bool term = !cmd || streq (cmd, "$TERM");
+            zstr_free (&cmd);
+            if (term)
+                break;
+            continue;
+        }
+        if (which != self->router)
+            continue;
+        zmsg_t *msg = zmsg_recv (self->router);
+        zframe_t *rid = msg ? zmsg_pop (msg) : NULL;
+        zframe_t *body = msg ? zmsg_pop (msg) : NULL;
+        Resil__Envelope *in = body ? wire_unpack (body, NULL, 0) : NULL;
+        if (rid && in && in->body_case != RESIL__ENVELOPE__BODY_BYE) {
+            char *key = zframe_strhex (rid);
+            bool told = false;
+            for (size_t i = 0; i < self->n_peers && !told; i++)
+                told = strcmp (self->peers[i]->key, key) == 0;
+            if (!told && peer_add (self, rid, key))
+                wire_send_to (self->router, rid, &env);
+            zstr_free (&key);
+        }
+        wire_free (in);
+        zframe_destroy (&body);
+        zframe_destroy (&rid);
+        zmsg_destroy (&msg);
+    }
+}
+
 static int broker_loop (broker_t *self)
 {
     zpoller_t *poller = zpoller_new (self->router, self->pipe, NULL);
@@ -697,13 +790,14 @@ static int broker_loop (broker_t *self)
             }
         }
     }
-    zpoller_destroy (&poller);
     if (rc == 0 || rc == 2 || rc == 3) {
         /* The study is over one way or the other: release every peer. */
         const char *why = rc == 0 ? "study complete" : "study stopped";
         for (size_t i = 0; i < self->n_peers; i++)
             send_bye (self, self->peers[i], why);
+        linger_bye (self, poller, why);
     }
+    zpoller_destroy (&poller);
     return rc;
 }
 

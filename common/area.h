@@ -12,7 +12,10 @@
  *     node (edge_to); every node has at most one incoming edge; the feeder
  *     roots have none; every node is reachable from exactly one root;
  *   - customers sit on nodes; patches are axis-aligned boxes; every edge's
- *     edge_patch is a valid patch index.
+ *     edge_patch is a valid patch index;
+ *   - sewer (when present): conduit ends and pump nodes are valid sewer
+ *     nodes, every conduit has at least two vertices and a positive length,
+ *     every pump_power_node is a valid power node.
  */
 #ifndef RESIL_AREA_H
 #define RESIL_AREA_H
@@ -63,12 +66,32 @@ typedef struct {
 
     uint32_t n_depots;
     double *depot_x, *depot_y;
+
+    /* Sewer layer (MODEL.md sections 1 and 7). All counts are 0 and all
+     * pointers NULL when the area has none; area_add_sewer allocates it. */
+    uint32_t n_sewer_nodes;            /* junctions, outfalls, wet wells */
+    double *sewer_x, *sewer_y;
+    uint32_t n_conduits;
+    uint32_t *conduit_from, *conduit_to; /* upstream -> downstream sewer node */
+    double *conduit_length;            /* metres, along the polyline */
+    uint32_t *conduit_vert;            /* n_conduits + 1 offsets into vert_x / vert_y */
+    uint32_t n_vertices;
+    double *vert_x, *vert_y;           /* polyline vertices, both endpoints included */
+    uint32_t n_pumps;
+    uint32_t *pump_node;               /* sewer node of the pump (its wet well) */
+    uint32_t *pump_power_node;         /* power-graph bus that feeds it */
 } area_t;
 
 /* Allocates an area with room for the given counts, all arrays zeroed.
  * Returns NULL on allocation failure. Caller owns the result. */
 area_t *area_new (uint32_t n_nodes, uint32_t n_edges, uint32_t n_feeders,
                   uint32_t n_customers, uint32_t n_patches, uint32_t n_depots);
+
+/* Allocates the sewer layer of an area that has none (arrays zeroed; the
+ * caller fills them, conduit_vert[n_conduits] = n_vertices). 0, or -1 when
+ * out of memory or the area already has a sewer layer. */
+int area_add_sewer (area_t *self, uint32_t n_sewer_nodes, uint32_t n_conduits,
+                    uint32_t n_vertices, uint32_t n_pumps);
 
 /* Frees the area and sets *self_p to NULL. Safe on NULL. */
 void area_destroy (area_t **self_p);

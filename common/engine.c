@@ -36,6 +36,14 @@ struct engine_t {
     double *j_t, *j_x, *j_y, *j_dur;
     uint32_t *next_ok;
     uint32_t next_ok_cap;
+    /* The last episode's failures, kept for engine_node_outages: j_rest[i]
+     * is when job i's component was restored, edge_job[e] the job index of
+     * edge e (OUTAGE_NONE when it did not fail). last_n jobs are mapped;
+     * last_ok says the episode completed, so the times are all valid. */
+    double *j_rest;
+    uint32_t *edge_job;
+    uint32_t last_n;
+    int last_ok;
 };
 
 const area_t *engine_area (const engine_t *eng)
@@ -69,7 +77,8 @@ engine_t *engine_new (const area_t *area, char *err, size_t err_len)
     self->mid_y = malloc (ne * sizeof (double));
     self->outage = outage_new (self->tree);
     self->restore = restore_new ();
-    if (!self->mid_x || !self->mid_y || !self->outage || !self->restore) {
+    self->edge_job = malloc (ne * sizeof (uint32_t));
+    if (!self->mid_x || !self->mid_y || !self->outage || !self->restore || !self->edge_job) {
         snprintf (err, err_len, "engine: out of memory for %u edges", area->n_edges);
         goto fail;
     }
@@ -77,6 +86,8 @@ engine_t *engine_new (const area_t *area, char *err, size_t err_len)
         self->mid_x[e] = 0.5 * (area->node_x[area->edge_from[e]] + area->node_x[area->edge_to[e]]);
         self->mid_y[e] = 0.5 * (area->node_y[area->edge_from[e]] + area->node_y[area->edge_to[e]]);
     }
+    for (size_t e = 0; e < ne; e++)
+        self->edge_job[e] = OUTAGE_NONE;
     return self;
 fail:
     engine_destroy (&self);
@@ -101,6 +112,8 @@ void engine_destroy (engine_t **self_p)
     free (self->j_y);
     free (self->j_dur);
     free (self->next_ok);
+    free (self->j_rest);
+    free (self->edge_job);
     free (self);
     *self_p = NULL;
 }
@@ -125,6 +138,7 @@ static int reserve_jobs (engine_t *self, uint32_t n)
     GROW (j_x);
     GROW (j_y);
     GROW (j_dur);
+    GROW (j_rest);
 #undef GROW
     self->job_cap = cap;
     return 0;
@@ -174,6 +188,13 @@ int engine_run_episode (engine_t *eng, const damage_t *dmg, const event_t *ev,
     }
     if (check_restore_config (cfg, err, err_len) != 0)
         return -1;
+    /* Forget the previous episode's failures first, so that a failure
+     * anywhere below leaves engine_node_outages refusing, not answering
+     * from stale data. Cost: the previous episode's failure count. */
+    for (uint32_t i = 0; i < eng->last_n; i++)
+        eng->edge_job[eng->j_edge[i]] = OUTAGE_NONE;
+    eng->last_n = 0;
+    eng->last_ok = 0;
 
     rng_t r;
     rng_seed (&r, study_seed, ev->name, episode, RNG_STREAM_DAMAGE);
@@ -194,7 +215,10 @@ int engine_run_episode (engine_t *eng, const damage_t *dmg, const event_t *ev,
         eng->j_y[i] = eng->mid_y[e];
         eng->j_feeder[i] = area->edge_feeder[e];
         eng->j_dur[i] = rng_range (&r, cfg->repair_min_h, cfg->repair_max_h);
+        eng->j_rest[i] = eng->j_t[i];
+        eng->edge_job[e] = i;
     }
+    eng->last_n = n;
     if (outage_reset (eng->outage, n, eng->j_edge, err, err_len) != 0)
         return -1;
 
@@ -218,12 +242,94 @@ int engine_run_episode (engine_t *eng, const damage_t *dmg, const event_t *ev,
     };
     rng_seed (&r, study_seed, ev->name, episode, RNG_STREAM_POLICY);
     if (restore_run (eng->restore, cfg, area->depot_x, area->depot_y, area->n_depots,
-                     area->n_feeders, &jobs, &win, eng->outage, &r, NULL, NULL, err, err_len) != 0)
+                     area->n_feeders, &jobs, &win, eng->outage, &r, eng->j_rest, NULL,
+                     err, err_len) != 0)
         return -1;
     size_t n_steps;
     const step_t *steps = restore_steps (eng->restore, &n_steps);
     if (metrics_compute (steps, n_steps, out, err, err_len) != 0)
         return -1;
     out->n_failed = n;
+    eng->last_ok = 1;
+    return 0;
+}
+
+/* Sorts a node's few intervals by start (insertion sort: a path crosses a
+ * handful of failures) and merges overlapping or touching ones in place.
+ * Empty intervals (restored the instant they failed) are dropped. */
+static uint32_t merge_intervals (interval_t *iv, uint32_t n)
+{
+    uint32_t m = 0;
+    for (uint32_t i = 0; i < n; i++)
+        if (iv[i].end > iv[i].start)
+            iv[m++] = iv[i];
+    n = m;
+    for (uint32_t i = 1; i < n; i++) {
+        interval_t x = iv[i];
+        uint32_t j = i;
+        while (j > 0 && (iv[j - 1].start > x.start
+                         || (iv[j - 1].start == x.start && iv[j - 1].end > x.end))) {
+            iv[j] = iv[j - 1];
+            j--;
+        }
+        iv[j] = x;
+    }
+    m = 0;
+    for (uint32_t i = 0; i < n; i++) {
+        if (m > 0 && iv[i].start <= iv[m - 1].end) {
+            if (iv[i].end > iv[m - 1].end)
+                iv[m - 1].end = iv[i].end;
+        } else
+            iv[m++] = iv[i];
+    }
+    return m;
+}
+
+/* A node is de-energised exactly while some component on its path to the
+ * substation is failed and unrepaired (MODEL.md 4), so its outage set is
+ * the union of [failure, restoration) over the failed components on that
+ * path: walking the path through node_in_edge and looking each edge up in
+ * edge_job costs the path length, whatever the size of the area. */
+int engine_node_outages (const engine_t *eng, const uint32_t *nodes, uint32_t n_nodes,
+                         interval_t **intervals, uint32_t *n_intervals, uint32_t *caps,
+                         char *err, size_t err_len)
+{
+    if (!eng->last_ok) {
+        snprintf (err, err_len,
+                  "engine_node_outages: no completed episode to report on (run an episode first)");
+        return -1;
+    }
+    const area_t *area = eng->area;
+    const outage_tree_t *tree = eng->tree;
+    for (uint32_t k = 0; k < n_nodes; k++) {
+        n_intervals[k] = 0;
+        uint32_t v = nodes[k];
+        if (v >= area->n_nodes) {
+            snprintf (err, err_len, "engine_node_outages: node %u out of range (%u nodes)",
+                      v, area->n_nodes);
+            return -1;
+        }
+        uint32_t m = 0;
+        for (uint32_t e = tree->node_in_edge[v]; e != OUTAGE_NONE;
+             e = tree->node_in_edge[area->edge_from[e]]) {
+            uint32_t i = eng->edge_job[e];
+            if (i == OUTAGE_NONE)
+                continue;
+            if (m >= caps[k]) {
+                uint32_t cap = caps[k] ? 2 * caps[k] : 4;
+                interval_t *p = realloc (intervals[k], (size_t) cap * sizeof *p);
+                if (!p) {
+                    snprintf (err, err_len, "engine_node_outages: out of memory");
+                    return -1;
+                }
+                intervals[k] = p;
+                caps[k] = cap;
+            }
+            intervals[k][m].start = eng->j_t[i];
+            intervals[k][m].end = eng->j_rest[i];
+            m++;
+        }
+        n_intervals[k] = m ? merge_intervals (intervals[k], m) : 0;
+    }
     return 0;
 }

@@ -66,4 +66,19 @@ int engine_run_episode (engine_t *eng, const damage_t *dmg, const event_t *ev,
                         uint32_t episode, episode_result_t *out,
                         char *err, size_t err_len);
 
+/* A time interval [start, end) in hours from event start. */
+typedef struct {
+    double start, end;
+} interval_t;
+
+/* After engine_run_episode: the intervals during which each of the given
+ * power nodes was de-energised in that episode (some failed, unrepaired
+ * component on its path to the substation), sorted and merged.
+ * intervals[i] (capacity caps[i]) is grown with realloc as needed; the
+ * arrays are owned by the caller and reused across episodes. Cost: the
+ * path length of each node, not the size of the area. Returns 0 / -1. */
+int engine_node_outages (const engine_t *eng, const uint32_t *nodes, uint32_t n_nodes,
+                         interval_t **intervals, uint32_t *n_intervals, uint32_t *caps,
+                         char *err, size_t err_len);
+
 #endif

@@ -15,10 +15,12 @@
  * Per-kind fragility start values: theta is the median failing gust in m/s
  * of a 100 m (L_ref) span at F = 1 and vegetation exposure v = 0; beta the
  * lognormal log-standard deviation. Heavier construction (primary) fails at
- * higher gusts and with a steeper curve than the final drops. These are the
- * one place the project's shipped fragility defaults live; they are tuned so
- * that the bundled events give plausible outages (MODEL.md section 3), and a
- * study overrides any of them per configuration.
+ * higher gusts than the final drops, with a flatter curve (a larger beta)
+ * because long primary spans mix many failure modes; docs/synthetic.md gives
+ * the calibration. These are the one place the project's shipped fragility
+ * defaults live; they are tuned so that the bundled events give plausible
+ * outages (MODEL.md section 3), and a study overrides any of them per
+ * configuration.
  */
 static const kind_frag_t s_default_frag[KIND_COUNT] = {
     [KIND_PRIMARY]   = { .theta = 85.0, .beta = 0.39 },

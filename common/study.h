@@ -51,6 +51,15 @@ typedef struct {
     double backlog_ramp_h;          /* b(t) = min(1, t / ramp), default 24 */
     repair_start_t repair_start;    /* default after */
     double safety_gust;             /* crew-safety gust, default 17 m/s */
+
+    /* Coupled power-flooding (MODEL.md section 7). */
+    bool flood;                     /* run the sewer layer; default false */
+    double flood_delay_h;           /* pump down this long before backup starts, default 1 */
+    double front_min_m;             /* upstream front advance per hour, at least; default 100 */
+    double front_extra_m;           /* plus U(0, extra) per hour; default 0 */
+    double grow_min_m, grow_max_m;  /* buffer growth per hour U(a, b); default 30, 60 */
+    double r_max_m;                 /* buffer radius cap; default 250 */
+    double shrink_min_m, shrink_max_m; /* recession per hour U(a, b); default 30, 60 */
 } config_t;
 
 /* Fills a configuration with the MODEL.md defaults and name "reference". */

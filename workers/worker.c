@@ -9,12 +9,12 @@
  * broker. Heartbeats go both ways (Paranoid Pirate); a silent broker means
  * a new socket and a new Hello after an exponential back-off.
  *
- * Units run in this thread, so the socket is serviced between episodes:
- * heartbeats keep flowing and new units are queued while a long unit runs.
+ * Units run in a compute thread (runner.c), so this thread keeps heartbeating
+ * and queueing new units while the engine is built or a long unit runs.
  */
 #include "worker.h"
 
-#include "engine.h"
+#include "runner.h"
 /* czmq pulls in <syslog.h>, whose LOG_DEBUG / LOG_INFO macros would
  * replace log.h's levels. */
 #undef LOG_DEBUG
@@ -31,8 +31,6 @@
 
 /* Chunk requests kept in flight while fetching the blob. */
 #define WORKER_FETCH_PIPELINE 4
-/* Damage samplers kept (per event x damage parameters). */
-#define WORKER_DAMAGE_CACHE 8
 #define WORKER_BACKOFF_MIN_MS 1000
 #define WORKER_BACKOFF_MAX_MS 32000
 
@@ -43,13 +41,6 @@ typedef struct {
     size_t hash_len;
     uint32_t event, config, episode_start, episode_count, attempt;
 } unit_t;
-
-typedef struct {
-    uint64_t key;
-    uint32_t event;
-    damage_t *dmg;
-    uint64_t used;   /* LRU stamp */
-} damage_slot_t;
 
 typedef struct {
     const worker_args_t *args;
@@ -78,16 +69,13 @@ typedef struct {
     uint64_t n_chunks, next_chunk, chunks_got;
     uint32_t in_flight;
 
-    /* The cached study. */
+    /* The study the runner holds (have_study) or is loading (installing). */
+    zactor_t *runner;
+    bool runner_busy, installing;
     bool have_study;
     uint8_t hash[32];
-    study_t study;
-    area_t *area;
-    event_t *events;
-    uint32_t n_events;
-    engine_t *engine;
-    damage_slot_t cache[WORKER_DAMAGE_CACHE];
-    uint64_t cache_clock;
+    uint8_t install_hash[32];
+    char loaded_id[128];
 
     char collector_ep[256];
     zsock_t *push;
@@ -95,16 +83,16 @@ typedef struct {
     unit_t *queue;
     size_t q_head, q_len, q_cap;
 
-    bool busy;                /* inside a unit: the study must stay put */
     bool stop;
     int rc;
-    episode_result_t res;
 } worker_t;
 
 /* ---- Sending ---------------------------------------------------------- */
 
 static void send_broker (worker_t *self, const Resil__Envelope *env)
 {
+    if (!self->dealer)
+        return; /* between sockets, during a back-off */
     if (wire_send (self->dealer, env) != 0)
         log_debug ("send to broker failed", "body=%s", wire_body_name (env));
 }
@@ -162,22 +150,6 @@ static void send_heartbeat (worker_t *self)
 
 /* ---- The cached study -------------------------------------------------- */
 
-static void study_drop (worker_t *self)
-{
-    for (int i = 0; i < WORKER_DAMAGE_CACHE; i++)
-        damage_destroy (&self->cache[i].dmg);
-    memset (self->cache, 0, sizeof self->cache);
-    engine_destroy (&self->engine);
-    for (uint32_t i = 0; self->events && i < self->n_events; i++)
-        event_free (&self->events[i]);
-    free (self->events);
-    self->events = NULL;
-    self->n_events = 0;
-    area_destroy (&self->area);
-    study_clear (&self->study);
-    self->have_study = false;
-}
-
 static void fetch_cancel (worker_t *self)
 {
     free (self->fetch_buf);
@@ -231,41 +203,21 @@ static void fetch_start (worker_t *self, const uint8_t *hash, uint64_t size)
         fetch_request_more (self);
 }
 
-/* Verifies and installs a fully fetched blob. Only called between units. */
+/* Hands a fully fetched blob to the runner, which verifies and unpacks it
+ * and builds the engine. Only called while the runner is idle. */
 static void fetch_install (worker_t *self)
 {
-    uint8_t got[32];
-    char err[512] = "";
-    self->fetch_ready = false;
-    if (wire_sha256 (self->fetch_buf, self->want_size, got) != 0
-        || memcmp (got, self->want_hash, 32) != 0) {
-        /* A corrupt transfer: fetch again rather than run on wrong data. */
-        log_error ("study blob hash mismatch; fetching again", NULL);
-        uint8_t hash[32];
-        memcpy (hash, self->want_hash, 32);
-        fetch_start (self, hash, self->want_size);
-        return;
-    }
-    study_drop (self);
-    if (wire_study_unpack (self->fetch_buf, self->want_size, &self->study, &self->area,
-                           &self->events, &self->n_events, err, sizeof err) != 0) {
-        log_error ("cannot unpack the study blob", "reason=\"%s\"", err);
-        fetch_cancel (self);
-        return;
-    }
-    self->engine = engine_new (self->area, err, sizeof err);
-    if (!self->engine) {
-        log_error ("cannot build the engine for the study area", "reason=\"%s\"", err);
-        study_drop (self);
-        fetch_cancel (self);
-        return;
-    }
-    memcpy (self->hash, self->want_hash, 32);
-    self->have_study = true;
+    memcpy (self->install_hash, self->want_hash, 32);
+    uint8_t *blob = self->fetch_buf;
+    size_t len = (size_t) self->want_size;
+    self->fetch_buf = NULL; /* the runner owns it now */
     fetch_cancel (self);
-    log_info ("study ready", "study=%s events=%u configs=%u nodes=%u edges=%u",
-              self->study.id, self->n_events, self->study.n_configs, self->area->n_nodes,
-              self->area->n_edges);
+    if (runner_send_study (self->runner, blob, len, self->install_hash) != 0) {
+        log_error ("cannot hand the study blob to the compute thread", NULL);
+        return;
+    }
+    self->runner_busy = self->installing = true;
+    self->have_study = false;
 }
 
 static void on_blob_chunk (worker_t *self, const Resil__BlobChunk *c)
@@ -353,6 +305,8 @@ static void on_welcome (worker_t *self, const Resil__Welcome *w)
     }
     if (self->have_study && memcmp (self->hash, w->blob_hash.data, 32) == 0)
         return; /* cached: nothing to fetch */
+    if (self->installing && memcmp (self->install_hash, w->blob_hash.data, 32) == 0)
+        return; /* being loaded right now */
     if (self->fetching && memcmp (self->want_hash, w->blob_hash.data, 32) == 0)
         return;
     fetch_start (self, w->blob_hash.data, w->blob_size);
@@ -450,159 +404,79 @@ static void drain (worker_t *self)
     }
 }
 
-/* Keeps the session alive from inside a unit. */
-static void service (worker_t *self)
-{
-    drain (self);
-    int64_t now = zclock_mono ();
-    if (now >= self->next_hb_ms) {
-        send_heartbeat (self);
-        self->next_hb_ms = now + self->hb_ms;
-    }
-}
-
-/* ---- Running a unit ----------------------------------------------------- */
-
-static const damage_t *damage_for (worker_t *self, uint32_t event, const config_t *cfg,
-                                   char *err, size_t err_len)
-{
-    const event_t *ev = &self->events[event];
-    uint64_t key = damage_key (ev, cfg);
-    damage_slot_t *victim = &self->cache[0];
-    for (int i = 0; i < WORKER_DAMAGE_CACHE; i++) {
-        damage_slot_t *s = &self->cache[i];
-        if (s->dmg && s->key == key && s->event == event) {
-            s->used = ++self->cache_clock;
-            return s->dmg;
-        }
-        if (!s->dmg || (victim->dmg && s->used < victim->used))
-            victim = s;
-    }
-    damage_destroy (&victim->dmg);
-    victim->dmg = damage_new (self->engine, ev, cfg, err, err_len);
-    if (!victim->dmg)
-        return NULL;
-    victim->key = key;
-    victim->event = event;
-    victim->used = ++self->cache_clock;
-    return victim->dmg;
-}
+/* ---- Running units ------------------------------------------------------ */
 
 /* Whether the unit at the queue head can be handled now (run or refused);
- * a unit for the blob being fetched waits for the fetch. */
+ * a unit for the blob being fetched or loaded waits for it. */
 static bool head_ready (const worker_t *self)
 {
-    if (self->q_len == 0)
+    if (self->q_len == 0 || self->runner_busy)
         return false;
     const unit_t *u = &self->queue[self->q_head];
-    if (self->have_study && u->hash_len == 32 && memcmp (u->hash, self->hash, 32) == 0)
-        return true;
-    if (self->fetching && u->hash_len == 32 && memcmp (u->hash, self->want_hash, 32) == 0)
+    if (u->hash_len == 32 && self->fetching && memcmp (u->hash, self->want_hash, 32) == 0)
         return false;
     return true;
 }
 
-static void run_unit (worker_t *self, unit_t u)
+static void start_unit (worker_t *self, const unit_t *u)
 {
-    char err[512] = "";
-    if (!self->have_study || u.hash_len != 32 || memcmp (u.hash, self->hash, 32) != 0) {
-        send_unit_error (self, &u, WIRE_ERR_UNIT, "unit for an unknown blob hash");
-        return;
-    }
-    if (u.event >= self->n_events || u.config >= self->study.n_configs
-        || u.episode_count == 0 || u.episode_start > self->study.episodes
-        || u.episode_count > self->study.episodes - u.episode_start) {
-        snprintf (err, sizeof err,
-                  "unit out of range: event %u of %u, config %u of %u, episodes %u+%u of %u",
-                  u.event, self->n_events, u.config, self->study.n_configs, u.episode_start,
-                  u.episode_count, self->study.episodes);
-        send_unit_error (self, &u, WIRE_ERR_UNIT, err);
+    if (!self->have_study || u->hash_len != 32 || memcmp (u->hash, self->hash, 32) != 0) {
+        send_unit_error (self, u, WIRE_ERR_UNIT, "unit for an unknown blob hash");
         return;
     }
     if (!self->push) {
-        send_unit_error (self, &u, WIRE_ERR_UNIT, "no collector endpoint known");
+        send_unit_error (self, u, WIRE_ERR_UNIT, "no collector endpoint known");
         return;
     }
-    const config_t *cfg = &self->study.configs[u.config];
-    const event_t *ev = &self->events[u.event];
-    const damage_t *dmg = damage_for (self, u.event, cfg, err, sizeof err);
-    if (!dmg) {
-        send_unit_error (self, &u, WIRE_ERR_ENGINE, err);
+    runner_unit_t ru;
+    memset (&ru, 0, sizeof ru);
+    ru.unit_id = u->unit_id;
+    snprintf (ru.study_id, sizeof ru.study_id, "%s", u->study_id);
+    ru.event = u->event;
+    ru.config = u->config;
+    ru.episode_start = u->episode_start;
+    ru.episode_count = u->episode_count;
+    if (runner_send_unit (self->runner, &ru) != 0) {
+        send_unit_error (self, u, WIRE_ERR_ENGINE, "cannot reach the compute thread");
         return;
     }
+    self->runner_busy = true;
+}
 
-    uint32_t n = u.episode_count;
-    Resil__EpisodeResult *eps = calloc (n, sizeof *eps);
-    Resil__EpisodeResult **ptrs = calloc (n, sizeof *ptrs);
-    if (!eps || !ptrs) {
-        free (eps);
-        free (ptrs);
-        send_unit_error (self, &u, WIRE_ERR_ENGINE, "worker out of memory");
+/* Handles the runner's reply: a loaded study, or a finished unit whose
+ * results go to the collector before its credit goes back to the broker. */
+static void on_runner (worker_t *self)
+{
+    runner_reply_t r;
+    zframe_t *result = NULL;
+    if (runner_recv (self->runner, &r, &result) != 0)
         return;
-    }
-    int64_t t0 = zclock_mono ();
-    uint32_t done = 0;
-    bool failed = false;
-    self->busy = true;
-    for (uint32_t i = 0; i < n && !failed; i++) {
-        uint32_t ep = u.episode_start + i;
-        if (engine_run_episode (self->engine, dmg, ev, cfg, self->study.seed, ep, &self->res,
-                                err, sizeof err) != 0) {
-            failed = true;
-            break;
+    self->runner_busy = false;
+    if (r.kind == RUNNER_READY) {
+        self->installing = false;
+        if (r.ok) {
+            memcpy (self->hash, self->install_hash, 32);
+            self->have_study = true;
+            snprintf (self->loaded_id, sizeof self->loaded_id, "%s", r.study_id);
+            log_info ("study ready", "study=%s", r.study_id);
         }
-        Resil__EpisodeResult *r = &eps[i];
-        resil__episode_result__init (r);
-        r->episode = ep;
-        r->peak = self->res.peak;
-        r->duration = self->res.duration;
-        r->auc = self->res.auc;
-        r->n_failed = self->res.n_failed;
-        r->n_trajectory = self->res.n_traj;
-        if (self->res.n_traj > 0) {
-            r->trajectory = malloc (self->res.n_traj * sizeof (uint32_t));
-            if (!r->trajectory) {
-                snprintf (err, sizeof err, "worker out of memory");
-                failed = true;
-                break;
-            }
-            memcpy (r->trajectory, self->res.traj, self->res.n_traj * sizeof (uint32_t));
-        }
-        ptrs[i] = r;
-        done = i + 1;
-        service (self);
-        if (self->stop || zsys_interrupted)
-            break;
-    }
-    self->busy = false;
-
-    if (failed)
-        send_unit_error (self, &u, WIRE_ERR_ENGINE, err);
-    else if (done == n) {
-        Resil__UnitResult ur = RESIL__UNIT_RESULT__INIT;
-        ur.unit_id = u.unit_id;
-        ur.study_id = u.study_id;
-        ur.event = u.event;
-        ur.config = u.config;
-        ur.n_episodes = n;
-        ur.episodes = ptrs;
-        ur.worker = self->name;
-        Resil__Envelope env = RESIL__ENVELOPE__INIT;
-        env.body_case = RESIL__ENVELOPE__BODY_RESULT;
-        env.result = &ur;
-        if (wire_send (self->push, &env) != 0)
-            log_warn ("results not delivered to the collector; the lease will reissue",
-                      "unit=%" PRIu64 " collector=%s", u.unit_id, self->collector_ep);
         else
-            log_debug ("unit done", "unit=%" PRIu64 " episodes=%u ms=%" PRId64, u.unit_id, n,
-                       zclock_mono () - t0);
-        send_credit (self, u.unit_id);
+            log_error ("cannot load the study", "reason=\"%s\"", r.reason);
+        return;
     }
-    /* else: stopped mid-unit; the broker reissues it. */
-    for (uint32_t i = 0; i < n; i++)
-        free (eps[i].trajectory);
-    free (eps);
-    free (ptrs);
+    if (!r.ok) {
+        unit_t u;
+        memset (&u, 0, sizeof u);
+        u.unit_id = r.unit_id;
+        send_unit_error (self, &u, r.code, r.reason);
+        return;
+    }
+    if (!self->push || zframe_send (&result, self->push, 0) != 0) {
+        log_warn ("results not delivered to the collector; the lease will reissue",
+                  "unit=%" PRIu64 " collector=%s", r.unit_id, self->collector_ep);
+        zframe_destroy (&result);
+    }
+    send_credit (self, r.unit_id);
 }
 
 /* ---- Connection ---------------------------------------------------------- */
@@ -662,10 +536,9 @@ static int nap (worker_t *self, uint32_t ms)
 
 static void worker_free (worker_t *self)
 {
-    study_drop (self);
+    zactor_destroy (&self->runner); /* $TERM stops it between episodes */
     fetch_cancel (self);
     free (self->queue);
-    episode_result_free (&self->res);
     zsock_destroy (&self->push);
     zsock_destroy (&self->dealer);
 }
@@ -691,6 +564,11 @@ static int worker_main (const worker_args_t *args, zsock_t *pipe)
         host[sizeof host - 1] = '\0';
         snprintf (self.name, sizeof self.name, "%s:%d", host, (int) getpid ());
     }
+    self.runner = zactor_new (runner_actor, self.name);
+    if (!self.runner) {
+        log_error ("cannot start the compute thread", NULL);
+        return 3;
+    }
     if (connect_broker (&self) != 0) {
         worker_free (&self);
         return 1;
@@ -701,20 +579,19 @@ static int worker_main (const worker_args_t *args, zsock_t *pipe)
     while (!self.stop) {
         if (zsys_interrupted)
             break;
-        if (self.fetch_ready && !self.busy)
+        if (self.fetch_ready && !self.runner_busy)
             fetch_install (&self);
-        if (head_ready (&self)) {
+        while (head_ready (&self)) {
             unit_t u = self.queue[self.q_head];
             self.q_head = (self.q_head + 1) % self.q_cap;
             self.q_len--;
-            run_unit (&self, u);
-            continue;
+            start_unit (&self, &u);
         }
         int64_t now = zclock_mono ();
         int64_t wait = self.next_hb_ms - now;
         if (wait < 0)
             wait = 0;
-        zpoller_t *poller = zpoller_new (self.dealer, self.pipe, NULL);
+        zpoller_t *poller = zpoller_new (self.dealer, self.runner, self.pipe, NULL);
         void *which = poller ? zpoller_wait (poller, (int) wait) : NULL;
         bool term = poller && zpoller_terminated (poller);
         zpoller_destroy (&poller);
@@ -729,6 +606,8 @@ static int worker_main (const worker_args_t *args, zsock_t *pipe)
         }
         if (which == self.dealer)
             drain (&self);
+        else if (which == self.runner)
+            on_runner (&self);
         now = zclock_mono ();
         if (now >= self.next_hb_ms) {
             send_heartbeat (&self);
@@ -743,6 +622,11 @@ static int worker_main (const worker_args_t *args, zsock_t *pipe)
             }
             log_warn ("broker silent; reconnecting", "broker=%s backoff_ms=%u retry=%u",
                       args->broker, self.backoff_ms, self.retries + 1);
+            /* Close the old socket before sleeping: left open, it would keep
+             * reconnecting on its own and deliver its queued Hello to a
+             * broker that then leases units to a worker that is asleep. */
+            zsock_destroy (&self.dealer);
+            session_reset (&self);
             if (nap (&self, self.backoff_ms) != 0)
                 break;
             self.backoff_ms = self.backoff_ms * 2 > WORKER_BACKOFF_MAX_MS
@@ -763,7 +647,8 @@ static int worker_main (const worker_args_t *args, zsock_t *pipe)
         env.body_case = RESIL__ENVELOPE__BODY_BYE;
         env.bye = &b;
         send_broker (&self, &env);
-        zsock_set_linger (self.dealer, 200); /* let the Bye leave */
+        if (self.dealer)
+            zsock_set_linger (self.dealer, 200); /* let the Bye leave */
         if (self.push)
             zsock_set_linger (self.push, 0);
     }
