@@ -1,0 +1,313 @@
+/*
+ * runner.c - a worker's compute thread (runner.h).
+ *
+ * Commands are two-frame messages, [name][struct bytes], over the inproc
+ * actor pipe; the struct is copied as bytes because both ends are this
+ * process. A blob travels as a pointer whose ownership passes with it, so a
+ * city blob is not copied through the pipe.
+ */
+#include "runner.h"
+
+#include "engine.h"
+#include "wire.h"
+
+#include <stdbool.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+/* Damage samplers kept (per event x damage parameters). A study's configs
+ * usually share a few damage parameter sets, and units arrive event by
+ * event, so a handful of slots covers the working set. */
+#define RUNNER_DAMAGE_CACHE 8
+
+typedef struct {
+    uint8_t *blob;
+    size_t len;
+    uint8_t hash[32];
+} study_cmd_t;
+
+typedef struct {
+    uint64_t key;
+    uint32_t event;
+    damage_t *dmg;
+    uint64_t used; /* LRU stamp */
+} slot_t;
+
+typedef struct {
+    zsock_t *pipe;
+    const char *name;
+    bool have;
+    study_t study;
+    area_t *area;
+    event_t *events;
+    uint32_t n_events;
+    engine_t *engine;
+    slot_t cache[RUNNER_DAMAGE_CACHE];
+    uint64_t clock;
+    episode_result_t res;
+    bool stop;
+} runner_t;
+
+static void drop_study (runner_t *self)
+{
+    for (int i = 0; i < RUNNER_DAMAGE_CACHE; i++)
+        damage_destroy (&self->cache[i].dmg);
+    memset (self->cache, 0, sizeof self->cache);
+    engine_destroy (&self->engine);
+    for (uint32_t i = 0; self->events && i < self->n_events; i++)
+        event_free (&self->events[i]);
+    free (self->events);
+    self->events = NULL;
+    self->n_events = 0;
+    area_destroy (&self->area);
+    study_clear (&self->study);
+    self->have = false;
+}
+
+static void reply (runner_t *self, const runner_reply_t *r, zframe_t **result)
+{
+    zmsg_t *m = zmsg_new ();
+    zmsg_addmem (m, r, sizeof *r);
+    if (result && *result)
+        zmsg_append (m, result);
+    zmsg_send (&m, self->pipe);
+}
+
+static void do_study (runner_t *self, study_cmd_t *c)
+{
+    runner_reply_t r;
+    memset (&r, 0, sizeof r);
+    r.kind = RUNNER_READY;
+    uint8_t got[32];
+    drop_study (self);
+    if (wire_sha256 (c->blob, c->len, got) != 0 || memcmp (got, c->hash, 32) != 0)
+        snprintf (r.reason, sizeof r.reason, "study blob SHA-256 does not match its hash");
+    else if (wire_study_unpack (c->blob, c->len, &self->study, &self->area, &self->events,
+                                &self->n_events, r.reason, sizeof r.reason) == 0) {
+        self->engine = engine_new (self->area, r.reason, sizeof r.reason);
+        if (self->engine) {
+            self->have = true;
+            r.ok = 1;
+            snprintf (r.study_id, sizeof r.study_id, "%s", self->study.id);
+        }
+        else
+            drop_study (self);
+    }
+    free (c->blob);
+    reply (self, &r, NULL);
+}
+
+static const damage_t *damage_for (runner_t *self, uint32_t event, const config_t *cfg,
+                                   char *err, size_t err_len)
+{
+    const event_t *ev = &self->events[event];
+    uint64_t key = damage_key (ev, cfg);
+    slot_t *victim = &self->cache[0];
+    for (int i = 0; i < RUNNER_DAMAGE_CACHE; i++) {
+        slot_t *s = &self->cache[i];
+        if (s->dmg && s->key == key && s->event == event) {
+            s->used = ++self->clock;
+            return s->dmg;
+        }
+        if (!s->dmg || (victim->dmg && s->used < victim->used))
+            victim = s;
+    }
+    damage_destroy (&victim->dmg);
+    victim->dmg = damage_new (self->engine, ev, cfg, err, err_len);
+    if (!victim->dmg)
+        return NULL;
+    victim->key = key;
+    victim->event = event;
+    victim->used = ++self->clock;
+    return victim->dmg;
+}
+
+/* Runs every episode of the unit and packs the UnitResult. Returns 0, or -1
+ * with code and reason set; sets self->stop when told to end meanwhile. */
+static int run (runner_t *self, const runner_unit_t *u, zframe_t **out, uint32_t *code,
+                char *err, size_t err_len)
+{
+    const study_t *s = &self->study;
+    if (!self->have) {
+        *code = WIRE_ERR_UNIT;
+        snprintf (err, err_len, "no study loaded");
+        return -1;
+    }
+    if (strcmp (u->study_id, s->id) != 0) {
+        *code = WIRE_ERR_UNIT;
+        snprintf (err, err_len, "unit for study %s, this worker holds %s", u->study_id, s->id);
+        return -1;
+    }
+    if (u->event >= self->n_events || u->config >= s->n_configs || u->episode_count == 0
+        || u->episode_start > s->episodes || u->episode_count > s->episodes - u->episode_start) {
+        *code = WIRE_ERR_UNIT;
+        snprintf (err, err_len,
+                  "unit out of range: event %u of %u, config %u of %u, episodes %u+%u of %u",
+                  u->event, self->n_events, u->config, s->n_configs, u->episode_start,
+                  u->episode_count, s->episodes);
+        return -1;
+    }
+    const config_t *cfg = &s->configs[u->config];
+    const event_t *ev = &self->events[u->event];
+    *code = WIRE_ERR_ENGINE;
+    const damage_t *dmg = damage_for (self, u->event, cfg, err, err_len);
+    if (!dmg)
+        return -1;
+
+    uint32_t n = u->episode_count;
+    Resil__EpisodeResult *eps = calloc (n, sizeof *eps);
+    Resil__EpisodeResult **ptrs = calloc (n, sizeof *ptrs);
+    int rc = 0;
+    if (!eps || !ptrs) {
+        snprintf (err, err_len, "worker out of memory");
+        rc = -1;
+        goto out;
+    }
+    for (uint32_t i = 0; i < n; i++) {
+        /* The only thing that can arrive while a unit runs is $TERM. */
+        if (zsys_interrupted || (zsock_events (self->pipe) & ZMQ_POLLIN)) {
+            self->stop = true;
+            snprintf (err, err_len, "interrupted");
+            rc = -1;
+            goto out;
+        }
+        uint32_t ep = u->episode_start + i;
+        if (engine_run_episode (self->engine, dmg, ev, cfg, s->seed, ep, &self->res, err,
+                                err_len) != 0) {
+            rc = -1;
+            goto out;
+        }
+        Resil__EpisodeResult *r = &eps[i];
+        resil__episode_result__init (r);
+        r->episode = ep;
+        r->peak = self->res.peak;
+        r->duration = self->res.duration;
+        r->auc = self->res.auc;
+        r->n_failed = self->res.n_failed;
+        r->n_trajectory = self->res.n_traj;
+        if (self->res.n_traj > 0) {
+            r->trajectory = malloc (self->res.n_traj * sizeof (uint32_t));
+            if (!r->trajectory) {
+                snprintf (err, err_len, "worker out of memory");
+                rc = -1;
+                goto out;
+            }
+            memcpy (r->trajectory, self->res.traj, self->res.n_traj * sizeof (uint32_t));
+        }
+        ptrs[i] = r;
+    }
+    Resil__UnitResult ur = RESIL__UNIT_RESULT__INIT;
+    ur.unit_id = u->unit_id;
+    ur.study_id = (char *) u->study_id;
+    ur.event = u->event;
+    ur.config = u->config;
+    ur.n_episodes = n;
+    ur.episodes = ptrs;
+    ur.worker = (char *) self->name;
+    Resil__Envelope env = RESIL__ENVELOPE__INIT;
+    env.body_case = RESIL__ENVELOPE__BODY_RESULT;
+    env.result = &ur;
+    *out = wire_pack (&env);
+    if (!*out) {
+        snprintf (err, err_len, "worker out of memory packing results");
+        rc = -1;
+    }
+out:
+    for (uint32_t i = 0; eps && i < n; i++)
+        free (eps[i].trajectory);
+    free (eps);
+    free (ptrs);
+    return rc;
+}
+
+static void do_unit (runner_t *self, const runner_unit_t *u)
+{
+    runner_reply_t r;
+    memset (&r, 0, sizeof r);
+    r.kind = RUNNER_RESULT;
+    r.unit_id = u->unit_id;
+    zframe_t *frame = NULL;
+    if (run (self, u, &frame, &r.code, r.reason, sizeof r.reason) == 0) {
+        r.ok = 1;
+        r.code = 0;
+    }
+    reply (self, &r, &frame);
+    zframe_destroy (&frame);
+}
+
+void runner_actor (zsock_t *pipe, void *args)
+{
+    runner_t self;
+    memset (&self, 0, sizeof self);
+    self.pipe = pipe;
+    self.name = args ? (const char *) args : "";
+    zsock_signal (pipe, 0);
+    while (!self.stop) {
+        zmsg_t *m = zmsg_recv (pipe);
+        if (!m)
+            break;
+        char *cmd = zmsg_popstr (m);
+        zframe_t *body = zmsg_pop (m);
+        size_t size = body ? zframe_size (body) : 0;
+        if (!cmd || streq (cmd, "$TERM"))
+            self.stop = true;
+        else if (streq (cmd, "STUDY") && size == sizeof (study_cmd_t)) {
+            study_cmd_t c;
+            memcpy (&c, zframe_data (body), sizeof c);
+            do_study (&self, &c);
+        }
+        else if (streq (cmd, "UNIT") && size == sizeof (runner_unit_t)) {
+            runner_unit_t u;
+            memcpy (&u, zframe_data (body), sizeof u);
+            do_unit (&self, &u);
+        }
+        zstr_free (&cmd);
+        zframe_destroy (&body);
+        zmsg_destroy (&m);
+    }
+    drop_study (&self);
+    episode_result_free (&self.res);
+}
+
+int runner_send_study (zactor_t *runner, uint8_t *blob, size_t len, const uint8_t hash[32])
+{
+    study_cmd_t c;
+    memset (&c, 0, sizeof c);
+    c.blob = blob;
+    c.len = len;
+    memcpy (c.hash, hash, 32);
+    if (zsock_send (runner, "sb", "STUDY", &c, sizeof c) != 0) {
+        free (blob);
+        return -1;
+    }
+    return 0;
+}
+
+int runner_send_unit (zactor_t *runner, const runner_unit_t *unit)
+{
+    return zsock_send (runner, "sb", "UNIT", unit, sizeof *unit);
+}
+
+int runner_recv (zactor_t *runner, runner_reply_t *out, zframe_t **result)
+{
+    if (result)
+        *result = NULL;
+    zmsg_t *m = zmsg_recv (runner);
+    if (!m)
+        return -1;
+    zframe_t *head = zmsg_pop (m);
+    int rc = -1;
+    if (head && zframe_size (head) == sizeof *out) {
+        memcpy (out, zframe_data (head), sizeof *out);
+        zframe_t *res = zmsg_pop (m);
+        if (result)
+            *result = res;
+        else
+            zframe_destroy (&res);
+        rc = 0;
+    }
+    zframe_destroy (&head);
+    zmsg_destroy (&m);
+    return rc;
+}
