@@ -19,10 +19,6 @@
 #include "compile.h"
 #include "db.h"
 #include "lease.h"
-/* czmq pulls in <syslog.h>, whose LOG_DEBUG / LOG_INFO macros would
- * replace log.h's levels. */
-#undef LOG_DEBUG
-#undef LOG_INFO
 #include "log.h"
 #include "spec.h"
 #include "wire.h"

@@ -3,8 +3,6 @@
  * Argument parsing only; the program is broker_run (broker.c).
  */
 #include "broker.h"
-#undef LOG_DEBUG /* from <syslog.h> through czmq.h */
-#undef LOG_INFO
 #include "log.h"
 
 #include <getopt.h>

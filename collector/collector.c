@@ -18,10 +18,6 @@
 #include "db.h"
 #include "wire.h"
 
-/* czmq pulls in <syslog.h>, whose LOG_DEBUG / LOG_INFO macros would
- * silently replace log.h's levels; this file never uses syslog. */
-#undef LOG_DEBUG
-#undef LOG_INFO
 #include "log.h"
 
 #include <stdbool.h>

@@ -4,10 +4,6 @@
  */
 #include "collector.h"
 
-/* czmq pulls in <syslog.h>, whose LOG_DEBUG / LOG_INFO macros would
- * silently replace log.h's levels; this file never uses syslog. */
-#undef LOG_DEBUG
-#undef LOG_INFO
 #include "log.h"
 
 #include <getopt.h>

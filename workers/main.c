@@ -3,8 +3,6 @@
  * leases it. Argument parsing only; the program is worker_run (worker.c).
  */
 #include "worker.h"
-#undef LOG_DEBUG /* from <syslog.h> through czmq.h */
-#undef LOG_INFO
 #include "log.h"
 
 #include <getopt.h>

@@ -15,10 +15,6 @@
 #include "worker.h"
 
 #include "runner.h"
-/* czmq pulls in <syslog.h>, whose LOG_DEBUG / LOG_INFO macros would
- * replace log.h's levels. */
-#undef LOG_DEBUG
-#undef LOG_INFO
 #include "log.h"
 #include "wire.h"
 
