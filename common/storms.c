@@ -18,6 +18,7 @@
  * event passes over the tiny test area and the city at the same hours.
  */
 #include "storms.h"
+#include "restore.h"
 #include "rng.h"
 
 #include <math.h>
@@ -287,13 +288,22 @@ int storms_hazard_end (const event_t *ev, double safety_gust)
 {
     if (!ev || !ev->gust)
         return 0;
-    for (uint32_t h = ev->n_hours; h-- > 0;) {
+    /* One rule for the whole project: the engine's restore_hazard_end, fed
+     * the spatial maximum of each hour. */
+    float *hour_max = malloc ((ev->n_hours ? ev->n_hours : 1) * sizeof *hour_max);
+    if (!hour_max)
+        return -1;
+    for (uint32_t h = 0; h < ev->n_hours; h++) {
         const float *row = ev->gust + (size_t) h * ev->n_patches;
+        float m = 0.0f;
         for (uint32_t p = 0; p < ev->n_patches; p++)
-            if (row[p] >= safety_gust)
-                return (int) h + 1;
+            if (row[p] > m)
+                m = row[p];
+        hour_max[h] = m;
     }
-    return 0;
+    int end = (int) restore_hazard_end (hour_max, ev->n_hours, safety_gust);
+    free (hour_max);
+    return end;
 }
 
 int event_copy (event_t *dst, const event_t *src)

@@ -46,7 +46,8 @@ int storms_wind_typed (const event_t *ev);
 /* The end of the hazard window as an hour index: one past the last hour
  * whose spatial max gust is >= safety_gust, or 0 when no hour reaches it.
  * With repair_start = after, crews start at t = this value (hours from the
- * event start). The one implementation of the rule; the engine uses it. */
+ * event start). Delegates to restore_hazard_end, the one implementation of
+ * the rule, which the engine uses; -1 when out of memory. */
 int storms_hazard_end (const event_t *ev, double safety_gust);
 
 /* Deep copy of src into dst (dst must hold no arrays). 0, or -1 when out of
