@@ -75,6 +75,7 @@ typedef struct {
     peer_t *collector;
     char collector_endpoint[256]; /* where workers push results */
     bool finalize_sent;
+    bool started;             /* min_workers reached once: dispatch freely */
 
     /* Recent "say hello first" answers, so that a burst of queued messages
      * from a peer that predates this broker gets one answer, not hundreds. */
@@ -578,6 +579,14 @@ static void reap_dead (broker_t *self, int64_t now)
  * round so that every worker gets work early. */
 static void dispatch (broker_t *self, int64_t now)
 {
+    if (!self->started) {
+        size_t welcomed = 0;
+        for (size_t i = 0; i < self->n_peers; i++)
+            welcomed += self->peers[i]->role == RESIL__ROLE__ROLE_WORKER && self->peers[i]->welcomed;
+        if (welcomed < self->args->min_workers)
+            return;
+        self->started = true;
+    }
     bool any = true;
     while (any && lease_queued (self->book) > 0) {
         any = false;

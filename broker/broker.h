@@ -19,6 +19,9 @@ typedef struct {
     double lease_s;           /* a unit not acknowledged by then is reissued; default 120 */
     uint32_t heartbeat_ms;    /* default 1000; liveness 3 */
     int quiet;                /* no progress lines on stderr */
+    uint32_t min_workers;     /* issue nothing until this many workers are
+                                 welcomed (0 or 1: start with the first);
+                                 once started, workers may come and go */
 } broker_args_t;
 
 /* Runs the study to the end: plans units (skipping episodes the database

@@ -25,6 +25,7 @@ static void usage (FILE *out)
              "  --lease SEC      reissue a unit not acknowledged within SEC s (default 120)\n"
              "  --heartbeat MS   heartbeat interval, liveness 3 (default 1000)\n"
              "  --quiet          no progress lines on stderr\n"
+             "  --min-workers N  issue no unit before N workers have joined (default 0)\n"
              "  --help, --version\n"
              "\n"
              "exit codes: 0 study complete and summarised, 1 bad input or usage,\n"
@@ -43,6 +44,7 @@ int main (int argc, char **argv)
         {"lease", required_argument, NULL, 'l'},
         {"heartbeat", required_argument, NULL, 'H'},
         {"quiet", no_argument, NULL, 'q'},
+        {"min-workers", required_argument, NULL, 'm'},
         {"help", no_argument, NULL, 'h'},
         {"version", no_argument, NULL, 'V'},
         {NULL, 0, NULL, 0},
@@ -70,6 +72,15 @@ int main (int argc, char **argv)
             break;
         }
         case 'q': args.quiet = 1; break;
+        case 'm': {
+            long v = strtol (optarg, &end, 10);
+            if (!end || *end || v < 0 || v > 100000) {
+                fprintf (stderr, "resil-broker: --min-workers: must be 0..100000, got '%s'\n", optarg);
+                return 1;
+            }
+            args.min_workers = (uint32_t) v;
+            break;
+        }
         case 'h': usage (stdout); return 0;
         case 'V': printf ("resil-broker %s\n", RESIL_VERSION); return 0;
         default: usage (stderr); return 1;

@@ -44,13 +44,17 @@ static const char *Q_SENS =
 typedef struct {
     pid_t broker, collector, workers[4];
     int n_workers;
+    int min_workers; /* the broker issues nothing before this many joined */
     char broker_ep[64], collector_ep[64], log[4200];
 } pipeline_t;
 
 static pid_t spawn_broker (pipeline_t *p, const char *conninfo, const char *spec)
 {
+    char minw[16];
+    snprintf (minw, sizeof minw, "%d", p->min_workers);
     char *argv[] = {"resil-broker", "--db", (char *) conninfo, "--bind", p->broker_ep,
-                    "--lease", "20", "--heartbeat", "200", "--quiet", (char *) spec, NULL};
+                    "--lease", "20", "--heartbeat", "200", "--quiet",
+                    "--min-workers", minw, (char *) spec, NULL};
     return tu_spawn (argv, p->log, NULL);
 }
 
@@ -72,11 +76,12 @@ static void pipeline_start (pipeline_t *p, const char *conninfo, const char *spe
     snprintf (p->collector_ep, sizeof p->collector_ep, "tcp://127.0.0.1:%d", tu_free_port ());
     snprintf (p->log, sizeof p->log, "%s/e2e-%s.log", s_logdir, tag);
     unlink (p->log);
+    p->n_workers = n_workers;
+    p->min_workers = n_workers;
     p->broker = spawn_broker (p, conninfo, spec);
     char *cargv[] = {"resil-collector", "--broker", p->broker_ep, "--bind", p->collector_ep,
                      "--db", (char *) conninfo, "--heartbeat", "200", NULL};
     p->collector = tu_spawn (cargv, p->log, NULL);
-    p->n_workers = n_workers;
     for (int i = 0; i < n_workers; i++)
         p->workers[i] = spawn_worker (p, i);
     assert_true (p->broker > 0 && p->collector > 0);
@@ -189,7 +194,7 @@ static void write_resume_spec (char *path, size_t len)
     snprintf (path, len, "%s/e2e-resume.json", s_logdir);
     FILE *f = fopen (path, "w");
     assert_non_null (f);
-    fprintf (f, "{\"name\": \"resume\", \"seed\": 99, \"episodes\": 240, \"unit_episodes\": 4,"
+    fprintf (f, "{\"name\": \"resume\", \"seed\": 99, \"episodes\": 400, \"unit_episodes\": 2,"
                 " \"area\": {\"generator\": \"synthetic\", \"preset\": \"tiny\", \"seed\": 3},"
                 " \"events\": [\"all\"], \"configs\": [{\"name\": \"reference\"},"
                 " {\"name\": \"crit\", \"policy\": \"criticality\"}]}\n");
@@ -210,12 +215,18 @@ static void test_resume_after_kill (void **state)
     pipeline_t p;
     pipeline_start (&p, cik, spec, 2, "kill");
     long total = 0, stored = 0;
-    for (int i = 0; i < 3000; i++) {
+    /* The broker creates the tables (migrations) and stores the study first. */
+    for (int i = 0; i < 3000 && total <= 0; i++) {
         usleep (10000);
-        total = tu_query_long (cik, "SELECT (SELECT count(*) FROM resil.events) * 2 * 240");
+        if (tu_query_long (cik, "SELECT count(*) FROM pg_tables WHERE schemaname = 'resil'"
+                                " AND tablename = 'events'") == 1)
+            total = tu_query_long (cik, "SELECT count(*) * 2 * 400 FROM resil.events");
+    }
+    for (int i = 0; i < 3000 && total > 0; i++) {
         stored = tu_query_long (cik, "SELECT count(*) FROM resil.episodes");
-        if (total > 0 && stored > total / 10)
+        if (stored > total / 10)
             break;
+        usleep (5000);
     }
     assert_true (stored > 0);
     tu_kill (p.broker);
@@ -223,7 +234,10 @@ static void test_resume_after_kill (void **state)
     p.workers[1] = 0;
     long at_kill = tu_query_long (cik, "SELECT count(*) FROM resil.episodes");
     fprintf (stderr, "killed broker and a worker at %ld of %ld episodes\n", at_kill, total);
+    /* The kill must land mid-study for the test to mean anything. */
+    assert_true (at_kill < total);
     /* Nothing stored is lost: the new broker starts from here. */
+    p.min_workers = 1; /* one worker is left */
     p.broker = spawn_broker (&p, cik, spec);
     assert_int_equal (pipeline_wait (&p), 0);
     assert_true (tu_query_long (cik, "SELECT count(*) FROM resil.episodes") == total);
