@@ -77,6 +77,64 @@ fail:
     return NULL;
 }
 
+/* The sewer arrays are allocated together and freed together: a layer is
+ * either fully present or absent, so sewer_x doubles as the "has a sewer
+ * layer" flag. */
+static void s_free_sewer (area_t *self)
+{
+    free (self->sewer_x);
+    free (self->sewer_y);
+    free (self->conduit_from);
+    free (self->conduit_to);
+    free (self->conduit_length);
+    free (self->conduit_vert);
+    free (self->vert_x);
+    free (self->vert_y);
+    free (self->pump_node);
+    free (self->pump_power_node);
+    self->sewer_x = self->sewer_y = NULL;
+    self->conduit_from = self->conduit_to = NULL;
+    self->conduit_length = NULL;
+    self->conduit_vert = NULL;
+    self->vert_x = self->vert_y = NULL;
+    self->pump_node = self->pump_power_node = NULL;
+    self->n_sewer_nodes = self->n_conduits = self->n_vertices = self->n_pumps = 0;
+}
+
+int area_add_sewer (area_t *self, uint32_t n_sewer_nodes, uint32_t n_conduits,
+                    uint32_t n_vertices, uint32_t n_pumps)
+{
+    if (!self || self->sewer_x)
+        return -1;
+    if (n_conduits == UINT32_MAX)
+        return -1;  /* the offsets array needs n_conduits + 1 slots */
+    self->n_sewer_nodes = n_sewer_nodes;
+    self->n_conduits = n_conduits;
+    self->n_vertices = n_vertices;
+    self->n_pumps = n_pumps;
+#define ALLOC(field, n) \
+    do { \
+        self->field = calloc ((n) != 0 ? (size_t) (n) : 1, sizeof *self->field); \
+        if (!self->field) \
+            goto fail; \
+    } while (0)
+    ALLOC (sewer_x, n_sewer_nodes);
+    ALLOC (sewer_y, n_sewer_nodes);
+    ALLOC (conduit_from, n_conduits);
+    ALLOC (conduit_to, n_conduits);
+    ALLOC (conduit_length, n_conduits);
+    ALLOC (conduit_vert, (size_t) n_conduits + 1);
+    ALLOC (vert_x, n_vertices);
+    ALLOC (vert_y, n_vertices);
+    ALLOC (pump_node, n_pumps);
+    ALLOC (pump_power_node, n_pumps);
+#undef ALLOC
+    return 0;
+fail:
+    s_free_sewer (self);
+    return -1;
+}
+
 void area_destroy (area_t **self_p)
 {
     if (!self_p || !*self_p)
@@ -100,6 +158,7 @@ void area_destroy (area_t **self_p)
     free (self->patch_box);
     free (self->depot_x);
     free (self->depot_y);
+    s_free_sewer (self);
     free (self);
     *self_p = NULL;
 }
@@ -188,6 +247,89 @@ done:
     return rc;
 }
 
+/* The sewer layer's invariants. Offsets are checked before any vertex is
+ * read, so a blob with corrupt offsets is refused instead of read out of
+ * bounds. Cycles in the conduit graph are allowed: the flood front walks it
+ * breadth-first and imported networks do have loops. A conduit's stored
+ * length is not compared with its polyline, because imported lengths are
+ * surveyed along the pipe and may legitimately differ. */
+static int check_sewer (const area_t *self, char *err, size_t err_len)
+{
+    if (!self->sewer_x) {
+        if (self->n_sewer_nodes || self->n_conduits || self->n_vertices || self->n_pumps) {
+            snprintf (err, err_len, "area: sewer counts are set but the sewer layer is not allocated");
+            return -1;
+        }
+        return 0;
+    }
+    for (uint32_t n = 0; n < self->n_sewer_nodes; n++)
+        if (!isfinite (self->sewer_x[n]) || !isfinite (self->sewer_y[n])) {
+            snprintf (err, err_len, "area: sewer node %u has a non-finite coordinate", n);
+            return -1;
+        }
+    if (self->conduit_vert[0] != 0) {
+        snprintf (err, err_len, "area: conduit vertex offsets must start at 0, got %u",
+                  self->conduit_vert[0]);
+        return -1;
+    }
+    if (self->conduit_vert[self->n_conduits] != self->n_vertices) {
+        snprintf (err, err_len,
+                  "area: conduit vertex offsets must end at the vertex count %u, got %u",
+                  self->n_vertices, self->conduit_vert[self->n_conduits]);
+        return -1;
+    }
+    for (uint32_t c = 0; c < self->n_conduits; c++) {
+        uint32_t v0 = self->conduit_vert[c], v1 = self->conduit_vert[c + 1];
+        if (v1 < v0 || v1 > self->n_vertices) {
+            snprintf (err, err_len,
+                      "area: conduit %u vertex offsets %u..%u are not monotone within %u vertices",
+                      c, v0, v1, self->n_vertices);
+            return -1;
+        }
+        if (v1 - v0 < 2) {
+            snprintf (err, err_len, "area: conduit %u has %u vertices, needs at least 2",
+                      c, v1 - v0);
+            return -1;
+        }
+        if (self->conduit_from[c] >= self->n_sewer_nodes
+            || self->conduit_to[c] >= self->n_sewer_nodes) {
+            snprintf (err, err_len,
+                      "area: conduit %u references sewer node %u/%u, only %u sewer nodes",
+                      c, self->conduit_from[c], self->conduit_to[c], self->n_sewer_nodes);
+            return -1;
+        }
+        if (self->conduit_from[c] == self->conduit_to[c]) {
+            snprintf (err, err_len, "area: conduit %u is a self-loop on sewer node %u",
+                      c, self->conduit_from[c]);
+            return -1;
+        }
+        if (!(self->conduit_length[c] > 0.0) || !isfinite (self->conduit_length[c])) {
+            snprintf (err, err_len, "area: conduit %u length must be a finite value > 0, got %g",
+                      c, self->conduit_length[c]);
+            return -1;
+        }
+        for (uint32_t v = v0; v < v1; v++)
+            if (!isfinite (self->vert_x[v]) || !isfinite (self->vert_y[v])) {
+                snprintf (err, err_len, "area: conduit %u vertex %u has a non-finite coordinate",
+                          c, v - v0);
+                return -1;
+            }
+    }
+    for (uint32_t p = 0; p < self->n_pumps; p++) {
+        if (self->pump_node[p] >= self->n_sewer_nodes) {
+            snprintf (err, err_len, "area: pump %u on sewer node %u out of range (%u sewer nodes)",
+                      p, self->pump_node[p], self->n_sewer_nodes);
+            return -1;
+        }
+        if (self->pump_power_node[p] >= self->n_nodes) {
+            snprintf (err, err_len, "area: pump %u power node %u out of range (%u nodes)",
+                      p, self->pump_power_node[p], self->n_nodes);
+            return -1;
+        }
+    }
+    return 0;
+}
+
 int area_validate (const area_t *self, char *err, size_t err_len)
 {
     if (!self) {
@@ -270,5 +412,7 @@ int area_validate (const area_t *self, char *err, size_t err_len)
             snprintf (err, err_len, "area: depot %u has a non-finite coordinate", d);
             return -1;
         }
+    if (check_sewer (self, err, err_len) != 0)
+        return -1;
     return check_tree (self, err, err_len);
 }

@@ -1044,7 +1044,8 @@ int db_store_units (PGconn *conn, const Resil__UnitResult *const *units, size_t 
     }
     if (n_units == 0)
         return 0;
-    if (check_units (units, n_units, err, err_len) != 0)
+    if (check_units (units, n_units, err, err_len) != 0 ||
+        db_flood_check_units (units, n_units, err, err_len) != 0)
         return -1;
     int rc = exec_cmd (conn, "BEGIN", "storing episodes: BEGIN", err, err_len);
     if (rc != 0)
@@ -1105,6 +1106,9 @@ int db_store_units (PGconn *conn, const Resil__UnitResult *const *units, size_t 
             PQclear (r);
         }
     }
+    /* Coupled episodes' flood rows commit with their episodes. */
+    if (rc == 0)
+        rc = db_flood_store_units (conn, units, n_units, err, err_len);
     if (rc == 0)
         rc = exec_cmd (conn, "COMMIT", "storing episodes: COMMIT", err, err_len);
     if (rc != 0) {
@@ -1543,6 +1547,8 @@ int db_finalize (PGconn *conn, const char *study_id, char *err, size_t err_len)
                               err_len);
     if (rc == 0)
         rc = write_summaries (conn, study_id, groups, evs, ne, cfs, nc, tol, err, err_len);
+    if (rc == 0)
+        rc = db_flood_finalize (conn, study_id, err, err_len);
     if (rc == 0)
         rc = exec_cmd (conn, "COMMIT", "finalize: COMMIT", err, err_len);
     if (rc != 0)

@@ -72,4 +72,33 @@ int db_store_units (PGconn *conn, const Resil__UnitResult *const *units, size_t 
  * not stored. */
 int db_finalize (PGconn *conn, const char *study_id, char *err, size_t err_len);
 
+/* ---- Flood ------------------------------------------------------------ */
+/* Coupled power-flooding results (db_flood.c, schemas/003_flood.sql). The
+ * store and finalize parts run inside the caller's open transaction
+ * (db_store_units and db_finalize call them) and neither commits nor rolls
+ * back; on -1 the caller rolls back. */
+
+/* Checks the flood fields of every episode with has_flood before anything
+ * is sent: finite, non-negative metrics; flooded customer ids strictly
+ * ascending and in integer range; a footprint present whenever the flooded
+ * area is positive; footprint WKB a well-formed 2D Polygon or MultiPolygon
+ * (closed rings of >= 4 finite points, no trailing bytes). 0 / -1. */
+int db_flood_check_units (const Resil__UnitResult *const *units, size_t n_units,
+                          char *err, size_t err_len);
+
+/* Stores the flood rows of the units' coupled episodes: resil.flood_episodes
+ * for each, resil.flood_footprints for each with a footprint (in the study
+ * area's SRID; an invalid polygon is repaired with ST_MakeValid and marked
+ * `repaired`, with a logged warning). Rows already stored are kept as they
+ * are (ON CONFLICT DO NOTHING), like their episodes. A flooded customer id
+ * that is not a customer of the study area refuses the batch. The units
+ * must have passed db_flood_check_units. 0 / -1. */
+int db_flood_store_units (PGconn *conn, const Resil__UnitResult *const *units,
+                          size_t n_units, char *err, size_t err_len);
+
+/* Replaces the study's resil.flood_deciles, flood_overall and
+ * flood_frequency from its stored coupled episodes (MODEL.md 8). A study
+ * without coupled episodes gets no rows. 0 / -1. */
+int db_flood_finalize (PGconn *conn, const char *study_id, char *err, size_t err_len);
+
 #endif

@@ -39,7 +39,7 @@
 #include <string.h>
 
 /* Segments per quarter circle of the conduit buffers: 4 keeps the polygons
- * small (a round end is a half 16-gon, within 2 % of the true circle's
+ * small (a round end is a half 16-gon, 2.6 % smaller than the true circle's
  * area), which matters more for the cost of the unions than the exact
  * shape of a flood whose radius is itself a rough U(30, 60) m per hour. */
 #define FLOOD_QUADSEGS 4

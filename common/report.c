@@ -108,6 +108,69 @@ static int print_summaries (PGconn *conn, const char *study_id, FILE *out, char 
     return 0;
 }
 
+/* The flood layer of coupled configurations (MODEL.md 8): per event and
+ * configuration the ten power-AUC deciles, then one overall line. Studies
+ * without coupled configurations print nothing here. */
+static int print_flood (PGconn *conn, const char *study_id, FILE *out, char *err, size_t err_len)
+{
+    PGresult *d = query (conn,
+                         "SELECT event, config, decile, n, p_any_cust, p_any_area, mean_cust_auc,"
+                         " mean_cust_peak, event_idx, config_idx FROM resil.v_flood_deciles"
+                         " WHERE study_id = $1 ORDER BY event_idx, config_idx, decile",
+                         study_id, "reading flood deciles", err, err_len);
+    if (!d)
+        return -1;
+    PGresult *o = query (conn,
+                         "SELECT event, config, n, n_any_cust, share_any_cust, n_any_area,"
+                         " share_any_area, mean_cust_auc, pos_mean_cust_peak,"
+                         " pos_median_cust_peak, pos_p95_cust_peak, event_idx, config_idx"
+                         " FROM resil.v_flood_overall WHERE study_id = $1"
+                         " ORDER BY event_idx, config_idx",
+                         study_id, "reading flood overall rates", err, err_len);
+    if (!o) {
+        PQclear (d);
+        return -1;
+    }
+    if (PQntuples (o) > 0) {
+        int we = width (d, 0, 5), wc = width (d, 1, 13);
+        fprintf (out, "\nflood by power-AUC decile, coupled configurations (ntile(10) over "
+                      "episodes ranked by power AUC, ties by episode)\n");
+        fprintf (out, "%-*s  %-*s  %6s %6s %12s %12s %14s %14s\n", we, "event", wc,
+                 "configuration", "decile", "n", "P(any cust)", "P(any area)", "mean cust AUC",
+                 "mean cust peak");
+        int di = 0;
+        for (int i = 0; i < PQntuples (o); i++) {
+            const char *e = PQgetvalue (o, i, 11), *c = PQgetvalue (o, i, 12);
+            for (; di < PQntuples (d) && strcmp (PQgetvalue (d, di, 8), e) == 0 &&
+                   strcmp (PQgetvalue (d, di, 9), c) == 0;
+                 di++) {
+                fprintf (out, "%-*s  %-*s  %6s %6s", we, PQgetvalue (d, di, 0), wc,
+                         PQgetvalue (d, di, 1), PQgetvalue (d, di, 2), PQgetvalue (d, di, 3));
+                print_num (out, d, di, 4, 12, 4);
+                print_num (out, d, di, 5, 12, 4);
+                print_num (out, d, di, 6, 14, 1);
+                print_num (out, d, di, 7, 14, 1);
+                fprintf (out, "\n");
+            }
+            fprintf (out, "%-*s  %-*s  overall: n %s, any flooded customer %s (%.4f), any "
+                          "flooded area %s (%.4f), mean cust AUC %.1f, flood-positive peak ",
+                     we, PQgetvalue (o, i, 0), wc, PQgetvalue (o, i, 1), PQgetvalue (o, i, 2),
+                     PQgetvalue (o, i, 3), strtod (PQgetvalue (o, i, 4), NULL),
+                     PQgetvalue (o, i, 5), strtod (PQgetvalue (o, i, 6), NULL),
+                     strtod (PQgetvalue (o, i, 7), NULL));
+            if (PQgetisnull (o, i, 8))
+                fprintf (out, "- (none)\n");
+            else
+                fprintf (out, "mean %.1f median %.1f p95 %.1f\n",
+                         strtod (PQgetvalue (o, i, 8), NULL), strtod (PQgetvalue (o, i, 9), NULL),
+                         strtod (PQgetvalue (o, i, 10), NULL));
+        }
+    }
+    PQclear (d);
+    PQclear (o);
+    return 0;
+}
+
 static int print_hits (PGconn *conn, const char *study_id, FILE *out, char *err, size_t err_len)
 {
     PGresult *r = query (conn,
@@ -214,6 +277,7 @@ int report_summary (PGconn *conn, const char *study_id, FILE *out, char *err, si
              PQgetvalue (r, 0, 1));
     PQclear (r);
     if (print_summaries (conn, study_id, out, err, err_len) != 0 ||
+        print_flood (conn, study_id, out, err, err_len) != 0 ||
         print_hits (conn, study_id, out, err, err_len) != 0 ||
         print_stabilisation (conn, study_id, out, err, err_len) != 0 ||
         print_sensitivity (conn, study_id, out, err, err_len) != 0)

@@ -100,6 +100,17 @@ void config_defaults (config_t *cfg)
     cfg->backlog_ramp_h = 24.0;
     cfg->repair_start = REPAIR_AFTER;
     cfg->safety_gust = 17.0;
+    /* Coupled power-flooding (MODEL.md section 7) is off unless a
+     * configuration asks for it; the numbers are the MODEL.md defaults. */
+    cfg->flood = false;
+    cfg->flood_delay_h = 1.0;
+    cfg->front_min_m = 100.0;
+    cfg->front_extra_m = 0.0;
+    cfg->grow_min_m = 30.0;
+    cfg->grow_max_m = 60.0;
+    cfg->r_max_m = 250.0;
+    cfg->shrink_min_m = 30.0;
+    cfg->shrink_max_m = 60.0;
 }
 
 int event_alloc (event_t *ev, uint32_t n_hours, uint32_t n_patches, uint32_t n_observed)

@@ -50,6 +50,23 @@
  * varies between neighbourhoods (2 km) and between a few blocks (500 m). */
 #define VEG_COARSE_M 2000.0
 #define VEG_FINE_M 500.0
+/* Where lift stations draw power, counted in primary spans from the feeder
+ * root (the breaker bus): span 1 is the underground substation getaway,
+ * which wind cannot fail, so a pump on bus 1 would never lose power; each
+ * further span is one more overhead trunk span whose failure takes the pump
+ * down together with the whole feeder behind it. This is the knob that
+ * makes flooding rare and confined to severe outages in the city; the tiny
+ * area draws deeper on the trunk so that its short test runs flood at all.
+ * docs/synthetic.md ("Sewer network") gives the measured rates. */
+#define PUMP_SPANS_CITY 3
+#define PUMP_SPANS_TINY 6
+/* The wet well stands this far beside the bus that feeds it. */
+#define WET_WELL_OFFSET_M 25.0
+/* Lattice nodes (manholes) are moved up to this share of the spacing off
+ * the regular grid, and interior polyline vertices up to this many metres
+ * off the straight line, so the network does not look ruled. */
+#define SEW_JITTER 0.15
+#define SEW_BEND_M 8.0
 
 typedef struct {
     const char *name;
@@ -68,6 +85,10 @@ typedef struct {
     double core_x, core_y, core_r; /* downtown centre and radius; r = 0: none */
     uint32_t n_depots;
     double depot_f[8][2];      /* depot positions, fractions of the grid extent */
+    /* Sewer layer (docs/synthetic.md, "Sewer network"). */
+    uint32_t sew_group_x, sew_group_y; /* substation cells per sewershed */
+    double sew_step;           /* street-lattice spacing of the collection sewers */
+    uint32_t pump_spans;       /* primary spans from the feeder root to the pump's bus */
 } preset_t;
 
 /* Underground shares by kind, inside and outside the downtown core. A
@@ -98,6 +119,11 @@ static const preset_t s_presets[] = {
         .n_depots = 7,
         .depot_f = {{0.15, 0.20}, {0.50, 0.12}, {0.85, 0.20}, {0.15, 0.80},
                     {0.50, 0.88}, {0.85, 0.80}, {0.62, 0.45}},
+        /* 5 x 7 sewersheds of 5 km x 2.9 km, one lift station each, sewers
+         * every 200 m: 35 pumps and about 12,000 conduits. */
+        .sew_group_x = 2, .sew_group_y = 1,
+        .sew_step = 200.0,
+        .pump_spans = PUMP_SPANS_CITY,
     },
     {
         /* Two substations 1.5 km apart, two feeders each, sparse suburban
@@ -117,6 +143,11 @@ static const preset_t s_presets[] = {
         .core_x = 0.0, .core_y = 0.0, .core_r = 0.0,
         .n_depots = 2,
         .depot_f = {{0.25, 0.20}, {0.75, 0.80}},
+        /* One sewershed per substation, sewers every 250 m: 2 pumps and
+         * 48 conduits. */
+        .sew_group_x = 1, .sew_group_y = 1,
+        .sew_step = 250.0,
+        .pump_spans = PUMP_SPANS_TINY,
     },
 };
 #define PRESET_COUNT ((uint32_t) (sizeof s_presets / sizeof s_presets[0]))
@@ -470,6 +501,185 @@ static void build (builder_t *b, uint64_t seed)
         }
 }
 
+
+/* ---- Sewer layer ------------------------------------------------------ */
+
+/* One pass of the sewer generator; with write false it only counts. */
+typedef struct {
+    const preset_t *ps;
+    area_t *a;               /* the finished power area; its sewer arrays once allocated */
+    bool write;
+    rng_t rng;
+    const uint32_t *next_primary; /* first primary child of each bus, or UINT32_MAX */
+    uint32_t n_nodes, n_conduits, n_vertices, n_pumps;
+} sewer_builder_t;
+
+static int sign_toward (uint32_t from, uint32_t to)
+{
+    return to > from ? 1 : (to < from ? -1 : 0);
+}
+
+/* Adds the conduit from -> to with 2-4 polyline vertices: the two manholes
+ * and up to two bends in between, each a few metres off the straight line
+ * (a sewer follows the street, not a ruler). Its length is the polyline's. */
+static void sewer_conduit (sewer_builder_t *b, uint32_t from, uint32_t to)
+{
+    uint32_t nv = 2 + rng_below (&b->rng, 3);
+    double bend[2] = {rng_range (&b->rng, -SEW_BEND_M, SEW_BEND_M),
+                      rng_range (&b->rng, -SEW_BEND_M, SEW_BEND_M)};
+    if (b->write) {
+        area_t *a = b->a;
+        uint32_t c = b->n_conduits, v0 = b->n_vertices;
+        double x0 = a->sewer_x[from], y0 = a->sewer_y[from];
+        double x1 = a->sewer_x[to], y1 = a->sewer_y[to];
+        double d = hypot (x1 - x0, y1 - y0);
+        double ux = (x1 - x0) / d, uy = (y1 - y0) / d;
+        a->conduit_from[c] = from;
+        a->conduit_to[c] = to;
+        a->conduit_vert[c] = v0;
+        double len = 0, px = x0, py = y0;
+        for (uint32_t k = 0; k < nv; k++) {
+            double t = (double) k / (nv - 1), x, y;
+            if (k == 0 || k == nv - 1) {
+                x = k == 0 ? x0 : x1;
+                y = k == 0 ? y0 : y1;
+            } else {
+                /* Perpendicular to the pipe is (-uy, ux). */
+                x = x0 + t * (x1 - x0) - uy * bend[k - 1];
+                y = y0 + t * (y1 - y0) + ux * bend[k - 1];
+            }
+            a->vert_x[v0 + k] = x;
+            a->vert_y[v0 + k] = y;
+            if (k > 0)
+                len += hypot (x - px, y - py);
+            px = x;
+            py = y;
+        }
+        a->conduit_length[c] = len;
+        a->conduit_vert[c + 1] = v0 + nv;
+    }
+    b->n_conduits++;
+    b->n_vertices += nv;
+}
+
+/* One sewershed: the rectangle [x0, x0 + w] x [y0, y0 + h] served by one
+ * lift station powered from feeder `feeder`'s trunk. Manholes sit on a
+ * street lattice; the collection network is a comb - branch sewers along
+ * one street direction into a trunk sewer on the pump's street, the trunk
+ * into the wet well - so every manhole drains to the pump by one path, and
+ * a force main carries the pumped flow from the wet well to an outfall. */
+static void sewer_shed (sewer_builder_t *b, double x0, double y0, double w, double h,
+                        uint32_t feeder)
+{
+    const preset_t *ps = b->ps;
+    const double st = ps->sew_step;
+    uint32_t nx = (uint32_t) floor (w / st), ny = (uint32_t) floor (h / st);
+    if (nx < 2)
+        nx = 2;
+    if (ny < 2)
+        ny = 2;
+    uint32_t base = b->n_nodes;
+    bool trunk_along_x = rng_below (&b->rng, 2) == 0;
+
+    /* The pump's bus: pump_spans primary spans down the feeder trunk, or
+     * the trunk's last bus when the trunk is shorter. */
+    uint32_t bus = b->a->feeder_root[feeder];
+    for (uint32_t k = 0; k < ps->pump_spans && b->next_primary[bus] != UINT32_MAX; k++)
+        bus = b->next_primary[bus];
+    double wx = b->a->node_x[bus], wy = b->a->node_y[bus] + WET_WELL_OFFSET_M;
+    /* The wet well takes the place of the lattice manhole nearest to it. */
+    double fi = floor ((wx - x0) / st), fj = floor ((wy - y0) / st);
+    uint32_t pi = fi < 0 ? 0 : (fi > nx - 1 ? nx - 1 : (uint32_t) fi);
+    uint32_t pj = fj < 0 ? 0 : (fj > ny - 1 ? ny - 1 : (uint32_t) fj);
+
+    for (uint32_t j = 0; j < ny; j++)
+        for (uint32_t i = 0; i < nx; i++) {
+            double jx = rng_range (&b->rng, -SEW_JITTER, SEW_JITTER) * st;
+            double jy = rng_range (&b->rng, -SEW_JITTER, SEW_JITTER) * st;
+            if (b->write) {
+                uint32_t n = base + j * nx + i;
+                bool well = i == pi && j == pj;
+                b->a->sewer_x[n] = well ? wx : x0 + (i + 0.5) * st + jx;
+                b->a->sewer_y[n] = well ? wy : y0 + (j + 0.5) * st + jy;
+            }
+        }
+    uint32_t outfall = base + nx * ny;
+    if (b->write) {
+        /* The outfall sits half a block diagonally off the wet well,
+         * between manholes, where the force main meets the interceptor. */
+        b->a->sewer_x[outfall] = wx + 0.5 * st;
+        b->a->sewer_y[outfall] = wy + 0.5 * st;
+        b->a->pump_node[b->n_pumps] = base + pj * nx + pi;
+        b->a->pump_power_node[b->n_pumps] = bus;
+    }
+    b->n_nodes += nx * ny + 1;
+    b->n_pumps++;
+
+    for (uint32_t j = 0; j < ny; j++)
+        for (uint32_t i = 0; i < nx; i++) {
+            uint32_t di = i, dj = j;
+            if (trunk_along_x) {
+                if (j != pj)
+                    dj = (uint32_t) ((int) j + sign_toward (j, pj));
+                else if (i != pi)
+                    di = (uint32_t) ((int) i + sign_toward (i, pi));
+            } else {
+                if (i != pi)
+                    di = (uint32_t) ((int) i + sign_toward (i, pi));
+                else if (j != pj)
+                    dj = (uint32_t) ((int) j + sign_toward (j, pj));
+            }
+            if (di == i && dj == j)
+                sewer_conduit (b, base + j * nx + i, outfall); /* the force main */
+            else
+                sewer_conduit (b, base + j * nx + i, base + dj * nx + di);
+        }
+}
+
+/* Every sewershed of the preset: groups of sew_group_x x sew_group_y
+ * substation cells, the lift station on a feeder of the group's first
+ * substation, the feeder drawn at random among its bays. */
+static void sewer_build (sewer_builder_t *b, uint64_t seed)
+{
+    const preset_t *ps = b->ps;
+    rng_seed64 (&b->rng, seed ^ 0x7365776572ULL);
+    b->n_nodes = b->n_conduits = b->n_vertices = b->n_pumps = 0;
+    uint32_t per_sub = ps->blk_nx * ps->blk_ny;
+    for (uint32_t j = 0; j < ps->sub_ny; j += ps->sew_group_y)
+        for (uint32_t i = 0; i < ps->sub_nx; i += ps->sew_group_x) {
+            uint32_t gx = ps->sub_nx - i < ps->sew_group_x ? ps->sub_nx - i : ps->sew_group_x;
+            uint32_t gy = ps->sub_ny - j < ps->sew_group_y ? ps->sub_ny - j : ps->sew_group_y;
+            uint32_t feeder = (j * ps->sub_nx + i) * per_sub + rng_below (&b->rng, per_sub);
+            sewer_shed (b, ps->x0 + i * ps->cell_w, ps->y0 + j * ps->cell_h,
+                        gx * ps->cell_w, gy * ps->cell_h, feeder);
+        }
+}
+
+/* Adds the sewer layer to a finished power area: a counting pass, one
+ * allocation, a writing pass with the identically seeded generator. */
+static int add_sewer (area_t *area, const preset_t *ps, uint64_t seed)
+{
+    uint32_t *next = malloc ((size_t) (area->n_nodes ? area->n_nodes : 1) * sizeof *next);
+    if (!next)
+        return -1;
+    for (uint32_t n = 0; n < area->n_nodes; n++)
+        next[n] = UINT32_MAX;
+    /* Edges are stored in construction order, so a bus's first primary
+     * child continues the trunk the way it was laid out from the root. */
+    for (uint32_t e = 0; e < area->n_edges; e++)
+        if (area->edge_kind[e] == KIND_PRIMARY && next[area->edge_from[e]] == UINT32_MAX)
+            next[area->edge_from[e]] = area->edge_to[e];
+    sewer_builder_t b = {.ps = ps, .a = area, .write = false, .next_primary = next};
+    sewer_build (&b, seed);
+    int rc = area_add_sewer (area, b.n_nodes, b.n_conduits, b.n_vertices, b.n_pumps);
+    if (rc == 0) {
+        b.write = true;
+        sewer_build (&b, seed);
+    }
+    free (next);
+    return rc;
+}
+
 static const preset_t *find_preset (const char *name)
 {
     for (uint32_t i = 0; name && i < PRESET_COUNT; i++)
@@ -538,6 +748,8 @@ area_t *synth_area (const char *preset, uint64_t seed, char *err, size_t err_len
         area->depot_x[d] = ps->x0 + ps->depot_f[d][0] * w;
         area->depot_y[d] = ps->y0 + ps->depot_f[d][1] * h;
     }
+    if (add_sewer (area, ps, seed) != 0)
+        goto oom;
     free (b.veg_coarse.v);
     free (b.veg_fine.v);
     return area;

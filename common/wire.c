@@ -253,6 +253,32 @@ int wire_study_pack (const study_t *s, const area_t *a, const event_t *ev,
     area.n_depot_x = area.n_depot_y = a->n_depots;
     area.depot_x = RO (a->depot_x);
     area.depot_y = RO (a->depot_y);
+    /* The sewer layer travels only when the area has one; its presence on
+     * the wire is the offsets array, which has n_conduits + 1 entries even
+     * for a layer without conduits. */
+    if (a->sewer_x) {
+        if (!a->sewer_y || !a->conduit_from || !a->conduit_to || !a->conduit_length
+            || !a->conduit_vert || !a->vert_x || !a->vert_y || !a->pump_node
+            || !a->pump_power_node) {
+            set_err (err, err_len, "area sewer layer: missing array");
+            goto fail;
+        }
+        area.n_sewer_x = area.n_sewer_y = a->n_sewer_nodes;
+        area.sewer_x = RO (a->sewer_x);
+        area.sewer_y = RO (a->sewer_y);
+        area.n_conduit_from = area.n_conduit_to = area.n_conduit_length = a->n_conduits;
+        area.conduit_from = RO (a->conduit_from);
+        area.conduit_to = RO (a->conduit_to);
+        area.conduit_length = RO (a->conduit_length);
+        area.n_conduit_vert = (size_t) a->n_conduits + 1;
+        area.conduit_vert = RO (a->conduit_vert);
+        area.n_vert_x = area.n_vert_y = a->n_vertices;
+        area.vert_x = RO (a->vert_x);
+        area.vert_y = RO (a->vert_y);
+        area.n_pump_node = area.n_pump_power_node = a->n_pumps;
+        area.pump_node = RO (a->pump_node);
+        area.pump_power_node = RO (a->pump_power_node);
+    }
 
     Resil__Study st = RESIL__STUDY__INIT;
     st.name = RO (s->name);
@@ -344,6 +370,15 @@ int wire_study_pack (const study_t *s, const area_t *a, const event_t *ev,
         m->backlog_ramp_h = c->backlog_ramp_h;
         m->repair_start = (uint32_t) c->repair_start;
         m->safety_gust = c->safety_gust;
+        m->flood = c->flood;
+        m->flood_delay_h = c->flood_delay_h;
+        m->front_min_m = c->front_min_m;
+        m->front_extra_m = c->front_extra_m;
+        m->grow_min_m = c->grow_min_m;
+        m->grow_max_m = c->grow_max_m;
+        m->r_max_m = c->r_max_m;
+        m->shrink_min_m = c->shrink_min_m;
+        m->shrink_max_m = c->shrink_max_m;
         t.config_ptrs[i] = m;
     }
     st.n_configs = s->n_configs;
@@ -386,6 +421,72 @@ static int copy_str (char *dst, size_t cap, const char *src, const char *what,
     }
     memcpy (dst, src ? src : "", n);
     dst[n] = '\0';
+    return 0;
+}
+
+/* The sewer layer of a decoded Area: absent when the offsets array is
+ * empty (and then every other sewer array must be empty too), otherwise
+ * parallel arrays whose lengths must agree with one another. Values are
+ * checked afterwards by area_validate. */
+static int unpack_sewer (const Resil__Area *m, area_t *a, char *err, size_t err_len)
+{
+    if (m->n_conduit_vert == 0) {
+        if (m->n_sewer_x || m->n_sewer_y || m->n_conduit_from || m->n_conduit_to
+            || m->n_conduit_length || m->n_vert_x || m->n_vert_y || m->n_pump_node
+            || m->n_pump_power_node) {
+            set_err (err, err_len,
+                     "study blob: area sewer arrays present without conduit offsets");
+            return -1;
+        }
+        return 0;
+    }
+    size_t ns = m->n_sewer_x, nc = m->n_conduit_vert - 1, nv = m->n_vert_x,
+           np = m->n_pump_node;
+    if (m->n_sewer_y != ns) {
+        set_err (err, err_len, "study blob: area sewer node arrays differ in length");
+        return -1;
+    }
+    if (m->n_conduit_from != nc || m->n_conduit_to != nc || m->n_conduit_length != nc) {
+        set_err (err, err_len,
+                 "study blob: area conduit arrays differ in length (%zu offsets for "
+                 "%zu/%zu/%zu conduits)", m->n_conduit_vert, m->n_conduit_from,
+                 m->n_conduit_to, m->n_conduit_length);
+        return -1;
+    }
+    if (m->n_vert_y != nv) {
+        set_err (err, err_len, "study blob: area conduit vertex arrays differ in length");
+        return -1;
+    }
+    if (m->n_pump_power_node != np) {
+        set_err (err, err_len, "study blob: area pump arrays differ in length");
+        return -1;
+    }
+    if (ns > UINT32_MAX || nc >= UINT32_MAX || nv > UINT32_MAX || np > UINT32_MAX) {
+        set_err (err, err_len, "study blob: area sewer layer too large");
+        return -1;
+    }
+    if (area_add_sewer (a, (uint32_t) ns, (uint32_t) nc, (uint32_t) nv, (uint32_t) np) != 0) {
+        set_err (err, err_len, "out of memory unpacking the sewer layer");
+        return -1;
+    }
+    if (ns) {
+        memcpy (a->sewer_x, m->sewer_x, ns * sizeof (double));
+        memcpy (a->sewer_y, m->sewer_y, ns * sizeof (double));
+    }
+    if (nc) {
+        memcpy (a->conduit_from, m->conduit_from, nc * sizeof (uint32_t));
+        memcpy (a->conduit_to, m->conduit_to, nc * sizeof (uint32_t));
+        memcpy (a->conduit_length, m->conduit_length, nc * sizeof (double));
+    }
+    memcpy (a->conduit_vert, m->conduit_vert, (nc + 1) * sizeof (uint32_t));
+    if (nv) {
+        memcpy (a->vert_x, m->vert_x, nv * sizeof (double));
+        memcpy (a->vert_y, m->vert_y, nv * sizeof (double));
+    }
+    if (np) {
+        memcpy (a->pump_node, m->pump_node, np * sizeof (uint32_t));
+        memcpy (a->pump_power_node, m->pump_power_node, np * sizeof (uint32_t));
+    }
     return 0;
 }
 
@@ -474,6 +575,20 @@ static area_t *unpack_area (const Resil__Area *m, char *err, size_t err_len)
         memcpy (a->depot_x, m->depot_x, m->n_depot_x * sizeof (double));
         memcpy (a->depot_y, m->depot_y, m->n_depot_x * sizeof (double));
     }
+    if (unpack_sewer (m, a, err, err_len) != 0) {
+        area_destroy (&a);
+        return NULL;
+    }
+    /* The engine indexes these arrays without bounds checks, so whatever a
+     * blob says is checked here once: a corrupt or hostile blob (offsets not
+     * monotone, an index out of range) is refused with area_validate's
+     * reason instead of being read out of bounds later. */
+    char why[256];
+    if (area_validate (a, why, sizeof why) != 0) {
+        set_err (err, err_len, "study blob: %s", why);
+        area_destroy (&a);
+        return NULL;
+    }
     return a;
 }
 
@@ -520,6 +635,15 @@ static int unpack_config (const Resil__Config *m, config_t *c, uint32_t i,
     c->backlog_ramp_h = m->backlog_ramp_h;
     c->repair_start = (repair_start_t) m->repair_start;
     c->safety_gust = m->safety_gust;
+    c->flood = m->flood != 0;
+    c->flood_delay_h = m->flood_delay_h;
+    c->front_min_m = m->front_min_m;
+    c->front_extra_m = m->front_extra_m;
+    c->grow_min_m = m->grow_min_m;
+    c->grow_max_m = m->grow_max_m;
+    c->r_max_m = m->r_max_m;
+    c->shrink_min_m = m->shrink_min_m;
+    c->shrink_max_m = m->shrink_max_m;
     return 0;
 }
 

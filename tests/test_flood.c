@@ -38,18 +38,6 @@
 
 static char err[512];
 
-/* TEMPORARY-DEV: stands in until area.c has area_add_sewer. */
-__attribute__ ((weak)) int area_add_sewer (area_t *a, uint32_t nn, uint32_t nc, uint32_t nv, uint32_t np)
-{
-    a->n_sewer_nodes = nn; a->n_conduits = nc; a->n_vertices = nv; a->n_pumps = np;
-    a->sewer_x = calloc (nn, 8); a->sewer_y = calloc (nn, 8);
-    a->conduit_from = calloc (nc, 4); a->conduit_to = calloc (nc, 4);
-    a->conduit_length = calloc (nc, 8); a->conduit_vert = calloc (nc + 1, 4);
-    a->vert_x = calloc (nv, 8); a->vert_y = calloc (nv, 8);
-    a->pump_node = calloc (np, 4); a->pump_power_node = calloc (np, 4);
-    return 0;
-}
-
 /* ---- the sewer line -------------------------------------------------- */
 
 /* Power: root (0, -500) -> node 1 (100, -500), one overhead primary span of
@@ -206,8 +194,9 @@ static void test_line_exact (void **state)
     assert_int_equal (engine_node_outages (eng, &node, 1, &iv, &n_iv, &cap, err, sizeof err), 0);
     assert_int_equal (n_iv, 1);
     assert_true (iv[0].start == 3.0 && iv[0].end == 8.0);
-    uint32_t bad = 2;
-    assert_int_equal (engine_node_outages (eng, &bad, 1, &iv, &n_iv, &cap, err, sizeof err), -1);
+    uint32_t bad = 2, n_bad;
+    assert_int_equal (engine_node_outages (eng, &bad, 1, &iv, &n_bad, &cap, err, sizeof err), -1);
+    assert_non_null (strstr (err, "out of range"));
 
     flood_t *fl = flood_new (a, err, sizeof err);
     assert_non_null (fl);
@@ -383,7 +372,7 @@ static void test_line_random (void **state)
 /* A trunk of 20 conduits of 100 m along y = 0 from x = 2000 down to the
  * pump A at x = 0, and at every trunk node x = 100 i (i >= 1) a branch of
  * three 100 m conduits coming down from y = 300. Pump B sits on the trunk
- * at x = 1000. A separate line of 5 conduits 3 km east (x 5000..5500)
+ * at x = 1500. A separate line of 5 conduits 3 km east (x 5000..5500)
  * drains to pump C at x = 5000. Customers on a 50 m grid over both. */
 static area_t *comb_area (void)
 {
@@ -461,7 +450,7 @@ static area_t *comb_area (void)
 #undef CONDUIT
     a->conduit_vert[c] = 2 * c;
     a->pump_node[0] = 0;
-    a->pump_node[1] = 10;
+    a->pump_node[1] = 15;
     a->pump_node[2] = s0;
     for (uint32_t p = 0; p < 3; p++)
         a->pump_power_node[p] = 1;
@@ -539,10 +528,12 @@ static void test_union_direct (void **state)
     flood_set_observer (fl, check_direct, &d);
     config_t cfg;
     random_flood (&cfg);
-    /* A down late and long, B (mid-trunk) early and shorter, C (far away)
-     * short: C's and B's receding conduits invalidate the stable cache
-     * while A's stay at r_max. */
-    interval_t ia[1] = {{8, 40}}, ib[1] = {{0, 22.5}}, ic[1] = {{1, 16}};
+    /* C (far away) recedes first while B's conduits are stable: a local
+     * cache rebuild, nothing stable near C. Then A recedes while B, whose
+     * stable conduits all lie within reach of A's receding ones, holds: a
+     * full rebuild. A's front runs into B's area, so some conduits are
+     * held by both and stay. */
+    interval_t ia[1] = {{5, 25}}, ib[1] = {{0, 60}}, ic[1] = {{1, 16}};
     const interval_t *ivs[3] = {ia, ib, ic};
     uint32_t n_iv[3] = {1, 1, 1};
     flood_result_t res = {0};
@@ -756,7 +747,14 @@ static void test_node_outages (void **state)
                         in |= iv[ch][j].start <= mid && mid < iv[ch][j].end;
                     assert_true (in);
                 }
-                if (n_iv[ch] > n_iv[p] && n_iv[p] > 0)
+                double lp = 0.0, lc = 0.0;
+                for (uint32_t i = 0; i < n_iv[p]; i++)
+                    lp += iv[p][i].end - iv[p][i].start;
+                for (uint32_t i = 0; i < n_iv[ch]; i++)
+                    lc += iv[ch][i].end - iv[ch][i].start;
+                /* A child out longer than its out parent: two failed
+                 * components on one path, the case the merge is for. */
+                if (lp > 0.0 && lc > lp)
                     nested++;
             }
             /* Customers out at hour mark m, the AUC and the peak, from the
@@ -791,7 +789,7 @@ static void test_node_outages (void **state)
         }
         damage_destroy (&d);
     }
-    print_message ("node outages: %u failures, %u nested parent/child interval sets\n",
+    print_message ("node outages: %u failures, %u parent/child pairs with nested failures\n",
                    total_failed, nested);
     assert_true (total_failed > 200);
     assert_true (nested > 0);

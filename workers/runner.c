@@ -8,6 +8,7 @@
  */
 #include "runner.h"
 
+#include "coupled.h"
 #include "engine.h"
 #include "wire.h"
 
@@ -43,6 +44,7 @@ typedef struct {
     event_t *events;
     uint32_t n_events;
     engine_t *engine;
+    coupled_t *coupled;       /* built at the first coupled unit (coupled.h) */
     slot_t cache[RUNNER_DAMAGE_CACHE];
     uint64_t clock;
     episode_result_t res;
@@ -54,6 +56,7 @@ static void drop_study (runner_t *self)
     for (int i = 0; i < RUNNER_DAMAGE_CACHE; i++)
         damage_destroy (&self->cache[i].dmg);
     memset (self->cache, 0, sizeof self->cache);
+    coupled_destroy (&self->coupled);
     engine_destroy (&self->engine);
     for (uint32_t i = 0; self->events && i < self->n_events; i++)
         event_free (&self->events[i]);
@@ -154,6 +157,11 @@ static int run (runner_t *self, const runner_unit_t *u, zframe_t **out, uint32_t
     const damage_t *dmg = damage_for (self, u->event, cfg, err, err_len);
     if (!dmg)
         return -1;
+    if (cfg->flood && !self->coupled) {
+        self->coupled = coupled_new (self->area, err, err_len);
+        if (!self->coupled)
+            return -1;
+    }
 
     uint32_t n = u->episode_count;
     Resil__EpisodeResult *eps = calloc (n, sizeof *eps);
@@ -195,6 +203,11 @@ static int run (runner_t *self, const runner_unit_t *u, zframe_t **out, uint32_t
             }
             memcpy (r->trajectory, self->res.traj, self->res.n_traj * sizeof (uint32_t));
         }
+        if (cfg->flood && coupled_run (self->coupled, self->engine, cfg, s->seed, ev->name, ep,
+                                       r, err, err_len) != 0) {
+            rc = -1;
+            goto out;
+        }
         ptrs[i] = r;
     }
     Resil__UnitResult ur = RESIL__UNIT_RESULT__INIT;
@@ -214,8 +227,10 @@ static int run (runner_t *self, const runner_unit_t *u, zframe_t **out, uint32_t
         rc = -1;
     }
 out:
-    for (uint32_t i = 0; eps && i < n; i++)
+    for (uint32_t i = 0; eps && i < n; i++) {
         free (eps[i].trajectory);
+        coupled_result_free (&eps[i]);
+    }
     free (eps);
     free (ptrs);
     return rc;
