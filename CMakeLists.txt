@@ -32,6 +32,8 @@ pkg_check_modules(JANSSON REQUIRED IMPORTED_TARGET jansson)
 pkg_check_modules(GEOS REQUIRED IMPORTED_TARGET geos)
 pkg_check_modules(LIBPQ REQUIRED IMPORTED_TARGET libpq)
 pkg_check_modules(CRYPTO REQUIRED IMPORTED_TARGET libcrypto)
+pkg_check_modules(ECCODES REQUIRED IMPORTED_TARGET eccodes)
+pkg_check_modules(PROJ REQUIRED IMPORTED_TARGET proj)
 find_program(PROTOC_C protoc-c REQUIRED)
 find_library(MATH_LIB m)
 
@@ -63,7 +65,7 @@ target_include_directories(resil_core PUBLIC
   ${PROJECT_SOURCE_DIR}/common ${PROJECT_SOURCE_DIR}/broker
   ${PROJECT_SOURCE_DIR}/workers ${PROJECT_SOURCE_DIR}/collector)
 target_link_libraries(resil_core PUBLIC resil_proto PkgConfig::CZMQ PkgConfig::ZMQ
-  PkgConfig::JANSSON PkgConfig::GEOS PkgConfig::LIBPQ PkgConfig::CRYPTO ${MATH_LIB} pthread)
+  PkgConfig::JANSSON PkgConfig::GEOS PkgConfig::LIBPQ PkgConfig::CRYPTO PkgConfig::ECCODES PkgConfig::PROJ ${MATH_LIB} pthread)
 
 # ---- the programs -------------------------------------------------------
 foreach(prog broker:resil-broker workers:resil-worker collector:resil-collector cli:resil)

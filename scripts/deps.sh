@@ -8,6 +8,7 @@ pkgs=(
   libzmq3-dev libczmq-dev
   protobuf-c-compiler libprotobuf-c-dev
   libgeos-dev libpq-dev libjansson-dev libssl-dev libcmocka-dev
+  libeccodes-dev libeccodes-tools libproj-dev proj-data
   postgresql-15 postgresql-15-postgis-3 postgresql-client-15
 )
 
