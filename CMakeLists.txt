@@ -32,7 +32,10 @@ pkg_check_modules(JANSSON REQUIRED IMPORTED_TARGET jansson)
 pkg_check_modules(GEOS REQUIRED IMPORTED_TARGET geos)
 pkg_check_modules(LIBPQ REQUIRED IMPORTED_TARGET libpq)
 pkg_check_modules(CRYPTO REQUIRED IMPORTED_TARGET libcrypto)
-pkg_check_modules(ECCODES REQUIRED IMPORTED_TARGET eccodes)
+# Debian's eccodes.pc points its include dir at a path that does not exist
+# (/usr/lib/include), which an imported target refuses; find it directly.
+find_path(ECCODES_INCLUDE_DIR eccodes.h REQUIRED)
+find_library(ECCODES_LIBRARY eccodes REQUIRED)
 pkg_check_modules(PROJ REQUIRED IMPORTED_TARGET proj)
 find_program(PROTOC_C protoc-c REQUIRED)
 find_library(MATH_LIB m)
@@ -61,11 +64,11 @@ file(GLOB RESIL_CORE_SRC CONFIGURE_DEPENDS
   ${PROJECT_SOURCE_DIR}/collector/*.c)
 list(FILTER RESIL_CORE_SRC EXCLUDE REGEX ".*/main\\.c$")
 add_library(resil_core STATIC ${RESIL_CORE_SRC})
-target_include_directories(resil_core PUBLIC
+target_include_directories(resil_core PUBLIC ${ECCODES_INCLUDE_DIR}
   ${PROJECT_SOURCE_DIR}/common ${PROJECT_SOURCE_DIR}/broker
   ${PROJECT_SOURCE_DIR}/workers ${PROJECT_SOURCE_DIR}/collector)
 target_link_libraries(resil_core PUBLIC resil_proto PkgConfig::CZMQ PkgConfig::ZMQ
-  PkgConfig::JANSSON PkgConfig::GEOS PkgConfig::LIBPQ PkgConfig::CRYPTO PkgConfig::ECCODES PkgConfig::PROJ ${MATH_LIB} pthread)
+  PkgConfig::JANSSON PkgConfig::GEOS PkgConfig::LIBPQ PkgConfig::CRYPTO ${ECCODES_LIBRARY} PkgConfig::PROJ ${MATH_LIB} pthread)
 
 # ---- the programs -------------------------------------------------------
 foreach(prog broker:resil-broker workers:resil-worker collector:resil-collector cli:resil)
