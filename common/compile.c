@@ -113,6 +113,16 @@ int study_compile (const study_t *study, area_t **area_out, event_t **events_out
         snprintf (err, err_len, "area.preset: %s", eerr);
         goto fail;
     }
+    /* A coupled configuration needs pumps and conduits to flood; without
+     * them it would silently run as a power-only one. Every synthetic
+     * preset has a sewer layer; imported areas may not. */
+    if (!area->sewer_x || area->n_pumps == 0 || area->n_conduits == 0)
+        for (uint32_t i = 0; i < study->n_configs; i++)
+            if (study->configs[i].flood) {
+                snprintf (err, err_len,
+                          "configs[%u].flood.enabled: the study area has no sewer network", i);
+                goto fail;
+            }
     events = calloc (n, sizeof *events);
     if (!events) {
         snprintf (err, err_len, "events: out of memory");

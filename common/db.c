@@ -665,8 +665,117 @@ done:
     return rc;
 }
 
+/* The sewer layer's rows (schemas/002_sewer.sql) and its counts on the
+ * areas row. The whole area is validated first: the sewer arrays are read
+ * through their offsets and indexes, and area_validate is what makes those
+ * safe to follow. */
+static int store_sewer_rows (PGconn *conn, const area_t *a, const char *area_id, char *err,
+                             size_t err_len)
+{
+    char why[256];
+    if (area_validate (a, why, sizeof why) != 0) {
+        set_err (err, err_len, "area %s: %s", a->name, why);
+        return -1;
+    }
+    int rc = 0;
+    copy_t c;
+    int srid = (int) a->srid;
+    size_t ns = a->n_sewer_nodes ? a->n_sewer_nodes : 1;
+    uint8_t *kind = calloc (ns, 1); /* 0 junction, 1 wet well, 2 outfall */
+    uint32_t *node_feeder = malloc ((size_t) (a->n_nodes ? a->n_nodes : 1) * sizeof *node_feeder);
+    if (!kind || !node_feeder) {
+        set_err (err, err_len, "area %s: out of memory", a->name);
+        rc = -1;
+        goto done;
+    }
+    for (uint32_t i = 0; i < a->n_nodes; i++)
+        node_feeder[i] = UINT32_MAX;
+    for (uint32_t f = 0; f < a->n_feeders; f++)
+        node_feeder[a->feeder_root[f]] = f;
+    for (uint32_t e = 0; e < a->n_edges; e++)
+        node_feeder[a->edge_to[e]] = a->edge_feeder[e];
+    for (uint32_t n = 0; n < a->n_sewer_nodes; n++)
+        kind[n] = 2;
+    for (uint32_t k = 0; k < a->n_conduits; k++)
+        kind[a->conduit_from[k]] = 0;
+    for (uint32_t p = 0; p < a->n_pumps; p++)
+        kind[a->pump_node[p]] = 1;
+
+    static const char *const kind_names[] = {"junction", "wet_well", "outfall"};
+    rc = copy_begin (&c, conn,
+                     "COPY resil.sewer_nodes (area_id, sewer_node_id, kind, geom) FROM STDIN",
+                     "storing resil.sewer_nodes", err, err_len);
+    if (rc != 0)
+        goto done;
+    for (uint32_t n = 0; rc == 0 && n < a->n_sewer_nodes; n++) {
+        sbuf_printf (&c.buf, "%s\t%u\t%s\tSRID=%d;POINT(%.17g %.17g)\n", area_id, n,
+                     kind_names[kind[n]], srid, a->sewer_x[n], a->sewer_y[n]);
+        rc = copy_row_done (&c, err, err_len);
+    }
+    rc = copy_close (&c, rc, err, err_len);
+    if (rc != 0)
+        goto done;
+
+    rc = copy_begin (&c, conn,
+                     "COPY resil.conduits (area_id, conduit_id, from_node, to_node, length_m, "
+                     "geom) FROM STDIN",
+                     "storing resil.conduits", err, err_len);
+    if (rc != 0)
+        goto done;
+    for (uint32_t k = 0; rc == 0 && k < a->n_conduits; k++) {
+        sbuf_printf (&c.buf, "%s\t%u\t%u\t%u\t%.17g\tSRID=%d;LINESTRING(", area_id, k,
+                     a->conduit_from[k], a->conduit_to[k], a->conduit_length[k], srid);
+        for (uint32_t v = a->conduit_vert[k]; v < a->conduit_vert[k + 1]; v++)
+            sbuf_printf (&c.buf, "%s%.17g %.17g", v > a->conduit_vert[k] ? "," : "",
+                         a->vert_x[v], a->vert_y[v]);
+        sbuf_printf (&c.buf, ")\n");
+        rc = copy_row_done (&c, err, err_len);
+    }
+    rc = copy_close (&c, rc, err, err_len);
+    if (rc != 0)
+        goto done;
+
+    rc = copy_begin (&c, conn,
+                     "COPY resil.pumps (area_id, pump_id, sewer_node_id, power_node, feeder, "
+                     "geom) FROM STDIN",
+                     "storing resil.pumps", err, err_len);
+    if (rc != 0)
+        goto done;
+    for (uint32_t p = 0; rc == 0 && p < a->n_pumps; p++) {
+        uint32_t w = a->pump_node[p], bus = a->pump_power_node[p];
+        sbuf_printf (&c.buf, "%s\t%u\t%u\t%u\t", area_id, p, w, bus);
+        if (node_feeder[bus] == UINT32_MAX)
+            sbuf_printf (&c.buf, "\\N");
+        else
+            sbuf_printf (&c.buf, "%u", node_feeder[bus]);
+        sbuf_printf (&c.buf, "\tSRID=%d;POINT(%.17g %.17g)\n", srid, a->sewer_x[w],
+                     a->sewer_y[w]);
+        rc = copy_row_done (&c, err, err_len);
+    }
+    rc = copy_close (&c, rc, err, err_len);
+    if (rc != 0)
+        goto done;
+
+    char v[4][24];
+    snprintf (v[0], sizeof v[0], "%s", area_id);
+    snprintf (v[1], sizeof v[1], "%u", a->n_sewer_nodes);
+    snprintf (v[2], sizeof v[2], "%u", a->n_conduits);
+    snprintf (v[3], sizeof v[3], "%u", a->n_pumps);
+    const char *p4[4] = {v[0], v[1], v[2], v[3]};
+    rc = exec_params_cmd (conn,
+                          "UPDATE resil.areas SET n_sewer_nodes = $2, n_conduits = $3, "
+                          "n_pumps = $4 WHERE area_id = $1",
+                          4, p4, "storing the sewer counts on resil.areas", err, err_len);
+done:
+    free (kind);
+    free (node_feeder);
+    return rc;
+}
+
 /* The area row, and its rows in every area table when it is new. Writes
- * the area's id as text to area_id. */
+ * the area's id as text to area_id. An area stored before the sewer tables
+ * existed (schemas/002_sewer.sql) gets its sewer rows the next time a study
+ * on it is stored, so that a database migrated in place is complete. */
 static int store_area (PGconn *conn, const area_t *a, char *area_id, size_t id_len, char *err,
                        size_t err_len)
 {
@@ -686,7 +795,16 @@ static int store_area (PGconn *conn, const area_t *a, char *area_id, size_t id_l
     if (PQntuples (r) > 0) {
         snprintf (area_id, id_len, "%s", PQgetvalue (r, 0, 0));
         PQclear (r);
-        return 0;
+        if (!a->sewer_x)
+            return 0;
+        const char *pa[1] = {area_id};
+        r = exec_params (conn, "SELECT 1 FROM resil.sewer_nodes WHERE area_id = $1 LIMIT 1",
+                         1, pa, "storing the area: looking up its sewer layer", err, err_len);
+        if (!r)
+            return -1;
+        int stored = PQntuples (r) > 0;
+        PQclear (r);
+        return stored ? 0 : store_sewer_rows (conn, a, area_id, err, err_len);
     }
     PQclear (r);
     char v[8][24];
@@ -708,7 +826,9 @@ static int store_area (PGconn *conn, const area_t *a, char *area_id, size_t id_l
         return -1;
     snprintf (area_id, id_len, "%s", PQgetvalue (r, 0, 0));
     PQclear (r);
-    return store_area_rows (conn, a, area_id, err, err_len);
+    if (store_area_rows (conn, a, area_id, err, err_len) != 0)
+        return -1;
+    return a->sewer_x ? store_sewer_rows (conn, a, area_id, err, err_len) : 0;
 }
 
 /* A configuration as JSON with the field names of study.h / the spec. */

@@ -301,7 +301,7 @@ typedef enum {
     FT_BOOL,
     FT_POLICY,
     FT_REPAIR_START,
-    FT_PAIR        /* [min, max], 0 < min <= max; stored as two doubles */
+    FT_PAIR        /* [min, max], 0 < min <= max; stored as two consecutive doubles */
 } ftype_t;
 
 typedef struct {
@@ -334,12 +334,33 @@ static const field_t s_hybrid_fields[] = {
 };
 #define N_HYBRID (sizeof s_hybrid_fields / sizeof s_hybrid_fields[0])
 
+/* The "flood" object (MODEL.md section 7). The pairs are stored as
+ * consecutive doubles (min then max), like repair_hours. */
+_Static_assert (offsetof (config_t, grow_max_m) == offsetof (config_t, grow_min_m) + sizeof (double)
+                && offsetof (config_t, shrink_max_m)
+                       == offsetof (config_t, shrink_min_m) + sizeof (double)
+                && offsetof (config_t, repair_max_h)
+                       == offsetof (config_t, repair_min_h) + sizeof (double),
+                "pair fields are consecutive doubles");
+static const field_t s_flood_fields[] = {
+    { "enabled", FT_BOOL, offsetof (config_t, flood) },
+    { "delay_h", FT_POSITIVE, offsetof (config_t, flood_delay_h) },
+    { "front_min_m", FT_POSITIVE, offsetof (config_t, front_min_m) },
+    { "front_extra_m", FT_NONNEG, offsetof (config_t, front_extra_m) },
+    { "grow_m", FT_PAIR, offsetof (config_t, grow_min_m) },
+    { "r_max_m", FT_POSITIVE, offsetof (config_t, r_max_m) },
+    { "shrink_m", FT_PAIR, offsetof (config_t, shrink_min_m) },
+};
+#define N_FLOOD (sizeof s_flood_fields / sizeof s_flood_fields[0])
+
 static const char *const s_config_keys[] = {
     "name", "fragility_factor", "fragility", "k_v", "l_ref", "services_overhead",
     "crews", "repair_hours", "speed_kmh", "policy", "hybrid", "repair_start",
-    "safety_gust", NULL
+    "safety_gust", "flood", NULL
 };
 static const char *const s_hybrid_keys[] = { "w_c", "w_b", "w_d", "backlog_ramp_h", NULL };
+static const char *const s_flood_keys[] = { "enabled", "delay_h", "front_min_m", "front_extra_m",
+                                            "grow_m", "r_max_m", "shrink_m", NULL };
 /* Indexed by comp_kind_t; kept here rather than taken from area.c so that
  * the spec layer links without the area module. */
 static const char *const s_kind_keys[] = { "primary", "lateral", "secondary", "service", NULL };
@@ -359,9 +380,9 @@ typedef struct {
     size_t n;        /* values: list length for a sweep, else 1 */
 } leaf_t;
 
-/* 10 scalar fields + 4 kinds x 2 + 4 hybrid fields is the most a
- * configuration can set. */
-#define MAX_LEAVES 24
+/* 10 scalar fields + 4 kinds x 2 + 4 hybrid fields + 7 flood fields is the
+ * most a configuration can set. */
+#define MAX_LEAVES 32
 typedef struct {
     leaf_t leaf[MAX_LEAVES];
     int n;
@@ -420,8 +441,9 @@ static int check_value (ftype_t type, const json_t *v, const char *path,
     return fail (err, err_len, "%s: unhandled field type", path);
 }
 
-/* A field's value is a sweep when it is a list; for repair_hours, whose
- * single value is itself a list, when it is a list of lists. */
+/* A field's value is a sweep when it is a list; for a pair (repair_hours,
+ * flood.grow_m, flood.shrink_m), whose single value is itself a list, when
+ * it is a list of lists. */
 static bool is_sweep (ftype_t type, const json_t *v)
 {
     if (!json_is_array (v))
@@ -492,21 +514,24 @@ static int read_config (const json_t *obj, const char *where, bool is_defaults,
             }
         if (done)
             continue;
-        if (strcmp (key, "hybrid") == 0) {
-            snprintf (path, sizeof path, "%s.hybrid", where);
+        if (strcmp (key, "hybrid") == 0 || strcmp (key, "flood") == 0) {
+            bool hybrid = key[0] == 'h';
+            const field_t *fields = hybrid ? s_hybrid_fields : s_flood_fields;
+            size_t n_fields = hybrid ? N_HYBRID : N_FLOOD;
+            snprintf (path, sizeof path, "%s.%s", where, key);
             if (!json_is_object (v))
                 return fail (err, err_len, "%s: must be an object, got %s", path,
                              describe (v, got, sizeof got));
-            if (check_keys (v, path, s_hybrid_keys, err, err_len))
+            if (check_keys (v, path, hybrid ? s_hybrid_keys : s_flood_keys, err, err_len))
                 return -1;
             const char *hk;
             json_t *hv;
             json_object_foreach (v, hk, hv) {
-                for (size_t i = 0; i < N_HYBRID; i++)
-                    if (strcmp (hk, s_hybrid_fields[i].key) == 0) {
+                for (size_t i = 0; i < n_fields; i++)
+                    if (strcmp (hk, fields[i].key) == 0) {
                         snprintf (full, sizeof full, "%s.%s", path, hk);
-                        if (add_leaf (ls, full, s_hybrid_fields[i].type,
-                                      s_hybrid_fields[i].off, hv, err, err_len))
+                        if (add_leaf (ls, full, fields[i].type, fields[i].off, hv,
+                                      err, err_len))
                             return -1;
                     }
             }
@@ -598,8 +623,8 @@ static void apply_value (config_t *c, const leaf_t *l, const json_t *v)
         *(repair_start_t *) base = (repair_start_t) repair_start_from_name (json_string_value (v));
         break;
     case FT_PAIR:
-        c->repair_min_h = json_number_value (json_array_get (v, 0));
-        c->repair_max_h = json_number_value (json_array_get (v, 1));
+        ((double *) base)[0] = json_number_value (json_array_get (v, 0));
+        ((double *) base)[1] = json_number_value (json_array_get (v, 1));
         break;
     }
 }
@@ -1013,7 +1038,21 @@ static json_t *config_json (const config_t *c, bool *ok)
         "w_d", real_or_flag (c->w_d, ok), "backlog_ramp_h", real_or_flag (c->backlog_ramp_h, ok),
         "repair_start", rs ? rs : "?",
         "safety_gust", real_or_flag (c->safety_gust, ok));
-    if (!j)
+    /* The flood settings are always part of the canonical form, enabled or
+     * not, so a study's id is a pure function of its resolved settings. */
+    json_t *flood = json_pack (
+        "{s:b, s:o*, s:o*, s:o*, s:[o*,o*], s:o*, s:[o*,o*]}",
+        "enabled", (int) c->flood,
+        "delay_h", real_or_flag (c->flood_delay_h, ok),
+        "front_min_m", real_or_flag (c->front_min_m, ok),
+        "front_extra_m", real_or_flag (c->front_extra_m, ok),
+        "grow_m", real_or_flag (c->grow_min_m, ok), real_or_flag (c->grow_max_m, ok),
+        "r_max_m", real_or_flag (c->r_max_m, ok),
+        "shrink_m", real_or_flag (c->shrink_min_m, ok), real_or_flag (c->shrink_max_m, ok));
+    if (!j || !flood) {
+        json_decref (flood);
+        *ok = false;
+    } else if (json_object_set_new (j, "flood", flood) != 0)
         *ok = false;
     return j;
 }

@@ -50,16 +50,21 @@
  * varies between neighbourhoods (2 km) and between a few blocks (500 m). */
 #define VEG_COARSE_M 2000.0
 #define VEG_FINE_M 500.0
-/* Where lift stations draw power, counted in primary spans from the feeder
- * root (the breaker bus): span 1 is the underground substation getaway,
- * which wind cannot fail, so a pump on bus 1 would never lose power; each
- * further span is one more overhead trunk span whose failure takes the pump
- * down together with the whole feeder behind it. This is the knob that
- * makes flooding rare and confined to severe outages in the city; the tiny
- * area draws deeper on the trunk so that its short test runs flood at all.
- * docs/synthetic.md ("Sewer network") gives the measured rates. */
-#define PUMP_SPANS_CITY 3
-#define PUMP_SPANS_TINY 6
+/* Where lift stations draw power (docs/synthetic.md, "Sewer network").
+ * The city's lift stations mostly have a dedicated underground supply from
+ * their substation's bus: they draw from a feeder root, which wind cannot
+ * de-energise. PUMPS_EXPOSED_CITY of them, drawn by seed, are instead tapped
+ * off an overhead feeder trunk just below its first overhead span, so only
+ * that trunk span's failure - which also blacks out the whole feeder behind
+ * it, a severe outage - takes them down. Those two numbers are what makes
+ * flooding rare and confined to the severe-outage tail. The tiny area's two
+ * pumps draw from the most exposed bus of their feeder (the longest
+ * overhead supply path) so that its short test runs do flood. */
+#define PUMPS_EXPOSED_CITY 3
+typedef enum {
+    SUPPLY_TRUNK = 0,   /* root, or below the first overhead trunk span */
+    SUPPLY_EXPOSED = 1  /* the feeder's bus with the longest overhead path */
+} pump_supply_t;
 /* The wet well stands this far beside the bus that feeds it. */
 #define WET_WELL_OFFSET_M 25.0
 /* Lattice nodes (manholes) are moved up to this share of the spacing off
@@ -88,7 +93,8 @@ typedef struct {
     /* Sewer layer (docs/synthetic.md, "Sewer network"). */
     uint32_t sew_group_x, sew_group_y; /* substation cells per sewershed */
     double sew_step;           /* street-lattice spacing of the collection sewers */
-    uint32_t pump_spans;       /* primary spans from the feeder root to the pump's bus */
+    pump_supply_t pump_supply; /* which bus feeds each lift station */
+    uint32_t pumps_exposed;    /* SUPPLY_TRUNK: stations on an overhead trunk */
 } preset_t;
 
 /* Underground shares by kind, inside and outside the downtown core. A
@@ -123,7 +129,7 @@ static const preset_t s_presets[] = {
          * every 200 m: 35 pumps and about 12,000 conduits. */
         .sew_group_x = 2, .sew_group_y = 1,
         .sew_step = 200.0,
-        .pump_spans = PUMP_SPANS_CITY,
+        .pump_supply = SUPPLY_TRUNK, .pumps_exposed = PUMPS_EXPOSED_CITY,
     },
     {
         /* Two substations 1.5 km apart, two feeders each, sparse suburban
@@ -147,7 +153,7 @@ static const preset_t s_presets[] = {
          * 48 conduits. */
         .sew_group_x = 1, .sew_group_y = 1,
         .sew_step = 250.0,
-        .pump_spans = PUMP_SPANS_TINY,
+        .pump_supply = SUPPLY_EXPOSED, .pumps_exposed = 0,
     },
 };
 #define PRESET_COUNT ((uint32_t) (sizeof s_presets / sizeof s_presets[0]))
@@ -511,6 +517,9 @@ typedef struct {
     bool write;
     rng_t rng;
     const uint32_t *next_primary; /* first primary child of each bus, or UINT32_MAX */
+    const uint32_t *in_edge;      /* incoming edge of each bus */
+    const uint32_t *exposed_bus;  /* SUPPLY_EXPOSED: most exposed bus of each feeder */
+    uint64_t exposed_mask;        /* SUPPLY_TRUNK: bit s set when shed s is overhead-fed */
     uint32_t n_nodes, n_conduits, n_vertices, n_pumps;
 } sewer_builder_t;
 
@@ -569,7 +578,7 @@ static void sewer_conduit (sewer_builder_t *b, uint32_t from, uint32_t to)
  * into the wet well - so every manhole drains to the pump by one path, and
  * a force main carries the pumped flow from the wet well to an outfall. */
 static void sewer_shed (sewer_builder_t *b, double x0, double y0, double w, double h,
-                        uint32_t feeder)
+                        uint32_t feeder, bool overhead_fed)
 {
     const preset_t *ps = b->ps;
     const double st = ps->sew_step;
@@ -581,11 +590,19 @@ static void sewer_shed (sewer_builder_t *b, double x0, double y0, double w, doub
     uint32_t base = b->n_nodes;
     bool trunk_along_x = rng_below (&b->rng, 2) == 0;
 
-    /* The pump's bus: pump_spans primary spans down the feeder trunk, or
-     * the trunk's last bus when the trunk is shorter. */
+    /* The pump's bus (see PUMPS_EXPOSED_CITY). Walking the trunk stops at
+     * its last bus when it has no overhead span at all. */
     uint32_t bus = b->a->feeder_root[feeder];
-    for (uint32_t k = 0; k < ps->pump_spans && b->next_primary[bus] != UINT32_MAX; k++)
-        bus = b->next_primary[bus];
+    if (ps->pump_supply == SUPPLY_EXPOSED)
+        bus = b->exposed_bus[feeder];
+    else if (overhead_fed)
+        while (b->next_primary[bus] != UINT32_MAX) {
+            uint32_t child = b->next_primary[bus];
+            bool overhead = b->a->edge_overhead[b->in_edge[child]] != 0;
+            bus = child;
+            if (overhead)
+                break;
+        }
     double wx = b->a->node_x[bus], wy = b->a->node_y[bus] + WET_WELL_OFFSET_M;
     /* The wet well takes the place of the lattice manhole nearest to it. */
     double fi = floor ((wx - x0) / st), fj = floor ((wy - y0) / st);
@@ -645,13 +662,28 @@ static void sewer_build (sewer_builder_t *b, uint64_t seed)
     rng_seed64 (&b->rng, seed ^ 0x7365776572ULL);
     b->n_nodes = b->n_conduits = b->n_vertices = b->n_pumps = 0;
     uint32_t per_sub = ps->blk_nx * ps->blk_ny;
+    uint32_t sheds = ((ps->sub_nx + ps->sew_group_x - 1) / ps->sew_group_x)
+                     * ((ps->sub_ny + ps->sew_group_y - 1) / ps->sew_group_y);
+    /* Which sheds' stations are overhead-fed: distinct, drawn first so
+     * that the rest of the layout does not depend on the count. */
+    b->exposed_mask = 0;
+    for (uint32_t k = 0; k < ps->pumps_exposed && k < sheds && sheds <= 64; k++) {
+        uint32_t pick;
+        do
+            pick = rng_below (&b->rng, sheds);
+        while (b->exposed_mask & (1ULL << pick));
+        b->exposed_mask |= 1ULL << pick;
+    }
+    uint32_t shed = 0;
     for (uint32_t j = 0; j < ps->sub_ny; j += ps->sew_group_y)
         for (uint32_t i = 0; i < ps->sub_nx; i += ps->sew_group_x) {
             uint32_t gx = ps->sub_nx - i < ps->sew_group_x ? ps->sub_nx - i : ps->sew_group_x;
             uint32_t gy = ps->sub_ny - j < ps->sew_group_y ? ps->sub_ny - j : ps->sew_group_y;
             uint32_t feeder = (j * ps->sub_nx + i) * per_sub + rng_below (&b->rng, per_sub);
             sewer_shed (b, ps->x0 + i * ps->cell_w, ps->y0 + j * ps->cell_h,
-                        gx * ps->cell_w, gy * ps->cell_h, feeder);
+                        gx * ps->cell_w, gy * ps->cell_h, feeder,
+                        (b->exposed_mask >> shed) & 1);
+            shed++;
         }
 }
 
@@ -659,24 +691,46 @@ static void sewer_build (sewer_builder_t *b, uint64_t seed)
  * allocation, a writing pass with the identically seeded generator. */
 static int add_sewer (area_t *area, const preset_t *ps, uint64_t seed)
 {
-    uint32_t *next = malloc ((size_t) (area->n_nodes ? area->n_nodes : 1) * sizeof *next);
-    if (!next)
-        return -1;
+    size_t nn = area->n_nodes ? area->n_nodes : 1;
+    int rc = -1;
+    uint32_t *next = malloc (nn * sizeof *next);
+    uint32_t *in = malloc (nn * sizeof *in);
+    double *oh_len = calloc (nn, sizeof *oh_len);
+    uint32_t *exposed = calloc (area->n_feeders ? area->n_feeders : 1, sizeof *exposed);
+    if (!next || !in || !oh_len || !exposed)
+        goto done;
     for (uint32_t n = 0; n < area->n_nodes; n++)
-        next[n] = UINT32_MAX;
-    /* Edges are stored in construction order, so a bus's first primary
-     * child continues the trunk the way it was laid out from the root. */
-    for (uint32_t e = 0; e < area->n_edges; e++)
-        if (area->edge_kind[e] == KIND_PRIMARY && next[area->edge_from[e]] == UINT32_MAX)
-            next[area->edge_from[e]] = area->edge_to[e];
-    sewer_builder_t b = {.ps = ps, .a = area, .write = false, .next_primary = next};
-    sewer_build (&b, seed);
-    int rc = area_add_sewer (area, b.n_nodes, b.n_conduits, b.n_vertices, b.n_pumps);
-    if (rc == 0) {
-        b.write = true;
-        sewer_build (&b, seed);
+        next[n] = in[n] = UINT32_MAX;
+    for (uint32_t f = 0; f < area->n_feeders; f++)
+        exposed[f] = area->feeder_root[f];
+    /* Edges are stored in construction order, which is topological (a
+     * span is added after the one feeding it): a bus's first primary child
+     * continues the trunk the way it was laid out from the root, and the
+     * overhead length of a bus's supply path is its parent's plus its own
+     * span in one sweep. */
+    for (uint32_t e = 0; e < area->n_edges; e++) {
+        uint32_t from = area->edge_from[e], to = area->edge_to[e];
+        in[to] = e;
+        if (area->edge_kind[e] == KIND_PRIMARY && next[from] == UINT32_MAX)
+            next[from] = to;
+        oh_len[to] = oh_len[from] + (area->edge_overhead[e] ? area->edge_length[e] : 0.0);
+        uint32_t f = area->edge_feeder[e];
+        if (area->edge_kind[e] <= KIND_LATERAL && oh_len[to] > oh_len[exposed[f]])
+            exposed[f] = to;
     }
+    sewer_builder_t b = {.ps = ps, .a = area, .write = false, .next_primary = next,
+                         .in_edge = in, .exposed_bus = exposed};
+    sewer_build (&b, seed);
+    if (area_add_sewer (area, b.n_nodes, b.n_conduits, b.n_vertices, b.n_pumps) != 0)
+        goto done;
+    b.write = true;
+    sewer_build (&b, seed);
+    rc = 0;
+done:
     free (next);
+    free (in);
+    free (oh_len);
+    free (exposed);
     return rc;
 }
 

@@ -21,6 +21,13 @@
  *            for unit and end-to-end tests;
  *   "city" - Detroit scale (>= 600 feeders, >= 300,000 customers) on a
  *            25 km x 20 km footprint in EPSG:32617, 7 depots.
+ * Both carry a sewer layer: tree-like collection networks on a street
+ * lattice draining to one lift station per sewershed, each wet well with a
+ * force main to an outfall; "city" has 35 pumps and about 12,000 conduits,
+ * "tiny" 2 pumps and 48 conduits. The city's lift stations draw power from
+ * feeder roots except three on an overhead trunk (so flooding is rare and
+ * comes with severe outages); the tiny ones from their feeder's most exposed
+ * bus (so tests flood). docs/synthetic.md, "Sewer network", has the numbers.
  * Returns a valid area (area_validate holds) named "synthetic-<preset>-<seed>",
  * or NULL with a message in err for an unknown preset or out of memory.
  * Caller owns the result (area_destroy). */

@@ -4,7 +4,10 @@
  * with the right counts and valid geometries in the area's SRID; storing
  * twice changes nothing; episodes stored twice keep one row; a store that
  * fails on a bad row leaves the database as it was; a bad host gives a
- * clear error. The database is created fresh for this program and dropped
+ * clear error; the sewer layer of the synthetic tiny area lands in
+ * resil.sewer_nodes / conduits / pumps with the array counts, valid
+ * geometries in the area's SRID and polylines that match the arrays, and is
+ * filled in for an area stored before it existed. The database is created fresh for this program and dropped
  * at the end.
  */
 #include <math.h>
@@ -17,6 +20,7 @@
 
 #include "db.h"
 #include "stats.h"
+#include "synth.h"
 #include "testutil.h"
 
 static char s_db[128], s_ci[4096];
@@ -444,6 +448,119 @@ static void test_area_scale (void **state)
     area_destroy (&a);
 }
 
+
+static long count_for (const char *table, const char *area_name)
+{
+    char sql[512];
+    snprintf (sql, sizeof sql, "SELECT count(*) FROM resil.%s t JOIN resil.areas a "
+              "USING (area_id) WHERE a.name = '%s'", table, area_name);
+    return tu_query_long (s_ci, sql);
+}
+
+static void test_store_sewer (void **state)
+{
+    (void) state;
+    char err[512] = "";
+    area_t *a = synth_area ("tiny", 7, err, sizeof err);
+    assert_non_null (a);
+    assert_true (a->n_conduits > 0 && a->n_pumps > 0);
+    study_t s;
+    event_t ev[2];
+    make_study (&s, "sewer-study-000000000004");
+    make_events (ev);
+
+    /* A broken sewer layer is refused and leaves nothing behind. */
+    uint32_t keep = a->pump_power_node[1];
+    a->pump_power_node[1] = a->n_nodes;
+    char *before = snapshot ();
+    assert_int_equal (db_store_study (s_conn, &s, a, ev, 2, err, sizeof err), -1);
+    assert_non_null (strstr (err, "pump 1 power node"));
+    char *after = snapshot ();
+    assert_string_equal (before, after);
+    free (before);
+    free (after);
+    assert_int_equal (count_for ("sewer_nodes", a->name), 0);
+    a->pump_power_node[1] = keep;
+
+    int rc = db_store_study (s_conn, &s, a, ev, 2, err, sizeof err);
+    if (rc != 0)
+        fail_msg ("db_store_study: %s", err);
+    assert_int_equal (count_for ("sewer_nodes", a->name), a->n_sewer_nodes);
+    assert_int_equal (count_for ("conduits", a->name), a->n_conduits);
+    assert_int_equal (count_for ("pumps", a->name), a->n_pumps);
+    char sql[1024], want[256];
+    snprintf (sql, sizeof sql, "SELECT n_sewer_nodes, n_conduits, n_pumps FROM resil.areas "
+              "WHERE name = '%s'", a->name);
+    char *t = tu_query_text (s_ci, sql);
+    snprintf (want, sizeof want, "%u|%u|%u\n", a->n_sewer_nodes, a->n_conduits, a->n_pumps);
+    assert_string_equal (t, want);
+    free (t);
+
+    /* Valid geometries in the area's SRID. */
+    const char *tables[] = {"sewer_nodes", "conduits", "pumps"};
+    for (size_t i = 0; i < 3; i++) {
+        snprintf (sql, sizeof sql,
+                  "SELECT count(*) FROM resil.%s WHERE NOT ST_IsValid (geom) OR ST_SRID (geom) "
+                  "<> 32617", tables[i]);
+        assert_int_equal (tu_query_long (s_ci, sql), 0);
+    }
+    /* Each conduit's linestring has its polyline's vertices, runs from its
+     * upstream node to its downstream node, and is length_m long. */
+    for (uint32_t c = 0; c < a->n_conduits; c++) {
+        snprintf (sql, sizeof sql,
+                  "SELECT ST_NPoints (k.geom), abs (ST_Length (k.geom) - k.length_m) < 1e-6, "
+                  "k.from_node, k.to_node, "
+                  "ST_Equals (ST_StartPoint (k.geom), f.geom), ST_Equals (ST_EndPoint (k.geom), "
+                  "g.geom) FROM resil.conduits k JOIN resil.areas a USING (area_id) "
+                  "JOIN resil.sewer_nodes f ON f.area_id = k.area_id AND f.sewer_node_id = "
+                  "k.from_node JOIN resil.sewer_nodes g ON g.area_id = k.area_id AND "
+                  "g.sewer_node_id = k.to_node WHERE a.name = '%s' AND k.conduit_id = %u",
+                  a->name, c);
+        t = tu_query_text (s_ci, sql);
+        snprintf (want, sizeof want, "%u|t|%u|%u|t|t\n",
+                  a->conduit_vert[c + 1] - a->conduit_vert[c], a->conduit_from[c],
+                  a->conduit_to[c]);
+        assert_string_equal (t, want);
+        free (t);
+    }
+    /* Pumps stand at their wet wells and point at their power buses. */
+    snprintf (sql, sizeof sql,
+              "SELECT count(*) FROM resil.pumps p JOIN resil.areas a USING (area_id) "
+              "JOIN resil.sewer_nodes w ON w.area_id = p.area_id AND w.sewer_node_id = "
+              "p.sewer_node_id JOIN resil.nodes n ON n.area_id = p.area_id AND n.node_id = "
+              "p.power_node WHERE a.name = '%s' AND ST_Equals (p.geom, w.geom) "
+              "AND w.kind = 'wet_well' AND p.feeder = n.feeder", a->name);
+    assert_int_equal (tu_query_long (s_ci, sql), a->n_pumps);
+    /* The synthetic sheds drain through one force main each to an outfall. */
+    snprintf (sql, sizeof sql, "SELECT count(*) FROM resil.sewer_nodes s JOIN resil.areas a "
+              "USING (area_id) WHERE a.name = '%s' AND kind = 'outfall'", a->name);
+    assert_int_equal (tu_query_long (s_ci, sql), a->n_pumps);
+
+    /* An area stored before the sewer tables existed gets its layer the
+     * next time a study on it is stored; a third store changes nothing. */
+    snprintf (sql, sizeof sql, "DELETE FROM resil.%%s t USING resil.areas a WHERE "
+              "a.area_id = t.area_id AND a.name = '%s'", a->name);
+    for (size_t i = 0; i < 3; i++) {
+        char del[1024];
+        snprintf (del, sizeof del, sql, tables[i]);
+        assert_int_equal (tu_exec (s_ci, del), 0);
+    }
+    assert_int_equal (count_for ("conduits", a->name), 0);
+    study_clear (&s);
+    make_study (&s, "sewer-study-000000000005");
+    assert_int_equal (db_store_study (s_conn, &s, a, ev, 2, err, sizeof err), 0);
+    assert_int_equal (count_for ("sewer_nodes", a->name), a->n_sewer_nodes);
+    assert_int_equal (count_for ("conduits", a->name), a->n_conduits);
+    assert_int_equal (count_for ("pumps", a->name), a->n_pumps);
+    assert_int_equal (db_store_study (s_conn, &s, a, ev, 2, err, sizeof err), 0);
+    assert_int_equal (count_for ("conduits", a->name), a->n_conduits);
+
+    study_clear (&s);
+    event_free (&ev[0]);
+    event_free (&ev[1]);
+    area_destroy (&a);
+}
+
 int main (void)
 {
     tu_base_conninfo ();
@@ -454,6 +571,7 @@ int main (void)
         cmocka_unit_test (test_failed_stores_change_nothing),
         cmocka_unit_test (test_bad_host),
         cmocka_unit_test (test_area_scale),
+        cmocka_unit_test (test_store_sewer),
     };
     return cmocka_run_group_tests (tests, setup, teardown);
 }

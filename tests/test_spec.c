@@ -139,6 +139,13 @@ static void test_config_defaults (void **state)
     assert_true (c.backlog_ramp_h == 24.0);
     assert_int_equal (c.repair_start, REPAIR_AFTER);
     assert_true (c.safety_gust == 17.0);
+    /* MODEL.md section 7 defaults; flooding is off unless asked for. */
+    assert_false (c.flood);
+    assert_true (c.flood_delay_h == 1.0);
+    assert_true (c.front_min_m == 100.0 && c.front_extra_m == 0.0);
+    assert_true (c.grow_min_m == 30.0 && c.grow_max_m == 60.0);
+    assert_true (c.r_max_m == 250.0);
+    assert_true (c.shrink_min_m == 30.0 && c.shrink_max_m == 60.0);
     for (int k = 0; k < KIND_COUNT; k++)
         assert_true (c.kind[k].theta > 0 && c.kind[k].beta > 0);
     /* Heavier construction needs a stronger gust to fail. */
@@ -220,9 +227,9 @@ static void test_default_study (void **state)
     assert_true (s.ladder_tolerance == 0.05);
 
     const char *names[] = { "reference", "overhead-services", "crews6-u2-4",
-                            "random", "criticality", "hybrid" };
-    assert_int_equal (s.n_configs, 6);
-    for (int i = 0; i < 6; i++)
+                            "random", "criticality", "hybrid", "coupled" };
+    assert_int_equal (s.n_configs, 7);
+    for (int i = 0; i < 7; i++)
         assert_string_equal (s.configs[i].name, names[i]);
 
     config_t want;
@@ -242,6 +249,10 @@ static void test_default_study (void **state)
     assert_true (same_model (&s.configs[4], &want));
     want.policy = POLICY_HYBRID;
     assert_true (same_model (&s.configs[5], &want));
+    /* The paper's coupled run: the reference with the sewer layer on. */
+    config_defaults (&want);
+    want.flood = true;
+    assert_true (same_model (&s.configs[6], &want));
     study_clear (&s);
     assert_null (s.configs);
 }
@@ -261,7 +272,7 @@ static void test_tiny_study (void **state)
     assert_int_equal (s.unit_episodes, 16);
     assert_int_equal (s.n_event_names, 1);
     assert_string_equal (s.event_names[0], "all");
-    assert_int_equal (s.n_configs, 5);
+    assert_int_equal (s.n_configs, 6);
     assert_string_equal (s.configs[0].name, "reference");
     assert_string_equal (s.configs[1].name, "criticality");
     assert_int_equal (s.configs[1].policy, POLICY_CRITICALITY);
@@ -272,6 +283,11 @@ static void test_tiny_study (void **state)
         assert_string_equal (s.configs[2 + i].name, want);
         assert_true (s.configs[2 + i].fragility_factor == ff[i]);
     }
+    config_t want;
+    config_defaults (&want);
+    want.flood = true;
+    assert_string_equal (s.configs[5].name, "coupled");
+    assert_true (same_model (&s.configs[5], &want));
     study_clear (&s);
 }
 
@@ -783,6 +799,154 @@ static void test_errors_nested (void **state)
                          "configs[0].hybrid.w_e: unknown field (did you mean \"w_c\"?)");
 }
 
+
+/* ---- flood settings ----------------------------------------------------- */
+
+static void test_flood_fields (void **state)
+{
+    (void) state;
+    study_t s;
+    char err[1024];
+    assert_int_equal (parse_fmt (&s, err, sizeof err, HEAD ",\"configs\":[{\"name\":\"f\","
+        "\"flood\":{\"enabled\":true,\"delay_h\":2.5,\"front_min_m\":150,\"front_extra_m\":20,"
+        "\"grow_m\":[10,40],\"r_max_m\":300,\"shrink_m\":[5,15]}},"
+        "{\"name\":\"g\",\"flood\":{\"enabled\":true}}]}"), 0);
+    assert_int_equal (s.n_configs, 2);
+    config_t want;
+    config_defaults (&want);
+    want.flood = true;
+    want.flood_delay_h = 2.5;
+    want.front_min_m = 150;
+    want.front_extra_m = 20;
+    want.grow_min_m = 10;
+    want.grow_max_m = 40;
+    want.r_max_m = 300;
+    want.shrink_min_m = 5;
+    want.shrink_max_m = 15;
+    assert_true (same_model (&s.configs[0], &want));
+    /* Only "enabled" given: every other flood field keeps its default,
+     * and nothing else in the configuration moves. */
+    config_defaults (&want);
+    want.flood = true;
+    assert_true (same_model (&s.configs[1], &want));
+    /* The repair-time pair is unaffected by the flood pairs sharing its code. */
+    assert_true (s.configs[0].repair_min_h == 2.0 && s.configs[0].repair_max_h == 3.0);
+    study_clear (&s);
+
+    /* Flood fields sweep like any other, pairs as lists of pairs, and
+     * merge from defaults field by field. */
+    assert_int_equal (parse_fmt (&s, err, sizeof err, HEAD
+        ",\"defaults\":{\"flood\":{\"enabled\":true,\"r_max_m\":200}},"
+        "\"configs\":[{\"name\":\"s\",\"flood\":{\"delay_h\":[1,3],"
+        "\"grow_m\":[[30,60],[50,80]]}}]}"), 0);
+    assert_int_equal (s.n_configs, 4);
+    const char *names[] = {
+        "s[flood.delay_h=1,flood.grow_m=30-60]", "s[flood.delay_h=1,flood.grow_m=50-80]",
+        "s[flood.delay_h=3,flood.grow_m=30-60]", "s[flood.delay_h=3,flood.grow_m=50-80]",
+    };
+    for (int i = 0; i < 4; i++) {
+        assert_string_equal (s.configs[i].name, names[i]);
+        assert_true (s.configs[i].flood);
+        assert_true (s.configs[i].r_max_m == 200);
+        assert_true (s.configs[i].flood_delay_h == (i < 2 ? 1.0 : 3.0));
+        assert_true (s.configs[i].grow_min_m == (i % 2 ? 50.0 : 30.0));
+        assert_true (s.configs[i].grow_max_m == (i % 2 ? 80.0 : 60.0));
+        assert_true (s.configs[i].shrink_min_m == 30.0 && s.configs[i].shrink_max_m == 60.0);
+    }
+    study_clear (&s);
+
+    assert_int_equal (parse_fmt (&s, err, sizeof err, HEAD ",\"configs\":[{\"name\":\"e\","
+                                 "\"flood\":{\"enabled\":[false,true]}}]}"), 0);
+    assert_int_equal (s.n_configs, 2);
+    assert_string_equal (s.configs[0].name, "e[flood.enabled=false]");
+    assert_string_equal (s.configs[1].name, "e[flood.enabled=true]");
+    assert_false (s.configs[0].flood);
+    assert_true (s.configs[1].flood);
+    study_clear (&s);
+}
+
+static void test_flood_id (void **state)
+{
+    (void) state;
+    study_t a, b;
+    char err[1024];
+    parse_ok (s_base, &a);
+    /* Spelled-out flood defaults are the same study as none at all. */
+    assert_int_equal (parse_fmt (&b, err, sizeof err, HEAD ",\"configs\":[{\"name\":\"reference\","
+        "\"flood\":{\"enabled\":false,\"delay_h\":1,\"front_min_m\":100,\"front_extra_m\":0,"
+        "\"grow_m\":[30,60],\"r_max_m\":250,\"shrink_m\":[30,60]}}]}"), 0);
+    assert_string_equal (a.id, b.id);
+    study_clear (&b);
+    /* The canonical form carries the flood settings, and parses back to
+     * the same study. */
+    char *canon = spec_canonical_json (&a, err, sizeof err);
+    assert_non_null (canon);
+    assert_non_null (strstr (canon, "\"flood\":{\"delay_h\":1.0,\"enabled\":false,"));
+    parse_ok (canon, &b);
+    assert_string_equal (a.id, b.id);
+    assert_true (same_model (&a.configs[0], &b.configs[0]));
+    study_clear (&b);
+    free (canon);
+    /* Every flood field changes the id. */
+    const char *changed[] = {
+        "{\"enabled\":true}", "{\"delay_h\":2}", "{\"front_min_m\":120}",
+        "{\"front_extra_m\":10}", "{\"grow_m\":[30,61]}", "{\"r_max_m\":200}",
+        "{\"shrink_m\":[29,60]}",
+    };
+    for (size_t i = 0; i < sizeof changed / sizeof changed[0]; i++) {
+        assert_int_equal (parse_fmt (&b, err, sizeof err, HEAD
+                                     ",\"configs\":[{\"name\":\"reference\",\"flood\":%s}]}",
+                                     changed[i]), 0);
+        assert_string_not_equal (a.id, b.id);
+        study_clear (&b);
+    }
+    study_clear (&a);
+}
+
+static void test_errors_flood (void **state)
+{
+    (void) state;
+    expect_config_error ("{\"name\":\"a\",\"flood\":true}",
+                         "configs[0].flood: must be an object, got true");
+    expect_config_error ("{\"name\":\"a\",\"flood\":{\"enable\":true}}",
+                         "configs[0].flood.enable: unknown field (did you mean \"enabled\"?)");
+    expect_config_error ("{\"name\":\"a\",\"flood\":{\"depth\":1}}",
+                         "configs[0].flood.depth: unknown field");
+    expect_config_error ("{\"name\":\"a\",\"flood\":{\"enabled\":1}}",
+                         "configs[0].flood.enabled: must be true or false, got 1");
+    expect_config_error ("{\"name\":\"a\",\"flood\":{\"delay_h\":0}}",
+                         "configs[0].flood.delay_h: must be a positive number, got 0");
+    expect_config_error ("{\"name\":\"a\",\"flood\":{\"front_min_m\":-5}}",
+                         "configs[0].flood.front_min_m: must be a positive number, got -5");
+    expect_config_error ("{\"name\":\"a\",\"flood\":{\"front_extra_m\":-0.5}}",
+                         "configs[0].flood.front_extra_m: must be a number >= 0, got -0.5");
+    expect_config_error ("{\"name\":\"a\",\"flood\":{\"r_max_m\":\"big\"}}",
+                         "configs[0].flood.r_max_m: must be a positive number, got \"big\"");
+    expect_config_error ("{\"name\":\"a\",\"flood\":{\"grow_m\":[60,30]}}",
+                         "configs[0].flood.grow_m: min 60 must not exceed max 30");
+    expect_config_error ("{\"name\":\"a\",\"flood\":{\"grow_m\":[0,30]}}",
+                         "configs[0].flood.grow_m: min must be a positive number, got 0");
+    expect_config_error ("{\"name\":\"a\",\"flood\":{\"grow_m\":40}}",
+        "configs[0].flood.grow_m: must be a [min, max] pair of numbers, got 40");
+    expect_config_error ("{\"name\":\"a\",\"flood\":{\"shrink_m\":[-1,30]}}",
+                         "configs[0].flood.shrink_m: min must be a positive number, got -1");
+    expect_config_error ("{\"name\":\"a\",\"flood\":{\"shrink_m\":[40,30]}}",
+                         "configs[0].flood.shrink_m: min 40 must not exceed max 30");
+    expect_config_error ("{\"name\":\"a\",\"flood\":{\"shrink_m\":[]}}",
+        "configs[0].flood.shrink_m: must be a [min, max] pair or a non-empty list of pairs, "
+        "got []");
+    expect_config_error ("{\"name\":\"a\",\"flood\":{\"shrink_m\":[[30,60],[2]]}}",
+        "configs[0].flood.shrink_m[1]: must be a [min, max] pair of numbers, got [2]");
+    expect_config_error ("{\"name\":\"a\",\"flood\":{\"delay_h\":[1,-2]}}",
+                         "configs[0].flood.delay_h[1]: must be a positive number, got -2");
+    expect_config_error ("{\"name\":\"a\",\"flood\":{\"enabled\":[]}}",
+                         "configs[0].flood.enabled: a sweep list must not be empty");
+    char text[1024];
+    snprintf (text, sizeof text, HEAD ",\"defaults\":{\"flood\":{\"r_max_m\":0}},"
+              "\"configs\":[{\"name\":\"a\"}]}");
+    expect_error_text (text, "defaults.flood.r_max_m: must be a positive number, got 0");
+}
+
 static void test_errors_defaults (void **state)
 {
     (void) state;
@@ -887,6 +1051,9 @@ int main (void)
         cmocka_unit_test (test_errors_config_fields),
         cmocka_unit_test (test_errors_repair_hours),
         cmocka_unit_test (test_errors_nested),
+        cmocka_unit_test (test_flood_fields),
+        cmocka_unit_test (test_flood_id),
+        cmocka_unit_test (test_errors_flood),
         cmocka_unit_test (test_errors_defaults),
         cmocka_unit_test (test_errors_sweeps),
         cmocka_unit_test (test_errors_syntax),

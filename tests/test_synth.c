@@ -2,7 +2,10 @@
  * test_synth.c - the synthetic study-area generator: both presets are valid
  * radial areas with the documented structure, the city reaches Detroit
  * scale, every component sits in the patch holding its midpoint, and the
- * output is a pure function of (preset, seed).
+ * output is a pure function of (preset, seed). The sewer layer: Detroit
+ * scale in the city, a tree of conduits draining to pumps and outfalls,
+ * polyline lengths, the documented lift-station supply, and area_validate
+ * refusing broken sewer invariants with a message.
  */
 #include <setjmp.h>
 #include <stdarg.h>
@@ -229,6 +232,20 @@ static void check_identical (const area_t *a, const area_t *b)
     SAME_ARRAY (a, b, patch_box, 4 * a->n_patches);
     SAME_ARRAY (a, b, depot_x, a->n_depots);
     SAME_ARRAY (a, b, depot_y, a->n_depots);
+    assert_int_equal (a->n_sewer_nodes, b->n_sewer_nodes);
+    assert_int_equal (a->n_conduits, b->n_conduits);
+    assert_int_equal (a->n_vertices, b->n_vertices);
+    assert_int_equal (a->n_pumps, b->n_pumps);
+    SAME_ARRAY (a, b, sewer_x, a->n_sewer_nodes);
+    SAME_ARRAY (a, b, sewer_y, a->n_sewer_nodes);
+    SAME_ARRAY (a, b, conduit_from, a->n_conduits);
+    SAME_ARRAY (a, b, conduit_to, a->n_conduits);
+    SAME_ARRAY (a, b, conduit_length, a->n_conduits);
+    SAME_ARRAY (a, b, conduit_vert, a->n_conduits + 1);
+    SAME_ARRAY (a, b, vert_x, a->n_vertices);
+    SAME_ARRAY (a, b, vert_y, a->n_vertices);
+    SAME_ARRAY (a, b, pump_node, a->n_pumps);
+    SAME_ARRAY (a, b, pump_power_node, a->n_pumps);
 }
 
 static void test_determinism (void **state)
@@ -272,6 +289,250 @@ static void test_city_seeds (void **state)
     }
 }
 
+
+/* ---- Sewer layer ---------------------------------------------------------- */
+
+/* Structure every preset's sewer layer must have (docs/synthetic.md, "Sewer
+ * network"), checked from the arrays alone. */
+static void check_sewer (const area_t *a)
+{
+    assert_int_equal (area_validate (a, err, sizeof err), 0);
+    assert_true (a->n_pumps > 0 && a->n_conduits > 0);
+    assert_int_equal (a->conduit_vert[0], 0);
+    assert_int_equal (a->conduit_vert[a->n_conduits], a->n_vertices);
+    uint32_t *down = malloc (a->n_sewer_nodes * sizeof *down);
+    uint8_t *is_pump = calloc (a->n_sewer_nodes, 1);
+    assert_non_null (down);
+    assert_non_null (is_pump);
+    for (uint32_t n = 0; n < a->n_sewer_nodes; n++)
+        down[n] = UINT32_MAX;
+    for (uint32_t c = 0; c < a->n_conduits; c++) {
+        uint32_t v0 = a->conduit_vert[c], v1 = a->conduit_vert[c + 1];
+        assert_true (v1 - v0 >= 2 && v1 - v0 <= 4);
+        /* The polyline runs from the upstream manhole to the downstream one
+         * and the conduit's length is the polyline's. */
+        uint32_t f = a->conduit_from[c], t = a->conduit_to[c];
+        assert_true (a->vert_x[v0] == a->sewer_x[f] && a->vert_y[v0] == a->sewer_y[f]);
+        assert_true (a->vert_x[v1 - 1] == a->sewer_x[t] && a->vert_y[v1 - 1] == a->sewer_y[t]);
+        double len = 0;
+        for (uint32_t v = v0 + 1; v < v1; v++)
+            len += hypot (a->vert_x[v] - a->vert_x[v - 1], a->vert_y[v] - a->vert_y[v - 1]);
+        assert_true (fabs (len - a->conduit_length[c]) < 1e-6);
+        assert_true (a->conduit_length[c] > 20.0);
+        /* Tree-like collection: one way out of every manhole. */
+        assert_int_equal (down[f], UINT32_MAX);
+        down[f] = c;
+    }
+    for (uint32_t p = 0; p < a->n_pumps; p++) {
+        assert_true (a->pump_node[p] < a->n_sewer_nodes);
+        assert_true (a->pump_power_node[p] < a->n_nodes);
+        assert_false (is_pump[a->pump_node[p]]);
+        is_pump[a->pump_node[p]] = 1;
+        /* The wet well stands 25 m beside the bus that feeds it. */
+        uint32_t bus = a->pump_power_node[p], w = a->pump_node[p];
+        assert_true (fabs (hypot (a->sewer_x[w] - a->node_x[bus],
+                                  a->sewer_y[w] - a->node_y[bus]) - 25.0) < 1e-6);
+    }
+    /* Every manhole drains downstream through exactly one wet well to an
+     * outfall (a node without an outgoing conduit), so a backup front from
+     * any pump reaches a well-defined part of the network. */
+    uint32_t outfalls = 0;
+    for (uint32_t n = 0; n < a->n_sewer_nodes; n++) {
+        if (down[n] == UINT32_MAX) {
+            outfalls++;
+            continue;
+        }
+        uint32_t cur = n, wells = 0, steps = 0;
+        while (down[cur] != UINT32_MAX) {
+            wells += is_pump[cur];
+            cur = a->conduit_to[down[cur]];
+            assert_true (++steps <= a->n_conduits);
+        }
+        assert_int_equal (wells, 1);
+    }
+    assert_int_equal (outfalls, a->n_pumps);
+    free (down);
+    free (is_pump);
+}
+
+/* Edges of the supply path of a bus, from the bus up to its feeder root. */
+static uint32_t supply_path (const area_t *a, const uint32_t *in, uint32_t bus,
+                             uint32_t *overhead, uint32_t *kinds_above_lateral)
+{
+    uint32_t n = 0;
+    *overhead = 0;
+    *kinds_above_lateral = 0;
+    for (uint32_t cur = bus; in[cur] != UINT32_MAX; cur = a->edge_from[in[cur]]) {
+        uint32_t e = in[cur];
+        n++;
+        *overhead += a->edge_overhead[e];
+        *kinds_above_lateral += a->edge_kind[e] > KIND_LATERAL;
+    }
+    return n;
+}
+
+static uint32_t *incoming (const area_t *a)
+{
+    uint32_t *in = malloc (a->n_nodes * sizeof *in);
+    assert_non_null (in);
+    for (uint32_t n = 0; n < a->n_nodes; n++)
+        in[n] = UINT32_MAX;
+    for (uint32_t e = 0; e < a->n_edges; e++)
+        in[a->edge_to[e]] = e;
+    return in;
+}
+
+static void test_sewer_city (void **state)
+{
+    (void) state;
+    area_t *a = make ("city", 7);
+    check_sewer (a);
+    fprintf (stderr, "city sewer: %u nodes, %u conduits, %u vertices, %u pumps\n",
+             a->n_sewer_nodes, a->n_conduits, a->n_vertices, a->n_pumps);
+    assert_true (a->n_conduits >= 10000);
+    assert_true (a->n_pumps >= 20 && a->n_pumps <= 40);
+    /* Lift-station supply: all but three draw from a feeder root (no wind
+     * failure can reach them); the three overhead-fed ones sit below exactly
+     * one overhead span, on the primary trunk. */
+    uint32_t *in = incoming (a);
+    uint32_t at_root = 0, exposed = 0;
+    for (uint32_t p = 0; p < a->n_pumps; p++) {
+        uint32_t oh, low;
+        uint32_t spans = supply_path (a, in, a->pump_power_node[p], &oh, &low);
+        if (spans == 0) {
+            at_root++;
+            continue;
+        }
+        assert_int_equal (low, 0);
+        assert_true (oh <= 1);
+        exposed += oh;
+    }
+    assert_int_equal (at_root, a->n_pumps - 3);
+    assert_true (exposed >= 1);
+    /* The sewers cover the footprint. */
+    for (uint32_t n = 0; n < a->n_sewer_nodes; n++) {
+        assert_true (a->sewer_x[n] >= 314900.0 && a->sewer_x[n] <= 340100.0);
+        assert_true (a->sewer_y[n] >= 4679900.0 && a->sewer_y[n] <= 4700100.0);
+    }
+    free (in);
+    area_destroy (&a);
+}
+
+static void test_sewer_tiny (void **state)
+{
+    (void) state;
+    for (uint64_t seed = 1; seed <= 4; seed++) {
+        area_t *a = make ("tiny", seed == 4 ? 7 : seed);
+        check_sewer (a);
+        assert_true (a->n_conduits >= 30 && a->n_conduits <= 60);
+        assert_int_equal (a->n_pumps, 2);
+        /* Both pumps can lose power: their supply paths have overhead spans
+         * (the tiny area exists to exercise the coupled layer). */
+        uint32_t *in = incoming (a);
+        for (uint32_t p = 0; p < a->n_pumps; p++) {
+            uint32_t oh, low;
+            assert_true (supply_path (a, in, a->pump_power_node[p], &oh, &low) > 0);
+            assert_true (oh > 0);
+        }
+        free (in);
+        area_destroy (&a);
+    }
+}
+
+/* area_validate refuses each broken sewer invariant with a message naming
+ * the element; the area is repaired after each case. */
+static void expect_invalid (const area_t *a, const char *needle)
+{
+    err[0] = '\0';
+    assert_int_equal (area_validate (a, err, sizeof err), -1);
+    if (!strstr (err, needle))
+        fail_msg ("expected \"%s\" in \"%s\"", needle, err);
+}
+
+static void test_sewer_invalid (void **state)
+{
+    (void) state;
+    area_t *a = make ("tiny", 7);
+    assert_int_equal (area_validate (a, err, sizeof err), 0);
+    /* A second sewer layer is refused. */
+    assert_int_equal (area_add_sewer (a, 1, 0, 0, 0), -1);
+
+    uint32_t keep = a->conduit_to[5];
+    a->conduit_to[5] = a->n_sewer_nodes;
+    expect_invalid (a, "area: conduit 5 references sewer node");
+    a->conduit_to[5] = keep;
+
+    keep = a->pump_node[1];
+    a->pump_node[1] = a->n_sewer_nodes + 3;
+    expect_invalid (a, "area: pump 1 on sewer node");
+    a->pump_node[1] = keep;
+
+    keep = a->pump_power_node[0];
+    a->pump_power_node[0] = a->n_nodes;
+    expect_invalid (a, "area: pump 0 power node");
+    a->pump_power_node[0] = keep;
+
+    /* A conduit with one vertex: move the boundary between conduits 2 and
+     * 3 so that conduit 2 keeps only its first vertex. */
+    keep = a->conduit_vert[3];
+    a->conduit_vert[3] = a->conduit_vert[2] + 1;
+    expect_invalid (a, "area: conduit 2 has 1 vertices, needs at least 2");
+    /* Offsets going backwards. */
+    a->conduit_vert[3] = a->conduit_vert[2] - 1;
+    expect_invalid (a, "area: conduit 2 vertex offsets");
+    a->conduit_vert[3] = keep;
+
+    /* Offsets that do not end at the vertex count. */
+    a->conduit_vert[a->n_conduits]++;
+    expect_invalid (a, "area: conduit vertex offsets must end at the vertex count");
+    a->conduit_vert[a->n_conduits]--;
+    a->conduit_vert[0] = 1;
+    expect_invalid (a, "area: conduit vertex offsets must start at 0");
+    a->conduit_vert[0] = 0;
+
+    double len = a->conduit_length[4];
+    a->conduit_length[4] = 0.0;
+    expect_invalid (a, "area: conduit 4 length must be a finite value > 0");
+    a->conduit_length[4] = len;
+
+    a->conduit_from[6] = a->conduit_to[6];
+    expect_invalid (a, "area: conduit 6 is a self-loop");
+    area_destroy (&a);
+
+    /* The repaired area is valid again (every case restored its field). */
+    a = make ("tiny", 7);
+    double x = a->sewer_x[0];
+    a->sewer_x[0] = NAN;
+    expect_invalid (a, "area: sewer node 0 has a non-finite coordinate");
+    a->sewer_x[0] = x;
+    assert_int_equal (area_validate (a, err, sizeof err), 0);
+    area_destroy (&a);
+
+    /* An area without a sewer layer is valid; counts without arrays are not. */
+    a = area_new (2, 1, 1, 0, 1, 0);
+    assert_non_null (a);
+    a->edge_from[0] = 0;
+    a->edge_to[0] = 1;
+    a->edge_length[0] = 10.0;
+    a->patch_box[2] = a->patch_box[3] = 1.0;
+    assert_int_equal (area_validate (a, err, sizeof err), 0);
+    a->n_pumps = 1;
+    expect_invalid (a, "area: sewer counts are set but the sewer layer is not allocated");
+    a->n_pumps = 0;
+    assert_int_equal (area_add_sewer (a, 2, 1, 2, 1), 0);
+    a->sewer_x[1] = 5.0;
+    a->conduit_from[0] = 0;
+    a->conduit_to[0] = 1;
+    a->conduit_length[0] = 5.0;
+    a->conduit_vert[0] = 0;
+    a->conduit_vert[1] = 2;
+    a->vert_x[1] = 5.0;
+    a->pump_node[0] = 1;
+    a->pump_power_node[0] = 1;
+    assert_int_equal (area_validate (a, err, sizeof err), 0);
+    area_destroy (&a);
+}
+
 static void test_unknown_preset (void **state)
 {
     (void) state;
@@ -293,6 +554,9 @@ int main (void)
         cmocka_unit_test (test_city),
         cmocka_unit_test (test_determinism),
         cmocka_unit_test (test_city_seeds),
+        cmocka_unit_test (test_sewer_city),
+        cmocka_unit_test (test_sewer_tiny),
+        cmocka_unit_test (test_sewer_invalid),
         cmocka_unit_test (test_unknown_preset),
     };
     return cmocka_run_group_tests (tests, NULL, NULL);

@@ -2,8 +2,10 @@
  * test_wire.c - the wire module: envelopes survive a round trip; corrupt
  * bytes, a foreign protobuf, a wrong version and an empty body are refused
  * with their exact reasons; the study blob round trip is exact on a
- * hand-built area and on the synthetic "tiny" area; any changed input byte
- * changes the blob's hash and equal inputs give equal bytes.
+ * hand-built area, on a hand-built sewer layer with flood configurations and
+ * on the synthetic "tiny" area; any changed input byte changes the blob's
+ * hash and equal inputs give equal bytes; a blob with a malformed sewer
+ * layer is refused with area_validate's reason.
  */
 #include <setjmp.h>
 #include <stdarg.h>
@@ -16,6 +18,7 @@
 #include "synth.h"
 #include "wire.h"
 
+#include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -348,6 +351,15 @@ static void hand_study (study_t *s)
     c->backlog_ramp_h = 12;
     c->repair_start = REPAIR_DURING;
     c->safety_gust = 18.5;
+    c->flood = true;
+    c->flood_delay_h = 1.75;
+    c->front_min_m = 120.5;
+    c->front_extra_m = 33.25;
+    c->grow_min_m = 31.5;
+    c->grow_max_m = 58.125;
+    c->r_max_m = 240.0625;
+    c->shrink_min_m = 29.5;
+    c->shrink_max_m = 61.75;
     s->ladder_tolerance = 0.05;
 }
 
@@ -411,6 +423,23 @@ static void assert_area_equal (const area_t *x, const area_t *y)
     SAME_ARRAY (patch_box, 4 * x->n_patches);
     SAME_ARRAY (depot_x, x->n_depots);
     SAME_ARRAY (depot_y, x->n_depots);
+    assert_int_equal (x->sewer_x != NULL, y->sewer_x != NULL);
+    assert_int_equal (x->n_sewer_nodes, y->n_sewer_nodes);
+    assert_int_equal (x->n_conduits, y->n_conduits);
+    assert_int_equal (x->n_vertices, y->n_vertices);
+    assert_int_equal (x->n_pumps, y->n_pumps);
+    if (x->sewer_x) {
+        SAME_ARRAY (sewer_x, x->n_sewer_nodes);
+        SAME_ARRAY (sewer_y, x->n_sewer_nodes);
+        SAME_ARRAY (conduit_from, x->n_conduits);
+        SAME_ARRAY (conduit_to, x->n_conduits);
+        SAME_ARRAY (conduit_length, x->n_conduits);
+        SAME_ARRAY (conduit_vert, x->n_conduits + 1);
+        SAME_ARRAY (vert_x, x->n_vertices);
+        SAME_ARRAY (vert_y, x->n_vertices);
+        SAME_ARRAY (pump_node, x->n_pumps);
+        SAME_ARRAY (pump_power_node, x->n_pumps);
+    }
 }
 
 static void assert_study_equal (const study_t *x, const study_t *y)
@@ -450,6 +479,15 @@ static void assert_study_equal (const study_t *x, const study_t *y)
         assert_true (a->backlog_ramp_h == b->backlog_ramp_h);
         assert_int_equal (a->repair_start, b->repair_start);
         assert_true (a->safety_gust == b->safety_gust);
+        assert_int_equal (a->flood, b->flood);
+        assert_true (a->flood_delay_h == b->flood_delay_h);
+        assert_true (a->front_min_m == b->front_min_m);
+        assert_true (a->front_extra_m == b->front_extra_m);
+        assert_true (a->grow_min_m == b->grow_min_m);
+        assert_true (a->grow_max_m == b->grow_max_m);
+        assert_true (a->r_max_m == b->r_max_m);
+        assert_true (a->shrink_min_m == b->shrink_min_m);
+        assert_true (a->shrink_max_m == b->shrink_max_m);
     }
 }
 
@@ -656,6 +694,170 @@ static void test_blob_refusals (void **state)
     free_events (ev, 2);
 }
 
+
+/* A sewer layer on the hand area: manholes 0 -> 1 -> 2 (the wet well) plus
+ * a branch 3 -> 1, a force main 2 -> 4 (the outfall), polylines of 2-4
+ * vertices with coordinates that are not round numbers, one pump. */
+static void add_hand_sewer (area_t *a)
+{
+    assert_int_equal (area_add_sewer (a, 5, 4, 11, 1), 0);
+    double sx[] = {330100.125, 330300.5, 330500.75, 330300.25, 330650.0};
+    double sy[] = {4688100.0, 4688110.5, 4688090.25, 4688300.0, 4688240.125};
+    memcpy (a->sewer_x, sx, sizeof sx);
+    memcpy (a->sewer_y, sy, sizeof sy);
+    uint32_t from[] = {0, 1, 3, 2}, to[] = {1, 2, 1, 4}, off[] = {0, 3, 5, 9, 11};
+    memcpy (a->conduit_from, from, sizeof from);
+    memcpy (a->conduit_to, to, sizeof to);
+    memcpy (a->conduit_vert, off, sizeof off);
+    uint32_t v = 0;
+    for (uint32_t c = 0; c < 4; c++) {
+        uint32_t nv = off[c + 1] - off[c];
+        double len = 0;
+        for (uint32_t k = 0; k < nv; k++, v++) {
+            double t = (double) k / (nv - 1);
+            a->vert_x[v] = sx[from[c]] + t * (sx[to[c]] - sx[from[c]]) + (k && k < nv - 1 ? 3.5 : 0);
+            a->vert_y[v] = sy[from[c]] + t * (sy[to[c]] - sy[from[c]]);
+            if (k)
+                len += hypot (a->vert_x[v] - a->vert_x[v - 1], a->vert_y[v] - a->vert_y[v - 1]);
+        }
+        a->conduit_length[c] = len;
+    }
+    a->pump_node[0] = 2;
+    a->pump_power_node[0] = 3;
+}
+
+static void test_blob_round_trip_sewer (void **state)
+{
+    (void) state;
+    study_t s;
+    hand_study (&s);
+    area_t *a = hand_area ();
+    add_hand_sewer (a);
+    char err[512];
+    assert_int_equal (area_validate (a, err, sizeof err), 0);
+    event_t *ev = hand_events (a->n_patches);
+    round_trip (&s, a, ev, 2);
+
+    /* The sewer layer and the flood settings are part of the hash. */
+    uint8_t h0[32], h1[32];
+    pack_hash (&s, a, ev, 2, h0);
+    a->vert_y[6] += 0.25;
+    pack_hash (&s, a, ev, 2, h1);
+    assert_memory_not_equal (h0, h1, 32);
+    a->vert_y[6] -= 0.25;
+    a->pump_power_node[0] = 4;
+    pack_hash (&s, a, ev, 2, h1);
+    assert_memory_not_equal (h0, h1, 32);
+    a->pump_power_node[0] = 3;
+    s.configs[0].flood = true;
+    pack_hash (&s, a, ev, 2, h1);
+    assert_memory_not_equal (h0, h1, 32);
+    s.configs[0].flood = false;
+    s.configs[1].shrink_max_m += 1;
+    pack_hash (&s, a, ev, 2, h1);
+    assert_memory_not_equal (h0, h1, 32);
+    s.configs[1].shrink_max_m -= 1;
+    pack_hash (&s, a, ev, 2, h1);
+    assert_memory_equal (h0, h1, 32);
+    area_destroy (&a);
+
+    /* A sewer layer without conduits or pumps still travels as a layer. */
+    a = hand_area ();
+    assert_int_equal (area_add_sewer (a, 2, 0, 0, 0), 0);
+    a->sewer_x[1] = 5.5;
+    round_trip (&s, a, ev, 2);
+    area_destroy (&a);
+    study_clear (&s);
+    free_events (ev, 2);
+}
+
+/* Packs s/a (wire_study_pack does not validate), expects unpack to refuse
+ * the blob with exactly the reason given, and leaves nothing allocated. */
+static void expect_unpack_refused (const study_t *s, const area_t *a, const char *reason)
+{
+    uint8_t *blob = NULL, hash[32];
+    size_t len = 0;
+    char err[512] = "";
+    assert_int_equal (wire_study_pack (s, a, NULL, 0, &blob, &len, hash, err, sizeof err), 0);
+    study_t s2;
+    area_t *a2 = NULL;
+    event_t *ev2 = NULL;
+    uint32_t n2 = 0;
+    assert_int_equal (wire_study_unpack (blob, len, &s2, &a2, &ev2, &n2, err, sizeof err), -1);
+    assert_string_equal (err, reason);
+    assert_null (a2);
+    assert_null (ev2);
+    free (blob);
+}
+
+static void test_blob_refusals_sewer (void **state)
+{
+    (void) state;
+    study_t s;
+    hand_study (&s);
+    area_t *a = hand_area ();
+    add_hand_sewer (a);
+
+    a->conduit_vert[2] = 2; /* conduit 1 would run backwards: 3 -> 2 */
+    expect_unpack_refused (&s, a,
+        "study blob: area: conduit 1 vertex offsets 3..2 are not monotone within 11 vertices");
+    a->conduit_vert[2] = 4; /* conduit 1 keeps one vertex */
+    expect_unpack_refused (&s, a, "study blob: area: conduit 1 has 1 vertices, needs at least 2");
+    a->conduit_vert[2] = 5;
+    a->conduit_to[2] = 5;
+    expect_unpack_refused (&s, a,
+        "study blob: area: conduit 2 references sewer node 3/5, only 5 sewer nodes");
+    a->conduit_to[2] = 1;
+    a->pump_node[0] = 9;
+    expect_unpack_refused (&s, a,
+        "study blob: area: pump 0 on sewer node 9 out of range (5 sewer nodes)");
+    a->pump_node[0] = 2;
+    a->pump_power_node[0] = a->n_nodes;
+    char want[128];
+    snprintf (want, sizeof want, "study blob: area: pump 0 power node %u out of range (%u nodes)",
+              a->n_nodes, a->n_nodes);
+    expect_unpack_refused (&s, a, want);
+    a->pump_power_node[0] = 3;
+
+    /* Sewer arrays that disagree in length (hand-made with protobuf-c). */
+    Resil__Area am = RESIL__AREA__INIT;
+    uint32_t off[] = {0, 2}, from[] = {0};
+    double len[] = {5.0};
+    am.n_conduit_vert = 2;
+    am.conduit_vert = off;
+    am.n_conduit_from = 1;
+    am.conduit_from = from;
+    am.n_conduit_length = 1;
+    am.conduit_length = len;
+    Resil__Study sm = RESIL__STUDY__INIT;
+    sm.area = &am;
+    size_t n = resil__study__get_packed_size (&sm);
+    uint8_t *bad = malloc (n);
+    resil__study__pack (&sm, bad);
+    study_t s2;
+    area_t *a2 = NULL;
+    event_t *ev2 = NULL;
+    uint32_t n2 = 0;
+    char err[512];
+    assert_int_equal (wire_study_unpack (bad, n, &s2, &a2, &ev2, &n2, err, sizeof err), -1);
+    assert_string_equal (err, "study blob: area conduit arrays differ in length "
+                              "(2 offsets for 1/0/1 conduits)");
+    free (bad);
+    /* Sewer arrays without the offsets that say a layer exists. */
+    am.n_conduit_vert = 0;
+    am.conduit_vert = NULL;
+    n = resil__study__get_packed_size (&sm);
+    bad = malloc (n);
+    resil__study__pack (&sm, bad);
+    assert_int_equal (wire_study_unpack (bad, n, &s2, &a2, &ev2, &n2, err, sizeof err), -1);
+    assert_string_equal (err, "study blob: area sewer arrays present without conduit offsets");
+    free (bad);
+    assert_null (a2);
+
+    study_clear (&s);
+    area_destroy (&a);
+}
+
 int main (void)
 {
     const struct CMUnitTest tests[] = {
@@ -666,6 +868,8 @@ int main (void)
         cmocka_unit_test (test_blob_round_trip_tiny),
         cmocka_unit_test (test_changed_byte_changes_hash),
         cmocka_unit_test (test_blob_refusals),
+        cmocka_unit_test (test_blob_round_trip_sewer),
+        cmocka_unit_test (test_blob_refusals_sewer),
     };
     return cmocka_run_group_tests (tests, NULL, NULL);
 }
