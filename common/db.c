@@ -831,6 +831,35 @@ static int store_area (PGconn *conn, const area_t *a, char *area_id, size_t id_l
     return a->sewer_x ? store_sewer_rows (conn, a, area_id, err, err_len) : 0;
 }
 
+/* The public face of store_area. An importer that must do more in the same
+ * transaction (replacing a sewer layer, checking what is stored) opens it
+ * itself; anyone else gets a transaction of their own here. */
+int db_store_area (PGconn *conn, const area_t *area, int32_t *area_id, char *err,
+                   size_t err_len)
+{
+    if (!conn || !area) {
+        set_err (err, err_len, "db_store_area: missing connection or area");
+        return -1;
+    }
+    if (check_area (area, err, err_len) != 0)
+        return -1;
+    int own = PQtransactionStatus (conn) == PQTRANS_IDLE;
+    if (own && exec_cmd (conn, "BEGIN", "db_store_area: BEGIN", err, err_len) != 0)
+        return -1;
+    char id[24];
+    int rc = store_area (conn, area, id, sizeof id, err, err_len);
+    if (rc == 0 && own)
+        rc = exec_cmd (conn, "COMMIT", "db_store_area: COMMIT", err, err_len);
+    if (rc != 0) {
+        if (own)
+            rollback (conn);
+        return -1;
+    }
+    if (area_id)
+        *area_id = (int32_t) strtol (id, NULL, 10);
+    return 0;
+}
+
 /* A configuration as JSON with the field names of study.h / the spec. */
 static json_t *config_json (const config_t *c)
 {

@@ -101,4 +101,17 @@ int db_flood_store_units (PGconn *conn, const Resil__UnitResult *const *units,
  * without coupled episodes gets no rows. 0 / -1. */
 int db_flood_finalize (PGconn *conn, const char *study_id, char *err, size_t err_len);
 
+/* ---- Areas on their own (importers) --------------------------------- */
+
+/* Stores an area as db_store_study does (resil.areas and every area table,
+ * sewer layer included), keyed by its name: an area already stored under
+ * that name is left as it is (its sewer rows are added when it has none and
+ * area has a sewer layer). *area_id (may be NULL) gets its resil.areas id.
+ * When conn is idle this is one transaction of its own (BEGIN..COMMIT,
+ * rolled back on error); when conn is already inside a transaction it runs
+ * in it and leaves COMMIT / ROLLBACK to the caller, so that an importer can
+ * make a larger change atomic. Borrows everything. 0 / -1. */
+int db_store_area (PGconn *conn, const area_t *area, int32_t *area_id, char *err,
+                   size_t err_len);
+
 #endif
