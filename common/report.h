@@ -16,7 +16,9 @@
 /* Prints, for the stored study: per event and configuration the mean and
  * p05-p95 of peak, duration and AUC with the ratio to observed and the
  * strict / pragmatic hits; then hit counts per configuration, the
- * stabilisation points, and the sensitivity table when the study swept F.
+ * stabilisation points, the sensitivity table when the study swept F, and
+ * for each coupled (event, configuration) the flood decile table and the
+ * overall flood rates.
  * The connection and out are borrowed. Returns 0, or -1 with the reason in
  * err (study not stored or not finalized, query failure, write failure). */
 int report_summary (PGconn *conn, const char *study_id, FILE *out, char *err, size_t err_len);
