@@ -1,0 +1,1099 @@
+/*
+ * outages.c - GeoJSON outage-polygon snapshots into PostGIS, per-feeder
+ * hourly customer counts by a spatial index join there, and the curated
+ * observed events (see outages.h for the file format and the hour rules,
+ * curate.h for the curation rules).
+ *
+ * jansson reads each file, its time and the structure of its features; the
+ * geometries go to PostGIS as GeoJSON text, where ST_GeomFromGeoJSON parses
+ * them, ST_IsValid checks them and ST_Transform brings them into the area's
+ * SRID. Everything runs in one transaction so a bad file leaves nothing.
+ */
+#include "outages.h"
+
+#include <ctype.h>
+#include <inttypes.h>
+#include <jansson.h>
+#include <math.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+
+#define COPY_FLUSH_BYTES (1u << 20)
+#define HOUR_S 3600
+
+/* ---- Small helpers -------------------------------------------------------- */
+
+static void set_err (char *err, size_t err_len, const char *fmt, ...)
+    __attribute__ ((format (printf, 3, 4)));
+
+static void set_err (char *err, size_t err_len, const char *fmt, ...)
+{
+    if (!err || err_len == 0)
+        return;
+    va_list ap;
+    va_start (ap, fmt);
+    vsnprintf (err, err_len, fmt, ap);
+    va_end (ap);
+    /* Server messages end with a newline; the caller prints one line. */
+    size_t n = strlen (err);
+    while (n > 0 && (err[n - 1] == '\n' || err[n - 1] == ' '))
+        err[--n] = '\0';
+}
+
+/* The server's reason for a failed result: its primary message and detail
+ * on one line, without the "ERROR:" prefix, since it ends up inside a
+ * message naming the file. */
+static void pq_reason (PGconn *conn, const PGresult *res, char *buf, size_t len)
+{
+    const char *m = res ? PQresultErrorField (res, PG_DIAG_MESSAGE_PRIMARY) : NULL;
+    const char *d = res ? PQresultErrorField (res, PG_DIAG_MESSAGE_DETAIL) : NULL;
+    if (!m || !*m)
+        m = res ? PQresultErrorMessage (res) : NULL;
+    if (!m || !*m)
+        m = PQerrorMessage (conn);
+    if (!m || !*m)
+        m = "unknown error";
+    snprintf (buf, len, "%s%s%s", m, d && *d ? " (" : "", d && *d ? d : "");
+    size_t n = strlen (buf);
+    while (n > 0 && (buf[n - 1] == '\n' || buf[n - 1] == ' '))
+        buf[--n] = '\0';
+    if (d && *d && n + 1 < len)
+        buf[n++] = ')', buf[n] = '\0';
+}
+
+/* PQexecParams with text parameters; the result when it succeeded, else
+ * NULL with err = "<step>: <server reason>". Caller clears the result. */
+static PGresult *exec_params (PGconn *conn, const char *sql, int n, const char *const *vals,
+                              const char *step, char *err, size_t err_len)
+{
+    PGresult *r = PQexecParams (conn, sql, n, NULL, vals, NULL, NULL, 0);
+    ExecStatusType st = PQresultStatus (r);
+    if (st == PGRES_COMMAND_OK || st == PGRES_TUPLES_OK)
+        return r;
+    char why[768];
+    pq_reason (conn, r, why, sizeof why);
+    set_err (err, err_len, "%s: %s", step, why);
+    PQclear (r);
+    return NULL;
+}
+
+static int exec_params_cmd (PGconn *conn, const char *sql, int n, const char *const *vals,
+                            const char *step, char *err, size_t err_len)
+{
+    PGresult *r = exec_params (conn, sql, n, vals, step, err, err_len);
+    if (!r)
+        return -1;
+    PQclear (r);
+    return 0;
+}
+
+static int exec_cmd (PGconn *conn, const char *sql, const char *step, char *err, size_t err_len)
+{
+    return exec_params_cmd (conn, sql, 0, NULL, step, err, err_len);
+}
+
+/* A growing text buffer for COPY rows and array literals. */
+typedef struct {
+    char *data;
+    size_t len, cap;
+    int failed;
+} buf_t;
+
+static void buf_printf (buf_t *b, const char *fmt, ...) __attribute__ ((format (printf, 2, 3)));
+
+static void buf_printf (buf_t *b, const char *fmt, ...)
+{
+    if (b->failed)
+        return;
+    for (;;) {
+        size_t room = b->cap - b->len;
+        va_list ap;
+        va_start (ap, fmt);
+        int n = room ? vsnprintf (b->data + b->len, room, fmt, ap) : -2;
+        va_end (ap);
+        if (n == -1) {
+            b->failed = 1;
+            return;
+        }
+        if (n >= 0 && (size_t) n < room) {
+            b->len += (size_t) n;
+            return;
+        }
+        size_t cap = b->cap ? b->cap * 2 : 4096;
+        while (n >= 0 && cap < b->len + (size_t) n + 1)
+            cap *= 2;
+        char *p = realloc (b->data, cap);
+        if (!p) {
+            b->failed = 1;
+            return;
+        }
+        b->data = p;
+        b->cap = cap;
+    }
+}
+
+static void buf_free (buf_t *b)
+{
+    free (b->data);
+    memset (b, 0, sizeof *b);
+}
+
+/* ---- COPY ----------------------------------------------------------------- */
+
+typedef struct {
+    PGconn *conn;
+    const char *step;
+    buf_t buf;
+} copy_t;
+
+static int copy_begin (copy_t *c, PGconn *conn, const char *sql, const char *step, char *err,
+                       size_t err_len)
+{
+    memset (c, 0, sizeof *c);
+    c->conn = conn;
+    c->step = step;
+    PGresult *r = PQexec (conn, sql);
+    int ok = PQresultStatus (r) == PGRES_COPY_IN;
+    if (!ok) {
+        char why[768];
+        pq_reason (conn, r, why, sizeof why);
+        set_err (err, err_len, "%s: starting COPY: %s", step, why);
+    }
+    PQclear (r);
+    return ok ? 0 : -1;
+}
+
+static int copy_flush (copy_t *c, char *err, size_t err_len)
+{
+    if (c->buf.failed) {
+        set_err (err, err_len, "%s: out of memory building COPY rows", c->step);
+        return -1;
+    }
+    if (c->buf.len == 0)
+        return 0;
+    if (PQputCopyData (c->conn, c->buf.data, (int) c->buf.len) != 1) {
+        set_err (err, err_len, "%s: sending COPY data: %s", c->step, PQerrorMessage (c->conn));
+        return -1;
+    }
+    c->buf.len = 0;
+    return 0;
+}
+
+static int copy_row_done (copy_t *c, char *err, size_t err_len)
+{
+    if (c->buf.failed || c->buf.len >= COPY_FLUSH_BYTES)
+        return copy_flush (c, err, err_len);
+    return 0;
+}
+
+/* Ends the COPY, aborting it when rc != 0; 0 only when every row was sent
+ * and the server accepted them. The first error message is kept. */
+static int copy_end (copy_t *c, int rc, char *err, size_t err_len)
+{
+    if (rc == 0 && copy_flush (c, err, err_len) != 0)
+        rc = -1;
+    if (PQputCopyEnd (c->conn, rc == 0 ? NULL : "aborted by client") != 1 && rc == 0) {
+        set_err (err, err_len, "%s: ending COPY: %s", c->step, PQerrorMessage (c->conn));
+        rc = -1;
+    }
+    PGresult *r;
+    while ((r = PQgetResult (c->conn)) != NULL) {
+        if (PQresultStatus (r) != PGRES_COMMAND_OK && rc == 0) {
+            char why[768];
+            pq_reason (c->conn, r, why, sizeof why);
+            set_err (err, err_len, "%s: %s", c->step, why);
+            rc = -1;
+        }
+        PQclear (r);
+    }
+    buf_free (&c->buf);
+    return rc;
+}
+
+/* ---- Time ----------------------------------------------------------------- */
+
+/* Days since 1970-01-01 of a proleptic Gregorian date (H. Hinnant's
+ * days_from_civil), so no time zone or locale of the process is involved. */
+static int64_t days_from_civil (int64_t y, int m, int d)
+{
+    y -= m <= 2;
+    int64_t era = (y >= 0 ? y : y - 399) / 400;
+    int64_t yoe = y - era * 400;
+    int64_t doy = (153 * (m + (m > 2 ? -3 : 9)) + 2) / 5 + d - 1;
+    int64_t doe = yoe * 365 + yoe / 4 - yoe / 100 + doy;
+    return era * 146097 + doe - 719468;
+}
+
+static int valid_date (int y, int m, int d, int hh, int mi, int ss)
+{
+    static const int mdays[12] = {31, 28, 31, 30, 31, 30, 31, 31, 30, 31, 30, 31};
+    if (y < 1900 || y > 9999 || m < 1 || m > 12 || d < 1)
+        return 0;
+    int leap = (y % 4 == 0 && y % 100 != 0) || y % 400 == 0;
+    int md = mdays[m - 1] + (m == 2 && leap);
+    return d <= md && hh >= 0 && hh <= 23 && mi >= 0 && mi <= 59 && ss >= 0 && ss <= 60;
+}
+
+/* n decimal digits at s as an int; -1 when any is not a digit. */
+static int digits (const char *s, int n)
+{
+    int v = 0;
+    for (int i = 0; i < n; i++) {
+        if (!isdigit ((unsigned char) s[i]))
+            return -1;
+        v = v * 10 + (s[i] - '0');
+    }
+    return v;
+}
+
+static int64_t civil_to_unix (int y, int m, int d, int hh, int mi, int ss)
+{
+    return days_from_civil (y, m, d) * 86400 + (int64_t) hh * 3600 + mi * 60 + ss;
+}
+
+static int parse_rfc3339 (const char *s, int64_t *out)
+{
+    size_t n = strlen (s);
+    if (n < 16 || s[4] != '-' || s[7] != '-' || (s[10] != 'T' && s[10] != 't' && s[10] != ' ') ||
+        s[13] != ':')
+        return -1;
+    int y = digits (s, 4), m = digits (s + 5, 2), d = digits (s + 8, 2);
+    int hh = digits (s + 11, 2), mi = digits (s + 14, 2), ss = 0;
+    const char *p = s + 16;
+    if (*p == ':') {
+        ss = digits (p + 1, 2);
+        if (ss < 0)
+            return -1;
+        p += 3;
+        if (*p == '.' || *p == ',') {
+            p++;
+            if (!isdigit ((unsigned char) *p))
+                return -1;
+            while (isdigit ((unsigned char) *p))
+                p++; /* fractions of a second do not move the hour */
+        }
+    }
+    if (!valid_date (y, m, d, hh, mi, ss))
+        return -1;
+    int64_t offset = 0;
+    if (*p == 'Z' || *p == 'z') {
+        p++;
+    } else if (*p == '+' || *p == '-') {
+        int oh = digits (p + 1, 2), om = p[3] == ':' ? digits (p + 4, 2) : -1;
+        if (oh < 0 || oh > 23 || om < 0 || om > 59)
+            return -1;
+        offset = (int64_t) (oh * 3600 + om * 60) * (*p == '-' ? -1 : 1);
+        p += 6;
+    } else {
+        return -1; /* a local time without offset would depend on the reader */
+    }
+    if (*p != '\0')
+        return -1;
+    *out = civil_to_unix (y, m, d, hh, mi, ss) - offset;
+    return 0;
+}
+
+static int parse_name_time (const char *name, int64_t *out)
+{
+    const char *base = strrchr (name, '/');
+    base = base ? base + 1 : name;
+    size_t n = strlen (base);
+    for (size_t i = 0; i + 14 <= n; i++) {
+        const char *s = base + i;
+        if ((s[8] != 'T' && s[8] != 't') || (s[13] != 'Z' && s[13] != 'z'))
+            continue;
+        int y = digits (s, 4), m = digits (s + 4, 2), d = digits (s + 6, 2);
+        int hh = digits (s + 9, 2), mi = digits (s + 11, 2);
+        if (y < 0 || m < 0 || d < 0 || hh < 0 || mi < 0 || !valid_date (y, m, d, hh, mi, 0))
+            continue;
+        *out = civil_to_unix (y, m, d, hh, mi, 0);
+        return 0;
+    }
+    return -1;
+}
+
+int outages_parse_time (const char *text, const char *name, int64_t *unix_out)
+{
+    if (!unix_out)
+        return -1;
+    if (text)
+        return parse_rfc3339 (text, unix_out);
+    return name ? parse_name_time (name, unix_out) : -1;
+}
+
+static int64_t floor_hour (int64_t t)
+{
+    int64_t q = t / HOUR_S;
+    if (t % HOUR_S < 0)
+        q--;
+    return q * HOUR_S;
+}
+
+/* "YYYY-MM-DD HH:MM:SS+00", the timestamptz text COPY reads unambiguously. */
+static void fmt_utc (int64_t t, char *buf, size_t len)
+{
+    time_t tt = (time_t) t;
+    struct tm tm;
+    gmtime_r (&tt, &tm);
+    strftime (buf, len, "%Y-%m-%d %H:%M:%S+00", &tm);
+}
+
+/* ---- Reading one snapshot file ------------------------------------------- */
+
+typedef struct {
+    int64_t ts;
+    json_t *geoms;      /* array of the Polygon / MultiPolygon geometries */
+    size_t *index;      /* feature index in the file of each geometry */
+    size_t n_null;      /* features with a null geometry */
+} snapshot_t;
+
+static void snapshot_clear (snapshot_t *s)
+{
+    json_decref (s->geoms);
+    free (s->index);
+    memset (s, 0, sizeof *s);
+}
+
+/* A "crs" member (obsolete since RFC 7946) is accepted only when it names
+ * WGS 84 longitude/latitude; anything else would be misread as lon/lat. */
+static int check_crs (const json_t *obj, const char *path, const char *where, char *err,
+                      size_t err_len)
+{
+    json_t *crs = json_object_get (obj, "crs");
+    if (!crs || json_is_null (crs))
+        return 0;
+    const char *name = json_string_value (json_object_get (json_object_get (crs, "properties"),
+                                                           "name"));
+    if (name) {
+        size_t n = strlen (name);
+        if (strstr (name, "CRS84") || (n >= 4 && strcmp (name + n - 4, "4326") == 0))
+            return 0;
+    }
+    set_err (err, err_len,
+             "%s: %scrs %s is not WGS 84: GeoJSON snapshots must be in longitude/latitude "
+             "(RFC 7946)",
+             path, where, name ? name : "(unnamed)");
+    return -1;
+}
+
+static int read_snapshot (const char *path, snapshot_t *s, char *err, size_t err_len)
+{
+    memset (s, 0, sizeof *s);
+    json_error_t je;
+    json_t *root = json_load_file (path, 0, &je);
+    if (!root) {
+        if (je.line > 0)
+            set_err (err, err_len, "%s: line %d column %d: %s", path, je.line, je.column,
+                     je.text);
+        else
+            set_err (err, err_len, "%s: %s", path, je.text);
+        return -1;
+    }
+    int rc = -1;
+    const char *type = json_string_value (json_object_get (root, "type"));
+    if (!json_is_object (root) || !type || strcmp (type, "FeatureCollection") != 0) {
+        set_err (err, err_len, "%s: not a GeoJSON FeatureCollection (type %s)", path,
+                 type ? type : "missing");
+        goto done;
+    }
+    if (check_crs (root, path, "", err, err_len) != 0)
+        goto done;
+
+    json_t *jt = json_object_get (root, "timestamp");
+    if (json_is_string (jt)) {
+        if (parse_rfc3339 (json_string_value (jt), &s->ts) != 0) {
+            set_err (err, err_len,
+                     "%s: timestamp \"%s\" is not an RFC 3339 time with Z or an offset "
+                     "(e.g. 2023-08-24T21:15:00Z)",
+                     path, json_string_value (jt));
+            goto done;
+        }
+    } else if (json_is_number (jt)) {
+        double v = json_number_value (jt);
+        if (!isfinite (v) || v < -2208988800.0 || v > 253402300799.0) {
+            set_err (err, err_len, "%s: timestamp %g is not a Unix time in seconds", path, v);
+            goto done;
+        }
+        s->ts = (int64_t) floor (v);
+    } else if (jt && !json_is_null (jt)) {
+        set_err (err, err_len, "%s: timestamp must be an RFC 3339 string or Unix seconds", path);
+        goto done;
+    } else if (parse_name_time (path, &s->ts) != 0) {
+        set_err (err, err_len,
+                 "%s: no snapshot time: give a top-level \"timestamp\" or a file name with "
+                 "YYYYMMDDTHHMMZ",
+                 path);
+        goto done;
+    }
+
+    json_t *features = json_object_get (root, "features");
+    if (!json_is_array (features)) {
+        set_err (err, err_len, "%s: \"features\" must be an array", path);
+        goto done;
+    }
+    size_t nf = json_array_size (features);
+    s->geoms = json_array ();
+    s->index = malloc ((nf ? nf : 1) * sizeof *s->index);
+    if (!s->geoms || !s->index) {
+        set_err (err, err_len, "%s: out of memory", path);
+        goto done;
+    }
+    for (size_t i = 0; i < nf; i++) {
+        json_t *f = json_array_get (features, i);
+        const char *ft = json_string_value (json_object_get (f, "type"));
+        if (!json_is_object (f) || !ft || strcmp (ft, "Feature") != 0) {
+            set_err (err, err_len, "%s: feature %zu: not a GeoJSON Feature", path, i);
+            goto done;
+        }
+        json_t *g = json_object_get (f, "geometry");
+        if (!g || json_is_null (g)) {
+            s->n_null++;
+            continue;
+        }
+        const char *gt = json_string_value (json_object_get (g, "type"));
+        if (!json_is_object (g) || !gt ||
+            (strcmp (gt, "Polygon") != 0 && strcmp (gt, "MultiPolygon") != 0)) {
+            set_err (err, err_len, "%s: feature %zu: geometry type %s, expected Polygon or "
+                     "MultiPolygon", path, i, gt ? gt : "missing");
+            goto done;
+        }
+        char where[48];
+        snprintf (where, sizeof where, "feature %zu: ", i);
+        if (check_crs (g, path, where, err, err_len) != 0)
+            goto done;
+        s->index[json_array_size (s->geoms)] = i;
+        if (json_array_append (s->geoms, g) != 0) {
+            set_err (err, err_len, "%s: out of memory", path);
+            goto done;
+        }
+    }
+    rc = 0;
+done:
+    json_decref (root);
+    if (rc != 0)
+        snapshot_clear (s);
+    return rc;
+}
+
+/* ---- Storing one snapshot -------------------------------------------------- */
+
+/* The geometries of a snapshot as PostGIS reads them: parsed, marked WGS 84. */
+#define GEOMS_4326                                                                        \
+    "SELECT e.ord::int - 1 AS k, ST_SetSRID (ST_GeomFromGeoJSON (e.value), 4326) AS g "   \
+    "FROM json_array_elements ($1::json) WITH ORDINALITY AS e (value, ord)"
+
+/* After the bulk check failed with a parse error: finds the first feature
+ * PostGIS cannot read, each attempt under its own savepoint, so the message
+ * names it. Leaves err naming the file when no single feature fails. */
+static void find_unparsable (PGconn *conn, const char *path, const snapshot_t *s, char *err,
+                             size_t err_len)
+{
+    char reason[512];
+    size_t n = json_array_size (s->geoms);
+    for (size_t k = 0; k < n; k++) {
+        char *text = json_dumps (json_array_get (s->geoms, k), JSON_COMPACT);
+        if (!text)
+            break;
+        const char *p[1] = {text};
+        PGresult *r;
+        r = PQexec (conn, "SAVEPOINT outages_feature");
+        PQclear (r);
+        int ok = exec_params_cmd (conn, "SELECT ST_GeomFromGeoJSON ($1::text)", 1, p, "parse",
+                                  reason, sizeof reason) == 0;
+        r = PQexec (conn, ok ? "RELEASE SAVEPOINT outages_feature"
+                             : "ROLLBACK TO SAVEPOINT outages_feature");
+        PQclear (r);
+        free (text);
+        if (!ok) {
+            const char *why = strncmp (reason, "parse: ", 7) == 0 ? reason + 7 : reason;
+            set_err (err, err_len, "%s: feature %zu: invalid GeoJSON geometry: %s", path,
+                     s->index[k], why);
+            return;
+        }
+    }
+}
+
+/* Checks and stores one snapshot; *replaced is 1 when it replaced a stored
+ * snapshot of the same time. */
+static int store_snapshot (PGconn *conn, const char *area_id, const char *srid,
+                           const char *path, const snapshot_t *s, int *replaced, char *err,
+                           size_t err_len)
+{
+    char *geoms = json_dumps (s->geoms, JSON_COMPACT);
+    if (!geoms) {
+        set_err (err, err_len, "%s: out of memory", path);
+        return -1;
+    }
+    int rc = -1;
+    char reason[1024];
+    if (exec_cmd (conn, "SAVEPOINT outages_snapshot", "savepoint", err, err_len) != 0)
+        goto done;
+
+    /* Validity is judged on the geometry as given, before any transform. */
+    const char *pc[1] = {geoms};
+    PGresult *r = exec_params (
+        conn,
+        "WITH g AS (" GEOMS_4326 ") "
+        "SELECT k, CASE WHEN NOT ST_IsValid (g) THEN ST_IsValidReason (g) "
+        "  ELSE 'coordinates outside longitude [-180, 180] / latitude [-90, 90]: "
+        "GeoJSON must be WGS 84 (RFC 7946)' END "
+        "FROM g WHERE NOT ST_IsValid (g) OR ST_XMin (g) < -180 OR ST_XMax (g) > 180 "
+        "  OR ST_YMin (g) < -90 OR ST_YMax (g) > 90 "
+        "ORDER BY k LIMIT 1",
+        1, pc, "check", reason, sizeof reason);
+    if (!r) {
+        PGresult *rb = PQexec (conn, "ROLLBACK TO SAVEPOINT outages_snapshot");
+        PQclear (rb);
+        set_err (err, err_len, "%s: invalid GeoJSON geometry: %s", path,
+                 strncmp (reason, "check: ", 7) == 0 ? reason + 7 : reason);
+        find_unparsable (conn, path, s, err, err_len);
+        goto done;
+    }
+    if (PQntuples (r) > 0) {
+        size_t k = (size_t) strtoul (PQgetvalue (r, 0, 0), NULL, 10);
+        set_err (err, err_len, "%s: feature %zu: invalid geometry: %s", path,
+                 k < json_array_size (s->geoms) ? s->index[k] : k, PQgetvalue (r, 0, 1));
+        PQclear (r);
+        goto done;
+    }
+    PQclear (r);
+
+    char ts[24], hour[24], nf[24];
+    snprintf (ts, sizeof ts, "%" PRId64, s->ts);
+    snprintf (hour, sizeof hour, "%" PRId64, floor_hour (s->ts));
+    snprintf (nf, sizeof nf, "%zu", json_array_size (s->geoms));
+    const char *pd[2] = {area_id, ts};
+    r = exec_params (conn,
+                     "DELETE FROM resil.outage_snapshots "
+                     "WHERE area_id = $1::int AND ts = to_timestamp ($2::double precision)",
+                     2, pd, "replacing", reason, sizeof reason);
+    if (!r) {
+        set_err (err, err_len, "%s: %s", path, reason);
+        goto done;
+    }
+    *replaced = atoi (PQcmdTuples (r)) > 0;
+    PQclear (r);
+
+    /* The union of the snapshot's polygons is the outage footprint of its
+     * time; a customer inside it is out whichever polygon covers it. */
+    const char *pi[7] = {area_id, ts, hour, path, nf, srid, geoms};
+    if (exec_params_cmd (
+            conn,
+            "INSERT INTO resil.outage_snapshots (area_id, ts, hour, source, n_features, geom) "
+            "SELECT $1::int, to_timestamp ($2::double precision), "
+            "  to_timestamp ($3::double precision), $4, $5::int, "
+            "  (SELECT ST_Multi (ST_CollectionExtract (ST_Union (ST_Transform ("
+            "      ST_SetSRID (ST_GeomFromGeoJSON (e.value), 4326), $6::int)), 3)) "
+            "   FROM json_array_elements ($7::json) AS e (value))",
+            7, pi, "storing", reason, sizeof reason) != 0) {
+        set_err (err, err_len, "%s: %s", path, reason);
+        goto done;
+    }
+    rc = exec_cmd (conn, "RELEASE SAVEPOINT outages_snapshot", "savepoint", err, err_len);
+done:
+    free (geoms);
+    return rc;
+}
+
+/* ---- Hourly counts and curation -------------------------------------------- */
+
+typedef struct {
+    uint32_t n_feeders;
+    int32_t *feeder_id;  /* ascending */
+    uint32_t *customers; /* per feeder */
+} feeders_t;
+
+static void feeders_clear (feeders_t *f)
+{
+    free (f->feeder_id);
+    free (f->customers);
+    memset (f, 0, sizeof *f);
+}
+
+static int feeder_col (const feeders_t *f, int32_t id)
+{
+    uint32_t lo = 0, hi = f->n_feeders;
+    while (lo < hi) {
+        uint32_t mid = lo + (hi - lo) / 2;
+        if (f->feeder_id[mid] < id)
+            lo = mid + 1;
+        else if (f->feeder_id[mid] > id)
+            hi = mid;
+        else
+            return (int) mid;
+    }
+    return -1;
+}
+
+static int load_feeders (PGconn *conn, const char *area_id, const char *area_name,
+                         feeders_t *f, char *err, size_t err_len)
+{
+    memset (f, 0, sizeof *f);
+    const char *p[1] = {area_id};
+    PGresult *r = exec_params (conn,
+                               "SELECT feeder, sum (customers)::bigint FROM resil.customers "
+                               "WHERE area_id = $1::int AND feeder IS NOT NULL "
+                               "GROUP BY feeder ORDER BY feeder",
+                               1, p, "reading the area's feeders", err, err_len);
+    if (!r)
+        return -1;
+    int n = PQntuples (r);
+    if (n == 0) {
+        set_err (err, err_len, "area %s has no customers on a feeder to count", area_name);
+        PQclear (r);
+        return -1;
+    }
+    f->feeder_id = malloc ((size_t) n * sizeof *f->feeder_id);
+    f->customers = malloc ((size_t) n * sizeof *f->customers);
+    if (!f->feeder_id || !f->customers) {
+        set_err (err, err_len, "reading the area's feeders: out of memory");
+        PQclear (r);
+        feeders_clear (f);
+        return -1;
+    }
+    for (int i = 0; i < n; i++) {
+        long long c = strtoll (PQgetvalue (r, i, 1), NULL, 10);
+        if (c < 0 || c > (long long) UINT32_MAX) {
+            set_err (err, err_len, "area %s: feeder %s has %lld customers, beyond range",
+                     area_name, PQgetvalue (r, i, 0), c);
+            PQclear (r);
+            feeders_clear (f);
+            return -1;
+        }
+        f->feeder_id[i] = (int32_t) strtol (PQgetvalue (r, i, 0), NULL, 10);
+        f->customers[i] = (uint32_t) c;
+    }
+    f->n_feeders = (uint32_t) n;
+    PQclear (r);
+    return 0;
+}
+
+/* The area's hourly record: hour 0 is first_hour; for each hour the
+ * snapshot standing for it (0 when missing) and its state. */
+typedef struct {
+    int64_t first_hour;
+    uint32_t n_hours, n_feeders;
+    uint32_t *out;          /* n_hours * n_feeders */
+    int64_t *snapshot_id;   /* per hour, 0 when missing */
+    uint8_t *state;         /* 0 snapshot, 1 held, 2 missing */
+} record_t;
+
+static const char *const STATE_NAME[3] = {"snapshot", "held", "missing"};
+
+static void record_clear (record_t *rec)
+{
+    free (rec->out);
+    free (rec->snapshot_id);
+    free (rec->state);
+    memset (rec, 0, sizeof *rec);
+}
+
+/* Builds the record from the stored snapshots: one per hour (the latest),
+ * customers counted per feeder in PostGIS, held and missing hours filled. */
+static int build_record (PGconn *conn, const char *area_id, const feeders_t *fd,
+                         uint32_t hold_hours, record_t *rec, outages_report_t *rep, char *err,
+                         size_t err_len)
+{
+    memset (rec, 0, sizeof *rec);
+    rec->n_feeders = fd->n_feeders;
+    const char *p[1] = {area_id};
+    PGresult *r = exec_params (
+        conn,
+        "SELECT DISTINCT ON (hour) snapshot_id, extract (epoch FROM hour)::bigint, "
+        "  count (*) OVER (PARTITION BY hour) "
+        "FROM resil.outage_snapshots WHERE area_id = $1::int ORDER BY hour, ts DESC",
+        1, p, "reading the stored snapshots", err, err_len);
+    if (!r)
+        return -1;
+    int n_used = PQntuples (r);
+    for (int i = 0; i < n_used; i++)
+        rep->n_snapshots += (size_t) strtoull (PQgetvalue (r, i, 2), NULL, 10);
+    rep->n_superseded = rep->n_snapshots - (size_t) n_used;
+    if (n_used == 0) {
+        PQclear (r);
+        return 0;
+    }
+    rec->first_hour = strtoll (PQgetvalue (r, 0, 1), NULL, 10);
+    int64_t last = strtoll (PQgetvalue (r, n_used - 1, 1), NULL, 10);
+    int64_t span = (last - rec->first_hour) / HOUR_S + 1;
+    if (span > 10 * 366 * 24) {
+        set_err (err, err_len, "the area's snapshots span %" PRId64 " hours, more than ten "
+                 "years: check the snapshot times", span);
+        PQclear (r);
+        return -1;
+    }
+    rec->n_hours = (uint32_t) span;
+    rec->out = calloc ((size_t) rec->n_hours * fd->n_feeders, sizeof *rec->out);
+    rec->snapshot_id = calloc (rec->n_hours, sizeof *rec->snapshot_id);
+    rec->state = malloc (rec->n_hours);
+    if (!rec->out || !rec->snapshot_id || !rec->state) {
+        set_err (err, err_len, "out of memory for %u hours x %u feeders", rec->n_hours,
+                 fd->n_feeders);
+        PQclear (r);
+        record_clear (rec);
+        return -1;
+    }
+    memset (rec->state, 2, rec->n_hours);
+    for (int i = 0; i < n_used; i++) {
+        int64_t h = (strtoll (PQgetvalue (r, i, 1), NULL, 10) - rec->first_hour) / HOUR_S;
+        rec->snapshot_id[h] = strtoll (PQgetvalue (r, i, 0), NULL, 10);
+        rec->state[h] = 0;
+    }
+    PQclear (r);
+
+    /* The spatial join: for each hour's snapshot, the customers its union
+     * intersects (points on the boundary count as inside), found through
+     * the GiST index on resil.customers.geom. The union is cut into small
+     * parts first so that a footprint of scattered polygons does not hand
+     * the index one bounding box over half the city; DISTINCT counts a
+     * premise on the seam of two parts once. */
+    r = exec_params (
+        conn,
+        "WITH used AS ("
+        "  SELECT DISTINCT ON (hour) hour, geom FROM resil.outage_snapshots "
+        "  WHERE area_id = $1::int ORDER BY hour, ts DESC), "
+        "parts AS (SELECT hour, ST_Subdivide (geom, 255) AS g FROM used WHERE geom IS NOT NULL), "
+        "hit AS (SELECT DISTINCT p.hour, c.cust_id, c.feeder, c.customers FROM parts p "
+        "  JOIN resil.customers c ON c.area_id = $1::int AND c.feeder IS NOT NULL "
+        "  AND ST_Intersects (p.g, c.geom)) "
+        "SELECT extract (epoch FROM hour)::bigint, feeder, sum (customers)::bigint "
+        "FROM hit GROUP BY hour, feeder",
+        1, p, "counting customers inside the outage polygons", err, err_len);
+    if (!r) {
+        record_clear (rec);
+        return -1;
+    }
+    for (int i = 0; i < PQntuples (r); i++) {
+        int64_t h = (strtoll (PQgetvalue (r, i, 0), NULL, 10) - rec->first_hour) / HOUR_S;
+        int col = feeder_col (fd, (int32_t) strtol (PQgetvalue (r, i, 1), NULL, 10));
+        if (h < 0 || h >= rec->n_hours || col < 0) {
+            set_err (err, err_len, "counting customers: hour or feeder %s out of range",
+                     PQgetvalue (r, i, 1));
+            PQclear (r);
+            record_clear (rec);
+            return -1;
+        }
+        rec->out[(size_t) h * fd->n_feeders + (size_t) col] =
+            (uint32_t) strtoull (PQgetvalue (r, i, 2), NULL, 10);
+    }
+    PQclear (r);
+
+    /* Hours without a snapshot repeat the last snapshot hour for at most
+     * hold_hours; beyond that they stay missing and zero. */
+    int64_t last_snap = -1;
+    for (uint32_t h = 0; h < rec->n_hours; h++) {
+        if (rec->state[h] == 0) {
+            last_snap = h;
+            continue;
+        }
+        if (last_snap >= 0 && (int64_t) h - last_snap <= (int64_t) hold_hours) {
+            rec->state[h] = 1;
+            rec->snapshot_id[h] = rec->snapshot_id[last_snap];
+            memcpy (rec->out + (size_t) h * fd->n_feeders,
+                    rec->out + (size_t) last_snap * fd->n_feeders,
+                    fd->n_feeders * sizeof *rec->out);
+            rep->n_held_hours++;
+        } else {
+            rep->n_missing_hours++;
+        }
+    }
+    return 0;
+}
+
+static int store_hours (PGconn *conn, const char *area_id, const record_t *rec,
+                        const feeders_t *fd, const curate_result_t *cr,
+                        outages_report_t *rep, char *err, size_t err_len)
+{
+    copy_t c;
+    if (copy_begin (&c, conn,
+                    "COPY resil.outage_hours (area_id, hour, snapshot_id, state, customers_out, "
+                    "out_share, feeders_over, artifact, candidate) FROM STDIN",
+                    "storing resil.outage_hours", err, err_len) != 0)
+        return -1;
+    int rc = 0;
+    char ts[32];
+    for (uint32_t h = 0; rc == 0 && h < rec->n_hours; h++) {
+        fmt_utc (rec->first_hour + (int64_t) h * HOUR_S, ts, sizeof ts);
+        char sid[24] = "\\N";
+        if (rec->snapshot_id[h])
+            snprintf (sid, sizeof sid, "%" PRId64, rec->snapshot_id[h]);
+        buf_printf (&c.buf, "%s\t%s\t%s\t%s\t%" PRIu64 "\t%.17g\t%u\t%s\t%s\n", area_id, ts, sid,
+                    STATE_NAME[rec->state[h]], cr->total_out[h],
+                    (double) cr->total_out[h] / (double) cr->total_customers,
+                    cr->feeders_over[h], cr->artifact[h] ? "t" : "f",
+                    cr->candidate[h] ? "t" : "f");
+        rc = copy_row_done (&c, err, err_len);
+    }
+    if (copy_end (&c, rc, err, err_len) != 0)
+        return -1;
+
+    if (copy_begin (&c, conn,
+                    "COPY resil.outage_counts (area_id, hour, feeder, customers_out) FROM STDIN",
+                    "storing resil.outage_counts", err, err_len) != 0)
+        return -1;
+    for (uint32_t h = 0; rc == 0 && h < rec->n_hours; h++) {
+        const uint32_t *row = rec->out + (size_t) h * rec->n_feeders;
+        int have_ts = 0;
+        for (uint32_t f = 0; rc == 0 && f < rec->n_feeders; f++) {
+            if (row[f] == 0)
+                continue;
+            if (!have_ts)
+                fmt_utc (rec->first_hour + (int64_t) h * HOUR_S, ts, sizeof ts), have_ts = 1;
+            buf_printf (&c.buf, "%s\t%s\t%d\t%u\n", area_id, ts, fd->feeder_id[f], row[f]);
+            rep->n_count_rows++;
+            rc = copy_row_done (&c, err, err_len);
+        }
+    }
+    return copy_end (&c, rc, err, err_len);
+}
+
+static int store_events (PGconn *conn, const char *area_id, const char *area_name,
+                         const record_t *rec, const curate_result_t *cr,
+                         const curate_params_t *cp, char *err, size_t err_len)
+{
+    json_t *pj = json_pack ("{s:f, s:f, s:I, s:I, s:I}", "artifact_share", cp->artifact_share,
+                            "feeder_share", cp->feeder_share, "min_feeders",
+                            (json_int_t) cp->min_feeders, "max_gap", (json_int_t) cp->max_gap,
+                            "min_span", (json_int_t) cp->min_span);
+    char *params = pj ? json_dumps (pj, JSON_COMPACT | JSON_SORT_KEYS) : NULL;
+    json_decref (pj);
+    if (!params) {
+        set_err (err, err_len, "storing curated events: out of memory");
+        return -1;
+    }
+    int rc = 0;
+    for (uint32_t i = 0; rc == 0 && i < cr->n_events; i++) {
+        const curate_event_t *e = &cr->events[i];
+        int64_t t0 = rec->first_hour + (int64_t) e->first_hour * HOUR_S;
+        char name[160], start[32], peak_t[32], no[16], nh[16], pk[32], du[32], au[32], nc[16];
+        time_t tt = (time_t) t0;
+        struct tm tm;
+        gmtime_r (&tt, &tm);
+        char stamp[16];
+        strftime (stamp, sizeof stamp, "%Y%m%dT%HZ", &tm);
+        snprintf (name, sizeof name, "%s-obs-%s", area_name, stamp);
+        fmt_utc (t0, start, sizeof start);
+        fmt_utc (t0 + (int64_t) e->peak_hour * HOUR_S, peak_t, sizeof peak_t);
+        snprintf (no, sizeof no, "%u", i);
+        snprintf (nh, sizeof nh, "%u", e->n_hours);
+        snprintf (pk, sizeof pk, "%.17g", e->peak);
+        snprintf (du, sizeof du, "%.17g", e->duration);
+        snprintf (au, sizeof au, "%.17g", e->auc);
+        snprintf (nc, sizeof nc, "%u", e->n_candidate);
+        buf_t obs = {0}, art = {0};
+        buf_printf (&obs, "{");
+        buf_printf (&art, "{");
+        int first_art = 1;
+        for (uint32_t k = 0; k < e->n_hours; k++) {
+            buf_printf (&obs, "%s%u", k ? "," : "", e->observed[k]);
+            if (cr->artifact[e->first_hour + k]) {
+                buf_printf (&art, "%s%u", first_art ? "" : ",", k);
+                first_art = 0;
+            }
+        }
+        buf_printf (&obs, "}");
+        buf_printf (&art, "}");
+        if (obs.failed || art.failed) {
+            set_err (err, err_len, "storing curated events: out of memory");
+            rc = -1;
+        } else {
+            const char *p[13] = {area_id, no, name, start, nh, obs.data, pk,
+                                 du,      au, peak_t, nc, art.data, params};
+            rc = exec_params_cmd (
+                conn,
+                "INSERT INTO resil.curated_events (area_id, event_no, name, start_time, n_hours, "
+                "observed, obs_peak, obs_duration, obs_auc, peak_time, n_candidate_hours, "
+                "artifact_hours, params) VALUES ($1::int, $2::int, $3, $4::timestamptz, $5::int, "
+                "$6::int[], $7::float8, $8::float8, $9::float8, $10::timestamptz, $11::int, "
+                "$12::int[], $13::jsonb)",
+                13, p, "storing resil.curated_events", err, err_len);
+        }
+        buf_free (&obs);
+        buf_free (&art);
+    }
+    free (params);
+    return rc;
+}
+
+/* ---- The import ------------------------------------------------------------- */
+
+void outages_options_defaults (outages_options_t *o)
+{
+    curate_params_defaults (&o->curate);
+    o->hold_hours = 3;
+}
+
+/* Everything after BEGIN; the caller commits on 0 and rolls back on -1. */
+static int import_in_tx (PGconn *conn, const char *area_name, const char *const *paths,
+                         size_t n, const outages_options_t *opt, outages_report_t *rep,
+                         char *err, size_t err_len)
+{
+    const char *pa[1] = {area_name};
+    PGresult *r = exec_params (conn, "SELECT area_id, srid FROM resil.areas WHERE name = $1", 1,
+                               pa, "looking up the area", err, err_len);
+    if (!r)
+        return -1;
+    if (PQntuples (r) == 0) {
+        set_err (err, err_len, "area %s is not stored: store the study area first", area_name);
+        PQclear (r);
+        return -1;
+    }
+    char area_id[24], srid[24];
+    snprintf (area_id, sizeof area_id, "%s", PQgetvalue (r, 0, 0));
+    snprintf (srid, sizeof srid, "%s", PQgetvalue (r, 0, 1));
+    PQclear (r);
+
+    /* Two imports for one area would interleave their recomputations. */
+    const char *pl[1] = {area_id};
+    if (exec_params_cmd (conn, "SELECT pg_advisory_xact_lock (hashtext ('resil.outages'), $1::int)",
+                         1, pl, "locking the area's outages", err, err_len) != 0)
+        return -1;
+    static const char *const clear[3] = {
+        "DELETE FROM resil.curated_events WHERE area_id = $1::int",
+        "DELETE FROM resil.outage_counts WHERE area_id = $1::int",
+        "DELETE FROM resil.outage_hours WHERE area_id = $1::int"};
+    for (int i = 0; i < 3; i++)
+        if (exec_params_cmd (conn, clear[i], 1, pl, "clearing the area's curated outages", err,
+                             err_len) != 0)
+            return -1;
+
+    int64_t *times = malloc ((n ? n : 1) * sizeof *times);
+    if (!times) {
+        set_err (err, err_len, "out of memory for %zu snapshot files", n);
+        return -1;
+    }
+    int rc = 0;
+    for (size_t i = 0; rc == 0 && i < n; i++) {
+        snapshot_t s;
+        if (read_snapshot (paths[i], &s, err, err_len) != 0) {
+            rc = -1;
+            break;
+        }
+        for (size_t j = 0; j < i; j++)
+            if (times[j] == s.ts) {
+                char t[32];
+                fmt_utc (s.ts, t, sizeof t);
+                set_err (err, err_len, "%s: snapshot time %s is also the time of %s", paths[i],
+                         t, paths[j]);
+                rc = -1;
+                break;
+            }
+        times[i] = s.ts;
+        int replaced = 0;
+        if (rc == 0)
+            rc = store_snapshot (conn, area_id, srid, paths[i], &s, &replaced, err, err_len);
+        if (rc == 0) {
+            rep->n_files++;
+            rep->n_features += json_array_size (s.geoms);
+            rep->n_null_features += s.n_null;
+            rep->n_replaced += (size_t) replaced;
+        }
+        snapshot_clear (&s);
+    }
+    free (times);
+    if (rc != 0)
+        return -1;
+
+    feeders_t fd;
+    if (load_feeders (conn, area_id, area_name, &fd, err, err_len) != 0)
+        return -1;
+    record_t rec;
+    curate_result_t *cr = NULL;
+    rc = build_record (conn, area_id, &fd, opt->hold_hours, &rec, rep, err, err_len);
+    if (rc == 0)
+        rc = curate_run (rec.out, rec.n_hours, fd.n_feeders, fd.customers, &opt->curate, &cr, err,
+                         err_len);
+    if (rc == 0)
+        rc = store_hours (conn, area_id, &rec, &fd, cr, rep, err, err_len);
+    if (rc == 0)
+        rc = store_events (conn, area_id, area_name, &rec, cr, &opt->curate, err, err_len);
+    if (rc == 0) {
+        rep->n_hours = rec.n_hours;
+        rep->first_hour = rec.n_hours ? rec.first_hour : 0;
+        rep->n_artifact_hours = cr->n_artifact_hours;
+        rep->n_candidate_hours = cr->n_candidate_hours;
+        rep->n_events = cr->n_events;
+        rep->n_dropped = cr->n_dropped;
+        for (uint32_t h = 0; h < cr->n_hours; h++)
+            if (cr->total_out[h] > rep->max_customers_out)
+                rep->max_customers_out = cr->total_out[h];
+    }
+    curate_result_destroy (&cr);
+    record_clear (&rec);
+    feeders_clear (&fd);
+    return rc;
+}
+
+int outages_import_geojson (PGconn *conn, const char *area_name, const char *const *paths,
+                            size_t n, const outages_options_t *opt, outages_report_t *report,
+                            char *err, size_t err_len)
+{
+    if (!conn || PQstatus (conn) != CONNECTION_OK) {
+        set_err (err, err_len, "outage import: no database connection");
+        return -1;
+    }
+    if (!area_name || !*area_name) {
+        set_err (err, err_len, "outage import: no area name");
+        return -1;
+    }
+    if (n > 0 && !paths) {
+        set_err (err, err_len, "outage import: no file list");
+        return -1;
+    }
+    for (size_t i = 0; i < n; i++)
+        if (!paths[i] || !*paths[i]) {
+            set_err (err, err_len, "outage import: file %zu has no path", i);
+            return -1;
+        }
+    outages_options_t defaults;
+    outages_options_defaults (&defaults);
+    if (!opt)
+        opt = &defaults;
+    if (curate_params_check (&opt->curate, err, err_len) != 0)
+        return -1;
+    if (PQtransactionStatus (conn) != PQTRANS_IDLE) {
+        set_err (err, err_len, "outage import: the connection is inside a transaction; the "
+                               "import must be its own transaction");
+        return -1;
+    }
+    outages_report_t rep;
+    memset (&rep, 0, sizeof rep);
+    int rc = exec_cmd (conn, "BEGIN", "outage import: BEGIN", err, err_len);
+    /* ST_IsValid reports why a geometry is invalid as a NOTICE; the reason
+     * is read with ST_IsValidReason instead, so notices are silenced for
+     * this transaction only. */
+    if (rc == 0)
+        rc = exec_cmd (conn, "SET LOCAL client_min_messages TO warning",
+                       "outage import: configuring the transaction", err, err_len);
+    if (rc == 0) {
+        rc = import_in_tx (conn, area_name, paths, n, opt, &rep, err, err_len);
+        if (rc == 0)
+            rc = exec_cmd (conn, "COMMIT", "outage import: COMMIT", err, err_len);
+        if (rc != 0 && PQtransactionStatus (conn) != PQTRANS_IDLE) {
+            PGresult *r = PQexec (conn, "ROLLBACK");
+            PQclear (r);
+        }
+    }
+    if (rc == 0 && report)
+        *report = rep;
+    return rc;
+}
+
+void outages_report_print (const outages_report_t *r, FILE *out)
+{
+    char first[32] = "-";
+    if (r->n_hours)
+        fmt_utc (r->first_hour, first, sizeof first);
+    fprintf (out,
+             "files: %zu\nfeatures: %zu\nnull_features: %zu\nreplaced: %zu\n"
+             "snapshots: %zu\nsuperseded: %zu\nfirst_hour: %s\nhours: %u\n"
+             "held_hours: %u\nmissing_hours: %u\ncount_rows: %zu\nmax_customers_out: %" PRIu64
+             "\nartifact_hours: %u\ncandidate_hours: %u\nevents: %u\ndropped_runs: %u\n",
+             r->n_files, r->n_features, r->n_null_features, r->n_replaced, r->n_snapshots,
+             r->n_superseded, first, r->n_hours, r->n_held_hours, r->n_missing_hours,
+             r->n_count_rows, r->max_customers_out, r->n_artifact_hours, r->n_candidate_hours,
+             r->n_events, r->n_dropped);
+}
