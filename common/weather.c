@@ -1,0 +1,1127 @@
+/*
+ * weather.c - GRIB2 (eccodes) and CSV weather importers producing an event's
+ * hourly patch gust series (see weather.h).
+ *
+ * The GRIB path works in three steps:
+ *   1. the grid geometry of the first usable message becomes a cell map:
+ *      the grid points near the area (a lat/lon box around the area's
+ *      bounding box plus a two-cell margin, so HRRR's 1.9 M points are
+ *      iterated once but only a few hundred are projected), projected with
+ *      PROJ into the area's CRS, each standing for an axis-aligned cell of
+ *      the grid spacing measured there, and per patch the list of cells and
+ *      overlap-area weights (or the one nearest cell);
+ *   2. every message of the field inside the window contributes the values
+ *      of those cells only, for its hour;
+ *   3. per hour, cell values (for WIND10 the speed from U and V) are reduced
+ *      to patch values with the weights.
+ */
+#include "weather.h"
+
+#include <eccodes.h>
+#include <proj.h>
+
+#include <ctype.h>
+#include <errno.h>
+#include <math.h>
+#include <stdarg.h>
+#include <stdbool.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <strings.h>
+#include <time.h>
+
+/* Roles a message can play for the asked field. */
+enum { ROLE_NONE = 0, ROLE_MAIN = 1, ROLE_V = 2 };
+
+static void set_err (char *err, size_t err_len, const char *fmt, ...)
+{
+    if (!err || err_len == 0)
+        return;
+    va_list ap;
+    va_start (ap, fmt);
+    vsnprintf (err, err_len, fmt, ap);
+    va_end (ap);
+}
+
+const char *weather_field_name (int field)
+{
+    switch (field) {
+    case WEATHER_GUST: return "gust";
+    case WEATHER_WIND10: return "wind10";
+    case WEATHER_NAMED: return "named";
+    default: return NULL;
+    }
+}
+
+int weather_field_from_name (const char *name)
+{
+    if (!name)
+        return -1;
+    if (strcmp (name, "gust") == 0)
+        return WEATHER_GUST;
+    if (strcmp (name, "wind10") == 0)
+        return WEATHER_WIND10;
+    return -1;
+}
+
+/* How the field is called in messages, for error texts. */
+static const char *field_label (weather_field_t field, const char *short_name)
+{
+    switch (field) {
+    case WEATHER_GUST: return "GUST (shortName gust / i10fg, paramId 260065)";
+    case WEATHER_WIND10: return "WIND10 (10u / 10v)";
+    default: return short_name;
+    }
+}
+
+static void get_str (codes_handle *h, const char *key, char *buf, size_t len)
+{
+    size_t n = len;
+    if (codes_get_string (h, key, buf, &n) != 0)
+        buf[0] = '\0';
+}
+
+static long get_long (codes_handle *h, const char *key, long dflt)
+{
+    long v;
+    return codes_get_long (h, key, &v) == 0 ? v : dflt;
+}
+
+/* Which part of the asked field message h is, if any. */
+static int msg_role (codes_handle *h, weather_field_t field, const char *short_name)
+{
+    char sn[64];
+    get_str (h, "shortName", sn, sizeof sn);
+    if (field == WEATHER_NAMED)
+        return short_name && strcmp (sn, short_name) == 0 ? ROLE_MAIN : ROLE_NONE;
+    if (field == WEATHER_GUST) {
+        if (strcmp (sn, "gust") == 0 || strcmp (sn, "i10fg") == 0)
+            return ROLE_MAIN;
+        return get_long (h, "paramId", -1) == 260065 ? ROLE_MAIN : ROLE_NONE;
+    }
+    if (strcmp (sn, "10u") == 0)
+        return ROLE_MAIN;
+    if (strcmp (sn, "10v") == 0)
+        return ROLE_V;
+    if (strcmp (sn, "u") == 0 || strcmp (sn, "v") == 0) {
+        char tl[64];
+        get_str (h, "typeOfLevel", tl, sizeof tl);
+        if (strcmp (tl, "heightAboveGround") == 0 && get_long (h, "level", -1) == 10)
+            return sn[0] == 'u' ? ROLE_MAIN : ROLE_V;
+    }
+    return ROLE_NONE;
+}
+
+/* Valid time of a message in unix seconds (UTC). */
+static int msg_valid_time (codes_handle *h, int64_t *t)
+{
+    long d, hm;
+    if (codes_get_long (h, "validityDate", &d) != 0 || codes_get_long (h, "validityTime", &hm) != 0)
+        return -1;
+    struct tm tm = {0};
+    tm.tm_year = (int) (d / 10000) - 1900;
+    tm.tm_mon = (int) (d / 100 % 100) - 1;
+    tm.tm_mday = (int) (d % 100);
+    tm.tm_hour = (int) (hm / 100);
+    tm.tm_min = (int) (hm % 100);
+    *t = (int64_t) timegm (&tm);
+    return 0;
+}
+
+static void fmt_time (int64_t t, char *buf, size_t len)
+{
+    time_t tt = (time_t) t;
+    struct tm tm;
+    gmtime_r (&tt, &tm);
+    strftime (buf, len, "%Y-%m-%dT%H:%MZ", &tm);
+}
+
+/* ---- PROJ: lon/lat <-> the area's CRS -------------------------------- */
+
+typedef struct {
+    PJ_CONTEXT *ctx;
+    PJ *pj; /* EPSG:4326 -> EPSG:srid, lon/lat order */
+} xform_t;
+
+static void xform_close (xform_t *x)
+{
+    if (x->pj)
+        proj_destroy (x->pj);
+    if (x->ctx)
+        proj_context_destroy (x->ctx);
+    x->pj = NULL;
+    x->ctx = NULL;
+}
+
+static int xform_open (xform_t *x, int32_t srid, char *err, size_t err_len)
+{
+    x->pj = NULL;
+    x->ctx = proj_context_create ();
+    if (!x->ctx) {
+        set_err (err, err_len, "PROJ: cannot create a context");
+        return -1;
+    }
+    /* Errors are reported through err; PROJ's own log would only repeat them. */
+    proj_log_level (x->ctx, PJ_LOG_NONE);
+    char target[32];
+    snprintf (target, sizeof target, "EPSG:%d", (int) srid);
+    PJ *raw = proj_create_crs_to_crs (x->ctx, "EPSG:4326", target, NULL);
+    if (raw) {
+        x->pj = proj_normalize_for_visualization (x->ctx, raw);
+        proj_destroy (raw);
+    }
+    if (!x->pj) {
+        set_err (err, err_len, "PROJ: no transformation from EPSG:4326 to %s: %s", target,
+                 proj_context_errno_string (x->ctx, proj_context_errno (x->ctx)));
+        xform_close (x);
+        return -1;
+    }
+    return 0;
+}
+
+static bool xform (const xform_t *x, PJ_DIRECTION dir, double a, double b, double *oa, double *ob)
+{
+    PJ_COORD c = proj_trans (x->pj, dir, proj_coord (a, b, 0, 0));
+    if (!isfinite (c.xy.x) || !isfinite (c.xy.y) || c.xy.x == HUGE_VAL)
+        return false;
+    *oa = c.xy.x;
+    *ob = c.xy.y;
+    return true;
+}
+
+/* ---- the cell map ----------------------------------------------------- */
+
+typedef struct {
+    size_t n_points;       /* points of the grid (values per message) */
+    char md5[64];          /* md5GridSection of the grid */
+    double cell_w, cell_h; /* cell size in the area's CRS, metres */
+    uint32_t n_cells;      /* grid points kept near the area */
+    int *cell_index;       /* their index in the message's values, ascending */
+    double *cell_x, *cell_y;
+    uint32_t n_patches;
+    uint32_t *p_off;       /* n_patches + 1 offsets into p_cell / p_w */
+    uint32_t *p_cell;
+    double *p_w;
+} gmap_t;
+
+static void gmap_free (gmap_t *m)
+{
+    free (m->cell_index);
+    free (m->cell_x);
+    free (m->cell_y);
+    free (m->p_off);
+    free (m->p_cell);
+    free (m->p_w);
+    memset (m, 0, sizeof *m);
+}
+
+static double norm_lon (double lon)
+{
+    double l = fmod (lon + 180.0, 360.0);
+    if (l < 0)
+        l += 360.0;
+    return l - 180.0;
+}
+
+/* Position of grid index k among the kept cells, or -1. */
+static long cell_find (const gmap_t *m, long k)
+{
+    long lo = 0, hi = (long) m->n_cells - 1;
+    while (lo <= hi) {
+        long mid = (lo + hi) / 2;
+        if (m->cell_index[mid] == k)
+            return mid;
+        if (m->cell_index[mid] < k)
+            lo = mid + 1;
+        else
+            hi = mid - 1;
+    }
+    return -1;
+}
+
+/* A first guess of the grid spacing in metres, only to size the margin of
+ * the lat/lon pre-filter (generous on purpose). */
+static double spacing_guess (codes_handle *h)
+{
+    double dx, dy;
+    if (codes_get_double (h, "DxInMetres", &dx) == 0 && codes_get_double (h, "DyInMetres", &dy) == 0 &&
+        dx > 0 && dy > 0)
+        return fmax (dx, dy);
+    double di, dj;
+    if (codes_get_double (h, "iDirectionIncrementInDegrees", &di) == 0 &&
+        codes_get_double (h, "jDirectionIncrementInDegrees", &dj) == 0 && di > 0 && dj > 0 &&
+        di < 360 && dj < 180)
+        return fmax (di, dj) * 111195.0;
+    return 100000.0;
+}
+
+/* The cell size: the distance in the area's CRS from the kept point nearest
+ * the area's centre to its neighbours along i and along j. Grids without a
+ * row structure (reduced grids) use the distance to the nearest kept point
+ * for both. */
+static int gmap_spacing (gmap_t *m, codes_handle *h, double cx, double cy, const char *where,
+                         char *err, size_t err_len)
+{
+    uint32_t c0 = 0;
+    double best = INFINITY;
+    for (uint32_t c = 0; c < m->n_cells; c++) {
+        double d = hypot (m->cell_x[c] - cx, m->cell_y[c] - cy);
+        if (d < best) {
+            best = d;
+            c0 = c;
+        }
+    }
+    long ni = get_long (h, "Ni", -1), nj = get_long (h, "Nj", -1);
+    long jcons = get_long (h, "jPointsAreConsecutive", 0);
+    long k = m->cell_index[c0];
+    long ki = -1, kj = -1;
+    if (ni > 1 && nj > 1 && ni != CODES_MISSING_LONG && nj != CODES_MISSING_LONG &&
+        (size_t) (ni * nj) == m->n_points) {
+        long i = jcons ? k / nj : k % ni, j = jcons ? k % nj : k / ni;
+        long si = jcons ? nj : 1, sj = jcons ? 1 : ni;
+        ki = cell_find (m, i + 1 < ni ? k + si : k - si);
+        kj = cell_find (m, j + 1 < nj ? k + sj : k - sj);
+    }
+    if (ki >= 0 && kj >= 0) {
+        m->cell_w = hypot (m->cell_x[ki] - m->cell_x[c0], m->cell_y[ki] - m->cell_y[c0]);
+        m->cell_h = hypot (m->cell_x[kj] - m->cell_x[c0], m->cell_y[kj] - m->cell_y[c0]);
+    } else {
+        double dmin = INFINITY;
+        for (uint32_t c = 0; c < m->n_cells; c++)
+            if (c != c0)
+                dmin = fmin (dmin, hypot (m->cell_x[c] - m->cell_x[c0], m->cell_y[c] - m->cell_y[c0]));
+        m->cell_w = m->cell_h = dmin;
+    }
+    if (!(m->cell_w > 0) || !(m->cell_h > 0) || !isfinite (m->cell_w) || !isfinite (m->cell_h)) {
+        set_err (err, err_len, "%s: cannot derive the grid spacing near the area", where);
+        return -1;
+    }
+    return 0;
+}
+
+/* The weights of each patch (see weather.h): overlap areas of the cells
+ * overlapping it, or weight 1 on the nearest cell. */
+static int gmap_weights (gmap_t *m, const area_t *area, const char *where, char *err, size_t err_len)
+{
+    double hw = m->cell_w / 2, hh = m->cell_h / 2, cell_area = m->cell_w * m->cell_h;
+    size_t cap = (size_t) area->n_patches * 4 + 16, len = 0;
+    m->n_patches = area->n_patches;
+    m->p_off = calloc ((size_t) area->n_patches + 1, sizeof *m->p_off);
+    m->p_cell = malloc (cap * sizeof *m->p_cell);
+    m->p_w = malloc (cap * sizeof *m->p_w);
+    if (!m->p_off || !m->p_cell || !m->p_w)
+        goto oom;
+    for (uint32_t p = 0; p < area->n_patches; p++) {
+        const double *b = area->patch_box + (size_t) p * 4;
+        double area_p = (b[2] - b[0]) * (b[3] - b[1]);
+        size_t start = len;
+        bool centre_inside = false;
+        double wsum = 0;
+        if (area_p >= cell_area) {
+            for (uint32_t c = 0; c < m->n_cells; c++) {
+                double ox = fmin (b[2], m->cell_x[c] + hw) - fmax (b[0], m->cell_x[c] - hw);
+                double oy = fmin (b[3], m->cell_y[c] + hh) - fmax (b[1], m->cell_y[c] - hh);
+                if (ox <= 0 || oy <= 0)
+                    continue;
+                if (len == cap) {
+                    cap *= 2;
+                    uint32_t *nc = realloc (m->p_cell, cap * sizeof *nc);
+                    if (nc)
+                        m->p_cell = nc;
+                    double *nw = realloc (m->p_w, cap * sizeof *nw);
+                    if (nw)
+                        m->p_w = nw;
+                    if (!nc || !nw)
+                        goto oom;
+                }
+                m->p_cell[len] = c;
+                m->p_w[len] = ox * oy;
+                wsum += ox * oy;
+                len++;
+                if (m->cell_x[c] >= b[0] && m->cell_x[c] < b[2] && m->cell_y[c] >= b[1] &&
+                    m->cell_y[c] < b[3])
+                    centre_inside = true;
+            }
+        }
+        if (centre_inside && wsum < 0.5 * area_p) {
+            set_err (err, err_len, "%s: patch %u is not covered by the grid (only %.0f %% of it)",
+                     where, p, 100.0 * wsum / area_p);
+            return -1;
+        }
+        if (!centre_inside) {
+            len = start;
+            double px = (b[0] + b[2]) / 2, py = (b[1] + b[3]) / 2, best = INFINITY;
+            uint32_t cbest = 0;
+            for (uint32_t c = 0; c < m->n_cells; c++) {
+                double d = hypot (m->cell_x[c] - px, m->cell_y[c] - py);
+                if (d < best) {
+                    best = d;
+                    cbest = c;
+                }
+            }
+            if (!(best <= fmax (m->cell_w, m->cell_h))) {
+                set_err (err, err_len, "%s: patch %u lies outside the grid", where, p);
+                return -1;
+            }
+            if (len == cap) {
+                cap *= 2;
+                uint32_t *nc = realloc (m->p_cell, cap * sizeof *nc);
+                if (nc)
+                    m->p_cell = nc;
+                double *nw = realloc (m->p_w, cap * sizeof *nw);
+                if (nw)
+                    m->p_w = nw;
+                if (!nc || !nw)
+                    goto oom;
+            }
+            m->p_cell[len] = cbest;
+            m->p_w[len] = 1.0;
+            len++;
+        }
+        m->p_off[p + 1] = (uint32_t) len;
+    }
+    return 0;
+oom:
+    set_err (err, err_len, "out of memory");
+    return -1;
+}
+
+/* Builds the cell map from message h's grid. where names the message. */
+static int gmap_build (gmap_t *m, codes_handle *h, const area_t *area, const char *where, char *err,
+                       size_t err_len)
+{
+    memset (m, 0, sizeof *m);
+    xform_t x = {0};
+    codes_iterator *it = NULL;
+    double *lat = NULL, *lon = NULL;
+    size_t cap = 0;
+    int ecode = 0;
+
+    size_t np = 0;
+    if (codes_get_size (h, "values", &np) != 0 || np == 0) {
+        set_err (err, err_len, "%s: message has no values", where);
+        goto fail;
+    }
+    m->n_points = np;
+    get_str (h, "md5GridSection", m->md5, sizeof m->md5);
+
+    /* The area's bounding box, widened by two cells. */
+    double bx0 = INFINITY, by0 = INFINITY, bx1 = -INFINITY, by1 = -INFINITY;
+    for (uint32_t p = 0; p < area->n_patches; p++) {
+        const double *b = area->patch_box + (size_t) p * 4;
+        bx0 = fmin (bx0, b[0]);
+        by0 = fmin (by0, b[1]);
+        bx1 = fmax (bx1, b[2]);
+        by1 = fmax (by1, b[3]);
+    }
+    double margin = 2.0 * spacing_guess (h);
+    bx0 -= margin;
+    by0 -= margin;
+    bx1 += margin;
+    by1 += margin;
+
+    if (xform_open (&x, area->srid, err, err_len) != 0)
+        goto fail;
+    /* Its lon/lat extent from a densified boundary: the box's image is not
+     * a box, but for a projected area its extremes lie on the boundary. */
+    double la0 = INFINITY, la1 = -INFINITY, lo0 = INFINITY, lo1 = -INFINITY;
+    const int nseg = 32;
+    for (int s = 0; s <= nseg; s++) {
+        double t = (double) s / nseg;
+        double px[4] = {bx0 + t * (bx1 - bx0), bx1, bx1 - t * (bx1 - bx0), bx0};
+        double py[4] = {by0, by0 + t * (by1 - by0), by1, by1 - t * (by1 - by0)};
+        for (int e = 0; e < 4; e++) {
+            double lo, la;
+            if (!xform (&x, PJ_INV, px[e], py[e], &lo, &la)) {
+                set_err (err, err_len, "%s: the area's extent cannot be converted to lon/lat (EPSG:%d)",
+                         where, (int) area->srid);
+                goto fail;
+            }
+            la0 = fmin (la0, la);
+            la1 = fmax (la1, la);
+            lo0 = fmin (lo0, norm_lon (lo));
+            lo1 = fmax (lo1, norm_lon (lo));
+        }
+    }
+
+    it = codes_grib_iterator_new (h, 0, &ecode);
+    if (!it) {
+        char gt[64];
+        get_str (h, "gridType", gt, sizeof gt);
+        set_err (err, err_len, "%s: cannot iterate over grid type %s: %s", where, gt,
+                 codes_get_error_message (ecode));
+        goto fail;
+    }
+    double la, lo, v;
+    size_t k = 0;
+    while (codes_grib_iterator_next (it, &la, &lo, &v)) {
+        lo = norm_lon (lo);
+        if (la >= la0 && la <= la1 && lo >= lo0 && lo <= lo1) {
+            if (m->n_cells == cap) {
+                cap = cap ? cap * 2 : 256;
+                int *ni = realloc (m->cell_index, cap * sizeof *ni);
+                if (ni)
+                    m->cell_index = ni;
+                double *nla = realloc (lat, cap * sizeof *nla);
+                if (nla)
+                    lat = nla;
+                double *nlo = realloc (lon, cap * sizeof *nlo);
+                if (nlo)
+                    lon = nlo;
+                if (!ni || !nla || !nlo)
+                    goto oom;
+            }
+            m->cell_index[m->n_cells] = (int) k;
+            lat[m->n_cells] = la;
+            lon[m->n_cells] = lo;
+            m->n_cells++;
+        }
+        k++;
+    }
+    codes_grib_iterator_delete (it);
+    it = NULL;
+    if (k != np) {
+        set_err (err, err_len, "%s: grid iteration gave %zu points for %zu values", where, k, np);
+        goto fail;
+    }
+
+    /* Project the candidates and keep those within the widened box. */
+    m->cell_x = malloc ((m->n_cells ? m->n_cells : 1) * sizeof *m->cell_x);
+    m->cell_y = malloc ((m->n_cells ? m->n_cells : 1) * sizeof *m->cell_y);
+    if (!m->cell_x || !m->cell_y)
+        goto oom;
+    uint32_t kept = 0;
+    for (uint32_t c = 0; c < m->n_cells; c++) {
+        double px, py;
+        if (!xform (&x, PJ_FWD, lon[c], lat[c], &px, &py))
+            continue;
+        if (px < bx0 || px > bx1 || py < by0 || py > by1)
+            continue;
+        m->cell_index[kept] = m->cell_index[c];
+        m->cell_x[kept] = px;
+        m->cell_y[kept] = py;
+        kept++;
+    }
+    m->n_cells = kept;
+    if (kept < 2) {
+        set_err (err, err_len, "%s: the grid does not cover the area (%u grid points near it)",
+                 where, kept);
+        goto fail;
+    }
+    if (gmap_spacing (m, h, (bx0 + bx1) / 2, (by0 + by1) / 2, where, err, err_len) != 0)
+        goto fail;
+    if (gmap_weights (m, area, where, err, err_len) != 0)
+        goto fail;
+    free (lat);
+    free (lon);
+    xform_close (&x);
+    return 0;
+oom:
+    set_err (err, err_len, "out of memory");
+fail:
+    if (it)
+        codes_grib_iterator_delete (it);
+    free (lat);
+    free (lon);
+    xform_close (&x);
+    gmap_free (m);
+    return -1;
+}
+
+/* The values of the map's cells in message h, NAN where the message has a
+ * missing value (bitmap). */
+static int gmap_read (const gmap_t *m, codes_handle *h, double *out, const char *where, char *err,
+                      size_t err_len)
+{
+    int rc = codes_get_double_elements (h, "values", m->cell_index, (long) m->n_cells, out);
+    if (rc != 0) {
+        set_err (err, err_len, "%s: cannot decode values: %s", where, codes_get_error_message (rc));
+        return -1;
+    }
+    if (get_long (h, "bitmapPresent", 0)) {
+        double miss = 9999;
+        codes_get_double (h, "missingValue", &miss);
+        for (uint32_t c = 0; c < m->n_cells; c++)
+            if (out[c] == miss)
+                out[c] = NAN;
+    }
+    return 0;
+}
+
+/* Patch values from cell values (NAN cells left out of the weights). */
+static int gmap_apply (const gmap_t *m, const double *cellv, float *out, uint32_t hour, char *err,
+                       size_t err_len)
+{
+    for (uint32_t p = 0; p < m->n_patches; p++) {
+        double s = 0, w = 0;
+        for (uint32_t j = m->p_off[p]; j < m->p_off[p + 1]; j++) {
+            double v = cellv[m->p_cell[j]];
+            if (isnan (v))
+                continue;
+            s += m->p_w[j] * v;
+            w += m->p_w[j];
+        }
+        if (!(w > 0)) {
+            set_err (err, err_len, "hour %u: every grid cell of patch %u is missing", hour, p);
+            return -1;
+        }
+        out[p] = (float) (s / w);
+    }
+    return 0;
+}
+
+/* "3, 5-7, 9" for the hours whose flag is 0 (at most a few runs). */
+static void missing_hours (const unsigned char *have, uint32_t n, char *buf, size_t len)
+{
+    size_t used = 0;
+    int runs = 0;
+    buf[0] = '\0';
+    for (uint32_t h = 0; h < n; h++) {
+        if (have[h])
+            continue;
+        uint32_t e = h;
+        while (e + 1 < n && !have[e + 1])
+            e++;
+        if (runs == 8) {
+            snprintf (buf + used, len - used, ", ...");
+            return;
+        }
+        int w = e > h ? snprintf (buf + used, len - used, "%s%u-%u", runs ? ", " : "", h, e)
+                      : snprintf (buf + used, len - used, "%s%u", runs ? ", " : "", h);
+        if (w < 0 || (size_t) w >= len - used)
+            return;
+        used += (size_t) w;
+        runs++;
+        h = e;
+    }
+}
+
+int weather_grib_files (const char *const *paths, size_t n, weather_field_t field,
+                        const char *short_name, const area_t *area, int64_t start_unix,
+                        uint32_t n_hours, event_t *out, char *err, size_t err_len)
+{
+    memset (out, 0, sizeof *out);
+    if (field == WEATHER_NAMED && (!short_name || !*short_name)) {
+        set_err (err, err_len, "weather: a named field needs a shortName");
+        return -1;
+    }
+    if (field != WEATHER_GUST && field != WEATHER_WIND10 && field != WEATHER_NAMED) {
+        set_err (err, err_len, "weather: unknown field %d", (int) field);
+        return -1;
+    }
+    if (!area || area->n_patches == 0 || n_hours == 0 || n == 0 || !paths) {
+        set_err (err, err_len, "weather: need at least one file, one hour and an area with patches");
+        return -1;
+    }
+    const char *label = field_label (field, short_name);
+    int n_roles = field == WEATHER_WIND10 ? 2 : 1;
+    gmap_t map = {0};
+    bool have_map = false;
+    double *cells[2] = {NULL, NULL};       /* per role: n_hours * n_cells */
+    int32_t *src[2] = {NULL, NULL};         /* per role and hour: file index, -1 none */
+    unsigned char *have = NULL;
+    double *speed = NULL;
+    FILE *f = NULL;
+    codes_handle *h = NULL;
+    int found_any[3] = {-1, -1, -1};        /* first file holding each role */
+
+    for (int r = 0; r < n_roles; r++) {
+        src[r] = malloc (n_hours * sizeof *src[r]);
+        if (!src[r])
+            goto oom;
+        for (uint32_t k = 0; k < n_hours; k++)
+            src[r][k] = -1;
+    }
+
+    for (size_t fi = 0; fi < n; fi++) {
+        const char *path = paths[fi];
+        f = fopen (path, "rb");
+        if (!f) {
+            set_err (err, err_len, "%s: %s", path, strerror (errno));
+            goto fail;
+        }
+        int roles_here = 0;
+        unsigned msgno = 0;
+        for (;;) {
+            int ecode = 0;
+            h = codes_handle_new_from_file (NULL, f, PRODUCT_GRIB, &ecode);
+            if (!h && ecode == 0)
+                break;
+            msgno++;
+            if (!h) {
+                set_err (err, err_len, "%s: message %u is truncated or unreadable (%s)", path, msgno,
+                         codes_get_error_message (ecode));
+                goto fail;
+            }
+            char where[1200];
+            snprintf (where, sizeof where, "%s: message %u", path, msgno);
+            int role = msg_role (h, field, short_name);
+            if (role != ROLE_NONE) {
+                roles_here |= role;
+                if (found_any[role] < 0)
+                    found_any[role] = (int) fi;
+                int64_t t;
+                if (msg_valid_time (h, &t) != 0) {
+                    set_err (err, err_len, "%s: no valid time (validityDate/validityTime)", where);
+                    goto fail;
+                }
+                int64_t off = t - start_unix;
+                if (off >= 0 && off % 3600 == 0 && off / 3600 < (int64_t) n_hours) {
+                    uint32_t hour = (uint32_t) (off / 3600);
+                    if (!have_map) {
+                        if (gmap_build (&map, h, area, where, err, err_len) != 0)
+                            goto fail;
+                        have_map = true;
+                        for (int r = 0; r < n_roles; r++) {
+                            cells[r] = malloc ((size_t) n_hours * map.n_cells * sizeof *cells[r]);
+                            if (!cells[r])
+                                goto oom;
+                        }
+                    } else {
+                        char md5[64];
+                        get_str (h, "md5GridSection", md5, sizeof md5);
+                        size_t np = 0;
+                        codes_get_size (h, "values", &np);
+                        if (strcmp (md5, map.md5) != 0 || np != map.n_points) {
+                            set_err (err, err_len, "%s: its grid differs from the first message's",
+                                     where);
+                            goto fail;
+                        }
+                    }
+                    int r = role == ROLE_V ? 1 : 0;
+                    if (src[r][hour] >= 0) {
+                        char ts[32];
+                        fmt_time (t, ts, sizeof ts);
+                        set_err (err, err_len, "%s: a second %s message for hour %u (%s); the first is in %s",
+                                 where, role == ROLE_V ? "V" : label, hour, ts, paths[src[r][hour]]);
+                        goto fail;
+                    }
+                    if (gmap_read (&map, h, cells[r] + (size_t) hour * map.n_cells, where, err,
+                                   err_len) != 0)
+                        goto fail;
+                    src[r][hour] = (int32_t) fi;
+                }
+            }
+            codes_handle_delete (h);
+            h = NULL;
+        }
+        fclose (f);
+        f = NULL;
+        if (msgno == 0) {
+            set_err (err, err_len, "%s: no GRIB message in the file", path);
+            goto fail;
+        }
+        if (!roles_here) {
+            set_err (err, err_len, "%s: no %s message in the file", path, label);
+            goto fail;
+        }
+    }
+    if (field == WEATHER_WIND10 && (found_any[ROLE_MAIN] < 0 || found_any[ROLE_V] < 0)) {
+        bool no_v = found_any[ROLE_V] < 0;
+        set_err (err, err_len, "%s: no %s message in %s (WIND10 needs both 10u and 10v)",
+                 paths[no_v ? found_any[ROLE_MAIN] : found_any[ROLE_V]], no_v ? "10v" : "10u",
+                 n == 1 ? "the file" : "any of the files");
+        goto fail;
+    }
+
+    have = malloc (n_hours);
+    if (!have)
+        goto oom;
+    for (int r = 0; r < n_roles; r++) {
+        bool missing = false;
+        for (uint32_t k = 0; k < n_hours; k++) {
+            have[k] = src[r][k] >= 0;
+            missing |= !have[k];
+        }
+        if (missing) {
+            char list[256], ts[32];
+            missing_hours (have, n_hours, list, sizeof list);
+            fmt_time (start_unix, ts, sizeof ts);
+            set_err (err, err_len, "no %s data for hour(s) %s of the %u-hour window from %s in %s%s",
+                     field == WEATHER_WIND10 ? (r ? "10v" : "10u") : label, list, n_hours, ts,
+                     paths[0], n > 1 ? " and the other files" : "");
+            goto fail;
+        }
+    }
+
+    if (event_alloc (out, n_hours, area->n_patches, 0) != 0)
+        goto oom;
+    out->start_unix = start_unix;
+    if (field == WEATHER_WIND10) {
+        speed = malloc (map.n_cells * sizeof *speed);
+        if (!speed)
+            goto oom;
+    }
+    for (uint32_t k = 0; k < n_hours; k++) {
+        const double *cv = cells[0] + (size_t) k * map.n_cells;
+        if (speed) {
+            const double *vv = cells[1] + (size_t) k * map.n_cells;
+            for (uint32_t c = 0; c < map.n_cells; c++)
+                speed[c] = hypot (cv[c], vv[c]);
+            cv = speed;
+        }
+        if (gmap_apply (&map, cv, out->gust + (size_t) k * area->n_patches, k, err, err_len) != 0)
+            goto fail;
+    }
+    free (speed);
+    free (have);
+    for (int r = 0; r < 2; r++) {
+        free (cells[r]);
+        free (src[r]);
+    }
+    gmap_free (&map);
+    return 0;
+oom:
+    set_err (err, err_len, "out of memory");
+fail:
+    if (h)
+        codes_handle_delete (h);
+    if (f)
+        fclose (f);
+    free (speed);
+    free (have);
+    for (int r = 0; r < 2; r++) {
+        free (cells[r]);
+        free (src[r]);
+    }
+    gmap_free (&map);
+    event_free (out);
+    memset (out, 0, sizeof *out);
+    return -1;
+}
+
+/* ---- nearest grid point ----------------------------------------------- */
+
+static int nearest_in (codes_handle *h, double lat, double lon, double *value, double *glat,
+                       double *glon, int *index, const char *where, char *err, size_t err_len)
+{
+    int ecode = 0;
+    codes_nearest *nr = codes_grib_nearest_new (h, &ecode);
+    if (!nr) {
+        set_err (err, err_len, "%s: no nearest-point search on this grid: %s", where,
+                 codes_get_error_message (ecode));
+        return -1;
+    }
+    double olat[4], olon[4], ov[4], od[4];
+    int oi[4];
+    size_t len = 4;
+    ecode = codes_grib_nearest_find (nr, h, lat, lon, 0, olat, olon, ov, od, oi, &len);
+    codes_grib_nearest_delete (nr);
+    if (ecode != 0 || len == 0) {
+        set_err (err, err_len, "%s: no grid point near %.6f, %.6f: %s", where, lat, lon,
+                 codes_get_error_message (ecode));
+        return -1;
+    }
+    size_t best = 0;
+    for (size_t i = 1; i < len; i++)
+        if (od[i] < od[best])
+            best = i;
+    if (get_long (h, "bitmapPresent", 0)) {
+        double miss = 9999;
+        codes_get_double (h, "missingValue", &miss);
+        if (ov[best] == miss) {
+            set_err (err, err_len, "%s: the grid point nearest %.6f, %.6f has a missing value",
+                     where, lat, lon);
+            return -1;
+        }
+    }
+    *value = ov[best];
+    *glat = olat[best];
+    *glon = olon[best];
+    *index = oi[best];
+    return 0;
+}
+
+int weather_value_nearest (const char *grib_path, weather_field_t field, const char *short_name,
+                           double lat, double lon, double *value, double *grid_lat,
+                           double *grid_lon, char *err, size_t err_len)
+{
+    if (field == WEATHER_NAMED && (!short_name || !*short_name)) {
+        set_err (err, err_len, "weather: a named field needs a shortName");
+        return -1;
+    }
+    FILE *f = fopen (grib_path, "rb");
+    if (!f) {
+        set_err (err, err_len, "%s: %s", grib_path, strerror (errno));
+        return -1;
+    }
+    codes_handle *hu = NULL, *hv = NULL, *h = NULL;
+    int rc = -1;
+    unsigned msgno = 0;
+    /* Pass 0 finds the first message of the field (U for WIND10); for
+     * WIND10 pass 1 reads the file again for the V of the same valid time,
+     * which may come before or after it. */
+    int64_t t_u = 0;
+    for (int pass = 0; pass < (field == WEATHER_WIND10 ? 2 : 1); pass++) {
+        if (pass == 1) {
+            if (!hu)
+                break;
+            rewind (f);
+        }
+        msgno = 0;
+        for (;;) {
+            int ecode = 0;
+            h = codes_handle_new_from_file (NULL, f, PRODUCT_GRIB, &ecode);
+            if (!h && ecode == 0)
+                break;
+            msgno++;
+            if (!h) {
+                set_err (err, err_len, "%s: message %u is truncated or unreadable (%s)", grib_path,
+                         msgno, codes_get_error_message (ecode));
+                goto done;
+            }
+            int role = msg_role (h, field, short_name);
+            int64_t t = 0;
+            if (pass == 0 && role == ROLE_MAIN) {
+                hu = h;
+                h = NULL;
+                if (msg_valid_time (hu, &t_u) != 0)
+                    t_u = INT64_MIN;
+                break;
+            }
+            if (pass == 1 && role == ROLE_V && msg_valid_time (h, &t) == 0 && t == t_u) {
+                hv = h;
+                h = NULL;
+                break;
+            }
+            codes_handle_delete (h);
+            h = NULL;
+        }
+    }
+    if (msgno == 0) {
+        set_err (err, err_len, "%s: no GRIB message in the file", grib_path);
+        goto done;
+    }
+    if (!hu || (field == WEATHER_WIND10 && !hv)) {
+        set_err (err, err_len, "%s: no %s message in the file", grib_path,
+                 field == WEATHER_WIND10 ? (hu ? "10v (at the valid time of the first 10u)" : "10u")
+                                         : field_label (field, short_name));
+        goto done;
+    }
+    char where[1100];
+    snprintf (where, sizeof where, "%s", grib_path);
+    double v, glat, glon;
+    int idx;
+    if (nearest_in (hu, lat, lon, &v, &glat, &glon, &idx, where, err, err_len) != 0)
+        goto done;
+    if (hv) {
+        char m1[64], m2[64];
+        get_str (hu, "md5GridSection", m1, sizeof m1);
+        get_str (hv, "md5GridSection", m2, sizeof m2);
+        double vv;
+        if (strcmp (m1, m2) != 0) {
+            set_err (err, err_len, "%s: 10u and 10v are on different grids", grib_path);
+            goto done;
+        }
+        if (codes_get_double_element (hv, "values", idx, &vv) != 0) {
+            set_err (err, err_len, "%s: cannot decode 10v", grib_path);
+            goto done;
+        }
+        v = hypot (v, vv);
+    }
+    *value = v;
+    if (grid_lat)
+        *grid_lat = glat;
+    if (grid_lon)
+        *grid_lon = glon;
+    rc = 0;
+done:
+    if (h)
+        codes_handle_delete (h);
+    if (hu)
+        codes_handle_delete (hu);
+    if (hv)
+        codes_handle_delete (hv);
+    fclose (f);
+    return rc;
+}
+
+/* ---- CSV -------------------------------------------------------------- */
+
+static char *trim (char *s)
+{
+    while (isspace ((unsigned char) *s))
+        s++;
+    char *e = s + strlen (s);
+    while (e > s && isspace ((unsigned char) e[-1]))
+        *--e = '\0';
+    return s;
+}
+
+/* A UTC timestamp "YYYY-MM-DD[T ]HH:MM[:SS][Z]". 0 / -1. */
+static int parse_timestamp (const char *s, int64_t *t)
+{
+    int y, mo, d, hh, mi, ss = 0, n = 0;
+    char sep;
+    if (sscanf (s, "%4d-%2d-%2d%c%2d:%2d%n", &y, &mo, &d, &sep, &hh, &mi, &n) != 6 ||
+        (sep != 'T' && sep != ' '))
+        return -1;
+    const char *r = s + n;
+    if (*r == ':') {
+        int n2 = 0;
+        if (sscanf (r, ":%2d%n", &ss, &n2) != 1)
+            return -1;
+        r += n2;
+    }
+    if (*r == 'Z')
+        r++;
+    if (*r != '\0' || mo < 1 || mo > 12 || d < 1 || d > 31 || hh > 23 || mi > 59 || ss > 59 ||
+        hh < 0 || mi < 0 || ss < 0)
+        return -1;
+    struct tm tm = {0};
+    tm.tm_year = y - 1900;
+    tm.tm_mon = mo - 1;
+    tm.tm_mday = d;
+    tm.tm_hour = hh;
+    tm.tm_min = mi;
+    tm.tm_sec = ss;
+    *t = (int64_t) timegm (&tm);
+    return 0;
+}
+
+static bool parse_uint (const char *s, unsigned long *v)
+{
+    if (!isdigit ((unsigned char) *s))
+        return false;
+    char *end;
+    errno = 0;
+    *v = strtoul (s, &end, 10);
+    return errno == 0 && *end == '\0';
+}
+
+int weather_csv (const char *path, const area_t *area, int64_t start_unix, uint32_t n_hours,
+                 event_t *out, char *err, size_t err_len)
+{
+    memset (out, 0, sizeof *out);
+    if (!area || area->n_patches == 0 || n_hours == 0) {
+        set_err (err, err_len, "%s: need at least one hour and an area with patches", path);
+        return -1;
+    }
+    FILE *f = fopen (path, "r");
+    if (!f) {
+        set_err (err, err_len, "%s: %s", path, strerror (errno));
+        return -1;
+    }
+    size_t cells = (size_t) n_hours * area->n_patches;
+    uint32_t *line_of = calloc (cells, sizeof *line_of); /* 0 = not seen yet */
+    char *buf = NULL;
+    size_t cap = 0;
+    uint32_t line = 0;
+    bool header = false;
+    if (!line_of || event_alloc (out, n_hours, area->n_patches, 0) != 0) {
+        set_err (err, err_len, "out of memory");
+        goto fail;
+    }
+    out->start_unix = start_unix;
+    while (getline (&buf, &cap, f) >= 0) {
+        line++;
+        char *s = trim (buf);
+        if (!*s)
+            continue;
+        char *fld[4] = {NULL};
+        int nf = 0;
+        for (char *p = s; nf < 4;) {
+            fld[nf++] = p;
+            char *c = strchr (p, ',');
+            if (!c)
+                break;
+            *c = '\0';
+            p = c + 1;
+        }
+        if (nf != 3) {
+            set_err (err, err_len, "%s:%u: expected 3 fields (patch,hour,gust), got %s", path, line,
+                     nf > 3 ? "more" : nf == 2 ? "2" : "1");
+            goto fail;
+        }
+        for (int i = 0; i < 3; i++)
+            fld[i] = trim (fld[i]);
+        if (!header) {
+            if (strcasecmp (fld[0], "patch") != 0 || strcasecmp (fld[1], "hour") != 0 ||
+                strcasecmp (fld[2], "gust") != 0) {
+                set_err (err, err_len, "%s:%u: the header must be patch,hour,gust", path, line);
+                goto fail;
+            }
+            header = true;
+            continue;
+        }
+        unsigned long patch, hour;
+        if (!parse_uint (fld[0], &patch)) {
+            set_err (err, err_len, "%s:%u: patch '%s' is not a patch index", path, line, fld[0]);
+            goto fail;
+        }
+        if (patch >= area->n_patches) {
+            set_err (err, err_len, "%s:%u: unknown patch %lu (the area has %u patches)", path, line,
+                     patch, area->n_patches);
+            goto fail;
+        }
+        if (parse_uint (fld[1], &hour)) {
+            if (hour >= n_hours) {
+                set_err (err, err_len, "%s:%u: hour %lu is outside the %u-hour window", path, line,
+                         hour, n_hours);
+                goto fail;
+            }
+        } else {
+            int64_t t;
+            if (parse_timestamp (fld[1], &t) != 0) {
+                set_err (err, err_len,
+                         "%s:%u: hour '%s' is neither an hour index nor a UTC timestamp "
+                         "YYYY-MM-DDTHH:MM[:SS][Z]", path, line, fld[1]);
+                goto fail;
+            }
+            int64_t off = t - start_unix;
+            if (off % 3600 != 0) {
+                set_err (err, err_len, "%s:%u: timestamp %s is not on a whole hour of the window",
+                         path, line, fld[1]);
+                goto fail;
+            }
+            if (off < 0 || off / 3600 >= (int64_t) n_hours)
+                continue;
+            hour = (unsigned long) (off / 3600);
+        }
+        char *end;
+        errno = 0;
+        double g = strtod (fld[2], &end);
+        if (!*fld[2] || *end != '\0' || errno == ERANGE || !isfinite (g) || g < 0) {
+            set_err (err, err_len, "%s:%u: gust '%s' is not a finite number >= 0 (m/s)", path, line,
+                     fld[2]);
+            goto fail;
+        }
+        size_t k = (size_t) hour * area->n_patches + patch;
+        if (line_of[k]) {
+            set_err (err, err_len, "%s:%u: duplicate row for patch %lu hour %lu (first at line %u)",
+                     path, line, patch, hour, line_of[k]);
+            goto fail;
+        }
+        line_of[k] = line;
+        out->gust[k] = (float) g;
+    }
+    if (ferror (f)) {
+        set_err (err, err_len, "%s:%u: read error", path, line);
+        goto fail;
+    }
+    if (!header) {
+        set_err (err, err_len, "%s:%u: empty file, expected the header patch,hour,gust", path, line);
+        goto fail;
+    }
+    size_t n_missing = 0, first = 0;
+    for (size_t k = 0; k < cells; k++)
+        if (!line_of[k] && n_missing++ == 0)
+            first = k;
+    if (n_missing) {
+        set_err (err, err_len, "%s:%u: end of file: no row for patch %zu hour %zu (%zu rows missing)",
+                 path, line, first % area->n_patches, first / area->n_patches, n_missing);
+        goto fail;
+    }
+    free (buf);
+    free (line_of);
+    fclose (f);
+    return 0;
+fail:
+    free (buf);
+    free (line_of);
+    fclose (f);
+    event_free (out);
+    memset (out, 0, sizeof *out);
+    return -1;
+}
