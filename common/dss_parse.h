@@ -1,0 +1,78 @@
+/*
+ * dss_parse.h - the lexical layer of the OpenDSS importer: reads a tree of
+ * OpenDSS script files (Master.dss and whatever it redirects to) and hands
+ * out one command at a time, already split into parameters.
+ *
+ * What it knows of OpenDSS syntax (case-insensitive throughout):
+ *   - comments: '!' and '//' to end of line, and block comments from a line
+ *     starting with slash-star to the next star-slash;
+ *   - parameters separated by white space or commas, either "name=value" or
+ *     a bare positional value; values grouped by "...", '...', (...), [...]
+ *     or {...} (the group character is kept so that callers can tell an
+ *     array from an in-line RPN expression);
+ *   - a line starting with '~', "more" or "m" continues the previous
+ *     command (dss_cmd_t.continuation);
+ *   - a quote or bracket left open at the end of a line is an error, since
+ *     OpenDSS never lets a value span lines.
+ * It does not know what commands mean: opendss.c interprets them and calls
+ * dss_reader_push for Redirect / Compile.
+ */
+#ifndef RESIL_DSS_PARSE_H
+#define RESIL_DSS_PARSE_H
+
+#include <stddef.h>
+
+typedef struct {
+    char *name;  /* lower-cased property name, NULL for a positional value */
+    char *value; /* text without its grouping characters ("" when empty) */
+    char group;  /* the opening group character ('"', '\'', '(', '[', '{') or 0 */
+} dss_param_t;
+
+/* One command. Every string belongs to the reader and stays valid until the
+ * next dss_reader_next call. */
+typedef struct {
+    const char *file;   /* path of the file the command is in */
+    int line;           /* 1-based line number in that file */
+    int continuation;   /* 1 for a '~' / "more" line: params continue the last command */
+    const char *verb;   /* lower-cased first word; NULL for continuations and for a
+                           first word of the form name=value (then it is params[0]) */
+    size_t n_params;
+    dss_param_t *params;
+} dss_cmd_t;
+
+typedef struct dss_reader_t dss_reader_t;
+
+/* Opens the entry file. Returns NULL with a message in err when it cannot be
+ * read. Caller owns the result (dss_reader_destroy). */
+dss_reader_t *dss_reader_new (const char *path, char *err, size_t err_len);
+
+/* Frees the reader and every file it holds; sets *self_p to NULL. Safe on NULL. */
+void dss_reader_destroy (dss_reader_t **self_p);
+
+/* Reads the next command into cmd. Returns 1 when a command was read, 0 at
+ * the end of the entry file, -1 on a lexical error (message "file:line:
+ * reason" in err). When an included file ends, reading resumes in the file
+ * that included it. */
+int dss_reader_next (dss_reader_t *self, dss_cmd_t *cmd, char *err, size_t err_len);
+
+/* Resolves a file name as OpenDSS does: relative to the folder of the file
+ * being read (the entry file's folder before the first command), with '\'
+ * taken as '/', and, when the exact name does not exist, a case-insensitive
+ * match in that folder (scripts written on Windows rarely match the case of
+ * their files). Writes the path to out. 0 when the file exists, -1 otherwise
+ * (out then holds the unmatched path, for messages). */
+int dss_reader_resolve (const dss_reader_t *self, const char *name, char *out, size_t out_len);
+
+/* Starts reading the named file (resolved as above) before the rest of the
+ * current one. -1 with "file:line: reason" in err when it does not exist or
+ * includes nest deeper than 32 (a file that redirects to itself). */
+int dss_reader_push (dss_reader_t *self, const char *name, int at_line, char *err, size_t err_len);
+
+/* Number of files opened so far, the entry file included. */
+unsigned dss_reader_files (const dss_reader_t *self);
+
+/* Reads a whole file into a NUL-terminated buffer. Caller frees it. NULL with
+ * a message when the file cannot be read. */
+char *dss_read_file (const char *path, size_t *len_out, char *err, size_t err_len);
+
+#endif

@@ -1,0 +1,698 @@
+/*
+ * test_opendss.c - the OpenDSS importer on the real circuits under
+ * $RESIL_SHARED_DIR/data/opendss (IEEE 13, IEEE 123, EPRI J1) and on small
+ * hand-written circuits whose answers follow from their construction.
+ *
+ * Counts in the files are taken by a deliberately naive line scanner
+ * (count_defs) that shares no code with the importer: "New Class." at the
+ * start of a line, numcust= on it, switch=yes, enabled=false. Bad files
+ * must give an error naming file:line and the reason.
+ */
+#include <setjmp.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <cmocka.h>
+
+#include "opendss.h"
+
+#include <ctype.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <strings.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+static char err[1024];
+
+static const char *shared_dir (void)
+{
+    const char *d = getenv ("RESIL_SHARED_DIR");
+    if (!d || !*d)
+        fail_msg ("RESIL_SHARED_DIR is not set: run the test through ctest");
+    return d;
+}
+
+static void data_path (char *out, size_t len, const char *rel)
+{
+    snprintf (out, len, "%s/data/opendss/%s", shared_dir (), rel);
+}
+
+/* ---- the independent counter ------------------------------------------ */
+
+typedef struct {
+    unsigned defs, switches, disabled;
+    unsigned long long numcust;
+} counts_t;
+
+/* Counts lines "New <cls>.<name>" (case-insensitive, after white space). */
+static counts_t count_defs (const char *rel, const char *cls)
+{
+    char path[4096];
+    data_path (path, sizeof path, rel);
+    FILE *f = fopen (path, "r");
+    if (!f)
+        fail_msg ("cannot open %s", path);
+    counts_t c = {0};
+    char line[8192];
+    size_t cl = strlen (cls);
+    while (fgets (line, sizeof line, f)) {
+        char *p = line;
+        while (*p == ' ' || *p == '\t')
+            p++;
+        if (strncasecmp (p, "new", 3) != 0 || !(p[3] == ' ' || p[3] == '\t'))
+            continue;
+        p += 3;
+        while (*p == ' ' || *p == '\t')
+            p++;
+        if (strncasecmp (p, "object=", 7) == 0)
+            p += 7;
+        if (strncasecmp (p, cls, cl) != 0 || p[cl] != '.')
+            continue;
+        c.defs++;
+        char low[8192];
+        size_t i = 0;
+        for (; line[i] && line[i] != '!'; i++)
+            low[i] = (char) tolower ((unsigned char) line[i]);
+        low[i] = '\0';
+        char *n = strstr (low, "numcust=");
+        c.numcust += n ? strtoull (n + 8, NULL, 10) : 1;
+        if (strstr (low, "switch=y") || strstr (low, "switch=t"))
+            c.switches++;
+        if (strstr (low, "enabled=f") || strstr (low, "enabled=n"))
+            c.disabled++;
+    }
+    fclose (f);
+    return c;
+}
+
+/* Coordinate rows: non-comment lines with a bus name and two more fields. */
+static unsigned count_coords (const char *rel)
+{
+    char path[4096];
+    data_path (path, sizeof path, rel);
+    FILE *f = fopen (path, "r");
+    if (!f)
+        fail_msg ("cannot open %s", path);
+    unsigned n = 0;
+    char line[1024];
+    while (fgets (line, sizeof line, f)) {
+        char name[256];
+        double x, y;
+        if (line[0] == '!' || line[0] == '/')
+            continue;
+        if (sscanf (line, " %255[^, \t] , %lf , %lf", name, &x, &y) == 3
+            || sscanf (line, " %255s %lf %lf", name, &x, &y) == 3)
+            n++;
+    }
+    fclose (f);
+    return n;
+}
+
+/* ---- checks every import must pass ------------------------------------ */
+
+static void check_area (const area_t *a, const opendss_report_t *r)
+{
+    assert_int_equal (area_validate (a, err, sizeof err), 0);
+    assert_int_equal (a->n_feeders, 1);
+    assert_int_equal (a->feeder_root[0], 0);
+    assert_int_equal (a->n_edges, a->n_nodes - 1);
+    assert_int_equal (a->n_depots, 1);
+    assert_true (a->depot_x[0] == a->node_x[0] && a->depot_y[0] == a->node_y[0]);
+    assert_int_equal (r->nodes, a->n_nodes);
+    unsigned kinds = 0;
+    for (int k = 0; k < KIND_COUNT; k++)
+        kinds += r->edges_by_kind[k];
+    assert_int_equal (kinds, a->n_edges);
+    assert_int_equal (r->edges_overhead + r->edges_underground, a->n_edges);
+    for (uint32_t e = 0; e < a->n_edges; e++) {
+        /* Breadth-first order: edge e ends at node e + 1. */
+        assert_int_equal (a->edge_to[e], e + 1);
+        assert_true (a->edge_from[e] < a->edge_to[e]);
+        const double *b = a->patch_box + 4 * (size_t) a->edge_patch[e];
+        double mx = 0.5 * (a->node_x[a->edge_from[e]] + a->node_x[a->edge_to[e]]);
+        double my = 0.5 * (a->node_y[a->edge_from[e]] + a->node_y[a->edge_to[e]]);
+        assert_true (mx >= b[0] && mx <= b[2] && my >= b[1] && my <= b[3]);
+        assert_true (fabs ((b[2] - b[0]) - 3000.0) < 1e-6 && fabs ((b[3] - b[1]) - 3000.0) < 1e-6);
+        assert_true (a->edge_veg[e] == (a->edge_overhead[e] ? 0.5f : 0.0f));
+    }
+    /* The grid covers every node with at least the 1 km margin. */
+    double gx0 = INFINITY, gy0 = INFINITY, gx1 = -INFINITY, gy1 = -INFINITY;
+    for (uint32_t p = 0; p < a->n_patches; p++) {
+        gx0 = fmin (gx0, a->patch_box[4 * p]);
+        gy0 = fmin (gy0, a->patch_box[4 * p + 1]);
+        gx1 = fmax (gx1, a->patch_box[4 * p + 2]);
+        gy1 = fmax (gy1, a->patch_box[4 * p + 3]);
+    }
+    for (uint32_t n = 0; n < a->n_nodes; n++)
+        assert_true (a->node_x[n] - gx0 >= 1000.0 - 1e-6 && gx1 - a->node_x[n] >= 1000.0 - 1e-6
+                     && a->node_y[n] - gy0 >= 1000.0 - 1e-6 && gy1 - a->node_y[n] >= 1000.0 - 1e-6);
+    for (uint32_t c = 0; c < a->n_customers; c++) {
+        assert_true (a->cust_x[c] == a->node_x[a->cust_node[c]]);
+        assert_true (a->cust_y[c] == a->node_y[a->cust_node[c]]);
+    }
+    assert_int_equal (area_total_customers (a), r->customer_count);
+}
+
+static int64_t edge_of (const opendss_names_t *nm, const char *name)
+{
+    for (uint32_t e = 0; e < nm->n_edges; e++)
+        if (strcmp (nm->edge_name[e], name) == 0)
+            return e;
+    return -1;
+}
+
+/* ---- IEEE 13 ----------------------------------------------------------- */
+
+static void test_ieee13 (void **state)
+{
+    (void) state;
+    char master[4096];
+    data_path (master, sizeof master, "ieee/13Bus/IEEE13Nodeckt.dss");
+    opendss_opts_t o;
+    opendss_opts_default (&o);
+    opendss_report_t r;
+    opendss_names_t *nm = NULL;
+    area_t *a = opendss_import_names (master, &o, &r, &nm, err, sizeof err);
+    if (!a)
+        fail_msg ("%s", err);
+    check_area (a, &r);
+    counts_t lines = count_defs ("ieee/13Bus/IEEE13Nodeckt.dss", "line");
+    counts_t loads = count_defs ("ieee/13Bus/IEEE13Nodeckt.dss", "load");
+    counts_t xf = count_defs ("ieee/13Bus/IEEE13Nodeckt.dss", "transformer");
+    assert_int_equal (lines.defs, 12);
+    assert_int_equal (r.lines, lines.defs - lines.switches);
+    assert_int_equal (r.switches, lines.switches);
+    assert_int_equal (r.transformers, xf.defs);
+    assert_int_equal (r.loads, loads.defs);
+    assert_int_equal (r.customer_count, loads.numcust);
+    assert_int_equal (r.coord_rows, count_coords ("ieee/13Bus/IEEE13Node_BusXY.csv"));
+    /* Every bus has coordinates; the three single-phase regulators between
+     * 650 and RG60 form one component (2 merged). */
+    assert_int_equal (a->n_nodes, 16);
+    assert_int_equal (r.parallel_merged, 2);
+    assert_int_equal (r.opened_loops, 0);
+    assert_int_equal (r.buses_without_coords, 0);
+    assert_string_equal (nm->node_name[0], "sourcebus");
+    /* Configurations 606 (concentric neutral) and 607 (tape shield) are the
+     * feeder's two cables; everything else is overhead. */
+    assert_int_equal (r.edges_underground, 2);
+    assert_int_equal (a->edge_overhead[edge_of (nm, "line.692675")], 0);
+    assert_int_equal (a->edge_overhead[edge_of (nm, "line.684652")], 0);
+    /* XFM1 steps down to 480 V: the only secondary. */
+    assert_int_equal (r.edges_by_kind[KIND_SECONDARY], 1);
+    assert_int_equal (a->edge_kind[edge_of (nm, "transformer.xfm1")], KIND_SECONDARY);
+    /* 2000 ft; 1-phase line 684-611 is a lateral, 3-phase 632-671 primary. */
+    assert_true (fabs (a->edge_length[edge_of (nm, "line.650632")] - 609.6) < 1e-9);
+    assert_int_equal (a->edge_kind[edge_of (nm, "line.684611")], KIND_LATERAL);
+    assert_int_equal (a->edge_kind[edge_of (nm, "line.670671")], KIND_PRIMARY);
+    /* Schematic coordinates 1:1 (bus 632 at 200, 250). */
+    int64_t n632 = opendss_names_find_bus (nm, "632.1.2.3");
+    assert_true (n632 > 0);
+    assert_true (a->node_x[n632] == 200.0 && a->node_y[n632] == 250.0);
+    opendss_names_destroy (&nm);
+    area_destroy (&a);
+
+    /* The caller's own Buscoords file is read after the scripts and wins,
+     * and coordinates are scaled by coord_unit_m. */
+    char tmpl[] = "/tmp/test_opendss_XXXXXX";
+    assert_non_null (mkdtemp (tmpl));
+    char coords[4200];
+    snprintf (coords, sizeof coords, "%s/xy.csv", tmpl);
+    FILE *f = fopen (coords, "w");
+    assert_non_null (f);
+    fprintf (f, "Bus,X,Y\n632, 10, 20\n");
+    fclose (f);
+    o.buscoords = coords;
+    o.coord_unit_m = 2.0;
+    a = opendss_import_names (master, &o, &r, &nm, err, sizeof err);
+    if (!a)
+        fail_msg ("%s", err);
+    n632 = opendss_names_find_bus (nm, "632");
+    assert_true (a->node_x[n632] == 20.0 && a->node_y[n632] == 40.0);
+    int64_t n650 = opendss_names_find_bus (nm, "650");
+    assert_true (a->node_x[n650] == 400.0 && a->node_y[n650] == 700.0);
+    assert_int_equal (r.coord_rows, 17);
+    opendss_names_destroy (&nm);
+    area_destroy (&a);
+    unlink (coords);
+    rmdir (tmpl);
+}
+
+/* ---- IEEE 123 ---------------------------------------------------------- */
+
+static void test_ieee123 (void **state)
+{
+    (void) state;
+    char master[4096], coords[4096];
+    data_path (master, sizeof master, "ieee/123Bus/IEEE123Master.dss");
+    data_path (coords, sizeof coords, "ieee/123Bus/BusCoords.dat");
+    opendss_opts_t o;
+    opendss_opts_default (&o);
+    o.buscoords = coords;
+    opendss_report_t r;
+    opendss_names_t *nm = NULL;
+    area_t *a = opendss_import_names (master, &o, &r, &nm, err, sizeof err);
+    if (!a)
+        fail_msg ("%s", err);
+    check_area (a, &r);
+    counts_t lines = count_defs ("ieee/123Bus/IEEE123Master.dss", "line");
+    counts_t xf1 = count_defs ("ieee/123Bus/IEEE123Master.dss", "transformer");
+    counts_t xf2 = count_defs ("ieee/123Bus/IEEE123Regulators.DSS", "transformer");
+    counts_t loads = count_defs ("ieee/123Bus/IEEE123Loads.DSS", "load");
+    assert_int_equal (lines.defs, 126);
+    assert_int_equal (loads.defs, 91);
+    assert_int_equal (r.lines + r.switches, lines.defs);
+    assert_int_equal (r.switches, lines.switches);
+    assert_int_equal (r.transformers, xf1.defs + xf2.defs);
+    assert_int_equal (r.loads, loads.defs);
+    assert_int_equal (r.customer_count, loads.numcust);
+    assert_int_equal (r.coord_rows, count_coords ("ieee/123Bus/BusCoords.dat"));
+    /* The normally-open points Sw7 and Sw8 lead to the coordinate-less
+     * buses 300_OPEN and 94_OPEN: they take their switch's coordinates. */
+    assert_int_equal (r.buses_without_coords, 2);
+    int64_t op = opendss_names_find_bus (nm, "300_OPEN");
+    int64_t n151 = opendss_names_find_bus (nm, "151");
+    assert_true (op > 0 && n151 > 0);
+    assert_true (a->node_x[op] == a->node_x[n151] && a->node_y[op] == a->node_y[n151]);
+    assert_int_equal (r.unreachable_buses, 0);
+    /* Regulator banks 25-25r (2 phases) and 160-160r (3 phases): 3 merged. */
+    assert_int_equal (r.parallel_merged, 3);
+    /* 0.4 kft for L115. */
+    assert_true (fabs (a->edge_length[edge_of (nm, "line.l115")] - 121.92) < 1e-9);
+    /* Line code 12 is the feeder's concentric-neutral cable (L61-L65). */
+    for (int i = 61; i <= 65; i++) {
+        char name[32];
+        snprintf (name, sizeof name, "line.l%d", i);
+        assert_int_equal (a->edge_overhead[edge_of (nm, name)], 0);
+    }
+    assert_int_equal (a->edge_overhead[edge_of (nm, "line.l1")], 1);
+    opendss_names_destroy (&nm);
+    area_destroy (&a);
+
+    /* The same circuit through a wrapper using Compile (file) and a quoted
+     * Windows-style path to the coordinates. */
+    char tmpl[] = "/tmp/test_opendss_XXXXXX";
+    assert_non_null (mkdtemp (tmpl));
+    char wrap[4200];
+    snprintf (wrap, sizeof wrap, "%s/run.dss", tmpl);
+    FILE *f = fopen (wrap, "w");
+    assert_non_null (f);
+    char win[4096];
+    snprintf (win, sizeof win, "%s", coords);
+    for (char *p = win; *p; p++)
+        if (*p == '/')
+            *p = '\\';
+    fprintf (f, "Compile (%s)\nSolve\nBusCoords \"%s\"  ! load in bus coordinates\n", master, win);
+    fclose (f);
+    opendss_report_t r2;
+    a = opendss_import (wrap, NULL, &r2, err, sizeof err);
+    if (!a)
+        fail_msg ("%s", err);
+    assert_int_equal (r2.nodes, r.nodes);
+    assert_int_equal (r2.customer_count, r.customer_count);
+    area_destroy (&a);
+    unlink (wrap);
+    rmdir (tmpl);
+}
+
+/* ---- EPRI J1 ----------------------------------------------------------- */
+
+static void test_epri_j1 (void **state)
+{
+    (void) state;
+    char master[4096];
+    data_path (master, sizeof master, "epri-j1/Master_noPV.dss");
+    opendss_opts_t o;
+    opendss_opts_default (&o);
+    o.coord_unit_m = 0.3048006096; /* US survey feet */
+    opendss_report_t r;
+    opendss_names_t *nm = NULL;
+    area_t *a = opendss_import_names (master, &o, &r, &nm, err, sizeof err);
+    if (!a)
+        fail_msg ("%s", err);
+    check_area (a, &r);
+
+    static const char *files[] = {"Substation.dss", "Lines.dss", "Transformers.dss",
+                                  "LoadsInd.dss", "Services.dss", "Capacitors.dss",
+                                  "Regulators.dss"};
+    counts_t line = {0}, xf = {0}, load = {0};
+    unsigned disabled = 0;
+    for (size_t i = 0; i < sizeof files / sizeof files[0]; i++) {
+        char rel[256];
+        snprintf (rel, sizeof rel, "epri-j1/%s", files[i]);
+        counts_t c = count_defs (rel, "line");
+        line.defs += c.defs;
+        line.switches += c.switches;
+        disabled += c.disabled;
+        c = count_defs (rel, "transformer");
+        xf.defs += c.defs;
+        disabled += c.disabled;
+        c = count_defs (rel, "load");
+        load.defs += c.defs;
+        load.numcust += c.numcust;
+        disabled += c.disabled;
+    }
+    counts_t primary = count_defs ("epri-j1/Lines.dss", "line");
+    counts_t services = count_defs ("epri-j1/Services.dss", "line");
+    counts_t custloads = count_defs ("epri-j1/LoadsInd.dss", "load");
+    counts_t dist = count_defs ("epri-j1/Transformers.dss", "transformer");
+    /* The figures ../shared/data/README.md states. */
+    assert_int_equal (primary.defs, 1225);
+    assert_int_equal (services.defs, 1385);
+    assert_int_equal (custloads.defs, 1384);
+    assert_int_equal (r.lines + r.switches + primary.disabled, line.defs);
+    assert_int_equal (r.switches, line.switches);
+    assert_int_equal (r.disabled, disabled);
+    assert_int_equal (r.transformers, xf.defs);
+    assert_int_equal (r.loads, load.defs);
+    assert_int_equal (r.customer_count, load.numcust);
+    assert_int_equal (r.customers_defined, load.numcust);
+    assert_int_equal (r.coord_rows, count_coords ("epri-j1/Buscoords.dss"));
+    assert_int_equal (r.coord_rows, 3440);
+    assert_int_equal (r.unreachable_buses, 0);
+    assert_int_equal (r.dropped_loads, 0);
+    assert_int_equal (r.opened_loops, 0);
+    /* Every drop in Services.dss is a service; every distribution
+     * transformer (to 240 V) a secondary; the enabled lines of Lines.dss are
+     * all primary or lateral, with the regulators and substation
+     * transformer besides. */
+    assert_int_equal (r.edges_by_kind[KIND_SERVICE], services.defs);
+    assert_int_equal (r.edges_by_kind[KIND_SECONDARY], dist.defs);
+    assert_true (r.edges_by_kind[KIND_PRIMARY] + r.edges_by_kind[KIND_LATERAL]
+                 >= primary.defs - primary.disabled);
+    /* Coordinates in metres from state-plane feet; source bus S at the root. */
+    assert_string_equal (nm->node_name[0], "s");
+    int64_t b = opendss_names_find_bus (nm, "B4988");
+    assert_true (b > 0);
+    assert_true (fabs (a->node_x[b] - 1590568 * 0.3048006096) < 1e-6);
+    assert_true (fabs (a->node_y[b] - 14276329 * 0.3048006096) < 1e-6);
+    /* Lengths: 88.696797 m as given; a drop of 0.1 kft is 30.48 m. */
+    assert_true (fabs (a->edge_length[edge_of (nm, "line.oh_b13552")] - 88.696797) < 1e-9);
+    assert_true (fabs (a->edge_length[edge_of (nm, "line.b13552-1-a_cust4")] - 30.48) < 1e-9);
+    /* UG- line codes are underground, OH- overhead. */
+    assert_int_equal (a->edge_overhead[edge_of (nm, "line.oh_b13552")], 1);
+    int ug_lines = 0;
+    for (uint32_t e = 0; e < nm->n_edges; e++)
+        if (strncmp (nm->edge_name[e], "line.ug_", 8) == 0) {
+            assert_int_equal (a->edge_overhead[e], 0);
+            ug_lines++;
+        }
+    assert_true (ug_lines > 0);
+
+    /* Same files, same area, byte for byte. */
+    opendss_report_t r2;
+    area_t *a2 = opendss_import (master, &o, &r2, err, sizeof err);
+    assert_non_null (a2);
+    assert_int_equal (a2->n_nodes, a->n_nodes);
+    assert_memory_equal (a2->node_x, a->node_x, a->n_nodes * sizeof (double));
+    assert_memory_equal (a2->edge_from, a->edge_from, a->n_edges * sizeof (uint32_t));
+    assert_memory_equal (a2->edge_length, a->edge_length, a->n_edges * sizeof (double));
+    assert_memory_equal (a2->edge_kind, a->edge_kind, a->n_edges);
+    area_destroy (&a2);
+    opendss_names_destroy (&nm);
+    area_destroy (&a);
+}
+
+/* ---- hand-written circuits -------------------------------------------- */
+
+typedef struct {
+    char dir[64];
+} tmpdir_t;
+
+static void tmp_open (tmpdir_t *t)
+{
+    snprintf (t->dir, sizeof t->dir, "/tmp/test_opendss_XXXXXX");
+    assert_non_null (mkdtemp (t->dir));
+}
+
+static void tmp_write (const tmpdir_t *t, const char *name, const char *text)
+{
+    char path[256];
+    snprintf (path, sizeof path, "%s/%s", t->dir, name);
+    FILE *f = fopen (path, "w");
+    assert_non_null (f);
+    fputs (text, f);
+    fclose (f);
+}
+
+static void tmp_close (tmpdir_t *t)
+{
+    char cmd[128];
+    snprintf (cmd, sizeof cmd, "rm -rf '%s'", t->dir);
+    assert_int_equal (system (cmd), 0);
+}
+
+static area_t *tmp_import (const tmpdir_t *t, opendss_report_t *r, opendss_names_t **nm)
+{
+    char path[256];
+    snprintf (path, sizeof path, "%s/Master.dss", t->dir);
+    opendss_opts_t o;
+    opendss_opts_default (&o);
+    return opendss_import_names (path, &o, r, nm, err, sizeof err);
+}
+
+/* Fails unless the import fails with every fragment in its message. */
+static void expect_error (const tmpdir_t *t, const char *frag1, const char *frag2)
+{
+    opendss_report_t r;
+    area_t *a = tmp_import (t, &r, NULL);
+    if (a) {
+        area_destroy (&a);
+        fail_msg ("import succeeded; expected an error with '%s'", frag1);
+    }
+    if (!strstr (err, frag1) || (frag2 && !strstr (err, frag2)))
+        fail_msg ("error '%s' lacks '%s' / '%s'", err, frag1, frag2 ? frag2 : "");
+}
+
+static const char *s_coords =
+    "Bus,X,Y\n"
+    "src, 0, 0\nb1, 100, 0\nb2, 200, 0\nb3, 100, 100\nlv1, 100, 110\nlv2, 100, 130\n"
+    "lv3, 100, 150\nc1, 90, 110\n";
+
+static void test_features (void **state)
+{
+    (void) state;
+    tmpdir_t t;
+    tmp_open (&t);
+    tmp_write (&t, "xy.csv", s_coords);
+    tmp_write (&t, "codes.dss",
+               "/* line codes; this block comment\n"
+               "   spans lines */\n"
+               "New Linecode.UGX units=kft c1=100    ! underground by its name\n"
+               "new linecode.plain nphases=1 units=mi\n");
+    tmp_write (&t, "Master.dss",
+               "clear\n"
+               "NEW CIRCUIT.Test bus1=src basekv=12.47\n"
+               "Redirect codes.dss\n"
+               "New Line.A src.1.2.3 b1 plain 0.5        // positional: 0.5 mi\n"
+               "New Line.B bus1=b1.1.2.3 bus2=b2\n"
+               "~ length=2 units=km\n"
+               "more linecode=UGX\n"
+               "New Line.C like=B bus1=b2 bus2=b3 length=100 units=ft\n"
+               "New Transformer.T1 phases=1 windings=2 buses=[b3 lv1] kvs=[7.2 0.24]\n"
+               "New Line.Svc1 bus1=lv1 bus2=c1 length=30 units=m\n"
+               "New Line.Sec bus1=lv1 bus2=lv2 length=20 units=m\n"
+               "New Line.Drop bus1=lv2 bus2=lv3 length=20 units=m\n"
+               "New Load.L1 bus1=c1 numcust=3\n"
+               "New Load.L2 bus=lv3.1\n"
+               "New Line.Tie bus1=b1 bus2=b3 switch=yes\n"
+               "New Line.Dis bus1=src bus2=zz enabled=no\n"
+               "New Capacitor.C1 bus1=b2 kvar=300\n"
+               "Frobnicate now\n"
+               "Set voltagebases=[12.47, 0.24]\n"
+               "Calcv\n"
+               "Buscoords xy.csv\n");
+    opendss_report_t r;
+    opendss_names_t *nm = NULL;
+    area_t *a = tmp_import (&t, &r, &nm);
+    if (!a)
+        fail_msg ("%s", err);
+    check_area (a, &r);
+    /* src b1 b2 b3 lv1 lv2 lv3 c1; the tie switch closes b1-b2-b3-b1 and is
+     * the component opened. */
+    assert_int_equal (a->n_nodes, 8);
+    assert_int_equal (r.opened_loops, 1);
+    assert_int_equal (edge_of (nm, "line.tie"), -1);
+    assert_int_equal (r.disabled, 1);
+    assert_int_equal (r.ignored_elements, 1);
+    assert_int_equal (r.ignored_commands, 1);
+    assert_true (r.n_warnings >= 2);
+    int64_t ea = edge_of (nm, "line.a"), eb = edge_of (nm, "line.b"), ec = edge_of (nm, "line.c");
+    assert_true (ea >= 0 && eb >= 0 && ec >= 0);
+    assert_true (fabs (a->edge_length[ea] - 804.672) < 1e-9);
+    assert_true (fabs (a->edge_length[eb] - 2000.0) < 1e-9);
+    assert_true (fabs (a->edge_length[ec] - 30.48) < 1e-9);
+    /* A: one phase from its line code -> lateral; B, C: three -> primary,
+     * underground (UGX, copied to C by like=). */
+    assert_int_equal (a->edge_kind[ea], KIND_LATERAL);
+    assert_int_equal (a->edge_kind[eb], KIND_PRIMARY);
+    assert_int_equal (a->edge_overhead[ea], 1);
+    assert_int_equal (a->edge_overhead[eb], 0);
+    assert_int_equal (a->edge_overhead[ec], 0);
+    /* T1 to 240 V: secondary, underground like the cable feeding it, length
+     * from coordinates (10 m). */
+    int64_t et = edge_of (nm, "transformer.t1");
+    assert_int_equal (a->edge_kind[et], KIND_SECONDARY);
+    assert_int_equal (a->edge_overhead[et], 0);
+    assert_true (fabs (a->edge_length[et] - 10.0) < 1e-9);
+    /* Svc1 is a service by name; Sec feeds another LV line, so secondary;
+     * Drop ends at a load bus with nothing after it, so service. */
+    assert_int_equal (a->edge_kind[edge_of (nm, "line.svc1")], KIND_SERVICE);
+    assert_int_equal (a->edge_kind[edge_of (nm, "line.sec")], KIND_SECONDARY);
+    assert_int_equal (a->edge_kind[edge_of (nm, "line.drop")], KIND_SERVICE);
+    /* Customers: 3 at c1, 1 at lv3. */
+    assert_int_equal (a->n_customers, 2);
+    assert_int_equal (area_total_customers (a), 4);
+    assert_string_equal (nm->cust_name[0], "load.l1");
+    assert_int_equal (a->cust_count[0], 3);
+    assert_int_equal (a->cust_node[1], opendss_names_find_bus (nm, "LV3"));
+    assert_string_equal (a->name, "Test");
+    opendss_names_destroy (&nm);
+    area_destroy (&a);
+
+    /* Open commands and SwtControl open points: the far side is dropped with
+     * its loads, reported, not silent. */
+    tmp_write (&t, "Master.dss",
+               "New Circuit.T bus1=src\n"
+               "New Line.A bus1=src bus2=b1 length=1\n"
+               "New Line.B bus1=b1 bus2=b2 length=1\n"
+               "New Line.C bus1=b1 bus2=b3 length=1\n"
+               "New Load.L2 bus1=b2 numcust=5\n"
+               "New Load.L3 bus1=b3 numcust=7\n"
+               "Open Line.B 1\n"
+               "New SwtControl.S1 SwitchedObj=Line.C normal=open\n"
+               "Buscoords xy.csv\n");
+    a = tmp_import (&t, &r, NULL);
+    if (!a)
+        fail_msg ("%s", err);
+    check_area (a, &r);
+    assert_int_equal (a->n_nodes, 2);
+    assert_int_equal (r.open_points, 2);
+    assert_int_equal (r.unreachable_buses, 2);
+    assert_int_equal (r.dropped_loads, 2);
+    assert_int_equal (r.dropped_customers, 12);
+    assert_int_equal (r.customer_count, 0);
+    assert_true (r.n_warnings >= 1);
+    area_destroy (&a);
+
+    /* A ring through the source imports radial with one loop opened. */
+    tmp_write (&t, "Master.dss",
+               "New Circuit.T bus1=src\n"
+               "New Line.A bus1=src bus2=b1 length=1\n"
+               "New Line.B bus1=b1 bus2=b2 length=1\n"
+               "New Line.C bus1=b2 bus2=src length=1\n"
+               "Buscoords xy.csv\n");
+    a = tmp_import (&t, &r, NULL);
+    if (!a)
+        fail_msg ("%s", err);
+    check_area (a, &r);
+    assert_int_equal (a->n_nodes, 3);
+    assert_int_equal (r.opened_loops, 1);
+    area_destroy (&a);
+    tmp_close (&t);
+}
+
+static void test_bad_files (void **state)
+{
+    (void) state;
+    tmpdir_t t;
+    tmp_open (&t);
+    tmp_write (&t, "xy.csv", s_coords);
+
+    tmp_write (&t, "Master.dss",
+               "New Circuit.T bus1=src\n"
+               "! a comment\n"
+               "New Line.A bus1=\"src bus2=b1 length=1\n");
+    expect_error (&t, "Master.dss:3:", "unterminated \"");
+
+    tmp_write (&t, "Master.dss",
+               "New Circuit.T bus1=src\n"
+               "New Transformer.T buses=[src b1\n");
+    expect_error (&t, "Master.dss:2:", "unterminated [");
+
+    tmp_write (&t, "Master.dss",
+               "New Circuit.T bus1=src\n"
+               "New Foo.X bus1=src\n");
+    expect_error (&t, "Master.dss:2:", "unknown class 'Foo'");
+
+    tmp_write (&t, "Lines.dss",
+               "New Line.L1 bus1=src bus2=b1 length=1\n"
+               "New Line.L2 bus1=b1 bus2=x1 length=1\n");
+    tmp_write (&t, "Master.dss",
+               "New Circuit.T bus1=src\n"
+               "Redirect Lines.dss\n"
+               "Buscoords xy.csv\n");
+    expect_error (&t, "Lines.dss:2: New Line.L2: bus2 'x1' has no coordinates in Buscoords",
+                  NULL);
+
+    tmp_write (&t, "Master.dss",
+               "New Circuit.T bus1=src\n"
+               "New Line.L1 bus1=src bus2=b1 length=1\n"
+               "New Load.Far bus1=x9 numcust=2\n"
+               "Buscoords xy.csv\n");
+    expect_error (&t, "Master.dss:3: New Load.Far: bus1 'x9' has no coordinates", NULL);
+
+    tmp_write (&t, "Master.dss",
+               "New Circuit.T bus1=src\n"
+               "Redirect NoSuchFile.dss\n");
+    expect_error (&t, "Master.dss:2:", "'NoSuchFile.dss' does not exist");
+
+    /* Lines that only form a loop away from the source: nothing to feed. */
+    tmp_write (&t, "Master.dss",
+               "New Circuit.T bus1=src\n"
+               "New Line.A bus1=b1 bus2=b2 length=1\n"
+               "New Line.B bus1=b2 bus2=b3 length=1\n"
+               "New Line.C bus1=b3 bus2=b1 length=1\n"
+               "Buscoords xy.csv\n");
+    expect_error (&t, "Master.dss:1: New Circuit.T:", "connected to no line");
+
+    tmp_write (&t, "Master.dss", "New Circuit.T bus1=src\n#%$ garbage\n");
+    expect_error (&t, "Master.dss:2:", "not an OpenDSS command");
+
+    tmp_write (&t, "loop.dss", "! includes itself\nRedirect LOOP.DSS\n");
+    tmp_write (&t, "Master.dss", "New Circuit.T bus1=src\nRedirect loop.dss\n");
+    expect_error (&t, "loop.dss:2:", "nest deeper");
+
+    tmp_write (&t, "Master.dss",
+               "New Circuit.T bus1=src\n"
+               "New Line.A bus1=src bus2=b1 length=abc\n");
+    expect_error (&t, "Master.dss:2: New Line.A:", "length='abc' is not a number");
+
+    tmp_write (&t, "Master.dss",
+               "New Circuit.T bus1=src\n"
+               "New Line.A bus1=src bus2=b1 length=1 units=furlong\n");
+    expect_error (&t, "Master.dss:2:", "units='furlong'");
+
+    tmp_write (&t, "Master.dss", "New Line.A bus1=src bus2=b1 length=1\nBuscoords xy.csv\n");
+    expect_error (&t, "no 'New Circuit'", NULL);
+
+    tmp_write (&t, "bad.csv", "src, 0, 0\nb1, 1\n");
+    tmp_write (&t, "Master.dss",
+               "New Circuit.T bus1=src\nNew Line.A bus1=src bus2=b1\nBuscoords bad.csv\n");
+    expect_error (&t, "bad.csv:2:", "expected 'bus, x, y'");
+
+    /* A binary file is refused, not crashed on. */
+    tmp_write (&t, "Master.dss", "\x7f\x45\x4c\x46\x02\x01\x01(((\n");
+    expect_error (&t, "Master.dss:1:", NULL);
+
+    char missing[256];
+    snprintf (missing, sizeof missing, "%s/none.dss", t.dir);
+    assert_null (opendss_import (missing, NULL, NULL, err, sizeof err));
+    assert_non_null (strstr (err, "none.dss"));
+    tmp_close (&t);
+}
+
+int main (void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test (test_ieee13),
+        cmocka_unit_test (test_ieee123),
+        cmocka_unit_test (test_epri_j1),
+        cmocka_unit_test (test_features),
+        cmocka_unit_test (test_bad_files),
+    };
+    return cmocka_run_group_tests (tests, NULL, NULL);
+}
