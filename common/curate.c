@@ -6,6 +6,7 @@
  * events; everything is O(n_hours * n_feeders) with no hidden state.
  */
 #include "curate.h"
+#include "errmsg.h"
 
 #include "stats.h"
 
@@ -14,19 +15,6 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-
-static void set_err (char *err, size_t err_len, const char *fmt, ...)
-    __attribute__ ((format (printf, 3, 4)));
-
-static void set_err (char *err, size_t err_len, const char *fmt, ...)
-{
-    if (!err || err_len == 0)
-        return;
-    va_list ap;
-    va_start (ap, fmt);
-    vsnprintf (err, err_len, fmt, ap);
-    va_end (ap);
-}
 
 void curate_params_defaults (curate_params_t *p)
 {
@@ -40,26 +28,26 @@ void curate_params_defaults (curate_params_t *p)
 int curate_params_check (const curate_params_t *p, char *err, size_t err_len)
 {
     if (!p) {
-        set_err (err, err_len, "curation: no parameters");
+        err_set (err, err_len, "curation: no parameters");
         return -1;
     }
     if (!isfinite (p->artifact_share) || p->artifact_share < 0 || p->artifact_share > 1) {
-        set_err (err, err_len, "curation: artifact_share must be in [0, 1], got %g",
+        err_set (err, err_len, "curation: artifact_share must be in [0, 1], got %g",
                  p->artifact_share);
         return -1;
     }
     if (!isfinite (p->feeder_share) || p->feeder_share < 0 || p->feeder_share > 1) {
-        set_err (err, err_len, "curation: feeder_share must be in [0, 1], got %g",
+        err_set (err, err_len, "curation: feeder_share must be in [0, 1], got %g",
                  p->feeder_share);
         return -1;
     }
     if (p->min_feeders < 1) {
-        set_err (err, err_len, "curation: min_feeders must be at least 1, got %u",
+        err_set (err, err_len, "curation: min_feeders must be at least 1, got %u",
                  p->min_feeders);
         return -1;
     }
     if (p->min_span < 1) {
-        set_err (err, err_len, "curation: min_span must be at least 1 hour, got %u",
+        err_set (err, err_len, "curation: min_span must be at least 1 hour, got %u",
                  p->min_span);
         return -1;
     }
@@ -137,31 +125,31 @@ int curate_run (const uint32_t *out, uint32_t n_hours, uint32_t n_feeders,
                 curate_result_t **result_p, char *err, size_t err_len)
 {
     if (!result_p) {
-        set_err (err, err_len, "curation: no result pointer");
+        err_set (err, err_len, "curation: no result pointer");
         return -1;
     }
     *result_p = NULL;
     if (curate_params_check (p, err, err_len) != 0)
         return -1;
     if (n_feeders == 0 || !customers) {
-        set_err (err, err_len, "curation: the area has no feeders");
+        err_set (err, err_len, "curation: the area has no feeders");
         return -1;
     }
     if (n_hours > 0 && !out) {
-        set_err (err, err_len, "curation: no counts for %u hours", n_hours);
+        err_set (err, err_len, "curation: no counts for %u hours", n_hours);
         return -1;
     }
     uint64_t total = 0;
     for (uint32_t f = 0; f < n_feeders; f++)
         total += customers[f];
     if (total == 0) {
-        set_err (err, err_len, "curation: the area's feeders serve no customers");
+        err_set (err, err_len, "curation: the area's feeders serve no customers");
         return -1;
     }
     for (uint32_t h = 0; h < n_hours; h++)
         for (uint32_t f = 0; f < n_feeders; f++)
             if (out[(size_t) h * n_feeders + f] > customers[f]) {
-                set_err (err, err_len,
+                err_set (err, err_len,
                          "curation: hour %u feeder %u has %u customers out of %u", h, f,
                          out[(size_t) h * n_feeders + f], customers[f]);
                 return -1;
@@ -229,7 +217,7 @@ int curate_run (const uint32_t *out, uint32_t n_hours, uint32_t n_feeders,
 
 oom:
     curate_result_destroy (&r);
-    set_err (err, err_len, "curation: out of memory for %u hours x %u feeders", n_hours,
+    err_set (err, err_len, "curation: out of memory for %u hours x %u feeders", n_hours,
              n_feeders);
     return -1;
 }

@@ -19,6 +19,7 @@
  * metrics stay usable and the table never holds an invalid geometry.
  */
 #include "db.h"
+#include "errmsg.h"
 
 #include "log.h"
 #include "stats.h"
@@ -32,25 +33,6 @@
 
 /* ---- Small helpers (db.c keeps its own private; these are the few this
  * module needs) --------------------------------------------------------- */
-
-static void ferr (char *err, size_t err_len, const char *fmt, ...)
-    __attribute__ ((format (printf, 3, 4)));
-
-static void ferr (char *err, size_t err_len, const char *fmt, ...)
-{
-    if (!err || err_len == 0)
-        return;
-    va_list ap;
-    va_start (ap, fmt);
-    vsnprintf (err, err_len, fmt, ap);
-    va_end (ap);
-    for (char *q = err; *q; q++)
-        if (*q == '\n' || *q == '\t')
-            *q = ' ';
-    size_t n = strlen (err);
-    while (n > 0 && err[n - 1] == ' ')
-        err[--n] = '\0';
-}
 
 static const char *reason (PGconn *conn, const PGresult *r)
 {
@@ -69,7 +51,7 @@ static PGresult *q_exec (PGconn *conn, const char *sql, int n, const char *const
     ExecStatusType st = PQresultStatus (r);
     if (st == PGRES_COMMAND_OK || st == PGRES_TUPLES_OK)
         return r;
-    ferr (err, err_len, "%s: %s", step, reason (conn, r));
+    err_set (err, err_len, "%s: %s", step, reason (conn, r));
     PQclear (r);
     return NULL;
 }
@@ -152,12 +134,12 @@ static int copy_all (PGconn *conn, const char *sql, buf_t *b, const char *step, 
                      size_t err_len)
 {
     if (b->failed) {
-        ferr (err, err_len, "%s: out of memory building COPY rows", step);
+        err_set (err, err_len, "%s: out of memory building COPY rows", step);
         return -1;
     }
     PGresult *r = PQexec (conn, sql);
     if (PQresultStatus (r) != PGRES_COPY_IN) {
-        ferr (err, err_len, "%s: starting COPY: %s", step, reason (conn, r));
+        err_set (err, err_len, "%s: starting COPY: %s", step, reason (conn, r));
         PQclear (r);
         return -1;
     }
@@ -167,18 +149,18 @@ static int copy_all (PGconn *conn, const char *sql, buf_t *b, const char *step, 
     for (size_t off = 0; rc == 0 && off < b->len;) {
         size_t k = b->len - off > (1u << 20) ? (1u << 20) : b->len - off;
         if (PQputCopyData (conn, b->data + off, (int) k) != 1) {
-            ferr (err, err_len, "%s: sending COPY data: %s", step, PQerrorMessage (conn));
+            err_set (err, err_len, "%s: sending COPY data: %s", step, PQerrorMessage (conn));
             rc = -1;
         }
         off += k;
     }
     if (PQputCopyEnd (conn, rc == 0 ? NULL : "aborted by client") != 1 && rc == 0) {
-        ferr (err, err_len, "%s: ending COPY: %s", step, PQerrorMessage (conn));
+        err_set (err, err_len, "%s: ending COPY: %s", step, PQerrorMessage (conn));
         rc = -1;
     }
     while ((r = PQgetResult (conn)) != NULL) {
         if (PQresultStatus (r) != PGRES_COMMAND_OK && rc == 0) {
-            ferr (err, err_len, "%s: %s", step, reason (conn, r));
+            err_set (err, err_len, "%s: %s", step, reason (conn, r));
             rc = -1;
         }
         PQclear (r);
@@ -330,14 +312,14 @@ int db_flood_check_units (const Resil__UnitResult *const *units, size_t n_units,
                            ep->flood_area_peak_m2, ep->flood_area_auc_m2h};
             for (int k = 0; k < 5; k++)
                 if (!isfinite (v[k]) || v[k] < 0) {
-                    ferr (err, err_len,
+                    err_set (err, err_len,
                           "unit %" PRIu64 " episode %u: a flood metric is negative or not "
                           "finite",
                           ur->unit_id, ep->episode);
                     return -1;
                 }
             if (ep->flood_peak_hour > INT32_MAX) {
-                ferr (err, err_len, "unit %" PRIu64 " episode %u: flood peak hour out of range",
+                err_set (err, err_len, "unit %" PRIu64 " episode %u: flood peak hour out of range",
                       ur->unit_id, ep->episode);
                 return -1;
             }
@@ -346,14 +328,14 @@ int db_flood_check_units (const Resil__UnitResult *const *units, size_t n_units,
             for (size_t k = 0; k < ep->n_flooded_customers; k++)
                 if (ep->flooded_customers[k] > INT32_MAX ||
                     (k > 0 && ep->flooded_customers[k] <= ep->flooded_customers[k - 1])) {
-                    ferr (err, err_len,
+                    err_set (err, err_len,
                           "unit %" PRIu64 " episode %u: flooded customer ids out of range or "
                           "not strictly ascending",
                           ur->unit_id, ep->episode);
                     return -1;
                 }
             if (ep->flood_area_peak_m2 > 0 && ep->flood_peak_wkb.len == 0) {
-                ferr (err, err_len,
+                err_set (err, err_len,
                       "unit %" PRIu64 " episode %u: flooded area %g m2 but no footprint",
                       ur->unit_id, ep->episode, ep->flood_area_peak_m2);
                 return -1;
@@ -361,7 +343,7 @@ int db_flood_check_units (const Resil__UnitResult *const *units, size_t n_units,
             const char *why = NULL;
             if (ep->flood_peak_wkb.len > 0 &&
                 wkb_check (ep->flood_peak_wkb.data, ep->flood_peak_wkb.len, &why) != 0) {
-                ferr (err, err_len,
+                err_set (err, err_len,
                       "unit %" PRIu64 " episode %u: flood footprint WKB is malformed (%s)",
                       ur->unit_id, ep->episode, why);
                 return -1;
@@ -449,7 +431,7 @@ int db_flood_store_units (PGconn *conn, const Resil__UnitResult *const *units, s
     if (!r)
         return -1;
     if (PQntuples (r) > 0) {
-        ferr (err, err_len,
+        err_set (err, err_len,
               "storing flood results: episode %s lists flooded customer %s, which is not a "
               "customer of the study area",
               PQgetvalue (r, 0, 0), PQgetvalue (r, 0, 1));
@@ -578,7 +560,7 @@ static int flood_group (const PGresult *r, int lo, int hi, const char *study_id,
 int db_flood_finalize (PGconn *conn, const char *study_id, char *err, size_t err_len)
 {
     if (!conn || !study_id || !study_id[0]) {
-        ferr (err, err_len, "db_flood_finalize: missing connection or study id");
+        err_set (err, err_len, "db_flood_finalize: missing connection or study id");
         return -1;
     }
     const char *p1[1] = {study_id};
@@ -611,7 +593,7 @@ int db_flood_finalize (PGconn *conn, const char *study_id, char *err, size_t err
     buf_t dec = {0}, ovl = {0};
     if (!scratch) {
         PQclear (r);
-        ferr (err, err_len, "finalize: out of memory for %d flood episodes", n);
+        err_set (err, err_len, "finalize: out of memory for %d flood episodes", n);
         return -1;
     }
     for (int i = 0; rc == 0 && i < n;) {
@@ -625,7 +607,7 @@ int db_flood_finalize (PGconn *conn, const char *study_id, char *err, size_t err
     PQclear (r);
     free (scratch);
     if (rc != 0)
-        ferr (err, err_len, "finalize: out of memory building flood summaries");
+        err_set (err, err_len, "finalize: out of memory building flood summaries");
     if (rc == 0)
         rc = copy_all (conn,
                        "COPY resil.flood_deciles (study_id, event_idx, config_idx, decile, n, "

@@ -10,6 +10,7 @@
  * SRID. Everything runs in one transaction so a bad file leaves nothing.
  */
 #include "outages.h"
+#include "errmsg.h"
 
 #include <ctype.h>
 #include <inttypes.h>
@@ -25,23 +26,6 @@
 #define HOUR_S 3600
 
 /* ---- Small helpers -------------------------------------------------------- */
-
-static void set_err (char *err, size_t err_len, const char *fmt, ...)
-    __attribute__ ((format (printf, 3, 4)));
-
-static void set_err (char *err, size_t err_len, const char *fmt, ...)
-{
-    if (!err || err_len == 0)
-        return;
-    va_list ap;
-    va_start (ap, fmt);
-    vsnprintf (err, err_len, fmt, ap);
-    va_end (ap);
-    /* Server messages end with a newline; the caller prints one line. */
-    size_t n = strlen (err);
-    while (n > 0 && (err[n - 1] == '\n' || err[n - 1] == ' '))
-        err[--n] = '\0';
-}
 
 /* The server's reason for a failed result: its primary message and detail
  * on one line, without the "ERROR:" prefix, since it ends up inside a
@@ -75,7 +59,7 @@ static PGresult *exec_params (PGconn *conn, const char *sql, int n, const char *
         return r;
     char why[768];
     pq_reason (conn, r, why, sizeof why);
-    set_err (err, err_len, "%s: %s", step, why);
+    err_set (err, err_len, "%s: %s", step, why);
     PQclear (r);
     return NULL;
 }
@@ -160,7 +144,7 @@ static int copy_begin (copy_t *c, PGconn *conn, const char *sql, const char *ste
     if (!ok) {
         char why[768];
         pq_reason (conn, r, why, sizeof why);
-        set_err (err, err_len, "%s: starting COPY: %s", step, why);
+        err_set (err, err_len, "%s: starting COPY: %s", step, why);
     }
     PQclear (r);
     return ok ? 0 : -1;
@@ -169,13 +153,13 @@ static int copy_begin (copy_t *c, PGconn *conn, const char *sql, const char *ste
 static int copy_flush (copy_t *c, char *err, size_t err_len)
 {
     if (c->buf.failed) {
-        set_err (err, err_len, "%s: out of memory building COPY rows", c->step);
+        err_set (err, err_len, "%s: out of memory building COPY rows", c->step);
         return -1;
     }
     if (c->buf.len == 0)
         return 0;
     if (PQputCopyData (c->conn, c->buf.data, (int) c->buf.len) != 1) {
-        set_err (err, err_len, "%s: sending COPY data: %s", c->step, PQerrorMessage (c->conn));
+        err_set (err, err_len, "%s: sending COPY data: %s", c->step, PQerrorMessage (c->conn));
         return -1;
     }
     c->buf.len = 0;
@@ -196,7 +180,7 @@ static int copy_end (copy_t *c, int rc, char *err, size_t err_len)
     if (rc == 0 && copy_flush (c, err, err_len) != 0)
         rc = -1;
     if (PQputCopyEnd (c->conn, rc == 0 ? NULL : "aborted by client") != 1 && rc == 0) {
-        set_err (err, err_len, "%s: ending COPY: %s", c->step, PQerrorMessage (c->conn));
+        err_set (err, err_len, "%s: ending COPY: %s", c->step, PQerrorMessage (c->conn));
         rc = -1;
     }
     PGresult *r;
@@ -204,7 +188,7 @@ static int copy_end (copy_t *c, int rc, char *err, size_t err_len)
         if (PQresultStatus (r) != PGRES_COMMAND_OK && rc == 0) {
             char why[768];
             pq_reason (c->conn, r, why, sizeof why);
-            set_err (err, err_len, "%s: %s", c->step, why);
+            err_set (err, err_len, "%s: %s", c->step, why);
             rc = -1;
         }
         PQclear (r);
@@ -372,7 +356,7 @@ static int check_crs (const json_t *obj, const char *path, const char *where, ch
         if (strstr (name, "CRS84") || (n >= 4 && strcmp (name + n - 4, "4326") == 0))
             return 0;
     }
-    set_err (err, err_len,
+    err_set (err, err_len,
              "%s: %scrs %s is not WGS 84: GeoJSON snapshots must be in longitude/latitude "
              "(RFC 7946)",
              path, where, name ? name : "(unnamed)");
@@ -386,16 +370,16 @@ static int read_snapshot (const char *path, snapshot_t *s, char *err, size_t err
     json_t *root = json_load_file (path, 0, &je);
     if (!root) {
         if (je.line > 0)
-            set_err (err, err_len, "%s: line %d column %d: %s", path, je.line, je.column,
+            err_set (err, err_len, "%s: line %d column %d: %s", path, je.line, je.column,
                      je.text);
         else
-            set_err (err, err_len, "%s: %s", path, je.text);
+            err_set (err, err_len, "%s: %s", path, je.text);
         return -1;
     }
     int rc = -1;
     const char *type = json_string_value (json_object_get (root, "type"));
     if (!json_is_object (root) || !type || strcmp (type, "FeatureCollection") != 0) {
-        set_err (err, err_len, "%s: not a GeoJSON FeatureCollection (type %s)", path,
+        err_set (err, err_len, "%s: not a GeoJSON FeatureCollection (type %s)", path,
                  type ? type : "missing");
         goto done;
     }
@@ -405,7 +389,7 @@ static int read_snapshot (const char *path, snapshot_t *s, char *err, size_t err
     json_t *jt = json_object_get (root, "timestamp");
     if (json_is_string (jt)) {
         if (parse_rfc3339 (json_string_value (jt), &s->ts) != 0) {
-            set_err (err, err_len,
+            err_set (err, err_len,
                      "%s: timestamp \"%s\" is not an RFC 3339 time with Z or an offset "
                      "(e.g. 2023-08-24T21:15:00Z)",
                      path, json_string_value (jt));
@@ -414,15 +398,15 @@ static int read_snapshot (const char *path, snapshot_t *s, char *err, size_t err
     } else if (json_is_number (jt)) {
         double v = json_number_value (jt);
         if (!isfinite (v) || v < -2208988800.0 || v > 253402300799.0) {
-            set_err (err, err_len, "%s: timestamp %g is not a Unix time in seconds", path, v);
+            err_set (err, err_len, "%s: timestamp %g is not a Unix time in seconds", path, v);
             goto done;
         }
         s->ts = (int64_t) floor (v);
     } else if (jt && !json_is_null (jt)) {
-        set_err (err, err_len, "%s: timestamp must be an RFC 3339 string or Unix seconds", path);
+        err_set (err, err_len, "%s: timestamp must be an RFC 3339 string or Unix seconds", path);
         goto done;
     } else if (parse_name_time (path, &s->ts) != 0) {
-        set_err (err, err_len,
+        err_set (err, err_len,
                  "%s: no snapshot time: give a top-level \"timestamp\" or a file name with "
                  "YYYYMMDDTHHMMZ",
                  path);
@@ -431,21 +415,21 @@ static int read_snapshot (const char *path, snapshot_t *s, char *err, size_t err
 
     json_t *features = json_object_get (root, "features");
     if (!json_is_array (features)) {
-        set_err (err, err_len, "%s: \"features\" must be an array", path);
+        err_set (err, err_len, "%s: \"features\" must be an array", path);
         goto done;
     }
     size_t nf = json_array_size (features);
     s->geoms = json_array ();
     s->index = malloc ((nf ? nf : 1) * sizeof *s->index);
     if (!s->geoms || !s->index) {
-        set_err (err, err_len, "%s: out of memory", path);
+        err_set (err, err_len, "%s: out of memory", path);
         goto done;
     }
     for (size_t i = 0; i < nf; i++) {
         json_t *f = json_array_get (features, i);
         const char *ft = json_string_value (json_object_get (f, "type"));
         if (!json_is_object (f) || !ft || strcmp (ft, "Feature") != 0) {
-            set_err (err, err_len, "%s: feature %zu: not a GeoJSON Feature", path, i);
+            err_set (err, err_len, "%s: feature %zu: not a GeoJSON Feature", path, i);
             goto done;
         }
         json_t *g = json_object_get (f, "geometry");
@@ -456,7 +440,7 @@ static int read_snapshot (const char *path, snapshot_t *s, char *err, size_t err
         const char *gt = json_string_value (json_object_get (g, "type"));
         if (!json_is_object (g) || !gt ||
             (strcmp (gt, "Polygon") != 0 && strcmp (gt, "MultiPolygon") != 0)) {
-            set_err (err, err_len, "%s: feature %zu: geometry type %s, expected Polygon or "
+            err_set (err, err_len, "%s: feature %zu: geometry type %s, expected Polygon or "
                      "MultiPolygon", path, i, gt ? gt : "missing");
             goto done;
         }
@@ -466,7 +450,7 @@ static int read_snapshot (const char *path, snapshot_t *s, char *err, size_t err
             goto done;
         s->index[json_array_size (s->geoms)] = i;
         if (json_array_append (s->geoms, g) != 0) {
-            set_err (err, err_len, "%s: out of memory", path);
+            err_set (err, err_len, "%s: out of memory", path);
             goto done;
         }
     }
@@ -509,7 +493,7 @@ static void find_unparsable (PGconn *conn, const char *path, const snapshot_t *s
         free (text);
         if (!ok) {
             const char *why = strncmp (reason, "parse: ", 7) == 0 ? reason + 7 : reason;
-            set_err (err, err_len, "%s: feature %zu: invalid GeoJSON geometry: %s", path,
+            err_set (err, err_len, "%s: feature %zu: invalid GeoJSON geometry: %s", path,
                      s->index[k], why);
             return;
         }
@@ -524,7 +508,7 @@ static int store_snapshot (PGconn *conn, const char *area_id, const char *srid,
 {
     char *geoms = json_dumps (s->geoms, JSON_COMPACT);
     if (!geoms) {
-        set_err (err, err_len, "%s: out of memory", path);
+        err_set (err, err_len, "%s: out of memory", path);
         return -1;
     }
     int rc = -1;
@@ -547,14 +531,14 @@ static int store_snapshot (PGconn *conn, const char *area_id, const char *srid,
     if (!r) {
         PGresult *rb = PQexec (conn, "ROLLBACK TO SAVEPOINT outages_snapshot");
         PQclear (rb);
-        set_err (err, err_len, "%s: invalid GeoJSON geometry: %s", path,
+        err_set (err, err_len, "%s: invalid GeoJSON geometry: %s", path,
                  strncmp (reason, "check: ", 7) == 0 ? reason + 7 : reason);
         find_unparsable (conn, path, s, err, err_len);
         goto done;
     }
     if (PQntuples (r) > 0) {
         size_t k = (size_t) strtoul (PQgetvalue (r, 0, 0), NULL, 10);
-        set_err (err, err_len, "%s: feature %zu: invalid geometry: %s", path,
+        err_set (err, err_len, "%s: feature %zu: invalid geometry: %s", path,
                  k < json_array_size (s->geoms) ? s->index[k] : k, PQgetvalue (r, 0, 1));
         PQclear (r);
         goto done;
@@ -571,7 +555,7 @@ static int store_snapshot (PGconn *conn, const char *area_id, const char *srid,
                      "WHERE area_id = $1::int AND ts = to_timestamp ($2::double precision)",
                      2, pd, "replacing", reason, sizeof reason);
     if (!r) {
-        set_err (err, err_len, "%s: %s", path, reason);
+        err_set (err, err_len, "%s: %s", path, reason);
         goto done;
     }
     *replaced = atoi (PQcmdTuples (r)) > 0;
@@ -589,7 +573,7 @@ static int store_snapshot (PGconn *conn, const char *area_id, const char *srid,
             "      ST_SetSRID (ST_GeomFromGeoJSON (e.value), 4326), $6::int)), 3)) "
             "   FROM json_array_elements ($7::json) AS e (value))",
             7, pi, "storing", reason, sizeof reason) != 0) {
-        set_err (err, err_len, "%s: %s", path, reason);
+        err_set (err, err_len, "%s: %s", path, reason);
         goto done;
     }
     rc = exec_cmd (conn, "RELEASE SAVEPOINT outages_snapshot", "savepoint", err, err_len);
@@ -642,14 +626,14 @@ static int load_feeders (PGconn *conn, const char *area_id, const char *area_nam
         return -1;
     int n = PQntuples (r);
     if (n == 0) {
-        set_err (err, err_len, "area %s has no customers on a feeder to count", area_name);
+        err_set (err, err_len, "area %s has no customers on a feeder to count", area_name);
         PQclear (r);
         return -1;
     }
     f->feeder_id = malloc ((size_t) n * sizeof *f->feeder_id);
     f->customers = malloc ((size_t) n * sizeof *f->customers);
     if (!f->feeder_id || !f->customers) {
-        set_err (err, err_len, "reading the area's feeders: out of memory");
+        err_set (err, err_len, "reading the area's feeders: out of memory");
         PQclear (r);
         feeders_clear (f);
         return -1;
@@ -657,7 +641,7 @@ static int load_feeders (PGconn *conn, const char *area_id, const char *area_nam
     for (int i = 0; i < n; i++) {
         long long c = strtoll (PQgetvalue (r, i, 1), NULL, 10);
         if (c < 0 || c > (long long) UINT32_MAX) {
-            set_err (err, err_len, "area %s: feeder %s has %lld customers, beyond range",
+            err_set (err, err_len, "area %s: feeder %s has %lld customers, beyond range",
                      area_name, PQgetvalue (r, i, 0), c);
             PQclear (r);
             feeders_clear (f);
@@ -720,7 +704,7 @@ static int build_record (PGconn *conn, const char *area_id, const feeders_t *fd,
     int64_t last = strtoll (PQgetvalue (r, n_used - 1, 1), NULL, 10);
     int64_t span = (last - rec->first_hour) / HOUR_S + 1;
     if (span > 10 * 366 * 24) {
-        set_err (err, err_len, "the area's snapshots span %" PRId64 " hours, more than ten "
+        err_set (err, err_len, "the area's snapshots span %" PRId64 " hours, more than ten "
                  "years: check the snapshot times", span);
         PQclear (r);
         return -1;
@@ -730,7 +714,7 @@ static int build_record (PGconn *conn, const char *area_id, const feeders_t *fd,
     rec->snapshot_id = calloc (rec->n_hours, sizeof *rec->snapshot_id);
     rec->state = malloc (rec->n_hours);
     if (!rec->out || !rec->snapshot_id || !rec->state) {
-        set_err (err, err_len, "out of memory for %u hours x %u feeders", rec->n_hours,
+        err_set (err, err_len, "out of memory for %u hours x %u feeders", rec->n_hours,
                  fd->n_feeders);
         PQclear (r);
         record_clear (rec);
@@ -770,7 +754,7 @@ static int build_record (PGconn *conn, const char *area_id, const feeders_t *fd,
         int64_t h = (strtoll (PQgetvalue (r, i, 0), NULL, 10) - rec->first_hour) / HOUR_S;
         int col = feeder_col (fd, (int32_t) strtol (PQgetvalue (r, i, 1), NULL, 10));
         if (h < 0 || h >= rec->n_hours || col < 0) {
-            set_err (err, err_len, "counting customers: hour or feeder %s out of range",
+            err_set (err, err_len, "counting customers: hour or feeder %s out of range",
                      PQgetvalue (r, i, 1));
             PQclear (r);
             record_clear (rec);
@@ -861,7 +845,7 @@ static int store_events (PGconn *conn, const char *area_id, const char *area_nam
     char *params = pj ? json_dumps (pj, JSON_COMPACT | JSON_SORT_KEYS) : NULL;
     json_decref (pj);
     if (!params) {
-        set_err (err, err_len, "storing curated events: out of memory");
+        err_set (err, err_len, "storing curated events: out of memory");
         return -1;
     }
     int rc = 0;
@@ -897,7 +881,7 @@ static int store_events (PGconn *conn, const char *area_id, const char *area_nam
         buf_printf (&obs, "}");
         buf_printf (&art, "}");
         if (obs.failed || art.failed) {
-            set_err (err, err_len, "storing curated events: out of memory");
+            err_set (err, err_len, "storing curated events: out of memory");
             rc = -1;
         } else {
             const char *p[13] = {area_id, no, name, start, nh, obs.data, pk,
@@ -937,7 +921,7 @@ static int import_in_tx (PGconn *conn, const char *area_name, const char *const 
     if (!r)
         return -1;
     if (PQntuples (r) == 0) {
-        set_err (err, err_len, "area %s is not stored: store the study area first", area_name);
+        err_set (err, err_len, "area %s is not stored: store the study area first", area_name);
         PQclear (r);
         return -1;
     }
@@ -962,7 +946,7 @@ static int import_in_tx (PGconn *conn, const char *area_name, const char *const 
 
     int64_t *times = malloc ((n ? n : 1) * sizeof *times);
     if (!times) {
-        set_err (err, err_len, "out of memory for %zu snapshot files", n);
+        err_set (err, err_len, "out of memory for %zu snapshot files", n);
         return -1;
     }
     int rc = 0;
@@ -976,7 +960,7 @@ static int import_in_tx (PGconn *conn, const char *area_name, const char *const 
             if (times[j] == s.ts) {
                 char t[32];
                 fmt_utc (s.ts, t, sizeof t);
-                set_err (err, err_len, "%s: snapshot time %s is also the time of %s", paths[i],
+                err_set (err, err_len, "%s: snapshot time %s is also the time of %s", paths[i],
                          t, paths[j]);
                 rc = -1;
                 break;
@@ -1032,20 +1016,20 @@ int outages_import_geojson (PGconn *conn, const char *area_name, const char *con
                             char *err, size_t err_len)
 {
     if (!conn || PQstatus (conn) != CONNECTION_OK) {
-        set_err (err, err_len, "outage import: no database connection");
+        err_set (err, err_len, "outage import: no database connection");
         return -1;
     }
     if (!area_name || !*area_name) {
-        set_err (err, err_len, "outage import: no area name");
+        err_set (err, err_len, "outage import: no area name");
         return -1;
     }
     if (n > 0 && !paths) {
-        set_err (err, err_len, "outage import: no file list");
+        err_set (err, err_len, "outage import: no file list");
         return -1;
     }
     for (size_t i = 0; i < n; i++)
         if (!paths[i] || !*paths[i]) {
-            set_err (err, err_len, "outage import: file %zu has no path", i);
+            err_set (err, err_len, "outage import: file %zu has no path", i);
             return -1;
         }
     outages_options_t defaults;
@@ -1055,7 +1039,7 @@ int outages_import_geojson (PGconn *conn, const char *area_name, const char *con
     if (curate_params_check (&opt->curate, err, err_len) != 0)
         return -1;
     if (PQtransactionStatus (conn) != PQTRANS_IDLE) {
-        set_err (err, err_len, "outage import: the connection is inside a transaction; the "
+        err_set (err, err_len, "outage import: the connection is inside a transaction; the "
                                "import must be its own transaction");
         return -1;
     }

@@ -4,6 +4,7 @@
  * and resil report on the same database print the same bytes.
  */
 #include "report.h"
+#include "errmsg.h"
 
 #include <stdarg.h>
 #include <stdlib.h>
@@ -11,29 +12,13 @@
 
 #define METRIC_ORDER "array_position (ARRAY['peak', 'duration', 'auc'], metric)"
 
-static void set_err (char *err, size_t err_len, const char *fmt, ...)
-    __attribute__ ((format (printf, 3, 4)));
-
-static void set_err (char *err, size_t err_len, const char *fmt, ...)
-{
-    if (!err || err_len == 0)
-        return;
-    va_list ap;
-    va_start (ap, fmt);
-    vsnprintf (err, err_len, fmt, ap);
-    va_end (ap);
-    size_t n = strlen (err);
-    while (n > 0 && (err[n - 1] == '\n' || err[n - 1] == ' '))
-        err[--n] = '\0';
-}
-
 static PGresult *query (PGconn *conn, const char *sql, const char *study_id, const char *step,
                         char *err, size_t err_len)
 {
     const char *p[1] = {study_id};
     PGresult *r = PQexecParams (conn, sql, 1, NULL, p, NULL, NULL, 0);
     if (PQresultStatus (r) != PGRES_TUPLES_OK) {
-        set_err (err, err_len, "report: %s: %s", step, PQresultErrorMessage (r));
+        err_set (err, err_len, "report: %s: %s", step, PQresultErrorMessage (r));
         PQclear (r);
         return NULL;
     }
@@ -86,7 +71,7 @@ static int print_summaries (PGconn *conn, const char *study_id, FILE *out, char 
         return -1;
     if (PQntuples (r) == 0) {
         PQclear (r);
-        set_err (err, err_len, "report: study %s has no summaries (not finalized yet?)",
+        err_set (err, err_len, "report: study %s has no summaries (not finalized yet?)",
                  study_id);
         return -1;
     }
@@ -256,7 +241,7 @@ static int print_sensitivity (PGconn *conn, const char *study_id, FILE *out, cha
 int report_summary (PGconn *conn, const char *study_id, FILE *out, char *err, size_t err_len)
 {
     if (!conn || !study_id || !out) {
-        set_err (err, err_len, "report: missing connection, study id or output");
+        err_set (err, err_len, "report: missing connection, study id or output");
         return -1;
     }
     PGresult *r = query (conn,
@@ -269,7 +254,7 @@ int report_summary (PGconn *conn, const char *study_id, FILE *out, char *err, si
         return -1;
     if (PQntuples (r) == 0) {
         PQclear (r);
-        set_err (err, err_len, "report: study %s is not stored", study_id);
+        err_set (err, err_len, "report: study %s is not stored", study_id);
         return -1;
     }
     fprintf (out, "study %s (%s): %s events x %s configurations, %s episodes each\n\n", study_id,
@@ -283,7 +268,7 @@ int report_summary (PGconn *conn, const char *study_id, FILE *out, char *err, si
         print_sensitivity (conn, study_id, out, err, err_len) != 0)
         return -1;
     if (fflush (out) != 0 || ferror (out)) {
-        set_err (err, err_len, "report: writing the table failed");
+        err_set (err, err_len, "report: writing the table failed");
         return -1;
     }
     return 0;

@@ -14,6 +14,7 @@
  * Only when all of that succeeded is the caller's study_t filled in.
  */
 #include "spec.h"
+#include "errmsg.h"
 
 #include <errno.h>
 #include <jansson.h>
@@ -37,20 +38,6 @@
 #define UNIT_EPISODES_DEFAULT 50
 #define CREWS_MAX 10000
 #define LADDER_TOLERANCE_DEFAULT 0.05
-
-static int fail (char *err, size_t err_len, const char *fmt, ...)
-    __attribute__ ((format (printf, 3, 4)));
-
-static int fail (char *err, size_t err_len, const char *fmt, ...)
-{
-    if (err && err_len > 0) {
-        va_list ap;
-        va_start (ap, fmt);
-        vsnprintf (err, err_len, fmt, ap);
-        va_end (ap);
-    }
-    return -1;
-}
 
 /* Writes a short, human-readable rendering of a JSON value for the "got X"
  * part of a message: numbers as the user would write them, strings quoted,
@@ -136,9 +123,9 @@ static int unknown_field (char *err, size_t err_len, const char *where,
     }
     const char *dot = where[0] ? "." : "";
     if (best)
-        return fail (err, err_len, "%s%s%s: unknown field (did you mean \"%s\"?)",
+        return err_fail (err, err_len, "%s%s%s: unknown field (did you mean \"%s\"?)",
                      where, dot, key, best);
-    return fail (err, err_len, "%s%s%s: unknown field", where, dot, key);
+    return err_fail (err, err_len, "%s%s%s: unknown field", where, dot, key);
 }
 
 static int check_keys (const json_t *obj, const char *where, const char *const *known,
@@ -187,12 +174,12 @@ static int get_int (const json_t *obj, const char *path, const char *key, bool r
     json_t *v = json_object_get (obj, key);
     if (!v) {
         if (required)
-            return fail (err, err_len, "%s%s%s: missing", path, dot, key);
+            return err_fail (err, err_len, "%s%s%s: missing", path, dot, key);
         return 0;
     }
     char got[96];
     if (!json_is_integer (v) || json_integer_value (v) < min || json_integer_value (v) > max)
-        return fail (err, err_len, "%s%s%s: must be %s, got %s", path, dot, key, rule,
+        return err_fail (err, err_len, "%s%s%s: must be %s, got %s", path, dot, key, rule,
                      describe (v, got, sizeof got));
     *out = json_integer_value (v);
     return 0;
@@ -203,37 +190,66 @@ static const char *const s_root_keys[] = {
     "ladder_tolerance", "defaults", "configs", NULL
 };
 static const char *const s_area_keys[] = { "generator", "preset", "seed", NULL };
+static const char *const s_db_area_keys[] = { "generator", "name", NULL };
 static const char *const s_presets[] = { "tiny", "city", NULL };
+
+/* An imported area: only its name, which must be one an importer accepts
+ * (resil import opendss --name); the area itself is looked up when the
+ * study is compiled, since only then is a database at hand. */
+static int parse_database_area (const json_t *area, area_source_t *a, char *err,
+                                size_t err_len)
+{
+    char got[96];
+    if (json_object_get (area, "preset") || json_object_get (area, "seed"))
+        return err_fail (err, err_len, "area.%s: not allowed with generator \"database\" (the "
+                     "area is the one stored under area.name)",
+                     json_object_get (area, "preset") ? "preset" : "seed");
+    if (check_keys (area, "area", s_db_area_keys, err, err_len))
+        return -1;
+    json_t *name = json_object_get (area, "name");
+    if (!name)
+        return err_fail (err, err_len, "area.name: missing (the name of an imported area)");
+    if (!json_is_string (name) || !name_ok (json_string_value (name), 63, false))
+        return err_fail (err, err_len, "area.name: must be an area name of 1-63 characters from "
+                     "A-Za-z0-9_.-, got %s", describe (name, got, sizeof got));
+    snprintf (a->generator, sizeof a->generator, "database");
+    snprintf (a->name, sizeof a->name, "%s", json_string_value (name));
+    a->preset[0] = '\0';
+    a->seed = 0;
+    return 0;
+}
 
 static int parse_area (const json_t *root, area_source_t *a, char *err, size_t err_len)
 {
     char got[96];
     json_t *area = json_object_get (root, "area");
+    memset (a, 0, sizeof *a);
     if (!area)
-        return fail (err, err_len, "area: missing");
+        return err_fail (err, err_len, "area: missing");
     if (!json_is_object (area))
-        return fail (err, err_len, "area: must be an object, got %s",
+        return err_fail (err, err_len, "area: must be an object, got %s",
                      describe (area, got, sizeof got));
-    if (check_keys (area, "area", s_area_keys, err, err_len))
-        return -1;
-
     json_t *gen = json_object_get (area, "generator");
     if (!gen)
-        return fail (err, err_len, "area.generator: missing");
+        return err_fail (err, err_len, "area.generator: missing");
+    if (json_is_string (gen) && strcmp (json_string_value (gen), "database") == 0)
+        return parse_database_area (area, a, err, err_len);
     if (!json_is_string (gen) || strcmp (json_string_value (gen), "synthetic") != 0)
-        return fail (err, err_len,
-                     "area.generator: must be \"synthetic\" (the only generator so far), got %s",
+        return err_fail (err, err_len,
+                     "area.generator: must be \"synthetic\" or \"database\", got %s",
                      describe (gen, got, sizeof got));
+    if (check_keys (area, "area", s_area_keys, err, err_len))
+        return -1;
     snprintf (a->generator, sizeof a->generator, "%s", json_string_value (gen));
 
     json_t *preset = json_object_get (area, "preset");
     if (!preset)
-        return fail (err, err_len, "area.preset: missing");
+        return err_fail (err, err_len, "area.preset: missing");
     bool known = false;
     for (int i = 0; json_is_string (preset) && s_presets[i] && !known; i++)
         known = strcmp (json_string_value (preset), s_presets[i]) == 0;
     if (!known)
-        return fail (err, err_len, "area.preset: must be one of tiny, city, got %s",
+        return err_fail (err, err_len, "area.preset: must be one of tiny, city, got %s",
                      describe (preset, got, sizeof got));
     snprintf (a->preset, sizeof a->preset, "%s", json_string_value (preset));
 
@@ -252,33 +268,33 @@ static int parse_events (const json_t *root, char (**names_p)[64], uint32_t *n_p
     char got[96];
     json_t *ev = json_object_get (root, "events");
     if (!ev)
-        return fail (err, err_len, "events: missing");
+        return err_fail (err, err_len, "events: missing");
     if (!json_is_array (ev) || json_array_size (ev) == 0)
-        return fail (err, err_len,
+        return err_fail (err, err_len,
                      "events: must be a non-empty list of event names (or [\"all\"]), got %s",
                      describe (ev, got, sizeof got));
     size_t n = json_array_size (ev);
     if (n > UINT32_MAX)
-        return fail (err, err_len, "events: too many entries");
+        return err_fail (err, err_len, "events: too many entries");
     char (*names)[64] = calloc (n, sizeof *names);
     if (!names)
-        return fail (err, err_len, "events: out of memory");
+        return err_fail (err, err_len, "events: out of memory");
     for (size_t i = 0; i < n; i++) {
         json_t *e = json_array_get (ev, i);
         if (!json_is_string (e) || !name_ok (json_string_value (e), EVENT_NAME_MAX_LEN, false)) {
-            fail (err, err_len,
+            err_fail (err, err_len,
                   "events[%zu]: must be an event name of 1-%d characters from "
                   "A-Za-z0-9_.-, got %s", i, EVENT_NAME_MAX_LEN, describe (e, got, sizeof got));
             goto fail;
         }
         const char *s = json_string_value (e);
         if (strcmp (s, "all") == 0 && n > 1) {
-            fail (err, err_len, "events[%zu]: \"all\" must be the only entry when given", i);
+            err_fail (err, err_len, "events[%zu]: \"all\" must be the only entry when given", i);
             goto fail;
         }
         for (size_t j = 0; j < i; j++)
             if (strcmp (names[j], s) == 0) {
-                fail (err, err_len, "events[%zu]: duplicate event name \"%s\" (also events[%zu])",
+                err_fail (err, err_len, "events[%zu]: duplicate event name \"%s\" (also events[%zu])",
                       i, s, j);
                 goto fail;
             }
@@ -397,48 +413,48 @@ static int check_value (ftype_t type, const json_t *v, const char *path,
     switch (type) {
     case FT_POSITIVE:
         if (!json_is_number (v) || !(json_number_value (v) > 0))
-            return fail (err, err_len, "%s: must be a positive number, got %s", path, got);
+            return err_fail (err, err_len, "%s: must be a positive number, got %s", path, got);
         return 0;
     case FT_NONNEG:
         if (!json_is_number (v) || !(json_number_value (v) >= 0))
-            return fail (err, err_len, "%s: must be a number >= 0, got %s", path, got);
+            return err_fail (err, err_len, "%s: must be a number >= 0, got %s", path, got);
         return 0;
     case FT_CREWS:
         if (!json_is_integer (v) || json_integer_value (v) < 1)
-            return fail (err, err_len, "%s: must be a positive integer, got %s", path, got);
+            return err_fail (err, err_len, "%s: must be a positive integer, got %s", path, got);
         if (json_integer_value (v) > CREWS_MAX)
-            return fail (err, err_len, "%s: must be at most %d, got %s", path, CREWS_MAX, got);
+            return err_fail (err, err_len, "%s: must be at most %d, got %s", path, CREWS_MAX, got);
         return 0;
     case FT_BOOL:
         if (!json_is_boolean (v))
-            return fail (err, err_len, "%s: must be true or false, got %s", path, got);
+            return err_fail (err, err_len, "%s: must be true or false, got %s", path, got);
         return 0;
     case FT_POLICY:
         if (!json_is_string (v) || policy_from_name (json_string_value (v)) < 0)
-            return fail (err, err_len,
+            return err_fail (err, err_len,
                          "%s: must be one of proximity, random, criticality, hybrid, got %s",
                          path, got);
         return 0;
     case FT_REPAIR_START:
         if (!json_is_string (v) || repair_start_from_name (json_string_value (v)) < 0)
-            return fail (err, err_len, "%s: must be one of after, during, got %s", path, got);
+            return err_fail (err, err_len, "%s: must be one of after, during, got %s", path, got);
         return 0;
     case FT_PAIR: {
         if (!json_is_array (v) || json_array_size (v) != 2
             || !json_is_number (json_array_get (v, 0))
             || !json_is_number (json_array_get (v, 1)))
-            return fail (err, err_len, "%s: must be a [min, max] pair of numbers, got %s",
+            return err_fail (err, err_len, "%s: must be a [min, max] pair of numbers, got %s",
                          path, got);
         double lo = json_number_value (json_array_get (v, 0));
         double hi = json_number_value (json_array_get (v, 1));
         if (!(lo > 0))
-            return fail (err, err_len, "%s: min must be a positive number, got %g", path, lo);
+            return err_fail (err, err_len, "%s: min must be a positive number, got %g", path, lo);
         if (lo > hi)
-            return fail (err, err_len, "%s: min %g must not exceed max %g", path, lo, hi);
+            return err_fail (err, err_len, "%s: min %g must not exceed max %g", path, lo, hi);
         return 0;
     }
     }
-    return fail (err, err_len, "%s: unhandled field type", path);
+    return err_fail (err, err_len, "%s: unhandled field type", path);
 }
 
 /* A field's value is a sweep when it is a list; for a pair (repair_hours,
@@ -457,7 +473,7 @@ static int add_leaf (leafset_t *ls, const char *path, ftype_t type, size_t off,
                      json_t *v, char *err, size_t err_len)
 {
     if (ls->n >= MAX_LEAVES)
-        return fail (err, err_len, "%s: too many fields", path);
+        return err_fail (err, err_len, "%s: too many fields", path);
     leaf_t *l = &ls->leaf[ls->n];
     memset (l, 0, sizeof *l);
     snprintf (l->path, sizeof l->path, "%s", path);
@@ -469,7 +485,7 @@ static int add_leaf (leafset_t *ls, const char *path, ftype_t type, size_t off,
     if (l->sweep) {
         l->n = json_array_size (v);
         if (l->n == 0)
-            return fail (err, err_len, "%s: a sweep list must not be empty", path);
+            return err_fail (err, err_len, "%s: a sweep list must not be empty", path);
         for (size_t i = 0; i < l->n; i++) {
             char ep[160];
             snprintf (ep, sizeof ep, "%s[%zu]", path, i);
@@ -478,7 +494,7 @@ static int add_leaf (leafset_t *ls, const char *path, ftype_t type, size_t off,
         }
     }
     else if (type == FT_PAIR && json_is_array (v) && json_array_size (v) == 0)
-        return fail (err, err_len,
+        return err_fail (err, err_len,
                      "%s: must be a [min, max] pair or a non-empty list of pairs, got []", path);
     else if (check_value (type, v, path, err, err_len))
         return -1;
@@ -499,7 +515,7 @@ static int read_config (const json_t *obj, const char *where, bool is_defaults,
     json_object_foreach ((json_t *) obj, key, v) {
         if (strcmp (key, "name") == 0) {
             if (is_defaults)
-                return fail (err, err_len,
+                return err_fail (err, err_len,
                              "%s.name: not allowed in defaults (each configuration is "
                              "named in configs)", where);
             continue; /* checked by the caller */
@@ -520,7 +536,7 @@ static int read_config (const json_t *obj, const char *where, bool is_defaults,
             size_t n_fields = hybrid ? N_HYBRID : N_FLOOD;
             snprintf (path, sizeof path, "%s.%s", where, key);
             if (!json_is_object (v))
-                return fail (err, err_len, "%s: must be an object, got %s", path,
+                return err_fail (err, err_len, "%s: must be an object, got %s", path,
                              describe (v, got, sizeof got));
             if (check_keys (v, path, hybrid ? s_hybrid_keys : s_flood_keys, err, err_len))
                 return -1;
@@ -540,7 +556,7 @@ static int read_config (const json_t *obj, const char *where, bool is_defaults,
         if (strcmp (key, "fragility") == 0) {
             snprintf (path, sizeof path, "%s.fragility", where);
             if (!json_is_object (v))
-                return fail (err, err_len, "%s: must be an object, got %s", path,
+                return err_fail (err, err_len, "%s: must be an object, got %s", path,
                              describe (v, got, sizeof got));
             if (check_keys (v, path, s_kind_keys, err, err_len))
                 return -1;
@@ -553,7 +569,7 @@ static int read_config (const json_t *obj, const char *where, bool is_defaults,
                 char kpath[192];
                 snprintf (kpath, sizeof kpath, "%s.%s", path, kk);
                 if (!json_is_object (kv))
-                    return fail (err, err_len, "%s: must be an object, got %s", kpath,
+                    return err_fail (err, err_len, "%s: must be an object, got %s", kpath,
                                  describe (kv, got, sizeof got));
                 if (check_keys (kv, kpath, s_frag_keys, err, err_len))
                     return -1;
@@ -693,7 +709,7 @@ static int expand (const leafset_t *ls, const char *base_name, const char *where
         if (any && used < sizeof name)
             used += (size_t) snprintf (name + used, sizeof name - used, "]");
         if (used > (size_t) CONFIG_NAME_MAX_LEN)
-            return fail (err, err_len,
+            return err_fail (err, err_len,
                          "%s: expanded configuration name \"%.*s\" is longer than %d characters",
                          where, (int) (used < sizeof name ? used : sizeof name - 1), name,
                          CONFIG_NAME_MAX_LEN);
@@ -732,7 +748,7 @@ static int check_unique_names (const config_t *cfgs, size_t n, const size_t *ori
 {
     name_ref_t *refs = malloc ((n ? n : 1) * sizeof *refs);
     if (!refs)
-        return fail (err, err_len, "configs: out of memory");
+        return err_fail (err, err_len, "configs: out of memory");
     for (size_t k = 0; k < n; k++)
         refs[k] = (name_ref_t) { cfgs[k].name, k };
     qsort (refs, n, sizeof *refs, cmp_name_ref);
@@ -751,7 +767,7 @@ static int check_unique_names (const config_t *cfgs, size_t n, const size_t *ori
     if (best_later == SIZE_MAX)
         return 0;
     size_t o = origin[best_later];
-    return fail (err, err_len, "configs[%zu]%s: duplicate configuration name \"%s\" "
+    return err_fail (err, err_len, "configs[%zu]%s: duplicate configuration name \"%s\" "
                  "(also made by configs[%zu])", o, swept[o] ? "" : ".name",
                  cfgs[best_later].name, origin[best_first]);
 }
@@ -764,7 +780,7 @@ static int parse_configs (const json_t *root, config_t **cfgs_p, uint32_t *n_p,
     json_t *d = json_object_get (root, "defaults");
     if (d) {
         if (!json_is_object (d))
-            return fail (err, err_len, "defaults: must be an object, got %s",
+            return err_fail (err, err_len, "defaults: must be an object, got %s",
                          describe (d, got, sizeof got));
         if (read_config (d, "defaults", true, &defaults, err, err_len))
             return -1;
@@ -772,13 +788,13 @@ static int parse_configs (const json_t *root, config_t **cfgs_p, uint32_t *n_p,
 
     json_t *list = json_object_get (root, "configs");
     if (!list)
-        return fail (err, err_len, "configs: missing");
+        return err_fail (err, err_len, "configs: missing");
     if (!json_is_array (list) || json_array_size (list) == 0)
-        return fail (err, err_len, "configs: must be a non-empty list of configurations, got %s",
+        return err_fail (err, err_len, "configs: must be a non-empty list of configurations, got %s",
                      describe (list, got, sizeof got));
     size_t n_spec = json_array_size (list);
     if (n_spec > SPEC_MAX_CONFIGS)
-        return fail (err, err_len, "configs: %zu configurations, more than the limit of %d",
+        return err_fail (err, err_len, "configs: %zu configurations, more than the limit of %d",
                      n_spec, SPEC_MAX_CONFIGS);
 
     int rc = -1;
@@ -788,7 +804,7 @@ static int parse_configs (const json_t *root, config_t **cfgs_p, uint32_t *n_p,
     config_t *cfgs = NULL;
     size_t *origin = NULL;
     if (!sets || !counts || !swept) {
-        fail (err, err_len, "configs: out of memory");
+        err_fail (err, err_len, "configs: out of memory");
         goto done;
     }
 
@@ -799,19 +815,19 @@ static int parse_configs (const json_t *root, config_t **cfgs_p, uint32_t *n_p,
         json_t *c = json_array_get (list, i);
         snprintf (where, sizeof where, "configs[%zu]", i);
         if (!json_is_object (c)) {
-            fail (err, err_len, "%s: must be an object, got %s", where,
+            err_fail (err, err_len, "%s: must be an object, got %s", where,
                   describe (c, got, sizeof got));
             goto done;
         }
         json_t *name = json_object_get (c, "name");
         if (!name) {
-            fail (err, err_len, "%s.name: missing", where);
+            err_fail (err, err_len, "%s.name: missing", where);
             goto done;
         }
         /* Up to the full config_t name, so that expanded names read back. */
         if (!json_is_string (name)
             || !name_ok (json_string_value (name), CONFIG_NAME_MAX_LEN, true)) {
-            fail (err, err_len, "%s.name: must be a name of 1-%d characters from "
+            err_fail (err, err_len, "%s.name: must be a name of 1-%d characters from "
                   "A-Za-z0-9_.-[]=,+, got %s", where, CONFIG_NAME_MAX_LEN,
                   describe (name, got, sizeof got));
             goto done;
@@ -828,7 +844,7 @@ static int parse_configs (const json_t *root, config_t **cfgs_p, uint32_t *n_p,
             total = SPEC_MAX_CONFIGS + 1;
     }
     if (total > SPEC_MAX_CONFIGS) {
-        fail (err, err_len, "configs: the sweeps expand to more than %d configurations",
+        err_fail (err, err_len, "configs: the sweeps expand to more than %d configurations",
               SPEC_MAX_CONFIGS);
         goto done;
     }
@@ -836,7 +852,7 @@ static int parse_configs (const json_t *root, config_t **cfgs_p, uint32_t *n_p,
     cfgs = calloc (total, sizeof *cfgs);
     origin = calloc (total, sizeof *origin);
     if (!cfgs || !origin) {
-        fail (err, err_len, "configs: out of memory");
+        err_fail (err, err_len, "configs: out of memory");
         goto done;
     }
     size_t at = 0;
@@ -871,16 +887,16 @@ static int parse_document (const json_t *root, study_t *s, char *err, size_t err
 {
     char got[96];
     if (!json_is_object (root))
-        return fail (err, err_len, "study spec: must be a JSON object, got %s",
+        return err_fail (err, err_len, "study spec: must be a JSON object, got %s",
                      describe (root, got, sizeof got));
     if (check_keys (root, "", s_root_keys, err, err_len))
         return -1;
 
     json_t *name = json_object_get (root, "name");
     if (!name)
-        return fail (err, err_len, "name: missing");
+        return err_fail (err, err_len, "name: missing");
     if (!json_is_string (name) || !name_ok (json_string_value (name), NAME_MAX_LEN, false))
-        return fail (err, err_len, "name: must be a name of 1-%d characters from A-Za-z0-9_.-, got %s",
+        return err_fail (err, err_len, "name: must be a name of 1-%d characters from A-Za-z0-9_.-, got %s",
                      NAME_MAX_LEN, describe (name, got, sizeof got));
     snprintf (s->name, sizeof s->name, "%s", json_string_value (name));
 
@@ -909,7 +925,7 @@ static int parse_document (const json_t *root, study_t *s, char *err, size_t err
     if (tol) {
         if (!json_is_number (tol) || !(json_number_value (tol) > 0)
             || !(json_number_value (tol) < 1))
-            return fail (err, err_len,
+            return err_fail (err, err_len,
                          "ladder_tolerance: must be a number strictly between 0 and 1, got %s",
                          describe (tol, got, sizeof got));
         s->ladder_tolerance = json_number_value (tol);
@@ -924,11 +940,11 @@ int spec_parse_string (const char *json_text, study_t *out, char *err, size_t er
 {
     memset (out, 0, sizeof *out);
     if (!json_text)
-        return fail (err, err_len, "study spec: no text given");
+        return err_fail (err, err_len, "study spec: no text given");
     json_error_t jerr;
     json_t *root = json_loads (json_text, JSON_REJECT_DUPLICATES, &jerr);
     if (!root)
-        return fail (err, err_len, "line %d, column %d: %s", jerr.line, jerr.column, jerr.text);
+        return err_fail (err, err_len, "line %d, column %d: %s", jerr.line, jerr.column, jerr.text);
     study_t s;
     memset (&s, 0, sizeof s);
     int rc = parse_document (root, &s, err, err_len);
@@ -945,29 +961,29 @@ int spec_load_file (const char *path, study_t *out, char *err, size_t err_len)
 {
     memset (out, 0, sizeof *out);
     if (!path)
-        return fail (err, err_len, "study spec: no path given");
+        return err_fail (err, err_len, "study spec: no path given");
     FILE *f = fopen (path, "rb");
     if (!f)
-        return fail (err, err_len, "%s: cannot open: %s", path, strerror (errno));
+        return err_fail (err, err_len, "%s: cannot open: %s", path, strerror (errno));
     size_t cap = 4096, len = 0;
     char *text = malloc (cap);
     if (!text) {
         fclose (f);
-        return fail (err, err_len, "%s: out of memory", path);
+        return err_fail (err, err_len, "%s: out of memory", path);
     }
     for (;;) {
         if (len + 1 >= cap) {
             if (cap >= SPEC_MAX_FILE_BYTES) {
                 free (text);
                 fclose (f);
-                return fail (err, err_len, "%s: larger than %u bytes; not a study spec",
+                return err_fail (err, err_len, "%s: larger than %u bytes; not a study spec",
                              path, SPEC_MAX_FILE_BYTES);
             }
             char *bigger = realloc (text, cap * 2);
             if (!bigger) {
                 free (text);
                 fclose (f);
-                return fail (err, err_len, "%s: out of memory", path);
+                return err_fail (err, err_len, "%s: out of memory", path);
             }
             text = bigger;
             cap *= 2;
@@ -981,19 +997,19 @@ int spec_load_file (const char *path, study_t *out, char *err, size_t err_len)
     fclose (f);
     if (read_err) {
         free (text);
-        return fail (err, err_len, "%s: cannot read: %s", path, strerror (read_err));
+        return err_fail (err, err_len, "%s: cannot read: %s", path, strerror (read_err));
     }
     text[len] = '\0';
     if (strlen (text) != len) {
         free (text);
-        return fail (err, err_len, "%s: contains a NUL byte; not a JSON text", path);
+        return err_fail (err, err_len, "%s: contains a NUL byte; not a JSON text", path);
     }
 
     char inner[1024];
     int rc = spec_parse_string (text, out, inner, sizeof inner);
     free (text);
     if (rc)
-        return fail (err, err_len, "%s: %s", path, inner);
+        return err_fail (err, err_len, "%s: %s", path, inner);
     return 0;
 }
 
@@ -1071,14 +1087,21 @@ char *spec_canonical_json (const study_t *s, char *err, size_t err_len)
     }
     /* Seeds above 2^63 - 1 cannot come from a parsed spec (JSON integers
      * are int64 in jansson); a study built in code keeps its bits. */
+    /* An imported area is named, not generated: its canonical form is the
+     * name alone, so studies on different stored areas get different ids. */
+    json_t *area = strcmp (s->area_source.generator, "database") == 0
+                       ? json_pack ("{s:s,s:s}", "generator", s->area_source.generator,
+                                    "name", s->area_source.name)
+                       : json_pack ("{s:s,s:s,s:I}", "generator", s->area_source.generator,
+                                    "preset", s->area_source.preset,
+                                    "seed", (json_int_t) s->area_source.seed);
     json_t *doc = json_pack (
-        "{s:s, s:I, s:I, s:I, s:{s:s,s:s,s:I}, s:o, s:o*, s:o}",
+        "{s:s, s:I, s:I, s:I, s:o, s:o, s:o*, s:o}",
         "name", s->name,
         "seed", (json_int_t) s->seed,
         "episodes", (json_int_t) s->episodes,
         "unit_episodes", (json_int_t) s->unit_episodes,
-        "area", "generator", s->area_source.generator, "preset", s->area_source.preset,
-        "seed", (json_int_t) s->area_source.seed,
+        "area", area,
         "events", events,
         "ladder_tolerance", real_or_flag (s->ladder_tolerance, &ok),
         "configs", configs);
@@ -1087,7 +1110,7 @@ char *spec_canonical_json (const study_t *s, char *err, size_t err_len)
         text = json_dumps (doc, JSON_SORT_KEYS | JSON_COMPACT);
     json_decref (doc);
     if (!text)
-        fail (err, err_len, "study %s: cannot be written as JSON (a value that is not a "
+        err_fail (err, err_len, "study %s: cannot be written as JSON (a value that is not a "
               "finite number, a bad enum, or out of memory)", s->name);
     return text;
 }
@@ -1102,10 +1125,10 @@ int spec_study_id (const study_t *s, char *id, size_t id_len, char *err, size_t 
     int ok = EVP_Digest (text, strlen (text), md, &md_len, EVP_sha256 (), NULL);
     free (text);
     if (!ok || md_len < 6)
-        return fail (err, err_len, "study %s: SHA-256 failed", s->name);
+        return err_fail (err, err_len, "study %s: SHA-256 failed", s->name);
     int n = snprintf (id, id_len, "%s-%02x%02x%02x%02x%02x%02x", s->name,
                       md[0], md[1], md[2], md[3], md[4], md[5]);
     if (n < 0 || (size_t) n >= id_len)
-        return fail (err, err_len, "study %s: id buffer too small", s->name);
+        return err_fail (err, err_len, "study %s: id buffer too small", s->name);
     return 0;
 }

@@ -16,6 +16,7 @@
  *      to patch values with the weights.
  */
 #include "weather.h"
+#include "errmsg.h"
 
 #include <eccodes.h>
 #include <proj.h>
@@ -33,16 +34,6 @@
 
 /* Roles a message can play for the asked field. */
 enum { ROLE_NONE = 0, ROLE_MAIN = 1, ROLE_V = 2 };
-
-static void set_err (char *err, size_t err_len, const char *fmt, ...)
-{
-    if (!err || err_len == 0)
-        return;
-    va_list ap;
-    va_start (ap, fmt);
-    vsnprintf (err, err_len, fmt, ap);
-    va_end (ap);
-}
 
 const char *weather_field_name (int field)
 {
@@ -159,7 +150,7 @@ static int xform_open (xform_t *x, int32_t srid, char *err, size_t err_len)
     x->pj = NULL;
     x->ctx = proj_context_create ();
     if (!x->ctx) {
-        set_err (err, err_len, "PROJ: cannot create a context");
+        err_set (err, err_len, "PROJ: cannot create a context");
         return -1;
     }
     /* Errors are reported through err; PROJ's own log would only repeat them. */
@@ -172,7 +163,7 @@ static int xform_open (xform_t *x, int32_t srid, char *err, size_t err_len)
         proj_destroy (raw);
     }
     if (!x->pj) {
-        set_err (err, err_len, "PROJ: no transformation from EPSG:4326 to %s: %s", target,
+        err_set (err, err_len, "PROJ: no transformation from EPSG:4326 to %s: %s", target,
                  proj_context_errno_string (x->ctx, proj_context_errno (x->ctx)));
         xform_close (x);
         return -1;
@@ -294,7 +285,7 @@ static int gmap_spacing (gmap_t *m, codes_handle *h, double cx, double cy, const
         m->cell_w = m->cell_h = dmin;
     }
     if (!(m->cell_w > 0) || !(m->cell_h > 0) || !isfinite (m->cell_w) || !isfinite (m->cell_h)) {
-        set_err (err, err_len, "%s: cannot derive the grid spacing near the area", where);
+        err_set (err, err_len, "%s: cannot derive the grid spacing near the area", where);
         return -1;
     }
     return 0;
@@ -345,7 +336,7 @@ static int gmap_weights (gmap_t *m, const area_t *area, const char *where, char 
             }
         }
         if (centre_inside && wsum < 0.5 * area_p) {
-            set_err (err, err_len, "%s: patch %u is not covered by the grid (only %.0f %% of it)",
+            err_set (err, err_len, "%s: patch %u is not covered by the grid (only %.0f %% of it)",
                      where, p, 100.0 * wsum / area_p);
             return -1;
         }
@@ -361,7 +352,7 @@ static int gmap_weights (gmap_t *m, const area_t *area, const char *where, char 
                 }
             }
             if (!(best <= fmax (m->cell_w, m->cell_h))) {
-                set_err (err, err_len, "%s: patch %u lies outside the grid", where, p);
+                err_set (err, err_len, "%s: patch %u lies outside the grid", where, p);
                 return -1;
             }
             if (len == cap) {
@@ -383,7 +374,7 @@ static int gmap_weights (gmap_t *m, const area_t *area, const char *where, char 
     }
     return 0;
 oom:
-    set_err (err, err_len, "out of memory");
+    err_set (err, err_len, "out of memory");
     return -1;
 }
 
@@ -400,7 +391,7 @@ static int gmap_build (gmap_t *m, codes_handle *h, const area_t *area, const cha
 
     size_t np = 0;
     if (codes_get_size (h, "values", &np) != 0 || np == 0) {
-        set_err (err, err_len, "%s: message has no values", where);
+        err_set (err, err_len, "%s: message has no values", where);
         goto fail;
     }
     m->n_points = np;
@@ -434,7 +425,7 @@ static int gmap_build (gmap_t *m, codes_handle *h, const area_t *area, const cha
         for (int e = 0; e < 4; e++) {
             double lo, la;
             if (!xform (&x, PJ_INV, px[e], py[e], &lo, &la)) {
-                set_err (err, err_len, "%s: the area's extent cannot be converted to lon/lat (EPSG:%d)",
+                err_set (err, err_len, "%s: the area's extent cannot be converted to lon/lat (EPSG:%d)",
                          where, (int) area->srid);
                 goto fail;
             }
@@ -449,7 +440,7 @@ static int gmap_build (gmap_t *m, codes_handle *h, const area_t *area, const cha
     if (!it) {
         char gt[64];
         get_str (h, "gridType", gt, sizeof gt);
-        set_err (err, err_len, "%s: cannot iterate over grid type %s: %s", where, gt,
+        err_set (err, err_len, "%s: cannot iterate over grid type %s: %s", where, gt,
                  codes_get_error_message (ecode));
         goto fail;
     }
@@ -482,7 +473,7 @@ static int gmap_build (gmap_t *m, codes_handle *h, const area_t *area, const cha
     codes_grib_iterator_delete (it);
     it = NULL;
     if (k != np) {
-        set_err (err, err_len, "%s: grid iteration gave %zu points for %zu values", where, k, np);
+        err_set (err, err_len, "%s: grid iteration gave %zu points for %zu values", where, k, np);
         goto fail;
     }
 
@@ -505,7 +496,7 @@ static int gmap_build (gmap_t *m, codes_handle *h, const area_t *area, const cha
     }
     m->n_cells = kept;
     if (kept < 2) {
-        set_err (err, err_len, "%s: the grid does not cover the area (%u grid points near it)",
+        err_set (err, err_len, "%s: the grid does not cover the area (%u grid points near it)",
                  where, kept);
         goto fail;
     }
@@ -518,7 +509,7 @@ static int gmap_build (gmap_t *m, codes_handle *h, const area_t *area, const cha
     xform_close (&x);
     return 0;
 oom:
-    set_err (err, err_len, "out of memory");
+    err_set (err, err_len, "out of memory");
 fail:
     if (it)
         codes_grib_iterator_delete (it);
@@ -536,7 +527,7 @@ static int gmap_read (const gmap_t *m, codes_handle *h, double *out, const char 
 {
     int rc = codes_get_double_elements (h, "values", m->cell_index, (long) m->n_cells, out);
     if (rc != 0) {
-        set_err (err, err_len, "%s: cannot decode values: %s", where, codes_get_error_message (rc));
+        err_set (err, err_len, "%s: cannot decode values: %s", where, codes_get_error_message (rc));
         return -1;
     }
     if (get_long (h, "bitmapPresent", 0)) {
@@ -563,7 +554,7 @@ static int gmap_apply (const gmap_t *m, const double *cellv, float *out, uint32_
             w += m->p_w[j];
         }
         if (!(w > 0)) {
-            set_err (err, err_len, "hour %u: every grid cell of patch %u is missing", hour, p);
+            err_set (err, err_len, "hour %u: every grid cell of patch %u is missing", hour, p);
             return -1;
         }
         out[p] = (float) (s / w);
@@ -603,15 +594,15 @@ int weather_grib_files (const char *const *paths, size_t n, weather_field_t fiel
 {
     memset (out, 0, sizeof *out);
     if (field == WEATHER_NAMED && (!short_name || !*short_name)) {
-        set_err (err, err_len, "weather: a named field needs a shortName");
+        err_set (err, err_len, "weather: a named field needs a shortName");
         return -1;
     }
     if (field != WEATHER_GUST && field != WEATHER_WIND10 && field != WEATHER_NAMED) {
-        set_err (err, err_len, "weather: unknown field %d", (int) field);
+        err_set (err, err_len, "weather: unknown field %d", (int) field);
         return -1;
     }
     if (!area || area->n_patches == 0 || n_hours == 0 || n == 0 || !paths) {
-        set_err (err, err_len, "weather: need at least one file, one hour and an area with patches");
+        err_set (err, err_len, "weather: need at least one file, one hour and an area with patches");
         return -1;
     }
     const char *label = field_label (field, short_name);
@@ -638,7 +629,7 @@ int weather_grib_files (const char *const *paths, size_t n, weather_field_t fiel
         const char *path = paths[fi];
         f = fopen (path, "rb");
         if (!f) {
-            set_err (err, err_len, "%s: %s", path, strerror (errno));
+            err_set (err, err_len, "%s: %s", path, strerror (errno));
             goto fail;
         }
         int roles_here = 0;
@@ -650,7 +641,7 @@ int weather_grib_files (const char *const *paths, size_t n, weather_field_t fiel
                 break;
             msgno++;
             if (!h) {
-                set_err (err, err_len, "%s: message %u is truncated or unreadable (%s)", path, msgno,
+                err_set (err, err_len, "%s: message %u is truncated or unreadable (%s)", path, msgno,
                          codes_get_error_message (ecode));
                 goto fail;
             }
@@ -663,7 +654,7 @@ int weather_grib_files (const char *const *paths, size_t n, weather_field_t fiel
                     found_any[role] = (int) fi;
                 int64_t t;
                 if (msg_valid_time (h, &t) != 0) {
-                    set_err (err, err_len, "%s: no valid time (validityDate/validityTime)", where);
+                    err_set (err, err_len, "%s: no valid time (validityDate/validityTime)", where);
                     goto fail;
                 }
                 int64_t off = t - start_unix;
@@ -684,7 +675,7 @@ int weather_grib_files (const char *const *paths, size_t n, weather_field_t fiel
                         size_t np = 0;
                         codes_get_size (h, "values", &np);
                         if (strcmp (md5, map.md5) != 0 || np != map.n_points) {
-                            set_err (err, err_len, "%s: its grid differs from the first message's",
+                            err_set (err, err_len, "%s: its grid differs from the first message's",
                                      where);
                             goto fail;
                         }
@@ -693,7 +684,7 @@ int weather_grib_files (const char *const *paths, size_t n, weather_field_t fiel
                     if (src[r][hour] >= 0) {
                         char ts[32];
                         fmt_time (t, ts, sizeof ts);
-                        set_err (err, err_len, "%s: a second %s message for hour %u (%s); the first is in %s",
+                        err_set (err, err_len, "%s: a second %s message for hour %u (%s); the first is in %s",
                                  where, role == ROLE_V ? "V" : label, hour, ts, paths[src[r][hour]]);
                         goto fail;
                     }
@@ -709,17 +700,17 @@ int weather_grib_files (const char *const *paths, size_t n, weather_field_t fiel
         fclose (f);
         f = NULL;
         if (msgno == 0) {
-            set_err (err, err_len, "%s: no GRIB message in the file", path);
+            err_set (err, err_len, "%s: no GRIB message in the file", path);
             goto fail;
         }
         if (!roles_here) {
-            set_err (err, err_len, "%s: no %s message in the file", path, label);
+            err_set (err, err_len, "%s: no %s message in the file", path, label);
             goto fail;
         }
     }
     if (field == WEATHER_WIND10 && (found_any[ROLE_MAIN] < 0 || found_any[ROLE_V] < 0)) {
         bool no_v = found_any[ROLE_V] < 0;
-        set_err (err, err_len, "%s: no %s message in %s (WIND10 needs both 10u and 10v)",
+        err_set (err, err_len, "%s: no %s message in %s (WIND10 needs both 10u and 10v)",
                  paths[no_v ? found_any[ROLE_MAIN] : found_any[ROLE_V]], no_v ? "10v" : "10u",
                  n == 1 ? "the file" : "any of the files");
         goto fail;
@@ -738,7 +729,7 @@ int weather_grib_files (const char *const *paths, size_t n, weather_field_t fiel
             char list[256], ts[32];
             missing_hours (have, n_hours, list, sizeof list);
             fmt_time (start_unix, ts, sizeof ts);
-            set_err (err, err_len, "no %s data for hour(s) %s of the %u-hour window from %s in %s%s",
+            err_set (err, err_len, "no %s data for hour(s) %s of the %u-hour window from %s in %s%s",
                      field == WEATHER_WIND10 ? (r ? "10v" : "10u") : label, list, n_hours, ts,
                      paths[0], n > 1 ? " and the other files" : "");
             goto fail;
@@ -773,7 +764,7 @@ int weather_grib_files (const char *const *paths, size_t n, weather_field_t fiel
     gmap_free (&map);
     return 0;
 oom:
-    set_err (err, err_len, "out of memory");
+    err_set (err, err_len, "out of memory");
 fail:
     if (h)
         codes_handle_delete (h);
@@ -799,7 +790,7 @@ static int nearest_in (codes_handle *h, double lat, double lon, double *value, d
     int ecode = 0;
     codes_nearest *nr = codes_grib_nearest_new (h, &ecode);
     if (!nr) {
-        set_err (err, err_len, "%s: no nearest-point search on this grid: %s", where,
+        err_set (err, err_len, "%s: no nearest-point search on this grid: %s", where,
                  codes_get_error_message (ecode));
         return -1;
     }
@@ -809,7 +800,7 @@ static int nearest_in (codes_handle *h, double lat, double lon, double *value, d
     ecode = codes_grib_nearest_find (nr, h, lat, lon, 0, olat, olon, ov, od, oi, &len);
     codes_grib_nearest_delete (nr);
     if (ecode != 0 || len == 0) {
-        set_err (err, err_len, "%s: no grid point near %.6f, %.6f: %s", where, lat, lon,
+        err_set (err, err_len, "%s: no grid point near %.6f, %.6f: %s", where, lat, lon,
                  codes_get_error_message (ecode));
         return -1;
     }
@@ -821,7 +812,7 @@ static int nearest_in (codes_handle *h, double lat, double lon, double *value, d
         double miss = 9999;
         codes_get_double (h, "missingValue", &miss);
         if (ov[best] == miss) {
-            set_err (err, err_len, "%s: the grid point nearest %.6f, %.6f has a missing value",
+            err_set (err, err_len, "%s: the grid point nearest %.6f, %.6f has a missing value",
                      where, lat, lon);
             return -1;
         }
@@ -838,12 +829,12 @@ int weather_value_nearest (const char *grib_path, weather_field_t field, const c
                            double *grid_lon, char *err, size_t err_len)
 {
     if (field == WEATHER_NAMED && (!short_name || !*short_name)) {
-        set_err (err, err_len, "weather: a named field needs a shortName");
+        err_set (err, err_len, "weather: a named field needs a shortName");
         return -1;
     }
     FILE *f = fopen (grib_path, "rb");
     if (!f) {
-        set_err (err, err_len, "%s: %s", grib_path, strerror (errno));
+        err_set (err, err_len, "%s: %s", grib_path, strerror (errno));
         return -1;
     }
     codes_handle *hu = NULL, *hv = NULL, *h = NULL;
@@ -867,7 +858,7 @@ int weather_value_nearest (const char *grib_path, weather_field_t field, const c
                 break;
             msgno++;
             if (!h) {
-                set_err (err, err_len, "%s: message %u is truncated or unreadable (%s)", grib_path,
+                err_set (err, err_len, "%s: message %u is truncated or unreadable (%s)", grib_path,
                          msgno, codes_get_error_message (ecode));
                 goto done;
             }
@@ -890,11 +881,11 @@ int weather_value_nearest (const char *grib_path, weather_field_t field, const c
         }
     }
     if (msgno == 0) {
-        set_err (err, err_len, "%s: no GRIB message in the file", grib_path);
+        err_set (err, err_len, "%s: no GRIB message in the file", grib_path);
         goto done;
     }
     if (!hu || (field == WEATHER_WIND10 && !hv)) {
-        set_err (err, err_len, "%s: no %s message in the file", grib_path,
+        err_set (err, err_len, "%s: no %s message in the file", grib_path,
                  field == WEATHER_WIND10 ? (hu ? "10v (at the valid time of the first 10u)" : "10u")
                                          : field_label (field, short_name));
         goto done;
@@ -911,11 +902,11 @@ int weather_value_nearest (const char *grib_path, weather_field_t field, const c
         get_str (hv, "md5GridSection", m2, sizeof m2);
         double vv;
         if (strcmp (m1, m2) != 0) {
-            set_err (err, err_len, "%s: 10u and 10v are on different grids", grib_path);
+            err_set (err, err_len, "%s: 10u and 10v are on different grids", grib_path);
             goto done;
         }
         if (codes_get_double_element (hv, "values", idx, &vv) != 0) {
-            set_err (err, err_len, "%s: cannot decode 10v", grib_path);
+            err_set (err, err_len, "%s: cannot decode 10v", grib_path);
             goto done;
         }
         v = hypot (v, vv);
@@ -995,12 +986,12 @@ int weather_csv (const char *path, const area_t *area, int64_t start_unix, uint3
 {
     memset (out, 0, sizeof *out);
     if (!area || area->n_patches == 0 || n_hours == 0) {
-        set_err (err, err_len, "%s: need at least one hour and an area with patches", path);
+        err_set (err, err_len, "%s: need at least one hour and an area with patches", path);
         return -1;
     }
     FILE *f = fopen (path, "r");
     if (!f) {
-        set_err (err, err_len, "%s: %s", path, strerror (errno));
+        err_set (err, err_len, "%s: %s", path, strerror (errno));
         return -1;
     }
     size_t cells = (size_t) n_hours * area->n_patches;
@@ -1010,7 +1001,7 @@ int weather_csv (const char *path, const area_t *area, int64_t start_unix, uint3
     uint32_t line = 0;
     bool header = false;
     if (!line_of || event_alloc (out, n_hours, area->n_patches, 0) != 0) {
-        set_err (err, err_len, "out of memory");
+        err_set (err, err_len, "out of memory");
         goto fail;
     }
     out->start_unix = start_unix;
@@ -1030,7 +1021,7 @@ int weather_csv (const char *path, const area_t *area, int64_t start_unix, uint3
             p = c + 1;
         }
         if (nf != 3) {
-            set_err (err, err_len, "%s:%u: expected 3 fields (patch,hour,gust), got %s", path, line,
+            err_set (err, err_len, "%s:%u: expected 3 fields (patch,hour,gust), got %s", path, line,
                      nf > 3 ? "more" : nf == 2 ? "2" : "1");
             goto fail;
         }
@@ -1039,7 +1030,7 @@ int weather_csv (const char *path, const area_t *area, int64_t start_unix, uint3
         if (!header) {
             if (strcasecmp (fld[0], "patch") != 0 || strcasecmp (fld[1], "hour") != 0 ||
                 strcasecmp (fld[2], "gust") != 0) {
-                set_err (err, err_len, "%s:%u: the header must be patch,hour,gust", path, line);
+                err_set (err, err_len, "%s:%u: the header must be patch,hour,gust", path, line);
                 goto fail;
             }
             header = true;
@@ -1047,31 +1038,31 @@ int weather_csv (const char *path, const area_t *area, int64_t start_unix, uint3
         }
         unsigned long patch, hour;
         if (!parse_uint (fld[0], &patch)) {
-            set_err (err, err_len, "%s:%u: patch '%s' is not a patch index", path, line, fld[0]);
+            err_set (err, err_len, "%s:%u: patch '%s' is not a patch index", path, line, fld[0]);
             goto fail;
         }
         if (patch >= area->n_patches) {
-            set_err (err, err_len, "%s:%u: unknown patch %lu (the area has %u patches)", path, line,
+            err_set (err, err_len, "%s:%u: unknown patch %lu (the area has %u patches)", path, line,
                      patch, area->n_patches);
             goto fail;
         }
         if (parse_uint (fld[1], &hour)) {
             if (hour >= n_hours) {
-                set_err (err, err_len, "%s:%u: hour %lu is outside the %u-hour window", path, line,
+                err_set (err, err_len, "%s:%u: hour %lu is outside the %u-hour window", path, line,
                          hour, n_hours);
                 goto fail;
             }
         } else {
             int64_t t;
             if (parse_timestamp (fld[1], &t) != 0) {
-                set_err (err, err_len,
+                err_set (err, err_len,
                          "%s:%u: hour '%s' is neither an hour index nor a UTC timestamp "
                          "YYYY-MM-DDTHH:MM[:SS][Z]", path, line, fld[1]);
                 goto fail;
             }
             int64_t off = t - start_unix;
             if (off % 3600 != 0) {
-                set_err (err, err_len, "%s:%u: timestamp %s is not on a whole hour of the window",
+                err_set (err, err_len, "%s:%u: timestamp %s is not on a whole hour of the window",
                          path, line, fld[1]);
                 goto fail;
             }
@@ -1083,13 +1074,13 @@ int weather_csv (const char *path, const area_t *area, int64_t start_unix, uint3
         errno = 0;
         double g = strtod (fld[2], &end);
         if (!*fld[2] || *end != '\0' || errno == ERANGE || !isfinite (g) || g < 0) {
-            set_err (err, err_len, "%s:%u: gust '%s' is not a finite number >= 0 (m/s)", path, line,
+            err_set (err, err_len, "%s:%u: gust '%s' is not a finite number >= 0 (m/s)", path, line,
                      fld[2]);
             goto fail;
         }
         size_t k = (size_t) hour * area->n_patches + patch;
         if (line_of[k]) {
-            set_err (err, err_len, "%s:%u: duplicate row for patch %lu hour %lu (first at line %u)",
+            err_set (err, err_len, "%s:%u: duplicate row for patch %lu hour %lu (first at line %u)",
                      path, line, patch, hour, line_of[k]);
             goto fail;
         }
@@ -1097,11 +1088,11 @@ int weather_csv (const char *path, const area_t *area, int64_t start_unix, uint3
         out->gust[k] = (float) g;
     }
     if (ferror (f)) {
-        set_err (err, err_len, "%s:%u: read error", path, line);
+        err_set (err, err_len, "%s:%u: read error", path, line);
         goto fail;
     }
     if (!header) {
-        set_err (err, err_len, "%s:%u: empty file, expected the header patch,hour,gust", path, line);
+        err_set (err, err_len, "%s:%u: empty file, expected the header patch,hour,gust", path, line);
         goto fail;
     }
     size_t n_missing = 0, first = 0;
@@ -1109,7 +1100,7 @@ int weather_csv (const char *path, const area_t *area, int64_t start_unix, uint3
         if (!line_of[k] && n_missing++ == 0)
             first = k;
     if (n_missing) {
-        set_err (err, err_len, "%s:%u: end of file: no row for patch %zu hour %zu (%zu rows missing)",
+        err_set (err, err_len, "%s:%u: end of file: no row for patch %zu hour %zu (%zu rows missing)",
                  path, line, first % area->n_patches, first / area->n_patches, n_missing);
         goto fail;
     }

@@ -7,25 +7,13 @@
  * (uint8 kinds, overhead flags) are widened into temporary arrays.
  */
 #include "wire.h"
+#include "errmsg.h"
 
 #include <openssl/evp.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-
-static void set_err (char *err, size_t err_len, const char *fmt, ...)
-    __attribute__ ((format (printf, 3, 4)));
-
-static void set_err (char *err, size_t err_len, const char *fmt, ...)
-{
-    if (!err || err_len == 0)
-        return;
-    va_list ap;
-    va_start (ap, fmt);
-    vsnprintf (err, err_len, fmt, ap);
-    va_end (ap);
-}
 
 /* ---- Envelopes ------------------------------------------------------ */
 
@@ -47,33 +35,33 @@ zframe_t *wire_pack (const Resil__Envelope *env)
 Resil__Envelope *wire_unpack (zframe_t *frame, char *err, size_t err_len)
 {
     if (!frame) {
-        set_err (err, err_len, "missing frame");
+        err_set (err, err_len, "missing frame");
         return NULL;
     }
     size_t size = zframe_size (frame);
     Resil__Envelope *env =
         resil__envelope__unpack (NULL, size, zframe_data (frame));
     if (!env) {
-        set_err (err, err_len,
+        err_set (err, err_len,
                  "not a resil Envelope: protobuf decode failed (%zu bytes)", size);
         return NULL;
     }
     if (env->version == 0) {
-        set_err (err, err_len,
+        err_set (err, err_len,
                  "protocol version missing (this build speaks %d)",
                  RESIL_PROTOCOL_VERSION);
         resil__envelope__free_unpacked (env, NULL);
         return NULL;
     }
     if (env->version != RESIL_PROTOCOL_VERSION) {
-        set_err (err, err_len,
+        err_set (err, err_len,
                  "protocol version %u not supported (this build speaks %d)",
                  env->version, RESIL_PROTOCOL_VERSION);
         resil__envelope__free_unpacked (env, NULL);
         return NULL;
     }
     if (env->body_case == RESIL__ENVELOPE__BODY__NOT_SET) {
-        set_err (err, err_len, "envelope has an empty body");
+        err_set (err, err_len, "envelope has an empty body");
         resil__envelope__free_unpacked (env, NULL);
         return NULL;
     }
@@ -200,7 +188,7 @@ int wire_study_pack (const study_t *s, const area_t *a, const event_t *ev,
                      uint8_t hash[32], char *err, size_t err_len)
 {
     if (!s || !a || (n_ev > 0 && !ev) || !blob || !len || !hash) {
-        set_err (err, err_len, "wire_study_pack: missing argument");
+        err_set (err, err_len, "wire_study_pack: missing argument");
         return -1;
     }
     *blob = NULL;
@@ -230,7 +218,7 @@ int wire_study_pack (const study_t *s, const area_t *a, const event_t *ev,
         for (uint32_t i = 0; i < a->n_edges; i++) {
             t.edge_kind[i] = a->edge_kind[i];
             if (a->edge_overhead[i] > 1) {
-                set_err (err, err_len,
+                err_set (err, err_len,
                          "area.edge_overhead[%u]: must be 0 or 1, got %u", i,
                          (unsigned) a->edge_overhead[i]);
                 goto fail;
@@ -260,7 +248,7 @@ int wire_study_pack (const study_t *s, const area_t *a, const event_t *ev,
         if (!a->sewer_y || !a->conduit_from || !a->conduit_to || !a->conduit_length
             || !a->conduit_vert || !a->vert_x || !a->vert_y || !a->pump_node
             || !a->pump_power_node) {
-            set_err (err, err_len, "area sewer layer: missing array");
+            err_set (err, err_len, "area sewer layer: missing array");
             goto fail;
         }
         area.n_sewer_x = area.n_sewer_y = a->n_sewer_nodes;
@@ -318,13 +306,13 @@ int wire_study_pack (const study_t *s, const area_t *a, const event_t *ev,
         e->n_gust = (size_t) ev[i].n_hours * ev[i].n_patches;
         e->gust = RO (ev[i].gust);
         if (e->n_gust > 0 && !e->gust) {
-            set_err (err, err_len, "events[%u].gust: missing array", i);
+            err_set (err, err_len, "events[%u].gust: missing array", i);
             goto fail;
         }
         e->n_observed = ev[i].n_observed;
         e->observed = RO (ev[i].observed);
         if (e->n_observed > 0 && !e->observed) {
-            set_err (err, err_len, "events[%u].observed: missing array", i);
+            err_set (err, err_len, "events[%u].observed: missing array", i);
             goto fail;
         }
         t.event_ptrs[i] = e;
@@ -391,7 +379,7 @@ int wire_study_pack (const study_t *s, const area_t *a, const event_t *ev,
     resil__study__pack (&st, out);
     if (wire_sha256 (out, size, hash) != 0) {
         free (out);
-        set_err (err, err_len, "SHA-256 of the study blob failed");
+        err_set (err, err_len, "SHA-256 of the study blob failed");
         goto fail;
     }
     pack_tmp_free (&t);
@@ -400,7 +388,7 @@ int wire_study_pack (const study_t *s, const area_t *a, const event_t *ev,
     return 0;
 
 nomem:
-    set_err (err, err_len, "out of memory packing the study blob");
+    err_set (err, err_len, "out of memory packing the study blob");
 fail:
     pack_tmp_free (&t);
     return -1;
@@ -415,7 +403,7 @@ static int copy_str (char *dst, size_t cap, const char *src, const char *what,
 {
     size_t n = src ? strlen (src) : 0;
     if (n >= cap) {
-        set_err (err, err_len, "%s: %zu characters, at most %zu fit", what, n,
+        err_set (err, err_len, "%s: %zu characters, at most %zu fit", what, n,
                  cap - 1);
         return -1;
     }
@@ -434,7 +422,7 @@ static int unpack_sewer (const Resil__Area *m, area_t *a, char *err, size_t err_
         if (m->n_sewer_x || m->n_sewer_y || m->n_conduit_from || m->n_conduit_to
             || m->n_conduit_length || m->n_vert_x || m->n_vert_y || m->n_pump_node
             || m->n_pump_power_node) {
-            set_err (err, err_len,
+            err_set (err, err_len,
                      "study blob: area sewer arrays present without conduit offsets");
             return -1;
         }
@@ -443,30 +431,30 @@ static int unpack_sewer (const Resil__Area *m, area_t *a, char *err, size_t err_
     size_t ns = m->n_sewer_x, nc = m->n_conduit_vert - 1, nv = m->n_vert_x,
            np = m->n_pump_node;
     if (m->n_sewer_y != ns) {
-        set_err (err, err_len, "study blob: area sewer node arrays differ in length");
+        err_set (err, err_len, "study blob: area sewer node arrays differ in length");
         return -1;
     }
     if (m->n_conduit_from != nc || m->n_conduit_to != nc || m->n_conduit_length != nc) {
-        set_err (err, err_len,
+        err_set (err, err_len,
                  "study blob: area conduit arrays differ in length (%zu offsets for "
                  "%zu/%zu/%zu conduits)", m->n_conduit_vert, m->n_conduit_from,
                  m->n_conduit_to, m->n_conduit_length);
         return -1;
     }
     if (m->n_vert_y != nv) {
-        set_err (err, err_len, "study blob: area conduit vertex arrays differ in length");
+        err_set (err, err_len, "study blob: area conduit vertex arrays differ in length");
         return -1;
     }
     if (m->n_pump_power_node != np) {
-        set_err (err, err_len, "study blob: area pump arrays differ in length");
+        err_set (err, err_len, "study blob: area pump arrays differ in length");
         return -1;
     }
     if (ns > UINT32_MAX || nc >= UINT32_MAX || nv > UINT32_MAX || np > UINT32_MAX) {
-        set_err (err, err_len, "study blob: area sewer layer too large");
+        err_set (err, err_len, "study blob: area sewer layer too large");
         return -1;
     }
     if (area_add_sewer (a, (uint32_t) ns, (uint32_t) nc, (uint32_t) nv, (uint32_t) np) != 0) {
-        set_err (err, err_len, "out of memory unpacking the sewer layer");
+        err_set (err, err_len, "out of memory unpacking the sewer layer");
         return -1;
     }
     if (ns) {
@@ -493,41 +481,41 @@ static int unpack_sewer (const Resil__Area *m, area_t *a, char *err, size_t err_
 static area_t *unpack_area (const Resil__Area *m, char *err, size_t err_len)
 {
     if (!m) {
-        set_err (err, err_len, "study blob: area missing");
+        err_set (err, err_len, "study blob: area missing");
         return NULL;
     }
     size_t nn = m->n_node_x, ne = m->n_edge_from, nc = m->n_cust_x;
     if (m->n_node_y != nn) {
-        set_err (err, err_len, "study blob: area node arrays differ in length");
+        err_set (err, err_len, "study blob: area node arrays differ in length");
         return NULL;
     }
     if (m->n_edge_to != ne || m->n_edge_kind != ne || m->n_edge_overhead != ne
         || m->n_edge_veg != ne || m->n_edge_length != ne
         || m->n_edge_patch != ne || m->n_edge_feeder != ne) {
-        set_err (err, err_len, "study blob: area edge arrays differ in length");
+        err_set (err, err_len, "study blob: area edge arrays differ in length");
         return NULL;
     }
     if (m->n_cust_y != nc || m->n_cust_count != nc || m->n_cust_node != nc) {
-        set_err (err, err_len,
+        err_set (err, err_len,
                  "study blob: area customer arrays differ in length");
         return NULL;
     }
     if (m->n_patch_box % 4 != 0) {
-        set_err (err, err_len,
+        err_set (err, err_len,
                  "study blob: area patch boxes not a multiple of 4 values");
         return NULL;
     }
     if (m->n_depot_y != m->n_depot_x) {
-        set_err (err, err_len, "study blob: area depot arrays differ in length");
+        err_set (err, err_len, "study blob: area depot arrays differ in length");
         return NULL;
     }
     if (nn > UINT32_MAX || ne > UINT32_MAX || nc > UINT32_MAX) {
-        set_err (err, err_len, "study blob: area too large");
+        err_set (err, err_len, "study blob: area too large");
         return NULL;
     }
     for (size_t i = 0; i < ne; i++)
         if (m->edge_kind[i] >= KIND_COUNT) {
-            set_err (err, err_len, "study blob: area.edge_kind[%zu] = %u is not a kind",
+            err_set (err, err_len, "study blob: area.edge_kind[%zu] = %u is not a kind",
                      i, m->edge_kind[i]);
             return NULL;
         }
@@ -536,7 +524,7 @@ static area_t *unpack_area (const Resil__Area *m, char *err, size_t err_len)
                           (uint32_t) (m->n_patch_box / 4),
                           (uint32_t) m->n_depot_x);
     if (!a) {
-        set_err (err, err_len, "out of memory unpacking the study area");
+        err_set (err, err_len, "out of memory unpacking the study area");
         return NULL;
     }
     if (copy_str (a->name, sizeof a->name, m->name, "area.name", err, err_len) != 0) {
@@ -585,7 +573,7 @@ static area_t *unpack_area (const Resil__Area *m, char *err, size_t err_len)
      * reason instead of being read out of bounds later. */
     char why[256];
     if (area_validate (a, why, sizeof why) != 0) {
-        set_err (err, err_len, "study blob: %s", why);
+        err_set (err, err_len, "study blob: %s", why);
         area_destroy (&a);
         return NULL;
     }
@@ -600,18 +588,18 @@ static int unpack_config (const Resil__Config *m, config_t *c, uint32_t i,
     if (copy_str (c->name, sizeof c->name, m->name, what, err, err_len) != 0)
         return -1;
     if (m->n_kind != KIND_COUNT) {
-        set_err (err, err_len,
+        err_set (err, err_len,
                  "study blob: configs[%u] has %zu kind fragilities, expected %d",
                  i, m->n_kind, KIND_COUNT);
         return -1;
     }
     if (m->policy >= POLICY_COUNT) {
-        set_err (err, err_len, "study blob: configs[%u].policy = %u is not a policy",
+        err_set (err, err_len, "study blob: configs[%u].policy = %u is not a policy",
                  i, m->policy);
         return -1;
     }
     if (m->repair_start > REPAIR_DURING) {
-        set_err (err, err_len,
+        err_set (err, err_len,
                  "study blob: configs[%u].repair_start = %u is not a rule", i,
                  m->repair_start);
         return -1;
@@ -661,12 +649,12 @@ int wire_study_unpack (const uint8_t *blob, size_t len, study_t *s,
                        char *err, size_t err_len)
 {
     if (!blob || !s || !a || !ev || !n_ev) {
-        set_err (err, err_len, "wire_study_unpack: missing argument");
+        err_set (err, err_len, "wire_study_unpack: missing argument");
         return -1;
     }
     Resil__Study *m = resil__study__unpack (NULL, len, blob);
     if (!m) {
-        set_err (err, err_len,
+        err_set (err, err_len,
                  "study blob: protobuf decode failed (%zu bytes)", len);
         return -1;
     }
@@ -725,13 +713,13 @@ int wire_study_unpack (const uint8_t *blob, size_t len, study_t *s,
     for (size_t i = 0; i < m->n_events; i++) {
         const Resil__Event *e = m->events[i];
         if ((uint64_t) e->n_hours * e->n_patches != e->n_gust) {
-            set_err (err, err_len,
+            err_set (err, err_len,
                      "study blob: events[%zu] has %zu gusts, expected %u hours x %u patches",
                      i, e->n_gust, e->n_hours, e->n_patches);
             goto fail;
         }
         if (e->n_observed > UINT32_MAX) {
-            set_err (err, err_len, "study blob: events[%zu] observed too long", i);
+            err_set (err, err_len, "study blob: events[%zu] observed too long", i);
             goto fail;
         }
         if (event_alloc (&events[i], e->n_hours, e->n_patches,
@@ -763,7 +751,7 @@ int wire_study_unpack (const uint8_t *blob, size_t len, study_t *s,
     return 0;
 
 nomem:
-    set_err (err, err_len, "out of memory unpacking the study blob");
+    err_set (err, err_len, "out of memory unpacking the study blob");
 fail:
     free_events (events, n_events);
     area_destroy (&area);
