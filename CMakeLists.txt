@@ -71,7 +71,7 @@ target_link_libraries(resil_core PUBLIC resil_proto PkgConfig::CZMQ PkgConfig::Z
   PkgConfig::JANSSON PkgConfig::GEOS PkgConfig::LIBPQ PkgConfig::CRYPTO ${ECCODES_LIBRARY} PkgConfig::PROJ ${MATH_LIB} pthread)
 
 # ---- the programs -------------------------------------------------------
-foreach(prog broker:resil-broker workers:resil-worker collector:resil-collector cli:resil)
+foreach(prog broker:resil-broker workers:resil-worker collector:resil-collector)
   string(REPLACE ":" ";" parts ${prog})
   list(GET parts 0 dir)
   list(GET parts 1 exe)
@@ -79,6 +79,11 @@ foreach(prog broker:resil-broker workers:resil-worker collector:resil-collector 
   target_link_libraries(${exe} PRIVATE resil_core)
   install(TARGETS ${exe} DESTINATION bin)
 endforeach()
+# resil, the one-machine front end, is every file under cli/.
+file(GLOB RESIL_CLI_SRC CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/cli/*.c)
+add_executable(resil ${RESIL_CLI_SRC})
+target_link_libraries(resil PRIVATE resil_core)
+install(TARGETS resil DESTINATION bin)
 
 # ---- benchmarks ---------------------------------------------------------
 file(GLOB RESIL_BENCH_SRC CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/bench/bench_*.c)

@@ -215,13 +215,6 @@ static int broker_prepare (broker_t *self)
         log_error ("bad study spec", "reason=\"%s\"", err);
         return 1;
     }
-    if (study_compile (&self->study, &self->area, &self->events, &self->n_events,
-                       err, sizeof err) != 0) {
-        unquote (err);
-        log_error ("cannot compile the study", "study=%s reason=\"%s\"",
-                   self->study.id, err);
-        return 1;
-    }
     if (self->study.unit_episodes == 0)
         self->study.unit_episodes = 50;
 
@@ -243,6 +236,17 @@ static int broker_prepare (broker_t *self)
                    host ? host : "(libpq default socket)", err);
         PQconninfoFree (opts);
         return 2;
+    }
+    /* Compiled once connected, because an imported area and its events are
+     * read from the database; a study that does not compile is still bad
+     * input (exit 1) refused before anything is written. */
+    if (study_compile (&self->study, conn, &self->area, &self->events, &self->n_events,
+                       err, sizeof err) != 0) {
+        unquote (err);
+        log_error ("cannot compile the study", "study=%s reason=\"%s\"",
+                   self->study.id, err);
+        PQfinish (conn);
+        return 1;
     }
     int rc = 0;
     uint8_t *done = NULL;

@@ -2,6 +2,7 @@
  * resil - the main job on one machine.
  *
  *   resil run [--db CONNINFO] [--workers N] [--data DIR] [--quiet] STUDY.json
+ *   resil import opendss|swmm|weather|outages|survey ...   (cli/import.c)
  *
  * Validates the study, makes sure a database is there (a project-owned local
  * PostgreSQL/PostGIS cluster when --db is not given), starts a broker, N
@@ -13,6 +14,7 @@
 #include "broker.h"
 #include "collector.h"
 #include "db.h"
+#include "import.h"
 #include "log.h"
 #include "report.h"
 #include "spec.h"
@@ -33,6 +35,7 @@ static void usage (FILE *out)
     fprintf (out,
              "usage: resil run [options] STUDY.json\n"
              "       resil report [--db CONNINFO] [--data DIR] STUDY.json\n"
+             "       resil import opendss|swmm|weather|outages|survey ... (resil import --help)\n"
              "       resil --help | --version\n"
              "\n"
              "Runs a study end to end on this machine: broker, N workers and a\n"
@@ -48,6 +51,8 @@ static void usage (FILE *out)
              "\n"
              "report prints the summary table of a study already stored (for example one\n"
              "run by separate resil-broker / resil-worker / resil-collector programs).\n"
+             "import puts real feeders, sewers, weather, outage snapshots and survey points\n"
+             "into the database for studies on {\"generator\": \"database\"} (docs/import.md).\n"
              "\n"
              "exit codes: 0 done, 1 bad input or usage, 2 database error,\n"
              "            3 internal error, 4 interrupted (what was stored stays stored)\n");
@@ -86,6 +91,15 @@ static int local_db (const char *data_dir, char *buf, size_t len)
         return -1;
     }
     return 0;
+}
+
+int cli_conninfo (const char *db, const char *data, char *buf, size_t len)
+{
+    if (db) {
+        snprintf (buf, len, "%s", db);
+        return 0;
+    }
+    return local_db (data ? data : "var/pg", buf, len);
 }
 
 /* Waits for "DONE <code>" from an actor; returns the code, or -1 when the
@@ -297,6 +311,8 @@ int main (int argc, char **argv)
         return cmd_run (argc - 1, argv + 1);
     if (!strcmp (argv[1], "report"))
         return cmd_report (argc - 1, argv + 1);
+    if (!strcmp (argv[1], "import"))
+        return cmd_import (argc - 1, argv + 1);
     fprintf (stderr, "resil: unknown command '%s' (try resil --help)\n", argv[1]);
     return EXIT_USAGE;
 }

@@ -7,6 +7,8 @@
  * each.
  */
 #include "compile.h"
+#include "catalogue.h"
+#include "db_area.h"
 #include "storms.h"
 #include "synth.h"
 #include "truth.h"
@@ -85,27 +87,32 @@ void study_compiled_free (area_t **area, event_t **events, uint32_t *n_events)
         *n_events = 0;
 }
 
-int study_compile (const study_t *study, area_t **area_out, event_t **events_out,
-                   uint32_t *n_events_out, char *err, size_t err_len)
+/* A coupled configuration needs pumps and conduits to flood; without them
+ * it would silently run as a power-only one. Every synthetic preset has a
+ * sewer layer; imported areas may not. */
+static int check_flood (const study_t *study, const area_t *area, char *err, size_t err_len)
 {
+    if (area->sewer_x && area->n_pumps > 0 && area->n_conduits > 0)
+        return 0;
+    for (uint32_t i = 0; i < study->n_configs; i++)
+        if (study->configs[i].flood) {
+            snprintf (err, err_len,
+                      "configs[%u].flood.enabled: the study area has no sewer network%s", i,
+                      strcmp (study->area_source.generator, "database") == 0
+                          ? " (import one with resil import swmm)" : "");
+            return -1;
+        }
+    return 0;
+}
+
+static int compile_synthetic (const study_t *study, area_t **area_out, event_t **events_out,
+                              uint32_t *n_events_out, char *err, size_t err_len)
+{
+    const area_source_t *src = &study->area_source;
     area_t *area = NULL;
     event_t *events = NULL;
     uint32_t *idx = NULL, n = 0, built = 0;
     char eerr[512];
-
-    *area_out = NULL;
-    *events_out = NULL;
-    *n_events_out = 0;
-    if (!study) {
-        snprintf (err, err_len, "study_compile: NULL study");
-        return -1;
-    }
-    const area_source_t *src = &study->area_source;
-    if (strcmp (src->generator, "synthetic") != 0) {
-        snprintf (err, err_len, "area.generator: \"%s\" is not supported (known: synthetic)",
-                  src->generator);
-        return -1;
-    }
     if (resolve_events (study, &idx, &n, err, err_len) != 0)
         return -1;
     area = synth_area (src->preset, src->seed, eerr, sizeof eerr);
@@ -113,16 +120,8 @@ int study_compile (const study_t *study, area_t **area_out, event_t **events_out
         snprintf (err, err_len, "area.preset: %s", eerr);
         goto fail;
     }
-    /* A coupled configuration needs pumps and conduits to flood; without
-     * them it would silently run as a power-only one. Every synthetic
-     * preset has a sewer layer; imported areas may not. */
-    if (!area->sewer_x || area->n_pumps == 0 || area->n_conduits == 0)
-        for (uint32_t i = 0; i < study->n_configs; i++)
-            if (study->configs[i].flood) {
-                snprintf (err, err_len,
-                          "configs[%u].flood.enabled: the study area has no sewer network", i);
-                goto fail;
-            }
+    if (check_flood (study, area, err, err_len) != 0)
+        goto fail;
     events = calloc (n, sizeof *events);
     if (!events) {
         snprintf (err, err_len, "events: out of memory");
@@ -145,5 +144,120 @@ int study_compile (const study_t *study, area_t **area_out, event_t **events_out
 fail:
     free (idx);
     study_compiled_free (&area, &events, &built);
+    return -1;
+}
+
+/* An imported area and its catalogue events. The weather of each event
+ * must be on the area's patches as stored now: an area re-imported with
+ * another patch grid after its weather was imported is caught here. */
+static int compile_database (const study_t *study, PGconn *conn, area_t **area_out,
+                             event_t **events_out, uint32_t *n_events_out, char *err,
+                             size_t err_len)
+{
+    const area_source_t *src = &study->area_source;
+    area_t *area = NULL;
+    event_t *events = NULL;
+    char (*names)[64] = NULL;
+    uint32_t n = 0, built = 0;
+    int32_t area_id = 0;
+    char eerr[1024];
+    if (!conn) {
+        snprintf (err, err_len, "area.name: the area \"%s\" is in the database, and no "
+                  "database connection was given", src->name);
+        return -1;
+    }
+    if (db_load_area (conn, src->name, &area, &area_id, eerr, sizeof eerr) != 0) {
+        snprintf (err, err_len, "area.name: %s", eerr);
+        return -1;
+    }
+    if (check_flood (study, area, err, err_len) != 0)
+        goto fail;
+    if (study->n_event_names == 0 || !study->event_names) {
+        snprintf (err, err_len, "events: the study names no events");
+        goto fail;
+    }
+    if (study->n_event_names == 1 && strcmp (study->event_names[0], "all") == 0) {
+        if (catalogue_list (conn, area_id, true, &names, &n, eerr, sizeof eerr) != 0) {
+            snprintf (err, err_len, "events: %s", eerr);
+            goto fail;
+        }
+        if (n == 0) {
+            snprintf (err, err_len, "events: area %s has no event with weather: run resil "
+                      "import weather", area->name);
+            goto fail;
+        }
+    } else {
+        n = study->n_event_names;
+        names = calloc (n, sizeof *names);
+        if (!names) {
+            snprintf (err, err_len, "events: out of memory");
+            goto fail;
+        }
+        for (uint32_t i = 0; i < n; i++) {
+            for (uint32_t j = 0; j < i; j++)
+                if (strcmp (study->event_names[i], study->event_names[j]) == 0) {
+                    snprintf (err, err_len, "events[%u]: event \"%s\" is listed twice", i,
+                              study->event_names[i]);
+                    goto fail;
+                }
+            memcpy (names[i], study->event_names[i], sizeof names[i]);
+        }
+    }
+    events = calloc (n, sizeof *events);
+    if (!events) {
+        snprintf (err, err_len, "events: out of memory");
+        goto fail;
+    }
+    for (built = 0; built < n; built++) {
+        event_t *ev = &events[built];
+        bool weather = false;
+        if (catalogue_load_event (conn, area_id, names[built], ev, &weather, eerr,
+                                  sizeof eerr) != 0) {
+            snprintf (err, err_len, "events[%u]: %s", built, eerr);
+            goto fail;
+        }
+        if (!weather) {
+            snprintf (err, err_len, "events[%u]: event %s on area %s has no weather: run "
+                      "resil import weather", built, ev->name, area->name);
+            built++;
+            goto fail;
+        }
+        if (ev->n_patches != area->n_patches) {
+            snprintf (err, err_len, "events[%u]: event %s has gusts on %u patches, area %s "
+                      "has %u: import its weather again", built, ev->name, ev->n_patches,
+                      area->name, area->n_patches);
+            built++;
+            goto fail;
+        }
+    }
+    free (names);
+    *area_out = area;
+    *events_out = events;
+    *n_events_out = n;
+    return 0;
+fail:
+    free (names);
+    study_compiled_free (&area, &events, &built);
+    return -1;
+}
+
+int study_compile (const study_t *study, PGconn *conn, area_t **area_out, event_t **events_out,
+                   uint32_t *n_events_out, char *err, size_t err_len)
+{
+    *area_out = NULL;
+    *events_out = NULL;
+    *n_events_out = 0;
+    if (!study) {
+        snprintf (err, err_len, "study_compile: NULL study");
+        return -1;
+    }
+    const char *gen = study->area_source.generator;
+    if (strcmp (gen, "synthetic") == 0)
+        return compile_synthetic (study, area_out, events_out, n_events_out, err, err_len);
+    if (strcmp (gen, "database") == 0)
+        return compile_database (study, conn, area_out, events_out, n_events_out, err,
+                                 err_len);
+    snprintf (err, err_len, "area.generator: \"%s\" is not supported (known: synthetic, "
+              "database)", gen);
     return -1;
 }

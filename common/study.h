@@ -83,9 +83,10 @@ void event_free (event_t *ev);
 
 /* Where the study area comes from. */
 typedef struct {
-    char generator[32]; /* "synthetic" now; importers add more later */
-    char preset[32];    /* "tiny", "city" */
-    uint64_t seed;
+    char generator[32]; /* "synthetic", or "database" for an imported area */
+    char preset[32];    /* "tiny", "city" (synthetic only) */
+    uint64_t seed;      /* synthetic only */
+    char name[64];      /* database only: resil.areas.name */
 } area_source_t;
 
 typedef struct {

@@ -47,7 +47,7 @@ static void test_all (void **state)
     area_t *area;
     event_t *ev;
     uint32_t n;
-    if (study_compile (&s, &area, &ev, &n, err, sizeof err) != 0)
+    if (study_compile (&s, NULL, &area, &ev, &n, err, sizeof err) != 0)
         fail_msg ("study_compile: %s", err);
     assert_int_equal (n, 5);
     assert_string_equal (area->name, "synthetic-tiny-5");
@@ -84,7 +84,7 @@ static void test_subset_order (void **state)
     area_t *area;
     event_t *ev;
     uint32_t n;
-    assert_int_equal (study_compile (&s, &area, &ev, &n, err, sizeof err), 0);
+    assert_int_equal (study_compile (&s, NULL, &area, &ev, &n, err, sizeof err), 0);
     assert_int_equal (n, 2);
     assert_string_equal (ev[0].name, "2024-04-02-gale");
     assert_string_equal (ev[1].name, "2023-03-03-front");
@@ -99,7 +99,7 @@ static void expect_error (study_t *s, const char *want1, const char *want2)
     event_t *ev = (event_t *) 1;
     uint32_t n = 99;
     err[0] = '\0';
-    assert_int_equal (study_compile (s, &area, &ev, &n, err, sizeof err), -1);
+    assert_int_equal (study_compile (s, NULL, &area, &ev, &n, err, sizeof err), -1);
     assert_null (area);
     assert_null (ev);
     assert_int_equal (n, 0);
@@ -144,8 +144,8 @@ static void test_determinism (void **state)
     area_t *a1, *a2;
     event_t *e1, *e2;
     uint32_t n1, n2;
-    assert_int_equal (study_compile (&s, &a1, &e1, &n1, err, sizeof err), 0);
-    assert_int_equal (study_compile (&s, &a2, &e2, &n2, err, sizeof err), 0);
+    assert_int_equal (study_compile (&s, NULL, &a1, &e1, &n1, err, sizeof err), 0);
+    assert_int_equal (study_compile (&s, NULL, &a2, &e2, &n2, err, sizeof err), 0);
     assert_int_equal (n1, n2);
     assert_int_equal (a1->n_edges, a2->n_edges);
     assert_memory_equal (a1->node_x, a2->node_x, a1->n_nodes * sizeof (double));
@@ -165,8 +165,8 @@ static void test_determinism (void **state)
     /* The observation does not depend on the study's master seed (a real
      * event happened once), only on the area and the event. */
     s.seed = 987654321;
-    assert_int_equal (study_compile (&s, &a1, &e1, &n1, err, sizeof err), 0);
-    assert_int_equal (study_compile (&s, &a2, &e2, &n2, err, sizeof err), 0);
+    assert_int_equal (study_compile (&s, NULL, &a1, &e1, &n1, err, sizeof err), 0);
+    assert_int_equal (study_compile (&s, NULL, &a2, &e2, &n2, err, sizeof err), 0);
     for (uint32_t i = 0; i < n1; i++)
         assert_memory_equal (e1[i].observed, e2[i].observed, e1[i].n_observed * sizeof (uint32_t));
     study_compiled_free (&a1, &e1, &n1);

@@ -650,7 +650,7 @@ static void test_errors_area (void **state)
                        "area.sead: unknown field (did you mean \"seed\"?)");
     expect_root_error ("area", "{\"preset\":\"tiny\",\"seed\":1}", "area.generator: missing");
     expect_root_error ("area", "{\"generator\":\"osm\",\"preset\":\"tiny\",\"seed\":1}",
-        "area.generator: must be \"synthetic\" (the only generator so far), got \"osm\"");
+        "area.generator: must be \"synthetic\" or \"database\", got \"osm\"");
     expect_root_error ("area", "{\"generator\":\"synthetic\",\"seed\":1}",
                        "area.preset: missing");
     expect_root_error ("area", "{\"generator\":\"synthetic\",\"preset\":\"town\",\"seed\":1}",
@@ -659,6 +659,58 @@ static void test_errors_area (void **state)
                        "area.seed: missing");
     expect_root_error ("area", "{\"generator\":\"synthetic\",\"preset\":\"tiny\",\"seed\":-2}",
                        "area.seed: must be an integer >= 0, got -2");
+}
+
+/* An imported area is named; preset and seed belong to the generator and
+ * are refused there; the name keeps to the importer's character set. */
+static void test_database_area (void **state)
+{
+    (void) state;
+    study_t a, b, c;
+    char err[1024];
+    const char *tail = ",\"events\":[\"storm-1\"],\"configs\":[{\"name\":\"reference\"}]}";
+    assert_int_equal (parse_fmt (&a, err, sizeof err,
+                                 "{\"name\":\"t\",\"seed\":1,\"episodes\":10,\"area\":"
+                                 "{\"generator\":\"database\",\"name\":\"j1\"}%s", tail), 0);
+    assert_string_equal (a.area_source.generator, "database");
+    assert_string_equal (a.area_source.name, "j1");
+    assert_string_equal (a.area_source.preset, "");
+    assert_true (is_hex12_id (a.id, "t"));
+
+    /* The canonical JSON names the area and parses to the same study. */
+    char *canon = spec_canonical_json (&a, err, sizeof err);
+    assert_non_null (canon);
+    assert_non_null (strstr (canon, "\"area\":{\"generator\":\"database\",\"name\":\"j1\"}"));
+    parse_ok (canon, &b);
+    assert_string_equal (a.id, b.id);
+    free (canon);
+
+    /* Another area is another study. */
+    assert_int_equal (parse_fmt (&c, err, sizeof err,
+                                 "{\"name\":\"t\",\"seed\":1,\"episodes\":10,\"area\":"
+                                 "{\"generator\":\"database\",\"name\":\"ieee13\"}%s",
+                                 tail), 0);
+    assert_string_not_equal (a.id, c.id);
+    study_clear (&a);
+    study_clear (&b);
+    study_clear (&c);
+
+    expect_root_error ("area", "{\"generator\":\"database\"}",
+        "area.name: missing (the name of an imported area)");
+    expect_root_error ("area", "{\"generator\":\"database\",\"name\":\"j 1\"}",
+        "area.name: must be an area name of 1-63 characters from A-Za-z0-9_.-, got \"j 1\"");
+    expect_root_error ("area", "{\"generator\":\"database\",\"name\":7}",
+        "area.name: must be an area name of 1-63 characters from A-Za-z0-9_.-, got 7");
+    expect_root_error ("area", "{\"generator\":\"database\",\"name\":\"j1\",\"seed\":3}",
+        "area.seed: not allowed with generator \"database\" (the area is the one stored "
+        "under area.name)");
+    expect_root_error ("area", "{\"generator\":\"database\",\"name\":\"j1\",\"preset\":\"tiny\"}",
+        "area.preset: not allowed with generator \"database\" (the area is the one stored "
+        "under area.name)");
+    expect_root_error ("area", "{\"generator\":\"database\",\"name\":\"j1\",\"nmae\":1}",
+        "area.nmae: unknown field (did you mean \"name\"?)");
+    expect_root_error ("area", "{\"generator\":\"synthetic\",\"preset\":\"tiny\",\"seed\":1,"
+                       "\"name\":\"j1\"}", "area.name: unknown field");
 }
 
 static void test_errors_events (void **state)
@@ -1046,6 +1098,7 @@ int main (void)
         cmocka_unit_test (test_id_of_expanded_sweep),
         cmocka_unit_test (test_errors_root),
         cmocka_unit_test (test_errors_area),
+        cmocka_unit_test (test_database_area),
         cmocka_unit_test (test_errors_events),
         cmocka_unit_test (test_errors_configs_list),
         cmocka_unit_test (test_errors_config_fields),

@@ -575,7 +575,7 @@ static void test_blob_round_trip_tiny (void **state)
     area_t *a = NULL;
     event_t *ev = NULL;
     uint32_t n = 0;
-    if (study_compile (&s, &a, &ev, &n, err, sizeof err) != 0)
+    if (study_compile (&s, NULL, &a, &ev, &n, err, sizeof err) != 0)
         fail_msg ("study_compile: %s", err);
     assert_true (a->n_edges > 100);
     assert_true (n >= 1);

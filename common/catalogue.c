@@ -1,0 +1,367 @@
+/*
+ * catalogue.c - named events of imported areas in PostGIS (see
+ * catalogue.h). Arrays travel as PostgreSQL array literals: gusts with 9
+ * significant digits (exact for a float) and counts as integers, both read
+ * back exactly.
+ */
+#include "catalogue.h"
+
+#include "stats.h"
+#include "storms.h"
+
+#include <errno.h>
+#include <inttypes.h>
+#include <math.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+static void set_err (char *err, size_t err_len, const char *fmt, ...)
+    __attribute__ ((format (printf, 3, 4)));
+
+static void set_err (char *err, size_t err_len, const char *fmt, ...)
+{
+    if (!err || err_len == 0)
+        return;
+    va_list ap;
+    va_start (ap, fmt);
+    vsnprintf (err, err_len, fmt, ap);
+    va_end (ap);
+    for (char *q = err; *q; q++)
+        if (*q == '\n' || *q == '\t')
+            *q = ' ';
+    size_t n = strlen (err);
+    while (n > 0 && err[n - 1] == ' ')
+        err[--n] = '\0';
+}
+
+static PGresult *query (PGconn *conn, const char *sql, int n, const char *const *vals,
+                        const char *step, char *err, size_t err_len)
+{
+    PGresult *r = PQexecParams (conn, sql, n, NULL, vals, NULL, NULL, 0);
+    if (PQresultStatus (r) == PGRES_TUPLES_OK || PQresultStatus (r) == PGRES_COMMAND_OK)
+        return r;
+    const char *m = PQresultErrorMessage (r);
+    set_err (err, err_len, "%s: %s", step, m && *m ? m : PQerrorMessage (conn));
+    PQclear (r);
+    return NULL;
+}
+
+static int command (PGconn *conn, const char *sql, int n, const char *const *vals,
+                    const char *step, char *err, size_t err_len)
+{
+    PGresult *r = query (conn, sql, n, vals, step, err, err_len);
+    if (!r)
+        return -1;
+    PQclear (r);
+    return 0;
+}
+
+/* An array literal of n values printed with fmt; NULL when out of memory. */
+static char *float_array (const float *v, size_t n)
+{
+    size_t cap = 16 + n * 18, len = 0;
+    char *s = malloc (cap);
+    if (!s)
+        return NULL;
+    s[len++] = '{';
+    for (size_t i = 0; i < n; i++)
+        len += (size_t) snprintf (s + len, cap - len, i ? ",%.9g" : "%.9g", (double) v[i]);
+    snprintf (s + len, cap - len, "}");
+    return s;
+}
+
+static char *uint_array (const uint32_t *v, size_t n)
+{
+    size_t cap = 16 + n * 12, len = 0;
+    char *s = malloc (cap);
+    if (!s)
+        return NULL;
+    s[len++] = '{';
+    for (size_t i = 0; i < n; i++)
+        len += (size_t) snprintf (s + len, cap - len, i ? ",%u" : "%u", v[i]);
+    snprintf (s + len, cap - len, "}");
+    return s;
+}
+
+static bool one_of (const char *s, const char *const *list)
+{
+    for (; s && *list; list++)
+        if (strcmp (s, *list) == 0)
+            return true;
+    return false;
+}
+
+static int store_rows (PGconn *conn, int32_t area_id, const event_t *ev,
+                       const char *weather_source, const char *detail,
+                       const char *observed_source, char *err, size_t err_len)
+{
+    char aid[16], start[24], nh[16], np[16];
+    snprintf (aid, sizeof aid, "%d", (int) area_id);
+    snprintf (start, sizeof start, "%" PRId64, ev->start_unix);
+    const char *pa[1] = {aid};
+    PGresult *r = query (conn, "SELECT n_patches, name FROM resil.areas WHERE area_id = $1", 1,
+                         pa, "catalogue: looking up the area", err, err_len);
+    if (!r)
+        return -1;
+    if (PQntuples (r) == 0) {
+        PQclear (r);
+        set_err (err, err_len, "catalogue: no area with id %d", (int) area_id);
+        return -1;
+    }
+    uint32_t area_patches = (uint32_t) strtoul (PQgetvalue (r, 0, 0), NULL, 10);
+    char area_name[64];
+    snprintf (area_name, sizeof area_name, "%s", PQgetvalue (r, 0, 1));
+    PQclear (r);
+
+    if (ev->gust) {
+        if (ev->n_patches != area_patches) {
+            set_err (err, err_len, "event %s: %u gust patches, area %s has %u", ev->name,
+                     ev->n_patches, area_name, area_patches);
+            return -1;
+        }
+        size_t n = (size_t) ev->n_hours * ev->n_patches;
+        for (size_t i = 0; i < n; i++)
+            if (!isfinite (ev->gust[i]) || ev->gust[i] < 0) {
+                set_err (err, err_len, "event %s: gust of hour %zu, patch %zu is %g", ev->name,
+                         i / ev->n_patches, i % ev->n_patches, (double) ev->gust[i]);
+                return -1;
+            }
+        char *g = float_array (ev->gust, n);
+        if (!g) {
+            set_err (err, err_len, "event %s: out of memory", ev->name);
+            return -1;
+        }
+        snprintf (nh, sizeof nh, "%u", ev->n_hours);
+        snprintf (np, sizeof np, "%u", ev->n_patches);
+        const char *typed = storms_wind_typed (ev) ? "t" : "f";
+        const char *p[9] = {aid, ev->name, start, nh, np, g, typed, weather_source, detail};
+        int rc = command (conn,
+                          "INSERT INTO resil.catalogue_events AS c (area_id, name, start_time, "
+                          "n_hours, n_patches, gust, wind_typed, weather_source, weather_detail, "
+                          "weather_at) VALUES ($1, $2, to_timestamp ($3::float8), $4, $5, "
+                          "$6::real[], $7, $8, $9, now()) "
+                          "ON CONFLICT (area_id, name) DO UPDATE SET "
+                          "start_time = EXCLUDED.start_time, n_hours = EXCLUDED.n_hours, "
+                          "n_patches = EXCLUDED.n_patches, gust = EXCLUDED.gust, "
+                          "wind_typed = EXCLUDED.wind_typed, "
+                          "weather_source = EXCLUDED.weather_source, "
+                          "weather_detail = EXCLUDED.weather_detail, weather_at = now()",
+                          9, p, "catalogue: storing the weather", err, err_len);
+        free (g);
+        if (rc != 0)
+            return -1;
+    }
+    if (ev->n_observed > 0) {
+        for (uint32_t h = 0; h < ev->n_observed; h++)
+            if (ev->observed[h] > INT32_MAX) {
+                set_err (err, err_len, "event %s: observed[%u] = %u is out of range", ev->name,
+                         h, ev->observed[h]);
+                return -1;
+            }
+        double peak, dur, auc;
+        stats_observed_metrics (ev->observed, ev->n_observed, &peak, &dur, &auc);
+        char pk[32], du[32], au[32], no[16];
+        snprintf (pk, sizeof pk, "%.17g", peak);
+        snprintf (du, sizeof du, "%.17g", dur);
+        snprintf (au, sizeof au, "%.17g", auc);
+        snprintf (no, sizeof no, "%u", ev->n_observed);
+        char *o = uint_array (ev->observed, ev->n_observed);
+        if (!o) {
+            set_err (err, err_len, "event %s: out of memory", ev->name);
+            return -1;
+        }
+        /* A new entry without weather takes the observed window as its
+         * window; an existing one keeps its weather window. */
+        const char *p[8] = {aid, ev->name, start, no, o, pk, du, au};
+        const char *pp[9] = {p[0], p[1], p[2], p[3], p[4], p[5], p[6], p[7], observed_source};
+        int rc = command (conn,
+                          "INSERT INTO resil.catalogue_events AS c (area_id, name, start_time, "
+                          "n_hours, n_patches, observed, obs_start_time, obs_peak, "
+                          "obs_duration, obs_auc, observed_source, observed_at) "
+                          "VALUES ($1, $2, to_timestamp ($3::float8), $4, 0, $5::integer[], "
+                          "to_timestamp ($3::float8), $6, $7, $8, $9, now()) "
+                          "ON CONFLICT (area_id, name) DO UPDATE SET "
+                          "observed = EXCLUDED.observed, obs_start_time = EXCLUDED.obs_start_time, "
+                          "obs_peak = EXCLUDED.obs_peak, obs_duration = EXCLUDED.obs_duration, "
+                          "obs_auc = EXCLUDED.obs_auc, observed_source = EXCLUDED.observed_source, "
+                          "observed_at = now()",
+                          9, pp, "catalogue: storing the observed series", err, err_len);
+        free (o);
+        if (rc != 0)
+            return -1;
+    }
+    return 0;
+}
+
+int catalogue_store_event (PGconn *conn, int32_t area_id, const event_t *ev,
+                           const char *weather_source, const char *detail,
+                           const char *observed_source, char *err, size_t err_len)
+{
+    static const char *const wsrc[] = {"grib2", "csv", "synthetic", NULL};
+    static const char *const osrc[] = {"curated", "csv", "synthetic", NULL};
+    if (!conn || !ev || !ev->name[0]) {
+        set_err (err, err_len, "catalogue_store_event: missing connection, event or name");
+        return -1;
+    }
+    if (!ev->gust && ev->n_observed == 0) {
+        set_err (err, err_len, "event %s: neither gusts nor an observed series to store",
+                 ev->name);
+        return -1;
+    }
+    if (ev->gust && (ev->n_hours == 0 || ev->n_patches == 0 || !one_of (weather_source, wsrc))) {
+        set_err (err, err_len, "event %s: weather needs hours, patches and a source "
+                 "(grib2, csv, synthetic)", ev->name);
+        return -1;
+    }
+    if (ev->n_observed > 0 && (!ev->observed || !one_of (observed_source, osrc))) {
+        set_err (err, err_len, "event %s: an observed series needs values and a source "
+                 "(curated, csv, synthetic)", ev->name);
+        return -1;
+    }
+    int own = PQtransactionStatus (conn) == PQTRANS_IDLE;
+    if (own && command (conn, "BEGIN", 0, NULL, "catalogue: BEGIN", err, err_len) != 0)
+        return -1;
+    int rc = store_rows (conn, area_id, ev, weather_source, detail, observed_source, err,
+                         err_len);
+    if (own) {
+        if (rc == 0)
+            rc = command (conn, "COMMIT", 0, NULL, "catalogue: COMMIT", err, err_len);
+        if (rc != 0 && PQtransactionStatus (conn) != PQTRANS_IDLE)
+            PQclear (PQexec (conn, "ROLLBACK"));
+    }
+    return rc;
+}
+
+int catalogue_list (PGconn *conn, int32_t area_id, bool weather_only, char (**names_p)[64],
+                    uint32_t *n_p, char *err, size_t err_len)
+{
+    char aid[16];
+    snprintf (aid, sizeof aid, "%d", (int) area_id);
+    const char *p[2] = {aid, weather_only ? "t" : "f"};
+    *names_p = NULL;
+    *n_p = 0;
+    PGresult *r = query (conn,
+                         "SELECT name FROM resil.catalogue_events WHERE area_id = $1 "
+                         "AND (NOT $2::boolean OR gust IS NOT NULL) ORDER BY name COLLATE \"C\"",
+                         2, p, "catalogue: listing events", err, err_len);
+    if (!r)
+        return -1;
+    uint32_t n = (uint32_t) PQntuples (r);
+    char (*names)[64] = calloc (n ? n : 1, sizeof *names);
+    if (!names) {
+        PQclear (r);
+        set_err (err, err_len, "catalogue: out of memory");
+        return -1;
+    }
+    for (uint32_t i = 0; i < n; i++)
+        snprintf (names[i], sizeof names[i], "%s", PQgetvalue (r, (int) i, 0));
+    PQclear (r);
+    *names_p = names;
+    *n_p = n;
+    return 0;
+}
+
+/* Parses a PostgreSQL array literal of numbers into want values with
+ * strtod; -1 unless it holds exactly want finite numbers. */
+static int parse_array (const char *s, size_t want, double *out)
+{
+    if (*s != '{')
+        return -1;
+    s++;
+    size_t n = 0;
+    while (*s && *s != '}') {
+        char *end;
+        errno = 0;
+        double v = strtod (s, &end);
+        if (end == s || errno == ERANGE || !isfinite (v) || n >= want)
+            return -1;
+        out[n++] = v;
+        s = end;
+        if (*s == ',')
+            s++;
+    }
+    return *s == '}' && n == want ? 0 : -1;
+}
+
+int catalogue_load_event (PGconn *conn, int32_t area_id, const char *name, event_t *out,
+                          bool *has_weather, char *err, size_t err_len)
+{
+    memset (out, 0, sizeof *out);
+    char aid[16];
+    snprintf (aid, sizeof aid, "%d", (int) area_id);
+    const char *p[2] = {aid, name};
+    PGresult *r = query (conn,
+                         "SELECT extract (epoch FROM start_time)::bigint, n_hours, n_patches, "
+                         "gust, extract (epoch FROM obs_start_time)::bigint, observed, "
+                         "cardinality (observed) FROM resil.catalogue_events "
+                         "WHERE area_id = $1 AND name = $2",
+                         2, p, "catalogue: loading an event", err, err_len);
+    if (!r)
+        return -1;
+    if (PQntuples (r) == 0) {
+        PQclear (r);
+        char (*names)[64] = NULL;
+        uint32_t n = 0;
+        char known[1024] = "";
+        if (catalogue_list (conn, area_id, false, &names, &n, known, sizeof known) == 0) {
+            for (uint32_t i = 0; i < n; i++) {
+                if (i)
+                    strncat (known, ", ", sizeof known - strlen (known) - 1);
+                strncat (known, names[i], sizeof known - strlen (known) - 1);
+            }
+            if (n == 0)
+                snprintf (known, sizeof known, "none: run resil import weather or outages");
+        }
+        free (names);
+        set_err (err, err_len, "event \"%s\" is not in the area's catalogue (known: %s)", name,
+                 known);
+        return -1;
+    }
+    snprintf (out->name, sizeof out->name, "%s", name);
+    out->start_unix = strtoll (PQgetvalue (r, 0, 0), NULL, 10);
+    bool weather = !PQgetisnull (r, 0, 3);
+    int rc = 0;
+    double *tmp = NULL;
+    if (weather) {
+        uint32_t nh = (uint32_t) strtoul (PQgetvalue (r, 0, 1), NULL, 10);
+        uint32_t np = (uint32_t) strtoul (PQgetvalue (r, 0, 2), NULL, 10);
+        size_t n = (size_t) nh * np;
+        out->gust = malloc ((n ? n : 1) * sizeof *out->gust);
+        tmp = malloc ((n ? n : 1) * sizeof *tmp);
+        if (!out->gust || !tmp || parse_array (PQgetvalue (r, 0, 3), n, tmp) != 0)
+            rc = -1;
+        for (size_t i = 0; rc == 0 && i < n; i++)
+            out->gust[i] = (float) tmp[i];
+        out->n_hours = nh;
+        out->n_patches = np;
+        free (tmp);
+        tmp = NULL;
+    }
+    if (rc == 0 && !PQgetisnull (r, 0, 5)) {
+        uint32_t no = (uint32_t) strtoul (PQgetvalue (r, 0, 6), NULL, 10);
+        out->observed = malloc ((no ? no : 1) * sizeof *out->observed);
+        tmp = malloc ((no ? no : 1) * sizeof *tmp);
+        if (!out->observed || !tmp || parse_array (PQgetvalue (r, 0, 5), no, tmp) != 0)
+            rc = -1;
+        for (uint32_t i = 0; rc == 0 && i < no; i++)
+            out->observed[i] = (uint32_t) tmp[i];
+        out->n_observed = no;
+        if (!weather) {
+            out->start_unix = strtoll (PQgetvalue (r, 0, 4), NULL, 10);
+            out->n_hours = no;
+        }
+        free (tmp);
+    }
+    PQclear (r);
+    if (rc != 0) {
+        event_free (out);
+        set_err (err, err_len, "event %s: its stored arrays do not parse (or out of memory)",
+                 name);
+        return -1;
+    }
+    if (has_weather)
+        *has_weather = weather;
+    return 0;
+}

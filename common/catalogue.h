@@ -1,0 +1,54 @@
+/*
+ * catalogue.h - the named events of an imported study area
+ * (resil.catalogue_events, schemas/005_catalogue.sql): each holds the
+ * weather half (hourly gusts per patch, wind typing) and/or the observed
+ * half (hourly customers out and its metrics) of one event, so that a study
+ * on {"generator": "database"} resolves its event names here.
+ *
+ * Curated events (resil.curated_events, written by outages.h) reach the
+ * catalogue through a trigger in the same transaction; nothing here needs
+ * to be called for them.
+ *
+ * Same conventions as db.h: PQexecParams with $n parameters, 0 / -1 with a
+ * message in err, connection borrowed. A write runs in a transaction of its
+ * own when conn is idle, and inside the caller's when one is open (the
+ * caller then commits or rolls back).
+ */
+#ifndef RESIL_CATALOGUE_H
+#define RESIL_CATALOGUE_H
+
+#include "study.h"
+#include <libpq-fe.h>
+#include <stdbool.h>
+#include <stddef.h>
+#include <stdint.h>
+
+/* Upserts the event ev->name of area area_id. When ev->gust is set, its
+ * weather half is replaced: start_time = ev->start_unix, n_hours,
+ * n_patches, the gusts, wind_typed (storms_wind_typed), weather_source
+ * (must be "grib2", "csv" or "synthetic") and detail (may be NULL). When
+ * ev->n_observed > 0 its observed half is replaced: the series from
+ * ev->start_unix, its stats_observed_metrics and observed_source ("curated",
+ * "csv" or "synthetic"). The other half of a stored event is kept as it is.
+ * An event with neither half is an error. n_patches must equal the area's
+ * patch count (checked against resil.areas). */
+int catalogue_store_event (PGconn *conn, int32_t area_id, const event_t *ev,
+                           const char *weather_source, const char *detail,
+                           const char *observed_source, char *err, size_t err_len);
+
+/* Loads event name of area area_id into *out (which must hold no arrays):
+ * name, start_unix (of the weather window, else of the observed series),
+ * n_hours, n_patches and gust (NULL and n_patches 0 when it has no weather),
+ * observed (n_observed 0 when none). *has_weather (may be NULL) says which.
+ * An unknown name is an error listing the area's catalogue names. The
+ * caller owns the arrays (event_free). */
+int catalogue_load_event (PGconn *conn, int32_t area_id, const char *name, event_t *out,
+                          bool *has_weather, char *err, size_t err_len);
+
+/* The names of the area's catalogue events, ascending (C collation); with
+ * weather_only, only those with gusts. *names_p is a new array of *n_p
+ * names the caller frees (free). 0 / -1. */
+int catalogue_list (PGconn *conn, int32_t area_id, bool weather_only, char (**names_p)[64],
+                    uint32_t *n_p, char *err, size_t err_len);
+
+#endif

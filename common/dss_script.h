@@ -1,0 +1,24 @@
+/*
+ * dss_script.h - reading an OpenDSS circuit's scripts and coordinate files
+ * into the importer's circuit model (dss_model.h), one command at a time.
+ */
+#ifndef RESIL_DSS_SCRIPT_H
+#define RESIL_DSS_SCRIPT_H
+
+#include "dss_model.h"
+#include "dss_parse.h"
+
+#include <stddef.h>
+
+/* Applies one command read by rd to the model; Redirect and Compile push
+ * their file onto rd. 0, or -1 with "file:line: reason" in err. Counts
+ * and warnings go to the model's report. */
+int dss_script_command (dss_model_t *m, dss_reader_t *rd, const dss_cmd_t *cmd, char *err,
+                        size_t err_len);
+
+/* Reads one coordinate file (rows "bus, x, y", commas or white space, a
+ * first row whose x and y are not numbers taken as a header) into the
+ * model's buses. 0, or -1 with "file:line: reason" in err. */
+int dss_script_read_coords (dss_model_t *m, const char *path, char *err, size_t err_len);
+
+#endif
