@@ -44,6 +44,14 @@ struct engine_t {
     uint32_t *edge_job;
     uint32_t last_n;
     int last_ok;
+    /* engine_feeder_hours scratch: per job its exclusive customers, per
+     * feeder an accumulator (zero between calls) and the touched list, and
+     * the intervals of one forest chain. */
+    double *j_excl;
+    double *feeder_acc;
+    uint32_t *feeder_touched;
+    interval_t *chain;
+    uint32_t chain_cap;
 };
 
 const area_t *engine_area (const engine_t *eng)
@@ -78,7 +86,11 @@ engine_t *engine_new (const area_t *area, char *err, size_t err_len)
     self->outage = outage_new (self->tree);
     self->restore = restore_new ();
     self->edge_job = malloc (ne * sizeof (uint32_t));
-    if (!self->mid_x || !self->mid_y || !self->outage || !self->restore || !self->edge_job) {
+    size_t nf = area->n_feeders ? area->n_feeders : 1;
+    self->feeder_acc = calloc (nf, sizeof (double));
+    self->feeder_touched = malloc (nf * sizeof (uint32_t));
+    if (!self->mid_x || !self->mid_y || !self->outage || !self->restore || !self->edge_job
+        || !self->feeder_acc || !self->feeder_touched) {
         snprintf (err, err_len, "engine: out of memory for %u edges", area->n_edges);
         goto fail;
     }
@@ -114,6 +126,10 @@ void engine_destroy (engine_t **self_p)
     free (self->next_ok);
     free (self->j_rest);
     free (self->edge_job);
+    free (self->j_excl);
+    free (self->feeder_acc);
+    free (self->feeder_touched);
+    free (self->chain);
     free (self);
     *self_p = NULL;
 }
@@ -139,6 +155,7 @@ static int reserve_jobs (engine_t *self, uint32_t n)
     GROW (j_y);
     GROW (j_dur);
     GROW (j_rest);
+    GROW (j_excl);
 #undef GROW
     self->job_cap = cap;
     return 0;
@@ -331,5 +348,113 @@ int engine_node_outages (const engine_t *eng, const uint32_t *nodes, uint32_t n_
         }
         n_intervals[k] = m ? merge_intervals (intervals[k], m) : 0;
     }
+    return 0;
+}
+
+int64_t engine_last_failures (const engine_t *eng, const uint32_t **edges,
+                              const double **fail_t, const double **rest_t,
+                              char *err, size_t err_len)
+{
+    if (!eng->last_ok) {
+        snprintf (err, err_len,
+                  "engine_last_failures: no completed episode to report on (run an episode first)");
+        return -1;
+    }
+    *edges = eng->j_edge;
+    *fail_t = eng->j_t;
+    *rest_t = eng->j_rest;
+    return (int64_t) eng->last_n;
+}
+
+static int cmp_u32 (const void *a, const void *b)
+{
+    uint32_t x = *(const uint32_t *) a, y = *(const uint32_t *) b;
+    return (x > y) - (x < y);
+}
+
+/* Customers out on a feeder at time t are the union of the subtrees of its
+ * failed, unrepaired components. Split each failed component's subtree
+ * into the part below no other failed component of the episode (its
+ * exclusive customers: its subtree minus its failure-forest children's
+ * subtrees, which are disjoint) and the rest; the exclusive customers of
+ * job i are out exactly while some job on i's forest chain (i and its
+ * forest ancestors) is failed and unrepaired, so they contribute
+ * excl[i] * |union of the chain's [failure, restoration) intervals|. The
+ * sum over a feeder's jobs is its customer-hours, and the sum over all
+ * feeders is the episode's AUC. Cost: failures x forest depth, plus a sort
+ * of the touched feeders; the feeders without failures are never read. */
+int engine_feeder_hours (engine_t *eng, uint32_t **feeders, double **cust_hours,
+                         uint32_t *n, uint32_t *cap, char *err, size_t err_len)
+{
+    *n = 0;
+    if (!eng->last_ok) {
+        snprintf (err, err_len,
+                  "engine_feeder_hours: no completed episode to report on (run an episode first)");
+        return -1;
+    }
+    const outage_tree_t *tree = eng->tree;
+    uint32_t nj = eng->last_n;
+    for (uint32_t i = 0; i < nj; i++)
+        eng->j_excl[i] = (double) tree->sub_cust[eng->j_edge[i]];
+    for (uint32_t i = 0; i < nj; i++) {
+        uint32_t p = outage_forest_parent (eng->outage, i);
+        if (p != OUTAGE_NONE)
+            eng->j_excl[p] -= (double) tree->sub_cust[eng->j_edge[i]];
+    }
+    uint32_t n_touched = 0;
+    for (uint32_t i = 0; i < nj; i++) {
+        if (eng->j_excl[i] <= 0.0)
+            continue;
+        uint32_t m = 0;
+        for (uint32_t a = i; a != OUTAGE_NONE; a = outage_forest_parent (eng->outage, a)) {
+            if (m >= eng->chain_cap) {
+                uint32_t c = eng->chain_cap ? 2 * eng->chain_cap : 16;
+                interval_t *p = realloc (eng->chain, (size_t) c * sizeof *p);
+                if (!p) {
+                    snprintf (err, err_len, "engine_feeder_hours: out of memory");
+                    return -1;
+                }
+                eng->chain = p;
+                eng->chain_cap = c;
+            }
+            eng->chain[m].start = eng->j_t[a];
+            eng->chain[m].end = eng->j_rest[a];
+            m++;
+        }
+        m = merge_intervals (eng->chain, m);
+        double len = 0.0;
+        for (uint32_t k = 0; k < m; k++)
+            len += eng->chain[k].end - eng->chain[k].start;
+        if (len <= 0.0)
+            continue;
+        uint32_t f = eng->j_feeder[i];
+        if (eng->feeder_acc[f] == 0.0)
+            eng->feeder_touched[n_touched++] = f;
+        eng->feeder_acc[f] += eng->j_excl[i] * len;
+    }
+    if (n_touched > *cap) {
+        uint32_t *pf = realloc (*feeders, (size_t) n_touched * sizeof *pf);
+        if (pf)
+            *feeders = pf;
+        double *ph = pf ? realloc (*cust_hours, (size_t) n_touched * sizeof *ph) : NULL;
+        if (ph)
+            *cust_hours = ph;
+        if (!pf || !ph) {
+            for (uint32_t k = 0; k < n_touched; k++)
+                eng->feeder_acc[eng->feeder_touched[k]] = 0.0;
+            snprintf (err, err_len, "engine_feeder_hours: out of memory for %u feeders",
+                      n_touched);
+            return -1;
+        }
+        *cap = n_touched;
+    }
+    qsort (eng->feeder_touched, n_touched, sizeof (uint32_t), cmp_u32);
+    for (uint32_t k = 0; k < n_touched; k++) {
+        uint32_t f = eng->feeder_touched[k];
+        (*feeders)[k] = f;
+        (*cust_hours)[k] = eng->feeder_acc[f];
+        eng->feeder_acc[f] = 0.0;
+    }
+    *n = n_touched;
     return 0;
 }

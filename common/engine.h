@@ -81,4 +81,28 @@ int engine_node_outages (const engine_t *eng, const uint32_t *nodes, uint32_t n_
                          interval_t **intervals, uint32_t *n_intervals, uint32_t *caps,
                          char *err, size_t err_len);
 
+/* After engine_run_episode: the failed components of that episode, in the
+ * order the damage sampler drew them (failure hour, then edge id). Edge
+ * (*edges)[i] failed at (*fail_t)[i] hours from the event start and was
+ * restored at (*rest_t)[i] >= (*fail_t)[i]; its downstream customers were
+ * out during [fail_t, rest_t) unless a failure above covered them. The
+ * arrays belong to the engine and stay valid until its next episode or
+ * engine_destroy. Returns the number of failures, or -1 with a message in
+ * err when no episode has completed. Reading them changes nothing. */
+int64_t engine_last_failures (const engine_t *eng, const uint32_t **edges,
+                              const double **fail_t, const double **rest_t,
+                              char *err, size_t err_len);
+
+/* After engine_run_episode: the customer-hours out of each feeder in that
+ * episode (the exact integral of the feeder's customers-out step function;
+ * they sum to the episode's AUC). Only feeders with a positive value are
+ * listed, in ascending feeder id: feeders[0..*n-1] and cust_hours[0..*n-1].
+ * Both arrays (capacity *cap) are owned by the caller, grown with realloc
+ * as needed and reused across episodes. Cost: the episode's failures times
+ * the depth of their failure forest; feeders without failures are not
+ * visited. Returns 0, or -1 with a message in err (no completed episode,
+ * out of memory). */
+int engine_feeder_hours (engine_t *eng, uint32_t **feeders, double **cust_hours,
+                         uint32_t *n, uint32_t *cap, char *err, size_t err_len);
+
 #endif

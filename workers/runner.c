@@ -48,6 +48,9 @@ typedef struct {
     slot_t cache[RUNNER_DAMAGE_CACHE];
     uint64_t clock;
     episode_result_t res;
+    uint32_t *fh_ids;         /* engine_feeder_hours scratch, reused across episodes */
+    double *fh_vals;
+    uint32_t fh_cap;
     bool stop;
 } runner_t;
 
@@ -203,6 +206,27 @@ static int run (runner_t *self, const runner_unit_t *u, zframe_t **out, uint32_t
             }
             memcpy (r->trajectory, self->res.traj, self->res.n_traj * sizeof (uint32_t));
         }
+        /* Per-feeder customer-hours feed the survey comparison (MODEL.md 8);
+         * sparse, so an episode costs only the feeders it touched. */
+        uint32_t nfh = 0;
+        if (engine_feeder_hours (self->engine, &self->fh_ids, &self->fh_vals, &nfh,
+                                 &self->fh_cap, err, err_len) != 0) {
+            rc = -1;
+            goto out;
+        }
+        if (nfh > 0) {
+            r->feeder_ids = malloc (nfh * sizeof (uint32_t));
+            r->feeder_cust_hours = malloc (nfh * sizeof (double));
+            if (!r->feeder_ids || !r->feeder_cust_hours) {
+                snprintf (err, err_len, "worker out of memory");
+                rc = -1;
+                goto out;
+            }
+            memcpy (r->feeder_ids, self->fh_ids, nfh * sizeof (uint32_t));
+            memcpy (r->feeder_cust_hours, self->fh_vals, nfh * sizeof (double));
+            r->n_feeder_ids = nfh;
+            r->n_feeder_cust_hours = nfh;
+        }
         if (cfg->flood && coupled_run (self->coupled, self->engine, cfg, s->seed, ev->name, ep,
                                        r, err, err_len) != 0) {
             rc = -1;
@@ -229,6 +253,8 @@ static int run (runner_t *self, const runner_unit_t *u, zframe_t **out, uint32_t
 out:
     for (uint32_t i = 0; eps && i < n; i++) {
         free (eps[i].trajectory);
+        free (eps[i].feeder_ids);
+        free (eps[i].feeder_cust_hours);
         coupled_result_free (&eps[i]);
     }
     free (eps);
@@ -283,6 +309,8 @@ void runner_actor (zsock_t *pipe, void *args)
     }
     drop_study (&self);
     episode_result_free (&self.res);
+    free (self.fh_ids);
+    free (self.fh_vals);
 }
 
 int runner_send_study (zactor_t *runner, uint8_t *blob, size_t len, const uint8_t hash[32])
