@@ -5,6 +5,8 @@
  * back exactly.
  */
 #include "catalogue.h"
+#include "db_int.h"
+#include "errmsg.h"
 
 #include "stats.h"
 #include "storms.h"
@@ -12,77 +14,17 @@
 #include <errno.h>
 #include <inttypes.h>
 #include <math.h>
-#include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
-static void set_err (char *err, size_t err_len, const char *fmt, ...)
-    __attribute__ ((format (printf, 3, 4)));
-
-static void set_err (char *err, size_t err_len, const char *fmt, ...)
+/* Gusts as a real[] literal: 9 significant digits are exact for a float. */
+static void sbuf_float_array (sbuf_t *b, const float *v, size_t n)
 {
-    if (!err || err_len == 0)
-        return;
-    va_list ap;
-    va_start (ap, fmt);
-    vsnprintf (err, err_len, fmt, ap);
-    va_end (ap);
-    for (char *q = err; *q; q++)
-        if (*q == '\n' || *q == '\t')
-            *q = ' ';
-    size_t n = strlen (err);
-    while (n > 0 && err[n - 1] == ' ')
-        err[--n] = '\0';
-}
-
-static PGresult *query (PGconn *conn, const char *sql, int n, const char *const *vals,
-                        const char *step, char *err, size_t err_len)
-{
-    PGresult *r = PQexecParams (conn, sql, n, NULL, vals, NULL, NULL, 0);
-    if (PQresultStatus (r) == PGRES_TUPLES_OK || PQresultStatus (r) == PGRES_COMMAND_OK)
-        return r;
-    const char *m = PQresultErrorMessage (r);
-    set_err (err, err_len, "%s: %s", step, m && *m ? m : PQerrorMessage (conn));
-    PQclear (r);
-    return NULL;
-}
-
-static int command (PGconn *conn, const char *sql, int n, const char *const *vals,
-                    const char *step, char *err, size_t err_len)
-{
-    PGresult *r = query (conn, sql, n, vals, step, err, err_len);
-    if (!r)
-        return -1;
-    PQclear (r);
-    return 0;
-}
-
-/* An array literal of n values printed with fmt; NULL when out of memory. */
-static char *float_array (const float *v, size_t n)
-{
-    size_t cap = 16 + n * 18, len = 0;
-    char *s = malloc (cap);
-    if (!s)
-        return NULL;
-    s[len++] = '{';
+    sbuf_printf (b, "{");
     for (size_t i = 0; i < n; i++)
-        len += (size_t) snprintf (s + len, cap - len, i ? ",%.9g" : "%.9g", (double) v[i]);
-    snprintf (s + len, cap - len, "}");
-    return s;
-}
-
-static char *uint_array (const uint32_t *v, size_t n)
-{
-    size_t cap = 16 + n * 12, len = 0;
-    char *s = malloc (cap);
-    if (!s)
-        return NULL;
-    s[len++] = '{';
-    for (size_t i = 0; i < n; i++)
-        len += (size_t) snprintf (s + len, cap - len, i ? ",%u" : "%u", v[i]);
-    snprintf (s + len, cap - len, "}");
-    return s;
+        sbuf_printf (b, i ? ",%.9g" : "%.9g", (double) v[i]);
+    sbuf_printf (b, "}");
 }
 
 static bool one_of (const char *s, const char *const *list)
@@ -101,13 +43,14 @@ static int store_rows (PGconn *conn, int32_t area_id, const event_t *ev,
     snprintf (aid, sizeof aid, "%d", (int) area_id);
     snprintf (start, sizeof start, "%" PRId64, ev->start_unix);
     const char *pa[1] = {aid};
-    PGresult *r = query (conn, "SELECT n_patches, name FROM resil.areas WHERE area_id = $1", 1,
-                         pa, "catalogue: looking up the area", err, err_len);
+    PGresult *r = db_exec_params (conn,
+                                  "SELECT n_patches, name FROM resil.areas WHERE area_id = $1",
+                                  1, pa, "catalogue: looking up the area", err, err_len);
     if (!r)
         return -1;
     if (PQntuples (r) == 0) {
         PQclear (r);
-        set_err (err, err_len, "catalogue: no area with id %d", (int) area_id);
+        err_set (err, err_len, "catalogue: no area with id %d", (int) area_id);
         return -1;
     }
     uint32_t area_patches = (uint32_t) strtoul (PQgetvalue (r, 0, 0), NULL, 10);
@@ -117,46 +60,50 @@ static int store_rows (PGconn *conn, int32_t area_id, const event_t *ev,
 
     if (ev->gust) {
         if (ev->n_patches != area_patches) {
-            set_err (err, err_len, "event %s: %u gust patches, area %s has %u", ev->name,
+            err_set (err, err_len, "event %s: %u gust patches, area %s has %u", ev->name,
                      ev->n_patches, area_name, area_patches);
             return -1;
         }
         size_t n = (size_t) ev->n_hours * ev->n_patches;
         for (size_t i = 0; i < n; i++)
             if (!isfinite (ev->gust[i]) || ev->gust[i] < 0) {
-                set_err (err, err_len, "event %s: gust of hour %zu, patch %zu is %g", ev->name,
+                err_set (err, err_len, "event %s: gust of hour %zu, patch %zu is %g", ev->name,
                          i / ev->n_patches, i % ev->n_patches, (double) ev->gust[i]);
                 return -1;
             }
-        char *g = float_array (ev->gust, n);
-        if (!g) {
-            set_err (err, err_len, "event %s: out of memory", ev->name);
+        sbuf_t g = {0};
+        sbuf_float_array (&g, ev->gust, n);
+        if (g.failed) {
+            sbuf_free (&g);
+            err_set (err, err_len, "event %s: out of memory", ev->name);
             return -1;
         }
         snprintf (nh, sizeof nh, "%u", ev->n_hours);
         snprintf (np, sizeof np, "%u", ev->n_patches);
         const char *typed = storms_wind_typed (ev) ? "t" : "f";
-        const char *p[9] = {aid, ev->name, start, nh, np, g, typed, weather_source, detail};
-        int rc = command (conn,
-                          "INSERT INTO resil.catalogue_events AS c (area_id, name, start_time, "
-                          "n_hours, n_patches, gust, wind_typed, weather_source, weather_detail, "
-                          "weather_at) VALUES ($1, $2, to_timestamp ($3::float8), $4, $5, "
-                          "$6::real[], $7, $8, $9, now()) "
-                          "ON CONFLICT (area_id, name) DO UPDATE SET "
-                          "start_time = EXCLUDED.start_time, n_hours = EXCLUDED.n_hours, "
-                          "n_patches = EXCLUDED.n_patches, gust = EXCLUDED.gust, "
-                          "wind_typed = EXCLUDED.wind_typed, "
-                          "weather_source = EXCLUDED.weather_source, "
-                          "weather_detail = EXCLUDED.weather_detail, weather_at = now()",
-                          9, p, "catalogue: storing the weather", err, err_len);
-        free (g);
+        const char *p[9] = {aid, ev->name, start, nh, np, g.data, typed, weather_source,
+                            detail};
+        int rc = db_exec_params_cmd (
+            conn,
+            "INSERT INTO resil.catalogue_events AS c (area_id, name, start_time, "
+            "n_hours, n_patches, gust, wind_typed, weather_source, weather_detail, "
+            "weather_at) VALUES ($1, $2, to_timestamp ($3::float8), $4, $5, "
+            "$6::real[], $7, $8, $9, now()) "
+            "ON CONFLICT (area_id, name) DO UPDATE SET "
+            "start_time = EXCLUDED.start_time, n_hours = EXCLUDED.n_hours, "
+            "n_patches = EXCLUDED.n_patches, gust = EXCLUDED.gust, "
+            "wind_typed = EXCLUDED.wind_typed, "
+            "weather_source = EXCLUDED.weather_source, "
+            "weather_detail = EXCLUDED.weather_detail, weather_at = now()",
+            9, p, "catalogue: storing the weather", err, err_len);
+        sbuf_free (&g);
         if (rc != 0)
             return -1;
     }
     if (ev->n_observed > 0) {
         for (uint32_t h = 0; h < ev->n_observed; h++)
             if (ev->observed[h] > INT32_MAX) {
-                set_err (err, err_len, "event %s: observed[%u] = %u is out of range", ev->name,
+                err_set (err, err_len, "event %s: observed[%u] = %u is out of range", ev->name,
                          h, ev->observed[h]);
                 return -1;
             }
@@ -167,28 +114,31 @@ static int store_rows (PGconn *conn, int32_t area_id, const event_t *ev,
         snprintf (du, sizeof du, "%.17g", dur);
         snprintf (au, sizeof au, "%.17g", auc);
         snprintf (no, sizeof no, "%u", ev->n_observed);
-        char *o = uint_array (ev->observed, ev->n_observed);
-        if (!o) {
-            set_err (err, err_len, "event %s: out of memory", ev->name);
+        sbuf_t o = {0};
+        sbuf_uint_array (&o, ev->observed, ev->n_observed);
+        if (o.failed) {
+            sbuf_free (&o);
+            err_set (err, err_len, "event %s: out of memory", ev->name);
             return -1;
         }
         /* A new entry without weather takes the observed window as its
          * window; an existing one keeps its weather window. */
-        const char *p[8] = {aid, ev->name, start, no, o, pk, du, au};
+        const char *p[8] = {aid, ev->name, start, no, o.data, pk, du, au};
         const char *pp[9] = {p[0], p[1], p[2], p[3], p[4], p[5], p[6], p[7], observed_source};
-        int rc = command (conn,
-                          "INSERT INTO resil.catalogue_events AS c (area_id, name, start_time, "
-                          "n_hours, n_patches, observed, obs_start_time, obs_peak, "
-                          "obs_duration, obs_auc, observed_source, observed_at) "
-                          "VALUES ($1, $2, to_timestamp ($3::float8), $4, 0, $5::integer[], "
-                          "to_timestamp ($3::float8), $6, $7, $8, $9, now()) "
-                          "ON CONFLICT (area_id, name) DO UPDATE SET "
-                          "observed = EXCLUDED.observed, obs_start_time = EXCLUDED.obs_start_time, "
-                          "obs_peak = EXCLUDED.obs_peak, obs_duration = EXCLUDED.obs_duration, "
-                          "obs_auc = EXCLUDED.obs_auc, observed_source = EXCLUDED.observed_source, "
-                          "observed_at = now()",
-                          9, pp, "catalogue: storing the observed series", err, err_len);
-        free (o);
+        int rc = db_exec_params_cmd (
+            conn,
+            "INSERT INTO resil.catalogue_events AS c (area_id, name, start_time, "
+            "n_hours, n_patches, observed, obs_start_time, obs_peak, "
+            "obs_duration, obs_auc, observed_source, observed_at) "
+            "VALUES ($1, $2, to_timestamp ($3::float8), $4, 0, $5::integer[], "
+            "to_timestamp ($3::float8), $6, $7, $8, $9, now()) "
+            "ON CONFLICT (area_id, name) DO UPDATE SET "
+            "observed = EXCLUDED.observed, obs_start_time = EXCLUDED.obs_start_time, "
+            "obs_peak = EXCLUDED.obs_peak, obs_duration = EXCLUDED.obs_duration, "
+            "obs_auc = EXCLUDED.obs_auc, observed_source = EXCLUDED.observed_source, "
+            "observed_at = now()",
+            9, pp, "catalogue: storing the observed series", err, err_len);
+        sbuf_free (&o);
         if (rc != 0)
             return -1;
     }
@@ -202,34 +152,34 @@ int catalogue_store_event (PGconn *conn, int32_t area_id, const event_t *ev,
     static const char *const wsrc[] = {"grib2", "csv", "synthetic", NULL};
     static const char *const osrc[] = {"curated", "csv", "synthetic", NULL};
     if (!conn || !ev || !ev->name[0]) {
-        set_err (err, err_len, "catalogue_store_event: missing connection, event or name");
+        err_set (err, err_len, "catalogue_store_event: missing connection, event or name");
         return -1;
     }
     if (!ev->gust && ev->n_observed == 0) {
-        set_err (err, err_len, "event %s: neither gusts nor an observed series to store",
+        err_set (err, err_len, "event %s: neither gusts nor an observed series to store",
                  ev->name);
         return -1;
     }
     if (ev->gust && (ev->n_hours == 0 || ev->n_patches == 0 || !one_of (weather_source, wsrc))) {
-        set_err (err, err_len, "event %s: weather needs hours, patches and a source "
+        err_set (err, err_len, "event %s: weather needs hours, patches and a source "
                  "(grib2, csv, synthetic)", ev->name);
         return -1;
     }
     if (ev->n_observed > 0 && (!ev->observed || !one_of (observed_source, osrc))) {
-        set_err (err, err_len, "event %s: an observed series needs values and a source "
+        err_set (err, err_len, "event %s: an observed series needs values and a source "
                  "(curated, csv, synthetic)", ev->name);
         return -1;
     }
     int own = PQtransactionStatus (conn) == PQTRANS_IDLE;
-    if (own && command (conn, "BEGIN", 0, NULL, "catalogue: BEGIN", err, err_len) != 0)
+    if (own && db_exec_cmd (conn, "BEGIN", "catalogue: BEGIN", err, err_len) != 0)
         return -1;
     int rc = store_rows (conn, area_id, ev, weather_source, detail, observed_source, err,
                          err_len);
     if (own) {
         if (rc == 0)
-            rc = command (conn, "COMMIT", 0, NULL, "catalogue: COMMIT", err, err_len);
-        if (rc != 0 && PQtransactionStatus (conn) != PQTRANS_IDLE)
-            PQclear (PQexec (conn, "ROLLBACK"));
+            rc = db_exec_cmd (conn, "COMMIT", "catalogue: COMMIT", err, err_len);
+        if (rc != 0)
+            db_rollback (conn);
     }
     return rc;
 }
@@ -242,17 +192,18 @@ int catalogue_list (PGconn *conn, int32_t area_id, bool weather_only, char (**na
     const char *p[2] = {aid, weather_only ? "t" : "f"};
     *names_p = NULL;
     *n_p = 0;
-    PGresult *r = query (conn,
-                         "SELECT name FROM resil.catalogue_events WHERE area_id = $1 "
-                         "AND (NOT $2::boolean OR gust IS NOT NULL) ORDER BY name COLLATE \"C\"",
-                         2, p, "catalogue: listing events", err, err_len);
+    PGresult *r = db_exec_params (
+        conn,
+        "SELECT name FROM resil.catalogue_events WHERE area_id = $1 "
+        "AND (NOT $2::boolean OR gust IS NOT NULL) ORDER BY name COLLATE \"C\"",
+        2, p, "catalogue: listing events", err, err_len);
     if (!r)
         return -1;
     uint32_t n = (uint32_t) PQntuples (r);
     char (*names)[64] = calloc (n ? n : 1, sizeof *names);
     if (!names) {
         PQclear (r);
-        set_err (err, err_len, "catalogue: out of memory");
+        err_set (err, err_len, "catalogue: out of memory");
         return -1;
     }
     for (uint32_t i = 0; i < n; i++)
@@ -292,12 +243,13 @@ int catalogue_load_event (PGconn *conn, int32_t area_id, const char *name, event
     char aid[16];
     snprintf (aid, sizeof aid, "%d", (int) area_id);
     const char *p[2] = {aid, name};
-    PGresult *r = query (conn,
-                         "SELECT extract (epoch FROM start_time)::bigint, n_hours, n_patches, "
-                         "gust, extract (epoch FROM obs_start_time)::bigint, observed, "
-                         "cardinality (observed) FROM resil.catalogue_events "
-                         "WHERE area_id = $1 AND name = $2",
-                         2, p, "catalogue: loading an event", err, err_len);
+    PGresult *r = db_exec_params (
+        conn,
+        "SELECT extract (epoch FROM start_time)::bigint, n_hours, n_patches, "
+        "gust, extract (epoch FROM obs_start_time)::bigint, observed, "
+        "cardinality (observed) FROM resil.catalogue_events "
+        "WHERE area_id = $1 AND name = $2",
+        2, p, "catalogue: loading an event", err, err_len);
     if (!r)
         return -1;
     if (PQntuples (r) == 0) {
@@ -315,7 +267,7 @@ int catalogue_load_event (PGconn *conn, int32_t area_id, const char *name, event
                 snprintf (known, sizeof known, "none: run resil import weather or outages");
         }
         free (names);
-        set_err (err, err_len, "event \"%s\" is not in the area's catalogue (known: %s)", name,
+        err_set (err, err_len, "event \"%s\" is not in the area's catalogue (known: %s)", name,
                  known);
         return -1;
     }
@@ -357,7 +309,7 @@ int catalogue_load_event (PGconn *conn, int32_t area_id, const char *name, event
     PQclear (r);
     if (rc != 0) {
         event_free (out);
-        set_err (err, err_len, "event %s: its stored arrays do not parse (or out of memory)",
+        err_set (err, err_len, "event %s: its stored arrays do not parse (or out of memory)",
                  name);
         return -1;
     }

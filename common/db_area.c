@@ -6,54 +6,23 @@
  * naming it rather than an area with holes.
  */
 #include "db_area.h"
+#include "db_int.h"
+#include "errmsg.h"
 
 #include <errno.h>
 #include <inttypes.h>
 #include <math.h>
-#include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-
-static void set_err (char *err, size_t err_len, const char *fmt, ...)
-    __attribute__ ((format (printf, 3, 4)));
-
-static void set_err (char *err, size_t err_len, const char *fmt, ...)
-{
-    if (!err || err_len == 0)
-        return;
-    va_list ap;
-    va_start (ap, fmt);
-    vsnprintf (err, err_len, fmt, ap);
-    va_end (ap);
-    for (char *q = err; *q; q++)
-        if (*q == '\n' || *q == '\t')
-            *q = ' ';
-    size_t n = strlen (err);
-    while (n > 0 && err[n - 1] == ' ')
-        err[--n] = '\0';
-}
-
-/* A query with text parameters; the result, or NULL with err naming step. */
-static PGresult *query (PGconn *conn, const char *sql, int n, const char *const *vals,
-                        const char *step, char *err, size_t err_len)
-{
-    PGresult *r = PQexecParams (conn, sql, n, NULL, vals, NULL, NULL, 0);
-    if (PQresultStatus (r) == PGRES_TUPLES_OK || PQresultStatus (r) == PGRES_COMMAND_OK)
-        return r;
-    const char *m = PQresultErrorMessage (r);
-    set_err (err, err_len, "%s: %s", step, m && *m ? m : PQerrorMessage (conn));
-    PQclear (r);
-    return NULL;
-}
 
 /* Stored area names for an error message: "a, b, c" or a hint. */
 static void stored_names (PGconn *conn, char *buf, size_t len)
 {
     char ignore[64];
     buf[0] = '\0';
-    PGresult *r = query (conn, "SELECT name FROM resil.areas ORDER BY name", 0, NULL,
-                         "listing areas", ignore, sizeof ignore);
+    PGresult *r = db_exec_params (conn, "SELECT name FROM resil.areas ORDER BY name", 0, NULL,
+                                  "listing areas", ignore, sizeof ignore);
     if (!r) {
         snprintf (buf, len, "cannot list them");
         return;
@@ -73,19 +42,19 @@ int db_area_id (PGconn *conn, const char *name, int32_t *area_id, char *err,
                 size_t err_len)
 {
     if (!conn || !name || !*name) {
-        set_err (err, err_len, "area: missing connection or name");
+        err_set (err, err_len, "area: missing connection or name");
         return -1;
     }
     const char *p[1] = {name};
-    PGresult *r = query (conn, "SELECT area_id FROM resil.areas WHERE name = $1", 1, p,
-                         "looking up the area", err, err_len);
+    PGresult *r = db_exec_params (conn, "SELECT area_id FROM resil.areas WHERE name = $1", 1, p,
+                                  "looking up the area", err, err_len);
     if (!r)
         return -1;
     if (PQntuples (r) == 0) {
         PQclear (r);
         char names[1024];
         stored_names (conn, names, sizeof names);
-        set_err (err, err_len, "area \"%s\" is not stored (stored areas: %s)", name, names);
+        err_set (err, err_len, "area \"%s\" is not stored (stored areas: %s)", name, names);
         return -1;
     }
     *area_id = (int32_t) strtol (PQgetvalue (r, 0, 0), NULL, 10);
@@ -131,11 +100,11 @@ static PGresult *rows (PGconn *conn, const char *sql, const char *id, uint32_t w
     const char *p[1] = {id};
     char step[96];
     snprintf (step, sizeof step, "loading %s", table);
-    PGresult *r = query (conn, sql, 1, p, step, err, err_len);
+    PGresult *r = db_exec_params (conn, sql, 1, p, step, err, err_len);
     if (!r)
         return NULL;
     if ((uint32_t) PQntuples (r) != want) {
-        set_err (err, err_len, "loading %s: %d rows, the area's row in resil.areas says %u",
+        err_set (err, err_len, "loading %s: %d rows, the area's row in resil.areas says %u",
                  table, PQntuples (r), want);
         PQclear (r);
         return NULL;
@@ -143,7 +112,7 @@ static PGresult *rows (PGconn *conn, const char *sql, const char *id, uint32_t w
     for (uint32_t i = 0; i < want; i++) {
         int bad = 0;
         if (fu (r, (int) i, 0, &bad) != i || bad) {
-            set_err (err, err_len, "loading %s: ids are not 0..%u (row %u holds %s)", table,
+            err_set (err, err_len, "loading %s: ids are not 0..%u (row %u holds %s)", table,
                      want - 1, i, PQgetvalue (r, (int) i, 0));
             PQclear (r);
             return NULL;
@@ -189,7 +158,7 @@ static int load_power (PGconn *conn, const char *id, area_t *a, char *err, size_
     }
     PQclear (r);
     if (bad) {
-        set_err (err, err_len, "loading resil.components: a value does not parse");
+        err_set (err, err_len, "loading resil.components: a value does not parse");
         return -1;
     }
 
@@ -245,7 +214,7 @@ static int load_power (PGconn *conn, const char *id, area_t *a, char *err, size_
     }
     PQclear (r);
     if (bad) {
-        set_err (err, err_len, "area %s: a stored value does not parse", a->name);
+        err_set (err, err_len, "area %s: a stored value does not parse", a->name);
         return -1;
     }
     return 0;
@@ -256,16 +225,16 @@ static int load_sewer (PGconn *conn, const char *id, area_t *a, uint32_t n_sewer
 {
     int bad = 0;
     const char *p[1] = {id};
-    PGresult *r = query (conn,
-                         "SELECT count(*) FROM resil.conduits c, "
-                         "LATERAL ST_DumpPoints (c.geom) d WHERE c.area_id = $1",
-                         1, p, "loading resil.conduits: counting vertices", err, err_len);
+    PGresult *r = db_exec_params (conn,
+                                  "SELECT count(*) FROM resil.conduits c, "
+                                  "LATERAL ST_DumpPoints (c.geom) d WHERE c.area_id = $1",
+                                  1, p, "loading resil.conduits: counting vertices", err, err_len);
     if (!r)
         return -1;
     uint32_t n_vert = fu (r, 0, 0, &bad);
     PQclear (r);
     if (area_add_sewer (a, n_sewer, n_conduits, n_vert, n_pumps) != 0) {
-        set_err (err, err_len, "area %s: out of memory for its sewer layer", a->name);
+        err_set (err, err_len, "area %s: out of memory for its sewer layer", a->name);
         return -1;
     }
     r = rows (conn,
@@ -297,19 +266,19 @@ static int load_sewer (PGconn *conn, const char *id, area_t *a, uint32_t n_sewer
     a->conduit_vert[n_conduits] = off;
     PQclear (r);
     if (off != n_vert) {
-        set_err (err, err_len, "loading resil.conduits: vertex counts disagree (%u, %u)", off,
+        err_set (err, err_len, "loading resil.conduits: vertex counts disagree (%u, %u)", off,
                  n_vert);
         return -1;
     }
-    r = query (conn,
-               "SELECT ST_X (d.geom), ST_Y (d.geom) FROM resil.conduits c, "
-               "LATERAL ST_DumpPoints (c.geom) d WHERE c.area_id = $1 "
-               "ORDER BY c.conduit_id, d.path[1]",
-               1, p, "loading conduit vertices", err, err_len);
+    r = db_exec_params (conn,
+                        "SELECT ST_X (d.geom), ST_Y (d.geom) FROM resil.conduits c, "
+                        "LATERAL ST_DumpPoints (c.geom) d WHERE c.area_id = $1 "
+                        "ORDER BY c.conduit_id, d.path[1]",
+                        1, p, "loading conduit vertices", err, err_len);
     if (!r)
         return -1;
     if ((uint32_t) PQntuples (r) != n_vert) {
-        set_err (err, err_len, "loading conduit vertices: %d rows, expected %u", PQntuples (r),
+        err_set (err, err_len, "loading conduit vertices: %d rows, expected %u", PQntuples (r),
                  n_vert);
         PQclear (r);
         return -1;
@@ -332,7 +301,7 @@ static int load_sewer (PGconn *conn, const char *id, area_t *a, uint32_t n_sewer
     }
     PQclear (r);
     if (bad) {
-        set_err (err, err_len, "area %s: a stored sewer value does not parse", a->name);
+        err_set (err, err_len, "area %s: a stored sewer value does not parse", a->name);
         return -1;
     }
     return 0;
@@ -349,11 +318,12 @@ int db_load_area (PGconn *conn, const char *name, area_t **out, int32_t *area_id
     char id[16];
     snprintf (id, sizeof id, "%d", (int) aid);
     const char *p[1] = {id};
-    PGresult *r = query (conn,
-                         "SELECT srid, n_nodes, n_components, n_feeders, n_customer_points, "
-                         "n_patches, n_depots, n_sewer_nodes, n_conduits, n_pumps "
-                         "FROM resil.areas WHERE area_id = $1",
-                         1, p, "loading resil.areas", err, err_len);
+    PGresult *r = db_exec_params (
+        conn,
+        "SELECT srid, n_nodes, n_components, n_feeders, n_customer_points, "
+        "n_patches, n_depots, n_sewer_nodes, n_conduits, n_pumps "
+        "FROM resil.areas WHERE area_id = $1",
+        1, p, "loading resil.areas", err, err_len);
     if (!r)
         return -1;
     int bad = 0;
@@ -362,12 +332,12 @@ int db_load_area (PGconn *conn, const char *name, area_t **out, int32_t *area_id
         v[j] = fu (r, 0, j, &bad);
     PQclear (r);
     if (bad) {
-        set_err (err, err_len, "area %s: its resil.areas row has a bad count", name);
+        err_set (err, err_len, "area %s: its resil.areas row has a bad count", name);
         return -1;
     }
     a = area_new (v[1], v[2], v[3], v[4], v[5], v[6]);
     if (!a) {
-        set_err (err, err_len, "area %s: out of memory", name);
+        err_set (err, err_len, "area %s: out of memory", name);
         return -1;
     }
     snprintf (a->name, sizeof a->name, "%s", name);
@@ -379,7 +349,7 @@ int db_load_area (PGconn *conn, const char *name, area_t **out, int32_t *area_id
         goto fail;
     char why[512];
     if (area_validate (a, why, sizeof why) != 0) {
-        set_err (err, err_len, "area %s as stored is not valid: %s", name, why);
+        err_set (err, err_len, "area %s as stored is not valid: %s", name, why);
         goto fail;
     }
     *out = a;

@@ -19,6 +19,7 @@
  * metrics stay usable and the table never holds an invalid geometry.
  */
 #include "db.h"
+#include "db_int.h"
 #include "errmsg.h"
 
 #include "log.h"
@@ -26,147 +27,9 @@
 
 #include <inttypes.h>
 #include <math.h>
-#include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-
-/* ---- Small helpers (db.c keeps its own private; these are the few this
- * module needs) --------------------------------------------------------- */
-
-static const char *reason (PGconn *conn, const PGresult *r)
-{
-    const char *m = r ? PQresultErrorMessage (r) : NULL;
-    if (!m || !*m)
-        m = PQerrorMessage (conn);
-    return m && *m ? m : "unknown error";
-}
-
-/* PQexecParams; the result when it succeeded (caller clears), else NULL
- * with err naming the step and the server's reason. */
-static PGresult *q_exec (PGconn *conn, const char *sql, int n, const char *const *vals,
-                         const char *step, char *err, size_t err_len)
-{
-    PGresult *r = PQexecParams (conn, sql, n, NULL, vals, NULL, NULL, 0);
-    ExecStatusType st = PQresultStatus (r);
-    if (st == PGRES_COMMAND_OK || st == PGRES_TUPLES_OK)
-        return r;
-    err_set (err, err_len, "%s: %s", step, reason (conn, r));
-    PQclear (r);
-    return NULL;
-}
-
-static int q_cmd (PGconn *conn, const char *sql, int n, const char *const *vals,
-                  const char *step, char *err, size_t err_len)
-{
-    PGresult *r = q_exec (conn, sql, n, vals, step, err, err_len);
-    PQclear (r);
-    return r ? 0 : -1;
-}
-
-typedef struct {
-    char *data;
-    size_t len, cap;
-    int failed;
-} buf_t;
-
-static void buf_reserve (buf_t *b, size_t extra)
-{
-    if (b->failed || b->len + extra < b->cap)
-        return;
-    size_t cap = b->cap ? b->cap : 8192;
-    while (b->len + extra >= cap)
-        cap *= 2;
-    char *p = realloc (b->data, cap);
-    if (!p) {
-        b->failed = 1;
-        return;
-    }
-    b->data = p;
-    b->cap = cap;
-}
-
-static void buf_printf (buf_t *b, const char *fmt, ...) __attribute__ ((format (printf, 2, 3)));
-
-static void buf_printf (buf_t *b, const char *fmt, ...)
-{
-    va_list ap;
-    va_start (ap, fmt);
-    int n = vsnprintf (NULL, 0, fmt, ap);
-    va_end (ap);
-    if (n < 0) {
-        b->failed = 1;
-        return;
-    }
-    buf_reserve (b, (size_t) n + 1);
-    if (b->failed)
-        return;
-    va_start (ap, fmt);
-    vsnprintf (b->data + b->len, b->cap - b->len, fmt, ap);
-    va_end (ap);
-    b->len += (size_t) n;
-}
-
-/* A text field for COPY: backslash, tab and line ends escaped. */
-static void buf_text (buf_t *b, const char *s)
-{
-    for (; *s; s++) {
-        char c = *s;
-        if (c == '\\' || c == '\t' || c == '\n' || c == '\r')
-            buf_printf (b, "\\%c", c == '\t' ? 't' : c == '\n' ? 'n' : c == '\r' ? 'r' : '\\');
-        else
-            buf_printf (b, "%c", c);
-    }
-}
-
-/* A double as COPY text, %.17g (exact round trip); NAN as NULL. */
-static void buf_double (buf_t *b, double v)
-{
-    if (isnan (v))
-        buf_printf (b, "\\N");
-    else
-        buf_printf (b, "%.17g", v);
-}
-
-/* Sends buf as the whole of a COPY begun with sql, checking every step.
- * ok == 0 aborts the COPY (rows could not be built). */
-static int copy_all (PGconn *conn, const char *sql, buf_t *b, const char *step, char *err,
-                     size_t err_len)
-{
-    if (b->failed) {
-        err_set (err, err_len, "%s: out of memory building COPY rows", step);
-        return -1;
-    }
-    PGresult *r = PQexec (conn, sql);
-    if (PQresultStatus (r) != PGRES_COPY_IN) {
-        err_set (err, err_len, "%s: starting COPY: %s", step, reason (conn, r));
-        PQclear (r);
-        return -1;
-    }
-    PQclear (r);
-    int rc = 0;
-    /* PQputCopyData takes an int length: send in slices. */
-    for (size_t off = 0; rc == 0 && off < b->len;) {
-        size_t k = b->len - off > (1u << 20) ? (1u << 20) : b->len - off;
-        if (PQputCopyData (conn, b->data + off, (int) k) != 1) {
-            err_set (err, err_len, "%s: sending COPY data: %s", step, PQerrorMessage (conn));
-            rc = -1;
-        }
-        off += k;
-    }
-    if (PQputCopyEnd (conn, rc == 0 ? NULL : "aborted by client") != 1 && rc == 0) {
-        err_set (err, err_len, "%s: ending COPY: %s", step, PQerrorMessage (conn));
-        rc = -1;
-    }
-    while ((r = PQgetResult (conn)) != NULL) {
-        if (PQresultStatus (r) != PGRES_COMMAND_OK && rc == 0) {
-            err_set (err, err_len, "%s: %s", step, reason (conn, r));
-            rc = -1;
-        }
-        PQclear (r);
-    }
-    return rc;
-}
 
 /* ---- WKB structure check ---------------------------------------------- */
 
@@ -353,44 +216,43 @@ int db_flood_check_units (const Resil__UnitResult *const *units, size_t n_units,
     return 0;
 }
 
-static void row_flood (buf_t *b, const Resil__UnitResult *ur, const Resil__EpisodeResult *ep)
+static void row_flood (sbuf_t *b, const Resil__UnitResult *ur, const Resil__EpisodeResult *ep)
 {
-    buf_text (b, ur->study_id);
-    buf_printf (b, "\t%u\t%u\t%u\t", ur->event, ur->config, ep->episode);
+    sbuf_copy_text (b, ur->study_id);
+    sbuf_printf (b, "\t%u\t%u\t%u\t", ur->event, ur->config, ep->episode);
     const double v[5] = {ep->flood_cust_peak, ep->flood_persistence_h, ep->flood_cust_auc,
                          ep->flood_area_peak_m2, ep->flood_area_auc_m2h};
     for (int k = 0; k < 5; k++) {
-        buf_double (b, v[k]);
-        buf_printf (b, "\t");
+        sbuf_double (b, v[k]);
+        sbuf_printf (b, "\t");
     }
     if (ep->flood_area_peak_m2 > 0)
-        buf_printf (b, "%u\t{", ep->flood_peak_hour);
+        sbuf_printf (b, "%u\t", ep->flood_peak_hour);
     else
-        buf_printf (b, "\\N\t{");
-    for (size_t k = 0; k < ep->n_flooded_customers; k++)
-        buf_printf (b, k ? ",%u" : "%u", ep->flooded_customers[k]);
-    buf_printf (b, "}\t");
+        sbuf_printf (b, "\\N\t");
+    sbuf_uint_array (b, ep->flooded_customers, ep->n_flooded_customers);
+    sbuf_printf (b, "\t");
     if (ep->flood_peak_wkb.len == 0)
-        buf_printf (b, "\\N\n");
+        sbuf_printf (b, "\\N\n");
     else {
         /* bytea hex input; the backslash itself is escaped for COPY. */
         static const char hex[] = "0123456789abcdef";
-        buf_reserve (b, 2 * ep->flood_peak_wkb.len + 8);
+        sbuf_reserve (b, 2 * ep->flood_peak_wkb.len + 8);
         if (b->failed)
             return;
-        buf_printf (b, "\\\\x");
+        sbuf_printf (b, "\\\\x");
         for (size_t k = 0; k < ep->flood_peak_wkb.len; k++) {
             b->data[b->len++] = hex[ep->flood_peak_wkb.data[k] >> 4];
             b->data[b->len++] = hex[ep->flood_peak_wkb.data[k] & 15];
         }
-        buf_printf (b, "\n");
+        sbuf_printf (b, "\n");
     }
 }
 
 int db_flood_store_units (PGconn *conn, const Resil__UnitResult *const *units, size_t n_units,
                           char *err, size_t err_len)
 {
-    buf_t b = {0};
+    sbuf_t b = {0};
     size_t n_rows = 0;
     for (size_t u = 0; u < n_units; u++)
         for (size_t i = 0; i < units[u]->n_episodes; i++)
@@ -399,35 +261,37 @@ int db_flood_store_units (PGconn *conn, const Resil__UnitResult *const *units, s
                 n_rows++;
             }
     if (n_rows == 0) {
-        free (b.data);
+        sbuf_free (&b);
         return 0;
     }
-    int rc = q_cmd (conn,
-                    "CREATE TEMP TABLE IF NOT EXISTS resil_stage_flood ("
-                    " study_id text, event_idx integer, config_idx integer, episode integer,"
-                    " cust_peak float8, persistence_h float8, cust_auc float8,"
-                    " area_peak_m2 float8, area_auc_m2h float8, peak_hour integer,"
-                    " flooded_customers integer[], wkb bytea) ON COMMIT DELETE ROWS",
-                    0, NULL, "storing flood results: staging table", err, err_len);
+    int rc = db_exec_params_cmd (
+        conn,
+        "CREATE TEMP TABLE IF NOT EXISTS resil_stage_flood ("
+        " study_id text, event_idx integer, config_idx integer, episode integer,"
+        " cust_peak float8, persistence_h float8, cust_auc float8,"
+        " area_peak_m2 float8, area_auc_m2h float8, peak_hour integer,"
+        " flooded_customers integer[], wkb bytea) ON COMMIT DELETE ROWS",
+        0, NULL, "storing flood results: staging table", err, err_len);
     if (rc == 0)
-        rc = copy_all (conn,
-                       "COPY resil_stage_flood (study_id, event_idx, config_idx, episode, "
-                       "cust_peak, persistence_h, cust_auc, area_peak_m2, area_auc_m2h, "
-                       "peak_hour, flooded_customers, wkb) FROM STDIN",
-                       &b, "storing flood results", err, err_len);
-    free (b.data);
+        rc = db_copy_buffer (conn,
+                             "COPY resil_stage_flood (study_id, event_idx, config_idx, episode, "
+                             "cust_peak, persistence_h, cust_auc, area_peak_m2, area_auc_m2h, "
+                             "peak_hour, flooded_customers, wkb) FROM STDIN",
+                             &b, "storing flood results", err, err_len);
+    sbuf_free (&b);
     if (rc != 0)
         return -1;
 
     /* A flooded customer id must name a customer of the study's area: the
      * frequency layer joins on it, and a stray id would vanish there. */
-    PGresult *r = q_exec (conn,
-                          "SELECT s.episode, u.id FROM resil_stage_flood s"
-                          " JOIN resil.studies st USING (study_id)"
-                          " CROSS JOIN LATERAL unnest (s.flooded_customers) AS u (id)"
-                          " WHERE NOT EXISTS (SELECT 1 FROM resil.customers c"
-                          "  WHERE c.area_id = st.area_id AND c.cust_id = u.id) LIMIT 1",
-                          0, NULL, "storing flood results: checking customer ids", err, err_len);
+    PGresult *r = db_exec_params (
+        conn,
+        "SELECT s.episode, u.id FROM resil_stage_flood s"
+        " JOIN resil.studies st USING (study_id)"
+        " CROSS JOIN LATERAL unnest (s.flooded_customers) AS u (id)"
+        " WHERE NOT EXISTS (SELECT 1 FROM resil.customers c"
+        "  WHERE c.area_id = st.area_id AND c.cust_id = u.id) LIMIT 1",
+        0, NULL, "storing flood results: checking customer ids", err, err_len);
     if (!r)
         return -1;
     if (PQntuples (r) > 0) {
@@ -440,39 +304,41 @@ int db_flood_store_units (PGconn *conn, const Resil__UnitResult *const *units, s
     }
     PQclear (r);
 
-    rc = q_cmd (conn,
-                "INSERT INTO resil.flood_episodes (study_id, event_idx, config_idx, episode,"
-                " cust_peak, persistence_h, cust_auc, area_peak_m2, area_auc_m2h, peak_hour,"
-                " flooded_customers)"
-                " SELECT study_id, event_idx, config_idx, episode, cust_peak, persistence_h,"
-                " cust_auc, area_peak_m2, area_auc_m2h, peak_hour, flooded_customers"
-                " FROM resil_stage_flood ON CONFLICT DO NOTHING",
-                0, NULL, "storing resil.flood_episodes", err, err_len);
+    rc = db_exec_params_cmd (
+        conn,
+        "INSERT INTO resil.flood_episodes (study_id, event_idx, config_idx, episode,"
+        " cust_peak, persistence_h, cust_auc, area_peak_m2, area_auc_m2h, peak_hour,"
+        " flooded_customers)"
+        " SELECT study_id, event_idx, config_idx, episode, cust_peak, persistence_h,"
+        " cust_auc, area_peak_m2, area_auc_m2h, peak_hour, flooded_customers"
+        " FROM resil_stage_flood ON CONFLICT DO NOTHING",
+        0, NULL, "storing resil.flood_episodes", err, err_len);
     if (rc != 0)
         return -1;
     /* Footprints of episodes not stored before, in the area's SRID; an
      * invalid polygon is repaired (see the file comment). */
-    r = q_exec (conn,
-                "WITH ins AS (INSERT INTO resil.flood_footprints (study_id, event_idx,"
-                "  config_idx, episode, peak_hour, area_m2, repaired, geom)"
-                " SELECT s.study_id, s.event_idx, s.config_idx, s.episode, s.peak_hour,"
-                "  ST_Area (v.geom), NOT k.was_valid, v.geom"
-                " FROM resil_stage_flood s"
-                " JOIN resil.studies st USING (study_id)"
-                " JOIN resil.areas a ON a.area_id = st.area_id"
-                " CROSS JOIN LATERAL (SELECT ST_SetSRID (ST_GeomFromWKB (s.wkb), a.srid) AS g) w"
-                " CROSS JOIN LATERAL (SELECT ST_IsValid (w.g) AS was_valid) k"
-                " CROSS JOIN LATERAL (SELECT CASE WHEN k.was_valid THEN ST_Multi (w.g)"
-                "  ELSE ST_Multi (ST_CollectionExtract (ST_MakeValid (w.g), 3)) END AS geom) v"
-                " WHERE s.wkb IS NOT NULL AND s.peak_hour IS NOT NULL"
-                "  AND NOT EXISTS (SELECT 1 FROM resil.flood_footprints f"
-                "   WHERE f.study_id = s.study_id AND f.event_idx = s.event_idx"
-                "   AND f.config_idx = s.config_idx AND f.episode = s.episode)"
-                " ON CONFLICT DO NOTHING RETURNING repaired, event_idx, config_idx, episode)"
-                " SELECT count (*) FILTER (WHERE repaired),"
-                "  min (format ('%s/%s/%s', event_idx, config_idx, episode))"
-                "   FILTER (WHERE repaired) FROM ins",
-                0, NULL, "storing resil.flood_footprints", err, err_len);
+    r = db_exec_params (
+        conn,
+        "WITH ins AS (INSERT INTO resil.flood_footprints (study_id, event_idx,"
+        "  config_idx, episode, peak_hour, area_m2, repaired, geom)"
+        " SELECT s.study_id, s.event_idx, s.config_idx, s.episode, s.peak_hour,"
+        "  ST_Area (v.geom), NOT k.was_valid, v.geom"
+        " FROM resil_stage_flood s"
+        " JOIN resil.studies st USING (study_id)"
+        " JOIN resil.areas a ON a.area_id = st.area_id"
+        " CROSS JOIN LATERAL (SELECT ST_SetSRID (ST_GeomFromWKB (s.wkb), a.srid) AS g) w"
+        " CROSS JOIN LATERAL (SELECT ST_IsValid (w.g) AS was_valid) k"
+        " CROSS JOIN LATERAL (SELECT CASE WHEN k.was_valid THEN ST_Multi (w.g)"
+        "  ELSE ST_Multi (ST_CollectionExtract (ST_MakeValid (w.g), 3)) END AS geom) v"
+        " WHERE s.wkb IS NOT NULL AND s.peak_hour IS NOT NULL"
+        "  AND NOT EXISTS (SELECT 1 FROM resil.flood_footprints f"
+        "   WHERE f.study_id = s.study_id AND f.event_idx = s.event_idx"
+        "   AND f.config_idx = s.config_idx AND f.episode = s.episode)"
+        " ON CONFLICT DO NOTHING RETURNING repaired, event_idx, config_idx, episode)"
+        " SELECT count (*) FILTER (WHERE repaired),"
+        "  min (format ('%s/%s/%s', event_idx, config_idx, episode))"
+        "   FILTER (WHERE repaired) FROM ins",
+        0, NULL, "storing resil.flood_footprints", err, err_len);
     if (!r)
         return -1;
     long repaired = strtol (PQgetvalue (r, 0, 0), NULL, 10);
@@ -493,8 +359,8 @@ static double fnum (const PGresult *r, int row, int col)
 
 /* One (event, configuration) group of rows [lo, hi) of r, ordered by power
  * AUC then episode: the decile rows and the overall row as COPY text. */
-static int flood_group (const PGresult *r, int lo, int hi, const char *study_id, buf_t *dec,
-                        buf_t *ovl, double *scratch)
+static int flood_group (const PGresult *r, int lo, int hi, const char *study_id, sbuf_t *dec,
+                        sbuf_t *ovl, double *scratch)
 {
     const int n = hi - lo;
     const char *e_idx = PQgetvalue (r, lo, 0), *c_idx = PQgetvalue (r, lo, 1);
@@ -513,13 +379,13 @@ static int flood_group (const PGresult *r, int lo, int hi, const char *study_id,
             s_peak += cp;
             s_auc += fnum (r, i, 6);
         }
-        buf_text (dec, study_id);
-        buf_printf (dec, "\t%s\t%s\t%d\t%d\t", e_idx, c_idx, d, size);
-        buf_double (dec, fnum (r, start, 3));
-        buf_printf (dec, "\t");
-        buf_double (dec, fnum (r, start + size - 1, 3));
-        buf_printf (dec, "\t%.17g\t%.17g\t%.17g\t%.17g\n", (double) any_c / size,
-                    (double) any_a / size, s_auc / size, s_peak / size);
+        sbuf_copy_text (dec, study_id);
+        sbuf_printf (dec, "\t%s\t%s\t%d\t%d\t", e_idx, c_idx, d, size);
+        sbuf_double (dec, fnum (r, start, 3));
+        sbuf_printf (dec, "\t");
+        sbuf_double (dec, fnum (r, start + size - 1, 3));
+        sbuf_printf (dec, "\t%.17g\t%.17g\t%.17g\t%.17g\n", (double) any_c / size,
+                     (double) any_a / size, s_auc / size, s_peak / size);
         start += size;
     }
     int any_c = 0, any_a = 0, n_pos = 0;
@@ -534,11 +400,11 @@ static int flood_group (const PGresult *r, int lo, int hi, const char *study_id,
         any_a += fnum (r, i, 5) > 0;
         s_auc += fnum (r, i, 6);
     }
-    buf_text (ovl, study_id);
-    buf_printf (ovl, "\t%s\t%s\t%d\t%d\t%.17g\t%d\t%.17g\t%.17g\t", e_idx, c_idx, n, any_c,
-                (double) any_c / n, any_a, (double) any_a / n, s_auc / n);
+    sbuf_copy_text (ovl, study_id);
+    sbuf_printf (ovl, "\t%s\t%s\t%d\t%d\t%.17g\t%d\t%.17g\t%.17g\t", e_idx, c_idx, n, any_c,
+                 (double) any_c / n, any_a, (double) any_a / n, s_auc / n);
     if (n_pos == 0)
-        buf_printf (ovl, "\\N\t\\N\t\\N\n");
+        sbuf_printf (ovl, "\\N\t\\N\t\\N\n");
     else {
         /* Insertion sort: flood-positive episodes are a few per cent. */
         for (int i = 1; i < n_pos; i++) {
@@ -550,9 +416,9 @@ static int flood_group (const PGresult *r, int lo, int hi, const char *study_id,
             }
             scratch[j + 1] = v;
         }
-        buf_printf (ovl, "%.17g\t%.17g\t%.17g\n", s_pos / n_pos,
-                    stats_quantile_sorted (scratch, (size_t) n_pos, 0.5),
-                    stats_quantile_sorted (scratch, (size_t) n_pos, 0.95));
+        sbuf_printf (ovl, "%.17g\t%.17g\t%.17g\n", s_pos / n_pos,
+                     stats_quantile_sorted (scratch, (size_t) n_pos, 0.5),
+                     stats_quantile_sorted (scratch, (size_t) n_pos, 0.95));
     }
     return dec->failed || ovl->failed ? -1 : 0;
 }
@@ -570,18 +436,20 @@ int db_flood_finalize (PGconn *conn, const char *study_id, char *err, size_t err
         "DELETE FROM resil.flood_frequency WHERE study_id = $1",
     };
     for (size_t d = 0; d < sizeof deletes / sizeof deletes[0]; d++)
-        if (q_cmd (conn, deletes[d], 1, p1, "finalize: clearing old flood summaries", err,
-                   err_len) != 0)
+        if (db_exec_params_cmd (
+            conn, deletes[d], 1, p1, "finalize: clearing old flood summaries", err,
+            err_len) != 0)
             return -1;
 
-    PGresult *r = q_exec (conn,
-                          "SELECT e.event_idx, e.config_idx, e.episode, e.auc, f.cust_peak,"
-                          " f.area_peak_m2, f.cust_auc"
-                          " FROM resil.flood_episodes f"
-                          " JOIN resil.episodes e USING (study_id, event_idx, config_idx, episode)"
-                          " WHERE f.study_id = $1"
-                          " ORDER BY e.event_idx, e.config_idx, e.auc, e.episode",
-                          1, p1, "finalize: reading flood episodes", err, err_len);
+    PGresult *r = db_exec_params (
+        conn,
+        "SELECT e.event_idx, e.config_idx, e.episode, e.auc, f.cust_peak,"
+        " f.area_peak_m2, f.cust_auc"
+        " FROM resil.flood_episodes f"
+        " JOIN resil.episodes e USING (study_id, event_idx, config_idx, episode)"
+        " WHERE f.study_id = $1"
+        " ORDER BY e.event_idx, e.config_idx, e.auc, e.episode",
+        1, p1, "finalize: reading flood episodes", err, err_len);
     if (!r)
         return -1;
     int n = PQntuples (r), rc = 0;
@@ -590,7 +458,7 @@ int db_flood_finalize (PGconn *conn, const char *study_id, char *err, size_t err
         return 0; /* no coupled configuration: nothing to summarise */
     }
     double *scratch = malloc ((size_t) n * sizeof *scratch);
-    buf_t dec = {0}, ovl = {0};
+    sbuf_t dec = {0}, ovl = {0};
     if (!scratch) {
         PQclear (r);
         err_set (err, err_len, "finalize: out of memory for %d flood episodes", n);
@@ -609,36 +477,39 @@ int db_flood_finalize (PGconn *conn, const char *study_id, char *err, size_t err
     if (rc != 0)
         err_set (err, err_len, "finalize: out of memory building flood summaries");
     if (rc == 0)
-        rc = copy_all (conn,
-                       "COPY resil.flood_deciles (study_id, event_idx, config_idx, decile, n, "
-                       "power_auc_min, power_auc_max, p_any_cust, p_any_area, mean_cust_auc, "
-                       "mean_cust_peak) FROM STDIN",
-                       &dec, "finalize: resil.flood_deciles", err, err_len);
+        rc = db_copy_buffer (
+            conn,
+            "COPY resil.flood_deciles (study_id, event_idx, config_idx, decile, n, "
+            "power_auc_min, power_auc_max, p_any_cust, p_any_area, mean_cust_auc, "
+            "mean_cust_peak) FROM STDIN",
+            &dec, "finalize: resil.flood_deciles", err, err_len);
     if (rc == 0)
-        rc = copy_all (conn,
-                       "COPY resil.flood_overall (study_id, event_idx, config_idx, n, n_any_cust,"
-                       " share_any_cust, n_any_area, share_any_area, mean_cust_auc,"
-                       " pos_mean_cust_peak, pos_median_cust_peak, pos_p95_cust_peak) FROM STDIN",
-                       &ovl, "finalize: resil.flood_overall", err, err_len);
-    free (dec.data);
-    free (ovl.data);
+        rc = db_copy_buffer (
+            conn,
+            "COPY resil.flood_overall (study_id, event_idx, config_idx, n, n_any_cust,"
+            " share_any_cust, n_any_area, share_any_area, mean_cust_auc,"
+            " pos_mean_cust_peak, pos_median_cust_peak, pos_p95_cust_peak) FROM STDIN",
+            &ovl, "finalize: resil.flood_overall", err, err_len);
+    sbuf_free (&dec);
+    sbuf_free (&ovl);
     if (rc != 0)
         return -1;
     /* The frequency layer, in key order so that fid follows (event,
      * config, customer) on every run. */
-    return q_cmd (conn,
-                  "INSERT INTO resil.flood_frequency (study_id, event_idx, config_idx, cust_id,"
-                  " customers, n_flooded, n_episodes, share, geom)"
-                  " SELECT $1, k.event_idx, k.config_idx, k.cust_id, c.customers, k.n_flooded,"
-                  "  g.n, k.n_flooded::float8 / g.n, c.geom"
-                  " FROM (SELECT event_idx, config_idx, u.cust_id, count (*) AS n_flooded"
-                  "  FROM resil.flood_episodes"
-                  "  CROSS JOIN LATERAL unnest (flooded_customers) AS u (cust_id)"
-                  "  WHERE study_id = $1 GROUP BY 1, 2, 3) k"
-                  " JOIN (SELECT event_idx, config_idx, count (*) AS n FROM resil.flood_episodes"
-                  "  WHERE study_id = $1 GROUP BY 1, 2) g USING (event_idx, config_idx)"
-                  " JOIN resil.studies s ON s.study_id = $1"
-                  " JOIN resil.customers c ON c.area_id = s.area_id AND c.cust_id = k.cust_id"
-                  " ORDER BY k.event_idx, k.config_idx, k.cust_id",
-                  1, p1, "finalize: resil.flood_frequency", err, err_len);
+    return db_exec_params_cmd (
+        conn,
+        "INSERT INTO resil.flood_frequency (study_id, event_idx, config_idx, cust_id,"
+        " customers, n_flooded, n_episodes, share, geom)"
+        " SELECT $1, k.event_idx, k.config_idx, k.cust_id, c.customers, k.n_flooded,"
+        "  g.n, k.n_flooded::float8 / g.n, c.geom"
+        " FROM (SELECT event_idx, config_idx, u.cust_id, count (*) AS n_flooded"
+        "  FROM resil.flood_episodes"
+        "  CROSS JOIN LATERAL unnest (flooded_customers) AS u (cust_id)"
+        "  WHERE study_id = $1 GROUP BY 1, 2, 3) k"
+        " JOIN (SELECT event_idx, config_idx, count (*) AS n FROM resil.flood_episodes"
+        "  WHERE study_id = $1 GROUP BY 1, 2) g USING (event_idx, config_idx)"
+        " JOIN resil.studies s ON s.study_id = $1"
+        " JOIN resil.customers c ON c.area_id = s.area_id AND c.cust_id = k.cust_id"
+        " ORDER BY k.event_idx, k.config_idx, k.cust_id",
+        1, p1, "finalize: resil.flood_frequency", err, err_len);
 }

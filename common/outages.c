@@ -10,192 +10,19 @@
  * SRID. Everything runs in one transaction so a bad file leaves nothing.
  */
 #include "outages.h"
+#include "db_int.h"
 #include "errmsg.h"
 
 #include <ctype.h>
 #include <inttypes.h>
 #include <jansson.h>
 #include <math.h>
-#include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <time.h>
 
-#define COPY_FLUSH_BYTES (1u << 20)
 #define HOUR_S 3600
-
-/* ---- Small helpers -------------------------------------------------------- */
-
-/* The server's reason for a failed result: its primary message and detail
- * on one line, without the "ERROR:" prefix, since it ends up inside a
- * message naming the file. */
-static void pq_reason (PGconn *conn, const PGresult *res, char *buf, size_t len)
-{
-    const char *m = res ? PQresultErrorField (res, PG_DIAG_MESSAGE_PRIMARY) : NULL;
-    const char *d = res ? PQresultErrorField (res, PG_DIAG_MESSAGE_DETAIL) : NULL;
-    if (!m || !*m)
-        m = res ? PQresultErrorMessage (res) : NULL;
-    if (!m || !*m)
-        m = PQerrorMessage (conn);
-    if (!m || !*m)
-        m = "unknown error";
-    snprintf (buf, len, "%s%s%s", m, d && *d ? " (" : "", d && *d ? d : "");
-    size_t n = strlen (buf);
-    while (n > 0 && (buf[n - 1] == '\n' || buf[n - 1] == ' '))
-        buf[--n] = '\0';
-    if (d && *d && n + 1 < len)
-        buf[n++] = ')', buf[n] = '\0';
-}
-
-/* PQexecParams with text parameters; the result when it succeeded, else
- * NULL with err = "<step>: <server reason>". Caller clears the result. */
-static PGresult *exec_params (PGconn *conn, const char *sql, int n, const char *const *vals,
-                              const char *step, char *err, size_t err_len)
-{
-    PGresult *r = PQexecParams (conn, sql, n, NULL, vals, NULL, NULL, 0);
-    ExecStatusType st = PQresultStatus (r);
-    if (st == PGRES_COMMAND_OK || st == PGRES_TUPLES_OK)
-        return r;
-    char why[768];
-    pq_reason (conn, r, why, sizeof why);
-    err_set (err, err_len, "%s: %s", step, why);
-    PQclear (r);
-    return NULL;
-}
-
-static int exec_params_cmd (PGconn *conn, const char *sql, int n, const char *const *vals,
-                            const char *step, char *err, size_t err_len)
-{
-    PGresult *r = exec_params (conn, sql, n, vals, step, err, err_len);
-    if (!r)
-        return -1;
-    PQclear (r);
-    return 0;
-}
-
-static int exec_cmd (PGconn *conn, const char *sql, const char *step, char *err, size_t err_len)
-{
-    return exec_params_cmd (conn, sql, 0, NULL, step, err, err_len);
-}
-
-/* A growing text buffer for COPY rows and array literals. */
-typedef struct {
-    char *data;
-    size_t len, cap;
-    int failed;
-} buf_t;
-
-static void buf_printf (buf_t *b, const char *fmt, ...) __attribute__ ((format (printf, 2, 3)));
-
-static void buf_printf (buf_t *b, const char *fmt, ...)
-{
-    if (b->failed)
-        return;
-    for (;;) {
-        size_t room = b->cap - b->len;
-        va_list ap;
-        va_start (ap, fmt);
-        int n = room ? vsnprintf (b->data + b->len, room, fmt, ap) : -2;
-        va_end (ap);
-        if (n == -1) {
-            b->failed = 1;
-            return;
-        }
-        if (n >= 0 && (size_t) n < room) {
-            b->len += (size_t) n;
-            return;
-        }
-        size_t cap = b->cap ? b->cap * 2 : 4096;
-        while (n >= 0 && cap < b->len + (size_t) n + 1)
-            cap *= 2;
-        char *p = realloc (b->data, cap);
-        if (!p) {
-            b->failed = 1;
-            return;
-        }
-        b->data = p;
-        b->cap = cap;
-    }
-}
-
-static void buf_free (buf_t *b)
-{
-    free (b->data);
-    memset (b, 0, sizeof *b);
-}
-
-/* ---- COPY ----------------------------------------------------------------- */
-
-typedef struct {
-    PGconn *conn;
-    const char *step;
-    buf_t buf;
-} copy_t;
-
-static int copy_begin (copy_t *c, PGconn *conn, const char *sql, const char *step, char *err,
-                       size_t err_len)
-{
-    memset (c, 0, sizeof *c);
-    c->conn = conn;
-    c->step = step;
-    PGresult *r = PQexec (conn, sql);
-    int ok = PQresultStatus (r) == PGRES_COPY_IN;
-    if (!ok) {
-        char why[768];
-        pq_reason (conn, r, why, sizeof why);
-        err_set (err, err_len, "%s: starting COPY: %s", step, why);
-    }
-    PQclear (r);
-    return ok ? 0 : -1;
-}
-
-static int copy_flush (copy_t *c, char *err, size_t err_len)
-{
-    if (c->buf.failed) {
-        err_set (err, err_len, "%s: out of memory building COPY rows", c->step);
-        return -1;
-    }
-    if (c->buf.len == 0)
-        return 0;
-    if (PQputCopyData (c->conn, c->buf.data, (int) c->buf.len) != 1) {
-        err_set (err, err_len, "%s: sending COPY data: %s", c->step, PQerrorMessage (c->conn));
-        return -1;
-    }
-    c->buf.len = 0;
-    return 0;
-}
-
-static int copy_row_done (copy_t *c, char *err, size_t err_len)
-{
-    if (c->buf.failed || c->buf.len >= COPY_FLUSH_BYTES)
-        return copy_flush (c, err, err_len);
-    return 0;
-}
-
-/* Ends the COPY, aborting it when rc != 0; 0 only when every row was sent
- * and the server accepted them. The first error message is kept. */
-static int copy_end (copy_t *c, int rc, char *err, size_t err_len)
-{
-    if (rc == 0 && copy_flush (c, err, err_len) != 0)
-        rc = -1;
-    if (PQputCopyEnd (c->conn, rc == 0 ? NULL : "aborted by client") != 1 && rc == 0) {
-        err_set (err, err_len, "%s: ending COPY: %s", c->step, PQerrorMessage (c->conn));
-        rc = -1;
-    }
-    PGresult *r;
-    while ((r = PQgetResult (c->conn)) != NULL) {
-        if (PQresultStatus (r) != PGRES_COMMAND_OK && rc == 0) {
-            char why[768];
-            pq_reason (c->conn, r, why, sizeof why);
-            err_set (err, err_len, "%s: %s", c->step, why);
-            rc = -1;
-        }
-        PQclear (r);
-    }
-    buf_free (&c->buf);
-    return rc;
-}
 
 /* ---- Time ----------------------------------------------------------------- */
 
@@ -485,8 +312,8 @@ static void find_unparsable (PGconn *conn, const char *path, const snapshot_t *s
         PGresult *r;
         r = PQexec (conn, "SAVEPOINT outages_feature");
         PQclear (r);
-        int ok = exec_params_cmd (conn, "SELECT ST_GeomFromGeoJSON ($1::text)", 1, p, "parse",
-                                  reason, sizeof reason) == 0;
+        int ok = db_exec_params_cmd (conn, "SELECT ST_GeomFromGeoJSON ($1::text)", 1, p, "parse",
+                                     reason, sizeof reason) == 0;
         r = PQexec (conn, ok ? "RELEASE SAVEPOINT outages_feature"
                              : "ROLLBACK TO SAVEPOINT outages_feature");
         PQclear (r);
@@ -513,12 +340,12 @@ static int store_snapshot (PGconn *conn, const char *area_id, const char *srid,
     }
     int rc = -1;
     char reason[1024];
-    if (exec_cmd (conn, "SAVEPOINT outages_snapshot", "savepoint", err, err_len) != 0)
+    if (db_exec_cmd (conn, "SAVEPOINT outages_snapshot", "savepoint", err, err_len) != 0)
         goto done;
 
     /* Validity is judged on the geometry as given, before any transform. */
     const char *pc[1] = {geoms};
-    PGresult *r = exec_params (
+    PGresult *r = db_exec_params (
         conn,
         "WITH g AS (" GEOMS_4326 ") "
         "SELECT k, CASE WHEN NOT ST_IsValid (g) THEN ST_IsValidReason (g) "
@@ -550,10 +377,10 @@ static int store_snapshot (PGconn *conn, const char *area_id, const char *srid,
     snprintf (hour, sizeof hour, "%" PRId64, floor_hour (s->ts));
     snprintf (nf, sizeof nf, "%zu", json_array_size (s->geoms));
     const char *pd[2] = {area_id, ts};
-    r = exec_params (conn,
-                     "DELETE FROM resil.outage_snapshots "
-                     "WHERE area_id = $1::int AND ts = to_timestamp ($2::double precision)",
-                     2, pd, "replacing", reason, sizeof reason);
+    r = db_exec_params (conn,
+                        "DELETE FROM resil.outage_snapshots "
+                        "WHERE area_id = $1::int AND ts = to_timestamp ($2::double precision)",
+                        2, pd, "replacing", reason, sizeof reason);
     if (!r) {
         err_set (err, err_len, "%s: %s", path, reason);
         goto done;
@@ -564,7 +391,7 @@ static int store_snapshot (PGconn *conn, const char *area_id, const char *srid,
     /* The union of the snapshot's polygons is the outage footprint of its
      * time; a customer inside it is out whichever polygon covers it. */
     const char *pi[7] = {area_id, ts, hour, path, nf, srid, geoms};
-    if (exec_params_cmd (
+    if (db_exec_params_cmd (
             conn,
             "INSERT INTO resil.outage_snapshots (area_id, ts, hour, source, n_features, geom) "
             "SELECT $1::int, to_timestamp ($2::double precision), "
@@ -576,7 +403,7 @@ static int store_snapshot (PGconn *conn, const char *area_id, const char *srid,
         err_set (err, err_len, "%s: %s", path, reason);
         goto done;
     }
-    rc = exec_cmd (conn, "RELEASE SAVEPOINT outages_snapshot", "savepoint", err, err_len);
+    rc = db_exec_cmd (conn, "RELEASE SAVEPOINT outages_snapshot", "savepoint", err, err_len);
 done:
     free (geoms);
     return rc;
@@ -617,11 +444,11 @@ static int load_feeders (PGconn *conn, const char *area_id, const char *area_nam
 {
     memset (f, 0, sizeof *f);
     const char *p[1] = {area_id};
-    PGresult *r = exec_params (conn,
-                               "SELECT feeder, sum (customers)::bigint FROM resil.customers "
-                               "WHERE area_id = $1::int AND feeder IS NOT NULL "
-                               "GROUP BY feeder ORDER BY feeder",
-                               1, p, "reading the area's feeders", err, err_len);
+    PGresult *r = db_exec_params (conn,
+                                  "SELECT feeder, sum (customers)::bigint FROM resil.customers "
+                                  "WHERE area_id = $1::int AND feeder IS NOT NULL "
+                                  "GROUP BY feeder ORDER BY feeder",
+                                  1, p, "reading the area's feeders", err, err_len);
     if (!r)
         return -1;
     int n = PQntuples (r);
@@ -684,7 +511,7 @@ static int build_record (PGconn *conn, const char *area_id, const feeders_t *fd,
     memset (rec, 0, sizeof *rec);
     rec->n_feeders = fd->n_feeders;
     const char *p[1] = {area_id};
-    PGresult *r = exec_params (
+    PGresult *r = db_exec_params (
         conn,
         "SELECT DISTINCT ON (hour) snapshot_id, extract (epoch FROM hour)::bigint, "
         "  count (*) OVER (PARTITION BY hour) "
@@ -734,7 +561,7 @@ static int build_record (PGconn *conn, const char *area_id, const feeders_t *fd,
      * parts first so that a footprint of scattered polygons does not hand
      * the index one bounding box over half the city; DISTINCT counts a
      * premise on the seam of two parts once. */
-    r = exec_params (
+    r = db_exec_params (
         conn,
         "WITH used AS ("
         "  SELECT DISTINCT ON (hour) hour, geom FROM resil.outage_snapshots "
@@ -791,11 +618,11 @@ static int store_hours (PGconn *conn, const char *area_id, const record_t *rec,
                         const feeders_t *fd, const curate_result_t *cr,
                         outages_report_t *rep, char *err, size_t err_len)
 {
-    copy_t c;
-    if (copy_begin (&c, conn,
-                    "COPY resil.outage_hours (area_id, hour, snapshot_id, state, customers_out, "
-                    "out_share, feeders_over, artifact, candidate) FROM STDIN",
-                    "storing resil.outage_hours", err, err_len) != 0)
+    db_copy_t c;
+    if (db_copy_begin (&c, conn,
+                       "COPY resil.outage_hours (area_id, hour, snapshot_id, state, customers_out, "
+                       "out_share, feeders_over, artifact, candidate) FROM STDIN",
+                       "storing resil.outage_hours", err, err_len) != 0)
         return -1;
     int rc = 0;
     char ts[32];
@@ -804,19 +631,19 @@ static int store_hours (PGconn *conn, const char *area_id, const record_t *rec,
         char sid[24] = "\\N";
         if (rec->snapshot_id[h])
             snprintf (sid, sizeof sid, "%" PRId64, rec->snapshot_id[h]);
-        buf_printf (&c.buf, "%s\t%s\t%s\t%s\t%" PRIu64 "\t%.17g\t%u\t%s\t%s\n", area_id, ts, sid,
-                    STATE_NAME[rec->state[h]], cr->total_out[h],
-                    (double) cr->total_out[h] / (double) cr->total_customers,
-                    cr->feeders_over[h], cr->artifact[h] ? "t" : "f",
-                    cr->candidate[h] ? "t" : "f");
-        rc = copy_row_done (&c, err, err_len);
+        sbuf_printf (&c.buf, "%s\t%s\t%s\t%s\t%" PRIu64 "\t%.17g\t%u\t%s\t%s\n", area_id, ts, sid,
+                     STATE_NAME[rec->state[h]], cr->total_out[h],
+                     (double) cr->total_out[h] / (double) cr->total_customers,
+                     cr->feeders_over[h], cr->artifact[h] ? "t" : "f",
+                     cr->candidate[h] ? "t" : "f");
+        rc = db_copy_row_done (&c, err, err_len);
     }
-    if (copy_end (&c, rc, err, err_len) != 0)
+    if (db_copy_close (&c, rc, err, err_len) != 0)
         return -1;
 
-    if (copy_begin (&c, conn,
-                    "COPY resil.outage_counts (area_id, hour, feeder, customers_out) FROM STDIN",
-                    "storing resil.outage_counts", err, err_len) != 0)
+    if (db_copy_begin (&c, conn,
+                       "COPY resil.outage_counts (area_id, hour, feeder, customers_out) FROM STDIN",
+                       "storing resil.outage_counts", err, err_len) != 0)
         return -1;
     for (uint32_t h = 0; rc == 0 && h < rec->n_hours; h++) {
         const uint32_t *row = rec->out + (size_t) h * rec->n_feeders;
@@ -826,12 +653,12 @@ static int store_hours (PGconn *conn, const char *area_id, const record_t *rec,
                 continue;
             if (!have_ts)
                 fmt_utc (rec->first_hour + (int64_t) h * HOUR_S, ts, sizeof ts), have_ts = 1;
-            buf_printf (&c.buf, "%s\t%s\t%d\t%u\n", area_id, ts, fd->feeder_id[f], row[f]);
+            sbuf_printf (&c.buf, "%s\t%s\t%d\t%u\n", area_id, ts, fd->feeder_id[f], row[f]);
             rep->n_count_rows++;
-            rc = copy_row_done (&c, err, err_len);
+            rc = db_copy_row_done (&c, err, err_len);
         }
     }
-    return copy_end (&c, rc, err, err_len);
+    return db_copy_close (&c, rc, err, err_len);
 }
 
 static int store_events (PGconn *conn, const char *area_id, const char *area_name,
@@ -867,26 +694,24 @@ static int store_events (PGconn *conn, const char *area_id, const char *area_nam
         snprintf (du, sizeof du, "%.17g", e->duration);
         snprintf (au, sizeof au, "%.17g", e->auc);
         snprintf (nc, sizeof nc, "%u", e->n_candidate);
-        buf_t obs = {0}, art = {0};
-        buf_printf (&obs, "{");
-        buf_printf (&art, "{");
+        sbuf_t obs = {0}, art = {0};
+        sbuf_uint_array (&obs, e->observed, e->n_hours);
+        sbuf_printf (&art, "{");
         int first_art = 1;
         for (uint32_t k = 0; k < e->n_hours; k++) {
-            buf_printf (&obs, "%s%u", k ? "," : "", e->observed[k]);
             if (cr->artifact[e->first_hour + k]) {
-                buf_printf (&art, "%s%u", first_art ? "" : ",", k);
+                sbuf_printf (&art, "%s%u", first_art ? "" : ",", k);
                 first_art = 0;
             }
         }
-        buf_printf (&obs, "}");
-        buf_printf (&art, "}");
+        sbuf_printf (&art, "}");
         if (obs.failed || art.failed) {
             err_set (err, err_len, "storing curated events: out of memory");
             rc = -1;
         } else {
             const char *p[13] = {area_id, no, name, start, nh, obs.data, pk,
                                  du,      au, peak_t, nc, art.data, params};
-            rc = exec_params_cmd (
+            rc = db_exec_params_cmd (
                 conn,
                 "INSERT INTO resil.curated_events (area_id, event_no, name, start_time, n_hours, "
                 "observed, obs_peak, obs_duration, obs_auc, peak_time, n_candidate_hours, "
@@ -895,8 +720,8 @@ static int store_events (PGconn *conn, const char *area_id, const char *area_nam
                 "$12::int[], $13::jsonb)",
                 13, p, "storing resil.curated_events", err, err_len);
         }
-        buf_free (&obs);
-        buf_free (&art);
+        sbuf_free (&obs);
+        sbuf_free (&art);
     }
     free (params);
     return rc;
@@ -916,8 +741,8 @@ static int import_in_tx (PGconn *conn, const char *area_name, const char *const 
                          char *err, size_t err_len)
 {
     const char *pa[1] = {area_name};
-    PGresult *r = exec_params (conn, "SELECT area_id, srid FROM resil.areas WHERE name = $1", 1,
-                               pa, "looking up the area", err, err_len);
+    PGresult *r = db_exec_params (conn, "SELECT area_id, srid FROM resil.areas WHERE name = $1", 1,
+                                  pa, "looking up the area", err, err_len);
     if (!r)
         return -1;
     if (PQntuples (r) == 0) {
@@ -932,16 +757,17 @@ static int import_in_tx (PGconn *conn, const char *area_name, const char *const 
 
     /* Two imports for one area would interleave their recomputations. */
     const char *pl[1] = {area_id};
-    if (exec_params_cmd (conn, "SELECT pg_advisory_xact_lock (hashtext ('resil.outages'), $1::int)",
-                         1, pl, "locking the area's outages", err, err_len) != 0)
+    if (db_exec_params_cmd (conn,
+                            "SELECT pg_advisory_xact_lock (hashtext ('resil.outages'), $1::int)",
+                            1, pl, "locking the area's outages", err, err_len) != 0)
         return -1;
     static const char *const clear[3] = {
         "DELETE FROM resil.curated_events WHERE area_id = $1::int",
         "DELETE FROM resil.outage_counts WHERE area_id = $1::int",
         "DELETE FROM resil.outage_hours WHERE area_id = $1::int"};
     for (int i = 0; i < 3; i++)
-        if (exec_params_cmd (conn, clear[i], 1, pl, "clearing the area's curated outages", err,
-                             err_len) != 0)
+        if (db_exec_params_cmd (conn, clear[i], 1, pl, "clearing the area's curated outages", err,
+                                err_len) != 0)
             return -1;
 
     int64_t *times = malloc ((n ? n : 1) * sizeof *times);
@@ -1045,21 +871,19 @@ int outages_import_geojson (PGconn *conn, const char *area_name, const char *con
     }
     outages_report_t rep;
     memset (&rep, 0, sizeof rep);
-    int rc = exec_cmd (conn, "BEGIN", "outage import: BEGIN", err, err_len);
+    int rc = db_exec_cmd (conn, "BEGIN", "outage import: BEGIN", err, err_len);
     /* ST_IsValid reports why a geometry is invalid as a NOTICE; the reason
      * is read with ST_IsValidReason instead, so notices are silenced for
      * this transaction only. */
     if (rc == 0)
-        rc = exec_cmd (conn, "SET LOCAL client_min_messages TO warning",
-                       "outage import: configuring the transaction", err, err_len);
+        rc = db_exec_cmd (conn, "SET LOCAL client_min_messages TO warning",
+                          "outage import: configuring the transaction", err, err_len);
     if (rc == 0) {
         rc = import_in_tx (conn, area_name, paths, n, opt, &rep, err, err_len);
         if (rc == 0)
-            rc = exec_cmd (conn, "COMMIT", "outage import: COMMIT", err, err_len);
-        if (rc != 0 && PQtransactionStatus (conn) != PQTRANS_IDLE) {
-            PGresult *r = PQexec (conn, "ROLLBACK");
-            PQclear (r);
-        }
+            rc = db_exec_cmd (conn, "COMMIT", "outage import: COMMIT", err, err_len);
+        if (rc != 0)
+            db_rollback (conn);
     }
     if (rc == 0 && report)
         *report = rep;

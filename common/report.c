@@ -4,25 +4,24 @@
  * and resil report on the same database print the same bytes.
  */
 #include "report.h"
+#include "db_int.h"
 #include "errmsg.h"
 
-#include <stdarg.h>
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
 #define METRIC_ORDER "array_position (ARRAY['peak', 'duration', 'auc'], metric)"
 
+/* Runs a query on the study's rows ($1 = study_id); the result (caller
+ * clears it), or NULL with err = "report: <step>: <server's reason>". */
 static PGresult *query (PGconn *conn, const char *sql, const char *study_id, const char *step,
                         char *err, size_t err_len)
 {
     const char *p[1] = {study_id};
-    PGresult *r = PQexecParams (conn, sql, 1, NULL, p, NULL, NULL, 0);
-    if (PQresultStatus (r) != PGRES_TUPLES_OK) {
-        err_set (err, err_len, "report: %s: %s", step, PQresultErrorMessage (r));
-        PQclear (r);
-        return NULL;
-    }
-    return r;
+    char what[128];
+    snprintf (what, sizeof what, "report: %s", step);
+    return db_exec_params (conn, sql, 1, p, what, err, err_len);
 }
 
 /* Widest value of column col, at least min. */

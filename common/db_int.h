@@ -1,0 +1,137 @@
+/*
+ * db_int.h - private parts shared by the database modules (db*.c,
+ * catalogue.c, report.c, outages.c): a growing text buffer for COPY rows and
+ * array literals, query helpers that name the failing step, and COPY in
+ * text format with every libpq call checked. Nothing outside those modules
+ * includes it; their public faces are db.h, db_area.h, catalogue.h,
+ * report.h and outages.h.
+ *
+ * Every helper that can fail returns 0 / -1 (or NULL) with a one-line
+ * message "<step>: <server's reason>" in the caller's err buffer, written
+ * with errmsg.h.
+ */
+#ifndef RESIL_DB_INT_H
+#define RESIL_DB_INT_H
+
+#include "area.h"
+
+#include <libpq-fe.h>
+#include <stddef.h>
+#include <stdint.h>
+
+/* Advisory lock keys ("resl" in ASCII): migrations take the session lock
+ * (DB_LOCK_CLASS, DB_LOCK_MIGRATE); storing an area or a study takes
+ * transaction locks in the same class, keyed by the hash of its name. */
+#define DB_LOCK_CLASS 1919251308
+#define DB_LOCK_MIGRATE 1
+
+/* ---- Text buffer ----------------------------------------------------- */
+
+/* A growing NUL-terminated text buffer; a zeroed sbuf_t is empty and ready.
+ * An allocation failure sets failed and later appends are ignored, so a
+ * caller builds a whole row or literal and checks failed once. The caller
+ * owns data (sbuf_free). */
+typedef struct {
+    char *data;
+    size_t len, cap;
+    int failed;
+} sbuf_t;
+
+/* Frees the text and leaves b empty and reusable. */
+void sbuf_free (sbuf_t *b);
+
+/* Makes room for extra more bytes and a NUL, for callers that write into
+ * data directly (checking failed first). */
+void sbuf_reserve (sbuf_t *b, size_t extra);
+
+void sbuf_printf (sbuf_t *b, const char *fmt, ...) __attribute__ ((format (printf, 2, 3)));
+
+/* Appends s escaped for a COPY text-format field (backslash, tab, line
+ * ends). */
+void sbuf_copy_text (sbuf_t *b, const char *s);
+
+/* Appends a double as COPY text: %.17g round-trips exactly; NAN is NULL. */
+void sbuf_double (sbuf_t *b, double v);
+
+/* Appends v as a PostgreSQL array literal: {1,2,3}. */
+void sbuf_uint_array (sbuf_t *b, const uint32_t *v, size_t n);
+
+/* "t" or "f", a boolean as COPY text and as a text parameter. */
+const char *db_bool_text (int b);
+
+/* ---- Queries --------------------------------------------------------- */
+
+/* The server's reason for a failed result (res may be NULL: then the
+ * connection's), written to buf on one line: libpq's messages span lines
+ * ("...failed: ...\n\tIs the server running...?\n") and a log line must
+ * stay one line. Returns buf. */
+const char *pq_reason (PGconn *conn, const PGresult *res, char *buf, size_t len);
+
+/* Runs a fixed statement (no parameters; several may be separated by
+ * semicolons). 0 / -1 with err naming step. */
+int db_exec_cmd (PGconn *conn, const char *sql, const char *step, char *err, size_t err_len);
+
+/* PQexecParams with n text parameters; returns the result when its status
+ * is COMMAND_OK or TUPLES_OK, else NULL with err naming step. Caller owns
+ * the result (PQclear). */
+PGresult *db_exec_params (PGconn *conn, const char *sql, int n, const char *const *vals,
+                          const char *step, char *err, size_t err_len);
+
+/* db_exec_params for a statement whose rows are not wanted. 0 / -1. */
+int db_exec_params_cmd (PGconn *conn, const char *sql, int n, const char *const *vals,
+                        const char *step, char *err, size_t err_len);
+
+/* Rolls back after an error when a transaction is open, and only then; the
+ * caller's err keeps the first error message. */
+void db_rollback (PGconn *conn);
+
+/* ---- COPY ------------------------------------------------------------ */
+
+/* One COPY ... FROM STDIN in progress: rows are appended to buf (text
+ * format) and sent every megabyte, so that a city area never sits in
+ * memory twice. step names the COPY in messages and must outlive it. */
+typedef struct {
+    PGconn *conn;
+    const char *step;
+    sbuf_t buf;
+} db_copy_t;
+
+/* Starts the COPY statement sql. 0 / -1; on -1 there is nothing to end. */
+int db_copy_begin (db_copy_t *c, PGconn *conn, const char *sql, const char *step, char *err,
+                   size_t err_len);
+
+/* Call after each row: sends the buffer once it passed the threshold (or
+ * reports an allocation failure while building rows). 0 / -1. */
+int db_copy_row_done (db_copy_t *c, char *err, size_t err_len);
+
+/* Ends the COPY: with ok == 0 it is aborted (the server then fails it and
+ * err keeps the caller's message). Returns 0 only when the server accepted
+ * every row. Frees the buffer. */
+int db_copy_end (db_copy_t *c, int ok, char *err, size_t err_len);
+
+/* Ends a COPY whose rows were built with status rc: the result is 0 only
+ * when both the rows and the server's answer were good. */
+int db_copy_close (db_copy_t *c, int rc, char *err, size_t err_len);
+
+/* Sends rows already built in b as the whole of the COPY statement sql.
+ * Takes b's text: b is empty afterwards whatever the outcome. A b whose
+ * building failed is refused before the COPY starts. 0 / -1. */
+int db_copy_buffer (PGconn *conn, const char *sql, sbuf_t *b, const char *step, char *err,
+                    size_t err_len);
+
+/* ---- Areas (db_area_store.c) ----------------------------------------- */
+
+/* Checks every index of the area against its array before any row is
+ * built, so that bad input is an error message and never a stray read.
+ * 0 / -1. */
+int db_area_check (const area_t *a, char *err, size_t err_len);
+
+/* Inside the caller's open transaction: finds the area by name, or stores
+ * its resil.areas row and its rows in every area table when it is new.
+ * Writes the area's id as text to area_id (id_len >= 24). The area must
+ * have passed db_area_check. Borrows a. 0 / -1; on -1 the caller rolls
+ * back. */
+int db_area_put (PGconn *conn, const area_t *a, char *area_id, size_t id_len, char *err,
+                 size_t err_len);
+
+#endif

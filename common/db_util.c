@@ -1,0 +1,271 @@
+/*
+ * db_util.c - the helpers every database module shares (see db_int.h): the
+ * text buffer COPY rows and array literals are built in, query wrappers
+ * that turn a failed result into "<step>: <reason>", and COPY in text
+ * format with every PQputCopyData / PQputCopyEnd / PQgetResult checked.
+ */
+#include "db_int.h"
+#include "errmsg.h"
+
+#include <math.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+/* Rows are sent once the buffer holds this much; also the largest slice
+ * handed to PQputCopyData, whose length is an int. */
+#define COPY_FLUSH_BYTES (1u << 20)
+
+/* Room for a server reason: libpq's message with DETAIL, HINT and CONTEXT
+ * lines fits; the caller's err buffer is what finally bounds it. */
+#define REASON_LEN 2048
+
+/* ---- Text buffer ------------------------------------------------------ */
+
+void sbuf_free (sbuf_t *b)
+{
+    free (b->data);
+    memset (b, 0, sizeof *b);
+}
+
+void sbuf_reserve (sbuf_t *b, size_t extra)
+{
+    if (b->failed || b->len + extra < b->cap)
+        return;
+    size_t cap = b->cap ? b->cap : 4096;
+    while (b->len + extra >= cap)
+        cap *= 2;
+    char *p = realloc (b->data, cap);
+    if (!p) {
+        b->failed = 1;
+        return;
+    }
+    b->data = p;
+    b->cap = cap;
+}
+
+void sbuf_printf (sbuf_t *b, const char *fmt, ...)
+{
+    va_list ap;
+    /* Most appends are short: one vsnprintf into reserved room, a second
+     * only when the text did not fit. */
+    sbuf_reserve (b, 256);
+    if (b->failed)
+        return;
+    va_start (ap, fmt);
+    int n = vsnprintf (b->data + b->len, b->cap - b->len, fmt, ap);
+    va_end (ap);
+    if (n < 0) {
+        b->failed = 1;
+        return;
+    }
+    if ((size_t) n >= b->cap - b->len) {
+        sbuf_reserve (b, (size_t) n + 1);
+        if (b->failed)
+            return;
+        va_start (ap, fmt);
+        vsnprintf (b->data + b->len, b->cap - b->len, fmt, ap);
+        va_end (ap);
+    }
+    b->len += (size_t) n;
+}
+
+void sbuf_copy_text (sbuf_t *b, const char *s)
+{
+    for (; *s; s++) {
+        sbuf_reserve (b, 3);
+        if (b->failed)
+            return;
+        char c = *s;
+        if (c == '\\' || c == '\t' || c == '\n' || c == '\r') {
+            b->data[b->len++] = '\\';
+            c = c == '\t' ? 't' : c == '\n' ? 'n' : c == '\r' ? 'r' : '\\';
+        }
+        b->data[b->len++] = c;
+        b->data[b->len] = '\0';
+    }
+}
+
+void sbuf_double (sbuf_t *b, double v)
+{
+    if (isnan (v))
+        sbuf_printf (b, "\\N");
+    else
+        sbuf_printf (b, "%.17g", v);
+}
+
+void sbuf_uint_array (sbuf_t *b, const uint32_t *v, size_t n)
+{
+    sbuf_printf (b, "{");
+    for (size_t i = 0; i < n; i++)
+        sbuf_printf (b, i ? ",%u" : "%u", v[i]);
+    sbuf_printf (b, "}");
+}
+
+const char *db_bool_text (int b) { return b ? "t" : "f"; }
+
+/* ---- Queries ---------------------------------------------------------- */
+
+const char *pq_reason (PGconn *conn, const PGresult *res, char *buf, size_t len)
+{
+    const char *m = res ? PQresultErrorMessage (res) : NULL;
+    if (!m || !*m)
+        m = PQerrorMessage (conn);
+    if (!m || !*m)
+        m = "unknown error";
+    snprintf (buf, len, "%s", m);
+    for (char *q = buf; *q; q++)
+        if (*q == '\n' || *q == '\t')
+            *q = ' ';
+    size_t n = strlen (buf);
+    while (n > 0 && buf[n - 1] == ' ')
+        buf[--n] = '\0';
+    return buf;
+}
+
+/* err = "<step>: <reason>" for a failed result (or connection). */
+static void fail_step (PGconn *conn, const PGresult *res, const char *step, const char *what,
+                       char *err, size_t err_len)
+{
+    char why[REASON_LEN];
+    err_set (err, err_len, "%s: %s%s", step, what, pq_reason (conn, res, why, sizeof why));
+}
+
+int db_exec_cmd (PGconn *conn, const char *sql, const char *step, char *err, size_t err_len)
+{
+    PGresult *r = PQexec (conn, sql);
+    ExecStatusType st = PQresultStatus (r);
+    int rc = (st == PGRES_COMMAND_OK || st == PGRES_TUPLES_OK) ? 0 : -1;
+    if (rc != 0)
+        fail_step (conn, r, step, "", err, err_len);
+    PQclear (r);
+    return rc;
+}
+
+PGresult *db_exec_params (PGconn *conn, const char *sql, int n, const char *const *vals,
+                          const char *step, char *err, size_t err_len)
+{
+    PGresult *r = PQexecParams (conn, sql, n, NULL, vals, NULL, NULL, 0);
+    ExecStatusType st = PQresultStatus (r);
+    if (st == PGRES_COMMAND_OK || st == PGRES_TUPLES_OK)
+        return r;
+    fail_step (conn, r, step, "", err, err_len);
+    PQclear (r);
+    return NULL;
+}
+
+int db_exec_params_cmd (PGconn *conn, const char *sql, int n, const char *const *vals,
+                        const char *step, char *err, size_t err_len)
+{
+    PGresult *r = db_exec_params (conn, sql, n, vals, step, err, err_len);
+    if (!r)
+        return -1;
+    PQclear (r);
+    return 0;
+}
+
+void db_rollback (PGconn *conn)
+{
+    /* A lost connection has nothing to roll back, and an idle one has no
+     * transaction; either way a ROLLBACK would only add a warning. */
+    if (PQstatus (conn) != CONNECTION_OK)
+        return;
+    if (PQtransactionStatus (conn) == PQTRANS_IDLE)
+        return;
+    PGresult *r = PQexec (conn, "ROLLBACK");
+    PQclear (r);
+}
+
+/* ---- COPY ------------------------------------------------------------- */
+
+int db_copy_begin (db_copy_t *c, PGconn *conn, const char *sql, const char *step, char *err,
+                   size_t err_len)
+{
+    memset (c, 0, sizeof *c);
+    c->conn = conn;
+    c->step = step;
+    PGresult *r = PQexec (conn, sql);
+    int ok = PQresultStatus (r) == PGRES_COPY_IN;
+    if (!ok)
+        fail_step (conn, r, step, "starting COPY: ", err, err_len);
+    PQclear (r);
+    return ok ? 0 : -1;
+}
+
+/* Sends the buffered rows, in slices PQputCopyData's int length can hold. */
+static int copy_flush (db_copy_t *c, char *err, size_t err_len)
+{
+    if (c->buf.failed) {
+        err_set (err, err_len, "%s: out of memory building COPY rows", c->step);
+        return -1;
+    }
+    for (size_t off = 0; off < c->buf.len;) {
+        size_t k = c->buf.len - off > COPY_FLUSH_BYTES ? COPY_FLUSH_BYTES : c->buf.len - off;
+        if (PQputCopyData (c->conn, c->buf.data + off, (int) k) != 1) {
+            fail_step (c->conn, NULL, c->step, "sending COPY data: ", err, err_len);
+            return -1;
+        }
+        off += k;
+    }
+    c->buf.len = 0;
+    return 0;
+}
+
+int db_copy_row_done (db_copy_t *c, char *err, size_t err_len)
+{
+    if (c->buf.failed || c->buf.len >= COPY_FLUSH_BYTES)
+        return copy_flush (c, err, err_len);
+    return 0;
+}
+
+int db_copy_end (db_copy_t *c, int ok, char *err, size_t err_len)
+{
+    int rc = 0;
+    if (ok && copy_flush (c, err, err_len) != 0)
+        ok = 0, rc = -1;
+    if (PQputCopyEnd (c->conn, ok ? NULL : "aborted by client") != 1) {
+        if (rc == 0)
+            fail_step (c->conn, NULL, c->step, "ending COPY: ", err, err_len);
+        rc = -1;
+    }
+    /* Every result is drained, so the connection is ready for the next
+     * statement (or the ROLLBACK) whatever happened. */
+    PGresult *r;
+    while ((r = PQgetResult (c->conn)) != NULL) {
+        if (PQresultStatus (r) != PGRES_COMMAND_OK) {
+            if (rc == 0 && ok)
+                fail_step (c->conn, r, c->step, "", err, err_len);
+            rc = -1;
+        }
+        PQclear (r);
+    }
+    if (!ok)
+        rc = -1;
+    sbuf_free (&c->buf);
+    return rc;
+}
+
+int db_copy_close (db_copy_t *c, int rc, char *err, size_t err_len)
+{
+    int end = db_copy_end (c, rc == 0, err, err_len);
+    return rc == 0 && end == 0 ? 0 : -1;
+}
+
+int db_copy_buffer (PGconn *conn, const char *sql, sbuf_t *b, const char *step, char *err,
+                    size_t err_len)
+{
+    if (b->failed) {
+        err_set (err, err_len, "%s: out of memory building COPY rows", step);
+        sbuf_free (b);
+        return -1;
+    }
+    db_copy_t c;
+    if (db_copy_begin (&c, conn, sql, step, err, err_len) != 0) {
+        sbuf_free (b);
+        return -1;
+    }
+    c.buf = *b;
+    memset (b, 0, sizeof *b);
+    return db_copy_end (&c, 1, err, err_len);
+}
