@@ -8,6 +8,7 @@
  * transaction together with the flood summaries (db_flood.c).
  */
 #include "db.h"
+#include "db_compare.h"
 #include "db_int.h"
 #include "errmsg.h"
 
@@ -443,6 +444,9 @@ int db_finalize (PGconn *conn, const char *study_id, char *err, size_t err_len)
         rc = write_summaries (conn, study_id, groups, evs, ne, cfs, nc, tol, err, err_len);
     if (rc == 0)
         rc = db_flood_finalize (conn, study_id, err, err_len);
+    /* After the flood tables: the survey comparison reads flood_frequency. */
+    if (rc == 0)
+        rc = db_compare_finalize (conn, study_id, err, err_len);
     if (rc == 0)
         rc = db_exec_cmd (conn, "COMMIT", "finalize: COMMIT", err, err_len);
     if (rc != 0)

@@ -5,6 +5,7 @@
  * restarted broker plans only the missing ones.
  */
 #include "db.h"
+#include "db_compare.h"
 #include "db_int.h"
 #include "errmsg.h"
 
@@ -95,7 +96,8 @@ int db_store_units (PGconn *conn, const Resil__UnitResult *const *units, size_t 
     if (n_units == 0)
         return 0;
     if (check_units (units, n_units, err, err_len) != 0 ||
-        db_flood_check_units (units, n_units, err, err_len) != 0)
+        db_flood_check_units (units, n_units, err, err_len) != 0 ||
+        db_compare_check_units (units, n_units, err, err_len) != 0)
         return -1;
     int rc = db_exec_cmd (conn, "BEGIN", "storing episodes: BEGIN", err, err_len);
     if (rc != 0)
@@ -157,9 +159,12 @@ int db_store_units (PGconn *conn, const Resil__UnitResult *const *units, size_t 
             PQclear (r);
         }
     }
-    /* Coupled episodes' flood rows commit with their episodes. */
+    /* Coupled episodes' flood rows and every episode's per-feeder
+     * customer-hours commit with their episodes. */
     if (rc == 0)
         rc = db_flood_store_units (conn, units, n_units, err, err_len);
+    if (rc == 0)
+        rc = db_compare_store_units (conn, units, n_units, err, err_len);
     if (rc == 0)
         rc = db_exec_cmd (conn, "COMMIT", "storing episodes: COMMIT", err, err_len);
     if (rc != 0) {
