@@ -3,6 +3,7 @@
  *
  *   resil run [--db CONNINFO] [--workers N] [--data DIR] [--quiet] STUDY.json
  *   resil import opendss|swmm|weather|outages|survey ...   (cli/import.c)
+ *   resil synth outages ...                                (cli/synth_cmd.c)
  *
  * Validates the study, makes sure a database is there (a project-owned local
  * PostgreSQL/PostGIS cluster when --db is not given), starts a broker, N
@@ -18,6 +19,7 @@
 #include "log.h"
 #include "report.h"
 #include "spec.h"
+#include "synth_cmd.h"
 #include "worker.h"
 
 #include <czmq.h>
@@ -36,6 +38,7 @@ static void usage (FILE *out)
              "usage: resil run [options] STUDY.json\n"
              "       resil report [--db CONNINFO] [--data DIR] STUDY.json\n"
              "       resil import opendss|swmm|weather|outages|survey ... (resil import --help)\n"
+             "       resil synth outages --out DIR [--preset P] [--seed N] ... (resil synth --help)\n"
              "       resil --help | --version\n"
              "\n"
              "Runs a study end to end on this machine: broker, N workers and a\n"
@@ -53,6 +56,8 @@ static void usage (FILE *out)
              "run by separate resil-broker / resil-worker / resil-collector programs).\n"
              "import puts real feeders, sewers, weather, outage snapshots and survey points\n"
              "into the database for studies on {\"generator\": \"database\"} (docs/import.md).\n"
+             "synth outages writes the synthetic area's bundled events as hourly outage\n"
+             "polygon snapshots, for import outages (docs/synthetic.md).\n"
              "\n"
              "exit codes: 0 done, 1 bad input or usage, 2 database error,\n"
              "            3 internal error, 4 interrupted (what was stored stays stored)\n");
@@ -313,6 +318,8 @@ int main (int argc, char **argv)
         return cmd_report (argc - 1, argv + 1);
     if (!strcmp (argv[1], "import"))
         return cmd_import (argc - 1, argv + 1);
+    if (!strcmp (argv[1], "synth"))
+        return cmd_synth (argc - 1, argv + 1);
     fprintf (stderr, "resil: unknown command '%s' (try resil --help)\n", argv[1]);
     return EXIT_USAGE;
 }

@@ -68,13 +68,16 @@ void truth_config (const char *event_name, config_t *cfg)
     cfg->repair_start = REPAIR_DURING;
 }
 
-int truth_observe (const area_t *area, event_t *ev, char *err, size_t err_len)
+/* Runs stage 1, the truth episode of ev on area, into res; when failures
+ * is not NULL it also copies the episode's failed components into it.
+ * The one implementation behind truth_observe and truth_outage, so the
+ * observed series and the outage polygons describe the same outage. */
+static int run_truth_episode (const area_t *area, const event_t *ev, episode_result_t *res,
+                              truth_outage_t *failures, char *err, size_t err_len)
 {
     int rc = -1;
     engine_t *eng = NULL;
     damage_t *dmg = NULL;
-    episode_result_t res;
-    memset (&res, 0, sizeof res);
     event_t shadow;
     memset (&shadow, 0, sizeof shadow);
     char eerr[256];
@@ -108,10 +111,75 @@ int truth_observe (const area_t *area, event_t *ev, char *err, size_t err_len)
         snprintf (err, err_len, "truth: %s", eerr);
         goto done;
     }
-    if (engine_run_episode (eng, dmg, &shadow, &cfg, TRUTH_SEED, 0, &res, eerr, sizeof eerr) != 0) {
+    if (engine_run_episode (eng, dmg, &shadow, &cfg, TRUTH_SEED, 0, res, eerr, sizeof eerr) != 0) {
         snprintf (err, err_len, "truth: %s", eerr);
         goto done;
     }
+    if (failures) {
+        const uint32_t *edges;
+        const double *ft, *rt;
+        int64_t nf = engine_last_failures (eng, &edges, &ft, &rt, eerr, sizeof eerr);
+        if (nf < 0) {
+            snprintf (err, err_len, "truth: %s", eerr);
+            goto done;
+        }
+        size_t cap = nf ? (size_t) nf : 1;
+        failures->edge = malloc (cap * sizeof *failures->edge);
+        failures->fail_t = malloc (cap * sizeof *failures->fail_t);
+        failures->rest_t = malloc (cap * sizeof *failures->rest_t);
+        if (!failures->edge || !failures->fail_t || !failures->rest_t) {
+            truth_outage_free (failures);
+            snprintf (err, err_len, "truth: out of memory for %lld failures", (long long) nf);
+            goto done;
+        }
+        memcpy (failures->edge, edges, (size_t) nf * sizeof *edges);
+        memcpy (failures->fail_t, ft, (size_t) nf * sizeof *ft);
+        memcpy (failures->rest_t, rt, (size_t) nf * sizeof *rt);
+        failures->n_failed = (uint32_t) nf;
+    }
+    rc = 0;
+done:
+    damage_destroy (&dmg);
+    engine_destroy (&eng);
+    return rc;
+}
+
+void truth_outage_free (truth_outage_t *t)
+{
+    if (!t)
+        return;
+    free (t->edge);
+    free (t->fail_t);
+    free (t->rest_t);
+    free (t->traj);
+    memset (t, 0, sizeof *t);
+}
+
+int truth_outage (const area_t *area, const event_t *ev, truth_outage_t *out,
+                  char *err, size_t err_len)
+{
+    episode_result_t res;
+    memset (&res, 0, sizeof res);
+    memset (out, 0, sizeof *out);
+    if (run_truth_episode (area, ev, &res, out, err, err_len) != 0) {
+        episode_result_free (&res);
+        return -1;
+    }
+    /* The trajectory buffer moves into out; res must not free it. */
+    out->n_traj = res.n_traj;
+    out->traj = res.traj;
+    res.traj = NULL;
+    episode_result_free (&res);
+    return 0;
+}
+
+int truth_observe (const area_t *area, event_t *ev, char *err, size_t err_len)
+{
+    int rc = -1;
+    episode_result_t res;
+    memset (&res, 0, sizeof res);
+    if (run_truth_episode (area, ev, &res, NULL, err, err_len) != 0)
+        goto done;
 
     uint32_t *obs = calloc (res.n_traj ? res.n_traj : 1, sizeof *obs);
     if (!obs) {
@@ -136,7 +204,5 @@ int truth_observe (const area_t *area, event_t *ev, char *err, size_t err_len)
     rc = 0;
 done:
     episode_result_free (&res);
-    damage_destroy (&dmg);
-    engine_destroy (&eng);
     return rc;
 }

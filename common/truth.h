@@ -41,4 +41,32 @@ void truth_config (const char *event_name, config_t *cfg);
  * (ev->observed is then left as it was). The area is only borrowed. */
 int truth_observe (const area_t *area, event_t *ev, char *err, size_t err_len);
 
+/* The "real" outage behind an event's observation, stage 1 of
+ * truth_observe without the observation effect: per failed component its
+ * edge and its failure and restoration times (hours from the event start),
+ * and the real customers-out trajectory at hour marks 0 .. n_traj-1 (the
+ * engine's; truth_observe's observed series is this times the observation
+ * effect). A customer is out at mark h exactly when some component on its
+ * path to the substation has fail_t <= h < rest_t. Consumers that draw
+ * their own observation (synth_outages.h: outage polygons) start here. */
+typedef struct {
+    uint32_t n_failed;
+    uint32_t *edge;          /* n_failed component ids, by failure hour then id */
+    double *fail_t, *rest_t; /* n_failed times in hours, rest_t >= fail_t */
+    uint32_t n_traj;
+    uint32_t *traj;          /* real customers out at each hour mark */
+} truth_outage_t;
+
+/* Fills *out (which must hold no arrays: zeroed or truth_outage_free'd)
+ * with the truth episode of the event on the area: the same engine episode,
+ * seeds and configuration as truth_observe, so the two agree exactly.
+ * Deterministic for (area, event). Returns 0, or -1 with a message in err
+ * (out is then left empty). The caller owns out's arrays
+ * (truth_outage_free); area and ev are only borrowed. */
+int truth_outage (const area_t *area, const event_t *ev, truth_outage_t *out,
+                  char *err, size_t err_len);
+
+/* Frees the arrays inside t (not t itself) and zeroes it. Safe on NULL. */
+void truth_outage_free (truth_outage_t *t);
+
 #endif

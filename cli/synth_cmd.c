@@ -1,0 +1,276 @@
+/*
+ * synth_cmd.c - `resil synth outages` (see synth_cmd.h): the options, the
+ * output folder, and the counts printed. The snapshots themselves are
+ * synth_outages.h's; storing the area for a later `resil import outages`
+ * is db_store_area's.
+ */
+#include "synth_cmd.h"
+
+#include "db.h"
+#include "import.h"
+#include "storms.h"
+#include "synth.h"
+#include "synth_outages.h"
+
+#include <errno.h>
+#include <getopt.h>
+#include <inttypes.h>
+#include <math.h>
+#include <stdbool.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+#include <time.h>
+
+enum { SYN_OK = 0, SYN_INPUT = 1, SYN_DB = 2, SYN_WRITE = 3 };
+
+static void synth_usage (FILE *out)
+{
+    fprintf (out,
+             "usage: resil synth outages [--preset tiny|city] [--seed N] --out DIR\n"
+             "                           [--events all|NAME,...] [--buffer M]\n"
+             "                           [--store-area [--db CONNINFO] [--data DIR]]\n"
+             "\n"
+             "Writes, for each bundled event, the hourly outage-polygon snapshots a utility\n"
+             "would publish for its observed (truth) outage on the synthetic area: one RFC\n"
+             "7946 GeoJSON file per hour, polygons in EPSG:4326 with a \"timestamp\", into DIR\n"
+             "(created when missing). Feed them to `resil import outages --area AREA`\n"
+             "(AREA is printed, synthetic-<preset>-<seed>); --store-area stores the area in\n"
+             "the database first, as `resil run` would. Defaults: --preset city --seed 7\n"
+             "--events all --buffer 30 (metres around each convex hull).\n"
+             "\n"
+             "exit codes: 0 written, 1 bad input or usage, 2 database error,\n"
+             "            3 a file could not be written\n");
+}
+
+/* mkdir -p: every missing folder of path, mode 0777 before the umask. */
+static int make_dirs (const char *path)
+{
+    char buf[4096];
+    size_t n = strlen (path);
+    if (n == 0 || n >= sizeof buf) {
+        errno = ENAMETOOLONG;
+        return -1;
+    }
+    memcpy (buf, path, n + 1);
+    for (size_t i = 1; i <= n; i++) {
+        if (buf[i] != '/' && buf[i] != '\0')
+            continue;
+        char c = buf[i];
+        buf[i] = '\0';
+        if (mkdir (buf, 0777) != 0 && errno != EEXIST)
+            return -1;
+        buf[i] = c;
+    }
+    struct stat st;
+    if (stat (path, &st) != 0)
+        return -1;
+    if (!S_ISDIR (st.st_mode)) {
+        errno = ENOTDIR;
+        return -1;
+    }
+    return 0;
+}
+
+/* Resolves --events into indexes of the bundled catalogue, in catalogue
+ * order for "all" and in the given order otherwise; a name given twice is
+ * refused (its files would be written twice). 0 / -1 with stderr. */
+static int parse_events (const char *spec, uint32_t *idx, uint32_t *n_out)
+{
+    uint32_t n = 0, total = storms_count ();
+    if (!strcmp (spec, "all")) {
+        for (uint32_t i = 0; i < total; i++)
+            idx[n++] = i;
+        *n_out = n;
+        return 0;
+    }
+    char *copy = strdup (spec), *save = NULL;
+    if (!copy)
+        return -1;
+    for (char *tok = strtok_r (copy, ",", &save); tok; tok = strtok_r (NULL, ",", &save)) {
+        int k = storms_find (tok);
+        if (k < 0) {
+            fprintf (stderr, "resil synth outages: --events: unknown event '%s' (bundled:", tok);
+            for (uint32_t i = 0; i < total; i++)
+                fprintf (stderr, " %s", storms_name (i));
+            fprintf (stderr, ", or all)\n");
+            free (copy);
+            return -1;
+        }
+        for (uint32_t j = 0; j < n; j++)
+            if (idx[j] == (uint32_t) k) {
+                fprintf (stderr, "resil synth outages: --events: '%s' is given twice\n", tok);
+                free (copy);
+                return -1;
+            }
+        idx[n++] = (uint32_t) k;
+    }
+    free (copy);
+    if (n == 0) {
+        fprintf (stderr, "resil synth outages: --events: no event named\n");
+        return -1;
+    }
+    *n_out = n;
+    return 0;
+}
+
+static void iso_hour (int64_t t, char *buf, size_t len)
+{
+    time_t tt = (time_t) t;
+    struct tm tm;
+    gmtime_r (&tt, &tm);
+    strftime (buf, len, "%Y-%m-%dT%H:%M:%SZ", &tm);
+}
+
+/* Stores the area as `resil run` would (db_store_area, keyed by name, so a
+ * second call changes nothing). */
+static int store_area (const area_t *area, const char *db, const char *data)
+{
+    char conninfo[4096], err[1024];
+    if (cli_conninfo (db, data, conninfo, sizeof conninfo) != 0)
+        return SYN_DB;
+    PGconn *conn = db_connect (conninfo, err, sizeof err);
+    if (!conn) {
+        fprintf (stderr, "resil synth outages: %s\n", err);
+        return SYN_DB;
+    }
+    int32_t id = 0;
+    int rc = SYN_OK;
+    if (db_migrate (conn, err, sizeof err) != 0
+        || db_store_area (conn, area, &id, err, sizeof err) != 0) {
+        fprintf (stderr, "resil synth outages: storing area %s: %s\n", area->name, err);
+        rc = SYN_DB;
+    } else
+        printf ("area_stored: %s (id %d)\n", area->name, (int) id);
+    PQfinish (conn);
+    return rc;
+}
+
+static int synth_outages_cmd (int argc, char **argv)
+{
+    static struct option opts[] = {
+        {"preset", required_argument, NULL, 'p'}, {"seed", required_argument, NULL, 's'},
+        {"out", required_argument, NULL, 'o'},    {"events", required_argument, NULL, 'e'},
+        {"buffer", required_argument, NULL, 'b'}, {"store-area", no_argument, NULL, 'S'},
+        {"db", required_argument, NULL, 'd'},     {"data", required_argument, NULL, 'D'},
+        {"help", no_argument, NULL, 'h'},         {NULL, 0, NULL, 0}};
+    const char *preset = "city", *out_dir = NULL, *events = "all";
+    const char *db = NULL, *data = getenv ("RESIL_DATA");
+    uint64_t seed = 7;
+    double buffer_m = SYNTH_OUTAGES_BUFFER_M;
+    bool store = false;
+    int c;
+    optind = 1;
+    while ((c = getopt_long (argc, argv, "", opts, NULL)) != -1) {
+        char *end;
+        switch (c) {
+        case 'p': preset = optarg; break;
+        case 's':
+            errno = 0;
+            seed = strtoull (optarg, &end, 10);
+            if (end == optarg || *end || errno == ERANGE || optarg[0] == '-') {
+                fprintf (stderr, "resil synth outages: --seed: must be a non-negative "
+                         "integer, got %s\n", optarg);
+                return SYN_INPUT;
+            }
+            break;
+        case 'o': out_dir = optarg; break;
+        case 'e': events = optarg; break;
+        case 'b':
+            errno = 0;
+            buffer_m = strtod (optarg, &end);
+            if (end == optarg || *end || errno == ERANGE || !(buffer_m > 0)
+                || !isfinite (buffer_m)) {
+                fprintf (stderr, "resil synth outages: --buffer: must be a positive number of "
+                         "metres, got %s\n", optarg);
+                return SYN_INPUT;
+            }
+            break;
+        case 'S': store = true; break;
+        case 'd': db = optarg; break;
+        case 'D': data = optarg; break;
+        case 'h': synth_usage (stdout); return SYN_OK;
+        default: synth_usage (stderr); return SYN_INPUT;
+        }
+    }
+    if (!out_dir || optind != argc) {
+        fprintf (stderr, "resil synth outages: needs --out DIR and no other arguments\n");
+        synth_usage (stderr);
+        return SYN_INPUT;
+    }
+    uint32_t idx[64], n_ev = 0;
+    if (storms_count () > sizeof idx / sizeof idx[0] || parse_events (events, idx, &n_ev) != 0)
+        return SYN_INPUT;
+
+    char err[1024];
+    area_t *area = synth_area (preset, seed, err, sizeof err);
+    if (!area) {
+        fprintf (stderr, "resil synth outages: --preset: %s\n", err);
+        return SYN_INPUT;
+    }
+    int rc = SYN_OK;
+    synth_outages_t *so = NULL;
+    if (make_dirs (out_dir) != 0) {
+        fprintf (stderr, "resil synth outages: --out %s: %s\n", out_dir, strerror (errno));
+        rc = SYN_WRITE;
+        goto done;
+    }
+    so = synth_outages_new (area, buffer_m, err, sizeof err);
+    if (!so) {
+        fprintf (stderr, "resil synth outages: %s\n", err);
+        rc = SYN_INPUT;
+        goto done;
+    }
+    printf ("area: %s\nsrid: %d\ncustomers: %" PRIu64 "\nout: %s\n", area->name,
+            (int) area->srid, area_total_customers (area), out_dir);
+    if (store && (rc = store_area (area, db, data)) != SYN_OK)
+        goto done;
+    uint64_t total_files = 0, total_features = 0;
+    for (uint32_t k = 0; k < n_ev; k++) {
+        event_t ev;
+        memset (&ev, 0, sizeof ev);
+        const char *name = storms_name (idx[k]);
+        if (storms_event (name, area, &ev, err, sizeof err) != 0) {
+            fprintf (stderr, "resil synth outages: %s\n", err);
+            rc = SYN_INPUT;
+            goto done;
+        }
+        synth_outages_report_t r;
+        int w = synth_outages_write_event (so, &ev, out_dir, &r, err, sizeof err);
+        event_free (&ev);
+        if (w != 0) {
+            fprintf (stderr, "resil synth outages: %s\n", err);
+            rc = SYN_WRITE;
+            goto done;
+        }
+        char first[32], last[32];
+        iso_hour (r.first_unix, first, sizeof first);
+        iso_hour (r.last_unix, last, sizeof last);
+        printf ("event: %s files=%u first=%s last=%s failures=%u polygons=%u features=%" PRIu64
+                " peak=%" PRIu64 " peak_hour=%u customer_hours=%" PRIu64 "\n",
+                name, r.n_files, first, last, r.n_failed, r.n_polygons, r.n_features,
+                r.peak_out, r.peak_hour, r.customer_hours);
+        total_files += r.n_files;
+        total_features += r.n_features;
+    }
+    printf ("events: %u\nfiles: %" PRIu64 "\nfeatures: %" PRIu64 "\n", n_ev, total_files,
+            total_features);
+    fprintf (stderr, "next: resil import outages --area %s %s/*.geojson\n", area->name, out_dir);
+done:
+    synth_outages_destroy (&so);
+    area_destroy (&area);
+    return rc;
+}
+
+int cmd_synth (int argc, char **argv)
+{
+    if (argc < 2 || !strcmp (argv[1], "--help") || !strcmp (argv[1], "-h")) {
+        synth_usage (argc < 2 ? stderr : stdout);
+        return argc < 2 ? SYN_INPUT : SYN_OK;
+    }
+    if (!strcmp (argv[1], "outages"))
+        return synth_outages_cmd (argc - 1, argv + 1);
+    fprintf (stderr, "resil synth: unknown kind '%s' (outages)\n", argv[1]);
+    return SYN_INPUT;
+}
