@@ -42,7 +42,9 @@ static void import_usage (FILE *out)
              "       resil import weather --area NAME --event EVENT --start ISO8601 --hours N\n"
              "                            --csv FILE.csv\n"
              "       resil import outages --area NAME [--artifact-limit SHARE]\n"
-             "                            [--hold-hours N] SNAPSHOT.geojson...\n"
+             "                            [--hold-hours N] [--feeder-share SHARE]\n"
+             "                            [--min-feeders N] [--max-gap N] [--min-span N]\n"
+             "                            SNAPSHOT.geojson...\n"
              "       resil import survey --area NAME --csv FILE [--response-column NAME]\n"
              "\n"
              "Every subcommand also takes --db CONNINFO and --data DIR as `resil run` does.\n"
@@ -670,13 +672,17 @@ static int import_outages (int argc, char **argv)
         {"area", required_argument, NULL, 'a'},
         {"artifact-limit", required_argument, NULL, 'l'},
         {"hold-hours", required_argument, NULL, 'H'},
+        {"feeder-share", required_argument, NULL, 'f'},
+        {"min-feeders", required_argument, NULL, 'F'},
+        {"max-gap", required_argument, NULL, 'g'},
+        {"min-span", required_argument, NULL, 's'},
         COMMON_OPTS, {NULL, 0, NULL, 0}};
     common_t co = {NULL, getenv ("RESIL_DATA")};
     outages_options_t o;
     outages_options_defaults (&o);
     const char *area_name = NULL;
     int c, code = IMP_INPUT;
-    long hold = 0;
+    long hold = 0, v = 0;
     optind = 1;
     while ((c = getopt_long (argc, argv, "", opts, NULL)) != -1) {
         int k = common_opt (c, &co, &code);
@@ -694,6 +700,28 @@ static int import_outages (int argc, char **argv)
             if (parse_long ("--hold-hours", optarg, 0, 1000, &hold) != 0)
                 return IMP_INPUT;
             o.hold_hours = (uint32_t) hold;
+            break;
+        /* The curation rules' parameters (curate.h, docs/curation.md): a
+         * single-feeder circuit such as EPRI J1 needs --min-feeders 1, since
+         * MODEL.md's default of 2 feeders over can never hold on it. */
+        case 'f':
+            if (parse_double ("--feeder-share", optarg, 0, 1, &o.curate.feeder_share) != 0)
+                return IMP_INPUT;
+            break;
+        case 'F':
+            if (parse_long ("--min-feeders", optarg, 1, 1000000, &v) != 0)
+                return IMP_INPUT;
+            o.curate.min_feeders = (uint32_t) v;
+            break;
+        case 'g':
+            if (parse_long ("--max-gap", optarg, 0, 1000, &v) != 0)
+                return IMP_INPUT;
+            o.curate.max_gap = (uint32_t) v;
+            break;
+        case 's':
+            if (parse_long ("--min-span", optarg, 1, 24 * 366, &v) != 0)
+                return IMP_INPUT;
+            o.curate.min_span = (uint32_t) v;
             break;
         }
     }

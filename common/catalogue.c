@@ -17,6 +17,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <time.h>
 
 /* Gusts as a real[] literal: 9 significant digits are exact for a float. */
 static void sbuf_float_array (sbuf_t *b, const float *v, size_t n)
@@ -33,6 +34,56 @@ static bool one_of (const char *s, const char *const *list)
         if (strcmp (s, *list) == 0)
             return true;
     return false;
+}
+
+static void fmt_hour (int64_t t, char *buf, size_t len)
+{
+    time_t tt = (time_t) t;
+    struct tm tm;
+    gmtime_r (&tt, &tm);
+    strftime (buf, len, "%Y-%m-%dT%H:%MZ", &tm);
+}
+
+/* The alignment rule of catalogue.h for a weather window (w0, wn hours)
+ * and a stored observed series (o0, on values): 0 with *offset_h the
+ * observed series' first hour on the weather clock, or -1 with both windows
+ * and a weather import that satisfies the rule in err. The peak hour is the
+ * first hour of the maximum, as curate.h reports it. */
+static int align_windows (const char *name, int64_t w0, uint32_t wn, int64_t o0,
+                          const uint32_t *obs, uint32_t on, uint32_t *offset_h, char *err,
+                          size_t err_len)
+{
+    uint32_t peak = 0;
+    for (uint32_t h = 1; h < on; h++)
+        if (obs[h] > obs[peak])
+            peak = h;
+    int64_t d = o0 - w0, peak_t = o0 + 3600 * (int64_t) peak;
+    if (d >= 0 && d % 3600 == 0 && peak_t < w0 + 3600 * (int64_t) wn) {
+        *offset_h = (uint32_t) (d / 3600);
+        return 0;
+    }
+    char ws[32], os[32], ps[32], fs[32];
+    fmt_hour (w0, ws, sizeof ws);
+    fmt_hour (o0, os, sizeof os);
+    fmt_hour (peak_t, ps, sizeof ps);
+    /* The suggested window keeps the weather start when it is usable and
+     * reaches the end of the observed series, the window an analyst would
+     * pick to see the whole event. */
+    int64_t s = d >= 0 && d % 3600 == 0 ? w0 : o0;
+    int64_t end = o0 + 3600 * (int64_t) on;
+    fmt_hour (s, fs, sizeof fs);
+    if (d % 3600 != 0)
+        err_set (err, err_len, "event %s: the observed series (from %s, %u h) and the weather "
+                 "window (from %s, %u h) are not a whole number of hours apart; both are "
+                 "hourly: import the weather again with --start %s --hours %" PRId64,
+                 name, os, on, ws, wn, fs, (end - s) / 3600);
+    else
+        err_set (err, err_len, "event %s: the weather window (from %s, %u h) must cover the "
+                 "observed series (from %s, %u h) from its first hour through its peak hour "
+                 "%s: import the weather again with --start %s --hours %" PRId64
+                 " (or any window holding those hours)",
+                 name, ws, wn, os, on, ps, fs, (end - s) / 3600);
+    return -1;
 }
 
 static int store_rows (PGconn *conn, int32_t area_id, const event_t *ev,
@@ -142,6 +193,12 @@ static int store_rows (PGconn *conn, int32_t area_id, const event_t *ev,
         if (rc != 0)
             return -1;
     }
+    /* What is stored must load: the row, with the half stored before this
+     * call, satisfies the alignment rule (catalogue_load_event checks it). */
+    event_t check;
+    if (catalogue_load_event (conn, area_id, ev->name, &check, NULL, err, err_len) != 0)
+        return -1;
+    event_free (&check);
     return 0;
 }
 
@@ -306,12 +363,36 @@ int catalogue_load_event (PGconn *conn, int32_t area_id, const char *name, event
         }
         free (tmp);
     }
+    int64_t obs_start = PQgetisnull (r, 0, 4) ? 0 : strtoll (PQgetvalue (r, 0, 4), NULL, 10);
     PQclear (r);
     if (rc != 0) {
         event_free (out);
         err_set (err, err_len, "event %s: its stored arrays do not parse (or out of memory)",
                  name);
         return -1;
+    }
+    /* Both halves: the observed series moves onto the weather clock, so
+     * that hour h is the same time in the gusts and in the observation. */
+    if (weather && out->n_observed > 0) {
+        uint32_t off = 0;
+        if (align_windows (name, out->start_unix, out->n_hours, obs_start, out->observed,
+                           out->n_observed, &off, err, err_len) != 0) {
+            event_free (out);
+            return -1;
+        }
+        uint64_t len = (uint64_t) off + out->n_observed;
+        if (len < out->n_hours)
+            len = out->n_hours;
+        uint32_t *placed = len <= UINT32_MAX ? calloc ((size_t) len, sizeof *placed) : NULL;
+        if (!placed) {
+            event_free (out);
+            err_set (err, err_len, "event %s: out of memory", name);
+            return -1;
+        }
+        memcpy (placed + off, out->observed, (size_t) out->n_observed * sizeof *placed);
+        free (out->observed);
+        out->observed = placed;
+        out->n_observed = (uint32_t) len;
     }
     if (has_weather)
         *has_weather = weather;

@@ -9,6 +9,21 @@
  * catalogue through a trigger in the same transaction; nothing here needs
  * to be called for them.
  *
+ * Windows (docs/import.md, "Weather and observed windows"). The weather
+ * window is the study's clock: hour h of an event is start_time + h hours,
+ * in the gusts and in the observed series alike. An event holding both
+ * halves must satisfy the alignment rule: the observed series starts a
+ * whole number of hours after (or at) the weather start, and the weather
+ * window reaches through the observed peak hour (the first hour of the
+ * maximum), so every hour in which observed outages were still climbing
+ * has its wind. The observed series may run past the weather end: the
+ * restoration tail happens in calm weather, just as a simulated episode
+ * plays its restoration out past the window. catalogue_store_event checks
+ * the rule on what it stores, whichever half arrives second, and refuses a
+ * violation with both windows named; catalogue_load_event checks it again,
+ * because a curated series reaches the catalogue through a trigger that
+ * does not (a re-curation can move it under stored weather).
+ *
  * Same conventions as db.h: PQexecParams with $n parameters, 0 / -1 with a
  * message in err, connection borrowed. A write runs in a transaction of its
  * own when conn is idle, and inside the caller's when one is open (the
@@ -31,7 +46,9 @@
  * ev->start_unix, its stats_observed_metrics and observed_source ("curated",
  * "csv" or "synthetic"). The other half of a stored event is kept as it is.
  * An event with neither half is an error. n_patches must equal the area's
- * patch count (checked against resil.areas). */
+ * patch count (checked against resil.areas). The stored row must then
+ * satisfy the alignment rule above, else it is an error and nothing is
+ * written (the caller's open transaction is left for it to roll back). */
 int catalogue_store_event (PGconn *conn, int32_t area_id, const event_t *ev,
                            const char *weather_source, const char *detail,
                            const char *observed_source, char *err, size_t err_len);
@@ -40,8 +57,15 @@ int catalogue_store_event (PGconn *conn, int32_t area_id, const event_t *ev,
  * name, start_unix (of the weather window, else of the observed series),
  * n_hours, n_patches and gust (NULL and n_patches 0 when it has no weather),
  * observed (n_observed 0 when none). *has_weather (may be NULL) says which.
- * An unknown name is an error listing the area's catalogue names. The
- * caller owns the arrays (event_free). */
+ * With weather, the observed series is placed on the weather window's
+ * hours: observed[h] is the count at start_unix + h hours, zero before the
+ * observed series begins and after it ends, and n_observed = max (n_hours,
+ * offset + stored length), so the observed metrics are those of the
+ * stored series. An event whose halves break the alignment rule above
+ * (possible when a re-curation moved the observed span under stored
+ * weather) is an error naming both windows and the weather import that
+ * fixes it. An unknown name is an error listing the area's catalogue
+ * names. The caller owns the arrays (event_free). */
 int catalogue_load_event (PGconn *conn, int32_t area_id, const char *name, event_t *out,
                           bool *has_weather, char *err, size_t err_len);
 
