@@ -96,8 +96,9 @@ int db_flood_check_units (const Resil__UnitResult *const *units, size_t n_units,
 int db_flood_store_units (PGconn *conn, const Resil__UnitResult *const *units,
                           size_t n_units, char *err, size_t err_len);
 
-/* Replaces the study's resil.flood_deciles, flood_overall and
- * flood_frequency from its stored coupled episodes (MODEL.md 8). A study
+/* Replaces the study's resil.flood_deciles, flood_overall, flood_frequency
+ * and the pooled (all events per configuration) flood_deciles_pooled and
+ * flood_overall_pooled from its stored coupled episodes (MODEL.md 8). A study
  * without coupled episodes gets no rows. 0 / -1. */
 int db_flood_finalize (PGconn *conn, const char *study_id, char *err, size_t err_len);
 

@@ -16,134 +16,15 @@
  */
 #include "db_compare.h"
 #include "compare.h"
+#include "db_int.h"
 #include "errmsg.h"
 
 #include <inttypes.h>
 #include <math.h>
-#include <stdarg.h>
 #include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-
-/* ---- Small helpers --------------------------------------------------------- */
-
-static const char *reason (PGconn *conn, const PGresult *r)
-{
-    const char *m = r ? PQresultErrorMessage (r) : NULL;
-    if (!m || !*m)
-        m = PQerrorMessage (conn);
-    return m && *m ? m : "unknown error";
-}
-
-/* PQexecParams; the result when it succeeded (caller clears), else NULL
- * with err naming the step and the server's reason. */
-static PGresult *q_exec (PGconn *conn, const char *sql, int n, const char *const *vals,
-                         const char *step, char *err, size_t err_len)
-{
-    PGresult *r = PQexecParams (conn, sql, n, NULL, vals, NULL, NULL, 0);
-    ExecStatusType st = PQresultStatus (r);
-    if (st == PGRES_COMMAND_OK || st == PGRES_TUPLES_OK)
-        return r;
-    err_set (err, err_len, "%s: %s", step, reason (conn, r));
-    PQclear (r);
-    return NULL;
-}
-
-static int q_cmd (PGconn *conn, const char *sql, int n, const char *const *vals,
-                  const char *step, char *err, size_t err_len)
-{
-    PGresult *r = q_exec (conn, sql, n, vals, step, err, err_len);
-    PQclear (r);
-    return r ? 0 : -1;
-}
-
-typedef struct {
-    char *data;
-    size_t len, cap;
-    int failed;
-} buf_t;
-
-static void buf_printf (buf_t *b, const char *fmt, ...)
-{
-    if (b->failed)
-        return;
-    for (;;) {
-        size_t room = b->cap - b->len;
-        va_list ap;
-        va_start (ap, fmt);
-        int k = vsnprintf (b->data ? b->data + b->len : NULL, room, fmt, ap);
-        va_end (ap);
-        if (k < 0) {
-            b->failed = 1;
-            return;
-        }
-        if ((size_t) k < room) {
-            b->len += (size_t) k;
-            return;
-        }
-        size_t cap = b->cap ? 2 * b->cap : 8192;
-        while (cap - b->len <= (size_t) k)
-            cap *= 2;
-        char *p = realloc (b->data, cap);
-        if (!p) {
-            b->failed = 1;
-            return;
-        }
-        b->data = p;
-        b->cap = cap;
-    }
-}
-
-/* A text value in COPY text format: backslash, tab, newline and carriage
- * return escaped. */
-static void buf_copy_text (buf_t *b, const char *s)
-{
-    for (; *s; s++) {
-        switch (*s) {
-        case '\\': buf_printf (b, "\\\\"); break;
-        case '\t': buf_printf (b, "\\t"); break;
-        case '\n': buf_printf (b, "\\n"); break;
-        case '\r': buf_printf (b, "\\r"); break;
-        default: buf_printf (b, "%c", *s);
-        }
-    }
-}
-
-/* COPY the whole buffer with every libpq step checked. */
-static int copy_all (PGconn *conn, const char *sql, const buf_t *b, const char *step,
-                     char *err, size_t err_len)
-{
-    PGresult *r = PQexec (conn, sql);
-    if (PQresultStatus (r) != PGRES_COPY_IN) {
-        err_set (err, err_len, "%s: COPY: %s", step, reason (conn, r));
-        PQclear (r);
-        return -1;
-    }
-    PQclear (r);
-    int rc = 0;
-    const size_t chunk = 1u << 20;
-    for (size_t off = 0; off < b->len; off += chunk) {
-        size_t k = b->len - off < chunk ? b->len - off : chunk;
-        if (PQputCopyData (conn, b->data + off, (int) k) != 1) {
-            err_set (err, err_len, "%s: sending rows: %s", step, PQerrorMessage (conn));
-            rc = -1;
-            break;
-        }
-    }
-    if (PQputCopyEnd (conn, rc == 0 ? NULL : "client error") != 1 && rc == 0) {
-        err_set (err, err_len, "%s: ending COPY: %s", step, PQerrorMessage (conn));
-        rc = -1;
-    }
-    while ((r = PQgetResult (conn)) != NULL) {
-        if (PQresultStatus (r) != PGRES_COMMAND_OK && rc == 0) {
-            err_set (err, err_len, "%s: %s", step, reason (conn, r));
-            rc = -1;
-        }
-        PQclear (r);
-    }
-    return rc;
-}
 
 /* ---- Storing --------------------------------------------------------------- */
 
@@ -189,7 +70,7 @@ int db_compare_check_units (const Resil__UnitResult *const *units, size_t n_unit
 int db_compare_store_units (PGconn *conn, const Resil__UnitResult *const *units,
                             size_t n_units, char *err, size_t err_len)
 {
-    buf_t b = {0};
+    sbuf_t b = {0};
     size_t n_rows = 0;
     for (size_t u = 0; u < n_units; u++) {
         const Resil__UnitResult *ur = units[u];
@@ -199,61 +80,63 @@ int db_compare_store_units (PGconn *conn, const Resil__UnitResult *const *units,
              * out but no values: a worker that does not fill them. */
             if (ep->n_feeder_ids == 0 && ep->auc != 0.0)
                 continue;
-            buf_copy_text (&b, ur->study_id);
-            buf_printf (&b, "\t%u\t%u\t%u\t{", ur->event, ur->config, ep->episode);
+            sbuf_copy_text (&b, ur->study_id);
+            sbuf_printf (&b, "\t%u\t%u\t%u\t", ur->event, ur->config, ep->episode);
+            sbuf_uint_array (&b, ep->feeder_ids, ep->n_feeder_ids);
+            sbuf_printf (&b, "\t{");
             for (size_t k = 0; k < ep->n_feeder_ids; k++)
-                buf_printf (&b, k ? ",%u" : "%u", ep->feeder_ids[k]);
-            buf_printf (&b, "}\t{");
-            for (size_t k = 0; k < ep->n_feeder_ids; k++)
-                buf_printf (&b, k ? ",%.17g" : "%.17g", ep->feeder_cust_hours[k]);
-            buf_printf (&b, "}\n");
+                sbuf_printf (&b, k ? ",%.17g" : "%.17g", ep->feeder_cust_hours[k]);
+            sbuf_printf (&b, "}\n");
             n_rows++;
         }
     }
     if (b.failed) {
-        free (b.data);
+        sbuf_free (&b);
         return err_fail (err, err_len, "storing feeder customer-hours: out of memory");
     }
     if (n_rows == 0) {
-        free (b.data);
+        sbuf_free (&b);
         return 0;
     }
-    int rc = q_cmd (conn,
-                    "CREATE TEMP TABLE IF NOT EXISTS resil_stage_feeder_hours ("
-                    " study_id text, event_idx integer, config_idx integer, episode integer,"
-                    " feeders integer[], cust_hours float8[]) ON COMMIT DELETE ROWS",
-                    0, NULL, "storing feeder customer-hours: staging table", err, err_len);
+    int rc = db_exec_params_cmd (
+        conn,
+        "CREATE TEMP TABLE IF NOT EXISTS resil_stage_feeder_hours ("
+        " study_id text, event_idx integer, config_idx integer, episode integer,"
+        " feeders integer[], cust_hours float8[]) ON COMMIT DELETE ROWS",
+        0, NULL, "storing feeder customer-hours: staging table", err, err_len);
     if (rc == 0)
-        rc = copy_all (conn,
-                       "COPY resil_stage_feeder_hours (study_id, event_idx, config_idx, episode,"
-                       " feeders, cust_hours) FROM STDIN",
-                       &b, "storing feeder customer-hours", err, err_len);
-    free (b.data);
+        rc = db_copy_buffer (
+            conn,
+            "COPY resil_stage_feeder_hours (study_id, event_idx, config_idx, episode,"
+            " feeders, cust_hours) FROM STDIN",
+            &b, "storing feeder customer-hours", err, err_len);
+    sbuf_free (&b);
     if (rc != 0)
         return -1;
     /* The same episode twice in one batch counts once (DISTINCT ON), and
      * only the episodes the marker insert really added are summed. Rows
      * are upserted in key order so that two collectors lock them alike. */
-    return q_cmd (conn,
-                  "WITH st AS (SELECT DISTINCT ON (study_id, event_idx, config_idx, episode) *"
-                  "  FROM resil_stage_feeder_hours"
-                  "  ORDER BY study_id, event_idx, config_idx, episode),"
-                  " new AS (INSERT INTO resil.feeder_hours_episodes"
-                  "  (study_id, event_idx, config_idx, episode)"
-                  "  SELECT study_id, event_idx, config_idx, episode FROM st"
-                  "  ON CONFLICT DO NOTHING"
-                  "  RETURNING study_id, event_idx, config_idx, episode)"
-                  " INSERT INTO resil.feeder_hours AS h (study_id, event_idx, config_idx, feeder,"
-                  "  sum_cust_hours, sum_sq_cust_hours)"
-                  " SELECT st.study_id, st.event_idx, st.config_idx, u.feeder,"
-                  "  sum (u.h::numeric), sum (u.h::numeric * u.h::numeric)"
-                  " FROM st JOIN new USING (study_id, event_idx, config_idx, episode)"
-                  " CROSS JOIN LATERAL unnest (st.feeders, st.cust_hours) AS u (feeder, h)"
-                  " GROUP BY 1, 2, 3, 4 ORDER BY 1, 2, 3, 4"
-                  " ON CONFLICT (study_id, event_idx, config_idx, feeder) DO UPDATE"
-                  " SET sum_cust_hours = h.sum_cust_hours + EXCLUDED.sum_cust_hours,"
-                  "  sum_sq_cust_hours = h.sum_sq_cust_hours + EXCLUDED.sum_sq_cust_hours",
-                  0, NULL, "storing resil.feeder_hours", err, err_len);
+    return db_exec_params_cmd (
+        conn,
+        "WITH st AS (SELECT DISTINCT ON (study_id, event_idx, config_idx, episode) *"
+        "  FROM resil_stage_feeder_hours"
+        "  ORDER BY study_id, event_idx, config_idx, episode),"
+        " new AS (INSERT INTO resil.feeder_hours_episodes"
+        "  (study_id, event_idx, config_idx, episode)"
+        "  SELECT study_id, event_idx, config_idx, episode FROM st"
+        "  ON CONFLICT DO NOTHING"
+        "  RETURNING study_id, event_idx, config_idx, episode)"
+        " INSERT INTO resil.feeder_hours AS h (study_id, event_idx, config_idx, feeder,"
+        "  sum_cust_hours, sum_sq_cust_hours)"
+        " SELECT st.study_id, st.event_idx, st.config_idx, u.feeder,"
+        "  sum (u.h::numeric), sum (u.h::numeric * u.h::numeric)"
+        " FROM st JOIN new USING (study_id, event_idx, config_idx, episode)"
+        " CROSS JOIN LATERAL unnest (st.feeders, st.cust_hours) AS u (feeder, h)"
+        " GROUP BY 1, 2, 3, 4 ORDER BY 1, 2, 3, 4"
+        " ON CONFLICT (study_id, event_idx, config_idx, feeder) DO UPDATE"
+        " SET sum_cust_hours = h.sum_cust_hours + EXCLUDED.sum_cust_hours,"
+        "  sum_sq_cust_hours = h.sum_sq_cust_hours + EXCLUDED.sum_sq_cust_hours",
+        0, NULL, "storing resil.feeder_hours", err, err_len);
 }
 
 /* ---- Finalizing ------------------------------------------------------------ */
@@ -389,11 +272,12 @@ static int write_group (PGconn *conn, const char *study_id, const char *config,
     fmt_double (b_wp, sizeof b_wp, wp, &vals[7]);
     fmt_double (b_p, sizeof b_p, p, &vals[8]);
     fmt_double (b_s, sizeof b_s, s, &vals[9]);
-    return q_cmd (conn,
-                  "INSERT INTO resil.survey_comparison (study_id, config_idx, kind, n_points,"
-                  " n_joined, coverage, n_feeders, weighted_pearson, pearson, spearman)"
-                  " VALUES ($1, $2, $3, $4, $5, $6, $7, $8, $9, $10)",
-                  10, vals, "finalize: resil.survey_comparison", err, err_len);
+    return db_exec_params_cmd (
+        conn,
+        "INSERT INTO resil.survey_comparison (study_id, config_idx, kind, n_points,"
+        " n_joined, coverage, n_feeders, weighted_pearson, pearson, spearman)"
+        " VALUES ($1, $2, $3, $4, $5, $6, $7, $8, $9, $10)",
+        10, vals, "finalize: resil.survey_comparison", err, err_len);
 }
 
 int db_compare_finalize (PGconn *conn, const char *study_id, char *err, size_t err_len)
@@ -401,11 +285,12 @@ int db_compare_finalize (PGconn *conn, const char *study_id, char *err, size_t e
     if (!conn || !study_id || !study_id[0])
         return err_fail (err, err_len, "db_compare_finalize: missing connection or study id");
     const char *p1[1] = {study_id};
-    PGresult *r = q_exec (conn,
-                          "SELECT (SELECT count (*) FROM resil.survey_points p"
-                          "  WHERE p.area_id = s.area_id) FROM resil.studies s"
-                          " WHERE s.study_id = $1",
-                          1, p1, "finalize: reading the study's survey points", err, err_len);
+    PGresult *r = db_exec_params (
+        conn,
+        "SELECT (SELECT count (*) FROM resil.survey_points p"
+        "  WHERE p.area_id = s.area_id) FROM resil.studies s"
+        " WHERE s.study_id = $1",
+        1, p1, "finalize: reading the study's survey points", err, err_len);
     if (!r)
         return -1;
     if (PQntuples (r) == 0) {
@@ -421,30 +306,31 @@ int db_compare_finalize (PGconn *conn, const char *study_id, char *err, size_t e
         "DELETE FROM resil.survey_comparison WHERE study_id = $1",
     };
     for (size_t d = 0; d < sizeof deletes / sizeof deletes[0]; d++)
-        if (q_cmd (conn, deletes[d], 1, p1, "finalize: clearing old survey comparison", err,
-                   err_len) != 0)
+        if (db_exec_params_cmd (conn, deletes[d], 1, p1,
+                                "finalize: clearing old survey comparison", err, err_len) != 0)
             return -1;
-    if (q_cmd (conn, SQL_VULNERABILITY, 1, p1, "finalize: resil.feeder_vulnerability", err,
-               err_len) != 0)
+    if (db_exec_params_cmd (conn, SQL_VULNERABILITY, 1, p1,
+                            "finalize: resil.feeder_vulnerability", err, err_len) != 0)
         return -1;
     if (n_points == 0)
         return 0;
-    if (q_cmd (conn, SQL_SURVEY_FEEDERS, 1, p1, "finalize: resil.survey_feeders", err,
-               err_len) != 0)
+    if (db_exec_params_cmd (conn, SQL_SURVEY_FEEDERS, 1, p1, "finalize: resil.survey_feeders",
+                            err, err_len) != 0)
         return -1;
 
     /* Every (config, kind) with vulnerability gets a comparison row, even
      * when no point landed on a compared feeder (n_feeders 0). */
-    r = q_exec (conn,
-                "SELECT k.config_idx, k.kind, f.n_points, f.survey_rate, f.simulated"
-                " FROM (SELECT DISTINCT config_idx, 'outage' AS kind"
-                "   FROM resil.feeder_hours_episodes WHERE study_id = $1"
-                "  UNION SELECT DISTINCT config_idx, 'flood' FROM resil.flood_episodes"
-                "   WHERE study_id = $1) k"
-                " LEFT JOIN resil.survey_feeders f ON f.study_id = $1"
-                "  AND f.config_idx = k.config_idx AND f.kind = k.kind"
-                " ORDER BY k.config_idx, k.kind, f.feeder",
-                1, p1, "finalize: reading resil.survey_feeders", err, err_len);
+    r = db_exec_params (
+        conn,
+        "SELECT k.config_idx, k.kind, f.n_points, f.survey_rate, f.simulated"
+        " FROM (SELECT DISTINCT config_idx, 'outage' AS kind"
+        "   FROM resil.feeder_hours_episodes WHERE study_id = $1"
+        "  UNION SELECT DISTINCT config_idx, 'flood' FROM resil.flood_episodes"
+        "   WHERE study_id = $1) k"
+        " LEFT JOIN resil.survey_feeders f ON f.study_id = $1"
+        "  AND f.config_idx = k.config_idx AND f.kind = k.kind"
+        " ORDER BY k.config_idx, k.kind, f.feeder",
+        1, p1, "finalize: reading resil.survey_feeders", err, err_len);
     if (!r)
         return -1;
     int rc = 0, nr = PQntuples (r);

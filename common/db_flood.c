@@ -3,7 +3,10 @@
  * "Flood"; schemas/003_flood.sql; MODEL.md 7 and 8): storing each coupled
  * episode's flood metrics and peak footprint together with its power row,
  * and computing the decile table, the overall rates and the per-customer
- * flood-frequency layer when a study is finalized.
+ * flood-frequency layer when a study is finalized. The deciles and overall
+ * rates are computed twice: per (event, configuration), and per
+ * configuration with all its events pooled (schemas/007_flood_pooled.sql),
+ * with the same ntile(10) rule and flood-positive statistics.
  *
  * Both entry points run inside a transaction their caller (db_store_units,
  * db_finalize) opened, so flood rows commit or roll back with the episodes
@@ -357,13 +360,19 @@ static double fnum (const PGresult *r, int row, int col)
     return strtod (PQgetvalue (r, row, col), NULL);
 }
 
-/* One (event, configuration) group of rows [lo, hi) of r, ordered by power
- * AUC then episode: the decile rows and the overall row as COPY text. */
-static int flood_group (const PGresult *r, int lo, int hi, const char *study_id, sbuf_t *dec,
-                        sbuf_t *ovl, double *scratch)
+/* The rows of the two finalize queries: event_idx, config_idx, episode,
+ * power auc, cust_peak, area_peak_m2, cust_auc. */
+enum { COL_EVENT, COL_CONFIG, COL_EPISODE, COL_AUC, COL_CUST_PEAK, COL_AREA_PEAK, COL_CUST_AUC };
+
+/* One group of rows [lo, hi) of r, already in ranking order: the decile
+ * rows and the overall row as COPY text, each starting with the study id
+ * and key (the group's "event_idx\tconfig_idx", or "config_idx" when
+ * events are pooled). Pooled decile rows have no power AUC range: their
+ * table has none, because a decile of pooled episodes mixes events. */
+static int flood_group (const PGresult *r, int lo, int hi, const char *study_id, const char *key,
+                        int pooled, sbuf_t *dec, sbuf_t *ovl, double *scratch)
 {
     const int n = hi - lo;
-    const char *e_idx = PQgetvalue (r, lo, 0), *c_idx = PQgetvalue (r, lo, 1);
     /* ntile(10): the first n % 10 deciles hold one more episode. */
     int q = n / 10, rem = n % 10, start = lo;
     for (int d = 1; d <= 10; d++) {
@@ -373,35 +382,38 @@ static int flood_group (const PGresult *r, int lo, int hi, const char *study_id,
         int any_c = 0, any_a = 0;
         double s_auc = 0, s_peak = 0;
         for (int i = start; i < start + size; i++) {
-            double cp = fnum (r, i, 4), ap = fnum (r, i, 5);
+            double cp = fnum (r, i, COL_CUST_PEAK), ap = fnum (r, i, COL_AREA_PEAK);
             any_c += cp > 0;
             any_a += ap > 0;
             s_peak += cp;
-            s_auc += fnum (r, i, 6);
+            s_auc += fnum (r, i, COL_CUST_AUC);
         }
         sbuf_copy_text (dec, study_id);
-        sbuf_printf (dec, "\t%s\t%s\t%d\t%d\t", e_idx, c_idx, d, size);
-        sbuf_double (dec, fnum (r, start, 3));
-        sbuf_printf (dec, "\t");
-        sbuf_double (dec, fnum (r, start + size - 1, 3));
-        sbuf_printf (dec, "\t%.17g\t%.17g\t%.17g\t%.17g\n", (double) any_c / size,
+        sbuf_printf (dec, "\t%s\t%d\t%d\t", key, d, size);
+        if (!pooled) {
+            sbuf_double (dec, fnum (r, start, COL_AUC));
+            sbuf_printf (dec, "\t");
+            sbuf_double (dec, fnum (r, start + size - 1, COL_AUC));
+            sbuf_printf (dec, "\t");
+        }
+        sbuf_printf (dec, "%.17g\t%.17g\t%.17g\t%.17g\n", (double) any_c / size,
                      (double) any_a / size, s_auc / size, s_peak / size);
         start += size;
     }
     int any_c = 0, any_a = 0, n_pos = 0;
     double s_auc = 0, s_pos = 0;
     for (int i = lo; i < hi; i++) {
-        double cp = fnum (r, i, 4);
+        double cp = fnum (r, i, COL_CUST_PEAK);
         if (cp > 0) {
             any_c++;
             scratch[n_pos++] = cp;
             s_pos += cp;
         }
-        any_a += fnum (r, i, 5) > 0;
-        s_auc += fnum (r, i, 6);
+        any_a += fnum (r, i, COL_AREA_PEAK) > 0;
+        s_auc += fnum (r, i, COL_CUST_AUC);
     }
     sbuf_copy_text (ovl, study_id);
-    sbuf_printf (ovl, "\t%s\t%s\t%d\t%d\t%.17g\t%d\t%.17g\t%.17g\t", e_idx, c_idx, n, any_c,
+    sbuf_printf (ovl, "\t%s\t%d\t%d\t%.17g\t%d\t%.17g\t%.17g\t", key, n, any_c,
                  (double) any_c / n, any_a, (double) any_a / n, s_auc / n);
     if (n_pos == 0)
         sbuf_printf (ovl, "\\N\t\\N\t\\N\n");
@@ -423,33 +435,26 @@ static int flood_group (const PGresult *r, int lo, int hi, const char *study_id,
     return dec->failed || ovl->failed ? -1 : 0;
 }
 
-int db_flood_finalize (PGconn *conn, const char *study_id, char *err, size_t err_len)
+/* Rows i and j belong to the same group: same configuration, and same
+ * event unless events are pooled. */
+static int same_group (const PGresult *r, int i, int j, int pooled)
 {
-    if (!conn || !study_id || !study_id[0]) {
-        err_set (err, err_len, "db_flood_finalize: missing connection or study id");
-        return -1;
-    }
-    const char *p1[1] = {study_id};
-    static const char *deletes[] = {
-        "DELETE FROM resil.flood_deciles WHERE study_id = $1",
-        "DELETE FROM resil.flood_overall WHERE study_id = $1",
-        "DELETE FROM resil.flood_frequency WHERE study_id = $1",
-    };
-    for (size_t d = 0; d < sizeof deletes / sizeof deletes[0]; d++)
-        if (db_exec_params_cmd (
-            conn, deletes[d], 1, p1, "finalize: clearing old flood summaries", err,
-            err_len) != 0)
-            return -1;
+    if (strcmp (PQgetvalue (r, i, COL_CONFIG), PQgetvalue (r, j, COL_CONFIG)) != 0)
+        return 0;
+    return pooled || strcmp (PQgetvalue (r, i, COL_EVENT), PQgetvalue (r, j, COL_EVENT)) == 0;
+}
 
-    PGresult *r = db_exec_params (
-        conn,
-        "SELECT e.event_idx, e.config_idx, e.episode, e.auc, f.cust_peak,"
-        " f.area_peak_m2, f.cust_auc"
-        " FROM resil.flood_episodes f"
-        " JOIN resil.episodes e USING (study_id, event_idx, config_idx, episode)"
-        " WHERE f.study_id = $1"
-        " ORDER BY e.event_idx, e.config_idx, e.auc, e.episode",
-        1, p1, "finalize: reading flood episodes", err, err_len);
+/* One ranking of the study's coupled episodes: sql ($1 = study id) returns
+ * the COL_* columns ordered by group and then by rank, a group being one
+ * (event, configuration), or one configuration when pooled (see
+ * same_group). The groups' deciles and overall rows are COPYed with the
+ * statements dec_copy and ovl_copy. 0 / -1 with err naming step. */
+static int flood_ranking (PGconn *conn, const char *study_id, const char *sql, int pooled,
+                          const char *dec_copy, const char *ovl_copy, const char *step,
+                          char *err, size_t err_len)
+{
+    const char *p1[1] = {study_id};
+    PGresult *r = db_exec_params (conn, sql, 1, p1, step, err, err_len);
     if (!r)
         return -1;
     int n = PQntuples (r), rc = 0;
@@ -461,38 +466,92 @@ int db_flood_finalize (PGconn *conn, const char *study_id, char *err, size_t err
     sbuf_t dec = {0}, ovl = {0};
     if (!scratch) {
         PQclear (r);
-        err_set (err, err_len, "finalize: out of memory for %d flood episodes", n);
+        err_set (err, err_len, "%s: out of memory for %d flood episodes", step, n);
         return -1;
     }
     for (int i = 0; rc == 0 && i < n;) {
         int j = i + 1;
-        while (j < n && strcmp (PQgetvalue (r, j, 0), PQgetvalue (r, i, 0)) == 0 &&
-               strcmp (PQgetvalue (r, j, 1), PQgetvalue (r, i, 1)) == 0)
+        while (j < n && same_group (r, i, j, pooled))
             j++;
-        rc = flood_group (r, i, j, study_id, &dec, &ovl, scratch);
+        char key[48];
+        if (pooled)
+            snprintf (key, sizeof key, "%s", PQgetvalue (r, i, COL_CONFIG));
+        else
+            snprintf (key, sizeof key, "%s\t%s", PQgetvalue (r, i, COL_EVENT),
+                      PQgetvalue (r, i, COL_CONFIG));
+        rc = flood_group (r, i, j, study_id, key, pooled, &dec, &ovl, scratch);
         i = j;
     }
     PQclear (r);
     free (scratch);
     if (rc != 0)
-        err_set (err, err_len, "finalize: out of memory building flood summaries");
+        err_set (err, err_len, "%s: out of memory building flood summaries", step);
     if (rc == 0)
-        rc = db_copy_buffer (
-            conn,
+        rc = db_copy_buffer (conn, dec_copy, &dec, step, err, err_len);
+    if (rc == 0)
+        rc = db_copy_buffer (conn, ovl_copy, &ovl, step, err, err_len);
+    sbuf_free (&dec);
+    sbuf_free (&ovl);
+    return rc;
+}
+
+int db_flood_finalize (PGconn *conn, const char *study_id, char *err, size_t err_len)
+{
+    if (!conn || !study_id || !study_id[0]) {
+        err_set (err, err_len, "db_flood_finalize: missing connection or study id");
+        return -1;
+    }
+    const char *p1[1] = {study_id};
+    static const char *deletes[] = {
+        "DELETE FROM resil.flood_deciles WHERE study_id = $1",
+        "DELETE FROM resil.flood_overall WHERE study_id = $1",
+        "DELETE FROM resil.flood_deciles_pooled WHERE study_id = $1",
+        "DELETE FROM resil.flood_overall_pooled WHERE study_id = $1",
+        "DELETE FROM resil.flood_frequency WHERE study_id = $1",
+    };
+    for (size_t d = 0; d < sizeof deletes / sizeof deletes[0]; d++)
+        if (db_exec_params_cmd (
+            conn, deletes[d], 1, p1, "finalize: clearing old flood summaries", err,
+            err_len) != 0)
+            return -1;
+
+    /* Per (event, configuration): ranked by power AUC, ties by episode. */
+    if (flood_ranking (
+            conn, study_id,
+            "SELECT e.event_idx, e.config_idx, e.episode, e.auc, f.cust_peak,"
+            " f.area_peak_m2, f.cust_auc"
+            " FROM resil.flood_episodes f"
+            " JOIN resil.episodes e USING (study_id, event_idx, config_idx, episode)"
+            " WHERE f.study_id = $1"
+            " ORDER BY e.event_idx, e.config_idx, e.auc, e.episode",
+            0,
             "COPY resil.flood_deciles (study_id, event_idx, config_idx, decile, n, "
             "power_auc_min, power_auc_max, p_any_cust, p_any_area, mean_cust_auc, "
             "mean_cust_peak) FROM STDIN",
-            &dec, "finalize: resil.flood_deciles", err, err_len);
-    if (rc == 0)
-        rc = db_copy_buffer (
-            conn,
             "COPY resil.flood_overall (study_id, event_idx, config_idx, n, n_any_cust,"
             " share_any_cust, n_any_area, share_any_area, mean_cust_auc,"
             " pos_mean_cust_peak, pos_median_cust_peak, pos_p95_cust_peak) FROM STDIN",
-            &ovl, "finalize: resil.flood_overall", err, err_len);
-    sbuf_free (&dec);
-    sbuf_free (&ovl);
-    if (rc != 0)
+            "finalize: resil.flood_deciles and flood_overall", err, err_len) != 0)
+        return -1;
+    /* Per configuration over all its events: ranked by power AUC, ties by
+     * (event, episode) so that the order is total and the same on every
+     * run (see schemas/007_flood_pooled.sql for why both rankings exist). */
+    if (flood_ranking (
+            conn, study_id,
+            "SELECT e.event_idx, e.config_idx, e.episode, e.auc, f.cust_peak,"
+            " f.area_peak_m2, f.cust_auc"
+            " FROM resil.flood_episodes f"
+            " JOIN resil.episodes e USING (study_id, event_idx, config_idx, episode)"
+            " WHERE f.study_id = $1"
+            " ORDER BY e.config_idx, e.auc, e.event_idx, e.episode",
+            1,
+            "COPY resil.flood_deciles_pooled (study_id, config_idx, decile, n, p_any_cust,"
+            " p_any_area, mean_cust_auc, mean_cust_peak) FROM STDIN",
+            "COPY resil.flood_overall_pooled (study_id, config_idx, n, n_any_cust,"
+            " share_any_cust, n_any_area, share_any_area, mean_cust_auc,"
+            " pos_mean_cust_peak, pos_median_cust_peak, pos_p95_cust_peak) FROM STDIN",
+            "finalize: resil.flood_deciles_pooled and flood_overall_pooled", err,
+            err_len) != 0)
         return -1;
     /* The frequency layer, in key order so that fid follows (event,
      * config, customer) on every run. */

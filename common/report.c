@@ -92,6 +92,35 @@ static int print_summaries (PGconn *conn, const char *study_id, FILE *out, char 
     return 0;
 }
 
+/* The four rates of a decile row, columns c..c+3 of r: P(any flooded
+ * customer), P(any flooded area), mean flooded-customer AUC and peak. */
+static void print_decile_rates (FILE *out, const PGresult *r, int row, int c)
+{
+    print_num (out, r, row, c, 12, 4);
+    print_num (out, r, row, c + 1, 12, 4);
+    print_num (out, r, row, c + 2, 14, 1);
+    print_num (out, r, row, c + 3, 14, 1);
+    fprintf (out, "\n");
+}
+
+/* The rest of an overall line from columns c..c+8 of r (n, n_any_cust,
+ * share_any_cust, n_any_area, share_any_area, mean_cust_auc and the three
+ * flood-positive peak statistics, NULL when nothing flooded a customer). */
+static void print_overall (FILE *out, const PGresult *r, int row, int c)
+{
+    fprintf (out, "overall: n %s, any flooded customer %s (%.4f), any flooded area %s (%.4f), "
+                  "mean cust AUC %.1f, flood-positive peak ",
+             PQgetvalue (r, row, c), PQgetvalue (r, row, c + 1),
+             strtod (PQgetvalue (r, row, c + 2), NULL), PQgetvalue (r, row, c + 3),
+             strtod (PQgetvalue (r, row, c + 4), NULL), strtod (PQgetvalue (r, row, c + 5), NULL));
+    if (PQgetisnull (r, row, c + 6))
+        fprintf (out, "- (none)\n");
+    else
+        fprintf (out, "mean %.1f median %.1f p95 %.1f\n", strtod (PQgetvalue (r, row, c + 6), NULL),
+                 strtod (PQgetvalue (r, row, c + 7), NULL),
+                 strtod (PQgetvalue (r, row, c + 8), NULL));
+}
+
 /* The flood layer of coupled configurations (MODEL.md 8): per event and
  * configuration the ten power-AUC deciles, then one overall line. Studies
  * without coupled configurations print nothing here. */
@@ -130,24 +159,61 @@ static int print_flood (PGconn *conn, const char *study_id, FILE *out, char *err
                  di++) {
                 fprintf (out, "%-*s  %-*s  %6s %6s", we, PQgetvalue (d, di, 0), wc,
                          PQgetvalue (d, di, 1), PQgetvalue (d, di, 2), PQgetvalue (d, di, 3));
-                print_num (out, d, di, 4, 12, 4);
-                print_num (out, d, di, 5, 12, 4);
-                print_num (out, d, di, 6, 14, 1);
-                print_num (out, d, di, 7, 14, 1);
-                fprintf (out, "\n");
+                print_decile_rates (out, d, di, 4);
             }
-            fprintf (out, "%-*s  %-*s  overall: n %s, any flooded customer %s (%.4f), any "
-                          "flooded area %s (%.4f), mean cust AUC %.1f, flood-positive peak ",
-                     we, PQgetvalue (o, i, 0), wc, PQgetvalue (o, i, 1), PQgetvalue (o, i, 2),
-                     PQgetvalue (o, i, 3), strtod (PQgetvalue (o, i, 4), NULL),
-                     PQgetvalue (o, i, 5), strtod (PQgetvalue (o, i, 6), NULL),
-                     strtod (PQgetvalue (o, i, 7), NULL));
-            if (PQgetisnull (o, i, 8))
-                fprintf (out, "- (none)\n");
-            else
-                fprintf (out, "mean %.1f median %.1f p95 %.1f\n",
-                         strtod (PQgetvalue (o, i, 8), NULL), strtod (PQgetvalue (o, i, 9), NULL),
-                         strtod (PQgetvalue (o, i, 10), NULL));
+            fprintf (out, "%-*s  %-*s  ", we, PQgetvalue (o, i, 0), wc, PQgetvalue (o, i, 1));
+            print_overall (out, o, i, 2);
+        }
+    }
+    PQclear (d);
+    PQclear (o);
+    return 0;
+}
+
+/* The same flood layer with the episodes of all events of a coupled
+ * configuration ranked together (schemas/007_flood_pooled.sql): the
+ * per-event deciles of a strong event are nearly flat, while this ranking
+ * shows whether floods sit in the study's severe-outage tail. One decile
+ * block and one overall line per coupled configuration; nothing for a
+ * study without one. */
+static int print_flood_pooled (PGconn *conn, const char *study_id, FILE *out, char *err,
+                               size_t err_len)
+{
+    PGresult *d = query (conn,
+                         "SELECT config, decile, n, p_any_cust, p_any_area, mean_cust_auc,"
+                         " mean_cust_peak, config_idx FROM resil.v_flood_deciles_pooled"
+                         " WHERE study_id = $1 ORDER BY config_idx, decile",
+                         study_id, "reading pooled flood deciles", err, err_len);
+    if (!d)
+        return -1;
+    PGresult *o = query (conn,
+                         "SELECT config, n, n_any_cust, share_any_cust, n_any_area,"
+                         " share_any_area, mean_cust_auc, pos_mean_cust_peak,"
+                         " pos_median_cust_peak, pos_p95_cust_peak, config_idx"
+                         " FROM resil.v_flood_overall_pooled WHERE study_id = $1"
+                         " ORDER BY config_idx",
+                         study_id, "reading pooled flood overall rates", err, err_len);
+    if (!o) {
+        PQclear (d);
+        return -1;
+    }
+    if (PQntuples (o) > 0) {
+        int wc = width (o, 0, 13);
+        fprintf (out, "\nflood by power-AUC decile, all events pooled per coupled configuration "
+                      "(ntile(10) over episodes ranked by power AUC, ties by event then "
+                      "episode)\n");
+        fprintf (out, "%-*s  %6s %6s %12s %12s %14s %14s\n", wc, "configuration", "decile", "n",
+                 "P(any cust)", "P(any area)", "mean cust AUC", "mean cust peak");
+        int di = 0;
+        for (int i = 0; i < PQntuples (o); i++) {
+            const char *c = PQgetvalue (o, i, 10);
+            for (; di < PQntuples (d) && strcmp (PQgetvalue (d, di, 7), c) == 0; di++) {
+                fprintf (out, "%-*s  %6s %6s", wc, PQgetvalue (d, di, 0), PQgetvalue (d, di, 1),
+                         PQgetvalue (d, di, 2));
+                print_decile_rates (out, d, di, 3);
+            }
+            fprintf (out, "%-*s  ", wc, PQgetvalue (o, i, 0));
+            print_overall (out, o, i, 1);
         }
     }
     PQclear (d);
@@ -262,6 +328,7 @@ int report_summary (PGconn *conn, const char *study_id, FILE *out, char *err, si
     PQclear (r);
     if (print_summaries (conn, study_id, out, err, err_len) != 0 ||
         print_flood (conn, study_id, out, err, err_len) != 0 ||
+        print_flood_pooled (conn, study_id, out, err, err_len) != 0 ||
         print_hits (conn, study_id, out, err, err_len) != 0 ||
         print_stabilisation (conn, study_id, out, err, err_len) != 0 ||
         print_sensitivity (conn, study_id, out, err, err_len) != 0)

@@ -6,13 +6,18 @@
  * MultiPolygons in the area's SRID and a bow-tie is repaired with
  * ST_MakeValid as documented; malformed input is refused whole; after
  * db_finalize the decile table, the overall rates and the frequency layer
- * equal an independent SQL recomputation (ntile, percentile_cont); the
+ * equal an independent SQL recomputation (ntile, percentile_cont), and so
+ * do the pooled deciles and rates of schemas/007_flood_pooled.sql (ntile
+ * over all events of a configuration, ties by event then episode); the
  * views and resil.footprints_intersecting answer like direct queries; and
- * the printed report carries the flood table, the same bytes twice.
+ * the printed report carries the per-event and then the pooled flood
+ * tables, the same bytes twice.
  *
  * The study: event 0 x config 0 coupled (37 episodes, 9 with a flood
  * polygon, 5 of them with flooded customers), event 1 x config 0 coupled
- * with no flood at all, event 0 x config 1 power-only.
+ * with no flood at all, event 0 x config 1 power-only. Both events give
+ * episode i the same power AUC, so pooling them makes cross-event ties at
+ * every AUC value and the (event, episode) tie rule decides the deciles.
  */
 #include <math.h>
 #include <setjmp.h>
@@ -494,16 +499,80 @@ static void test_finalize_matches_sql (void **state)
     assert_string_equal (t, "1,5,9,17\n");
     free (t);
 
+    /* Pooled over both events of the coupled configuration: 74 = 10 * 7 + 4
+     * episodes, so deciles 1..4 hold 8 and 5..10 hold 7; the power-only
+     * configuration has no pooled rows. */
+    t = tu_query_text (s_ci, "SELECT config_idx, string_agg (n::text, ',' ORDER BY decile) "
+                             "FROM resil.flood_deciles_pooled GROUP BY 1 ORDER BY 1");
+    assert_string_equal (t, "0|8,8,8,8,7,7,7,7,7,7\n");
+    free (t);
+#define POOLED_RECOMPUTED(order)                                                               \
+    "WITH e AS (SELECT x.config_idx, f.cust_peak, f.area_peak_m2, f.cust_auc,"                 \
+    "  ntile (10) OVER (PARTITION BY x.config_idx ORDER BY " order ") AS decile"               \
+    "  FROM resil.episodes x"                                                                  \
+    "  JOIN resil.flood_episodes f USING (study_id, event_idx, config_idx, episode)),"         \
+    " r AS (SELECT config_idx, decile, count (*) AS n,"                                        \
+    "  avg ((cust_peak > 0)::int::float8) AS pc, avg ((area_peak_m2 > 0)::int::float8) AS pa," \
+    "  avg (cust_auc) AS ma, avg (cust_peak) AS mp FROM e GROUP BY 1, 2)"                      \
+    " SELECT count (*) FROM r FULL JOIN resil.flood_deciles_pooled d"                          \
+    "  USING (config_idx, decile)"                                                             \
+    " WHERE d.n IS DISTINCT FROM r.n OR r.n IS NULL OR " CLOSE ("d.p_any_cust", "r.pc")        \
+    "  OR " CLOSE ("d.p_any_area", "r.pa") " OR " CLOSE ("d.mean_cust_auc", "r.ma")            \
+    "  OR " CLOSE ("d.mean_cust_peak", "r.mp")
+    assert_zero (POOLED_RECOMPUTED ("x.auc, x.event_idx, x.episode"));
+    /* The tie rule matters here: with the calm event's episodes first in
+     * each tie, storm episode 5 (power AUC 20, pooled ranks 15-20 with
+     * the boundary after 16) moves from decile 2 to 3, so the check above
+     * would catch a finalize that broke ties some other way. */
+    assert_true (tu_query_long (s_ci, POOLED_RECOMPUTED ("x.auc, x.event_idx DESC, x.episode")) >
+                 0);
+    /* Pooled overall rates, recomputed over all events of a configuration. */
+    assert_zero ("WITH r AS (SELECT config_idx, count (*) AS n,"
+                 "  count (*) FILTER (WHERE cust_peak > 0) AS nc,"
+                 "  count (*) FILTER (WHERE area_peak_m2 > 0) AS na, avg (cust_auc) AS ma,"
+                 "  avg (cust_peak) FILTER (WHERE cust_peak > 0) AS pm,"
+                 "  percentile_cont (0.5) WITHIN GROUP (ORDER BY cust_peak)"
+                 "   FILTER (WHERE cust_peak > 0) AS pmed,"
+                 "  percentile_cont (0.95) WITHIN GROUP (ORDER BY cust_peak)"
+                 "   FILTER (WHERE cust_peak > 0) AS p95"
+                 "  FROM resil.flood_episodes GROUP BY 1)"
+                 " SELECT count (*) FROM r FULL JOIN resil.flood_overall_pooled o"
+                 "  USING (config_idx)"
+                 " WHERE o.n IS DISTINCT FROM r.n OR r.n IS NULL"
+                 "  OR o.n_any_cust <> r.nc OR o.n_any_area <> r.na"
+                 "  OR " CLOSE ("o.share_any_cust", "r.nc::float8 / r.n")
+                 "  OR " CLOSE ("o.share_any_area", "r.na::float8 / r.n")
+                 "  OR " CLOSE ("o.mean_cust_auc", "r.ma")
+                 "  OR (o.pos_mean_cust_peak IS NULL) <> (r.pm IS NULL)"
+                 "  OR " CLOSE ("o.pos_mean_cust_peak", "r.pm")
+                 "  OR " CLOSE ("o.pos_median_cust_peak", "r.pmed")
+                 "  OR " CLOSE ("o.pos_p95_cust_peak", "r.p95"));
+    /* By hand: the calm event adds 37 episodes and no flood, so the storm's
+     * 5 and 9 positives are now out of 74 and its peaks unchanged. */
+    t = tu_query_text (s_ci, "SELECT config, n, n_any_cust, n_any_area, pos_median_cust_peak,"
+                             " pos_p95_cust_peak FROM resil.v_flood_overall_pooled");
+    assert_string_equal (t, "coupled|74|5|9|19|33.4\n");
+    free (t);
+    assert_int_equal (tu_query_long (s_ci, "SELECT count(*) FROM resil.v_flood_deciles_pooled "
+                                           "WHERE config = 'coupled'"),
+                      10);
+
     /* Finalizing again gives the same rows. */
     const char *q = "SELECT event_idx, config_idx, decile, n, p_any_cust, p_any_area, "
                     "mean_cust_auc, mean_cust_peak FROM resil.flood_deciles ORDER BY 1, 2, 3";
-    char *d1 = tu_query_text (s_ci, q);
+    const char *qp = "SELECT config_idx, decile, n, p_any_cust, p_any_area, mean_cust_auc, "
+                     "mean_cust_peak FROM resil.flood_deciles_pooled ORDER BY 1, 2";
+    char *d1 = tu_query_text (s_ci, q), *p1 = tu_query_text (s_ci, qp);
     if (db_finalize (s_conn, STUDY_ID, err, sizeof err) != 0)
         fail_msg ("db_finalize again: %s", err);
-    char *d2 = tu_query_text (s_ci, q);
+    char *d2 = tu_query_text (s_ci, q), *p2 = tu_query_text (s_ci, qp);
     assert_string_equal (d1, d2);
+    assert_string_equal (p1, p2);
     free (d1);
     free (d2);
+    free (p1);
+    free (p2);
+    assert_int_equal (tu_query_long (s_ci, "SELECT count(*) FROM resil.flood_overall_pooled"), 1);
     assert_int_equal (tu_query_long (s_ci, "SELECT count(*) FROM resil.flood_frequency"), 10);
 }
 
@@ -572,6 +641,21 @@ static void test_report (void **state)
                                 "area 9 (0.2432)"));
     assert_non_null (strstr (a, "median 19.0 p95 33.4"));
     assert_non_null (strstr (a, "any flooded customer 0 (0.0000)"));
+    /* The pooled table follows the per-event one: ten decile rows and one
+     * overall line for the coupled configuration, 5 and 9 of 74. */
+    const char *per_event = strstr (a, "flood by power-AUC decile, coupled");
+    const char *pooled = strstr (a, "flood by power-AUC decile, all events pooled");
+    assert_non_null (per_event);
+    assert_non_null (pooled);
+    assert_true (pooled > per_event);
+    const char *line = strstr (pooled, "coupled        overall: n 74, any flooded customer 5 "
+                                       "(0.0676), any flooded area 9 (0.1216)");
+    assert_non_null (line);
+    assert_non_null (strstr (line, "median 19.0 p95 33.4"));
+    int rows = 0;
+    for (const char *l = strchr (pooled, '\n') + 1; l && l < line; l = strchr (l, '\n') + 1)
+        rows++;
+    assert_int_equal (rows, 1 + 10); /* the column header and ten deciles */
     free (a);
     free (b);
 }
