@@ -15,6 +15,8 @@
 
 #include "area.h"
 
+#include "sbuf.h"
+
 #include <libpq-fe.h>
 #include <stddef.h>
 #include <stdint.h>
@@ -25,26 +27,7 @@
 #define DB_LOCK_CLASS 1919251308
 #define DB_LOCK_MIGRATE 1
 
-/* ---- Text buffer ----------------------------------------------------- */
-
-/* A growing NUL-terminated text buffer; a zeroed sbuf_t is empty and ready.
- * An allocation failure sets failed and later appends are ignored, so a
- * caller builds a whole row or literal and checks failed once. The caller
- * owns data (sbuf_free). */
-typedef struct {
-    char *data;
-    size_t len, cap;
-    int failed;
-} sbuf_t;
-
-/* Frees the text and leaves b empty and reusable. */
-void sbuf_free (sbuf_t *b);
-
-/* Makes room for extra more bytes and a NUL, for callers that write into
- * data directly (checking failed first). */
-void sbuf_reserve (sbuf_t *b, size_t extra);
-
-void sbuf_printf (sbuf_t *b, const char *fmt, ...) __attribute__ ((format (printf, 2, 3)));
+/* ---- Text buffer: COPY-specific appends (the buffer is sbuf.h) -------- */
 
 /* Appends s escaped for a COPY text-format field (backslash, tab, line
  * ends). */

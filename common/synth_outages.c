@@ -12,6 +12,8 @@
  */
 #include "synth_outages.h"
 
+#include "sbuf.h"
+
 #include "errmsg.h"
 #include "truth.h"
 
@@ -43,46 +45,6 @@ struct synth_outages_t {
     PJ_CONTEXT *pctx;
     PJ *pj;                   /* EPSG:srid -> EPSG:4326, x/y in, lon/lat out */
 };
-
-/* ---- a growable text buffer ------------------------------------------- */
-
-typedef struct {
-    char *p;
-    size_t n, cap;
-    int failed; /* out of memory once: every later append is a no-op */
-} sbuf_t;
-
-static void sb_printf (sbuf_t *b, const char *fmt, ...) __attribute__ ((format (printf, 2, 3)));
-
-static void sb_printf (sbuf_t *b, const char *fmt, ...)
-{
-    if (b->failed)
-        return;
-    for (;;) {
-        va_list ap;
-        va_start (ap, fmt);
-        int k = vsnprintf (b->p ? b->p + b->n : NULL, b->p ? b->cap - b->n : 0, fmt, ap);
-        va_end (ap);
-        if (k < 0) {
-            b->failed = 1;
-            return;
-        }
-        if (b->p && b->n + (size_t) k < b->cap) {
-            b->n += (size_t) k;
-            return;
-        }
-        size_t cap = b->cap ? b->cap : 4096;
-        while (cap <= b->n + (size_t) k)
-            cap *= 2;
-        char *q = realloc (b->p, cap);
-        if (!q) {
-            b->failed = 1;
-            return;
-        }
-        b->p = q;
-        b->cap = cap;
-    }
-}
 
 /* ---- construction ------------------------------------------------------ */
 
@@ -356,12 +318,12 @@ static int polygon_json (synth_outages_t *self, uint32_t lo, uint32_t hi, sbuf_t
     /* RFC 7946 wants exterior rings counter-clockwise (positive area);
      * GEOS builds buffers clockwise. */
     bool reverse = area2 < 0.0;
-    sb_printf (b, "{\"type\":\"Polygon\",\"coordinates\":[[");
+    sbuf_printf (b, "{\"type\":\"Polygon\",\"coordinates\":[[");
     for (unsigned int i = 0; i < n; i++) {
         unsigned int j = reverse ? n - 1 - i : i;
-        sb_printf (b, "%s[%.7f,%.7f]", i ? "," : "", lon[j], lat[j]);
+        sbuf_printf (b, "%s[%.7f,%.7f]", i ? "," : "", lon[j], lat[j]);
     }
-    sb_printf (b, "]]}");
+    sbuf_printf (b, "]]}");
     rc = 0;
 done:
     if (buf)
@@ -397,8 +359,8 @@ static int write_file (const char *path, const sbuf_t *b, char *err, size_t err_
     FILE *f = fopen (path, "wb");
     if (!f)
         return err_fail (err, err_len, "%s: %s", path, strerror (errno));
-    size_t w = fwrite (b->p, 1, b->n, f);
-    int bad = w != b->n || ferror (f);
+    size_t w = fwrite (b->data, 1, b->len, f);
+    int bad = w != b->len || ferror (f);
     if (fclose (f) != 0 || bad)
         return err_fail (err, err_len, "%s: write failed: %s", path, strerror (errno));
     return 0;
@@ -454,8 +416,8 @@ int synth_outages_write_event (synth_outages_t *self, const event_t *ev, const c
         int64_t t = ev->start_unix + 3600 * (int64_t) h;
         char ts[32];
         rfc3339 (t, ts, sizeof ts);
-        file.n = 0;
-        sb_printf (&file, "{\"type\":\"FeatureCollection\",\"timestamp\":\"%s\","
+        file.len = 0;
+        sbuf_printf (&file, "{\"type\":\"FeatureCollection\",\"timestamp\":\"%s\","
                    "\"event\":\"%s\",\"area\":\"%s\",\"hour\":%u,\"features\":[",
                    ts, ev->name, a->name, h);
         uint64_t out = 0;
@@ -471,7 +433,7 @@ int synth_outages_write_event (synth_outages_t *self, const event_t *ev, const c
             uint64_t dropped = self->cust_cum[hi] - self->cust_cum[lo];
             out += dropped;
             if (poly_at[i] == SIZE_MAX) {
-                size_t at = poly.n;
+                size_t at = poly.len;
                 char perr[256];
                 if (polygon_json (self, lo, hi, &poly, perr, sizeof perr) != 0) {
                     err_set (err, err_len, "synth outages: %s: component %u: %s", ev->name,
@@ -479,21 +441,21 @@ int synth_outages_write_event (synth_outages_t *self, const event_t *ev, const c
                     goto done;
                 }
                 poly_at[i] = at;
-                poly_len[i] = poly.n - at;
+                poly_len[i] = poly.len - at;
                 rep.n_polygons++;
             }
             uint32_t e = tr.edge[i];
             char since[32];
             rfc3339 (ev->start_unix + (int64_t) (3600.0 * tr.fail_t[i]), since, sizeof since);
-            sb_printf (&file, "%s{\"type\":\"Feature\",\"properties\":{\"component\":%u,"
+            sbuf_printf (&file, "%s{\"type\":\"Feature\",\"properties\":{\"component\":%u,"
                        "\"kind\":\"%s\",\"feeder\":%u,\"customers\":%llu,\"out_since\":\"%s\"},"
                        "\"geometry\":%.*s}",
                        n_feat ? "," : "", e, comp_kind_name (a->edge_kind[e]),
                        a->edge_feeder[e], (unsigned long long) dropped, since,
-                       (int) poly_len[i], poly.p + poly_at[i]);
+                       (int) poly_len[i], poly.data + poly_at[i]);
             n_feat++;
         }
-        sb_printf (&file, "]}\n");
+        sbuf_printf (&file, "]}\n");
         if (file.failed || poly.failed) {
             err_set (err, err_len, "synth outages: %s: out of memory for hour %u", ev->name, h);
             goto done;
@@ -536,8 +498,8 @@ int synth_outages_write_event (synth_outages_t *self, const event_t *ev, const c
     rc = 0;
 done:
     truth_outage_free (&tr);
-    free (file.p);
-    free (poly.p);
+    sbuf_free (&file);
+    sbuf_free (&poly);
     free (node);
     free (active);
     free (poly_at);
