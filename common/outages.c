@@ -482,12 +482,25 @@ static int load_feeders (PGconn *conn, const char *area_id, const char *area_nam
     return 0;
 }
 
-/* The area's hourly record: hour 0 is first_hour; for each hour the
- * snapshot standing for it (0 when missing) and its state. */
+/* The area's hourly record: hour 0 is first_hour; for each hour of the span
+ * the snapshot standing for it (0 when missing) and its state.
+ *
+ * Only some hours carry per-feeder counts ("rows"): every snapshot and held
+ * hour, and of each run of missing hours the first max_gap + 1. Storms
+ * imported months apart would otherwise make a dense hours x feeders matrix
+ * of thousands of all-zero hours (five city storms: 14,606 hours x 630
+ * feeders). Curation over the rows alone gives exactly the result over the
+ * whole span: a missing hour is never a candidate nor an artifact, the
+ * max_gap + 1 zero rows kept of a long run still keep the candidates on its
+ * two sides more than max_gap non-candidate hours apart, so no event spans
+ * a dropped hour, and within an event rows and hours coincide. */
 typedef struct {
     int64_t first_hour;
     uint32_t n_hours, n_feeders;
-    uint32_t *out;          /* n_hours * n_feeders */
+    uint32_t n_rows;
+    uint32_t *out;          /* n_rows * n_feeders */
+    uint32_t *row_hour;     /* n_rows: the span hour of each row, ascending */
+    int32_t *hour_row;      /* per hour: its row, -1 for a dropped missing hour */
     int64_t *snapshot_id;   /* per hour, 0 when missing */
     uint8_t *state;         /* 0 snapshot, 1 held, 2 missing */
 } record_t;
@@ -497,16 +510,19 @@ static const char *const STATE_NAME[3] = {"snapshot", "held", "missing"};
 static void record_clear (record_t *rec)
 {
     free (rec->out);
+    free (rec->row_hour);
+    free (rec->hour_row);
     free (rec->snapshot_id);
     free (rec->state);
     memset (rec, 0, sizeof *rec);
 }
 
 /* Builds the record from the stored snapshots: one per hour (the latest),
- * customers counted per feeder in PostGIS, held and missing hours filled. */
+ * held and missing hours classified, customers counted per feeder in
+ * PostGIS for the snapshot hours and copied into the hours they hold. */
 static int build_record (PGconn *conn, const char *area_id, const feeders_t *fd,
-                         uint32_t hold_hours, record_t *rec, outages_report_t *rep, char *err,
-                         size_t err_len)
+                         uint32_t hold_hours, uint32_t max_gap, record_t *rec,
+                         outages_report_t *rep, char *err, size_t err_len)
 {
     memset (rec, 0, sizeof *rec);
     rec->n_feeders = fd->n_feeders;
@@ -537,12 +553,12 @@ static int build_record (PGconn *conn, const char *area_id, const feeders_t *fd,
         return -1;
     }
     rec->n_hours = (uint32_t) span;
-    rec->out = calloc ((size_t) rec->n_hours * fd->n_feeders, sizeof *rec->out);
     rec->snapshot_id = calloc (rec->n_hours, sizeof *rec->snapshot_id);
     rec->state = malloc (rec->n_hours);
-    if (!rec->out || !rec->snapshot_id || !rec->state) {
-        err_set (err, err_len, "out of memory for %u hours x %u feeders", rec->n_hours,
-                 fd->n_feeders);
+    rec->hour_row = malloc (rec->n_hours * sizeof *rec->hour_row);
+    rec->row_hour = malloc (rec->n_hours * sizeof *rec->row_hour);
+    if (!rec->snapshot_id || !rec->state || !rec->hour_row || !rec->row_hour) {
+        err_set (err, err_len, "out of memory for %u hours", rec->n_hours);
         PQclear (r);
         record_clear (rec);
         return -1;
@@ -555,21 +571,62 @@ static int build_record (PGconn *conn, const char *area_id, const feeders_t *fd,
     }
     PQclear (r);
 
+    /* Hours without a snapshot repeat the last snapshot hour for at most
+     * hold_hours; beyond that they are missing and zero, and only the first
+     * max_gap + 1 of a run of them get a row. */
+    int64_t last_snap = -1;
+    uint64_t run = 0; /* missing hours so far in the current run */
+    for (uint32_t h = 0; h < rec->n_hours; h++) {
+        int row = 1;
+        if (rec->state[h] == 0) {
+            last_snap = h;
+            run = 0;
+        } else if (last_snap >= 0 && (int64_t) h - last_snap <= (int64_t) hold_hours) {
+            rec->state[h] = 1;
+            rec->snapshot_id[h] = rec->snapshot_id[last_snap];
+            rep->n_held_hours++;
+        } else {
+            rep->n_missing_hours++;
+            row = ++run <= (uint64_t) max_gap + 1;
+        }
+        rec->hour_row[h] = row ? (int32_t) rec->n_rows : -1;
+        if (row)
+            rec->row_hour[rec->n_rows++] = h;
+    }
+    rec->out = calloc ((size_t) rec->n_rows * fd->n_feeders, sizeof *rec->out);
+    if (!rec->out) {
+        err_set (err, err_len, "out of memory for %u hours x %u feeders", rec->n_rows,
+                 fd->n_feeders);
+        record_clear (rec);
+        return -1;
+    }
+
     /* The spatial join: for each hour's snapshot, the customers its union
      * intersects (points on the boundary count as inside), found through
      * the GiST index on resil.customers.geom. The union is cut into small
      * parts first so that a footprint of scattered polygons does not hand
      * the index one bounding box over half the city; DISTINCT counts a
-     * premise on the seam of two parts once. */
+     * premise on the seam of two parts once.
+     *
+     * The area and feeder conditions are applied only after the spatial
+     * match (the MATERIALIZED fence keeps the planner from pushing them
+     * into the join). An import usually runs right after its area was
+     * stored, before autovacuum has analysed resil.customers; with no or
+     * stale statistics the planner then judged "area_id = $1 AND feeder IS
+     * NOT NULL" selective and ANDed the btree on (area_id, feeder) - the
+     * whole area, 200,000 entries - into the probe of every polygon part,
+     * which took 30-70 s on the city instead of about 1 s. The GiST probe
+     * alone has no such trap, whatever the statistics. */
     r = db_exec_params (
         conn,
         "WITH used AS ("
         "  SELECT DISTINCT ON (hour) hour, geom FROM resil.outage_snapshots "
         "  WHERE area_id = $1::int ORDER BY hour, ts DESC), "
         "parts AS (SELECT hour, ST_Subdivide (geom, 255) AS g FROM used WHERE geom IS NOT NULL), "
-        "hit AS (SELECT DISTINCT p.hour, c.cust_id, c.feeder, c.customers FROM parts p "
-        "  JOIN resil.customers c ON c.area_id = $1::int AND c.feeder IS NOT NULL "
-        "  AND ST_Intersects (p.g, c.geom)) "
+        "near AS MATERIALIZED (SELECT p.hour, c.area_id, c.cust_id, c.feeder, c.customers "
+        "  FROM parts p JOIN resil.customers c ON ST_Intersects (p.g, c.geom)), "
+        "hit AS (SELECT DISTINCT hour, cust_id, feeder, customers FROM near "
+        "  WHERE area_id = $1::int AND feeder IS NOT NULL) "
         "SELECT extract (epoch FROM hour)::bigint, feeder, sum (customers)::bigint "
         "FROM hit GROUP BY hour, feeder",
         1, p, "counting customers inside the outage polygons", err, err_len);
@@ -587,33 +644,26 @@ static int build_record (PGconn *conn, const char *area_id, const feeders_t *fd,
             record_clear (rec);
             return -1;
         }
-        rec->out[(size_t) h * fd->n_feeders + (size_t) col] =
+        rec->out[(size_t) rec->hour_row[h] * fd->n_feeders + (size_t) col] =
             (uint32_t) strtoull (PQgetvalue (r, i, 2), NULL, 10);
     }
     PQclear (r);
 
-    /* Hours without a snapshot repeat the last snapshot hour for at most
-     * hold_hours; beyond that they stay missing and zero. */
-    int64_t last_snap = -1;
-    for (uint32_t h = 0; h < rec->n_hours; h++) {
-        if (rec->state[h] == 0) {
-            last_snap = h;
-            continue;
-        }
-        if (last_snap >= 0 && (int64_t) h - last_snap <= (int64_t) hold_hours) {
-            rec->state[h] = 1;
-            rec->snapshot_id[h] = rec->snapshot_id[last_snap];
-            memcpy (rec->out + (size_t) h * fd->n_feeders,
-                    rec->out + (size_t) last_snap * fd->n_feeders,
+    /* A held hour shows the counts of the snapshot hour it repeats. */
+    for (uint32_t h = 0, src = 0; h < rec->n_hours; h++) {
+        if (rec->state[h] == 0)
+            src = h;
+        else if (rec->state[h] == 1)
+            memcpy (rec->out + (size_t) rec->hour_row[h] * fd->n_feeders,
+                    rec->out + (size_t) rec->hour_row[src] * fd->n_feeders,
                     fd->n_feeders * sizeof *rec->out);
-            rep->n_held_hours++;
-        } else {
-            rep->n_missing_hours++;
-        }
     }
     return 0;
 }
 
+/* Writes every hour of the span to resil.outage_hours (a dropped missing
+ * hour as the zero row it stands for; curation results are per row) and
+ * the non-zero per-feeder counts of the rows to resil.outage_counts. */
 static int store_hours (PGconn *conn, const char *area_id, const record_t *rec,
                         const feeders_t *fd, const curate_result_t *cr,
                         outages_report_t *rep, char *err, size_t err_len)
@@ -631,11 +681,13 @@ static int store_hours (PGconn *conn, const char *area_id, const record_t *rec,
         char sid[24] = "\\N";
         if (rec->snapshot_id[h])
             snprintf (sid, sizeof sid, "%" PRId64, rec->snapshot_id[h]);
+        int32_t k = rec->hour_row[h];
+        uint64_t total = k >= 0 ? cr->total_out[k] : 0;
         sbuf_printf (&c.buf, "%s\t%s\t%s\t%s\t%" PRIu64 "\t%.17g\t%u\t%s\t%s\n", area_id, ts, sid,
-                     STATE_NAME[rec->state[h]], cr->total_out[h],
-                     (double) cr->total_out[h] / (double) cr->total_customers,
-                     cr->feeders_over[h], cr->artifact[h] ? "t" : "f",
-                     cr->candidate[h] ? "t" : "f");
+                     STATE_NAME[rec->state[h]], total,
+                     (double) total / (double) cr->total_customers,
+                     k >= 0 ? cr->feeders_over[k] : 0, k >= 0 && cr->artifact[k] ? "t" : "f",
+                     k >= 0 && cr->candidate[k] ? "t" : "f");
         rc = db_copy_row_done (&c, err, err_len);
     }
     if (db_copy_close (&c, rc, err, err_len) != 0)
@@ -645,14 +697,15 @@ static int store_hours (PGconn *conn, const char *area_id, const record_t *rec,
                        "COPY resil.outage_counts (area_id, hour, feeder, customers_out) FROM STDIN",
                        "storing resil.outage_counts", err, err_len) != 0)
         return -1;
-    for (uint32_t h = 0; rc == 0 && h < rec->n_hours; h++) {
-        const uint32_t *row = rec->out + (size_t) h * rec->n_feeders;
+    for (uint32_t k = 0; rc == 0 && k < rec->n_rows; k++) {
+        const uint32_t *row = rec->out + (size_t) k * rec->n_feeders;
         int have_ts = 0;
         for (uint32_t f = 0; rc == 0 && f < rec->n_feeders; f++) {
             if (row[f] == 0)
                 continue;
             if (!have_ts)
-                fmt_utc (rec->first_hour + (int64_t) h * HOUR_S, ts, sizeof ts), have_ts = 1;
+                fmt_utc (rec->first_hour + (int64_t) rec->row_hour[k] * HOUR_S, ts, sizeof ts),
+                    have_ts = 1;
             sbuf_printf (&c.buf, "%s\t%s\t%d\t%u\n", area_id, ts, fd->feeder_id[f], row[f]);
             rep->n_count_rows++;
             rc = db_copy_row_done (&c, err, err_len);
@@ -678,7 +731,8 @@ static int store_events (PGconn *conn, const char *area_id, const char *area_nam
     int rc = 0;
     for (uint32_t i = 0; rc == 0 && i < cr->n_events; i++) {
         const curate_event_t *e = &cr->events[i];
-        int64_t t0 = rec->first_hour + (int64_t) e->first_hour * HOUR_S;
+        /* Curation counted rows; an event's rows are consecutive hours. */
+        int64_t t0 = rec->first_hour + (int64_t) rec->row_hour[e->first_hour] * HOUR_S;
         char name[160], start[32], peak_t[32], no[16], nh[16], pk[32], du[32], au[32], nc[16];
         time_t tt = (time_t) t0;
         struct tm tm;
@@ -812,9 +866,10 @@ static int import_in_tx (PGconn *conn, const char *area_name, const char *const 
         return -1;
     record_t rec;
     curate_result_t *cr = NULL;
-    rc = build_record (conn, area_id, &fd, opt->hold_hours, &rec, rep, err, err_len);
+    rc = build_record (conn, area_id, &fd, opt->hold_hours, opt->curate.max_gap, &rec, rep,
+                       err, err_len);
     if (rc == 0)
-        rc = curate_run (rec.out, rec.n_hours, fd.n_feeders, fd.customers, &opt->curate, &cr, err,
+        rc = curate_run (rec.out, rec.n_rows, fd.n_feeders, fd.customers, &opt->curate, &cr, err,
                          err_len);
     if (rc == 0)
         rc = store_hours (conn, area_id, &rec, &fd, cr, rep, err, err_len);
@@ -877,6 +932,12 @@ int outages_import_geojson (PGconn *conn, const char *area_name, const char *con
      * this transaction only. */
     if (rc == 0)
         rc = db_exec_cmd (conn, "SET LOCAL client_min_messages TO warning",
+                          "outage import: configuring the transaction", err, err_len);
+    /* The counting query's row estimates are far above what it reads, so
+     * the server would JIT-compile it: about 0.3 s of compilation for a
+     * one-shot query of about 1 s on the city. */
+    if (rc == 0)
+        rc = db_exec_cmd (conn, "SET LOCAL jit TO off",
                           "outage import: configuring the transaction", err, err_len);
     if (rc == 0) {
         rc = import_in_tx (conn, area_name, paths, n, opt, &rep, err, err_len);
