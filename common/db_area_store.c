@@ -365,7 +365,13 @@ int db_area_put (PGconn *conn, const area_t *a, char *area_id, size_t id_len, ch
     PQclear (r);
     if (store_area_rows (conn, a, area_id, err, err_len) != 0)
         return -1;
-    return a->sewer_x ? store_sewer_rows (conn, a, area_id, err, err_len) : 0;
+    if (a->sewer_x && store_sewer_rows (conn, a, area_id, err, err_len) != 0)
+        return -1;
+    /* A bulk load leaves the planner without statistics until autovacuum
+     * runs; the spatial joins that follow an import (outage counting) then
+     * pick plans that are 10x slower. ANALYZE samples, so this is cheap. */
+    return db_exec_cmd (conn, "ANALYZE resil.nodes, resil.components, resil.customers",
+                        "storing the area: ANALYZE", err, err_len);
 }
 
 /* The public face of db_area_put. An importer that must do more in the same
