@@ -23,13 +23,15 @@ sock="$dir/run"
 conninfo="host=$sock port=5432 dbname=resil user=postgres"
 
 as_pg() {
-  if [ "$(id -un)" = postgres ]; then "$@"; else runuser -u postgres -- "$@"; fi
+  if [ "$(id -un)" = postgres ]; then "$@"
+  elif [ "$(id -u)" -eq 0 ]; then runuser -u postgres -- "$@"
+  else sudo -u postgres -- "$@"; fi
 }
 
 case "$cmd" in
 start)
   mkdir -p "$sock"
-  chown postgres:postgres "$dir" "$sock" 2>/dev/null || true
+  chown postgres:postgres "$dir" "$sock" 2>/dev/null || sudo chown postgres:postgres "$dir" "$sock" 2>/dev/null || true
   # postgres must be able to reach the folder: open the path's search bits.
   p="$dir"; while [ "$p" != / ]; do chmod o+x "$p" 2>/dev/null || true; p=$(dirname "$p"); done
   if [ ! -s "$data/PG_VERSION" ]; then
