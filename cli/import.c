@@ -213,6 +213,17 @@ static int lock_area (PGconn *conn, int32_t area_id, char *err, size_t err_len)
                 err_len);
 }
 
+/* Opens an import's transaction on a stored area: its id, and its row lock
+ * held until COMMIT or ROLLBACK. */
+static int begin_on_area (PGconn *conn, const char *name, int32_t *id, char *err,
+                          size_t err_len)
+{
+    if (sql (conn, "BEGIN", 0, NULL, err, err_len) != 0 ||
+        db_area_id (conn, name, id, err, err_len) != 0)
+        return -1;
+    return lock_area (conn, *id, err, err_len);
+}
+
 /* ---- Option plumbing ----------------------------------------------------- */
 
 enum { O_DB = 1000, O_DATA, O_HELP };
@@ -236,6 +247,32 @@ static int common_opt (int c, common_t *co, int *code)
     case '?': import_usage (stderr); *code = IMP_INPUT; return -1;
     default: return 0;
     }
+}
+
+/* The options of a subcommand start unset but for --data, which defaults
+ * to $RESIL_DATA; getopt starts again at the subcommand's first option. */
+static common_t common_begin (void)
+{
+    optind = 1;
+    return (common_t){NULL, getenv ("RESIL_DATA")};
+}
+
+enum { OPT_STOP = -2 };
+
+/* The next option that is the subcommand's own, the shared ones handled on
+ * the way; -1 after the last, OPT_STOP (exit code in *code) for --help and
+ * usage errors. */
+static int next_opt (int argc, char **argv, const struct option *opts, common_t *co, int *code)
+{
+    int c;
+    while ((c = getopt_long (argc, argv, "", opts, NULL)) != -1) {
+        int k = common_opt (c, co, code);
+        if (k < 0)
+            return OPT_STOP;
+        if (k == 0)
+            return c;
+    }
+    return -1;
 }
 
 /* ---- opendss ------------------------------------------------------------- */
@@ -294,19 +331,13 @@ static int import_opendss (int argc, char **argv)
         {"coord-unit", required_argument, NULL, 'c'},
         {"length-unit", required_argument, NULL, 'l'},
         {"underground-default", no_argument, NULL, 'u'}, COMMON_OPTS, {NULL, 0, NULL, 0}};
-    common_t co = {NULL, getenv ("RESIL_DATA")};
+    common_t co = common_begin ();
     opendss_opts_t o;
     opendss_opts_default (&o);
     bool have_srid = false;
     int c, code = IMP_INPUT;
     long srid = 0;
-    optind = 1;
-    while ((c = getopt_long (argc, argv, "", opts, NULL)) != -1) {
-        int k = common_opt (c, &co, &code);
-        if (k < 0)
-            return code;
-        if (k > 0)
-            continue;
+    while ((c = next_opt (argc, argv, opts, &co, &code)) >= 0) {
         switch (c) {
         case 'n':
             if (check_name ("--name", optarg) != 0)
@@ -330,6 +361,8 @@ static int import_opendss (int argc, char **argv)
         case 'u': o.underground_default = 1; break;
         }
     }
+    if (c == OPT_STOP)
+        return code;
     if (optind != argc - 1 || !o.name || !have_srid) {
         fprintf (stderr, "resil import opendss: needs --name, --srid and one MASTER.dss\n");
         return IMP_INPUT;
@@ -447,18 +480,12 @@ static int import_swmm (int argc, char **argv)
         {"drop-unmapped", no_argument, NULL, 'D'},
         {"allow-unknown-sections", no_argument, NULL, 'U'},
         COMMON_OPTS, {NULL, 0, NULL, 0}};
-    common_t co = {NULL, getenv ("RESIL_DATA")};
+    common_t co = common_begin ();
     swmm_opts_t o;
     swmm_opts_init (&o);
     const char *area_name = NULL;
     int c, code = IMP_INPUT;
-    optind = 1;
-    while ((c = getopt_long (argc, argv, "", opts, NULL)) != -1) {
-        int k = common_opt (c, &co, &code);
-        if (k < 0)
-            return code;
-        if (k > 0)
-            continue;
+    while ((c = next_opt (argc, argv, opts, &co, &code)) >= 0) {
         switch (c) {
         case 'a': area_name = optarg; break;
         case 'c':
@@ -492,6 +519,8 @@ static int import_swmm (int argc, char **argv)
         case 'U': o.allow_unknown_sections = true; break;
         }
     }
+    if (c == OPT_STOP)
+        return code;
     if (optind != argc - 1 || !area_name) {
         fprintf (stderr, "resil import swmm: needs --area and one MODEL.inp\n");
         return IMP_INPUT;
@@ -509,9 +538,7 @@ static int import_swmm (int argc, char **argv)
     code = IMP_INPUT;
     /* The area keeps its name and id and its sewer rows are replaced, all
      * in one transaction: a failed import leaves the old sewer in place. */
-    if (sql (conn, "BEGIN", 0, NULL, err, sizeof err) != 0 ||
-        db_area_id (conn, area_name, &id, err, sizeof err) != 0 ||
-        lock_area (conn, id, err, sizeof err) != 0 ||
+    if (begin_on_area (conn, area_name, &id, err, sizeof err) != 0 ||
         db_load_area (conn, area_name, &a, &id, err, sizeof err) != 0)
         goto fail;
     replaced = a->n_sewer_nodes;
@@ -557,19 +584,13 @@ static int import_weather (int argc, char **argv)
         {"start", required_argument, NULL, 's'}, {"hours", required_argument, NULL, 'h'},
         {"field", required_argument, NULL, 'f'}, {"csv", required_argument, NULL, 'c'},
         COMMON_OPTS, {NULL, 0, NULL, 0}};
-    common_t co = {NULL, getenv ("RESIL_DATA")};
+    common_t co = common_begin ();
     const char *area_name = NULL, *event = NULL, *field = "gust", *csv = NULL;
     int64_t start = 0;
     bool have_start = false;
     long hours = 0;
     int c, code = IMP_INPUT;
-    optind = 1;
-    while ((c = getopt_long (argc, argv, "", opts, NULL)) != -1) {
-        int k = common_opt (c, &co, &code);
-        if (k < 0)
-            return code;
-        if (k > 0)
-            continue;
+    while ((c = next_opt (argc, argv, opts, &co, &code)) >= 0) {
         switch (c) {
         case 'a': area_name = optarg; break;
         case 'e':
@@ -590,6 +611,8 @@ static int import_weather (int argc, char **argv)
         case 'c': csv = optarg; break;
         }
     }
+    if (c == OPT_STOP)
+        return code;
     int n_files = argc - optind;
     if (!area_name || !event || !have_start || hours == 0 || (csv && n_files > 0) ||
         (!csv && n_files == 0)) {
@@ -677,19 +700,13 @@ static int import_outages (int argc, char **argv)
         {"max-gap", required_argument, NULL, 'g'},
         {"min-span", required_argument, NULL, 's'},
         COMMON_OPTS, {NULL, 0, NULL, 0}};
-    common_t co = {NULL, getenv ("RESIL_DATA")};
+    common_t co = common_begin ();
     outages_options_t o;
     outages_options_defaults (&o);
     const char *area_name = NULL;
     int c, code = IMP_INPUT;
     long hold = 0, v = 0;
-    optind = 1;
-    while ((c = getopt_long (argc, argv, "", opts, NULL)) != -1) {
-        int k = common_opt (c, &co, &code);
-        if (k < 0)
-            return code;
-        if (k > 0)
-            continue;
+    while ((c = next_opt (argc, argv, opts, &co, &code)) >= 0) {
         switch (c) {
         case 'a': area_name = optarg; break;
         case 'l':
@@ -725,6 +742,8 @@ static int import_outages (int argc, char **argv)
             break;
         }
     }
+    if (c == OPT_STOP)
+        return code;
     if (!area_name || optind >= argc) {
         fprintf (stderr, "resil import outages: needs --area and at least one "
                  "SNAPSHOT.geojson\n");
@@ -935,22 +954,18 @@ static int import_survey (int argc, char **argv)
     static struct option opts[] = {
         {"area", required_argument, NULL, 'a'}, {"csv", required_argument, NULL, 'c'},
         {"response-column", required_argument, NULL, 'r'}, COMMON_OPTS, {NULL, 0, NULL, 0}};
-    common_t co = {NULL, getenv ("RESIL_DATA")};
+    common_t co = common_begin ();
     const char *area_name = NULL, *csv = NULL, *resp = "response";
     int c, code = IMP_INPUT;
-    optind = 1;
-    while ((c = getopt_long (argc, argv, "", opts, NULL)) != -1) {
-        int k = common_opt (c, &co, &code);
-        if (k < 0)
-            return code;
-        if (k > 0)
-            continue;
+    while ((c = next_opt (argc, argv, opts, &co, &code)) >= 0) {
         switch (c) {
         case 'a': area_name = optarg; break;
         case 'c': csv = optarg; break;
         case 'r': resp = optarg; break;
         }
     }
+    if (c == OPT_STOP)
+        return code;
     if (!area_name || !csv || optind != argc) {
         fprintf (stderr, "resil import survey: needs --area and --csv FILE\n");
         return IMP_INPUT;
@@ -978,9 +993,7 @@ static int import_survey (int argc, char **argv)
         snprintf (err, sizeof err, "out of memory");
         goto fail;
     }
-    if (sql (conn, "BEGIN", 0, NULL, err, sizeof err) != 0 ||
-        db_area_id (conn, area_name, &id, err, sizeof err) != 0 ||
-        lock_area (conn, id, err, sizeof err) != 0)
+    if (begin_on_area (conn, area_name, &id, err, sizeof err) != 0)
         goto fail;
     snprintf (ids, sizeof ids, "%d", (int) id);
     const char *p1[1] = {ids};

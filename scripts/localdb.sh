@@ -35,7 +35,7 @@ start)
   # postgres must be able to reach the folder: open the path's search bits.
   p="$dir"; while [ "$p" != / ]; do chmod o+x "$p" 2>/dev/null || true; p=$(dirname "$p"); done
   if [ ! -s "$data/PG_VERSION" ]; then
-    mkdir -p "$data"; chown postgres:postgres "$data"
+    mkdir -p "$data"; chown postgres:postgres "$data" 2>/dev/null || sudo chown postgres:postgres "$data"
     as_pg "$pgbin/initdb" -D "$data" -U postgres -A trust -E UTF8 --locale=C.UTF-8 >"$dir/initdb.log" 2>&1 \
       || { echo "localdb: initdb failed, see $dir/initdb.log" >&2; exit 1; }
     cat >>"$data/postgresql.conf" <<CONF

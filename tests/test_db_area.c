@@ -17,29 +17,19 @@
 #include "db.h"
 #include "db_area.h"
 #include "synth.h"
-#include "testutil.h"
+#include "testdb.h"
 
 static char s_db[128], s_ci[4096];
 static PGconn *s_conn;
 
 static int setup (void **state)
 {
-    if (tu_db_create ("resil_test_db_area", s_db, sizeof s_db, s_ci, sizeof s_ci) != 0)
-        return -1;
-    char err[512];
-    s_conn = db_connect (s_ci, err, sizeof err);
-    if (!s_conn || db_migrate (s_conn, err, sizeof err) != 0) {
-        fprintf (stderr, "setup: %s\n", err);
-        return -1;
-    }
-    return 0;
+    return tu_db_open ("resil_test_db_area", s_db, sizeof s_db, s_ci, sizeof s_ci, &s_conn);
 }
 
 static int teardown (void **state)
 {
-    if (s_conn)
-        PQfinish (s_conn);
-    tu_db_drop (s_db);
+    tu_db_close (s_db, &s_conn);
     return 0;
 }
 

@@ -30,7 +30,7 @@
 #include "db_area.h"
 #include "stats.h"
 #include "synth.h"
-#include "testutil.h"
+#include "testdb.h"
 
 static char s_db[128], s_ci[4096];
 static PGconn *s_conn;
@@ -40,14 +40,9 @@ static int32_t s_id;
 static int setup (void **state)
 {
     (void) state;
-    if (tu_db_create ("resil_test_db_catalogue", s_db, sizeof s_db, s_ci, sizeof s_ci) != 0)
+    if (tu_db_open ("resil_test_db_catalogue", s_db, sizeof s_db, s_ci, sizeof s_ci, &s_conn) != 0)
         return -1;
     char err[1024];
-    s_conn = db_connect (s_ci, err, sizeof err);
-    if (!s_conn || db_migrate (s_conn, err, sizeof err) != 0) {
-        fprintf (stderr, "setup: %s\n", err);
-        return -1;
-    }
     s_area = synth_area ("tiny", 5, err, sizeof err);
     if (!s_area || db_store_area (s_conn, s_area, &s_id, err, sizeof err) != 0) {
         fprintf (stderr, "setup: %s\n", err);
@@ -60,9 +55,7 @@ static int teardown (void **state)
 {
     (void) state;
     area_destroy (&s_area);
-    if (s_conn)
-        PQfinish (s_conn);
-    tu_db_drop (s_db);
+    tu_db_close (s_db, &s_conn);
     return 0;
 }
 

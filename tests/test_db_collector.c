@@ -16,7 +16,7 @@
 #include "collector.h"
 #include "db.h"
 #include "wire.h"
-#include "testutil.h"
+#include "testdb.h"
 
 #define STUDY_ID "coll-test-000000000001"
 
@@ -25,14 +25,10 @@ static char s_db[128], s_ci[4096];
 static int setup (void **state)
 {
     (void) state;
-    if (tu_db_create ("resil_test_db_collector", s_db, sizeof s_db, s_ci, sizeof s_ci) != 0)
+    PGconn *c = NULL;
+    if (tu_db_open ("resil_test_db_collector", s_db, sizeof s_db, s_ci, sizeof s_ci, &c) != 0)
         return -1;
     char err[512];
-    PGconn *c = db_connect (s_ci, err, sizeof err);
-    if (!c || db_migrate (c, err, sizeof err) != 0) {
-        fprintf (stderr, "%s\n", err);
-        return -1;
-    }
     area_t *a = area_new (2, 1, 1, 1, 1, 1);
     snprintf (a->name, sizeof a->name, "coll-area");
     a->srid = 32617;

@@ -28,7 +28,8 @@
 
 #include "db.h"
 #include "db_compare.h"
-#include "testutil.h"
+#include "testdb.h"
+#include "testarea.h"
 
 static char s_db[128], s_ci[4096];
 static PGconn *s_conn;
@@ -105,22 +106,10 @@ static area_t *make_area (void)
 
 static void make_study (study_t *s, event_t ev[2])
 {
-    memset (s, 0, sizeof *s);
-    snprintf (s->name, sizeof s->name, "compare-test");
-    snprintf (s->id, sizeof s->id, "%s", STUDY_ID);
-    s->seed = 5;
-    s->episodes = N_EP;
-    s->unit_episodes = 10;
-    snprintf (s->area_source.generator, sizeof s->area_source.generator, "synthetic");
-    snprintf (s->area_source.preset, sizeof s->area_source.preset, "tiny");
-    s->n_configs = 2;
-    s->configs = calloc (2, sizeof *s->configs);
-    config_defaults (&s->configs[0]);
-    config_defaults (&s->configs[1]);
+    ta_study_init (s, "compare-test", STUDY_ID, 5, N_EP, 10, 2);
     snprintf (s->configs[0].name, sizeof s->configs[0].name, "coupled");
     snprintf (s->configs[1].name, sizeof s->configs[1].name, "power");
     s->configs[0].flood = true;
-    s->ladder_tolerance = 0.05;
     memset (ev, 0, 2 * sizeof *ev);
     for (int e = 0; e < 2; e++) {
         event_alloc (&ev[e], 3, 1, 0);
@@ -211,14 +200,9 @@ static int finalize (char *err, size_t err_len)
 static int setup (void **state)
 {
     (void) state;
-    if (tu_db_create ("resil_test_db_compare", s_db, sizeof s_db, s_ci, sizeof s_ci) != 0)
+    if (tu_db_open ("resil_test_db_compare", s_db, sizeof s_db, s_ci, sizeof s_ci, &s_conn) != 0)
         return -1;
     char err[512];
-    s_conn = db_connect (s_ci, err, sizeof err);
-    if (!s_conn || db_migrate (s_conn, err, sizeof err) != 0) {
-        fprintf (stderr, "%s\n", err);
-        return -1;
-    }
     area_t *a = make_area ();
     study_t s;
     event_t ev[2];
@@ -247,9 +231,7 @@ static int setup (void **state)
 static int teardown (void **state)
 {
     (void) state;
-    if (s_conn)
-        PQfinish (s_conn);
-    tu_db_drop (s_db);
+    tu_db_close (s_db, &s_conn);
     return 0;
 }
 

@@ -38,7 +38,7 @@
 #include "db.h"
 #include "db_area.h"
 #include "synth.h"
-#include "testutil.h"
+#include "testdb.h"
 #include "weather.h"
 
 static char s_db[128], s_ci[4096], s_dir[4096], s_data[4096];
@@ -49,16 +49,7 @@ static int setup (void **state)
     snprintf (s_data, sizeof s_data, "%s/data", shared ? shared : "../../shared");
     snprintf (s_dir, sizeof s_dir, "/tmp/resil-test-import-%d", (int) getpid ());
     mkdir (s_dir, 0755);
-    if (tu_db_create ("resil_test_db_import", s_db, sizeof s_db, s_ci, sizeof s_ci) != 0)
-        return -1;
-    char err[512];
-    PGconn *c = db_connect (s_ci, err, sizeof err);
-    int rc = c && db_migrate (c, err, sizeof err) == 0 ? 0 : -1;
-    if (rc != 0)
-        fprintf (stderr, "setup: %s\n", err);
-    if (c)
-        PQfinish (c);
-    return rc;
+    return tu_db_open ("resil_test_db_import", s_db, sizeof s_db, s_ci, sizeof s_ci, NULL);
 }
 
 static int teardown (void **state)
@@ -74,21 +65,6 @@ static int teardown (void **state)
 /* ---- running resil import -------------------------------------------- */
 
 static char s_out[1 << 16], s_errtext[1 << 14];
-
-static char *slurp (const char *path)
-{
-    FILE *f = fopen (path, "r");
-    if (!f)
-        return NULL;
-    fseek (f, 0, SEEK_END);
-    long n = ftell (f);
-    fseek (f, 0, SEEK_SET);
-    char *s = malloc ((size_t) n + 1);
-    size_t got = fread (s, 1, (size_t) n, f);
-    s[got] = '\0';
-    fclose (f);
-    return s;
-}
 
 /* Runs `resil import ARGS... --db CONNINFO`; stdout into s_out, stderr
  * into s_errtext; returns the exit code. The argument list ends at NULL. */
@@ -114,7 +90,7 @@ static int run_import (const char *first, ...)
     /* tu_spawn sends stderr to log and stdout to out. */
     pid_t pid = tu_spawn (argv, log, out);
     int rc = tu_wait (pid, 300);
-    char *o = slurp (out), *e = slurp (log);
+    char *o = tu_read_file (out), *e = tu_read_file (log);
     snprintf (s_out, sizeof s_out, "%s", o ? o : "");
     snprintf (s_errtext, sizeof s_errtext, "%s", e ? e : "");
     free (o);

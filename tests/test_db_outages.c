@@ -18,7 +18,8 @@
 
 #include "db.h"
 #include "outages.h"
-#include "testutil.h"
+#include "testdb.h"
+#include "testarea.h"
 
 #define SRID 32617
 #define AREA "outage-test"
@@ -70,18 +71,7 @@ static int store_area (void)
 {
     area_t *a = make_area ();
     study_t s;
-    memset (&s, 0, sizeof s);
-    snprintf (s.name, sizeof s.name, "outage-test");
-    snprintf (s.id, sizeof s.id, "outage-test-000000000001");
-    s.seed = 1;
-    s.episodes = 1;
-    s.unit_episodes = 1;
-    snprintf (s.area_source.generator, sizeof s.area_source.generator, "synthetic");
-    snprintf (s.area_source.preset, sizeof s.area_source.preset, "tiny");
-    s.n_configs = 1;
-    s.configs = calloc (1, sizeof *s.configs);
-    config_defaults (&s.configs[0]);
-    s.ladder_tolerance = 0.05;
+    ta_study_init (&s, "outage-test", "outage-test-000000000001", 1, 1, 1, 1);
     char err[512];
     int rc = db_store_study (s_conn, &s, a, NULL, 0, err, sizeof err);
     if (rc != 0)
@@ -93,14 +83,8 @@ static int store_area (void)
 
 static int setup (void **state)
 {
-    char err[512];
-    if (tu_db_create ("resil_test_db_outages", s_db, sizeof s_db, s_ci, sizeof s_ci) != 0)
+    if (tu_db_open ("resil_test_db_outages", s_db, sizeof s_db, s_ci, sizeof s_ci, &s_conn) != 0)
         return -1;
-    s_conn = db_connect (s_ci, err, sizeof err);
-    if (!s_conn || db_migrate (s_conn, err, sizeof err) != 0) {
-        fprintf (stderr, "setup: %s\n", err);
-        return -1;
-    }
     snprintf (s_dir, sizeof s_dir, "/tmp/resil_test_outages_%d", (int) getpid ());
     mkdir (s_dir, 0755);
     return store_area ();
@@ -108,12 +92,11 @@ static int setup (void **state)
 
 static int teardown (void **state)
 {
-    PQfinish (s_conn);
     char cmd[512];
     snprintf (cmd, sizeof cmd, "rm -rf %s", s_dir);
     if (system (cmd) != 0)
         fprintf (stderr, "teardown: could not remove %s\n", s_dir);
-    tu_db_drop (s_db);
+    tu_db_close (s_db, &s_conn);
     return 0;
 }
 

@@ -22,6 +22,7 @@
 #include "stats.h"
 #include "synth.h"
 #include "testutil.h"
+#include "testarea.h"
 
 static char s_db[128], s_ci[4096];
 static PGconn *s_conn;
@@ -74,21 +75,10 @@ static area_t *make_area (const char *name)
 
 static void make_study (study_t *s, const char *id)
 {
-    memset (s, 0, sizeof *s);
-    snprintf (s->name, sizeof s->name, "store-test");
-    snprintf (s->id, sizeof s->id, "%s", id);
-    s->seed = 18446744073709551557ull; /* above INT64_MAX on purpose */
-    s->episodes = 10;
-    s->unit_episodes = 5;
-    snprintf (s->area_source.generator, sizeof s->area_source.generator, "synthetic");
-    snprintf (s->area_source.preset, sizeof s->area_source.preset, "tiny");
-    s->n_configs = 2;
-    s->configs = calloc (2, sizeof *s->configs);
-    config_defaults (&s->configs[0]);
-    config_defaults (&s->configs[1]);
+    /* The seed is above INT64_MAX on purpose. */
+    ta_study_init (s, "store-test", id, 18446744073709551557ull, 10, 5, 2);
     snprintf (s->configs[1].name, sizeof s->configs[1].name, "six-crews");
     s->configs[1].crews = 6;
-    s->ladder_tolerance = 0.05;
 }
 
 /* Event 0: strong (max 25 m/s in hours 1 and 2), observed 0 3 5 0 2.

@@ -14,7 +14,7 @@
 #include <cmocka.h>
 
 #include "db.h"
-#include "testutil.h"
+#include "testdb.h"
 
 #define STUDY_ID "summ-test-000000000001"
 #define EPISODES 70 /* rungs 32, 64 and the full 70 */
@@ -118,14 +118,9 @@ static Resil__UnitResult *make_unit (uint64_t id, uint32_t event, uint32_t confi
 static int setup (void **state)
 {
     (void) state;
-    if (tu_db_create ("resil_test_db_summaries", s_db, sizeof s_db, s_ci, sizeof s_ci) != 0)
+    if (tu_db_open ("resil_test_db_summaries", s_db, sizeof s_db, s_ci, sizeof s_ci, &s_conn) != 0)
         return -1;
     char err[512];
-    s_conn = db_connect (s_ci, err, sizeof err);
-    if (!s_conn || db_migrate (s_conn, err, sizeof err) != 0) {
-        fprintf (stderr, "%s\n", err);
-        return -1;
-    }
     area_t *a = make_area ();
     study_t s;
     event_t ev[3];
@@ -161,9 +156,7 @@ static int setup (void **state)
 static int teardown (void **state)
 {
     (void) state;
-    if (s_conn)
-        PQfinish (s_conn);
-    tu_db_drop (s_db);
+    tu_db_close (s_db, &s_conn);
     return 0;
 }
 

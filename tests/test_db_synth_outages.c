@@ -39,7 +39,7 @@
 #include "storms.h"
 #include "synth.h"
 #include "synth_outages.h"
-#include "testutil.h"
+#include "testdb.h"
 #include "truth.h"
 
 #define TINY_GUST_SCALE 1.4f
@@ -59,26 +59,19 @@ static PGconn *s_conn;
 
 static int setup (void **state)
 {
-    char err[512];
-    if (tu_db_create ("resil_test_synth_outages", s_db, sizeof s_db, s_ci, sizeof s_ci) != 0)
+    if (tu_db_open ("resil_test_synth_outages", s_db, sizeof s_db, s_ci, sizeof s_ci, &s_conn) != 0)
         return -1;
-    s_conn = db_connect (s_ci, err, sizeof err);
-    if (!s_conn || db_migrate (s_conn, err, sizeof err) != 0) {
-        fprintf (stderr, "setup: %s\n", err);
-        return -1;
-    }
     snprintf (s_root, sizeof s_root, "/tmp/resil_test_synth_outages_%d", (int) getpid ());
     return mkdir (s_root, 0755);
 }
 
 static int teardown (void **state)
 {
-    PQfinish (s_conn);
     char cmd[512];
     snprintf (cmd, sizeof cmd, "rm -rf %s", s_root);
     if (system (cmd) != 0)
         fprintf (stderr, "teardown: could not remove %s\n", s_root);
-    tu_db_drop (s_db);
+    tu_db_close (s_db, &s_conn);
     return 0;
 }
 

@@ -78,26 +78,11 @@ static int run_logged (char *const argv[], const char *tag)
     return tu_wait (pid, 300);
 }
 
-static char *slurp (const char *path)
-{
-    FILE *f = fopen (path, "r");
-    if (!f)
-        return NULL;
-    fseek (f, 0, SEEK_END);
-    long n = ftell (f);
-    fseek (f, 0, SEEK_SET);
-    char *buf = calloc (1, (size_t) n + 1);
-    if (buf && fread (buf, 1, (size_t) n, f) != (size_t) n)
-        buf[0] = '\0';
-    fclose (f);
-    return buf;
-}
-
 static char *tag_file (const char *tag, const char *ext)
 {
     char path[4200];
     snprintf (path, sizeof path, "%s/%s.%s", s_dir, tag, ext);
-    return slurp (path);
+    return tu_read_file (path);
 }
 
 /* Runs a program that must succeed; on failure shows its output. */

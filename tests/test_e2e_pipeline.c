@@ -303,21 +303,6 @@ static void test_bad_spec_writes_nothing (void **state)
     tu_db_drop (db);
 }
 
-static char *slurp (const char *path)
-{
-    FILE *f = fopen (path, "r");
-    if (!f)
-        return NULL;
-    fseek (f, 0, SEEK_END);
-    long n = ftell (f);
-    fseek (f, 0, SEEK_SET);
-    char *buf = calloc (1, (size_t) n + 1);
-    if (fread (buf, 1, (size_t) n, f) != (size_t) n)
-        n = 0;
-    fclose (f);
-    return buf;
-}
-
 /* resil run: in-process broker, workers and collector; the summary table on
  * stdout is the same bytes on a second run (which finds the study stored). */
 static void test_resil_run_deterministic (void **state)
@@ -335,7 +320,7 @@ static void test_resil_run_deterministic (void **state)
     assert_int_equal (tu_wait (tu_spawn (argv, log, out1), 600), 0);
     char *argv1[] = {"resil", "run", "--db", ci, "--workers", "1", "--quiet", s_tiny, NULL};
     assert_int_equal (tu_wait (tu_spawn (argv1, log, out2), 600), 0);
-    char *a = slurp (out1), *b = slurp (out2);
+    char *a = tu_read_file (out1), *b = tu_read_file (out2);
     assert_non_null (a);
     assert_non_null (b);
     assert_true (strlen (a) > 100);

@@ -22,73 +22,13 @@
 #include "fragility.h"
 #include "rng.h"
 #include "study.h"
+#include "testarea.h"
 
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
 
 static char err[256];
-
-/* Two feeders; each a chain of 4 primary spans, a lateral off every
- * primary node and two services per lateral, each service feeding one
- * premise of 1-3 customers. Lengths vary from 30 m to 600 m so that the
- * components' p_c fall into many different power-of-two bands. */
-static area_t *small_area (void)
-{
-    const uint32_t per_feeder = 4 * (1 + 1 + 2); /* edges */
-    const uint32_t ne = 2 * per_feeder, nn = ne + 2;
-    area_t *a = area_new (nn, ne, 2, 2 * 8, 2, 1);
-    uint32_t node = 0, edge = 0, cust = 0;
-    for (uint32_t f = 0; f < 2; f++) {
-        uint32_t root = node++;
-        a->feeder_root[f] = root;
-        a->node_x[root] = f * 5000.0;
-        uint32_t prev = root;
-        for (uint32_t i = 0; i < 4; i++) {
-            uint32_t pn = node++;
-            a->node_x[pn] = a->node_x[prev] + 400.0;
-            a->node_y[pn] = 0.0;
-            uint32_t e = edge++;
-            a->edge_from[e] = prev;
-            a->edge_to[e] = pn;
-            a->edge_kind[e] = KIND_PRIMARY;
-            prev = pn;
-            uint32_t ln = node++;
-            a->node_x[ln] = a->node_x[pn];
-            a->node_y[ln] = 300.0;
-            e = edge++;
-            a->edge_from[e] = pn;
-            a->edge_to[e] = ln;
-            a->edge_kind[e] = KIND_LATERAL;
-            for (uint32_t s = 0; s < 2; s++) {
-                uint32_t sn = node++;
-                a->node_x[sn] = a->node_x[ln] + (s ? 30.0 : -30.0);
-                a->node_y[sn] = 330.0;
-                e = edge++;
-                a->edge_from[e] = ln;
-                a->edge_to[e] = sn;
-                a->edge_kind[e] = KIND_SERVICE;
-                a->cust_node[cust] = sn;
-                a->cust_x[cust] = a->node_x[sn];
-                a->cust_y[cust] = a->node_y[sn];
-                a->cust_count[cust] = 1 + (cust % 3);
-                cust++;
-            }
-        }
-    }
-    for (uint32_t e = 0; e < ne; e++) {
-        a->edge_overhead[e] = 1;
-        a->edge_length[e] = 30.0 + (double) ((e * 97) % 571);
-        a->edge_veg[e] = (float) ((e % 5) * 0.25);
-        a->edge_feeder[e] = e / per_feeder;
-        a->edge_patch[e] = e % 2;
-    }
-    a->patch_box[0] = 0; a->patch_box[1] = -1000; a->patch_box[2] = 3000; a->patch_box[3] = 1000;
-    a->patch_box[4] = 3000; a->patch_box[5] = -1000; a->patch_box[6] = 9000; a->patch_box[7] = 1000;
-    a->depot_x[0] = 2500.0;
-    a->depot_y[0] = -500.0;
-    return a;
-}
 
 static void storm (event_t *ev)
 {
@@ -117,7 +57,7 @@ static double p_window (const area_t *a, const config_t *cfg, const event_t *ev,
 static void test_counts (void **state)
 {
     (void) state;
-    area_t *a = small_area ();
+    area_t *a = ta_tree_area (1);
     engine_t *eng = engine_new (a, err, sizeof err);
     assert_non_null (eng);
     event_t ev;
@@ -181,7 +121,7 @@ static void test_counts (void **state)
 static void test_failure_hour (void **state)
 {
     (void) state;
-    area_t *a = small_area ();
+    area_t *a = ta_tree_area (1);
     for (uint32_t e = 1; e < a->n_edges; e++)
         a->edge_overhead[e] = 0;
     a->edge_length[0] = 100.0;
@@ -254,7 +194,7 @@ static uint64_t failures_of (const damage_t *d, const char *ev_name, uint32_t ep
 static void test_crn (void **state)
 {
     (void) state;
-    area_t *a = small_area ();
+    area_t *a = ta_tree_area (1);
     engine_t *eng = engine_new (a, err, sizeof err);
     event_t ev;
     storm (&ev);
@@ -331,7 +271,7 @@ static int same_result (const episode_result_t *x, const episode_result_t *y)
 static void test_determinism (void **state)
 {
     (void) state;
-    area_t *a = small_area ();
+    area_t *a = ta_tree_area (1);
     engine_t *e1 = engine_new (a, err, sizeof err), *e2 = engine_new (a, err, sizeof err);
     event_t ev;
     storm (&ev);

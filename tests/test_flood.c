@@ -29,6 +29,7 @@
 #include "flood.h"
 #include "rng.h"
 #include "study.h"
+#include "testarea.h"
 
 #include <geos_c.h>
 #include <math.h>
@@ -632,70 +633,10 @@ static void test_fast_path (void **state)
 
 /* ---- engine_node_outages against the engine's own trajectory ---------- */
 
-/* Two feeders of 4 primary spans, a lateral off every primary node, two
- * services per lateral; lengths and exposure vary so failures nest. */
-static area_t *tree_area (void)
-{
-    const uint32_t per_feeder = 4 * (1 + 1 + 2);
-    const uint32_t ne = 2 * per_feeder, nn = ne + 2;
-    area_t *a = area_new (nn, ne, 2, 2 * 8, 2, 2);
-    uint32_t node = 0, edge = 0, cust = 0;
-    for (uint32_t f = 0; f < 2; f++) {
-        uint32_t root = node++;
-        a->feeder_root[f] = root;
-        a->node_x[root] = f * 5000.0;
-        uint32_t prev = root;
-        for (uint32_t i = 0; i < 4; i++) {
-            uint32_t pn = node++;
-            a->node_x[pn] = a->node_x[prev] + 400.0;
-            uint32_t e = edge++;
-            a->edge_from[e] = prev;
-            a->edge_to[e] = pn;
-            a->edge_kind[e] = KIND_PRIMARY;
-            prev = pn;
-            uint32_t ln = node++;
-            a->node_x[ln] = a->node_x[pn];
-            a->node_y[ln] = 300.0;
-            e = edge++;
-            a->edge_from[e] = pn;
-            a->edge_to[e] = ln;
-            a->edge_kind[e] = KIND_LATERAL;
-            for (uint32_t s = 0; s < 2; s++) {
-                uint32_t sn = node++;
-                a->node_x[sn] = a->node_x[ln] + (s ? 30.0 : -30.0);
-                a->node_y[sn] = 330.0;
-                e = edge++;
-                a->edge_from[e] = ln;
-                a->edge_to[e] = sn;
-                a->edge_kind[e] = KIND_SERVICE;
-                a->cust_node[cust] = sn;
-                a->cust_x[cust] = a->node_x[sn];
-                a->cust_y[cust] = a->node_y[sn];
-                a->cust_count[cust] = 1 + (cust % 3);
-                cust++;
-            }
-        }
-    }
-    for (uint32_t e = 0; e < ne; e++) {
-        a->edge_overhead[e] = 1;
-        a->edge_length[e] = 30.0 + (double) ((e * 97) % 571);
-        a->edge_veg[e] = (float) ((e % 5) * 0.25);
-        a->edge_feeder[e] = e / per_feeder;
-        a->edge_patch[e] = e % 2;
-    }
-    a->patch_box[0] = 0; a->patch_box[1] = -1000; a->patch_box[2] = 3000; a->patch_box[3] = 1000;
-    a->patch_box[4] = 3000; a->patch_box[5] = -1000; a->patch_box[6] = 9000; a->patch_box[7] = 1000;
-    a->depot_x[0] = 2500.0;
-    a->depot_y[0] = -500.0;
-    a->depot_x[1] = 7000.0;
-    a->depot_y[1] = 500.0;
-    return a;
-}
-
 static void test_node_outages (void **state)
 {
     (void) state;
-    area_t *a = tree_area ();
+    area_t *a = ta_tree_area (2);
     engine_t *eng = engine_new (a, err, sizeof err);
     assert_non_null (eng);
     event_t ev;

@@ -2,7 +2,7 @@
  * testutil.h - what the database and end-to-end tests share: a fresh
  * database per test (created from $RESIL_TEST_DB, dropped at the end), real
  * child processes of the built programs, free loopback ports, and query
- * results as text for exact comparison.
+ * results and whole files as text for exact comparison.
  *
  * Header-only on purpose: each test program is one translation unit.
  */
@@ -124,6 +124,25 @@ static inline long tu_query_long (const char *conninfo, const char *sql)
     long v = t && *t ? strtol (t, NULL, 10) : -1;
     free (t);
     return v;
+}
+
+/* A whole file as a NUL-terminated string (what could be read of it); NULL
+ * when it cannot be opened. Caller frees. */
+static inline char *tu_read_file (const char *path)
+{
+    FILE *f = fopen (path, "r");
+    if (!f)
+        return NULL;
+    fseek (f, 0, SEEK_END);
+    long n = ftell (f);
+    fseek (f, 0, SEEK_SET);
+    char *s = n >= 0 ? malloc ((size_t) n + 1) : NULL;
+    if (s) {
+        size_t got = fread (s, 1, (size_t) n, f);
+        s[got] = '\0';
+    }
+    fclose (f);
+    return s;
 }
 
 /* A free TCP port on 127.0.0.1 (bound then released). */
