@@ -3,16 +3,30 @@
  *
  * The candidate set (failed, unclaimed components) is an array with
  * swap-removal, so its order is a deterministic function of the episode's
- * history; the random policy indexes into it, the others scan it and break
- * ties explicitly, so their choice does not depend on that order at all.
+ * history; the random policy indexes into it. The others break ties
+ * explicitly, so their choice does not depend on that order at all, which
+ * lets proximity and criticality use indexes instead of scanning it: a grid
+ * over the repair sites (nearest.h) and a lazily validated max-heap of
+ * criticalities; hybrid scans it with criticality cached per job. Each
+ * index returns exactly the candidate the scan would (tests/test_restore.c
+ * checks this against a scan kept in the test).
  */
 #include "restore.h"
+#include "nearest.h"
 
 #include <math.h>
 #include <stdbool.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+
+#define NO_POS UINT32_MAX
+#define TIE_MARK 0x80000000u
+
+typedef struct {
+    uint64_t key;
+    uint32_t i;
+} heap_entry_t;
 
 struct restore_t {
     /* crews */
@@ -25,6 +39,19 @@ struct restore_t {
     uint32_t *cand;
     double *dist; /* scratch per candidate */
     uint64_t *crit;
+    uint32_t *pos; /* index in cand of each job, NO_POS when not a candidate */
+    /* proximity and criticality: grid over the candidates' sites */
+    nearest_t *nn;
+    /* criticality: max-heap of (criticality, job) entries, validated when
+     * they reach the top, and the forest's child lists to find the
+     * components a repair makes top-level */
+    heap_entry_t *heap;
+    size_t n_heap, heap_cap;
+    uint32_t *child, *sibling, *stack;
+    /* hybrid: each job's criticality, kept current by crit_update */
+    bool cache_crit;
+    uint64_t *ccache;
+    uint32_t *bk; /* scratch per candidate: its feeder's backlog */
     /* per-feeder backlog of failed, unrestored components */
     uint32_t feeder_cap;
     uint32_t *backlog;
@@ -51,6 +78,14 @@ void restore_destroy (restore_t **self_p)
     free (self->cand);
     free (self->dist);
     free (self->crit);
+    free (self->pos);
+    nearest_destroy (&self->nn);
+    free (self->heap);
+    free (self->child);
+    free (self->sibling);
+    free (self->stack);
+    free (self->ccache);
+    free (self->bk);
     free (self->backlog);
     free (self->steps);
     free (self);
@@ -123,6 +158,12 @@ static int reserve (restore_t *self, uint32_t crews, uint32_t n, uint32_t n_feed
         GROW_TO (self->cand, n, uint32_t);
         GROW_TO (self->dist, n, double);
         GROW_TO (self->crit, n, uint64_t);
+        GROW_TO (self->pos, n, uint32_t);
+        GROW_TO (self->child, n, uint32_t);
+        GROW_TO (self->sibling, n, uint32_t);
+        GROW_TO (self->stack, n, uint32_t);
+        GROW_TO (self->ccache, n, uint64_t);
+        GROW_TO (self->bk, n, uint32_t);
         self->job_cap = n;
     }
     if (n_feeders > self->feeder_cap) {
@@ -133,6 +174,8 @@ static int reserve (restore_t *self, uint32_t crews, uint32_t n, uint32_t n_feed
                 (size_t) (n_feeders - self->feeder_cap) * sizeof (uint32_t));
         self->feeder_cap = n_feeders;
     }
+    if (!self->nn && !(self->nn = nearest_new ()))
+        return -1;
     /* Steps: at most one per failure time and per completion time. */
     size_t need = 2 * (size_t) n + 1;
     if (need > self->steps_cap) {
@@ -167,71 +210,202 @@ static bool nearer (const restore_jobs_t *jobs, double da, uint32_t a, double db
     return jobs->edge[a] < jobs->edge[b];
 }
 
-/* Chooses a candidate for crew c at time now. O(k) for proximity and random,
- * O(k * forest depth) for criticality and hybrid. Returns its index in cand. */
+/* The criticality heap. Invariant: every candidate whose criticality c is
+ * > 0 has an entry (c, i); entries whose job is no longer a candidate or
+ * whose key is no longer its criticality are stale and dropped when they
+ * reach the top. Criticality changes only on a failure or a repair, and
+ * only for the component itself, its nearest active ancestor and the
+ * active components it has just covered or uncovered (outage.h), so
+ * pushing a fresh entry for each of those keeps the invariant. */
+static int heap_push (restore_t *self, uint64_t key, uint32_t i)
+{
+    if (self->n_heap == self->heap_cap) {
+        size_t cap = self->heap_cap ? 2 * self->heap_cap : 256;
+        heap_entry_t *h = realloc (self->heap, cap * sizeof (heap_entry_t));
+        if (!h)
+            return -1;
+        self->heap = h;
+        self->heap_cap = cap;
+    }
+    heap_entry_t *h = self->heap;
+    size_t k = self->n_heap++;
+    while (k > 0) {
+        size_t up = (k - 1) / 2;
+        if (h[up].key >= key)
+            break;
+        h[k] = h[up];
+        k = up;
+    }
+    h[k].key = key;
+    h[k].i = i;
+    return 0;
+}
+
+static void heap_pop (restore_t *self)
+{
+    heap_entry_t *h = self->heap;
+    heap_entry_t last = h[--self->n_heap];
+    size_t n = self->n_heap, k = 0;
+    for (;;) {
+        size_t l = 2 * k + 1;
+        if (l >= n)
+            break;
+        if (l + 1 < n && h[l + 1].key > h[l].key)
+            l++;
+        if (h[l].key <= last.key)
+            break;
+        h[k] = h[l];
+        k = l;
+    }
+    if (n > 0)
+        h[k] = last;
+}
+
+/* Records j's current criticality: in the cache (hybrid), or as a heap
+ * entry when j is a candidate and it is > 0 (criticality). */
+static int crit_note (restore_t *self, const outage_t *outage, uint32_t j)
+{
+    if (j == OUTAGE_NONE)
+        return 0;
+    if (self->cache_crit) {
+        self->ccache[j] = outage_criticality (outage, j);
+        return 0;
+    }
+    if (self->pos[j] == NO_POS)
+        return 0;
+    uint64_t c = outage_criticality (outage, j);
+    return c > 0 ? heap_push (self, c, j) : 0;
+}
+
+/* After i failed or was repaired: its nearest active ancestor, and on a
+ * repair the active components it covered (the first active ones below
+ * it in the forest). */
+static int crit_update (restore_t *self, const outage_t *outage, uint32_t i, bool repaired)
+{
+    uint32_t a = outage_forest_parent (outage, i);
+    while (a != OUTAGE_NONE && !outage_is_active (outage, a))
+        a = outage_forest_parent (outage, a);
+    if (crit_note (self, outage, a) != 0)
+        return -1;
+    /* The heap drops entries that fell to 0 lazily; the cache must see
+     * the components a failure covers too. */
+    if (!repaired && !self->cache_crit)
+        return crit_note (self, outage, i);
+    if (crit_note (self, outage, i) != 0)
+        return -1;
+    uint32_t top = 0;
+    for (uint32_t d = self->child[i]; d != OUTAGE_NONE; d = self->sibling[d])
+        self->stack[top++] = d;
+    while (top > 0) {
+        uint32_t d = self->stack[--top];
+        if (outage_is_active (outage, d)) {
+            if (crit_note (self, outage, d) != 0)
+                return -1;
+            continue;
+        }
+        for (uint32_t e = self->child[d]; e != OUTAGE_NONE; e = self->sibling[e])
+            self->stack[top++] = e;
+    }
+    return 0;
+}
+
+/* Criticality pick: the valid entries at the top key, nearest then lowest
+ * edge id among them; when no candidate has a criticality > 0 they all tie
+ * at 0 and the nearest candidate wins. Returns a job, or NO_POS on
+ * allocation failure. */
+static uint32_t pick_critical (restore_t *self, const restore_jobs_t *jobs,
+                               const outage_t *outage, uint32_t c)
+{
+    uint32_t n_ties = 0;
+    uint64_t top_key = 0;
+    while (self->n_heap > 0) {
+        heap_entry_t e = self->heap[0];
+        if (n_ties > 0 && e.key != top_key)
+            break;
+        heap_pop (self);
+        /* A job already among the ties (a duplicate entry) is marked by
+         * the high bit of its pos. */
+        if (self->pos[e.i] == NO_POS || (self->pos[e.i] & TIE_MARK)
+            || outage_criticality (outage, e.i) != e.key)
+            continue;
+        top_key = e.key;
+        self->pos[e.i] |= TIE_MARK;
+        self->crit[n_ties++] = e.i; /* crit[] is free scratch here */
+    }
+    for (uint32_t k = 0; k < n_ties; k++)
+        self->pos[self->crit[k]] &= ~TIE_MARK;
+    if (n_ties == 0)
+        return nearest_query (self->nn, self->cx[c], self->cy[c]);
+    uint32_t best = NO_POS;
+    double best_d = 0.0;
+    for (uint32_t k = 0; k < n_ties; k++) {
+        uint32_t i = (uint32_t) self->crit[k];
+        double dx = jobs->x[i] - self->cx[c], dy = jobs->y[i] - self->cy[c];
+        double d = dx * dx + dy * dy;
+        if (best == NO_POS || nearer (jobs, d, i, best_d, best)) {
+            best = i;
+            best_d = d;
+        }
+    }
+    for (uint32_t k = 0; k < n_ties; k++) {
+        uint32_t i = (uint32_t) self->crit[k];
+        if (i != best && heap_push (self, top_key, i) != 0)
+            return NO_POS;
+    }
+    return best;
+}
+
+/* Chooses a candidate for crew c at time now: O(1) for random, a grid
+ * query for proximity, the heap's top ties for criticality, O(k) for
+ * hybrid. Returns its index in cand, or NO_POS on allocation failure. */
 static uint32_t pick (restore_t *self, const config_t *cfg, const restore_jobs_t *jobs,
                       const restore_window_t *win, const outage_t *outage, rng_t *rng,
                       uint32_t n_cand, uint32_t c, double now)
 {
     if (cfg->policy == POLICY_RANDOM)
         return rng_below (rng, n_cand);
+    if (cfg->policy == POLICY_PROXIMITY)
+        return self->pos[nearest_query (self->nn, self->cx[c], self->cy[c])];
+    if (cfg->policy == POLICY_CRITICALITY) {
+        uint32_t i = pick_critical (self, jobs, outage, c);
+        return i == NO_POS ? NO_POS : self->pos[i];
+    }
 
-    /* Squared distances order candidates exactly as distances do and save
-     * a square root per candidate; only the hybrid score needs the
-     * distances themselves. */
+    /* hybrid: its normalisers are maxima over all candidates, so every
+     * candidate is scored; one pass gathers each candidate's terms (its
+     * criticality from the cache crit_update keeps) and the maxima. */
+    uint64_t max_c = 0;
+    uint32_t max_b = 0;
+    double max_d = 0.0;
     for (uint32_t k = 0; k < n_cand; k++) {
         uint32_t i = self->cand[k];
         double dx = jobs->x[i] - self->cx[c], dy = jobs->y[i] - self->cy[c];
-        self->dist[k] = dx * dx + dy * dy;
-    }
-    uint32_t best = 0;
-    if (cfg->policy == POLICY_PROXIMITY) {
-        for (uint32_t k = 1; k < n_cand; k++)
-            if (nearer (jobs, self->dist[k], self->cand[k], self->dist[best], self->cand[best]))
-                best = k;
-        return best;
-    }
-    uint64_t max_c = 0;
-    uint32_t max_b = 0;
-    for (uint32_t k = 0; k < n_cand; k++) {
-        uint32_t i = self->cand[k];
-        self->crit[k] = outage_criticality (outage, i);
-        if (self->crit[k] > max_c)
-            max_c = self->crit[k];
-        if (self->backlog[jobs->feeder[i]] > max_b)
-            max_b = self->backlog[jobs->feeder[i]];
-    }
-    if (cfg->policy == POLICY_CRITICALITY) {
-        for (uint32_t k = 1; k < n_cand; k++) {
-            if (self->crit[k] != self->crit[best]) {
-                if (self->crit[k] > self->crit[best])
-                    best = k;
-            } else if (nearer (jobs, self->dist[k], self->cand[k], self->dist[best], self->cand[best]))
-                best = k;
-        }
-        return best;
-    }
-    /* hybrid */
-    double max_d = 0.0;
-    for (uint32_t k = 0; k < n_cand; k++) {
-        self->dist[k] = sqrt (self->dist[k]);
-        if (self->dist[k] > max_d)
-            max_d = self->dist[k];
+        double d = sqrt (dx * dx + dy * dy);
+        uint64_t cr = self->ccache[i];
+        uint32_t b = self->backlog[jobs->feeder[i]];
+        self->dist[k] = d;
+        self->crit[k] = cr;
+        self->bk[k] = b;
+        max_d = d > max_d ? d : max_d;
+        max_c = cr > max_c ? cr : max_c;
+        max_b = b > max_b ? b : max_b;
     }
     double bt = 1.0;
     if (cfg->backlog_ramp_h > 0.0) {
         bt = (now - win->t0) / cfg->backlog_ramp_h;
         bt = bt < 0.0 ? 0.0 : bt > 1.0 ? 1.0 : bt;
     }
+    const double wbt = cfg->w_b * bt;
+    uint32_t best = 0;
     double best_s = -INFINITY;
     for (uint32_t k = 0; k < n_cand; k++) {
-        uint32_t i = self->cand[k];
         double cn = max_c > 0 ? (double) self->crit[k] / (double) max_c : 0.0;
-        double bn = max_b > 0 ? (double) self->backlog[jobs->feeder[i]] / (double) max_b : 0.0;
+        double bn = max_b > 0 ? (double) self->bk[k] / (double) max_b : 0.0;
         double dn = max_d > 0.0 ? self->dist[k] / max_d : 0.0;
-        double s = cfg->w_c * cn + cfg->w_b * bt * bn - cfg->w_d * dn;
+        double s = cfg->w_c * cn + wbt * bn - cfg->w_d * dn;
         if (k == 0 || s > best_s
-            || (s == best_s && nearer (jobs, self->dist[k], i, self->dist[best], self->cand[best]))) {
+            || (s == best_s
+                && nearer (jobs, self->dist[k], self->cand[k], self->dist[best], self->cand[best]))) {
             best = k;
             best_s = s;
         }
@@ -241,7 +415,10 @@ static uint32_t pick (restore_t *self, const config_t *cfg, const restore_jobs_t
 
 static void cand_remove (restore_t *self, uint32_t *n_cand, uint32_t k)
 {
+    self->pos[self->cand[k]] = NO_POS;
     self->cand[k] = self->cand[*n_cand - 1];
+    if (k < *n_cand - 1)
+        self->pos[self->cand[k]] = k;
     (*n_cand)--;
 }
 
@@ -287,6 +464,29 @@ int restore_run (restore_t *self, const config_t *cfg,
         snprintf (err, err_len, "restore: out of memory for %u jobs and %u crews", n, cfg->crews);
         return -1;
     }
+    const bool use_grid = cfg->policy == POLICY_PROXIMITY || cfg->policy == POLICY_CRITICALITY;
+    const bool track_crit = cfg->policy == POLICY_CRITICALITY || cfg->policy == POLICY_HYBRID;
+    self->cache_crit = cfg->policy == POLICY_HYBRID;
+    if (use_grid && nearest_reset (self->nn, n, jobs->x, jobs->y, jobs->edge) != 0) {
+        snprintf (err, err_len, "restore: out of memory for the index of %u jobs", n);
+        return -1;
+    }
+    for (uint32_t i = 0; i < n; i++)
+        self->pos[i] = NO_POS;
+    self->n_heap = 0;
+    if (track_crit) {
+        for (uint32_t i = 0; i < n; i++) {
+            self->child[i] = OUTAGE_NONE;
+            self->ccache[i] = 0;
+        }
+        for (uint32_t i = n; i > 0; i--) {
+            uint32_t p = outage_forest_parent (outage, i - 1);
+            if (p != OUTAGE_NONE) {
+                self->sibling[i - 1] = self->child[p];
+                self->child[p] = i - 1;
+            }
+        }
+    }
     const uint32_t crews = cfg->crews;
     const double speed_mph = cfg->speed_kmh * 1000.0; /* metres per hour */
     for (uint32_t c = 0; c < crews; c++) {
@@ -316,7 +516,12 @@ int restore_run (restore_t *self, const config_t *cfg,
         while (fi < n && jobs->fail_t[fi] <= now) {
             outage_fail (outage, fi);
             self->backlog[jobs->feeder[fi]]++;
+            self->pos[fi] = n_cand;
             self->cand[n_cand++] = fi;
+            if (use_grid)
+                nearest_insert (self->nn, fi);
+            if (track_crit && crit_update (self, outage, fi, false) != 0)
+                goto oom;
             fi++;
             changed = true;
         }
@@ -325,6 +530,8 @@ int restore_run (restore_t *self, const config_t *cfg,
                 continue;
             uint32_t i = self->job[c];
             outage_repair (outage, i);
+            if (track_crit && crit_update (self, outage, i, true) != 0)
+                goto oom;
             self->backlog[jobs->feeder[i]]--;
             if (restored_t)
                 restored_t[i] = now;
@@ -343,8 +550,12 @@ int restore_run (restore_t *self, const config_t *cfg,
             if (self->busy[c])
                 continue;
             uint32_t k = pick (self, cfg, jobs, win, outage, policy_rng, n_cand, c, now);
+            if (k == NO_POS)
+                goto oom;
             uint32_t i = self->cand[k];
             cand_remove (self, &n_cand, k);
+            if (use_grid)
+                nearest_remove (self->nn, i);
             double dx = jobs->x[i] - self->cx[c], dy = jobs->y[i] - self->cy[c];
             double travel = sqrt (dx * dx + dy * dy) / speed_mph;
             self->busy[c] = 1;
@@ -357,6 +568,8 @@ int restore_run (restore_t *self, const config_t *cfg,
         }
     }
     return 0;
+oom:
+    snprintf (err, err_len, "restore: out of memory for the criticality queue");
 fail:
     /* Leave the backlog table clean for the next run. */
     for (uint32_t i = 0; i < n; i++)

@@ -7,8 +7,10 @@
  * (1) every failure at t, (2) every job completing at t in crew-index order,
  * (3) the picks of free crews in crew-index order, so a crew deciding at t
  * sees every state change made at t. Cost: O((failures + repairs) * crews)
- * for the event loop plus one O(k * forest depth) candidate scan per pick
- * (k = candidates then, hundreds to a few thousand at city scale).
+ * for the event loop plus, per pick with k candidates (hundreds to a few
+ * thousand at city scale), a grid query (proximity), a heap's top ties
+ * (criticality), O(1) (random) or an O(k) scan (hybrid); the choice is
+ * always the one a plain scan with the tie-breaks below would make.
  *
  * Policies (ties always broken by the nearest, then the lowest edge id):
  *   proximity   - nearest to the crew;

@@ -17,6 +17,7 @@
 #include "study.h"
 
 #include <math.h>
+#include <stdbool.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -338,6 +339,274 @@ static void test_two_crews_and_waiting (void **state)
     fixture_fini (&f);
 }
 
+/* ---- Reference: the plain O(k) scan per pick, kept here (not in the
+ * library) to check that restore.c's indexed picks change no result. Same
+ * event order as restore.h states; the hybrid and random picks are the
+ * library's formulas verbatim. */
+static int ref_run (const config_t *cfg, const double *dx_, const double *dy_, uint32_t n_dep,
+                    uint32_t n_feeders, const restore_jobs_t *jobs, const restore_window_t *w,
+                    outage_t *out, rng_t *rng, double *restored, uint32_t *order)
+{
+    uint32_t n = jobs->n, crews = cfg->crews;
+    uint32_t *cand = malloc (n * sizeof *cand), *job = malloc (crews * sizeof *job);
+    uint32_t *backlog = calloc (n_feeders, sizeof *backlog);
+    uint8_t *busy = calloc (crews, 1);
+    double *done = malloc (crews * sizeof *done), *cx = malloc (crews * sizeof *cx),
+           *cy = malloc (crews * sizeof *cy);
+    for (uint32_t c = 0; c < crews; c++) {
+        cx[c] = dx_[c % n_dep];
+        cy[c] = dy_[c % n_dep];
+    }
+    uint32_t fi = 0, nc = 0, nr = 0, np = 0, nb = 0;
+    double now = 0.0;
+    while (nr < n) {
+        double t = fi < n ? jobs->fail_t[fi] : INFINITY;
+        for (uint32_t c = 0; c < crews; c++)
+            if (busy[c] && done[c] < t)
+                t = done[c];
+        double ok = INFINITY;
+        if (nc > 0 && nb < crews) {
+            double h = floor (now);
+            ok = h >= (double) w->n_hours ? now
+                 : w->next_ok[(uint32_t) h] == (uint32_t) h ? now
+                                                            : (double) w->next_ok[(uint32_t) h];
+        }
+        t = ok < t ? ok : t;
+        assert_true (isfinite (t));
+        now = t;
+        while (fi < n && jobs->fail_t[fi] <= now) {
+            outage_fail (out, fi);
+            backlog[jobs->feeder[fi]]++;
+            cand[nc++] = fi++;
+        }
+        for (uint32_t c = 0; c < crews; c++) {
+            if (!busy[c] || done[c] != now)
+                continue;
+            uint32_t i = job[c];
+            outage_repair (out, i);
+            backlog[jobs->feeder[i]]--;
+            restored[i] = now;
+            cx[c] = jobs->x[i];
+            cy[c] = jobs->y[i];
+            busy[c] = 0;
+            nb--;
+            nr++;
+        }
+        double h = floor (now);
+        bool allowed = h >= (double) w->n_hours || w->next_ok[(uint32_t) h] == (uint32_t) h;
+        if (nc == 0 || nb == crews || !allowed)
+            continue;
+        for (uint32_t c = 0; c < crews && nc > 0; c++) {
+            if (busy[c])
+                continue;
+            uint32_t best = 0;
+            if (cfg->policy == POLICY_RANDOM)
+                best = rng_below (rng, nc);
+            else {
+                uint64_t max_c = 0;
+                uint32_t max_b = 0;
+                double max_d = 0.0;
+                for (uint32_t k = 0; k < nc; k++) {
+                    uint32_t i = cand[k];
+                    double ddx = jobs->x[i] - cx[c], ddy = jobs->y[i] - cy[c];
+                    double d = sqrt (ddx * ddx + ddy * ddy);
+                    uint64_t cr = outage_criticality (out, i);
+                    max_c = cr > max_c ? cr : max_c;
+                    max_b = backlog[jobs->feeder[i]] > max_b ? backlog[jobs->feeder[i]] : max_b;
+                    max_d = d > max_d ? d : max_d;
+                }
+                double bt = 1.0;
+                if (cfg->backlog_ramp_h > 0.0) {
+                    bt = (now - w->t0) / cfg->backlog_ramp_h;
+                    bt = bt < 0.0 ? 0.0 : bt > 1.0 ? 1.0 : bt;
+                }
+                double bs = 0, bd = 0;
+                uint64_t bc = 0;
+                for (uint32_t k = 0; k < nc; k++) {
+                    uint32_t i = cand[k];
+                    double ddx = jobs->x[i] - cx[c], ddy = jobs->y[i] - cy[c];
+                    double d2 = ddx * ddx + ddy * ddy, d = sqrt (d2);
+                    /* hybrid breaks ties on the distance, the others on
+                     * its square (restore.c) */
+                    if (cfg->policy == POLICY_HYBRID)
+                        d2 = d;
+                    uint64_t cr = outage_criticality (out, i);
+                    double s = 0.0;
+                    if (cfg->policy == POLICY_HYBRID) {
+                        double cn = max_c > 0 ? (double) cr / (double) max_c : 0.0;
+                        double bn = max_b > 0 ? (double) backlog[jobs->feeder[i]] / (double) max_b : 0.0;
+                        double dn = max_d > 0.0 ? d / max_d : 0.0;
+                        s = cfg->w_c * cn + cfg->w_b * bt * bn - cfg->w_d * dn;
+                    }
+                    bool better;
+                    if (k == 0)
+                        better = true;
+                    else if (cfg->policy == POLICY_CRITICALITY && cr != bc)
+                        better = cr > bc;
+                    else if (cfg->policy == POLICY_HYBRID && s != bs)
+                        better = s > bs;
+                    else
+                        better = d2 < bd || (d2 == bd && jobs->edge[i] < jobs->edge[cand[best]]);
+                    if (better) {
+                        best = k;
+                        bs = s;
+                        bd = d2;
+                        bc = cr;
+                    }
+                }
+            }
+            uint32_t i = cand[best];
+            cand[best] = cand[--nc];
+            double ddx = jobs->x[i] - cx[c], ddy = jobs->y[i] - cy[c];
+            busy[c] = 1;
+            job[c] = i;
+            done[c] = now + sqrt (ddx * ddx + ddy * ddy) / (cfg->speed_kmh * 1000.0)
+                      + jobs->duration[i];
+            nb++;
+            order[np++] = i;
+        }
+    }
+    free (cand);
+    free (job);
+    free (backlog);
+    free (busy);
+    free (done);
+    free (cx);
+    free (cy);
+    return 0;
+}
+
+/* A random radial area of n_edges edges over 3 feeders: each new node
+ * hangs off a uniformly chosen earlier node (deep and bushy forests), with
+ * 0-3 customers on it (zeros make criticality ties, at 0 too). */
+static area_t *random_area (rng_t *r, uint32_t n_edges)
+{
+    const uint32_t nf = 3, nn = n_edges + nf;
+    area_t *a = area_new (nn, n_edges, nf, n_edges, 1, 1);
+    for (uint32_t f = 0; f < nf; f++)
+        a->feeder_root[f] = f;
+    uint32_t *feeder_of = malloc (nn * sizeof *feeder_of);
+    for (uint32_t f = 0; f < nf; f++)
+        feeder_of[f] = f;
+    for (uint32_t e = 0; e < n_edges; e++) {
+        uint32_t to = nf + e, from = rng_below (r, to);
+        a->edge_from[e] = from;
+        a->edge_to[e] = to;
+        a->edge_length[e] = 50.0;
+        feeder_of[to] = feeder_of[from];
+        a->edge_feeder[e] = feeder_of[to];
+        a->cust_node[e] = to;
+        a->cust_count[e] = rng_below (r, 4);
+    }
+    free (feeder_of);
+    a->patch_box[2] = a->patch_box[3] = 1.0;
+    assert_int_equal (area_validate (a, err, sizeof err), 0);
+    return a;
+}
+
+/* Many random episodes on a tiny and on a mid-size area, every policy and
+ * both start rules: restoration times and pick order equal the reference
+ * scan's exactly. Sites lie on a coarse lattice (and sometimes all at one
+ * point) and failure times on whole hours so that distance, criticality
+ * and time ties are frequent; depots may lie outside the sites' box. */
+static void test_matches_reference_scan (void **state)
+{
+    (void) state;
+    rng_t r;
+    rng_seed64 (&r, 20261214);
+    const uint32_t sizes[2] = {12, 700};
+    const int episodes[2] = {1500, 150};
+    for (int z = 0; z < 2; z++) {
+        area_t *a = random_area (&r, sizes[z]);
+        outage_tree_t *tree = outage_tree_new (a, err, sizeof err);
+        assert_non_null (tree);
+        outage_t *o1 = outage_new (tree), *o2 = outage_new (tree);
+        restore_t *rs = restore_new ();
+        uint32_t ne = a->n_edges;
+        uint32_t *edge = malloc (ne * sizeof *edge), *feeder = malloc (ne * sizeof *feeder);
+        double *t = malloc (ne * sizeof *t), *x = malloc (ne * sizeof *x),
+               *y = malloc (ne * sizeof *y), *dur = malloc (ne * sizeof *dur);
+        double *rt1 = malloc (ne * sizeof *rt1), *rt2 = malloc (ne * sizeof *rt2);
+        uint32_t *ord1 = malloc (ne * sizeof *ord1), *ord2 = malloc (ne * sizeof *ord2);
+        uint8_t *used = malloc (ne);
+        for (int ep = 0; ep < episodes[z]; ep++) {
+            /* A random subset of the edges, in (time, edge id) order. */
+            memset (used, 0, ne);
+            uint32_t n = 1 + rng_below (&r, ne);
+            for (uint32_t k = 0; k < n;) {
+                uint32_t e = rng_below (&r, ne);
+                if (!used[e]) {
+                    used[e] = 1;
+                    k++;
+                }
+            }
+            uint32_t hours = 1 + rng_below (&r, 6), k = 0;
+            for (uint32_t h = 0; h < hours; h++)
+                for (uint32_t e = 0; e < ne; e++)
+                    if (used[e] && (rng_below (&r, hours - h) == 0)) {
+                        used[e] = 0;
+                        edge[k] = e;
+                        t[k] = (double) h;
+                        k++;
+                    }
+            assert_int_equal (k, n);
+            uint32_t lattice = 1 + rng_below (&r, 40);
+            double step = rng_below (&r, 10) == 0 ? 0.0 : 250.0 + rng_below (&r, 1000);
+            for (uint32_t i = 0; i < n; i++) {
+                x[i] = step * rng_below (&r, lattice);
+                y[i] = step * rng_below (&r, lattice);
+                feeder[i] = a->edge_feeder[edge[i]];
+                dur[i] = rng_below (&r, 3) == 0 ? 1.0 : 0.5 + rng_uniform (&r) * 3.0;
+            }
+            restore_jobs_t jobs = {n, edge, t, x, y, feeder, dur};
+            config_t cfg;
+            config_defaults (&cfg);
+            cfg.policy = (policy_t) rng_below (&r, 4);
+            cfg.crews = 1 + rng_below (&r, 5);
+            cfg.speed_kmh = 10.0 + rng_below (&r, 50);
+            cfg.repair_start = rng_below (&r, 2) ? REPAIR_DURING : REPAIR_AFTER;
+            cfg.backlog_ramp_h = 4.0 * rng_below (&r, 3);
+            if (rng_below (&r, 4) == 0)
+                cfg.w_c = 0.0; /* ties in score: the distance decides */
+            float gust[8];
+            for (int h = 0; h < 8; h++)
+                gust[h] = (float) (5 + rng_below (&r, 20));
+            uint32_t next_ok[8];
+            restore_window_t w;
+            restore_window_init (&w, next_ok, gust, 8, &cfg);
+            double depx[2] = {-5000.0 + rng_below (&r, 20000), rng_uniform (&r) * 3000.0};
+            double depy[2] = {rng_uniform (&r) * 3000.0, -2000.0};
+            uint64_t seed = rng_next (&r);
+            rng_t p1, p2;
+            rng_seed64 (&p1, seed);
+            rng_seed64 (&p2, seed);
+            assert_int_equal (outage_reset (o1, n, edge, err, sizeof err), 0);
+            assert_int_equal (outage_reset (o2, n, edge, err, sizeof err), 0);
+            assert_int_equal (restore_run (rs, &cfg, depx, depy, 2, a->n_feeders, &jobs, &w, o1,
+                                           &p1, rt1, ord1, err, sizeof err), 0);
+            ref_run (&cfg, depx, depy, 2, a->n_feeders, &jobs, &w, o2, &p2, rt2, ord2);
+            assert_memory_equal (ord1, ord2, n * sizeof *ord1);
+            assert_memory_equal (rt1, rt2, n * sizeof *rt1);
+        }
+        free (edge);
+        free (feeder);
+        free (t);
+        free (x);
+        free (y);
+        free (dur);
+        free (rt1);
+        free (rt2);
+        free (ord1);
+        free (ord2);
+        free (used);
+        restore_destroy (&rs);
+        outage_destroy (&o1);
+        outage_destroy (&o2);
+        outage_tree_destroy (&tree);
+        area_destroy (&a);
+    }
+}
+
 int main (void)
 {
     const struct CMUnitTest tests[] = {
@@ -348,6 +617,7 @@ int main (void)
         cmocka_unit_test (test_random),
         cmocka_unit_test (test_repair_start),
         cmocka_unit_test (test_two_crews_and_waiting),
+        cmocka_unit_test (test_matches_reference_scan),
     };
     return cmocka_run_group_tests (tests, NULL, NULL);
 }
