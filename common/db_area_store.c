@@ -58,6 +58,16 @@ int db_area_check (const area_t *a, char *err, size_t err_len)
     return 0;
 }
 
+/* A node's feeder as a COPY field: NULL for a node no feeder reaches
+ * (UINT32_MAX in the feeder map). */
+static void put_feeder (sbuf_t *b, uint32_t feeder)
+{
+    if (feeder == UINT32_MAX)
+        sbuf_printf (b, "\\N");
+    else
+        sbuf_printf (b, "%u", feeder);
+}
+
 static int store_area_rows (PGconn *conn, const area_t *a, const char *area_id, char *err,
                             size_t err_len)
 {
@@ -96,10 +106,7 @@ static int store_area_rows (PGconn *conn, const area_t *a, const char *area_id, 
         goto done;
     for (uint32_t i = 0; rc == 0 && i < a->n_nodes; i++) {
         sbuf_printf (&c.buf, "%s\t%u\t", area_id, i);
-        if (node_feeder[i] == UINT32_MAX)
-            sbuf_printf (&c.buf, "\\N");
-        else
-            sbuf_printf (&c.buf, "%u", node_feeder[i]);
+        put_feeder (&c.buf, node_feeder[i]);
         sbuf_printf (&c.buf, "\tSRID=%d;POINT(%.17g %.17g)\n", srid, a->node_x[i], a->node_y[i]);
         rc = db_copy_row_done (&c, err, err_len);
     }
@@ -138,10 +145,7 @@ static int store_area_rows (PGconn *conn, const area_t *a, const char *area_id, 
     for (uint32_t k = 0; rc == 0 && k < a->n_customers; k++) {
         uint32_t f = node_feeder[a->cust_node[k]];
         sbuf_printf (&c.buf, "%s\t%u\t%u\t", area_id, k, a->cust_node[k]);
-        if (f == UINT32_MAX)
-            sbuf_printf (&c.buf, "\\N");
-        else
-            sbuf_printf (&c.buf, "%u", f);
+        put_feeder (&c.buf, f);
         sbuf_printf (&c.buf, "\t%u\tSRID=%d;POINT(%.17g %.17g)\n", a->cust_count[k], srid,
                      a->cust_x[k], a->cust_y[k]);
         rc = db_copy_row_done (&c, err, err_len);
@@ -282,10 +286,7 @@ static int store_sewer_rows (PGconn *conn, const area_t *a, const char *area_id,
     for (uint32_t p = 0; rc == 0 && p < a->n_pumps; p++) {
         uint32_t w = a->pump_node[p], bus = a->pump_power_node[p];
         sbuf_printf (&c.buf, "%s\t%u\t%u\t%u\t", area_id, p, w, bus);
-        if (node_feeder[bus] == UINT32_MAX)
-            sbuf_printf (&c.buf, "\\N");
-        else
-            sbuf_printf (&c.buf, "%u", node_feeder[bus]);
+        put_feeder (&c.buf, node_feeder[bus]);
         sbuf_printf (&c.buf, "\tSRID=%d;POINT(%.17g %.17g)\n", srid, a->sewer_x[w],
                      a->sewer_y[w]);
         rc = db_copy_row_done (&c, err, err_len);
