@@ -9,6 +9,7 @@ if(NOT CMAKE_BUILD_TYPE)
 endif()
 
 option(RESIL_ASAN "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(RESIL_TSAN "Build with ThreadSanitizer" OFF)
 option(RESIL_WERROR "Treat warnings as errors" OFF)
 
 add_compile_options(-Wall -Wextra -Wshadow -Wstrict-prototypes -Wno-unused-parameter)
@@ -19,28 +20,67 @@ add_compile_definitions(_POSIX_C_SOURCE=200809L _DEFAULT_SOURCE
 if(RESIL_WERROR)
   add_compile_options(-Werror)
 endif()
+if(RESIL_ASAN AND RESIL_TSAN)
+  message(FATAL_ERROR "RESIL_ASAN and RESIL_TSAN cannot be combined")
+endif()
 if(RESIL_ASAN)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer)
   add_link_options(-fsanitize=address,undefined)
 endif()
+if(RESIL_TSAN)
+  add_compile_options(-fsanitize=thread -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=thread)
+endif()
 
+# ---- dependencies, with the oldest versions the code is written for -----
 find_package(PkgConfig REQUIRED)
-pkg_check_modules(ZMQ REQUIRED IMPORTED_TARGET libzmq)
-pkg_check_modules(CZMQ REQUIRED IMPORTED_TARGET libczmq)
-pkg_check_modules(PROTOBUFC REQUIRED IMPORTED_TARGET libprotobuf-c)
-pkg_check_modules(JANSSON REQUIRED IMPORTED_TARGET jansson)
-pkg_check_modules(GEOS REQUIRED IMPORTED_TARGET geos)
-pkg_check_modules(LIBPQ REQUIRED IMPORTED_TARGET libpq)
-pkg_check_modules(CRYPTO REQUIRED IMPORTED_TARGET libcrypto)
+pkg_check_modules(ZMQ REQUIRED IMPORTED_TARGET libzmq>=4.3)
+pkg_check_modules(CZMQ REQUIRED IMPORTED_TARGET libczmq>=4.2)
+pkg_check_modules(PROTOBUFC REQUIRED IMPORTED_TARGET libprotobuf-c>=1.4)
+pkg_check_modules(JANSSON REQUIRED IMPORTED_TARGET jansson>=2.13)
+# GEOS 3.11: GEOSGeom_createRectangle_r.
+pkg_check_modules(GEOS REQUIRED IMPORTED_TARGET geos>=3.11)
+pkg_check_modules(LIBPQ REQUIRED IMPORTED_TARGET libpq>=13)
+pkg_check_modules(CRYPTO REQUIRED IMPORTED_TARGET libcrypto>=1.1)
+pkg_check_modules(PROJ REQUIRED IMPORTED_TARGET proj>=8.0)
 # Debian's eccodes.pc points its include dir at a path that does not exist
-# (/usr/lib/include), which an imported target refuses; find it directly.
+# (/usr/lib/include), which an imported target refuses; find it directly and
+# check the version pkg-config reports.
+pkg_check_modules(ECCODES_PC QUIET eccodes>=2.20)
+if(NOT ECCODES_PC_FOUND)
+  message(FATAL_ERROR "eccodes >= 2.20 is required (libeccodes-dev)")
+endif()
 find_path(ECCODES_INCLUDE_DIR eccodes.h REQUIRED)
 find_library(ECCODES_LIBRARY eccodes REQUIRED)
-pkg_check_modules(PROJ REQUIRED IMPORTED_TARGET proj)
+add_library(resil_eccodes INTERFACE)
+target_include_directories(resil_eccodes INTERFACE ${ECCODES_INCLUDE_DIR})
+target_link_libraries(resil_eccodes INTERFACE ${ECCODES_LIBRARY})
 find_program(PROTOC_C protoc-c REQUIRED)
-find_library(MATH_LIB m)
+find_library(MATH_LIB m REQUIRED)
+find_package(Threads REQUIRED)
 
-# ---- proto/: the wire ---------------------------------------------------
+# resil_layer(NAME DIR [PRIVATE_DIRS d...] DEPS t...): one folder, one static
+# library. The folder's own headers are its public face; headers in the
+# PRIVATE_DIRS are visible to its sources only. DEPS are what the layer may
+# use, so CMake's target graph is the layering: util <- model <- flood,
+# synth, import, wire <- db <- study <- broker, workers, collector <- cli.
+function(resil_layer name dir)
+  cmake_parse_arguments(L "" "" "PRIVATE_DIRS;DEPS" ${ARGN})
+  file(GLOB srcs CONFIGURE_DEPENDS ${dir}/*.c)
+  foreach(p ${L_PRIVATE_DIRS})
+    file(GLOB psrcs CONFIGURE_DEPENDS ${p}/*.c)
+    list(APPEND srcs ${psrcs})
+  endforeach()
+  list(FILTER srcs EXCLUDE REGEX ".*/main\\.c$")
+  add_library(${name} STATIC ${srcs})
+  target_include_directories(${name} PUBLIC ${dir})
+  if(L_PRIVATE_DIRS)
+    target_include_directories(${name} PRIVATE ${L_PRIVATE_DIRS})
+  endif()
+  target_link_libraries(${name} PUBLIC ${L_DEPS})
+endfunction()
+
+# ---- proto/: the wire's schema ------------------------------------------
 set(PROTO_OUT ${CMAKE_BINARY_DIR}/proto)
 file(MAKE_DIRECTORY ${PROTO_OUT})
 add_custom_command(
@@ -54,43 +94,28 @@ target_include_directories(resil_proto PUBLIC ${PROTO_OUT})
 target_link_libraries(resil_proto PUBLIC PkgConfig::PROTOBUFC)
 set_target_properties(resil_proto PROPERTIES POSITION_INDEPENDENT_CODE ON)
 
-# ---- common/: code the programs share, and the three programs' actors ---
-# Every program's main loop is an actor in a library so that resil run and
-# the tests can start it in-process; main.c files only parse arguments.
-file(GLOB RESIL_CORE_SRC CONFIGURE_DEPENDS
-  ${PROJECT_SOURCE_DIR}/common/*.c
-  ${PROJECT_SOURCE_DIR}/broker/*.c
-  ${PROJECT_SOURCE_DIR}/workers/*.c
-  ${PROJECT_SOURCE_DIR}/collector/*.c)
-list(FILTER RESIL_CORE_SRC EXCLUDE REGEX ".*/main\\.c$")
-add_library(resil_core STATIC ${RESIL_CORE_SRC})
-target_include_directories(resil_core PUBLIC ${ECCODES_INCLUDE_DIR}
-  ${PROJECT_SOURCE_DIR}/common ${PROJECT_SOURCE_DIR}/broker
-  ${PROJECT_SOURCE_DIR}/workers ${PROJECT_SOURCE_DIR}/collector)
-target_link_libraries(resil_core PUBLIC resil_proto PkgConfig::CZMQ PkgConfig::ZMQ
-  PkgConfig::JANSSON PkgConfig::GEOS PkgConfig::LIBPQ PkgConfig::CRYPTO ${ECCODES_LIBRARY} PkgConfig::PROJ ${MATH_LIB} pthread)
-
-# ---- the programs -------------------------------------------------------
-foreach(prog broker:resil-broker workers:resil-worker collector:resil-collector)
-  string(REPLACE ":" ";" parts ${prog})
-  list(GET parts 0 dir)
-  list(GET parts 1 exe)
-  add_executable(${exe} ${dir}/main.c)
-  target_link_libraries(${exe} PRIVATE resil_core)
-  install(TARGETS ${exe} DESTINATION bin)
-endforeach()
-# resil, the one-machine front end, is every file under cli/.
-file(GLOB RESIL_CLI_SRC CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/cli/*.c)
-add_executable(resil ${RESIL_CLI_SRC})
-target_link_libraries(resil PRIVATE resil_core)
-install(TARGETS resil DESTINATION bin)
+# ---- the layers, bottom up ----------------------------------------------
+add_subdirectory(util)
+add_subdirectory(model)
+add_subdirectory(flood)
+add_subdirectory(synth)
+add_subdirectory(import)
+add_subdirectory(wire)
+add_subdirectory(db)
+add_subdirectory(study)
+# The three programs: each a library holding its actor (so that resil run
+# and the tests start it in-process) and a main.c that parses arguments.
+add_subdirectory(broker)
+add_subdirectory(workers)
+add_subdirectory(collector)
+add_subdirectory(cli)
 
 # ---- benchmarks ---------------------------------------------------------
 file(GLOB RESIL_BENCH_SRC CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/bench/bench_*.c)
 foreach(src ${RESIL_BENCH_SRC})
   get_filename_component(name ${src} NAME_WE)
   add_executable(${name} ${src})
-  target_link_libraries(${name} PRIVATE resil_core)
+  target_link_libraries(${name} PRIVATE resil_flood resil_synth resil_model)
 endforeach()
 
 # ---- tests --------------------------------------------------------------

@@ -74,7 +74,7 @@ int main (int argc, char **argv)
         cfg.policy = (policy_t) p;
     }
     if (storms_event (event_name, area, &ev, err, sizeof err) != 0
-        || !(dmg = damage_new (eng, &ev, &cfg, err, sizeof err))) {
+        || !(dmg = damage_new (engine_area (eng), &ev, &cfg, err, sizeof err))) {
         fprintf (stderr, "bench_engine: %s\n", err);
         goto done;
     }

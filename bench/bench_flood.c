@@ -79,7 +79,7 @@ int main (int argc, char **argv)
     config_defaults (&cfg);
     cfg.flood = true;
     if (storms_event (event_name, area, &ev, err, sizeof err) != 0
-        || !(dmg = damage_new (eng, &ev, &cfg, err, sizeof err))) {
+        || !(dmg = damage_new (engine_area (eng), &ev, &cfg, err, sizeof err))) {
         fprintf (stderr, "bench_flood: %s\n", err);
         goto done;
     }

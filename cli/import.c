@@ -5,6 +5,7 @@
  * transaction around each import, and the counts printed.
  */
 #include "import.h"
+#include "conninfo.h"
 
 #include "catalogue.h"
 #include "db.h"

@@ -16,11 +16,6 @@
 
 #include <stddef.h>
 
-/* The conninfo `resil run` would use: db when given, else the project's
- * local cluster under data (started or reused). 0, or -1 with the reason
- * already on stderr. Defined in cli/main.c. */
-int cli_conninfo (const char *db, const char *data, char *buf, size_t len);
-
 /* Runs `resil import ...`; argv[0] is "import". Returns the exit code. */
 int cmd_import (int argc, char **argv);
 

@@ -14,6 +14,7 @@
  */
 #include "broker.h"
 #include "collector.h"
+#include "conninfo.h"
 #include "db.h"
 #include "import.h"
 #include "log.h"
@@ -61,50 +62,6 @@ static void usage (FILE *out)
              "\n"
              "exit codes: 0 done, 1 bad input or usage, 2 database error,\n"
              "            3 internal error, 4 interrupted (what was stored stays stored)\n");
-}
-
-/* Starts (or reuses) the local cluster with scripts/localdb.sh and returns
- * its conninfo in buf. 0 / -1 with a message on stderr. */
-static int local_db (const char *data_dir, char *buf, size_t len)
-{
-    const char *script = getenv ("RESIL_LOCALDB");
-    char path[4096];
-    if (!script) {
-        snprintf (path, sizeof path, "%s/scripts/localdb.sh", RESIL_SOURCE_DIR);
-        script = path;
-    }
-    if (access (script, R_OK) != 0) {
-        fprintf (stderr, "resil: cannot find %s (%s); give --db CONNINFO instead\n", script,
-                 strerror (errno));
-        return -1;
-    }
-    char cmd[8192];
-    snprintf (cmd, sizeof cmd, "bash '%s' start '%s'", script, data_dir);
-    log_info ("starting local database", "data=%s", data_dir);
-    FILE *p = popen (cmd, "r");
-    if (!p) {
-        fprintf (stderr, "resil: cannot run %s: %s\n", script, strerror (errno));
-        return -1;
-    }
-    buf[0] = '\0';
-    if (!fgets (buf, (int) len, p))
-        buf[0] = '\0';
-    int rc = pclose (p);
-    buf[strcspn (buf, "\n")] = '\0';
-    if (rc != 0 || !buf[0]) {
-        fprintf (stderr, "resil: the local database did not start (see messages above)\n");
-        return -1;
-    }
-    return 0;
-}
-
-int cli_conninfo (const char *db, const char *data, char *buf, size_t len)
-{
-    if (db) {
-        snprintf (buf, len, "%s", db);
-        return 0;
-    }
-    return local_db (data ? data : "var/pg", buf, len);
 }
 
 /* Waits for "DONE <code>" from an actor; returns the code, or -1 when the
@@ -168,9 +125,7 @@ static int cmd_run (int argc, char **argv)
     }
 
     char conninfo[4096];
-    if (db)
-        snprintf (conninfo, sizeof conninfo, "%s", db);
-    else if (local_db (data ? data : "var/pg", conninfo, sizeof conninfo) != 0) {
+    if (cli_conninfo (db, data, conninfo, sizeof conninfo) != 0) {
         study_clear (&study);
         return EXIT_DB;
     }
@@ -279,9 +234,7 @@ static int cmd_report (int argc, char **argv)
         return EXIT_USAGE;
     }
     char conninfo[4096];
-    if (db)
-        snprintf (conninfo, sizeof conninfo, "%s", db);
-    else if (local_db (data ? data : "var/pg", conninfo, sizeof conninfo) != 0) {
+    if (cli_conninfo (db, data, conninfo, sizeof conninfo) != 0) {
         study_clear (&study);
         return EXIT_DB;
     }

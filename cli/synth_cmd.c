@@ -7,7 +7,7 @@
 #include "synth_cmd.h"
 
 #include "db.h"
-#include "import.h"
+#include "conninfo.h"
 #include "storms.h"
 #include "synth.h"
 #include "synth_outages.h"

@@ -1,5 +1,5 @@
-# One test program per module: tests/test_<module>.c, built against
-# resil_core and cmocka. Tests whose name starts with test_db_ or test_e2e_
+# One test program per module: tests/test_<module>.c, built against the
+# layer libraries and cmocka. Tests whose name starts with test_db_ or test_e2e_
 # need the PostgreSQL/PostGIS that scripts/test.sh starts; they read its
 # conninfo from RESIL_TEST_DB and fail (not skip) when it is absent.
 pkg_check_modules(CMOCKA REQUIRED IMPORTED_TARGET cmocka)
@@ -7,7 +7,8 @@ file(GLOB RESIL_TEST_SRC CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.c)
 foreach(src ${RESIL_TEST_SRC})
   get_filename_component(name ${src} NAME_WE)
   add_executable(${name} ${src})
-  target_link_libraries(${name} PRIVATE resil_core PkgConfig::CMOCKA)
+  target_link_libraries(${name} PRIVATE resil_broker_lib resil_worker_lib resil_collector_lib
+    resil_study resil_db resil_import resil_synth resil_flood PkgConfig::CMOCKA)
   add_test(NAME ${name} COMMAND ${name})
   set_tests_properties(${name} PROPERTIES
     WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR}

@@ -66,7 +66,7 @@ static void test_counts (void **state)
     config_defaults (&cfg);
     cfg.fragility_factor = 1.1;
     cfg.services_overhead = true;
-    damage_t *d = damage_new (eng, &ev, &cfg, err, sizeof err);
+    damage_t *d = damage_new (engine_area (eng), &ev, &cfg, err, sizeof err);
     assert_non_null (d);
 
     double sum_p = 0.0, var = 0.0, pmin = 1.0, pmax = 0.0;
@@ -144,7 +144,7 @@ static void test_failure_hour (void **state)
     want[4] = surv;
     assert_true (P[0] > 0.1 && P[2] > 0.1 && P[3] > 0.1 && P[1] == 0.0);
 
-    damage_t *d = damage_new (eng, &ev, &cfg, err, sizeof err);
+    damage_t *d = damage_new (engine_area (eng), &ev, &cfg, err, sizeof err);
     assert_non_null (d);
     assert_int_equal (damage_n_exposed (d), 1);
     const uint32_t N = 40000;
@@ -216,9 +216,9 @@ static void test_crn (void **state)
     assert_true (damage_key (&ev, &ref) == damage_key (&ev, &alt));
     assert_true (damage_key (&ev, &ref) != damage_key (&ev, &hot));
 
-    damage_t *dr = damage_new (eng, &ev, &ref, err, sizeof err);
-    damage_t *da = damage_new (eng, &ev, &alt, err, sizeof err);
-    damage_t *dh = damage_new (eng, &ev, &hot, err, sizeof err);
+    damage_t *dr = damage_new (engine_area (eng), &ev, &ref, err, sizeof err);
+    damage_t *da = damage_new (engine_area (eng), &ev, &alt, err, sizeof err);
+    damage_t *dh = damage_new (engine_area (eng), &ev, &hot, err, sizeof err);
     assert_non_null (dr);
     assert_non_null (da);
     assert_non_null (dh);
@@ -279,7 +279,7 @@ static void test_determinism (void **state)
     config_defaults (&cfg);
     cfg.fragility_factor = 1.1;
     cfg.crews = 2;
-    damage_t *d = damage_new (e1, &ev, &cfg, err, sizeof err);
+    damage_t *d = damage_new (engine_area (e1), &ev, &cfg, err, sizeof err);
     enum { N = 30 };
     episode_result_t fwd[N] = {{0}}, other = {0}, back = {0};
     for (int p = 0; p < POLICY_COUNT; p++) {
@@ -350,7 +350,7 @@ static void test_known_episode (void **state)
     config_defaults (&cfg);
     cfg.crews = 1;
     cfg.repair_min_h = cfg.repair_max_h = 2.0;
-    damage_t *d = damage_new (eng, &ev, &cfg, err, sizeof err);
+    damage_t *d = damage_new (engine_area (eng), &ev, &cfg, err, sizeof err);
     assert_non_null (d);
     episode_result_t r = {0};
     for (uint32_t ep = 0; ep < 5; ep++) {
@@ -375,7 +375,7 @@ static void test_known_episode (void **state)
     /* Calm: nothing fails, trajectory [0]. */
     ev.gust[0] = 5.0f;
     ev.gust[2] = 5.0f;
-    damage_t *calm = damage_new (eng, &ev, &cfg, err, sizeof err);
+    damage_t *calm = damage_new (engine_area (eng), &ev, &cfg, err, sizeof err);
     assert_int_equal (engine_run_episode (eng, calm, &ev, &cfg, 1, 0, &r, err, sizeof err), 0);
     assert_int_equal (r.n_failed, 0);
     assert_true (r.peak == 0.0 && r.duration == 0.0 && r.auc == 0.0);
@@ -384,7 +384,7 @@ static void test_known_episode (void **state)
     /* Gusts for the wrong number of patches are refused. */
     ev.n_patches = 2;
     ev.n_hours = 2;
-    assert_null (damage_new (eng, &ev, &cfg, err, sizeof err));
+    assert_null (damage_new (engine_area (eng), &ev, &cfg, err, sizeof err));
     assert_non_null (strstr (err, "patches"));
     ev.n_patches = 1;
     ev.n_hours = 4;

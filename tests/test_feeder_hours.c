@@ -51,7 +51,7 @@ static int setup (void **state)
      * several feeders of the small area. */
     f->cfg.fragility_factor = 2.0;
     assert_int_equal (storms_event (storms_strongest (), f->area, &f->ev, err, sizeof err), 0);
-    f->dmg = damage_new (f->eng, &f->ev, &f->cfg, err, sizeof err);
+    f->dmg = damage_new (engine_area (f->eng), &f->ev, &f->cfg, err, sizeof err);
     assert_non_null (f->dmg);
     *state = f;
     return 0;

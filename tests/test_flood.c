@@ -187,7 +187,7 @@ static void test_line_exact (void **state)
     uint32_t node = a->pump_power_node[0];
     assert_int_equal (engine_node_outages (eng, &node, 1, &iv, &n_iv, &cap, err, sizeof err), -1);
 
-    damage_t *d = damage_new (eng, &ev, &cfg, err, sizeof err);
+    damage_t *d = damage_new (engine_area (eng), &ev, &cfg, err, sizeof err);
     assert_non_null (d);
     episode_result_t er = {0};
     assert_int_equal (engine_run_episode (eng, d, &ev, &cfg, 7, 0, &er, err, sizeof err), 0);
@@ -664,7 +664,7 @@ static void test_node_outages (void **state)
         cfg.policy = (policy_t) pol;
         cfg.crews = 2;
         cfg.repair_start = pol % 2 ? REPAIR_DURING : REPAIR_AFTER;
-        damage_t *d = damage_new (eng, &ev, &cfg, err, sizeof err);
+        damage_t *d = damage_new (engine_area (eng), &ev, &cfg, err, sizeof err);
         assert_non_null (d);
         for (uint32_t ep = 0; ep < 40; ep++) {
             assert_int_equal (engine_run_episode (eng, d, &ev, &cfg, 11, ep, &er, err, sizeof err), 0);

@@ -164,7 +164,7 @@ static void test_exposure_and_ablation (void **state)
     ev.gust[0] = 45.0f;
     ev.gust[1] = 55.0f;
     cfg.services_overhead = false;
-    damage_t *d = damage_new (eng, &ev, &cfg, err, sizeof err);
+    damage_t *d = damage_new (engine_area (eng), &ev, &cfg, err, sizeof err);
     assert_non_null (d);
     assert_int_equal (damage_n_exposed (d), 1);
     /* Expected failures = p of the primary over both hours. */
@@ -175,14 +175,14 @@ static void test_exposure_and_ablation (void **state)
     damage_destroy (&d);
     assert_null (d);
     cfg.services_overhead = true;
-    d = damage_new (eng, &ev, &cfg, err, sizeof err);
+    d = damage_new (engine_area (eng), &ev, &cfg, err, sizeof err);
     assert_int_equal (damage_n_exposed (d), 3);
     assert_true (damage_key (&ev, &cfg) != k_ref);
     damage_destroy (&d);
 
     /* Bad damage parameters are refused with the field named. */
     cfg.kind[KIND_LATERAL].beta = 0.0;
-    assert_null (damage_new (eng, &ev, &cfg, err, sizeof err));
+    assert_null (damage_new (engine_area (eng), &ev, &cfg, err, sizeof err));
     assert_non_null (strstr (err, "lateral.beta"));
     round_cfg (&cfg);
     cfg.fragility_factor = -1.0;

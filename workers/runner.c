@@ -120,7 +120,7 @@ static const damage_t *damage_for (runner_t *self, uint32_t event, const config_
             victim = s;
     }
     damage_destroy (&victim->dmg);
-    victim->dmg = damage_new (self->engine, ev, cfg, err, err_len);
+    victim->dmg = damage_new (engine_area (self->engine), ev, cfg, err, err_len);
     if (!victim->dmg)
         return NULL;
     victim->key = key;

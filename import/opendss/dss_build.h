@@ -9,7 +9,7 @@
 
 #include "area.h"
 #include "dss_model.h"
-#include "opendss.h"
+#include "opendss_names.h"
 
 #include <stddef.h>
 

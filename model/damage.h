@@ -1,18 +1,35 @@
 /*
- * damage.h - the failure sampler of engine.h seen from inside the engine
- * and from tests: drawing one episode's failures, and what the sampler
- * knows about the event.
+ * damage.h - the failure sampler of the power model (MODEL.md section 3):
+ * per (event, damage parameters of a configuration) each exposed
+ * component's cumulative hazard and the bucketed sampler that draws an
+ * episode's failures in time proportional to the number of failures, not
+ * components. Workers cache samplers by damage_key(); engine.h runs the
+ * episodes that use them.
  *
- * damage_new / damage_destroy / damage_key are declared in engine.h; this
- * header adds the calls the engine and the tests need on a built sampler.
+ * Ownership: damage_new borrows area, event and config only for the call;
+ * the caller owns the sampler and frees it with damage_destroy.
  */
 #ifndef RESIL_DAMAGE_H
 #define RESIL_DAMAGE_H
 
-#include "engine.h"
+#include "area.h"
 #include "rng.h"
+#include "study.h"
 #include <stddef.h>
 #include <stdint.h>
+
+typedef struct damage_t damage_t;
+
+/* 64-bit key of everything in (event, config) that the damage model reads:
+ * equal keys mean damage_new would build identical samplers. */
+uint64_t damage_key (const event_t *ev, const config_t *cfg);
+
+/* Builds the failure sampler for an event under a configuration on an
+ * area. Returns NULL with a message in err on bad input (gust array shape,
+ * parameters). Caller owns the result. */
+damage_t *damage_new (const area_t *area, const event_t *ev,
+                      const config_t *cfg, char *err, size_t err_len);
+void damage_destroy (damage_t **self_p);
 
 /* Draws one episode's failures from r (which the caller seeds with
  * RNG_STREAM_DAMAGE). Each failure is packed as (hour << 32 | edge id) and
@@ -33,10 +50,6 @@ uint32_t damage_n_exposed (const damage_t *self);
 
 /* Expected failures per episode, sum over components of p_c. */
 double damage_expected_failures (const damage_t *self);
-
-/* The area an engine was built on (engine.c); the sampler reads component
- * kinds, lengths, exposure and patches from it while it is built. */
-const area_t *engine_area (const engine_t *eng);
 
 /* The key the sampler was built for (damage_key of its event and config). */
 uint64_t damage_built_key (const damage_t *self);

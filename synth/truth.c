@@ -106,7 +106,7 @@ static int run_truth_episode (const area_t *area, const event_t *ev, episode_res
         snprintf (err, err_len, "truth: %s", eerr);
         goto done;
     }
-    dmg = damage_new (eng, &shadow, &cfg, eerr, sizeof eerr);
+    dmg = damage_new (engine_area (eng), &shadow, &cfg, eerr, sizeof eerr);
     if (!dmg) {
         snprintf (err, err_len, "truth: %s", eerr);
         goto done;

@@ -14,6 +14,7 @@
 #define RESIL_OPENDSS_H
 
 #include "area.h"
+#include "opendss_names.h"
 
 #include <stddef.h>
 #include <stdint.h>
@@ -78,17 +79,6 @@ typedef struct {
     char warning[OPENDSS_MAX_WARNINGS][240];
 } opendss_report_t;
 
-/* Names of what the area's ids stand for, so that the importer's caller can
- * store them and map other data (pumps, survey points) onto the network by
- * name: node i is bus node_name[i], edge e is element edge_name[e] ("line.l12",
- * "transformer.reg1a"), customer c is load cust_name[c]. All lower case. */
-typedef struct {
-    char circuit[64];
-    uint32_t n_nodes, n_edges, n_customers;
-    char **node_name;
-    char **edge_name;
-    char **cust_name;
-} opendss_names_t;
 
 /* Imports the circuit whose entry file is master_path. opts may be NULL
  * (defaults); report may be NULL. Returns a valid area (area_validate holds)
@@ -106,11 +96,5 @@ area_t *opendss_import_names (const char *master_path, const opendss_opts_t *opt
                               opendss_report_t *report, opendss_names_t **names_p,
                               char *err, size_t err_len);
 
-/* Node id of a bus name (case-insensitive, node suffix ignored), -1 when
- * the area has no such bus. */
-int64_t opendss_names_find_bus (const opendss_names_t *self, const char *bus);
-
-/* Frees the names and sets *self_p to NULL. Safe on NULL. */
-void opendss_names_destroy (opendss_names_t **self_p);
 
 #endif

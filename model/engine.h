@@ -14,19 +14,19 @@
  *               with crews, build the hourly trajectory and metrics.
  *
  * Ownership: engine_new borrows the area (it must outlive the engine);
- * damage_new borrows engine, event and config only for the call. The result
+ * damage_new (damage.h) borrows area, event and config only for the call. The result
  * struct owns its trajectory buffer and is reused across episodes.
  */
 #ifndef RESIL_ENGINE_H
 #define RESIL_ENGINE_H
 
 #include "area.h"
+#include "damage.h"
 #include "study.h"
 #include <stddef.h>
 #include <stdint.h>
 
 typedef struct engine_t engine_t;
-typedef struct damage_t damage_t;
 
 typedef struct {
     double peak;          /* max customers out */
@@ -46,16 +46,9 @@ void episode_result_free (episode_result_t *r);
 engine_t *engine_new (const area_t *area, char *err, size_t err_len);
 void engine_destroy (engine_t **self_p);
 
-/* 64-bit key of everything in (event, config) that the damage model reads:
- * equal keys mean damage_new would build identical samplers. */
-uint64_t damage_key (const event_t *ev, const config_t *cfg);
+/* The area the engine was built on (borrowed). */
+const area_t *engine_area (const engine_t *eng);
 
-/* Builds the failure sampler for an event under a configuration. Returns
- * NULL with a message in err on bad input (gust array shape, parameters).
- * Caller owns the result. */
-damage_t *damage_new (const engine_t *eng, const event_t *ev,
-                      const config_t *cfg, char *err, size_t err_len);
-void damage_destroy (damage_t **self_p);
 
 /* Runs episode `episode` of the event under cfg, seeded by
  * (study_seed, ev->name, episode, stream). dmg must have been built for the

@@ -1,6 +1,6 @@
 /*
- * damage.c - the per-(event, damage parameters) failure sampler of
- * engine.h (MODEL.md section 3).
+ * damage.c - the per-(event, damage parameters) failure sampler
+ * (damage.h, MODEL.md section 3).
  *
  * A component's per-hour hazards sum to H_c; it fails within the window
  * with p_c = 1 - exp(-H_c), in the first hour whose cumulative hazard
@@ -118,10 +118,9 @@ void damage_destroy (damage_t **self_p)
     *self_p = NULL;
 }
 
-damage_t *damage_new (const engine_t *eng, const event_t *ev,
+damage_t *damage_new (const area_t *area, const event_t *ev,
                       const config_t *cfg, char *err, size_t err_len)
 {
-    const area_t *area = engine_area (eng);
     damage_t *self = NULL;
     uint8_t *tmp_band = NULL;
     if (fragility_check_config (cfg, err, err_len) != 0)

@@ -1,0 +1,16 @@
+/*
+ * conninfo.h - the database the resil front end talks to: the conninfo a
+ * user gave with --db, or the project's local PostgreSQL/PostGIS cluster
+ * (scripts/localdb.sh), started or reused under a data folder.
+ */
+#ifndef RESIL_CLI_CONNINFO_H
+#define RESIL_CLI_CONNINFO_H
+
+#include <stddef.h>
+
+/* The conninfo `resil run` would use: db when given, else the project's
+ * local cluster under data (default var/pg; started or reused). 0, or -1
+ * with the reason already on stderr. */
+int cli_conninfo (const char *db, const char *data, char *buf, size_t len);
+
+#endif

@@ -1,0 +1,54 @@
+/*
+ * fileio.c - whole-file reading (fileio.h).
+ */
+#include "fileio.h"
+#include "errmsg.h"
+
+#include <errno.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+char *file_read (const char *path, size_t *len_out, char *err, size_t err_len)
+{
+    FILE *f = fopen (path, "rb");
+    if (!f) {
+        err_set (err, err_len, "cannot open %s: %s", path, strerror (errno));
+        return NULL;
+    }
+    size_t cap = 1 << 16, len = 0;
+    char *buf = malloc (cap);
+    while (buf) {
+        size_t got = fread (buf + len, 1, cap - len - 1, f);
+        len += got;
+        if (got == 0)
+            break;
+        if (cap - len - 1 == 0) {
+            char *grown = cap <= ((size_t) -1) / 2 ? realloc (buf, cap * 2) : NULL;
+            if (!grown) {
+                free (buf);
+                buf = NULL;
+                break;
+            }
+            buf = grown;
+            cap *= 2;
+        }
+    }
+    if (!buf) {
+        fclose (f);
+        err_set (err, err_len, "cannot read %s: out of memory", path);
+        return NULL;
+    }
+    if (ferror (f)) {
+        int e = errno;
+        fclose (f);
+        free (buf);
+        err_set (err, err_len, "cannot read %s: %s", path, strerror (e ? e : EIO));
+        return NULL;
+    }
+    fclose (f);
+    buf[len] = '\0';
+    if (len_out)
+        *len_out = len;
+    return buf;
+}

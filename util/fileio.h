@@ -1,0 +1,17 @@
+/*
+ * fileio.h - reading a whole file into memory, the one way the project's
+ * importers and loaders do it.
+ */
+#ifndef RESIL_FILEIO_H
+#define RESIL_FILEIO_H
+
+#include <stddef.h>
+
+/* Reads the file at path into a new NUL-terminated buffer (the caller owns
+ * it and frees it with free). *len_out, when not NULL, gets the length
+ * without the NUL. Returns NULL with "cannot open PATH: reason" or
+ * "cannot read PATH: reason" in err. A file with a NUL byte is read as is:
+ * callers that parse text check for one themselves. */
+char *file_read (const char *path, size_t *len_out, char *err, size_t err_len);
+
+#endif

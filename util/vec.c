@@ -1,0 +1,30 @@
+/*
+ * vec.c - growable arrays (vec.h).
+ */
+#include "vec.h"
+
+#include <stdint.h>
+#include <stdlib.h>
+#include <string.h>
+
+int vec_reserve (void *ptr, size_t *cap, size_t need, size_t elem_size)
+{
+    if (need <= *cap)
+        return 0;
+    size_t want = *cap < 4 ? 8 : *cap;
+    while (want < need) {
+        if (want > SIZE_MAX / 2)
+            return -1;
+        want *= 2;
+    }
+    if (elem_size && want > SIZE_MAX / elem_size)
+        return -1;
+    void *old;
+    memcpy (&old, ptr, sizeof old);
+    void *grown = realloc (old, want * elem_size);
+    if (!grown)
+        return -1;
+    memcpy (ptr, &grown, sizeof grown);
+    *cap = want;
+    return 0;
+}

@@ -1,0 +1,24 @@
+/*
+ * vec.h - the one way the project grows an array: capacity doubling with
+ * overflow checks, and the old array left valid when memory runs out.
+ *
+ *     double *v = NULL; size_t n = 0, cap = 0;
+ *     if (VEC_RESERVE (v, cap, n + 1) != 0) return err_fail (...);
+ *     v[n++] = x;
+ */
+#ifndef RESIL_VEC_H
+#define RESIL_VEC_H
+
+#include <stddef.h>
+
+/* Makes *ptr (an array of elements of elem_size bytes with room for *cap)
+ * hold at least need elements: when it is too small, reallocates to the
+ * larger of need and twice *cap (at least 8) and updates *ptr and *cap.
+ * Returns 0, or -1 with *ptr and *cap unchanged when the size overflows or
+ * realloc fails. The caller owns *ptr. */
+int vec_reserve (void *ptr, size_t *cap, size_t need, size_t elem_size);
+
+/* vec_reserve for a typed pointer variable and a size_t capacity. */
+#define VEC_RESERVE(ptr, cap, need) vec_reserve (&(ptr), &(cap), (need), sizeof *(ptr))
+
+#endif
