@@ -12,7 +12,8 @@ option(RESIL_ASAN "Build with AddressSanitizer and UndefinedBehaviorSanitizer" O
 option(RESIL_TSAN "Build with ThreadSanitizer" OFF)
 option(RESIL_WERROR "Treat warnings as errors" OFF)
 
-add_compile_options(-Wall -Wextra -Wshadow -Wstrict-prototypes -Wno-unused-parameter)
+add_compile_options(-Wall -Wextra -Wshadow -Wstrict-prototypes -Wmissing-prototypes
+  -Wformat=2 -Wcast-qual -Wvla -Wno-unused-parameter)
 add_compile_definitions(_POSIX_C_SOURCE=200809L _DEFAULT_SOURCE
   GEOS_USE_ONLY_R_API
   RESIL_VERSION="${PROJECT_VERSION}"
@@ -90,9 +91,11 @@ add_custom_command(
   DEPENDS ${PROJECT_SOURCE_DIR}/proto/resil.proto
   COMMENT "protoc-c resil.proto")
 add_library(resil_proto STATIC ${PROTO_OUT}/resil.pb-c.c)
-target_include_directories(resil_proto PUBLIC ${PROTO_OUT})
+# SYSTEM: protoc-c's generated header casts away const in its init macros.
+target_include_directories(resil_proto SYSTEM PUBLIC ${PROTO_OUT})
 target_link_libraries(resil_proto PUBLIC PkgConfig::PROTOBUFC)
 set_target_properties(resil_proto PROPERTIES POSITION_INDEPENDENT_CODE ON)
+target_compile_options(resil_proto PRIVATE -Wno-cast-qual)
 
 # ---- the layers, bottom up ----------------------------------------------
 add_subdirectory(util)

@@ -155,7 +155,7 @@ static void send_error_to (broker_t *self, zframe_t *rid, uint32_t code,
 {
     Resil__Error e = RESIL__ERROR__INIT;
     e.code = code;
-    e.reason = (char *) reason;
+    e.reason = wire_str (reason);
     e.unit_id = unit_id;
     Resil__Envelope env = RESIL__ENVELOPE__INIT;
     env.body_case = RESIL__ENVELOPE__BODY_ERROR;
@@ -166,7 +166,7 @@ static void send_error_to (broker_t *self, zframe_t *rid, uint32_t code,
 static void send_bye (broker_t *self, peer_t *peer, const char *reason)
 {
     Resil__Bye b = RESIL__BYE__INIT;
-    b.reason = (char *) reason;
+    b.reason = wire_str (reason);
     Resil__Envelope env = RESIL__ENVELOPE__INIT;
     env.body_case = RESIL__ENVELOPE__BODY_BYE;
     env.bye = &b;
@@ -695,7 +695,7 @@ static void linger_bye (broker_t *self, zpoller_t *poller, const char *why)
         window = 1000;
     int64_t end = zclock_mono () + window;
     Resil__Bye b = RESIL__BYE__INIT;
-    b.reason = (char *) why;
+    b.reason = wire_str (why);
     Resil__Envelope env = RESIL__ENVELOPE__INIT;
     env.body_case = RESIL__ENVELOPE__BODY_BYE;
     env.bye = &b;

@@ -108,9 +108,9 @@ static void send_finalized (collector_t *self, const char *study_id, bool ok, co
 {
     Resil__Envelope env = RESIL__ENVELOPE__INIT;
     Resil__Finalized fin = RESIL__FINALIZED__INIT;
-    fin.study_id = (char *) study_id;
+    fin.study_id = wire_str (study_id);
     fin.ok = ok;
-    fin.reason = (char *) (reason ? reason : "");
+    fin.reason = wire_str (reason ? reason : "");
     env.body_case = RESIL__ENVELOPE__BODY_FINALIZED;
     env.finalized = &fin;
     send_env (self, &env);

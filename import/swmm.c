@@ -1054,7 +1054,7 @@ static int s_map_pumps (ctx_t *c, const area_t *a, layer_t *L)
         uint32_t u = 0;
         for (uint32_t i = 0; i < c->n_links; i++)
             if (c->links[i].kind == LINK_PUMP && bus[i] == NONE) {
-                r->unmapped_names[u] = (char *) c->links[i].name;
+                r->unmapped_names[u] = c->links[i].name;
                 r->unmapped_distance_m[u++] = dist[i];
             }
     }

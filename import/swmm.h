@@ -113,7 +113,7 @@ typedef struct {
     /* pump -> power mapping */
     uint32_t pumps_mapped_explicit, pumps_mapped_nearest, pumps_unmapped;
     double max_mapped_distance_m;  /* largest pump-to-bus distance among mapped pumps */
-    char **unmapped_names;         /* pumps_unmapped names */
+    const char **unmapped_names;       /* pumps_unmapped names */
     double *unmapped_distance_m;   /* distance to their nearest bus; INFINITY when the area has none */
     /* stored objects, aligned with the area's sewer arrays */
     uint32_t n_nodes, n_links, n_pumps;

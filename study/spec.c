@@ -133,7 +133,9 @@ static int check_keys (const json_t *obj, const char *where, const char *const *
 {
     const char *key;
     json_t *v;
-    json_object_foreach ((json_t *) obj, key, v) {
+    /* jansson iterates only non-const objects; iterating does not change it. */
+    json_t *it = (json_t *) (uintptr_t) obj;
+    json_object_foreach (it, key, v) {
         bool ok = false;
         for (int i = 0; known[i] && !ok; i++)
             ok = strcmp (key, known[i]) == 0;
@@ -512,7 +514,8 @@ static int read_config (const json_t *obj, const char *where, bool is_defaults,
     ls->n = 0;
     const char *key;
     json_t *v;
-    json_object_foreach ((json_t *) obj, key, v) {
+    json_t *it = (json_t *) (uintptr_t) obj; /* as in check_keys */
+    json_object_foreach (it, key, v) {
         if (strcmp (key, "name") == 0) {
             if (is_defaults)
                 return err_fail (err, err_len,

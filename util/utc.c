@@ -134,13 +134,23 @@ int utc_parse (const char *s, unsigned flags, int64_t *out)
     return 0;
 }
 
-const char *utc_format (int64_t t, const char *fmt, char *buf, size_t len)
+const char *utc_format (int64_t t, utc_form_t form, char *buf, size_t len)
 {
     if (!buf || len == 0)
         return buf;
     time_t tt = (time_t) t;
     struct tm tm;
-    if (!gmtime_r (&tt, &tm) || strftime (buf, len, fmt, &tm) == 0)
+    size_t n = 0;
+    if (gmtime_r (&tt, &tm)) {
+        switch (form) {
+        case UTC_ISO_SECONDS: n = strftime (buf, len, "%Y-%m-%dT%H:%M:%SZ", &tm); break;
+        case UTC_ISO_MINUTES: n = strftime (buf, len, "%Y-%m-%dT%H:%MZ", &tm); break;
+        case UTC_SQL: n = strftime (buf, len, "%Y-%m-%d %H:%M:%S+00", &tm); break;
+        case UTC_COMPACT_HOUR: n = strftime (buf, len, "%Y%m%dT%HZ", &tm); break;
+        case UTC_COMPACT_MIN: n = strftime (buf, len, "%Y%m%dT%H%MZ", &tm); break;
+        }
+    }
+    if (n == 0)
         buf[0] = '\0';
     return buf;
 }

@@ -43,13 +43,18 @@ int utc_from_civil (int y, int m, int d, int hh, int mi, int ss, int64_t *out);
  * days_from_civil); any y, m in 1..12, d in 1..31. */
 int64_t utc_days_from_civil (int64_t y, int m, int d);
 
-/* Formats t with a strftime format (UTC). Returns buf. */
-const char *utc_format (int64_t t, const char *fmt, char *buf, size_t len);
+/* The forms the project writes a time in. */
+typedef enum {
+    UTC_ISO_SECONDS,  /* 2023-03-03T05:00:00Z */
+    UTC_ISO_MINUTES,  /* 2023-03-03T05:00Z */
+    UTC_SQL,          /* 2023-03-03 05:00:00+00, timestamptz text for COPY */
+    UTC_COMPACT_HOUR, /* 20230303T05Z, for file names */
+    UTC_COMPACT_MIN,  /* 20230303T0500Z, for file names */
+} utc_form_t;
 
-/* The formats the project writes. */
-#define UTC_ISO_SECONDS "%Y-%m-%dT%H:%M:%SZ" /* 2023-03-03T05:00:00Z */
-#define UTC_ISO_MINUTES "%Y-%m-%dT%H:%MZ"    /* 2023-03-03T05:00Z */
-#define UTC_SQL "%Y-%m-%d %H:%M:%S+00"       /* timestamptz text for COPY */
+/* Writes t in the given form into buf (always NUL-terminated; empty when
+ * len is too small). Returns buf. */
+const char *utc_format (int64_t t, utc_form_t form, char *buf, size_t len);
 
 /* t rounded down to the hour (also for times before 1970). */
 int64_t utc_floor_hour (int64_t t);

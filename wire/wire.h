@@ -19,6 +19,13 @@
 #include <stddef.h>
 #include <stdint.h>
 
+/* protobuf-c declares string fields `char *` although packing only reads
+ * them; this is the one place a borrowed const string is put into one. */
+static inline char *wire_str (const char *s)
+{
+    return (char *) (uintptr_t) s;
+}
+
 /* Protocol version carried in every Envelope. Defined here and only here. */
 #define RESIL_PROTOCOL_VERSION 1
 

@@ -236,12 +236,12 @@ static int run (runner_t *self, const runner_unit_t *u, zframe_t **out, uint32_t
     }
     Resil__UnitResult ur = RESIL__UNIT_RESULT__INIT;
     ur.unit_id = u->unit_id;
-    ur.study_id = (char *) u->study_id;
+    ur.study_id = wire_str (u->study_id);
     ur.event = u->event;
     ur.config = u->config;
     ur.n_episodes = n;
     ur.episodes = ptrs;
-    ur.worker = (char *) self->name;
+    ur.worker = wire_str (self->name);
     Resil__Envelope env = RESIL__ENVELOPE__INIT;
     env.body_case = RESIL__ENVELOPE__BODY_RESULT;
     env.result = &ur;

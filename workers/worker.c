@@ -125,7 +125,7 @@ static void send_unit_error (worker_t *self, const unit_t *u, uint32_t code,
               code, reason);
     Resil__Error e = RESIL__ERROR__INIT;
     e.code = code;
-    e.reason = (char *) reason;
+    e.reason = wire_str (reason);
     e.unit_id = u->unit_id;
     Resil__Envelope env = RESIL__ENVELOPE__INIT;
     env.body_case = RESIL__ENVELOPE__BODY_ERROR;

@@ -335,7 +335,7 @@ int dss_script_command (dss_model_t *m, dss_reader_t *rd, const dss_cmd_t *cmd, 
         int rc = s_select (m, cmd, ref, err, err_len);
         if (rc <= 0)
             return rc;
-        dss_param_t first = {.name = (char *) last + 1, .value = p0->value, .group = p0->group};
+        dss_param_t first = {.name = p0->name + (last - p0->name) + 1, .value = p0->value, .group = p0->group};
         dss_cmd_t one = *cmd;
         one.params = &first;
         one.n_params = 1;
