@@ -33,6 +33,11 @@ if(RESIL_TSAN)
   add_link_options(-fsanitize=thread)
 endif()
 
+# Programs land in bin/ of the build tree, as they do in an installation,
+# so that what a program finds relative to its own path (share/resil) is
+# found the same way in both.
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+
 # ---- dependencies, with the oldest versions the code is written for -----
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(ZMQ REQUIRED IMPORTED_TARGET libzmq>=4.3)

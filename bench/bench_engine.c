@@ -23,7 +23,7 @@
 #include <sys/resource.h>
 #include <time.h>
 
-static double now_s (void)
+static double s_now_s (void)
 {
     struct timespec ts;
     clock_gettime (CLOCK_MONOTONIC, &ts);
@@ -45,20 +45,20 @@ int main (int argc, char **argv)
         fprintf (stderr, "bench_engine: EPISODES must be a positive integer\n");
         return 2;
     }
-    double t0 = now_s ();
+    double t0 = s_now_s ();
     area_t *area = synth_area (preset, 1, err, sizeof err);
     if (!area) {
         fprintf (stderr, "bench_engine: %s\n", err);
         return 1;
     }
-    double t1 = now_s ();
+    double t1 = s_now_s ();
     engine_t *eng = engine_new (area, err, sizeof err);
     if (!eng) {
         fprintf (stderr, "bench_engine: %s\n", err);
         area_destroy (&area);
         return 1;
     }
-    double t2 = now_s ();
+    double t2 = s_now_s ();
     event_t ev;
     memset (&ev, 0, sizeof ev);
     config_t cfg;
@@ -78,7 +78,7 @@ int main (int argc, char **argv)
         fprintf (stderr, "bench_engine: %s\n", err);
         goto done;
     }
-    double t3 = now_s ();
+    double t3 = s_now_s ();
     episode_result_t r = {0};
     double sum_failed = 0.0, sum_peak = 0.0, sum_auc = 0.0;
     for (uint32_t i = 0; i < episodes; i++) {
@@ -91,7 +91,7 @@ int main (int argc, char **argv)
         sum_peak += r.peak;
         sum_auc += r.auc;
     }
-    double t4 = now_s ();
+    double t4 = s_now_s ();
     episode_result_free (&r);
     struct rusage ru;
     getrusage (RUSAGE_SELF, &ru);

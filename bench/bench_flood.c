@@ -26,7 +26,7 @@
 #include <sys/resource.h>
 #include <time.h>
 
-static double now_s (void)
+static double s_now_s (void)
 {
     struct timespec ts;
     clock_gettime (CLOCK_MONOTONIC, &ts);
@@ -43,13 +43,13 @@ int main (int argc, char **argv)
         fprintf (stderr, "bench_flood: EPISODES must be a positive integer\n");
         return 2;
     }
-    double t0 = now_s ();
+    double t0 = s_now_s ();
     area_t *area = synth_area (preset, 1, err, sizeof err);
     if (!area) {
         fprintf (stderr, "bench_flood: %s\n", err);
         return 1;
     }
-    double t1 = now_s ();
+    double t1 = s_now_s ();
     engine_t *eng = NULL;
     flood_t *fl = NULL;
     damage_t *dmg = NULL;
@@ -69,12 +69,12 @@ int main (int argc, char **argv)
         fprintf (stderr, "bench_flood: %s\n", err);
         goto done;
     }
-    double t2 = now_s ();
+    double t2 = s_now_s ();
     if (!(fl = flood_new (area, err, sizeof err))) {
         fprintf (stderr, "bench_flood: %s\n", err);
         goto done;
     }
-    double t3 = now_s ();
+    double t3 = s_now_s ();
     config_t cfg;
     config_defaults (&cfg);
     cfg.flood = true;
@@ -83,7 +83,7 @@ int main (int argc, char **argv)
         fprintf (stderr, "bench_flood: %s\n", err);
         goto done;
     }
-    double t4 = now_s ();
+    double t4 = s_now_s ();
     uint32_t pos_cust = 0, pos_area = 0, pumps_down = 0;
     double sum_peak = 0.0, sum_fpeak = 0.0, t_flood = 0.0;
     for (uint32_t i = 0; i < episodes; i++) {
@@ -93,14 +93,14 @@ int main (int argc, char **argv)
             fprintf (stderr, "bench_flood: episode %u: %s\n", i, err);
             goto done;
         }
-        double ta = now_s ();
+        double ta = s_now_s ();
         rng_t r;
         rng_seed (&r, 1, ev.name, i, RNG_STREAM_FLOOD);
         if (flood_run (fl, &cfg, (const interval_t *const *) iv, n_iv, &r, &fr, err, sizeof err) != 0) {
             fprintf (stderr, "bench_flood: episode %u: %s\n", i, err);
             goto done;
         }
-        t_flood += now_s () - ta;
+        t_flood += s_now_s () - ta;
         for (uint32_t p = 0; p < np; p++)
             pumps_down += n_iv[p] > 0;
         sum_peak += er.peak;
@@ -108,7 +108,7 @@ int main (int argc, char **argv)
         pos_area += fr.area_peak_m2 > 0;
         sum_fpeak += fr.cust_peak;
     }
-    double t5 = now_s ();
+    double t5 = s_now_s ();
     flood_stats_t st;
     flood_stats (fl, &st);
     struct rusage ru;

@@ -9,7 +9,7 @@
 #   bench/pipeline.sh [EPISODES] [REPEAT]
 set -euo pipefail
 here=$(cd "$(dirname "$0")/.." && pwd)
-bin=${RESIL_BIN:-$here/build}
+bin=${RESIL_BIN:-$here/build/bin}
 episodes=${1:-200}
 repeat=${2:-3}
 base=$(bash "$here/scripts/localdb.sh" start "$here/var/benchdb")

@@ -92,7 +92,7 @@ typedef struct {
 
 /* ---- Peers ----------------------------------------------------------- */
 
-static peer_t *peer_find (broker_t *self, const char *key)
+static peer_t *s_peer_find (broker_t *self, const char *key)
 {
     for (size_t i = 0; i < self->n_peers; i++)
         if (strcmp (self->peers[i]->key, key) == 0)
@@ -100,7 +100,7 @@ static peer_t *peer_find (broker_t *self, const char *key)
     return NULL;
 }
 
-static peer_t *peer_add (broker_t *self, zframe_t *rid, const char *key)
+static peer_t *s_peer_add (broker_t *self, zframe_t *rid, const char *key)
 {
     if (self->n_peers == self->cap_peers) {
         size_t cap = self->cap_peers ? self->cap_peers * 2 : 16;
@@ -122,7 +122,7 @@ static peer_t *peer_add (broker_t *self, zframe_t *rid, const char *key)
 
 /* Forgets a peer: its units go back on the queue at once (a dead worker's
  * leases need not run out), and a lost collector must say Hello again. */
-static void peer_remove (broker_t *self, peer_t *peer, const char *why)
+static void s_peer_remove (broker_t *self, peer_t *peer, const char *why)
 {
     size_t requeued = lease_requeue_holder (self->book, peer->key);
     log_info ("peer removed", "peer=%s role=%d reason=\"%s\" units_requeued=%zu",
@@ -140,7 +140,7 @@ static void peer_remove (broker_t *self, peer_t *peer, const char *why)
     free (peer);
 }
 
-static int send_env (broker_t *self, peer_t *peer, const Resil__Envelope *env)
+static int s_send_env (broker_t *self, peer_t *peer, const Resil__Envelope *env)
 {
     if (wire_send_to (self->router, peer->rid, env) != 0) {
         log_warn ("send failed", "peer=%s body=%s reason=\"%s\"", peer->name,
@@ -150,7 +150,7 @@ static int send_env (broker_t *self, peer_t *peer, const Resil__Envelope *env)
     return 0;
 }
 
-static void send_error_to (broker_t *self, zframe_t *rid, uint32_t code,
+static void s_send_error_to (broker_t *self, zframe_t *rid, uint32_t code,
                            uint64_t unit_id, const char *reason)
 {
     Resil__Error e = RESIL__ERROR__INIT;
@@ -163,17 +163,17 @@ static void send_error_to (broker_t *self, zframe_t *rid, uint32_t code,
     wire_send_to (self->router, rid, &env);
 }
 
-static void send_bye (broker_t *self, peer_t *peer, const char *reason)
+static void s_send_bye (broker_t *self, peer_t *peer, const char *reason)
 {
     Resil__Bye b = RESIL__BYE__INIT;
     b.reason = wire_str (reason);
     Resil__Envelope env = RESIL__ENVELOPE__INIT;
     env.body_case = RESIL__ENVELOPE__BODY_BYE;
     env.bye = &b;
-    send_env (self, peer, &env);
+    s_send_env (self, peer, &env);
 }
 
-static void send_welcome (broker_t *self, peer_t *peer)
+static void s_send_welcome (broker_t *self, peer_t *peer)
 {
     Resil__Welcome w = RESIL__WELCOME__INIT;
     w.study_id = self->study.id;
@@ -186,7 +186,7 @@ static void send_welcome (broker_t *self, peer_t *peer)
     Resil__Envelope env = RESIL__ENVELOPE__INIT;
     env.body_case = RESIL__ENVELOPE__BODY_WELCOME;
     env.welcome = &w;
-    if (send_env (self, peer, &env) == 0)
+    if (s_send_env (self, peer, &env) == 0)
         peer->welcomed = true;
 }
 
@@ -194,7 +194,7 @@ static void send_welcome (broker_t *self, peer_t *peer)
 
 /* Reasons from libpq and the spec parser may hold double quotes, which
  * would end the quoted reason="..." value of a log line early. */
-static void unquote (char *s)
+static void s_unquote (char *s)
 {
     for (; *s; s++)
         if (*s == '"')
@@ -206,12 +206,12 @@ static void unquote (char *s)
 /* Loads, compiles and stores the study and plans the units the database
  * does not hold yet. Returns 0, or the exit code (1 input, 2 database,
  * 3 internal) after logging the reason. */
-static int broker_prepare (broker_t *self)
+static int s_broker_prepare (broker_t *self)
 {
     const broker_args_t *args = self->args;
     char err[1024] = "";
     if (spec_load_file (args->study_path, &self->study, err, sizeof err) != 0) {
-        unquote (err);
+        s_unquote (err);
         log_error ("bad study spec", "reason=\"%s\"", err);
         return 1;
     }
@@ -231,7 +231,7 @@ static int broker_prepare (broker_t *self)
                 host = o->val;
         if (!host)
             host = getenv ("PGHOST");
-        unquote (err);
+        s_unquote (err);
         log_error ("database unreachable", "host=\"%s\" reason=\"%s\"",
                    host ? host : "(libpq default socket)", err);
         PQconninfoFree (opts);
@@ -242,7 +242,7 @@ static int broker_prepare (broker_t *self)
      * input (exit 1) refused before anything is written. */
     if (study_compile (&self->study, conn, &self->area, &self->events, &self->n_events,
                        err, sizeof err) != 0) {
-        unquote (err);
+        s_unquote (err);
         log_error ("cannot compile the study", "study=%s reason=\"%s\"",
                    self->study.id, err);
         PQfinish (conn);
@@ -253,7 +253,7 @@ static int broker_prepare (broker_t *self)
     if (db_migrate (conn, err, sizeof err) != 0
         || db_store_study (conn, &self->study, self->area, self->events,
                            self->n_events, err, sizeof err) != 0) {
-        unquote (err);
+        s_unquote (err);
         log_error ("database error", "reason=\"%s\"", err);
         rc = 2;
         goto out;
@@ -268,7 +268,7 @@ static int broker_prepare (broker_t *self)
     }
     if (db_stored_episodes (conn, s->id, self->n_events, s->n_configs,
                             s->episodes, done, err, sizeof err) != 0) {
-        unquote (err);
+        s_unquote (err);
         log_error ("database error", "reason=\"%s\"", err);
         rc = 2;
         goto out;
@@ -325,7 +325,7 @@ out:
 
 /* ---- Messages -------------------------------------------------------- */
 
-static void on_hello (broker_t *self, peer_t *peer, const Resil__Hello *h)
+static void s_on_hello (broker_t *self, peer_t *peer, const Resil__Hello *h)
 {
     if (h->role != RESIL__ROLE__ROLE_WORKER && h->role != RESIL__ROLE__ROLE_COLLECTOR) {
         log_warn ("hello with unknown role dropped", "peer=%s role=%d", peer->key, h->role);
@@ -345,7 +345,7 @@ static void on_hello (broker_t *self, peer_t *peer, const Resil__Hello *h)
         log_info ("worker joined", "worker=%s credit=%u collector_known=%s",
                   peer->name, peer->credit, self->collector ? "yes" : "no");
         if (self->collector)
-            send_welcome (self, peer);
+            s_send_welcome (self, peer);
         return;
     }
     if (!h->endpoint || !*h->endpoint) {
@@ -361,28 +361,28 @@ static void on_hello (broker_t *self, peer_t *peer, const Resil__Hello *h)
     snprintf (self->collector_endpoint, sizeof self->collector_endpoint, "%s",
               h->endpoint);
     log_info ("collector joined", "collector=%s endpoint=%s", peer->name, h->endpoint);
-    send_welcome (self, peer);
+    s_send_welcome (self, peer);
     /* Workers that waited for a collector, or push to an old endpoint,
      * learn the current one now. */
     for (size_t i = 0; i < self->n_peers; i++) {
         peer_t *w = self->peers[i];
         if (w->role == RESIL__ROLE__ROLE_WORKER && (moved || !w->welcomed))
-            send_welcome (self, w);
+            s_send_welcome (self, w);
     }
 }
 
-static void on_blob_request (broker_t *self, peer_t *peer, const Resil__BlobRequest *r)
+static void s_on_blob_request (broker_t *self, peer_t *peer, const Resil__BlobRequest *r)
 {
     if (r->blob_hash.len != sizeof self->hash
         || memcmp (r->blob_hash.data, self->hash, sizeof self->hash) != 0) {
-        send_error_to (self, peer->rid, WIRE_ERR_BLOB, 0, "unknown blob hash");
+        s_send_error_to (self, peer->rid, WIRE_ERR_BLOB, 0, "unknown blob hash");
         return;
     }
     if (r->offset > self->blob_len || r->size == 0 || r->size > WIRE_CHUNK_MAX) {
         char why[128];
         snprintf (why, sizeof why, "bad chunk request offset=%" PRIu64 " size=%u",
                   r->offset, r->size);
-        send_error_to (self, peer->rid, WIRE_ERR_BLOB, 0, why);
+        s_send_error_to (self, peer->rid, WIRE_ERR_BLOB, 0, why);
         return;
     }
     size_t n = self->blob_len - (size_t) r->offset;
@@ -398,10 +398,10 @@ static void on_blob_request (broker_t *self, peer_t *peer, const Resil__BlobRequ
     Resil__Envelope env = RESIL__ENVELOPE__INIT;
     env.body_case = RESIL__ENVELOPE__BODY_BLOB_CHUNK;
     env.blob_chunk = &c;
-    send_env (self, peer, &env);
+    s_send_env (self, peer, &env);
 }
 
-static void on_credit (broker_t *self, peer_t *peer, const Resil__Credit *c)
+static void s_on_credit (broker_t *self, peer_t *peer, const Resil__Credit *c)
 {
     /* Only a unit this worker holds returns credit: a Credit for a unit from
      * an earlier session (before a reconnect or a broker restart) must not
@@ -415,7 +415,7 @@ static void on_credit (broker_t *self, peer_t *peer, const Resil__Credit *c)
                peer->name, c->unit_id);
 }
 
-static void on_ack (broker_t *self, peer_t *peer, const Resil__Ack *a)
+static void s_on_ack (broker_t *self, peer_t *peer, const Resil__Ack *a)
 {
     if (!a->study_id || strcmp (a->study_id, self->study.id) != 0) {
         log_warn ("ack for another study ignored", "from=%s study=%s unit=%" PRIu64,
@@ -431,7 +431,7 @@ static void on_ack (broker_t *self, peer_t *peer, const Resil__Ack *a)
 }
 
 /* Asks an unknown peer to say Hello, at most once per heartbeat interval. */
-static void tell_unknown (broker_t *self, zframe_t *rid, const char *key, int64_t now)
+static void s_tell_unknown (broker_t *self, zframe_t *rid, const char *key, int64_t now)
 {
     size_t n = sizeof self->told / sizeof self->told[0];
     for (size_t i = 0; i < n; i++)
@@ -440,11 +440,11 @@ static void tell_unknown (broker_t *self, zframe_t *rid, const char *key, int64_
     snprintf (self->told[self->told_next].key, sizeof self->told[0].key, "%s", key);
     self->told[self->told_next].at_ms = now;
     self->told_next = (self->told_next + 1) % n;
-    send_error_to (self, rid, WIRE_ERR_UNKNOWN_PEER, 0, "say hello first");
+    s_send_error_to (self, rid, WIRE_ERR_UNKNOWN_PEER, 0, "say hello first");
 }
 
 /* Returns 0, or 3 when a unit failed too often to go on. */
-static int on_error (broker_t *self, peer_t *peer, const Resil__Error *e)
+static int s_on_error (broker_t *self, peer_t *peer, const Resil__Error *e)
 {
     log_warn ("peer reported an error", "peer=%s code=%u unit=%" PRIu64 " reason=\"%s\"",
               peer->name, e->code, e->unit_id, e->reason ? e->reason : "");
@@ -462,7 +462,7 @@ static int on_error (broker_t *self, peer_t *peer, const Resil__Error *e)
 
 /* Receives and handles one message. Returns -1 to go on, or an exit code
  * when the study is over (0 done, 2 finalize failed, 3 internal). */
-static int broker_recv (broker_t *self, int64_t now)
+static int s_broker_recv (broker_t *self, int64_t now)
 {
     zmsg_t *msg = zmsg_recv (self->router);
     if (!msg)
@@ -482,44 +482,44 @@ static int broker_recv (broker_t *self, int64_t now)
     int rc = -1;
     if (!env) {
         log_warn ("message refused", "peer=%s reason=\"%s\"", key, err);
-        send_error_to (self, rid, WIRE_ERR_BAD_MESSAGE, 0, err);
+        s_send_error_to (self, rid, WIRE_ERR_BAD_MESSAGE, 0, err);
         goto out;
     }
-    peer_t *peer = peer_find (self, key);
+    peer_t *peer = s_peer_find (self, key);
     if (env->body_case == RESIL__ENVELOPE__BODY_ACK) {
         /* An Ack is a fact about the database whoever carries it (e.g. a
          * collector still connected from before a broker restart). */
-        on_ack (self, peer, env->ack);
+        s_on_ack (self, peer, env->ack);
         if (!peer)
-            tell_unknown (self, rid, key, now);
+            s_tell_unknown (self, rid, key, now);
     }
     if (!peer && env->body_case == RESIL__ENVELOPE__BODY_HELLO)
-        peer = peer_add (self, rid, key);
+        peer = s_peer_add (self, rid, key);
     if (!peer) {
         if (env->body_case != RESIL__ENVELOPE__BODY_ACK
             && env->body_case != RESIL__ENVELOPE__BODY_BYE) {
             log_debug ("message from an unknown peer", "peer=%s body=%s", key,
                        wire_body_name (env));
-            tell_unknown (self, rid, key, now);
+            s_tell_unknown (self, rid, key, now);
         }
         goto out;
     }
     peer->expiry_ms = now + (int64_t) WIRE_LIVENESS * self->hb_ms;
     switch (env->body_case) {
     case RESIL__ENVELOPE__BODY_HELLO:
-        on_hello (self, peer, env->hello);
+        s_on_hello (self, peer, env->hello);
         break;
     case RESIL__ENVELOPE__BODY_BLOB_REQUEST:
-        on_blob_request (self, peer, env->blob_request);
+        s_on_blob_request (self, peer, env->blob_request);
         break;
     case RESIL__ENVELOPE__BODY_CREDIT:
-        on_credit (self, peer, env->credit);
+        s_on_credit (self, peer, env->credit);
         break;
     case RESIL__ENVELOPE__BODY_ACK:
     case RESIL__ENVELOPE__BODY_HEARTBEAT:
         break;
     case RESIL__ENVELOPE__BODY_ERROR:
-        if (on_error (self, peer, env->error) != 0)
+        if (s_on_error (self, peer, env->error) != 0)
             rc = 3;
         break;
     case RESIL__ENVELOPE__BODY_FINALIZED: {
@@ -540,12 +540,12 @@ static int broker_recv (broker_t *self, int64_t now)
         break;
     }
     case RESIL__ENVELOPE__BODY_BYE:
-        peer_remove (self, peer, "said bye");
+        s_peer_remove (self, peer, "said bye");
         break;
     default:
         log_warn ("unexpected message dropped", "peer=%s body=%s", peer->name,
                   wire_body_name (env));
-        send_error_to (self, rid, WIRE_ERR_BAD_MESSAGE, 0, "unexpected message");
+        s_send_error_to (self, rid, WIRE_ERR_BAD_MESSAGE, 0, "unexpected message");
         break;
     }
 out:
@@ -557,7 +557,7 @@ out:
 
 /* ---- Timers and dispatch --------------------------------------------- */
 
-static void send_heartbeats (broker_t *self)
+static void s_send_heartbeats (broker_t *self)
 {
     Resil__Heartbeat hb = RESIL__HEARTBEAT__INIT;
     hb.seq = ++self->hb_seq;
@@ -568,12 +568,12 @@ static void send_heartbeats (broker_t *self)
         wire_send_to (self->router, self->peers[i]->rid, &env);
 }
 
-static void reap_dead (broker_t *self, int64_t now)
+static void s_reap_dead (broker_t *self, int64_t now)
 {
     for (size_t i = 0; i < self->n_peers;) {
         peer_t *p = self->peers[i];
         if (p->expiry_ms <= now)
-            peer_remove (self, p, "missed heartbeats"); /* swaps in the last */
+            s_peer_remove (self, p, "missed heartbeats"); /* swaps in the last */
         else
             i++;
     }
@@ -581,7 +581,7 @@ static void reap_dead (broker_t *self, int64_t now)
 
 /* Gives queued units to workers with free credit, one unit per worker per
  * round so that every worker gets work early. */
-static void dispatch (broker_t *self, int64_t now)
+static void s_dispatch (broker_t *self, int64_t now)
 {
     if (!self->started) {
         size_t welcomed = 0;
@@ -619,9 +619,9 @@ static void dispatch (broker_t *self, int64_t now)
             if (u->attempt > 1)
                 log_info ("unit reissued", "unit=%" PRIu64 " attempt=%u worker=%s",
                           u->id, u->attempt, p->name);
-            if (send_env (self, p, &env) != 0) {
+            if (s_send_env (self, p, &env) != 0) {
                 /* The peer is gone (ROUTER_MANDATORY): requeue at once. */
-                peer_remove (self, p, "unreachable");
+                s_peer_remove (self, p, "unreachable");
                 any = true;
                 break;
             }
@@ -632,7 +632,7 @@ static void dispatch (broker_t *self, int64_t now)
     }
 }
 
-static size_t live_workers (const broker_t *self)
+static size_t s_live_workers (const broker_t *self)
 {
     size_t n = 0;
     for (size_t i = 0; i < self->n_peers; i++)
@@ -640,7 +640,7 @@ static size_t live_workers (const broker_t *self)
     return n;
 }
 
-static void progress (broker_t *self, int64_t now, bool force)
+static void s_progress (broker_t *self, int64_t now, bool force)
 {
     if (self->args->quiet || (!force && now - self->last_progress_ms < BROKER_PROGRESS_MS))
         return;
@@ -660,12 +660,12 @@ static void progress (broker_t *self, int64_t now, bool force)
               "units_done=%zu units_total=%zu episodes_done=%" PRIu64
               " episodes_per_s=%.1f eta_s=%s live_workers=%zu",
               lease_done (self->book), lease_total (self->book), eps, rate, eta,
-              live_workers (self));
+              s_live_workers (self));
 }
 
 /* ---- Main loop -------------------------------------------------------- */
 
-static void broker_free (broker_t *self)
+static void s_broker_free (broker_t *self)
 {
     while (self->n_peers > 0) {
         peer_t *p = self->peers[--self->n_peers];
@@ -688,7 +688,7 @@ static void broker_free (broker_t *self)
  * Hello to this broker yet; without this it would keep waiting for a
  * broker that is gone. Within this window every connected peer sends at
  * least one heartbeat. */
-static void linger_bye (broker_t *self, zpoller_t *poller, const char *why)
+static void s_linger_bye (broker_t *self, zpoller_t *poller, const char *why)
 {
     int64_t window = 2 * (int64_t) WIRE_LIVENESS * self->hb_ms;
     if (window < 1000)
@@ -725,7 +725,7 @@ static void linger_bye (broker_t *self, zpoller_t *poller, const char *why)
             bool told = false;
             for (size_t i = 0; i < self->n_peers && !told; i++)
                 told = strcmp (self->peers[i]->key, key) == 0;
-            if (!told && peer_add (self, rid, key))
+            if (!told && s_peer_add (self, rid, key))
                 wire_send_to (self->router, rid, &env);
             zstr_free (&key);
         }
@@ -736,7 +736,7 @@ static void linger_bye (broker_t *self, zpoller_t *poller, const char *why)
     }
 }
 
-static int broker_loop (broker_t *self)
+static int s_broker_loop (broker_t *self)
 {
     zpoller_t *poller = zpoller_new (self->router, self->pipe, NULL);
     if (!poller)
@@ -769,22 +769,22 @@ static int broker_loop (broker_t *self)
         }
         /* Drain everything that is waiting before looking at timers. */
         while (rc < 0 && which == self->router) {
-            rc = broker_recv (self, now);
+            rc = s_broker_recv (self, now);
             if (!(zsock_events (self->router) & ZMQ_POLLIN))
                 break;
         }
         if (rc >= 0)
             break;
         if (now >= self->next_hb_ms) {
-            send_heartbeats (self);
+            s_send_heartbeats (self);
             self->next_hb_ms = now + self->hb_ms;
-            reap_dead (self, now);
+            s_reap_dead (self, now);
         }
         size_t expired = lease_expire (self->book, now);
         if (expired > 0)
             log_info ("leases expired", "units=%zu", expired);
-        dispatch (self, now);
-        progress (self, now, false);
+        s_dispatch (self, now);
+        s_progress (self, now, false);
         if (lease_done (self->book) == lease_total (self->book) && self->collector
             && !self->finalize_sent) {
             Resil__Finalize f = RESIL__FINALIZE__INIT;
@@ -792,9 +792,9 @@ static int broker_loop (broker_t *self)
             Resil__Envelope env = RESIL__ENVELOPE__INIT;
             env.body_case = RESIL__ENVELOPE__BODY_FINALIZE;
             env.finalize = &f;
-            if (send_env (self, self->collector, &env) == 0) {
+            if (s_send_env (self, self->collector, &env) == 0) {
                 self->finalize_sent = true;
-                progress (self, now, true);
+                s_progress (self, now, true);
                 log_info ("every unit stored; finalizing", "study=%s", self->study.id);
             }
         }
@@ -803,14 +803,14 @@ static int broker_loop (broker_t *self)
         /* The study is over one way or the other: release every peer. */
         const char *why = rc == 0 ? "study complete" : "study stopped";
         for (size_t i = 0; i < self->n_peers; i++)
-            send_bye (self, self->peers[i], why);
-        linger_bye (self, poller, why);
+            s_send_bye (self, self->peers[i], why);
+        s_linger_bye (self, poller, why);
     }
     zpoller_destroy (&poller);
     return rc;
 }
 
-static int broker_main (const broker_args_t *args, zsock_t *pipe)
+static int s_broker_main (const broker_args_t *args, zsock_t *pipe)
 {
     broker_t self;
     memset (&self, 0, sizeof self);
@@ -823,14 +823,14 @@ static int broker_main (const broker_args_t *args, zsock_t *pipe)
         log_error ("broker needs a study spec and a bind endpoint", NULL);
         return 1;
     }
-    int rc = broker_prepare (&self);
+    int rc = s_broker_prepare (&self);
     if (rc != 0) {
-        broker_free (&self);
+        s_broker_free (&self);
         return rc;
     }
     self.router = zsock_new (ZMQ_ROUTER);
     if (!self.router) {
-        broker_free (&self);
+        s_broker_free (&self);
         return 3;
     }
     /* Sends to a vanished peer fail instead of vanishing silently, and the
@@ -842,24 +842,24 @@ static int broker_main (const broker_args_t *args, zsock_t *pipe)
     if (zsock_bind (self.router, "%s", args->bind) < 0) {
         log_error ("cannot bind", "endpoint=%s reason=\"%s\"", args->bind,
                    zmq_strerror (zmq_errno ()));
-        broker_free (&self);
+        s_broker_free (&self);
         return 1;
     }
     log_info ("broker listening", "endpoint=%s study=%s heartbeat_ms=%u lease_s=%.1f",
               args->bind, self.study.id, self.hb_ms, lease_s);
-    rc = broker_loop (&self);
-    broker_free (&self);
+    rc = s_broker_loop (&self);
+    s_broker_free (&self);
     return rc;
 }
 
 int broker_run (const broker_args_t *args)
 {
-    return broker_main (args, NULL);
+    return s_broker_main (args, NULL);
 }
 
 void broker_actor (zsock_t *pipe, void *args)
 {
     zsock_signal (pipe, 0);
-    int rc = broker_main ((const broker_args_t *) args, pipe);
+    int rc = s_broker_main ((const broker_args_t *) args, pipe);
     zstr_sendf (pipe, "DONE %d", rc);
 }

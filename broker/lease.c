@@ -69,7 +69,7 @@ int lease_add (lease_t *self, uint64_t id, uint32_t event, uint32_t config,
 
 /* Index of the unit with this id (binary search: ids increase with the
  * index), or -1. */
-static ptrdiff_t find (const lease_t *self, uint64_t id)
+static ptrdiff_t s_find (const lease_t *self, uint64_t id)
 {
     size_t lo = 0, hi = self->n_units;
     while (lo < hi) {
@@ -85,7 +85,7 @@ static ptrdiff_t find (const lease_t *self, uint64_t id)
 }
 
 /* Appends a unit index to the requeue FIFO (a ring buffer). */
-static int rq_push (lease_t *self, size_t idx)
+static int s_rq_push (lease_t *self, size_t idx)
 {
     if (self->rq_len == self->rq_cap) {
         size_t cap = self->rq_cap ? self->rq_cap * 2 : 32;
@@ -105,7 +105,7 @@ static int rq_push (lease_t *self, size_t idx)
 }
 
 /* Removes the FIFO element at position pos (0 = head), keeping order. */
-static size_t rq_take (lease_t *self, size_t pos)
+static size_t s_rq_take (lease_t *self, size_t pos)
 {
     size_t cap = self->rq_cap;
     size_t idx = self->requeue[(self->rq_head + pos) % cap];
@@ -118,19 +118,19 @@ static size_t rq_take (lease_t *self, size_t pos)
 
 /* Puts an issued unit back on the queue. If the FIFO cannot grow the unit
  * stays issued and simply expires again later, which loses nothing. */
-static int requeue_unit (lease_t *self, size_t idx)
+static int s_requeue_unit (lease_t *self, size_t idx)
 {
     lease_unit_t *u = &self->units[idx];
     if (u->state != LEASE_ISSUED)
         return 0;
-    if (rq_push (self, idx) != 0)
+    if (s_rq_push (self, idx) != 0)
         return 0;
     u->state = LEASE_QUEUED;
     self->n_issued--;
     return 1;
 }
 
-static void issue (lease_t *self, lease_unit_t *u, const char *holder,
+static void s_issue (lease_t *self, lease_unit_t *u, const char *holder,
                    int64_t now_ms)
 {
     u->state = LEASE_ISSUED;
@@ -153,7 +153,7 @@ const lease_unit_t *lease_next (lease_t *self, const char *holder,
     for (size_t pos = 0; pos < self->rq_len;) {
         size_t idx = self->requeue[(self->rq_head + pos) % self->rq_cap];
         if (self->units[idx].state != LEASE_QUEUED)
-            rq_take (self, pos);
+            s_rq_take (self, pos);
         else
             pos++;
     }
@@ -173,8 +173,8 @@ const lease_unit_t *lease_next (lease_t *self, const char *holder,
         if (strncmp (self->units[idx].holder, who, sizeof self->units[idx].holder) == 0
             && self->next_fresh < self->n_units)
             goto fresh;
-        rq_take (self, pick);
-        issue (self, &self->units[idx], who, now_ms);
+        s_rq_take (self, pick);
+        s_issue (self, &self->units[idx], who, now_ms);
         return &self->units[idx];
     }
 fresh:
@@ -182,13 +182,13 @@ fresh:
         lease_unit_t *u = &self->units[self->next_fresh++];
         if (u->state != LEASE_QUEUED)
             continue;
-        issue (self, u, who, now_ms);
+        s_issue (self, u, who, now_ms);
         return u;
     }
     /* Only units this holder held before are left. */
     if (self->rq_len > 0) {
-        size_t idx = rq_take (self, 0);
-        issue (self, &self->units[idx], who, now_ms);
+        size_t idx = s_rq_take (self, 0);
+        s_issue (self, &self->units[idx], who, now_ms);
         return &self->units[idx];
     }
     return NULL;
@@ -196,7 +196,7 @@ fresh:
 
 int lease_ack (lease_t *self, uint64_t id)
 {
-    ptrdiff_t i = find (self, id);
+    ptrdiff_t i = s_find (self, id);
     if (i < 0)
         return -1;
     lease_unit_t *u = &self->units[i];
@@ -214,14 +214,14 @@ int lease_ack (lease_t *self, uint64_t id)
 
 int lease_fail (lease_t *self, uint64_t id)
 {
-    ptrdiff_t i = find (self, id);
+    ptrdiff_t i = s_find (self, id);
     if (i < 0)
         return -1;
     lease_unit_t *u = &self->units[i];
     if (u->state != LEASE_ISSUED)
         return 0;
     u->errors++;
-    requeue_unit (self, (size_t) i);
+    s_requeue_unit (self, (size_t) i);
     return (int) u->errors;
 }
 
@@ -233,7 +233,7 @@ size_t lease_expire (lease_t *self, int64_t now_ms)
     for (size_t i = 0; i < self->n_units; i++)
         if (self->units[i].state == LEASE_ISSUED
             && self->units[i].deadline_ms <= now_ms)
-            n += (size_t) requeue_unit (self, i);
+            n += (size_t) s_requeue_unit (self, i);
     return n;
 }
 
@@ -246,13 +246,13 @@ size_t lease_requeue_holder (lease_t *self, const char *holder)
     for (size_t i = 0; i < self->n_units; i++)
         if (self->units[i].state == LEASE_ISSUED
             && strncmp (self->units[i].holder, who, sizeof self->units[i].holder) == 0)
-            n += (size_t) requeue_unit (self, i);
+            n += (size_t) s_requeue_unit (self, i);
     return n;
 }
 
 const lease_unit_t *lease_get (const lease_t *self, uint64_t id)
 {
-    ptrdiff_t i = find (self, id);
+    ptrdiff_t i = s_find (self, id);
     return i < 0 ? NULL : &self->units[i];
 }
 

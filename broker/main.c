@@ -10,7 +10,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-static void usage (FILE *out)
+static void s_usage (FILE *out)
 {
     fprintf (out,
              "usage: resil-broker [--db CONNINFO] [--bind EP] [--lease SEC] [--heartbeat MS]\n"
@@ -81,14 +81,14 @@ int main (int argc, char **argv)
             args.min_workers = (uint32_t) v;
             break;
         }
-        case 'h': usage (stdout); return 0;
+        case 'h': s_usage (stdout); return 0;
         case 'V': printf ("resil-broker %s\n", RESIL_VERSION); return 0;
-        default: usage (stderr); return 1;
+        default: s_usage (stderr); return 1;
         }
     }
     if (optind != argc - 1) {
         fprintf (stderr, "resil-broker: expected exactly one STUDY.json\n");
-        usage (stderr);
+        s_usage (stderr);
         return 1;
     }
     args.study_path = argv[optind];

@@ -12,7 +12,7 @@
 
 /* Starts (or reuses) the local cluster with scripts/localdb.sh and returns
  * its conninfo in buf. 0 / -1 with a message on stderr. */
-static int local_db (const char *data_dir, char *buf, size_t len)
+static int s_local_db (const char *data_dir, char *buf, size_t len)
 {
     const char *script = getenv ("RESIL_LOCALDB");
     char path[4096];
@@ -51,5 +51,5 @@ int cli_conninfo (const char *db, const char *data, char *buf, size_t len)
         snprintf (buf, len, "%s", db);
         return 0;
     }
-    return local_db (data ? data : "var/pg", buf, len);
+    return s_local_db (data ? data : "var/pg", buf, len);
 }

@@ -29,7 +29,7 @@
 
 enum { IMP_OK = 0, IMP_INPUT = 1, IMP_DB = 2 };
 
-static void import_usage (FILE *out)
+static void s_import_usage (FILE *out)
 {
     fprintf (out,
              "usage: resil import opendss --name NAME --srid N [--coord-unit U]\n"
@@ -60,7 +60,7 @@ static void import_usage (FILE *out)
 /* ---- Small parsers ------------------------------------------------------- */
 
 /* Metres per unit: m, ft, us-ft or a positive number. */
-static int parse_unit (const char *opt, const char *s, double *out)
+static int s_parse_unit (const char *opt, const char *s, double *out)
 {
     if (!strcmp (s, "m"))
         *out = 1.0;
@@ -82,7 +82,7 @@ static int parse_unit (const char *opt, const char *s, double *out)
     return 0;
 }
 
-static int parse_double (const char *opt, const char *s, double lo, double hi, double *out)
+static int s_parse_double (const char *opt, const char *s, double lo, double hi, double *out)
 {
     char *end;
     errno = 0;
@@ -96,7 +96,7 @@ static int parse_double (const char *opt, const char *s, double lo, double hi, d
     return 0;
 }
 
-static int parse_long (const char *opt, const char *s, long lo, long hi, long *out)
+static int s_parse_long (const char *opt, const char *s, long lo, long hi, long *out)
 {
     char *end;
     errno = 0;
@@ -111,7 +111,7 @@ static int parse_long (const char *opt, const char *s, long lo, long hi, long *o
 }
 
 /* A UTC time YYYY-MM-DDTHH[:MM[:SS]][Z] (a space may replace the T). */
-static int parse_time (const char *opt, const char *s, int64_t *out)
+static int s_parse_time (const char *opt, const char *s, int64_t *out)
 {
     int y, mo, d, h, mi = 0, se = 0, n = 0;
     char sep;
@@ -139,7 +139,7 @@ static int parse_time (const char *opt, const char *s, int64_t *out)
     return 0;
 }
 
-static void fmt_time (int64_t t, char *buf, size_t len)
+static void s_fmt_time (int64_t t, char *buf, size_t len)
 {
     time_t tt = (time_t) t;
     struct tm tm;
@@ -148,7 +148,7 @@ static void fmt_time (int64_t t, char *buf, size_t len)
 }
 
 /* Area and event names keep to the study spec's set (spec.c). */
-static int check_name (const char *opt, const char *s)
+static int s_check_name (const char *opt, const char *s)
 {
     size_t n = strlen (s);
     bool ok = n >= 1 && n <= 63;
@@ -164,7 +164,7 @@ static int check_name (const char *opt, const char *s)
 
 /* ---- Database ------------------------------------------------------------ */
 
-static PGconn *open_db (const char *db, const char *data, int *code)
+static PGconn *s_open_db (const char *db, const char *data, int *code)
 {
     char conninfo[4096], err[1024];
     *code = IMP_DB;
@@ -184,7 +184,7 @@ static PGconn *open_db (const char *db, const char *data, int *code)
     return conn;
 }
 
-static int sql (PGconn *conn, const char *text, int n, const char *const *vals, char *err,
+static int s_sql (PGconn *conn, const char *text, int n, const char *const *vals, char *err,
                 size_t err_len)
 {
     PGresult *r = PQexecParams (conn, text, n, NULL, vals, NULL, NULL, 0);
@@ -197,7 +197,7 @@ static int sql (PGconn *conn, const char *text, int n, const char *const *vals, 
     return ok ? 0 : -1;
 }
 
-static void rollback (PGconn *conn)
+static void s_rollback (PGconn *conn)
 {
     if (PQtransactionStatus (conn) != PQTRANS_IDLE)
         PQclear (PQexec (conn, "ROLLBACK"));
@@ -205,24 +205,24 @@ static void rollback (PGconn *conn)
 
 /* Takes the area's row lock for the rest of the transaction, so that two
  * imports onto one area do not interleave. */
-static int lock_area (PGconn *conn, int32_t area_id, char *err, size_t err_len)
+static int s_lock_area (PGconn *conn, int32_t area_id, char *err, size_t err_len)
 {
     char id[16];
     snprintf (id, sizeof id, "%d", (int) area_id);
     const char *p[1] = {id};
-    return sql (conn, "SELECT 1 FROM resil.areas WHERE area_id = $1 FOR UPDATE", 1, p, err,
+    return s_sql (conn, "SELECT 1 FROM resil.areas WHERE area_id = $1 FOR UPDATE", 1, p, err,
                 err_len);
 }
 
 /* Opens an import's transaction on a stored area: its id, and its row lock
  * held until COMMIT or ROLLBACK. */
-static int begin_on_area (PGconn *conn, const char *name, int32_t *id, char *err,
+static int s_begin_on_area (PGconn *conn, const char *name, int32_t *id, char *err,
                           size_t err_len)
 {
-    if (sql (conn, "BEGIN", 0, NULL, err, err_len) != 0 ||
+    if (s_sql (conn, "BEGIN", 0, NULL, err, err_len) != 0 ||
         db_area_id (conn, name, id, err, err_len) != 0)
         return -1;
-    return lock_area (conn, *id, err, err_len);
+    return s_lock_area (conn, *id, err, err_len);
 }
 
 /* ---- Option plumbing ----------------------------------------------------- */
@@ -239,20 +239,20 @@ typedef struct {
 
 /* Handles the options every subcommand shares: 1 when c was one of them,
  * 0 when not, -1 (exit code in *code) for --help and errors. */
-static int common_opt (int c, common_t *co, int *code)
+static int s_common_opt (int c, common_t *co, int *code)
 {
     switch (c) {
     case O_DB: co->db = optarg; return 1;
     case O_DATA: co->data = optarg; return 1;
-    case O_HELP: import_usage (stdout); *code = IMP_OK; return -1;
-    case '?': import_usage (stderr); *code = IMP_INPUT; return -1;
+    case O_HELP: s_import_usage (stdout); *code = IMP_OK; return -1;
+    case '?': s_import_usage (stderr); *code = IMP_INPUT; return -1;
     default: return 0;
     }
 }
 
 /* The options of a subcommand start unset but for --data, which defaults
  * to $RESIL_DATA; getopt starts again at the subcommand's first option. */
-static common_t common_begin (void)
+static common_t s_common_begin (void)
 {
     optind = 1;
     return (common_t){NULL, getenv ("RESIL_DATA")};
@@ -263,11 +263,11 @@ enum { OPT_STOP = -2 };
 /* The next option that is the subcommand's own, the shared ones handled on
  * the way; -1 after the last, OPT_STOP (exit code in *code) for --help and
  * usage errors. */
-static int next_opt (int argc, char **argv, const struct option *opts, common_t *co, int *code)
+static int s_next_opt (int argc, char **argv, const struct option *opts, common_t *co, int *code)
 {
     int c;
     while ((c = getopt_long (argc, argv, "", opts, NULL)) != -1) {
-        int k = common_opt (c, co, code);
+        int k = s_common_opt (c, co, code);
         if (k < 0)
             return OPT_STOP;
         if (k == 0)
@@ -282,7 +282,7 @@ static int next_opt (int argc, char **argv, const struct option *opts, common_t 
 
 /* Whether two areas have the same power graph, customers, patches and
  * depots (the sewer layer aside: swmm import adds it later). */
-static bool same_power (const area_t *a, const area_t *b)
+static bool s_same_power (const area_t *a, const area_t *b)
 {
     return a->srid == b->srid && a->n_nodes == b->n_nodes && a->n_edges == b->n_edges &&
            a->n_feeders == b->n_feeders && a->n_customers == b->n_customers &&
@@ -298,7 +298,7 @@ static bool same_power (const area_t *a, const area_t *b)
            SAME_ARR (depot_x, a->n_depots) && SAME_ARR (depot_y, a->n_depots);
 }
 
-static void print_opendss (const char *path, const area_t *a, int32_t id, const char *status,
+static void s_print_opendss (const char *path, const area_t *a, int32_t id, const char *status,
                            const opendss_report_t *r)
 {
     printf ("imported: opendss %s\n", path);
@@ -325,38 +325,38 @@ static void print_opendss (const char *path, const area_t *a, int32_t id, const 
         fprintf (stderr, "resil import: warning: %s\n", r->warning[i]);
 }
 
-static int import_opendss (int argc, char **argv)
+static int s_import_opendss (int argc, char **argv)
 {
     static struct option opts[] = {
         {"name", required_argument, NULL, 'n'},   {"srid", required_argument, NULL, 's'},
         {"coord-unit", required_argument, NULL, 'c'},
         {"length-unit", required_argument, NULL, 'l'},
         {"underground-default", no_argument, NULL, 'u'}, COMMON_OPTS, {NULL, 0, NULL, 0}};
-    common_t co = common_begin ();
+    common_t co = s_common_begin ();
     opendss_opts_t o;
-    opendss_opts_default (&o);
+    opendss_opts_defaults (&o);
     bool have_srid = false;
     int c, code = IMP_INPUT;
     long srid = 0;
-    while ((c = next_opt (argc, argv, opts, &co, &code)) >= 0) {
+    while ((c = s_next_opt (argc, argv, opts, &co, &code)) >= 0) {
         switch (c) {
         case 'n':
-            if (check_name ("--name", optarg) != 0)
+            if (s_check_name ("--name", optarg) != 0)
                 return IMP_INPUT;
             o.name = optarg;
             break;
         case 's':
-            if (parse_long ("--srid", optarg, 1, 999999, &srid) != 0)
+            if (s_parse_long ("--srid", optarg, 1, 999999, &srid) != 0)
                 return IMP_INPUT;
             o.srid = (int32_t) srid;
             have_srid = true;
             break;
         case 'c':
-            if (parse_unit ("--coord-unit", optarg, &o.coord_unit_m) != 0)
+            if (s_parse_unit ("--coord-unit", optarg, &o.coord_unit_m) != 0)
                 return IMP_INPUT;
             break;
         case 'l':
-            if (parse_unit ("--length-unit", optarg, &o.default_length_unit_m) != 0)
+            if (s_parse_unit ("--length-unit", optarg, &o.default_length_unit_m) != 0)
                 return IMP_INPUT;
             break;
         case 'u': o.underground_default = 1; break;
@@ -376,7 +376,7 @@ static int import_opendss (int argc, char **argv)
         fprintf (stderr, "resil import opendss: %s\n", err);
         return IMP_INPUT;
     }
-    PGconn *conn = open_db (co.db, co.data, &code);
+    PGconn *conn = s_open_db (co.db, co.data, &code);
     if (!conn) {
         area_destroy (&a);
         return code;
@@ -388,16 +388,16 @@ static int import_opendss (int argc, char **argv)
     int32_t id = 0;
     area_t *old = NULL;
     code = IMP_INPUT;
-    if (sql (conn, "BEGIN", 0, NULL, err, sizeof err) != 0)
+    if (s_sql (conn, "BEGIN", 0, NULL, err, sizeof err) != 0)
         goto fail;
     const char *lk[1] = {a->name};
-    if (sql (conn, "SELECT pg_advisory_xact_lock (1919251308, hashtext ($1))", 1, lk, err,
+    if (s_sql (conn, "SELECT pg_advisory_xact_lock (1919251308, hashtext ($1))", 1, lk, err,
              sizeof err) != 0)
         goto fail;
     if (db_area_id (conn, a->name, &id, err, sizeof err) == 0) {
         if (db_load_area (conn, a->name, &old, NULL, err, sizeof err) != 0)
             goto fail;
-        if (!same_power (old, a)) {
+        if (!s_same_power (old, a)) {
             snprintf (err, sizeof err, "area \"%s\" is already stored (area_id %d) with another "
                       "network; choose another --name", a->name, (int) id);
             goto fail;
@@ -405,15 +405,15 @@ static int import_opendss (int argc, char **argv)
         status = "unchanged";
     } else if (db_store_area (conn, a, &id, err, sizeof err) != 0)
         goto fail;
-    if (sql (conn, "COMMIT", 0, NULL, err, sizeof err) != 0)
+    if (s_sql (conn, "COMMIT", 0, NULL, err, sizeof err) != 0)
         goto fail;
-    print_opendss (path, a, id, status, &rep);
+    s_print_opendss (path, a, id, status, &rep);
     area_destroy (&old);
     area_destroy (&a);
     PQfinish (conn);
     return IMP_OK;
 fail:
-    rollback (conn);
+    s_rollback (conn);
     fprintf (stderr, "resil import opendss: %s: %s\n", path, err);
     area_destroy (&old);
     area_destroy (&a);
@@ -425,7 +425,7 @@ fail:
 
 /* Removes an area's sewer layer in memory so that swmm_import can attach
  * the new one. The arrays are the ten area_add_sewer allocated (area.h). */
-static void drop_sewer (area_t *a)
+static void s_drop_sewer (area_t *a)
 {
     free (a->sewer_x);
     free (a->sewer_y);
@@ -442,7 +442,7 @@ static void drop_sewer (area_t *a)
     a->n_sewer_nodes = a->n_conduits = a->n_vertices = a->n_pumps = 0;
 }
 
-static void print_swmm (const char *path, const area_t *a, int32_t id, uint32_t replaced,
+static void s_print_swmm (const char *path, const area_t *a, int32_t id, uint32_t replaced,
                         const swmm_report_t *r)
 {
     printf ("imported: swmm %s\narea: %s\narea_id: %d\nreplaced_sewer_nodes: %u\n", path,
@@ -468,7 +468,7 @@ static void print_swmm (const char *path, const area_t *a, int32_t id, uint32_t 
                 r->unmapped_distance_m[i]);
 }
 
-static int import_swmm (int argc, char **argv)
+static int s_import_swmm (int argc, char **argv)
 {
     static struct option opts[] = {
         {"area", required_argument, NULL, 'a'},
@@ -481,20 +481,20 @@ static int import_swmm (int argc, char **argv)
         {"drop-unmapped", no_argument, NULL, 'D'},
         {"allow-unknown-sections", no_argument, NULL, 'U'},
         COMMON_OPTS, {NULL, 0, NULL, 0}};
-    common_t co = common_begin ();
+    common_t co = s_common_begin ();
     swmm_opts_t o;
-    swmm_opts_init (&o);
+    swmm_opts_defaults (&o);
     const char *area_name = NULL;
     int c, code = IMP_INPUT;
-    while ((c = next_opt (argc, argv, opts, &co, &code)) >= 0) {
+    while ((c = s_next_opt (argc, argv, opts, &co, &code)) >= 0) {
         switch (c) {
         case 'a': area_name = optarg; break;
         case 'c':
-            if (parse_unit ("--coord-unit", optarg, &o.coord_unit_m) != 0)
+            if (s_parse_unit ("--coord-unit", optarg, &o.coord_unit_m) != 0)
                 return IMP_INPUT;
             break;
         case 'l':
-            if (parse_unit ("--length-unit", optarg, &o.length_unit_m) != 0)
+            if (s_parse_unit ("--length-unit", optarg, &o.length_unit_m) != 0)
                 return IMP_INPUT;
             break;
         case 'o': {
@@ -511,7 +511,7 @@ static int import_swmm (int argc, char **argv)
         }
         case 'p': o.pump_map_csv = optarg; break;
         case 'm':
-            if (parse_double ("--max-pump-distance", optarg, 1e-9, 1e9,
+            if (s_parse_double ("--max-pump-distance", optarg, 1e-9, 1e9,
                               &o.max_pump_distance_m) != 0)
                 return IMP_INPUT;
             break;
@@ -527,7 +527,7 @@ static int import_swmm (int argc, char **argv)
         return IMP_INPUT;
     }
     const char *path = argv[optind];
-    PGconn *conn = open_db (co.db, co.data, &code);
+    PGconn *conn = s_open_db (co.db, co.data, &code);
     if (!conn)
         return code;
     char err[1024];
@@ -539,11 +539,11 @@ static int import_swmm (int argc, char **argv)
     code = IMP_INPUT;
     /* The area keeps its name and id and its sewer rows are replaced, all
      * in one transaction: a failed import leaves the old sewer in place. */
-    if (begin_on_area (conn, area_name, &id, err, sizeof err) != 0 ||
+    if (s_begin_on_area (conn, area_name, &id, err, sizeof err) != 0 ||
         db_load_area (conn, area_name, &a, &id, err, sizeof err) != 0)
         goto fail;
     replaced = a->n_sewer_nodes;
-    drop_sewer (a);
+    s_drop_sewer (a);
     if (swmm_import (path, &o, a, &rep, err, sizeof err) != 0) {
         char why[1024];
         snprintf (why, sizeof why, "%s", err);
@@ -555,20 +555,20 @@ static int import_swmm (int argc, char **argv)
     char ids[16];
     snprintf (ids, sizeof ids, "%d", (int) id);
     const char *p[1] = {ids};
-    if (sql (conn, "DELETE FROM resil.sewer_nodes WHERE area_id = $1", 1, p, err,
+    if (s_sql (conn, "DELETE FROM resil.sewer_nodes WHERE area_id = $1", 1, p, err,
              sizeof err) != 0 ||
-        sql (conn, "DELETE FROM resil.conduits WHERE area_id = $1", 1, p, err, sizeof err) != 0 ||
-        sql (conn, "DELETE FROM resil.pumps WHERE area_id = $1", 1, p, err, sizeof err) != 0 ||
+        s_sql (conn, "DELETE FROM resil.conduits WHERE area_id = $1", 1, p, err, sizeof err) != 0 ||
+        s_sql (conn, "DELETE FROM resil.pumps WHERE area_id = $1", 1, p, err, sizeof err) != 0 ||
         db_store_area (conn, a, NULL, err, sizeof err) != 0 ||
-        sql (conn, "COMMIT", 0, NULL, err, sizeof err) != 0)
+        s_sql (conn, "COMMIT", 0, NULL, err, sizeof err) != 0)
         goto fail;
-    print_swmm (path, a, id, replaced, &rep);
+    s_print_swmm (path, a, id, replaced, &rep);
     swmm_report_free (&rep);
     area_destroy (&a);
     PQfinish (conn);
     return IMP_OK;
 fail:
-    rollback (conn);
+    s_rollback (conn);
     fprintf (stderr, "resil import swmm: %s\n", err);
     swmm_report_free (&rep);
     area_destroy (&a);
@@ -578,34 +578,34 @@ fail:
 
 /* ---- weather ------------------------------------------------------------- */
 
-static int import_weather (int argc, char **argv)
+static int s_import_weather (int argc, char **argv)
 {
     static struct option opts[] = {
         {"area", required_argument, NULL, 'a'},  {"event", required_argument, NULL, 'e'},
         {"start", required_argument, NULL, 's'}, {"hours", required_argument, NULL, 'h'},
         {"field", required_argument, NULL, 'f'}, {"csv", required_argument, NULL, 'c'},
         COMMON_OPTS, {NULL, 0, NULL, 0}};
-    common_t co = common_begin ();
+    common_t co = s_common_begin ();
     const char *area_name = NULL, *event = NULL, *field = "gust", *csv = NULL;
     int64_t start = 0;
     bool have_start = false;
     long hours = 0;
     int c, code = IMP_INPUT;
-    while ((c = next_opt (argc, argv, opts, &co, &code)) >= 0) {
+    while ((c = s_next_opt (argc, argv, opts, &co, &code)) >= 0) {
         switch (c) {
         case 'a': area_name = optarg; break;
         case 'e':
-            if (check_name ("--event", optarg) != 0)
+            if (s_check_name ("--event", optarg) != 0)
                 return IMP_INPUT;
             event = optarg;
             break;
         case 's':
-            if (parse_time ("--start", optarg, &start) != 0)
+            if (s_parse_time ("--start", optarg, &start) != 0)
                 return IMP_INPUT;
             have_start = true;
             break;
         case 'h':
-            if (parse_long ("--hours", optarg, 1, 24 * 366, &hours) != 0)
+            if (s_parse_long ("--hours", optarg, 1, 24 * 366, &hours) != 0)
                 return IMP_INPUT;
             break;
         case 'f': field = optarg; break;
@@ -625,7 +625,7 @@ static int import_weather (int argc, char **argv)
     int known = weather_field_from_name (field);
     if (known >= 0)
         wf = (weather_field_t) known;
-    PGconn *conn = open_db (co.db, co.data, &code);
+    PGconn *conn = s_open_db (co.db, co.data, &code);
     if (!conn)
         return code;
     char err[1024];
@@ -667,8 +667,8 @@ static int import_weather (int argc, char **argv)
         sum += g;
     }
     char t0[32], t1[32];
-    fmt_time (ev.start_unix, t0, sizeof t0);
-    fmt_time (ev.start_unix + 3600 * (int64_t) (ev.n_hours - 1), t1, sizeof t1);
+    s_fmt_time (ev.start_unix, t0, sizeof t0);
+    s_fmt_time (ev.start_unix + 3600 * (int64_t) (ev.n_hours - 1), t1, sizeof t1);
     printf ("imported: weather %s\narea: %s\nevent: %s\nsource: %s\nfirst_hour: %s\n"
             "last_hour: %s\nhours: %u\npatches: %u\nvalues: %zu\ngust_min: %.2f\n"
             "gust_mean: %.2f\ngust_max: %.2f\nwind_typed: %s\nobserved_hours: %u\n",
@@ -690,7 +690,7 @@ fail:
 
 /* ---- outages ------------------------------------------------------------- */
 
-static int import_outages (int argc, char **argv)
+static int s_import_outages (int argc, char **argv)
 {
     static struct option opts[] = {
         {"area", required_argument, NULL, 'a'},
@@ -701,21 +701,21 @@ static int import_outages (int argc, char **argv)
         {"max-gap", required_argument, NULL, 'g'},
         {"min-span", required_argument, NULL, 's'},
         COMMON_OPTS, {NULL, 0, NULL, 0}};
-    common_t co = common_begin ();
+    common_t co = s_common_begin ();
     outages_options_t o;
     outages_options_defaults (&o);
     const char *area_name = NULL;
     int c, code = IMP_INPUT;
     long hold = 0, v = 0;
-    while ((c = next_opt (argc, argv, opts, &co, &code)) >= 0) {
+    while ((c = s_next_opt (argc, argv, opts, &co, &code)) >= 0) {
         switch (c) {
         case 'a': area_name = optarg; break;
         case 'l':
-            if (parse_double ("--artifact-limit", optarg, 0, 1, &o.curate.artifact_share) != 0)
+            if (s_parse_double ("--artifact-limit", optarg, 0, 1, &o.curate.artifact_share) != 0)
                 return IMP_INPUT;
             break;
         case 'H':
-            if (parse_long ("--hold-hours", optarg, 0, 1000, &hold) != 0)
+            if (s_parse_long ("--hold-hours", optarg, 0, 1000, &hold) != 0)
                 return IMP_INPUT;
             o.hold_hours = (uint32_t) hold;
             break;
@@ -723,21 +723,21 @@ static int import_outages (int argc, char **argv)
          * single-feeder circuit such as EPRI J1 needs --min-feeders 1, since
          * MODEL.md's default of 2 feeders over can never hold on it. */
         case 'f':
-            if (parse_double ("--feeder-share", optarg, 0, 1, &o.curate.feeder_share) != 0)
+            if (s_parse_double ("--feeder-share", optarg, 0, 1, &o.curate.feeder_share) != 0)
                 return IMP_INPUT;
             break;
         case 'F':
-            if (parse_long ("--min-feeders", optarg, 1, 1000000, &v) != 0)
+            if (s_parse_long ("--min-feeders", optarg, 1, 1000000, &v) != 0)
                 return IMP_INPUT;
             o.curate.min_feeders = (uint32_t) v;
             break;
         case 'g':
-            if (parse_long ("--max-gap", optarg, 0, 1000, &v) != 0)
+            if (s_parse_long ("--max-gap", optarg, 0, 1000, &v) != 0)
                 return IMP_INPUT;
             o.curate.max_gap = (uint32_t) v;
             break;
         case 's':
-            if (parse_long ("--min-span", optarg, 1, 24 * 366, &v) != 0)
+            if (s_parse_long ("--min-span", optarg, 1, 24 * 366, &v) != 0)
                 return IMP_INPUT;
             o.curate.min_span = (uint32_t) v;
             break;
@@ -750,7 +750,7 @@ static int import_outages (int argc, char **argv)
                  "SNAPSHOT.geojson\n");
         return IMP_INPUT;
     }
-    PGconn *conn = open_db (co.db, co.data, &code);
+    PGconn *conn = s_open_db (co.db, co.data, &code);
     if (!conn)
         return code;
     char err[1024];
@@ -801,7 +801,7 @@ typedef struct {
     double *x, *y, *r;
 } points_t;
 
-static void points_free (points_t *p)
+static void s_points_free (points_t *p)
 {
     free (p->x);
     free (p->y);
@@ -809,7 +809,7 @@ static void points_free (points_t *p)
     memset (p, 0, sizeof *p);
 }
 
-static int points_add (points_t *p, double x, double y, double r)
+static int s_points_add (points_t *p, double x, double y, double r)
 {
     if (p->n == p->cap) {
         size_t cap = p->cap ? 2 * p->cap : 256;
@@ -833,7 +833,7 @@ static int points_add (points_t *p, double x, double y, double r)
 
 /* Splits a CSV line in place on commas (no quoting: the columns are
  * numbers and plain names); trims spaces. Returns the field count. */
-static int split_csv (char *line, char **f, int max)
+static int s_split_csv (char *line, char **f, int max)
 {
     int n = 0;
     line[strcspn (line, "\r\n")] = '\0';
@@ -855,7 +855,7 @@ static int split_csv (char *line, char **f, int max)
     return n;
 }
 
-static int col_index (char **f, int n, const char *a, const char *b)
+static int s_col_index (char **f, int n, const char *a, const char *b)
 {
     for (int i = 0; i < n; i++)
         if (!strcasecmp (f[i], a) || (b && !strcasecmp (f[i], b)))
@@ -865,7 +865,7 @@ static int col_index (char **f, int n, const char *a, const char *b)
 
 /* Reads the survey CSV: a header naming lon,lat (or longitude,latitude)
  * or x,y, and the response column; one point per row. *geo tells which. */
-static int read_survey (const char *path, const char *resp_col, points_t *pts, bool *geo,
+static int s_read_survey (const char *path, const char *resp_col, points_t *pts, bool *geo,
                         char *err, size_t err_len)
 {
     FILE *f = fopen (path, "r");
@@ -880,15 +880,15 @@ static int read_survey (const char *path, const char *resp_col, points_t *pts, b
         ln++;
         if (line[strspn (line, " \t\r\n")] == '\0')
             continue;
-        nf = split_csv (line, fld, 64);
-        ix = col_index (fld, nf, "lon", "longitude");
-        iy = col_index (fld, nf, "lat", "latitude");
+        nf = s_split_csv (line, fld, 64);
+        ix = s_col_index (fld, nf, "lon", "longitude");
+        iy = s_col_index (fld, nf, "lat", "latitude");
         *geo = ix >= 0 && iy >= 0;
         if (!*geo) {
-            ix = col_index (fld, nf, "x", NULL);
-            iy = col_index (fld, nf, "y", NULL);
+            ix = s_col_index (fld, nf, "x", NULL);
+            iy = s_col_index (fld, nf, "y", NULL);
         }
-        ir = col_index (fld, nf, resp_col, NULL);
+        ir = s_col_index (fld, nf, resp_col, NULL);
         break;
     }
     if (ln == 0 || ix < 0 || iy < 0 || ir < 0) {
@@ -900,7 +900,7 @@ static int read_survey (const char *path, const char *resp_col, points_t *pts, b
         ln++;
         if (line[strspn (line, " \t\r\n")] == '\0')
             continue;
-        int n = split_csv (line, fld, 64);
+        int n = s_split_csv (line, fld, 64);
         if (n != nf) {
             snprintf (err, err_len, "%s:%d: %d fields, the header has %d", path, ln, n, nf);
             goto done;
@@ -922,7 +922,7 @@ static int read_survey (const char *path, const char *resp_col, points_t *pts, b
                       v[0], v[1]);
             goto done;
         }
-        if (points_add (pts, v[0], v[1], v[2]) != 0) {
+        if (s_points_add (pts, v[0], v[1], v[2]) != 0) {
             snprintf (err, err_len, "%s: out of memory", path);
             goto done;
         }
@@ -937,7 +937,7 @@ done:
     return rc;
 }
 
-static char *array_text (const double *v, size_t n)
+static char *s_array_text (const double *v, size_t n)
 {
     size_t cap = 8 + n * 26, len = 0;
     char *s = malloc (cap);
@@ -950,15 +950,15 @@ static char *array_text (const double *v, size_t n)
     return s;
 }
 
-static int import_survey (int argc, char **argv)
+static int s_import_survey (int argc, char **argv)
 {
     static struct option opts[] = {
         {"area", required_argument, NULL, 'a'}, {"csv", required_argument, NULL, 'c'},
         {"response-column", required_argument, NULL, 'r'}, COMMON_OPTS, {NULL, 0, NULL, 0}};
-    common_t co = common_begin ();
+    common_t co = s_common_begin ();
     const char *area_name = NULL, *csv = NULL, *resp = "response";
     int c, code = IMP_INPUT;
-    while ((c = next_opt (argc, argv, opts, &co, &code)) >= 0) {
+    while ((c = s_next_opt (argc, argv, opts, &co, &code)) >= 0) {
         switch (c) {
         case 'a': area_name = optarg; break;
         case 'c': csv = optarg; break;
@@ -974,36 +974,36 @@ static int import_survey (int argc, char **argv)
     char err[1024];
     points_t pts = {0};
     bool geo = false;
-    if (read_survey (csv, resp, &pts, &geo, err, sizeof err) != 0) {
+    if (s_read_survey (csv, resp, &pts, &geo, err, sizeof err) != 0) {
         fprintf (stderr, "resil import survey: %s\n", err);
-        points_free (&pts);
+        s_points_free (&pts);
         return IMP_INPUT;
     }
-    PGconn *conn = open_db (co.db, co.data, &code);
+    PGconn *conn = s_open_db (co.db, co.data, &code);
     if (!conn) {
-        points_free (&pts);
+        s_points_free (&pts);
         return code;
     }
     code = IMP_INPUT;
     int32_t id = 0;
     char ids[16];
-    char *ax = array_text (pts.x, pts.n), *ay = array_text (pts.y, pts.n),
-         *ar = array_text (pts.r, pts.n);
+    char *ax = s_array_text (pts.x, pts.n), *ay = s_array_text (pts.y, pts.n),
+         *ar = s_array_text (pts.r, pts.n);
     PGresult *r = NULL;
     if (!ax || !ay || !ar) {
         snprintf (err, sizeof err, "out of memory");
         goto fail;
     }
-    if (begin_on_area (conn, area_name, &id, err, sizeof err) != 0)
+    if (s_begin_on_area (conn, area_name, &id, err, sizeof err) != 0)
         goto fail;
     snprintf (ids, sizeof ids, "%d", (int) id);
     const char *p1[1] = {ids};
     const char *p6[6] = {ids, ax, ay, ar, csv, geo ? "t" : "f"};
     /* Replaces the area's points; the feeder is that of the nearest
      * customer point (KNN over the customers' GiST index). */
-    if (sql (conn, "DELETE FROM resil.survey_points WHERE area_id = $1", 1, p1, err,
+    if (s_sql (conn, "DELETE FROM resil.survey_points WHERE area_id = $1", 1, p1, err,
              sizeof err) != 0 ||
-        sql (conn,
+        s_sql (conn,
              "INSERT INTO resil.survey_points (area_id, point_id, response, source, geom) "
              "SELECT $1, t.i - 1, t.r, $5, CASE WHEN $6::boolean "
              "THEN ST_Transform (ST_SetSRID (ST_MakePoint (t.x, t.y), 4326), a.srid) "
@@ -1011,7 +1011,7 @@ static int import_survey (int argc, char **argv)
              "FROM resil.areas a, unnest ($2::float8[], $3::float8[], $4::float8[]) "
              "WITH ORDINALITY AS t (x, y, r, i) WHERE a.area_id = $1",
              6, p6, err, sizeof err) != 0 ||
-        sql (conn,
+        s_sql (conn,
              "UPDATE resil.survey_points s SET feeder = n.feeder, nearest_cust = n.cust_id, "
              "distance_m = ST_Distance (n.geom, s.geom) FROM resil.survey_points s2 "
              "CROSS JOIN LATERAL (SELECT c.feeder, c.cust_id, c.geom FROM resil.customers c "
@@ -1030,7 +1030,7 @@ static int import_survey (int argc, char **argv)
         snprintf (err, sizeof err, "%s", PQresultErrorMessage (r));
         goto fail;
     }
-    if (sql (conn, "COMMIT", 0, NULL, err, sizeof err) != 0)
+    if (s_sql (conn, "COMMIT", 0, NULL, err, sizeof err) != 0)
         goto fail;
     printf ("imported: survey %s\narea: %s\ncoordinates: %s\npoints: %s\njoined: %s\n"
             "feeders: %s\nmax_distance_m: %s\noutside_patches: %s\n",
@@ -1039,16 +1039,16 @@ static int import_survey (int argc, char **argv)
             PQgetvalue (r, 0, 3), PQgetvalue (r, 0, 4));
     PQclear (r);
     free (ax), free (ay), free (ar);
-    points_free (&pts);
+    s_points_free (&pts);
     PQfinish (conn);
     return IMP_OK;
 fail:
     PQclear (r);
-    rollback (conn);
+    s_rollback (conn);
     err[strcspn (err, "\n")] = '\0';
     fprintf (stderr, "resil import survey: %s: %s\n", csv, err);
     free (ax), free (ay), free (ar);
-    points_free (&pts);
+    s_points_free (&pts);
     PQfinish (conn);
     return code;
 }
@@ -1058,24 +1058,24 @@ fail:
 int cmd_import (int argc, char **argv)
 {
     if (argc < 2) {
-        import_usage (stderr);
+        s_import_usage (stderr);
         return IMP_INPUT;
     }
     const char *sub = argv[1];
     if (!strcmp (sub, "--help") || !strcmp (sub, "-h")) {
-        import_usage (stdout);
+        s_import_usage (stdout);
         return IMP_OK;
     }
     if (!strcmp (sub, "opendss"))
-        return import_opendss (argc - 1, argv + 1);
+        return s_import_opendss (argc - 1, argv + 1);
     if (!strcmp (sub, "swmm"))
-        return import_swmm (argc - 1, argv + 1);
+        return s_import_swmm (argc - 1, argv + 1);
     if (!strcmp (sub, "weather"))
-        return import_weather (argc - 1, argv + 1);
+        return s_import_weather (argc - 1, argv + 1);
     if (!strcmp (sub, "outages"))
-        return import_outages (argc - 1, argv + 1);
+        return s_import_outages (argc - 1, argv + 1);
     if (!strcmp (sub, "survey"))
-        return import_survey (argc - 1, argv + 1);
+        return s_import_survey (argc - 1, argv + 1);
     fprintf (stderr, "resil import: unknown kind '%s' (opendss, swmm, weather, outages, "
              "survey)\n", sub);
     return IMP_INPUT;

@@ -33,7 +33,7 @@
 
 enum { EXIT_OK = 0, EXIT_USAGE = 1, EXIT_DB = 2, EXIT_INTERNAL = 3, EXIT_INTERRUPTED = 4 };
 
-static void usage (FILE *out)
+static void s_usage (FILE *out)
 {
     fprintf (out,
              "usage: resil run [options] STUDY.json\n"
@@ -66,7 +66,7 @@ static void usage (FILE *out)
 
 /* Waits for "DONE <code>" from an actor; returns the code, or -1 when the
  * actor went away without saying it. */
-static int wait_done (zactor_t *actor)
+static int s_wait_done (zactor_t *actor)
 {
     while (true) {
         char *msg = zstr_recv (actor);
@@ -80,7 +80,7 @@ static int wait_done (zactor_t *actor)
     }
 }
 
-static int cmd_run (int argc, char **argv)
+static int s_cmd_run (int argc, char **argv)
 {
     static struct option opts[] = {
         {"db", required_argument, NULL, 'd'},      {"workers", required_argument, NULL, 'w'},
@@ -104,12 +104,12 @@ static int cmd_run (int argc, char **argv)
             }
             break;
         }
-        case 'h': usage (stdout); return EXIT_OK;
-        default: usage (stderr); return EXIT_USAGE;
+        case 'h': s_usage (stdout); return EXIT_OK;
+        default: s_usage (stderr); return EXIT_USAGE;
         }
     }
     if (optind != argc - 1) {
-        usage (stderr);
+        s_usage (stderr);
         return EXIT_USAGE;
     }
     const char *study_path = argv[optind];
@@ -168,15 +168,15 @@ static int cmd_run (int argc, char **argv)
                                    .heartbeat_ms = 1000, .max_retries = 10};
         wact[i] = zactor_new (worker_actor, &wargs[i]);
     }
-    rc = wait_done (broker);
+    rc = s_wait_done (broker);
     if (rc < 0)
         rc = EXIT_INTERNAL;
     /* The broker said Bye to every peer; collect their exit codes. */
-    int crc = wait_done (collector);
+    int crc = s_wait_done (collector);
     if (rc == EXIT_OK && crc != EXIT_OK)
         rc = crc < 0 ? EXIT_INTERNAL : crc;
     for (long i = 0; i < workers; i++) {
-        wait_done (wact[i]);
+        s_wait_done (wact[i]);
         zactor_destroy (&wact[i]);
     }
     zactor_destroy (&collector);
@@ -206,7 +206,7 @@ done:
 }
 
 /* resil report: the summary table of a stored study, same bytes as run. */
-static int cmd_report (int argc, char **argv)
+static int s_cmd_report (int argc, char **argv)
 {
     static struct option opts[] = {{"db", required_argument, NULL, 'd'},
                                    {"data", required_argument, NULL, 'D'},
@@ -219,12 +219,12 @@ static int cmd_report (int argc, char **argv)
         switch (c) {
         case 'd': db = optarg; break;
         case 'D': data = optarg; break;
-        case 'h': usage (stdout); return EXIT_OK;
-        default: usage (stderr); return EXIT_USAGE;
+        case 'h': s_usage (stdout); return EXIT_OK;
+        default: s_usage (stderr); return EXIT_USAGE;
         }
     }
     if (optind != argc - 1) {
-        usage (stderr);
+        s_usage (stderr);
         return EXIT_USAGE;
     }
     char err[1024];
@@ -254,11 +254,11 @@ int main (int argc, char **argv)
 {
     log_init ("resil", RLOG_INFO);
     if (argc < 2) {
-        usage (stderr);
+        s_usage (stderr);
         return EXIT_USAGE;
     }
     if (!strcmp (argv[1], "--help") || !strcmp (argv[1], "-h")) {
-        usage (stdout);
+        s_usage (stdout);
         return EXIT_OK;
     }
     if (!strcmp (argv[1], "--version")) {
@@ -266,9 +266,9 @@ int main (int argc, char **argv)
         return EXIT_OK;
     }
     if (!strcmp (argv[1], "run"))
-        return cmd_run (argc - 1, argv + 1);
+        return s_cmd_run (argc - 1, argv + 1);
     if (!strcmp (argv[1], "report"))
-        return cmd_report (argc - 1, argv + 1);
+        return s_cmd_report (argc - 1, argv + 1);
     if (!strcmp (argv[1], "import"))
         return cmd_import (argc - 1, argv + 1);
     if (!strcmp (argv[1], "synth"))

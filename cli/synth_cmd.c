@@ -25,7 +25,7 @@
 
 enum { SYN_OK = 0, SYN_INPUT = 1, SYN_DB = 2, SYN_WRITE = 3 };
 
-static void synth_usage (FILE *out)
+static void s_synth_usage (FILE *out)
 {
     fprintf (out,
              "usage: resil synth outages [--preset tiny|city] [--seed N] --out DIR\n"
@@ -45,7 +45,7 @@ static void synth_usage (FILE *out)
 }
 
 /* mkdir -p: every missing folder of path, mode 0777 before the umask. */
-static int make_dirs (const char *path)
+static int s_make_dirs (const char *path)
 {
     char buf[4096];
     size_t n = strlen (path);
@@ -76,7 +76,7 @@ static int make_dirs (const char *path)
 /* Resolves --events into indexes of the bundled catalogue, in catalogue
  * order for "all" and in the given order otherwise; a name given twice is
  * refused (its files would be written twice). 0 / -1 with stderr. */
-static int parse_events (const char *spec, uint32_t *idx, uint32_t *n_out)
+static int s_parse_events (const char *spec, uint32_t *idx, uint32_t *n_out)
 {
     uint32_t n = 0, total = storms_count ();
     if (!strcmp (spec, "all")) {
@@ -115,7 +115,7 @@ static int parse_events (const char *spec, uint32_t *idx, uint32_t *n_out)
     return 0;
 }
 
-static void iso_hour (int64_t t, char *buf, size_t len)
+static void s_iso_hour (int64_t t, char *buf, size_t len)
 {
     time_t tt = (time_t) t;
     struct tm tm;
@@ -125,7 +125,7 @@ static void iso_hour (int64_t t, char *buf, size_t len)
 
 /* Stores the area as `resil run` would (db_store_area, keyed by name, so a
  * second call changes nothing). */
-static int store_area (const area_t *area, const char *db, const char *data)
+static int s_store_area (const area_t *area, const char *db, const char *data)
 {
     char conninfo[4096], err[1024];
     if (cli_conninfo (db, data, conninfo, sizeof conninfo) != 0)
@@ -147,7 +147,7 @@ static int store_area (const area_t *area, const char *db, const char *data)
     return rc;
 }
 
-static int synth_outages_cmd (int argc, char **argv)
+static int s_synth_outages_cmd (int argc, char **argv)
 {
     static struct option opts[] = {
         {"preset", required_argument, NULL, 'p'}, {"seed", required_argument, NULL, 's'},
@@ -190,17 +190,17 @@ static int synth_outages_cmd (int argc, char **argv)
         case 'S': store = true; break;
         case 'd': db = optarg; break;
         case 'D': data = optarg; break;
-        case 'h': synth_usage (stdout); return SYN_OK;
-        default: synth_usage (stderr); return SYN_INPUT;
+        case 'h': s_synth_usage (stdout); return SYN_OK;
+        default: s_synth_usage (stderr); return SYN_INPUT;
         }
     }
     if (!out_dir || optind != argc) {
         fprintf (stderr, "resil synth outages: needs --out DIR and no other arguments\n");
-        synth_usage (stderr);
+        s_synth_usage (stderr);
         return SYN_INPUT;
     }
     uint32_t idx[64], n_ev = 0;
-    if (storms_count () > sizeof idx / sizeof idx[0] || parse_events (events, idx, &n_ev) != 0)
+    if (storms_count () > sizeof idx / sizeof idx[0] || s_parse_events (events, idx, &n_ev) != 0)
         return SYN_INPUT;
 
     char err[1024];
@@ -211,7 +211,7 @@ static int synth_outages_cmd (int argc, char **argv)
     }
     int rc = SYN_OK;
     synth_outages_t *so = NULL;
-    if (make_dirs (out_dir) != 0) {
+    if (s_make_dirs (out_dir) != 0) {
         fprintf (stderr, "resil synth outages: --out %s: %s\n", out_dir, strerror (errno));
         rc = SYN_WRITE;
         goto done;
@@ -224,7 +224,7 @@ static int synth_outages_cmd (int argc, char **argv)
     }
     printf ("area: %s\nsrid: %d\ncustomers: %" PRIu64 "\nout: %s\n", area->name,
             (int) area->srid, area_total_customers (area), out_dir);
-    if (store && (rc = store_area (area, db, data)) != SYN_OK)
+    if (store && (rc = s_store_area (area, db, data)) != SYN_OK)
         goto done;
     uint64_t total_files = 0, total_features = 0;
     for (uint32_t k = 0; k < n_ev; k++) {
@@ -245,8 +245,8 @@ static int synth_outages_cmd (int argc, char **argv)
             goto done;
         }
         char first[32], last[32];
-        iso_hour (r.first_unix, first, sizeof first);
-        iso_hour (r.last_unix, last, sizeof last);
+        s_iso_hour (r.first_unix, first, sizeof first);
+        s_iso_hour (r.last_unix, last, sizeof last);
         printf ("event: %s files=%u first=%s last=%s failures=%u polygons=%u features=%" PRIu64
                 " peak=%" PRIu64 " peak_hour=%u customer_hours=%" PRIu64 "\n",
                 name, r.n_files, first, last, r.n_failed, r.n_polygons, r.n_features,
@@ -266,11 +266,11 @@ done:
 int cmd_synth (int argc, char **argv)
 {
     if (argc < 2 || !strcmp (argv[1], "--help") || !strcmp (argv[1], "-h")) {
-        synth_usage (argc < 2 ? stderr : stdout);
+        s_synth_usage (argc < 2 ? stderr : stdout);
         return argc < 2 ? SYN_INPUT : SYN_OK;
     }
     if (!strcmp (argv[1], "outages"))
-        return synth_outages_cmd (argc - 1, argv + 1);
+        return s_synth_outages_cmd (argc - 1, argv + 1);
     fprintf (stderr, "resil synth: unknown kind '%s' (outages)\n", argv[1]);
     return SYN_INPUT;
 }

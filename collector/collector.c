@@ -61,7 +61,7 @@ typedef struct {
     uint32_t db_backoff_ms;
 } collector_t;
 
-static int send_env (collector_t *self, Resil__Envelope *env)
+static int s_send_env (collector_t *self, Resil__Envelope *env)
 {
     env->version = RESIL_PROTOCOL_VERSION;
     if (!self->dealer || wire_send (self->dealer, env) != 0) {
@@ -71,7 +71,7 @@ static int send_env (collector_t *self, Resil__Envelope *env)
     return 0;
 }
 
-static void send_hello (collector_t *self)
+static void s_send_hello (collector_t *self)
 {
     Resil__Envelope env = RESIL__ENVELOPE__INIT;
     Resil__Hello hello = RESIL__HELLO__INIT;
@@ -80,20 +80,20 @@ static void send_hello (collector_t *self)
     hello.endpoint = self->endpoint;
     env.body_case = RESIL__ENVELOPE__BODY_HELLO;
     env.hello = &hello;
-    send_env (self, &env);
+    s_send_env (self, &env);
 }
 
-static void send_heartbeat (collector_t *self)
+static void s_send_heartbeat (collector_t *self)
 {
     Resil__Envelope env = RESIL__ENVELOPE__INIT;
     Resil__Heartbeat hb = RESIL__HEARTBEAT__INIT;
     hb.seq = ++self->hb_seq;
     env.body_case = RESIL__ENVELOPE__BODY_HEARTBEAT;
     env.heartbeat = &hb;
-    send_env (self, &env);
+    s_send_env (self, &env);
 }
 
-static void send_ack (collector_t *self, const Resil__UnitResult *ur)
+static void s_send_ack (collector_t *self, const Resil__UnitResult *ur)
 {
     Resil__Envelope env = RESIL__ENVELOPE__INIT;
     Resil__Ack ack = RESIL__ACK__INIT;
@@ -101,10 +101,10 @@ static void send_ack (collector_t *self, const Resil__UnitResult *ur)
     ack.study_id = ur->study_id;
     env.body_case = RESIL__ENVELOPE__BODY_ACK;
     env.ack = &ack;
-    send_env (self, &env);
+    s_send_env (self, &env);
 }
 
-static void send_finalized (collector_t *self, const char *study_id, bool ok, const char *reason)
+static void s_send_finalized (collector_t *self, const char *study_id, bool ok, const char *reason)
 {
     Resil__Envelope env = RESIL__ENVELOPE__INIT;
     Resil__Finalized fin = RESIL__FINALIZED__INIT;
@@ -113,11 +113,11 @@ static void send_finalized (collector_t *self, const char *study_id, bool ok, co
     fin.reason = wire_str (reason ? reason : "");
     env.body_case = RESIL__ENVELOPE__BODY_FINALIZED;
     env.finalized = &fin;
-    send_env (self, &env);
+    s_send_env (self, &env);
 }
 
 /* (Re)creates the broker link and says Hello on it. */
-static int broker_connect (collector_t *self)
+static int s_broker_connect (collector_t *self)
 {
     if (self->dealer) {
         zpoller_remove (self->poller, self->dealer);
@@ -133,7 +133,7 @@ static int broker_connect (collector_t *self)
         return -1;
     }
     zpoller_add (self->poller, self->dealer);
-    send_hello (self);
+    s_send_hello (self);
     self->liveness = WIRE_LIVENESS;
     return 0;
 }
@@ -141,7 +141,7 @@ static int broker_connect (collector_t *self)
 /* Connects to the database and applies migrations. Returns 0, -1 when
  * the server is unreachable (retry later), -2 when it answered but the
  * schema cannot be brought up to date (not recoverable by waiting). */
-static int db_open (collector_t *self)
+static int s_db_open (collector_t *self)
 {
     char err[512];
     self->db = db_connect (self->args->db_conninfo, err, sizeof err);
@@ -162,7 +162,7 @@ static int db_open (collector_t *self)
     return 0;
 }
 
-static void db_lost (collector_t *self, const char *err)
+static void s_db_lost (collector_t *self, const char *err)
 {
     log_error ("database unavailable; results stay unacknowledged until it is back",
                "reason=\"%s\" pending=%zu", err, self->n_pending);
@@ -173,7 +173,7 @@ static void db_lost (collector_t *self, const char *err)
 }
 
 /* Removes pending[i] (freeing it) keeping the order of the rest. */
-static void pending_drop (collector_t *self, size_t i)
+static void s_pending_drop (collector_t *self, size_t i)
 {
     wire_free (self->pending[i]);
     memmove (self->pending + i, self->pending + i + 1,
@@ -186,7 +186,7 @@ static void pending_drop (collector_t *self, size_t i)
  * the others; a refused unit is logged and dropped unacknowledged. When
  * the connection is lost, whatever is not stored stays pending. Returns 0
  * when nothing is left pending. */
-static int flush (collector_t *self)
+static int s_flush (collector_t *self)
 {
     if (self->n_pending == 0)
         return 0;
@@ -205,14 +205,14 @@ static int flush (collector_t *self)
         log_debug ("batch stored", "units=%zu new_episodes=%llu", self->n_pending,
                    (unsigned long long) n_new);
         for (size_t i = 0; i < self->n_pending; i++) {
-            send_ack (self, self->pending[i]->result);
+            s_send_ack (self, self->pending[i]->result);
             wire_free (self->pending[i]);
         }
         self->n_pending = 0;
         return 0;
     }
     if (PQstatus (self->db) == CONNECTION_BAD) {
-        db_lost (self, err);
+        s_db_lost (self, err);
         return -1;
     }
     log_warn ("batch refused; storing its units one by one", "units=%zu reason=\"%s\"",
@@ -221,22 +221,22 @@ static int flush (collector_t *self)
     while (i < self->n_pending) {
         const Resil__UnitResult *one[1] = {self->pending[i]->result};
         if (db_store_units (self->db, one, 1, &n_new, err, sizeof err) == 0) {
-            send_ack (self, one[0]);
-            pending_drop (self, i);
+            s_send_ack (self, one[0]);
+            s_pending_drop (self, i);
         } else if (PQstatus (self->db) == CONNECTION_BAD) {
-            db_lost (self, err);
+            s_db_lost (self, err);
             return -1;
         } else {
             log_error ("result refused by the database; dropped unacknowledged",
                        "unit=%llu study=%s reason=\"%s\"", (unsigned long long) one[0]->unit_id,
                        one[0]->study_id, err);
-            pending_drop (self, i);
+            s_pending_drop (self, i);
         }
     }
     return 0;
 }
 
-static void on_result (collector_t *self)
+static void s_on_result (collector_t *self)
 {
     zmsg_t *msg = zmsg_recv (self->pull);
     if (!msg)
@@ -275,32 +275,32 @@ static void on_result (collector_t *self)
     self->pending[self->n_pending++] = env;
 }
 
-static void on_finalize (collector_t *self, const Resil__Finalize *f)
+static void s_on_finalize (collector_t *self, const Resil__Finalize *f)
 {
     const char *study = f && f->study_id ? f->study_id : "";
     char err[512] = "";
-    if (!self->db && db_open (self) != 0) {
-        send_finalized (self, study, false, "database unavailable");
+    if (!self->db && s_db_open (self) != 0) {
+        s_send_finalized (self, study, false, "database unavailable");
         return;
     }
-    if (flush (self) != 0) {
-        send_finalized (self, study, false, "results still waiting for the database");
+    if (s_flush (self) != 0) {
+        s_send_finalized (self, study, false, "results still waiting for the database");
         return;
     }
     int64_t t0 = zclock_mono ();
     if (db_finalize (self->db, study, err, sizeof err) != 0) {
         log_error ("summaries failed", "study=%s reason=\"%s\"", study, err);
         if (PQstatus (self->db) == CONNECTION_BAD)
-            db_lost (self, err);
-        send_finalized (self, study, false, err);
+            s_db_lost (self, err);
+        s_send_finalized (self, study, false, err);
         return;
     }
     log_info ("summaries stored", "study=%s ms=%lld", study, (long long) (zclock_mono () - t0));
-    send_finalized (self, study, true, "");
+    s_send_finalized (self, study, true, "");
 }
 
 /* Handles one broker message. Returns 1 on Bye, else 0. */
-static int on_broker (collector_t *self)
+static int s_on_broker (collector_t *self)
 {
     zmsg_t *msg = zmsg_recv (self->dealer);
     if (!msg)
@@ -331,7 +331,7 @@ static int on_broker (collector_t *self)
     case RESIL__ENVELOPE__BODY_HEARTBEAT:
         break;
     case RESIL__ENVELOPE__BODY_FINALIZE:
-        on_finalize (self, env->finalize);
+        s_on_finalize (self, env->finalize);
         break;
     case RESIL__ENVELOPE__BODY_BYE:
         log_info ("broker said bye", "reason=\"%s\"",
@@ -344,7 +344,7 @@ static int on_broker (collector_t *self)
                   env->error && env->error->reason ? env->error->reason : "");
         /* The broker forgot us (it restarted): introduce ourselves again. */
         if (env->error && env->error->code == WIRE_ERR_UNKNOWN_PEER)
-            send_hello (self);
+            s_send_hello (self);
         break;
     default:
         log_warn ("broker message dropped",
@@ -355,7 +355,7 @@ static int on_broker (collector_t *self)
     return bye;
 }
 
-static void collector_free (collector_t *self)
+static void s_collector_free (collector_t *self)
 {
     for (size_t i = 0; i < self->n_pending; i++)
         wire_free (self->pending[i]);
@@ -367,7 +367,7 @@ static void collector_free (collector_t *self)
         PQfinish (self->db);
 }
 
-static int run (const collector_args_t *args, zsock_t *pipe)
+static int s_run (const collector_args_t *args, zsock_t *pipe)
 {
     if (!args || !args->broker || !args->bind) {
         log_error ("collector needs a broker and a bind endpoint", NULL);
@@ -422,14 +422,14 @@ static int run (const collector_args_t *args, zsock_t *pipe)
     if (pipe)
         zpoller_add (self->poller, pipe);
 
-    int d = db_open (self);
+    int d = s_db_open (self);
     if (d == -2) {
         rc = 2;
         goto out;
     }
     if (d != 0)
         self->db_retry_at = zclock_mono () + self->db_backoff_ms;
-    if (broker_connect (self) != 0) {
+    if (s_broker_connect (self) != 0) {
         rc = 1;
         goto out;
     }
@@ -467,19 +467,19 @@ static int run (const collector_args_t *args, zsock_t *pipe)
         } else if (which == self->pull) {
             /* Drain what is queued so a burst becomes one batch. */
             do
-                on_result (self);
+                s_on_result (self);
             while (self->n_pending < BATCH_UNITS &&
                    (zsock_events (self->pull) & ZMQ_POLLIN));
         } else if (which && which == (void *) self->dealer) {
-            if (on_broker (self)) {
-                flush (self);
+            if (s_on_broker (self)) {
+                s_flush (self);
                 rc = 0;
                 break;
             }
         }
         now = zclock_mono ();
         if (!self->db && now >= self->db_retry_at) {
-            d = db_open (self);
+            d = s_db_open (self);
             if (d == -2) {
                 rc = 2;
                 break;
@@ -493,15 +493,15 @@ static int run (const collector_args_t *args, zsock_t *pipe)
         }
         if (self->db && self->n_pending &&
             (self->n_pending >= BATCH_UNITS || now - self->batch_since >= BATCH_MS))
-            flush (self);
+            s_flush (self);
         if (now >= self->heartbeat_at) {
-            send_heartbeat (self);
+            s_send_heartbeat (self);
             self->heartbeat_at = now + self->heartbeat_ms;
         }
         if (now >= self->broker_check_at) {
             if (--self->liveness <= 0) {
                 log_warn ("broker silent; reconnecting", "after_ms=%u", self->reconnect_ms);
-                if (broker_connect (self) != 0) {
+                if (s_broker_connect (self) != 0) {
                     rc = 1;
                     break;
                 }
@@ -520,17 +520,17 @@ static int run (const collector_args_t *args, zsock_t *pipe)
 out:
     if (pipe)
         zsock_signal (pipe, 0);
-    collector_free (self);
+    s_collector_free (self);
     return rc;
 }
 
 int collector_run (const collector_args_t *args)
 {
-    return run (args, NULL);
+    return s_run (args, NULL);
 }
 
 void collector_actor (zsock_t *pipe, void *args)
 {
-    int rc = run ((const collector_args_t *) args, pipe);
+    int rc = s_run ((const collector_args_t *) args, pipe);
     zstr_sendf (pipe, "DONE %d", rc);
 }

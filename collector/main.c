@@ -11,7 +11,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-static void usage (FILE *out)
+static void s_usage (FILE *out)
 {
     fprintf (out,
              "usage: resil-collector --broker EP --bind EP [--advertise EP] [--db CONNINFO]\n"
@@ -65,19 +65,19 @@ int main (int argc, char **argv)
             args.heartbeat_ms = (uint32_t) v;
             break;
         }
-        case 'h': usage (stdout); return 0;
+        case 'h': s_usage (stdout); return 0;
         case 'V': printf ("resil-collector %s\n", RESIL_VERSION); return 0;
-        default: usage (stderr); return 1;
+        default: s_usage (stderr); return 1;
         }
     }
     if (optind < argc) {
         fprintf (stderr, "resil-collector: unexpected argument %s\n", argv[optind]);
-        usage (stderr);
+        s_usage (stderr);
         return 1;
     }
     if (!args.broker || !args.bind) {
         fprintf (stderr, "resil-collector: --broker and --bind are required\n");
-        usage (stderr);
+        s_usage (stderr);
         return 1;
     }
     log_init ("collector", verbose ? RLOG_DEBUG : RLOG_INFO);

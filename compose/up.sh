@@ -8,7 +8,7 @@
 # Without --db it uses the project's local cluster under var/pg.
 set -euo pipefail
 here=$(cd "$(dirname "$0")/.." && pwd)
-bin=${RESIL_BIN:-$here/build}
+bin=${RESIL_BIN:-$here/build/bin}
 db= workers=2 port=5555
 while [ $# -gt 1 ]; do
   case "$1" in

@@ -20,7 +20,7 @@
 #include <time.h>
 
 /* Gusts as a real[] literal: 9 significant digits are exact for a float. */
-static void sbuf_float_array (sbuf_t *b, const float *v, size_t n)
+static void s_sbuf_float_array (sbuf_t *b, const float *v, size_t n)
 {
     sbuf_printf (b, "{");
     for (size_t i = 0; i < n; i++)
@@ -28,7 +28,7 @@ static void sbuf_float_array (sbuf_t *b, const float *v, size_t n)
     sbuf_printf (b, "}");
 }
 
-static bool one_of (const char *s, const char *const *list)
+static bool s_one_of (const char *s, const char *const *list)
 {
     for (; s && *list; list++)
         if (strcmp (s, *list) == 0)
@@ -36,7 +36,7 @@ static bool one_of (const char *s, const char *const *list)
     return false;
 }
 
-static void fmt_hour (int64_t t, char *buf, size_t len)
+static void s_fmt_hour (int64_t t, char *buf, size_t len)
 {
     time_t tt = (time_t) t;
     struct tm tm;
@@ -49,7 +49,7 @@ static void fmt_hour (int64_t t, char *buf, size_t len)
  * observed series' first hour on the weather clock, or -1 with both windows
  * and a weather import that satisfies the rule in err. The peak hour is the
  * first hour of the maximum, as curate.h reports it. */
-static int align_windows (const char *name, int64_t w0, uint32_t wn, int64_t o0,
+static int s_align_windows (const char *name, int64_t w0, uint32_t wn, int64_t o0,
                           const uint32_t *obs, uint32_t on, uint32_t *offset_h, char *err,
                           size_t err_len)
 {
@@ -63,15 +63,15 @@ static int align_windows (const char *name, int64_t w0, uint32_t wn, int64_t o0,
         return 0;
     }
     char ws[32], os[32], ps[32], fs[32];
-    fmt_hour (w0, ws, sizeof ws);
-    fmt_hour (o0, os, sizeof os);
-    fmt_hour (peak_t, ps, sizeof ps);
+    s_fmt_hour (w0, ws, sizeof ws);
+    s_fmt_hour (o0, os, sizeof os);
+    s_fmt_hour (peak_t, ps, sizeof ps);
     /* The suggested window keeps the weather start when it is usable and
      * reaches the end of the observed series, the window an analyst would
      * pick to see the whole event. */
     int64_t s = d >= 0 && d % 3600 == 0 ? w0 : o0;
     int64_t end = o0 + 3600 * (int64_t) on;
-    fmt_hour (s, fs, sizeof fs);
+    s_fmt_hour (s, fs, sizeof fs);
     if (d % 3600 != 0)
         err_set (err, err_len, "event %s: the observed series (from %s, %u h) and the weather "
                  "window (from %s, %u h) are not a whole number of hours apart; both are "
@@ -86,7 +86,7 @@ static int align_windows (const char *name, int64_t w0, uint32_t wn, int64_t o0,
     return -1;
 }
 
-static int store_rows (PGconn *conn, int32_t area_id, const event_t *ev,
+static int s_store_rows (PGconn *conn, int32_t area_id, const event_t *ev,
                        const char *weather_source, const char *detail,
                        const char *observed_source, char *err, size_t err_len)
 {
@@ -123,7 +123,7 @@ static int store_rows (PGconn *conn, int32_t area_id, const event_t *ev,
                 return -1;
             }
         sbuf_t g = {0};
-        sbuf_float_array (&g, ev->gust, n);
+        s_sbuf_float_array (&g, ev->gust, n);
         if (g.failed) {
             sbuf_free (&g);
             err_set (err, err_len, "event %s: out of memory", ev->name);
@@ -217,12 +217,12 @@ int catalogue_store_event (PGconn *conn, int32_t area_id, const event_t *ev,
                  ev->name);
         return -1;
     }
-    if (ev->gust && (ev->n_hours == 0 || ev->n_patches == 0 || !one_of (weather_source, wsrc))) {
+    if (ev->gust && (ev->n_hours == 0 || ev->n_patches == 0 || !s_one_of (weather_source, wsrc))) {
         err_set (err, err_len, "event %s: weather needs hours, patches and a source "
                  "(grib2, csv, synthetic)", ev->name);
         return -1;
     }
-    if (ev->n_observed > 0 && (!ev->observed || !one_of (observed_source, osrc))) {
+    if (ev->n_observed > 0 && (!ev->observed || !s_one_of (observed_source, osrc))) {
         err_set (err, err_len, "event %s: an observed series needs values and a source "
                  "(curated, csv, synthetic)", ev->name);
         return -1;
@@ -230,7 +230,7 @@ int catalogue_store_event (PGconn *conn, int32_t area_id, const event_t *ev,
     int own = PQtransactionStatus (conn) == PQTRANS_IDLE;
     if (own && db_exec_cmd (conn, "BEGIN", "catalogue: BEGIN", err, err_len) != 0)
         return -1;
-    int rc = store_rows (conn, area_id, ev, weather_source, detail, observed_source, err,
+    int rc = s_store_rows (conn, area_id, ev, weather_source, detail, observed_source, err,
                          err_len);
     if (own) {
         if (rc == 0)
@@ -273,7 +273,7 @@ int catalogue_list (PGconn *conn, int32_t area_id, bool weather_only, char (**na
 
 /* Parses a PostgreSQL array literal of numbers into want values with
  * strtod; -1 unless it holds exactly want finite numbers. */
-static int parse_array (const char *s, size_t want, double *out)
+static int s_parse_array (const char *s, size_t want, double *out)
 {
     if (*s != '{')
         return -1;
@@ -339,7 +339,7 @@ int catalogue_load_event (PGconn *conn, int32_t area_id, const char *name, event
         size_t n = (size_t) nh * np;
         out->gust = malloc ((n ? n : 1) * sizeof *out->gust);
         tmp = malloc ((n ? n : 1) * sizeof *tmp);
-        if (!out->gust || !tmp || parse_array (PQgetvalue (r, 0, 3), n, tmp) != 0)
+        if (!out->gust || !tmp || s_parse_array (PQgetvalue (r, 0, 3), n, tmp) != 0)
             rc = -1;
         for (size_t i = 0; rc == 0 && i < n; i++)
             out->gust[i] = (float) tmp[i];
@@ -352,7 +352,7 @@ int catalogue_load_event (PGconn *conn, int32_t area_id, const char *name, event
         uint32_t no = (uint32_t) strtoul (PQgetvalue (r, 0, 6), NULL, 10);
         out->observed = malloc ((no ? no : 1) * sizeof *out->observed);
         tmp = malloc ((no ? no : 1) * sizeof *tmp);
-        if (!out->observed || !tmp || parse_array (PQgetvalue (r, 0, 5), no, tmp) != 0)
+        if (!out->observed || !tmp || s_parse_array (PQgetvalue (r, 0, 5), no, tmp) != 0)
             rc = -1;
         for (uint32_t i = 0; rc == 0 && i < no; i++)
             out->observed[i] = (uint32_t) tmp[i];
@@ -375,7 +375,7 @@ int catalogue_load_event (PGconn *conn, int32_t area_id, const char *name, event
      * that hour h is the same time in the gusts and in the observation. */
     if (weather && out->n_observed > 0) {
         uint32_t off = 0;
-        if (align_windows (name, out->start_unix, out->n_hours, obs_start, out->observed,
+        if (s_align_windows (name, out->start_unix, out->n_hours, obs_start, out->observed,
                            out->n_observed, &off, err, err_len) != 0) {
             event_free (out);
             return -1;

@@ -23,7 +23,7 @@
 
 /* Notices (e.g. "relation already exists, skipping") are expected chatter
  * of idempotent DDL; they must not reach stderr as unstructured lines. */
-static void quiet_notice (void *arg, const char *message)
+static void s_quiet_notice (void *arg, const char *message)
 {
     (void) arg;
     (void) message;
@@ -43,7 +43,7 @@ PGconn *db_connect (const char *conninfo, char *err, size_t err_len)
         PQfinish (conn);
         return NULL;
     }
-    PQsetNoticeProcessor (conn, quiet_notice, NULL);
+    PQsetNoticeProcessor (conn, s_quiet_notice, NULL);
     if (db_exec_cmd (conn, "SET client_min_messages TO warning", "configuring session", err,
                      err_len) != 0) {
         PQfinish (conn);
@@ -57,14 +57,14 @@ typedef struct {
     char name[256];
 } migration_t;
 
-static int cmp_migration (const void *a, const void *b)
+static int s_cmp_migration (const void *a, const void *b)
 {
     const migration_t *x = a, *y = b;
     return (x->version > y->version) - (x->version < y->version);
 }
 
 /* Lists NNN_*.sql in dir, sorted by version. Caller frees *out. */
-static int list_migrations (const char *dir, migration_t **out, size_t *n_out, char *err,
+static int s_list_migrations (const char *dir, migration_t **out, size_t *n_out, char *err,
                             size_t err_len)
 {
     DIR *d = opendir (dir);
@@ -101,7 +101,7 @@ static int list_migrations (const char *dir, migration_t **out, size_t *n_out, c
         n++;
     }
     closedir (d);
-    qsort (list, n, sizeof *list, cmp_migration);
+    qsort (list, n, sizeof *list, s_cmp_migration);
     for (size_t i = 1; i < n; i++)
         if (list[i].version == list[i - 1].version) {
             err_set (err, err_len, "migrations: %s and %s share version %d", list[i - 1].name,
@@ -114,7 +114,7 @@ static int list_migrations (const char *dir, migration_t **out, size_t *n_out, c
     return 0;
 }
 
-static char *read_file (const char *path, char *err, size_t err_len)
+static char *s_read_file (const char *path, char *err, size_t err_len)
 {
     FILE *f = fopen (path, "rb");
     if (!f) {
@@ -142,7 +142,7 @@ static char *read_file (const char *path, char *err, size_t err_len)
     return b.data;
 }
 
-static int apply_migration (PGconn *conn, const char *dir, const migration_t *m, char *err,
+static int s_apply_migration (PGconn *conn, const char *dir, const migration_t *m, char *err,
                             size_t err_len)
 {
     char ver[16], path[4096], step[320];
@@ -158,7 +158,7 @@ static int apply_migration (PGconn *conn, const char *dir, const migration_t *m,
     if (done)
         return 0;
     snprintf (path, sizeof path, "%s/%s", dir, m->name);
-    char *sql = read_file (path, err, err_len);
+    char *sql = s_read_file (path, err, err_len);
     if (!sql)
         return -1;
     snprintf (step, sizeof step, "migration %s", m->name);
@@ -190,7 +190,7 @@ int db_migrate (PGconn *conn, char *err, size_t err_len)
         dir = RESIL_SOURCE_DIR "/schemas";
     migration_t *list = NULL;
     size_t n = 0;
-    if (list_migrations (dir, &list, &n, err, err_len) != 0)
+    if (s_list_migrations (dir, &list, &n, err, err_len) != 0)
         return -1;
     if (n == 0) {
         err_set (err, err_len, "migrations: no NNN_*.sql files in %s", dir);
@@ -215,7 +215,7 @@ int db_migrate (PGconn *conn, char *err, size_t err_len)
                           " applied_at timestamptz NOT NULL DEFAULT now())",
                           "migrations: creating resil.schema_migrations", err, err_len);
     for (size_t i = 0; rc == 0 && i < n; i++)
-        rc = apply_migration (conn, dir, &list[i], err, err_len);
+        rc = s_apply_migration (conn, dir, &list[i], err, err_len);
     free (list);
     char ignore[8];
     db_exec_params_cmd (conn, "SELECT pg_advisory_unlock ($1::int, $2::int)", 2, lk,

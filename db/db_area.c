@@ -17,7 +17,7 @@
 #include <string.h>
 
 /* Stored area names for an error message: "a, b, c" or a hint. */
-static void stored_names (PGconn *conn, char *buf, size_t len)
+static void s_stored_names (PGconn *conn, char *buf, size_t len)
 {
     char ignore[64];
     buf[0] = '\0';
@@ -53,7 +53,7 @@ int db_area_id (PGconn *conn, const char *name, int32_t *area_id, char *err,
     if (PQntuples (r) == 0) {
         PQclear (r);
         char names[1024];
-        stored_names (conn, names, sizeof names);
+        s_stored_names (conn, names, sizeof names);
         err_set (err, err_len, "area \"%s\" is not stored (stored areas: %s)", name, names);
         return -1;
     }
@@ -64,7 +64,7 @@ int db_area_id (PGconn *conn, const char *name, int32_t *area_id, char *err,
 
 /* Field parsers: the store wrote every value, so a value that does not
  * parse means the table was changed by hand; *bad records it. */
-static double fd (const PGresult *r, int row, int col, int *bad)
+static double s_fd (const PGresult *r, int row, int col, int *bad)
 {
     if (PQgetisnull (r, row, col)) {
         *bad = 1;
@@ -78,7 +78,7 @@ static double fd (const PGresult *r, int row, int col, int *bad)
     return v;
 }
 
-static uint32_t fu (const PGresult *r, int row, int col, int *bad)
+static uint32_t s_fu (const PGresult *r, int row, int col, int *bad)
 {
     if (PQgetisnull (r, row, col)) {
         *bad = 1;
@@ -94,7 +94,7 @@ static uint32_t fu (const PGresult *r, int row, int col, int *bad)
 
 /* Runs a per-area table query and checks it returned want rows whose
  * column 0 is 0..want-1 in order. */
-static PGresult *rows (PGconn *conn, const char *sql, const char *id, uint32_t want,
+static PGresult *s_rows (PGconn *conn, const char *sql, const char *id, uint32_t want,
                        const char *table, char *err, size_t err_len)
 {
     const char *p[1] = {id};
@@ -111,7 +111,7 @@ static PGresult *rows (PGconn *conn, const char *sql, const char *id, uint32_t w
     }
     for (uint32_t i = 0; i < want; i++) {
         int bad = 0;
-        if (fu (r, (int) i, 0, &bad) != i || bad) {
+        if (s_fu (r, (int) i, 0, &bad) != i || bad) {
             err_set (err, err_len, "loading %s: ids are not 0..%u (row %u holds %s)", table,
                      want - 1, i, PQgetvalue (r, (int) i, 0));
             PQclear (r);
@@ -121,22 +121,22 @@ static PGresult *rows (PGconn *conn, const char *sql, const char *id, uint32_t w
     return r;
 }
 
-static int load_power (PGconn *conn, const char *id, area_t *a, char *err, size_t err_len)
+static int s_load_power (PGconn *conn, const char *id, area_t *a, char *err, size_t err_len)
 {
     int bad = 0;
-    PGresult *r = rows (conn,
+    PGresult *r = s_rows (conn,
                         "SELECT node_id, ST_X (geom), ST_Y (geom) FROM resil.nodes "
                         "WHERE area_id = $1 ORDER BY node_id",
                         id, a->n_nodes, "resil.nodes", err, err_len);
     if (!r)
         return -1;
     for (uint32_t i = 0; i < a->n_nodes; i++) {
-        a->node_x[i] = fd (r, (int) i, 1, &bad);
-        a->node_y[i] = fd (r, (int) i, 2, &bad);
+        a->node_x[i] = s_fd (r, (int) i, 1, &bad);
+        a->node_y[i] = s_fd (r, (int) i, 2, &bad);
     }
     PQclear (r);
 
-    r = rows (conn,
+    r = s_rows (conn,
               "SELECT edge_id, kind, feeder, overhead, veg, length_m, patch, from_node, "
               "to_node FROM resil.components WHERE area_id = $1 ORDER BY edge_id",
               id, a->n_edges, "resil.components", err, err_len);
@@ -148,13 +148,13 @@ static int load_power (PGconn *conn, const char *id, area_t *a, char *err, size_
         if (k < 0)
             bad = 1;
         a->edge_kind[e] = (uint8_t) (k < 0 ? 0 : k);
-        a->edge_feeder[e] = fu (r, row, 2, &bad);
+        a->edge_feeder[e] = s_fu (r, row, 2, &bad);
         a->edge_overhead[e] = PQgetvalue (r, row, 3)[0] == 't';
         a->edge_veg[e] = strtof (PQgetvalue (r, row, 4), NULL);
-        a->edge_length[e] = fd (r, row, 5, &bad);
-        a->edge_patch[e] = fu (r, row, 6, &bad);
-        a->edge_from[e] = fu (r, row, 7, &bad);
-        a->edge_to[e] = fu (r, row, 8, &bad);
+        a->edge_length[e] = s_fd (r, row, 5, &bad);
+        a->edge_patch[e] = s_fu (r, row, 6, &bad);
+        a->edge_from[e] = s_fu (r, row, 7, &bad);
+        a->edge_to[e] = s_fu (r, row, 8, &bad);
     }
     PQclear (r);
     if (bad) {
@@ -162,33 +162,33 @@ static int load_power (PGconn *conn, const char *id, area_t *a, char *err, size_
         return -1;
     }
 
-    r = rows (conn,
+    r = s_rows (conn,
               "SELECT feeder_id, root_node FROM resil.feeders WHERE area_id = $1 "
               "ORDER BY feeder_id",
               id, a->n_feeders, "resil.feeders", err, err_len);
     if (!r)
         return -1;
     for (uint32_t f = 0; f < a->n_feeders; f++)
-        a->feeder_root[f] = fu (r, (int) f, 1, &bad);
+        a->feeder_root[f] = s_fu (r, (int) f, 1, &bad);
     PQclear (r);
 
-    r = rows (conn,
+    r = s_rows (conn,
               "SELECT cust_id, node_id, customers, ST_X (geom), ST_Y (geom) "
               "FROM resil.customers WHERE area_id = $1 ORDER BY cust_id",
               id, a->n_customers, "resil.customers", err, err_len);
     if (!r)
         return -1;
     for (uint32_t c = 0; c < a->n_customers; c++) {
-        a->cust_node[c] = fu (r, (int) c, 1, &bad);
-        a->cust_count[c] = fu (r, (int) c, 2, &bad);
-        a->cust_x[c] = fd (r, (int) c, 3, &bad);
-        a->cust_y[c] = fd (r, (int) c, 4, &bad);
+        a->cust_node[c] = s_fu (r, (int) c, 1, &bad);
+        a->cust_count[c] = s_fu (r, (int) c, 2, &bad);
+        a->cust_x[c] = s_fd (r, (int) c, 3, &bad);
+        a->cust_y[c] = s_fd (r, (int) c, 4, &bad);
     }
     PQclear (r);
 
     /* The store writes each box as the ring x0 y0, x1 y0, x1 y1, x0 y1; its
      * first and third vertices give the box back exactly. */
-    r = rows (conn,
+    r = s_rows (conn,
               "SELECT patch_id, ST_X (ST_PointN (ST_ExteriorRing (geom), 1)), "
               "ST_Y (ST_PointN (ST_ExteriorRing (geom), 1)), "
               "ST_X (ST_PointN (ST_ExteriorRing (geom), 3)), "
@@ -199,18 +199,18 @@ static int load_power (PGconn *conn, const char *id, area_t *a, char *err, size_
         return -1;
     for (uint32_t p = 0; p < a->n_patches; p++)
         for (int j = 0; j < 4; j++)
-            a->patch_box[4 * (size_t) p + (size_t) j] = fd (r, (int) p, 1 + j, &bad);
+            a->patch_box[4 * (size_t) p + (size_t) j] = s_fd (r, (int) p, 1 + j, &bad);
     PQclear (r);
 
-    r = rows (conn,
+    r = s_rows (conn,
               "SELECT depot_id, ST_X (geom), ST_Y (geom) FROM resil.depots "
               "WHERE area_id = $1 ORDER BY depot_id",
               id, a->n_depots, "resil.depots", err, err_len);
     if (!r)
         return -1;
     for (uint32_t d = 0; d < a->n_depots; d++) {
-        a->depot_x[d] = fd (r, (int) d, 1, &bad);
-        a->depot_y[d] = fd (r, (int) d, 2, &bad);
+        a->depot_x[d] = s_fd (r, (int) d, 1, &bad);
+        a->depot_y[d] = s_fd (r, (int) d, 2, &bad);
     }
     PQclear (r);
     if (bad) {
@@ -220,7 +220,7 @@ static int load_power (PGconn *conn, const char *id, area_t *a, char *err, size_
     return 0;
 }
 
-static int load_sewer (PGconn *conn, const char *id, area_t *a, uint32_t n_sewer,
+static int s_load_sewer (PGconn *conn, const char *id, area_t *a, uint32_t n_sewer,
                        uint32_t n_conduits, uint32_t n_pumps, char *err, size_t err_len)
 {
     int bad = 0;
@@ -231,25 +231,25 @@ static int load_sewer (PGconn *conn, const char *id, area_t *a, uint32_t n_sewer
                                   1, p, "loading resil.conduits: counting vertices", err, err_len);
     if (!r)
         return -1;
-    uint32_t n_vert = fu (r, 0, 0, &bad);
+    uint32_t n_vert = s_fu (r, 0, 0, &bad);
     PQclear (r);
     if (area_add_sewer (a, n_sewer, n_conduits, n_vert, n_pumps) != 0) {
         err_set (err, err_len, "area %s: out of memory for its sewer layer", a->name);
         return -1;
     }
-    r = rows (conn,
+    r = s_rows (conn,
               "SELECT sewer_node_id, ST_X (geom), ST_Y (geom) FROM resil.sewer_nodes "
               "WHERE area_id = $1 ORDER BY sewer_node_id",
               id, n_sewer, "resil.sewer_nodes", err, err_len);
     if (!r)
         return -1;
     for (uint32_t i = 0; i < n_sewer; i++) {
-        a->sewer_x[i] = fd (r, (int) i, 1, &bad);
-        a->sewer_y[i] = fd (r, (int) i, 2, &bad);
+        a->sewer_x[i] = s_fd (r, (int) i, 1, &bad);
+        a->sewer_y[i] = s_fd (r, (int) i, 2, &bad);
     }
     PQclear (r);
 
-    r = rows (conn,
+    r = s_rows (conn,
               "SELECT conduit_id, from_node, to_node, length_m, ST_NPoints (geom) "
               "FROM resil.conduits WHERE area_id = $1 ORDER BY conduit_id",
               id, n_conduits, "resil.conduits", err, err_len);
@@ -257,11 +257,11 @@ static int load_sewer (PGconn *conn, const char *id, area_t *a, uint32_t n_sewer
         return -1;
     uint32_t off = 0;
     for (uint32_t k = 0; k < n_conduits; k++) {
-        a->conduit_from[k] = fu (r, (int) k, 1, &bad);
-        a->conduit_to[k] = fu (r, (int) k, 2, &bad);
-        a->conduit_length[k] = fd (r, (int) k, 3, &bad);
+        a->conduit_from[k] = s_fu (r, (int) k, 1, &bad);
+        a->conduit_to[k] = s_fu (r, (int) k, 2, &bad);
+        a->conduit_length[k] = s_fd (r, (int) k, 3, &bad);
         a->conduit_vert[k] = off;
-        off += fu (r, (int) k, 4, &bad);
+        off += s_fu (r, (int) k, 4, &bad);
     }
     a->conduit_vert[n_conduits] = off;
     PQclear (r);
@@ -284,20 +284,20 @@ static int load_sewer (PGconn *conn, const char *id, area_t *a, uint32_t n_sewer
         return -1;
     }
     for (uint32_t v = 0; v < n_vert; v++) {
-        a->vert_x[v] = fd (r, (int) v, 0, &bad);
-        a->vert_y[v] = fd (r, (int) v, 1, &bad);
+        a->vert_x[v] = s_fd (r, (int) v, 0, &bad);
+        a->vert_y[v] = s_fd (r, (int) v, 1, &bad);
     }
     PQclear (r);
 
-    r = rows (conn,
+    r = s_rows (conn,
               "SELECT pump_id, sewer_node_id, power_node FROM resil.pumps "
               "WHERE area_id = $1 ORDER BY pump_id",
               id, n_pumps, "resil.pumps", err, err_len);
     if (!r)
         return -1;
     for (uint32_t q = 0; q < n_pumps; q++) {
-        a->pump_node[q] = fu (r, (int) q, 1, &bad);
-        a->pump_power_node[q] = fu (r, (int) q, 2, &bad);
+        a->pump_node[q] = s_fu (r, (int) q, 1, &bad);
+        a->pump_power_node[q] = s_fu (r, (int) q, 2, &bad);
     }
     PQclear (r);
     if (bad) {
@@ -329,7 +329,7 @@ int db_load_area (PGconn *conn, const char *name, area_t **out, int32_t *area_id
     int bad = 0;
     uint32_t v[10];
     for (int j = 0; j < 10; j++)
-        v[j] = fu (r, 0, j, &bad);
+        v[j] = s_fu (r, 0, j, &bad);
     PQclear (r);
     if (bad) {
         err_set (err, err_len, "area %s: its resil.areas row has a bad count", name);
@@ -342,10 +342,10 @@ int db_load_area (PGconn *conn, const char *name, area_t **out, int32_t *area_id
     }
     snprintf (a->name, sizeof a->name, "%s", name);
     a->srid = (int32_t) v[0];
-    if (load_power (conn, id, a, err, err_len) != 0)
+    if (s_load_power (conn, id, a, err, err_len) != 0)
         goto fail;
     if ((v[7] || v[8] || v[9])
-        && load_sewer (conn, id, a, v[7], v[8], v[9], err, err_len) != 0)
+        && s_load_sewer (conn, id, a, v[7], v[8], v[9], err, err_len) != 0)
         goto fail;
     char why[512];
     if (area_validate (a, why, sizeof why) != 0) {

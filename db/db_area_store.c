@@ -60,7 +60,7 @@ int db_area_check (const area_t *a, char *err, size_t err_len)
 
 /* A node's feeder as a COPY field: NULL for a node no feeder reaches
  * (UINT32_MAX in the feeder map). */
-static void put_feeder (sbuf_t *b, uint32_t feeder)
+static void s_put_feeder (sbuf_t *b, uint32_t feeder)
 {
     if (feeder == UINT32_MAX)
         sbuf_printf (b, "\\N");
@@ -68,7 +68,7 @@ static void put_feeder (sbuf_t *b, uint32_t feeder)
         sbuf_printf (b, "%u", feeder);
 }
 
-static int store_area_rows (PGconn *conn, const area_t *a, const char *area_id, char *err,
+static int s_store_area_rows (PGconn *conn, const area_t *a, const char *area_id, char *err,
                             size_t err_len)
 {
     int rc = 0;
@@ -106,7 +106,7 @@ static int store_area_rows (PGconn *conn, const area_t *a, const char *area_id, 
         goto done;
     for (uint32_t i = 0; rc == 0 && i < a->n_nodes; i++) {
         sbuf_printf (&c.buf, "%s\t%u\t", area_id, i);
-        put_feeder (&c.buf, node_feeder[i]);
+        s_put_feeder (&c.buf, node_feeder[i]);
         sbuf_printf (&c.buf, "\tSRID=%d;POINT(%.17g %.17g)\n", srid, a->node_x[i], a->node_y[i]);
         rc = db_copy_row_done (&c, err, err_len);
     }
@@ -145,7 +145,7 @@ static int store_area_rows (PGconn *conn, const area_t *a, const char *area_id, 
     for (uint32_t k = 0; rc == 0 && k < a->n_customers; k++) {
         uint32_t f = node_feeder[a->cust_node[k]];
         sbuf_printf (&c.buf, "%s\t%u\t%u\t", area_id, k, a->cust_node[k]);
-        put_feeder (&c.buf, f);
+        s_put_feeder (&c.buf, f);
         sbuf_printf (&c.buf, "\t%u\tSRID=%d;POINT(%.17g %.17g)\n", a->cust_count[k], srid,
                      a->cust_x[k], a->cust_y[k]);
         rc = db_copy_row_done (&c, err, err_len);
@@ -211,7 +211,7 @@ done:
  * areas row. The whole area is validated first: the sewer arrays are read
  * through their offsets and indexes, and area_validate is what makes those
  * safe to follow. */
-static int store_sewer_rows (PGconn *conn, const area_t *a, const char *area_id, char *err,
+static int s_store_sewer_rows (PGconn *conn, const area_t *a, const char *area_id, char *err,
                              size_t err_len)
 {
     char why[256];
@@ -286,7 +286,7 @@ static int store_sewer_rows (PGconn *conn, const area_t *a, const char *area_id,
     for (uint32_t p = 0; rc == 0 && p < a->n_pumps; p++) {
         uint32_t w = a->pump_node[p], bus = a->pump_power_node[p];
         sbuf_printf (&c.buf, "%s\t%u\t%u\t%u\t", area_id, p, w, bus);
-        put_feeder (&c.buf, node_feeder[bus]);
+        s_put_feeder (&c.buf, node_feeder[bus]);
         sbuf_printf (&c.buf, "\tSRID=%d;POINT(%.17g %.17g)\n", srid, a->sewer_x[w],
                      a->sewer_y[w]);
         rc = db_copy_row_done (&c, err, err_len);
@@ -342,7 +342,7 @@ int db_area_put (PGconn *conn, const area_t *a, char *area_id, size_t id_len, ch
             return -1;
         int stored = PQntuples (r) > 0;
         PQclear (r);
-        return stored ? 0 : store_sewer_rows (conn, a, area_id, err, err_len);
+        return stored ? 0 : s_store_sewer_rows (conn, a, area_id, err, err_len);
     }
     PQclear (r);
     char v[8][24];
@@ -364,9 +364,9 @@ int db_area_put (PGconn *conn, const area_t *a, char *area_id, size_t id_len, ch
         return -1;
     snprintf (area_id, id_len, "%s", PQgetvalue (r, 0, 0));
     PQclear (r);
-    if (store_area_rows (conn, a, area_id, err, err_len) != 0)
+    if (s_store_area_rows (conn, a, area_id, err, err_len) != 0)
         return -1;
-    if (a->sewer_x && store_sewer_rows (conn, a, area_id, err, err_len) != 0)
+    if (a->sewer_x && s_store_sewer_rows (conn, a, area_id, err, err_len) != 0)
         return -1;
     /* A bulk load leaves the planner without statistics until autovacuum
      * runs; the spatial joins that follow an import (outage counting) then

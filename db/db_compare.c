@@ -145,7 +145,7 @@ int db_compare_store_units (PGconn *conn, const Resil__UnitResult *const *units,
  * area. Means and the sd come from the exact numeric sums; the flood
  * probability of a feeder is its customers' flooded customer-episodes
  * (resil.flood_frequency) over coupled episodes x its customers. */
-static const char *SQL_VULNERABILITY =
+static const char *s_SQL_VULNERABILITY =
     "WITH n AS (SELECT event_idx, config_idx, count (*) AS n"
     "  FROM resil.feeder_hours_episodes WHERE study_id = $1 GROUP BY 1, 2),"
     " fl AS (SELECT event_idx, config_idx, count (*) AS n"
@@ -182,7 +182,7 @@ static const char *SQL_VULNERABILITY =
  * recorded episodes, flood probability per customer for the coupled ones.
  * A point counts on its feeder when that feeder has customers (so that a
  * per-customer value exists). */
-static const char *SQL_SURVEY_FEEDERS =
+static const char *s_SQL_SURVEY_FEEDERS =
     "WITH st AS (SELECT area_id FROM resil.studies WHERE study_id = $1),"
     " pts AS (SELECT p.feeder, count (*) AS n, avg (p.response::numeric)::float8 AS rate"
     "  FROM resil.survey_points p JOIN st USING (area_id)"
@@ -218,7 +218,7 @@ typedef struct {
     double joined;
 } group_t;
 
-static int group_push (group_t *g, double rate, double sim, double n)
+static int s_group_push (group_t *g, double rate, double sim, double n)
 {
     if (g->n == g->cap) {
         size_t cap = g->cap ? 2 * g->cap : 64;
@@ -242,7 +242,7 @@ static int group_push (group_t *g, double rate, double sim, double n)
     return 0;
 }
 
-static void fmt_double (char *buf, size_t len, double v, const char **param)
+static void s_fmt_double (char *buf, size_t len, double v, const char **param)
 {
     if (isnan (v)) {
         *param = NULL;
@@ -253,7 +253,7 @@ static void fmt_double (char *buf, size_t len, double v, const char **param)
 }
 
 /* Statistics of one group into resil.survey_comparison. */
-static int write_group (PGconn *conn, const char *study_id, const char *config,
+static int s_write_group (PGconn *conn, const char *study_id, const char *config,
                         const char *kind, const group_t *g, long n_points, char *err,
                         size_t err_len)
 {
@@ -267,11 +267,11 @@ static int write_group (PGconn *conn, const char *study_id, const char *config,
     snprintf (b_pts, sizeof b_pts, "%ld", n_points);
     snprintf (b_join, sizeof b_join, "%.0f", g->joined);
     snprintf (b_nf, sizeof b_nf, "%zu", g->n);
-    fmt_double (b_cov, sizeof b_cov, n_points > 0 ? g->joined / (double) n_points : NAN,
+    s_fmt_double (b_cov, sizeof b_cov, n_points > 0 ? g->joined / (double) n_points : NAN,
                 &vals[5]);
-    fmt_double (b_wp, sizeof b_wp, wp, &vals[7]);
-    fmt_double (b_p, sizeof b_p, p, &vals[8]);
-    fmt_double (b_s, sizeof b_s, s, &vals[9]);
+    s_fmt_double (b_wp, sizeof b_wp, wp, &vals[7]);
+    s_fmt_double (b_p, sizeof b_p, p, &vals[8]);
+    s_fmt_double (b_s, sizeof b_s, s, &vals[9]);
     return db_exec_params_cmd (
         conn,
         "INSERT INTO resil.survey_comparison (study_id, config_idx, kind, n_points,"
@@ -309,12 +309,12 @@ int db_compare_finalize (PGconn *conn, const char *study_id, char *err, size_t e
         if (db_exec_params_cmd (conn, deletes[d], 1, p1,
                                 "finalize: clearing old survey comparison", err, err_len) != 0)
             return -1;
-    if (db_exec_params_cmd (conn, SQL_VULNERABILITY, 1, p1,
+    if (db_exec_params_cmd (conn, s_SQL_VULNERABILITY, 1, p1,
                             "finalize: resil.feeder_vulnerability", err, err_len) != 0)
         return -1;
     if (n_points == 0)
         return 0;
-    if (db_exec_params_cmd (conn, SQL_SURVEY_FEEDERS, 1, p1, "finalize: resil.survey_feeders",
+    if (db_exec_params_cmd (conn, s_SQL_SURVEY_FEEDERS, 1, p1, "finalize: resil.survey_feeders",
                             err, err_len) != 0)
         return -1;
 
@@ -337,7 +337,7 @@ int db_compare_finalize (PGconn *conn, const char *study_id, char *err, size_t e
     group_t g = {0};
     for (int i = 0; rc == 0 && i < nr; i++) {
         if (!PQgetisnull (r, i, 2)
-            && group_push (&g, strtod (PQgetvalue (r, i, 3), NULL),
+            && s_group_push (&g, strtod (PQgetvalue (r, i, 3), NULL),
                            strtod (PQgetvalue (r, i, 4), NULL),
                            strtod (PQgetvalue (r, i, 2), NULL)) != 0) {
             rc = err_fail (err, err_len, "finalize: out of memory for survey feeders");
@@ -346,7 +346,7 @@ int db_compare_finalize (PGconn *conn, const char *study_id, char *err, size_t e
         int last = i + 1 == nr || strcmp (PQgetvalue (r, i, 0), PQgetvalue (r, i + 1, 0)) != 0
                    || strcmp (PQgetvalue (r, i, 1), PQgetvalue (r, i + 1, 1)) != 0;
         if (last) {
-            rc = write_group (conn, study_id, PQgetvalue (r, i, 0), PQgetvalue (r, i, 1), &g,
+            rc = s_write_group (conn, study_id, PQgetvalue (r, i, 0), PQgetvalue (r, i, 1), &g,
                               n_points, err, err_len);
             g.n = 0;
             g.joined = 0;

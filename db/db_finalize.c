@@ -42,7 +42,7 @@ typedef struct {
     int family;
 } fin_config_t;
 
-static int cmp_config_f (const void *a, const void *b)
+static int s_cmp_config_f (const void *a, const void *b)
 {
     const fin_config_t *x = *(fin_config_t *const *) a, *y = *(fin_config_t *const *) b;
     if (x->f != y->f)
@@ -52,7 +52,7 @@ static int cmp_config_f (const void *a, const void *b)
 
 /* Summarises one (event, configuration) group; vals[m] hold its episodes'
  * metric m in episode order. */
-static int summarise_group (group_t *g, double *const vals[STATS_N_METRICS], size_t n,
+static int s_summarise_group (group_t *g, double *const vals[STATS_N_METRICS], size_t n,
                             const fin_event_t *ev, double tol, double *scratch)
 {
     memset (g, 0, sizeof *g);
@@ -74,12 +74,12 @@ static int summarise_group (group_t *g, double *const vals[STATS_N_METRICS], siz
     return 0;
 }
 
-static double field_double (const PGresult *r, int row, int col)
+static double s_field_double (const PGresult *r, int row, int col)
 {
     return PQgetisnull (r, row, col) ? NAN : strtod (PQgetvalue (r, row, col), NULL);
 }
 
-static void sbuf_summary_cols (sbuf_t *b, const stats_summary_t *s)
+static void s_sbuf_summary_cols (sbuf_t *b, const stats_summary_t *s)
 {
     sbuf_printf (b, "\t");
     sbuf_double (b, s->mean);
@@ -94,7 +94,7 @@ static void sbuf_summary_cols (sbuf_t *b, const stats_summary_t *s)
 }
 
 /* Writes every computed row; the old ones were deleted by the caller. */
-static int write_summaries (PGconn *conn, const char *study_id, const group_t *groups,
+static int s_write_summaries (PGconn *conn, const char *study_id, const group_t *groups,
                             const fin_event_t *evs, int ne, const fin_config_t *cfs, int nc,
                             double tol, char *err, size_t err_len)
 {
@@ -115,7 +115,7 @@ static int write_summaries (PGconn *conn, const char *study_id, const group_t *g
                 sbuf_copy_text (&c.buf, study_id);
                 sbuf_printf (&c.buf, "\t%d\t%d\t%s\t%u", evs[e].idx, cfs[k].idx,
                              stats_metric_name (m), g->n);
-                sbuf_summary_cols (&c.buf, &g->all[m]);
+                s_sbuf_summary_cols (&c.buf, &g->all[m]);
                 if (evs[e].has_obs) {
                     const stats_compare_t *cm = &g->cmp[m];
                     sbuf_printf (&c.buf, "\t");
@@ -148,7 +148,7 @@ static int write_summaries (PGconn *conn, const char *study_id, const group_t *g
                     sbuf_copy_text (&c.buf, study_id);
                     sbuf_printf (&c.buf, "\t%d\t%d\t%u\t%s", evs[e].idx, cfs[k].idx, g->rungs[i],
                                  stats_metric_name (m));
-                    sbuf_summary_cols (&c.buf, &g->ladder[i][m]);
+                    s_sbuf_summary_cols (&c.buf, &g->ladder[i][m]);
                     sbuf_printf (&c.buf, "\n");
                 }
             if ((rc = db_copy_row_done (&c, err, err_len)) != 0)
@@ -229,7 +229,7 @@ static int write_summaries (PGconn *conn, const char *study_id, const group_t *g
         for (int j = 0; j < nc; j++)
             if (cfs[j].family == cfs[k].idx)
                 sorted[n_f++] = &cfs[j];
-        qsort (sorted, (size_t) n_f, sizeof *sorted, cmp_config_f);
+        qsort (sorted, (size_t) n_f, sizeof *sorted, s_cmp_config_f);
         /* One point per distinct F: the lowest-index configuration. */
         int n_pts = 0;
         for (int j = 0; j < n_f; j++)
@@ -287,7 +287,7 @@ static int write_summaries (PGconn *conn, const char *study_id, const group_t *g
 }
 
 /* Reads everything finalize needs and computes the groups. */
-static int finalize_compute (PGconn *conn, const char *study_id, double tol, group_t **groups_out,
+static int s_finalize_compute (PGconn *conn, const char *study_id, double tol, group_t **groups_out,
                              fin_event_t **evs_out, int *ne_out, fin_config_t **cfs_out,
                              int *nc_out, char *err, size_t err_len)
 {
@@ -328,11 +328,11 @@ static int finalize_compute (PGconn *conn, const char *study_id, double tol, gro
         evs[e].idx = atoi (PQgetvalue (re, e, 0));
         evs[e].has_obs = !PQgetisnull (re, e, 1);
         for (int m = 0; m < STATS_N_METRICS; m++)
-            evs[e].obs[m] = field_double (re, e, 1 + m);
+            evs[e].obs[m] = s_field_double (re, e, 1 + m);
     }
     for (int k = 0; k < nc; k++) {
         cfs[k].idx = atoi (PQgetvalue (rcf, k, 0));
-        cfs[k].f = field_double (rcf, k, 1);
+        cfs[k].f = s_field_double (rcf, k, 1);
         cfs[k].family = atoi (PQgetvalue (rcf, k, 2));
     }
 
@@ -352,7 +352,7 @@ static int finalize_compute (PGconn *conn, const char *study_id, double tol, gro
     }
     for (int i = 0; i < n; i++)
         for (int m = 0; m < STATS_N_METRICS; m++)
-            vals[m][i] = field_double (rep, i, 2 + m);
+            vals[m][i] = s_field_double (rep, i, 2 + m);
     /* Episodes arrive grouped; map each run to its (event, config) slot.
      * Indexes are positions in the ordered event and config lists, found
      * by a walk that advances with the ordered rows. */
@@ -369,7 +369,7 @@ static int finalize_compute (PGconn *conn, const char *study_id, double tol, gro
             ci++;
         if (ei < ne && evs[ei].idx == e_idx && ci < nc && cfs[ci].idx == c_idx) {
             double *gv[STATS_N_METRICS] = {vals[0] + i, vals[1] + i, vals[2] + i};
-            if (summarise_group (&groups[(size_t) ei * nc + ci], gv, (size_t) (j - i), &evs[ei],
+            if (s_summarise_group (&groups[(size_t) ei * nc + ci], gv, (size_t) (j - i), &evs[ei],
                                  tol, scratch) != 0) {
                 err_set (err, err_len, "finalize: summarising event %d configuration %d", e_idx,
                          c_idx);
@@ -428,7 +428,7 @@ int db_finalize (PGconn *conn, const char *study_id, char *err, size_t err_len)
     fin_event_t *evs = NULL;
     fin_config_t *cfs = NULL;
     int ne = 0, nc = 0;
-    int rc = finalize_compute (conn, study_id, tol, &groups, &evs, &ne, &cfs, &nc, err, err_len);
+    int rc = s_finalize_compute (conn, study_id, tol, &groups, &evs, &ne, &cfs, &nc, err, err_len);
     static const char *deletes[] = {
         "DELETE FROM resil.summaries WHERE study_id = $1",
         "DELETE FROM resil.ladders WHERE study_id = $1",
@@ -441,7 +441,7 @@ int db_finalize (PGconn *conn, const char *study_id, char *err, size_t err_len)
         rc = db_exec_params_cmd (conn, deletes[d], 1, p1, "finalize: clearing old summaries", err,
                                  err_len);
     if (rc == 0)
-        rc = write_summaries (conn, study_id, groups, evs, ne, cfs, nc, tol, err, err_len);
+        rc = s_write_summaries (conn, study_id, groups, evs, ne, cfs, nc, tol, err, err_len);
     if (rc == 0)
         rc = db_flood_finalize (conn, study_id, err, err_len);
     /* After the flood tables: the survey comparison reads flood_frequency. */

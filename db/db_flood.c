@@ -42,7 +42,7 @@ typedef struct {
     int le;
 } wkb_t;
 
-static int wkb_u32 (wkb_t *w, uint32_t *v)
+static int s_wkb_u32 (wkb_t *w, uint32_t *v)
 {
     if (w->len - w->off < 4)
         return -1;
@@ -55,7 +55,7 @@ static int wkb_u32 (wkb_t *w, uint32_t *v)
     return 0;
 }
 
-static int wkb_f64 (wkb_t *w, double *v)
+static int s_wkb_f64 (wkb_t *w, double *v)
 {
     if (w->len - w->off < 8)
         return -1;
@@ -70,7 +70,7 @@ static int wkb_f64 (wkb_t *w, double *v)
 }
 
 /* Reads a geometry header: byte order and a 2D type code. */
-static int wkb_header (wkb_t *w, uint32_t *type, const char **why)
+static int s_wkb_header (wkb_t *w, uint32_t *type, const char **why)
 {
     if (w->off >= w->len) {
         *why = "truncated";
@@ -82,23 +82,23 @@ static int wkb_header (wkb_t *w, uint32_t *type, const char **why)
         return -1;
     }
     w->le = bo == 1;
-    if (wkb_u32 (w, type) != 0) {
+    if (s_wkb_u32 (w, type) != 0) {
         *why = "truncated";
         return -1;
     }
     return 0;
 }
 
-static int wkb_polygon_body (wkb_t *w, const char **why)
+static int s_wkb_polygon_body (wkb_t *w, const char **why)
 {
     uint32_t n_rings;
-    if (wkb_u32 (w, &n_rings) != 0 || (size_t) n_rings > (w->len - w->off) / 4) {
+    if (s_wkb_u32 (w, &n_rings) != 0 || (size_t) n_rings > (w->len - w->off) / 4) {
         *why = "truncated polygon";
         return -1;
     }
     for (uint32_t r = 0; r < n_rings; r++) {
         uint32_t n_pts;
-        if (wkb_u32 (w, &n_pts) != 0 || (size_t) n_pts > (w->len - w->off) / 16) {
+        if (s_wkb_u32 (w, &n_pts) != 0 || (size_t) n_pts > (w->len - w->off) / 16) {
             *why = "truncated ring";
             return -1;
         }
@@ -108,8 +108,8 @@ static int wkb_polygon_body (wkb_t *w, const char **why)
         }
         double x0 = 0, y0 = 0, x = 0, y = 0;
         for (uint32_t i = 0; i < n_pts; i++) {
-            wkb_f64 (w, &x);
-            wkb_f64 (w, &y);
+            s_wkb_f64 (w, &x);
+            s_wkb_f64 (w, &y);
             if (!isfinite (x) || !isfinite (y)) {
                 *why = "non-finite coordinate";
                 return -1;
@@ -126,30 +126,30 @@ static int wkb_polygon_body (wkb_t *w, const char **why)
 }
 
 /* 0 when data is a 2D WKB Polygon or MultiPolygon PostGIS will parse. */
-static int wkb_check (const uint8_t *data, size_t len, const char **why)
+static int s_wkb_check (const uint8_t *data, size_t len, const char **why)
 {
     wkb_t w = {data, len, 0, 0};
     uint32_t type;
-    if (wkb_header (&w, &type, why) != 0)
+    if (s_wkb_header (&w, &type, why) != 0)
         return -1;
     if (type == 3) {
-        if (wkb_polygon_body (&w, why) != 0)
+        if (s_wkb_polygon_body (&w, why) != 0)
             return -1;
     } else if (type == 6) {
         uint32_t n;
-        if (wkb_u32 (&w, &n) != 0 || (size_t) n > (w.len - w.off) / 9) {
+        if (s_wkb_u32 (&w, &n) != 0 || (size_t) n > (w.len - w.off) / 9) {
             *why = "truncated multipolygon";
             return -1;
         }
         for (uint32_t i = 0; i < n; i++) {
             uint32_t t;
-            if (wkb_header (&w, &t, why) != 0)
+            if (s_wkb_header (&w, &t, why) != 0)
                 return -1;
             if (t != 3) {
                 *why = "multipolygon member is not a 2D polygon";
                 return -1;
             }
-            if (wkb_polygon_body (&w, why) != 0)
+            if (s_wkb_polygon_body (&w, why) != 0)
                 return -1;
         }
     } else {
@@ -208,7 +208,7 @@ int db_flood_check_units (const Resil__UnitResult *const *units, size_t n_units,
             }
             const char *why = NULL;
             if (ep->flood_peak_wkb.len > 0 &&
-                wkb_check (ep->flood_peak_wkb.data, ep->flood_peak_wkb.len, &why) != 0) {
+                s_wkb_check (ep->flood_peak_wkb.data, ep->flood_peak_wkb.len, &why) != 0) {
                 err_set (err, err_len,
                       "unit %" PRIu64 " episode %u: flood footprint WKB is malformed (%s)",
                       ur->unit_id, ep->episode, why);
@@ -219,7 +219,7 @@ int db_flood_check_units (const Resil__UnitResult *const *units, size_t n_units,
     return 0;
 }
 
-static void row_flood (sbuf_t *b, const Resil__UnitResult *ur, const Resil__EpisodeResult *ep)
+static void s_row_flood (sbuf_t *b, const Resil__UnitResult *ur, const Resil__EpisodeResult *ep)
 {
     sbuf_copy_text (b, ur->study_id);
     sbuf_printf (b, "\t%u\t%u\t%u\t", ur->event, ur->config, ep->episode);
@@ -260,7 +260,7 @@ int db_flood_store_units (PGconn *conn, const Resil__UnitResult *const *units, s
     for (size_t u = 0; u < n_units; u++)
         for (size_t i = 0; i < units[u]->n_episodes; i++)
             if (units[u]->episodes[i]->has_flood) {
-                row_flood (&b, units[u], units[u]->episodes[i]);
+                s_row_flood (&b, units[u], units[u]->episodes[i]);
                 n_rows++;
             }
     if (n_rows == 0) {
@@ -355,7 +355,7 @@ int db_flood_store_units (PGconn *conn, const Resil__UnitResult *const *units, s
 
 /* ---- Finalize: deciles, overall rates, frequency layer ----------------- */
 
-static double fnum (const PGresult *r, int row, int col)
+static double s_fnum (const PGresult *r, int row, int col)
 {
     return strtod (PQgetvalue (r, row, col), NULL);
 }
@@ -369,7 +369,7 @@ enum { COL_EVENT, COL_CONFIG, COL_EPISODE, COL_AUC, COL_CUST_PEAK, COL_AREA_PEAK
  * and key (the group's "event_idx\tconfig_idx", or "config_idx" when
  * events are pooled). Pooled decile rows have no power AUC range: their
  * table has none, because a decile of pooled episodes mixes events. */
-static int flood_group (const PGresult *r, int lo, int hi, const char *study_id, const char *key,
+static int s_flood_group (const PGresult *r, int lo, int hi, const char *study_id, const char *key,
                         int pooled, sbuf_t *dec, sbuf_t *ovl, double *scratch)
 {
     const int n = hi - lo;
@@ -382,18 +382,18 @@ static int flood_group (const PGresult *r, int lo, int hi, const char *study_id,
         int any_c = 0, any_a = 0;
         double s_auc = 0, s_peak = 0;
         for (int i = start; i < start + size; i++) {
-            double cp = fnum (r, i, COL_CUST_PEAK), ap = fnum (r, i, COL_AREA_PEAK);
+            double cp = s_fnum (r, i, COL_CUST_PEAK), ap = s_fnum (r, i, COL_AREA_PEAK);
             any_c += cp > 0;
             any_a += ap > 0;
             s_peak += cp;
-            s_auc += fnum (r, i, COL_CUST_AUC);
+            s_auc += s_fnum (r, i, COL_CUST_AUC);
         }
         sbuf_copy_text (dec, study_id);
         sbuf_printf (dec, "\t%s\t%d\t%d\t", key, d, size);
         if (!pooled) {
-            sbuf_double (dec, fnum (r, start, COL_AUC));
+            sbuf_double (dec, s_fnum (r, start, COL_AUC));
             sbuf_printf (dec, "\t");
-            sbuf_double (dec, fnum (r, start + size - 1, COL_AUC));
+            sbuf_double (dec, s_fnum (r, start + size - 1, COL_AUC));
             sbuf_printf (dec, "\t");
         }
         sbuf_printf (dec, "%.17g\t%.17g\t%.17g\t%.17g\n", (double) any_c / size,
@@ -403,14 +403,14 @@ static int flood_group (const PGresult *r, int lo, int hi, const char *study_id,
     int any_c = 0, any_a = 0, n_pos = 0;
     double s_auc = 0, s_pos = 0;
     for (int i = lo; i < hi; i++) {
-        double cp = fnum (r, i, COL_CUST_PEAK);
+        double cp = s_fnum (r, i, COL_CUST_PEAK);
         if (cp > 0) {
             any_c++;
             scratch[n_pos++] = cp;
             s_pos += cp;
         }
-        any_a += fnum (r, i, COL_AREA_PEAK) > 0;
-        s_auc += fnum (r, i, COL_CUST_AUC);
+        any_a += s_fnum (r, i, COL_AREA_PEAK) > 0;
+        s_auc += s_fnum (r, i, COL_CUST_AUC);
     }
     sbuf_copy_text (ovl, study_id);
     sbuf_printf (ovl, "\t%s\t%d\t%d\t%.17g\t%d\t%.17g\t%.17g\t", key, n, any_c,
@@ -437,7 +437,7 @@ static int flood_group (const PGresult *r, int lo, int hi, const char *study_id,
 
 /* Rows i and j belong to the same group: same configuration, and same
  * event unless events are pooled. */
-static int same_group (const PGresult *r, int i, int j, int pooled)
+static int s_same_group (const PGresult *r, int i, int j, int pooled)
 {
     if (strcmp (PQgetvalue (r, i, COL_CONFIG), PQgetvalue (r, j, COL_CONFIG)) != 0)
         return 0;
@@ -449,7 +449,7 @@ static int same_group (const PGresult *r, int i, int j, int pooled)
  * (event, configuration), or one configuration when pooled (see
  * same_group). The groups' deciles and overall rows are COPYed with the
  * statements dec_copy and ovl_copy. 0 / -1 with err naming step. */
-static int flood_ranking (PGconn *conn, const char *study_id, const char *sql, int pooled,
+static int s_flood_ranking (PGconn *conn, const char *study_id, const char *sql, int pooled,
                           const char *dec_copy, const char *ovl_copy, const char *step,
                           char *err, size_t err_len)
 {
@@ -471,7 +471,7 @@ static int flood_ranking (PGconn *conn, const char *study_id, const char *sql, i
     }
     for (int i = 0; rc == 0 && i < n;) {
         int j = i + 1;
-        while (j < n && same_group (r, i, j, pooled))
+        while (j < n && s_same_group (r, i, j, pooled))
             j++;
         char key[48];
         if (pooled)
@@ -479,7 +479,7 @@ static int flood_ranking (PGconn *conn, const char *study_id, const char *sql, i
         else
             snprintf (key, sizeof key, "%s\t%s", PQgetvalue (r, i, COL_EVENT),
                       PQgetvalue (r, i, COL_CONFIG));
-        rc = flood_group (r, i, j, study_id, key, pooled, &dec, &ovl, scratch);
+        rc = s_flood_group (r, i, j, study_id, key, pooled, &dec, &ovl, scratch);
         i = j;
     }
     PQclear (r);
@@ -516,7 +516,7 @@ int db_flood_finalize (PGconn *conn, const char *study_id, char *err, size_t err
             return -1;
 
     /* Per (event, configuration): ranked by power AUC, ties by episode. */
-    if (flood_ranking (
+    if (s_flood_ranking (
             conn, study_id,
             "SELECT e.event_idx, e.config_idx, e.episode, e.auc, f.cust_peak,"
             " f.area_peak_m2, f.cust_auc"
@@ -536,7 +536,7 @@ int db_flood_finalize (PGconn *conn, const char *study_id, char *err, size_t err
     /* Per configuration over all its events: ranked by power AUC, ties by
      * (event, episode) so that the order is total and the same on every
      * run (see schemas/007_flood_pooled.sql for why both rankings exist). */
-    if (flood_ranking (
+    if (s_flood_ranking (
             conn, study_id,
             "SELECT e.event_idx, e.config_idx, e.episode, e.auc, f.cust_peak,"
             " f.area_peak_m2, f.cust_auc"

@@ -20,7 +20,7 @@
 #include <string.h>
 
 /* A configuration as JSON with the field names of study.h / the spec. */
-static json_t *config_json (const config_t *c)
+static json_t *s_config_json (const config_t *c)
 {
     json_t *kinds = json_object ();
     for (int k = 0; k < KIND_COUNT; k++)
@@ -41,11 +41,11 @@ static json_t *config_json (const config_t *c)
 }
 
 /* The resolved study as JSON: what resil.studies.spec holds. */
-static json_t *study_json (const study_t *s, const event_t *events, uint32_t n_events)
+static json_t *s_study_json (const study_t *s, const event_t *events, uint32_t n_events)
 {
     json_t *cfgs = json_array ();
     for (uint32_t i = 0; i < s->n_configs; i++)
-        json_array_append_new (cfgs, config_json (&s->configs[i]));
+        json_array_append_new (cfgs, s_config_json (&s->configs[i]));
     json_t *evs = json_array ();
     for (uint32_t i = 0; i < n_events; i++)
         json_array_append_new (evs, json_string (events[i].name));
@@ -72,7 +72,7 @@ static json_t *study_json (const study_t *s, const event_t *events, uint32_t n_e
                       evs, "configs", cfgs, "ladder_tolerance", s->ladder_tolerance);
 }
 
-static char *json_text (json_t *j)
+static char *s_json_text (json_t *j)
 {
     if (!j)
         return NULL;
@@ -83,7 +83,7 @@ static char *json_text (json_t *j)
     return t;
 }
 
-static int store_events (PGconn *conn, const study_t *s, const event_t *events,
+static int s_store_events (PGconn *conn, const study_t *s, const event_t *events,
                          uint32_t n_events, char *err, size_t err_len)
 {
     int rc = 0;
@@ -155,14 +155,14 @@ static int store_events (PGconn *conn, const study_t *s, const event_t *events,
     return db_copy_close (&c, rc, err, err_len);
 }
 
-static int store_study_rows (PGconn *conn, const study_t *s, const event_t *events,
+static int s_store_study_rows (PGconn *conn, const study_t *s, const event_t *events,
                              uint32_t n_events, const char *area_id, char *err, size_t err_len)
 {
     char seed[24], eps[16], ue[16];
     snprintf (seed, sizeof seed, "%" PRIu64, s->seed);
     snprintf (eps, sizeof eps, "%u", s->episodes);
     snprintf (ue, sizeof ue, "%u", s->unit_episodes ? s->unit_episodes : 50);
-    char *spec = json_text (study_json (s, events, n_events));
+    char *spec = s_json_text (s_study_json (s, events, n_events));
     if (!spec) {
         err_set (err, err_len, "study %s: cannot build its JSON spec", s->id);
         return -1;
@@ -177,7 +177,7 @@ static int store_study_rows (PGconn *conn, const study_t *s, const event_t *even
     for (uint32_t i = 0; rc == 0 && i < s->n_configs; i++) {
         char idx[16];
         snprintf (idx, sizeof idx, "%u", i);
-        char *params = json_text (config_json (&s->configs[i]));
+        char *params = s_json_text (s_config_json (&s->configs[i]));
         if (!params) {
             err_set (err, err_len, "configs[%u]: cannot build its JSON", i);
             return -1;
@@ -190,7 +190,7 @@ static int store_study_rows (PGconn *conn, const study_t *s, const event_t *even
         free (params);
     }
     if (rc == 0)
-        rc = store_events (conn, s, events, n_events, err, err_len);
+        rc = s_store_events (conn, s, events, n_events, err, err_len);
     return rc;
 }
 
@@ -253,7 +253,7 @@ int db_store_study (PGconn *conn, const study_t *study, const area_t *area,
             int exists = PQntuples (r) > 0;
             PQclear (r);
             if (!exists)
-                rc = store_study_rows (conn, study, events, n_events, area_id, err, err_len);
+                rc = s_store_study_rows (conn, study, events, n_events, area_id, err, err_len);
         }
     }
     if (rc == 0)

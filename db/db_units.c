@@ -46,7 +46,7 @@ int db_stored_episodes (PGconn *conn, const char *study_id, uint32_t n_events,
 
 /* ---- Storing episode batches -------------------------------------------- */
 
-static int check_units (const Resil__UnitResult *const *units, size_t n_units, char *err,
+static int s_check_units (const Resil__UnitResult *const *units, size_t n_units, char *err,
                         size_t err_len)
 {
     for (size_t u = 0; u < n_units; u++) {
@@ -95,7 +95,7 @@ int db_store_units (PGconn *conn, const Resil__UnitResult *const *units, size_t 
     }
     if (n_units == 0)
         return 0;
-    if (check_units (units, n_units, err, err_len) != 0 ||
+    if (s_check_units (units, n_units, err, err_len) != 0 ||
         db_flood_check_units (units, n_units, err, err_len) != 0 ||
         db_compare_check_units (units, n_units, err, err_len) != 0)
         return -1;

@@ -77,7 +77,7 @@ const char *pq_reason (PGconn *conn, const PGresult *res, char *buf, size_t len)
 }
 
 /* err = "<step>: <reason>" for a failed result (or connection). */
-static void fail_step (PGconn *conn, const PGresult *res, const char *step, const char *what,
+static void s_fail_step (PGconn *conn, const PGresult *res, const char *step, const char *what,
                        char *err, size_t err_len)
 {
     char why[REASON_LEN];
@@ -90,7 +90,7 @@ int db_exec_cmd (PGconn *conn, const char *sql, const char *step, char *err, siz
     ExecStatusType st = PQresultStatus (r);
     int rc = (st == PGRES_COMMAND_OK || st == PGRES_TUPLES_OK) ? 0 : -1;
     if (rc != 0)
-        fail_step (conn, r, step, "", err, err_len);
+        s_fail_step (conn, r, step, "", err, err_len);
     PQclear (r);
     return rc;
 }
@@ -102,7 +102,7 @@ PGresult *db_exec_params (PGconn *conn, const char *sql, int n, const char *cons
     ExecStatusType st = PQresultStatus (r);
     if (st == PGRES_COMMAND_OK || st == PGRES_TUPLES_OK)
         return r;
-    fail_step (conn, r, step, "", err, err_len);
+    s_fail_step (conn, r, step, "", err, err_len);
     PQclear (r);
     return NULL;
 }
@@ -140,13 +140,13 @@ int db_copy_begin (db_copy_t *c, PGconn *conn, const char *sql, const char *step
     PGresult *r = PQexec (conn, sql);
     int ok = PQresultStatus (r) == PGRES_COPY_IN;
     if (!ok)
-        fail_step (conn, r, step, "starting COPY: ", err, err_len);
+        s_fail_step (conn, r, step, "starting COPY: ", err, err_len);
     PQclear (r);
     return ok ? 0 : -1;
 }
 
 /* Sends the buffered rows, in slices PQputCopyData's int length can hold. */
-static int copy_flush (db_copy_t *c, char *err, size_t err_len)
+static int s_copy_flush (db_copy_t *c, char *err, size_t err_len)
 {
     if (c->buf.failed) {
         err_set (err, err_len, "%s: out of memory building COPY rows", c->step);
@@ -155,7 +155,7 @@ static int copy_flush (db_copy_t *c, char *err, size_t err_len)
     for (size_t off = 0; off < c->buf.len;) {
         size_t k = c->buf.len - off > COPY_FLUSH_BYTES ? COPY_FLUSH_BYTES : c->buf.len - off;
         if (PQputCopyData (c->conn, c->buf.data + off, (int) k) != 1) {
-            fail_step (c->conn, NULL, c->step, "sending COPY data: ", err, err_len);
+            s_fail_step (c->conn, NULL, c->step, "sending COPY data: ", err, err_len);
             return -1;
         }
         off += k;
@@ -167,18 +167,18 @@ static int copy_flush (db_copy_t *c, char *err, size_t err_len)
 int db_copy_row_done (db_copy_t *c, char *err, size_t err_len)
 {
     if (c->buf.failed || c->buf.len >= COPY_FLUSH_BYTES)
-        return copy_flush (c, err, err_len);
+        return s_copy_flush (c, err, err_len);
     return 0;
 }
 
 int db_copy_end (db_copy_t *c, int ok, char *err, size_t err_len)
 {
     int rc = 0;
-    if (ok && copy_flush (c, err, err_len) != 0)
+    if (ok && s_copy_flush (c, err, err_len) != 0)
         ok = 0, rc = -1;
     if (PQputCopyEnd (c->conn, ok ? NULL : "aborted by client") != 1) {
         if (rc == 0)
-            fail_step (c->conn, NULL, c->step, "ending COPY: ", err, err_len);
+            s_fail_step (c->conn, NULL, c->step, "ending COPY: ", err, err_len);
         rc = -1;
     }
     /* Every result is drained, so the connection is ready for the next
@@ -187,7 +187,7 @@ int db_copy_end (db_copy_t *c, int ok, char *err, size_t err_len)
     while ((r = PQgetResult (c->conn)) != NULL) {
         if (PQresultStatus (r) != PGRES_COMMAND_OK) {
             if (rc == 0 && ok)
-                fail_step (c->conn, r, c->step, "", err, err_len);
+                s_fail_step (c->conn, r, c->step, "", err, err_len);
             rc = -1;
         }
         PQclear (r);

@@ -28,7 +28,7 @@
 
 /* Days since 1970-01-01 of a proleptic Gregorian date (H. Hinnant's
  * days_from_civil), so no time zone or locale of the process is involved. */
-static int64_t days_from_civil (int64_t y, int m, int d)
+static int64_t s_days_from_civil (int64_t y, int m, int d)
 {
     y -= m <= 2;
     int64_t era = (y >= 0 ? y : y - 399) / 400;
@@ -38,7 +38,7 @@ static int64_t days_from_civil (int64_t y, int m, int d)
     return era * 146097 + doe - 719468;
 }
 
-static int valid_date (int y, int m, int d, int hh, int mi, int ss)
+static int s_valid_date (int y, int m, int d, int hh, int mi, int ss)
 {
     static const int mdays[12] = {31, 28, 31, 30, 31, 30, 31, 31, 30, 31, 30, 31};
     if (y < 1900 || y > 9999 || m < 1 || m > 12 || d < 1)
@@ -49,7 +49,7 @@ static int valid_date (int y, int m, int d, int hh, int mi, int ss)
 }
 
 /* n decimal digits at s as an int; -1 when any is not a digit. */
-static int digits (const char *s, int n)
+static int s_digits (const char *s, int n)
 {
     int v = 0;
     for (int i = 0; i < n; i++) {
@@ -60,22 +60,22 @@ static int digits (const char *s, int n)
     return v;
 }
 
-static int64_t civil_to_unix (int y, int m, int d, int hh, int mi, int ss)
+static int64_t s_civil_to_unix (int y, int m, int d, int hh, int mi, int ss)
 {
-    return days_from_civil (y, m, d) * 86400 + (int64_t) hh * 3600 + mi * 60 + ss;
+    return s_days_from_civil (y, m, d) * 86400 + (int64_t) hh * 3600 + mi * 60 + ss;
 }
 
-static int parse_rfc3339 (const char *s, int64_t *out)
+static int s_parse_rfc3339 (const char *s, int64_t *out)
 {
     size_t n = strlen (s);
     if (n < 16 || s[4] != '-' || s[7] != '-' || (s[10] != 'T' && s[10] != 't' && s[10] != ' ') ||
         s[13] != ':')
         return -1;
-    int y = digits (s, 4), m = digits (s + 5, 2), d = digits (s + 8, 2);
-    int hh = digits (s + 11, 2), mi = digits (s + 14, 2), ss = 0;
+    int y = s_digits (s, 4), m = s_digits (s + 5, 2), d = s_digits (s + 8, 2);
+    int hh = s_digits (s + 11, 2), mi = s_digits (s + 14, 2), ss = 0;
     const char *p = s + 16;
     if (*p == ':') {
-        ss = digits (p + 1, 2);
+        ss = s_digits (p + 1, 2);
         if (ss < 0)
             return -1;
         p += 3;
@@ -87,13 +87,13 @@ static int parse_rfc3339 (const char *s, int64_t *out)
                 p++; /* fractions of a second do not move the hour */
         }
     }
-    if (!valid_date (y, m, d, hh, mi, ss))
+    if (!s_valid_date (y, m, d, hh, mi, ss))
         return -1;
     int64_t offset = 0;
     if (*p == 'Z' || *p == 'z') {
         p++;
     } else if (*p == '+' || *p == '-') {
-        int oh = digits (p + 1, 2), om = p[3] == ':' ? digits (p + 4, 2) : -1;
+        int oh = s_digits (p + 1, 2), om = p[3] == ':' ? s_digits (p + 4, 2) : -1;
         if (oh < 0 || oh > 23 || om < 0 || om > 59)
             return -1;
         offset = (int64_t) (oh * 3600 + om * 60) * (*p == '-' ? -1 : 1);
@@ -103,11 +103,11 @@ static int parse_rfc3339 (const char *s, int64_t *out)
     }
     if (*p != '\0')
         return -1;
-    *out = civil_to_unix (y, m, d, hh, mi, ss) - offset;
+    *out = s_civil_to_unix (y, m, d, hh, mi, ss) - offset;
     return 0;
 }
 
-static int parse_name_time (const char *name, int64_t *out)
+static int s_parse_name_time (const char *name, int64_t *out)
 {
     const char *base = strrchr (name, '/');
     base = base ? base + 1 : name;
@@ -116,11 +116,11 @@ static int parse_name_time (const char *name, int64_t *out)
         const char *s = base + i;
         if ((s[8] != 'T' && s[8] != 't') || (s[13] != 'Z' && s[13] != 'z'))
             continue;
-        int y = digits (s, 4), m = digits (s + 4, 2), d = digits (s + 6, 2);
-        int hh = digits (s + 9, 2), mi = digits (s + 11, 2);
-        if (y < 0 || m < 0 || d < 0 || hh < 0 || mi < 0 || !valid_date (y, m, d, hh, mi, 0))
+        int y = s_digits (s, 4), m = s_digits (s + 4, 2), d = s_digits (s + 6, 2);
+        int hh = s_digits (s + 9, 2), mi = s_digits (s + 11, 2);
+        if (y < 0 || m < 0 || d < 0 || hh < 0 || mi < 0 || !s_valid_date (y, m, d, hh, mi, 0))
             continue;
-        *out = civil_to_unix (y, m, d, hh, mi, 0);
+        *out = s_civil_to_unix (y, m, d, hh, mi, 0);
         return 0;
     }
     return -1;
@@ -131,11 +131,11 @@ int outages_parse_time (const char *text, const char *name, int64_t *unix_out)
     if (!unix_out)
         return -1;
     if (text)
-        return parse_rfc3339 (text, unix_out);
-    return name ? parse_name_time (name, unix_out) : -1;
+        return s_parse_rfc3339 (text, unix_out);
+    return name ? s_parse_name_time (name, unix_out) : -1;
 }
 
-static int64_t floor_hour (int64_t t)
+static int64_t s_floor_hour (int64_t t)
 {
     int64_t q = t / HOUR_S;
     if (t % HOUR_S < 0)
@@ -144,7 +144,7 @@ static int64_t floor_hour (int64_t t)
 }
 
 /* "YYYY-MM-DD HH:MM:SS+00", the timestamptz text COPY reads unambiguously. */
-static void fmt_utc (int64_t t, char *buf, size_t len)
+static void s_fmt_utc (int64_t t, char *buf, size_t len)
 {
     time_t tt = (time_t) t;
     struct tm tm;
@@ -161,7 +161,7 @@ typedef struct {
     size_t n_null;      /* features with a null geometry */
 } snapshot_t;
 
-static void snapshot_clear (snapshot_t *s)
+static void s_snapshot_clear (snapshot_t *s)
 {
     json_decref (s->geoms);
     free (s->index);
@@ -170,7 +170,7 @@ static void snapshot_clear (snapshot_t *s)
 
 /* A "crs" member (obsolete since RFC 7946) is accepted only when it names
  * WGS 84 longitude/latitude; anything else would be misread as lon/lat. */
-static int check_crs (const json_t *obj, const char *path, const char *where, char *err,
+static int s_check_crs (const json_t *obj, const char *path, const char *where, char *err,
                       size_t err_len)
 {
     json_t *crs = json_object_get (obj, "crs");
@@ -190,7 +190,7 @@ static int check_crs (const json_t *obj, const char *path, const char *where, ch
     return -1;
 }
 
-static int read_snapshot (const char *path, snapshot_t *s, char *err, size_t err_len)
+static int s_read_snapshot (const char *path, snapshot_t *s, char *err, size_t err_len)
 {
     memset (s, 0, sizeof *s);
     json_error_t je;
@@ -210,12 +210,12 @@ static int read_snapshot (const char *path, snapshot_t *s, char *err, size_t err
                  type ? type : "missing");
         goto done;
     }
-    if (check_crs (root, path, "", err, err_len) != 0)
+    if (s_check_crs (root, path, "", err, err_len) != 0)
         goto done;
 
     json_t *jt = json_object_get (root, "timestamp");
     if (json_is_string (jt)) {
-        if (parse_rfc3339 (json_string_value (jt), &s->ts) != 0) {
+        if (s_parse_rfc3339 (json_string_value (jt), &s->ts) != 0) {
             err_set (err, err_len,
                      "%s: timestamp \"%s\" is not an RFC 3339 time with Z or an offset "
                      "(e.g. 2023-08-24T21:15:00Z)",
@@ -232,7 +232,7 @@ static int read_snapshot (const char *path, snapshot_t *s, char *err, size_t err
     } else if (jt && !json_is_null (jt)) {
         err_set (err, err_len, "%s: timestamp must be an RFC 3339 string or Unix seconds", path);
         goto done;
-    } else if (parse_name_time (path, &s->ts) != 0) {
+    } else if (s_parse_name_time (path, &s->ts) != 0) {
         err_set (err, err_len,
                  "%s: no snapshot time: give a top-level \"timestamp\" or a file name with "
                  "YYYYMMDDTHHMMZ",
@@ -273,7 +273,7 @@ static int read_snapshot (const char *path, snapshot_t *s, char *err, size_t err
         }
         char where[48];
         snprintf (where, sizeof where, "feature %zu: ", i);
-        if (check_crs (g, path, where, err, err_len) != 0)
+        if (s_check_crs (g, path, where, err, err_len) != 0)
             goto done;
         s->index[json_array_size (s->geoms)] = i;
         if (json_array_append (s->geoms, g) != 0) {
@@ -285,7 +285,7 @@ static int read_snapshot (const char *path, snapshot_t *s, char *err, size_t err
 done:
     json_decref (root);
     if (rc != 0)
-        snapshot_clear (s);
+        s_snapshot_clear (s);
     return rc;
 }
 
@@ -299,7 +299,7 @@ done:
 /* After the bulk check failed with a parse error: finds the first feature
  * PostGIS cannot read, each attempt under its own savepoint, so the message
  * names it. Leaves err naming the file when no single feature fails. */
-static void find_unparsable (PGconn *conn, const char *path, const snapshot_t *s, char *err,
+static void s_find_unparsable (PGconn *conn, const char *path, const snapshot_t *s, char *err,
                              size_t err_len)
 {
     char reason[512];
@@ -329,7 +329,7 @@ static void find_unparsable (PGconn *conn, const char *path, const snapshot_t *s
 
 /* Checks and stores one snapshot; *replaced is 1 when it replaced a stored
  * snapshot of the same time. */
-static int store_snapshot (PGconn *conn, const char *area_id, const char *srid,
+static int s_store_snapshot (PGconn *conn, const char *area_id, const char *srid,
                            const char *path, const snapshot_t *s, int *replaced, char *err,
                            size_t err_len)
 {
@@ -360,7 +360,7 @@ static int store_snapshot (PGconn *conn, const char *area_id, const char *srid,
         PQclear (rb);
         err_set (err, err_len, "%s: invalid GeoJSON geometry: %s", path,
                  strncmp (reason, "check: ", 7) == 0 ? reason + 7 : reason);
-        find_unparsable (conn, path, s, err, err_len);
+        s_find_unparsable (conn, path, s, err, err_len);
         goto done;
     }
     if (PQntuples (r) > 0) {
@@ -374,7 +374,7 @@ static int store_snapshot (PGconn *conn, const char *area_id, const char *srid,
 
     char ts[24], hour[24], nf[24];
     snprintf (ts, sizeof ts, "%" PRId64, s->ts);
-    snprintf (hour, sizeof hour, "%" PRId64, floor_hour (s->ts));
+    snprintf (hour, sizeof hour, "%" PRId64, s_floor_hour (s->ts));
     snprintf (nf, sizeof nf, "%zu", json_array_size (s->geoms));
     const char *pd[2] = {area_id, ts};
     r = db_exec_params (conn,
@@ -417,14 +417,14 @@ typedef struct {
     uint32_t *customers; /* per feeder */
 } feeders_t;
 
-static void feeders_clear (feeders_t *f)
+static void s_feeders_clear (feeders_t *f)
 {
     free (f->feeder_id);
     free (f->customers);
     memset (f, 0, sizeof *f);
 }
 
-static int feeder_col (const feeders_t *f, int32_t id)
+static int s_feeder_col (const feeders_t *f, int32_t id)
 {
     uint32_t lo = 0, hi = f->n_feeders;
     while (lo < hi) {
@@ -439,7 +439,7 @@ static int feeder_col (const feeders_t *f, int32_t id)
     return -1;
 }
 
-static int load_feeders (PGconn *conn, const char *area_id, const char *area_name,
+static int s_load_feeders (PGconn *conn, const char *area_id, const char *area_name,
                          feeders_t *f, char *err, size_t err_len)
 {
     memset (f, 0, sizeof *f);
@@ -462,7 +462,7 @@ static int load_feeders (PGconn *conn, const char *area_id, const char *area_nam
     if (!f->feeder_id || !f->customers) {
         err_set (err, err_len, "reading the area's feeders: out of memory");
         PQclear (r);
-        feeders_clear (f);
+        s_feeders_clear (f);
         return -1;
     }
     for (int i = 0; i < n; i++) {
@@ -471,7 +471,7 @@ static int load_feeders (PGconn *conn, const char *area_id, const char *area_nam
             err_set (err, err_len, "area %s: feeder %s has %lld customers, beyond range",
                      area_name, PQgetvalue (r, i, 0), c);
             PQclear (r);
-            feeders_clear (f);
+            s_feeders_clear (f);
             return -1;
         }
         f->feeder_id[i] = (int32_t) strtol (PQgetvalue (r, i, 0), NULL, 10);
@@ -505,9 +505,9 @@ typedef struct {
     uint8_t *state;         /* 0 snapshot, 1 held, 2 missing */
 } record_t;
 
-static const char *const STATE_NAME[3] = {"snapshot", "held", "missing"};
+static const char *const s_STATE_NAME[3] = {"snapshot", "held", "missing"};
 
-static void record_clear (record_t *rec)
+static void s_record_clear (record_t *rec)
 {
     free (rec->out);
     free (rec->row_hour);
@@ -520,7 +520,7 @@ static void record_clear (record_t *rec)
 /* Builds the record from the stored snapshots: one per hour (the latest),
  * held and missing hours classified, customers counted per feeder in
  * PostGIS for the snapshot hours and copied into the hours they hold. */
-static int build_record (PGconn *conn, const char *area_id, const feeders_t *fd,
+static int s_build_record (PGconn *conn, const char *area_id, const feeders_t *fd,
                          uint32_t hold_hours, uint32_t max_gap, record_t *rec,
                          outages_report_t *rep, char *err, size_t err_len)
 {
@@ -560,7 +560,7 @@ static int build_record (PGconn *conn, const char *area_id, const feeders_t *fd,
     if (!rec->snapshot_id || !rec->state || !rec->hour_row || !rec->row_hour) {
         err_set (err, err_len, "out of memory for %u hours", rec->n_hours);
         PQclear (r);
-        record_clear (rec);
+        s_record_clear (rec);
         return -1;
     }
     memset (rec->state, 2, rec->n_hours);
@@ -597,7 +597,7 @@ static int build_record (PGconn *conn, const char *area_id, const feeders_t *fd,
     if (!rec->out) {
         err_set (err, err_len, "out of memory for %u hours x %u feeders", rec->n_rows,
                  fd->n_feeders);
-        record_clear (rec);
+        s_record_clear (rec);
         return -1;
     }
 
@@ -631,17 +631,17 @@ static int build_record (PGconn *conn, const char *area_id, const feeders_t *fd,
         "FROM hit GROUP BY hour, feeder",
         1, p, "counting customers inside the outage polygons", err, err_len);
     if (!r) {
-        record_clear (rec);
+        s_record_clear (rec);
         return -1;
     }
     for (int i = 0; i < PQntuples (r); i++) {
         int64_t h = (strtoll (PQgetvalue (r, i, 0), NULL, 10) - rec->first_hour) / HOUR_S;
-        int col = feeder_col (fd, (int32_t) strtol (PQgetvalue (r, i, 1), NULL, 10));
+        int col = s_feeder_col (fd, (int32_t) strtol (PQgetvalue (r, i, 1), NULL, 10));
         if (h < 0 || h >= rec->n_hours || col < 0) {
             err_set (err, err_len, "counting customers: hour or feeder %s out of range",
                      PQgetvalue (r, i, 1));
             PQclear (r);
-            record_clear (rec);
+            s_record_clear (rec);
             return -1;
         }
         rec->out[(size_t) rec->hour_row[h] * fd->n_feeders + (size_t) col] =
@@ -664,7 +664,7 @@ static int build_record (PGconn *conn, const char *area_id, const feeders_t *fd,
 /* Writes every hour of the span to resil.outage_hours (a dropped missing
  * hour as the zero row it stands for; curation results are per row) and
  * the non-zero per-feeder counts of the rows to resil.outage_counts. */
-static int store_hours (PGconn *conn, const char *area_id, const record_t *rec,
+static int s_store_hours (PGconn *conn, const char *area_id, const record_t *rec,
                         const feeders_t *fd, const curate_result_t *cr,
                         outages_report_t *rep, char *err, size_t err_len)
 {
@@ -677,14 +677,14 @@ static int store_hours (PGconn *conn, const char *area_id, const record_t *rec,
     int rc = 0;
     char ts[32];
     for (uint32_t h = 0; rc == 0 && h < rec->n_hours; h++) {
-        fmt_utc (rec->first_hour + (int64_t) h * HOUR_S, ts, sizeof ts);
+        s_fmt_utc (rec->first_hour + (int64_t) h * HOUR_S, ts, sizeof ts);
         char sid[24] = "\\N";
         if (rec->snapshot_id[h])
             snprintf (sid, sizeof sid, "%" PRId64, rec->snapshot_id[h]);
         int32_t k = rec->hour_row[h];
         uint64_t total = k >= 0 ? cr->total_out[k] : 0;
         sbuf_printf (&c.buf, "%s\t%s\t%s\t%s\t%" PRIu64 "\t%.17g\t%u\t%s\t%s\n", area_id, ts, sid,
-                     STATE_NAME[rec->state[h]], total,
+                     s_STATE_NAME[rec->state[h]], total,
                      (double) total / (double) cr->total_customers,
                      k >= 0 ? cr->feeders_over[k] : 0, k >= 0 && cr->artifact[k] ? "t" : "f",
                      k >= 0 && cr->candidate[k] ? "t" : "f");
@@ -704,7 +704,7 @@ static int store_hours (PGconn *conn, const char *area_id, const record_t *rec,
             if (row[f] == 0)
                 continue;
             if (!have_ts)
-                fmt_utc (rec->first_hour + (int64_t) rec->row_hour[k] * HOUR_S, ts, sizeof ts),
+                s_fmt_utc (rec->first_hour + (int64_t) rec->row_hour[k] * HOUR_S, ts, sizeof ts),
                     have_ts = 1;
             sbuf_printf (&c.buf, "%s\t%s\t%d\t%u\n", area_id, ts, fd->feeder_id[f], row[f]);
             rep->n_count_rows++;
@@ -714,7 +714,7 @@ static int store_hours (PGconn *conn, const char *area_id, const record_t *rec,
     return db_copy_close (&c, rc, err, err_len);
 }
 
-static int store_events (PGconn *conn, const char *area_id, const char *area_name,
+static int s_store_events (PGconn *conn, const char *area_id, const char *area_name,
                          const record_t *rec, const curate_result_t *cr,
                          const curate_params_t *cp, char *err, size_t err_len)
 {
@@ -740,8 +740,8 @@ static int store_events (PGconn *conn, const char *area_id, const char *area_nam
         char stamp[16];
         strftime (stamp, sizeof stamp, "%Y%m%dT%HZ", &tm);
         snprintf (name, sizeof name, "%s-obs-%s", area_name, stamp);
-        fmt_utc (t0, start, sizeof start);
-        fmt_utc (t0 + (int64_t) e->peak_hour * HOUR_S, peak_t, sizeof peak_t);
+        s_fmt_utc (t0, start, sizeof start);
+        s_fmt_utc (t0 + (int64_t) e->peak_hour * HOUR_S, peak_t, sizeof peak_t);
         snprintf (no, sizeof no, "%u", i);
         snprintf (nh, sizeof nh, "%u", e->n_hours);
         snprintf (pk, sizeof pk, "%.17g", e->peak);
@@ -790,7 +790,7 @@ void outages_options_defaults (outages_options_t *o)
 }
 
 /* Everything after BEGIN; the caller commits on 0 and rolls back on -1. */
-static int import_in_tx (PGconn *conn, const char *area_name, const char *const *paths,
+static int s_import_in_tx (PGconn *conn, const char *area_name, const char *const *paths,
                          size_t n, const outages_options_t *opt, outages_report_t *rep,
                          char *err, size_t err_len)
 {
@@ -832,14 +832,14 @@ static int import_in_tx (PGconn *conn, const char *area_name, const char *const 
     int rc = 0;
     for (size_t i = 0; rc == 0 && i < n; i++) {
         snapshot_t s;
-        if (read_snapshot (paths[i], &s, err, err_len) != 0) {
+        if (s_read_snapshot (paths[i], &s, err, err_len) != 0) {
             rc = -1;
             break;
         }
         for (size_t j = 0; j < i; j++)
             if (times[j] == s.ts) {
                 char t[32];
-                fmt_utc (s.ts, t, sizeof t);
+                s_fmt_utc (s.ts, t, sizeof t);
                 err_set (err, err_len, "%s: snapshot time %s is also the time of %s", paths[i],
                          t, paths[j]);
                 rc = -1;
@@ -848,33 +848,33 @@ static int import_in_tx (PGconn *conn, const char *area_name, const char *const 
         times[i] = s.ts;
         int replaced = 0;
         if (rc == 0)
-            rc = store_snapshot (conn, area_id, srid, paths[i], &s, &replaced, err, err_len);
+            rc = s_store_snapshot (conn, area_id, srid, paths[i], &s, &replaced, err, err_len);
         if (rc == 0) {
             rep->n_files++;
             rep->n_features += json_array_size (s.geoms);
             rep->n_null_features += s.n_null;
             rep->n_replaced += (size_t) replaced;
         }
-        snapshot_clear (&s);
+        s_snapshot_clear (&s);
     }
     free (times);
     if (rc != 0)
         return -1;
 
     feeders_t fd;
-    if (load_feeders (conn, area_id, area_name, &fd, err, err_len) != 0)
+    if (s_load_feeders (conn, area_id, area_name, &fd, err, err_len) != 0)
         return -1;
     record_t rec;
     curate_result_t *cr = NULL;
-    rc = build_record (conn, area_id, &fd, opt->hold_hours, opt->curate.max_gap, &rec, rep,
+    rc = s_build_record (conn, area_id, &fd, opt->hold_hours, opt->curate.max_gap, &rec, rep,
                        err, err_len);
     if (rc == 0)
         rc = curate_run (rec.out, rec.n_rows, fd.n_feeders, fd.customers, &opt->curate, &cr, err,
                          err_len);
     if (rc == 0)
-        rc = store_hours (conn, area_id, &rec, &fd, cr, rep, err, err_len);
+        rc = s_store_hours (conn, area_id, &rec, &fd, cr, rep, err, err_len);
     if (rc == 0)
-        rc = store_events (conn, area_id, area_name, &rec, cr, &opt->curate, err, err_len);
+        rc = s_store_events (conn, area_id, area_name, &rec, cr, &opt->curate, err, err_len);
     if (rc == 0) {
         rep->n_hours = rec.n_hours;
         rep->first_hour = rec.n_hours ? rec.first_hour : 0;
@@ -887,8 +887,8 @@ static int import_in_tx (PGconn *conn, const char *area_name, const char *const 
                 rep->max_customers_out = cr->total_out[h];
     }
     curate_result_destroy (&cr);
-    record_clear (&rec);
-    feeders_clear (&fd);
+    s_record_clear (&rec);
+    s_feeders_clear (&fd);
     return rc;
 }
 
@@ -940,7 +940,7 @@ int outages_import_geojson (PGconn *conn, const char *area_name, const char *con
         rc = db_exec_cmd (conn, "SET LOCAL jit TO off",
                           "outage import: configuring the transaction", err, err_len);
     if (rc == 0) {
-        rc = import_in_tx (conn, area_name, paths, n, opt, &rep, err, err_len);
+        rc = s_import_in_tx (conn, area_name, paths, n, opt, &rep, err, err_len);
         if (rc == 0)
             rc = db_exec_cmd (conn, "COMMIT", "outage import: COMMIT", err, err_len);
         if (rc != 0)
@@ -955,7 +955,7 @@ void outages_report_print (const outages_report_t *r, FILE *out)
 {
     char first[32] = "-";
     if (r->n_hours)
-        fmt_utc (r->first_hour, first, sizeof first);
+        s_fmt_utc (r->first_hour, first, sizeof first);
     fprintf (out,
              "files: %zu\nfeatures: %zu\nnull_features: %zu\nreplaced: %zu\n"
              "snapshots: %zu\nsuperseded: %zu\nfirst_hour: %s\nhours: %u\n"

@@ -15,7 +15,7 @@
 
 /* Runs a query on the study's rows ($1 = study_id); the result (caller
  * clears it), or NULL with err = "report: <step>: <server's reason>". */
-static PGresult *query (PGconn *conn, const char *sql, const char *study_id, const char *step,
+static PGresult *s_query (PGconn *conn, const char *sql, const char *study_id, const char *step,
                         char *err, size_t err_len)
 {
     const char *p[1] = {study_id};
@@ -25,7 +25,7 @@ static PGresult *query (PGconn *conn, const char *sql, const char *study_id, con
 }
 
 /* Widest value of column col, at least min. */
-static int width (const PGresult *r, int col, int min)
+static int s_width (const PGresult *r, int col, int min)
 {
     int w = min;
     for (int i = 0; i < PQntuples (r); i++) {
@@ -38,12 +38,12 @@ static int width (const PGresult *r, int col, int min)
 
 /* Decimals per metric: counts of customers and customer-hours to 0.1,
  * hours to 0.01. */
-static int decimals (const char *metric)
+static int s_decimals (const char *metric)
 {
     return strcmp (metric, "duration") == 0 ? 2 : 1;
 }
 
-static void print_num (FILE *out, const PGresult *r, int row, int col, int w, int dec)
+static void s_print_num (FILE *out, const PGresult *r, int row, int col, int w, int dec)
 {
     if (PQgetisnull (r, row, col))
         fprintf (out, " %*s", w, "-");
@@ -51,17 +51,17 @@ static void print_num (FILE *out, const PGresult *r, int row, int col, int w, in
         fprintf (out, " %*.*f", w, dec, strtod (PQgetvalue (r, row, col), NULL));
 }
 
-static const char *yes_no (const PGresult *r, int row, int col)
+static const char *s_yes_no (const PGresult *r, int row, int col)
 {
     if (PQgetisnull (r, row, col))
         return "-";
     return PQgetvalue (r, row, col)[0] == 't' ? "yes" : "no";
 }
 
-static int print_summaries (PGconn *conn, const char *study_id, FILE *out, char *err,
+static int s_print_summaries (PGconn *conn, const char *study_id, FILE *out, char *err,
                             size_t err_len)
 {
-    PGresult *r = query (conn,
+    PGresult *r = s_query (conn,
                          "SELECT event, config, metric, n, mean, p05, p95, observed, ratio, "
                          "strict_hit, pragmatic_hit FROM resil.v_summaries WHERE study_id = $1 "
                          "ORDER BY event_idx, config_idx, " METRIC_ORDER,
@@ -74,19 +74,19 @@ static int print_summaries (PGconn *conn, const char *study_id, FILE *out, char 
                  study_id);
         return -1;
     }
-    int we = width (r, 0, 5), wc = width (r, 1, 13);
+    int we = s_width (r, 0, 5), wc = s_width (r, 1, 13);
     fprintf (out, "%-*s  %-*s  %-8s %6s %14s %14s %14s %14s %8s %6s %9s\n", we, "event", wc,
              "configuration", "metric", "n", "mean", "p05", "p95", "observed", "ratio", "strict",
              "pragmatic");
     for (int i = 0; i < PQntuples (r); i++) {
         const char *metric = PQgetvalue (r, i, 2);
-        int dec = decimals (metric);
+        int dec = s_decimals (metric);
         fprintf (out, "%-*s  %-*s  %-8s %6s", we, PQgetvalue (r, i, 0), wc, PQgetvalue (r, i, 1),
                  metric, PQgetvalue (r, i, 3));
         for (int c = 4; c <= 7; c++)
-            print_num (out, r, i, c, 14, dec);
-        print_num (out, r, i, 8, 8, 3);
-        fprintf (out, " %6s %9s\n", yes_no (r, i, 9), yes_no (r, i, 10));
+            s_print_num (out, r, i, c, 14, dec);
+        s_print_num (out, r, i, 8, 8, 3);
+        fprintf (out, " %6s %9s\n", s_yes_no (r, i, 9), s_yes_no (r, i, 10));
     }
     PQclear (r);
     return 0;
@@ -94,19 +94,19 @@ static int print_summaries (PGconn *conn, const char *study_id, FILE *out, char 
 
 /* The four rates of a decile row, columns c..c+3 of r: P(any flooded
  * customer), P(any flooded area), mean flooded-customer AUC and peak. */
-static void print_decile_rates (FILE *out, const PGresult *r, int row, int c)
+static void s_print_decile_rates (FILE *out, const PGresult *r, int row, int c)
 {
-    print_num (out, r, row, c, 12, 4);
-    print_num (out, r, row, c + 1, 12, 4);
-    print_num (out, r, row, c + 2, 14, 1);
-    print_num (out, r, row, c + 3, 14, 1);
+    s_print_num (out, r, row, c, 12, 4);
+    s_print_num (out, r, row, c + 1, 12, 4);
+    s_print_num (out, r, row, c + 2, 14, 1);
+    s_print_num (out, r, row, c + 3, 14, 1);
     fprintf (out, "\n");
 }
 
 /* The rest of an overall line from columns c..c+8 of r (n, n_any_cust,
  * share_any_cust, n_any_area, share_any_area, mean_cust_auc and the three
  * flood-positive peak statistics, NULL when nothing flooded a customer). */
-static void print_overall (FILE *out, const PGresult *r, int row, int c)
+static void s_print_overall (FILE *out, const PGresult *r, int row, int c)
 {
     fprintf (out, "overall: n %s, any flooded customer %s (%.4f), any flooded area %s (%.4f), "
                   "mean cust AUC %.1f, flood-positive peak ",
@@ -124,16 +124,16 @@ static void print_overall (FILE *out, const PGresult *r, int row, int c)
 /* The flood layer of coupled configurations (MODEL.md 8): per event and
  * configuration the ten power-AUC deciles, then one overall line. Studies
  * without coupled configurations print nothing here. */
-static int print_flood (PGconn *conn, const char *study_id, FILE *out, char *err, size_t err_len)
+static int s_print_flood (PGconn *conn, const char *study_id, FILE *out, char *err, size_t err_len)
 {
-    PGresult *d = query (conn,
+    PGresult *d = s_query (conn,
                          "SELECT event, config, decile, n, p_any_cust, p_any_area, mean_cust_auc,"
                          " mean_cust_peak, event_idx, config_idx FROM resil.v_flood_deciles"
                          " WHERE study_id = $1 ORDER BY event_idx, config_idx, decile",
                          study_id, "reading flood deciles", err, err_len);
     if (!d)
         return -1;
-    PGresult *o = query (conn,
+    PGresult *o = s_query (conn,
                          "SELECT event, config, n, n_any_cust, share_any_cust, n_any_area,"
                          " share_any_area, mean_cust_auc, pos_mean_cust_peak,"
                          " pos_median_cust_peak, pos_p95_cust_peak, event_idx, config_idx"
@@ -145,7 +145,7 @@ static int print_flood (PGconn *conn, const char *study_id, FILE *out, char *err
         return -1;
     }
     if (PQntuples (o) > 0) {
-        int we = width (d, 0, 5), wc = width (d, 1, 13);
+        int we = s_width (d, 0, 5), wc = s_width (d, 1, 13);
         fprintf (out, "\nflood by power-AUC decile, coupled configurations (ntile(10) over "
                       "episodes ranked by power AUC, ties by episode)\n");
         fprintf (out, "%-*s  %-*s  %6s %6s %12s %12s %14s %14s\n", we, "event", wc,
@@ -159,10 +159,10 @@ static int print_flood (PGconn *conn, const char *study_id, FILE *out, char *err
                  di++) {
                 fprintf (out, "%-*s  %-*s  %6s %6s", we, PQgetvalue (d, di, 0), wc,
                          PQgetvalue (d, di, 1), PQgetvalue (d, di, 2), PQgetvalue (d, di, 3));
-                print_decile_rates (out, d, di, 4);
+                s_print_decile_rates (out, d, di, 4);
             }
             fprintf (out, "%-*s  %-*s  ", we, PQgetvalue (o, i, 0), wc, PQgetvalue (o, i, 1));
-            print_overall (out, o, i, 2);
+            s_print_overall (out, o, i, 2);
         }
     }
     PQclear (d);
@@ -176,17 +176,17 @@ static int print_flood (PGconn *conn, const char *study_id, FILE *out, char *err
  * shows whether floods sit in the study's severe-outage tail. One decile
  * block and one overall line per coupled configuration; nothing for a
  * study without one. */
-static int print_flood_pooled (PGconn *conn, const char *study_id, FILE *out, char *err,
+static int s_print_flood_pooled (PGconn *conn, const char *study_id, FILE *out, char *err,
                                size_t err_len)
 {
-    PGresult *d = query (conn,
+    PGresult *d = s_query (conn,
                          "SELECT config, decile, n, p_any_cust, p_any_area, mean_cust_auc,"
                          " mean_cust_peak, config_idx FROM resil.v_flood_deciles_pooled"
                          " WHERE study_id = $1 ORDER BY config_idx, decile",
                          study_id, "reading pooled flood deciles", err, err_len);
     if (!d)
         return -1;
-    PGresult *o = query (conn,
+    PGresult *o = s_query (conn,
                          "SELECT config, n, n_any_cust, share_any_cust, n_any_area,"
                          " share_any_area, mean_cust_auc, pos_mean_cust_peak,"
                          " pos_median_cust_peak, pos_p95_cust_peak, config_idx"
@@ -198,7 +198,7 @@ static int print_flood_pooled (PGconn *conn, const char *study_id, FILE *out, ch
         return -1;
     }
     if (PQntuples (o) > 0) {
-        int wc = width (o, 0, 13);
+        int wc = s_width (o, 0, 13);
         fprintf (out, "\nflood by power-AUC decile, all events pooled per coupled configuration "
                       "(ntile(10) over episodes ranked by power AUC, ties by event then "
                       "episode)\n");
@@ -210,10 +210,10 @@ static int print_flood_pooled (PGconn *conn, const char *study_id, FILE *out, ch
             for (; di < PQntuples (d) && strcmp (PQgetvalue (d, di, 7), c) == 0; di++) {
                 fprintf (out, "%-*s  %6s %6s", wc, PQgetvalue (d, di, 0), PQgetvalue (d, di, 1),
                          PQgetvalue (d, di, 2));
-                print_decile_rates (out, d, di, 3);
+                s_print_decile_rates (out, d, di, 3);
             }
             fprintf (out, "%-*s  ", wc, PQgetvalue (o, i, 0));
-            print_overall (out, o, i, 1);
+            s_print_overall (out, o, i, 1);
         }
     }
     PQclear (d);
@@ -221,16 +221,16 @@ static int print_flood_pooled (PGconn *conn, const char *study_id, FILE *out, ch
     return 0;
 }
 
-static int print_hits (PGconn *conn, const char *study_id, FILE *out, char *err, size_t err_len)
+static int s_print_hits (PGconn *conn, const char *study_id, FILE *out, char *err, size_t err_len)
 {
-    PGresult *r = query (conn,
+    PGresult *r = s_query (conn,
                          "SELECT config, metric, strict_hits, pragmatic_hits, n_events "
                          "FROM resil.v_hit_counts WHERE study_id = $1 "
                          "ORDER BY config_idx, " METRIC_ORDER,
                          study_id, "reading hit counts", err, err_len);
     if (!r)
         return -1;
-    int wc = width (r, 0, 13);
+    int wc = s_width (r, 0, 13);
     fprintf (out, "\nhit counts over events with an observation\n");
     fprintf (out, "%-*s  %-8s %11s %14s %7s\n", wc, "configuration", "metric", "strict_hits",
              "pragmatic_hits", "events");
@@ -242,10 +242,10 @@ static int print_hits (PGconn *conn, const char *study_id, FILE *out, char *err,
     return 0;
 }
 
-static int print_stabilisation (PGconn *conn, const char *study_id, FILE *out, char *err,
+static int s_print_stabilisation (PGconn *conn, const char *study_id, FILE *out, char *err,
                                 size_t err_len)
 {
-    PGresult *r = query (conn,
+    PGresult *r = s_query (conn,
                          "SELECT s.event, s.config, s.stable_from_n, s.tolerance, "
                          " (SELECT n FROM resil.summaries x WHERE x.study_id = s.study_id "
                          "  AND x.event_idx = s.event_idx AND x.config_idx = s.config_idx "
@@ -255,7 +255,7 @@ static int print_stabilisation (PGconn *conn, const char *study_id, FILE *out, c
                          study_id, "reading stabilisation points", err, err_len);
     if (!r)
         return -1;
-    int we = width (r, 0, 5), wc = width (r, 1, 13);
+    int we = s_width (r, 0, 5), wc = s_width (r, 1, 13);
     double tol = PQntuples (r) ? strtod (PQgetvalue (r, 0, 3), NULL) : 0.05;
     fprintf (out, "\nstabilisation: smallest ladder rung from which mean, p05 and p95 of every "
                   "metric stay within %.3g of the full count\n",
@@ -270,10 +270,10 @@ static int print_stabilisation (PGconn *conn, const char *study_id, FILE *out, c
     return 0;
 }
 
-static int print_sensitivity (PGconn *conn, const char *study_id, FILE *out, char *err,
+static int s_print_sensitivity (PGconn *conn, const char *study_id, FILE *out, char *err,
                               size_t err_len)
 {
-    PGresult *r = query (conn,
+    PGresult *r = s_query (conn,
                          "SELECT family_config, fragility_factor, config, metric, mean_ratio, "
                          " n_events, monotone, direction "
                          "FROM resil.v_sensitivity WHERE study_id = $1 "
@@ -282,7 +282,7 @@ static int print_sensitivity (PGconn *conn, const char *study_id, FILE *out, cha
     if (!r)
         return -1;
     if (PQntuples (r) > 0) {
-        int wf = width (r, 0, 6), wc = width (r, 2, 13);
+        int wf = s_width (r, 0, 6), wc = s_width (r, 2, 13);
         fprintf (out, "\nsensitivity: mean over events of the ratio to observed, by fragility "
                       "factor F\n");
         fprintf (out, "%-*s  %-8s %8s  %-*s %10s %7s  %s\n", wf, "family", "metric", "F", wc,
@@ -292,11 +292,11 @@ static int print_sensitivity (PGconn *conn, const char *study_id, FILE *out, cha
             fprintf (out, "%-*s  %-8s %8.3f  %-*s", wf, PQgetvalue (r, i, 0),
                      PQgetvalue (r, i, 3), strtod (PQgetvalue (r, i, 1), NULL), wc,
                      PQgetvalue (r, i, 2));
-            print_num (out, r, i, 4, 10, 3);
+            s_print_num (out, r, i, 4, 10, 3);
             if (PQgetisnull (r, i, 6))
                 fprintf (out, " %7s  %s\n", PQgetvalue (r, i, 5), dir);
             else
-                fprintf (out, " %7s  %s (%s)\n", PQgetvalue (r, i, 5), yes_no (r, i, 6), dir);
+                fprintf (out, " %7s  %s (%s)\n", PQgetvalue (r, i, 5), s_yes_no (r, i, 6), dir);
         }
     }
     PQclear (r);
@@ -309,7 +309,7 @@ int report_summary (PGconn *conn, const char *study_id, FILE *out, char *err, si
         err_set (err, err_len, "report: missing connection, study id or output");
         return -1;
     }
-    PGresult *r = query (conn,
+    PGresult *r = s_query (conn,
                          "SELECT name, episodes, "
                          " (SELECT count (*) FROM resil.events e WHERE e.study_id = s.study_id), "
                          " (SELECT count (*) FROM resil.configs c WHERE c.study_id = s.study_id) "
@@ -326,12 +326,12 @@ int report_summary (PGconn *conn, const char *study_id, FILE *out, char *err, si
              PQgetvalue (r, 0, 0), PQgetvalue (r, 0, 2), PQgetvalue (r, 0, 3),
              PQgetvalue (r, 0, 1));
     PQclear (r);
-    if (print_summaries (conn, study_id, out, err, err_len) != 0 ||
-        print_flood (conn, study_id, out, err, err_len) != 0 ||
-        print_flood_pooled (conn, study_id, out, err, err_len) != 0 ||
-        print_hits (conn, study_id, out, err, err_len) != 0 ||
-        print_stabilisation (conn, study_id, out, err, err_len) != 0 ||
-        print_sensitivity (conn, study_id, out, err, err_len) != 0)
+    if (s_print_summaries (conn, study_id, out, err, err_len) != 0 ||
+        s_print_flood (conn, study_id, out, err, err_len) != 0 ||
+        s_print_flood_pooled (conn, study_id, out, err, err_len) != 0 ||
+        s_print_hits (conn, study_id, out, err, err_len) != 0 ||
+        s_print_stabilisation (conn, study_id, out, err, err_len) != 0 ||
+        s_print_sensitivity (conn, study_id, out, err, err_len) != 0)
         return -1;
     if (fflush (out) != 0 || ferror (out)) {
         err_set (err, err_len, "report: writing the table failed");

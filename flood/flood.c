@@ -102,20 +102,20 @@ struct flood_t {
     flood_stats_t st;
 };
 
-static void geos_error (const char *msg, void *arg)
+static void s_geos_error (const char *msg, void *arg)
 {
     flood_t *self = arg;
     snprintf (self->gmsg, sizeof self->gmsg, "%s", msg);
 }
 
-static void geos_notice (const char *msg, void *arg)
+static void s_geos_notice (const char *msg, void *arg)
 {
     (void) msg;
     (void) arg;
 }
 
 /* Writes "flood: <what>: <GEOS message>" to err. */
-static int gfail (flood_t *self, char *err, size_t err_len, const char *what)
+static int s_gfail (flood_t *self, char *err, size_t err_len, const char *what)
 {
     snprintf (err, err_len, "flood: %s failed: %s", what,
               self->gmsg[0] ? self->gmsg : "no message from GEOS");
@@ -144,7 +144,7 @@ void flood_stats (const flood_t *self, flood_stats_t *out)
 
 /* ---- construction ----------------------------------------------------- */
 
-static int check_sewer (const area_t *a, char *err, size_t err_len)
+static int s_check_sewer (const area_t *a, char *err, size_t err_len)
 {
     if (a->n_conduits == 0 || !a->conduit_from || !a->conduit_to || !a->conduit_length
         || !a->conduit_vert || !a->vert_x || !a->vert_y) {
@@ -190,7 +190,7 @@ typedef struct {
     uint32_t v;
 } heap_item_t;
 
-static void heap_push (heap_item_t *h, uint32_t *n, double d, uint32_t v)
+static void s_heap_push (heap_item_t *h, uint32_t *n, double d, uint32_t v)
 {
     uint32_t i = (*n)++;
     while (i > 0) {
@@ -204,7 +204,7 @@ static void heap_push (heap_item_t *h, uint32_t *n, double d, uint32_t v)
     h[i].v = v;
 }
 
-static heap_item_t heap_pop (heap_item_t *h, uint32_t *n)
+static heap_item_t s_heap_pop (heap_item_t *h, uint32_t *n)
 {
     heap_item_t top = h[0], x = h[--(*n)];
     uint32_t i = 0;
@@ -232,7 +232,7 @@ typedef struct {
     uint32_t c;
 } up_item_t;
 
-static int up_cmp (const void *a, const void *b)
+static int s_up_cmp (const void *a, const void *b)
 {
     const up_item_t *x = a, *y = b;
     if (x->d != y->d)
@@ -245,7 +245,7 @@ static int up_cmp (const void *a, const void *b)
  * (node -> conduits ending there -> their upstream nodes). The front walks
  * through other pumps' wet wells: an upstream pump that runs still lifts
  * water into the backed-up line. */
-static int build_upstream (flood_t *self, char *err, size_t err_len)
+static int s_build_upstream (flood_t *self, char *err, size_t err_len)
 {
     const area_t *a = self->area;
     uint32_t nn = a->n_sewer_nodes, nc = a->n_conduits;
@@ -281,9 +281,9 @@ static int build_upstream (flood_t *self, char *err, size_t err_len)
         uint32_t s = a->pump_node[p];
         dist[s] = 0.0;
         touched[n_touched++] = s;
-        heap_push (heap, &n_heap, 0.0, s);
+        s_heap_push (heap, &n_heap, 0.0, s);
         while (n_heap > 0) {
-            heap_item_t it = heap_pop (heap, &n_heap);
+            heap_item_t it = s_heap_pop (heap, &n_heap);
             if (done[it.v] || it.d > dist[it.v])
                 continue;
             done[it.v] = 1;
@@ -299,7 +299,7 @@ static int build_upstream (flood_t *self, char *err, size_t err_len)
                     dist[u] = nd;
                     /* Each conduit relaxes at most once per pump, so the
                      * heap never holds more than nc + 1 entries. */
-                    heap_push (heap, &n_heap, nd, u);
+                    s_heap_push (heap, &n_heap, nd, u);
                 }
             }
         }
@@ -307,7 +307,7 @@ static int build_upstream (flood_t *self, char *err, size_t err_len)
             dist[touched[j]] = INFINITY;
             done[touched[j]] = 0;
         }
-        qsort (items, n_items, sizeof *items, up_cmp);
+        qsort (items, n_items, sizeof *items, s_up_cmp);
         if (len + n_items > cap) {
             size_t ncap = cap ? cap : 1024;
             while (ncap < len + n_items)
@@ -346,7 +346,7 @@ done:
 
 flood_t *flood_new (const area_t *area, char *err, size_t err_len)
 {
-    if (check_sewer (area, err, err_len) != 0)
+    if (s_check_sewer (area, err, err_len) != 0)
         return NULL;
     flood_t *self = calloc (1, sizeof *self);
     if (!self) {
@@ -362,8 +362,8 @@ flood_t *flood_new (const area_t *area, char *err, size_t err_len)
         snprintf (err, err_len, "flood: GEOS_init_r failed");
         goto fail;
     }
-    GEOSContext_setErrorMessageHandler_r (self->ctx, geos_error, self);
-    GEOSContext_setNoticeMessageHandler_r (self->ctx, geos_notice, self);
+    GEOSContext_setErrorMessageHandler_r (self->ctx, s_geos_error, self);
+    GEOSContext_setNoticeMessageHandler_r (self->ctx, s_geos_notice, self);
 
     size_t nc = self->nc, np = self->np ? self->np : 1, nu = self->ncust ? self->ncust : 1;
     self->line = calloc (nc, sizeof *self->line);
@@ -405,14 +405,14 @@ flood_t *flood_new (const area_t *area, char *err, size_t err_len)
     self->ctree = GEOSSTRtree_create_r (self->ctx, 10);
     self->utree = GEOSSTRtree_create_r (self->ctx, 10);
     if (!self->ctree || !self->utree) {
-        gfail (self, err, err_len, "STRtree creation");
+        s_gfail (self, err, err_len, "STRtree creation");
         goto fail;
     }
     for (uint32_t c = 0; c < self->nc; c++) {
         uint32_t v0 = area->conduit_vert[c], nv = area->conduit_vert[c + 1] - v0;
         GEOSCoordSequence *seq = GEOSCoordSeq_create_r (self->ctx, nv, 2);
         if (!seq) {
-            gfail (self, err, err_len, "coordinate sequence");
+            s_gfail (self, err, err_len, "coordinate sequence");
             goto fail;
         }
         double x0 = INFINITY, y0 = INFINITY, x1 = -INFINITY, y1 = -INFINITY;
@@ -435,7 +435,7 @@ flood_t *flood_new (const area_t *area, char *err, size_t err_len)
         self->bbox[4 * c + 3] = y1;
         self->line[c] = GEOSGeom_createLineString_r (self->ctx, seq);
         if (!self->line[c]) {
-            gfail (self, err, err_len, "conduit linestring");
+            s_gfail (self, err, err_len, "conduit linestring");
             goto fail;
         }
         char valid = GEOSisValid_r (self->ctx, self->line[c]);
@@ -457,13 +457,13 @@ flood_t *flood_new (const area_t *area, char *err, size_t err_len)
         }
         GEOSGeometry *pt = GEOSGeom_createPointFromXY_r (self->ctx, area->cust_x[i], area->cust_y[i]);
         if (!pt) {
-            gfail (self, err, err_len, "customer point");
+            s_gfail (self, err, err_len, "customer point");
             goto fail;
         }
         GEOSSTRtree_insert_r (self->ctx, self->utree, pt, (void *) (uintptr_t) (i + 1));
         GEOSGeom_destroy_r (self->ctx, pt);
     }
-    if (build_upstream (self, err, err_len) != 0)
+    if (s_build_upstream (self, err, err_len) != 0)
         goto fail;
     return self;
 fail:
@@ -471,7 +471,7 @@ fail:
     return NULL;
 }
 
-static void free_rbuf (flood_t *self)
+static void s_free_rbuf (flood_t *self)
 {
     for (uint32_t c = 0; c < self->nc; c++)
         if (self->rbuf[c]) {
@@ -495,7 +495,7 @@ void flood_destroy (flood_t **self_p)
                 if (self->line[c])
                     GEOSGeom_destroy_r (self->ctx, self->line[c]);
         if (self->rbuf)
-            free_rbuf (self);
+            s_free_rbuf (self);
         if (self->wkb)
             GEOSWKBWriter_destroy_r (self->ctx, self->wkb);
         GEOS_finish_r (self->ctx);
@@ -568,7 +568,7 @@ int flood_check_config (const config_t *cfg, char *err, size_t err_len)
 /* ---- one episode ------------------------------------------------------ */
 
 /* Clears every per-episode mark a run may have left, also after an error. */
-static void episode_reset (flood_t *self)
+static void s_episode_reset (flood_t *self)
 {
     for (uint32_t i = 0; i < self->n_set; i++) {
         self->radius[self->set[i]] = -1.0;
@@ -591,7 +591,7 @@ static void episode_reset (flood_t *self)
     self->n_set = self->n_new = self->n_leave = self->n_add = self->n_stable = self->n_fl = 0;
 }
 
-static void release_front (flood_t *self, uint32_t p)
+static void s_release_front (flood_t *self, uint32_t p)
 {
     const uint32_t *uc = self->up_c + self->up_off[p];
     for (uint32_t j = 0; j < self->k[p]; j++)
@@ -601,7 +601,7 @@ static void release_front (flood_t *self, uint32_t p)
     self->front_iv[p] = -1;
 }
 
-static int u32_cmp (const void *a, const void *b)
+static int s_u32_cmp (const void *a, const void *b)
 {
     uint32_t x = *(const uint32_t *) a, y = *(const uint32_t *) b;
     return x < y ? -1 : x > y;
@@ -609,7 +609,7 @@ static int u32_cmp (const void *a, const void *b)
 
 /* Step 1 for pump p at hour mark t: is it down, since when, and does its
  * front advance? */
-static void step_pump (flood_t *self, uint32_t p, double t, const interval_t *iv, uint32_t n,
+static void s_step_pump (flood_t *self, uint32_t p, double t, const interval_t *iv, uint32_t n,
                        const config_t *cfg, rng_t *rng)
 {
     uint32_t c = self->cur[p];
@@ -619,14 +619,14 @@ static void step_pump (flood_t *self, uint32_t p, double t, const interval_t *iv
     bool active = c < n && iv[c].start <= t && t - iv[c].start >= cfg->flood_delay_h;
     if (!active) {
         if (self->front_iv[p] >= 0)
-            release_front (self, p);
+            s_release_front (self, p);
         return;
     }
     if (self->front_iv[p] != (int64_t) c) {
         /* A new outage of the pump (the intervals are merged, so power came
          * back in between): a fresh front from the wet well. */
         if (self->front_iv[p] >= 0)
-            release_front (self, p);
+            s_release_front (self, p);
         self->front_iv[p] = c;
     }
     self->reach[p] += cfg->front_min_m + rng_range (rng, 0.0, cfg->front_extra_m);
@@ -645,10 +645,10 @@ static void step_pump (flood_t *self, uint32_t p, double t, const interval_t *iv
 
 /* Step 2: radii in ascending conduit id, one draw per changing conduit.
  * Returns whether the polygon can have changed. */
-static bool step_conduits (flood_t *self, const config_t *cfg, rng_t *rng)
+static bool s_step_conduits (flood_t *self, const config_t *cfg, rng_t *rng)
 {
     bool changed = false;
-    qsort (self->newc, self->n_new, sizeof *self->newc, u32_cmp);
+    qsort (self->newc, self->n_new, sizeof *self->newc, s_u32_cmp);
     uint32_t i = 0, j = 0, m = 0;
     while (i < self->n_set || j < self->n_new)
         self->set2[m++] = (j >= self->n_new || (i < self->n_set && self->set[i] < self->newc[j]))
@@ -696,7 +696,7 @@ static bool step_conduits (flood_t *self, const config_t *cfg, rng_t *rng)
     return changed;
 }
 
-static GEOSGeometry *buffer_of (flood_t *self, uint32_t c, double r)
+static GEOSGeometry *s_buffer_of (flood_t *self, uint32_t c, double r)
 {
     self->st.buffers++;
     return GEOSBuffer_r (self->ctx, self->line[c], r, FLOOD_QUADSEGS);
@@ -704,18 +704,18 @@ static GEOSGeometry *buffer_of (flood_t *self, uint32_t c, double r)
 
 /* The r_max buffer of conduit c, made once per r_max and kept (a clone is
  * cheaper than a buffer). */
-static GEOSGeometry *rmax_clone (flood_t *self, uint32_t c, double rmax)
+static GEOSGeometry *s_rmax_clone (flood_t *self, uint32_t c, double rmax)
 {
     if (self->rbuf_r != rmax) {
-        free_rbuf (self);
+        s_free_rbuf (self);
         self->rbuf_r = rmax;
     }
-    if (!self->rbuf[c] && !(self->rbuf[c] = buffer_of (self, c, rmax)))
+    if (!self->rbuf[c] && !(self->rbuf[c] = s_buffer_of (self, c, rmax)))
         return NULL;
     return GEOSGeom_clone_r (self->ctx, self->rbuf[c]);
 }
 
-static int gv_reserve (flood_t *self, uint32_t n)
+static int s_gv_reserve (flood_t *self, uint32_t n)
 {
     if (n <= self->gv_cap)
         return 0;
@@ -732,7 +732,7 @@ static int gv_reserve (flood_t *self, uint32_t n)
 
 /* Union of n geometries in self->gv, which it takes. NULL for
  * n = 0 without an error; on error NULL with gmsg set, *ok = 0. */
-static GEOSGeometry *union_gv (flood_t *self, uint32_t n, int *ok)
+static GEOSGeometry *s_union_gv (flood_t *self, uint32_t n, int *ok)
 {
     if (n == 0)
         return NULL;
@@ -753,7 +753,7 @@ static GEOSGeometry *union_gv (flood_t *self, uint32_t n, int *ok)
 }
 
 /* Binary union that takes both operands (either may be NULL). */
-static GEOSGeometry *union2 (flood_t *self, GEOSGeometry *a, GEOSGeometry *b, int *ok)
+static GEOSGeometry *s_union2 (flood_t *self, GEOSGeometry *a, GEOSGeometry *b, int *ok)
 {
     if (!a)
         return b;
@@ -769,24 +769,24 @@ static GEOSGeometry *union2 (flood_t *self, GEOSGeometry *a, GEOSGeometry *b, in
 }
 
 /* The union of the r_max buffers of the given conduits. */
-static GEOSGeometry *union_rmax (flood_t *self, const uint32_t *cs, uint32_t n, double rmax, int *ok)
+static GEOSGeometry *s_union_rmax (flood_t *self, const uint32_t *cs, uint32_t n, double rmax, int *ok)
 {
-    if (gv_reserve (self, n) != 0) {
+    if (s_gv_reserve (self, n) != 0) {
         snprintf (self->gmsg, sizeof self->gmsg, "out of memory");
         *ok = 0;
         return NULL;
     }
     for (uint32_t i = 0; i < n; i++)
-        if (!(self->gv[i] = rmax_clone (self, cs[i], rmax))) {
+        if (!(self->gv[i] = s_rmax_clone (self, cs[i], rmax))) {
             for (uint32_t j = 0; j < i; j++)
                 GEOSGeom_destroy_r (self->ctx, self->gv[j]);
             *ok = 0;
             return NULL;
         }
-    return union_gv (self, n, ok);
+    return s_union_gv (self, n, ok);
 }
 
-static void q_push (void *item, void *arg)
+static void s_q_push (void *item, void *arg)
 {
     flood_t *self = arg;
     if (self->n_q >= self->q_cap) {
@@ -809,7 +809,7 @@ static void q_push (void *item, void *arg)
  * the receding buffers lie inside B. When those conduits are a large share
  * of the stable set the local rebuild would not save work, and the whole
  * cache is rebuilt instead. Takes *cache and replaces it. */
-static int rebuild_cache (flood_t *self, GEOSGeometry **cache, double rmax)
+static int s_rebuild_cache (flood_t *self, GEOSGeometry **cache, double rmax)
 {
     int ok = 1;
     if (self->n_stable == 0) {
@@ -832,7 +832,7 @@ static int rebuild_cache (flood_t *self, GEOSGeometry **cache, double rmax)
         return -1;
     self->n_q = 0;
     self->q_oom = 0;
-    GEOSSTRtree_query_r (self->ctx, self->ctree, qbox, q_push, self);
+    GEOSSTRtree_query_r (self->ctx, self->ctree, qbox, s_q_push, self);
     GEOSGeom_destroy_r (self->ctx, qbox);
     if (self->q_oom) {
         snprintf (self->gmsg, sizeof self->gmsg, "out of memory");
@@ -842,7 +842,7 @@ static int rebuild_cache (flood_t *self, GEOSGeometry **cache, double rmax)
     for (uint32_t i = 0; i < self->n_q; i++)
         if (self->flag[self->q[i]] & F_STABLE)
             self->q[nk++] = self->q[i];
-    qsort (self->q, nk, sizeof *self->q, u32_cmp);
+    qsort (self->q, nk, sizeof *self->q, s_u32_cmp);
 
     GEOSGeometry *fresh = NULL;
     if (*cache && 2 * (uint64_t) nk < self->n_stable) {
@@ -852,7 +852,7 @@ static int rebuild_cache (flood_t *self, GEOSGeometry **cache, double rmax)
         GEOSGeometry *inside = NULL;
         lok = outside != NULL;
         if (lok && nk > 0) {
-            GEOSGeometry *u = union_rmax (self, self->q, nk, rmax, &lok);
+            GEOSGeometry *u = s_union_rmax (self, self->q, nk, rmax, &lok);
             if (u) {
                 inside = GEOSIntersection_r (self->ctx, u, box);
                 GEOSGeom_destroy_r (self->ctx, u);
@@ -860,7 +860,7 @@ static int rebuild_cache (flood_t *self, GEOSGeometry **cache, double rmax)
             lok = inside != NULL;
         }
         if (lok)
-            fresh = union2 (self, outside, inside, &lok);
+            fresh = s_union2 (self, outside, inside, &lok);
         else if (outside)
             GEOSGeom_destroy_r (self->ctx, outside);
         if (box)
@@ -882,7 +882,7 @@ static int rebuild_cache (flood_t *self, GEOSGeometry **cache, double rmax)
         for (uint32_t i = 0; i < self->n_set; i++)
             if (self->flag[self->set[i]] & F_STABLE)
                 self->set2[ns++] = self->set[i];
-        fresh = union_rmax (self, self->set2, ns, rmax, &ok);
+        fresh = s_union_rmax (self, self->set2, ns, rmax, &ok);
         if (!ok)
             return -1;
         self->st.cache_full++;
@@ -893,7 +893,7 @@ static int rebuild_cache (flood_t *self, GEOSGeometry **cache, double rmax)
     return 0;
 }
 
-static void cand_push (void *item, void *arg)
+static void s_cand_push (void *item, void *arg)
 {
     flood_t *self = arg;
     uint32_t i = (uint32_t) ((uintptr_t) item - 1);
@@ -915,7 +915,7 @@ static void cand_push (void *item, void *arg)
 
 /* Customers inside or on the boundary of poly: a house on the edge of the
  * water counts as flooded. Marks them in the episode's flooded list. */
-static int count_customers (flood_t *self, const GEOSGeometry *poly, uint64_t *out,
+static int s_count_customers (flood_t *self, const GEOSGeometry *poly, uint64_t *out,
                             char *err, size_t err_len)
 {
     *out = 0;
@@ -929,17 +929,17 @@ static int count_customers (flood_t *self, const GEOSGeometry *poly, uint64_t *o
     self->cand_oom = 0;
     int parts = GEOSGetNumGeometries_r (self->ctx, poly);
     if (parts < 0)
-        return gfail (self, err, err_len, "GEOSGetNumGeometries");
+        return s_gfail (self, err, err_len, "GEOSGetNumGeometries");
     for (int i = 0; i < parts; i++)
         GEOSSTRtree_query_r (self->ctx, self->utree, GEOSGetGeometryN_r (self->ctx, poly, i),
-                             cand_push, self);
+                             s_cand_push, self);
     if (self->cand_oom) {
         snprintf (err, err_len, "flood: out of memory for the candidate customers");
         return -1;
     }
     const GEOSPreparedGeometry *prep = GEOSPrepare_r (self->ctx, poly);
     if (!prep)
-        return gfail (self, err, err_len, "GEOSPrepare");
+        return s_gfail (self, err, err_len, "GEOSPrepare");
     const area_t *a = self->area;
     uint64_t sum = 0;
     for (uint32_t j = 0; j < self->n_cand; j++) {
@@ -951,7 +951,7 @@ static int count_customers (flood_t *self, const GEOSGeometry *poly, uint64_t *o
         self->st.point_tests++;
         if (in == 2) {
             GEOSPreparedGeom_destroy_r (self->ctx, prep);
-            return gfail (self, err, err_len, "prepared point-in-polygon test");
+            return s_gfail (self, err, err_len, "prepared point-in-polygon test");
         }
         if (in) {
             sum += a->cust_count[i];
@@ -966,7 +966,7 @@ static int count_customers (flood_t *self, const GEOSGeometry *poly, uint64_t *o
     return 0;
 }
 
-static int check_outages (const flood_t *self, const interval_t *const *outages,
+static int s_check_outages (const flood_t *self, const interval_t *const *outages,
                           const uint32_t *n_outages, char *err, size_t err_len)
 {
     if (self->np > 0 && (!outages || !n_outages)) {
@@ -991,7 +991,7 @@ static int check_outages (const flood_t *self, const interval_t *const *outages,
 }
 
 /* Writes the peak polygon as MultiPolygon WKB into out. */
-static int write_wkb (flood_t *self, const GEOSGeometry *peak, flood_result_t *out,
+static int s_write_wkb (flood_t *self, const GEOSGeometry *peak, flood_result_t *out,
                       char *err, size_t err_len)
 {
     GEOSGeometry *multi = NULL;
@@ -1001,7 +1001,7 @@ static int write_wkb (flood_t *self, const GEOSGeometry *peak, flood_result_t *o
         GEOSGeometry *clone = GEOSGeom_clone_r (self->ctx, peak);
         multi = clone ? GEOSGeom_createCollection_r (self->ctx, GEOS_MULTIPOLYGON, &clone, 1) : NULL;
         if (!multi)
-            return gfail (self, err, err_len, "MultiPolygon of the peak polygon");
+            return s_gfail (self, err, err_len, "MultiPolygon of the peak polygon");
         g = multi;
     } else if (type != GEOS_MULTIPOLYGON) {
         snprintf (err, err_len, "flood: the peak flood polygon has GEOS type %d, not a polygon", type);
@@ -1012,7 +1012,7 @@ static int write_wkb (flood_t *self, const GEOSGeometry *peak, flood_result_t *o
     if (multi)
         GEOSGeom_destroy_r (self->ctx, multi);
     if (!buf)
-        return gfail (self, err, err_len, "WKB writer");
+        return s_gfail (self, err, err_len, "WKB writer");
     if (len > out->peak_wkb_cap) {
         uint8_t *p = realloc (out->peak_wkb, len);
         if (!p) {
@@ -1029,7 +1029,7 @@ static int write_wkb (flood_t *self, const GEOSGeometry *peak, flood_result_t *o
     return 0;
 }
 
-static void zero_result (flood_result_t *out)
+static void s_zero_result (flood_result_t *out)
 {
     out->cust_peak = out->persistence_h = out->cust_auc = 0.0;
     out->area_peak_m2 = out->area_auc_m2h = 0.0;
@@ -1043,10 +1043,10 @@ int flood_run (flood_t *self, const config_t *cfg, const interval_t *const *outa
                char *err, size_t err_len)
 {
     if (flood_check_config (cfg, err, err_len) != 0
-        || check_outages (self, outages, n_outages, err, err_len) != 0)
+        || s_check_outages (self, outages, n_outages, err, err_len) != 0)
         return -1;
-    episode_reset (self);
-    zero_result (out);
+    s_episode_reset (self);
+    s_zero_result (out);
     self->gmsg[0] = '\0';
 
     /* First hour mark at which some front is active, and the end of the
@@ -1079,19 +1079,19 @@ int flood_run (flood_t *self, const config_t *cfg, const interval_t *const *outa
             goto done;
         }
         for (uint32_t p = 0; p < self->np; p++)
-            step_pump (self, p, t, outages[p], n_outages[p], cfg, rng);
-        bool changed = step_conduits (self, cfg, rng);
+            s_step_pump (self, p, t, outages[p], n_outages[p], cfg, rng);
+        bool changed = s_step_conduits (self, cfg, rng);
         self->st.hours++;
         if (changed) {
             int ok = 1;
-            if (self->n_leave > 0 && rebuild_cache (self, &cache, cfg->r_max_m) != 0) {
-                gfail (self, err, err_len, "stable-cache rebuild");
+            if (self->n_leave > 0 && s_rebuild_cache (self, &cache, cfg->r_max_m) != 0) {
+                s_gfail (self, err, err_len, "stable-cache rebuild");
                 goto done;
             }
             if (self->n_add > 0) {
-                cache = union2 (self, cache, union_rmax (self, self->add, self->n_add, cfg->r_max_m, &ok), &ok);
+                cache = s_union2 (self, cache, s_union_rmax (self, self->add, self->n_add, cfg->r_max_m, &ok), &ok);
                 if (!ok) {
-                    gfail (self, err, err_len, "stable-cache union");
+                    s_gfail (self, err, err_len, "stable-cache union");
                     goto done;
                 }
                 self->n_stable += self->n_add;
@@ -1100,12 +1100,12 @@ int flood_run (flood_t *self, const config_t *cfg, const interval_t *const *outa
             for (uint32_t i = 0; i < self->n_set; i++) {
                 uint32_t c = self->set[i];
                 if (self->radius[c] > 0.0 && !(self->flag[c] & F_STABLE)) {
-                    if (gv_reserve (self, ng + 1) != 0) {
+                    if (s_gv_reserve (self, ng + 1) != 0) {
                         snprintf (self->gmsg, sizeof self->gmsg, "out of memory");
                         ok = 0;
                         break;
                     }
-                    if (!(self->gv[ng] = buffer_of (self, c, self->radius[c]))) {
+                    if (!(self->gv[ng] = s_buffer_of (self, c, self->radius[c]))) {
                         ok = 0;
                         break;
                     }
@@ -1115,18 +1115,18 @@ int flood_run (flood_t *self, const config_t *cfg, const interval_t *const *outa
             if (!ok) {
                 for (uint32_t i = 0; i < ng; i++)
                     GEOSGeom_destroy_r (self->ctx, self->gv[i]);
-                gfail (self, err, err_len, "conduit buffer");
+                s_gfail (self, err, err_len, "conduit buffer");
                 goto done;
             }
-            GEOSGeometry *moving = union_gv (self, ng, &ok);
+            GEOSGeometry *moving = s_union_gv (self, ng, &ok);
             GEOSGeometry *base = NULL;
             if (ok && cache && !(base = GEOSGeom_clone_r (self->ctx, cache)))
                 ok = 0;
-            GEOSGeometry *poly = ok ? union2 (self, base, moving, &ok) : NULL;
+            GEOSGeometry *poly = ok ? s_union2 (self, base, moving, &ok) : NULL;
             if (!ok) {
                 if (moving && !base)
                     GEOSGeom_destroy_r (self->ctx, moving);
-                gfail (self, err, err_len, "hourly union");
+                s_gfail (self, err, err_len, "hourly union");
                 goto done;
             }
             if (cur && cur != peak)
@@ -1136,10 +1136,10 @@ int flood_run (flood_t *self, const config_t *cfg, const interval_t *const *outa
             cust = 0;
             if (cur) {
                 if (GEOSArea_r (self->ctx, cur, &area) != 1) {
-                    gfail (self, err, err_len, "GEOSArea");
+                    s_gfail (self, err, err_len, "GEOSArea");
                     goto done;
                 }
-                if (count_customers (self, cur, &cust, err, err_len) != 0)
+                if (s_count_customers (self, cur, &cust, err, err_len) != 0)
                     goto done;
             }
         } else
@@ -1166,9 +1166,9 @@ int flood_run (flood_t *self, const config_t *cfg, const interval_t *const *outa
     }
     out->cust_peak = (double) cust_peak;
     out->cust_auc = (double) cust_auc;
-    if (peak && write_wkb (self, peak, out, err, err_len) != 0)
+    if (peak && s_write_wkb (self, peak, out, err, err_len) != 0)
         goto done;
-    qsort (self->fl, self->n_fl, sizeof *self->fl, u32_cmp);
+    qsort (self->fl, self->n_fl, sizeof *self->fl, s_u32_cmp);
     if (self->n_fl > out->flooded_cap) {
         uint32_t *p = realloc (out->flooded, (size_t) self->n_fl * sizeof *p);
         if (!p) {
@@ -1191,8 +1191,8 @@ done:
     if (cache)
         GEOSGeom_destroy_r (self->ctx, cache);
     if (rc != 0) {
-        episode_reset (self);
-        zero_result (out);
+        s_episode_reset (self);
+        s_zero_result (out);
     }
     return rc;
 }

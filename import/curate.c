@@ -72,7 +72,7 @@ void curate_result_destroy (curate_result_t **self_p)
 
 /* Rounds a non-negative interpolated total to the nearest count; halves go
  * up, which keeps the result independent of the direction of the slope. */
-static uint32_t round_count (double v)
+static uint32_t s_round_count (double v)
 {
     double r = floor (v + 0.5);
     if (r < 0)
@@ -85,7 +85,7 @@ static uint32_t round_count (double v)
 /* Builds event [first, last] from the classified hours. Artifact hours are
  * replaced by the line between the nearest non-artifact hours on each side;
  * both exist because first and last are candidates, hence not artifacts. */
-static int make_event (curate_result_t *r, uint32_t first, uint32_t last, curate_event_t *ev)
+static int s_make_event (curate_result_t *r, uint32_t first, uint32_t last, curate_event_t *ev)
 {
     memset (ev, 0, sizeof *ev);
     ev->first_hour = first;
@@ -109,7 +109,7 @@ static int make_event (curate_result_t *r, uint32_t first, uint32_t last, curate
             next++;
         double a = (double) r->total_out[prev], b = (double) r->total_out[next];
         double w = (double) (h - prev) / (double) (next - prev);
-        ev->observed[h - first] = round_count (a + (b - a) * w);
+        ev->observed[h - first] = s_round_count (a + (b - a) * w);
     }
     uint32_t pk = 0;
     for (uint32_t i = 0; i < ev->n_hours; i++)
@@ -202,7 +202,7 @@ int curate_run (const uint32_t *out, uint32_t n_hours, uint32_t n_feeders,
         if (closes) {
             if (last - first + 1 < p->min_span)
                 r->n_dropped++;
-            else if (make_event (r, first, last, &r->events[r->n_events++]) != 0)
+            else if (s_make_event (r, first, last, &r->events[r->n_events++]) != 0)
                 goto oom;
             open = 0;
         }

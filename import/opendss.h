@@ -40,7 +40,7 @@ typedef struct {
 } opendss_opts_t;
 
 /* Fills opts with the defaults above. */
-void opendss_opts_default (opendss_opts_t *opts);
+void opendss_opts_defaults (opendss_opts_t *opts);
 
 #define OPENDSS_MAX_WARNINGS 8
 

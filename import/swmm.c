@@ -88,7 +88,7 @@ const char *swmm_link_kind_name (int kind)
     return kind >= 0 && kind <= SWMM_LINK_OUTLET ? s_link_kinds[kind] : NULL;
 }
 
-void swmm_opts_init (swmm_opts_t *opts)
+void swmm_opts_defaults (swmm_opts_t *opts)
 {
     memset (opts, 0, sizeof *opts);
     opts->coord_unit_m = 1.0;
@@ -252,7 +252,7 @@ static uint32_t s_name_hash (const char *s)
     return h;
 }
 
-static int hash_init (name_hash_t *h, uint32_t n)
+static int s_hash_init (name_hash_t *h, uint32_t n)
 {
     uint32_t cap = 16;
     while (cap < 2 * (uint64_t) n + 1 && cap < (1u << 31))
@@ -263,7 +263,7 @@ static int hash_init (name_hash_t *h, uint32_t n)
 }
 
 /* Finds name among the records (names at stride bytes apart); NONE if absent. */
-static uint32_t hash_find (const name_hash_t *h, const void *recs, size_t stride,
+static uint32_t s_hash_find (const name_hash_t *h, const void *recs, size_t stride,
                            const char *name)
 {
     for (uint32_t i = s_name_hash (name) & h->mask;; i = (i + 1) & h->mask) {
@@ -277,7 +277,7 @@ static uint32_t hash_find (const name_hash_t *h, const void *recs, size_t stride
 }
 
 /* Inserts record idx; returns NONE, or the index already holding the name. */
-static uint32_t hash_insert (name_hash_t *h, const void *recs, size_t stride, uint32_t idx)
+static uint32_t s_hash_insert (name_hash_t *h, const void *recs, size_t stride, uint32_t idx)
 {
     const char *name = *(const char *const *) ((const char *) recs + (size_t) idx * stride);
     for (uint32_t i = s_name_hash (name) & h->mask;; i = (i + 1) & h->mask) {
@@ -539,10 +539,10 @@ static int s_parse (ctx_t *c)
 static int s_resolve (ctx_t *c)
 {
     swmm_report_t *r = c->rep;
-    if (hash_init (&c->node_h, c->n_nodes) || hash_init (&c->link_h, c->n_links))
+    if (s_hash_init (&c->node_h, c->n_nodes) || s_hash_init (&c->link_h, c->n_links))
         return s_oom (c);
     for (uint32_t i = 0; i < c->n_nodes; i++) {
-        uint32_t prev = hash_insert (&c->node_h, c->nodes, sizeof *c->nodes, i);
+        uint32_t prev = s_hash_insert (&c->node_h, c->nodes, sizeof *c->nodes, i);
         if (prev != NONE)
             return s_fail (c, c->nodes[i].line,
                            "[%s] %s: node already defined at line %u as %s '%s' "
@@ -552,7 +552,7 @@ static int s_resolve (ctx_t *c)
                            c->nodes[prev].name);
     }
     for (uint32_t i = 0; i < c->n_links; i++) {
-        uint32_t prev = hash_insert (&c->link_h, c->links, sizeof *c->links, i);
+        uint32_t prev = s_hash_insert (&c->link_h, c->links, sizeof *c->links, i);
         if (prev != NONE)
             return s_fail (c, c->links[i].line,
                            "[%s] %s: link already defined at line %u as %s '%s' "
@@ -563,7 +563,7 @@ static int s_resolve (ctx_t *c)
     }
     for (uint32_t i = 0; i < c->n_coords; i++) {
         const pt_rec_t *p = &c->coords[i];
-        uint32_t n = hash_find (&c->node_h, c->nodes, sizeof *c->nodes, p->name);
+        uint32_t n = s_hash_find (&c->node_h, c->nodes, sizeof *c->nodes, p->name);
         if (n == NONE) {
             if (r)
                 r->coordinates_unmatched++;
@@ -581,11 +581,11 @@ static int s_resolve (ctx_t *c)
     for (uint32_t i = 0; i < c->n_links; i++) {
         link_rec_t *l = &c->links[i];
         const char *sec = s_link_sections[l->kind];
-        l->from = hash_find (&c->node_h, c->nodes, sizeof *c->nodes, l->from_s);
+        l->from = s_hash_find (&c->node_h, c->nodes, sizeof *c->nodes, l->from_s);
         if (l->from == NONE)
             return s_fail (c, l->line, "[%s] %s: from-node '%s' is not defined", sec, l->name,
                            l->from_s);
-        l->to = hash_find (&c->node_h, c->nodes, sizeof *c->nodes, l->to_s);
+        l->to = s_hash_find (&c->node_h, c->nodes, sizeof *c->nodes, l->to_s);
         if (l->to == NONE)
             return s_fail (c, l->line, "[%s] %s: to-node '%s' is not defined", sec, l->name,
                            l->to_s);
@@ -602,7 +602,7 @@ static int s_resolve (ctx_t *c)
                            sec, l->name, l->to_s);
     }
     for (uint32_t i = 0; i < c->n_verts; i++) {
-        uint32_t l = hash_find (&c->link_h, c->links, sizeof *c->links, c->verts[i].name);
+        uint32_t l = s_hash_find (&c->link_h, c->links, sizeof *c->links, c->verts[i].name);
         if (l == NONE) {
             if (r)
                 r->vertices_unmatched++;
@@ -627,14 +627,14 @@ typedef struct {
     uint32_t *start, *item;
 } grid_t;
 
-static void grid_free (grid_t *g)
+static void s_grid_free (grid_t *g)
 {
     free (g->start);
     free (g->item);
     memset (g, 0, sizeof *g);
 }
 
-static int grid_build (grid_t *g, const area_t *a, double radius)
+static int s_grid_build (grid_t *g, const area_t *a, double radius)
 {
     memset (g, 0, sizeof *g);
     if (a->n_nodes == 0)
@@ -660,7 +660,7 @@ static int grid_build (grid_t *g, const area_t *a, double radius)
     g->start = calloc (ncell + 1, sizeof *g->start);
     g->item = malloc ((size_t) a->n_nodes * sizeof *g->item);
     if (!g->start || !g->item) {
-        grid_free (g);
+        s_grid_free (g);
         return -1;
     }
     for (uint32_t i = 0; i < a->n_nodes; i++) {
@@ -672,7 +672,7 @@ static int grid_build (grid_t *g, const area_t *a, double radius)
         g->start[k + 1] += g->start[k];
     uint32_t *fill = malloc ((ncell ? ncell : 1) * sizeof *fill);
     if (!fill) {
-        grid_free (g);
+        s_grid_free (g);
         return -1;
     }
     memcpy (fill, g->start, ncell * sizeof *fill);
@@ -699,7 +699,7 @@ static bool s_cell_range (double v, double r, double origin, double cell, uint32
 
 /* Nearest bus within radius (inclusive); ties go to the lowest bus index
  * so the mapping does not depend on the grid layout. NONE when none. */
-static uint32_t grid_nearest (const grid_t *g, const area_t *a, double x, double y,
+static uint32_t s_grid_nearest (const grid_t *g, const area_t *a, double x, double y,
                               double radius, double *dist)
 {
     uint32_t best = NONE, cx0, cx1, cy0, cy1;
@@ -840,7 +840,7 @@ static int s_pump_table (ctx_t *c, const area_t *a, const grid_t *g, uint32_t *b
                                      "got '%.60s'", s);
             goto done;
         }
-        uint32_t l = hash_find (&c->link_h, c->links, sizeof *c->links, f[0]);
+        uint32_t l = s_hash_find (&c->link_h, c->links, sizeof *c->links, f[0]);
         if (l == NONE || c->links[l].kind != LINK_PUMP) {
             if (l == NONE)
                 s_fail_in (c, csv, line, "pump '%s' is not defined in %s", f[0], c->path);
@@ -863,7 +863,7 @@ static int s_pump_table (ctx_t *c, const area_t *a, const grid_t *g, uint32_t *b
             bus[l] = (uint32_t) v1;
         } else {
             double d;
-            bus[l] = grid_nearest (g, a, v1, v2, c->o.max_pump_distance_m, &d);
+            bus[l] = s_grid_nearest (g, a, v1, v2, c->o.max_pump_distance_m, &d);
             if (bus[l] == NONE) {
                 s_fail_in (c, csv, line, "pump '%s': no power bus within %g m of (%s, %s)",
                            f[0], c->o.max_pump_distance_m, f[1], f[2]);
@@ -892,7 +892,7 @@ typedef struct {
     uint32_t *node_rec;  /* node record of each stored node */
 } layer_t;
 
-static void layer_free (layer_t *L)
+static void s_layer_free (layer_t *L)
 {
     free (L->sx); free (L->sy); free (L->cf); free (L->ct); free (L->cv);
     free (L->cl); free (L->vx); free (L->vy); free (L->pn); free (L->pp);
@@ -961,7 +961,7 @@ static int s_build_geometry (ctx_t *c, layer_t *L)
     }
     L->cv[L->nc] = off;
     for (uint32_t i = 0; i < c->n_verts; i++) {
-        uint32_t l = hash_find (&c->link_h, c->links, sizeof *c->links, c->verts[i].name);
+        uint32_t l = s_hash_find (&c->link_h, c->links, sizeof *c->links, c->verts[i].name);
         if (l == NONE || cursor[l] == NONE)
             continue;
         L->vx[cursor[l]] = c->verts[i].x;
@@ -1006,7 +1006,7 @@ static int s_map_pumps (ctx_t *c, const area_t *a, layer_t *L)
     uint8_t *how = calloc (c->n_links ? c->n_links : 1, 1);
     double *dist = calloc (c->n_links ? c->n_links : 1, sizeof *dist);
     uint8_t *well_seen = calloc (c->n_nodes ? c->n_nodes : 1, 1);
-    if (grid_build (&g, a, c->o.max_pump_distance_m) || !bus || !how || !dist || !well_seen) {
+    if (s_grid_build (&g, a, c->o.max_pump_distance_m) || !bus || !how || !dist || !well_seen) {
         s_oom (c);
         goto done;
     }
@@ -1028,7 +1028,7 @@ static int s_map_pumps (ctx_t *c, const area_t *a, layer_t *L)
                 r->pumps_mapped_explicit++;
         } else {
             const node_rec_t *w = &c->nodes[l->from];
-            bus[i] = grid_nearest (&g, a, w->x, w->y, c->o.max_pump_distance_m, &dist[i]);
+            bus[i] = s_grid_nearest (&g, a, w->x, w->y, c->o.max_pump_distance_m, &dist[i]);
             if (bus[i] == NONE) {
                 dist[i] = s_nearest_any (a, w->x, w->y);
                 unmapped++;
@@ -1090,7 +1090,7 @@ static int s_map_pumps (ctx_t *c, const area_t *a, layer_t *L)
         }
     rc = 0;
 done:
-    grid_free (&g);
+    s_grid_free (&g);
     free (bus);
     free (how);
     free (dist);
@@ -1205,7 +1205,7 @@ int swmm_import (const char *inp_path, const swmm_opts_t *opts, area_t *area,
     if (opts)
         c.o = *opts;
     else
-        swmm_opts_init (&c.o);
+        swmm_opts_defaults (&c.o);
     if (!inp_path || !area)
         return s_fail (&c, 0, "swmm_import needs a file path and an area");
     if (area->sewer_x || area->n_sewer_nodes || area->n_conduits)
@@ -1248,7 +1248,7 @@ int swmm_import (const char *inp_path, const swmm_opts_t *opts, area_t *area,
 done:
     if (rc != 0)
         s_report_own_unmapped (report);
-    layer_free (&L);
+    s_layer_free (&L);
     free (c.buf);
     free (c.nodes);
     free (c.links);

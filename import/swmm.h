@@ -70,7 +70,7 @@ typedef struct {
 /* Fills opts with the defaults: coordinates and lengths in metres, no
  * offset, polyline lengths, 500 m pump search radius, no table, fail on
  * unmapped pumps, unknown sections refused. */
-void swmm_opts_init (swmm_opts_t *opts);
+void swmm_opts_defaults (swmm_opts_t *opts);
 
 typedef enum {
     SWMM_NODE_JUNCTION = 0,

@@ -57,7 +57,7 @@ int weather_field_from_name (const char *name)
 }
 
 /* How the field is called in messages, for error texts. */
-static const char *field_label (weather_field_t field, const char *short_name)
+static const char *s_field_label (weather_field_t field, const char *short_name)
 {
     switch (field) {
     case WEATHER_GUST: return "GUST (shortName gust / i10fg, paramId 260065)";
@@ -66,30 +66,30 @@ static const char *field_label (weather_field_t field, const char *short_name)
     }
 }
 
-static void get_str (codes_handle *h, const char *key, char *buf, size_t len)
+static void s_get_str (codes_handle *h, const char *key, char *buf, size_t len)
 {
     size_t n = len;
     if (codes_get_string (h, key, buf, &n) != 0)
         buf[0] = '\0';
 }
 
-static long get_long (codes_handle *h, const char *key, long dflt)
+static long s_get_long (codes_handle *h, const char *key, long dflt)
 {
     long v;
     return codes_get_long (h, key, &v) == 0 ? v : dflt;
 }
 
 /* Which part of the asked field message h is, if any. */
-static int msg_role (codes_handle *h, weather_field_t field, const char *short_name)
+static int s_msg_role (codes_handle *h, weather_field_t field, const char *short_name)
 {
     char sn[64];
-    get_str (h, "shortName", sn, sizeof sn);
+    s_get_str (h, "shortName", sn, sizeof sn);
     if (field == WEATHER_NAMED)
         return short_name && strcmp (sn, short_name) == 0 ? ROLE_MAIN : ROLE_NONE;
     if (field == WEATHER_GUST) {
         if (strcmp (sn, "gust") == 0 || strcmp (sn, "i10fg") == 0)
             return ROLE_MAIN;
-        return get_long (h, "paramId", -1) == 260065 ? ROLE_MAIN : ROLE_NONE;
+        return s_get_long (h, "paramId", -1) == 260065 ? ROLE_MAIN : ROLE_NONE;
     }
     if (strcmp (sn, "10u") == 0)
         return ROLE_MAIN;
@@ -97,15 +97,15 @@ static int msg_role (codes_handle *h, weather_field_t field, const char *short_n
         return ROLE_V;
     if (strcmp (sn, "u") == 0 || strcmp (sn, "v") == 0) {
         char tl[64];
-        get_str (h, "typeOfLevel", tl, sizeof tl);
-        if (strcmp (tl, "heightAboveGround") == 0 && get_long (h, "level", -1) == 10)
+        s_get_str (h, "typeOfLevel", tl, sizeof tl);
+        if (strcmp (tl, "heightAboveGround") == 0 && s_get_long (h, "level", -1) == 10)
             return sn[0] == 'u' ? ROLE_MAIN : ROLE_V;
     }
     return ROLE_NONE;
 }
 
 /* Valid time of a message in unix seconds (UTC). */
-static int msg_valid_time (codes_handle *h, int64_t *t)
+static int s_msg_valid_time (codes_handle *h, int64_t *t)
 {
     long d, hm;
     if (codes_get_long (h, "validityDate", &d) != 0 || codes_get_long (h, "validityTime", &hm) != 0)
@@ -120,7 +120,7 @@ static int msg_valid_time (codes_handle *h, int64_t *t)
     return 0;
 }
 
-static void fmt_time (int64_t t, char *buf, size_t len)
+static void s_fmt_time (int64_t t, char *buf, size_t len)
 {
     time_t tt = (time_t) t;
     struct tm tm;
@@ -135,7 +135,7 @@ typedef struct {
     PJ *pj; /* EPSG:4326 -> EPSG:srid, lon/lat order */
 } xform_t;
 
-static void xform_close (xform_t *x)
+static void s_xform_close (xform_t *x)
 {
     if (x->pj)
         proj_destroy (x->pj);
@@ -145,7 +145,7 @@ static void xform_close (xform_t *x)
     x->ctx = NULL;
 }
 
-static int xform_open (xform_t *x, int32_t srid, char *err, size_t err_len)
+static int s_xform_open (xform_t *x, int32_t srid, char *err, size_t err_len)
 {
     x->pj = NULL;
     x->ctx = proj_context_create ();
@@ -165,13 +165,13 @@ static int xform_open (xform_t *x, int32_t srid, char *err, size_t err_len)
     if (!x->pj) {
         err_set (err, err_len, "PROJ: no transformation from EPSG:4326 to %s: %s", target,
                  proj_context_errno_string (x->ctx, proj_context_errno (x->ctx)));
-        xform_close (x);
+        s_xform_close (x);
         return -1;
     }
     return 0;
 }
 
-static bool xform (const xform_t *x, PJ_DIRECTION dir, double a, double b, double *oa, double *ob)
+static bool s_xform (const xform_t *x, PJ_DIRECTION dir, double a, double b, double *oa, double *ob)
 {
     PJ_COORD c = proj_trans (x->pj, dir, proj_coord (a, b, 0, 0));
     if (!isfinite (c.xy.x) || !isfinite (c.xy.y) || c.xy.x == HUGE_VAL)
@@ -196,7 +196,7 @@ typedef struct {
     double *p_w;
 } gmap_t;
 
-static void gmap_free (gmap_t *m)
+static void s_gmap_free (gmap_t *m)
 {
     free (m->cell_index);
     free (m->cell_x);
@@ -207,7 +207,7 @@ static void gmap_free (gmap_t *m)
     memset (m, 0, sizeof *m);
 }
 
-static double norm_lon (double lon)
+static double s_norm_lon (double lon)
 {
     double l = fmod (lon + 180.0, 360.0);
     if (l < 0)
@@ -216,7 +216,7 @@ static double norm_lon (double lon)
 }
 
 /* Position of grid index k among the kept cells, or -1. */
-static long cell_find (const gmap_t *m, long k)
+static long s_cell_find (const gmap_t *m, long k)
 {
     long lo = 0, hi = (long) m->n_cells - 1;
     while (lo <= hi) {
@@ -233,7 +233,7 @@ static long cell_find (const gmap_t *m, long k)
 
 /* A first guess of the grid spacing in metres, only to size the margin of
  * the lat/lon pre-filter (generous on purpose). */
-static double spacing_guess (codes_handle *h)
+static double s_spacing_guess (codes_handle *h)
 {
     double dx, dy;
     if (codes_get_double (h, "DxInMetres", &dx) == 0 && codes_get_double (h, "DyInMetres", &dy) == 0 &&
@@ -251,7 +251,7 @@ static double spacing_guess (codes_handle *h)
  * the area's centre to its neighbours along i and along j. Grids without a
  * row structure (reduced grids) use the distance to the nearest kept point
  * for both. */
-static int gmap_spacing (gmap_t *m, codes_handle *h, double cx, double cy, const char *where,
+static int s_gmap_spacing (gmap_t *m, codes_handle *h, double cx, double cy, const char *where,
                          char *err, size_t err_len)
 {
     uint32_t c0 = 0;
@@ -263,16 +263,16 @@ static int gmap_spacing (gmap_t *m, codes_handle *h, double cx, double cy, const
             c0 = c;
         }
     }
-    long ni = get_long (h, "Ni", -1), nj = get_long (h, "Nj", -1);
-    long jcons = get_long (h, "jPointsAreConsecutive", 0);
+    long ni = s_get_long (h, "Ni", -1), nj = s_get_long (h, "Nj", -1);
+    long jcons = s_get_long (h, "jPointsAreConsecutive", 0);
     long k = m->cell_index[c0];
     long ki = -1, kj = -1;
     if (ni > 1 && nj > 1 && ni != CODES_MISSING_LONG && nj != CODES_MISSING_LONG &&
         (size_t) (ni * nj) == m->n_points) {
         long i = jcons ? k / nj : k % ni, j = jcons ? k % nj : k / ni;
         long si = jcons ? nj : 1, sj = jcons ? 1 : ni;
-        ki = cell_find (m, i + 1 < ni ? k + si : k - si);
-        kj = cell_find (m, j + 1 < nj ? k + sj : k - sj);
+        ki = s_cell_find (m, i + 1 < ni ? k + si : k - si);
+        kj = s_cell_find (m, j + 1 < nj ? k + sj : k - sj);
     }
     if (ki >= 0 && kj >= 0) {
         m->cell_w = hypot (m->cell_x[ki] - m->cell_x[c0], m->cell_y[ki] - m->cell_y[c0]);
@@ -293,7 +293,7 @@ static int gmap_spacing (gmap_t *m, codes_handle *h, double cx, double cy, const
 
 /* The weights of each patch (see weather.h): overlap areas of the cells
  * overlapping it, or weight 1 on the nearest cell. */
-static int gmap_weights (gmap_t *m, const area_t *area, const char *where, char *err, size_t err_len)
+static int s_gmap_weights (gmap_t *m, const area_t *area, const char *where, char *err, size_t err_len)
 {
     double hw = m->cell_w / 2, hh = m->cell_h / 2, cell_area = m->cell_w * m->cell_h;
     size_t cap = (size_t) area->n_patches * 4 + 16, len = 0;
@@ -379,7 +379,7 @@ oom:
 }
 
 /* Builds the cell map from message h's grid. where names the message. */
-static int gmap_build (gmap_t *m, codes_handle *h, const area_t *area, const char *where, char *err,
+static int s_gmap_build (gmap_t *m, codes_handle *h, const area_t *area, const char *where, char *err,
                        size_t err_len)
 {
     memset (m, 0, sizeof *m);
@@ -395,7 +395,7 @@ static int gmap_build (gmap_t *m, codes_handle *h, const area_t *area, const cha
         goto fail;
     }
     m->n_points = np;
-    get_str (h, "md5GridSection", m->md5, sizeof m->md5);
+    s_get_str (h, "md5GridSection", m->md5, sizeof m->md5);
 
     /* The area's bounding box, widened by two cells. */
     double bx0 = INFINITY, by0 = INFINITY, bx1 = -INFINITY, by1 = -INFINITY;
@@ -406,13 +406,13 @@ static int gmap_build (gmap_t *m, codes_handle *h, const area_t *area, const cha
         bx1 = fmax (bx1, b[2]);
         by1 = fmax (by1, b[3]);
     }
-    double margin = 2.0 * spacing_guess (h);
+    double margin = 2.0 * s_spacing_guess (h);
     bx0 -= margin;
     by0 -= margin;
     bx1 += margin;
     by1 += margin;
 
-    if (xform_open (&x, area->srid, err, err_len) != 0)
+    if (s_xform_open (&x, area->srid, err, err_len) != 0)
         goto fail;
     /* Its lon/lat extent from a densified boundary: the box's image is not
      * a box, but for a projected area its extremes lie on the boundary. */
@@ -424,22 +424,22 @@ static int gmap_build (gmap_t *m, codes_handle *h, const area_t *area, const cha
         double py[4] = {by0, by0 + t * (by1 - by0), by1, by1 - t * (by1 - by0)};
         for (int e = 0; e < 4; e++) {
             double lo, la;
-            if (!xform (&x, PJ_INV, px[e], py[e], &lo, &la)) {
+            if (!s_xform (&x, PJ_INV, px[e], py[e], &lo, &la)) {
                 err_set (err, err_len, "%s: the area's extent cannot be converted to lon/lat (EPSG:%d)",
                          where, (int) area->srid);
                 goto fail;
             }
             la0 = fmin (la0, la);
             la1 = fmax (la1, la);
-            lo0 = fmin (lo0, norm_lon (lo));
-            lo1 = fmax (lo1, norm_lon (lo));
+            lo0 = fmin (lo0, s_norm_lon (lo));
+            lo1 = fmax (lo1, s_norm_lon (lo));
         }
     }
 
     it = codes_grib_iterator_new (h, 0, &ecode);
     if (!it) {
         char gt[64];
-        get_str (h, "gridType", gt, sizeof gt);
+        s_get_str (h, "gridType", gt, sizeof gt);
         err_set (err, err_len, "%s: cannot iterate over grid type %s: %s", where, gt,
                  codes_get_error_message (ecode));
         goto fail;
@@ -447,7 +447,7 @@ static int gmap_build (gmap_t *m, codes_handle *h, const area_t *area, const cha
     double la, lo, v;
     size_t k = 0;
     while (codes_grib_iterator_next (it, &la, &lo, &v)) {
-        lo = norm_lon (lo);
+        lo = s_norm_lon (lo);
         if (la >= la0 && la <= la1 && lo >= lo0 && lo <= lo1) {
             if (m->n_cells == cap) {
                 cap = cap ? cap * 2 : 256;
@@ -485,7 +485,7 @@ static int gmap_build (gmap_t *m, codes_handle *h, const area_t *area, const cha
     uint32_t kept = 0;
     for (uint32_t c = 0; c < m->n_cells; c++) {
         double px, py;
-        if (!xform (&x, PJ_FWD, lon[c], lat[c], &px, &py))
+        if (!s_xform (&x, PJ_FWD, lon[c], lat[c], &px, &py))
             continue;
         if (px < bx0 || px > bx1 || py < by0 || py > by1)
             continue;
@@ -500,13 +500,13 @@ static int gmap_build (gmap_t *m, codes_handle *h, const area_t *area, const cha
                  where, kept);
         goto fail;
     }
-    if (gmap_spacing (m, h, (bx0 + bx1) / 2, (by0 + by1) / 2, where, err, err_len) != 0)
+    if (s_gmap_spacing (m, h, (bx0 + bx1) / 2, (by0 + by1) / 2, where, err, err_len) != 0)
         goto fail;
-    if (gmap_weights (m, area, where, err, err_len) != 0)
+    if (s_gmap_weights (m, area, where, err, err_len) != 0)
         goto fail;
     free (lat);
     free (lon);
-    xform_close (&x);
+    s_xform_close (&x);
     return 0;
 oom:
     err_set (err, err_len, "out of memory");
@@ -515,14 +515,14 @@ fail:
         codes_grib_iterator_delete (it);
     free (lat);
     free (lon);
-    xform_close (&x);
-    gmap_free (m);
+    s_xform_close (&x);
+    s_gmap_free (m);
     return -1;
 }
 
 /* The values of the map's cells in message h, NAN where the message has a
  * missing value (bitmap). */
-static int gmap_read (const gmap_t *m, codes_handle *h, double *out, const char *where, char *err,
+static int s_gmap_read (const gmap_t *m, codes_handle *h, double *out, const char *where, char *err,
                       size_t err_len)
 {
     int rc = codes_get_double_elements (h, "values", m->cell_index, (long) m->n_cells, out);
@@ -530,7 +530,7 @@ static int gmap_read (const gmap_t *m, codes_handle *h, double *out, const char 
         err_set (err, err_len, "%s: cannot decode values: %s", where, codes_get_error_message (rc));
         return -1;
     }
-    if (get_long (h, "bitmapPresent", 0)) {
+    if (s_get_long (h, "bitmapPresent", 0)) {
         double miss = 9999;
         codes_get_double (h, "missingValue", &miss);
         for (uint32_t c = 0; c < m->n_cells; c++)
@@ -541,7 +541,7 @@ static int gmap_read (const gmap_t *m, codes_handle *h, double *out, const char 
 }
 
 /* Patch values from cell values (NAN cells left out of the weights). */
-static int gmap_apply (const gmap_t *m, const double *cellv, float *out, uint32_t hour, char *err,
+static int s_gmap_apply (const gmap_t *m, const double *cellv, float *out, uint32_t hour, char *err,
                        size_t err_len)
 {
     for (uint32_t p = 0; p < m->n_patches; p++) {
@@ -563,7 +563,7 @@ static int gmap_apply (const gmap_t *m, const double *cellv, float *out, uint32_
 }
 
 /* "3, 5-7, 9" for the hours whose flag is 0 (at most a few runs). */
-static void missing_hours (const unsigned char *have, uint32_t n, char *buf, size_t len)
+static void s_missing_hours (const unsigned char *have, uint32_t n, char *buf, size_t len)
 {
     size_t used = 0;
     int runs = 0;
@@ -605,7 +605,7 @@ int weather_grib_files (const char *const *paths, size_t n, weather_field_t fiel
         err_set (err, err_len, "weather: need at least one file, one hour and an area with patches");
         return -1;
     }
-    const char *label = field_label (field, short_name);
+    const char *label = s_field_label (field, short_name);
     int n_roles = field == WEATHER_WIND10 ? 2 : 1;
     gmap_t map = {0};
     bool have_map = false;
@@ -647,13 +647,13 @@ int weather_grib_files (const char *const *paths, size_t n, weather_field_t fiel
             }
             char where[1200];
             snprintf (where, sizeof where, "%s: message %u", path, msgno);
-            int role = msg_role (h, field, short_name);
+            int role = s_msg_role (h, field, short_name);
             if (role != ROLE_NONE) {
                 roles_here |= role;
                 if (found_any[role] < 0)
                     found_any[role] = (int) fi;
                 int64_t t;
-                if (msg_valid_time (h, &t) != 0) {
+                if (s_msg_valid_time (h, &t) != 0) {
                     err_set (err, err_len, "%s: no valid time (validityDate/validityTime)", where);
                     goto fail;
                 }
@@ -661,7 +661,7 @@ int weather_grib_files (const char *const *paths, size_t n, weather_field_t fiel
                 if (off >= 0 && off % 3600 == 0 && off / 3600 < (int64_t) n_hours) {
                     uint32_t hour = (uint32_t) (off / 3600);
                     if (!have_map) {
-                        if (gmap_build (&map, h, area, where, err, err_len) != 0)
+                        if (s_gmap_build (&map, h, area, where, err, err_len) != 0)
                             goto fail;
                         have_map = true;
                         for (int r = 0; r < n_roles; r++) {
@@ -671,7 +671,7 @@ int weather_grib_files (const char *const *paths, size_t n, weather_field_t fiel
                         }
                     } else {
                         char md5[64];
-                        get_str (h, "md5GridSection", md5, sizeof md5);
+                        s_get_str (h, "md5GridSection", md5, sizeof md5);
                         size_t np = 0;
                         codes_get_size (h, "values", &np);
                         if (strcmp (md5, map.md5) != 0 || np != map.n_points) {
@@ -683,12 +683,12 @@ int weather_grib_files (const char *const *paths, size_t n, weather_field_t fiel
                     int r = role == ROLE_V ? 1 : 0;
                     if (src[r][hour] >= 0) {
                         char ts[32];
-                        fmt_time (t, ts, sizeof ts);
+                        s_fmt_time (t, ts, sizeof ts);
                         err_set (err, err_len, "%s: a second %s message for hour %u (%s); the first is in %s",
                                  where, role == ROLE_V ? "V" : label, hour, ts, paths[src[r][hour]]);
                         goto fail;
                     }
-                    if (gmap_read (&map, h, cells[r] + (size_t) hour * map.n_cells, where, err,
+                    if (s_gmap_read (&map, h, cells[r] + (size_t) hour * map.n_cells, where, err,
                                    err_len) != 0)
                         goto fail;
                     src[r][hour] = (int32_t) fi;
@@ -727,8 +727,8 @@ int weather_grib_files (const char *const *paths, size_t n, weather_field_t fiel
         }
         if (missing) {
             char list[256], ts[32];
-            missing_hours (have, n_hours, list, sizeof list);
-            fmt_time (start_unix, ts, sizeof ts);
+            s_missing_hours (have, n_hours, list, sizeof list);
+            s_fmt_time (start_unix, ts, sizeof ts);
             err_set (err, err_len, "no %s data for hour(s) %s of the %u-hour window from %s in %s%s",
                      field == WEATHER_WIND10 ? (r ? "10v" : "10u") : label, list, n_hours, ts,
                      paths[0], n > 1 ? " and the other files" : "");
@@ -752,7 +752,7 @@ int weather_grib_files (const char *const *paths, size_t n, weather_field_t fiel
                 speed[c] = hypot (cv[c], vv[c]);
             cv = speed;
         }
-        if (gmap_apply (&map, cv, out->gust + (size_t) k * area->n_patches, k, err, err_len) != 0)
+        if (s_gmap_apply (&map, cv, out->gust + (size_t) k * area->n_patches, k, err, err_len) != 0)
             goto fail;
     }
     free (speed);
@@ -761,7 +761,7 @@ int weather_grib_files (const char *const *paths, size_t n, weather_field_t fiel
         free (cells[r]);
         free (src[r]);
     }
-    gmap_free (&map);
+    s_gmap_free (&map);
     return 0;
 oom:
     err_set (err, err_len, "out of memory");
@@ -776,7 +776,7 @@ fail:
         free (cells[r]);
         free (src[r]);
     }
-    gmap_free (&map);
+    s_gmap_free (&map);
     event_free (out);
     memset (out, 0, sizeof *out);
     return -1;
@@ -784,7 +784,7 @@ fail:
 
 /* ---- nearest grid point ----------------------------------------------- */
 
-static int nearest_in (codes_handle *h, double lat, double lon, double *value, double *glat,
+static int s_nearest_in (codes_handle *h, double lat, double lon, double *value, double *glat,
                        double *glon, int *index, const char *where, char *err, size_t err_len)
 {
     int ecode = 0;
@@ -808,7 +808,7 @@ static int nearest_in (codes_handle *h, double lat, double lon, double *value, d
     for (size_t i = 1; i < len; i++)
         if (od[i] < od[best])
             best = i;
-    if (get_long (h, "bitmapPresent", 0)) {
+    if (s_get_long (h, "bitmapPresent", 0)) {
         double miss = 9999;
         codes_get_double (h, "missingValue", &miss);
         if (ov[best] == miss) {
@@ -862,16 +862,16 @@ int weather_value_nearest (const char *grib_path, weather_field_t field, const c
                          msgno, codes_get_error_message (ecode));
                 goto done;
             }
-            int role = msg_role (h, field, short_name);
+            int role = s_msg_role (h, field, short_name);
             int64_t t = 0;
             if (pass == 0 && role == ROLE_MAIN) {
                 hu = h;
                 h = NULL;
-                if (msg_valid_time (hu, &t_u) != 0)
+                if (s_msg_valid_time (hu, &t_u) != 0)
                     t_u = INT64_MIN;
                 break;
             }
-            if (pass == 1 && role == ROLE_V && msg_valid_time (h, &t) == 0 && t == t_u) {
+            if (pass == 1 && role == ROLE_V && s_msg_valid_time (h, &t) == 0 && t == t_u) {
                 hv = h;
                 h = NULL;
                 break;
@@ -887,19 +887,19 @@ int weather_value_nearest (const char *grib_path, weather_field_t field, const c
     if (!hu || (field == WEATHER_WIND10 && !hv)) {
         err_set (err, err_len, "%s: no %s message in the file", grib_path,
                  field == WEATHER_WIND10 ? (hu ? "10v (at the valid time of the first 10u)" : "10u")
-                                         : field_label (field, short_name));
+                                         : s_field_label (field, short_name));
         goto done;
     }
     char where[1100];
     snprintf (where, sizeof where, "%s", grib_path);
     double v, glat, glon;
     int idx;
-    if (nearest_in (hu, lat, lon, &v, &glat, &glon, &idx, where, err, err_len) != 0)
+    if (s_nearest_in (hu, lat, lon, &v, &glat, &glon, &idx, where, err, err_len) != 0)
         goto done;
     if (hv) {
         char m1[64], m2[64];
-        get_str (hu, "md5GridSection", m1, sizeof m1);
-        get_str (hv, "md5GridSection", m2, sizeof m2);
+        s_get_str (hu, "md5GridSection", m1, sizeof m1);
+        s_get_str (hv, "md5GridSection", m2, sizeof m2);
         double vv;
         if (strcmp (m1, m2) != 0) {
             err_set (err, err_len, "%s: 10u and 10v are on different grids", grib_path);
@@ -930,7 +930,7 @@ done:
 
 /* ---- CSV -------------------------------------------------------------- */
 
-static char *trim (char *s)
+static char *s_trim (char *s)
 {
     while (isspace ((unsigned char) *s))
         s++;
@@ -941,7 +941,7 @@ static char *trim (char *s)
 }
 
 /* A UTC timestamp "YYYY-MM-DD[T ]HH:MM[:SS][Z]". 0 / -1. */
-static int parse_timestamp (const char *s, int64_t *t)
+static int s_parse_timestamp (const char *s, int64_t *t)
 {
     int y, mo, d, hh, mi, ss = 0, n = 0;
     char sep;
@@ -971,7 +971,7 @@ static int parse_timestamp (const char *s, int64_t *t)
     return 0;
 }
 
-static bool parse_uint (const char *s, unsigned long *v)
+static bool s_parse_uint (const char *s, unsigned long *v)
 {
     if (!isdigit ((unsigned char) *s))
         return false;
@@ -1007,7 +1007,7 @@ int weather_csv (const char *path, const area_t *area, int64_t start_unix, uint3
     out->start_unix = start_unix;
     while (getline (&buf, &cap, f) >= 0) {
         line++;
-        char *s = trim (buf);
+        char *s = s_trim (buf);
         if (!*s)
             continue;
         char *fld[4] = {NULL};
@@ -1026,7 +1026,7 @@ int weather_csv (const char *path, const area_t *area, int64_t start_unix, uint3
             goto fail;
         }
         for (int i = 0; i < 3; i++)
-            fld[i] = trim (fld[i]);
+            fld[i] = s_trim (fld[i]);
         if (!header) {
             if (strcasecmp (fld[0], "patch") != 0 || strcasecmp (fld[1], "hour") != 0 ||
                 strcasecmp (fld[2], "gust") != 0) {
@@ -1037,7 +1037,7 @@ int weather_csv (const char *path, const area_t *area, int64_t start_unix, uint3
             continue;
         }
         unsigned long patch, hour;
-        if (!parse_uint (fld[0], &patch)) {
+        if (!s_parse_uint (fld[0], &patch)) {
             err_set (err, err_len, "%s:%u: patch '%s' is not a patch index", path, line, fld[0]);
             goto fail;
         }
@@ -1046,7 +1046,7 @@ int weather_csv (const char *path, const area_t *area, int64_t start_unix, uint3
                      patch, area->n_patches);
             goto fail;
         }
-        if (parse_uint (fld[1], &hour)) {
+        if (s_parse_uint (fld[1], &hour)) {
             if (hour >= n_hours) {
                 err_set (err, err_len, "%s:%u: hour %lu is outside the %u-hour window", path, line,
                          hour, n_hours);
@@ -1054,7 +1054,7 @@ int weather_csv (const char *path, const area_t *area, int64_t start_unix, uint3
             }
         } else {
             int64_t t;
-            if (parse_timestamp (fld[1], &t) != 0) {
+            if (s_parse_timestamp (fld[1], &t) != 0) {
                 err_set (err, err_len,
                          "%s:%u: hour '%s' is neither an hour index nor a UTC timestamp "
                          "YYYY-MM-DDTHH:MM[:SS][Z]", path, line, fld[1]);

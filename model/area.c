@@ -177,7 +177,7 @@ uint64_t area_total_customers (const area_t *self)
  * to a root, memoising the root found; a walk that revisits a node of its own
  * path is a cycle. Iterative, so a long feeder cannot overflow the stack.
  * O(nodes + edges). */
-static int check_tree (const area_t *self, char *err, size_t err_len)
+static int s_check_tree (const area_t *self, char *err, size_t err_len)
 {
     const uint32_t none = UINT32_MAX;
     int rc = -1;
@@ -253,7 +253,7 @@ done:
  * breadth-first and imported networks do have loops. A conduit's stored
  * length is not compared with its polyline, because imported lengths are
  * surveyed along the pipe and may legitimately differ. */
-static int check_sewer (const area_t *self, char *err, size_t err_len)
+static int s_check_sewer (const area_t *self, char *err, size_t err_len)
 {
     if (!self->sewer_x) {
         if (self->n_sewer_nodes || self->n_conduits || self->n_vertices || self->n_pumps) {
@@ -412,7 +412,7 @@ int area_validate (const area_t *self, char *err, size_t err_len)
             snprintf (err, err_len, "area: depot %u has a non-finite coordinate", d);
             return -1;
         }
-    if (check_sewer (self, err, err_len) != 0)
+    if (s_check_sewer (self, err, err_len) != 0)
         return -1;
-    return check_tree (self, err, err_len);
+    return s_check_tree (self, err, err_len);
 }

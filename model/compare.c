@@ -58,7 +58,7 @@ typedef struct {
     size_t i;
 } keyed_t;
 
-static int cmp_keyed (const void *a, const void *b)
+static int s_cmp_keyed (const void *a, const void *b)
 {
     const keyed_t *p = a, *q = b;
     if (p->v != q->v)
@@ -78,7 +78,7 @@ int compare_ranks (const double *x, size_t n, double *rank, char *err, size_t er
         return err_fail (err, err_len, "ranks: out of memory for %zu values", n);
     for (size_t i = 0; i < n; i++)
         k[i] = (keyed_t) {x[i], i};
-    qsort (k, n, sizeof *k, cmp_keyed);
+    qsort (k, n, sizeof *k, s_cmp_keyed);
     for (size_t a = 0; a < n;) {
         size_t b = a + 1;
         while (b < n && k[b].v == k[a].v)

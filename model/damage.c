@@ -43,7 +43,7 @@ struct damage_t {
     double expected;
 };
 
-static inline uint64_t mix64 (uint64_t h, uint64_t w)
+static inline uint64_t s_mix64 (uint64_t h, uint64_t w)
 {
     uint64_t z = h ^ w;
     z += 0x9e3779b97f4a7c15ULL;
@@ -52,7 +52,7 @@ static inline uint64_t mix64 (uint64_t h, uint64_t w)
     return z ^ (z >> 31);
 }
 
-static uint64_t dbits (double x)
+static uint64_t s_dbits (double x)
 {
     uint64_t u;
     memcpy (&u, &x, sizeof u);
@@ -62,28 +62,28 @@ static uint64_t dbits (double x)
 uint64_t damage_key (const event_t *ev, const config_t *cfg)
 {
     uint64_t h = 0x64616d616765ULL; /* "damage" */
-    h = mix64 (h, rng_hash_str (ev->name));
-    h = mix64 (h, (uint64_t) ev->n_hours << 32 | ev->n_patches);
+    h = s_mix64 (h, rng_hash_str (ev->name));
+    h = s_mix64 (h, (uint64_t) ev->n_hours << 32 | ev->n_patches);
     size_t n = (size_t) ev->n_hours * ev->n_patches;
     for (size_t i = 0; i < n; i += 2) {
         uint32_t a, b = 0;
         memcpy (&a, &ev->gust[i], sizeof a);
         if (i + 1 < n)
             memcpy (&b, &ev->gust[i + 1], sizeof b);
-        h = mix64 (h, (uint64_t) a << 32 | b);
+        h = s_mix64 (h, (uint64_t) a << 32 | b);
     }
-    h = mix64 (h, dbits (cfg->fragility_factor));
+    h = s_mix64 (h, s_dbits (cfg->fragility_factor));
     for (int k = 0; k < KIND_COUNT; k++) {
-        h = mix64 (h, dbits (cfg->kind[k].theta));
-        h = mix64 (h, dbits (cfg->kind[k].beta));
+        h = s_mix64 (h, s_dbits (cfg->kind[k].theta));
+        h = s_mix64 (h, s_dbits (cfg->kind[k].beta));
     }
-    h = mix64 (h, dbits (cfg->k_v));
-    h = mix64 (h, dbits (cfg->l_ref));
-    h = mix64 (h, cfg->services_overhead ? 1 : 0);
+    h = s_mix64 (h, s_dbits (cfg->k_v));
+    h = s_mix64 (h, s_dbits (cfg->l_ref));
+    h = s_mix64 (h, cfg->services_overhead ? 1 : 0);
     return h;
 }
 
-static inline double hour_hazard (const damage_t *self, uint32_t i, uint32_t h)
+static inline double s_hour_hazard (const damage_t *self, uint32_t i, uint32_t h)
 {
     double lg = self->ln_g[(size_t) h * self->n_patches + self->patch[i]];
     if (lg == -INFINITY)
@@ -92,7 +92,7 @@ static inline double hour_hazard (const damage_t *self, uint32_t i, uint32_t h)
                                   self->inv_beta[self->kind[i]], lg);
 }
 
-static int band_of (double p)
+static int s_band_of (double p)
 {
     int e;
     double m = frexp (p, &e);
@@ -197,12 +197,12 @@ damage_t *damage_new (const area_t *area, const event_t *ev,
         self->ln_theta[n] = fragility_ln_theta_eff (cfg, area->edge_kind[e], area->edge_veg[e]);
         double H = 0.0;
         for (uint32_t h = 0; h < ev->n_hours; h++)
-            H += hour_hazard (self, n, h);
+            H += s_hour_hazard (self, n, h);
         if (!(H > 0.0))
             continue;
         self->p[n] = -expm1 (-H);
         self->expected += self->p[n];
-        tmp_band[n] = (uint8_t) band_of (self->p[n]);
+        tmp_band[n] = (uint8_t) s_band_of (self->p[n]);
         count[tmp_band[n]]++;
         n++;
     }
@@ -226,13 +226,13 @@ fail:
 
 /* Hour of failure of component i given that it fails: the first hour whose
  * cumulative hazard exceeds E, E ~ Exp(1) conditioned on E < H_c. */
-static uint32_t failure_hour (const damage_t *self, uint32_t i, rng_t *r)
+static uint32_t s_failure_hour (const damage_t *self, uint32_t i, rng_t *r)
 {
     double target = -log1p (-rng_uniform (r) * self->p[i]);
     double cum = 0.0;
     uint32_t last_positive = 0;
     for (uint32_t h = 0; h < self->n_hours; h++) {
-        double hz = hour_hazard (self, i, h);
+        double hz = s_hour_hazard (self, i, h);
         if (hz > 0.0)
             last_positive = h;
         cum += hz;
@@ -243,7 +243,7 @@ static uint32_t failure_hour (const damage_t *self, uint32_t i, rng_t *r)
     return last_positive;
 }
 
-static int push (uint64_t **buf, size_t *cap, size_t n, uint64_t v)
+static int s_push (uint64_t **buf, size_t *cap, size_t n, uint64_t v)
 {
     if (n >= *cap) {
         size_t nc = *cap ? *cap * 2 : 256;
@@ -257,7 +257,7 @@ static int push (uint64_t **buf, size_t *cap, size_t n, uint64_t v)
     return 0;
 }
 
-static int cmp_u64 (const void *a, const void *b)
+static int s_cmp_u64 (const void *a, const void *b)
 {
     uint64_t x = *(const uint64_t *) a, y = *(const uint64_t *) b;
     return (x > y) - (x < y);
@@ -282,14 +282,14 @@ int64_t damage_sample (const damage_t *self, rng_t *r, uint64_t **buf, size_t *c
             uint32_t c = self->by_band[(uint32_t) i];
             if (rng_uniform (r) * q >= self->p[c])
                 continue;
-            uint32_t hour = failure_hour (self, c, r);
-            if (push (buf, cap, n++, (uint64_t) hour << 32 | self->edge[c]) != 0) {
+            uint32_t hour = s_failure_hour (self, c, r);
+            if (s_push (buf, cap, n++, (uint64_t) hour << 32 | self->edge[c]) != 0) {
                 snprintf (err, err_len, "damage: out of memory for %zu failures", n);
                 return -1;
             }
         }
     }
-    qsort (*buf, n, sizeof **buf, cmp_u64);
+    qsort (*buf, n, sizeof **buf, s_cmp_u64);
     return (int64_t) n;
 }
 

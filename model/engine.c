@@ -134,7 +134,7 @@ void engine_destroy (engine_t **self_p)
     *self_p = NULL;
 }
 
-static int reserve_jobs (engine_t *self, uint32_t n)
+static int s_reserve_jobs (engine_t *self, uint32_t n)
 {
     if (n <= self->job_cap)
         return 0;
@@ -162,7 +162,7 @@ static int reserve_jobs (engine_t *self, uint32_t n)
 }
 
 /* The restoration fields the damage sampler does not check. */
-static int check_restore_config (const config_t *cfg, char *err, size_t err_len)
+static int s_check_restore_config (const config_t *cfg, char *err, size_t err_len)
 {
     if (cfg->crews == 0) {
         snprintf (err, err_len, "%s.crews: must be a positive integer, got 0", cfg->name);
@@ -203,7 +203,7 @@ int engine_run_episode (engine_t *eng, const damage_t *dmg, const event_t *ev,
                   ev->name, cfg->name);
         return -1;
     }
-    if (check_restore_config (cfg, err, err_len) != 0)
+    if (s_check_restore_config (cfg, err, err_len) != 0)
         return -1;
     /* Forget the previous episode's failures first, so that a failure
      * anywhere below leaves engine_node_outages refusing, not answering
@@ -219,7 +219,7 @@ int engine_run_episode (engine_t *eng, const damage_t *dmg, const event_t *ev,
     if (nf < 0)
         return -1;
     uint32_t n = (uint32_t) nf;
-    if (reserve_jobs (eng, n) != 0) {
+    if (s_reserve_jobs (eng, n) != 0) {
         snprintf (err, err_len, "engine: out of memory for %u failures", n);
         return -1;
     }
@@ -274,7 +274,7 @@ int engine_run_episode (engine_t *eng, const damage_t *dmg, const event_t *ev,
 /* Sorts a node's few intervals by start (insertion sort: a path crosses a
  * handful of failures) and merges overlapping or touching ones in place.
  * Empty intervals (restored the instant they failed) are dropped. */
-static uint32_t merge_intervals (interval_t *iv, uint32_t n)
+static uint32_t s_merge_intervals (interval_t *iv, uint32_t n)
 {
     uint32_t m = 0;
     for (uint32_t i = 0; i < n; i++)
@@ -346,7 +346,7 @@ int engine_node_outages (const engine_t *eng, const uint32_t *nodes, uint32_t n_
             intervals[k][m].end = eng->j_rest[i];
             m++;
         }
-        n_intervals[k] = m ? merge_intervals (intervals[k], m) : 0;
+        n_intervals[k] = m ? s_merge_intervals (intervals[k], m) : 0;
     }
     return 0;
 }
@@ -366,7 +366,7 @@ int64_t engine_last_failures (const engine_t *eng, const uint32_t **edges,
     return (int64_t) eng->last_n;
 }
 
-static int cmp_u32 (const void *a, const void *b)
+static int s_cmp_u32 (const void *a, const void *b)
 {
     uint32_t x = *(const uint32_t *) a, y = *(const uint32_t *) b;
     return (x > y) - (x < y);
@@ -421,7 +421,7 @@ int engine_feeder_hours (engine_t *eng, uint32_t **feeders, double **cust_hours,
             eng->chain[m].end = eng->j_rest[a];
             m++;
         }
-        m = merge_intervals (eng->chain, m);
+        m = s_merge_intervals (eng->chain, m);
         double len = 0.0;
         for (uint32_t k = 0; k < m; k++)
             len += eng->chain[k].end - eng->chain[k].start;
@@ -448,7 +448,7 @@ int engine_feeder_hours (engine_t *eng, uint32_t **feeders, double **cust_hours,
         }
         *cap = n_touched;
     }
-    qsort (eng->feeder_touched, n_touched, sizeof (uint32_t), cmp_u32);
+    qsort (eng->feeder_touched, n_touched, sizeof (uint32_t), s_cmp_u32);
     for (uint32_t k = 0; k < n_touched; k++) {
         uint32_t f = eng->feeder_touched[k];
         (*feeders)[k] = f;

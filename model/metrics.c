@@ -10,7 +10,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 
-static int reserve (episode_result_t *r, uint32_t n)
+static int s_reserve (episode_result_t *r, uint32_t n)
 {
     if (n <= r->traj_cap)
         return 0;
@@ -76,7 +76,7 @@ int metrics_compute (const step_t *steps, size_t n, episode_result_t *out,
         return -1;
     }
     uint32_t marks = (uint32_t) end + 1;
-    if (reserve (out, marks) != 0) {
+    if (s_reserve (out, marks) != 0) {
         snprintf (err, err_len, "metrics: out of memory for %u hour marks", marks);
         return -1;
     }

@@ -180,13 +180,13 @@ void outage_destroy (outage_t **self_p)
     *self_p = NULL;
 }
 
-static int cmp_u64 (const void *a, const void *b)
+static int s_cmp_u64 (const void *a, const void *b)
 {
     uint64_t x = *(const uint64_t *) a, y = *(const uint64_t *) b;
     return (x > y) - (x < y);
 }
 
-static int grow (outage_t *self, uint32_t n)
+static int s_grow (outage_t *self, uint32_t n)
 {
     if (n <= self->cap)
         return 0;
@@ -216,7 +216,7 @@ int outage_reset (outage_t *self, uint32_t n, const uint32_t *edges, char *err, 
     const outage_tree_t *t = self->tree;
     self->n = 0;
     self->out = 0;
-    if (grow (self, n) != 0) {
+    if (s_grow (self, n) != 0) {
         snprintf (err, err_len, "outage: out of memory for %u failed components", n);
         return -1;
     }
@@ -232,7 +232,7 @@ int outage_reset (outage_t *self, uint32_t n, const uint32_t *edges, char *err, 
     }
     /* In preorder, a component's nearest failed ancestor is the deepest
      * stack entry whose Euler interval still contains it. */
-    qsort (self->key, n, sizeof *self->key, cmp_u64);
+    qsort (self->key, n, sizeof *self->key, s_cmp_u64);
     uint32_t sp = 0;
     for (uint32_t k = 0; k < n; k++) {
         uint32_t i = (uint32_t) (self->key[k] & 0xffffffffu);
@@ -251,14 +251,14 @@ int outage_reset (outage_t *self, uint32_t n, const uint32_t *edges, char *err, 
     return 0;
 }
 
-static inline uint64_t val_of (const outage_t *self, uint32_t i)
+static inline uint64_t s_val_of (const outage_t *self, uint32_t i)
 {
     return self->tree->sub_cust[self->edge[i]] - self->cov[i];
 }
 
 void outage_fail (outage_t *self, uint32_t i)
 {
-    uint64_t v = val_of (self, i);
+    uint64_t v = s_val_of (self, i);
     self->active[i] = 1;
     uint32_t a = self->parent[i];
     while (a != OUTAGE_NONE) {
@@ -272,7 +272,7 @@ void outage_fail (outage_t *self, uint32_t i)
 
 void outage_repair (outage_t *self, uint32_t i)
 {
-    uint64_t v = val_of (self, i);
+    uint64_t v = s_val_of (self, i);
     self->active[i] = 0;
     uint32_t a = self->parent[i];
     while (a != OUTAGE_NONE) {
@@ -296,7 +296,7 @@ uint64_t outage_criticality (const outage_t *self, uint32_t i)
     for (uint32_t a = self->parent[i]; a != OUTAGE_NONE; a = self->parent[a])
         if (self->active[a])
             return 0;
-    return val_of (self, i);
+    return s_val_of (self, i);
 }
 
 bool outage_is_active (const outage_t *self, uint32_t i)

@@ -127,7 +127,7 @@ void restore_window_init (restore_window_t *w, uint32_t *next_ok_buf,
 }
 
 /* Earliest time >= t at which a crew may start a job. */
-static double start_allowed (const restore_window_t *w, double t)
+static double s_start_allowed (const restore_window_t *w, double t)
 {
     double h = floor (t);
     if (h >= (double) w->n_hours)
@@ -144,7 +144,7 @@ static double start_allowed (const restore_window_t *w, double t)
         ptr = p_; \
     } while (0)
 
-static int reserve (restore_t *self, uint32_t crews, uint32_t n, uint32_t n_feeders)
+static int s_reserve (restore_t *self, uint32_t crews, uint32_t n, uint32_t n_feeders)
 {
     if (crews > self->crew_cap) {
         GROW_TO (self->busy, crews, uint8_t);
@@ -185,7 +185,7 @@ static int reserve (restore_t *self, uint32_t crews, uint32_t n, uint32_t n_feed
     return 0;
 }
 
-static void push_step (restore_t *self, double t, uint64_t out)
+static void s_push_step (restore_t *self, double t, uint64_t out)
 {
     if (self->n_steps > 0) {
         step_t *last = &self->steps[self->n_steps - 1];
@@ -203,7 +203,7 @@ static void push_step (restore_t *self, double t, uint64_t out)
 
 /* Whether candidate a is better than b on the tie-breaks: nearer, then
  * lower edge id. */
-static bool nearer (const restore_jobs_t *jobs, double da, uint32_t a, double db, uint32_t b)
+static bool s_nearer (const restore_jobs_t *jobs, double da, uint32_t a, double db, uint32_t b)
 {
     if (da != db)
         return da < db;
@@ -217,7 +217,7 @@ static bool nearer (const restore_jobs_t *jobs, double da, uint32_t a, double db
  * only for the component itself, its nearest active ancestor and the
  * active components it has just covered or uncovered (outage.h), so
  * pushing a fresh entry for each of those keeps the invariant. */
-static int heap_push (restore_t *self, uint64_t key, uint32_t i)
+static int s_heap_push (restore_t *self, uint64_t key, uint32_t i)
 {
     if (self->n_heap == self->heap_cap) {
         size_t cap = self->heap_cap ? 2 * self->heap_cap : 256;
@@ -241,7 +241,7 @@ static int heap_push (restore_t *self, uint64_t key, uint32_t i)
     return 0;
 }
 
-static void heap_pop (restore_t *self)
+static void s_heap_pop (restore_t *self)
 {
     heap_entry_t *h = self->heap;
     heap_entry_t last = h[--self->n_heap];
@@ -263,7 +263,7 @@ static void heap_pop (restore_t *self)
 
 /* Records j's current criticality: in the cache (hybrid), or as a heap
  * entry when j is a candidate and it is > 0 (criticality). */
-static int crit_note (restore_t *self, const outage_t *outage, uint32_t j)
+static int s_crit_note (restore_t *self, const outage_t *outage, uint32_t j)
 {
     if (j == OUTAGE_NONE)
         return 0;
@@ -274,24 +274,24 @@ static int crit_note (restore_t *self, const outage_t *outage, uint32_t j)
     if (self->pos[j] == NO_POS)
         return 0;
     uint64_t c = outage_criticality (outage, j);
-    return c > 0 ? heap_push (self, c, j) : 0;
+    return c > 0 ? s_heap_push (self, c, j) : 0;
 }
 
 /* After i failed or was repaired: its nearest active ancestor, and on a
  * repair the active components it covered (the first active ones below
  * it in the forest). */
-static int crit_update (restore_t *self, const outage_t *outage, uint32_t i, bool repaired)
+static int s_crit_update (restore_t *self, const outage_t *outage, uint32_t i, bool repaired)
 {
     uint32_t a = outage_forest_parent (outage, i);
     while (a != OUTAGE_NONE && !outage_is_active (outage, a))
         a = outage_forest_parent (outage, a);
-    if (crit_note (self, outage, a) != 0)
+    if (s_crit_note (self, outage, a) != 0)
         return -1;
     /* The heap drops entries that fell to 0 lazily; the cache must see
      * the components a failure covers too. */
     if (!repaired && !self->cache_crit)
-        return crit_note (self, outage, i);
-    if (crit_note (self, outage, i) != 0)
+        return s_crit_note (self, outage, i);
+    if (s_crit_note (self, outage, i) != 0)
         return -1;
     uint32_t top = 0;
     for (uint32_t d = self->child[i]; d != OUTAGE_NONE; d = self->sibling[d])
@@ -299,7 +299,7 @@ static int crit_update (restore_t *self, const outage_t *outage, uint32_t i, boo
     while (top > 0) {
         uint32_t d = self->stack[--top];
         if (outage_is_active (outage, d)) {
-            if (crit_note (self, outage, d) != 0)
+            if (s_crit_note (self, outage, d) != 0)
                 return -1;
             continue;
         }
@@ -313,7 +313,7 @@ static int crit_update (restore_t *self, const outage_t *outage, uint32_t i, boo
  * edge id among them; when no candidate has a criticality > 0 they all tie
  * at 0 and the nearest candidate wins. Returns a job, or NO_POS on
  * allocation failure. */
-static uint32_t pick_critical (restore_t *self, const restore_jobs_t *jobs,
+static uint32_t s_pick_critical (restore_t *self, const restore_jobs_t *jobs,
                                const outage_t *outage, uint32_t c)
 {
     uint32_t n_ties = 0;
@@ -322,7 +322,7 @@ static uint32_t pick_critical (restore_t *self, const restore_jobs_t *jobs,
         heap_entry_t e = self->heap[0];
         if (n_ties > 0 && e.key != top_key)
             break;
-        heap_pop (self);
+        s_heap_pop (self);
         /* A job already among the ties (a duplicate entry) is marked by
          * the high bit of its pos. */
         if (self->pos[e.i] == NO_POS || (self->pos[e.i] & TIE_MARK)
@@ -342,14 +342,14 @@ static uint32_t pick_critical (restore_t *self, const restore_jobs_t *jobs,
         uint32_t i = (uint32_t) self->crit[k];
         double dx = jobs->x[i] - self->cx[c], dy = jobs->y[i] - self->cy[c];
         double d = dx * dx + dy * dy;
-        if (best == NO_POS || nearer (jobs, d, i, best_d, best)) {
+        if (best == NO_POS || s_nearer (jobs, d, i, best_d, best)) {
             best = i;
             best_d = d;
         }
     }
     for (uint32_t k = 0; k < n_ties; k++) {
         uint32_t i = (uint32_t) self->crit[k];
-        if (i != best && heap_push (self, top_key, i) != 0)
+        if (i != best && s_heap_push (self, top_key, i) != 0)
             return NO_POS;
     }
     return best;
@@ -358,7 +358,7 @@ static uint32_t pick_critical (restore_t *self, const restore_jobs_t *jobs,
 /* Chooses a candidate for crew c at time now: O(1) for random, a grid
  * query for proximity, the heap's top ties for criticality, O(k) for
  * hybrid. Returns its index in cand, or NO_POS on allocation failure. */
-static uint32_t pick (restore_t *self, const config_t *cfg, const restore_jobs_t *jobs,
+static uint32_t s_pick (restore_t *self, const config_t *cfg, const restore_jobs_t *jobs,
                       const restore_window_t *win, const outage_t *outage, rng_t *rng,
                       uint32_t n_cand, uint32_t c, double now)
 {
@@ -367,7 +367,7 @@ static uint32_t pick (restore_t *self, const config_t *cfg, const restore_jobs_t
     if (cfg->policy == POLICY_PROXIMITY)
         return self->pos[nearest_query (self->nn, self->cx[c], self->cy[c])];
     if (cfg->policy == POLICY_CRITICALITY) {
-        uint32_t i = pick_critical (self, jobs, outage, c);
+        uint32_t i = s_pick_critical (self, jobs, outage, c);
         return i == NO_POS ? NO_POS : self->pos[i];
     }
 
@@ -405,7 +405,7 @@ static uint32_t pick (restore_t *self, const config_t *cfg, const restore_jobs_t
         double s = cfg->w_c * cn + wbt * bn - cfg->w_d * dn;
         if (k == 0 || s > best_s
             || (s == best_s
-                && nearer (jobs, self->dist[k], self->cand[k], self->dist[best], self->cand[best]))) {
+                && s_nearer (jobs, self->dist[k], self->cand[k], self->dist[best], self->cand[best]))) {
             best = k;
             best_s = s;
         }
@@ -413,7 +413,7 @@ static uint32_t pick (restore_t *self, const config_t *cfg, const restore_jobs_t
     return best;
 }
 
-static void cand_remove (restore_t *self, uint32_t *n_cand, uint32_t k)
+static void s_cand_remove (restore_t *self, uint32_t *n_cand, uint32_t k)
 {
     self->pos[self->cand[k]] = NO_POS;
     self->cand[k] = self->cand[*n_cand - 1];
@@ -460,7 +460,7 @@ int restore_run (restore_t *self, const config_t *cfg,
             return -1;
         }
     }
-    if (reserve (self, cfg->crews, n, n_feeders) != 0) {
+    if (s_reserve (self, cfg->crews, n, n_feeders) != 0) {
         snprintf (err, err_len, "restore: out of memory for %u jobs and %u crews", n, cfg->crews);
         return -1;
     }
@@ -502,7 +502,7 @@ int restore_run (restore_t *self, const config_t *cfg,
         for (uint32_t c = 0; c < crews; c++)
             if (self->busy[c] && self->done_t[c] < tc)
                 tc = self->done_t[c];
-        double tp = (n_cand > 0 && n_busy < crews) ? start_allowed (win, now) : INFINITY;
+        double tp = (n_cand > 0 && n_busy < crews) ? s_start_allowed (win, now) : INFINITY;
         double t = tf < tc ? tf : tc;
         t = tp < t ? tp : t;
         if (!isfinite (t)) {
@@ -520,7 +520,7 @@ int restore_run (restore_t *self, const config_t *cfg,
             self->cand[n_cand++] = fi;
             if (use_grid)
                 nearest_insert (self->nn, fi);
-            if (track_crit && crit_update (self, outage, fi, false) != 0)
+            if (track_crit && s_crit_update (self, outage, fi, false) != 0)
                 goto oom;
             fi++;
             changed = true;
@@ -530,7 +530,7 @@ int restore_run (restore_t *self, const config_t *cfg,
                 continue;
             uint32_t i = self->job[c];
             outage_repair (outage, i);
-            if (track_crit && crit_update (self, outage, i, true) != 0)
+            if (track_crit && s_crit_update (self, outage, i, true) != 0)
                 goto oom;
             self->backlog[jobs->feeder[i]]--;
             if (restored_t)
@@ -543,17 +543,17 @@ int restore_run (restore_t *self, const config_t *cfg,
             changed = true;
         }
         if (changed)
-            push_step (self, now, outage_customers_out (outage));
-        if (n_cand == 0 || n_busy == crews || start_allowed (win, now) != now)
+            s_push_step (self, now, outage_customers_out (outage));
+        if (n_cand == 0 || n_busy == crews || s_start_allowed (win, now) != now)
             continue;
         for (uint32_t c = 0; c < crews && n_cand > 0; c++) {
             if (self->busy[c])
                 continue;
-            uint32_t k = pick (self, cfg, jobs, win, outage, policy_rng, n_cand, c, now);
+            uint32_t k = s_pick (self, cfg, jobs, win, outage, policy_rng, n_cand, c, now);
             if (k == NO_POS)
                 goto oom;
             uint32_t i = self->cand[k];
-            cand_remove (self, &n_cand, k);
+            s_cand_remove (self, &n_cand, k);
             if (use_grid)
                 nearest_remove (self->nn, i);
             double dx = jobs->x[i] - self->cx[c], dy = jobs->y[i] - self->cy[c];

@@ -36,7 +36,7 @@ double stats_quantile_sorted (const double *sorted, size_t n, double q)
     return sorted[lo] + (sorted[hi] - sorted[lo]) * frac;
 }
 
-static int cmp_double (const void *a, const void *b)
+static int s_cmp_double (const void *a, const void *b)
 {
     double x = *(const double *) a, y = *(const double *) b;
     return (x > y) - (x < y);
@@ -70,7 +70,7 @@ int stats_summarise (const double *x, size_t n, double *scratch, stats_summary_t
     out->mean = mean;
     out->sd = n >= 2 ? sqrt ((ss - comp * comp / (double) n) / (double) (n - 1)) : NAN;
     memcpy (scratch, x, n * sizeof *x);
-    qsort (scratch, n, sizeof *scratch, cmp_double);
+    qsort (scratch, n, sizeof *scratch, s_cmp_double);
     out->p05 = stats_quantile_sorted (scratch, n, 0.05);
     out->p50 = stats_quantile_sorted (scratch, n, 0.50);
     out->p95 = stats_quantile_sorted (scratch, n, 0.95);
@@ -125,7 +125,7 @@ bool stats_wind_typed (const float *gust, uint32_t n_hours, uint32_t n_patches,
     for (uint32_t h = 0; h < n_hours; h++) {
         for (uint32_t p = 0; p < n_patches; p++)
             scratch[p] = gust[(size_t) h * n_patches + p];
-        qsort (scratch, n_patches, sizeof *scratch, cmp_double);
+        qsort (scratch, n_patches, sizeof *scratch, s_cmp_double);
         double p95 = stats_quantile_sorted (scratch, n_patches, 0.95);
         double mx = scratch[n_patches - 1];
         if (p95 >= 17.0 || mx >= 22.0)

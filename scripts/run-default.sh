@@ -6,4 +6,4 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/deps.sh
 bash scripts/build.sh
-exec build/resil run "${@:-studies/default.json}"
+exec build/bin/resil run "${@:-studies/default.json}"

@@ -18,7 +18,7 @@
 #include <string.h>
 
 /* The known event names for an error message: "a, b, c, or all". */
-static void known_events (char *buf, size_t len)
+static void s_known_events (char *buf, size_t len)
 {
     buf[0] = '\0';
     for (uint32_t i = 0; i < storms_count (); i++) {
@@ -29,12 +29,12 @@ static void known_events (char *buf, size_t len)
 }
 
 /* Resolves the names into catalogue indexes; caller frees *idx_out. */
-static int resolve_events (const study_t *study, uint32_t **idx_out, uint32_t *n_out,
+static int s_resolve_events (const study_t *study, uint32_t **idx_out, uint32_t *n_out,
                            char *err, size_t err_len)
 {
     char known[512];
     if (study->n_event_names == 0 || !study->event_names) {
-        known_events (known, sizeof known);
+        s_known_events (known, sizeof known);
         snprintf (err, err_len, "events: the study names no events (known: %s)", known);
         return -1;
     }
@@ -53,7 +53,7 @@ static int resolve_events (const study_t *study, uint32_t **idx_out, uint32_t *n
         const char *name = study->event_names[i];
         int k = storms_find (name);
         if (k < 0) {
-            known_events (known, sizeof known);
+            s_known_events (known, sizeof known);
             snprintf (err, err_len, "events[%u]: unknown event \"%s\"%s (known: %s)", i, name,
                       strcmp (name, "all") == 0 ? " (\"all\" must be the only name)" : "",
                       known);
@@ -90,7 +90,7 @@ void study_compiled_free (area_t **area, event_t **events, uint32_t *n_events)
 /* A coupled configuration needs pumps and conduits to flood; without them
  * it would silently run as a power-only one. Every synthetic preset has a
  * sewer layer; imported areas may not. */
-static int check_flood (const study_t *study, const area_t *area, char *err, size_t err_len)
+static int s_check_flood (const study_t *study, const area_t *area, char *err, size_t err_len)
 {
     if (area->sewer_x && area->n_pumps > 0 && area->n_conduits > 0)
         return 0;
@@ -105,7 +105,7 @@ static int check_flood (const study_t *study, const area_t *area, char *err, siz
     return 0;
 }
 
-static int compile_synthetic (const study_t *study, area_t **area_out, event_t **events_out,
+static int s_compile_synthetic (const study_t *study, area_t **area_out, event_t **events_out,
                               uint32_t *n_events_out, char *err, size_t err_len)
 {
     const area_source_t *src = &study->area_source;
@@ -113,14 +113,14 @@ static int compile_synthetic (const study_t *study, area_t **area_out, event_t *
     event_t *events = NULL;
     uint32_t *idx = NULL, n = 0, built = 0;
     char eerr[512];
-    if (resolve_events (study, &idx, &n, err, err_len) != 0)
+    if (s_resolve_events (study, &idx, &n, err, err_len) != 0)
         return -1;
     area = synth_area (src->preset, src->seed, eerr, sizeof eerr);
     if (!area) {
         snprintf (err, err_len, "area.preset: %s", eerr);
         goto fail;
     }
-    if (check_flood (study, area, err, err_len) != 0)
+    if (s_check_flood (study, area, err, err_len) != 0)
         goto fail;
     events = calloc (n, sizeof *events);
     if (!events) {
@@ -150,7 +150,7 @@ fail:
 /* An imported area and its catalogue events. The weather of each event
  * must be on the area's patches as stored now: an area re-imported with
  * another patch grid after its weather was imported is caught here. */
-static int compile_database (const study_t *study, PGconn *conn, area_t **area_out,
+static int s_compile_database (const study_t *study, PGconn *conn, area_t **area_out,
                              event_t **events_out, uint32_t *n_events_out, char *err,
                              size_t err_len)
 {
@@ -170,7 +170,7 @@ static int compile_database (const study_t *study, PGconn *conn, area_t **area_o
         snprintf (err, err_len, "area.name: %s", eerr);
         return -1;
     }
-    if (check_flood (study, area, err, err_len) != 0)
+    if (s_check_flood (study, area, err, err_len) != 0)
         goto fail;
     if (study->n_event_names == 0 || !study->event_names) {
         snprintf (err, err_len, "events: the study names no events");
@@ -253,9 +253,9 @@ int study_compile (const study_t *study, PGconn *conn, area_t **area_out, event_
     }
     const char *gen = study->area_source.generator;
     if (strcmp (gen, "synthetic") == 0)
-        return compile_synthetic (study, area_out, events_out, n_events_out, err, err_len);
+        return s_compile_synthetic (study, area_out, events_out, n_events_out, err, err_len);
     if (strcmp (gen, "database") == 0)
-        return compile_database (study, conn, area_out, events_out, n_events_out, err,
+        return s_compile_database (study, conn, area_out, events_out, n_events_out, err,
                                  err_len);
     snprintf (err, err_len, "area.generator: \"%s\" is not supported (known: synthetic, "
               "database)", gen);

@@ -42,7 +42,7 @@
 /* Writes a short, human-readable rendering of a JSON value for the "got X"
  * part of a message: numbers as the user would write them, strings quoted,
  * containers compact and cut at a readable length. */
-static const char *describe (const json_t *v, char *buf, size_t len)
+static const char *s_describe (const json_t *v, char *buf, size_t len)
 {
     if (!v) {
         snprintf (buf, len, "nothing");
@@ -86,7 +86,7 @@ static const char *describe (const json_t *v, char *buf, size_t len)
 
 /* Levenshtein distance, for "did you mean" hints on unknown keys. Keys are
  * short, so a two-row table on the stack is enough. */
-static size_t edit_distance (const char *a, const char *b)
+static size_t s_edit_distance (const char *a, const char *b)
 {
     size_t la = strlen (a), lb = strlen (b);
     if (la > 63 || lb > 63)
@@ -109,13 +109,13 @@ static size_t edit_distance (const char *a, const char *b)
 
 /* The error for a key that is not in known[] (NULL-terminated), with the
  * nearest known key suggested when it is a likely typo. */
-static int unknown_field (char *err, size_t err_len, const char *where,
+static int s_unknown_field (char *err, size_t err_len, const char *where,
                           const char *key, const char *const *known)
 {
     const char *best = NULL;
     size_t best_d = 3; /* suggest only within two edits */
     for (int i = 0; known[i]; i++) {
-        size_t d = edit_distance (key, known[i]);
+        size_t d = s_edit_distance (key, known[i]);
         if (d < best_d) {
             best_d = d;
             best = known[i];
@@ -128,7 +128,7 @@ static int unknown_field (char *err, size_t err_len, const char *where,
     return err_fail (err, err_len, "%s%s%s: unknown field", where, dot, key);
 }
 
-static int check_keys (const json_t *obj, const char *where, const char *const *known,
+static int s_check_keys (const json_t *obj, const char *where, const char *const *known,
                        char *err, size_t err_len)
 {
     const char *key;
@@ -140,7 +140,7 @@ static int check_keys (const json_t *obj, const char *where, const char *const *
         for (int i = 0; known[i] && !ok; i++)
             ok = strcmp (key, known[i]) == 0;
         if (!ok)
-            return unknown_field (err, err_len, where, key, known);
+            return s_unknown_field (err, err_len, where, key, known);
     }
     return 0;
 }
@@ -149,7 +149,7 @@ static int check_keys (const json_t *obj, const char *where, const char *const *
  * Configuration names also admit the characters that sweep expansion puts
  * into them ("[", "]", "=", ",", "+"), so that the canonical JSON of an
  * expanded study parses again. */
-static bool name_ok (const char *s, int max_len, bool config_chars)
+static bool s_name_ok (const char *s, int max_len, bool config_chars)
 {
     int n = 0;
     for (; s[n]; n++) {
@@ -168,7 +168,7 @@ static bool name_ok (const char *s, int max_len, bool config_chars)
 
 /* Reads an integer field key of obj in [min, max] into *out. A missing
  * field is an error when required, else *out keeps its default. */
-static int get_int (const json_t *obj, const char *path, const char *key, bool required,
+static int s_get_int (const json_t *obj, const char *path, const char *key, bool required,
                     json_int_t min, json_int_t max, const char *rule,
                     json_int_t *out, char *err, size_t err_len)
 {
@@ -182,7 +182,7 @@ static int get_int (const json_t *obj, const char *path, const char *key, bool r
     char got[96];
     if (!json_is_integer (v) || json_integer_value (v) < min || json_integer_value (v) > max)
         return err_fail (err, err_len, "%s%s%s: must be %s, got %s", path, dot, key, rule,
-                     describe (v, got, sizeof got));
+                     s_describe (v, got, sizeof got));
     *out = json_integer_value (v);
     return 0;
 }
@@ -198,7 +198,7 @@ static const char *const s_presets[] = { "tiny", "city", NULL };
 /* An imported area: only its name, which must be one an importer accepts
  * (resil import opendss --name); the area itself is looked up when the
  * study is compiled, since only then is a database at hand. */
-static int parse_database_area (const json_t *area, area_source_t *a, char *err,
+static int s_parse_database_area (const json_t *area, area_source_t *a, char *err,
                                 size_t err_len)
 {
     char got[96];
@@ -206,14 +206,14 @@ static int parse_database_area (const json_t *area, area_source_t *a, char *err,
         return err_fail (err, err_len, "area.%s: not allowed with generator \"database\" (the "
                      "area is the one stored under area.name)",
                      json_object_get (area, "preset") ? "preset" : "seed");
-    if (check_keys (area, "area", s_db_area_keys, err, err_len))
+    if (s_check_keys (area, "area", s_db_area_keys, err, err_len))
         return -1;
     json_t *name = json_object_get (area, "name");
     if (!name)
         return err_fail (err, err_len, "area.name: missing (the name of an imported area)");
-    if (!json_is_string (name) || !name_ok (json_string_value (name), 63, false))
+    if (!json_is_string (name) || !s_name_ok (json_string_value (name), 63, false))
         return err_fail (err, err_len, "area.name: must be an area name of 1-63 characters from "
-                     "A-Za-z0-9_.-, got %s", describe (name, got, sizeof got));
+                     "A-Za-z0-9_.-, got %s", s_describe (name, got, sizeof got));
     snprintf (a->generator, sizeof a->generator, "database");
     snprintf (a->name, sizeof a->name, "%s", json_string_value (name));
     a->preset[0] = '\0';
@@ -221,7 +221,7 @@ static int parse_database_area (const json_t *area, area_source_t *a, char *err,
     return 0;
 }
 
-static int parse_area (const json_t *root, area_source_t *a, char *err, size_t err_len)
+static int s_parse_area (const json_t *root, area_source_t *a, char *err, size_t err_len)
 {
     char got[96];
     json_t *area = json_object_get (root, "area");
@@ -230,17 +230,17 @@ static int parse_area (const json_t *root, area_source_t *a, char *err, size_t e
         return err_fail (err, err_len, "area: missing");
     if (!json_is_object (area))
         return err_fail (err, err_len, "area: must be an object, got %s",
-                     describe (area, got, sizeof got));
+                     s_describe (area, got, sizeof got));
     json_t *gen = json_object_get (area, "generator");
     if (!gen)
         return err_fail (err, err_len, "area.generator: missing");
     if (json_is_string (gen) && strcmp (json_string_value (gen), "database") == 0)
-        return parse_database_area (area, a, err, err_len);
+        return s_parse_database_area (area, a, err, err_len);
     if (!json_is_string (gen) || strcmp (json_string_value (gen), "synthetic") != 0)
         return err_fail (err, err_len,
                      "area.generator: must be \"synthetic\" or \"database\", got %s",
-                     describe (gen, got, sizeof got));
-    if (check_keys (area, "area", s_area_keys, err, err_len))
+                     s_describe (gen, got, sizeof got));
+    if (s_check_keys (area, "area", s_area_keys, err, err_len))
         return -1;
     snprintf (a->generator, sizeof a->generator, "%s", json_string_value (gen));
 
@@ -252,11 +252,11 @@ static int parse_area (const json_t *root, area_source_t *a, char *err, size_t e
         known = strcmp (json_string_value (preset), s_presets[i]) == 0;
     if (!known)
         return err_fail (err, err_len, "area.preset: must be one of tiny, city, got %s",
-                     describe (preset, got, sizeof got));
+                     s_describe (preset, got, sizeof got));
     snprintf (a->preset, sizeof a->preset, "%s", json_string_value (preset));
 
     json_int_t seed = 0;
-    if (get_int (area, "area", "seed", true, 0, LLONG_MAX, "an integer >= 0",
+    if (s_get_int (area, "area", "seed", true, 0, LLONG_MAX, "an integer >= 0",
                  &seed, err, err_len))
         return -1;
     a->seed = (uint64_t) seed;
@@ -264,7 +264,7 @@ static int parse_area (const json_t *root, area_source_t *a, char *err, size_t e
 }
 
 /* Reads "events" into a new array (caller frees) of *n names. */
-static int parse_events (const json_t *root, char (**names_p)[64], uint32_t *n_p,
+static int s_parse_events (const json_t *root, char (**names_p)[64], uint32_t *n_p,
                          char *err, size_t err_len)
 {
     char got[96];
@@ -274,7 +274,7 @@ static int parse_events (const json_t *root, char (**names_p)[64], uint32_t *n_p
     if (!json_is_array (ev) || json_array_size (ev) == 0)
         return err_fail (err, err_len,
                      "events: must be a non-empty list of event names (or [\"all\"]), got %s",
-                     describe (ev, got, sizeof got));
+                     s_describe (ev, got, sizeof got));
     size_t n = json_array_size (ev);
     if (n > UINT32_MAX)
         return err_fail (err, err_len, "events: too many entries");
@@ -283,10 +283,10 @@ static int parse_events (const json_t *root, char (**names_p)[64], uint32_t *n_p
         return err_fail (err, err_len, "events: out of memory");
     for (size_t i = 0; i < n; i++) {
         json_t *e = json_array_get (ev, i);
-        if (!json_is_string (e) || !name_ok (json_string_value (e), EVENT_NAME_MAX_LEN, false)) {
+        if (!json_is_string (e) || !s_name_ok (json_string_value (e), EVENT_NAME_MAX_LEN, false)) {
             err_fail (err, err_len,
                   "events[%zu]: must be an event name of 1-%d characters from "
-                  "A-Za-z0-9_.-, got %s", i, EVENT_NAME_MAX_LEN, describe (e, got, sizeof got));
+                  "A-Za-z0-9_.-, got %s", i, EVENT_NAME_MAX_LEN, s_describe (e, got, sizeof got));
             goto fail;
         }
         const char *s = json_string_value (e);
@@ -407,11 +407,11 @@ typedef struct {
 } leafset_t;
 
 /* Checks one value (not a sweep list) of a field. */
-static int check_value (ftype_t type, const json_t *v, const char *path,
+static int s_check_value (ftype_t type, const json_t *v, const char *path,
                         char *err, size_t err_len)
 {
     char got[96];
-    describe (v, got, sizeof got);
+    s_describe (v, got, sizeof got);
     switch (type) {
     case FT_POSITIVE:
         if (!json_is_number (v) || !(json_number_value (v) > 0))
@@ -462,7 +462,7 @@ static int check_value (ftype_t type, const json_t *v, const char *path,
 /* A field's value is a sweep when it is a list; for a pair (repair_hours,
  * flood.grow_m, flood.shrink_m), whose single value is itself a list, when
  * it is a list of lists. */
-static bool is_sweep (ftype_t type, const json_t *v)
+static bool s_is_sweep (ftype_t type, const json_t *v)
 {
     if (!json_is_array (v))
         return false;
@@ -471,7 +471,7 @@ static bool is_sweep (ftype_t type, const json_t *v)
     return json_array_size (v) > 0 && json_is_array (json_array_get (v, 0));
 }
 
-static int add_leaf (leafset_t *ls, const char *path, ftype_t type, size_t off,
+static int s_add_leaf (leafset_t *ls, const char *path, ftype_t type, size_t off,
                      json_t *v, char *err, size_t err_len)
 {
     if (ls->n >= MAX_LEAVES)
@@ -482,7 +482,7 @@ static int add_leaf (leafset_t *ls, const char *path, ftype_t type, size_t off,
     l->type = type;
     l->off = off;
     l->value = v;
-    l->sweep = is_sweep (type, v);
+    l->sweep = s_is_sweep (type, v);
     l->n = 1;
     if (l->sweep) {
         l->n = json_array_size (v);
@@ -491,14 +491,14 @@ static int add_leaf (leafset_t *ls, const char *path, ftype_t type, size_t off,
         for (size_t i = 0; i < l->n; i++) {
             char ep[160];
             snprintf (ep, sizeof ep, "%s[%zu]", path, i);
-            if (check_value (type, json_array_get (v, i), ep, err, err_len))
+            if (s_check_value (type, json_array_get (v, i), ep, err, err_len))
                 return -1;
         }
     }
     else if (type == FT_PAIR && json_is_array (v) && json_array_size (v) == 0)
         return err_fail (err, err_len,
                      "%s: must be a [min, max] pair or a non-empty list of pairs, got []", path);
-    else if (check_value (type, v, path, err, err_len))
+    else if (s_check_value (type, v, path, err, err_len))
         return -1;
     ls->n++;
     return 0;
@@ -507,7 +507,7 @@ static int add_leaf (leafset_t *ls, const char *path, ftype_t type, size_t off,
 /* Reads the fields of one configuration object (or of "defaults") into ls,
  * in document order. where is "configs[3]" or "defaults" for messages; the
  * leaf paths themselves are relative ("crews"). */
-static int read_config (const json_t *obj, const char *where, bool is_defaults,
+static int s_read_config (const json_t *obj, const char *where, bool is_defaults,
                         leafset_t *ls, char *err, size_t err_len)
 {
     char got[96], path[160], full[224];
@@ -527,7 +527,7 @@ static int read_config (const json_t *obj, const char *where, bool is_defaults,
         for (size_t i = 0; i < N_FIELDS && !done; i++)
             if (strcmp (key, s_fields[i].key) == 0) {
                 snprintf (full, sizeof full, "%s.%s", where, key);
-                if (add_leaf (ls, full, s_fields[i].type, s_fields[i].off, v, err, err_len))
+                if (s_add_leaf (ls, full, s_fields[i].type, s_fields[i].off, v, err, err_len))
                     return -1;
                 done = true;
             }
@@ -540,8 +540,8 @@ static int read_config (const json_t *obj, const char *where, bool is_defaults,
             snprintf (path, sizeof path, "%s.%s", where, key);
             if (!json_is_object (v))
                 return err_fail (err, err_len, "%s: must be an object, got %s", path,
-                             describe (v, got, sizeof got));
-            if (check_keys (v, path, hybrid ? s_hybrid_keys : s_flood_keys, err, err_len))
+                             s_describe (v, got, sizeof got));
+            if (s_check_keys (v, path, hybrid ? s_hybrid_keys : s_flood_keys, err, err_len))
                 return -1;
             const char *hk;
             json_t *hv;
@@ -549,7 +549,7 @@ static int read_config (const json_t *obj, const char *where, bool is_defaults,
                 for (size_t i = 0; i < n_fields; i++)
                     if (strcmp (hk, fields[i].key) == 0) {
                         snprintf (full, sizeof full, "%s.%s", path, hk);
-                        if (add_leaf (ls, full, fields[i].type, fields[i].off, hv,
+                        if (s_add_leaf (ls, full, fields[i].type, fields[i].off, hv,
                                       err, err_len))
                             return -1;
                     }
@@ -560,8 +560,8 @@ static int read_config (const json_t *obj, const char *where, bool is_defaults,
             snprintf (path, sizeof path, "%s.fragility", where);
             if (!json_is_object (v))
                 return err_fail (err, err_len, "%s: must be an object, got %s", path,
-                             describe (v, got, sizeof got));
-            if (check_keys (v, path, s_kind_keys, err, err_len))
+                             s_describe (v, got, sizeof got));
+            if (s_check_keys (v, path, s_kind_keys, err, err_len))
                 return -1;
             const char *kk;
             json_t *kv;
@@ -573,8 +573,8 @@ static int read_config (const json_t *obj, const char *where, bool is_defaults,
                 snprintf (kpath, sizeof kpath, "%s.%s", path, kk);
                 if (!json_is_object (kv))
                     return err_fail (err, err_len, "%s: must be an object, got %s", kpath,
-                                 describe (kv, got, sizeof got));
-                if (check_keys (kv, kpath, s_frag_keys, err, err_len))
+                                 s_describe (kv, got, sizeof got));
+                if (s_check_keys (kv, kpath, s_frag_keys, err, err_len))
                     return -1;
                 const char *fk;
                 json_t *fv;
@@ -583,7 +583,7 @@ static int read_config (const json_t *obj, const char *where, bool is_defaults,
                                  + (strcmp (fk, "theta") == 0 ? offsetof (kind_frag_t, theta)
                                                               : offsetof (kind_frag_t, beta));
                     snprintf (full, sizeof full, "%s.%s", kpath, fk);
-                    if (add_leaf (ls, full, FT_POSITIVE, off, fv, err, err_len))
+                    if (s_add_leaf (ls, full, FT_POSITIVE, off, fv, err, err_len))
                         return -1;
                 }
             }
@@ -591,9 +591,9 @@ static int read_config (const json_t *obj, const char *where, bool is_defaults,
         }
         if (is_defaults) {
             /* "name" is valid in configs but not here; do not suggest it. */
-            return unknown_field (err, err_len, where, key, s_config_keys + 1);
+            return s_unknown_field (err, err_len, where, key, s_config_keys + 1);
         }
-        return unknown_field (err, err_len, where, key, s_config_keys);
+        return s_unknown_field (err, err_len, where, key, s_config_keys);
     }
     /* Leaf paths carry the "configs[i]." prefix for messages; strip it so
      * that defaults and configurations can be matched field by field. */
@@ -607,7 +607,7 @@ static int read_config (const json_t *obj, const char *where, bool is_defaults,
  * keeps the defaults' position with the configuration's value, fields only
  * the configuration sets follow in its order. That order is the order of
  * the sweep product and of the name labels. */
-static void merge_leaves (const leafset_t *defaults, const leafset_t *cfg, leafset_t *out)
+static void s_merge_leaves (const leafset_t *defaults, const leafset_t *cfg, leafset_t *out)
 {
     *out = *defaults;
     for (int i = 0; i < cfg->n; i++) {
@@ -621,7 +621,7 @@ static void merge_leaves (const leafset_t *defaults, const leafset_t *cfg, leafs
     }
 }
 
-static void apply_value (config_t *c, const leaf_t *l, const json_t *v)
+static void s_apply_value (config_t *c, const leaf_t *l, const json_t *v)
 {
     char *base = (char *) c + l->off;
     switch (l->type) {
@@ -649,7 +649,7 @@ static void apply_value (config_t *c, const leaf_t *l, const json_t *v)
 }
 
 /* Appends "path=value" to a name label; values print with %g. */
-static void label_value (char *buf, size_t len, const leaf_t *l, const json_t *v)
+static void s_label_value (char *buf, size_t len, const leaf_t *l, const json_t *v)
 {
     switch (l->type) {
     case FT_POSITIVE:
@@ -673,7 +673,7 @@ static void label_value (char *buf, size_t len, const leaf_t *l, const json_t *v
 
 /* Number of configurations a leaf set expands to, saturating above the
  * limit so that huge products cannot overflow. */
-static size_t expansion_count (const leafset_t *ls)
+static size_t s_expansion_count (const leafset_t *ls)
 {
     size_t n = 1;
     for (int i = 0; i < ls->n; i++) {
@@ -686,11 +686,11 @@ static size_t expansion_count (const leafset_t *ls)
 
 /* Writes the expanded configurations of one spec configuration into out
  * (room for expansion_count entries), first field varying slowest. */
-static int expand (const leafset_t *ls, const char *base_name, const char *where,
+static int s_expand (const leafset_t *ls, const char *base_name, const char *where,
                    config_t *out, char *err, size_t err_len)
 {
     size_t idx[MAX_LEAVES] = { 0 };
-    size_t count = expansion_count (ls);
+    size_t count = s_expansion_count (ls);
     for (size_t k = 0; k < count; k++) {
         config_t *c = &out[k];
         config_defaults (c);
@@ -700,10 +700,10 @@ static int expand (const leafset_t *ls, const char *base_name, const char *where
         for (int i = 0; i < ls->n; i++) {
             const leaf_t *l = &ls->leaf[i];
             const json_t *v = l->sweep ? json_array_get (l->value, idx[i]) : l->value;
-            apply_value (c, l, v);
+            s_apply_value (c, l, v);
             if (l->sweep && used < sizeof name) {
                 char lab[160];
-                label_value (lab, sizeof lab, l, v);
+                s_label_value (lab, sizeof lab, l, v);
                 used += (size_t) snprintf (name + used, sizeof name - used, "%s%s",
                                            any ? "," : "[", lab);
                 any = true;
@@ -734,7 +734,7 @@ typedef struct {
     size_t index;  /* position among the expanded configurations */
 } name_ref_t;
 
-static int cmp_name_ref (const void *a, const void *b)
+static int s_cmp_name_ref (const void *a, const void *b)
 {
     const name_ref_t *x = a, *y = b;
     int c = strcmp (x->name, y->name);
@@ -746,7 +746,7 @@ static int cmp_name_ref (const void *a, const void *b)
 /* Reports the first configuration, in spec order, whose name an earlier
  * one already has. origin[k] is the spec configuration that made config k;
  * swept[i] tells whether spec configuration i was expanded. */
-static int check_unique_names (const config_t *cfgs, size_t n, const size_t *origin,
+static int s_check_unique_names (const config_t *cfgs, size_t n, const size_t *origin,
                                const bool *swept, char *err, size_t err_len)
 {
     name_ref_t *refs = malloc ((n ? n : 1) * sizeof *refs);
@@ -754,7 +754,7 @@ static int check_unique_names (const config_t *cfgs, size_t n, const size_t *ori
         return err_fail (err, err_len, "configs: out of memory");
     for (size_t k = 0; k < n; k++)
         refs[k] = (name_ref_t) { cfgs[k].name, k };
-    qsort (refs, n, sizeof *refs, cmp_name_ref);
+    qsort (refs, n, sizeof *refs, s_cmp_name_ref);
     size_t best_later = SIZE_MAX, best_first = 0;
     for (size_t k = 1; k < n; k++)
         if (strcmp (refs[k].name, refs[k - 1].name) == 0 && refs[k].index < best_later) {
@@ -775,7 +775,7 @@ static int check_unique_names (const config_t *cfgs, size_t n, const size_t *ori
                  cfgs[best_later].name, origin[best_first]);
 }
 
-static int parse_configs (const json_t *root, config_t **cfgs_p, uint32_t *n_p,
+static int s_parse_configs (const json_t *root, config_t **cfgs_p, uint32_t *n_p,
                           char *err, size_t err_len)
 {
     char got[96], where[48];
@@ -784,8 +784,8 @@ static int parse_configs (const json_t *root, config_t **cfgs_p, uint32_t *n_p,
     if (d) {
         if (!json_is_object (d))
             return err_fail (err, err_len, "defaults: must be an object, got %s",
-                         describe (d, got, sizeof got));
-        if (read_config (d, "defaults", true, &defaults, err, err_len))
+                         s_describe (d, got, sizeof got));
+        if (s_read_config (d, "defaults", true, &defaults, err, err_len))
             return -1;
     }
 
@@ -794,7 +794,7 @@ static int parse_configs (const json_t *root, config_t **cfgs_p, uint32_t *n_p,
         return err_fail (err, err_len, "configs: missing");
     if (!json_is_array (list) || json_array_size (list) == 0)
         return err_fail (err, err_len, "configs: must be a non-empty list of configurations, got %s",
-                     describe (list, got, sizeof got));
+                     s_describe (list, got, sizeof got));
     size_t n_spec = json_array_size (list);
     if (n_spec > SPEC_MAX_CONFIGS)
         return err_fail (err, err_len, "configs: %zu configurations, more than the limit of %d",
@@ -819,7 +819,7 @@ static int parse_configs (const json_t *root, config_t **cfgs_p, uint32_t *n_p,
         snprintf (where, sizeof where, "configs[%zu]", i);
         if (!json_is_object (c)) {
             err_fail (err, err_len, "%s: must be an object, got %s", where,
-                  describe (c, got, sizeof got));
+                  s_describe (c, got, sizeof got));
             goto done;
         }
         json_t *name = json_object_get (c, "name");
@@ -829,19 +829,19 @@ static int parse_configs (const json_t *root, config_t **cfgs_p, uint32_t *n_p,
         }
         /* Up to the full config_t name, so that expanded names read back. */
         if (!json_is_string (name)
-            || !name_ok (json_string_value (name), CONFIG_NAME_MAX_LEN, true)) {
+            || !s_name_ok (json_string_value (name), CONFIG_NAME_MAX_LEN, true)) {
             err_fail (err, err_len, "%s.name: must be a name of 1-%d characters from "
                   "A-Za-z0-9_.-[]=,+, got %s", where, CONFIG_NAME_MAX_LEN,
-                  describe (name, got, sizeof got));
+                  s_describe (name, got, sizeof got));
             goto done;
         }
         leafset_t own;
-        if (read_config (c, where, false, &own, err, err_len))
+        if (s_read_config (c, where, false, &own, err, err_len))
             goto done;
-        merge_leaves (&defaults, &own, &sets[i]);
+        s_merge_leaves (&defaults, &own, &sets[i]);
         for (int k = 0; k < sets[i].n; k++)
             swept[i] = swept[i] || sets[i].leaf[k].sweep;
-        counts[i] = expansion_count (&sets[i]);
+        counts[i] = s_expansion_count (&sets[i]);
         total += counts[i];
         if (total > SPEC_MAX_CONFIGS)
             total = SPEC_MAX_CONFIGS + 1;
@@ -862,13 +862,13 @@ static int parse_configs (const json_t *root, config_t **cfgs_p, uint32_t *n_p,
     for (size_t i = 0; i < n_spec; i++) {
         snprintf (where, sizeof where, "configs[%zu]", i);
         const char *base = json_string_value (json_object_get (json_array_get (list, i), "name"));
-        if (expand (&sets[i], base, where, cfgs + at, err, err_len))
+        if (s_expand (&sets[i], base, where, cfgs + at, err, err_len))
             goto done;
         for (size_t k = 0; k < counts[i]; k++)
             origin[at + k] = i;
         at += counts[i];
     }
-    if (check_unique_names (cfgs, total, origin, swept, err, err_len))
+    if (s_check_unique_names (cfgs, total, origin, swept, err, err_len))
         goto done;
 
     *cfgs_p = cfgs;
@@ -886,41 +886,41 @@ done:
 
 /* ---- the whole spec --------------------------------------------------- */
 
-static int parse_document (const json_t *root, study_t *s, char *err, size_t err_len)
+static int s_parse_document (const json_t *root, study_t *s, char *err, size_t err_len)
 {
     char got[96];
     if (!json_is_object (root))
         return err_fail (err, err_len, "study spec: must be a JSON object, got %s",
-                     describe (root, got, sizeof got));
-    if (check_keys (root, "", s_root_keys, err, err_len))
+                     s_describe (root, got, sizeof got));
+    if (s_check_keys (root, "", s_root_keys, err, err_len))
         return -1;
 
     json_t *name = json_object_get (root, "name");
     if (!name)
         return err_fail (err, err_len, "name: missing");
-    if (!json_is_string (name) || !name_ok (json_string_value (name), NAME_MAX_LEN, false))
+    if (!json_is_string (name) || !s_name_ok (json_string_value (name), NAME_MAX_LEN, false))
         return err_fail (err, err_len, "name: must be a name of 1-%d characters from A-Za-z0-9_.-, got %s",
-                     NAME_MAX_LEN, describe (name, got, sizeof got));
+                     NAME_MAX_LEN, s_describe (name, got, sizeof got));
     snprintf (s->name, sizeof s->name, "%s", json_string_value (name));
 
     json_int_t v = 0;
-    if (get_int (root, "", "seed", true, 0, LLONG_MAX, "an integer >= 0",
+    if (s_get_int (root, "", "seed", true, 0, LLONG_MAX, "an integer >= 0",
                  &v, err, err_len))
         return -1;
     s->seed = (uint64_t) v;
-    if (get_int (root, "", "episodes", true, 1, EPISODES_MAX, "an integer in 1..1000000",
+    if (s_get_int (root, "", "episodes", true, 1, EPISODES_MAX, "an integer in 1..1000000",
                  &v, err, err_len))
         return -1;
     s->episodes = (uint32_t) v;
     v = UNIT_EPISODES_DEFAULT;
-    if (get_int (root, "", "unit_episodes", false, 1, UNIT_EPISODES_MAX,
+    if (s_get_int (root, "", "unit_episodes", false, 1, UNIT_EPISODES_MAX,
                  "an integer in 1..10000", &v, err, err_len))
         return -1;
     s->unit_episodes = (uint32_t) v;
 
-    if (parse_area (root, &s->area_source, err, err_len))
+    if (s_parse_area (root, &s->area_source, err, err_len))
         return -1;
-    if (parse_events (root, &s->event_names, &s->n_event_names, err, err_len))
+    if (s_parse_events (root, &s->event_names, &s->n_event_names, err, err_len))
         return -1;
 
     s->ladder_tolerance = LADDER_TOLERANCE_DEFAULT;
@@ -930,11 +930,11 @@ static int parse_document (const json_t *root, study_t *s, char *err, size_t err
             || !(json_number_value (tol) < 1))
             return err_fail (err, err_len,
                          "ladder_tolerance: must be a number strictly between 0 and 1, got %s",
-                         describe (tol, got, sizeof got));
+                         s_describe (tol, got, sizeof got));
         s->ladder_tolerance = json_number_value (tol);
     }
 
-    if (parse_configs (root, &s->configs, &s->n_configs, err, err_len))
+    if (s_parse_configs (root, &s->configs, &s->n_configs, err, err_len))
         return -1;
     return spec_study_id (s, s->id, sizeof s->id, err, err_len);
 }
@@ -950,7 +950,7 @@ int spec_parse_string (const char *json_text, study_t *out, char *err, size_t er
         return err_fail (err, err_len, "line %d, column %d: %s", jerr.line, jerr.column, jerr.text);
     study_t s;
     memset (&s, 0, sizeof s);
-    int rc = parse_document (root, &s, err, err_len);
+    int rc = s_parse_document (root, &s, err, err_len);
     json_decref (root);
     if (rc) {
         study_clear (&s);
@@ -1020,7 +1020,7 @@ int spec_load_file (const char *path, study_t *out, char *err, size_t err_len)
 
 /* json_real refuses NaN and infinities; *ok records any refusal so that
  * the document is checked once at the end. */
-static json_t *real_or_flag (double x, bool *ok)
+static json_t *s_real_or_flag (double x, bool *ok)
 {
     json_t *r = json_real (x);
     if (!r)
@@ -1028,13 +1028,13 @@ static json_t *real_or_flag (double x, bool *ok)
     return r;
 }
 
-static json_t *config_json (const config_t *c, bool *ok)
+static json_t *s_config_json (const config_t *c, bool *ok)
 {
     json_t *frag = json_object ();
     for (int k = 0; k < KIND_COUNT; k++) {
         json_object_set_new (frag, s_kind_keys[k], json_pack ("{s:o*,s:o*}",
-                             "theta", real_or_flag (c->kind[k].theta, ok),
-                             "beta", real_or_flag (c->kind[k].beta, ok)));
+                             "theta", s_real_or_flag (c->kind[k].theta, ok),
+                             "beta", s_real_or_flag (c->kind[k].beta, ok)));
     }
     const char *pol = policy_name (c->policy);
     const char *rs = repair_start_name (c->repair_start);
@@ -1044,30 +1044,30 @@ static json_t *config_json (const config_t *c, bool *ok)
         "{s:s, s:o*, s:o*, s:o*, s:o*, s:b, s:I, s:[o*,o*], s:o*, s:s, "
         "s:{s:o*,s:o*,s:o*,s:o*}, s:s, s:o*}",
         "name", c->name,
-        "fragility_factor", real_or_flag (c->fragility_factor, ok),
+        "fragility_factor", s_real_or_flag (c->fragility_factor, ok),
         "fragility", frag,
-        "k_v", real_or_flag (c->k_v, ok),
-        "l_ref", real_or_flag (c->l_ref, ok),
+        "k_v", s_real_or_flag (c->k_v, ok),
+        "l_ref", s_real_or_flag (c->l_ref, ok),
         "services_overhead", (int) c->services_overhead,
         "crews", (json_int_t) c->crews,
-        "repair_hours", real_or_flag (c->repair_min_h, ok), real_or_flag (c->repair_max_h, ok),
-        "speed_kmh", real_or_flag (c->speed_kmh, ok),
+        "repair_hours", s_real_or_flag (c->repair_min_h, ok), s_real_or_flag (c->repair_max_h, ok),
+        "speed_kmh", s_real_or_flag (c->speed_kmh, ok),
         "policy", pol ? pol : "?",
-        "hybrid", "w_c", real_or_flag (c->w_c, ok), "w_b", real_or_flag (c->w_b, ok),
-        "w_d", real_or_flag (c->w_d, ok), "backlog_ramp_h", real_or_flag (c->backlog_ramp_h, ok),
+        "hybrid", "w_c", s_real_or_flag (c->w_c, ok), "w_b", s_real_or_flag (c->w_b, ok),
+        "w_d", s_real_or_flag (c->w_d, ok), "backlog_ramp_h", s_real_or_flag (c->backlog_ramp_h, ok),
         "repair_start", rs ? rs : "?",
-        "safety_gust", real_or_flag (c->safety_gust, ok));
+        "safety_gust", s_real_or_flag (c->safety_gust, ok));
     /* The flood settings are always part of the canonical form, enabled or
      * not, so a study's id is a pure function of its resolved settings. */
     json_t *flood = json_pack (
         "{s:b, s:o*, s:o*, s:o*, s:[o*,o*], s:o*, s:[o*,o*]}",
         "enabled", (int) c->flood,
-        "delay_h", real_or_flag (c->flood_delay_h, ok),
-        "front_min_m", real_or_flag (c->front_min_m, ok),
-        "front_extra_m", real_or_flag (c->front_extra_m, ok),
-        "grow_m", real_or_flag (c->grow_min_m, ok), real_or_flag (c->grow_max_m, ok),
-        "r_max_m", real_or_flag (c->r_max_m, ok),
-        "shrink_m", real_or_flag (c->shrink_min_m, ok), real_or_flag (c->shrink_max_m, ok));
+        "delay_h", s_real_or_flag (c->flood_delay_h, ok),
+        "front_min_m", s_real_or_flag (c->front_min_m, ok),
+        "front_extra_m", s_real_or_flag (c->front_extra_m, ok),
+        "grow_m", s_real_or_flag (c->grow_min_m, ok), s_real_or_flag (c->grow_max_m, ok),
+        "r_max_m", s_real_or_flag (c->r_max_m, ok),
+        "shrink_m", s_real_or_flag (c->shrink_min_m, ok), s_real_or_flag (c->shrink_max_m, ok));
     if (!j || !flood) {
         json_decref (flood);
         *ok = false;
@@ -1084,7 +1084,7 @@ char *spec_canonical_json (const study_t *s, char *err, size_t err_len)
         json_array_append_new (events, json_string (s->event_names[i]));
     json_t *configs = json_array ();
     for (uint32_t i = 0; i < s->n_configs; i++) {
-        json_t *c = config_json (&s->configs[i], &ok);
+        json_t *c = s_config_json (&s->configs[i], &ok);
         if (c)
             json_array_append_new (configs, c);
     }
@@ -1106,7 +1106,7 @@ char *spec_canonical_json (const study_t *s, char *err, size_t err_len)
         "unit_episodes", (json_int_t) s->unit_episodes,
         "area", area,
         "events", events,
-        "ladder_tolerance", real_or_flag (s->ladder_tolerance, &ok),
+        "ladder_tolerance", s_real_or_flag (s->ladder_tolerance, &ok),
         "configs", configs);
     char *text = NULL;
     if (doc && ok)

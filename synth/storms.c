@@ -139,7 +139,7 @@ const char *storms_strongest (void)
 
 /* Days since 1970-01-01 of a proleptic Gregorian date (H. Hinnant's
  * days_from_civil), so start times do not depend on the local time zone. */
-static int64_t days_from_civil (int y, int m, int d)
+static int64_t s_days_from_civil (int y, int m, int d)
 {
     y -= m <= 2;
     int64_t era = (y >= 0 ? y : y - 399) / 400;
@@ -150,7 +150,7 @@ static int64_t days_from_civil (int y, int m, int d)
 }
 
 /* Value in [-1, 1] at an integer lattice point of a keyed noise field. */
-static double lattice (uint64_t key, int64_t i, int64_t j, int64_t k)
+static double s_lattice (uint64_t key, int64_t i, int64_t j, int64_t k)
 {
     rng_t r;
     rng_seed64 (&r, key ^ ((uint64_t) i * 0x9e3779b97f4a7c15ULL)
@@ -159,22 +159,22 @@ static double lattice (uint64_t key, int64_t i, int64_t j, int64_t k)
     return 2.0 * rng_uniform (&r) - 1.0;
 }
 
-static double smooth (double t)
+static double s_smooth (double t)
 {
     return t * t * (3.0 - 2.0 * t);
 }
 
 /* Smooth value noise in (x, y, t), lattice spacing (cell, cell, step). */
-static double noise3 (uint64_t key, double x, double y, double t, double cell, double step)
+static double s_noise3 (uint64_t key, double x, double y, double t, double cell, double step)
 {
     double gx = x / cell, gy = y / cell, gt = t / step;
     double fx = floor (gx), fy = floor (gy), ft = floor (gt);
-    double tx = smooth (gx - fx), ty = smooth (gy - fy), tt = smooth (gt - ft);
+    double tx = s_smooth (gx - fx), ty = s_smooth (gy - fy), tt = s_smooth (gt - ft);
     int64_t ix = (int64_t) fx, iy = (int64_t) fy, it = (int64_t) ft;
     double v[2];
     for (int dt = 0; dt < 2; dt++) {
-        double a = lattice (key, ix, iy, it + dt), b = lattice (key, ix + 1, iy, it + dt);
-        double c = lattice (key, ix, iy + 1, it + dt), d = lattice (key, ix + 1, iy + 1, it + dt);
+        double a = s_lattice (key, ix, iy, it + dt), b = s_lattice (key, ix + 1, iy, it + dt);
+        double c = s_lattice (key, ix, iy + 1, it + dt), d = s_lattice (key, ix + 1, iy + 1, it + dt);
         double ab = a + (b - a) * tx, cd = c + (d - c) * tx;
         v[dt] = ab + (cd - ab) * ty;
     }
@@ -206,7 +206,7 @@ int storms_event (const char *name, const area_t *area, event_t *out,
         return -1;
     }
     snprintf (out->name, sizeof out->name, "%s", st->name);
-    out->start_unix = days_from_civil (st->year, st->month, st->day) * 86400 +
+    out->start_unix = s_days_from_civil (st->year, st->month, st->day) * 86400 +
                       (int64_t) st->hour * 3600;
 
     /* Centre of the patches' extent: the storm geometry's origin. */
@@ -243,10 +243,10 @@ int storms_event (const char *name, const area_t *area, event_t *out,
             double lz = ((double) h - st->life_peak_h) / lw;
             double life = exp (-0.5 * lz * lz);
             /* Gust cells ride with the front. */
-            double cell = noise3 (key, u - st->speed_kmh * h, w, h, st->cell_km, NOISE_STEP_H);
+            double cell = s_noise3 (key, u - st->speed_kmh * h, w, h, st->cell_km, NOISE_STEP_H);
             double local_h = fmod (st->hour + (double) h + LOCAL_UTC_OFFSET_H + 48.0, 24.0);
             double bg = st->bg_mean + BG_DIURNAL * sin (2.0 * M_PI * (local_h - 9.0) / 24.0) +
-                        BG_NOISE * noise3 (bg_key, dx, dy, h, BG_CELL_KM, NOISE_STEP_H);
+                        BG_NOISE * s_noise3 (bg_key, dx, dy, h, BG_CELL_KM, NOISE_STEP_H);
             double g = bg + st->amp * life * front * swath * (1.0 + st->texture * cell);
             out->gust[(size_t) h * area->n_patches + p] = (float) fmax (0.5, g);
         }
@@ -254,7 +254,7 @@ int storms_event (const char *name, const area_t *area, event_t *out,
     return 0;
 }
 
-static int cmp_float (const void *a, const void *b)
+static int s_cmp_float (const void *a, const void *b)
 {
     float x = *(const float *) a, y = *(const float *) b;
     return (x > y) - (x < y);
@@ -270,7 +270,7 @@ int storms_wind_typed (const event_t *ev)
     uint32_t hits = 0;
     for (uint32_t h = 0; h < ev->n_hours; h++) {
         memcpy (v, ev->gust + (size_t) h * ev->n_patches, ev->n_patches * sizeof *v);
-        qsort (v, ev->n_patches, sizeof *v, cmp_float);
+        qsort (v, ev->n_patches, sizeof *v, s_cmp_float);
         /* percentile_cont(0.95): linear between the order statistics. */
         double pos = 0.95 * (ev->n_patches - 1);
         uint32_t lo = (uint32_t) floor (pos);

@@ -187,7 +187,7 @@ const char *synth_preset_name (uint32_t i)
     return i < PRESET_COUNT ? s_presets[i].name : NULL;
 }
 
-static int field_init (field_t *f, double x0, double y0, double w, double h,
+static int s_field_init (field_t *f, double x0, double y0, double w, double h,
                        double step, rng_t *r)
 {
     f->x0 = x0;
@@ -203,12 +203,12 @@ static int field_init (field_t *f, double x0, double y0, double w, double h,
     return 0;
 }
 
-static double smoothstep (double t)
+static double s_smoothstep (double t)
 {
     return t * t * (3.0 - 2.0 * t);
 }
 
-static double field_at (const field_t *f, double x, double y)
+static double s_field_at (const field_t *f, double x, double y)
 {
     double gx = (x - f->x0) / f->step, gy = (y - f->y0) / f->step;
     if (gx < 0)
@@ -220,14 +220,14 @@ static double field_at (const field_t *f, double x, double y)
         ix = f->nx - 2;
     if (iy > f->ny - 2)
         iy = f->ny - 2;
-    double tx = smoothstep (fmin (1.0, gx - ix)), ty = smoothstep (fmin (1.0, gy - iy));
+    double tx = s_smoothstep (fmin (1.0, gx - ix)), ty = s_smoothstep (fmin (1.0, gy - iy));
     const float *row0 = f->v + (size_t) iy * f->nx, *row1 = row0 + f->nx;
     double a = row0[ix] + (row0[ix + 1] - row0[ix]) * tx;
     double b = row1[ix] + (row1[ix + 1] - row1[ix]) * tx;
     return a + (b - a) * ty;
 }
 
-static bool in_core (const preset_t *ps, double x, double y)
+static bool s_in_core (const preset_t *ps, double x, double y)
 {
     if (ps->core_r <= 0)
         return false;
@@ -238,10 +238,10 @@ static bool in_core (const preset_t *ps, double x, double y)
 /* Vegetation exposure: two octaves of smooth noise, thinned towards the
  * paved downtown core, plus a little per-span variation (one tree more or
  * less). */
-static float vegetation_at (builder_t *b, double x, double y)
+static float s_vegetation_at (builder_t *b, double x, double y)
 {
     const preset_t *ps = b->ps;
-    double n = 0.6 * field_at (&b->veg_coarse, x, y) + 0.4 * field_at (&b->veg_fine, x, y);
+    double n = 0.6 * s_field_at (&b->veg_coarse, x, y) + 0.4 * s_field_at (&b->veg_fine, x, y);
     double urban = 1.0;
     if (ps->core_r > 0) {
         double d = hypot (x - ps->core_x, y - ps->core_y);
@@ -251,7 +251,7 @@ static float vegetation_at (builder_t *b, double x, double y)
     return (float) fmin (1.0, fmax (0.0, v));
 }
 
-static uint32_t add_node (builder_t *b, double x, double y)
+static uint32_t s_add_node (builder_t *b, double x, double y)
 {
     if (b->area) {
         b->area->node_x[b->n_nodes] = x;
@@ -268,7 +268,7 @@ static uint32_t add_node (builder_t *b, double x, double y)
 /* Adds the component from -> to (from upstream). Every span leaving a
  * feeder root is the substation getaway and is cabled underground, as it is
  * in practice; otherwise the flag follows the kind and neighbourhood. */
-static void add_edge (builder_t *b, uint32_t from, uint32_t to, int kind, uint32_t feeder)
+static void s_add_edge (builder_t *b, uint32_t from, uint32_t to, int kind, uint32_t feeder)
 {
     if (b->area) {
         area_t *a = b->area;
@@ -281,21 +281,21 @@ static void add_edge (builder_t *b, uint32_t from, uint32_t to, int kind, uint32
         a->edge_kind[e] = (uint8_t) kind;
         a->edge_feeder[e] = feeder;
         a->edge_length[e] = hypot (x1 - x0, y1 - y0);
-        double p_under = in_core (b->ps, mx, my) ? s_underground_core[kind]
+        double p_under = s_in_core (b->ps, mx, my) ? s_underground_core[kind]
                                                   : s_underground_rest[kind];
         bool under = rng_uniform (&b->attr) < p_under || from == b->root;
         a->edge_overhead[e] = under ? 0 : 1;
-        a->edge_veg[e] = vegetation_at (b, mx, my);
+        a->edge_veg[e] = s_vegetation_at (b, mx, my);
     }
     b->n_edges++;
 }
 
-static void add_customer (builder_t *b, uint32_t node, double x, double y)
+static void s_add_customer (builder_t *b, uint32_t node, double x, double y)
 {
     if (b->area) {
         area_t *a = b->area;
         uint32_t c = b->n_cust;
-        bool core = in_core (b->ps, x, y);
+        bool core = s_in_core (b->ps, x, y);
         double p_multi = core ? b->ps->p_multi_core : b->ps->p_multi;
         a->cust_x[c] = x;
         a->cust_y[c] = y;
@@ -309,7 +309,7 @@ static void add_customer (builder_t *b, uint32_t node, double x, double y)
  * along the unit direction (dx, dy) for `len` metres, with steps drawn from
  * [lo, hi]; the last step absorbs the remainder so the chain ends exactly at
  * len. Updates (*x, *y) to the end and returns the last node. */
-static uint32_t add_chain (builder_t *b, uint32_t from, double *x, double *y,
+static uint32_t s_add_chain (builder_t *b, uint32_t from, double *x, double *y,
                            double dx, double dy, double len, double lo, double hi,
                            int kind, uint32_t feeder)
 {
@@ -322,8 +322,8 @@ static uint32_t add_chain (builder_t *b, uint32_t from, double *x, double *y,
         done += step;
         *x += dx * step;
         *y += dy * step;
-        uint32_t n = add_node (b, *x, *y);
-        add_edge (b, from, n, kind, feeder);
+        uint32_t n = s_add_node (b, *x, *y);
+        s_add_edge (b, from, n, kind, feeder);
         from = n;
     }
     return from;
@@ -332,13 +332,13 @@ static uint32_t add_chain (builder_t *b, uint32_t from, double *x, double *y,
 /* Secondaries and service drops of one transformer at node t (tx, ty):
  * chains run along (ax, ay), the block face; premises sit beside each
  * secondary node, offset across the chain by the drop length. */
-static void add_transformer (builder_t *b, uint32_t t, double tx, double ty,
+static void s_add_transformer (builder_t *b, uint32_t t, double tx, double ty,
                              double ax, double ay, uint32_t feeder)
 {
     const preset_t *ps = b->ps;
     uint32_t chains = ps->sec_chains;
     double first_side = ps->sec_chains == 1 && rng_uniform (&b->rng) < 0.5 ? -1.0 : 1.0;
-    uint32_t pmax = in_core (ps, tx, ty) ? ps->prem_max_core : ps->prem_max;
+    uint32_t pmax = s_in_core (ps, tx, ty) ? ps->prem_max_core : ps->prem_max;
     for (uint32_t c = 0; c < chains; c++) {
         double side = c == 0 ? first_side : -first_side;
         uint32_t nseg = rng_uniform (&b->rng) < 0.4 ? 2 : 1;
@@ -348,8 +348,8 @@ static void add_transformer (builder_t *b, uint32_t t, double tx, double ty,
             double step = rng_range (&b->rng, 30.0, 45.0);
             x += side * ax * step;
             y += side * ay * step;
-            uint32_t sn = add_node (b, x, y);
-            add_edge (b, prev, sn, KIND_SECONDARY, feeder);
+            uint32_t sn = s_add_node (b, x, y);
+            s_add_edge (b, prev, sn, KIND_SECONDARY, feeder);
             prev = sn;
             uint32_t np = 1 + rng_below (&b->rng, pmax);
             for (uint32_t p = 0; p < np; p++) {
@@ -359,9 +359,9 @@ static void add_transformer (builder_t *b, uint32_t t, double tx, double ty,
                 double along = rng_range (&b->rng, -8.0, 8.0);
                 double px = x + across * ay * drop + ax * along;
                 double py = y - across * ax * drop + ay * along;
-                uint32_t pn = add_node (b, px, py);
-                add_edge (b, sn, pn, KIND_SERVICE, feeder);
-                add_customer (b, pn, px, py);
+                uint32_t pn = s_add_node (b, px, py);
+                s_add_edge (b, sn, pn, KIND_SERVICE, feeder);
+                s_add_customer (b, pn, px, py);
             }
         }
     }
@@ -369,7 +369,7 @@ static void add_transformer (builder_t *b, uint32_t t, double tx, double ty,
 
 /* A lateral from spine node s at (x, y) along (dx, dy) for len metres, a
  * transformer at each of its nodes. */
-static void add_lateral (builder_t *b, uint32_t s, double x, double y,
+static void s_add_lateral (builder_t *b, uint32_t s, double x, double y,
                          double dx, double dy, double len, uint32_t feeder)
 {
     const preset_t *ps = b->ps;
@@ -382,11 +382,11 @@ static void add_lateral (builder_t *b, uint32_t s, double x, double y,
         done += step;
         x += dx * step;
         y += dy * step;
-        uint32_t n = add_node (b, x, y);
-        add_edge (b, prev, n, KIND_LATERAL, feeder);
+        uint32_t n = s_add_node (b, x, y);
+        s_add_edge (b, prev, n, KIND_LATERAL, feeder);
         prev = n;
         /* Secondaries run perpendicular to the lateral. */
-        add_transformer (b, n, x, y, dy, dx, feeder);
+        s_add_transformer (b, n, x, y, dy, dx, feeder);
     }
 }
 
@@ -394,7 +394,7 @@ static void add_lateral (builder_t *b, uint32_t s, double x, double y,
  * cross street laterals branch off on both sides, reaching lat_pos metres
  * on the positive side (-dy, dx) and lat_neg on the other (the distances to
  * the block edges). */
-static void add_spine (builder_t *b, uint32_t s, double x, double y, double dx, double dy,
+static void s_add_spine (builder_t *b, uint32_t s, double x, double y, double dx, double dy,
                        double len, double lat_neg, double lat_pos, uint32_t feeder)
 {
     const preset_t *ps = b->ps;
@@ -407,23 +407,23 @@ static void add_spine (builder_t *b, uint32_t s, double x, double y, double dx, 
         done += step;
         x += dx * step;
         y += dy * step;
-        uint32_t n = add_node (b, x, y);
-        add_edge (b, prev, n, KIND_PRIMARY, feeder);
+        uint32_t n = s_add_node (b, x, y);
+        s_add_edge (b, prev, n, KIND_PRIMARY, feeder);
         prev = n;
         /* Perpendicular (-dy, dx) is the positive side. */
-        add_lateral (b, n, x, y, -dy, dx, lat_pos, feeder);
-        add_lateral (b, n, x, y, dy, -dx, lat_neg, feeder);
+        s_add_lateral (b, n, x, y, -dy, dx, lat_pos, feeder);
+        s_add_lateral (b, n, x, y, dy, -dx, lat_neg, feeder);
     }
 }
 
 /* One feeder serving the block [bx0, bx1] x [by0, by1] from the substation
  * at (sx, sy); k is the feeder's bay at the substation. */
-static void add_feeder (builder_t *b, double sx, double sy, double bx0, double by0,
+static void s_add_feeder (builder_t *b, double sx, double sy, double bx0, double by0,
                         double bx1, double by1, uint32_t k)
 {
     uint32_t f = b->n_feeders++;
     double rx = sx + BUS_SPACING_M * k, ry = sy;
-    uint32_t root = add_node (b, rx, ry);
+    uint32_t root = s_add_node (b, rx, ry);
     b->root = root;
     if (b->area)
         b->area->feeder_root[f] = root;
@@ -434,8 +434,8 @@ static void add_feeder (builder_t *b, double sx, double sy, double bx0, double b
     if (inside) {
         /* The substation's own block: two spine arms east and west along
          * the street through the substation, laterals north and south. */
-        add_spine (b, root, rx, ry, 1.0, 0.0, bx1 - reach - rx, ry - by0 - m, by1 - m - ry, f);
-        add_spine (b, root, rx, ry, -1.0, 0.0, rx - bx0 - reach, by1 - m - ry, ry - by0 - m, f);
+        s_add_spine (b, root, rx, ry, 1.0, 0.0, bx1 - reach - rx, ry - by0 - m, by1 - m - ry, f);
+        s_add_spine (b, root, rx, ry, -1.0, 0.0, rx - bx0 - reach, by1 - m - ry, ry - by0 - m, f);
         return;
     }
     /* The spine runs on the substation's own street when that street
@@ -467,10 +467,10 @@ static void add_feeder (builder_t *b, double sx, double sy, double bx0, double b
     uint32_t at = root;
     double x = rx, y = ry;
     if (fabs (ex - x) > 1.0)
-        at = add_chain (b, at, &x, &y, ex > x ? 1.0 : -1.0, 0.0, fabs (ex - x),
+        at = s_add_chain (b, at, &x, &y, ex > x ? 1.0 : -1.0, 0.0, fabs (ex - x),
                         seg_lo, seg_hi, KIND_PRIMARY, f);
     if (fabs (ey - y) > 1.0)
-        at = add_chain (b, at, &x, &y, 0.0, ey > y ? 1.0 : -1.0, fabs (ey - y),
+        at = s_add_chain (b, at, &x, &y, 0.0, ey > y ? 1.0 : -1.0, fabs (ey - y),
                         seg_lo, seg_hi, KIND_PRIMARY, f);
     /* Half-widths of the block on the positive side (-dy, dx) and the
      * negative side of the spine. */
@@ -484,11 +484,11 @@ static void add_feeder (builder_t *b, double sx, double sy, double bx0, double b
         pos = dx > 0 ? by1 - m - y : y - by0 - m;
         neg = dx > 0 ? y - by0 - m : by1 - m - y;
     }
-    add_spine (b, at, x, y, dx, dy, spine_len, neg, pos, f);
+    s_add_spine (b, at, x, y, dx, dy, spine_len, neg, pos, f);
 }
 
 /* One full pass over the preset: every substation, every feeder. */
-static void build (builder_t *b, uint64_t seed)
+static void s_build (builder_t *b, uint64_t seed)
 {
     const preset_t *ps = b->ps;
     rng_seed64 (&b->rng, seed ^ 0x73796e7468ULL);
@@ -502,7 +502,7 @@ static void build (builder_t *b, uint64_t seed)
             uint32_t k = 0;
             for (uint32_t bj = 0; bj < ps->blk_ny; bj++)
                 for (uint32_t bi = 0; bi < ps->blk_nx; bi++, k++)
-                    add_feeder (b, sx, sy, cx0 + bi * bw, cy0 + bj * bh,
+                    s_add_feeder (b, sx, sy, cx0 + bi * bw, cy0 + bj * bh,
                                 cx0 + (bi + 1) * bw, cy0 + (bj + 1) * bh, k);
         }
 }
@@ -523,7 +523,7 @@ typedef struct {
     uint32_t n_nodes, n_conduits, n_vertices, n_pumps;
 } sewer_builder_t;
 
-static int sign_toward (uint32_t from, uint32_t to)
+static int s_sign_toward (uint32_t from, uint32_t to)
 {
     return to > from ? 1 : (to < from ? -1 : 0);
 }
@@ -531,7 +531,7 @@ static int sign_toward (uint32_t from, uint32_t to)
 /* Adds the conduit from -> to with 2-4 polyline vertices: the two manholes
  * and up to two bends in between, each a few metres off the straight line
  * (a sewer follows the street, not a ruler). Its length is the polyline's. */
-static void sewer_conduit (sewer_builder_t *b, uint32_t from, uint32_t to)
+static void s_sewer_conduit (sewer_builder_t *b, uint32_t from, uint32_t to)
 {
     uint32_t nv = 2 + rng_below (&b->rng, 3);
     double bend[2] = {rng_range (&b->rng, -SEW_BEND_M, SEW_BEND_M),
@@ -577,7 +577,7 @@ static void sewer_conduit (sewer_builder_t *b, uint32_t from, uint32_t to)
  * one street direction into a trunk sewer on the pump's street, the trunk
  * into the wet well - so every manhole drains to the pump by one path, and
  * a force main carries the pumped flow from the wet well to an outfall. */
-static void sewer_shed (sewer_builder_t *b, double x0, double y0, double w, double h,
+static void s_sewer_shed (sewer_builder_t *b, double x0, double y0, double w, double h,
                         uint32_t feeder, bool overhead_fed)
 {
     const preset_t *ps = b->ps;
@@ -637,26 +637,26 @@ static void sewer_shed (sewer_builder_t *b, double x0, double y0, double w, doub
             uint32_t di = i, dj = j;
             if (trunk_along_x) {
                 if (j != pj)
-                    dj = (uint32_t) ((int) j + sign_toward (j, pj));
+                    dj = (uint32_t) ((int) j + s_sign_toward (j, pj));
                 else if (i != pi)
-                    di = (uint32_t) ((int) i + sign_toward (i, pi));
+                    di = (uint32_t) ((int) i + s_sign_toward (i, pi));
             } else {
                 if (i != pi)
-                    di = (uint32_t) ((int) i + sign_toward (i, pi));
+                    di = (uint32_t) ((int) i + s_sign_toward (i, pi));
                 else if (j != pj)
-                    dj = (uint32_t) ((int) j + sign_toward (j, pj));
+                    dj = (uint32_t) ((int) j + s_sign_toward (j, pj));
             }
             if (di == i && dj == j)
-                sewer_conduit (b, base + j * nx + i, outfall); /* the force main */
+                s_sewer_conduit (b, base + j * nx + i, outfall); /* the force main */
             else
-                sewer_conduit (b, base + j * nx + i, base + dj * nx + di);
+                s_sewer_conduit (b, base + j * nx + i, base + dj * nx + di);
         }
 }
 
 /* Every sewershed of the preset: groups of sew_group_x x sew_group_y
  * substation cells, the lift station on a feeder of the group's first
  * substation, the feeder drawn at random among its bays. */
-static void sewer_build (sewer_builder_t *b, uint64_t seed)
+static void s_sewer_build (sewer_builder_t *b, uint64_t seed)
 {
     const preset_t *ps = b->ps;
     rng_seed64 (&b->rng, seed ^ 0x7365776572ULL);
@@ -680,7 +680,7 @@ static void sewer_build (sewer_builder_t *b, uint64_t seed)
             uint32_t gx = ps->sub_nx - i < ps->sew_group_x ? ps->sub_nx - i : ps->sew_group_x;
             uint32_t gy = ps->sub_ny - j < ps->sew_group_y ? ps->sub_ny - j : ps->sew_group_y;
             uint32_t feeder = (j * ps->sub_nx + i) * per_sub + rng_below (&b->rng, per_sub);
-            sewer_shed (b, ps->x0 + i * ps->cell_w, ps->y0 + j * ps->cell_h,
+            s_sewer_shed (b, ps->x0 + i * ps->cell_w, ps->y0 + j * ps->cell_h,
                         gx * ps->cell_w, gy * ps->cell_h, feeder,
                         (b->exposed_mask >> shed) & 1);
             shed++;
@@ -689,7 +689,7 @@ static void sewer_build (sewer_builder_t *b, uint64_t seed)
 
 /* Adds the sewer layer to a finished power area: a counting pass, one
  * allocation, a writing pass with the identically seeded generator. */
-static int add_sewer (area_t *area, const preset_t *ps, uint64_t seed)
+static int s_add_sewer (area_t *area, const preset_t *ps, uint64_t seed)
 {
     size_t nn = area->n_nodes ? area->n_nodes : 1;
     int rc = -1;
@@ -720,11 +720,11 @@ static int add_sewer (area_t *area, const preset_t *ps, uint64_t seed)
     }
     sewer_builder_t b = {.ps = ps, .a = area, .write = false, .next_primary = next,
                          .in_edge = in, .exposed_bus = exposed};
-    sewer_build (&b, seed);
+    s_sewer_build (&b, seed);
     if (area_add_sewer (area, b.n_nodes, b.n_conduits, b.n_vertices, b.n_pumps) != 0)
         goto done;
     b.write = true;
-    sewer_build (&b, seed);
+    s_sewer_build (&b, seed);
     rc = 0;
 done:
     free (next);
@@ -734,7 +734,7 @@ done:
     return rc;
 }
 
-static const preset_t *find_preset (const char *name)
+static const preset_t *s_find_preset (const char *name)
 {
     for (uint32_t i = 0; name && i < PRESET_COUNT; i++)
         if (strcmp (name, s_presets[i].name) == 0)
@@ -744,7 +744,7 @@ static const preset_t *find_preset (const char *name)
 
 area_t *synth_area (const char *preset, uint64_t seed, char *err, size_t err_len)
 {
-    const preset_t *ps = find_preset (preset);
+    const preset_t *ps = s_find_preset (preset);
     if (!ps) {
         char known[128] = "";
         for (uint32_t i = 0; i < PRESET_COUNT; i++) {
@@ -762,11 +762,11 @@ area_t *synth_area (const char *preset, uint64_t seed, char *err, size_t err_len
     double w = ps->sub_nx * ps->cell_w, h = ps->sub_ny * ps->cell_h;
     rng_t vr;
     rng_seed64 (&vr, seed ^ 0x766567ULL);
-    if (field_init (&b.veg_coarse, ps->x0, ps->y0, w, h, VEG_COARSE_M, &vr) != 0 ||
-        field_init (&b.veg_fine, ps->x0, ps->y0, w, h, VEG_FINE_M, &vr) != 0)
+    if (s_field_init (&b.veg_coarse, ps->x0, ps->y0, w, h, VEG_COARSE_M, &vr) != 0 ||
+        s_field_init (&b.veg_fine, ps->x0, ps->y0, w, h, VEG_FINE_M, &vr) != 0)
         goto oom;
 
-    build (&b, seed); /* counting pass */
+    s_build (&b, seed); /* counting pass */
 
     double px0 = floor (b.min_x / PATCH_SIZE_M) * PATCH_SIZE_M;
     double py0 = floor (b.min_y / PATCH_SIZE_M) * PATCH_SIZE_M;
@@ -781,7 +781,7 @@ area_t *synth_area (const char *preset, uint64_t seed, char *err, size_t err_len
     area->srid = 32617;
     b.area = area;
     rng_seed64 (&b.attr, seed ^ 0x61747472ULL);
-    build (&b, seed); /* writing pass */
+    s_build (&b, seed); /* writing pass */
 
     for (uint32_t py = 0; py < pny; py++)
         for (uint32_t px = 0; px < pnx; px++) {
@@ -802,7 +802,7 @@ area_t *synth_area (const char *preset, uint64_t seed, char *err, size_t err_len
         area->depot_x[d] = ps->x0 + ps->depot_f[d][0] * w;
         area->depot_y[d] = ps->y0 + ps->depot_f[d][1] * h;
     }
-    if (add_sewer (area, ps, seed) != 0)
+    if (s_add_sewer (area, ps, seed) != 0)
         goto oom;
     free (b.veg_coarse.v);
     free (b.veg_fine.v);

@@ -48,12 +48,12 @@ struct synth_outages_t {
 
 /* ---- construction ------------------------------------------------------ */
 
-static void geos_message (const char *fmt, ...)
+static void s_geos_message (const char *fmt, ...)
 {
     (void) fmt;
 }
 
-static void geos_error (const char *message, void *userdata)
+static void s_geos_error (const char *message, void *userdata)
 {
     synth_outages_t *self = userdata;
     snprintf (self->geos_msg, sizeof self->geos_msg, "%s", message);
@@ -81,7 +81,7 @@ void synth_outages_destroy (synth_outages_t **self_p)
 
 /* Preorder of the power tree from every feeder root, in feeder order, with
  * children in edge order: a pure function of the area. */
-static int build_preorder (synth_outages_t *self, char *err, size_t err_len)
+static int s_build_preorder (synth_outages_t *self, char *err, size_t err_len)
 {
     const area_t *a = self->area;
     uint32_t nn = a->n_nodes;
@@ -180,7 +180,7 @@ synth_outages_t *synth_outages_new (const area_t *area, double buffer_m,
                  area->n_nodes, area->n_customers);
         goto fail;
     }
-    if (build_preorder (self, err, err_len) != 0)
+    if (s_build_preorder (self, err, err_len) != 0)
         goto fail;
     /* Counting sort of the customers by their node's preorder position;
      * within a node, by customer id. */
@@ -205,8 +205,8 @@ synth_outages_t *synth_outages_new (const area_t *area, double buffer_m,
         err_set (err, err_len, "synth outages: GEOS_init_r failed");
         goto fail;
     }
-    GEOSContext_setNoticeHandler_r (self->geos, geos_message);
-    GEOSContext_setErrorMessageHandler_r (self->geos, geos_error, self);
+    GEOSContext_setNoticeHandler_r (self->geos, s_geos_message);
+    GEOSContext_setErrorMessageHandler_r (self->geos, s_geos_error, self);
 
     self->pctx = proj_context_create ();
     if (!self->pctx) {
@@ -239,7 +239,7 @@ fail:
 /* Appends the GeoJSON Polygon of the buffered hull of customers
  * cust_order[lo..hi) to b, in lon/lat with a counter-clockwise ring.
  * 0 / -1 with a message. */
-static int polygon_json (synth_outages_t *self, uint32_t lo, uint32_t hi, sbuf_t *b,
+static int s_polygon_json (synth_outages_t *self, uint32_t lo, uint32_t hi, sbuf_t *b,
                          char *err, size_t err_len)
 {
     const area_t *a = self->area;
@@ -340,7 +340,7 @@ done:
 
 /* ---- one event ---------------------------------------------------------- */
 
-static void rfc3339 (int64_t t, char *buf, size_t len)
+static void s_rfc3339 (int64_t t, char *buf, size_t len)
 {
     time_t tt = (time_t) t;
     struct tm tm;
@@ -348,13 +348,13 @@ static void rfc3339 (int64_t t, char *buf, size_t len)
     strftime (buf, len, "%Y-%m-%dT%H:%M:%SZ", &tm);
 }
 
-static int cmp_u64 (const void *x, const void *y)
+static int s_cmp_u64 (const void *x, const void *y)
 {
     uint64_t a = *(const uint64_t *) x, b = *(const uint64_t *) y;
     return (a > b) - (a < b);
 }
 
-static int write_file (const char *path, const sbuf_t *b, char *err, size_t err_len)
+static int s_write_file (const char *path, const sbuf_t *b, char *err, size_t err_len)
 {
     FILE *f = fopen (path, "wb");
     if (!f)
@@ -411,11 +411,11 @@ int synth_outages_write_event (synth_outages_t *self, const event_t *ev, const c
                 active[na++] = ((uint64_t) self->pre[node[i]] << 32) | i;
         /* By preorder position of the downstream node (unique per
          * component: a node has one incoming edge). */
-        qsort (active, na, sizeof *active, cmp_u64);
+        qsort (active, na, sizeof *active, s_cmp_u64);
 
         int64_t t = ev->start_unix + 3600 * (int64_t) h;
         char ts[32];
-        rfc3339 (t, ts, sizeof ts);
+        s_rfc3339 (t, ts, sizeof ts);
         file.len = 0;
         sbuf_printf (&file, "{\"type\":\"FeatureCollection\",\"timestamp\":\"%s\","
                    "\"event\":\"%s\",\"area\":\"%s\",\"hour\":%u,\"features\":[",
@@ -435,7 +435,7 @@ int synth_outages_write_event (synth_outages_t *self, const event_t *ev, const c
             if (poly_at[i] == SIZE_MAX) {
                 size_t at = poly.len;
                 char perr[256];
-                if (polygon_json (self, lo, hi, &poly, perr, sizeof perr) != 0) {
+                if (s_polygon_json (self, lo, hi, &poly, perr, sizeof perr) != 0) {
                     err_set (err, err_len, "synth outages: %s: component %u: %s", ev->name,
                              tr.edge[i], perr);
                     goto done;
@@ -446,7 +446,7 @@ int synth_outages_write_event (synth_outages_t *self, const event_t *ev, const c
             }
             uint32_t e = tr.edge[i];
             char since[32];
-            rfc3339 (ev->start_unix + (int64_t) (3600.0 * tr.fail_t[i]), since, sizeof since);
+            s_rfc3339 (ev->start_unix + (int64_t) (3600.0 * tr.fail_t[i]), since, sizeof since);
             sbuf_printf (&file, "%s{\"type\":\"Feature\",\"properties\":{\"component\":%u,"
                        "\"kind\":\"%s\",\"feeder\":%u,\"customers\":%llu,\"out_since\":\"%s\"},"
                        "\"geometry\":%.*s}",
@@ -478,7 +478,7 @@ int synth_outages_write_event (synth_outages_t *self, const event_t *ev, const c
             err_set (err, err_len, "synth outages: %s: the folder name is too long", ev->name);
             goto done;
         }
-        if (write_file (path, &file, terr, sizeof terr) != 0) {
+        if (s_write_file (path, &file, terr, sizeof terr) != 0) {
             err_set (err, err_len, "synth outages: %s: %s", ev->name, terr);
             goto done;
         }

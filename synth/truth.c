@@ -72,7 +72,7 @@ void truth_config (const char *event_name, config_t *cfg)
  * is not NULL it also copies the episode's failed components into it.
  * The one implementation behind truth_observe and truth_outage, so the
  * observed series and the outage polygons describe the same outage. */
-static int run_truth_episode (const area_t *area, const event_t *ev, episode_result_t *res,
+static int s_run_truth_episode (const area_t *area, const event_t *ev, episode_result_t *res,
                               truth_outage_t *failures, char *err, size_t err_len)
 {
     int rc = -1;
@@ -161,7 +161,7 @@ int truth_outage (const area_t *area, const event_t *ev, truth_outage_t *out,
     episode_result_t res;
     memset (&res, 0, sizeof res);
     memset (out, 0, sizeof *out);
-    if (run_truth_episode (area, ev, &res, out, err, err_len) != 0) {
+    if (s_run_truth_episode (area, ev, &res, out, err, err_len) != 0) {
         episode_result_free (&res);
         return -1;
     }
@@ -178,7 +178,7 @@ int truth_observe (const area_t *area, event_t *ev, char *err, size_t err_len)
     int rc = -1;
     episode_result_t res;
     memset (&res, 0, sizeof res);
-    if (run_truth_episode (area, ev, &res, NULL, err, err_len) != 0)
+    if (s_run_truth_episode (area, ev, &res, NULL, err, err_len) != 0)
         goto done;
 
     uint32_t *obs = calloc (res.n_traj ? res.n_traj : 1, sizeof *obs);

@@ -3,6 +3,7 @@
 # need the PostgreSQL/PostGIS that scripts/test.sh starts; they read its
 # conninfo from RESIL_TEST_DB and fail (not skip) when it is absent.
 pkg_check_modules(CMOCKA REQUIRED IMPORTED_TARGET cmocka)
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
 file(GLOB RESIL_TEST_SRC CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.c)
 foreach(src ${RESIL_TEST_SRC})
   get_filename_component(name ${src} NAME_WE)
@@ -12,7 +13,7 @@ foreach(src ${RESIL_TEST_SRC})
   add_test(NAME ${name} COMMAND ${name})
   set_tests_properties(${name} PROPERTIES
     WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR}
-    ENVIRONMENT "RESIL_SOURCE_DIR=${PROJECT_SOURCE_DIR};RESIL_BIN_DIR=${CMAKE_BINARY_DIR};RESIL_SHARED_DIR=${PROJECT_SOURCE_DIR}/../shared"
+    ENVIRONMENT "RESIL_SOURCE_DIR=${PROJECT_SOURCE_DIR};RESIL_BIN_DIR=${CMAKE_BINARY_DIR}/bin;RESIL_SHARED_DIR=${PROJECT_SOURCE_DIR}/../shared"
     TIMEOUT 600)
   if(name MATCHES "^test_(db|e2e)_")
     set_tests_properties(${name} PROPERTIES LABELS "db" RUN_SERIAL TRUE)

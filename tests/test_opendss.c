@@ -172,7 +172,7 @@ static void test_ieee13 (void **state)
     char master[4096];
     data_path (master, sizeof master, "ieee/13Bus/IEEE13Nodeckt.dss");
     opendss_opts_t o;
-    opendss_opts_default (&o);
+    opendss_opts_defaults (&o);
     opendss_report_t r;
     opendss_names_t *nm = NULL;
     area_t *a = opendss_import_names (master, &o, &r, &nm, err, sizeof err);
@@ -250,7 +250,7 @@ static void test_ieee123 (void **state)
     data_path (master, sizeof master, "ieee/123Bus/IEEE123Master.dss");
     data_path (coords, sizeof coords, "ieee/123Bus/BusCoords.dat");
     opendss_opts_t o;
-    opendss_opts_default (&o);
+    opendss_opts_defaults (&o);
     o.buscoords = coords;
     opendss_report_t r;
     opendss_names_t *nm = NULL;
@@ -326,7 +326,7 @@ static void test_epri_j1 (void **state)
     char master[4096];
     data_path (master, sizeof master, "epri-j1/Master_noPV.dss");
     opendss_opts_t o;
-    opendss_opts_default (&o);
+    opendss_opts_defaults (&o);
     o.coord_unit_m = 0.3048006096; /* US survey feet */
     opendss_report_t r;
     opendss_names_t *nm = NULL;
@@ -450,7 +450,7 @@ static area_t *tmp_import (const tmpdir_t *t, opendss_report_t *r, opendss_names
     char path[256];
     snprintf (path, sizeof path, "%s/Master.dss", t->dir);
     opendss_opts_t o;
-    opendss_opts_default (&o);
+    opendss_opts_defaults (&o);
     return opendss_import_names (path, &o, r, nm, err, sizeof err);
 }
 

@@ -362,7 +362,7 @@ static void model_extent (const char *path, double unit, double *box)
 
 static void opts_ft (swmm_opts_t *o)
 {
-    swmm_opts_init (o);
+    swmm_opts_defaults (o);
     o->coord_unit_m = SWMM_US_SURVEY_FOOT_M;
     o->length_unit_m = SWMM_US_SURVEY_FOOT_M;
 }
@@ -493,7 +493,7 @@ static void test_nearest_hand (void **state)
     spit (path, s_hand_inp, strlen (s_hand_inp));
     area_t *a = point_area (s_hand_bus, 4);
     swmm_opts_t o;
-    swmm_opts_init (&o);
+    swmm_opts_defaults (&o);
     swmm_report_t r;
 
     /* Default: P4 is 565.7 m from bus 3, beyond 500 m: refused, named. */
@@ -567,7 +567,7 @@ static void test_nearest_random (void **state)
     tmp_path ("random.inp", path, sizeof path);
     spit (path, inp, (size_t) (p - inp));
     swmm_opts_t o;
-    swmm_opts_init (&o);
+    swmm_opts_defaults (&o);
     o.max_pump_distance_m = 150;
     o.unmapped = SWMM_UNMAPPED_DROP;
     swmm_report_t r;
@@ -608,7 +608,7 @@ static int import_with_table (const char *table, swmm_report_t *r, area_t **ap)
     spit (csv, table, strlen (table));
     *ap = point_area (s_hand_bus, 4);
     swmm_opts_t o;
-    swmm_opts_init (&o);
+    swmm_opts_defaults (&o);
     o.pump_map_csv = csv;
     return swmm_import (path, &o, *ap, r, err, sizeof err);
 }
@@ -797,7 +797,7 @@ static void test_names_and_lengths (void **state)
     area_t *a = point_area (s_hand_bus, 4);
     swmm_report_t r;
     swmm_opts_t o;
-    swmm_opts_init (&o);
+    swmm_opts_defaults (&o);
     o.length_unit_m = 0.5;
     int rc = swmm_import (path, &o, a, &r, err, sizeof err);
     if (rc)
@@ -831,7 +831,7 @@ static void test_names_and_lengths (void **state)
     assert_int_equal (swmm_import (path, &o, a, &r, err, sizeof err), -1);
     assert_non_null (strstr (err, "coord_unit_m"));
     swmm_report_free (&r);
-    swmm_opts_init (&o);
+    swmm_opts_defaults (&o);
     assert_int_equal (swmm_import ("/nonexistent/x.inp", &o, a, NULL, err, sizeof err), -1);
     assert_non_null (strstr (err, "/nonexistent/x.inp: cannot open"));
     assert_null (a->sewer_x);

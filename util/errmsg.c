@@ -7,7 +7,7 @@
 #include <stdio.h>
 #include <string.h>
 
-static void err_vset (char *err, size_t err_len, const char *fmt, va_list ap)
+static void s_err_vset (char *err, size_t err_len, const char *fmt, va_list ap)
 {
     if (!err || err_len == 0)
         return;
@@ -21,7 +21,7 @@ void err_set (char *err, size_t err_len, const char *fmt, ...)
 {
     va_list ap;
     va_start (ap, fmt);
-    err_vset (err, err_len, fmt, ap);
+    s_err_vset (err, err_len, fmt, ap);
     va_end (ap);
 }
 
@@ -29,7 +29,7 @@ int err_fail (char *err, size_t err_len, const char *fmt, ...)
 {
     va_list ap;
     va_start (ap, fmt);
-    err_vset (err, err_len, fmt, ap);
+    s_err_vset (err, err_len, fmt, ap);
     va_end (ap);
     return -1;
 }

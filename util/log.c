@@ -14,7 +14,7 @@
 static char s_prog[32] = "resil";
 static log_level_t s_min = RLOG_INFO;
 
-static const char *level_name (log_level_t l)
+static const char *s_level_name (log_level_t l)
 {
     switch (l) {
     case RLOG_DEBUG: return "debug";
@@ -60,7 +60,7 @@ void log_msg (log_level_t level, const char *msg, const char *fmt, ...)
 
     flockfile (stderr);
     fprintf (stderr, "%s.%03ldZ level=%s prog=%s msg=\"%s\"%s%s\n", stamp,
-             ts.tv_nsec / 1000000L, level_name (level), s_prog, clean,
+             ts.tv_nsec / 1000000L, s_level_name (level), s_prog, clean,
              tail[0] ? " " : "", tail);
     funlockfile (stderr);
 }

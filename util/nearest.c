@@ -45,7 +45,7 @@ void nearest_destroy (nearest_t **self_p)
     *self_p = NULL;
 }
 
-static int grow (uint32_t **p, size_t n)
+static int s_grow (uint32_t **p, size_t n)
 {
     uint32_t *q = realloc (*p, n * sizeof (uint32_t));
     if (!q)
@@ -55,7 +55,7 @@ static int grow (uint32_t **p, size_t n)
 }
 
 /* Cell index along one axis of coordinate v, clamped into the grid. */
-static uint32_t axis_cell (double v, double v0, double cs, uint32_t g)
+static uint32_t s_axis_cell (double v, double v0, double cs, uint32_t g)
 {
     double t = (v - v0) / cs;
     if (!(t > 0.0))
@@ -109,20 +109,20 @@ int nearest_reset (nearest_t *self, uint32_t n, const double *x, const double *y
     self->slack = 1e-9 * (fabs (x0) + fabs (y0) + fabs (x1) + fabs (y1) + cs) + 1e-300;
     uint32_t cells = self->gx * self->gy;
     if (n > self->cap) {
-        if (grow (&self->cell, n) || grow (&self->slot, n) || grow (&self->where, n))
+        if (s_grow (&self->cell, n) || s_grow (&self->slot, n) || s_grow (&self->where, n))
             return -1;
         self->cap = n;
     }
     if (cells + 1 > self->cells_cap) {
-        if (grow (&self->start, (size_t) cells + 1) || grow (&self->live, cells))
+        if (s_grow (&self->start, (size_t) cells + 1) || s_grow (&self->live, cells))
             return -1;
         self->cells_cap = cells + 1;
     }
     memset (self->start, 0, ((size_t) cells + 1) * sizeof (uint32_t));
     memset (self->live, 0, (size_t) cells * sizeof (uint32_t));
     for (uint32_t i = 0; i < n; i++) {
-        uint32_t c = axis_cell (y[i], y0, cs, self->gy) * self->gx
-                     + axis_cell (x[i], x0, cs, self->gx);
+        uint32_t c = s_axis_cell (y[i], y0, cs, self->gy) * self->gx
+                     + s_axis_cell (x[i], x0, cs, self->gx);
         self->cell[i] = c;
         self->start[c + 1]++;
     }
@@ -139,7 +139,7 @@ int nearest_reset (nearest_t *self, uint32_t n, const double *x, const double *y
     return 0;
 }
 
-static void swap_slots (nearest_t *self, uint32_t a, uint32_t b)
+static void s_swap_slots (nearest_t *self, uint32_t a, uint32_t b)
 {
     uint32_t pa = self->slot[a], pb = self->slot[b];
     self->slot[a] = pb;
@@ -151,7 +151,7 @@ static void swap_slots (nearest_t *self, uint32_t a, uint32_t b)
 void nearest_insert (nearest_t *self, uint32_t i)
 {
     uint32_t c = self->cell[i];
-    swap_slots (self, self->where[i], self->start[c] + self->live[c]);
+    s_swap_slots (self, self->where[i], self->start[c] + self->live[c]);
     self->live[c]++;
 }
 
@@ -159,7 +159,7 @@ void nearest_remove (nearest_t *self, uint32_t i)
 {
     uint32_t c = self->cell[i];
     self->live[c]--;
-    swap_slots (self, self->where[i], self->start[c] + self->live[c]);
+    s_swap_slots (self, self->where[i], self->start[c] + self->live[c]);
 }
 
 typedef struct {
@@ -167,7 +167,7 @@ typedef struct {
     double best_d;
 } best_t;
 
-static void scan_cell (const nearest_t *self, uint32_t c, double px, double py, best_t *b)
+static void s_scan_cell (const nearest_t *self, uint32_t c, double px, double py, best_t *b)
 {
     const uint32_t *s = self->slot + self->start[c];
     for (uint32_t k = 0; k < self->live[c]; k++) {
@@ -188,26 +188,26 @@ uint32_t nearest_query (const nearest_t *self, double px, double py)
     if (self->n == 0)
         return NEAREST_NONE;
     const int64_t gx = self->gx, gy = self->gy;
-    const int64_t ci = axis_cell (px, self->x0, self->cs, self->gx);
-    const int64_t cj = axis_cell (py, self->y0, self->cs, self->gy);
+    const int64_t ci = s_axis_cell (px, self->x0, self->cs, self->gx);
+    const int64_t cj = s_axis_cell (py, self->y0, self->cs, self->gy);
     for (int64_t r = 0;; r++) {
         int64_t ilo = ci - r < 0 ? 0 : ci - r, ihi = ci + r >= gx ? gx - 1 : ci + r;
         if (r == 0)
-            scan_cell (self, (uint32_t) (cj * gx + ci), px, py, &b);
+            s_scan_cell (self, (uint32_t) (cj * gx + ci), px, py, &b);
         else {
             if (cj - r >= 0)
                 for (int64_t i = ilo; i <= ihi; i++)
-                    scan_cell (self, (uint32_t) ((cj - r) * gx + i), px, py, &b);
+                    s_scan_cell (self, (uint32_t) ((cj - r) * gx + i), px, py, &b);
             if (cj + r < gy)
                 for (int64_t i = ilo; i <= ihi; i++)
-                    scan_cell (self, (uint32_t) ((cj + r) * gx + i), px, py, &b);
+                    s_scan_cell (self, (uint32_t) ((cj + r) * gx + i), px, py, &b);
             int64_t jl = cj - r + 1 < 0 ? 0 : cj - r + 1, jh = cj + r - 1 >= gy ? gy - 1 : cj + r - 1;
             if (ci - r >= 0)
                 for (int64_t j = jl; j <= jh; j++)
-                    scan_cell (self, (uint32_t) (j * gx + ci - r), px, py, &b);
+                    s_scan_cell (self, (uint32_t) (j * gx + ci - r), px, py, &b);
             if (ci + r < gx)
                 for (int64_t j = jl; j <= jh; j++)
-                    scan_cell (self, (uint32_t) (j * gx + ci + r), px, py, &b);
+                    s_scan_cell (self, (uint32_t) (j * gx + ci + r), px, py, &b);
         }
         /* Distance from the query to the nearest cell outside ring r. */
         double bound = INFINITY;

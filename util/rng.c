@@ -10,7 +10,7 @@
 
 #include <math.h>
 
-static uint64_t splitmix64 (uint64_t *x)
+static uint64_t s_splitmix64 (uint64_t *x)
 {
     uint64_t z = (*x += 0x9e3779b97f4a7c15ULL);
     z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ULL;
@@ -19,13 +19,13 @@ static uint64_t splitmix64 (uint64_t *x)
 }
 
 /* Mixes one more 64-bit word into an accumulated key. */
-static uint64_t mix_in (uint64_t acc, uint64_t word)
+static uint64_t s_mix_in (uint64_t acc, uint64_t word)
 {
     uint64_t x = acc ^ word;
-    return splitmix64 (&x);
+    return s_splitmix64 (&x);
 }
 
-static inline uint64_t rotl (uint64_t x, int k)
+static inline uint64_t s_rotl (uint64_t x, int k)
 {
     return (x << k) | (x >> (64 - k));
 }
@@ -46,7 +46,7 @@ void rng_seed64 (rng_t *r, uint64_t seed)
 {
     uint64_t x = seed;
     for (int i = 0; i < 4; i++)
-        r->s[i] = splitmix64 (&x);
+        r->s[i] = s_splitmix64 (&x);
     /* xoshiro must not start from the all-zero state; SplitMix64 output of
      * four consecutive values is never all zero, but be explicit. */
     if ((r->s[0] | r->s[1] | r->s[2] | r->s[3]) == 0)
@@ -56,24 +56,24 @@ void rng_seed64 (rng_t *r, uint64_t seed)
 void rng_seed (rng_t *r, uint64_t study_seed, const char *event_name,
                uint32_t episode, uint32_t stream)
 {
-    uint64_t k = mix_in (0x526573696cULL, study_seed);
-    k = mix_in (k, rng_hash_str (event_name));
-    k = mix_in (k, (uint64_t) episode);
-    k = mix_in (k, (uint64_t) stream << 32 | 0x9e37U);
+    uint64_t k = s_mix_in (0x526573696cULL, study_seed);
+    k = s_mix_in (k, rng_hash_str (event_name));
+    k = s_mix_in (k, (uint64_t) episode);
+    k = s_mix_in (k, (uint64_t) stream << 32 | 0x9e37U);
     rng_seed64 (r, k);
 }
 
 uint64_t rng_next (rng_t *r)
 {
     uint64_t *s = r->s;
-    const uint64_t result = rotl (s[1] * 5, 7) * 9;
+    const uint64_t result = s_rotl (s[1] * 5, 7) * 9;
     const uint64_t t = s[1] << 17;
     s[2] ^= s[0];
     s[3] ^= s[1];
     s[1] ^= s[2];
     s[0] ^= s[3];
     s[2] ^= t;
-    s[3] = rotl (s[3], 45);
+    s[3] = s_rotl (s[3], 45);
     return result;
 }
 

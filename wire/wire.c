@@ -166,7 +166,7 @@ typedef struct {
     char **event_names;
 } pack_tmp_t;
 
-static void pack_tmp_free (pack_tmp_t *t)
+static void s_pack_tmp_free (pack_tmp_t *t)
 {
     free (t->edge_kind);
     free (t->edge_overhead);
@@ -382,7 +382,7 @@ int wire_study_pack (const study_t *s, const area_t *a, const event_t *ev,
         err_set (err, err_len, "SHA-256 of the study blob failed");
         goto fail;
     }
-    pack_tmp_free (&t);
+    s_pack_tmp_free (&t);
     *blob = out;
     *len = size;
     return 0;
@@ -390,7 +390,7 @@ int wire_study_pack (const study_t *s, const area_t *a, const event_t *ev,
 nomem:
     err_set (err, err_len, "out of memory packing the study blob");
 fail:
-    pack_tmp_free (&t);
+    s_pack_tmp_free (&t);
     return -1;
 }
 
@@ -398,7 +398,7 @@ fail:
 
 /* Copies a decoded string into a fixed buffer, refusing one that would not
  * fit so that a round trip never silently truncates. */
-static int copy_str (char *dst, size_t cap, const char *src, const char *what,
+static int s_copy_str (char *dst, size_t cap, const char *src, const char *what,
                      char *err, size_t err_len)
 {
     size_t n = src ? strlen (src) : 0;
@@ -416,7 +416,7 @@ static int copy_str (char *dst, size_t cap, const char *src, const char *what,
  * empty (and then every other sewer array must be empty too), otherwise
  * parallel arrays whose lengths must agree with one another. Values are
  * checked afterwards by area_validate. */
-static int unpack_sewer (const Resil__Area *m, area_t *a, char *err, size_t err_len)
+static int s_unpack_sewer (const Resil__Area *m, area_t *a, char *err, size_t err_len)
 {
     if (m->n_conduit_vert == 0) {
         if (m->n_sewer_x || m->n_sewer_y || m->n_conduit_from || m->n_conduit_to
@@ -478,7 +478,7 @@ static int unpack_sewer (const Resil__Area *m, area_t *a, char *err, size_t err_
     return 0;
 }
 
-static area_t *unpack_area (const Resil__Area *m, char *err, size_t err_len)
+static area_t *s_unpack_area (const Resil__Area *m, char *err, size_t err_len)
 {
     if (!m) {
         err_set (err, err_len, "study blob: area missing");
@@ -527,7 +527,7 @@ static area_t *unpack_area (const Resil__Area *m, char *err, size_t err_len)
         err_set (err, err_len, "out of memory unpacking the study area");
         return NULL;
     }
-    if (copy_str (a->name, sizeof a->name, m->name, "area.name", err, err_len) != 0) {
+    if (s_copy_str (a->name, sizeof a->name, m->name, "area.name", err, err_len) != 0) {
         area_destroy (&a);
         return NULL;
     }
@@ -563,7 +563,7 @@ static area_t *unpack_area (const Resil__Area *m, char *err, size_t err_len)
         memcpy (a->depot_x, m->depot_x, m->n_depot_x * sizeof (double));
         memcpy (a->depot_y, m->depot_y, m->n_depot_x * sizeof (double));
     }
-    if (unpack_sewer (m, a, err, err_len) != 0) {
+    if (s_unpack_sewer (m, a, err, err_len) != 0) {
         area_destroy (&a);
         return NULL;
     }
@@ -580,12 +580,12 @@ static area_t *unpack_area (const Resil__Area *m, char *err, size_t err_len)
     return a;
 }
 
-static int unpack_config (const Resil__Config *m, config_t *c, uint32_t i,
+static int s_unpack_config (const Resil__Config *m, config_t *c, uint32_t i,
                           char *err, size_t err_len)
 {
     char what[48];
     snprintf (what, sizeof what, "configs[%u].name", i);
-    if (copy_str (c->name, sizeof c->name, m->name, what, err, err_len) != 0)
+    if (s_copy_str (c->name, sizeof c->name, m->name, what, err, err_len) != 0)
         return -1;
     if (m->n_kind != KIND_COUNT) {
         err_set (err, err_len,
@@ -635,7 +635,7 @@ static int unpack_config (const Resil__Config *m, config_t *c, uint32_t i,
     return 0;
 }
 
-static void free_events (event_t *ev, uint32_t n)
+static void s_free_events (event_t *ev, uint32_t n)
 {
     if (!ev)
         return;
@@ -664,11 +664,11 @@ int wire_study_unpack (const uint8_t *blob, size_t len, study_t *s,
     study_t st;
     memset (&st, 0, sizeof st);
 
-    if (copy_str (st.name, sizeof st.name, m->name, "study.name", err, err_len)
-        || copy_str (st.id, sizeof st.id, m->id, "study.id", err, err_len)
-        || copy_str (st.area_source.generator, sizeof st.area_source.generator,
+    if (s_copy_str (st.name, sizeof st.name, m->name, "study.name", err, err_len)
+        || s_copy_str (st.id, sizeof st.id, m->id, "study.id", err, err_len)
+        || s_copy_str (st.area_source.generator, sizeof st.area_source.generator,
                      m->area_generator, "study.area_generator", err, err_len)
-        || copy_str (st.area_source.preset, sizeof st.area_source.preset,
+        || s_copy_str (st.area_source.preset, sizeof st.area_source.preset,
                      m->area_preset, "study.area_preset", err, err_len))
         goto fail;
     st.seed = m->seed;
@@ -685,7 +685,7 @@ int wire_study_unpack (const uint8_t *blob, size_t len, study_t *s,
         for (size_t i = 0; i < m->n_event_names; i++) {
             char what[48];
             snprintf (what, sizeof what, "study.event_names[%zu]", i);
-            if (copy_str (st.event_names[i], sizeof st.event_names[i],
+            if (s_copy_str (st.event_names[i], sizeof st.event_names[i],
                           m->event_names[i], what, err, err_len) != 0)
                 goto fail;
         }
@@ -696,12 +696,12 @@ int wire_study_unpack (const uint8_t *blob, size_t len, study_t *s,
             goto nomem;
         st.n_configs = (uint32_t) m->n_configs;
         for (size_t i = 0; i < m->n_configs; i++)
-            if (unpack_config (m->configs[i], &st.configs[i], (uint32_t) i,
+            if (s_unpack_config (m->configs[i], &st.configs[i], (uint32_t) i,
                                err, err_len) != 0)
                 goto fail;
     }
 
-    area = unpack_area (m->area, err, err_len);
+    area = s_unpack_area (m->area, err, err_len);
     if (!area)
         goto fail;
 
@@ -728,7 +728,7 @@ int wire_study_unpack (const uint8_t *blob, size_t len, study_t *s,
         n_events = (uint32_t) i + 1;
         char what[48];
         snprintf (what, sizeof what, "events[%zu].name", i);
-        if (copy_str (events[i].name, sizeof events[i].name, e->name, what, err,
+        if (s_copy_str (events[i].name, sizeof events[i].name, e->name, what, err,
                       err_len) != 0)
             goto fail;
         events[i].start_unix = e->start_unix;
@@ -753,7 +753,7 @@ int wire_study_unpack (const uint8_t *blob, size_t len, study_t *s,
 nomem:
     err_set (err, err_len, "out of memory unpacking the study blob");
 fail:
-    free_events (events, n_events);
+    s_free_events (events, n_events);
     area_destroy (&area);
     free (st.event_names);
     free (st.configs);

@@ -10,7 +10,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-static void usage (FILE *out)
+static void s_usage (FILE *out)
 {
     fprintf (out,
              "usage: resil-worker --broker EP [--credit N] [--name NAME] [--max-retries N]\n"
@@ -31,7 +31,7 @@ static void usage (FILE *out)
              "            4 interrupted, 5 broker unreachable after --max-retries\n");
 }
 
-static int parse_u32 (const char *opt, const char *s, uint32_t min, uint32_t *out)
+static int s_parse_u32 (const char *opt, const char *s, uint32_t min, uint32_t *out)
 {
     char *end = NULL;
     long long v = strtoll (s, &end, 10);
@@ -62,26 +62,26 @@ int main (int argc, char **argv)
         switch (c) {
         case 'b': args.broker = optarg; break;
         case 'c':
-            if (parse_u32 ("--credit", optarg, 1, &args.credit) != 0)
+            if (s_parse_u32 ("--credit", optarg, 1, &args.credit) != 0)
                 return 1;
             break;
         case 'n': args.name = optarg; break;
         case 'r':
-            if (parse_u32 ("--max-retries", optarg, 0, &args.max_retries) != 0)
+            if (s_parse_u32 ("--max-retries", optarg, 0, &args.max_retries) != 0)
                 return 1;
             break;
         case 'H':
-            if (parse_u32 ("--heartbeat", optarg, 1, &args.heartbeat_ms) != 0)
+            if (s_parse_u32 ("--heartbeat", optarg, 1, &args.heartbeat_ms) != 0)
                 return 1;
             break;
-        case 'h': usage (stdout); return 0;
+        case 'h': s_usage (stdout); return 0;
         case 'V': printf ("resil-worker %s\n", RESIL_VERSION); return 0;
-        default: usage (stderr); return 1;
+        default: s_usage (stderr); return 1;
         }
     }
     if (optind != argc || !args.broker) {
         fprintf (stderr, "resil-worker: --broker EP is required and takes no operands\n");
-        usage (stderr);
+        s_usage (stderr);
         return 1;
     }
     return worker_run (&args);

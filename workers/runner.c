@@ -54,7 +54,7 @@ typedef struct {
     bool stop;
 } runner_t;
 
-static void drop_study (runner_t *self)
+static void s_drop_study (runner_t *self)
 {
     for (int i = 0; i < RUNNER_DAMAGE_CACHE; i++)
         damage_destroy (&self->cache[i].dmg);
@@ -71,7 +71,7 @@ static void drop_study (runner_t *self)
     self->have = false;
 }
 
-static void reply (runner_t *self, const runner_reply_t *r, zframe_t **result)
+static void s_reply (runner_t *self, const runner_reply_t *r, zframe_t **result)
 {
     zmsg_t *m = zmsg_new ();
     zmsg_addmem (m, r, sizeof *r);
@@ -80,13 +80,13 @@ static void reply (runner_t *self, const runner_reply_t *r, zframe_t **result)
     zmsg_send (&m, self->pipe);
 }
 
-static void do_study (runner_t *self, study_cmd_t *c)
+static void s_do_study (runner_t *self, study_cmd_t *c)
 {
     runner_reply_t r;
     memset (&r, 0, sizeof r);
     r.kind = RUNNER_READY;
     uint8_t got[32];
-    drop_study (self);
+    s_drop_study (self);
     if (wire_sha256 (c->blob, c->len, got) != 0 || memcmp (got, c->hash, 32) != 0)
         snprintf (r.reason, sizeof r.reason, "study blob SHA-256 does not match its hash");
     else if (wire_study_unpack (c->blob, c->len, &self->study, &self->area, &self->events,
@@ -98,13 +98,13 @@ static void do_study (runner_t *self, study_cmd_t *c)
             snprintf (r.study_id, sizeof r.study_id, "%s", self->study.id);
         }
         else
-            drop_study (self);
+            s_drop_study (self);
     }
     free (c->blob);
-    reply (self, &r, NULL);
+    s_reply (self, &r, NULL);
 }
 
-static const damage_t *damage_for (runner_t *self, uint32_t event, const config_t *cfg,
+static const damage_t *s_damage_for (runner_t *self, uint32_t event, const config_t *cfg,
                                    char *err, size_t err_len)
 {
     const event_t *ev = &self->events[event];
@@ -131,7 +131,7 @@ static const damage_t *damage_for (runner_t *self, uint32_t event, const config_
 
 /* Runs every episode of the unit and packs the UnitResult. Returns 0, or -1
  * with code and reason set; sets self->stop when told to end meanwhile. */
-static int run (runner_t *self, const runner_unit_t *u, zframe_t **out, uint32_t *code,
+static int s_run (runner_t *self, const runner_unit_t *u, zframe_t **out, uint32_t *code,
                 char *err, size_t err_len)
 {
     const study_t *s = &self->study;
@@ -157,7 +157,7 @@ static int run (runner_t *self, const runner_unit_t *u, zframe_t **out, uint32_t
     const config_t *cfg = &s->configs[u->config];
     const event_t *ev = &self->events[u->event];
     *code = WIRE_ERR_ENGINE;
-    const damage_t *dmg = damage_for (self, u->event, cfg, err, err_len);
+    const damage_t *dmg = s_damage_for (self, u->event, cfg, err, err_len);
     if (!dmg)
         return -1;
     if (cfg->flood && !self->coupled) {
@@ -262,18 +262,18 @@ out:
     return rc;
 }
 
-static void do_unit (runner_t *self, const runner_unit_t *u)
+static void s_do_unit (runner_t *self, const runner_unit_t *u)
 {
     runner_reply_t r;
     memset (&r, 0, sizeof r);
     r.kind = RUNNER_RESULT;
     r.unit_id = u->unit_id;
     zframe_t *frame = NULL;
-    if (run (self, u, &frame, &r.code, r.reason, sizeof r.reason) == 0) {
+    if (s_run (self, u, &frame, &r.code, r.reason, sizeof r.reason) == 0) {
         r.ok = 1;
         r.code = 0;
     }
-    reply (self, &r, &frame);
+    s_reply (self, &r, &frame);
     zframe_destroy (&frame);
 }
 
@@ -296,18 +296,18 @@ void runner_actor (zsock_t *pipe, void *args)
         else if (streq (cmd, "STUDY") && size == sizeof (study_cmd_t)) {
             study_cmd_t c;
             memcpy (&c, zframe_data (body), sizeof c);
-            do_study (&self, &c);
+            s_do_study (&self, &c);
         }
         else if (streq (cmd, "UNIT") && size == sizeof (runner_unit_t)) {
             runner_unit_t u;
             memcpy (&u, zframe_data (body), sizeof u);
-            do_unit (&self, &u);
+            s_do_unit (&self, &u);
         }
         zstr_free (&cmd);
         zframe_destroy (&body);
         zmsg_destroy (&m);
     }
-    drop_study (&self);
+    s_drop_study (&self);
     episode_result_free (&self.res);
     free (self.fh_ids);
     free (self.fh_vals);

@@ -85,7 +85,7 @@ typedef struct {
 
 /* ---- Sending ---------------------------------------------------------- */
 
-static void send_broker (worker_t *self, const Resil__Envelope *env)
+static void s_send_broker (worker_t *self, const Resil__Envelope *env)
 {
     if (!self->dealer)
         return; /* between sockets, during a back-off */
@@ -93,7 +93,7 @@ static void send_broker (worker_t *self, const Resil__Envelope *env)
         log_debug ("send to broker failed", "body=%s", wire_body_name (env));
 }
 
-static void send_hello (worker_t *self)
+static void s_send_hello (worker_t *self)
 {
     Resil__Hello h = RESIL__HELLO__INIT;
     h.role = RESIL__ROLE__ROLE_WORKER;
@@ -102,10 +102,10 @@ static void send_hello (worker_t *self)
     Resil__Envelope env = RESIL__ENVELOPE__INIT;
     env.body_case = RESIL__ENVELOPE__BODY_HELLO;
     env.hello = &h;
-    send_broker (self, &env);
+    s_send_broker (self, &env);
 }
 
-static void send_credit (worker_t *self, uint64_t unit_id)
+static void s_send_credit (worker_t *self, uint64_t unit_id)
 {
     Resil__Credit c = RESIL__CREDIT__INIT;
     c.unit_id = unit_id;
@@ -113,12 +113,12 @@ static void send_credit (worker_t *self, uint64_t unit_id)
     Resil__Envelope env = RESIL__ENVELOPE__INIT;
     env.body_case = RESIL__ENVELOPE__BODY_CREDIT;
     env.credit = &c;
-    send_broker (self, &env);
+    s_send_broker (self, &env);
 }
 
 /* Reports a unit the worker cannot run, then returns its credit: the
  * worker no longer holds it either way. */
-static void send_unit_error (worker_t *self, const unit_t *u, uint32_t code,
+static void s_send_unit_error (worker_t *self, const unit_t *u, uint32_t code,
                              const char *reason)
 {
     log_warn ("unit refused", "unit=%" PRIu64 " code=%u reason=\"%s\"", u->unit_id,
@@ -130,23 +130,23 @@ static void send_unit_error (worker_t *self, const unit_t *u, uint32_t code,
     Resil__Envelope env = RESIL__ENVELOPE__INIT;
     env.body_case = RESIL__ENVELOPE__BODY_ERROR;
     env.error = &e;
-    send_broker (self, &env);
-    send_credit (self, u->unit_id);
+    s_send_broker (self, &env);
+    s_send_credit (self, u->unit_id);
 }
 
-static void send_heartbeat (worker_t *self)
+static void s_send_heartbeat (worker_t *self)
 {
     Resil__Heartbeat hb = RESIL__HEARTBEAT__INIT;
     hb.seq = ++self->hb_seq;
     Resil__Envelope env = RESIL__ENVELOPE__INIT;
     env.body_case = RESIL__ENVELOPE__BODY_HEARTBEAT;
     env.heartbeat = &hb;
-    send_broker (self, &env);
+    s_send_broker (self, &env);
 }
 
 /* ---- The cached study -------------------------------------------------- */
 
-static void fetch_cancel (worker_t *self)
+static void s_fetch_cancel (worker_t *self)
 {
     free (self->fetch_buf);
     free (self->chunk_got);
@@ -155,7 +155,7 @@ static void fetch_cancel (worker_t *self)
     self->in_flight = 0;
 }
 
-static void fetch_request_more (worker_t *self)
+static void s_fetch_request_more (worker_t *self)
 {
     while (self->in_flight < WORKER_FETCH_PIPELINE && self->next_chunk < self->n_chunks) {
         uint64_t off = self->next_chunk * WIRE_CHUNK_MAX;
@@ -168,15 +168,15 @@ static void fetch_request_more (worker_t *self)
         Resil__Envelope env = RESIL__ENVELOPE__INIT;
         env.body_case = RESIL__ENVELOPE__BODY_BLOB_REQUEST;
         env.blob_request = &r;
-        send_broker (self, &env);
+        s_send_broker (self, &env);
         self->next_chunk++;
         self->in_flight++;
     }
 }
 
-static void fetch_start (worker_t *self, const uint8_t *hash, uint64_t size)
+static void s_fetch_start (worker_t *self, const uint8_t *hash, uint64_t size)
 {
-    fetch_cancel (self);
+    s_fetch_cancel (self);
     memcpy (self->want_hash, hash, 32);
     self->want_size = size;
     self->n_chunks = (size + WIRE_CHUNK_MAX - 1) / WIRE_CHUNK_MAX;
@@ -184,7 +184,7 @@ static void fetch_start (worker_t *self, const uint8_t *hash, uint64_t size)
     self->chunk_got = calloc (self->n_chunks ? self->n_chunks : 1, 1);
     if (!self->fetch_buf || !self->chunk_got) {
         log_error ("out of memory for the study blob", "bytes=%" PRIu64, size);
-        fetch_cancel (self);
+        s_fetch_cancel (self);
         return;
     }
     self->next_chunk = self->chunks_got = 0;
@@ -196,18 +196,18 @@ static void fetch_start (worker_t *self, const uint8_t *hash, uint64_t size)
     if (self->n_chunks == 0)
         self->fetch_ready = true;
     else
-        fetch_request_more (self);
+        s_fetch_request_more (self);
 }
 
 /* Hands a fully fetched blob to the runner, which verifies and unpacks it
  * and builds the engine. Only called while the runner is idle. */
-static void fetch_install (worker_t *self)
+static void s_fetch_install (worker_t *self)
 {
     memcpy (self->install_hash, self->want_hash, 32);
     uint8_t *blob = self->fetch_buf;
     size_t len = (size_t) self->want_size;
     self->fetch_buf = NULL; /* the runner owns it now */
-    fetch_cancel (self);
+    s_fetch_cancel (self);
     if (runner_send_study (self->runner, blob, len, self->install_hash) != 0) {
         log_error ("cannot hand the study blob to the compute thread", NULL);
         return;
@@ -216,7 +216,7 @@ static void fetch_install (worker_t *self)
     self->have_study = false;
 }
 
-static void on_blob_chunk (worker_t *self, const Resil__BlobChunk *c)
+static void s_on_blob_chunk (worker_t *self, const Resil__BlobChunk *c)
 {
     if (!self->fetching || c->blob_hash.len != 32
         || memcmp (c->blob_hash.data, self->want_hash, 32) != 0) {
@@ -242,17 +242,17 @@ static void on_blob_chunk (worker_t *self, const Resil__BlobChunk *c)
     if (self->chunks_got == self->n_chunks)
         self->fetch_ready = true;
     else
-        fetch_request_more (self);
+        s_fetch_request_more (self);
 }
 
 /* ---- Messages from the broker ----------------------------------------- */
 
-static void queue_clear (worker_t *self)
+static void s_queue_clear (worker_t *self)
 {
     self->q_head = self->q_len = 0;
 }
 
-static int queue_push (worker_t *self, const unit_t *u)
+static int s_queue_push (worker_t *self, const unit_t *u)
 {
     if (self->q_len == self->q_cap) {
         size_t cap = self->q_cap ? self->q_cap * 2 : 8;
@@ -271,7 +271,7 @@ static int queue_push (worker_t *self, const unit_t *u)
     return 0;
 }
 
-static void on_welcome (worker_t *self, const Resil__Welcome *w)
+static void s_on_welcome (worker_t *self, const Resil__Welcome *w)
 {
     self->welcomed = true;
     if (w->heartbeat_ms > 0)
@@ -305,10 +305,10 @@ static void on_welcome (worker_t *self, const Resil__Welcome *w)
         return; /* being loaded right now */
     if (self->fetching && memcmp (self->want_hash, w->blob_hash.data, 32) == 0)
         return;
-    fetch_start (self, w->blob_hash.data, w->blob_size);
+    s_fetch_start (self, w->blob_hash.data, w->blob_size);
 }
 
-static void on_work (worker_t *self, const Resil__WorkUnit *w)
+static void s_on_work (worker_t *self, const Resil__WorkUnit *w)
 {
     unit_t u;
     memset (&u, 0, sizeof u);
@@ -322,30 +322,30 @@ static void on_work (worker_t *self, const Resil__WorkUnit *w)
     u.episode_start = w->episode_start;
     u.episode_count = w->episode_count;
     u.attempt = w->attempt;
-    if (queue_push (self, &u) != 0)
-        send_unit_error (self, &u, WIRE_ERR_UNIT, "worker out of memory");
+    if (s_queue_push (self, &u) != 0)
+        s_send_unit_error (self, &u, WIRE_ERR_UNIT, "worker out of memory");
 }
 
 /* A fresh session: new units will come, the old ones will be reissued. */
-static void session_reset (worker_t *self)
+static void s_session_reset (worker_t *self)
 {
     self->welcomed = false;
-    queue_clear (self);
+    s_queue_clear (self);
     if (self->fetching && !self->fetch_ready)
-        fetch_cancel (self);
+        s_fetch_cancel (self);
 }
 
-static void handle (worker_t *self, Resil__Envelope *env)
+static void s_handle (worker_t *self, Resil__Envelope *env)
 {
     switch (env->body_case) {
     case RESIL__ENVELOPE__BODY_WELCOME:
-        on_welcome (self, env->welcome);
+        s_on_welcome (self, env->welcome);
         break;
     case RESIL__ENVELOPE__BODY_BLOB_CHUNK:
-        on_blob_chunk (self, env->blob_chunk);
+        s_on_blob_chunk (self, env->blob_chunk);
         break;
     case RESIL__ENVELOPE__BODY_WORK:
-        on_work (self, env->work);
+        s_on_work (self, env->work);
         break;
     case RESIL__ENVELOPE__BODY_HEARTBEAT:
         break;
@@ -353,8 +353,8 @@ static void handle (worker_t *self, Resil__Envelope *env)
         if (env->error->code == WIRE_ERR_UNKNOWN_PEER) {
             /* The broker restarted and does not know this socket. */
             log_info ("broker does not know us; saying hello again", NULL);
-            session_reset (self);
-            send_hello (self);
+            s_session_reset (self);
+            s_send_hello (self);
         }
         else
             log_warn ("broker reported an error", "code=%u reason=\"%s\"", env->error->code,
@@ -372,7 +372,7 @@ static void handle (worker_t *self, Resil__Envelope *env)
 }
 
 /* Reads and handles every message waiting on the broker socket. */
-static void drain (worker_t *self)
+static void s_drain (worker_t *self)
 {
     while (!self->stop && (zsock_events (self->dealer) & ZMQ_POLLIN)) {
         zframe_t *frame = zframe_recv (self->dealer);
@@ -395,7 +395,7 @@ static void drain (worker_t *self)
         self->expiry_ms = now + (int64_t) WIRE_LIVENESS * self->hb_ms;
         self->backoff_ms = WORKER_BACKOFF_MIN_MS;
         self->retries = 0;
-        handle (self, env);
+        s_handle (self, env);
         wire_free (env);
     }
 }
@@ -404,7 +404,7 @@ static void drain (worker_t *self)
 
 /* Whether the unit at the queue head can be handled now (run or refused);
  * a unit for the blob being fetched or loaded waits for it. */
-static bool head_ready (const worker_t *self)
+static bool s_head_ready (const worker_t *self)
 {
     if (self->q_len == 0 || self->runner_busy)
         return false;
@@ -414,14 +414,14 @@ static bool head_ready (const worker_t *self)
     return true;
 }
 
-static void start_unit (worker_t *self, const unit_t *u)
+static void s_start_unit (worker_t *self, const unit_t *u)
 {
     if (!self->have_study || u->hash_len != 32 || memcmp (u->hash, self->hash, 32) != 0) {
-        send_unit_error (self, u, WIRE_ERR_UNIT, "unit for an unknown blob hash");
+        s_send_unit_error (self, u, WIRE_ERR_UNIT, "unit for an unknown blob hash");
         return;
     }
     if (!self->push) {
-        send_unit_error (self, u, WIRE_ERR_UNIT, "no collector endpoint known");
+        s_send_unit_error (self, u, WIRE_ERR_UNIT, "no collector endpoint known");
         return;
     }
     runner_unit_t ru;
@@ -433,7 +433,7 @@ static void start_unit (worker_t *self, const unit_t *u)
     ru.episode_start = u->episode_start;
     ru.episode_count = u->episode_count;
     if (runner_send_unit (self->runner, &ru) != 0) {
-        send_unit_error (self, u, WIRE_ERR_ENGINE, "cannot reach the compute thread");
+        s_send_unit_error (self, u, WIRE_ERR_ENGINE, "cannot reach the compute thread");
         return;
     }
     self->runner_busy = true;
@@ -441,7 +441,7 @@ static void start_unit (worker_t *self, const unit_t *u)
 
 /* Handles the runner's reply: a loaded study, or a finished unit whose
  * results go to the collector before its credit goes back to the broker. */
-static void on_runner (worker_t *self)
+static void s_on_runner (worker_t *self)
 {
     runner_reply_t r;
     zframe_t *result = NULL;
@@ -464,7 +464,7 @@ static void on_runner (worker_t *self)
         unit_t u;
         memset (&u, 0, sizeof u);
         u.unit_id = r.unit_id;
-        send_unit_error (self, &u, r.code, r.reason);
+        s_send_unit_error (self, &u, r.code, r.reason);
         return;
     }
     if (!self->push || zframe_send (&result, self->push, 0) != 0) {
@@ -472,12 +472,12 @@ static void on_runner (worker_t *self)
                   "unit=%" PRIu64 " collector=%s", r.unit_id, self->collector_ep);
         zframe_destroy (&result);
     }
-    send_credit (self, r.unit_id);
+    s_send_credit (self, r.unit_id);
 }
 
 /* ---- Connection ---------------------------------------------------------- */
 
-static int connect_broker (worker_t *self)
+static int s_connect_broker (worker_t *self)
 {
     zsock_destroy (&self->dealer);
     self->dealer = zsock_new (ZMQ_DEALER);
@@ -489,8 +489,8 @@ static int connect_broker (worker_t *self)
         log_error ("bad broker endpoint", "endpoint=%s", self->args->broker);
         return -1;
     }
-    session_reset (self);
-    send_hello (self);
+    s_session_reset (self);
+    s_send_hello (self);
     int64_t now = zclock_mono ();
     self->expiry_ms = now + (int64_t) WIRE_LIVENESS * self->hb_ms;
     self->next_hb_ms = now + self->hb_ms;
@@ -498,7 +498,7 @@ static int connect_broker (worker_t *self)
 }
 
 /* Sleeps ms, waking early on interruption. Returns -1 when interrupted. */
-static int nap (worker_t *self, uint32_t ms)
+static int s_nap (worker_t *self, uint32_t ms)
 {
     int64_t end = zclock_mono () + ms;
     zpoller_t *p = self->pipe ? zpoller_new (self->pipe, NULL) : NULL;
@@ -530,16 +530,16 @@ static int nap (worker_t *self, uint32_t ms)
     return rc;
 }
 
-static void worker_free (worker_t *self)
+static void s_worker_free (worker_t *self)
 {
     zactor_destroy (&self->runner); /* $TERM stops it between episodes */
-    fetch_cancel (self);
+    s_fetch_cancel (self);
     free (self->queue);
     zsock_destroy (&self->push);
     zsock_destroy (&self->dealer);
 }
 
-static int worker_main (const worker_args_t *args, zsock_t *pipe)
+static int s_worker_main (const worker_args_t *args, zsock_t *pipe)
 {
     if (!args || !args->broker || !*args->broker) {
         log_error ("worker needs a broker endpoint", NULL);
@@ -565,8 +565,8 @@ static int worker_main (const worker_args_t *args, zsock_t *pipe)
         log_error ("cannot start the compute thread", NULL);
         return 3;
     }
-    if (connect_broker (&self) != 0) {
-        worker_free (&self);
+    if (s_connect_broker (&self) != 0) {
+        s_worker_free (&self);
         return 1;
     }
     log_info ("worker started", "worker=%s broker=%s credit=%u", self.name, args->broker,
@@ -576,12 +576,12 @@ static int worker_main (const worker_args_t *args, zsock_t *pipe)
         if (zsys_interrupted)
             break;
         if (self.fetch_ready && !self.runner_busy)
-            fetch_install (&self);
-        while (head_ready (&self)) {
+            s_fetch_install (&self);
+        while (s_head_ready (&self)) {
             unit_t u = self.queue[self.q_head];
             self.q_head = (self.q_head + 1) % self.q_cap;
             self.q_len--;
-            start_unit (&self, &u);
+            s_start_unit (&self, &u);
         }
         int64_t now = zclock_mono ();
         int64_t wait = self.next_hb_ms - now;
@@ -601,12 +601,12 @@ static int worker_main (const worker_args_t *args, zsock_t *pipe)
                 break;
         }
         if (which == self.dealer)
-            drain (&self);
+            s_drain (&self);
         else if (which == self.runner)
-            on_runner (&self);
+            s_on_runner (&self);
         now = zclock_mono ();
         if (now >= self.next_hb_ms) {
-            send_heartbeat (&self);
+            s_send_heartbeat (&self);
             self.next_hb_ms = now + self.hb_ms;
         }
         if (!self.stop && now >= self.expiry_ms) {
@@ -622,14 +622,14 @@ static int worker_main (const worker_args_t *args, zsock_t *pipe)
              * reconnecting on its own and deliver its queued Hello to a
              * broker that then leases units to a worker that is asleep. */
             zsock_destroy (&self.dealer);
-            session_reset (&self);
-            if (nap (&self, self.backoff_ms) != 0)
+            s_session_reset (&self);
+            if (s_nap (&self, self.backoff_ms) != 0)
                 break;
             self.backoff_ms = self.backoff_ms * 2 > WORKER_BACKOFF_MAX_MS
                                   ? WORKER_BACKOFF_MAX_MS
                                   : self.backoff_ms * 2;
             self.retries++;
-            if (connect_broker (&self) != 0) {
+            if (s_connect_broker (&self) != 0) {
                 self.rc = 3;
                 break;
             }
@@ -642,24 +642,24 @@ static int worker_main (const worker_args_t *args, zsock_t *pipe)
         Resil__Envelope env = RESIL__ENVELOPE__INIT;
         env.body_case = RESIL__ENVELOPE__BODY_BYE;
         env.bye = &b;
-        send_broker (&self, &env);
+        s_send_broker (&self, &env);
         if (self.dealer)
             zsock_set_linger (self.dealer, 200); /* let the Bye leave */
         if (self.push)
             zsock_set_linger (self.push, 0);
     }
-    worker_free (&self);
+    s_worker_free (&self);
     return self.rc;
 }
 
 int worker_run (const worker_args_t *args)
 {
-    return worker_main (args, NULL);
+    return s_worker_main (args, NULL);
 }
 
 void worker_actor (zsock_t *pipe, void *args)
 {
     zsock_signal (pipe, 0);
-    int rc = worker_main ((const worker_args_t *) args, pipe);
+    int rc = s_worker_main ((const worker_args_t *) args, pipe);
     zstr_sendf (pipe, "DONE %d", rc);
 }

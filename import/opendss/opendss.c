@@ -20,7 +20,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-void opendss_opts_default (opendss_opts_t *opts)
+void opendss_opts_defaults (opendss_opts_t *opts)
 {
     memset (opts, 0, sizeof *opts);
     opts->srid = 32617;
@@ -75,7 +75,7 @@ area_t *opendss_import_names (const char *master_path, const opendss_opts_t *opt
     if (names_p)
         *names_p = NULL;
     if (!opts) {
-        opendss_opts_default (&defaults);
+        opendss_opts_defaults (&defaults);
         opts = &defaults;
     }
     if (!report)
