@@ -215,7 +215,11 @@ int main (void)
         return 1;
     }
     tu_base_conninfo ();
-    snprintf (s_logdir, sizeof s_logdir, "%s/tests", bin);
+    /* ctest runs the tests in build/tests: the programs' logs go beside them. */
+    if (!getcwd (s_logdir, sizeof s_logdir)) {
+        perror ("getcwd");
+        return 1;
+    }
     const struct CMUnitTest tests[] = {
         cmocka_unit_test (test_coupled_two_workers_equal_one),
     };

@@ -346,7 +346,11 @@ int main (void)
     }
     tu_base_conninfo ();
     snprintf (s_tiny, sizeof s_tiny, "%s/studies/tiny.json", src);
-    snprintf (s_logdir, sizeof s_logdir, "%s/tests", bin);
+    /* ctest runs the tests in build/tests: the programs' logs go beside them. */
+    if (!getcwd (s_logdir, sizeof s_logdir)) {
+        perror ("getcwd");
+        return 1;
+    }
     const struct CMUnitTest tests[] = {
         cmocka_unit_test (test_bad_spec_writes_nothing),
         cmocka_unit_test (test_two_workers_equal_one),
