@@ -1,13 +1,15 @@
 /*
  * test_db_import.c - `resil import` as a process against a real
- * PostgreSQL/PostGIS, on every file under ../shared/data:
+ * PostgreSQL/PostGIS, on the files under $RESIL_DATA_DIR (tests/data):
  *   - the IEEE 13, IEEE 123 and EPRI J1 circuits import with customer
  *     counts equal to the "New Load." lines of their files (numcust 1), and
  *     the stored rows equal the printed counts; importing J1 again is
  *     "unchanged", under the same name with other units is refused;
- *   - both SWMM models attach to suitable areas with node, conduit and pump
- *     rows equal to the row counts of their sections; a second import
- *     replaces the sewer rows instead of adding to them;
+ *   - both SWMM models (pump-control, and the hand-written lift-station
+ *     model in US survey feet with a station far outside J1) attach to
+ *     suitable areas with node, conduit and pump rows equal to the row
+ *     counts of their sections; a second import replaces the sewer rows
+ *     instead of adding to them;
  *   - the HRRR 10u GRIB2 field over J1 (placed in UTM 17N) becomes a
  *     one-hour catalogue event whose patch values lie within the field's
  *     range at the patches' centres (eccodes nearest point, weather.h);
@@ -45,8 +47,12 @@ static char s_db[128], s_ci[4096], s_dir[4096], s_data[4096];
 
 static int setup (void **state)
 {
-    const char *shared = getenv ("RESIL_SHARED_DIR");
-    snprintf (s_data, sizeof s_data, "%s/data", shared ? shared : "../../shared");
+    const char *data = getenv ("RESIL_DATA_DIR");
+    if (!data || !*data) {
+        fprintf (stderr, "RESIL_DATA_DIR is not set: run the test through ctest\n");
+        return -1;
+    }
+    snprintf (s_data, sizeof s_data, "%s", data);
     snprintf (s_dir, sizeof s_dir, "/tmp/resil-test-import-%d", (int) getpid ());
     mkdir (s_dir, 0755);
     return tu_db_open ("resil_test_db_import", s_db, sizeof s_db, s_ci, sizeof s_ci, NULL);
@@ -338,17 +344,31 @@ static void test_swmm (void **state)
                       (long) out_num ("stored_sewer_nodes"));
     check_sewer ("ieee123", p);
 
-    /* NCIMM 6500 (US survey feet) shifted onto J1; its 147 pumps lie up to
-     * several km from J1's buses, hence the wide search radius. */
-    path_of (p, sizeof p, "swmm/ncimm-6500/6500_Nodes.inp");
+    /* The hand-written lift stations (US survey feet) shifted so that the
+     * centre of their main district, (1008000, 506000) ft, falls on the
+     * centre of J1's buses, about (484619, 4353702) m. The remote station
+     * 40-1WW, 36,000 ft east of that centre, then lies some 4.6 km east of
+     * J1's easternmost bus (x 491003 m): beyond the default 500 m, within
+     * 20 km. */
+    path_of (p, sizeof p, "swmm/handmade/Lift_Stations.inp");
     EXPECT_REFUSED ("--max-pump-distance", "swmm", "--area", "j1", "--coord-unit", "us-ft",
-                    "--offset", "305600,3779700", p);
+                    "--offset", "177400,4199500", p);
+    assert_non_null (strstr (s_errtext, "40-1PUMP"));
     assert_int_equal (run_import ("swmm", "--area", "j1", "--coord-unit", "us-ft", "--offset",
-                                  "305600,3779700", "--max-pump-distance", "20000", p, NULL), 0);
-    assert_int_equal ((long) out_num ("junctions"), 6373); /* SOURCE.txt counts */
-    assert_int_equal ((long) out_num ("pumps"), 147);
-    assert_int_equal ((long) out_num ("vertices"), 16840);
+                                  "177400,4199500", "--max-pump-distance", "20000", p, NULL), 0);
+    assert_int_equal ((long) out_num ("junctions"), 14); /* SOURCE.txt counts */
+    assert_int_equal ((long) out_num ("pumps"), 4);
+    assert_int_equal ((long) out_num ("vertices"), 11);
     check_sewer ("j1", p);
+    /* The remote station (the easternmost pump) is fed from the bus that
+     * PostGIS' own nearest-neighbour order puts first, 4 to 20 km away. */
+    long j1 = q ("SELECT area_id FROM resil.areas WHERE name = 'j1'");
+    assert_int_equal (q ("WITH p AS (SELECT power_node, geom FROM resil.pumps WHERE area_id = %ld "
+                         "ORDER BY ST_X (geom) DESC LIMIT 1) SELECT count(*) FROM p WHERE "
+                         "p.power_node = (SELECT node_id FROM resil.nodes n WHERE n.area_id = %ld "
+                         "ORDER BY n.geom <-> p.geom LIMIT 1) AND (SELECT min (ST_Distance "
+                         "(n.geom, p.geom)) FROM resil.nodes n WHERE n.area_id = %ld) BETWEEN "
+                         "4000 AND 20000", j1, j1, j1), 1);
 
     /* Bad: an unknown section. */
     write_file ("bad.inp", "[TITLE]\nbad\n[JUNCTIONS]\nJ1 0 0 0 0 0\n[NOSUCH]\nx\n", bad,

@@ -200,10 +200,13 @@ static void assert_same (const char *a_ci, const char *b_ci, const char *sql)
 
 /* ---- inputs ---------------------------------------------------------- */
 
-static const char *shared_dir (void)
+/* tests/data; ctest sets RESIL_DATA_DIR. */
+static const char *data_dir (void)
 {
-    const char *s = getenv ("RESIL_SHARED_DIR");
-    return s ? s : "../../shared";
+    const char *s = getenv ("RESIL_DATA_DIR");
+    if (!s || !*s)
+        fail_msg ("RESIL_DATA_DIR is not set: run the test through ctest");
+    return s;
 }
 
 /* The centre of a SWMM model's [COORDINATES], in its own units. */
@@ -360,7 +363,7 @@ typedef struct {
 static void import_all (const char *ci, const char *tag, imported_t *imp)
 {
     char t[64], master[4200], inp[4200];
-    snprintf (master, sizeof master, "%s/data/opendss/epri-j1/Master_noPV.dss", shared_dir ());
+    snprintf (master, sizeof master, "%s/opendss/epri-j1/Master_noPV.dss", data_dir ());
     snprintf (t, sizeof t, "%s-opendss", tag);
     char *a1[] = {"resil", "import", "opendss", "--name", "j1", "--srid", "32617",
                   "--coord-unit", "us-ft", master, "--db", (char *) ci, NULL};
@@ -368,7 +371,7 @@ static void import_all (const char *ci, const char *tag, imported_t *imp)
     assert_int_equal ((long) out_num (t, "feeders"), 1);
 
     /* The sewer's centre onto the centre of J1's buses. */
-    snprintf (inp, sizeof inp, "%s/data/swmm/pump-control/Pump_Control_Model.inp", shared_dir ());
+    snprintf (inp, sizeof inp, "%s/swmm/pump-control/Pump_Control_Model.inp", data_dir ());
     double sx, sy;
     swmm_centre (inp, &sx, &sy);
     char *jc = query1 (ci,

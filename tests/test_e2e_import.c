@@ -45,10 +45,11 @@ static int run_logged (char *const argv[], const char *tag)
 /* Imports J1 and the gust front into the database at ci. */
 static void import_j1 (const char *ci, const char *csv)
 {
-    const char *shared = getenv ("RESIL_SHARED_DIR");
+    const char *data = getenv ("RESIL_DATA_DIR");
+    if (!data || !*data)
+        fail_msg ("RESIL_DATA_DIR is not set: run the test through ctest");
     char master[4200];
-    snprintf (master, sizeof master, "%s/data/opendss/epri-j1/Master_noPV.dss",
-              shared ? shared : "../../shared");
+    snprintf (master, sizeof master, "%s/opendss/epri-j1/Master_noPV.dss", data);
     char *a1[] = {"resil", "import", "opendss", "--name", "j1", "--srid", "32617",
                   "--coord-unit", "us-ft", master, "--db", (char *) ci, NULL};
     assert_int_equal (run_logged (a1, "import-opendss"), 0);

@@ -1,6 +1,6 @@
 /*
  * test_opendss.c - the OpenDSS importer on the real circuits under
- * $RESIL_SHARED_DIR/data/opendss (IEEE 13, IEEE 123, EPRI J1) and on small
+ * $RESIL_DATA_DIR/opendss (IEEE 13, IEEE 123, EPRI J1) and on small
  * hand-written circuits whose answers follow from their construction.
  *
  * Counts in the files are taken by a deliberately naive line scanner
@@ -27,17 +27,17 @@
 
 static char err[1024];
 
-static const char *shared_dir (void)
+static const char *data_dir (void)
 {
-    const char *d = getenv ("RESIL_SHARED_DIR");
+    const char *d = getenv ("RESIL_DATA_DIR");
     if (!d || !*d)
-        fail_msg ("RESIL_SHARED_DIR is not set: run the test through ctest");
+        fail_msg ("RESIL_DATA_DIR is not set: run the test through ctest");
     return d;
 }
 
 static void data_path (char *out, size_t len, const char *rel)
 {
-    snprintf (out, len, "%s/data/opendss/%s", shared_dir (), rel);
+    snprintf (out, len, "%s/opendss/%s", data_dir (), rel);
 }
 
 /* ---- the independent counter ------------------------------------------ */
@@ -359,7 +359,7 @@ static void test_epri_j1 (void **state)
     counts_t services = count_defs ("epri-j1/Services.dss", "line");
     counts_t custloads = count_defs ("epri-j1/LoadsInd.dss", "load");
     counts_t dist = count_defs ("epri-j1/Transformers.dss", "transformer");
-    /* The figures ../shared/data/README.md states. */
+    /* The figures tests/data/README.md states. */
     assert_int_equal (primary.defs, 1225);
     assert_int_equal (services.defs, 1385);
     assert_int_equal (custloads.defs, 1384);

@@ -1,14 +1,19 @@
 /*
  * test_swmm.c - the SWMM .inp importer (common/swmm.c).
  *
- *   - both bundled models (pump-control, ncimm-6500) import onto a grid
- *     power area covering them: counts equal those in the models' SOURCE
- *     notes and an independent scan of the section lines done here; the
- *     area validates; every conduit's polyline starts and ends at its
- *     nodes' coordinates with the [VERTICES] rows in between, in file
- *     order; every length is its polyline's; every pump sits on its wet
- *     well and is fed from the bus a brute-force search finds nearest;
- *     two imports give identical arrays;
+ *   - the models under $RESIL_DATA_DIR/swmm (pump-control, and the
+ *     hand-written handmade/Lift_Stations.inp in US survey feet and GPM:
+ *     vertices on conduits and on pumps, a duplex wet well, a storage node
+ *     without a pump, links named like nodes) and the synthetic city's
+ *     sewer written here as an .inp in US survey feet (12,000 conduits)
+ *     import onto a grid power area covering them: counts equal those in
+ *     the models' SOURCE notes (for the city: the generator's arrays) and
+ *     an independent scan of the section lines done here; the area
+ *     validates; every conduit's polyline starts and ends at its nodes'
+ *     coordinates with the [VERTICES] rows in between, in file order;
+ *     every length is its polyline's; every pump sits on its wet well and
+ *     is fed from the bus a brute-force search finds nearest; two imports
+ *     give identical arrays; the city imports in under 5 s;
  *   - nearest-bus mapping on a hand-built case (ties to the lowest bus
  *     index, the distance limit, unmapped pumps failing or dropped with
  *     their names) and on 300 random pumps against brute force;
@@ -26,6 +31,7 @@
 
 #include "area.h"
 #include "swmm.h"
+#include "synth.h"
 
 #include <math.h>
 #include <stdbool.h>
@@ -40,12 +46,13 @@ static char tmpdir[256];
 
 /* ---- fixtures ----------------------------------------------------------- */
 
-static const char *shared_path (const char *rel, char *buf, size_t len)
+/* A file under $RESIL_DATA_DIR/swmm (tests/data/swmm; ctest sets it). */
+static const char *data_path (const char *rel, char *buf, size_t len)
 {
-    const char *dir = getenv ("RESIL_SHARED_DIR");
+    const char *dir = getenv ("RESIL_DATA_DIR");
     if (!dir || !*dir)
-        fail_msg ("RESIL_SHARED_DIR is not set: run the test through ctest");
-    snprintf (buf, len, "%s/data/swmm/%s", dir, rel);
+        fail_msg ("RESIL_DATA_DIR is not set: run the test through ctest");
+    snprintf (buf, len, "%s/swmm/%s", dir, rel);
     return buf;
 }
 
@@ -210,7 +217,7 @@ static uint32_t scan_count (const scan_t *s, const char *sec)
     return n;
 }
 
-/* ---- checks shared by both bundled models -------------------------------- */
+/* ---- checks common to every whole model ---------------------------------- */
 
 typedef struct {
     const row_t **by_name; /* rows sorted by first field, for bsearch */
@@ -373,7 +380,7 @@ static void test_pump_control (void **state)
 {
     (void) state;
     char path[512];
-    shared_path ("pump-control/Pump_Control_Model.inp", path, sizeof path);
+    data_path ("pump-control/Pump_Control_Model.inp", path, sizeof path);
     double box[4];
     model_extent (path, SWMM_US_SURVEY_FOOT_M, box);
     area_t *a = grid_area (box[0] - 200, box[1] - 200, box[2] + 200, box[3] + 200, 100);
@@ -415,11 +422,169 @@ static void test_pump_control (void **state)
     area_destroy (&a);
 }
 
-static void test_ncimm (void **state)
+/* Imports path twice more: identical arrays; then once onto an area that
+ * already has the layer: refused. */
+static void check_repeatable (const char *path, const swmm_opts_t *o, area_t *a,
+                              const double *box, double step)
+{
+    area_t *b = grid_area (box[0] - 500, box[1] - 500, box[2] + 500, box[3] + 500, step);
+    swmm_report_t r2;
+    assert_int_equal (swmm_import (path, o, b, &r2, err, sizeof err), 0);
+    assert_int_equal (b->n_vertices, a->n_vertices);
+    assert_int_equal (b->n_conduits, a->n_conduits);
+    assert_int_equal (b->n_pumps, a->n_pumps);
+    assert_memory_equal (a->vert_x, b->vert_x, a->n_vertices * sizeof (double));
+    assert_memory_equal (a->vert_y, b->vert_y, a->n_vertices * sizeof (double));
+    assert_memory_equal (a->conduit_length, b->conduit_length, a->n_conduits * sizeof (double));
+    assert_memory_equal (a->conduit_from, b->conduit_from, a->n_conduits * sizeof (uint32_t));
+    assert_memory_equal (a->pump_power_node, b->pump_power_node, a->n_pumps * sizeof (uint32_t));
+    swmm_report_free (&r2);
+    area_destroy (&b);
+
+    /* A second import onto an area that now has a sewer layer is refused. */
+    assert_int_equal (swmm_import (path, o, a, &r2, err, sizeof err), -1);
+    assert_non_null (strstr (err, "already has a sewer layer"));
+    swmm_report_free (&r2);
+}
+
+static uint32_t find_name (char **names, uint32_t n, const char *name)
+{
+    for (uint32_t i = 0; i < n; i++)
+        if (strcmp (names[i], name) == 0)
+            return i;
+    fail_msg ("'%s' was not stored", name);
+    return UINT32_MAX;
+}
+
+/* The hand-written model (tests/data/swmm/handmade/SOURCE.txt): what the
+ * real NCIMM sewer checked here before it was dropped for want of a
+ * licence, on a file small enough to know by heart. */
+static void test_handmade (void **state)
 {
     (void) state;
     char path[512];
-    shared_path ("ncimm-6500/6500_Nodes.inp", path, sizeof path);
+    data_path ("handmade/Lift_Stations.inp", path, sizeof path);
+    double box[4];
+    model_extent (path, SWMM_US_SURVEY_FOOT_M, box);
+    area_t *a = grid_area (box[0] - 500, box[1] - 500, box[2] + 500, box[3] + 500, 250);
+    swmm_opts_t o;
+    opts_ft (&o);
+    swmm_report_t r;
+    int rc = swmm_import (path, &o, a, &r, err, sizeof err);
+    if (rc)
+        fail_msg ("%s", err);
+    /* SOURCE.txt: JUNCTIONS 14, OUTFALLS 2, STORAGE 4, CONDUITS 16, PUMPS 4,
+     * COORDINATES 20, VERTICES 11 of which 3 on pumps, 13 skipped sections */
+    assert_int_equal (r.junctions, 14);
+    assert_int_equal (r.outfalls, 2);
+    assert_int_equal (r.storage, 4);
+    assert_int_equal (r.conduits, 16);
+    assert_int_equal (r.pumps, 4);
+    assert_int_equal (r.coordinates, 20);
+    assert_int_equal (r.vertices, 11);
+    assert_int_equal (r.vertices_on_pumps, 3);
+    assert_int_equal (r.vertices_unmatched, 0);
+    assert_int_equal (r.sections_skipped, 13);
+    /* 4 storage nodes, but 13-EQ has no pump and 12-1WW holds two: 3 wet wells. */
+    assert_int_equal (r.wet_wells, 3);
+    assert_int_equal (r.nodes_dropped, 0);
+    check_model (path, a, &r, SWMM_US_SURVEY_FOOT_M, o.max_pump_distance_m);
+    /* 16 conduits: 2 polyline ends each plus the 8 vertex rows on conduits. */
+    assert_int_equal (a->n_vertices, 2 * 16 + 8);
+
+    uint32_t p1 = find_name (r.pump_name, r.n_pumps, "12-1PUMP");
+    uint32_t p2 = find_name (r.pump_name, r.n_pumps, "12-2PUMP");
+    assert_int_equal (a->pump_node[p1], a->pump_node[p2]);
+    assert_string_equal (r.node_name[a->pump_node[p1]], "12-1WW");
+    uint32_t eq = find_name (r.node_name, r.n_nodes, "13-EQ");
+    assert_int_equal (r.node_kind[eq], SWMM_NODE_STORAGE);
+    for (uint32_t p = 0; p < a->n_pumps; p++)
+        assert_true (a->pump_node[p] != eq);
+    /* Conduit 101 joins junctions 101 and 102: names of links and nodes are
+     * separate. */
+    uint32_t c101 = find_name (r.link_name, r.n_links, "101");
+    assert_string_equal (r.node_name[a->conduit_from[c101]], "101");
+    assert_string_equal (r.node_name[a->conduit_to[c101]], "102");
+    /* Conduit 103: 1000 ft straight between two 45-degree legs of
+     * 500 sqrt(2) ft; 4 polyline vertices. */
+    uint32_t c103 = find_name (r.link_name, r.n_links, "103");
+    assert_int_equal (a->conduit_vert[c103 + 1] - a->conduit_vert[c103], 4);
+    assert_true (fabs (a->conduit_length[c103] - (1000 + 1000 * sqrt (2.0)) * SWMM_US_SURVEY_FOOT_M)
+                 < 1e-6);
+    /* The remote station's pump: 40-1WW at (1044000, 506000) ft on a
+     * 250 m lattice from box[0] - 500, box[1] - 500. */
+    uint32_t p4 = find_name (r.pump_name, r.n_pumps, "40-1PUMP");
+    double wx = 1044000 * SWMM_US_SURVEY_FOOT_M, wy = 506000 * SWMM_US_SURVEY_FOOT_M;
+    uint32_t bus = a->pump_power_node[p4];
+    assert_true (hypot (a->node_x[bus] - wx, a->node_y[bus] - wy) <= 250 * sqrt (0.5) + 1e-9);
+    check_repeatable (path, &o, a, box, 250);
+    swmm_report_free (&r);
+    area_destroy (&a);
+}
+
+/* Writes the sewer layer of area c as a SWMM file in US survey feet:
+ * nodes and conduits named by their index (so that link names repeat node
+ * names, as in real models), wet wells as [STORAGE], sinks as [OUTFALLS],
+ * each pump from its wet well to where its force main ends, interior
+ * polyline points as [VERTICES]. */
+static void write_sewer_inp (const area_t *c, const char *path)
+{
+    const double ft = SWMM_US_SURVEY_FOOT_M;
+    FILE *f = fopen (path, "w");
+    assert_non_null (f);
+    uint8_t *kind = calloc (c->n_sewer_nodes, 1); /* 0 junction, 1 outfall, 2 storage */
+    assert_non_null (kind);
+    for (uint32_t n = 0; n < c->n_sewer_nodes; n++)
+        kind[n] = 1;
+    for (uint32_t k = 0; k < c->n_conduits; k++)
+        kind[c->conduit_from[k]] = 0;
+    for (uint32_t p = 0; p < c->n_pumps; p++)
+        kind[c->pump_node[p]] = 2;
+    fprintf (f, "[TITLE]\nsynthetic sewer, US survey feet\n\n[OPTIONS]\nFLOW_UNITS GPM\n");
+    const char *sec[3] = {"[JUNCTIONS]", "[OUTFALLS]", "[STORAGE]"};
+    const char *rest[3] = {"0 8 0 0 0", "0 FREE NO", "0 20 0 FUNCTIONAL 0 0 50 0 0"};
+    for (int s = 0; s < 3; s++) {
+        fprintf (f, "\n%s\n", sec[s]);
+        for (uint32_t n = 0; n < c->n_sewer_nodes; n++)
+            if (kind[n] == s)
+                fprintf (f, "%u %s\n", n, rest[s]);
+    }
+    fprintf (f, "\n[CONDUITS]\n");
+    for (uint32_t k = 0; k < c->n_conduits; k++)
+        fprintf (f, "%u %u %u %.6f 0.013 0 0 0 0\n", k, c->conduit_from[k], c->conduit_to[k],
+                 c->conduit_length[k] / ft);
+    fprintf (f, "\n[PUMPS]\n");
+    for (uint32_t p = 0; p < c->n_pumps; p++) {
+        uint32_t w = c->pump_node[p], to = UINT32_MAX;
+        for (uint32_t k = 0; k < c->n_conduits && to == UINT32_MAX; k++)
+            if (c->conduit_from[k] == w)
+                to = c->conduit_to[k];
+        assert_true (to != UINT32_MAX);
+        fprintf (f, "PUMP%u %u %u * ON 4 1\n", p, w, to);
+    }
+    fprintf (f, "\n[COORDINATES]\n");
+    for (uint32_t n = 0; n < c->n_sewer_nodes; n++)
+        fprintf (f, "%u %.17g %.17g\n", n, c->sewer_x[n] / ft, c->sewer_y[n] / ft);
+    fprintf (f, "\n[VERTICES]\n");
+    for (uint32_t k = 0; k < c->n_conduits; k++)
+        for (uint32_t v = c->conduit_vert[k] + 1; v + 1 < c->conduit_vert[k + 1]; v++)
+            fprintf (f, "%u %.17g %.17g\n", k, c->vert_x[v] / ft, c->vert_y[v] / ft);
+    fclose (f);
+    free (kind);
+}
+
+/* City scale: the synthetic city's sewer (synth.h: 35 lift stations, about
+ * 12,000 conduits with bends) as an .inp in US survey feet must come back
+ * as the generator's own arrays, and fast. */
+static void test_synthetic_city (void **state)
+{
+    (void) state;
+    area_t *c = synth_area ("city", 7, err, sizeof err);
+    if (!c)
+        fail_msg ("%s", err);
+    char path[512];
+    tmp_path ("city.inp", path, sizeof path);
+    write_sewer_inp (c, path);
     double box[4];
     model_extent (path, SWMM_US_SURVEY_FOOT_M, box);
     area_t *a = grid_area (box[0] - 500, box[1] - 500, box[2] + 500, box[3] + 500, 250);
@@ -431,41 +596,36 @@ static void test_ncimm (void **state)
     double secs = (double) (clock () - t0) / CLOCKS_PER_SEC;
     if (rc)
         fail_msg ("%s", err);
-    /* SOURCE.txt: JUNCTIONS 6373, CONDUITS 6402, PUMPS 147, STORAGE 146 (wet
-     * wells), OUTFALLS 5, COORDINATES 6524, VERTICES 16840 */
-    assert_int_equal (r.junctions, 6373);
-    assert_int_equal (r.conduits, 6402);
-    assert_int_equal (r.pumps, 147);
-    assert_int_equal (r.storage, 146);
-    assert_int_equal (r.outfalls, 5);
-    assert_int_equal (r.coordinates, 6524);
-    assert_int_equal (r.vertices, 16840);
-    /* 146 storage nodes, but two of them (24-2WW2, 57-4WW) have no pump
-     * and three wet wells hold two pumps each: 144 distinct wet wells. */
-    assert_int_equal (r.wet_wells, 144);
+    assert_true (secs < 5.0);
+    assert_int_equal (r.pumps, 35);
+    assert_int_equal (r.pumps, c->n_pumps);
+    assert_int_equal (r.storage, c->n_pumps); /* one wet well per sewershed */
+    assert_int_equal (r.wet_wells, c->n_pumps);
+    assert_int_equal (r.junctions + r.outfalls + r.storage, c->n_sewer_nodes);
+    assert_int_equal (r.conduits, c->n_conduits);
+    assert_true (r.conduits > 10000);
+    assert_int_equal (r.vertices, c->n_vertices - 2 * c->n_conduits);
     assert_int_equal (r.nodes_dropped, 0);
     check_model (path, a, &r, SWMM_US_SURVEY_FOOT_M, o.max_pump_distance_m);
-    assert_true (secs < 5.0);
-
-    /* Same file, same options: identical arrays. */
-    area_t *b = grid_area (box[0] - 500, box[1] - 500, box[2] + 500, box[3] + 500, 250);
-    swmm_report_t r2;
-    assert_int_equal (swmm_import (path, &o, b, &r2, err, sizeof err), 0);
-    assert_int_equal (b->n_vertices, a->n_vertices);
-    assert_memory_equal (a->vert_x, b->vert_x, a->n_vertices * sizeof (double));
-    assert_memory_equal (a->vert_y, b->vert_y, a->n_vertices * sizeof (double));
-    assert_memory_equal (a->conduit_length, b->conduit_length, a->n_conduits * sizeof (double));
-    assert_memory_equal (a->conduit_from, b->conduit_from, a->n_conduits * sizeof (uint32_t));
-    assert_memory_equal (a->pump_power_node, b->pump_power_node, a->n_pumps * sizeof (uint32_t));
-    swmm_report_free (&r2);
-    area_destroy (&b);
-
-    /* A second import onto an area that now has a sewer layer is refused. */
-    assert_int_equal (swmm_import (path, &o, a, &r2, err, sizeof err), -1);
-    assert_non_null (strstr (err, "already has a sewer layer"));
-    swmm_report_free (&r2);
+    /* The generator's geometry, through feet and back. */
+    assert_int_equal (a->n_sewer_nodes, c->n_sewer_nodes);
+    assert_int_equal (a->n_vertices, c->n_vertices);
+    assert_memory_equal (a->conduit_vert, c->conduit_vert, (c->n_conduits + 1) * sizeof (uint32_t));
+    for (uint32_t v = 0; v < c->n_vertices; v++) {
+        assert_true (fabs (a->vert_x[v] - c->vert_x[v]) < 1e-6);
+        assert_true (fabs (a->vert_y[v] - c->vert_y[v]) < 1e-6);
+    }
+    for (uint32_t k = 0; k < c->n_conduits; k++) {
+        assert_int_equal (strtoul (r.node_name[a->conduit_from[k]], NULL, 10), c->conduit_from[k]);
+        assert_int_equal (strtoul (r.node_name[a->conduit_to[k]], NULL, 10), c->conduit_to[k]);
+        assert_true (fabs (a->conduit_length[k] - c->conduit_length[k]) <= 1e-9 * c->conduit_length[k]);
+    }
+    for (uint32_t p = 0; p < c->n_pumps; p++)
+        assert_int_equal (strtoul (r.node_name[a->pump_node[p]], NULL, 10), c->pump_node[p]);
+    check_repeatable (path, &o, a, box, 250);
     swmm_report_free (&r);
     area_destroy (&a);
+    area_destroy (&c);
 }
 
 /* ---- pump mapping ----------------------------------------------------------- */
@@ -707,7 +867,7 @@ static void test_bad_files (void **state)
 {
     (void) state;
     char src[512];
-    char *good = slurp (shared_path ("pump-control/Pump_Control_Model.inp", src, sizeof src));
+    char *good = slurp (data_path ("pump-control/Pump_Control_Model.inp", src, sizeof src));
     swmm_opts_t o;
     opts_ft (&o);
     const char *at;
@@ -848,7 +1008,8 @@ static int setup (void **state)
 static int teardown (void **state)
 {
     (void) state;
-    const char *names[] = {"hand.inp", "random.inp", "map.csv", "bad.inp", "unknown.inp", "names.inp"};
+    const char *names[] = {"hand.inp", "random.inp", "map.csv", "bad.inp", "unknown.inp", "names.inp",
+                           "city.inp"};
     char p[512];
     for (size_t i = 0; i < sizeof names / sizeof names[0]; i++)
         unlink (tmp_path (names[i], p, sizeof p));
@@ -860,7 +1021,8 @@ int main (void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test (test_pump_control),
-        cmocka_unit_test (test_ncimm),
+        cmocka_unit_test (test_handmade),
+        cmocka_unit_test (test_synthetic_city),
         cmocka_unit_test (test_nearest_hand),
         cmocka_unit_test (test_nearest_random),
         cmocka_unit_test (test_explicit_table),

@@ -75,12 +75,12 @@ static area_t *patch_area (const double *boxes, uint32_t n)
 static int setup (void **state)
 {
     (void) state;
-    const char *shared = getenv ("RESIL_SHARED_DIR");
-    if (!shared) {
-        fprintf (stderr, "RESIL_SHARED_DIR is not set (ctest sets it)\n");
+    const char *data = getenv ("RESIL_DATA_DIR");
+    if (!data || !*data) {
+        fprintf (stderr, "RESIL_DATA_DIR is not set: run the test through ctest\n");
         return -1;
     }
-    snprintf (hrrr, sizeof hrrr, "%s/data/grib2/hrrr-10u/hrrr.t06z.wrfsfcf01-UGRD.grib2", shared);
+    snprintf (hrrr, sizeof hrrr, "%s/grib2/hrrr-10u/hrrr.t06z.wrfsfcf01-UGRD.grib2", data);
     snprintf (tmpdir, sizeof tmpdir, "/tmp/test_weather_%d", (int) getpid ());
     char cmd[512];
     snprintf (cmd, sizeof cmd, "rm -rf %s && mkdir -p %s", tmpdir, tmpdir);
