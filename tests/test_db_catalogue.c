@@ -91,7 +91,7 @@ static int store_observed (const char *name, int64_t start, const uint32_t *obs,
     snprintf (ev.name, sizeof ev.name, "%s", name);
     ev.start_unix = start;
     ev.n_observed = n;
-    ev.observed = (uint32_t *) obs;
+    ev.observed = (uint32_t *) (uintptr_t) obs; /* the store only reads it */
     return catalogue_store_event (s_conn, s_id, &ev, NULL, NULL, "csv", err, err_len);
 }
 

@@ -592,11 +592,14 @@ static void test_views_and_function (void **state)
               box);
     char *direct = tu_query_text (s_ci, sql);
     assert_string_equal (direct, "1,5\n");
-    const char *forms[3] = {"%s", "ST_SetSRID (%s, 32617)",
-                            "ST_Transform (ST_SetSRID (%s, 32617), 4326)"};
     for (int i = 0; i < 3; i++) {
         char g[256];
-        snprintf (g, sizeof g, forms[i], box);
+        if (i == 0)
+            snprintf (g, sizeof g, "%s", box);
+        else if (i == 1)
+            snprintf (g, sizeof g, "ST_SetSRID (%s, 32617)", box);
+        else
+            snprintf (g, sizeof g, "ST_Transform (ST_SetSRID (%s, 32617), 4326)", box);
         snprintf (sql, sizeof sql,
                   "SELECT string_agg (episode::text, ',' ORDER BY episode) FROM "
                   "resil.footprints_intersecting (%s)",

@@ -83,7 +83,7 @@ static int run_import (const char *first, ...)
     va_list ap;
     va_start (ap, first);
     for (const char *a = first; a && n < 60; a = va_arg (ap, const char *))
-        argv[n++] = (char *) a;
+        argv[n++] = tu_arg (a);
     va_end (ap);
     argv[n++] = "--db";
     argv[n++] = s_ci;

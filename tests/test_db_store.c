@@ -528,12 +528,10 @@ static void test_store_sewer (void **state)
 
     /* An area stored before the sewer tables existed gets its layer the
      * next time a study on it is stored; a third store changes nothing. */
-    snprintf (sql, sizeof sql, "DELETE FROM resil.%%s t USING resil.areas a WHERE "
-              "a.area_id = t.area_id AND a.name = '%s'", a->name);
     for (size_t i = 0; i < 3; i++) {
-        char del[1024];
-        snprintf (del, sizeof del, sql, tables[i]);
-        assert_int_equal (tu_exec (s_ci, del), 0);
+        snprintf (sql, sizeof sql, "DELETE FROM resil.%s t USING resil.areas a WHERE "
+                  "a.area_id = t.area_id AND a.name = '%s'", tables[i], a->name);
+        assert_int_equal (tu_exec (s_ci, sql), 0);
     }
     assert_int_equal (count_for ("conduits", a->name), 0);
     study_clear (&s);

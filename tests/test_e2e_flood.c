@@ -61,12 +61,12 @@ static void pipeline_start (pipeline_t *p, const char *conninfo, int n_workers, 
      * the two workers really share the study. */
     char minw[16];
     snprintf (minw, sizeof minw, "%d", n_workers);
-    char *bargv[] = {"resil-broker", "--db", (char *) conninfo, "--bind", p->broker_ep,
+    char *bargv[] = {"resil-broker", "--db", tu_arg (conninfo), "--bind", p->broker_ep,
                      "--lease", "30", "--heartbeat", "200", "--quiet",
                      "--min-workers", minw, s_spec, NULL};
     p->broker = tu_spawn (bargv, p->log, NULL);
     char *cargv[] = {"resil-collector", "--broker", p->broker_ep, "--bind", p->collector_ep,
-                     "--db", (char *) conninfo, "--heartbeat", "200", NULL};
+                     "--db", tu_arg (conninfo), "--heartbeat", "200", NULL};
     p->collector = tu_spawn (cargv, p->log, NULL);
     p->n_workers = n_workers;
     for (int i = 0; i < n_workers; i++) {

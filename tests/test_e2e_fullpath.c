@@ -131,11 +131,11 @@ static void pipeline_run (const char *ci, const char *spec, int n, const char *t
     snprintf (minw, sizeof minw, "%d", n);
     /* --min-workers: the broker holds units until every worker joined, so
      * that both workers take part. */
-    char *bargv[] = {"resil-broker", "--db", (char *) ci, "--bind", p.broker_ep, "--lease", "30",
-                     "--heartbeat", "200", "--quiet", "--min-workers", minw, (char *) spec, NULL};
+    char *bargv[] = {"resil-broker", "--db", tu_arg (ci), "--bind", p.broker_ep, "--lease", "30",
+                     "--heartbeat", "200", "--quiet", "--min-workers", minw, tu_arg (spec), NULL};
     p.broker = tu_spawn (bargv, p.log, NULL);
     char *cargv[] = {"resil-collector", "--broker", p.broker_ep, "--bind", p.collector_ep,
-                     "--db", (char *) ci, "--heartbeat", "200", NULL};
+                     "--db", tu_arg (ci), "--heartbeat", "200", NULL};
     p.collector = tu_spawn (cargv, p.log, NULL);
     for (int i = 0; i < n; i++) {
         char name[16];
@@ -366,7 +366,7 @@ static void import_all (const char *ci, const char *tag, imported_t *imp)
     snprintf (master, sizeof master, "%s/opendss/epri-j1/Master_noPV.dss", data_dir ());
     snprintf (t, sizeof t, "%s-opendss", tag);
     char *a1[] = {"resil", "import", "opendss", "--name", "j1", "--srid", "32617",
-                  "--coord-unit", "us-ft", master, "--db", (char *) ci, NULL};
+                  "--coord-unit", "us-ft", master, "--db", tu_arg (ci), NULL};
     run_ok (a1, t);
     assert_int_equal ((long) out_num (t, "feeders"), 1);
 
@@ -386,7 +386,7 @@ static void import_all (const char *ci, const char *tag, imported_t *imp)
     snprintf (offset, sizeof offset, "%.3f,%.3f", jx - sx * 0.3048, jy - sy * 0.3048);
     snprintf (t, sizeof t, "%s-swmm", tag);
     char *a2[] = {"resil", "import", "swmm", "--area", "j1", "--coord-unit", "ft", "--offset",
-                  offset, "--max-pump-distance", "5000", inp, "--db", (char *) ci, NULL};
+                  offset, "--max-pump-distance", "5000", inp, "--db", tu_arg (ci), NULL};
     run_ok (a2, t);
     assert_true (out_num (t, "stored_pumps") >= 1);
     assert_int_equal ((long) out_num (t, "pumps_unmapped"), 0);
@@ -396,7 +396,7 @@ static void import_all (const char *ci, const char *tag, imported_t *imp)
     write_snapshots (ci, snaps, imp->out);
     snprintf (t, sizeof t, "%s-outages", tag);
     char *a3[OBS_HOURS + 12] = {"resil", "import", "outages", "--area", "j1", "--min-feeders",
-                                "1", "--db", (char *) ci};
+                                "1", "--db", tu_arg (ci)};
     int k = 9;
     for (int h = 0; h <= OBS_HOURS; h++)
         a3[k++] = snaps[h];
@@ -429,7 +429,7 @@ static void import_all (const char *ci, const char *tag, imported_t *imp)
     snprintf (t, sizeof t, "%s-weather-late", tag);
     char *a4[WX_HOURS + 16] = {"resil", "import", "weather", "--area", "j1", "--event",
                                imp->event, "--start", "2024-06-01T15Z", "--hours", "9",
-                               "--field", "gust", "--db", (char *) ci};
+                               "--field", "gust", "--db", tu_arg (ci)};
     k = 15;
     for (int h = 3; h < WX_HOURS; h++)
         a4[k++] = grib[h];
@@ -447,7 +447,7 @@ static void import_all (const char *ci, const char *tag, imported_t *imp)
     snprintf (t, sizeof t, "%s-weather", tag);
     char *a5[WX_HOURS + 16] = {"resil", "import", "weather", "--area", "j1", "--event",
                                imp->event, "--start", "2024-06-01T12Z", "--hours", "12",
-                               "--field", "gust", "--db", (char *) ci};
+                               "--field", "gust", "--db", tu_arg (ci)};
     k = 15;
     for (int h = 0; h < WX_HOURS; h++)
         a5[k++] = grib[h];

@@ -51,12 +51,12 @@ static void import_j1 (const char *ci, const char *csv)
     char master[4200];
     snprintf (master, sizeof master, "%s/opendss/epri-j1/Master_noPV.dss", data);
     char *a1[] = {"resil", "import", "opendss", "--name", "j1", "--srid", "32617",
-                  "--coord-unit", "us-ft", master, "--db", (char *) ci, NULL};
+                  "--coord-unit", "us-ft", master, "--db", tu_arg (ci), NULL};
     assert_int_equal (run_logged (a1, "import-opendss"), 0);
     if (csv) {
         char *a2[] = {"resil", "import", "weather", "--area", "j1", "--event", "front",
-                      "--start", "2024-06-01T12Z", "--hours", "6", "--csv", (char *) csv,
-                      "--db", (char *) ci, NULL};
+                      "--start", "2024-06-01T12Z", "--hours", "6", "--csv", tu_arg (csv),
+                      "--db", tu_arg (ci), NULL};
         assert_int_equal (run_logged (a2, "import-weather"), 0);
     }
 }
@@ -117,11 +117,11 @@ static void pipeline_run (pipeline_t *p, const char *ci, const char *spec, int n
     snprintf (p->log, sizeof p->log, "%s/%s.log", s_dir, tag);
     char minw[8];
     snprintf (minw, sizeof minw, "%d", n);
-    char *bargv[] = {"resil-broker", "--db", (char *) ci, "--bind", p->broker_ep, "--lease", "20",
-                     "--heartbeat", "200", "--quiet", "--min-workers", minw, (char *) spec, NULL};
+    char *bargv[] = {"resil-broker", "--db", tu_arg (ci), "--bind", p->broker_ep, "--lease", "20",
+                     "--heartbeat", "200", "--quiet", "--min-workers", minw, tu_arg (spec), NULL};
     p->broker = tu_spawn (bargv, p->log, NULL);
     char *cargv[] = {"resil-collector", "--broker", p->broker_ep, "--bind", p->collector_ep,
-                     "--db", (char *) ci, "--heartbeat", "200", NULL};
+                     "--db", tu_arg (ci), "--heartbeat", "200", NULL};
     p->collector = tu_spawn (cargv, p->log, NULL);
     for (int i = 0; i < n; i++) {
         char name[16];

@@ -52,9 +52,9 @@ static pid_t spawn_broker (pipeline_t *p, const char *conninfo, const char *spec
 {
     char minw[16];
     snprintf (minw, sizeof minw, "%d", p->min_workers);
-    char *argv[] = {"resil-broker", "--db", (char *) conninfo, "--bind", p->broker_ep,
+    char *argv[] = {"resil-broker", "--db", tu_arg (conninfo), "--bind", p->broker_ep,
                     "--lease", "20", "--heartbeat", "200", "--quiet",
-                    "--min-workers", minw, (char *) spec, NULL};
+                    "--min-workers", minw, tu_arg (spec), NULL};
     return tu_spawn (argv, p->log, NULL);
 }
 
@@ -80,7 +80,7 @@ static void pipeline_start (pipeline_t *p, const char *conninfo, const char *spe
     p->min_workers = n_workers;
     p->broker = spawn_broker (p, conninfo, spec);
     char *cargv[] = {"resil-collector", "--broker", p->broker_ep, "--bind", p->collector_ep,
-                     "--db", (char *) conninfo, "--heartbeat", "200", NULL};
+                     "--db", tu_arg (conninfo), "--heartbeat", "200", NULL};
     p->collector = tu_spawn (cargv, p->log, NULL);
     for (int i = 0; i < n_workers; i++)
         p->workers[i] = spawn_worker (p, i);

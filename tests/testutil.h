@@ -23,9 +23,17 @@
 #include <sys/socket.h>
 #include <sys/wait.h>
 #include <time.h>
+#include <stdint.h>
 #include <unistd.h>
 
 extern char **environ;
+
+/* A borrowed string as an element of an exec-style argument vector
+ * (char *const argv[]): exec only reads it. */
+static inline char *tu_arg (const char *s)
+{
+    return (char *) (uintptr_t) s;
+}
 
 /* The base conninfo, or a test failure when the suite was started without
  * a database (scripts/test.sh sets it). */
