@@ -1,7 +1,8 @@
 /*
  * db.c - reaching the database (see db.h): connecting with quiet notices,
  * and bringing its schema up to date from the numbered schemas/NNN_*.sql
- * migrations, each applied once and recorded in resil.schema_migrations.
+ * migrations built into the library (db_schemas.h), each applied once and
+ * recorded in resil.schema_migrations.
  *
  * The rest of the database layer is split by job: db_area_store.c and
  * db_study.c store areas and studies, db_units.c stores episode batches,
@@ -10,11 +11,10 @@
  */
 #include "db.h"
 #include "db_int.h"
+#include "db_schemas.h"
 #include "errmsg.h"
 
 #include <ctype.h>
-#include <dirent.h>
-#include <errno.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -52,9 +52,11 @@ PGconn *db_connect (const char *conninfo, char *err, size_t err_len)
     return conn;
 }
 
+/* One built-in migration with its version: the number its file name
+ * starts with, as resil.schema_migrations records it. */
 typedef struct {
     int version;
-    char name[256];
+    const db_schema_t *schema;
 } migration_t;
 
 static int s_cmp_migration (const void *a, const void *b)
@@ -63,49 +65,33 @@ static int s_cmp_migration (const void *a, const void *b)
     return (x->version > y->version) - (x->version < y->version);
 }
 
-/* Lists NNN_*.sql in dir, sorted by version. Caller frees *out. */
-static int s_list_migrations (const char *dir, migration_t **out, size_t *n_out, char *err,
-                            size_t err_len)
+/* The built-in NNN_*.sql migrations, sorted by version (a name not of that
+ * form is skipped, as it was when they were read from a folder). Caller
+ * frees *out. */
+static int s_list_migrations (migration_t **out, size_t *n_out, char *err, size_t err_len)
 {
-    DIR *d = opendir (dir);
-    if (!d) {
-        err_set (err, err_len, "migrations: cannot open %s: %s", dir, strerror (errno));
-        return -1;
-    }
-    migration_t *list = NULL;
-    size_t n = 0, cap = 0;
-    struct dirent *de;
-    while ((de = readdir (d)) != NULL) {
-        const char *nm = de->d_name;
+    migration_t *list = calloc (db_n_schemas ? db_n_schemas : 1, sizeof *list);
+    if (!list)
+        return err_fail (err, err_len, "migrations: out of memory");
+    size_t n = 0;
+    for (size_t i = 0; i < db_n_schemas; i++) {
+        const char *nm = db_schemas[i].name;
         size_t len = strlen (nm);
-        if (len < 6 || len >= sizeof list[0].name || !isdigit ((unsigned char) nm[0]) ||
-            strcmp (nm + len - 4, ".sql") != 0)
+        if (len < 6 || !isdigit ((unsigned char) nm[0]) || strcmp (nm + len - 4, ".sql") != 0)
             continue;
         char *end;
         long v = strtol (nm, &end, 10);
         if (*end != '_' || v <= 0 || v > 1000000)
             continue;
-        if (n == cap) {
-            cap = cap ? cap * 2 : 8;
-            migration_t *p = realloc (list, cap * sizeof *list);
-            if (!p) {
-                free (list);
-                closedir (d);
-                err_set (err, err_len, "migrations: out of memory");
-                return -1;
-            }
-            list = p;
-        }
         list[n].version = (int) v;
-        snprintf (list[n].name, sizeof list[n].name, "%s", nm);
+        list[n].schema = &db_schemas[i];
         n++;
     }
-    closedir (d);
     qsort (list, n, sizeof *list, s_cmp_migration);
     for (size_t i = 1; i < n; i++)
         if (list[i].version == list[i - 1].version) {
-            err_set (err, err_len, "migrations: %s and %s share version %d", list[i - 1].name,
-                     list[i].name, list[i].version);
+            err_set (err, err_len, "migrations: %s and %s share version %d",
+                     list[i - 1].schema->name, list[i].schema->name, list[i].version);
             free (list);
             return -1;
         }
@@ -114,38 +100,12 @@ static int s_list_migrations (const char *dir, migration_t **out, size_t *n_out,
     return 0;
 }
 
-static char *s_read_file (const char *path, char *err, size_t err_len)
+/* Applies one migration unless resil.schema_migrations has its version:
+ * its text and its row in one transaction, so a failed one leaves no trace
+ * and is tried again on the next start. */
+static int s_apply_migration (PGconn *conn, const migration_t *m, char *err, size_t err_len)
 {
-    FILE *f = fopen (path, "rb");
-    if (!f) {
-        err_set (err, err_len, "migrations: cannot open %s: %s", path, strerror (errno));
-        return NULL;
-    }
-    sbuf_t b = {0};
-    char chunk[8192];
-    size_t k;
-    while ((k = fread (chunk, 1, sizeof chunk, f)) > 0) {
-        sbuf_reserve (&b, k + 1);
-        if (b.failed)
-            break;
-        memcpy (b.data + b.len, chunk, k);
-        b.len += k;
-        b.data[b.len] = '\0';
-    }
-    int bad = ferror (f) || b.failed || !b.data;
-    fclose (f);
-    if (bad) {
-        err_set (err, err_len, "migrations: cannot read %s", path);
-        sbuf_free (&b);
-        return NULL;
-    }
-    return b.data;
-}
-
-static int s_apply_migration (PGconn *conn, const char *dir, const migration_t *m, char *err,
-                            size_t err_len)
-{
-    char ver[16], path[4096], step[320];
+    char ver[16], step[320];
     snprintf (ver, sizeof ver, "%d", m->version);
     const char *p1[1] = {ver};
     PGresult *r = db_exec_params (conn, "SELECT 1 FROM resil.schema_migrations WHERE version = $1",
@@ -157,15 +117,11 @@ static int s_apply_migration (PGconn *conn, const char *dir, const migration_t *
     PQclear (r);
     if (done)
         return 0;
-    snprintf (path, sizeof path, "%s/%s", dir, m->name);
-    char *sql = s_read_file (path, err, err_len);
-    if (!sql)
-        return -1;
-    snprintf (step, sizeof step, "migration %s", m->name);
-    const char *p2[2] = {ver, m->name};
+    snprintf (step, sizeof step, "migration %s", m->schema->name);
+    const char *p2[2] = {ver, m->schema->name};
     int rc = db_exec_cmd (conn, "BEGIN", step, err, err_len);
     if (rc == 0)
-        rc = db_exec_cmd (conn, sql, step, err, err_len);
+        rc = db_exec_cmd (conn, m->schema->sql, step, err, err_len);
     if (rc == 0)
         rc = db_exec_params_cmd (conn,
                                  "INSERT INTO resil.schema_migrations (version, name) "
@@ -175,7 +131,6 @@ static int s_apply_migration (PGconn *conn, const char *dir, const migration_t *
         rc = db_exec_cmd (conn, "COMMIT", step, err, err_len);
     if (rc != 0)
         db_rollback (conn);
-    free (sql);
     return rc;
 }
 
@@ -185,17 +140,13 @@ int db_migrate (PGconn *conn, char *err, size_t err_len)
         err_set (err, err_len, "migrations: no database connection");
         return -1;
     }
-    const char *dir = getenv ("RESIL_SCHEMA_DIR");
-    if (!dir || !*dir)
-        dir = RESIL_SOURCE_DIR "/schemas";
     migration_t *list = NULL;
     size_t n = 0;
-    if (s_list_migrations (dir, &list, &n, err, err_len) != 0)
+    if (s_list_migrations (&list, &n, err, err_len) != 0)
         return -1;
     if (n == 0) {
-        err_set (err, err_len, "migrations: no NNN_*.sql files in %s", dir);
         free (list);
-        return -1;
+        return err_fail (err, err_len, "migrations: none built in (schemas/NNN_*.sql)");
     }
     char cls[16], key[16];
     snprintf (cls, sizeof cls, "%d", DB_LOCK_CLASS);
@@ -215,7 +166,7 @@ int db_migrate (PGconn *conn, char *err, size_t err_len)
                           " applied_at timestamptz NOT NULL DEFAULT now())",
                           "migrations: creating resil.schema_migrations", err, err_len);
     for (size_t i = 0; rc == 0 && i < n; i++)
-        rc = s_apply_migration (conn, dir, &list[i], err, err_len);
+        rc = s_apply_migration (conn, &list[i], err, err_len);
     free (list);
     char ignore[8];
     db_exec_params_cmd (conn, "SELECT pg_advisory_unlock ($1::int, $2::int)", 2, lk,

@@ -26,9 +26,12 @@
 PGconn *db_connect (const char *conninfo, char *err, size_t err_len);
 
 /* Applies every schemas/NNN_*.sql migration not yet recorded in
- * resil.schema_migrations, in order, each in its own transaction, under an
- * advisory lock so that broker and collector starting together are safe.
- * The folder is $RESIL_SCHEMA_DIR, else RESIL_SOURCE_DIR "/schemas". */
+ * resil.schema_migrations (by its version NNN), in order, each in its own
+ * transaction, under an advisory lock so that broker and collector starting
+ * together are safe. The migrations are compiled into the program when it
+ * is built (db/embed_schemas.cmake), so an installed program needs no
+ * schemas folder: its database gets the schema of the source it was built
+ * from. */
 int db_migrate (PGconn *conn, char *err, size_t err_len);
 
 /* Stores the resolved study (resil.studies, resil.configs), its events

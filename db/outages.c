@@ -4,290 +4,25 @@
  * observed events (see outages.h for the file format and the hour rules,
  * curate.h for the curation rules).
  *
- * jansson reads each file, its time and the structure of its features; the
- * geometries go to PostGIS as GeoJSON text, where ST_GeomFromGeoJSON parses
- * them, ST_IsValid checks them and ST_Transform brings them into the area's
- * SRID. Everything runs in one transaction so a bad file leaves nothing.
+ * snapshot.h reads each file, its time and the structure of its features;
+ * the geometries go to PostGIS as GeoJSON text, where ST_GeomFromGeoJSON
+ * parses them, ST_IsValid checks them and ST_Transform brings them into the
+ * area's SRID. Everything runs in one transaction so a bad file leaves
+ * nothing.
  */
 #include "outages.h"
 #include "db_int.h"
 #include "errmsg.h"
+#include "snapshot.h"
+#include "utc.h"
 
-#include <ctype.h>
 #include <inttypes.h>
 #include <jansson.h>
-#include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <time.h>
 
 #define HOUR_S 3600
-
-/* ---- Time ----------------------------------------------------------------- */
-
-/* Days since 1970-01-01 of a proleptic Gregorian date (H. Hinnant's
- * days_from_civil), so no time zone or locale of the process is involved. */
-static int64_t s_days_from_civil (int64_t y, int m, int d)
-{
-    y -= m <= 2;
-    int64_t era = (y >= 0 ? y : y - 399) / 400;
-    int64_t yoe = y - era * 400;
-    int64_t doy = (153 * (m + (m > 2 ? -3 : 9)) + 2) / 5 + d - 1;
-    int64_t doe = yoe * 365 + yoe / 4 - yoe / 100 + doy;
-    return era * 146097 + doe - 719468;
-}
-
-static int s_valid_date (int y, int m, int d, int hh, int mi, int ss)
-{
-    static const int mdays[12] = {31, 28, 31, 30, 31, 30, 31, 31, 30, 31, 30, 31};
-    if (y < 1900 || y > 9999 || m < 1 || m > 12 || d < 1)
-        return 0;
-    int leap = (y % 4 == 0 && y % 100 != 0) || y % 400 == 0;
-    int md = mdays[m - 1] + (m == 2 && leap);
-    return d <= md && hh >= 0 && hh <= 23 && mi >= 0 && mi <= 59 && ss >= 0 && ss <= 60;
-}
-
-/* n decimal digits at s as an int; -1 when any is not a digit. */
-static int s_digits (const char *s, int n)
-{
-    int v = 0;
-    for (int i = 0; i < n; i++) {
-        if (!isdigit ((unsigned char) s[i]))
-            return -1;
-        v = v * 10 + (s[i] - '0');
-    }
-    return v;
-}
-
-static int64_t s_civil_to_unix (int y, int m, int d, int hh, int mi, int ss)
-{
-    return s_days_from_civil (y, m, d) * 86400 + (int64_t) hh * 3600 + mi * 60 + ss;
-}
-
-static int s_parse_rfc3339 (const char *s, int64_t *out)
-{
-    size_t n = strlen (s);
-    if (n < 16 || s[4] != '-' || s[7] != '-' || (s[10] != 'T' && s[10] != 't' && s[10] != ' ') ||
-        s[13] != ':')
-        return -1;
-    int y = s_digits (s, 4), m = s_digits (s + 5, 2), d = s_digits (s + 8, 2);
-    int hh = s_digits (s + 11, 2), mi = s_digits (s + 14, 2), ss = 0;
-    const char *p = s + 16;
-    if (*p == ':') {
-        ss = s_digits (p + 1, 2);
-        if (ss < 0)
-            return -1;
-        p += 3;
-        if (*p == '.' || *p == ',') {
-            p++;
-            if (!isdigit ((unsigned char) *p))
-                return -1;
-            while (isdigit ((unsigned char) *p))
-                p++; /* fractions of a second do not move the hour */
-        }
-    }
-    if (!s_valid_date (y, m, d, hh, mi, ss))
-        return -1;
-    int64_t offset = 0;
-    if (*p == 'Z' || *p == 'z') {
-        p++;
-    } else if (*p == '+' || *p == '-') {
-        int oh = s_digits (p + 1, 2), om = p[3] == ':' ? s_digits (p + 4, 2) : -1;
-        if (oh < 0 || oh > 23 || om < 0 || om > 59)
-            return -1;
-        offset = (int64_t) (oh * 3600 + om * 60) * (*p == '-' ? -1 : 1);
-        p += 6;
-    } else {
-        return -1; /* a local time without offset would depend on the reader */
-    }
-    if (*p != '\0')
-        return -1;
-    *out = s_civil_to_unix (y, m, d, hh, mi, ss) - offset;
-    return 0;
-}
-
-static int s_parse_name_time (const char *name, int64_t *out)
-{
-    const char *base = strrchr (name, '/');
-    base = base ? base + 1 : name;
-    size_t n = strlen (base);
-    for (size_t i = 0; i + 14 <= n; i++) {
-        const char *s = base + i;
-        if ((s[8] != 'T' && s[8] != 't') || (s[13] != 'Z' && s[13] != 'z'))
-            continue;
-        int y = s_digits (s, 4), m = s_digits (s + 4, 2), d = s_digits (s + 6, 2);
-        int hh = s_digits (s + 9, 2), mi = s_digits (s + 11, 2);
-        if (y < 0 || m < 0 || d < 0 || hh < 0 || mi < 0 || !s_valid_date (y, m, d, hh, mi, 0))
-            continue;
-        *out = s_civil_to_unix (y, m, d, hh, mi, 0);
-        return 0;
-    }
-    return -1;
-}
-
-int outages_parse_time (const char *text, const char *name, int64_t *unix_out)
-{
-    if (!unix_out)
-        return -1;
-    if (text)
-        return s_parse_rfc3339 (text, unix_out);
-    return name ? s_parse_name_time (name, unix_out) : -1;
-}
-
-static int64_t s_floor_hour (int64_t t)
-{
-    int64_t q = t / HOUR_S;
-    if (t % HOUR_S < 0)
-        q--;
-    return q * HOUR_S;
-}
-
-/* "YYYY-MM-DD HH:MM:SS+00", the timestamptz text COPY reads unambiguously. */
-static void s_fmt_utc (int64_t t, char *buf, size_t len)
-{
-    time_t tt = (time_t) t;
-    struct tm tm;
-    gmtime_r (&tt, &tm);
-    strftime (buf, len, "%Y-%m-%d %H:%M:%S+00", &tm);
-}
-
-/* ---- Reading one snapshot file ------------------------------------------- */
-
-typedef struct {
-    int64_t ts;
-    json_t *geoms;      /* array of the Polygon / MultiPolygon geometries */
-    size_t *index;      /* feature index in the file of each geometry */
-    size_t n_null;      /* features with a null geometry */
-} snapshot_t;
-
-static void s_snapshot_clear (snapshot_t *s)
-{
-    json_decref (s->geoms);
-    free (s->index);
-    memset (s, 0, sizeof *s);
-}
-
-/* A "crs" member (obsolete since RFC 7946) is accepted only when it names
- * WGS 84 longitude/latitude; anything else would be misread as lon/lat. */
-static int s_check_crs (const json_t *obj, const char *path, const char *where, char *err,
-                      size_t err_len)
-{
-    json_t *crs = json_object_get (obj, "crs");
-    if (!crs || json_is_null (crs))
-        return 0;
-    const char *name = json_string_value (json_object_get (json_object_get (crs, "properties"),
-                                                           "name"));
-    if (name) {
-        size_t n = strlen (name);
-        if (strstr (name, "CRS84") || (n >= 4 && strcmp (name + n - 4, "4326") == 0))
-            return 0;
-    }
-    err_set (err, err_len,
-             "%s: %scrs %s is not WGS 84: GeoJSON snapshots must be in longitude/latitude "
-             "(RFC 7946)",
-             path, where, name ? name : "(unnamed)");
-    return -1;
-}
-
-static int s_read_snapshot (const char *path, snapshot_t *s, char *err, size_t err_len)
-{
-    memset (s, 0, sizeof *s);
-    json_error_t je;
-    json_t *root = json_load_file (path, 0, &je);
-    if (!root) {
-        if (je.line > 0)
-            err_set (err, err_len, "%s: line %d column %d: %s", path, je.line, je.column,
-                     je.text);
-        else
-            err_set (err, err_len, "%s: %s", path, je.text);
-        return -1;
-    }
-    int rc = -1;
-    const char *type = json_string_value (json_object_get (root, "type"));
-    if (!json_is_object (root) || !type || strcmp (type, "FeatureCollection") != 0) {
-        err_set (err, err_len, "%s: not a GeoJSON FeatureCollection (type %s)", path,
-                 type ? type : "missing");
-        goto done;
-    }
-    if (s_check_crs (root, path, "", err, err_len) != 0)
-        goto done;
-
-    json_t *jt = json_object_get (root, "timestamp");
-    if (json_is_string (jt)) {
-        if (s_parse_rfc3339 (json_string_value (jt), &s->ts) != 0) {
-            err_set (err, err_len,
-                     "%s: timestamp \"%s\" is not an RFC 3339 time with Z or an offset "
-                     "(e.g. 2023-08-24T21:15:00Z)",
-                     path, json_string_value (jt));
-            goto done;
-        }
-    } else if (json_is_number (jt)) {
-        double v = json_number_value (jt);
-        if (!isfinite (v) || v < -2208988800.0 || v > 253402300799.0) {
-            err_set (err, err_len, "%s: timestamp %g is not a Unix time in seconds", path, v);
-            goto done;
-        }
-        s->ts = (int64_t) floor (v);
-    } else if (jt && !json_is_null (jt)) {
-        err_set (err, err_len, "%s: timestamp must be an RFC 3339 string or Unix seconds", path);
-        goto done;
-    } else if (s_parse_name_time (path, &s->ts) != 0) {
-        err_set (err, err_len,
-                 "%s: no snapshot time: give a top-level \"timestamp\" or a file name with "
-                 "YYYYMMDDTHHMMZ",
-                 path);
-        goto done;
-    }
-
-    json_t *features = json_object_get (root, "features");
-    if (!json_is_array (features)) {
-        err_set (err, err_len, "%s: \"features\" must be an array", path);
-        goto done;
-    }
-    size_t nf = json_array_size (features);
-    s->geoms = json_array ();
-    s->index = malloc ((nf ? nf : 1) * sizeof *s->index);
-    if (!s->geoms || !s->index) {
-        err_set (err, err_len, "%s: out of memory", path);
-        goto done;
-    }
-    for (size_t i = 0; i < nf; i++) {
-        json_t *f = json_array_get (features, i);
-        const char *ft = json_string_value (json_object_get (f, "type"));
-        if (!json_is_object (f) || !ft || strcmp (ft, "Feature") != 0) {
-            err_set (err, err_len, "%s: feature %zu: not a GeoJSON Feature", path, i);
-            goto done;
-        }
-        json_t *g = json_object_get (f, "geometry");
-        if (!g || json_is_null (g)) {
-            s->n_null++;
-            continue;
-        }
-        const char *gt = json_string_value (json_object_get (g, "type"));
-        if (!json_is_object (g) || !gt ||
-            (strcmp (gt, "Polygon") != 0 && strcmp (gt, "MultiPolygon") != 0)) {
-            err_set (err, err_len, "%s: feature %zu: geometry type %s, expected Polygon or "
-                     "MultiPolygon", path, i, gt ? gt : "missing");
-            goto done;
-        }
-        char where[48];
-        snprintf (where, sizeof where, "feature %zu: ", i);
-        if (s_check_crs (g, path, where, err, err_len) != 0)
-            goto done;
-        s->index[json_array_size (s->geoms)] = i;
-        if (json_array_append (s->geoms, g) != 0) {
-            err_set (err, err_len, "%s: out of memory", path);
-            goto done;
-        }
-    }
-    rc = 0;
-done:
-    json_decref (root);
-    if (rc != 0)
-        s_snapshot_clear (s);
-    return rc;
-}
 
 /* ---- Storing one snapshot -------------------------------------------------- */
 
@@ -374,7 +109,7 @@ static int s_store_snapshot (PGconn *conn, const char *area_id, const char *srid
 
     char ts[24], hour[24], nf[24];
     snprintf (ts, sizeof ts, "%" PRId64, s->ts);
-    snprintf (hour, sizeof hour, "%" PRId64, s_floor_hour (s->ts));
+    snprintf (hour, sizeof hour, "%" PRId64, utc_floor_hour (s->ts));
     snprintf (nf, sizeof nf, "%zu", json_array_size (s->geoms));
     const char *pd[2] = {area_id, ts};
     r = db_exec_params (conn,
@@ -517,15 +252,12 @@ static void s_record_clear (record_t *rec)
     memset (rec, 0, sizeof *rec);
 }
 
-/* Builds the record from the stored snapshots: one per hour (the latest),
- * held and missing hours classified, customers counted per feeder in
- * PostGIS for the snapshot hours and copied into the hours they hold. */
-static int s_build_record (PGconn *conn, const char *area_id, const feeders_t *fd,
-                         uint32_t hold_hours, uint32_t max_gap, record_t *rec,
-                         outages_report_t *rep, char *err, size_t err_len)
+/* The span of the area's record from its stored snapshots: one per hour
+ * (the latest) marks its hour as a snapshot hour; every other hour starts
+ * as missing. Leaves rec empty (n_hours 0) when there is no snapshot. */
+static int s_record_span (PGconn *conn, const char *area_id, record_t *rec,
+                          outages_report_t *rep, char *err, size_t err_len)
 {
-    memset (rec, 0, sizeof *rec);
-    rec->n_feeders = fd->n_feeders;
     const char *p[1] = {area_id};
     PGresult *r = db_exec_params (
         conn,
@@ -543,25 +275,23 @@ static int s_build_record (PGconn *conn, const char *area_id, const feeders_t *f
         PQclear (r);
         return 0;
     }
-    rec->first_hour = strtoll (PQgetvalue (r, 0, 1), NULL, 10);
+    int64_t first = strtoll (PQgetvalue (r, 0, 1), NULL, 10);
     int64_t last = strtoll (PQgetvalue (r, n_used - 1, 1), NULL, 10);
-    int64_t span = (last - rec->first_hour) / HOUR_S + 1;
+    int64_t span = (last - first) / HOUR_S + 1;
     if (span > 10 * 366 * 24) {
-        err_set (err, err_len, "the area's snapshots span %" PRId64 " hours, more than ten "
-                 "years: check the snapshot times", span);
         PQclear (r);
-        return -1;
+        return err_fail (err, err_len, "the area's snapshots span %" PRId64 " hours, more than "
+                         "ten years: check the snapshot times", span);
     }
+    rec->first_hour = first;
     rec->n_hours = (uint32_t) span;
     rec->snapshot_id = calloc (rec->n_hours, sizeof *rec->snapshot_id);
     rec->state = malloc (rec->n_hours);
     rec->hour_row = malloc (rec->n_hours * sizeof *rec->hour_row);
     rec->row_hour = malloc (rec->n_hours * sizeof *rec->row_hour);
     if (!rec->snapshot_id || !rec->state || !rec->hour_row || !rec->row_hour) {
-        err_set (err, err_len, "out of memory for %u hours", rec->n_hours);
         PQclear (r);
-        s_record_clear (rec);
-        return -1;
+        return err_fail (err, err_len, "out of memory for %u hours", rec->n_hours);
     }
     memset (rec->state, 2, rec->n_hours);
     for (int i = 0; i < n_used; i++) {
@@ -570,10 +300,15 @@ static int s_build_record (PGconn *conn, const char *area_id, const feeders_t *f
         rec->state[h] = 0;
     }
     PQclear (r);
+    return 0;
+}
 
-    /* Hours without a snapshot repeat the last snapshot hour for at most
-     * hold_hours; beyond that they are missing and zero, and only the first
-     * max_gap + 1 of a run of them get a row. */
+/* Hours without a snapshot repeat the last snapshot hour for at most
+ * hold_hours; beyond that they are missing and zero, and only the first
+ * max_gap + 1 of a run of them get a row. */
+static void s_classify_hours (record_t *rec, uint32_t hold_hours, uint32_t max_gap,
+                              outages_report_t *rep)
+{
     int64_t last_snap = -1;
     uint64_t run = 0; /* missing hours so far in the current run */
     for (uint32_t h = 0; h < rec->n_hours; h++) {
@@ -593,31 +328,30 @@ static int s_build_record (PGconn *conn, const char *area_id, const feeders_t *f
         if (row)
             rec->row_hour[rec->n_rows++] = h;
     }
-    rec->out = calloc ((size_t) rec->n_rows * fd->n_feeders, sizeof *rec->out);
-    if (!rec->out) {
-        err_set (err, err_len, "out of memory for %u hours x %u feeders", rec->n_rows,
-                 fd->n_feeders);
-        s_record_clear (rec);
-        return -1;
-    }
+}
 
-    /* The spatial join: for each hour's snapshot, the customers its union
-     * intersects (points on the boundary count as inside), found through
-     * the GiST index on resil.customers.geom. The union is cut into small
-     * parts first so that a footprint of scattered polygons does not hand
-     * the index one bounding box over half the city; DISTINCT counts a
-     * premise on the seam of two parts once.
-     *
-     * The area and feeder conditions are applied only after the spatial
-     * match (the MATERIALIZED fence keeps the planner from pushing them
-     * into the join). An import usually runs right after its area was
-     * stored, before autovacuum has analysed resil.customers; with no or
-     * stale statistics the planner then judged "area_id = $1 AND feeder IS
-     * NOT NULL" selective and ANDed the btree on (area_id, feeder) - the
-     * whole area, 200,000 entries - into the probe of every polygon part,
-     * which took 30-70 s on the city instead of about 1 s. The GiST probe
-     * alone has no such trap, whatever the statistics. */
-    r = db_exec_params (
+/* The spatial join: for each hour's snapshot, the customers its union
+ * intersects (points on the boundary count as inside), found through the
+ * GiST index on resil.customers.geom, summed per feeder into the hour's
+ * row of rec->out. The union is cut into small parts first so that a
+ * footprint of scattered polygons does not hand the index one bounding box
+ * over half the city; DISTINCT counts a premise on the seam of two parts
+ * once.
+ *
+ * The area and feeder conditions are applied only after the spatial match
+ * (the MATERIALIZED fence keeps the planner from pushing them into the
+ * join). An import usually runs right after its area was stored, before
+ * autovacuum has analysed resil.customers; with no or stale statistics the
+ * planner then judged "area_id = $1 AND feeder IS NOT NULL" selective and
+ * ANDed the btree on (area_id, feeder) - the whole area, 200,000 entries -
+ * into the probe of every polygon part, which took 30-70 s on the city
+ * instead of about 1 s. The GiST probe alone has no such trap, whatever the
+ * statistics. */
+static int s_count_customers (PGconn *conn, const char *area_id, const feeders_t *fd,
+                              record_t *rec, char *err, size_t err_len)
+{
+    const char *p[1] = {area_id};
+    PGresult *r = db_exec_params (
         conn,
         "WITH used AS ("
         "  SELECT DISTINCT ON (hour) hour, geom FROM resil.outage_snapshots "
@@ -630,10 +364,8 @@ static int s_build_record (PGconn *conn, const char *area_id, const feeders_t *f
         "SELECT extract (epoch FROM hour)::bigint, feeder, sum (customers)::bigint "
         "FROM hit GROUP BY hour, feeder",
         1, p, "counting customers inside the outage polygons", err, err_len);
-    if (!r) {
-        s_record_clear (rec);
+    if (!r)
         return -1;
-    }
     for (int i = 0; i < PQntuples (r); i++) {
         int64_t h = (strtoll (PQgetvalue (r, i, 0), NULL, 10) - rec->first_hour) / HOUR_S;
         int col = s_feeder_col (fd, (int32_t) strtol (PQgetvalue (r, i, 1), NULL, 10));
@@ -641,23 +373,57 @@ static int s_build_record (PGconn *conn, const char *area_id, const feeders_t *f
             err_set (err, err_len, "counting customers: hour or feeder %s out of range",
                      PQgetvalue (r, i, 1));
             PQclear (r);
-            s_record_clear (rec);
             return -1;
         }
         rec->out[(size_t) rec->hour_row[h] * fd->n_feeders + (size_t) col] =
             (uint32_t) strtoull (PQgetvalue (r, i, 2), NULL, 10);
     }
     PQclear (r);
+    return 0;
+}
 
-    /* A held hour shows the counts of the snapshot hour it repeats. */
+/* A held hour shows the counts of the snapshot hour it repeats. */
+static void s_copy_held_hours (record_t *rec)
+{
     for (uint32_t h = 0, src = 0; h < rec->n_hours; h++) {
         if (rec->state[h] == 0)
             src = h;
         else if (rec->state[h] == 1)
-            memcpy (rec->out + (size_t) rec->hour_row[h] * fd->n_feeders,
-                    rec->out + (size_t) rec->hour_row[src] * fd->n_feeders,
-                    fd->n_feeders * sizeof *rec->out);
+            memcpy (rec->out + (size_t) rec->hour_row[h] * rec->n_feeders,
+                    rec->out + (size_t) rec->hour_row[src] * rec->n_feeders,
+                    rec->n_feeders * sizeof *rec->out);
     }
+}
+
+/* Builds the record from the stored snapshots: one per hour (the latest),
+ * held and missing hours classified, customers counted per feeder in
+ * PostGIS for the snapshot hours and copied into the hours they hold. On
+ * -1 rec is left empty. */
+static int s_build_record (PGconn *conn, const char *area_id, const feeders_t *fd,
+                           uint32_t hold_hours, uint32_t max_gap, record_t *rec,
+                           outages_report_t *rep, char *err, size_t err_len)
+{
+    memset (rec, 0, sizeof *rec);
+    rec->n_feeders = fd->n_feeders;
+    if (s_record_span (conn, area_id, rec, rep, err, err_len) != 0) {
+        s_record_clear (rec);
+        return -1;
+    }
+    if (rec->n_hours == 0)
+        return 0;
+    s_classify_hours (rec, hold_hours, max_gap, rep);
+    rec->out = calloc ((size_t) rec->n_rows * fd->n_feeders, sizeof *rec->out);
+    if (!rec->out) {
+        err_set (err, err_len, "out of memory for %u hours x %u feeders", rec->n_rows,
+                 fd->n_feeders);
+        s_record_clear (rec);
+        return -1;
+    }
+    if (s_count_customers (conn, area_id, fd, rec, err, err_len) != 0) {
+        s_record_clear (rec);
+        return -1;
+    }
+    s_copy_held_hours (rec);
     return 0;
 }
 
@@ -677,7 +443,7 @@ static int s_store_hours (PGconn *conn, const char *area_id, const record_t *rec
     int rc = 0;
     char ts[32];
     for (uint32_t h = 0; rc == 0 && h < rec->n_hours; h++) {
-        s_fmt_utc (rec->first_hour + (int64_t) h * HOUR_S, ts, sizeof ts);
+        utc_format (rec->first_hour + (int64_t) h * HOUR_S, UTC_SQL, ts, sizeof ts);
         char sid[24] = "\\N";
         if (rec->snapshot_id[h])
             snprintf (sid, sizeof sid, "%" PRId64, rec->snapshot_id[h]);
@@ -703,9 +469,11 @@ static int s_store_hours (PGconn *conn, const char *area_id, const record_t *rec
         for (uint32_t f = 0; rc == 0 && f < rec->n_feeders; f++) {
             if (row[f] == 0)
                 continue;
-            if (!have_ts)
-                s_fmt_utc (rec->first_hour + (int64_t) rec->row_hour[k] * HOUR_S, ts, sizeof ts),
-                    have_ts = 1;
+            if (!have_ts) {
+                utc_format (rec->first_hour + (int64_t) rec->row_hour[k] * HOUR_S, UTC_SQL, ts,
+                            sizeof ts);
+                have_ts = 1;
+            }
             sbuf_printf (&c.buf, "%s\t%s\t%d\t%u\n", area_id, ts, fd->feeder_id[f], row[f]);
             rep->n_count_rows++;
             rc = db_copy_row_done (&c, err, err_len);
@@ -734,14 +502,11 @@ static int s_store_events (PGconn *conn, const char *area_id, const char *area_n
         /* Curation counted rows; an event's rows are consecutive hours. */
         int64_t t0 = rec->first_hour + (int64_t) rec->row_hour[e->first_hour] * HOUR_S;
         char name[160], start[32], peak_t[32], no[16], nh[16], pk[32], du[32], au[32], nc[16];
-        time_t tt = (time_t) t0;
-        struct tm tm;
-        gmtime_r (&tt, &tm);
         char stamp[16];
-        strftime (stamp, sizeof stamp, "%Y%m%dT%HZ", &tm);
+        utc_format (t0, UTC_COMPACT_HOUR, stamp, sizeof stamp);
         snprintf (name, sizeof name, "%s-obs-%s", area_name, stamp);
-        s_fmt_utc (t0, start, sizeof start);
-        s_fmt_utc (t0 + (int64_t) e->peak_hour * HOUR_S, peak_t, sizeof peak_t);
+        utc_format (t0, UTC_SQL, start, sizeof start);
+        utc_format (t0 + (int64_t) e->peak_hour * HOUR_S, UTC_SQL, peak_t, sizeof peak_t);
         snprintf (no, sizeof no, "%u", i);
         snprintf (nh, sizeof nh, "%u", e->n_hours);
         snprintf (pk, sizeof pk, "%.17g", e->peak);
@@ -789,10 +554,10 @@ void outages_options_defaults (outages_options_t *o)
     o->hold_hours = 3;
 }
 
-/* Everything after BEGIN; the caller commits on 0 and rolls back on -1. */
-static int s_import_in_tx (PGconn *conn, const char *area_name, const char *const *paths,
-                         size_t n, const outages_options_t *opt, outages_report_t *rep,
-                         char *err, size_t err_len)
+/* Finds the area (its id and SRID as text), takes its outage lock and
+ * clears the rows the import recomputes. */
+static int s_open_area (PGconn *conn, const char *area_name, char *area_id, char *srid,
+                        size_t id_len, char *err, size_t err_len)
 {
     const char *pa[1] = {area_name};
     PGresult *r = db_exec_params (conn, "SELECT area_id, srid FROM resil.areas WHERE name = $1", 1,
@@ -800,13 +565,12 @@ static int s_import_in_tx (PGconn *conn, const char *area_name, const char *cons
     if (!r)
         return -1;
     if (PQntuples (r) == 0) {
-        err_set (err, err_len, "area %s is not stored: store the study area first", area_name);
         PQclear (r);
-        return -1;
+        return err_fail (err, err_len, "area %s is not stored: store the study area first",
+                         area_name);
     }
-    char area_id[24], srid[24];
-    snprintf (area_id, sizeof area_id, "%s", PQgetvalue (r, 0, 0));
-    snprintf (srid, sizeof srid, "%s", PQgetvalue (r, 0, 1));
+    snprintf (area_id, id_len, "%s", PQgetvalue (r, 0, 0));
+    snprintf (srid, id_len, "%s", PQgetvalue (r, 0, 1));
     PQclear (r);
 
     /* Two imports for one area would interleave their recomputations. */
@@ -823,51 +587,63 @@ static int s_import_in_tx (PGconn *conn, const char *area_name, const char *cons
         if (db_exec_params_cmd (conn, clear[i], 1, pl, "clearing the area's curated outages", err,
                                 err_len) != 0)
             return -1;
+    return 0;
+}
 
+/* Reads and stores each snapshot file in turn; two files with one time in
+ * the same import are refused. */
+static int s_store_files (PGconn *conn, const char *area_id, const char *srid,
+                          const char *const *paths, size_t n, outages_report_t *rep, char *err,
+                          size_t err_len)
+{
     int64_t *times = malloc ((n ? n : 1) * sizeof *times);
-    if (!times) {
-        err_set (err, err_len, "out of memory for %zu snapshot files", n);
-        return -1;
-    }
+    if (!times)
+        return err_fail (err, err_len, "out of memory for %zu snapshot files", n);
     int rc = 0;
     for (size_t i = 0; rc == 0 && i < n; i++) {
-        snapshot_t s;
-        if (s_read_snapshot (paths[i], &s, err, err_len) != 0) {
+        snapshot_t *s = snapshot_read (paths[i], err, err_len);
+        if (!s) {
             rc = -1;
             break;
         }
         for (size_t j = 0; j < i; j++)
-            if (times[j] == s.ts) {
+            if (times[j] == s->ts) {
                 char t[32];
-                s_fmt_utc (s.ts, t, sizeof t);
+                utc_format (s->ts, UTC_SQL, t, sizeof t);
                 err_set (err, err_len, "%s: snapshot time %s is also the time of %s", paths[i],
                          t, paths[j]);
                 rc = -1;
                 break;
             }
-        times[i] = s.ts;
+        times[i] = s->ts;
         int replaced = 0;
         if (rc == 0)
-            rc = s_store_snapshot (conn, area_id, srid, paths[i], &s, &replaced, err, err_len);
+            rc = s_store_snapshot (conn, area_id, srid, paths[i], s, &replaced, err, err_len);
         if (rc == 0) {
             rep->n_files++;
-            rep->n_features += json_array_size (s.geoms);
-            rep->n_null_features += s.n_null;
+            rep->n_features += json_array_size (s->geoms);
+            rep->n_null_features += s->n_null;
             rep->n_replaced += (size_t) replaced;
         }
-        s_snapshot_clear (&s);
+        snapshot_destroy (&s);
     }
     free (times);
-    if (rc != 0)
-        return -1;
+    return rc;
+}
 
+/* Recomputes the area's hourly record, its curation and their rows from
+ * all its stored snapshots, and fills the report's totals. */
+static int s_recompute (PGconn *conn, const char *area_id, const char *area_name,
+                        const outages_options_t *opt, outages_report_t *rep, char *err,
+                        size_t err_len)
+{
     feeders_t fd;
     if (s_load_feeders (conn, area_id, area_name, &fd, err, err_len) != 0)
         return -1;
     record_t rec;
     curate_result_t *cr = NULL;
-    rc = s_build_record (conn, area_id, &fd, opt->hold_hours, opt->curate.max_gap, &rec, rep,
-                       err, err_len);
+    int rc = s_build_record (conn, area_id, &fd, opt->hold_hours, opt->curate.max_gap, &rec, rep,
+                             err, err_len);
     if (rc == 0)
         rc = curate_run (rec.out, rec.n_rows, fd.n_feeders, fd.customers, &opt->curate, &cr, err,
                          err_len);
@@ -890,6 +666,19 @@ static int s_import_in_tx (PGconn *conn, const char *area_name, const char *cons
     s_record_clear (&rec);
     s_feeders_clear (&fd);
     return rc;
+}
+
+/* Everything after BEGIN; the caller commits on 0 and rolls back on -1. */
+static int s_import_in_tx (PGconn *conn, const char *area_name, const char *const *paths,
+                           size_t n, const outages_options_t *opt, outages_report_t *rep,
+                           char *err, size_t err_len)
+{
+    char area_id[24], srid[24];
+    if (s_open_area (conn, area_name, area_id, srid, sizeof area_id, err, err_len) != 0)
+        return -1;
+    if (s_store_files (conn, area_id, srid, paths, n, rep, err, err_len) != 0)
+        return -1;
+    return s_recompute (conn, area_id, area_name, opt, rep, err, err_len);
 }
 
 int outages_import_geojson (PGconn *conn, const char *area_name, const char *const *paths,
@@ -955,7 +744,7 @@ void outages_report_print (const outages_report_t *r, FILE *out)
 {
     char first[32] = "-";
     if (r->n_hours)
-        s_fmt_utc (r->first_hour, first, sizeof first);
+        utc_format (r->first_hour, UTC_SQL, first, sizeof first);
     fprintf (out,
              "files: %zu\nfeatures: %zu\nnull_features: %zu\nreplaced: %zu\n"
              "snapshots: %zu\nsuperseded: %zu\nfirst_hour: %s\nhours: %u\n"

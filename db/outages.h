@@ -15,9 +15,11 @@
  *     since the coordinates would silently be read as lon/lat.
  *   - its time: a top-level "timestamp" member, an RFC 3339 string
  *     ("2023-08-24T21:15:00Z", seconds and fraction optional, "Z" or an
- *     offset "+hh:mm" required) or a number of Unix seconds; else the file
- *     name holds YYYYMMDDTHHMMZ (e.g. "outages_20230824T2115Z.geojson"), in
- *     UTC. Neither: the import is refused.
+ *     offset "+hh:mm" required: utc.h's grammar) or a number of Unix
+ *     seconds; else the file name holds YYYYMMDDTHHMMZ (e.g.
+ *     "outages_20230824T2115Z.geojson"), in UTC. Neither: the import is
+ *     refused. snapshot.h reads the files (snapshot_parse_time, the time
+ *     rule alone).
  *   - a FeatureCollection without features records "nothing out".
  *
  * Hours: a snapshot's time is floored to the UTC hour; in an hour with
@@ -90,10 +92,5 @@ int outages_import_geojson (PGconn *conn, const char *area_name, const char *con
 
 /* Writes the report as "key: value" lines, the counts an importer prints. */
 void outages_report_print (const outages_report_t *r, FILE *out);
-
-/* The Unix time of a snapshot from the text of a "timestamp" member (RFC
- * 3339 with "Z" or an offset) or, when text is NULL, from the first
- * YYYYMMDDTHHMMZ in name (a file name). Exposed for tests. 0 / -1. */
-int outages_parse_time (const char *text, const char *name, int64_t *unix_out);
 
 #endif

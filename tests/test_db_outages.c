@@ -18,6 +18,7 @@
 
 #include "db.h"
 #include "outages.h"
+#include "snapshot.h"
 #include "testdb.h"
 #include "testarea.h"
 
@@ -245,19 +246,19 @@ static void build_scenario (void)
 static void test_parse_time (void **state)
 {
     int64_t t;
-    assert_int_equal (outages_parse_time ("2023-08-24T21:15:00Z", NULL, &t), 0);
+    assert_int_equal (snapshot_parse_time ("2023-08-24T21:15:00Z", NULL, &t), 0);
     assert_int_equal (t, 1692911700);
-    assert_int_equal (outages_parse_time ("2023-08-24T17:15:00-04:00", NULL, &t), 0);
+    assert_int_equal (snapshot_parse_time ("2023-08-24T17:15:00-04:00", NULL, &t), 0);
     assert_int_equal (t, 1692911700);
-    assert_int_equal (outages_parse_time ("2024-02-29T00:00Z", NULL, &t), 0);
+    assert_int_equal (snapshot_parse_time ("2024-02-29T00:00Z", NULL, &t), 0);
     assert_int_equal (t, 1709164800);
-    assert_int_equal (outages_parse_time (NULL, "/x/y/dte_20230824T2115Z_v2.geojson", &t), 0);
+    assert_int_equal (snapshot_parse_time (NULL, "/x/y/dte_20230824T2115Z_v2.geojson", &t), 0);
     assert_int_equal (t, 1692911700);
-    assert_int_equal (outages_parse_time ("2023-08-24T21:15:00", NULL, &t), -1); /* no zone */
-    assert_int_equal (outages_parse_time ("2023-02-29T00:00Z", NULL, &t), -1);
-    assert_int_equal (outages_parse_time ("2023-08-24", NULL, &t), -1);
-    assert_int_equal (outages_parse_time (NULL, "snapshot.geojson", &t), -1);
-    assert_int_equal (outages_parse_time (NULL, "x_20231324T2115Z.geojson", &t), -1);
+    assert_int_equal (snapshot_parse_time ("2023-08-24T21:15:00", NULL, &t), -1); /* no zone */
+    assert_int_equal (snapshot_parse_time ("2023-02-29T00:00Z", NULL, &t), -1);
+    assert_int_equal (snapshot_parse_time ("2023-08-24", NULL, &t), -1);
+    assert_int_equal (snapshot_parse_time (NULL, "snapshot.geojson", &t), -1);
+    assert_int_equal (snapshot_parse_time (NULL, "x_20231324T2115Z.geojson", &t), -1);
 }
 
 static void test_import_counts_and_events (void **state)

@@ -36,6 +36,7 @@
 #include "curate.h"
 #include "db.h"
 #include "outages.h"
+#include "snapshot.h"
 #include "storms.h"
 #include "synth.h"
 #include "synth_outages.h"
@@ -251,8 +252,8 @@ static void run_case (const area_t *area, truth_case_t *cases, uint32_t n_cases,
         char text[40];
         assert_int_equal (sscanf (ts + 13, "%39[^\"]", text), 1);
         int64_t t_ts, t_name;
-        assert_int_equal (outages_parse_time (text, NULL, &t_ts), 0);
-        assert_int_equal (outages_parse_time (NULL, paths[i], &t_name), 0);
+        assert_int_equal (snapshot_parse_time (text, NULL, &t_ts), 0);
+        assert_int_equal (snapshot_parse_time (NULL, paths[i], &t_name), 0);
         assert_int_equal (t_ts, t_name);
         free (a);
         free (b);

@@ -134,6 +134,25 @@ int utc_parse (const char *s, unsigned flags, int64_t *out)
     return 0;
 }
 
+int utc_find_compact (const char *text, int64_t *out)
+{
+    if (!text || !out)
+        return -1;
+    size_t n = strlen (text);
+    for (size_t i = 0; i + 14 <= n; i++) {
+        const char *p = text + i;
+        if ((p[8] != 'T' && p[8] != 't') || (p[13] != 'Z' && p[13] != 'z'))
+            continue;
+        int y = s_digits (&p, 4), m = y < 0 ? -1 : s_digits (&p, 2);
+        int d = m < 0 ? -1 : s_digits (&p, 2);
+        p++; /* the T */
+        int hh = d < 0 ? -1 : s_digits (&p, 2), mi = hh < 0 ? -1 : s_digits (&p, 2);
+        if (mi >= 0 && utc_from_civil (y, m, d, hh, mi, 0, out) == 0)
+            return 0;
+    }
+    return -1;
+}
+
 const char *utc_format (int64_t t, utc_form_t form, char *buf, size_t len)
 {
     if (!buf || len == 0)

@@ -43,6 +43,12 @@ int utc_from_civil (int y, int m, int d, int hh, int mi, int ss, int64_t *out);
  * days_from_civil); any y, m in 1..12, d in 1..31. */
 int64_t utc_days_from_civil (int64_t y, int m, int d);
 
+/* Finds the first YYYYMMDDTHHMMZ (the UTC_COMPACT_MIN form below, T and Z
+ * in either case) in text that is a valid time, as a time written into a
+ * file name ("outages_20230824T2115Z.geojson") is found again. 0 with *out
+ * set, or -1 when text holds none. */
+int utc_find_compact (const char *text, int64_t *out);
+
 /* The forms the project writes a time in. */
 typedef enum {
     UTC_ISO_SECONDS,  /* 2023-03-03T05:00:00Z */
