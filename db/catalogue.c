@@ -10,6 +10,7 @@
 
 #include "stats.h"
 #include "storms.h"
+#include "utc.h"
 
 #include <errno.h>
 #include <inttypes.h>
@@ -17,7 +18,6 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <time.h>
 
 /* Gusts as a real[] literal: 9 significant digits are exact for a float. */
 static void s_sbuf_float_array (sbuf_t *b, const float *v, size_t n)
@@ -34,14 +34,6 @@ static bool s_one_of (const char *s, const char *const *list)
         if (strcmp (s, *list) == 0)
             return true;
     return false;
-}
-
-static void s_fmt_hour (int64_t t, char *buf, size_t len)
-{
-    time_t tt = (time_t) t;
-    struct tm tm;
-    gmtime_r (&tt, &tm);
-    strftime (buf, len, "%Y-%m-%dT%H:%MZ", &tm);
 }
 
 /* The alignment rule of catalogue.h for a weather window (w0, wn hours)
@@ -63,15 +55,15 @@ static int s_align_windows (const char *name, int64_t w0, uint32_t wn, int64_t o
         return 0;
     }
     char ws[32], os[32], ps[32], fs[32];
-    s_fmt_hour (w0, ws, sizeof ws);
-    s_fmt_hour (o0, os, sizeof os);
-    s_fmt_hour (peak_t, ps, sizeof ps);
+    utc_format (w0, UTC_ISO_MINUTES, ws, sizeof ws);
+    utc_format (o0, UTC_ISO_MINUTES, os, sizeof os);
+    utc_format (peak_t, UTC_ISO_MINUTES, ps, sizeof ps);
     /* The suggested window keeps the weather start when it is usable and
      * reaches the end of the observed series, the window an analyst would
      * pick to see the whole event. */
     int64_t s = d >= 0 && d % 3600 == 0 ? w0 : o0;
     int64_t end = o0 + 3600 * (int64_t) on;
-    s_fmt_hour (s, fs, sizeof fs);
+    utc_format (s, UTC_ISO_MINUTES, fs, sizeof fs);
     if (d % 3600 != 0)
         err_set (err, err_len, "event %s: the observed series (from %s, %u h) and the weather "
                  "window (from %s, %u h) are not a whole number of hours apart; both are "
@@ -86,13 +78,10 @@ static int s_align_windows (const char *name, int64_t w0, uint32_t wn, int64_t o
     return -1;
 }
 
-static int s_store_rows (PGconn *conn, int32_t area_id, const event_t *ev,
-                       const char *weather_source, const char *detail,
-                       const char *observed_source, char *err, size_t err_len)
+/* The patch count and name of area area_id (aid, as text). */
+static int s_area_patches (PGconn *conn, int32_t area_id, const char *aid, uint32_t *patches,
+                           char *name, size_t name_len, char *err, size_t err_len)
 {
-    char aid[16], start[24], nh[16], np[16];
-    snprintf (aid, sizeof aid, "%d", (int) area_id);
-    snprintf (start, sizeof start, "%" PRId64, ev->start_unix);
     const char *pa[1] = {aid};
     PGresult *r = db_exec_params (conn,
                                   "SELECT n_patches, name FROM resil.areas WHERE area_id = $1",
@@ -101,98 +90,119 @@ static int s_store_rows (PGconn *conn, int32_t area_id, const event_t *ev,
         return -1;
     if (PQntuples (r) == 0) {
         PQclear (r);
-        err_set (err, err_len, "catalogue: no area with id %d", (int) area_id);
-        return -1;
+        return err_fail (err, err_len, "catalogue: no area with id %d", (int) area_id);
     }
-    uint32_t area_patches = (uint32_t) strtoul (PQgetvalue (r, 0, 0), NULL, 10);
-    char area_name[64];
-    snprintf (area_name, sizeof area_name, "%s", PQgetvalue (r, 0, 1));
+    *patches = (uint32_t) strtoul (PQgetvalue (r, 0, 0), NULL, 10);
+    snprintf (name, name_len, "%s", PQgetvalue (r, 0, 1));
     PQclear (r);
+    return 0;
+}
 
-    if (ev->gust) {
-        if (ev->n_patches != area_patches) {
-            err_set (err, err_len, "event %s: %u gust patches, area %s has %u", ev->name,
-                     ev->n_patches, area_name, area_patches);
-            return -1;
-        }
-        size_t n = (size_t) ev->n_hours * ev->n_patches;
-        for (size_t i = 0; i < n; i++)
-            if (!isfinite (ev->gust[i]) || ev->gust[i] < 0) {
-                err_set (err, err_len, "event %s: gust of hour %zu, patch %zu is %g", ev->name,
-                         i / ev->n_patches, i % ev->n_patches, (double) ev->gust[i]);
-                return -1;
-            }
-        sbuf_t g = {0};
-        s_sbuf_float_array (&g, ev->gust, n);
-        if (g.failed) {
-            sbuf_free (&g);
-            err_set (err, err_len, "event %s: out of memory", ev->name);
-            return -1;
-        }
-        snprintf (nh, sizeof nh, "%u", ev->n_hours);
-        snprintf (np, sizeof np, "%u", ev->n_patches);
-        const char *typed = storms_wind_typed (ev) ? "t" : "f";
-        const char *p[9] = {aid, ev->name, start, nh, np, g.data, typed, weather_source,
-                            detail};
-        int rc = db_exec_params_cmd (
-            conn,
-            "INSERT INTO resil.catalogue_events AS c (area_id, name, start_time, "
-            "n_hours, n_patches, gust, wind_typed, weather_source, weather_detail, "
-            "weather_at) VALUES ($1, $2, to_timestamp ($3::float8), $4, $5, "
-            "$6::real[], $7, $8, $9, now()) "
-            "ON CONFLICT (area_id, name) DO UPDATE SET "
-            "start_time = EXCLUDED.start_time, n_hours = EXCLUDED.n_hours, "
-            "n_patches = EXCLUDED.n_patches, gust = EXCLUDED.gust, "
-            "wind_typed = EXCLUDED.wind_typed, "
-            "weather_source = EXCLUDED.weather_source, "
-            "weather_detail = EXCLUDED.weather_detail, weather_at = now()",
-            9, p, "catalogue: storing the weather", err, err_len);
+/* Upserts the weather half of ev (its gusts checked first), keeping the
+ * observed half of a stored row. */
+static int s_store_weather (PGconn *conn, const char *aid, const char *start, const event_t *ev,
+                            const char *weather_source, const char *detail, char *err,
+                            size_t err_len)
+{
+    size_t n = (size_t) ev->n_hours * ev->n_patches;
+    for (size_t i = 0; i < n; i++)
+        if (!isfinite (ev->gust[i]) || ev->gust[i] < 0)
+            return err_fail (err, err_len, "event %s: gust of hour %zu, patch %zu is %g",
+                             ev->name, i / ev->n_patches, i % ev->n_patches,
+                             (double) ev->gust[i]);
+    sbuf_t g = {0};
+    s_sbuf_float_array (&g, ev->gust, n);
+    if (g.failed) {
         sbuf_free (&g);
-        if (rc != 0)
-            return -1;
+        return err_fail (err, err_len, "event %s: out of memory", ev->name);
     }
-    if (ev->n_observed > 0) {
-        for (uint32_t h = 0; h < ev->n_observed; h++)
-            if (ev->observed[h] > INT32_MAX) {
-                err_set (err, err_len, "event %s: observed[%u] = %u is out of range", ev->name,
-                         h, ev->observed[h]);
-                return -1;
-            }
-        double peak, dur, auc;
-        stats_observed_metrics (ev->observed, ev->n_observed, &peak, &dur, &auc);
-        char pk[32], du[32], au[32], no[16];
-        snprintf (pk, sizeof pk, "%.17g", peak);
-        snprintf (du, sizeof du, "%.17g", dur);
-        snprintf (au, sizeof au, "%.17g", auc);
-        snprintf (no, sizeof no, "%u", ev->n_observed);
-        sbuf_t o = {0};
-        sbuf_uint_array (&o, ev->observed, ev->n_observed);
-        if (o.failed) {
-            sbuf_free (&o);
-            err_set (err, err_len, "event %s: out of memory", ev->name);
-            return -1;
-        }
-        /* A new entry without weather takes the observed window as its
-         * window; an existing one keeps its weather window. */
-        const char *p[8] = {aid, ev->name, start, no, o.data, pk, du, au};
-        const char *pp[9] = {p[0], p[1], p[2], p[3], p[4], p[5], p[6], p[7], observed_source};
-        int rc = db_exec_params_cmd (
-            conn,
-            "INSERT INTO resil.catalogue_events AS c (area_id, name, start_time, "
-            "n_hours, n_patches, observed, obs_start_time, obs_peak, "
-            "obs_duration, obs_auc, observed_source, observed_at) "
-            "VALUES ($1, $2, to_timestamp ($3::float8), $4, 0, $5::integer[], "
-            "to_timestamp ($3::float8), $6, $7, $8, $9, now()) "
-            "ON CONFLICT (area_id, name) DO UPDATE SET "
-            "observed = EXCLUDED.observed, obs_start_time = EXCLUDED.obs_start_time, "
-            "obs_peak = EXCLUDED.obs_peak, obs_duration = EXCLUDED.obs_duration, "
-            "obs_auc = EXCLUDED.obs_auc, observed_source = EXCLUDED.observed_source, "
-            "observed_at = now()",
-            9, pp, "catalogue: storing the observed series", err, err_len);
+    char nh[16], np[16];
+    snprintf (nh, sizeof nh, "%u", ev->n_hours);
+    snprintf (np, sizeof np, "%u", ev->n_patches);
+    const char *typed = storms_wind_typed (ev) ? "t" : "f";
+    const char *p[9] = {aid, ev->name, start, nh, np, g.data, typed, weather_source, detail};
+    int rc = db_exec_params_cmd (
+        conn,
+        "INSERT INTO resil.catalogue_events AS c (area_id, name, start_time, "
+        "n_hours, n_patches, gust, wind_typed, weather_source, weather_detail, "
+        "weather_at) VALUES ($1, $2, to_timestamp ($3::float8), $4, $5, "
+        "$6::real[], $7, $8, $9, now()) "
+        "ON CONFLICT (area_id, name) DO UPDATE SET "
+        "start_time = EXCLUDED.start_time, n_hours = EXCLUDED.n_hours, "
+        "n_patches = EXCLUDED.n_patches, gust = EXCLUDED.gust, "
+        "wind_typed = EXCLUDED.wind_typed, "
+        "weather_source = EXCLUDED.weather_source, "
+        "weather_detail = EXCLUDED.weather_detail, weather_at = now()",
+        9, p, "catalogue: storing the weather", err, err_len);
+    sbuf_free (&g);
+    return rc;
+}
+
+/* Upserts the observed half of ev with its metrics, keeping the weather
+ * half of a stored row. */
+static int s_store_observed (PGconn *conn, const char *aid, const char *start, const event_t *ev,
+                             const char *observed_source, char *err, size_t err_len)
+{
+    for (uint32_t h = 0; h < ev->n_observed; h++)
+        if (ev->observed[h] > INT32_MAX)
+            return err_fail (err, err_len, "event %s: observed[%u] = %u is out of range",
+                             ev->name, h, ev->observed[h]);
+    double peak, dur, auc;
+    stats_observed_metrics (ev->observed, ev->n_observed, &peak, &dur, &auc);
+    char pk[32], du[32], au[32], no[16];
+    snprintf (pk, sizeof pk, "%.17g", peak);
+    snprintf (du, sizeof du, "%.17g", dur);
+    snprintf (au, sizeof au, "%.17g", auc);
+    snprintf (no, sizeof no, "%u", ev->n_observed);
+    sbuf_t o = {0};
+    sbuf_uint_array (&o, ev->observed, ev->n_observed);
+    if (o.failed) {
         sbuf_free (&o);
-        if (rc != 0)
+        return err_fail (err, err_len, "event %s: out of memory", ev->name);
+    }
+    /* A new entry without weather takes the observed window as its
+     * window; an existing one keeps its weather window. */
+    const char *p[9] = {aid, ev->name, start, no, o.data, pk, du, au, observed_source};
+    int rc = db_exec_params_cmd (
+        conn,
+        "INSERT INTO resil.catalogue_events AS c (area_id, name, start_time, "
+        "n_hours, n_patches, observed, obs_start_time, obs_peak, "
+        "obs_duration, obs_auc, observed_source, observed_at) "
+        "VALUES ($1, $2, to_timestamp ($3::float8), $4, 0, $5::integer[], "
+        "to_timestamp ($3::float8), $6, $7, $8, $9, now()) "
+        "ON CONFLICT (area_id, name) DO UPDATE SET "
+        "observed = EXCLUDED.observed, obs_start_time = EXCLUDED.obs_start_time, "
+        "obs_peak = EXCLUDED.obs_peak, obs_duration = EXCLUDED.obs_duration, "
+        "obs_auc = EXCLUDED.obs_auc, observed_source = EXCLUDED.observed_source, "
+        "observed_at = now()",
+        9, p, "catalogue: storing the observed series", err, err_len);
+    sbuf_free (&o);
+    return rc;
+}
+
+/* The rows of catalogue_store_event inside its transaction: each half ev
+ * carries, then a load of the stored row to check the alignment rule. */
+static int s_store_rows (PGconn *conn, int32_t area_id, const event_t *ev,
+                         const char *weather_source, const char *detail,
+                         const char *observed_source, char *err, size_t err_len)
+{
+    char aid[16], start[24], area_name[64];
+    snprintf (aid, sizeof aid, "%d", (int) area_id);
+    snprintf (start, sizeof start, "%" PRId64, ev->start_unix);
+    uint32_t area_patches = 0;
+    if (s_area_patches (conn, area_id, aid, &area_patches, area_name, sizeof area_name, err,
+                        err_len) != 0)
+        return -1;
+    if (ev->gust) {
+        if (ev->n_patches != area_patches)
+            return err_fail (err, err_len, "event %s: %u gust patches, area %s has %u",
+                             ev->name, ev->n_patches, area_name, area_patches);
+        if (s_store_weather (conn, aid, start, ev, weather_source, detail, err, err_len) != 0)
             return -1;
     }
+    if (ev->n_observed > 0 &&
+        s_store_observed (conn, aid, start, ev, observed_source, err, err_len) != 0)
+        return -1;
     /* What is stored must load: the row, with the half stored before this
      * call, satisfies the alignment rule (catalogue_load_event checks it). */
     event_t check;
@@ -293,6 +303,90 @@ static int s_parse_array (const char *s, size_t want, double *out)
     return *s == '}' && n == want ? 0 : -1;
 }
 
+/* The error for a name the area's catalogue does not hold, listing the
+ * names it does hold. */
+static int s_unknown_event (PGconn *conn, int32_t area_id, const char *name, char *err,
+                            size_t err_len)
+{
+    char (*names)[64] = NULL;
+    uint32_t n = 0;
+    char known[1024] = "";
+    if (catalogue_list (conn, area_id, false, &names, &n, known, sizeof known) == 0) {
+        for (uint32_t i = 0; i < n; i++) {
+            if (i)
+                strncat (known, ", ", sizeof known - strlen (known) - 1);
+            strncat (known, names[i], sizeof known - strlen (known) - 1);
+        }
+        if (n == 0)
+            snprintf (known, sizeof known, "none: run resil import weather or outages");
+    }
+    free (names);
+    return err_fail (err, err_len, "event \"%s\" is not in the area's catalogue (known: %s)",
+                     name, known);
+}
+
+/* The arrays of a catalogue_events row (the columns of catalogue_load_event's
+ * query) into out: the gusts when it has weather, the observed series as
+ * stored. 0 / -1 (a malformed array or no memory; out then holds what was
+ * allocated). */
+static int s_parse_row (const PGresult *r, bool weather, event_t *out)
+{
+    int rc = 0;
+    if (weather) {
+        uint32_t nh = (uint32_t) strtoul (PQgetvalue (r, 0, 1), NULL, 10);
+        uint32_t np = (uint32_t) strtoul (PQgetvalue (r, 0, 2), NULL, 10);
+        size_t n = (size_t) nh * np;
+        out->gust = malloc ((n ? n : 1) * sizeof *out->gust);
+        double *tmp = malloc ((n ? n : 1) * sizeof *tmp);
+        if (!out->gust || !tmp || s_parse_array (PQgetvalue (r, 0, 3), n, tmp) != 0)
+            rc = -1;
+        for (size_t i = 0; rc == 0 && i < n; i++)
+            out->gust[i] = (float) tmp[i];
+        out->n_hours = nh;
+        out->n_patches = np;
+        free (tmp);
+    }
+    if (rc == 0 && !PQgetisnull (r, 0, 5)) {
+        uint32_t no = (uint32_t) strtoul (PQgetvalue (r, 0, 6), NULL, 10);
+        out->observed = malloc ((no ? no : 1) * sizeof *out->observed);
+        double *tmp = malloc ((no ? no : 1) * sizeof *tmp);
+        if (!out->observed || !tmp || s_parse_array (PQgetvalue (r, 0, 5), no, tmp) != 0)
+            rc = -1;
+        for (uint32_t i = 0; rc == 0 && i < no; i++)
+            out->observed[i] = (uint32_t) tmp[i];
+        out->n_observed = no;
+        if (!weather) {
+            out->start_unix = strtoll (PQgetvalue (r, 0, 4), NULL, 10);
+            out->n_hours = no;
+        }
+        free (tmp);
+    }
+    return rc;
+}
+
+/* Both halves: the observed series (from obs_start) moves onto the weather
+ * clock, so that hour h is the same time in the gusts and in the
+ * observation. 0 / -1 (the alignment rule broken, or no memory). */
+static int s_place_observed (const char *name, event_t *out, int64_t obs_start, char *err,
+                             size_t err_len)
+{
+    uint32_t off = 0;
+    if (s_align_windows (name, out->start_unix, out->n_hours, obs_start, out->observed,
+                         out->n_observed, &off, err, err_len) != 0)
+        return -1;
+    uint64_t len = (uint64_t) off + out->n_observed;
+    if (len < out->n_hours)
+        len = out->n_hours;
+    uint32_t *placed = len <= UINT32_MAX ? calloc ((size_t) len, sizeof *placed) : NULL;
+    if (!placed)
+        return err_fail (err, err_len, "event %s: out of memory", name);
+    memcpy (placed + off, out->observed, (size_t) out->n_observed * sizeof *placed);
+    free (out->observed);
+    out->observed = placed;
+    out->n_observed = (uint32_t) len;
+    return 0;
+}
+
 int catalogue_load_event (PGconn *conn, int32_t area_id, const char *name, event_t *out,
                           bool *has_weather, char *err, size_t err_len)
 {
@@ -311,88 +405,22 @@ int catalogue_load_event (PGconn *conn, int32_t area_id, const char *name, event
         return -1;
     if (PQntuples (r) == 0) {
         PQclear (r);
-        char (*names)[64] = NULL;
-        uint32_t n = 0;
-        char known[1024] = "";
-        if (catalogue_list (conn, area_id, false, &names, &n, known, sizeof known) == 0) {
-            for (uint32_t i = 0; i < n; i++) {
-                if (i)
-                    strncat (known, ", ", sizeof known - strlen (known) - 1);
-                strncat (known, names[i], sizeof known - strlen (known) - 1);
-            }
-            if (n == 0)
-                snprintf (known, sizeof known, "none: run resil import weather or outages");
-        }
-        free (names);
-        err_set (err, err_len, "event \"%s\" is not in the area's catalogue (known: %s)", name,
-                 known);
-        return -1;
+        return s_unknown_event (conn, area_id, name, err, err_len);
     }
     snprintf (out->name, sizeof out->name, "%s", name);
     out->start_unix = strtoll (PQgetvalue (r, 0, 0), NULL, 10);
     bool weather = !PQgetisnull (r, 0, 3);
-    int rc = 0;
-    double *tmp = NULL;
-    if (weather) {
-        uint32_t nh = (uint32_t) strtoul (PQgetvalue (r, 0, 1), NULL, 10);
-        uint32_t np = (uint32_t) strtoul (PQgetvalue (r, 0, 2), NULL, 10);
-        size_t n = (size_t) nh * np;
-        out->gust = malloc ((n ? n : 1) * sizeof *out->gust);
-        tmp = malloc ((n ? n : 1) * sizeof *tmp);
-        if (!out->gust || !tmp || s_parse_array (PQgetvalue (r, 0, 3), n, tmp) != 0)
-            rc = -1;
-        for (size_t i = 0; rc == 0 && i < n; i++)
-            out->gust[i] = (float) tmp[i];
-        out->n_hours = nh;
-        out->n_patches = np;
-        free (tmp);
-        tmp = NULL;
-    }
-    if (rc == 0 && !PQgetisnull (r, 0, 5)) {
-        uint32_t no = (uint32_t) strtoul (PQgetvalue (r, 0, 6), NULL, 10);
-        out->observed = malloc ((no ? no : 1) * sizeof *out->observed);
-        tmp = malloc ((no ? no : 1) * sizeof *tmp);
-        if (!out->observed || !tmp || s_parse_array (PQgetvalue (r, 0, 5), no, tmp) != 0)
-            rc = -1;
-        for (uint32_t i = 0; rc == 0 && i < no; i++)
-            out->observed[i] = (uint32_t) tmp[i];
-        out->n_observed = no;
-        if (!weather) {
-            out->start_unix = strtoll (PQgetvalue (r, 0, 4), NULL, 10);
-            out->n_hours = no;
-        }
-        free (tmp);
-    }
+    int rc = s_parse_row (r, weather, out);
     int64_t obs_start = PQgetisnull (r, 0, 4) ? 0 : strtoll (PQgetvalue (r, 0, 4), NULL, 10);
     PQclear (r);
     if (rc != 0) {
         event_free (out);
-        err_set (err, err_len, "event %s: its stored arrays do not parse (or out of memory)",
-                 name);
-        return -1;
+        return err_fail (err, err_len,
+                         "event %s: its stored arrays do not parse (or out of memory)", name);
     }
-    /* Both halves: the observed series moves onto the weather clock, so
-     * that hour h is the same time in the gusts and in the observation. */
-    if (weather && out->n_observed > 0) {
-        uint32_t off = 0;
-        if (s_align_windows (name, out->start_unix, out->n_hours, obs_start, out->observed,
-                           out->n_observed, &off, err, err_len) != 0) {
-            event_free (out);
-            return -1;
-        }
-        uint64_t len = (uint64_t) off + out->n_observed;
-        if (len < out->n_hours)
-            len = out->n_hours;
-        uint32_t *placed = len <= UINT32_MAX ? calloc ((size_t) len, sizeof *placed) : NULL;
-        if (!placed) {
-            event_free (out);
-            err_set (err, err_len, "event %s: out of memory", name);
-            return -1;
-        }
-        memcpy (placed + off, out->observed, (size_t) out->n_observed * sizeof *placed);
-        free (out->observed);
-        out->observed = placed;
-        out->n_observed = (uint32_t) len;
+    if (weather && out->n_observed > 0 && s_place_observed (name, out, obs_start, err, err_len) != 0) {
+        event_free (out);
+        return -1;
     }
     if (has_weather)
         *has_weather = weather;

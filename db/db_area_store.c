@@ -17,7 +17,6 @@
 #include <stdlib.h>
 #include <string.h>
 
-
 int db_area_check (const area_t *a, char *err, size_t err_len)
 {
     if (!a->name[0]) {
@@ -68,142 +67,216 @@ static void s_put_feeder (sbuf_t *b, uint32_t feeder)
         sbuf_printf (b, "%u", feeder);
 }
 
-static int s_store_area_rows (PGconn *conn, const area_t *a, const char *area_id, char *err,
-                            size_t err_len)
+/* What the row writers of one area share: the area and its id, and what is
+ * derived from it for the rows. */
+typedef struct {
+    const area_t *a;
+    const char *area_id;
+    int srid;
+    uint32_t *node_feeder; /* per node, its feeder; UINT32_MAX when none reaches it */
+    uint32_t *f_edges;     /* per feeder: components */
+    uint32_t *f_points;    /* per feeder: customer points */
+    uint64_t *f_cust;      /* per feeder: customers */
+    uint8_t *sewer_kind;   /* per sewer node: 0 junction, 1 wet well, 2 outfall */
+} rows_t;
+
+static void s_rows_free (rows_t *r)
 {
-    int rc = 0;
-    db_copy_t c;
-    int srid = (int) a->srid;
-    uint32_t *node_feeder = malloc ((size_t) (a->n_nodes ? a->n_nodes : 1) * sizeof *node_feeder);
-    uint32_t *f_edges = calloc (a->n_feeders ? a->n_feeders : 1, sizeof *f_edges);
-    uint32_t *f_points = calloc (a->n_feeders ? a->n_feeders : 1, sizeof *f_points);
-    uint64_t *f_cust = calloc (a->n_feeders ? a->n_feeders : 1, sizeof *f_cust);
-    if (!node_feeder || !f_edges || !f_points || !f_cust) {
-        err_set (err, err_len, "area %s: out of memory", a->name);
-        rc = -1;
-        goto done;
-    }
+    free (r->node_feeder);
+    free (r->f_edges);
+    free (r->f_points);
+    free (r->f_cust);
+    free (r->sewer_kind);
+}
+
+/* Each node's feeder: a feeder's root, and the downstream node of each of
+ * its components. 0 / -1. */
+static int s_node_feeders (rows_t *r, char *err, size_t err_len)
+{
+    const area_t *a = r->a;
+    r->node_feeder = malloc ((size_t) (a->n_nodes ? a->n_nodes : 1) * sizeof *r->node_feeder);
+    if (!r->node_feeder)
+        return err_fail (err, err_len, "area %s: out of memory", a->name);
     for (uint32_t i = 0; i < a->n_nodes; i++)
-        node_feeder[i] = UINT32_MAX;
+        r->node_feeder[i] = UINT32_MAX;
     for (uint32_t f = 0; f < a->n_feeders; f++)
-        node_feeder[a->feeder_root[f]] = f;
-    for (uint32_t e = 0; e < a->n_edges; e++) {
-        node_feeder[a->edge_to[e]] = a->edge_feeder[e];
-        f_edges[a->edge_feeder[e]]++;
-    }
+        r->node_feeder[a->feeder_root[f]] = f;
+    for (uint32_t e = 0; e < a->n_edges; e++)
+        r->node_feeder[a->edge_to[e]] = a->edge_feeder[e];
+    return 0;
+}
+
+/* Each feeder's size for resil.feeders: its components, and the customer
+ * points and customers on its nodes. 0 / -1. */
+static int s_feeder_sizes (rows_t *r, char *err, size_t err_len)
+{
+    const area_t *a = r->a;
+    size_t nf = a->n_feeders ? a->n_feeders : 1;
+    r->f_edges = calloc (nf, sizeof *r->f_edges);
+    r->f_points = calloc (nf, sizeof *r->f_points);
+    r->f_cust = calloc (nf, sizeof *r->f_cust);
+    if (!r->f_edges || !r->f_points || !r->f_cust)
+        return err_fail (err, err_len, "area %s: out of memory", a->name);
+    for (uint32_t e = 0; e < a->n_edges; e++)
+        r->f_edges[a->edge_feeder[e]]++;
     for (uint32_t k = 0; k < a->n_customers; k++) {
-        uint32_t f = node_feeder[a->cust_node[k]];
+        uint32_t f = r->node_feeder[a->cust_node[k]];
         if (f != UINT32_MAX) {
-            f_points[f]++;
-            f_cust[f] += a->cust_count[k];
+            r->f_points[f]++;
+            r->f_cust[f] += a->cust_count[k];
         }
     }
+    return 0;
+}
 
-    /* Nodes. */
-    rc = db_copy_begin (&c, conn, "COPY resil.nodes (area_id, node_id, feeder, geom) FROM STDIN",
-                        "storing resil.nodes", err, err_len);
-    if (rc != 0)
-        goto done;
-    for (uint32_t i = 0; rc == 0 && i < a->n_nodes; i++) {
-        sbuf_printf (&c.buf, "%s\t%u\t", area_id, i);
-        s_put_feeder (&c.buf, node_feeder[i]);
-        sbuf_printf (&c.buf, "\tSRID=%d;POINT(%.17g %.17g)\n", srid, a->node_x[i], a->node_y[i]);
+/* Each sewer node's kind: an outfall unless a conduit leaves it (a
+ * junction) or a pump draws from it (a wet well). 0 / -1. */
+static int s_sewer_kinds (rows_t *r, char *err, size_t err_len)
+{
+    const area_t *a = r->a;
+    r->sewer_kind = calloc (a->n_sewer_nodes ? a->n_sewer_nodes : 1, 1);
+    if (!r->sewer_kind)
+        return err_fail (err, err_len, "area %s: out of memory", a->name);
+    for (uint32_t n = 0; n < a->n_sewer_nodes; n++)
+        r->sewer_kind[n] = 2;
+    for (uint32_t k = 0; k < a->n_conduits; k++)
+        r->sewer_kind[a->conduit_from[k]] = 0;
+    for (uint32_t p = 0; p < a->n_pumps; p++)
+        r->sewer_kind[a->pump_node[p]] = 1;
+    return 0;
+}
+
+/* Appends row i of one table as COPY text. */
+typedef void (*row_fn_t) (const rows_t *r, uint32_t i, sbuf_t *b);
+
+/* One COPY statement sql of n rows, row i written by row. 0 / -1. */
+static int s_copy_rows (PGconn *conn, const rows_t *r, const char *sql, const char *step,
+                        uint32_t n, row_fn_t row, char *err, size_t err_len)
+{
+    db_copy_t c;
+    if (db_copy_begin (&c, conn, sql, step, err, err_len) != 0)
+        return -1;
+    int rc = 0;
+    for (uint32_t i = 0; rc == 0 && i < n; i++) {
+        row (r, i, &c.buf);
         rc = db_copy_row_done (&c, err, err_len);
     }
-    rc = db_copy_close (&c, rc, err, err_len);
-    if (rc != 0)
-        goto done;
+    return db_copy_close (&c, rc, err, err_len);
+}
 
-    /* Components. */
-    rc = db_copy_begin (&c, conn,
-                        "COPY resil.components (area_id, edge_id, kind, feeder, overhead, veg, "
-                        "length_m, patch, from_node, to_node, geom) FROM STDIN",
-                        "storing resil.components", err, err_len);
-    if (rc != 0)
-        goto done;
-    for (uint32_t e = 0; rc == 0 && e < a->n_edges; e++) {
-        uint32_t u = a->edge_from[e], v = a->edge_to[e];
-        sbuf_printf (&c.buf, "%s\t%u\t%s\t%u\t%s\t%.9g\t%.17g\t%u\t%u\t%u\t"
-                             "SRID=%d;LINESTRING(%.17g %.17g,%.17g %.17g)\n",
-                     area_id, e, comp_kind_name (a->edge_kind[e]), a->edge_feeder[e],
-                     db_bool_text (a->edge_overhead[e]), (double) a->edge_veg[e], a->edge_length[e],
-                     a->edge_patch[e], u, v, srid, a->node_x[u], a->node_y[u], a->node_x[v],
-                     a->node_y[v]);
-        rc = db_copy_row_done (&c, err, err_len);
-    }
-    rc = db_copy_close (&c, rc, err, err_len);
-    if (rc != 0)
-        goto done;
+static void s_node_row (const rows_t *r, uint32_t i, sbuf_t *b)
+{
+    sbuf_printf (b, "%s\t%u\t", r->area_id, i);
+    s_put_feeder (b, r->node_feeder[i]);
+    sbuf_printf (b, "\tSRID=%d;POINT(%.17g %.17g)\n", r->srid, r->a->node_x[i], r->a->node_y[i]);
+}
 
-    /* Customers. */
-    rc = db_copy_begin (&c, conn,
-                        "COPY resil.customers (area_id, cust_id, node_id, feeder, customers, geom) "
-                        "FROM STDIN",
-                        "storing resil.customers", err, err_len);
-    if (rc != 0)
-        goto done;
-    for (uint32_t k = 0; rc == 0 && k < a->n_customers; k++) {
-        uint32_t f = node_feeder[a->cust_node[k]];
-        sbuf_printf (&c.buf, "%s\t%u\t%u\t", area_id, k, a->cust_node[k]);
-        s_put_feeder (&c.buf, f);
-        sbuf_printf (&c.buf, "\t%u\tSRID=%d;POINT(%.17g %.17g)\n", a->cust_count[k], srid,
-                     a->cust_x[k], a->cust_y[k]);
-        rc = db_copy_row_done (&c, err, err_len);
-    }
-    rc = db_copy_close (&c, rc, err, err_len);
-    if (rc != 0)
-        goto done;
+static void s_component_row (const rows_t *r, uint32_t e, sbuf_t *b)
+{
+    const area_t *a = r->a;
+    uint32_t u = a->edge_from[e], v = a->edge_to[e];
+    sbuf_printf (b, "%s\t%u\t%s\t%u\t%s\t%.9g\t%.17g\t%u\t%u\t%u\t"
+                    "SRID=%d;LINESTRING(%.17g %.17g,%.17g %.17g)\n",
+                 r->area_id, e, comp_kind_name (a->edge_kind[e]), a->edge_feeder[e],
+                 db_bool_text (a->edge_overhead[e]), (double) a->edge_veg[e], a->edge_length[e],
+                 a->edge_patch[e], u, v, r->srid, a->node_x[u], a->node_y[u], a->node_x[v],
+                 a->node_y[v]);
+}
 
-    /* Patches: axis-aligned boxes as closed counter-clockwise rings. */
-    rc = db_copy_begin (&c, conn, "COPY resil.patches (area_id, patch_id, geom) FROM STDIN",
-                        "storing resil.patches", err, err_len);
-    if (rc != 0)
-        goto done;
-    for (uint32_t p = 0; rc == 0 && p < a->n_patches; p++) {
-        const double *b = a->patch_box + 4 * (size_t) p;
-        sbuf_printf (&c.buf,
-                     "%s\t%u\tSRID=%d;POLYGON((%.17g %.17g,%.17g %.17g,%.17g %.17g,"
-                     "%.17g %.17g,%.17g %.17g))\n",
-                     area_id, p, srid, b[0], b[1], b[2], b[1], b[2], b[3], b[0], b[3], b[0], b[1]);
-        rc = db_copy_row_done (&c, err, err_len);
-    }
-    rc = db_copy_close (&c, rc, err, err_len);
-    if (rc != 0)
-        goto done;
+static void s_customer_row (const rows_t *r, uint32_t k, sbuf_t *b)
+{
+    const area_t *a = r->a;
+    sbuf_printf (b, "%s\t%u\t%u\t", r->area_id, k, a->cust_node[k]);
+    s_put_feeder (b, r->node_feeder[a->cust_node[k]]);
+    sbuf_printf (b, "\t%u\tSRID=%d;POINT(%.17g %.17g)\n", a->cust_count[k], r->srid, a->cust_x[k],
+                 a->cust_y[k]);
+}
 
-    /* Depots. */
-    rc = db_copy_begin (&c, conn, "COPY resil.depots (area_id, depot_id, geom) FROM STDIN",
-                        "storing resil.depots", err, err_len);
-    if (rc != 0)
-        goto done;
-    for (uint32_t d = 0; rc == 0 && d < a->n_depots; d++) {
-        sbuf_printf (&c.buf, "%s\t%u\tSRID=%d;POINT(%.17g %.17g)\n", area_id, d, srid,
-                     a->depot_x[d], a->depot_y[d]);
-        rc = db_copy_row_done (&c, err, err_len);
-    }
-    rc = db_copy_close (&c, rc, err, err_len);
-    if (rc != 0)
-        goto done;
+/* A patch: its axis-aligned box as a closed counter-clockwise ring. */
+static void s_patch_row (const rows_t *r, uint32_t p, sbuf_t *b)
+{
+    const double *x = r->a->patch_box + 4 * (size_t) p;
+    sbuf_printf (b,
+                 "%s\t%u\tSRID=%d;POLYGON((%.17g %.17g,%.17g %.17g,%.17g %.17g,"
+                 "%.17g %.17g,%.17g %.17g))\n",
+                 r->area_id, p, r->srid, x[0], x[1], x[2], x[1], x[2], x[3], x[0], x[3], x[0],
+                 x[1]);
+}
 
-    /* Feeders with their sizes, for analysts joining results to feeders. */
-    rc = db_copy_begin (&c, conn,
-                        "COPY resil.feeders (area_id, feeder_id, root_node, n_components, "
-                        "n_customer_points, n_customers) FROM STDIN",
-                        "storing resil.feeders", err, err_len);
-    if (rc != 0)
-        goto done;
-    for (uint32_t f = 0; rc == 0 && f < a->n_feeders; f++) {
-        sbuf_printf (&c.buf, "%s\t%u\t%u\t%u\t%u\t%" PRIu64 "\n", area_id, f, a->feeder_root[f],
-                     f_edges[f], f_points[f], f_cust[f]);
-        rc = db_copy_row_done (&c, err, err_len);
-    }
-    rc = db_copy_close (&c, rc, err, err_len);
+static void s_depot_row (const rows_t *r, uint32_t d, sbuf_t *b)
+{
+    sbuf_printf (b, "%s\t%u\tSRID=%d;POINT(%.17g %.17g)\n", r->area_id, d, r->srid,
+                 r->a->depot_x[d], r->a->depot_y[d]);
+}
 
-done:
-    free (node_feeder);
-    free (f_edges);
-    free (f_points);
-    free (f_cust);
+static void s_feeder_row (const rows_t *r, uint32_t f, sbuf_t *b)
+{
+    sbuf_printf (b, "%s\t%u\t%u\t%u\t%u\t%" PRIu64 "\n", r->area_id, f, r->a->feeder_root[f],
+                 r->f_edges[f], r->f_points[f], r->f_cust[f]);
+}
+
+static void s_sewer_node_row (const rows_t *r, uint32_t n, sbuf_t *b)
+{
+    static const char *const kind_names[] = {"junction", "wet_well", "outfall"};
+    sbuf_printf (b, "%s\t%u\t%s\tSRID=%d;POINT(%.17g %.17g)\n", r->area_id, n,
+                 kind_names[r->sewer_kind[n]], r->srid, r->a->sewer_x[n], r->a->sewer_y[n]);
+}
+
+static void s_conduit_row (const rows_t *r, uint32_t k, sbuf_t *b)
+{
+    const area_t *a = r->a;
+    sbuf_printf (b, "%s\t%u\t%u\t%u\t%.17g\tSRID=%d;LINESTRING(", r->area_id, k,
+                 a->conduit_from[k], a->conduit_to[k], a->conduit_length[k], r->srid);
+    for (uint32_t v = a->conduit_vert[k]; v < a->conduit_vert[k + 1]; v++)
+        sbuf_printf (b, "%s%.17g %.17g", v > a->conduit_vert[k] ? "," : "", a->vert_x[v],
+                     a->vert_y[v]);
+    sbuf_printf (b, ")\n");
+}
+
+static void s_pump_row (const rows_t *r, uint32_t p, sbuf_t *b)
+{
+    const area_t *a = r->a;
+    uint32_t w = a->pump_node[p], bus = a->pump_power_node[p];
+    sbuf_printf (b, "%s\t%u\t%u\t%u\t", r->area_id, p, w, bus);
+    s_put_feeder (b, r->node_feeder[bus]);
+    sbuf_printf (b, "\tSRID=%d;POINT(%.17g %.17g)\n", r->srid, a->sewer_x[w], a->sewer_y[w]);
+}
+
+/* The power side's rows: nodes, components, customers, patches, depots,
+ * and feeders with their sizes, for analysts joining results to feeders. */
+static int s_store_area_rows (PGconn *conn, const area_t *a, const char *area_id, char *err,
+                              size_t err_len)
+{
+    rows_t r = {.a = a, .area_id = area_id, .srid = (int) a->srid};
+    int rc = s_node_feeders (&r, err, err_len);
+    if (rc == 0)
+        rc = s_feeder_sizes (&r, err, err_len);
+    if (rc == 0)
+        rc = s_copy_rows (conn, &r, "COPY resil.nodes (area_id, node_id, feeder, geom) FROM STDIN",
+                          "storing resil.nodes", a->n_nodes, s_node_row, err, err_len);
+    if (rc == 0)
+        rc = s_copy_rows (conn, &r,
+                          "COPY resil.components (area_id, edge_id, kind, feeder, overhead, veg, "
+                          "length_m, patch, from_node, to_node, geom) FROM STDIN",
+                          "storing resil.components", a->n_edges, s_component_row, err, err_len);
+    if (rc == 0)
+        rc = s_copy_rows (conn, &r,
+                          "COPY resil.customers (area_id, cust_id, node_id, feeder, customers, "
+                          "geom) FROM STDIN",
+                          "storing resil.customers", a->n_customers, s_customer_row, err,
+                          err_len);
+    if (rc == 0)
+        rc = s_copy_rows (conn, &r, "COPY resil.patches (area_id, patch_id, geom) FROM STDIN",
+                          "storing resil.patches", a->n_patches, s_patch_row, err, err_len);
+    if (rc == 0)
+        rc = s_copy_rows (conn, &r, "COPY resil.depots (area_id, depot_id, geom) FROM STDIN",
+                          "storing resil.depots", a->n_depots, s_depot_row, err, err_len);
+    if (rc == 0)
+        rc = s_copy_rows (conn, &r,
+                          "COPY resil.feeders (area_id, feeder_id, root_node, n_components, "
+                          "n_customer_points, n_customers) FROM STDIN",
+                          "storing resil.feeders", a->n_feeders, s_feeder_row, err, err_len);
+    s_rows_free (&r);
     return rc;
 }
 
@@ -212,103 +285,43 @@ done:
  * through their offsets and indexes, and area_validate is what makes those
  * safe to follow. */
 static int s_store_sewer_rows (PGconn *conn, const area_t *a, const char *area_id, char *err,
-                             size_t err_len)
+                               size_t err_len)
 {
     char why[256];
-    if (area_validate (a, why, sizeof why) != 0) {
-        err_set (err, err_len, "area %s: %s", a->name, why);
+    if (area_validate (a, why, sizeof why) != 0)
+        return err_fail (err, err_len, "area %s: %s", a->name, why);
+    rows_t r = {.a = a, .area_id = area_id, .srid = (int) a->srid};
+    int rc = s_sewer_kinds (&r, err, err_len);
+    if (rc == 0)
+        rc = s_node_feeders (&r, err, err_len);
+    if (rc == 0)
+        rc = s_copy_rows (conn, &r,
+                          "COPY resil.sewer_nodes (area_id, sewer_node_id, kind, geom) FROM STDIN",
+                          "storing resil.sewer_nodes", a->n_sewer_nodes, s_sewer_node_row, err,
+                          err_len);
+    if (rc == 0)
+        rc = s_copy_rows (conn, &r,
+                          "COPY resil.conduits (area_id, conduit_id, from_node, to_node, "
+                          "length_m, geom) FROM STDIN",
+                          "storing resil.conduits", a->n_conduits, s_conduit_row, err, err_len);
+    if (rc == 0)
+        rc = s_copy_rows (conn, &r,
+                          "COPY resil.pumps (area_id, pump_id, sewer_node_id, power_node, "
+                          "feeder, geom) FROM STDIN",
+                          "storing resil.pumps", a->n_pumps, s_pump_row, err, err_len);
+    s_rows_free (&r);
+    if (rc != 0)
         return -1;
-    }
-    int rc = 0;
-    db_copy_t c;
-    int srid = (int) a->srid;
-    size_t ns = a->n_sewer_nodes ? a->n_sewer_nodes : 1;
-    uint8_t *kind = calloc (ns, 1); /* 0 junction, 1 wet well, 2 outfall */
-    uint32_t *node_feeder = malloc ((size_t) (a->n_nodes ? a->n_nodes : 1) * sizeof *node_feeder);
-    if (!kind || !node_feeder) {
-        err_set (err, err_len, "area %s: out of memory", a->name);
-        rc = -1;
-        goto done;
-    }
-    for (uint32_t i = 0; i < a->n_nodes; i++)
-        node_feeder[i] = UINT32_MAX;
-    for (uint32_t f = 0; f < a->n_feeders; f++)
-        node_feeder[a->feeder_root[f]] = f;
-    for (uint32_t e = 0; e < a->n_edges; e++)
-        node_feeder[a->edge_to[e]] = a->edge_feeder[e];
-    for (uint32_t n = 0; n < a->n_sewer_nodes; n++)
-        kind[n] = 2;
-    for (uint32_t k = 0; k < a->n_conduits; k++)
-        kind[a->conduit_from[k]] = 0;
-    for (uint32_t p = 0; p < a->n_pumps; p++)
-        kind[a->pump_node[p]] = 1;
-
-    static const char *const kind_names[] = {"junction", "wet_well", "outfall"};
-    rc = db_copy_begin (&c, conn,
-                        "COPY resil.sewer_nodes (area_id, sewer_node_id, kind, geom) FROM STDIN",
-                        "storing resil.sewer_nodes", err, err_len);
-    if (rc != 0)
-        goto done;
-    for (uint32_t n = 0; rc == 0 && n < a->n_sewer_nodes; n++) {
-        sbuf_printf (&c.buf, "%s\t%u\t%s\tSRID=%d;POINT(%.17g %.17g)\n", area_id, n,
-                     kind_names[kind[n]], srid, a->sewer_x[n], a->sewer_y[n]);
-        rc = db_copy_row_done (&c, err, err_len);
-    }
-    rc = db_copy_close (&c, rc, err, err_len);
-    if (rc != 0)
-        goto done;
-
-    rc = db_copy_begin (&c, conn,
-                        "COPY resil.conduits (area_id, conduit_id, from_node, to_node, length_m, "
-                        "geom) FROM STDIN",
-                        "storing resil.conduits", err, err_len);
-    if (rc != 0)
-        goto done;
-    for (uint32_t k = 0; rc == 0 && k < a->n_conduits; k++) {
-        sbuf_printf (&c.buf, "%s\t%u\t%u\t%u\t%.17g\tSRID=%d;LINESTRING(", area_id, k,
-                     a->conduit_from[k], a->conduit_to[k], a->conduit_length[k], srid);
-        for (uint32_t v = a->conduit_vert[k]; v < a->conduit_vert[k + 1]; v++)
-            sbuf_printf (&c.buf, "%s%.17g %.17g", v > a->conduit_vert[k] ? "," : "",
-                         a->vert_x[v], a->vert_y[v]);
-        sbuf_printf (&c.buf, ")\n");
-        rc = db_copy_row_done (&c, err, err_len);
-    }
-    rc = db_copy_close (&c, rc, err, err_len);
-    if (rc != 0)
-        goto done;
-
-    rc = db_copy_begin (&c, conn,
-                        "COPY resil.pumps (area_id, pump_id, sewer_node_id, power_node, feeder, "
-                        "geom) FROM STDIN",
-                        "storing resil.pumps", err, err_len);
-    if (rc != 0)
-        goto done;
-    for (uint32_t p = 0; rc == 0 && p < a->n_pumps; p++) {
-        uint32_t w = a->pump_node[p], bus = a->pump_power_node[p];
-        sbuf_printf (&c.buf, "%s\t%u\t%u\t%u\t", area_id, p, w, bus);
-        s_put_feeder (&c.buf, node_feeder[bus]);
-        sbuf_printf (&c.buf, "\tSRID=%d;POINT(%.17g %.17g)\n", srid, a->sewer_x[w],
-                     a->sewer_y[w]);
-        rc = db_copy_row_done (&c, err, err_len);
-    }
-    rc = db_copy_close (&c, rc, err, err_len);
-    if (rc != 0)
-        goto done;
-
     char v[4][24];
     snprintf (v[0], sizeof v[0], "%s", area_id);
     snprintf (v[1], sizeof v[1], "%u", a->n_sewer_nodes);
     snprintf (v[2], sizeof v[2], "%u", a->n_conduits);
     snprintf (v[3], sizeof v[3], "%u", a->n_pumps);
     const char *p4[4] = {v[0], v[1], v[2], v[3]};
-    rc = db_exec_params_cmd (conn,
-                             "UPDATE resil.areas SET n_sewer_nodes = $2, n_conduits = $3, "
-                             "n_pumps = $4 WHERE area_id = $1",
-                             4, p4, "storing the sewer counts on resil.areas", err, err_len);
-done:
-    free (kind);
-    free (node_feeder);
-    return rc;
+    return db_exec_params_cmd (conn,
+                               "UPDATE resil.areas SET n_sewer_nodes = $2, n_conduits = $3, "
+                               "n_pumps = $4 WHERE area_id = $1",
+                               4, p4, "storing the sewer counts on resil.areas", err, err_len);
 }
 
 /* An area stored before the sewer tables existed (schemas/002_sewer.sql)

@@ -18,6 +18,7 @@
 #include "compare.h"
 #include "db_int.h"
 #include "errmsg.h"
+#include "vec.h"
 
 #include <inttypes.h>
 #include <math.h>
@@ -211,29 +212,20 @@ static const char *s_SQL_SURVEY_FEEDERS =
     " FROM nf CROSS JOIN pts p JOIN cust c USING (feeder)"
     " LEFT JOIN fs ON fs.config_idx = nf.config_idx AND fs.feeder = p.feeder";
 
-/* One (config, kind) group of survey_feeders rows. */
+/* One (config, kind) group of survey_feeders rows: parallel arrays, each
+ * grown with its own capacity. */
 typedef struct {
     double *x, *y, *w;
-    size_t n, cap;
+    size_t n, cap_x, cap_y, cap_w;
     double joined;
 } group_t;
 
 static int s_group_push (group_t *g, double rate, double sim, double n)
 {
-    if (g->n == g->cap) {
-        size_t cap = g->cap ? 2 * g->cap : 64;
-        double *x = realloc (g->x, cap * sizeof *x);
-        if (x)
-            g->x = x;
-        double *y = x ? realloc (g->y, cap * sizeof *y) : NULL;
-        if (y)
-            g->y = y;
-        double *w = y ? realloc (g->w, cap * sizeof *w) : NULL;
-        if (!w)
-            return -1;
-        g->w = w;
-        g->cap = cap;
-    }
+    if (VEC_RESERVE (g->x, g->cap_x, g->n + 1) != 0 ||
+        VEC_RESERVE (g->y, g->cap_y, g->n + 1) != 0 ||
+        VEC_RESERVE (g->w, g->cap_w, g->n + 1) != 0)
+        return -1;
     g->x[g->n] = rate;
     g->y[g->n] = sim;
     g->w[g->n] = n;

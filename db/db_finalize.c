@@ -93,33 +93,60 @@ static void s_sbuf_summary_cols (sbuf_t *b, const stats_summary_t *s)
     sbuf_double (b, s->p95);
 }
 
-/* Writes every computed row; the old ones were deleted by the caller. */
-static int s_write_summaries (PGconn *conn, const char *study_id, const group_t *groups,
-                            const fin_event_t *evs, int ne, const fin_config_t *cfs, int nc,
-                            double tol, char *err, size_t err_len)
+/* What finalize computes and the summary writers share: the study's events
+ * and configurations in index order and one group per (event,
+ * configuration), event-major: groups[e * nc + k]. */
+typedef struct {
+    PGconn *conn;
+    const char *study_id;
+    double tol;
+    fin_event_t *evs;
+    int ne;
+    fin_config_t *cfs;
+    int nc;
+    group_t *groups;
+} fin_t;
+
+static void s_fin_free (fin_t *f)
+{
+    free (f->groups);
+    free (f->evs);
+    free (f->cfs);
+    f->groups = NULL, f->evs = NULL, f->cfs = NULL;
+}
+
+static const group_t *s_group (const fin_t *f, int e, int k)
+{
+    return &f->groups[(size_t) e * f->nc + k];
+}
+
+/* resil.summaries: one row per group and metric, with the comparison
+ * columns when the event has an observation. */
+static int s_write_summary_rows (const fin_t *f, char *err, size_t err_len)
 {
     db_copy_t c;
-    int rc = db_copy_begin (&c, conn,
+    int rc = db_copy_begin (&c, f->conn,
                             "COPY resil.summaries (study_id, event_idx, config_idx, metric, n, "
                             "mean, sd, p05, p50, p95, observed, ratio, strict_hit, "
                             "pragmatic_hit) FROM STDIN",
                             "finalize: resil.summaries", err, err_len);
     if (rc != 0)
         return -1;
-    for (int e = 0; e < ne; e++)
-        for (int k = 0; k < nc; k++) {
-            const group_t *g = &groups[(size_t) e * nc + k];
+    for (int e = 0; e < f->ne; e++)
+        for (int k = 0; k < f->nc; k++) {
+            const group_t *g = s_group (f, e, k);
+            const fin_event_t *ev = &f->evs[e];
             if (!g->present)
                 continue;
             for (int m = 0; m < STATS_N_METRICS; m++) {
-                sbuf_copy_text (&c.buf, study_id);
-                sbuf_printf (&c.buf, "\t%d\t%d\t%s\t%u", evs[e].idx, cfs[k].idx,
+                sbuf_copy_text (&c.buf, f->study_id);
+                sbuf_printf (&c.buf, "\t%d\t%d\t%s\t%u", ev->idx, f->cfs[k].idx,
                              stats_metric_name (m), g->n);
                 s_sbuf_summary_cols (&c.buf, &g->all[m]);
-                if (evs[e].has_obs) {
+                if (ev->has_obs) {
                     const stats_compare_t *cm = &g->cmp[m];
                     sbuf_printf (&c.buf, "\t");
-                    sbuf_double (&c.buf, evs[e].obs[m]);
+                    sbuf_double (&c.buf, ev->obs[m]);
                     sbuf_printf (&c.buf, "\t");
                     sbuf_double (&c.buf, cm->has_ratio ? cm->ratio : NAN);
                     sbuf_printf (&c.buf, "\t%s\t%s\n", db_bool_text (cm->strict_hit),
@@ -133,21 +160,27 @@ static int s_write_summaries (PGconn *conn, const char *study_id, const group_t 
         }
     if (db_copy_end (&c, rc == 0, err, err_len) != 0 || rc != 0)
         return -1;
+    return 0;
+}
 
-    rc = db_copy_begin (&c, conn,
-                        "COPY resil.ladders (study_id, event_idx, config_idx, n, metric, mean, sd, "
-                        "p05, p50, p95) FROM STDIN",
-                        "finalize: resil.ladders", err, err_len);
+/* resil.ladders: each group's summaries at every rung of its ladder. */
+static int s_write_ladders (const fin_t *f, char *err, size_t err_len)
+{
+    db_copy_t c;
+    int rc = db_copy_begin (&c, f->conn,
+                            "COPY resil.ladders (study_id, event_idx, config_idx, n, metric, "
+                            "mean, sd, p05, p50, p95) FROM STDIN",
+                            "finalize: resil.ladders", err, err_len);
     if (rc != 0)
         return -1;
-    for (int e = 0; e < ne; e++)
-        for (int k = 0; k < nc; k++) {
-            const group_t *g = &groups[(size_t) e * nc + k];
+    for (int e = 0; e < f->ne; e++)
+        for (int k = 0; k < f->nc; k++) {
+            const group_t *g = s_group (f, e, k);
             for (size_t i = 0; g->present && i < g->n_rungs; i++)
                 for (int m = 0; m < STATS_N_METRICS; m++) {
-                    sbuf_copy_text (&c.buf, study_id);
-                    sbuf_printf (&c.buf, "\t%d\t%d\t%u\t%s", evs[e].idx, cfs[k].idx, g->rungs[i],
-                                 stats_metric_name (m));
+                    sbuf_copy_text (&c.buf, f->study_id);
+                    sbuf_printf (&c.buf, "\t%d\t%d\t%u\t%s", f->evs[e].idx, f->cfs[k].idx,
+                                 g->rungs[i], stats_metric_name (m));
                     s_sbuf_summary_cols (&c.buf, &g->ladder[i][m]);
                     sbuf_printf (&c.buf, "\n");
                 }
@@ -156,129 +189,156 @@ static int s_write_summaries (PGconn *conn, const char *study_id, const group_t 
         }
     if (db_copy_end (&c, rc == 0, err, err_len) != 0 || rc != 0)
         return -1;
+    return 0;
+}
 
-    rc = db_copy_begin (&c, conn,
-                        "COPY resil.stabilisation (study_id, event_idx, config_idx, tolerance, "
-                        "stable_from_n) FROM STDIN",
-                        "finalize: resil.stabilisation", err, err_len);
-    if (rc != 0)
+/* resil.stabilisation: the rung from which each group is stable (NULL when
+ * it never is) at the study's tolerance. */
+static int s_write_stabilisation (const fin_t *f, char *err, size_t err_len)
+{
+    db_copy_t c;
+    if (db_copy_begin (&c, f->conn,
+                       "COPY resil.stabilisation (study_id, event_idx, config_idx, tolerance, "
+                       "stable_from_n) FROM STDIN",
+                       "finalize: resil.stabilisation", err, err_len) != 0)
         return -1;
-    for (int e = 0; e < ne; e++)
-        for (int k = 0; k < nc; k++) {
-            const group_t *g = &groups[(size_t) e * nc + k];
+    for (int e = 0; e < f->ne; e++)
+        for (int k = 0; k < f->nc; k++) {
+            const group_t *g = s_group (f, e, k);
             if (!g->present)
                 continue;
-            sbuf_copy_text (&c.buf, study_id);
-            sbuf_printf (&c.buf, "\t%d\t%d\t%.17g\t", evs[e].idx, cfs[k].idx, tol);
+            sbuf_copy_text (&c.buf, f->study_id);
+            sbuf_printf (&c.buf, "\t%d\t%d\t%.17g\t", f->evs[e].idx, f->cfs[k].idx, f->tol);
             if (g->stable >= 0)
                 sbuf_printf (&c.buf, "%u\n", g->rungs[g->stable]);
             else
                 sbuf_printf (&c.buf, "\\N\n");
         }
-    if (db_copy_end (&c, 1, err, err_len) != 0)
-        return -1;
+    return db_copy_end (&c, 1, err, err_len);
+}
 
-    /* Hit counts: events with an observation and episodes count; a
-     * pragmatic hit needs a defined ratio (observed > 0). */
-    rc = db_copy_begin (&c, conn,
-                        "COPY resil.hit_counts (study_id, config_idx, metric, n_events, "
-                        "strict_hits, pragmatic_hits) FROM STDIN",
-                        "finalize: resil.hit_counts", err, err_len);
-    if (rc != 0)
+/* resil.hit_counts: events with an observation and episodes count; a
+ * pragmatic hit needs a defined ratio (observed > 0). */
+static int s_write_hit_counts (const fin_t *f, char *err, size_t err_len)
+{
+    db_copy_t c;
+    if (db_copy_begin (&c, f->conn,
+                       "COPY resil.hit_counts (study_id, config_idx, metric, n_events, "
+                       "strict_hits, pragmatic_hits) FROM STDIN",
+                       "finalize: resil.hit_counts", err, err_len) != 0)
         return -1;
-    for (int k = 0; k < nc; k++)
+    for (int k = 0; k < f->nc; k++)
         for (int m = 0; m < STATS_N_METRICS; m++) {
             int n_ev = 0, strict = 0, prag = 0;
-            for (int e = 0; e < ne; e++) {
-                const group_t *g = &groups[(size_t) e * nc + k];
-                if (!g->present || !evs[e].has_obs)
+            for (int e = 0; e < f->ne; e++) {
+                const group_t *g = s_group (f, e, k);
+                if (!g->present || !f->evs[e].has_obs)
                     continue;
                 n_ev++;
                 strict += g->cmp[m].strict_hit;
                 prag += g->cmp[m].has_ratio && g->cmp[m].pragmatic_hit;
             }
-            sbuf_copy_text (&c.buf, study_id);
-            sbuf_printf (&c.buf, "\t%d\t%s\t%d\t%d\t%d\n", cfs[k].idx, stats_metric_name (m),
+            sbuf_copy_text (&c.buf, f->study_id);
+            sbuf_printf (&c.buf, "\t%d\t%s\t%d\t%d\t%d\n", f->cfs[k].idx, stats_metric_name (m),
                          n_ev, strict, prag);
         }
-    if (db_copy_end (&c, 1, err, err_len) != 0)
-        return -1;
+    return db_copy_end (&c, 1, err, err_len);
+}
 
-    /* Sensitivity: families with at least two distinct fragility factors. */
-    const fin_config_t **sorted = malloc ((size_t) (nc ? nc : 1) * sizeof *sorted);
+/* The points of the family whose head is configuration position k: its
+ * configurations sorted by fragility factor, one per distinct factor (the
+ * lowest-index one), into pts. Returns their count. */
+static int s_family_points (const fin_t *f, int k, const fin_config_t **pts)
+{
+    int n_f = 0;
+    for (int j = 0; j < f->nc; j++)
+        if (f->cfs[j].family == f->cfs[k].idx)
+            pts[n_f++] = &f->cfs[j];
+    qsort (pts, (size_t) n_f, sizeof *pts, s_cmp_config_f);
+    int n_pts = 0;
+    for (int j = 0; j < n_f; j++)
+        if (n_pts == 0 || pts[n_pts - 1]->f != pts[j]->f)
+            pts[n_pts++] = pts[j];
+    return n_pts;
+}
+
+/* One family's rows: per point and metric the mean ratio over the events
+ * (series[m][j], into sens), and per metric whether the series is monotone
+ * (into mono; NULL when a point has no defined ratio). */
+static void s_family_rows (const fin_t *f, int k, const fin_config_t *const *pts, int n_pts,
+                           double *const series[STATS_N_METRICS], sbuf_t *sens, sbuf_t *mono)
+{
+    for (int j = 0; j < n_pts; j++) {
+        int pos = (int) (pts[j] - f->cfs);
+        for (int m = 0; m < STATS_N_METRICS; m++) {
+            double sum = 0;
+            int n_ev = 0;
+            for (int e = 0; e < f->ne; e++) {
+                const group_t *g = s_group (f, e, pos);
+                if (g->present && f->evs[e].has_obs && g->cmp[m].has_ratio) {
+                    sum += g->cmp[m].ratio;
+                    n_ev++;
+                }
+            }
+            series[m][j] = n_ev ? sum / n_ev : NAN;
+            sbuf_copy_text (sens, f->study_id);
+            sbuf_printf (sens, "\t%d\t%.17g\t%d\t%s\t", f->cfs[k].idx, pts[j]->f, pts[j]->idx,
+                         stats_metric_name (m));
+            sbuf_double (sens, series[m][j]);
+            sbuf_printf (sens, "\t%d\n", n_ev);
+        }
+    }
+    for (int m = 0; m < STATS_N_METRICS; m++) {
+        int dir = stats_direction (series[m], (size_t) n_pts);
+        int undefined = 0;
+        for (int j = 0; j < n_pts; j++)
+            undefined |= isnan (series[m][j]);
+        sbuf_copy_text (mono, f->study_id);
+        if (undefined)
+            sbuf_printf (mono, "\t%d\t%s\t\\N\t\\N\n", f->cfs[k].idx, stats_metric_name (m));
+        else
+            sbuf_printf (mono, "\t%d\t%s\t%s\t%s\n", f->cfs[k].idx, stats_metric_name (m),
+                         db_bool_text (dir != 2),
+                         dir == 1 ? "increasing" : dir == -1 ? "decreasing"
+                                                 : dir == 0 ? "constant" : "none");
+    }
+}
+
+/* resil.sensitivity and sensitivity_monotone: families with at least two
+ * distinct fragility factors. */
+static int s_write_sensitivity (const fin_t *f, char *err, size_t err_len)
+{
+    int nc = f->nc;
+    const fin_config_t **pts = malloc ((size_t) (nc ? nc : 1) * sizeof *pts);
     double *series[STATS_N_METRICS];
     for (int m = 0; m < STATS_N_METRICS; m++)
         series[m] = malloc ((size_t) (nc ? nc : 1) * sizeof (double));
-    if (!sorted || !series[0] || !series[1] || !series[2]) {
-        free (sorted);
+    if (!pts || !series[0] || !series[1] || !series[2]) {
+        free (pts);
         for (int m = 0; m < STATS_N_METRICS; m++)
             free (series[m]);
-        err_set (err, err_len, "finalize: out of memory");
-        return -1;
+        return err_fail (err, err_len, "finalize: out of memory");
     }
     db_copy_t cs;
-    rc = db_copy_begin (&cs, conn,
-                        "COPY resil.sensitivity (study_id, family, fragility_factor, config_idx, "
-                        "metric, mean_ratio, n_events) FROM STDIN",
-                        "finalize: resil.sensitivity", err, err_len);
+    int rc = db_copy_begin (&cs, f->conn,
+                            "COPY resil.sensitivity (study_id, family, fragility_factor, "
+                            "config_idx, metric, mean_ratio, n_events) FROM STDIN",
+                            "finalize: resil.sensitivity", err, err_len);
     sbuf_t mono = {0};
     for (int k = 0; rc == 0 && k < nc; k++) {
-        if (cfs[k].family != cfs[k].idx)
+        if (f->cfs[k].family != f->cfs[k].idx)
             continue;
-        int n_f = 0;
-        for (int j = 0; j < nc; j++)
-            if (cfs[j].family == cfs[k].idx)
-                sorted[n_f++] = &cfs[j];
-        qsort (sorted, (size_t) n_f, sizeof *sorted, s_cmp_config_f);
-        /* One point per distinct F: the lowest-index configuration. */
-        int n_pts = 0;
-        for (int j = 0; j < n_f; j++)
-            if (n_pts == 0 || sorted[n_pts - 1]->f != sorted[j]->f)
-                sorted[n_pts++] = sorted[j];
-        if (n_pts < 2)
-            continue;
-        for (int j = 0; j < n_pts; j++) {
-            int pos = (int) (sorted[j] - cfs);
-            for (int m = 0; m < STATS_N_METRICS; m++) {
-                double sum = 0;
-                int n_ev = 0;
-                for (int e = 0; e < ne; e++) {
-                    const group_t *g = &groups[(size_t) e * nc + pos];
-                    if (g->present && evs[e].has_obs && g->cmp[m].has_ratio) {
-                        sum += g->cmp[m].ratio;
-                        n_ev++;
-                    }
-                }
-                series[m][j] = n_ev ? sum / n_ev : NAN;
-                sbuf_copy_text (&cs.buf, study_id);
-                sbuf_printf (&cs.buf, "\t%d\t%.17g\t%d\t%s\t", cfs[k].idx, sorted[j]->f,
-                             sorted[j]->idx, stats_metric_name (m));
-                sbuf_double (&cs.buf, series[m][j]);
-                sbuf_printf (&cs.buf, "\t%d\n", n_ev);
-            }
-        }
-        for (int m = 0; m < STATS_N_METRICS; m++) {
-            int dir = stats_direction (series[m], (size_t) n_pts);
-            int undefined = 0;
-            for (int j = 0; j < n_pts; j++)
-                undefined |= isnan (series[m][j]);
-            sbuf_copy_text (&mono, study_id);
-            if (undefined)
-                sbuf_printf (&mono, "\t%d\t%s\t\\N\t\\N\n", cfs[k].idx, stats_metric_name (m));
-            else
-                sbuf_printf (&mono, "\t%d\t%s\t%s\t%s\n", cfs[k].idx, stats_metric_name (m),
-                             db_bool_text (dir != 2),
-                             dir == 1 ? "increasing" : dir == -1 ? "decreasing"
-                                                     : dir == 0 ? "constant" : "none");
-        }
+        int n_pts = s_family_points (f, k, pts);
+        if (n_pts >= 2)
+            s_family_rows (f, k, pts, n_pts, series, &cs.buf, &mono);
     }
     if (rc == 0)
         rc = db_copy_end (&cs, 1, err, err_len);
-    free (sorted);
+    free (pts);
     for (int m = 0; m < STATS_N_METRICS; m++)
         free (series[m]);
     if (rc == 0)
-        rc = db_copy_buffer (conn,
+        rc = db_copy_buffer (f->conn,
                              "COPY resil.sensitivity_monotone (study_id, family, metric, "
                              "monotone, direction) FROM STDIN",
                              &mono, "finalize: resil.sensitivity_monotone", err, err_len);
@@ -286,57 +346,107 @@ static int s_write_summaries (PGconn *conn, const char *study_id, const group_t 
     return rc;
 }
 
-/* Reads everything finalize needs and computes the groups. */
-static int s_finalize_compute (PGconn *conn, const char *study_id, double tol, group_t **groups_out,
-                             fin_event_t **evs_out, int *ne_out, fin_config_t **cfs_out,
-                             int *nc_out, char *err, size_t err_len)
+/* Writes every computed row; the old ones were deleted by the caller. */
+static int s_write_summaries (const fin_t *f, char *err, size_t err_len)
 {
-    const char *p1[1] = {study_id};
-    group_t *groups = NULL;
-    fin_event_t *evs = NULL;
-    fin_config_t *cfs = NULL;
-    double *vals[STATS_N_METRICS] = {NULL, NULL, NULL};
-    double *scratch = NULL;
-    PGresult *re = NULL, *rcf = NULL, *rep = NULL;
-    int rc = -1;
+    if (s_write_summary_rows (f, err, err_len) != 0 || s_write_ladders (f, err, err_len) != 0 ||
+        s_write_stabilisation (f, err, err_len) != 0 || s_write_hit_counts (f, err, err_len) != 0)
+        return -1;
+    return s_write_sensitivity (f, err, err_len);
+}
 
-    re = db_exec_params (conn,
-                         "SELECT event_idx, obs_peak, obs_duration, obs_auc FROM resil.events "
-                         "WHERE study_id = $1 ORDER BY event_idx",
-                         1, p1, "finalize: reading events", err, err_len);
-    if (!re)
-        goto done;
-    /* A family is the lowest config_idx among configurations whose
-     * parameters are equal once name and fragility_factor are removed. */
-    rcf = db_exec_params (conn,
-                          "SELECT config_idx, (params->>'fragility_factor')::float8, "
-                          " min (config_idx) OVER (PARTITION BY params - 'name' - "
-                          "'fragility_factor') "
-                          "FROM resil.configs WHERE study_id = $1 ORDER BY config_idx",
-                          1, p1, "finalize: reading configurations", err, err_len);
+/* The study's events (with their observed metrics) and configurations
+ * (with their fragility factor and family), and room for their groups.
+ * A family is the lowest config_idx among configurations whose parameters
+ * are equal once name and fragility_factor are removed. */
+static int s_read_events_configs (fin_t *f, char *err, size_t err_len)
+{
+    const char *p1[1] = {f->study_id};
+    PGresult *rcf = NULL;
+    PGresult *re = db_exec_params (f->conn,
+                                   "SELECT event_idx, obs_peak, obs_duration, obs_auc "
+                                   "FROM resil.events WHERE study_id = $1 ORDER BY event_idx",
+                                   1, p1, "finalize: reading events", err, err_len);
+    if (re)
+        rcf = db_exec_params (f->conn,
+                              "SELECT config_idx, (params->>'fragility_factor')::float8, "
+                              " min (config_idx) OVER (PARTITION BY params - 'name' - "
+                              "'fragility_factor') "
+                              "FROM resil.configs WHERE study_id = $1 ORDER BY config_idx",
+                              1, p1, "finalize: reading configurations", err, err_len);
+    int rc = -1;
     if (!rcf)
         goto done;
     int ne = PQntuples (re), nc = PQntuples (rcf);
-    evs = calloc ((size_t) (ne ? ne : 1), sizeof *evs);
-    cfs = calloc ((size_t) (nc ? nc : 1), sizeof *cfs);
-    groups = calloc ((size_t) (ne ? ne : 1) * (size_t) (nc ? nc : 1), sizeof *groups);
-    if (!evs || !cfs || !groups) {
+    f->evs = calloc ((size_t) (ne ? ne : 1), sizeof *f->evs);
+    f->cfs = calloc ((size_t) (nc ? nc : 1), sizeof *f->cfs);
+    f->groups = calloc ((size_t) (ne ? ne : 1) * (size_t) (nc ? nc : 1), sizeof *f->groups);
+    if (!f->evs || !f->cfs || !f->groups) {
         err_set (err, err_len, "finalize: out of memory");
         goto done;
     }
+    f->ne = ne, f->nc = nc;
     for (int e = 0; e < ne; e++) {
-        evs[e].idx = atoi (PQgetvalue (re, e, 0));
-        evs[e].has_obs = !PQgetisnull (re, e, 1);
+        f->evs[e].idx = atoi (PQgetvalue (re, e, 0));
+        f->evs[e].has_obs = !PQgetisnull (re, e, 1);
         for (int m = 0; m < STATS_N_METRICS; m++)
-            evs[e].obs[m] = s_field_double (re, e, 1 + m);
+            f->evs[e].obs[m] = s_field_double (re, e, 1 + m);
     }
     for (int k = 0; k < nc; k++) {
-        cfs[k].idx = atoi (PQgetvalue (rcf, k, 0));
-        cfs[k].f = s_field_double (rcf, k, 1);
-        cfs[k].family = atoi (PQgetvalue (rcf, k, 2));
+        f->cfs[k].idx = atoi (PQgetvalue (rcf, k, 0));
+        f->cfs[k].f = s_field_double (rcf, k, 1);
+        f->cfs[k].family = atoi (PQgetvalue (rcf, k, 2));
     }
+    rc = 0;
+done:
+    PQclear (re);
+    PQclear (rcf);
+    return rc;
+}
 
-    rep = db_exec_params (conn,
+/* Summarises each (event, configuration) run of the episodes r holds
+ * (ordered by event, configuration, episode; metrics from column 2) into
+ * its group. Indexes are positions in the ordered event and config lists,
+ * found by a walk that advances with the ordered rows. */
+static int s_summarise_runs (fin_t *f, const PGresult *r, double *const vals[STATS_N_METRICS],
+                             double *scratch, char *err, size_t err_len)
+{
+    int n = PQntuples (r);
+    int i = 0, ei = 0, ci = 0;
+    while (i < n) {
+        int e_idx = atoi (PQgetvalue (r, i, 0)), c_idx = atoi (PQgetvalue (r, i, 1));
+        int j = i + 1;
+        while (j < n && atoi (PQgetvalue (r, j, 0)) == e_idx &&
+               atoi (PQgetvalue (r, j, 1)) == c_idx)
+            j++;
+        while (ei < f->ne && f->evs[ei].idx < e_idx)
+            ei++, ci = 0;
+        while (ci < f->nc && f->cfs[ci].idx < c_idx)
+            ci++;
+        if (ei < f->ne && f->evs[ei].idx == e_idx && ci < f->nc && f->cfs[ci].idx == c_idx) {
+            double *gv[STATS_N_METRICS] = {vals[0] + i, vals[1] + i, vals[2] + i};
+            if (s_summarise_group (&f->groups[(size_t) ei * f->nc + ci], gv, (size_t) (j - i),
+                                   &f->evs[ei], f->tol, scratch) != 0)
+                return err_fail (err, err_len, "finalize: summarising event %d configuration %d",
+                                 e_idx, c_idx);
+        }
+        i = j;
+    }
+    return 0;
+}
+
+/* Reads everything finalize needs and computes the groups. On -1 f holds
+ * nothing. */
+static int s_finalize_compute (fin_t *f, char *err, size_t err_len)
+{
+    const char *p1[1] = {f->study_id};
+    double *vals[STATS_N_METRICS] = {NULL, NULL, NULL};
+    double *scratch = NULL;
+    PGresult *rep = NULL;
+    int rc = -1;
+    if (s_read_events_configs (f, err, err_len) != 0)
+        goto done;
+    rep = db_exec_params (f->conn,
                           "SELECT event_idx, config_idx, peak, duration, auc FROM resil.episodes "
                           "WHERE study_id = $1 ORDER BY event_idx, config_idx, episode",
                           1, p1, "finalize: reading episodes", err, err_len);
@@ -353,45 +463,14 @@ static int s_finalize_compute (PGconn *conn, const char *study_id, double tol, g
     for (int i = 0; i < n; i++)
         for (int m = 0; m < STATS_N_METRICS; m++)
             vals[m][i] = s_field_double (rep, i, 2 + m);
-    /* Episodes arrive grouped; map each run to its (event, config) slot.
-     * Indexes are positions in the ordered event and config lists, found
-     * by a walk that advances with the ordered rows. */
-    int i = 0, ei = 0, ci = 0;
-    while (i < n) {
-        int e_idx = atoi (PQgetvalue (rep, i, 0)), c_idx = atoi (PQgetvalue (rep, i, 1));
-        int j = i + 1;
-        while (j < n && atoi (PQgetvalue (rep, j, 0)) == e_idx &&
-               atoi (PQgetvalue (rep, j, 1)) == c_idx)
-            j++;
-        while (ei < ne && evs[ei].idx < e_idx)
-            ei++, ci = 0;
-        while (ci < nc && cfs[ci].idx < c_idx)
-            ci++;
-        if (ei < ne && evs[ei].idx == e_idx && ci < nc && cfs[ci].idx == c_idx) {
-            double *gv[STATS_N_METRICS] = {vals[0] + i, vals[1] + i, vals[2] + i};
-            if (s_summarise_group (&groups[(size_t) ei * nc + ci], gv, (size_t) (j - i), &evs[ei],
-                                 tol, scratch) != 0) {
-                err_set (err, err_len, "finalize: summarising event %d configuration %d", e_idx,
-                         c_idx);
-                goto done;
-            }
-        }
-        i = j;
-    }
-    *groups_out = groups, *evs_out = evs, *cfs_out = cfs;
-    *ne_out = ne, *nc_out = nc;
-    groups = NULL, evs = NULL, cfs = NULL;
-    rc = 0;
+    rc = s_summarise_runs (f, rep, vals, scratch, err, err_len);
 done:
-    PQclear (re);
-    PQclear (rcf);
     PQclear (rep);
     for (int m = 0; m < STATS_N_METRICS; m++)
         free (vals[m]);
     free (scratch);
-    free (groups);
-    free (evs);
-    free (cfs);
+    if (rc != 0)
+        s_fin_free (f);
     return rc;
 }
 
@@ -424,11 +503,8 @@ int db_finalize (PGconn *conn, const char *study_id, char *err, size_t err_len)
     if (!(tol > 0))
         tol = 0.05;
 
-    group_t *groups = NULL;
-    fin_event_t *evs = NULL;
-    fin_config_t *cfs = NULL;
-    int ne = 0, nc = 0;
-    int rc = s_finalize_compute (conn, study_id, tol, &groups, &evs, &ne, &cfs, &nc, err, err_len);
+    fin_t f = {.conn = conn, .study_id = study_id, .tol = tol};
+    int rc = s_finalize_compute (&f, err, err_len);
     static const char *deletes[] = {
         "DELETE FROM resil.summaries WHERE study_id = $1",
         "DELETE FROM resil.ladders WHERE study_id = $1",
@@ -441,7 +517,7 @@ int db_finalize (PGconn *conn, const char *study_id, char *err, size_t err_len)
         rc = db_exec_params_cmd (conn, deletes[d], 1, p1, "finalize: clearing old summaries", err,
                                  err_len);
     if (rc == 0)
-        rc = s_write_summaries (conn, study_id, groups, evs, ne, cfs, nc, tol, err, err_len);
+        rc = s_write_summaries (&f, err, err_len);
     if (rc == 0)
         rc = db_flood_finalize (conn, study_id, err, err_len);
     /* After the flood tables: the survey comparison reads flood_frequency. */
@@ -451,8 +527,6 @@ int db_finalize (PGconn *conn, const char *study_id, char *err, size_t err_len)
         rc = db_exec_cmd (conn, "COMMIT", "finalize: COMMIT", err, err_len);
     if (rc != 0)
         db_rollback (conn);
-    free (groups);
-    free (evs);
-    free (cfs);
+    s_fin_free (&f);
     return rc;
 }

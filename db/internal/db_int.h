@@ -1,10 +1,12 @@
 /*
- * db_int.h - private parts shared by the database modules (db*.c,
- * catalogue.c, report.c, outages.c): a growing text buffer for COPY rows and
- * array literals, query helpers that name the failing step, and COPY in
- * text format with every libpq call checked. Nothing outside those modules
- * includes it; their public faces are db.h, db_area.h, catalogue.h,
- * report.h and outages.h.
+ * db_int.h - private parts shared by the database modules, which are all of
+ * db/: every .c file there uses it (db_util.c implements it), from db.c and
+ * db_finalize.c to catalogue.c, outages.c and report.c. It holds the COPY
+ * appends for the text buffer (sbuf.h), query helpers that name the failing
+ * step, and COPY in text format with every libpq call checked. It sits in
+ * db/internal/, which only the db library sees: nothing outside db/
+ * includes it; the library's public faces are db.h, db_area.h,
+ * db_compare.h, catalogue.h, report.h and outages.h.
  *
  * Every helper that can fail returns 0 / -1 (or NULL) with a one-line
  * message "<step>: <server's reason>" in the caller's err buffer, written
