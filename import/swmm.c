@@ -13,8 +13,13 @@
  * table for its own errors).
  */
 #include "swmm.h"
+#include "errmsg.h"
+#include "fileio.h"
+#include "nearest.h"
+#include "sbuf.h"
+#include "strmap.h"
+#include "vec.h"
 
-#include <errno.h>
 #include <math.h>
 #include <stdarg.h>
 #include <stdio.h>
@@ -143,12 +148,6 @@ typedef struct {
     uint32_t line;
 } pt_rec_t;
 
-/* Open-addressing table of record indexes keyed by case-insensitive name. */
-typedef struct {
-    uint32_t *slot; /* index + 1, 0 = empty */
-    uint32_t mask;
-} name_hash_t;
-
 typedef struct {
     const char *path;
     char *err;
@@ -161,14 +160,18 @@ typedef struct {
     const char *sec_name; /* the current section, for messages */
 
     node_rec_t *nodes;
-    uint32_t n_nodes, cap_nodes;
+    uint32_t n_nodes;
+    size_t cap_nodes;
     link_rec_t *links;
-    uint32_t n_links, cap_links;
+    uint32_t n_links;
+    size_t cap_links;
     pt_rec_t *coords;
-    uint32_t n_coords, cap_coords;
+    uint32_t n_coords;
+    size_t cap_coords;
     pt_rec_t *verts;
-    uint32_t n_verts, cap_verts;
-    name_hash_t node_h, link_h;
+    uint32_t n_verts;
+    size_t cap_verts;
+    strmap_t node_h, link_h; /* record index by name, case-insensitive */
 } ctx_t;
 
 static int s_fail_in (ctx_t *c, const char *path, uint32_t line, const char *fmt, ...)
@@ -178,14 +181,12 @@ static int s_fail (ctx_t *c, uint32_t line, const char *fmt, ...)
 
 static void s_vfail (ctx_t *c, const char *path, uint32_t line, const char *fmt, va_list ap)
 {
-    if (!c->err || c->err_len == 0)
-        return;
-    int k = line ? snprintf (c->err, c->err_len, "%s:%u: ", path, line)
-                 : snprintf (c->err, c->err_len, "%s: ", path);
-    if (k < 0)
-        k = 0;
-    if ((size_t) k < c->err_len)
-        vsnprintf (c->err + k, c->err_len - (size_t) k, fmt, ap);
+    char msg[1024];
+    vsnprintf (msg, sizeof msg, fmt, ap);
+    if (line)
+        err_set (c->err, c->err_len, "%s:%u: %s", path, line, msg);
+    else
+        err_set (c->err, c->err_len, "%s: %s", path, msg);
 }
 
 /* Writes "PATH:LINE: message" (or "PATH: message" for line 0) to err and
@@ -213,21 +214,10 @@ static int s_oom (ctx_t *c)
     return s_fail (c, 0, "out of memory");
 }
 
-/* Makes room for one more element in a growing array. */
-static int s_reserve (void **p, uint32_t *cap, uint32_t n, size_t elem)
-{
-    if (n < *cap)
-        return 0;
-    if (*cap >= UINT32_MAX / 2)
-        return -1;
-    uint32_t nc = *cap ? *cap * 2 : 256;
-    void *q = realloc (*p, (size_t) nc * elem);
-    if (!q)
-        return -1;
-    *p = q;
-    *cap = nc;
-    return 0;
-}
+/* Makes room for record n of a growing record array (VEC_RESERVE), the
+ * count staying a uint32_t index. 0 / -1 when out of memory. */
+#define RESERVE_REC(arr, cap, n) \
+    ((n) == UINT32_MAX || VEC_RESERVE (arr, cap, (size_t) (n) + 1) != 0 ? -1 : 0)
 
 static int s_lower (int ch)
 {
@@ -240,56 +230,6 @@ static bool s_same_name (const char *a, const char *b)
         if (s_lower ((unsigned char) *a) != s_lower ((unsigned char) *b))
             return false;
     return *a == *b;
-}
-
-static uint32_t s_name_hash (const char *s)
-{
-    uint32_t h = 2166136261u; /* FNV-1a over ASCII-lowered bytes */
-    for (; *s; s++) {
-        h ^= (uint32_t) s_lower ((unsigned char) *s);
-        h *= 16777619u;
-    }
-    return h;
-}
-
-static int s_hash_init (name_hash_t *h, uint32_t n)
-{
-    uint32_t cap = 16;
-    while (cap < 2 * (uint64_t) n + 1 && cap < (1u << 31))
-        cap <<= 1;
-    h->slot = calloc (cap, sizeof *h->slot);
-    h->mask = cap - 1;
-    return h->slot ? 0 : -1;
-}
-
-/* Finds name among the records (names at stride bytes apart); NONE if absent. */
-static uint32_t s_hash_find (const name_hash_t *h, const void *recs, size_t stride,
-                           const char *name)
-{
-    for (uint32_t i = s_name_hash (name) & h->mask;; i = (i + 1) & h->mask) {
-        uint32_t s = h->slot[i];
-        if (!s)
-            return NONE;
-        const char *other = *(const char *const *) ((const char *) recs + (size_t) (s - 1) * stride);
-        if (s_same_name (other, name))
-            return s - 1;
-    }
-}
-
-/* Inserts record idx; returns NONE, or the index already holding the name. */
-static uint32_t s_hash_insert (name_hash_t *h, const void *recs, size_t stride, uint32_t idx)
-{
-    const char *name = *(const char *const *) ((const char *) recs + (size_t) idx * stride);
-    for (uint32_t i = s_name_hash (name) & h->mask;; i = (i + 1) & h->mask) {
-        uint32_t s = h->slot[i];
-        if (!s) {
-            h->slot[i] = idx + 1;
-            return NONE;
-        }
-        const char *other = *(const char *const *) ((const char *) recs + (size_t) (s - 1) * stride);
-        if (s_same_name (other, name))
-            return s - 1;
-    }
 }
 
 /* ---- lines and tokens ------------------------------------------------- */
@@ -417,7 +357,7 @@ static int s_row (ctx_t *c, sec_t sec, char **tok, int ntok, uint32_t line)
         if (!s_number (tok[1], &elev))
             return s_fail (c, line, "[%s] %s: elevation '%s' is not a number",
                            c->sec_name, tok[0], tok[1]);
-        if (s_reserve ((void **) &c->nodes, &c->cap_nodes, c->n_nodes, sizeof *c->nodes))
+        if (RESERVE_REC (c->nodes, c->cap_nodes, c->n_nodes))
             return s_oom (c);
         node_rec_t *n = &c->nodes[c->n_nodes++];
         memset (n, 0, sizeof *n);
@@ -444,7 +384,7 @@ static int s_row (ctx_t *c, sec_t sec, char **tok, int ntok, uint32_t line)
                 return s_fail (c, line, "[CONDUITS] %s: roughness '%s' is not a number",
                                tok[0], tok[4]);
         }
-        if (s_reserve ((void **) &c->links, &c->cap_links, c->n_links, sizeof *c->links))
+        if (RESERVE_REC (c->links, c->cap_links, c->n_links))
             return s_oom (c);
         link_rec_t *l = &c->links[c->n_links++];
         memset (l, 0, sizeof *l);
@@ -474,8 +414,8 @@ static int s_row (ctx_t *c, sec_t sec, char **tok, int ntok, uint32_t line)
         bool coords = sec == SEC_COORDINATES;
         pt_rec_t **v = coords ? &c->coords : &c->verts;
         uint32_t *n = coords ? &c->n_coords : &c->n_verts;
-        uint32_t *cap = coords ? &c->cap_coords : &c->cap_verts;
-        if (s_reserve ((void **) v, cap, *n, sizeof **v))
+        size_t *cap = coords ? &c->cap_coords : &c->cap_verts;
+        if (RESERVE_REC (*v, *cap, *n))
             return s_oom (c);
         pt_rec_t *p = &(*v)[(*n)++];
         p->name = tok[0];
@@ -539,10 +479,8 @@ static int s_parse (ctx_t *c)
 static int s_resolve (ctx_t *c)
 {
     swmm_report_t *r = c->rep;
-    if (s_hash_init (&c->node_h, c->n_nodes) || s_hash_init (&c->link_h, c->n_links))
-        return s_oom (c);
     for (uint32_t i = 0; i < c->n_nodes; i++) {
-        uint32_t prev = s_hash_insert (&c->node_h, c->nodes, sizeof *c->nodes, i);
+        uint32_t prev = strmap_get (&c->node_h, c->nodes[i].name);
         if (prev != NONE)
             return s_fail (c, c->nodes[i].line,
                            "[%s] %s: node already defined at line %u as %s '%s' "
@@ -550,9 +488,11 @@ static int s_resolve (ctx_t *c)
                            s_node_sections[c->nodes[i].kind], c->nodes[i].name,
                            c->nodes[prev].line, s_node_kinds[c->nodes[prev].kind],
                            c->nodes[prev].name);
+        if (strmap_put (&c->node_h, c->nodes[i].name, i) != 0)
+            return s_oom (c);
     }
     for (uint32_t i = 0; i < c->n_links; i++) {
-        uint32_t prev = s_hash_insert (&c->link_h, c->links, sizeof *c->links, i);
+        uint32_t prev = strmap_get (&c->link_h, c->links[i].name);
         if (prev != NONE)
             return s_fail (c, c->links[i].line,
                            "[%s] %s: link already defined at line %u as %s '%s' "
@@ -560,10 +500,12 @@ static int s_resolve (ctx_t *c)
                            s_link_sections[c->links[i].kind], c->links[i].name,
                            c->links[prev].line, s_link_kinds[c->links[prev].kind],
                            c->links[prev].name);
+        if (strmap_put (&c->link_h, c->links[i].name, i) != 0)
+            return s_oom (c);
     }
     for (uint32_t i = 0; i < c->n_coords; i++) {
         const pt_rec_t *p = &c->coords[i];
-        uint32_t n = s_hash_find (&c->node_h, c->nodes, sizeof *c->nodes, p->name);
+        uint32_t n = strmap_get (&c->node_h, p->name);
         if (n == NONE) {
             if (r)
                 r->coordinates_unmatched++;
@@ -581,11 +523,11 @@ static int s_resolve (ctx_t *c)
     for (uint32_t i = 0; i < c->n_links; i++) {
         link_rec_t *l = &c->links[i];
         const char *sec = s_link_sections[l->kind];
-        l->from = s_hash_find (&c->node_h, c->nodes, sizeof *c->nodes, l->from_s);
+        l->from = strmap_get (&c->node_h, l->from_s);
         if (l->from == NONE)
             return s_fail (c, l->line, "[%s] %s: from-node '%s' is not defined", sec, l->name,
                            l->from_s);
-        l->to = s_hash_find (&c->node_h, c->nodes, sizeof *c->nodes, l->to_s);
+        l->to = strmap_get (&c->node_h, l->to_s);
         if (l->to == NONE)
             return s_fail (c, l->line, "[%s] %s: to-node '%s' is not defined", sec, l->name,
                            l->to_s);
@@ -602,7 +544,7 @@ static int s_resolve (ctx_t *c)
                            sec, l->name, l->to_s);
     }
     for (uint32_t i = 0; i < c->n_verts; i++) {
-        uint32_t l = s_hash_find (&c->link_h, c->links, sizeof *c->links, c->verts[i].name);
+        uint32_t l = strmap_get (&c->link_h, c->verts[i].name);
         if (l == NONE) {
             if (r)
                 r->vertices_unmatched++;
@@ -618,164 +560,48 @@ static int s_resolve (ctx_t *c)
 
 /* ---- nearest bus ------------------------------------------------------- */
 
-/* A uniform grid over the power buses (CSR: cell_start / cell_item), so a
- * pump looks at the few cells within its search radius rather than at
- * every bus of a city. */
-typedef struct {
-    double x0, y0, cell;
-    uint32_t nx, ny;
-    uint32_t *start, *item;
-} grid_t;
-
-static void s_grid_free (grid_t *g)
+/* The power buses in a grid index (nearest.h), every bus present, so that
+ * a pump looks at the few cells around it rather than at every bus of a
+ * city. Ties go to the lowest bus index (the buses' ids are their
+ * indexes), so the mapping does not depend on the grid layout. */
+static nearest_t *s_bus_index (const area_t *a)
 {
-    free (g->start);
-    free (g->item);
-    memset (g, 0, sizeof *g);
+    nearest_t *g = nearest_new ();
+    if (g && nearest_reset (g, a->n_nodes, a->node_x, a->node_y, NULL) != 0)
+        nearest_destroy (&g);
+    if (g)
+        nearest_insert_all (g);
+    return g;
 }
 
-static int s_grid_build (grid_t *g, const area_t *a, double radius)
-{
-    memset (g, 0, sizeof *g);
-    if (a->n_nodes == 0)
-        return 0;
-    double x0 = a->node_x[0], x1 = x0, y0 = a->node_y[0], y1 = y0;
-    for (uint32_t i = 1; i < a->n_nodes; i++) {
-        x0 = fmin (x0, a->node_x[i]);
-        x1 = fmax (x1, a->node_x[i]);
-        y0 = fmin (y0, a->node_y[i]);
-        y1 = fmax (y1, a->node_y[i]);
-    }
-    /* Cells as wide as the radius (3 x 3 cells per query), but never more
-     * than 1024 per side so the index stays small for a huge area. */
-    double cell = fmax (radius, fmax (x1 - x0, y1 - y0) / 1024.0);
-    if (!(cell > 0.0))
-        cell = 1.0;
-    g->x0 = x0;
-    g->y0 = y0;
-    g->cell = cell;
-    g->nx = (uint32_t) floor ((x1 - x0) / cell) + 1;
-    g->ny = (uint32_t) floor ((y1 - y0) / cell) + 1;
-    size_t ncell = (size_t) g->nx * g->ny;
-    g->start = calloc (ncell + 1, sizeof *g->start);
-    g->item = malloc ((size_t) a->n_nodes * sizeof *g->item);
-    if (!g->start || !g->item) {
-        s_grid_free (g);
-        return -1;
-    }
-    for (uint32_t i = 0; i < a->n_nodes; i++) {
-        uint32_t cx = (uint32_t) floor ((a->node_x[i] - x0) / cell);
-        uint32_t cy = (uint32_t) floor ((a->node_y[i] - y0) / cell);
-        g->start[(size_t) cy * g->nx + cx + 1]++;
-    }
-    for (size_t k = 0; k < ncell; k++)
-        g->start[k + 1] += g->start[k];
-    uint32_t *fill = malloc ((ncell ? ncell : 1) * sizeof *fill);
-    if (!fill) {
-        s_grid_free (g);
-        return -1;
-    }
-    memcpy (fill, g->start, ncell * sizeof *fill);
-    for (uint32_t i = 0; i < a->n_nodes; i++) {
-        uint32_t cx = (uint32_t) floor ((a->node_x[i] - x0) / cell);
-        uint32_t cy = (uint32_t) floor ((a->node_y[i] - y0) / cell);
-        g->item[fill[(size_t) cy * g->nx + cx]++] = i;
-    }
-    free (fill);
-    return 0;
-}
-
-/* Clamped cell range [lo, hi] covering [v - r, v + r]; false when empty. */
-static bool s_cell_range (double v, double r, double origin, double cell, uint32_t n,
-                          uint32_t *lo, uint32_t *hi)
-{
-    double a = floor ((v - r - origin) / cell), b = floor ((v + r - origin) / cell);
-    if (b < 0.0 || a >= (double) n)
-        return false;
-    *lo = a < 0.0 ? 0 : (uint32_t) a;
-    *hi = b >= (double) n ? n - 1 : (uint32_t) b;
-    return true;
-}
-
-/* Nearest bus within radius (inclusive); ties go to the lowest bus index
- * so the mapping does not depend on the grid layout. NONE when none. */
-static uint32_t s_grid_nearest (const grid_t *g, const area_t *a, double x, double y,
+/* The bus nearest (x, y) when it lies within radius (inclusive), else NONE;
+ * *dist gets the distance to the nearest bus either way (INFINITY when the
+ * area has none), for the report of unmapped pumps. */
+static uint32_t s_bus_within (const nearest_t *g, const area_t *a, double x, double y,
                               double radius, double *dist)
 {
-    uint32_t best = NONE, cx0, cx1, cy0, cy1;
-    double best_d2 = radius * radius;
-    if (!g->start || !s_cell_range (x, radius, g->x0, g->cell, g->nx, &cx0, &cx1)
-        || !s_cell_range (y, radius, g->y0, g->cell, g->ny, &cy0, &cy1))
+    uint32_t b = nearest_query (g, x, y);
+    if (b == NEAREST_NONE) {
+        *dist = INFINITY;
         return NONE;
-    for (uint32_t cy = cy0; cy <= cy1; cy++)
-        for (uint32_t cx = cx0; cx <= cx1; cx++) {
-            size_t k = (size_t) cy * g->nx + cx;
-            for (uint32_t j = g->start[k]; j < g->start[k + 1]; j++) {
-                uint32_t i = g->item[j];
-                double dx = a->node_x[i] - x, dy = a->node_y[i] - y;
-                double d2 = dx * dx + dy * dy;
-                if (d2 < best_d2 || (d2 == best_d2 && i < best)) {
-                    best_d2 = d2;
-                    best = i;
-                }
-            }
-        }
-    if (best != NONE)
-        *dist = sqrt (best_d2);
-    return best;
-}
-
-/* Distance to the nearest bus at any range, for reporting unmapped pumps. */
-static double s_nearest_any (const area_t *a, double x, double y)
-{
-    double best = INFINITY;
-    for (uint32_t i = 0; i < a->n_nodes; i++) {
-        double dx = a->node_x[i] - x, dy = a->node_y[i] - y;
-        best = fmin (best, dx * dx + dy * dy);
     }
-    return sqrt (best);
+    double dx = a->node_x[b] - x, dy = a->node_y[b] - y;
+    double d2 = dx * dx + dy * dy;
+    *dist = sqrt (d2);
+    return d2 <= radius * radius ? b : NONE;
 }
 
 /* ---- the pump table ----------------------------------------------------- */
 
-static char *s_read_file (const char *path, size_t *len, char *why, size_t why_len)
+/* file_read's message "cannot open PATH: reason" (or "cannot read ...") in
+ * this importer's form, the file first: "PATH: cannot open: reason". */
+static int s_fail_read (ctx_t *c, const char *path, const char *why)
 {
-    FILE *f = fopen (path, "rb");
-    if (!f) {
-        snprintf (why, why_len, "cannot open: %s", strerror (errno));
-        return NULL;
-    }
-    size_t cap = 1 << 16, n = 0;
-    char *buf = malloc (cap + 1);
-    while (buf) {
-        size_t got = fread (buf + n, 1, cap - n, f);
-        n += got;
-        if (n < cap) {
-            if (ferror (f)) {
-                snprintf (why, why_len, "read error: %s", strerror (errno));
-                free (buf);
-                buf = NULL;
-            }
-            break;
-        }
-        char *nb = cap < SIZE_MAX / 4 ? realloc (buf, cap * 2 + 1) : NULL;
-        if (!nb) {
-            free (buf);
-            buf = NULL;
-            snprintf (why, why_len, "out of memory");
-            break;
-        }
-        buf = nb;
-        cap *= 2;
-    }
-    if (!buf && !why[0])
-        snprintf (why, why_len, "out of memory");
-    fclose (f);
-    if (buf) {
-        buf[n] = '\0';
-        *len = n;
-    }
-    return buf;
+    size_t n = strlen (path);
+    if ((strncmp (why, "cannot open ", 12) == 0 || strncmp (why, "cannot read ", 12) == 0)
+        && strncmp (why + 12, path, n) == 0 && strncmp (why + 12 + n, ": ", 2) == 0)
+        return s_fail_in (c, path, 0, "%.11s: %s", why, why + 14 + n);
+    return s_fail_in (c, path, 0, "%s", why);
 }
 
 /* Trims blanks and one pair of surrounding double quotes, in place. */
@@ -795,16 +621,15 @@ static char *s_trim_field (char *s)
 
 /* Applies the pump table: bus[p] / how[p] (1 = explicit) for link record p.
  * Errors name the table's file and line. */
-static int s_pump_table (ctx_t *c, const area_t *a, const grid_t *g, uint32_t *bus, uint8_t *how,
+static int s_pump_table (ctx_t *c, const area_t *a, const nearest_t *g, uint32_t *bus, uint8_t *how,
                          double *dist)
 {
-    char why[160] = "";
+    char why[1024];
     size_t len = 0;
     const char *csv = c->o.pump_map_csv;
-    char *buf = s_read_file (csv, &len, why, sizeof why);
-    if (!buf) {
-        return s_fail_in (c, csv, 0, "%s", why);
-    }
+    char *buf = file_read (csv, &len, why, sizeof why);
+    if (!buf)
+        return s_fail_read (c, csv, why);
     int rc = -1;
     bool first = true;
     char *p = buf, *end = buf + len;
@@ -840,7 +665,7 @@ static int s_pump_table (ctx_t *c, const area_t *a, const grid_t *g, uint32_t *b
                                      "got '%.60s'", s);
             goto done;
         }
-        uint32_t l = s_hash_find (&c->link_h, c->links, sizeof *c->links, f[0]);
+        uint32_t l = strmap_get (&c->link_h, f[0]);
         if (l == NONE || c->links[l].kind != LINK_PUMP) {
             if (l == NONE)
                 s_fail_in (c, csv, line, "pump '%s' is not defined in %s", f[0], c->path);
@@ -863,7 +688,7 @@ static int s_pump_table (ctx_t *c, const area_t *a, const grid_t *g, uint32_t *b
             bus[l] = (uint32_t) v1;
         } else {
             double d;
-            bus[l] = s_grid_nearest (g, a, v1, v2, c->o.max_pump_distance_m, &d);
+            bus[l] = s_bus_within (g, a, v1, v2, c->o.max_pump_distance_m, &d);
             if (bus[l] == NONE) {
                 s_fail_in (c, csv, line, "pump '%s': no power bus within %g m of (%s, %s)",
                            f[0], c->o.max_pump_distance_m, f[1], f[2]);
@@ -961,7 +786,7 @@ static int s_build_geometry (ctx_t *c, layer_t *L)
     }
     L->cv[L->nc] = off;
     for (uint32_t i = 0; i < c->n_verts; i++) {
-        uint32_t l = s_hash_find (&c->link_h, c->links, sizeof *c->links, c->verts[i].name);
+        uint32_t l = strmap_get (&c->link_h, c->verts[i].name);
         if (l == NONE || cursor[l] == NONE)
             continue;
         L->vx[cursor[l]] = c->verts[i].x;
@@ -994,6 +819,30 @@ static int s_build_geometry (ctx_t *c, layer_t *L)
     return 0;
 }
 
+/* The error for pumps without a bus: how many, and each one with the
+ * distance to its nearest bus, for as much of the list as err holds. */
+static void s_fail_unmapped (ctx_t *c, const uint32_t *bus, const double *dist,
+                             uint32_t unmapped, uint32_t np)
+{
+    sbuf_t b = {0};
+    sbuf_printf (&b, "%u of %u pump%s %s no power bus within %g m%s:", unmapped, np,
+                 np == 1 ? "" : "s", unmapped == 1 ? "has" : "have", c->o.max_pump_distance_m,
+                 unmapped == np ? " (none is near the power graph: check coord_unit_m and the "
+                                  "offsets)" : "");
+    for (uint32_t i = 0; i < c->n_links && b.len < c->err_len; i++)
+        if (c->links[i].kind == LINK_PUMP && bus[i] == NONE) {
+            if (isfinite (dist[i]))
+                sbuf_printf (&b, " %s (nearest bus %.1f m)", c->links[i].name, dist[i]);
+            else
+                sbuf_printf (&b, " %s (the area has no buses)", c->links[i].name);
+        }
+    if (b.failed)
+        s_oom (c);
+    else
+        err_set (c->err, c->err_len, "%s: %s", c->path, b.data);
+    sbuf_free (&b);
+}
+
 static int s_map_pumps (ctx_t *c, const area_t *a, layer_t *L)
 {
     swmm_report_t *r = c->rep;
@@ -1001,18 +850,18 @@ static int s_map_pumps (ctx_t *c, const area_t *a, layer_t *L)
     for (uint32_t i = 0; i < c->n_links; i++)
         np += c->links[i].kind == LINK_PUMP;
     int rc = -1;
-    grid_t g;
+    nearest_t *g = s_bus_index (a);
     uint32_t *bus = malloc ((c->n_links ? c->n_links : 1) * sizeof *bus);
     uint8_t *how = calloc (c->n_links ? c->n_links : 1, 1);
     double *dist = calloc (c->n_links ? c->n_links : 1, sizeof *dist);
     uint8_t *well_seen = calloc (c->n_nodes ? c->n_nodes : 1, 1);
-    if (s_grid_build (&g, a, c->o.max_pump_distance_m) || !bus || !how || !dist || !well_seen) {
+    if (!g || !bus || !how || !dist || !well_seen) {
         s_oom (c);
         goto done;
     }
     for (uint32_t i = 0; i < c->n_links; i++)
         bus[i] = NONE;
-    if (c->o.pump_map_csv && s_pump_table (c, a, &g, bus, how, dist))
+    if (c->o.pump_map_csv && s_pump_table (c, a, g, bus, how, dist))
         goto done;
     uint32_t unmapped = 0;
     for (uint32_t i = 0; i < c->n_links; i++) {
@@ -1028,9 +877,8 @@ static int s_map_pumps (ctx_t *c, const area_t *a, layer_t *L)
                 r->pumps_mapped_explicit++;
         } else {
             const node_rec_t *w = &c->nodes[l->from];
-            bus[i] = s_grid_nearest (&g, a, w->x, w->y, c->o.max_pump_distance_m, &dist[i]);
+            bus[i] = s_bus_within (g, a, w->x, w->y, c->o.max_pump_distance_m, &dist[i]);
             if (bus[i] == NONE) {
-                dist[i] = s_nearest_any (a, w->x, w->y);
                 unmapped++;
                 continue;
             }
@@ -1059,21 +907,7 @@ static int s_map_pumps (ctx_t *c, const area_t *a, layer_t *L)
             }
     }
     if (unmapped && c->o.unmapped == SWMM_UNMAPPED_FAIL) {
-        s_fail (c, 0, "%u of %u pump%s %s no power bus within %g m%s:", unmapped, np,
-                np == 1 ? "" : "s", unmapped == 1 ? "has" : "have", c->o.max_pump_distance_m,
-                unmapped == np ? " (none is near the power graph: check coord_unit_m and the "
-                                 "offsets)" : "");
-        size_t used = c->err ? strlen (c->err) : 0;
-        for (uint32_t i = 0; i < c->n_links && c->err && used + 1 < c->err_len; i++)
-            if (c->links[i].kind == LINK_PUMP && bus[i] == NONE) {
-                if (isfinite (dist[i]))
-                    snprintf (c->err + used, c->err_len - used, " %s (nearest bus %.1f m)",
-                              c->links[i].name, dist[i]);
-                else
-                    snprintf (c->err + used, c->err_len - used, " %s (the area has no buses)",
-                              c->links[i].name);
-                used = strlen (c->err);
-            }
+        s_fail_unmapped (c, bus, dist, unmapped, np);
         goto done;
     }
     L->np = np - unmapped;
@@ -1090,7 +924,7 @@ static int s_map_pumps (ctx_t *c, const area_t *a, layer_t *L)
         }
     rc = 0;
 done:
-    s_grid_free (&g);
+    nearest_destroy (&g);
     free (bus);
     free (how);
     free (dist);
@@ -1198,6 +1032,7 @@ int swmm_import (const char *inp_path, const swmm_opts_t *opts, area_t *area,
     c.err_len = err_len;
     c.rep = report;
     c.sec_name = "";
+    c.node_h.nocase = c.link_h.nocase = true;
     if (err && err_len)
         err[0] = '\0';
     if (report)
@@ -1220,10 +1055,10 @@ int swmm_import (const char *inp_path, const swmm_opts_t *opts, area_t *area,
     int rc = -1;
     layer_t L;
     memset (&L, 0, sizeof L);
-    char why[160] = "";
-    c.buf = s_read_file (inp_path, &c.len, why, sizeof why);
+    char why[1024];
+    c.buf = file_read (inp_path, &c.len, why, sizeof why);
     if (!c.buf) {
-        s_fail (&c, 0, "%s", why);
+        s_fail_read (&c, inp_path, why);
         goto done;
     }
     if (s_parse (&c) || s_resolve (&c) || s_build_geometry (&c, &L) || s_map_pumps (&c, area, &L))
@@ -1254,7 +1089,7 @@ done:
     free (c.links);
     free (c.coords);
     free (c.verts);
-    free (c.node_h.slot);
-    free (c.link_h.slot);
+    strmap_free (&c.node_h);
+    strmap_free (&c.link_h);
     return rc;
 }

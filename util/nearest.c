@@ -16,6 +16,8 @@ struct nearest_t {
     uint32_t n, cap, cells_cap;
     const double *x, *y;
     const uint32_t *id;
+    uint32_t *own_id;      /* 0..n-1, the ids when the caller gives none */
+    uint32_t own_cap;
     double x0, y0, cs;     /* grid origin and cell side */
     uint32_t gx, gy;
     uint32_t *cell;        /* cell of each point */
@@ -41,6 +43,7 @@ void nearest_destroy (nearest_t **self_p)
     free (self->where);
     free (self->start);
     free (self->live);
+    free (self->own_id);
     free (self);
     *self_p = NULL;
 }
@@ -71,6 +74,16 @@ int nearest_reset (nearest_t *self, uint32_t n, const double *x, const double *y
     self->n = n;
     self->x = x;
     self->y = y;
+    if (!id) {
+        if (n > self->own_cap) {
+            if (s_grow (&self->own_id, n))
+                return -1;
+            self->own_cap = n;
+        }
+        for (uint32_t i = 0; i < n; i++)
+            self->own_id[i] = i;
+        id = self->own_id;
+    }
     self->id = id;
     double x0 = 0.0, x1 = 0.0, y0 = 0.0, y1 = 0.0;
     for (uint32_t i = 0; i < n; i++) {
@@ -160,6 +173,13 @@ void nearest_remove (nearest_t *self, uint32_t i)
     uint32_t c = self->cell[i];
     self->live[c]--;
     s_swap_slots (self, self->where[i], self->start[c] + self->live[c]);
+}
+
+void nearest_insert_all (nearest_t *self)
+{
+    uint32_t cells = self->gx * self->gy;
+    for (uint32_t c = 0; c < cells; c++)
+        self->live[c] = self->start[c + 1] - self->start[c];
 }
 
 typedef struct {

@@ -1,7 +1,8 @@
 /*
  * nearest.h - exact nearest-point queries over a changing subset of a fixed
- * point set (the repair sites of one episode), for the proximity and
- * criticality policies of restore.c.
+ * point set: the repair sites of one episode, for the proximity and
+ * criticality policies of restore.c, and (every point present, none ever
+ * removed) the power buses a SWMM import ties its pumps to (swmm.c).
  *
  * A uniform grid over the points' bounding box (about two points a cell)
  * whose cells hold the present points; a query searches square rings of
@@ -26,15 +27,19 @@ nearest_t *nearest_new (void);
 void nearest_destroy (nearest_t **self_p);
 
 /* Lays the grid over points 0..n-1 at (x[i], y[i]), with tie-break ids
- * id[i]; none is present afterwards. The arrays are borrowed until the next
- * reset and must not change meanwhile. Returns 0, or -1 on allocation
- * failure (coordinates must be finite). */
+ * id[i] (id may be NULL: then a point's id is its index i); none is present
+ * afterwards. The arrays are borrowed until the next reset and must not
+ * change meanwhile. Returns 0, or -1 on allocation failure (coordinates
+ * must be finite). */
 int nearest_reset (nearest_t *self, uint32_t n, const double *x, const double *y,
                    const uint32_t *id);
 
 /* Makes point i present (it must be absent) / absent (it must be present). O(1). */
 void nearest_insert (nearest_t *self, uint32_t i);
 void nearest_remove (nearest_t *self, uint32_t i);
+
+/* Makes every point present, for a static point set. O(cells). */
+void nearest_insert_all (nearest_t *self);
 
 /* The present point minimising (dx*dx + dy*dy, id) with dx = x[i] - px,
  * dy = y[i] - py, or NEAREST_NONE when none is present. */

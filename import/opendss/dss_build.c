@@ -41,7 +41,7 @@ static int s_line_phases (const dss_model_t *m, const dss_line_t *l)
     if (l->phases > 0)
         return l->phases;
     if (l->linecode) {
-        uint32_t c = dss_map_get (&m->codes.map, l->linecode);
+        uint32_t c = strmap_get (&m->codes.map, l->linecode);
         if (c != DSS_NONE && DSS_ITEM (m->codes, dss_linecode_t, c)->nphases > 0)
             return DSS_ITEM (m->codes, dss_linecode_t, c)->nphases;
     }
@@ -57,13 +57,13 @@ static int s_line_ug (const dss_model_t *m, const dss_line_t *l)
     if (l->ug >= 0)
         return l->ug;
     if (l->geometry) {
-        uint32_t g = dss_map_get (&m->geoms.map, l->geometry);
+        uint32_t g = strmap_get (&m->geoms.map, l->geometry);
         if (g != DSS_NONE && DSS_ITEM (m->geoms, dss_geometry_t, g)->ug >= 0)
             return DSS_ITEM (m->geoms, dss_geometry_t, g)->ug;
     }
     const dss_linecode_t *lc = NULL;
     if (l->linecode) {
-        uint32_t c = dss_map_get (&m->codes.map, l->linecode);
+        uint32_t c = strmap_get (&m->codes.map, l->linecode);
         if (c != DSS_NONE)
             lc = DSS_ITEM (m->codes, dss_linecode_t, c);
     }
@@ -90,7 +90,7 @@ static double s_line_length_m (const dss_model_t *m, const dss_line_t *l)
     if (l->has_units)
         unit = l->unit_m;
     else if (l->linecode) {
-        uint32_t c = dss_map_get (&m->codes.map, l->linecode);
+        uint32_t c = strmap_get (&m->codes.map, l->linecode);
         if (c != DSS_NONE)
             unit = DSS_ITEM (m->codes, dss_linecode_t, c)->unit_m;
     }
@@ -187,7 +187,7 @@ area_t *dss_build (dss_model_t *m, const char *master, opendss_names_t **names_p
         const char *name;
         uint32_t li = DSS_NONE;
         if (dss_split_ref (s->obj, cls, sizeof cls, &name) == 0 && strcmp (cls, "line") == 0)
-            li = dss_map_get (&m->lines.map, name);
+            li = strmap_get (&m->lines.map, name);
         if (li == DSS_NONE) {
             dss_model_warn (m, "%s:%d: %s: switched object '%s' is not a line; ignored", s->at.file,
                     s->at.line, s->label, s->obj);
@@ -335,16 +335,16 @@ area_t *dss_build (dss_model_t *m, const char *master, opendss_names_t **names_p
     /* Parallel elements between the same two buses become one component: a
      * transformer wins over a line, a line over a switch; phases add up. */
     {
-        dss_map_t pairs = {0};
+        strmap_t pairs = {0};
         for (uint32_t i = 0; i < b.n_comps; i++) {
             comp_t *c = &b.comps[i];
             char key[32];
             uint32_t lo = c->a < c->b ? c->a : c->b, hi = c->a < c->b ? c->b : c->a;
             snprintf (key, sizeof key, "%u:%u", lo, hi);
-            uint32_t j = dss_map_get (&pairs, key);
+            uint32_t j = strmap_get (&pairs, key);
             if (j == DSS_NONE) {
-                if (dss_map_put (&pairs, key, i) != 0) {
-                    dss_map_free (&pairs);
+                if (strmap_put (&pairs, key, i) != 0) {
+                    strmap_free (&pairs);
                     goto oom;
                 }
                 continue;
@@ -361,7 +361,7 @@ area_t *dss_build (dss_model_t *m, const char *master, opendss_names_t **names_p
             c->dropped = 1;
             rep->parallel_merged++;
         }
-        dss_map_free (&pairs);
+        strmap_free (&pairs);
     }
 
     /* Loops: a spanning forest that keeps lines and transformers first, so

@@ -214,7 +214,7 @@ static int s_apply_line (dss_model_t *m, uint32_t idx, const char *pname, const 
     } else if (strcmp (pname, "like") == 0) {
         char key[256];
         dss_lower (key, sizeof key, p->value);
-        uint32_t o = dss_map_get (&m->lines.map, key);
+        uint32_t o = strmap_get (&m->lines.map, key);
         if (o == DSS_NONE)
             FAIL ("like='%s': no such line defined before", p->value);
         dss_line_t keep = *l;
@@ -252,7 +252,7 @@ static int s_apply_code (dss_model_t *m, uint32_t idx, const char *pname, const 
     } else if (strcmp (pname, "like") == 0) {
         char key[256];
         dss_lower (key, sizeof key, p->value);
-        uint32_t o = dss_map_get (&m->codes.map, key);
+        uint32_t o = strmap_get (&m->codes.map, key);
         if (o == DSS_NONE)
             FAIL ("like='%s': no such line code defined before", p->value);
         dss_linecode_t keep = *c;
@@ -280,7 +280,7 @@ static int s_apply_geom (dss_model_t *m, uint32_t idx, const char *pname, const 
     } else if (strcmp (pname, "like") == 0) {
         char key[256];
         dss_lower (key, sizeof key, p->value);
-        uint32_t o = dss_map_get (&m->geoms.map, key);
+        uint32_t o = strmap_get (&m->geoms.map, key);
         if (o == DSS_NONE)
             FAIL ("like='%s': no such line geometry defined before", p->value);
         g->ug = DSS_ITEM (m->geoms, dss_geometry_t, o)->ug;
@@ -345,7 +345,7 @@ static int s_apply_xfmr (dss_model_t *m, dss_table_t *t, uint32_t idx, const cha
         dss_table_t *src = strcmp (pname, "like") == 0 ? t : &m->xcodes;
         char key[256];
         dss_lower (key, sizeof key, p->value);
-        uint32_t o = dss_map_get (&src->map, key);
+        uint32_t o = strmap_get (&src->map, key);
         if (o == DSS_NONE)
             FAIL ("%s='%s': not defined before", pname, p->value);
         const dss_xfmr_t *y = DSS_ITEM (*src, dss_xfmr_t, o);
@@ -379,7 +379,7 @@ static int s_apply_load (dss_model_t *m, uint32_t idx, const char *pname, const 
     } else if (strcmp (pname, "like") == 0) {
         char key[256];
         dss_lower (key, sizeof key, p->value);
-        uint32_t o = dss_map_get (&m->loads.map, key);
+        uint32_t o = strmap_get (&m->loads.map, key);
         if (o == DSS_NONE)
             FAIL ("like='%s': no such load defined before", p->value);
         dss_load_t keep = *l;

@@ -40,7 +40,7 @@ char *dss_model_keep (dss_model_t *m, const char *s)
 
 uint32_t dss_table_new (dss_table_t *t, const char *key, int *redefined)
 {
-    uint32_t idx = dss_map_get (&t->map, key);
+    uint32_t idx = strmap_get (&t->map, key);
     *redefined = idx != DSS_NONE;
     if (idx == DSS_NONE) {
         if (t->n == t->cap) {
@@ -52,7 +52,7 @@ uint32_t dss_table_new (dss_table_t *t, const char *key, int *redefined)
             t->cap = cap;
         }
         idx = t->n++;
-        if (dss_map_put (&t->map, key, idx) != 0)
+        if (strmap_put (&t->map, key, idx) != 0)
             return DSS_NONE;
     }
     memset ((char *) t->items + (size_t) idx * t->size, 0, t->size);
@@ -62,7 +62,7 @@ uint32_t dss_table_new (dss_table_t *t, const char *key, int *redefined)
 static void s_tab_free (dss_table_t *t)
 {
     free (t->items);
-    dss_map_free (&t->map);
+    strmap_free (&t->map);
     size_t size = t->size;
     memset (t, 0, sizeof *t);
     t->size = size;
@@ -78,7 +78,7 @@ void dss_model_free (dss_model_t *m)
     free (m->bus);
     m->bus = NULL;
     m->n_bus = m->cap_bus = 0;
-    dss_map_free (&m->bus_map);
+    strmap_free (&m->bus_map);
     s_tab_free (&m->lines);
     s_tab_free (&m->codes);
     s_tab_free (&m->geoms);
@@ -122,7 +122,7 @@ uint32_t dss_model_bus (dss_model_t *m, const char *spec, int *phases)
         *phases = ph;
     if (!key[0])
         return DSS_NONE;
-    uint32_t idx = dss_map_get (&m->bus_map, key);
+    uint32_t idx = strmap_get (&m->bus_map, key);
     if (idx != DSS_NONE)
         return idx;
     if (m->n_bus == m->cap_bus) {
@@ -136,7 +136,7 @@ uint32_t dss_model_bus (dss_model_t *m, const char *spec, int *phases)
     dss_bus_t *b = &m->bus[m->n_bus];
     memset (b, 0, sizeof *b);
     b->name = dss_model_keep (m, key);
-    if (!b->name || dss_map_put (&m->bus_map, key, m->n_bus) != 0)
+    if (!b->name || strmap_put (&m->bus_map, key, m->n_bus) != 0)
         return DSS_NONE;
     return m->n_bus++;
 }

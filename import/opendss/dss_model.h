@@ -13,7 +13,7 @@
 #ifndef RESIL_DSS_MODEL_H
 #define RESIL_DSS_MODEL_H
 
-#include "dss_map.h"
+#include "strmap.h"
 #include "opendss.h"
 
 #include <stddef.h>
@@ -95,7 +95,7 @@ typedef struct {
     void *items;
     size_t size;
     uint32_t n, cap;
-    dss_map_t map;
+    strmap_t map;
 } dss_table_t;
 
 /* The classes the importer knows (dss_elem_class). */
@@ -113,7 +113,7 @@ typedef struct {
     size_t n_pool, cap_pool;
     dss_bus_t *bus;
     uint32_t n_bus, cap_bus;
-    dss_map_t bus_map;
+    strmap_t bus_map;
     dss_table_t lines, codes, geoms, xfmrs, xcodes, loads, swts;
     int has_circuit;
     char *circ_label;

@@ -127,7 +127,7 @@ static int s_select (dss_model_t *m, const dss_cmd_t *cmd, const char *ref, char
         m->act_cls = DSS_C_CIRCUIT;
         return 1;
     }
-    uint32_t idx = dss_map_get (&dss_elem_table (m, c)->map, key);
+    uint32_t idx = strmap_get (&dss_elem_table (m, c)->map, key);
     if (idx == DSS_NONE) {
         snprintf (err, err_len, "%s:%d: %s: no such element is defined", cmd->file, cmd->line, ref);
         return -1;
@@ -158,7 +158,7 @@ static int s_switch_cmd (dss_model_t *m, const dss_cmd_t *cmd, int is_open, int 
     int c = dss_elem_class (cls);
     dss_table_t *t = (c == DSS_C_LINE || c == DSS_C_XFMR || c == DSS_C_LOAD)
                          ? dss_elem_table (m, c) : NULL;
-    uint32_t idx = t ? dss_map_get (&t->map, key) : DSS_NONE;
+    uint32_t idx = t ? strmap_get (&t->map, key) : DSS_NONE;
     if (!t || idx == DSS_NONE) {
         dss_model_warn (m, "%s:%d: %s %s: no such line, transformer or load; ignored", cmd->file,
                 cmd->line, cmd->verb, ref);
