@@ -6,6 +6,7 @@
  */
 #include "dss_elem.h"
 #include "dss_value.h"
+#include "errmsg.h"
 
 #include <ctype.h>
 #include <math.h>
@@ -142,8 +143,7 @@ dss_table_t *dss_elem_table (dss_model_t *m, int cls)
     do { \
         char msg_[512]; \
         snprintf (msg_, sizeof msg_, __VA_ARGS__); \
-        snprintf (err, err_len, "%s:%d: %s: %s", cmd->file, cmd->line, label, msg_); \
-        return -1; \
+        return err_fail (err, err_len, "%s:%d: %s: %s", cmd->file, cmd->line, label, msg_); \
     } while (0)
 
 #define NUM(var) \

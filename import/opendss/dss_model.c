@@ -3,6 +3,7 @@
  * (dss_model.h): element tables, buses, the string pool and warnings.
  */
 #include "dss_model.h"
+#include "vec.h"
 
 #include <ctype.h>
 #include <stdarg.h>
@@ -24,14 +25,8 @@ void dss_model_warn (dss_model_t *m, const char *fmt, ...)
 
 char *dss_model_keep (dss_model_t *m, const char *s)
 {
-    if (m->n_pool == m->cap_pool) {
-        size_t cap = m->cap_pool ? m->cap_pool * 2 : 256;
-        char **np = realloc (m->pool, cap * sizeof *np);
-        if (!np)
-            return NULL;
-        m->pool = np;
-        m->cap_pool = cap;
-    }
+    if (VEC_RESERVE (m->pool, m->cap_pool, m->n_pool + 1) != 0)
+        return NULL;
     char *c = strdup (s);
     if (c)
         m->pool[m->n_pool++] = c;
@@ -43,14 +38,8 @@ uint32_t dss_table_new (dss_table_t *t, const char *key, int *redefined)
     uint32_t idx = strmap_get (&t->map, key);
     *redefined = idx != DSS_NONE;
     if (idx == DSS_NONE) {
-        if (t->n == t->cap) {
-            uint32_t cap = t->cap ? t->cap * 2 : 64;
-            void *ni = realloc (t->items, (size_t) cap * t->size);
-            if (!ni)
-                return DSS_NONE;
-            t->items = ni;
-            t->cap = cap;
-        }
+        if (vec_reserve (&t->items, &t->cap, (size_t) t->n + 1, t->size) != 0)
+            return DSS_NONE;
         idx = t->n++;
         if (strmap_put (&t->map, key, idx) != 0)
             return DSS_NONE;
@@ -125,14 +114,8 @@ uint32_t dss_model_bus (dss_model_t *m, const char *spec, int *phases)
     uint32_t idx = strmap_get (&m->bus_map, key);
     if (idx != DSS_NONE)
         return idx;
-    if (m->n_bus == m->cap_bus) {
-        uint32_t cap = m->cap_bus ? m->cap_bus * 2 : 256;
-        dss_bus_t *nb = realloc (m->bus, cap * sizeof *nb);
-        if (!nb)
-            return DSS_NONE;
-        m->bus = nb;
-        m->cap_bus = cap;
-    }
+    if (VEC_RESERVE (m->bus, m->cap_bus, (size_t) m->n_bus + 1) != 0)
+        return DSS_NONE;
     dss_bus_t *b = &m->bus[m->n_bus];
     memset (b, 0, sizeof *b);
     b->name = dss_model_keep (m, key);

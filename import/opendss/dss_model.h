@@ -94,7 +94,8 @@ typedef struct {
 typedef struct {
     void *items;
     size_t size;
-    uint32_t n, cap;
+    uint32_t n;
+    size_t cap;
     strmap_t map;
 } dss_table_t;
 
@@ -112,7 +113,8 @@ typedef struct {
     char **pool;
     size_t n_pool, cap_pool;
     dss_bus_t *bus;
-    uint32_t n_bus, cap_bus;
+    uint32_t n_bus;
+    size_t cap_bus;
     strmap_t bus_map;
     dss_table_t lines, codes, geoms, xfmrs, xcodes, loads, swts;
     int has_circuit;

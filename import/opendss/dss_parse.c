@@ -5,10 +5,12 @@
  * included file runs to its end, then the including file continues.
  */
 #include "dss_parse.h"
+#include "errmsg.h"
+#include "fileio.h"
+#include "vec.h"
 
 #include <ctype.h>
 #include <dirent.h>
-#include <errno.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -29,57 +31,14 @@ struct dss_reader_t {
     frame_t stack[DSS_MAX_DEPTH];
     int depth;
     char **paths; /* every file opened, kept so dss_cmd_t.file stays valid */
-    unsigned n_paths, cap_paths;
+    unsigned n_paths;
+    size_t cap_paths;
     char *linebuf;
     size_t line_cap;
     dss_param_t *params;
     size_t cap_params;
     char last_dir[4096];
 };
-
-char *dss_read_file (const char *path, size_t *len_out, char *err, size_t err_len)
-{
-    FILE *f = fopen (path, "rb");
-    if (!f) {
-        snprintf (err, err_len, "%s: cannot open: %s", path, strerror (errno));
-        return NULL;
-    }
-    size_t cap = 65536, len = 0;
-    char *buf = malloc (cap);
-    if (!buf) {
-        fclose (f);
-        snprintf (err, err_len, "%s: out of memory", path);
-        return NULL;
-    }
-    for (;;) {
-        if (len + 1 >= cap) {
-            char *nb = realloc (buf, cap * 2);
-            if (!nb) {
-                free (buf);
-                fclose (f);
-                snprintf (err, err_len, "%s: out of memory", path);
-                return NULL;
-            }
-            buf = nb;
-            cap *= 2;
-        }
-        size_t n = fread (buf + len, 1, cap - len - 1, f);
-        len += n;
-        if (n == 0)
-            break;
-    }
-    int bad = ferror (f);
-    fclose (f);
-    if (bad) {
-        free (buf);
-        snprintf (err, err_len, "%s: read error", path);
-        return NULL;
-    }
-    buf[len] = '\0';
-    if (len_out)
-        *len_out = len;
-    return buf;
-}
 
 static void s_dirname (const char *path, char *out, size_t out_len)
 {
@@ -94,23 +53,13 @@ static void s_dirname (const char *path, char *out, size_t out_len)
 
 static int s_open_frame (dss_reader_t *self, const char *path, char *err, size_t err_len)
 {
-    if (self->n_paths == self->cap_paths) {
-        unsigned cap = self->cap_paths ? self->cap_paths * 2 : 16;
-        char **np = realloc (self->paths, cap * sizeof *np);
-        if (!np) {
-            snprintf (err, err_len, "%s: out of memory", path);
-            return -1;
-        }
-        self->paths = np;
-        self->cap_paths = cap;
-    }
+    if (VEC_RESERVE (self->paths, self->cap_paths, (size_t) self->n_paths + 1) != 0)
+        return err_fail (err, err_len, "%s: out of memory", path);
     char *copy = strdup (path);
-    if (!copy) {
-        snprintf (err, err_len, "%s: out of memory", path);
-        return -1;
-    }
+    if (!copy)
+        return err_fail (err, err_len, "%s: out of memory", path);
     size_t len = 0;
-    char *buf = dss_read_file (path, &len, err, err_len);
+    char *buf = file_read (path, &len, err, err_len);
     if (!buf) {
         free (copy);
         return -1;
@@ -132,12 +81,12 @@ static int s_open_frame (dss_reader_t *self, const char *path, char *err, size_t
 dss_reader_t *dss_reader_new (const char *path, char *err, size_t err_len)
 {
     if (!path || !*path) {
-        snprintf (err, err_len, "OpenDSS: no master file given");
+        err_set (err, err_len, "OpenDSS: no master file given");
         return NULL;
     }
     dss_reader_t *self = calloc (1, sizeof *self);
     if (!self) {
-        snprintf (err, err_len, "%s: out of memory", path);
+        err_set (err, err_len, "%s: out of memory", path);
         return NULL;
     }
     if (s_open_frame (self, path, err, err_len) != 0) {
@@ -213,26 +162,21 @@ int dss_reader_resolve (const dss_reader_t *self, const char *name, char *out, s
 int dss_reader_push (dss_reader_t *self, const char *name, int at_line, char *err, size_t err_len)
 {
     const char *from = self->depth > 0 ? self->stack[self->depth - 1].path : "?";
-    if (!name || !*name) {
-        snprintf (err, err_len, "%s:%d: Redirect/Compile without a file name", from, at_line);
-        return -1;
-    }
-    if (self->depth >= DSS_MAX_DEPTH) {
-        snprintf (err, err_len, "%s:%d: files nest deeper than %d (a file that redirects to itself?)",
-                  from, at_line, DSS_MAX_DEPTH);
-        return -1;
-    }
+    if (!name || !*name)
+        return err_fail (err, err_len, "%s:%d: Redirect/Compile without a file name", from,
+                         at_line);
+    if (self->depth >= DSS_MAX_DEPTH)
+        return err_fail (err, err_len,
+                         "%s:%d: files nest deeper than %d (a file that redirects to itself?)",
+                         from, at_line, DSS_MAX_DEPTH);
     char path[4096];
-    if (dss_reader_resolve (self, name, path, sizeof path) != 0) {
-        snprintf (err, err_len, "%s:%d: redirected file '%s' does not exist (looked for %s)",
-                  from, at_line, name, path);
-        return -1;
-    }
-    char sub[512];
-    if (s_open_frame (self, path, sub, sizeof sub) != 0) {
-        snprintf (err, err_len, "%s:%d: %s", from, at_line, sub);
-        return -1;
-    }
+    if (dss_reader_resolve (self, name, path, sizeof path) != 0)
+        return err_fail (err, err_len,
+                         "%s:%d: redirected file '%s' does not exist (looked for %s)", from,
+                         at_line, name, path);
+    char sub[4200];
+    if (s_open_frame (self, path, sub, sizeof sub) != 0)
+        return err_fail (err, err_len, "%s:%d: %s", from, at_line, sub);
     return 0;
 }
 
@@ -260,14 +204,8 @@ static char s_closer (char c)
 
 static int s_add_param (dss_reader_t *self, size_t *n, char *name, char *value, char group)
 {
-    if (*n == self->cap_params) {
-        size_t cap = self->cap_params ? self->cap_params * 2 : 32;
-        dss_param_t *np = realloc (self->params, cap * sizeof *np);
-        if (!np)
-            return -1;
-        self->params = np;
-        self->cap_params = cap;
-    }
+    if (VEC_RESERVE (self->params, self->cap_params, *n + 1) != 0)
+        return -1;
     self->params[*n].name = name;
     self->params[*n].value = value;
     self->params[*n].group = group;
@@ -392,12 +330,10 @@ static int s_tokenize (dss_reader_t *self, char *s, dss_cmd_t *cmd, char *err, s
     cmd->params = self->params;
     return (cmd->verb || cmd->continuation || n > 0) ? 0 : 1;
 unterminated:
-    snprintf (err, err_len, "%s:%d: unterminated %c%c: the value is not closed on its line",
-              cmd->file, cmd->line, open, s_closer (open));
-    return -1;
+    return err_fail (err, err_len, "%s:%d: unterminated %c%c: the value is not closed on its line",
+                     cmd->file, cmd->line, open, s_closer (open));
 oom:
-    snprintf (err, err_len, "%s:%d: out of memory", cmd->file, cmd->line);
-    return -1;
+    return err_fail (err, err_len, "%s:%d: out of memory", cmd->file, cmd->line);
 }
 
 int dss_reader_next (dss_reader_t *self, dss_cmd_t *cmd, char *err, size_t err_len)
@@ -416,16 +352,8 @@ int dss_reader_next (dss_reader_t *self, dss_cmd_t *cmd, char *err, size_t err_l
         size_t llen = nl ? (size_t) (nl - start) : fr->len - fr->pos;
         fr->pos += llen + (nl ? 1 : 0);
         fr->line++;
-        if (llen + 1 > self->line_cap) {
-            size_t cap = llen + 1 > 4096 ? llen + 1 : 4096;
-            char *nb = realloc (self->linebuf, cap);
-            if (!nb) {
-                snprintf (err, err_len, "%s:%d: out of memory", fr->path, fr->line);
-                return -1;
-            }
-            self->linebuf = nb;
-            self->line_cap = cap;
-        }
+        if (VEC_RESERVE (self->linebuf, self->line_cap, llen + 1) != 0)
+            return err_fail (err, err_len, "%s:%d: out of memory", fr->path, fr->line);
         memcpy (self->linebuf, start, llen);
         self->linebuf[llen] = '\0';
         char *s = self->linebuf;

@@ -71,8 +71,4 @@ int dss_reader_push (dss_reader_t *self, const char *name, int at_line, char *er
 /* Number of files opened so far, the entry file included. */
 unsigned dss_reader_files (const dss_reader_t *self);
 
-/* Reads a whole file into a NUL-terminated buffer. Caller frees it. NULL with
- * a message when the file cannot be read. */
-char *dss_read_file (const char *path, size_t *len_out, char *err, size_t err_len);
-
 #endif

@@ -9,6 +9,8 @@
 #include "dss_script.h"
 #include "dss_elem.h"
 #include "dss_value.h"
+#include "errmsg.h"
+#include "fileio.h"
 
 #include <ctype.h>
 #include <math.h>
@@ -20,23 +22,20 @@ static int s_new (dss_model_t *m, const dss_cmd_t *cmd, char *err, size_t err_le
 {
     if (cmd->n_params == 0
         || (cmd->params[0].name && strcmp (cmd->params[0].name, "object") != 0)) {
-        snprintf (err, err_len, "%s:%d: New without an element (expected New Class.Name ...)",
-                  cmd->file, cmd->line);
-        return -1;
+        return err_fail (err, err_len,
+                         "%s:%d: New without an element (expected New Class.Name ...)", cmd->file,
+                         cmd->line);
     }
     const char *ref = cmd->params[0].value;
     char cls[64];
     const char *name;
-    if (dss_split_ref (ref, cls, sizeof cls, &name) != 0) {
-        snprintf (err, err_len, "%s:%d: New '%s': expected Class.Name", cmd->file, cmd->line, ref);
-        return -1;
-    }
+    if (dss_split_ref (ref, cls, sizeof cls, &name) != 0)
+        return err_fail (err, err_len, "%s:%d: New '%s': expected Class.Name", cmd->file, cmd->line,
+                         ref);
     int c = dss_elem_class (cls);
-    if (c == DSS_C_NONE) {
-        snprintf (err, err_len, "%s:%d: New %s: unknown class '%.*s'", cmd->file, cmd->line, ref,
-                  (int) (strchr (ref, '.') - ref), ref);
-        return -1;
-    }
+    if (c == DSS_C_NONE)
+        return err_fail (err, err_len, "%s:%d: New %s: unknown class '%.*s'", cmd->file, cmd->line,
+                         ref, (int) (strchr (ref, '.') - ref), ref);
     m->act_cls = c;
     m->act_pos = -1;
     if (c == DSS_C_IGNORED) {
@@ -60,12 +59,10 @@ static int s_new (dss_model_t *m, const dss_cmd_t *cmd, char *err, size_t err_le
             return 0;
         }
         if (strcmp (cls, "circuit") == 0) {
-            if (m->has_circuit) {
-                snprintf (err, err_len, "%s:%d: %s: a second circuit (one circuit per import; "
-                          "the first is at %s:%d)", cmd->file, cmd->line, label,
-                          m->circ_at.file, m->circ_at.line);
-                return -1;
-            }
+            if (m->has_circuit)
+                return err_fail (err, err_len, "%s:%d: %s: a second circuit (one circuit per "
+                                 "import; the first is at %s:%d)", cmd->file, cmd->line, label,
+                                 m->circ_at.file, m->circ_at.line);
             m->has_circuit = 1;
             m->circ_label = label;
             m->circ_at.file = cmd->file;
@@ -91,8 +88,7 @@ static int s_new (dss_model_t *m, const dss_cmd_t *cmd, char *err, size_t err_le
     dss_elem_defaults (m, c, idx, label, at, key);
     return dss_elem_apply (m, cmd, 1, err, err_len);
 oom:
-    snprintf (err, err_len, "%s:%d: out of memory", cmd->file, cmd->line);
-    return -1;
+    return err_fail (err, err_len, "%s:%d: out of memory", cmd->file, cmd->line);
 }
 
 /* Makes the element named by "Class.Name" the active one for Edit and the
@@ -103,15 +99,13 @@ static int s_select (dss_model_t *m, const dss_cmd_t *cmd, const char *ref, char
 {
     char cls[64];
     const char *name;
-    if (dss_split_ref (ref, cls, sizeof cls, &name) != 0) {
-        snprintf (err, err_len, "%s:%d: '%s': expected Class.Name", cmd->file, cmd->line, ref);
-        return -1;
-    }
+    if (dss_split_ref (ref, cls, sizeof cls, &name) != 0)
+        return err_fail (err, err_len, "%s:%d: '%s': expected Class.Name", cmd->file, cmd->line,
+                         ref);
     int c = dss_elem_class (cls);
-    if (c == DSS_C_NONE) {
-        snprintf (err, err_len, "%s:%d: %s: unknown class '%s'", cmd->file, cmd->line, ref, cls);
-        return -1;
-    }
+    if (c == DSS_C_NONE)
+        return err_fail (err, err_len, "%s:%d: %s: unknown class '%s'", cmd->file, cmd->line, ref,
+                         cls);
     m->act_pos = -1;
     if (c == DSS_C_IGNORED) {
         m->act_cls = DSS_C_IGNORED;
@@ -128,10 +122,9 @@ static int s_select (dss_model_t *m, const dss_cmd_t *cmd, const char *ref, char
         return 1;
     }
     uint32_t idx = strmap_get (&dss_elem_table (m, c)->map, key);
-    if (idx == DSS_NONE) {
-        snprintf (err, err_len, "%s:%d: %s: no such element is defined", cmd->file, cmd->line, ref);
-        return -1;
-    }
+    if (idx == DSS_NONE)
+        return err_fail (err, err_len, "%s:%d: %s: no such element is defined", cmd->file,
+                         cmd->line, ref);
     m->act_cls = c;
     m->act_idx = idx;
     return 1;
@@ -141,18 +134,15 @@ static int s_select (dss_model_t *m, const dss_cmd_t *cmd, const char *ref, char
 static int s_switch_cmd (dss_model_t *m, const dss_cmd_t *cmd, int is_open, int value,
                          char *err, size_t err_len)
 {
-    if (cmd->n_params == 0) {
-        snprintf (err, err_len, "%s:%d: %s without an element", cmd->file, cmd->line, cmd->verb);
-        return -1;
-    }
+    if (cmd->n_params == 0)
+        return err_fail (err, err_len, "%s:%d: %s without an element", cmd->file, cmd->line,
+                         cmd->verb);
     const char *ref = cmd->params[0].value;
     char cls[64];
     const char *name;
-    if (dss_split_ref (ref, cls, sizeof cls, &name) != 0) {
-        snprintf (err, err_len, "%s:%d: %s '%s': expected Class.Name", cmd->file, cmd->line,
-                  cmd->verb, ref);
-        return -1;
-    }
+    if (dss_split_ref (ref, cls, sizeof cls, &name) != 0)
+        return err_fail (err, err_len, "%s:%d: %s '%s': expected Class.Name", cmd->file, cmd->line,
+                         cmd->verb, ref);
     char key[256];
     dss_lower (key, sizeof key, name);
     int c = dss_elem_class (cls);
@@ -186,23 +176,20 @@ static int s_switch_cmd (dss_model_t *m, const dss_cmd_t *cmd, int is_open, int 
 static int s_buscoords (dss_model_t *m, dss_reader_t *rd, const dss_cmd_t *cmd, char *err,
                         size_t err_len)
 {
-    if (cmd->n_params == 0) {
-        snprintf (err, err_len, "%s:%d: %s without a file name", cmd->file, cmd->line, cmd->verb);
-        return -1;
-    }
+    if (cmd->n_params == 0)
+        return err_fail (err, err_len, "%s:%d: %s without a file name", cmd->file, cmd->line,
+                         cmd->verb);
     char path[4096];
-    if (dss_reader_resolve (rd, cmd->params[0].value, path, sizeof path) != 0) {
-        snprintf (err, err_len, "%s:%d: %s: file '%s' does not exist (looked for %s)", cmd->file,
-                  cmd->line, cmd->verb, cmd->params[0].value, path);
-        return -1;
-    }
+    if (dss_reader_resolve (rd, cmd->params[0].value, path, sizeof path) != 0)
+        return err_fail (err, err_len, "%s:%d: %s: file '%s' does not exist (looked for %s)",
+                         cmd->file, cmd->line, cmd->verb, cmd->params[0].value, path);
     return dss_script_read_coords (m, path, err, err_len);
 }
 
 /* Reads one coordinate file into the bus table. */
 int dss_script_read_coords (dss_model_t *m, const char *path, char *err, size_t err_len)
 {
-    char *buf = dss_read_file (path, NULL, err, err_len);
+    char *buf = file_read (path, NULL, err, err_len);
     if (!buf)
         return -1;
     m->coords_given = 1;
@@ -254,14 +241,14 @@ int dss_script_read_coords (dss_model_t *m, const char *path, char *err, size_t 
         if (nf < 3 || *e1 || *e2 || !isfinite (x) || !isfinite (y)) {
             if (first && nf == 3 && e1 == f[1] && e2 == f[2])
                 continue; /* a header row such as "Bus,X,Y" */
-            snprintf (err, err_len, "%s:%d: expected 'bus, x, y' with numeric x and y", path,
-                      lineno);
+            err_set (err, err_len, "%s:%d: expected 'bus, x, y' with numeric x and y", path,
+                     lineno);
             free (buf);
             return -1;
         }
         uint32_t b = dss_model_bus (m, f[0], NULL);
         if (b == DSS_NONE) {
-            snprintf (err, err_len, "%s:%d: '%s' is not a bus name", path, lineno, f[0]);
+            err_set (err, err_len, "%s:%d: '%s' is not a bus name", path, lineno, f[0]);
             free (buf);
             return -1;
         }
@@ -309,27 +296,22 @@ int dss_script_command (dss_model_t *m, dss_reader_t *rd, const dss_cmd_t *cmd, 
 {
     const char *v = cmd->verb;
     if (cmd->continuation) {
-        if (m->act_cls == DSS_C_NONE) {
-            snprintf (err, err_len, "%s:%d: a '~' line with no command before it to continue",
-                      cmd->file, cmd->line);
-            return -1;
-        }
+        if (m->act_cls == DSS_C_NONE)
+            return err_fail (err, err_len,
+                             "%s:%d: a '~' line with no command before it to continue", cmd->file,
+                             cmd->line);
         return dss_elem_apply (m, cmd, 0, err, err_len);
     }
     if (!v) {
         /* Class.Name.prop=value ... sets properties of an existing element. */
         const dss_param_t *p0 = &cmd->params[0];
-        if (!p0->name) {
-            snprintf (err, err_len, "%s:%d: '%s' is not an OpenDSS command", cmd->file,
-                      cmd->line, p0->value);
-            return -1;
-        }
+        if (!p0->name)
+            return err_fail (err, err_len, "%s:%d: '%s' is not an OpenDSS command", cmd->file,
+                             cmd->line, p0->value);
         const char *last = strrchr (p0->name, '.');
-        if (!last || last == p0->name) {
-            snprintf (err, err_len, "%s:%d: '%s=%s' is not a command", cmd->file, cmd->line,
-                      p0->name, p0->value);
-            return -1;
-        }
+        if (!last || last == p0->name)
+            return err_fail (err, err_len, "%s:%d: '%s=%s' is not a command", cmd->file, cmd->line,
+                             p0->name, p0->value);
         char ref[256];
         snprintf (ref, sizeof ref, "%.*s", (int) (last - p0->name), p0->name);
         int rc = s_select (m, cmd, ref, err, err_len);
@@ -346,10 +328,8 @@ int dss_script_command (dss_model_t *m, dss_reader_t *rd, const dss_cmd_t *cmd, 
     if (strcmp (v, "new") == 0)
         return s_new (m, cmd, err, err_len);
     if (strcmp (v, "edit") == 0) {
-        if (cmd->n_params == 0) {
-            snprintf (err, err_len, "%s:%d: Edit without an element", cmd->file, cmd->line);
-            return -1;
-        }
+        if (cmd->n_params == 0)
+            return err_fail (err, err_len, "%s:%d: Edit without an element", cmd->file, cmd->line);
         int rc = s_select (m, cmd, cmd->params[0].value, err, err_len);
         if (rc <= 0)
             return rc;
@@ -398,6 +378,6 @@ int dss_script_command (dss_model_t *m, dss_reader_t *rd, const dss_cmd_t *cmd, 
         dss_model_warn (m, "%s:%d: unknown command '%s' ignored", cmd->file, cmd->line, v);
         return 0;
     }
-    snprintf (err, err_len, "%s:%d: '%s' is not an OpenDSS command", cmd->file, cmd->line, v);
-    return -1;
+    return err_fail (err, err_len, "%s:%d: '%s' is not an OpenDSS command", cmd->file, cmd->line,
+                     v);
 }

@@ -13,6 +13,7 @@
 #include "dss_model.h"
 #include "dss_parse.h"
 #include "dss_script.h"
+#include "errmsg.h"
 
 #include <ctype.h>
 #include <math.h>
@@ -36,33 +37,24 @@ void opendss_opts_defaults (opendss_opts_t *opts)
 
 static int s_check_opts (const opendss_opts_t *o, char *err, size_t err_len)
 {
-    if (!(o->coord_unit_m > 0) || !isfinite (o->coord_unit_m)) {
-        snprintf (err, err_len, "opendss: coord_unit_m must be a positive number of metres, got %g",
-                  o->coord_unit_m);
-        return -1;
-    }
-    if (!(o->default_length_unit_m > 0) || !isfinite (o->default_length_unit_m)) {
-        snprintf (err, err_len, "opendss: default_length_unit_m must be positive, got %g",
-                  o->default_length_unit_m);
-        return -1;
-    }
-    if (!(o->veg_overhead >= 0 && o->veg_overhead <= 1)) {
-        snprintf (err, err_len, "opendss: veg_overhead must be in [0,1], got %g", o->veg_overhead);
-        return -1;
-    }
+    if (!(o->coord_unit_m > 0) || !isfinite (o->coord_unit_m))
+        return err_fail (err, err_len,
+                         "opendss: coord_unit_m must be a positive number of metres, got %g",
+                         o->coord_unit_m);
+    if (!(o->default_length_unit_m > 0) || !isfinite (o->default_length_unit_m))
+        return err_fail (err, err_len, "opendss: default_length_unit_m must be positive, got %g",
+                         o->default_length_unit_m);
+    if (!(o->veg_overhead >= 0 && o->veg_overhead <= 1))
+        return err_fail (err, err_len, "opendss: veg_overhead must be in [0,1], got %g",
+                         o->veg_overhead);
     if (!(o->patch_size_m > 0) || !(o->patch_margin_m >= 0) || !isfinite (o->patch_size_m)
         || !isfinite (o->patch_margin_m)) {
-        snprintf (err, err_len, "opendss: patch_size_m must be > 0 and patch_margin_m >= 0");
-        return -1;
+        return err_fail (err, err_len, "opendss: patch_size_m must be > 0 and patch_margin_m >= 0");
     }
-    if (!(o->lv_kv > 0)) {
-        snprintf (err, err_len, "opendss: lv_kv must be positive, got %g", o->lv_kv);
-        return -1;
-    }
-    if (o->srid <= 0) {
-        snprintf (err, err_len, "opendss: srid must be positive, got %d", (int) o->srid);
-        return -1;
-    }
+    if (!(o->lv_kv > 0))
+        return err_fail (err, err_len, "opendss: lv_kv must be positive, got %g", o->lv_kv);
+    if (o->srid <= 0)
+        return err_fail (err, err_len, "opendss: srid must be positive, got %d", (int) o->srid);
     return 0;
 }
 
