@@ -17,6 +17,8 @@
  */
 #include "weather.h"
 #include "errmsg.h"
+#include "utc.h"
+#include "vec.h"
 
 #include <eccodes.h>
 #include <proj.h>
@@ -30,7 +32,6 @@
 #include <stdlib.h>
 #include <string.h>
 #include <strings.h>
-#include <time.h>
 
 /* Roles a message can play for the asked field. */
 enum { ROLE_NONE = 0, ROLE_MAIN = 1, ROLE_V = 2 };
@@ -104,28 +105,15 @@ static int s_msg_role (codes_handle *h, weather_field_t field, const char *short
     return ROLE_NONE;
 }
 
-/* Valid time of a message in unix seconds (UTC). */
+/* Valid time of a message in unix seconds (UTC): validityDate YYYYMMDD and
+ * validityTime HHMM. -1 when either is missing or not a valid time. */
 static int s_msg_valid_time (codes_handle *h, int64_t *t)
 {
     long d, hm;
     if (codes_get_long (h, "validityDate", &d) != 0 || codes_get_long (h, "validityTime", &hm) != 0)
         return -1;
-    struct tm tm = {0};
-    tm.tm_year = (int) (d / 10000) - 1900;
-    tm.tm_mon = (int) (d / 100 % 100) - 1;
-    tm.tm_mday = (int) (d % 100);
-    tm.tm_hour = (int) (hm / 100);
-    tm.tm_min = (int) (hm % 100);
-    *t = (int64_t) timegm (&tm);
-    return 0;
-}
-
-static void s_fmt_time (int64_t t, char *buf, size_t len)
-{
-    time_t tt = (time_t) t;
-    struct tm tm;
-    gmtime_r (&tt, &tm);
-    strftime (buf, len, "%Y-%m-%dT%H:%MZ", &tm);
+    return utc_from_civil ((int) (d / 10000), (int) (d / 100 % 100), (int) (d % 100),
+                           (int) (hm / 100), (int) (hm % 100), 0, t);
 }
 
 /* ---- PROJ: lon/lat <-> the area's CRS -------------------------------- */
@@ -296,12 +284,11 @@ static int s_gmap_spacing (gmap_t *m, codes_handle *h, double cx, double cy, con
 static int s_gmap_weights (gmap_t *m, const area_t *area, const char *where, char *err, size_t err_len)
 {
     double hw = m->cell_w / 2, hh = m->cell_h / 2, cell_area = m->cell_w * m->cell_h;
-    size_t cap = (size_t) area->n_patches * 4 + 16, len = 0;
+    size_t cap_cell = 0, cap_w = 0, len = 0, first = (size_t) area->n_patches * 4 + 16;
     m->n_patches = area->n_patches;
     m->p_off = calloc ((size_t) area->n_patches + 1, sizeof *m->p_off);
-    m->p_cell = malloc (cap * sizeof *m->p_cell);
-    m->p_w = malloc (cap * sizeof *m->p_w);
-    if (!m->p_off || !m->p_cell || !m->p_w)
+    if (!m->p_off || VEC_RESERVE (m->p_cell, cap_cell, first) != 0
+        || VEC_RESERVE (m->p_w, cap_w, first) != 0)
         goto oom;
     for (uint32_t p = 0; p < area->n_patches; p++) {
         const double *b = area->patch_box + (size_t) p * 4;
@@ -315,17 +302,9 @@ static int s_gmap_weights (gmap_t *m, const area_t *area, const char *where, cha
                 double oy = fmin (b[3], m->cell_y[c] + hh) - fmax (b[1], m->cell_y[c] - hh);
                 if (ox <= 0 || oy <= 0)
                     continue;
-                if (len == cap) {
-                    cap *= 2;
-                    uint32_t *nc = realloc (m->p_cell, cap * sizeof *nc);
-                    if (nc)
-                        m->p_cell = nc;
-                    double *nw = realloc (m->p_w, cap * sizeof *nw);
-                    if (nw)
-                        m->p_w = nw;
-                    if (!nc || !nw)
-                        goto oom;
-                }
+                if (VEC_RESERVE (m->p_cell, cap_cell, len + 1) != 0
+                    || VEC_RESERVE (m->p_w, cap_w, len + 1) != 0)
+                    goto oom;
                 m->p_cell[len] = c;
                 m->p_w[len] = ox * oy;
                 wsum += ox * oy;
@@ -355,17 +334,9 @@ static int s_gmap_weights (gmap_t *m, const area_t *area, const char *where, cha
                 err_set (err, err_len, "%s: patch %u lies outside the grid", where, p);
                 return -1;
             }
-            if (len == cap) {
-                cap *= 2;
-                uint32_t *nc = realloc (m->p_cell, cap * sizeof *nc);
-                if (nc)
-                    m->p_cell = nc;
-                double *nw = realloc (m->p_w, cap * sizeof *nw);
-                if (nw)
-                    m->p_w = nw;
-                if (!nc || !nw)
-                    goto oom;
-            }
+            if (VEC_RESERVE (m->p_cell, cap_cell, len + 1) != 0
+                || VEC_RESERVE (m->p_w, cap_w, len + 1) != 0)
+                goto oom;
             m->p_cell[len] = cbest;
             m->p_w[len] = 1.0;
             len++;
@@ -378,116 +349,108 @@ oom:
     return -1;
 }
 
-/* Builds the cell map from message h's grid. where names the message. */
-static int s_gmap_build (gmap_t *m, codes_handle *h, const area_t *area, const char *where, char *err,
-                       size_t err_len)
+/* A lon/lat box (degrees) and a box in the area's CRS (metres). */
+typedef struct {
+    double x0, y0, x1, y1;
+} box_t;
+
+/* The area's bounding box, widened by margin on every side. */
+static box_t s_area_box (const area_t *area, double margin)
 {
-    memset (m, 0, sizeof *m);
-    xform_t x = {0};
-    codes_iterator *it = NULL;
-    double *lat = NULL, *lon = NULL;
-    size_t cap = 0;
-    int ecode = 0;
-
-    size_t np = 0;
-    if (codes_get_size (h, "values", &np) != 0 || np == 0) {
-        err_set (err, err_len, "%s: message has no values", where);
-        goto fail;
-    }
-    m->n_points = np;
-    s_get_str (h, "md5GridSection", m->md5, sizeof m->md5);
-
-    /* The area's bounding box, widened by two cells. */
-    double bx0 = INFINITY, by0 = INFINITY, bx1 = -INFINITY, by1 = -INFINITY;
+    box_t b = {INFINITY, INFINITY, -INFINITY, -INFINITY};
     for (uint32_t p = 0; p < area->n_patches; p++) {
-        const double *b = area->patch_box + (size_t) p * 4;
-        bx0 = fmin (bx0, b[0]);
-        by0 = fmin (by0, b[1]);
-        bx1 = fmax (bx1, b[2]);
-        by1 = fmax (by1, b[3]);
+        const double *pb = area->patch_box + (size_t) p * 4;
+        b.x0 = fmin (b.x0, pb[0]);
+        b.y0 = fmin (b.y0, pb[1]);
+        b.x1 = fmax (b.x1, pb[2]);
+        b.y1 = fmax (b.y1, pb[3]);
     }
-    double margin = 2.0 * s_spacing_guess (h);
-    bx0 -= margin;
-    by0 -= margin;
-    bx1 += margin;
-    by1 += margin;
+    b.x0 -= margin;
+    b.y0 -= margin;
+    b.x1 += margin;
+    b.y1 += margin;
+    return b;
+}
 
-    if (s_xform_open (&x, area->srid, err, err_len) != 0)
-        goto fail;
-    /* Its lon/lat extent from a densified boundary: the box's image is not
-     * a box, but for a projected area its extremes lie on the boundary. */
-    double la0 = INFINITY, la1 = -INFINITY, lo0 = INFINITY, lo1 = -INFINITY;
+/* The lon/lat extent of box bx (lon in x, lat in y) from its densified
+ * boundary: the box's image is not a box, but for a projected area its
+ * extremes lie on the boundary. 0 / -1 when a point cannot be converted. */
+static int s_lonlat_extent (const xform_t *x, box_t bx, box_t *ll)
+{
+    *ll = (box_t){INFINITY, INFINITY, -INFINITY, -INFINITY};
     const int nseg = 32;
     for (int s = 0; s <= nseg; s++) {
         double t = (double) s / nseg;
-        double px[4] = {bx0 + t * (bx1 - bx0), bx1, bx1 - t * (bx1 - bx0), bx0};
-        double py[4] = {by0, by0 + t * (by1 - by0), by1, by1 - t * (by1 - by0)};
+        double px[4] = {bx.x0 + t * (bx.x1 - bx.x0), bx.x1, bx.x1 - t * (bx.x1 - bx.x0), bx.x0};
+        double py[4] = {bx.y0, bx.y0 + t * (bx.y1 - bx.y0), bx.y1, bx.y1 - t * (bx.y1 - bx.y0)};
         for (int e = 0; e < 4; e++) {
             double lo, la;
-            if (!s_xform (&x, PJ_INV, px[e], py[e], &lo, &la)) {
-                err_set (err, err_len, "%s: the area's extent cannot be converted to lon/lat (EPSG:%d)",
-                         where, (int) area->srid);
-                goto fail;
-            }
-            la0 = fmin (la0, la);
-            la1 = fmax (la1, la);
-            lo0 = fmin (lo0, s_norm_lon (lo));
-            lo1 = fmax (lo1, s_norm_lon (lo));
+            if (!s_xform (x, PJ_INV, px[e], py[e], &lo, &la))
+                return -1;
+            ll->y0 = fmin (ll->y0, la);
+            ll->y1 = fmax (ll->y1, la);
+            ll->x0 = fmin (ll->x0, s_norm_lon (lo));
+            ll->x1 = fmax (ll->x1, s_norm_lon (lo));
         }
     }
+    return 0;
+}
 
-    it = codes_grib_iterator_new (h, 0, &ecode);
+/* The grid points of message h inside the lon/lat box ll: their indexes in
+ * m->cell_index (m->n_cells of them) and their positions in *lat_p and
+ * *lon_p (the caller frees both, also on error). 0 / -1. */
+static int s_gmap_candidates (gmap_t *m, codes_handle *h, box_t ll, double **lat_p,
+                              double **lon_p, const char *where, char *err, size_t err_len)
+{
+    int ecode = 0;
+    codes_iterator *it = codes_grib_iterator_new (h, 0, &ecode);
     if (!it) {
         char gt[64];
         s_get_str (h, "gridType", gt, sizeof gt);
-        err_set (err, err_len, "%s: cannot iterate over grid type %s: %s", where, gt,
-                 codes_get_error_message (ecode));
-        goto fail;
+        return err_fail (err, err_len, "%s: cannot iterate over grid type %s: %s", where, gt,
+                         codes_get_error_message (ecode));
     }
+    size_t cap_i = 0, cap_la = 0, cap_lo = 0, k = 0;
     double la, lo, v;
-    size_t k = 0;
     while (codes_grib_iterator_next (it, &la, &lo, &v)) {
         lo = s_norm_lon (lo);
-        if (la >= la0 && la <= la1 && lo >= lo0 && lo <= lo1) {
-            if (m->n_cells == cap) {
-                cap = cap ? cap * 2 : 256;
-                int *ni = realloc (m->cell_index, cap * sizeof *ni);
-                if (ni)
-                    m->cell_index = ni;
-                double *nla = realloc (lat, cap * sizeof *nla);
-                if (nla)
-                    lat = nla;
-                double *nlo = realloc (lon, cap * sizeof *nlo);
-                if (nlo)
-                    lon = nlo;
-                if (!ni || !nla || !nlo)
-                    goto oom;
+        if (la >= ll.y0 && la <= ll.y1 && lo >= ll.x0 && lo <= ll.x1) {
+            size_t need = (size_t) m->n_cells + 1;
+            if (VEC_RESERVE (m->cell_index, cap_i, need) != 0
+                || VEC_RESERVE (*lat_p, cap_la, need) != 0
+                || VEC_RESERVE (*lon_p, cap_lo, need) != 0) {
+                codes_grib_iterator_delete (it);
+                return err_fail (err, err_len, "out of memory");
             }
             m->cell_index[m->n_cells] = (int) k;
-            lat[m->n_cells] = la;
-            lon[m->n_cells] = lo;
+            (*lat_p)[m->n_cells] = la;
+            (*lon_p)[m->n_cells] = lo;
             m->n_cells++;
         }
         k++;
     }
     codes_grib_iterator_delete (it);
-    it = NULL;
-    if (k != np) {
-        err_set (err, err_len, "%s: grid iteration gave %zu points for %zu values", where, k, np);
-        goto fail;
-    }
+    if (k != m->n_points)
+        return err_fail (err, err_len, "%s: grid iteration gave %zu points for %zu values", where,
+                         k, m->n_points);
+    return 0;
+}
 
-    /* Project the candidates and keep those within the widened box. */
+/* Projects the candidates into the area's CRS and keeps those within the
+ * widened box bx (cell_x, cell_y; n_cells shrinks to them). 0 / -1. */
+static int s_gmap_project (gmap_t *m, const xform_t *x, const double *lat, const double *lon,
+                           box_t bx, const char *where, char *err, size_t err_len)
+{
     m->cell_x = malloc ((m->n_cells ? m->n_cells : 1) * sizeof *m->cell_x);
     m->cell_y = malloc ((m->n_cells ? m->n_cells : 1) * sizeof *m->cell_y);
     if (!m->cell_x || !m->cell_y)
-        goto oom;
+        return err_fail (err, err_len, "out of memory");
     uint32_t kept = 0;
     for (uint32_t c = 0; c < m->n_cells; c++) {
         double px, py;
-        if (!s_xform (&x, PJ_FWD, lon[c], lat[c], &px, &py))
+        if (!s_xform (x, PJ_FWD, lon[c], lat[c], &px, &py))
             continue;
-        if (px < bx0 || px > bx1 || py < by0 || py > by1)
+        if (px < bx.x0 || px > bx.x1 || py < bx.y0 || py > bx.y1)
             continue;
         m->cell_index[kept] = m->cell_index[c];
         m->cell_x[kept] = px;
@@ -495,29 +458,46 @@ static int s_gmap_build (gmap_t *m, codes_handle *h, const area_t *area, const c
         kept++;
     }
     m->n_cells = kept;
-    if (kept < 2) {
-        err_set (err, err_len, "%s: the grid does not cover the area (%u grid points near it)",
-                 where, kept);
-        goto fail;
-    }
-    if (s_gmap_spacing (m, h, (bx0 + bx1) / 2, (by0 + by1) / 2, where, err, err_len) != 0)
-        goto fail;
-    if (s_gmap_weights (m, area, where, err, err_len) != 0)
-        goto fail;
-    free (lat);
-    free (lon);
-    s_xform_close (&x);
+    if (kept < 2)
+        return err_fail (err, err_len,
+                         "%s: the grid does not cover the area (%u grid points near it)", where,
+                         kept);
     return 0;
-oom:
-    err_set (err, err_len, "out of memory");
-fail:
-    if (it)
-        codes_grib_iterator_delete (it);
+}
+
+/* Builds the cell map from message h's grid. where names the message. */
+static int s_gmap_build (gmap_t *m, codes_handle *h, const area_t *area, const char *where, char *err,
+                       size_t err_len)
+{
+    memset (m, 0, sizeof *m);
+    size_t np = 0;
+    if (codes_get_size (h, "values", &np) != 0 || np == 0)
+        return err_fail (err, err_len, "%s: message has no values", where);
+    m->n_points = np;
+    s_get_str (h, "md5GridSection", m->md5, sizeof m->md5);
+
+    /* The area's bounding box widened by two cells, and its lon/lat extent. */
+    box_t bx = s_area_box (area, 2.0 * s_spacing_guess (h)), ll;
+    xform_t x = {0};
+    if (s_xform_open (&x, area->srid, err, err_len) != 0)
+        return -1;
+    double *lat = NULL, *lon = NULL;
+    int rc = -1;
+    if (s_lonlat_extent (&x, bx, &ll) != 0)
+        err_set (err, err_len, "%s: the area's extent cannot be converted to lon/lat (EPSG:%d)",
+                 where, (int) area->srid);
+    else if (s_gmap_candidates (m, h, ll, &lat, &lon, where, err, err_len) == 0
+             && s_gmap_project (m, &x, lat, lon, bx, where, err, err_len) == 0
+             && s_gmap_spacing (m, h, (bx.x0 + bx.x1) / 2, (bx.y0 + bx.y1) / 2, where, err,
+                                err_len) == 0
+             && s_gmap_weights (m, area, where, err, err_len) == 0)
+        rc = 0;
     free (lat);
     free (lon);
     s_xform_close (&x);
-    s_gmap_free (m);
-    return -1;
+    if (rc != 0)
+        s_gmap_free (m);
+    return rc;
 }
 
 /* The values of the map's cells in message h, NAN where the message has a
@@ -588,198 +568,237 @@ static void s_missing_hours (const unsigned char *have, uint32_t n, char *buf, s
     }
 }
 
+/* One weather_grib_files call: its arguments, the cell map of the first
+ * usable message, and per role (U or the field, V) the cell values of every
+ * hour and the file each hour came from. */
+typedef struct {
+    const char *const *paths;
+    size_t n;
+    weather_field_t field;
+    const char *short_name, *label;
+    const area_t *area;
+    int64_t start;
+    uint32_t n_hours;
+    int n_roles;
+    gmap_t map;
+    bool have_map;
+    double *cells[2];   /* per role: n_hours * n_cells */
+    int32_t *src[2];    /* per role and hour: file index, -1 none */
+    int found_any[3];   /* first file holding each role, -1 none */
+    char *err;
+    size_t err_len;
+} grib_read_t;
+
+static void s_grib_read_free (grib_read_t *g)
+{
+    for (int r = 0; r < 2; r++) {
+        free (g->cells[r]);
+        free (g->src[r]);
+    }
+    s_gmap_free (&g->map);
+}
+
+/* The cell map from the first message inside the window, or the check
+ * that a later one shares its grid. */
+static int s_grib_grid (grib_read_t *g, codes_handle *h, const char *where)
+{
+    if (!g->have_map) {
+        if (s_gmap_build (&g->map, h, g->area, where, g->err, g->err_len) != 0)
+            return -1;
+        g->have_map = true;
+        for (int r = 0; r < g->n_roles; r++) {
+            g->cells[r] = malloc ((size_t) g->n_hours * g->map.n_cells * sizeof *g->cells[r]);
+            if (!g->cells[r])
+                return err_fail (g->err, g->err_len, "out of memory");
+        }
+        return 0;
+    }
+    char md5[64];
+    s_get_str (h, "md5GridSection", md5, sizeof md5);
+    size_t np = 0;
+    codes_get_size (h, "values", &np);
+    if (strcmp (md5, g->map.md5) != 0 || np != g->map.n_points)
+        return err_fail (g->err, g->err_len, "%s: its grid differs from the first message's",
+                         where);
+    return 0;
+}
+
+/* Message h (number msgno of file fi): when it is part of the field and
+ * valid at an hour of the window, its cell values for that hour. *roles
+ * collects the roles the file's messages play. 0 / -1. */
+static int s_grib_message (grib_read_t *g, codes_handle *h, size_t fi, unsigned msgno,
+                           int *roles)
+{
+    char where[1200];
+    snprintf (where, sizeof where, "%s: message %u", g->paths[fi], msgno);
+    int role = s_msg_role (h, g->field, g->short_name);
+    if (role == ROLE_NONE)
+        return 0;
+    *roles |= role;
+    if (g->found_any[role] < 0)
+        g->found_any[role] = (int) fi;
+    int64_t t;
+    if (s_msg_valid_time (h, &t) != 0)
+        return err_fail (g->err, g->err_len, "%s: no valid time (validityDate/validityTime)",
+                         where);
+    int64_t off = t - g->start;
+    if (off < 0 || off % 3600 != 0 || off / 3600 >= (int64_t) g->n_hours)
+        return 0;
+    uint32_t hour = (uint32_t) (off / 3600);
+    if (s_grib_grid (g, h, where) != 0)
+        return -1;
+    int r = role == ROLE_V ? 1 : 0;
+    if (g->src[r][hour] >= 0) {
+        char ts[32];
+        utc_format (t, UTC_ISO_MINUTES, ts, sizeof ts);
+        return err_fail (g->err, g->err_len,
+                         "%s: a second %s message for hour %u (%s); the first is in %s", where,
+                         role == ROLE_V ? "V" : g->label, hour, ts, g->paths[g->src[r][hour]]);
+    }
+    if (s_gmap_read (&g->map, h, g->cells[r] + (size_t) hour * g->map.n_cells, where, g->err,
+                     g->err_len) != 0)
+        return -1;
+    g->src[r][hour] = (int32_t) fi;
+    return 0;
+}
+
+/* Every message of file fi. 0 / -1. */
+static int s_grib_file (grib_read_t *g, size_t fi)
+{
+    const char *path = g->paths[fi];
+    FILE *f = fopen (path, "rb");
+    if (!f)
+        return err_fail (g->err, g->err_len, "%s: %s", path, strerror (errno));
+    int roles = 0, rc = 0;
+    unsigned msgno = 0;
+    for (;;) {
+        int ecode = 0;
+        codes_handle *h = codes_handle_new_from_file (NULL, f, PRODUCT_GRIB, &ecode);
+        if (!h && ecode == 0)
+            break;
+        msgno++;
+        if (!h) {
+            rc = err_fail (g->err, g->err_len, "%s: message %u is truncated or unreadable (%s)",
+                           path, msgno, codes_get_error_message (ecode));
+            break;
+        }
+        rc = s_grib_message (g, h, fi, msgno, &roles);
+        codes_handle_delete (h);
+        if (rc != 0)
+            break;
+    }
+    fclose (f);
+    if (rc != 0)
+        return -1;
+    if (msgno == 0)
+        return err_fail (g->err, g->err_len, "%s: no GRIB message in the file", path);
+    if (!roles)
+        return err_fail (g->err, g->err_len, "%s: no %s message in the file", path, g->label);
+    return 0;
+}
+
+/* After the last file: both components of WIND10 were seen, and every
+ * hour of the window has its message(s). 0 / -1. */
+static int s_grib_complete (grib_read_t *g)
+{
+    const int *found = g->found_any;
+    if (g->field == WEATHER_WIND10 && (found[ROLE_MAIN] < 0 || found[ROLE_V] < 0)) {
+        bool no_v = found[ROLE_V] < 0;
+        return err_fail (g->err, g->err_len,
+                         "%s: no %s message in %s (WIND10 needs both 10u and 10v)",
+                         g->paths[no_v ? found[ROLE_MAIN] : found[ROLE_V]], no_v ? "10v" : "10u",
+                         g->n == 1 ? "the file" : "any of the files");
+    }
+    unsigned char *have = malloc (g->n_hours);
+    if (!have)
+        return err_fail (g->err, g->err_len, "out of memory");
+    for (int r = 0; r < g->n_roles; r++) {
+        bool missing = false;
+        for (uint32_t k = 0; k < g->n_hours; k++) {
+            have[k] = g->src[r][k] >= 0;
+            missing |= !have[k];
+        }
+        if (missing) {
+            char list[256], ts[32];
+            s_missing_hours (have, g->n_hours, list, sizeof list);
+            utc_format (g->start, UTC_ISO_MINUTES, ts, sizeof ts);
+            err_set (g->err, g->err_len,
+                     "no %s data for hour(s) %s of the %u-hour window from %s in %s%s",
+                     g->field == WEATHER_WIND10 ? (r ? "10v" : "10u") : g->label, list,
+                     g->n_hours, ts, g->paths[0], g->n > 1 ? " and the other files" : "");
+            free (have);
+            return -1;
+        }
+    }
+    free (have);
+    return 0;
+}
+
+/* The patch values of every hour into out (allocated here), for WIND10
+ * from the speed per cell. 0 / -1. */
+static int s_grib_patches (grib_read_t *g, event_t *out)
+{
+    const gmap_t *map = &g->map;
+    if (event_alloc (out, g->n_hours, g->area->n_patches, 0) != 0)
+        return err_fail (g->err, g->err_len, "out of memory");
+    out->start_unix = g->start;
+    double *speed = NULL;
+    if (g->field == WEATHER_WIND10 && !(speed = malloc (map->n_cells * sizeof *speed)))
+        return err_fail (g->err, g->err_len, "out of memory");
+    int rc = 0;
+    for (uint32_t k = 0; k < g->n_hours && rc == 0; k++) {
+        const double *cv = g->cells[0] + (size_t) k * map->n_cells;
+        if (speed) {
+            const double *vv = g->cells[1] + (size_t) k * map->n_cells;
+            for (uint32_t c = 0; c < map->n_cells; c++)
+                speed[c] = hypot (cv[c], vv[c]);
+            cv = speed;
+        }
+        rc = s_gmap_apply (map, cv, out->gust + (size_t) k * g->area->n_patches, k, g->err,
+                           g->err_len);
+    }
+    free (speed);
+    return rc;
+}
+
 int weather_grib_files (const char *const *paths, size_t n, weather_field_t field,
                         const char *short_name, const area_t *area, int64_t start_unix,
                         uint32_t n_hours, event_t *out, char *err, size_t err_len)
 {
     memset (out, 0, sizeof *out);
-    if (field == WEATHER_NAMED && (!short_name || !*short_name)) {
-        err_set (err, err_len, "weather: a named field needs a shortName");
-        return -1;
+    if (field == WEATHER_NAMED && (!short_name || !*short_name))
+        return err_fail (err, err_len, "weather: a named field needs a shortName");
+    if (field != WEATHER_GUST && field != WEATHER_WIND10 && field != WEATHER_NAMED)
+        return err_fail (err, err_len, "weather: unknown field %d", (int) field);
+    if (!area || area->n_patches == 0 || n_hours == 0 || n == 0 || !paths)
+        return err_fail (err, err_len,
+                         "weather: need at least one file, one hour and an area with patches");
+    grib_read_t g = {.paths = paths, .n = n, .field = field, .short_name = short_name,
+                     .label = s_field_label (field, short_name), .area = area,
+                     .start = start_unix, .n_hours = n_hours,
+                     .n_roles = field == WEATHER_WIND10 ? 2 : 1, .found_any = {-1, -1, -1},
+                     .err = err, .err_len = err_len};
+    int rc = 0;
+    for (int r = 0; r < g.n_roles && rc == 0; r++) {
+        g.src[r] = malloc (n_hours * sizeof *g.src[r]);
+        if (!g.src[r])
+            rc = err_fail (err, err_len, "out of memory");
+        else
+            for (uint32_t k = 0; k < n_hours; k++)
+                g.src[r][k] = -1;
     }
-    if (field != WEATHER_GUST && field != WEATHER_WIND10 && field != WEATHER_NAMED) {
-        err_set (err, err_len, "weather: unknown field %d", (int) field);
-        return -1;
+    for (size_t fi = 0; fi < n && rc == 0; fi++)
+        rc = s_grib_file (&g, fi);
+    if (rc == 0)
+        rc = s_grib_complete (&g);
+    if (rc == 0)
+        rc = s_grib_patches (&g, out);
+    s_grib_read_free (&g);
+    if (rc != 0) {
+        event_free (out);
+        memset (out, 0, sizeof *out);
     }
-    if (!area || area->n_patches == 0 || n_hours == 0 || n == 0 || !paths) {
-        err_set (err, err_len, "weather: need at least one file, one hour and an area with patches");
-        return -1;
-    }
-    const char *label = s_field_label (field, short_name);
-    int n_roles = field == WEATHER_WIND10 ? 2 : 1;
-    gmap_t map = {0};
-    bool have_map = false;
-    double *cells[2] = {NULL, NULL};       /* per role: n_hours * n_cells */
-    int32_t *src[2] = {NULL, NULL};         /* per role and hour: file index, -1 none */
-    unsigned char *have = NULL;
-    double *speed = NULL;
-    FILE *f = NULL;
-    codes_handle *h = NULL;
-    int found_any[3] = {-1, -1, -1};        /* first file holding each role */
-
-    for (int r = 0; r < n_roles; r++) {
-        src[r] = malloc (n_hours * sizeof *src[r]);
-        if (!src[r])
-            goto oom;
-        for (uint32_t k = 0; k < n_hours; k++)
-            src[r][k] = -1;
-    }
-
-    for (size_t fi = 0; fi < n; fi++) {
-        const char *path = paths[fi];
-        f = fopen (path, "rb");
-        if (!f) {
-            err_set (err, err_len, "%s: %s", path, strerror (errno));
-            goto fail;
-        }
-        int roles_here = 0;
-        unsigned msgno = 0;
-        for (;;) {
-            int ecode = 0;
-            h = codes_handle_new_from_file (NULL, f, PRODUCT_GRIB, &ecode);
-            if (!h && ecode == 0)
-                break;
-            msgno++;
-            if (!h) {
-                err_set (err, err_len, "%s: message %u is truncated or unreadable (%s)", path, msgno,
-                         codes_get_error_message (ecode));
-                goto fail;
-            }
-            char where[1200];
-            snprintf (where, sizeof where, "%s: message %u", path, msgno);
-            int role = s_msg_role (h, field, short_name);
-            if (role != ROLE_NONE) {
-                roles_here |= role;
-                if (found_any[role] < 0)
-                    found_any[role] = (int) fi;
-                int64_t t;
-                if (s_msg_valid_time (h, &t) != 0) {
-                    err_set (err, err_len, "%s: no valid time (validityDate/validityTime)", where);
-                    goto fail;
-                }
-                int64_t off = t - start_unix;
-                if (off >= 0 && off % 3600 == 0 && off / 3600 < (int64_t) n_hours) {
-                    uint32_t hour = (uint32_t) (off / 3600);
-                    if (!have_map) {
-                        if (s_gmap_build (&map, h, area, where, err, err_len) != 0)
-                            goto fail;
-                        have_map = true;
-                        for (int r = 0; r < n_roles; r++) {
-                            cells[r] = malloc ((size_t) n_hours * map.n_cells * sizeof *cells[r]);
-                            if (!cells[r])
-                                goto oom;
-                        }
-                    } else {
-                        char md5[64];
-                        s_get_str (h, "md5GridSection", md5, sizeof md5);
-                        size_t np = 0;
-                        codes_get_size (h, "values", &np);
-                        if (strcmp (md5, map.md5) != 0 || np != map.n_points) {
-                            err_set (err, err_len, "%s: its grid differs from the first message's",
-                                     where);
-                            goto fail;
-                        }
-                    }
-                    int r = role == ROLE_V ? 1 : 0;
-                    if (src[r][hour] >= 0) {
-                        char ts[32];
-                        s_fmt_time (t, ts, sizeof ts);
-                        err_set (err, err_len, "%s: a second %s message for hour %u (%s); the first is in %s",
-                                 where, role == ROLE_V ? "V" : label, hour, ts, paths[src[r][hour]]);
-                        goto fail;
-                    }
-                    if (s_gmap_read (&map, h, cells[r] + (size_t) hour * map.n_cells, where, err,
-                                   err_len) != 0)
-                        goto fail;
-                    src[r][hour] = (int32_t) fi;
-                }
-            }
-            codes_handle_delete (h);
-            h = NULL;
-        }
-        fclose (f);
-        f = NULL;
-        if (msgno == 0) {
-            err_set (err, err_len, "%s: no GRIB message in the file", path);
-            goto fail;
-        }
-        if (!roles_here) {
-            err_set (err, err_len, "%s: no %s message in the file", path, label);
-            goto fail;
-        }
-    }
-    if (field == WEATHER_WIND10 && (found_any[ROLE_MAIN] < 0 || found_any[ROLE_V] < 0)) {
-        bool no_v = found_any[ROLE_V] < 0;
-        err_set (err, err_len, "%s: no %s message in %s (WIND10 needs both 10u and 10v)",
-                 paths[no_v ? found_any[ROLE_MAIN] : found_any[ROLE_V]], no_v ? "10v" : "10u",
-                 n == 1 ? "the file" : "any of the files");
-        goto fail;
-    }
-
-    have = malloc (n_hours);
-    if (!have)
-        goto oom;
-    for (int r = 0; r < n_roles; r++) {
-        bool missing = false;
-        for (uint32_t k = 0; k < n_hours; k++) {
-            have[k] = src[r][k] >= 0;
-            missing |= !have[k];
-        }
-        if (missing) {
-            char list[256], ts[32];
-            s_missing_hours (have, n_hours, list, sizeof list);
-            s_fmt_time (start_unix, ts, sizeof ts);
-            err_set (err, err_len, "no %s data for hour(s) %s of the %u-hour window from %s in %s%s",
-                     field == WEATHER_WIND10 ? (r ? "10v" : "10u") : label, list, n_hours, ts,
-                     paths[0], n > 1 ? " and the other files" : "");
-            goto fail;
-        }
-    }
-
-    if (event_alloc (out, n_hours, area->n_patches, 0) != 0)
-        goto oom;
-    out->start_unix = start_unix;
-    if (field == WEATHER_WIND10) {
-        speed = malloc (map.n_cells * sizeof *speed);
-        if (!speed)
-            goto oom;
-    }
-    for (uint32_t k = 0; k < n_hours; k++) {
-        const double *cv = cells[0] + (size_t) k * map.n_cells;
-        if (speed) {
-            const double *vv = cells[1] + (size_t) k * map.n_cells;
-            for (uint32_t c = 0; c < map.n_cells; c++)
-                speed[c] = hypot (cv[c], vv[c]);
-            cv = speed;
-        }
-        if (s_gmap_apply (&map, cv, out->gust + (size_t) k * area->n_patches, k, err, err_len) != 0)
-            goto fail;
-    }
-    free (speed);
-    free (have);
-    for (int r = 0; r < 2; r++) {
-        free (cells[r]);
-        free (src[r]);
-    }
-    s_gmap_free (&map);
-    return 0;
-oom:
-    err_set (err, err_len, "out of memory");
-fail:
-    if (h)
-        codes_handle_delete (h);
-    if (f)
-        fclose (f);
-    free (speed);
-    free (have);
-    for (int r = 0; r < 2; r++) {
-        free (cells[r]);
-        free (src[r]);
-    }
-    s_gmap_free (&map);
-    event_free (out);
-    memset (out, 0, sizeof *out);
-    return -1;
+    return rc;
 }
 
 /* ---- nearest grid point ----------------------------------------------- */
@@ -940,37 +959,6 @@ static char *s_trim (char *s)
     return s;
 }
 
-/* A UTC timestamp "YYYY-MM-DD[T ]HH:MM[:SS][Z]". 0 / -1. */
-static int s_parse_timestamp (const char *s, int64_t *t)
-{
-    int y, mo, d, hh, mi, ss = 0, n = 0;
-    char sep;
-    if (sscanf (s, "%4d-%2d-%2d%c%2d:%2d%n", &y, &mo, &d, &sep, &hh, &mi, &n) != 6 ||
-        (sep != 'T' && sep != ' '))
-        return -1;
-    const char *r = s + n;
-    if (*r == ':') {
-        int n2 = 0;
-        if (sscanf (r, ":%2d%n", &ss, &n2) != 1)
-            return -1;
-        r += n2;
-    }
-    if (*r == 'Z')
-        r++;
-    if (*r != '\0' || mo < 1 || mo > 12 || d < 1 || d > 31 || hh > 23 || mi > 59 || ss > 59 ||
-        hh < 0 || mi < 0 || ss < 0)
-        return -1;
-    struct tm tm = {0};
-    tm.tm_year = y - 1900;
-    tm.tm_mon = mo - 1;
-    tm.tm_mday = d;
-    tm.tm_hour = hh;
-    tm.tm_min = mi;
-    tm.tm_sec = ss;
-    *t = (int64_t) timegm (&tm);
-    return 0;
-}
-
 static bool s_parse_uint (const char *s, unsigned long *v)
 {
     if (!isdigit ((unsigned char) *s))
@@ -981,138 +969,167 @@ static bool s_parse_uint (const char *s, unsigned long *v)
     return errno == 0 && *end == '\0';
 }
 
-int weather_csv (const char *path, const area_t *area, int64_t start_unix, uint32_t n_hours,
-                 event_t *out, char *err, size_t err_len)
+/* One weather_csv call: the window, the rows seen so far (line_of, 0 for a
+ * (hour, patch) not seen yet) and the event being filled. */
+typedef struct {
+    const char *path;
+    const area_t *area;
+    int64_t start;
+    uint32_t n_hours;
+    uint32_t *line_of;
+    event_t *out;
+    char *err;
+    size_t err_len;
+} csv_read_t;
+
+/* Splits s in place at commas into at most 4 trimmed fields. Returns the
+ * count (4 meaning "more than 3"). */
+static int s_csv_fields (char *s, char **fld)
 {
-    memset (out, 0, sizeof *out);
-    if (!area || area->n_patches == 0 || n_hours == 0) {
-        err_set (err, err_len, "%s: need at least one hour and an area with patches", path);
-        return -1;
+    int nf = 0;
+    for (char *p = s; nf < 4;) {
+        fld[nf++] = p;
+        char *c = strchr (p, ',');
+        if (!c)
+            break;
+        *c = '\0';
+        p = c + 1;
     }
-    FILE *f = fopen (path, "r");
-    if (!f) {
-        err_set (err, err_len, "%s: %s", path, strerror (errno));
-        return -1;
+    for (int i = 0; i < nf && i < 3; i++)
+        fld[i] = s_trim (fld[i]);
+    return nf;
+}
+
+/* The hour of the window a row's hour field names: an index, or a UTC time
+ * on a whole hour (utc.h). 1 for a time outside the window (the row is
+ * skipped), 0, or -1 with the message. */
+static int s_csv_hour (const csv_read_t *r, const char *text, uint32_t line,
+                       unsigned long *hour)
+{
+    if (s_parse_uint (text, hour)) {
+        if (*hour >= r->n_hours)
+            return err_fail (r->err, r->err_len, "%s:%u: hour %lu is outside the %u-hour window",
+                             r->path, line, *hour, r->n_hours);
+        return 0;
     }
-    size_t cells = (size_t) n_hours * area->n_patches;
-    uint32_t *line_of = calloc (cells, sizeof *line_of); /* 0 = not seen yet */
+    int64_t t;
+    if (utc_parse (text, 0, &t) != 0)
+        return err_fail (r->err, r->err_len,
+                         "%s:%u: hour '%s' is neither an hour index nor a UTC timestamp "
+                         "YYYY-MM-DDTHH:MM[:SS][Z]", r->path, line, text);
+    int64_t off = t - r->start;
+    if (off % 3600 != 0)
+        return err_fail (r->err, r->err_len,
+                         "%s:%u: timestamp %s is not on a whole hour of the window", r->path,
+                         line, text);
+    if (off < 0 || off / 3600 >= (int64_t) r->n_hours)
+        return 1;
+    *hour = (unsigned long) (off / 3600);
+    return 0;
+}
+
+/* One data row patch,hour,gust into the event. 0 / -1. */
+static int s_csv_row (csv_read_t *r, char **fld, uint32_t line)
+{
+    const area_t *area = r->area;
+    unsigned long patch, hour;
+    if (!s_parse_uint (fld[0], &patch))
+        return err_fail (r->err, r->err_len, "%s:%u: patch '%s' is not a patch index", r->path,
+                         line, fld[0]);
+    if (patch >= area->n_patches)
+        return err_fail (r->err, r->err_len, "%s:%u: unknown patch %lu (the area has %u patches)",
+                         r->path, line, patch, area->n_patches);
+    int rc = s_csv_hour (r, fld[1], line, &hour);
+    if (rc != 0)
+        return rc < 0 ? -1 : 0;
+    char *end;
+    errno = 0;
+    double g = strtod (fld[2], &end);
+    if (!*fld[2] || *end != '\0' || errno == ERANGE || !isfinite (g) || g < 0)
+        return err_fail (r->err, r->err_len, "%s:%u: gust '%s' is not a finite number >= 0 (m/s)",
+                         r->path, line, fld[2]);
+    size_t k = (size_t) hour * area->n_patches + patch;
+    if (r->line_of[k])
+        return err_fail (r->err, r->err_len,
+                         "%s:%u: duplicate row for patch %lu hour %lu (first at line %u)",
+                         r->path, line, patch, hour, r->line_of[k]);
+    r->line_of[k] = line;
+    r->out->gust[k] = (float) g;
+    return 0;
+}
+
+/* Every line of f: the header, then the rows. 0 / -1. */
+static int s_csv_lines (csv_read_t *r, FILE *f)
+{
     char *buf = NULL;
     size_t cap = 0;
     uint32_t line = 0;
     bool header = false;
-    if (!line_of || event_alloc (out, n_hours, area->n_patches, 0) != 0) {
-        err_set (err, err_len, "out of memory");
-        goto fail;
-    }
-    out->start_unix = start_unix;
-    while (getline (&buf, &cap, f) >= 0) {
+    int rc = 0;
+    while (rc == 0 && getline (&buf, &cap, f) >= 0) {
         line++;
         char *s = s_trim (buf);
         if (!*s)
             continue;
         char *fld[4] = {NULL};
-        int nf = 0;
-        for (char *p = s; nf < 4;) {
-            fld[nf++] = p;
-            char *c = strchr (p, ',');
-            if (!c)
-                break;
-            *c = '\0';
-            p = c + 1;
-        }
-        if (nf != 3) {
-            err_set (err, err_len, "%s:%u: expected 3 fields (patch,hour,gust), got %s", path, line,
-                     nf > 3 ? "more" : nf == 2 ? "2" : "1");
-            goto fail;
-        }
-        for (int i = 0; i < 3; i++)
-            fld[i] = s_trim (fld[i]);
-        if (!header) {
-            if (strcasecmp (fld[0], "patch") != 0 || strcasecmp (fld[1], "hour") != 0 ||
-                strcasecmp (fld[2], "gust") != 0) {
-                err_set (err, err_len, "%s:%u: the header must be patch,hour,gust", path, line);
-                goto fail;
-            }
+        int nf = s_csv_fields (s, fld);
+        if (nf != 3)
+            rc = err_fail (r->err, r->err_len, "%s:%u: expected 3 fields (patch,hour,gust), got %s",
+                           r->path, line, nf > 3 ? "more" : nf == 2 ? "2" : "1");
+        else if (header)
+            rc = s_csv_row (r, fld, line);
+        else if (strcasecmp (fld[0], "patch") != 0 || strcasecmp (fld[1], "hour") != 0
+                 || strcasecmp (fld[2], "gust") != 0)
+            rc = err_fail (r->err, r->err_len, "%s:%u: the header must be patch,hour,gust",
+                           r->path, line);
+        else
             header = true;
-            continue;
-        }
-        unsigned long patch, hour;
-        if (!s_parse_uint (fld[0], &patch)) {
-            err_set (err, err_len, "%s:%u: patch '%s' is not a patch index", path, line, fld[0]);
-            goto fail;
-        }
-        if (patch >= area->n_patches) {
-            err_set (err, err_len, "%s:%u: unknown patch %lu (the area has %u patches)", path, line,
-                     patch, area->n_patches);
-            goto fail;
-        }
-        if (s_parse_uint (fld[1], &hour)) {
-            if (hour >= n_hours) {
-                err_set (err, err_len, "%s:%u: hour %lu is outside the %u-hour window", path, line,
-                         hour, n_hours);
-                goto fail;
-            }
-        } else {
-            int64_t t;
-            if (s_parse_timestamp (fld[1], &t) != 0) {
-                err_set (err, err_len,
-                         "%s:%u: hour '%s' is neither an hour index nor a UTC timestamp "
-                         "YYYY-MM-DDTHH:MM[:SS][Z]", path, line, fld[1]);
-                goto fail;
-            }
-            int64_t off = t - start_unix;
-            if (off % 3600 != 0) {
-                err_set (err, err_len, "%s:%u: timestamp %s is not on a whole hour of the window",
-                         path, line, fld[1]);
-                goto fail;
-            }
-            if (off < 0 || off / 3600 >= (int64_t) n_hours)
-                continue;
-            hour = (unsigned long) (off / 3600);
-        }
-        char *end;
-        errno = 0;
-        double g = strtod (fld[2], &end);
-        if (!*fld[2] || *end != '\0' || errno == ERANGE || !isfinite (g) || g < 0) {
-            err_set (err, err_len, "%s:%u: gust '%s' is not a finite number >= 0 (m/s)", path, line,
-                     fld[2]);
-            goto fail;
-        }
-        size_t k = (size_t) hour * area->n_patches + patch;
-        if (line_of[k]) {
-            err_set (err, err_len, "%s:%u: duplicate row for patch %lu hour %lu (first at line %u)",
-                     path, line, patch, hour, line_of[k]);
-            goto fail;
-        }
-        line_of[k] = line;
-        out->gust[k] = (float) g;
     }
-    if (ferror (f)) {
-        err_set (err, err_len, "%s:%u: read error", path, line);
-        goto fail;
-    }
-    if (!header) {
-        err_set (err, err_len, "%s:%u: empty file, expected the header patch,hour,gust", path, line);
-        goto fail;
-    }
-    size_t n_missing = 0, first = 0;
+    free (buf);
+    if (rc != 0)
+        return -1;
+    if (ferror (f))
+        return err_fail (r->err, r->err_len, "%s:%u: read error", r->path, line);
+    if (!header)
+        return err_fail (r->err, r->err_len,
+                         "%s:%u: empty file, expected the header patch,hour,gust", r->path, line);
+    size_t cells = (size_t) r->n_hours * r->area->n_patches, n_missing = 0, first = 0;
     for (size_t k = 0; k < cells; k++)
-        if (!line_of[k] && n_missing++ == 0)
+        if (!r->line_of[k] && n_missing++ == 0)
             first = k;
-    if (n_missing) {
-        err_set (err, err_len, "%s:%u: end of file: no row for patch %zu hour %zu (%zu rows missing)",
-                 path, line, first % area->n_patches, first / area->n_patches, n_missing);
-        goto fail;
-    }
-    free (buf);
-    free (line_of);
-    fclose (f);
+    if (n_missing)
+        return err_fail (r->err, r->err_len,
+                         "%s:%u: end of file: no row for patch %zu hour %zu (%zu rows missing)",
+                         r->path, line, first % r->area->n_patches, first / r->area->n_patches,
+                         n_missing);
     return 0;
-fail:
-    free (buf);
-    free (line_of);
-    fclose (f);
-    event_free (out);
+}
+
+int weather_csv (const char *path, const area_t *area, int64_t start_unix, uint32_t n_hours,
+                 event_t *out, char *err, size_t err_len)
+{
     memset (out, 0, sizeof *out);
-    return -1;
+    if (!area || area->n_patches == 0 || n_hours == 0)
+        return err_fail (err, err_len, "%s: need at least one hour and an area with patches",
+                         path);
+    FILE *f = fopen (path, "r");
+    if (!f)
+        return err_fail (err, err_len, "%s: %s", path, strerror (errno));
+    csv_read_t r = {.path = path, .area = area, .start = start_unix, .n_hours = n_hours,
+                    .out = out, .err = err, .err_len = err_len};
+    r.line_of = calloc ((size_t) n_hours * area->n_patches, sizeof *r.line_of);
+    int rc;
+    if (!r.line_of || event_alloc (out, n_hours, area->n_patches, 0) != 0)
+        rc = err_fail (err, err_len, "out of memory");
+    else {
+        out->start_unix = start_unix;
+        rc = s_csv_lines (&r, f);
+    }
+    free (r.line_of);
+    fclose (f);
+    if (rc != 0) {
+        event_free (out);
+        memset (out, 0, sizeof *out);
+    }
+    return rc;
 }

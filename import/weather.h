@@ -75,8 +75,9 @@ int weather_grib_files (const char *const *paths, size_t n, weather_field_t fiel
  * `patch,hour,gust` (case-insensitive, spaces around fields allowed, CRLF
  * accepted, blank lines skipped). patch is the 0-based patch index of area;
  * hour is either a 0-based integer hour of the window (0..n_hours-1, else
- * an error) or a UTC timestamp "YYYY-MM-DDTHH:MM[:SS][Z]" (a space may
- * replace the T) that must fall on a whole hour; timestamped rows outside
+ * an error) or a time in utc.h's grammar, such as "YYYY-MM-DDTHH:MM[:SS][Z]"
+ * (a space may replace the T; no zone means UTC, an offset is applied),
+ * that must fall on a whole hour; timestamped rows outside
  * the window are ignored, like GRIB messages. gust is a finite number >= 0
  * in m/s. Every (patch, hour) of the window must appear exactly once.
  * Errors name path:line (a missing row names the end of the file and the
