@@ -416,3 +416,8 @@ int area_validate (const area_t *self, char *err, size_t err_len)
         return -1;
     return s_check_tree (self, err, err_len);
 }
+
+void area_drop_sewer (area_t *self)
+{
+    s_free_sewer (self);
+}

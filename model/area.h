@@ -103,4 +103,9 @@ int area_validate (const area_t *self, char *err, size_t err_len);
 /* Total customers (sum of cust_count). */
 uint64_t area_total_customers (const area_t *self);
 
+/* Removes the area's sewer layer (frees the arrays area_add_sewer
+ * allocated, zeroes its counts), so that an importer can attach a new one.
+ * Safe on an area without one. */
+void area_drop_sewer (area_t *self);
+
 #endif
