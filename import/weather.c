@@ -17,6 +17,7 @@
  */
 #include "weather.h"
 #include "errmsg.h"
+#include "fileio.h"
 #include "utc.h"
 #include "vec.h"
 
@@ -1058,17 +1059,20 @@ static int s_csv_row (csv_read_t *r, char **fld, uint32_t line)
     return 0;
 }
 
-/* Every line of f: the header, then the rows. 0 / -1. */
-static int s_csv_lines (csv_read_t *r, FILE *f)
+/* Every line of the file's text buf (len bytes, split in place): the
+ * header, then the rows. 0 / -1. */
+static int s_csv_lines (csv_read_t *r, char *buf, size_t len)
 {
-    char *buf = NULL;
-    size_t cap = 0;
     uint32_t line = 0;
     bool header = false;
     int rc = 0;
-    while (rc == 0 && getline (&buf, &cap, f) >= 0) {
+    for (char *p = buf, *end = buf + len; rc == 0 && p < end;) {
+        char *nl = memchr (p, '\n', (size_t) (end - p));
+        if (nl)
+            *nl = '\0';
+        char *s = s_trim (p);
+        p = nl ? nl + 1 : end;
         line++;
-        char *s = s_trim (buf);
         if (!*s)
             continue;
         char *fld[4] = {NULL};
@@ -1085,11 +1089,8 @@ static int s_csv_lines (csv_read_t *r, FILE *f)
         else
             header = true;
     }
-    free (buf);
     if (rc != 0)
         return -1;
-    if (ferror (f))
-        return err_fail (r->err, r->err_len, "%s:%u: read error", r->path, line);
     if (!header)
         return err_fail (r->err, r->err_len,
                          "%s:%u: empty file, expected the header patch,hour,gust", r->path, line);
@@ -1112,9 +1113,10 @@ int weather_csv (const char *path, const area_t *area, int64_t start_unix, uint3
     if (!area || area->n_patches == 0 || n_hours == 0)
         return err_fail (err, err_len, "%s: need at least one hour and an area with patches",
                          path);
-    FILE *f = fopen (path, "r");
-    if (!f)
-        return err_fail (err, err_len, "%s: %s", path, strerror (errno));
+    size_t len = 0;
+    char *buf = file_read (path, &len, err, err_len);
+    if (!buf)
+        return -1;
     csv_read_t r = {.path = path, .area = area, .start = start_unix, .n_hours = n_hours,
                     .out = out, .err = err, .err_len = err_len};
     r.line_of = calloc ((size_t) n_hours * area->n_patches, sizeof *r.line_of);
@@ -1123,10 +1125,10 @@ int weather_csv (const char *path, const area_t *area, int64_t start_unix, uint3
         rc = err_fail (err, err_len, "out of memory");
     else {
         out->start_unix = start_unix;
-        rc = s_csv_lines (&r, f);
+        rc = s_csv_lines (&r, buf, len);
     }
     free (r.line_of);
-    fclose (f);
+    free (buf);
     if (rc != 0) {
         event_free (out);
         memset (out, 0, sizeof *out);
