@@ -3,6 +3,7 @@
  * (dss_model.h): element tables, buses, the string pool and warnings.
  */
 #include "dss_model.h"
+#include "vec.h"
 
 #include <ctype.h>
 #include <stdarg.h>
@@ -24,14 +25,8 @@ void dss_model_warn (dss_model_t *m, const char *fmt, ...)
 
 char *dss_model_keep (dss_model_t *m, const char *s)
 {
-    if (m->n_pool == m->cap_pool) {
-        size_t cap = m->cap_pool ? m->cap_pool * 2 : 256;
-        char **np = realloc (m->pool, cap * sizeof *np);
-        if (!np)
-            return NULL;
-        m->pool = np;
-        m->cap_pool = cap;
-    }
+    if (VEC_RESERVE (m->pool, m->cap_pool, m->n_pool + 1) != 0)
+        return NULL;
     char *c = strdup (s);
     if (c)
         m->pool[m->n_pool++] = c;
@@ -40,19 +35,13 @@ char *dss_model_keep (dss_model_t *m, const char *s)
 
 uint32_t dss_table_new (dss_table_t *t, const char *key, int *redefined)
 {
-    uint32_t idx = dss_map_get (&t->map, key);
+    uint32_t idx = strmap_get (&t->map, key);
     *redefined = idx != DSS_NONE;
     if (idx == DSS_NONE) {
-        if (t->n == t->cap) {
-            uint32_t cap = t->cap ? t->cap * 2 : 64;
-            void *ni = realloc (t->items, (size_t) cap * t->size);
-            if (!ni)
-                return DSS_NONE;
-            t->items = ni;
-            t->cap = cap;
-        }
+        if (vec_reserve (&t->items, &t->cap, (size_t) t->n + 1, t->size) != 0)
+            return DSS_NONE;
         idx = t->n++;
-        if (dss_map_put (&t->map, key, idx) != 0)
+        if (strmap_put (&t->map, key, idx) != 0)
             return DSS_NONE;
     }
     memset ((char *) t->items + (size_t) idx * t->size, 0, t->size);
@@ -62,7 +51,7 @@ uint32_t dss_table_new (dss_table_t *t, const char *key, int *redefined)
 static void s_tab_free (dss_table_t *t)
 {
     free (t->items);
-    dss_map_free (&t->map);
+    strmap_free (&t->map);
     size_t size = t->size;
     memset (t, 0, sizeof *t);
     t->size = size;
@@ -78,7 +67,7 @@ void dss_model_free (dss_model_t *m)
     free (m->bus);
     m->bus = NULL;
     m->n_bus = m->cap_bus = 0;
-    dss_map_free (&m->bus_map);
+    strmap_free (&m->bus_map);
     s_tab_free (&m->lines);
     s_tab_free (&m->codes);
     s_tab_free (&m->geoms);
@@ -122,21 +111,15 @@ uint32_t dss_model_bus (dss_model_t *m, const char *spec, int *phases)
         *phases = ph;
     if (!key[0])
         return DSS_NONE;
-    uint32_t idx = dss_map_get (&m->bus_map, key);
+    uint32_t idx = strmap_get (&m->bus_map, key);
     if (idx != DSS_NONE)
         return idx;
-    if (m->n_bus == m->cap_bus) {
-        uint32_t cap = m->cap_bus ? m->cap_bus * 2 : 256;
-        dss_bus_t *nb = realloc (m->bus, cap * sizeof *nb);
-        if (!nb)
-            return DSS_NONE;
-        m->bus = nb;
-        m->cap_bus = cap;
-    }
+    if (VEC_RESERVE (m->bus, m->cap_bus, (size_t) m->n_bus + 1) != 0)
+        return DSS_NONE;
     dss_bus_t *b = &m->bus[m->n_bus];
     memset (b, 0, sizeof *b);
     b->name = dss_model_keep (m, key);
-    if (!b->name || dss_map_put (&m->bus_map, key, m->n_bus) != 0)
+    if (!b->name || strmap_put (&m->bus_map, key, m->n_bus) != 0)
         return DSS_NONE;
     return m->n_bus++;
 }

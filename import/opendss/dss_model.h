@@ -13,7 +13,7 @@
 #ifndef RESIL_DSS_MODEL_H
 #define RESIL_DSS_MODEL_H
 
-#include "dss_map.h"
+#include "strmap.h"
 #include "opendss.h"
 
 #include <stddef.h>
@@ -94,8 +94,9 @@ typedef struct {
 typedef struct {
     void *items;
     size_t size;
-    uint32_t n, cap;
-    dss_map_t map;
+    uint32_t n;
+    size_t cap;
+    strmap_t map;
 } dss_table_t;
 
 /* The classes the importer knows (dss_elem_class). */
@@ -112,8 +113,9 @@ typedef struct {
     char **pool;
     size_t n_pool, cap_pool;
     dss_bus_t *bus;
-    uint32_t n_bus, cap_bus;
-    dss_map_t bus_map;
+    uint32_t n_bus;
+    size_t cap_bus;
+    strmap_t bus_map;
     dss_table_t lines, codes, geoms, xfmrs, xcodes, loads, swts;
     int has_circuit;
     char *circ_label;
