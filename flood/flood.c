@@ -30,6 +30,7 @@
  * no stepping and no GEOS work.
  */
 #include "flood.h"
+#include "errmsg.h"
 
 #include <geos_c.h>
 #include <math.h>
@@ -117,9 +118,8 @@ static void s_geos_notice (const char *msg, void *arg)
 /* Writes "flood: <what>: <GEOS message>" to err. */
 static int s_gfail (flood_t *self, char *err, size_t err_len, const char *what)
 {
-    snprintf (err, err_len, "flood: %s failed: %s", what,
-              self->gmsg[0] ? self->gmsg : "no message from GEOS");
-    return -1;
+    return err_fail (err, err_len, "flood: %s failed: %s", what,
+                     self->gmsg[0] ? self->gmsg : "no message from GEOS");
 }
 
 void flood_result_free (flood_result_t *r)
@@ -148,40 +148,32 @@ static int s_check_sewer (const area_t *a, char *err, size_t err_len)
 {
     if (a->n_conduits == 0 || !a->conduit_from || !a->conduit_to || !a->conduit_length
         || !a->conduit_vert || !a->vert_x || !a->vert_y) {
-        snprintf (err, err_len, "flood: the study area %s has no sewer layer", a->name);
-        return -1;
+        return err_fail (err, err_len, "flood: the study area %s has no sewer layer", a->name);
     }
-    if (a->n_pumps > 0 && (!a->pump_node || !a->pump_power_node)) {
-        snprintf (err, err_len, "flood: the sewer layer has %u pumps but no pump arrays", a->n_pumps);
-        return -1;
-    }
-    if (a->conduit_vert[0] != 0 || a->conduit_vert[a->n_conduits] != a->n_vertices) {
-        snprintf (err, err_len, "flood: conduit vertex offsets must run from 0 to n_vertices (%u)",
-                  a->n_vertices);
-        return -1;
-    }
+    if (a->n_pumps > 0 && (!a->pump_node || !a->pump_power_node))
+        return err_fail (err, err_len,
+                         "flood: the sewer layer has %u pumps but no pump arrays", a->n_pumps);
+    if (a->conduit_vert[0] != 0 || a->conduit_vert[a->n_conduits] != a->n_vertices)
+        return err_fail (err, err_len,
+                         "flood: conduit vertex offsets must run from 0 to n_vertices (%u)",
+                         a->n_vertices);
     for (uint32_t c = 0; c < a->n_conduits; c++) {
-        if (a->conduit_from[c] >= a->n_sewer_nodes || a->conduit_to[c] >= a->n_sewer_nodes) {
-            snprintf (err, err_len, "flood: conduit %u has an end outside the %u sewer nodes",
-                      c, a->n_sewer_nodes);
-            return -1;
-        }
-        if (a->conduit_vert[c + 1] < a->conduit_vert[c] + 2 || a->conduit_vert[c + 1] > a->n_vertices) {
-            snprintf (err, err_len, "flood: conduit %u needs at least two vertices", c);
-            return -1;
-        }
-        if (!(a->conduit_length[c] > 0.0) || !isfinite (a->conduit_length[c])) {
-            snprintf (err, err_len, "flood: conduit %u has length %g, need a finite length > 0",
-                      c, a->conduit_length[c]);
-            return -1;
-        }
+        if (a->conduit_from[c] >= a->n_sewer_nodes || a->conduit_to[c] >= a->n_sewer_nodes)
+            return err_fail (err, err_len,
+                             "flood: conduit %u has an end outside the %u sewer nodes",
+                             c, a->n_sewer_nodes);
+        if (a->conduit_vert[c + 1] < a->conduit_vert[c] + 2 || a->conduit_vert[c + 1] > a->n_vertices)
+            return err_fail (err, err_len, "flood: conduit %u needs at least two vertices", c);
+        if (!(a->conduit_length[c] > 0.0) || !isfinite (a->conduit_length[c]))
+            return err_fail (err, err_len,
+                             "flood: conduit %u has length %g, need a finite length > 0",
+                             c, a->conduit_length[c]);
     }
     for (uint32_t p = 0; p < a->n_pumps; p++)
-        if (a->pump_node[p] >= a->n_sewer_nodes || a->pump_power_node[p] >= a->n_nodes) {
-            snprintf (err, err_len, "flood: pump %u sits on sewer node %u or is fed from power "
-                      "node %u, out of range", p, a->pump_node[p], a->pump_power_node[p]);
-            return -1;
-        }
+        if (a->pump_node[p] >= a->n_sewer_nodes || a->pump_power_node[p] >= a->n_nodes)
+            return err_fail (err, err_len,
+                             "flood: pump %u sits on sewer node %u or is fed from power "
+                             "node %u, out of range", p, a->pump_node[p], a->pump_power_node[p]);
     return 0;
 }
 
@@ -332,7 +324,7 @@ static int s_build_upstream (flood_t *self, char *err, size_t err_len)
     rc = 0;
     goto done;
 oom:
-    snprintf (err, err_len, "flood: out of memory for the upstream lists of %u pumps", self->np);
+    err_set (err, err_len, "flood: out of memory for the upstream lists of %u pumps", self->np);
 done:
     free (in_off);
     free (in_c);
@@ -350,7 +342,7 @@ flood_t *flood_new (const area_t *area, char *err, size_t err_len)
         return NULL;
     flood_t *self = calloc (1, sizeof *self);
     if (!self) {
-        snprintf (err, err_len, "flood: out of memory");
+        err_set (err, err_len, "flood: out of memory");
         return NULL;
     }
     self->area = area;
@@ -359,7 +351,7 @@ flood_t *flood_new (const area_t *area, char *err, size_t err_len)
     self->ncust = area->n_customers;
     self->ctx = GEOS_init_r ();
     if (!self->ctx) {
-        snprintf (err, err_len, "flood: GEOS_init_r failed");
+        err_set (err, err_len, "flood: GEOS_init_r failed");
         goto fail;
     }
     GEOSContext_setErrorMessageHandler_r (self->ctx, s_geos_error, self);
@@ -389,8 +381,8 @@ flood_t *flood_new (const area_t *area, char *err, size_t err_len)
         || !self->set || !self->set2 || !self->newc || !self->leave || !self->add || !self->reach
         || !self->k || !self->cur || !self->front_iv || !self->stamp || !self->cflag || !self->fl
         || !self->wkb) {
-        snprintf (err, err_len, "flood: out of memory for %u conduits and %u customers",
-                  self->nc, self->ncust);
+        err_set (err, err_len, "flood: out of memory for %u conduits and %u customers",
+                 self->nc, self->ncust);
         goto fail;
     }
     /* WKB as PostGIS reads it, the same bytes on every machine. */
@@ -420,7 +412,7 @@ flood_t *flood_new (const area_t *area, char *err, size_t err_len)
             double x = area->vert_x[v0 + j], y = area->vert_y[v0 + j];
             if (!isfinite (x) || !isfinite (y)) {
                 GEOSCoordSeq_destroy_r (self->ctx, seq);
-                snprintf (err, err_len, "flood: conduit %u has a non-finite vertex", c);
+                err_set (err, err_len, "flood: conduit %u has a non-finite vertex", c);
                 goto fail;
             }
             GEOSCoordSeq_setXY_r (self->ctx, seq, j, x, y);
@@ -440,9 +432,9 @@ flood_t *flood_new (const area_t *area, char *err, size_t err_len)
         }
         char valid = GEOSisValid_r (self->ctx, self->line[c]);
         if (valid != 1) {
-            snprintf (err, err_len, "flood: conduit %u is not a valid linestring%s%s", c,
-                      valid == 2 ? ": " : " (fewer than two distinct vertices)",
-                      valid == 2 ? self->gmsg : "");
+            err_set (err, err_len, "flood: conduit %u is not a valid linestring%s%s", c,
+                     valid == 2 ? ": " : " (fewer than two distinct vertices)",
+                     valid == 2 ? self->gmsg : "");
             goto fail;
         }
         GEOSSTRtree_insert_r (self->ctx, self->ctree, self->line[c], (void *) (uintptr_t) (c + 1));
@@ -452,7 +444,7 @@ flood_t *flood_new (const area_t *area, char *err, size_t err_len)
      * of megabytes per worker for nothing. */
     for (uint32_t i = 0; i < self->ncust; i++) {
         if (!isfinite (area->cust_x[i]) || !isfinite (area->cust_y[i])) {
-            snprintf (err, err_len, "flood: customer %u has a non-finite position", i);
+            err_set (err, err_len, "flood: customer %u has a non-finite position", i);
             goto fail;
         }
         GEOSGeometry *pt = GEOSGeom_createPointFromXY_r (self->ctx, area->cust_x[i], area->cust_y[i]);
@@ -547,21 +539,17 @@ int flood_check_config (const config_t *cfg, char *err, size_t err_len)
         {"shrink_max_m", cfg->shrink_max_m, 0.0, 1},
     };
     for (size_t i = 0; i < sizeof f / sizeof f[0]; i++)
-        if (!isfinite (f[i].v) || (f[i].strict ? !(f[i].v > f[i].lo) : !(f[i].v >= f[i].lo))) {
-            snprintf (err, err_len, "%s.%s: must be a finite number %s 0, got %g", cfg->name,
-                      f[i].name, f[i].strict ? ">" : ">=", f[i].v);
-            return -1;
-        }
-    if (cfg->grow_max_m < cfg->grow_min_m) {
-        snprintf (err, err_len, "%s.grow_max_m: must be >= grow_min_m (%g), got %g", cfg->name,
-                  cfg->grow_min_m, cfg->grow_max_m);
-        return -1;
-    }
-    if (cfg->shrink_max_m < cfg->shrink_min_m) {
-        snprintf (err, err_len, "%s.shrink_max_m: must be >= shrink_min_m (%g), got %g", cfg->name,
-                  cfg->shrink_min_m, cfg->shrink_max_m);
-        return -1;
-    }
+        if (!isfinite (f[i].v) || (f[i].strict ? !(f[i].v > f[i].lo) : !(f[i].v >= f[i].lo)))
+            return err_fail (err, err_len, "%s.%s: must be a finite number %s 0, got %g", cfg->name,
+                             f[i].name, f[i].strict ? ">" : ">=", f[i].v);
+    if (cfg->grow_max_m < cfg->grow_min_m)
+        return err_fail (err, err_len,
+                         "%s.grow_max_m: must be >= grow_min_m (%g), got %g", cfg->name,
+                         cfg->grow_min_m, cfg->grow_max_m);
+    if (cfg->shrink_max_m < cfg->shrink_min_m)
+        return err_fail (err, err_len,
+                         "%s.shrink_max_m: must be >= shrink_min_m (%g), got %g", cfg->name,
+                         cfg->shrink_min_m, cfg->shrink_max_m);
     return 0;
 }
 
@@ -933,10 +921,8 @@ static int s_count_customers (flood_t *self, const GEOSGeometry *poly, uint64_t 
     for (int i = 0; i < parts; i++)
         GEOSSTRtree_query_r (self->ctx, self->utree, GEOSGetGeometryN_r (self->ctx, poly, i),
                              s_cand_push, self);
-    if (self->cand_oom) {
-        snprintf (err, err_len, "flood: out of memory for the candidate customers");
-        return -1;
-    }
+    if (self->cand_oom)
+        return err_fail (err, err_len, "flood: out of memory for the candidate customers");
     const GEOSPreparedGeometry *prep = GEOSPrepare_r (self->ctx, poly);
     if (!prep)
         return s_gfail (self, err, err_len, "GEOSPrepare");
@@ -969,22 +955,19 @@ static int s_count_customers (flood_t *self, const GEOSGeometry *poly, uint64_t 
 static int s_check_outages (const flood_t *self, const interval_t *const *outages,
                           const uint32_t *n_outages, char *err, size_t err_len)
 {
-    if (self->np > 0 && (!outages || !n_outages)) {
-        snprintf (err, err_len, "flood: no pump outage arrays given for %u pumps", self->np);
-        return -1;
-    }
+    if (self->np > 0 && (!outages || !n_outages))
+        return err_fail (err, err_len, "flood: no pump outage arrays given for %u pumps", self->np);
     for (uint32_t p = 0; p < self->np; p++) {
         const interval_t *iv = outages[p];
-        if (n_outages[p] > 0 && !iv) {
-            snprintf (err, err_len, "flood: pump %u has %u outages but no array", p, n_outages[p]);
-            return -1;
-        }
+        if (n_outages[p] > 0 && !iv)
+            return err_fail (err, err_len,
+                             "flood: pump %u has %u outages but no array", p, n_outages[p]);
         for (uint32_t i = 0; i < n_outages[p]; i++)
             if (!isfinite (iv[i].start) || !isfinite (iv[i].end) || !(iv[i].start >= 0.0)
                 || !(iv[i].end > iv[i].start) || (i > 0 && iv[i].start < iv[i - 1].end)) {
-                snprintf (err, err_len, "flood: pump %u outage %u [%g, %g) is not a sorted, "
-                          "disjoint, non-empty interval from hour 0 on", p, i, iv[i].start, iv[i].end);
-                return -1;
+                return err_fail (err, err_len, "flood: pump %u outage %u [%g, %g) is not a sorted, "
+                                 "disjoint, non-empty interval from hour 0 on",
+                                 p, i, iv[i].start, iv[i].end);
             }
     }
     return 0;
@@ -1004,8 +987,8 @@ static int s_write_wkb (flood_t *self, const GEOSGeometry *peak, flood_result_t 
             return s_gfail (self, err, err_len, "MultiPolygon of the peak polygon");
         g = multi;
     } else if (type != GEOS_MULTIPOLYGON) {
-        snprintf (err, err_len, "flood: the peak flood polygon has GEOS type %d, not a polygon", type);
-        return -1;
+        return err_fail (err, err_len,
+                         "flood: the peak flood polygon has GEOS type %d, not a polygon", type);
     }
     size_t len = 0;
     unsigned char *buf = GEOSWKBWriter_write_r (self->ctx, self->wkb, g, &len);
@@ -1017,8 +1000,7 @@ static int s_write_wkb (flood_t *self, const GEOSGeometry *peak, flood_result_t 
         uint8_t *p = realloc (out->peak_wkb, len);
         if (!p) {
             GEOSFree_r (self->ctx, buf);
-            snprintf (err, err_len, "flood: out of memory for %zu bytes of WKB", len);
-            return -1;
+            return err_fail (err, err_len, "flood: out of memory for %zu bytes of WKB", len);
         }
         out->peak_wkb = p;
         out->peak_wkb_cap = len;
@@ -1075,7 +1057,7 @@ int flood_run (flood_t *self, const config_t *cfg, const interval_t *const *outa
     int rc = -1;
     for (double t = t_first;; t += 1.0) {
         if (t > t_limit) {
-            snprintf (err, err_len, "flood: the flood did not recede by hour %g", t_limit);
+            err_set (err, err_len, "flood: the flood did not recede by hour %g", t_limit);
             goto done;
         }
         for (uint32_t p = 0; p < self->np; p++)
@@ -1172,7 +1154,7 @@ int flood_run (flood_t *self, const config_t *cfg, const interval_t *const *outa
     if (self->n_fl > out->flooded_cap) {
         uint32_t *p = realloc (out->flooded, (size_t) self->n_fl * sizeof *p);
         if (!p) {
-            snprintf (err, err_len, "flood: out of memory for %u flooded customers", self->n_fl);
+            err_set (err, err_len, "flood: out of memory for %u flooded customers", self->n_fl);
             goto done;
         }
         out->flooded = p;

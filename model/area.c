@@ -6,6 +6,7 @@
  * the power graph is a forest of radial feeders.
  */
 #include "area.h"
+#include "errmsg.h"
 
 #include <math.h>
 #include <stdio.h>
@@ -185,7 +186,7 @@ static int s_check_tree (const area_t *self, char *err, size_t err_len)
     uint32_t *root_of = malloc ((self->n_nodes ? self->n_nodes : 1) * sizeof *root_of);
     uint32_t *path = malloc ((self->n_nodes ? self->n_nodes : 1) * sizeof *path);
     if (!in_edge || !root_of || !path) {
-        snprintf (err, err_len, "area: out of memory validating %u nodes", self->n_nodes);
+        err_set (err, err_len, "area: out of memory validating %u nodes", self->n_nodes);
         goto done;
     }
     for (uint32_t n = 0; n < self->n_nodes; n++) {
@@ -195,9 +196,9 @@ static int s_check_tree (const area_t *self, char *err, size_t err_len)
     for (uint32_t e = 0; e < self->n_edges; e++) {
         uint32_t to = self->edge_to[e];
         if (in_edge[to] != none) {
-            snprintf (err, err_len,
-                      "area: node %u has two incoming edges (%u and %u); the graph is not radial",
-                      to, in_edge[to], e);
+            err_set (err, err_len,
+                     "area: node %u has two incoming edges (%u and %u); the graph is not radial",
+                     to, in_edge[to], e);
             goto done;
         }
         in_edge[to] = e;
@@ -205,13 +206,13 @@ static int s_check_tree (const area_t *self, char *err, size_t err_len)
     for (uint32_t f = 0; f < self->n_feeders; f++) {
         uint32_t r = self->feeder_root[f];
         if (in_edge[r] != none) {
-            snprintf (err, err_len, "area: feeder %u root node %u has incoming edge %u",
-                      f, r, in_edge[r]);
+            err_set (err, err_len, "area: feeder %u root node %u has incoming edge %u",
+                     f, r, in_edge[r]);
             goto done;
         }
         if (root_of[r] != none) {
-            snprintf (err, err_len, "area: node %u is the root of feeders %u and %u",
-                      r, root_of[r], f);
+            err_set (err, err_len, "area: node %u is the root of feeders %u and %u",
+                     r, root_of[r], f);
             goto done;
         }
         root_of[r] = f;
@@ -222,9 +223,9 @@ static int s_check_tree (const area_t *self, char *err, size_t err_len)
         uint32_t len = 0, cur = n, found = none;
         while (root_of[cur] == none) {
             if (in_edge[cur] == none) {
-                snprintf (err, err_len,
-                          "area: node %u is not reachable from any feeder root "
-                          "(node %u has no incoming edge and is not a root)", n, cur);
+                err_set (err, err_len,
+                         "area: node %u is not reachable from any feeder root "
+                         "(node %u has no incoming edge and is not a root)", n, cur);
                 goto done;
             }
             root_of[cur] = on_path;
@@ -232,7 +233,7 @@ static int s_check_tree (const area_t *self, char *err, size_t err_len)
             cur = self->edge_from[in_edge[cur]];
         }
         if (root_of[cur] == on_path) {
-            snprintf (err, err_len, "area: node %u lies on a cycle; the graph is not radial", cur);
+            err_set (err, err_len, "area: node %u lies on a cycle; the graph is not radial", cur);
             goto done;
         }
         found = root_of[cur];
@@ -256,162 +257,119 @@ done:
 static int s_check_sewer (const area_t *self, char *err, size_t err_len)
 {
     if (!self->sewer_x) {
-        if (self->n_sewer_nodes || self->n_conduits || self->n_vertices || self->n_pumps) {
-            snprintf (err, err_len, "area: sewer counts are set but the sewer layer is not allocated");
-            return -1;
-        }
+        if (self->n_sewer_nodes || self->n_conduits || self->n_vertices || self->n_pumps)
+            return err_fail (err, err_len,
+                             "area: sewer counts are set but the sewer layer is not allocated");
         return 0;
     }
     for (uint32_t n = 0; n < self->n_sewer_nodes; n++)
-        if (!isfinite (self->sewer_x[n]) || !isfinite (self->sewer_y[n])) {
-            snprintf (err, err_len, "area: sewer node %u has a non-finite coordinate", n);
-            return -1;
-        }
-    if (self->conduit_vert[0] != 0) {
-        snprintf (err, err_len, "area: conduit vertex offsets must start at 0, got %u",
-                  self->conduit_vert[0]);
-        return -1;
-    }
-    if (self->conduit_vert[self->n_conduits] != self->n_vertices) {
-        snprintf (err, err_len,
-                  "area: conduit vertex offsets must end at the vertex count %u, got %u",
-                  self->n_vertices, self->conduit_vert[self->n_conduits]);
-        return -1;
-    }
+        if (!isfinite (self->sewer_x[n]) || !isfinite (self->sewer_y[n]))
+            return err_fail (err, err_len, "area: sewer node %u has a non-finite coordinate", n);
+    if (self->conduit_vert[0] != 0)
+        return err_fail (err, err_len, "area: conduit vertex offsets must start at 0, got %u",
+                         self->conduit_vert[0]);
+    if (self->conduit_vert[self->n_conduits] != self->n_vertices)
+        return err_fail (err, err_len,
+                         "area: conduit vertex offsets must end at the vertex count %u, got %u",
+                         self->n_vertices, self->conduit_vert[self->n_conduits]);
     for (uint32_t c = 0; c < self->n_conduits; c++) {
         uint32_t v0 = self->conduit_vert[c], v1 = self->conduit_vert[c + 1];
-        if (v1 < v0 || v1 > self->n_vertices) {
-            snprintf (err, err_len,
-                      "area: conduit %u vertex offsets %u..%u are not monotone within %u vertices",
-                      c, v0, v1, self->n_vertices);
-            return -1;
-        }
-        if (v1 - v0 < 2) {
-            snprintf (err, err_len, "area: conduit %u has %u vertices, needs at least 2",
-                      c, v1 - v0);
-            return -1;
-        }
+        if (v1 < v0 || v1 > self->n_vertices)
+            return err_fail (err, err_len,
+                             "area: conduit %u vertex offsets %u..%u are not monotone "
+                             "within %u vertices",
+                             c, v0, v1, self->n_vertices);
+        if (v1 - v0 < 2)
+            return err_fail (err, err_len, "area: conduit %u has %u vertices, needs at least 2",
+                             c, v1 - v0);
         if (self->conduit_from[c] >= self->n_sewer_nodes
             || self->conduit_to[c] >= self->n_sewer_nodes) {
-            snprintf (err, err_len,
-                      "area: conduit %u references sewer node %u/%u, only %u sewer nodes",
-                      c, self->conduit_from[c], self->conduit_to[c], self->n_sewer_nodes);
-            return -1;
+            return err_fail (err, err_len,
+                             "area: conduit %u references sewer node %u/%u, only %u sewer nodes",
+                             c, self->conduit_from[c], self->conduit_to[c], self->n_sewer_nodes);
         }
-        if (self->conduit_from[c] == self->conduit_to[c]) {
-            snprintf (err, err_len, "area: conduit %u is a self-loop on sewer node %u",
-                      c, self->conduit_from[c]);
-            return -1;
-        }
-        if (!(self->conduit_length[c] > 0.0) || !isfinite (self->conduit_length[c])) {
-            snprintf (err, err_len, "area: conduit %u length must be a finite value > 0, got %g",
-                      c, self->conduit_length[c]);
-            return -1;
-        }
+        if (self->conduit_from[c] == self->conduit_to[c])
+            return err_fail (err, err_len, "area: conduit %u is a self-loop on sewer node %u",
+                             c, self->conduit_from[c]);
+        if (!(self->conduit_length[c] > 0.0) || !isfinite (self->conduit_length[c]))
+            return err_fail (err, err_len,
+                             "area: conduit %u length must be a finite value > 0, got %g",
+                             c, self->conduit_length[c]);
         for (uint32_t v = v0; v < v1; v++)
-            if (!isfinite (self->vert_x[v]) || !isfinite (self->vert_y[v])) {
-                snprintf (err, err_len, "area: conduit %u vertex %u has a non-finite coordinate",
-                          c, v - v0);
-                return -1;
-            }
+            if (!isfinite (self->vert_x[v]) || !isfinite (self->vert_y[v]))
+                return err_fail (err, err_len,
+                                 "area: conduit %u vertex %u has a non-finite coordinate",
+                                 c, v - v0);
     }
     for (uint32_t p = 0; p < self->n_pumps; p++) {
-        if (self->pump_node[p] >= self->n_sewer_nodes) {
-            snprintf (err, err_len, "area: pump %u on sewer node %u out of range (%u sewer nodes)",
-                      p, self->pump_node[p], self->n_sewer_nodes);
-            return -1;
-        }
-        if (self->pump_power_node[p] >= self->n_nodes) {
-            snprintf (err, err_len, "area: pump %u power node %u out of range (%u nodes)",
-                      p, self->pump_power_node[p], self->n_nodes);
-            return -1;
-        }
+        if (self->pump_node[p] >= self->n_sewer_nodes)
+            return err_fail (err, err_len,
+                             "area: pump %u on sewer node %u out of range (%u sewer nodes)",
+                             p, self->pump_node[p], self->n_sewer_nodes);
+        if (self->pump_power_node[p] >= self->n_nodes)
+            return err_fail (err, err_len, "area: pump %u power node %u out of range (%u nodes)",
+                             p, self->pump_power_node[p], self->n_nodes);
     }
     return 0;
 }
 
 int area_validate (const area_t *self, char *err, size_t err_len)
 {
-    if (!self) {
-        snprintf (err, err_len, "area: NULL area");
-        return -1;
-    }
+    if (!self)
+        return err_fail (err, err_len, "area: NULL area");
     for (uint32_t n = 0; n < self->n_nodes; n++)
-        if (!isfinite (self->node_x[n]) || !isfinite (self->node_y[n])) {
-            snprintf (err, err_len, "area: node %u has a non-finite coordinate", n);
-            return -1;
-        }
+        if (!isfinite (self->node_x[n]) || !isfinite (self->node_y[n]))
+            return err_fail (err, err_len, "area: node %u has a non-finite coordinate", n);
     for (uint32_t e = 0; e < self->n_edges; e++) {
-        if (self->edge_from[e] >= self->n_nodes || self->edge_to[e] >= self->n_nodes) {
-            snprintf (err, err_len, "area: edge %u references node %u/%u, only %u nodes",
-                      e, self->edge_from[e], self->edge_to[e], self->n_nodes);
-            return -1;
-        }
-        if (self->edge_from[e] == self->edge_to[e]) {
-            snprintf (err, err_len, "area: edge %u is a self-loop on node %u", e, self->edge_to[e]);
-            return -1;
-        }
-        if (self->edge_kind[e] >= KIND_COUNT) {
-            snprintf (err, err_len, "area: edge %u has unknown kind %u", e, self->edge_kind[e]);
-            return -1;
-        }
-        if (self->edge_overhead[e] > 1) {
-            snprintf (err, err_len, "area: edge %u overhead flag must be 0 or 1, got %u",
-                      e, self->edge_overhead[e]);
-            return -1;
-        }
-        if (!(self->edge_veg[e] >= 0.0f && self->edge_veg[e] <= 1.0f)) {
-            snprintf (err, err_len, "area: edge %u vegetation exposure must be in [0,1], got %g",
-                      e, (double) self->edge_veg[e]);
-            return -1;
-        }
-        if (!(self->edge_length[e] >= 0.0) || !isfinite (self->edge_length[e])) {
-            snprintf (err, err_len, "area: edge %u length must be a finite value >= 0, got %g",
-                      e, self->edge_length[e]);
-            return -1;
-        }
-        if (self->edge_patch[e] >= self->n_patches) {
-            snprintf (err, err_len, "area: edge %u patch %u out of range (%u patches)",
-                      e, self->edge_patch[e], self->n_patches);
-            return -1;
-        }
-        if (self->edge_feeder[e] >= self->n_feeders) {
-            snprintf (err, err_len, "area: edge %u feeder %u out of range (%u feeders)",
-                      e, self->edge_feeder[e], self->n_feeders);
-            return -1;
-        }
+        if (self->edge_from[e] >= self->n_nodes || self->edge_to[e] >= self->n_nodes)
+            return err_fail (err, err_len, "area: edge %u references node %u/%u, only %u nodes",
+                             e, self->edge_from[e], self->edge_to[e], self->n_nodes);
+        if (self->edge_from[e] == self->edge_to[e])
+            return err_fail (err, err_len,
+                             "area: edge %u is a self-loop on node %u", e, self->edge_to[e]);
+        if (self->edge_kind[e] >= KIND_COUNT)
+            return err_fail (err, err_len,
+                             "area: edge %u has unknown kind %u", e, self->edge_kind[e]);
+        if (self->edge_overhead[e] > 1)
+            return err_fail (err, err_len, "area: edge %u overhead flag must be 0 or 1, got %u",
+                             e, self->edge_overhead[e]);
+        if (!(self->edge_veg[e] >= 0.0f && self->edge_veg[e] <= 1.0f))
+            return err_fail (err, err_len,
+                             "area: edge %u vegetation exposure must be in [0,1], got %g",
+                             e, (double) self->edge_veg[e]);
+        if (!(self->edge_length[e] >= 0.0) || !isfinite (self->edge_length[e]))
+            return err_fail (err, err_len,
+                             "area: edge %u length must be a finite value >= 0, got %g",
+                             e, self->edge_length[e]);
+        if (self->edge_patch[e] >= self->n_patches)
+            return err_fail (err, err_len, "area: edge %u patch %u out of range (%u patches)",
+                             e, self->edge_patch[e], self->n_patches);
+        if (self->edge_feeder[e] >= self->n_feeders)
+            return err_fail (err, err_len, "area: edge %u feeder %u out of range (%u feeders)",
+                             e, self->edge_feeder[e], self->n_feeders);
     }
     for (uint32_t f = 0; f < self->n_feeders; f++)
-        if (self->feeder_root[f] >= self->n_nodes) {
-            snprintf (err, err_len, "area: feeder %u root node %u out of range (%u nodes)",
-                      f, self->feeder_root[f], self->n_nodes);
-            return -1;
-        }
+        if (self->feeder_root[f] >= self->n_nodes)
+            return err_fail (err, err_len, "area: feeder %u root node %u out of range (%u nodes)",
+                             f, self->feeder_root[f], self->n_nodes);
     for (uint32_t c = 0; c < self->n_customers; c++) {
-        if (self->cust_node[c] >= self->n_nodes) {
-            snprintf (err, err_len, "area: customer %u on node %u out of range (%u nodes)",
-                      c, self->cust_node[c], self->n_nodes);
-            return -1;
-        }
-        if (!isfinite (self->cust_x[c]) || !isfinite (self->cust_y[c])) {
-            snprintf (err, err_len, "area: customer %u has a non-finite coordinate", c);
-            return -1;
-        }
+        if (self->cust_node[c] >= self->n_nodes)
+            return err_fail (err, err_len, "area: customer %u on node %u out of range (%u nodes)",
+                             c, self->cust_node[c], self->n_nodes);
+        if (!isfinite (self->cust_x[c]) || !isfinite (self->cust_y[c]))
+            return err_fail (err, err_len, "area: customer %u has a non-finite coordinate", c);
     }
     for (uint32_t p = 0; p < self->n_patches; p++) {
         const double *b = self->patch_box + 4 * (size_t) p;
-        if (!(b[0] < b[2]) || !(b[1] < b[3])) {
-            snprintf (err, err_len,
-                      "area: patch %u box must have x0 < x1 and y0 < y1, got (%g,%g)-(%g,%g)",
-                      p, b[0], b[1], b[2], b[3]);
-            return -1;
-        }
+        if (!(b[0] < b[2]) || !(b[1] < b[3]))
+            return err_fail (err, err_len,
+                             "area: patch %u box must have x0 < x1 and y0 < y1, "
+                             "got (%g,%g)-(%g,%g)",
+                             p, b[0], b[1], b[2], b[3]);
     }
     for (uint32_t d = 0; d < self->n_depots; d++)
-        if (!isfinite (self->depot_x[d]) || !isfinite (self->depot_y[d])) {
-            snprintf (err, err_len, "area: depot %u has a non-finite coordinate", d);
-            return -1;
-        }
+        if (!isfinite (self->depot_x[d]) || !isfinite (self->depot_y[d]))
+            return err_fail (err, err_len, "area: depot %u has a non-finite coordinate", d);
     if (s_check_sewer (self, err, err_len) != 0)
         return -1;
     return s_check_tree (self, err, err_len);

@@ -17,6 +17,7 @@
  * hazards with the same function that summed them.
  */
 #include "damage.h"
+#include "errmsg.h"
 #include "fragility.h"
 
 #include <math.h>
@@ -126,19 +127,19 @@ damage_t *damage_new (const area_t *area, const event_t *ev,
     if (fragility_check_config (cfg, err, err_len) != 0)
         return NULL;
     if (ev->n_patches != area->n_patches) {
-        snprintf (err, err_len, "event %s: gusts for %u patches, the study area has %u",
-                  ev->name, ev->n_patches, area->n_patches);
+        err_set (err, err_len, "event %s: gusts for %u patches, the study area has %u",
+                 ev->name, ev->n_patches, area->n_patches);
         return NULL;
     }
     size_t ng = (size_t) ev->n_hours * ev->n_patches;
     if (ng > 0 && !ev->gust) {
-        snprintf (err, err_len, "event %s: no gust array", ev->name);
+        err_set (err, err_len, "event %s: no gust array", ev->name);
         return NULL;
     }
     for (size_t i = 0; i < ng; i++)
         if (!isfinite (ev->gust[i])) {
-            snprintf (err, err_len, "event %s: gust of patch %zu in hour %zu is not finite",
-                      ev->name, i % ev->n_patches, i / ev->n_patches);
+            err_set (err, err_len, "event %s: gust of patch %zu in hour %zu is not finite",
+                     ev->name, i % ev->n_patches, i / ev->n_patches);
             return NULL;
         }
 
@@ -185,7 +186,8 @@ damage_t *damage_new (const area_t *area, const event_t *ev,
         if (!fragility_exposed (area, cfg, e) || !(area->edge_length[e] > 0.0))
             continue;
         if (area->edge_patch[e] >= area->n_patches || area->edge_kind[e] >= KIND_COUNT) {
-            snprintf (err, err_len, "damage: edge %u has an invalid patch or kind (validate the area)", e);
+            err_set (err, err_len,
+                     "damage: edge %u has an invalid patch or kind (validate the area)", e);
             goto fail;
         }
         /* Fill slot n first so that hour_hazard can evaluate it; the slot
@@ -217,7 +219,7 @@ damage_t *damage_new (const area_t *area, const event_t *ev,
     free (tmp_band);
     return self;
 oom:
-    snprintf (err, err_len, "damage: out of memory for %u components", area->n_edges);
+    err_set (err, err_len, "damage: out of memory for %u components", area->n_edges);
 fail:
     free (tmp_band);
     damage_destroy (&self);
@@ -283,10 +285,8 @@ int64_t damage_sample (const damage_t *self, rng_t *r, uint64_t **buf, size_t *c
             if (rng_uniform (r) * q >= self->p[c])
                 continue;
             uint32_t hour = s_failure_hour (self, c, r);
-            if (s_push (buf, cap, n++, (uint64_t) hour << 32 | self->edge[c]) != 0) {
-                snprintf (err, err_len, "damage: out of memory for %zu failures", n);
-                return -1;
-            }
+            if (s_push (buf, cap, n++, (uint64_t) hour << 32 | self->edge[c]) != 0)
+                return err_fail (err, err_len, "damage: out of memory for %zu failures", n);
         }
     }
     qsort (*buf, n, sizeof **buf, s_cmp_u64);

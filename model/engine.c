@@ -12,6 +12,7 @@
  */
 #include "engine.h"
 #include "damage.h"
+#include "errmsg.h"
 #include "metrics.h"
 #include "outage.h"
 #include "restore.h"
@@ -73,7 +74,7 @@ engine_t *engine_new (const area_t *area, char *err, size_t err_len)
         return NULL;
     engine_t *self = calloc (1, sizeof *self);
     if (!self) {
-        snprintf (err, err_len, "engine: out of memory");
+        err_set (err, err_len, "engine: out of memory");
         return NULL;
     }
     self->area = area;
@@ -91,7 +92,7 @@ engine_t *engine_new (const area_t *area, char *err, size_t err_len)
     self->feeder_touched = malloc (nf * sizeof (uint32_t));
     if (!self->mid_x || !self->mid_y || !self->outage || !self->restore || !self->edge_job
         || !self->feeder_acc || !self->feeder_touched) {
-        snprintf (err, err_len, "engine: out of memory for %u edges", area->n_edges);
+        err_set (err, err_len, "engine: out of memory for %u edges", area->n_edges);
         goto fail;
     }
     for (uint32_t e = 0; e < area->n_edges; e++) {
@@ -164,29 +165,25 @@ static int s_reserve_jobs (engine_t *self, uint32_t n)
 /* The restoration fields the damage sampler does not check. */
 static int s_check_restore_config (const config_t *cfg, char *err, size_t err_len)
 {
-    if (cfg->crews == 0) {
-        snprintf (err, err_len, "%s.crews: must be a positive integer, got 0", cfg->name);
-        return -1;
-    }
+    if (cfg->crews == 0)
+        return err_fail (err, err_len, "%s.crews: must be a positive integer, got 0", cfg->name);
     if (!(cfg->repair_min_h >= 0.0) || !(cfg->repair_max_h >= cfg->repair_min_h)
         || !isfinite (cfg->repair_max_h)) {
-        snprintf (err, err_len, "%s.repair: need 0 <= repair_min_h <= repair_max_h, got %g, %g",
-                  cfg->name, cfg->repair_min_h, cfg->repair_max_h);
-        return -1;
+        return err_fail (err, err_len,
+                         "%s.repair: need 0 <= repair_min_h <= repair_max_h, got %g, %g",
+                         cfg->name, cfg->repair_min_h, cfg->repair_max_h);
     }
-    if (cfg->policy < 0 || cfg->policy >= POLICY_COUNT) {
-        snprintf (err, err_len, "%s.policy: unknown policy %d", cfg->name, (int) cfg->policy);
-        return -1;
-    }
-    if (cfg->repair_start != REPAIR_AFTER && cfg->repair_start != REPAIR_DURING) {
-        snprintf (err, err_len, "%s.repair_start: unknown rule %d", cfg->name, (int) cfg->repair_start);
-        return -1;
-    }
+    if (cfg->policy < 0 || cfg->policy >= POLICY_COUNT)
+        return err_fail (err, err_len,
+                         "%s.policy: unknown policy %d", cfg->name, (int) cfg->policy);
+    if (cfg->repair_start != REPAIR_AFTER && cfg->repair_start != REPAIR_DURING)
+        return err_fail (err, err_len,
+                         "%s.repair_start: unknown rule %d", cfg->name, (int) cfg->repair_start);
     if (!isfinite (cfg->safety_gust) || !isfinite (cfg->w_c) || !isfinite (cfg->w_b)
         || !isfinite (cfg->w_d) || !isfinite (cfg->backlog_ramp_h)) {
-        snprintf (err, err_len, "%s: safety gust, hybrid weights and backlog ramp must be finite",
-                  cfg->name);
-        return -1;
+        return err_fail (err, err_len,
+                         "%s: safety gust, hybrid weights and backlog ramp must be finite",
+                         cfg->name);
     }
     return 0;
 }
@@ -197,12 +194,11 @@ int engine_run_episode (engine_t *eng, const damage_t *dmg, const event_t *ev,
                         char *err, size_t err_len)
 {
     const area_t *area = eng->area;
-    if (damage_built_key (dmg) != damage_key (ev, cfg)) {
-        snprintf (err, err_len,
-                  "engine: the damage sampler was not built for event %s under configuration %s",
-                  ev->name, cfg->name);
-        return -1;
-    }
+    if (damage_built_key (dmg) != damage_key (ev, cfg))
+        return err_fail (err, err_len,
+                         "engine: the damage sampler was not built for event %s "
+                         "under configuration %s",
+                         ev->name, cfg->name);
     if (s_check_restore_config (cfg, err, err_len) != 0)
         return -1;
     /* Forget the previous episode's failures first, so that a failure
@@ -219,10 +215,8 @@ int engine_run_episode (engine_t *eng, const damage_t *dmg, const event_t *ev,
     if (nf < 0)
         return -1;
     uint32_t n = (uint32_t) nf;
-    if (s_reserve_jobs (eng, n) != 0) {
-        snprintf (err, err_len, "engine: out of memory for %u failures", n);
-        return -1;
-    }
+    if (s_reserve_jobs (eng, n) != 0)
+        return err_fail (err, err_len, "engine: out of memory for %u failures", n);
     rng_seed (&r, study_seed, ev->name, episode, RNG_STREAM_REPAIR);
     for (uint32_t i = 0; i < n; i++) {
         uint32_t e = (uint32_t) (eng->packed[i] & 0xffffffffu);
@@ -243,10 +237,8 @@ int engine_run_episode (engine_t *eng, const damage_t *dmg, const event_t *ev,
     const float *hour_max = damage_hour_max (dmg, &n_hours);
     if (n_hours > eng->next_ok_cap) {
         uint32_t *p = realloc (eng->next_ok, (size_t) n_hours * sizeof *p);
-        if (!p) {
-            snprintf (err, err_len, "engine: out of memory for %u hours", n_hours);
-            return -1;
-        }
+        if (!p)
+            return err_fail (err, err_len, "engine: out of memory for %u hours", n_hours);
         eng->next_ok = p;
         eng->next_ok_cap = n_hours;
     }
@@ -311,21 +303,18 @@ int engine_node_outages (const engine_t *eng, const uint32_t *nodes, uint32_t n_
                          interval_t **intervals, uint32_t *n_intervals, uint32_t *caps,
                          char *err, size_t err_len)
 {
-    if (!eng->last_ok) {
-        snprintf (err, err_len,
-                  "engine_node_outages: no completed episode to report on (run an episode first)");
-        return -1;
-    }
+    if (!eng->last_ok)
+        return err_fail (err, err_len,
+                         "engine_node_outages: no completed episode to report on "
+                         "(run an episode first)");
     const area_t *area = eng->area;
     const outage_tree_t *tree = eng->tree;
     for (uint32_t k = 0; k < n_nodes; k++) {
         n_intervals[k] = 0;
         uint32_t v = nodes[k];
-        if (v >= area->n_nodes) {
-            snprintf (err, err_len, "engine_node_outages: node %u out of range (%u nodes)",
-                      v, area->n_nodes);
-            return -1;
-        }
+        if (v >= area->n_nodes)
+            return err_fail (err, err_len, "engine_node_outages: node %u out of range (%u nodes)",
+                             v, area->n_nodes);
         uint32_t m = 0;
         for (uint32_t e = tree->node_in_edge[v]; e != OUTAGE_NONE;
              e = tree->node_in_edge[area->edge_from[e]]) {
@@ -335,10 +324,8 @@ int engine_node_outages (const engine_t *eng, const uint32_t *nodes, uint32_t n_
             if (m >= caps[k]) {
                 uint32_t cap = caps[k] ? 2 * caps[k] : 4;
                 interval_t *p = realloc (intervals[k], (size_t) cap * sizeof *p);
-                if (!p) {
-                    snprintf (err, err_len, "engine_node_outages: out of memory");
-                    return -1;
-                }
+                if (!p)
+                    return err_fail (err, err_len, "engine_node_outages: out of memory");
                 intervals[k] = p;
                 caps[k] = cap;
             }
@@ -355,11 +342,10 @@ int64_t engine_last_failures (const engine_t *eng, const uint32_t **edges,
                               const double **fail_t, const double **rest_t,
                               char *err, size_t err_len)
 {
-    if (!eng->last_ok) {
-        snprintf (err, err_len,
-                  "engine_last_failures: no completed episode to report on (run an episode first)");
-        return -1;
-    }
+    if (!eng->last_ok)
+        return err_fail (err, err_len,
+                         "engine_last_failures: no completed episode to report on "
+                         "(run an episode first)");
     *edges = eng->j_edge;
     *fail_t = eng->j_t;
     *rest_t = eng->j_rest;
@@ -387,11 +373,10 @@ int engine_feeder_hours (engine_t *eng, uint32_t **feeders, double **cust_hours,
                          uint32_t *n, uint32_t *cap, char *err, size_t err_len)
 {
     *n = 0;
-    if (!eng->last_ok) {
-        snprintf (err, err_len,
-                  "engine_feeder_hours: no completed episode to report on (run an episode first)");
-        return -1;
-    }
+    if (!eng->last_ok)
+        return err_fail (err, err_len,
+                         "engine_feeder_hours: no completed episode to report on "
+                         "(run an episode first)");
     const outage_tree_t *tree = eng->tree;
     uint32_t nj = eng->last_n;
     for (uint32_t i = 0; i < nj; i++)
@@ -410,10 +395,8 @@ int engine_feeder_hours (engine_t *eng, uint32_t **feeders, double **cust_hours,
             if (m >= eng->chain_cap) {
                 uint32_t c = eng->chain_cap ? 2 * eng->chain_cap : 16;
                 interval_t *p = realloc (eng->chain, (size_t) c * sizeof *p);
-                if (!p) {
-                    snprintf (err, err_len, "engine_feeder_hours: out of memory");
-                    return -1;
-                }
+                if (!p)
+                    return err_fail (err, err_len, "engine_feeder_hours: out of memory");
                 eng->chain = p;
                 eng->chain_cap = c;
             }
@@ -442,9 +425,8 @@ int engine_feeder_hours (engine_t *eng, uint32_t **feeders, double **cust_hours,
         if (!pf || !ph) {
             for (uint32_t k = 0; k < n_touched; k++)
                 eng->feeder_acc[eng->feeder_touched[k]] = 0.0;
-            snprintf (err, err_len, "engine_feeder_hours: out of memory for %u feeders",
-                      n_touched);
-            return -1;
+            return err_fail (err, err_len, "engine_feeder_hours: out of memory for %u feeders",
+                             n_touched);
         }
         *cap = n_touched;
     }

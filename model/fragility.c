@@ -2,43 +2,36 @@
  * fragility.c - wind fragility of one component in one hour (see fragility.h).
  */
 #include "fragility.h"
+#include "errmsg.h"
 
 #include <math.h>
 #include <stdio.h>
 
 int fragility_check_config (const config_t *cfg, char *err, size_t err_len)
 {
-    if (!cfg) {
-        snprintf (err, err_len, "fragility: NULL configuration");
-        return -1;
-    }
-    if (!(cfg->fragility_factor > 0.0) || !isfinite (cfg->fragility_factor)) {
-        snprintf (err, err_len, "%s.fragility_factor: must be a finite number > 0, got %g",
-                  cfg->name, cfg->fragility_factor);
-        return -1;
-    }
+    if (!cfg)
+        return err_fail (err, err_len, "fragility: NULL configuration");
+    if (!(cfg->fragility_factor > 0.0) || !isfinite (cfg->fragility_factor))
+        return err_fail (err, err_len, "%s.fragility_factor: must be a finite number > 0, got %g",
+                         cfg->name, cfg->fragility_factor);
     for (int k = 0; k < KIND_COUNT; k++) {
-        if (!(cfg->kind[k].theta > 0.0) || !isfinite (cfg->kind[k].theta)) {
-            snprintf (err, err_len, "%s.fragility.%s.theta: must be a finite number > 0, got %g",
-                      cfg->name, comp_kind_name (k), cfg->kind[k].theta);
-            return -1;
-        }
-        if (!(cfg->kind[k].beta > 0.0) || !isfinite (cfg->kind[k].beta)) {
-            snprintf (err, err_len, "%s.fragility.%s.beta: must be a finite number > 0, got %g",
-                      cfg->name, comp_kind_name (k), cfg->kind[k].beta);
-            return -1;
-        }
+        if (!(cfg->kind[k].theta > 0.0) || !isfinite (cfg->kind[k].theta))
+            return err_fail (err, err_len,
+                             "%s.fragility.%s.theta: must be a finite number > 0, got %g",
+                             cfg->name, comp_kind_name (k), cfg->kind[k].theta);
+        if (!(cfg->kind[k].beta > 0.0) || !isfinite (cfg->kind[k].beta))
+            return err_fail (err, err_len,
+                             "%s.fragility.%s.beta: must be a finite number > 0, got %g",
+                             cfg->name, comp_kind_name (k), cfg->kind[k].beta);
     }
     /* Exposure v is in [0, 1]; k_v >= 0 keeps 1 + k_v v positive and makes
      * vegetation only ever weaken a span, as the model intends. */
-    if (!(cfg->k_v >= 0.0) || !isfinite (cfg->k_v)) {
-        snprintf (err, err_len, "%s.k_v: must be a finite number >= 0, got %g", cfg->name, cfg->k_v);
-        return -1;
-    }
-    if (!(cfg->l_ref > 0.0) || !isfinite (cfg->l_ref)) {
-        snprintf (err, err_len, "%s.l_ref: must be a finite number > 0, got %g", cfg->name, cfg->l_ref);
-        return -1;
-    }
+    if (!(cfg->k_v >= 0.0) || !isfinite (cfg->k_v))
+        return err_fail (err, err_len,
+                         "%s.k_v: must be a finite number >= 0, got %g", cfg->name, cfg->k_v);
+    if (!(cfg->l_ref > 0.0) || !isfinite (cfg->l_ref))
+        return err_fail (err, err_len,
+                         "%s.l_ref: must be a finite number > 0, got %g", cfg->name, cfg->l_ref);
     return 0;
 }
 

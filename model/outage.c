@@ -11,6 +11,7 @@
  * number of inactive failed components between i and A.
  */
 #include "outage.h"
+#include "errmsg.h"
 
 #include <stdio.h>
 #include <stdlib.h>
@@ -44,7 +45,7 @@ outage_tree_t *outage_tree_new (const area_t *area, char *err, size_t err_len)
     for (uint32_t e = 0; e < ne; e++) {
         if (area->edge_from[e] >= nn || area->edge_to[e] >= nn
             || self->node_in_edge[area->edge_to[e]] != OUTAGE_NONE) {
-            snprintf (err, err_len, "outage: edge %u breaks the radial tree (validate the area)", e);
+            err_set (err, err_len, "outage: edge %u breaks the radial tree (validate the area)", e);
             goto fail;
         }
         self->node_in_edge[area->edge_to[e]] = e;
@@ -65,7 +66,8 @@ outage_tree_t *outage_tree_new (const area_t *area, char *err, size_t err_len)
 
     for (uint32_t c = 0; c < area->n_customers; c++) {
         if (area->cust_node[c] >= nn) {
-            snprintf (err, err_len, "outage: customer %u on node %u out of range", c, area->cust_node[c]);
+            err_set (err, err_len,
+                     "outage: customer %u on node %u out of range", c, area->cust_node[c]);
             goto fail;
         }
         node_cust[area->cust_node[c]] += area->cust_count[c];
@@ -77,7 +79,7 @@ outage_tree_t *outage_tree_new (const area_t *area, char *err, size_t err_len)
     for (uint32_t f = 0; f < area->n_feeders; f++) {
         uint32_t root = area->feeder_root[f];
         if (root >= nn || self->node_in_edge[root] != OUTAGE_NONE) {
-            snprintf (err, err_len, "outage: feeder %u root %u is not a tree root", f, root);
+            err_set (err, err_len, "outage: feeder %u root %u is not a tree root", f, root);
             goto fail;
         }
         uint32_t sp = 0;
@@ -86,7 +88,7 @@ outage_tree_t *outage_tree_new (const area_t *area, char *err, size_t err_len)
         while (sp > 0) {
             uint32_t e = stack[--sp];
             if (pos >= ne) {
-                snprintf (err, err_len, "outage: edge %u visited twice; the graph is not a tree", e);
+                err_set (err, err_len, "outage: edge %u visited twice; the graph is not a tree", e);
                 goto fail;
             }
             self->tin[e] = pos;
@@ -98,8 +100,8 @@ outage_tree_t *outage_tree_new (const area_t *area, char *err, size_t err_len)
         }
     }
     if (pos != ne) {
-        snprintf (err, err_len, "outage: %u of %u edges are not reachable from a feeder root",
-                  ne - pos, ne);
+        err_set (err, err_len, "outage: %u of %u edges are not reachable from a feeder root",
+                 ne - pos, ne);
         goto fail;
     }
     /* Reverse preorder visits every edge after all of its descendants. */
@@ -120,7 +122,7 @@ outage_tree_t *outage_tree_new (const area_t *area, char *err, size_t err_len)
     free (node_cust);
     return self;
 oom:
-    snprintf (err, err_len, "outage: out of memory building the tree");
+    err_set (err, err_len, "outage: out of memory building the tree");
 fail:
     free (child_start);
     free (child_list);
@@ -216,15 +218,12 @@ int outage_reset (outage_t *self, uint32_t n, const uint32_t *edges, char *err, 
     const outage_tree_t *t = self->tree;
     self->n = 0;
     self->out = 0;
-    if (s_grow (self, n) != 0) {
-        snprintf (err, err_len, "outage: out of memory for %u failed components", n);
-        return -1;
-    }
+    if (s_grow (self, n) != 0)
+        return err_fail (err, err_len, "outage: out of memory for %u failed components", n);
     for (uint32_t i = 0; i < n; i++) {
-        if (edges[i] >= t->n_edges) {
-            snprintf (err, err_len, "outage: failed edge %u out of range (%u edges)", edges[i], t->n_edges);
-            return -1;
-        }
+        if (edges[i] >= t->n_edges)
+            return err_fail (err, err_len, "outage: failed edge %u out of range (%u edges)",
+                             edges[i], t->n_edges);
         self->edge[i] = edges[i];
         self->active[i] = 0;
         self->cov[i] = 0;
@@ -237,11 +236,10 @@ int outage_reset (outage_t *self, uint32_t n, const uint32_t *edges, char *err, 
     for (uint32_t k = 0; k < n; k++) {
         uint32_t i = (uint32_t) (self->key[k] & 0xffffffffu);
         uint32_t tin = (uint32_t) (self->key[k] >> 32);
-        if (k > 0 && (uint32_t) (self->key[k - 1] >> 32) == tin) {
-            snprintf (err, err_len, "outage: edge %u listed twice; a component fails at most once",
-                      self->edge[i]);
-            return -1;
-        }
+        if (k > 0 && (uint32_t) (self->key[k - 1] >> 32) == tin)
+            return err_fail (err, err_len,
+                             "outage: edge %u listed twice; a component fails at most once",
+                             self->edge[i]);
         while (sp > 0 && t->tout[self->edge[self->stack[sp - 1]]] <= tin)
             sp--;
         self->parent[i] = sp > 0 ? self->stack[sp - 1] : OUTAGE_NONE;

@@ -12,6 +12,7 @@
  * checks this against a scan kept in the test).
  */
 #include "restore.h"
+#include "errmsg.h"
 #include "nearest.h"
 
 #include <math.h>
@@ -433,44 +434,34 @@ int restore_run (restore_t *self, const config_t *cfg,
     self->n_steps = 0;
     if (n == 0)
         return 0;
-    if (cfg->crews == 0) {
-        snprintf (err, err_len, "%s.crews: must be a positive integer, got 0", cfg->name);
-        return -1;
-    }
-    if (n_depots == 0) {
-        snprintf (err, err_len, "restore: the study area has no depot for the crews to start from");
-        return -1;
-    }
-    if (!(cfg->speed_kmh > 0.0) || !isfinite (cfg->speed_kmh)) {
-        snprintf (err, err_len, "%s.speed_kmh: must be a finite number > 0, got %g",
-                  cfg->name, cfg->speed_kmh);
-        return -1;
-    }
+    if (cfg->crews == 0)
+        return err_fail (err, err_len, "%s.crews: must be a positive integer, got 0", cfg->name);
+    if (n_depots == 0)
+        return err_fail (err, err_len,
+                         "restore: the study area has no depot for the crews to start from");
+    if (!(cfg->speed_kmh > 0.0) || !isfinite (cfg->speed_kmh))
+        return err_fail (err, err_len, "%s.speed_kmh: must be a finite number > 0, got %g",
+                         cfg->name, cfg->speed_kmh);
     for (uint32_t i = 0; i < n; i++) {
-        if (jobs->feeder[i] >= n_feeders) {
-            snprintf (err, err_len, "restore: job %u feeder %u out of range (%u feeders)",
-                      i, jobs->feeder[i], n_feeders);
-            return -1;
-        }
+        if (jobs->feeder[i] >= n_feeders)
+            return err_fail (err, err_len, "restore: job %u feeder %u out of range (%u feeders)",
+                             i, jobs->feeder[i], n_feeders);
         if (!(jobs->duration[i] >= 0.0) || !isfinite (jobs->duration[i])
             || !(jobs->fail_t[i] >= 0.0) || !isfinite (jobs->fail_t[i])
             || (i > 0 && jobs->fail_t[i] < jobs->fail_t[i - 1])) {
-            snprintf (err, err_len, "restore: job %u has a bad failure time %g or duration %g",
-                      i, jobs->fail_t[i], jobs->duration[i]);
-            return -1;
+            return err_fail (err, err_len,
+                             "restore: job %u has a bad failure time %g or duration %g",
+                             i, jobs->fail_t[i], jobs->duration[i]);
         }
     }
-    if (s_reserve (self, cfg->crews, n, n_feeders) != 0) {
-        snprintf (err, err_len, "restore: out of memory for %u jobs and %u crews", n, cfg->crews);
-        return -1;
-    }
+    if (s_reserve (self, cfg->crews, n, n_feeders) != 0)
+        return err_fail (err, err_len,
+                         "restore: out of memory for %u jobs and %u crews", n, cfg->crews);
     const bool use_grid = cfg->policy == POLICY_PROXIMITY || cfg->policy == POLICY_CRITICALITY;
     const bool track_crit = cfg->policy == POLICY_CRITICALITY || cfg->policy == POLICY_HYBRID;
     self->cache_crit = cfg->policy == POLICY_HYBRID;
-    if (use_grid && nearest_reset (self->nn, n, jobs->x, jobs->y, jobs->edge) != 0) {
-        snprintf (err, err_len, "restore: out of memory for the index of %u jobs", n);
-        return -1;
-    }
+    if (use_grid && nearest_reset (self->nn, n, jobs->x, jobs->y, jobs->edge) != 0)
+        return err_fail (err, err_len, "restore: out of memory for the index of %u jobs", n);
     for (uint32_t i = 0; i < n; i++)
         self->pos[i] = NO_POS;
     self->n_heap = 0;
@@ -508,7 +499,7 @@ int restore_run (restore_t *self, const config_t *cfg,
         if (!isfinite (t)) {
             /* Unreachable with crews > 0: every candidate is eventually
              * picked and every job completes. Kept as an error, not a hang. */
-            snprintf (err, err_len, "restore: no next event with %u of %u restored", n_restored, n);
+            err_set (err, err_len, "restore: no next event with %u of %u restored", n_restored, n);
             goto fail;
         }
         now = t;
@@ -569,7 +560,7 @@ int restore_run (restore_t *self, const config_t *cfg,
     }
     return 0;
 oom:
-    snprintf (err, err_len, "restore: out of memory for the criticality queue");
+    err_set (err, err_len, "restore: out of memory for the criticality queue");
 fail:
     /* Leave the backlog table clean for the next run. */
     for (uint32_t i = 0; i < n; i++)

@@ -9,6 +9,7 @@
 #include "compile.h"
 #include "catalogue.h"
 #include "db_area.h"
+#include "errmsg.h"
 #include "storms.h"
 #include "synth.h"
 #include "truth.h"
@@ -35,16 +36,13 @@ static int s_resolve_events (const study_t *study, uint32_t **idx_out, uint32_t 
     char known[512];
     if (study->n_event_names == 0 || !study->event_names) {
         s_known_events (known, sizeof known);
-        snprintf (err, err_len, "events: the study names no events (known: %s)", known);
-        return -1;
+        return err_fail (err, err_len, "events: the study names no events (known: %s)", known);
     }
     bool all = study->n_event_names == 1 && strcmp (study->event_names[0], "all") == 0;
     uint32_t n = all ? storms_count () : study->n_event_names;
     uint32_t *idx = calloc (n, sizeof *idx);
-    if (!idx) {
-        snprintf (err, err_len, "events: out of memory");
-        return -1;
-    }
+    if (!idx)
+        return err_fail (err, err_len, "events: out of memory");
     for (uint32_t i = 0; i < n; i++) {
         if (all) {
             idx[i] = i;
@@ -54,15 +52,15 @@ static int s_resolve_events (const study_t *study, uint32_t **idx_out, uint32_t 
         int k = storms_find (name);
         if (k < 0) {
             s_known_events (known, sizeof known);
-            snprintf (err, err_len, "events[%u]: unknown event \"%s\"%s (known: %s)", i, name,
-                      strcmp (name, "all") == 0 ? " (\"all\" must be the only name)" : "",
-                      known);
+            err_set (err, err_len, "events[%u]: unknown event \"%s\"%s (known: %s)", i, name,
+                     strcmp (name, "all") == 0 ? " (\"all\" must be the only name)" : "",
+                     known);
             free (idx);
             return -1;
         }
         for (uint32_t j = 0; j < i; j++)
             if (idx[j] == (uint32_t) k) {
-                snprintf (err, err_len, "events[%u]: event \"%s\" is listed twice", i, name);
+                err_set (err, err_len, "events[%u]: event \"%s\" is listed twice", i, name);
                 free (idx);
                 return -1;
             }
@@ -95,13 +93,11 @@ static int s_check_flood (const study_t *study, const area_t *area, char *err, s
     if (area->sewer_x && area->n_pumps > 0 && area->n_conduits > 0)
         return 0;
     for (uint32_t i = 0; i < study->n_configs; i++)
-        if (study->configs[i].flood) {
-            snprintf (err, err_len,
-                      "configs[%u].flood.enabled: the study area has no sewer network%s", i,
-                      strcmp (study->area_source.generator, "database") == 0
-                          ? " (import one with resil import swmm)" : "");
-            return -1;
-        }
+        if (study->configs[i].flood)
+            return err_fail (err, err_len,
+                             "configs[%u].flood.enabled: the study area has no sewer network%s", i,
+                             strcmp (study->area_source.generator, "database") == 0
+                                 ? " (import one with resil import swmm)" : "");
     return 0;
 }
 
@@ -117,21 +113,21 @@ static int s_compile_synthetic (const study_t *study, area_t **area_out, event_t
         return -1;
     area = synth_area (src->preset, src->seed, eerr, sizeof eerr);
     if (!area) {
-        snprintf (err, err_len, "area.preset: %s", eerr);
+        err_set (err, err_len, "area.preset: %s", eerr);
         goto fail;
     }
     if (s_check_flood (study, area, err, err_len) != 0)
         goto fail;
     events = calloc (n, sizeof *events);
     if (!events) {
-        snprintf (err, err_len, "events: out of memory");
+        err_set (err, err_len, "events: out of memory");
         goto fail;
     }
     for (built = 0; built < n; built++) {
         event_t *ev = &events[built];
         if (storms_event (storms_name (idx[built]), area, ev, eerr, sizeof eerr) != 0 ||
             truth_observe (area, ev, eerr, sizeof eerr) != 0) {
-            snprintf (err, err_len, "events[%u]: %s", built, eerr);
+            err_set (err, err_len, "events[%u]: %s", built, eerr);
             built++; /* free this one too */
             goto fail;
         }
@@ -161,43 +157,39 @@ static int s_compile_database (const study_t *study, PGconn *conn, area_t **area
     uint32_t n = 0, built = 0;
     int32_t area_id = 0;
     char eerr[1024];
-    if (!conn) {
-        snprintf (err, err_len, "area.name: the area \"%s\" is in the database, and no "
-                  "database connection was given", src->name);
-        return -1;
-    }
-    if (db_load_area (conn, src->name, &area, &area_id, eerr, sizeof eerr) != 0) {
-        snprintf (err, err_len, "area.name: %s", eerr);
-        return -1;
-    }
+    if (!conn)
+        return err_fail (err, err_len, "area.name: the area \"%s\" is in the database, and no "
+                         "database connection was given", src->name);
+    if (db_load_area (conn, src->name, &area, &area_id, eerr, sizeof eerr) != 0)
+        return err_fail (err, err_len, "area.name: %s", eerr);
     if (s_check_flood (study, area, err, err_len) != 0)
         goto fail;
     if (study->n_event_names == 0 || !study->event_names) {
-        snprintf (err, err_len, "events: the study names no events");
+        err_set (err, err_len, "events: the study names no events");
         goto fail;
     }
     if (study->n_event_names == 1 && strcmp (study->event_names[0], "all") == 0) {
         if (catalogue_list (conn, area_id, true, &names, &n, eerr, sizeof eerr) != 0) {
-            snprintf (err, err_len, "events: %s", eerr);
+            err_set (err, err_len, "events: %s", eerr);
             goto fail;
         }
         if (n == 0) {
-            snprintf (err, err_len, "events: area %s has no event with weather: run resil "
-                      "import weather", area->name);
+            err_set (err, err_len, "events: area %s has no event with weather: run resil "
+                     "import weather", area->name);
             goto fail;
         }
     } else {
         n = study->n_event_names;
         names = calloc (n, sizeof *names);
         if (!names) {
-            snprintf (err, err_len, "events: out of memory");
+            err_set (err, err_len, "events: out of memory");
             goto fail;
         }
         for (uint32_t i = 0; i < n; i++) {
             for (uint32_t j = 0; j < i; j++)
                 if (strcmp (study->event_names[i], study->event_names[j]) == 0) {
-                    snprintf (err, err_len, "events[%u]: event \"%s\" is listed twice", i,
-                              study->event_names[i]);
+                    err_set (err, err_len, "events[%u]: event \"%s\" is listed twice", i,
+                             study->event_names[i]);
                     goto fail;
                 }
             memcpy (names[i], study->event_names[i], sizeof names[i]);
@@ -205,7 +197,7 @@ static int s_compile_database (const study_t *study, PGconn *conn, area_t **area
     }
     events = calloc (n, sizeof *events);
     if (!events) {
-        snprintf (err, err_len, "events: out of memory");
+        err_set (err, err_len, "events: out of memory");
         goto fail;
     }
     for (built = 0; built < n; built++) {
@@ -213,19 +205,19 @@ static int s_compile_database (const study_t *study, PGconn *conn, area_t **area
         bool weather = false;
         if (catalogue_load_event (conn, area_id, names[built], ev, &weather, eerr,
                                   sizeof eerr) != 0) {
-            snprintf (err, err_len, "events[%u]: %s", built, eerr);
+            err_set (err, err_len, "events[%u]: %s", built, eerr);
             goto fail;
         }
         if (!weather) {
-            snprintf (err, err_len, "events[%u]: event %s on area %s has no weather: run "
-                      "resil import weather", built, ev->name, area->name);
+            err_set (err, err_len, "events[%u]: event %s on area %s has no weather: run "
+                     "resil import weather", built, ev->name, area->name);
             built++;
             goto fail;
         }
         if (ev->n_patches != area->n_patches) {
-            snprintf (err, err_len, "events[%u]: event %s has gusts on %u patches, area %s "
-                      "has %u: import its weather again", built, ev->name, ev->n_patches,
-                      area->name, area->n_patches);
+            err_set (err, err_len, "events[%u]: event %s has gusts on %u patches, area %s "
+                     "has %u: import its weather again", built, ev->name, ev->n_patches,
+                     area->name, area->n_patches);
             built++;
             goto fail;
         }
@@ -247,17 +239,14 @@ int study_compile (const study_t *study, PGconn *conn, area_t **area_out, event_
     *area_out = NULL;
     *events_out = NULL;
     *n_events_out = 0;
-    if (!study) {
-        snprintf (err, err_len, "study_compile: NULL study");
-        return -1;
-    }
+    if (!study)
+        return err_fail (err, err_len, "study_compile: NULL study");
     const char *gen = study->area_source.generator;
     if (strcmp (gen, "synthetic") == 0)
         return s_compile_synthetic (study, area_out, events_out, n_events_out, err, err_len);
     if (strcmp (gen, "database") == 0)
         return s_compile_database (study, conn, area_out, events_out, n_events_out, err,
                                  err_len);
-    snprintf (err, err_len, "area.generator: \"%s\" is not supported (known: synthetic, "
-              "database)", gen);
-    return -1;
+    return err_fail (err, err_len, "area.generator: \"%s\" is not supported (known: synthetic, "
+                     "database)", gen);
 }

@@ -18,6 +18,7 @@
  * event passes over the tiny test area and the city at the same hours.
  */
 #include "storms.h"
+#include "errmsg.h"
 #include "restore.h"
 #include "rng.h"
 
@@ -191,20 +192,16 @@ int storms_event (const char *name, const area_t *area, event_t *out,
             strncat (known, i ? ", " : "", sizeof known - strlen (known) - 1);
             strncat (known, s_storms[i].name, sizeof known - strlen (known) - 1);
         }
-        snprintf (err, err_len, "unknown event \"%s\" (known: %s)", name ? name : "(null)", known);
-        return -1;
+        return err_fail (err, err_len,
+                         "unknown event \"%s\" (known: %s)", name ? name : "(null)", known);
     }
-    if (!area || area->n_patches == 0) {
-        snprintf (err, err_len, "event \"%s\": the area has no weather patches", name);
-        return -1;
-    }
+    if (!area || area->n_patches == 0)
+        return err_fail (err, err_len, "event \"%s\": the area has no weather patches", name);
     const storm_t *st = &s_storms[idx];
     memset (out, 0, sizeof *out);
-    if (event_alloc (out, st->n_hours, area->n_patches, 0) != 0) {
-        snprintf (err, err_len, "event \"%s\": out of memory for %u x %u gusts",
-                  name, st->n_hours, area->n_patches);
-        return -1;
-    }
+    if (event_alloc (out, st->n_hours, area->n_patches, 0) != 0)
+        return err_fail (err, err_len, "event \"%s\": out of memory for %u x %u gusts",
+                         name, st->n_hours, area->n_patches);
     snprintf (out->name, sizeof out->name, "%s", st->name);
     out->start_unix = s_days_from_civil (st->year, st->month, st->day) * 86400 +
                       (int64_t) st->hour * 3600;

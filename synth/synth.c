@@ -25,6 +25,7 @@
  * structure between passes.
  */
 #include "synth.h"
+#include "errmsg.h"
 #include "rng.h"
 
 #include <math.h>
@@ -751,8 +752,8 @@ area_t *synth_area (const char *preset, uint64_t seed, char *err, size_t err_len
             strncat (known, i ? ", " : "", sizeof known - strlen (known) - 1);
             strncat (known, s_presets[i].name, sizeof known - strlen (known) - 1);
         }
-        snprintf (err, err_len, "synthetic area: unknown preset \"%s\" (known: %s)",
-                  preset ? preset : "(null)", known);
+        err_set (err, err_len, "synthetic area: unknown preset \"%s\" (known: %s)",
+                 preset ? preset : "(null)", known);
         return NULL;
     }
 
@@ -811,6 +812,6 @@ oom:
     free (b.veg_coarse.v);
     free (b.veg_fine.v);
     area_destroy (&area);
-    snprintf (err, err_len, "synthetic area: out of memory building preset \"%s\"", ps->name);
+    err_set (err, err_len, "synthetic area: out of memory building preset \"%s\"", ps->name);
     return NULL;
 }

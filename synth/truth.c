@@ -14,6 +14,7 @@
  */
 #include "truth.h"
 #include "engine.h"
+#include "errmsg.h"
 #include "rng.h"
 
 #include <math.h>
@@ -82,11 +83,9 @@ static int s_run_truth_episode (const area_t *area, const event_t *ev, episode_r
     memset (&shadow, 0, sizeof shadow);
     char eerr[256];
 
-    if (!area || !ev || !ev->gust || ev->n_patches != area->n_patches) {
-        snprintf (err, err_len, "truth: event %s does not fit the area's %u patches",
-                  ev ? ev->name : "(null)", area ? area->n_patches : 0);
-        return -1;
-    }
+    if (!area || !ev || !ev->gust || ev->n_patches != area->n_patches)
+        return err_fail (err, err_len, "truth: event %s does not fit the area's %u patches",
+                         ev ? ev->name : "(null)", area ? area->n_patches : 0);
     config_t cfg;
     truth_config (ev->name, &cfg);
 
@@ -96,23 +95,21 @@ static int s_run_truth_episode (const area_t *area, const event_t *ev, episode_r
     shadow.n_observed = 0;
     shadow.observed = NULL;
     int n = snprintf (shadow.name, sizeof shadow.name, "%s/truth", ev->name);
-    if (n < 0 || (size_t) n >= sizeof shadow.name) {
-        snprintf (err, err_len, "truth: event name %s is too long", ev->name);
-        return -1;
-    }
+    if (n < 0 || (size_t) n >= sizeof shadow.name)
+        return err_fail (err, err_len, "truth: event name %s is too long", ev->name);
 
     eng = engine_new (area, eerr, sizeof eerr);
     if (!eng) {
-        snprintf (err, err_len, "truth: %s", eerr);
+        err_set (err, err_len, "truth: %s", eerr);
         goto done;
     }
     dmg = damage_new (engine_area (eng), &shadow, &cfg, eerr, sizeof eerr);
     if (!dmg) {
-        snprintf (err, err_len, "truth: %s", eerr);
+        err_set (err, err_len, "truth: %s", eerr);
         goto done;
     }
     if (engine_run_episode (eng, dmg, &shadow, &cfg, TRUTH_SEED, 0, res, eerr, sizeof eerr) != 0) {
-        snprintf (err, err_len, "truth: %s", eerr);
+        err_set (err, err_len, "truth: %s", eerr);
         goto done;
     }
     if (failures) {
@@ -120,7 +117,7 @@ static int s_run_truth_episode (const area_t *area, const event_t *ev, episode_r
         const double *ft, *rt;
         int64_t nf = engine_last_failures (eng, &edges, &ft, &rt, eerr, sizeof eerr);
         if (nf < 0) {
-            snprintf (err, err_len, "truth: %s", eerr);
+            err_set (err, err_len, "truth: %s", eerr);
             goto done;
         }
         size_t cap = nf ? (size_t) nf : 1;
@@ -129,7 +126,7 @@ static int s_run_truth_episode (const area_t *area, const event_t *ev, episode_r
         failures->rest_t = malloc (cap * sizeof *failures->rest_t);
         if (!failures->edge || !failures->fail_t || !failures->rest_t) {
             truth_outage_free (failures);
-            snprintf (err, err_len, "truth: out of memory for %lld failures", (long long) nf);
+            err_set (err, err_len, "truth: out of memory for %lld failures", (long long) nf);
             goto done;
         }
         memcpy (failures->edge, edges, (size_t) nf * sizeof *edges);
@@ -183,7 +180,7 @@ int truth_observe (const area_t *area, event_t *ev, char *err, size_t err_len)
 
     uint32_t *obs = calloc (res.n_traj ? res.n_traj : 1, sizeof *obs);
     if (!obs) {
-        snprintf (err, err_len, "truth: out of memory for %u observed hours", res.n_traj);
+        err_set (err, err_len, "truth: out of memory for %u observed hours", res.n_traj);
         goto done;
     }
     rng_t r;

@@ -7,6 +7,7 @@
  */
 #include "coupled.h"
 
+#include "errmsg.h"
 #include "flood.h"
 #include "rng.h"
 
@@ -42,18 +43,18 @@ void coupled_destroy (coupled_t **self_p)
 coupled_t *coupled_new (const area_t *area, char *err, size_t err_len)
 {
     if (!area) {
-        snprintf (err, err_len, "coupled: no study area");
+        err_set (err, err_len, "coupled: no study area");
         return NULL;
     }
     if (area->n_pumps == 0) {
-        snprintf (err, err_len,
-                  "coupled: area %s has no sewer pumps, so a coupled configuration cannot run",
-                  area->name);
+        err_set (err, err_len,
+                 "coupled: area %s has no sewer pumps, so a coupled configuration cannot run",
+                 area->name);
         return NULL;
     }
     coupled_t *self = calloc (1, sizeof *self);
     if (!self) {
-        snprintf (err, err_len, "coupled: out of memory");
+        err_set (err, err_len, "coupled: out of memory");
         return NULL;
     }
     self->area = area;
@@ -62,7 +63,7 @@ coupled_t *coupled_new (const area_t *area, char *err, size_t err_len)
     self->n_iv = calloc (area->n_pumps, sizeof *self->n_iv);
     self->cap = calloc (area->n_pumps, sizeof *self->cap);
     if (!self->iv || !self->n_iv || !self->cap) {
-        snprintf (err, err_len, "coupled: out of memory");
+        err_set (err, err_len, "coupled: out of memory");
         coupled_destroy (&self);
         return NULL;
     }
@@ -92,10 +93,8 @@ int coupled_run (coupled_t *self, const engine_t *eng, const config_t *cfg,
                  uint64_t study_seed, const char *event_name, uint32_t episode,
                  Resil__EpisodeResult *r, char *err, size_t err_len)
 {
-    if (!self || !eng || !cfg || !event_name || !r) {
-        snprintf (err, err_len, "coupled_run: missing argument");
-        return -1;
-    }
+    if (!self || !eng || !cfg || !event_name || !r)
+        return err_fail (err, err_len, "coupled_run: missing argument");
     coupled_result_free (r);
     if (engine_node_outages (eng, self->area->pump_power_node, self->n_pumps, self->iv,
                              self->n_iv, self->cap, err, err_len) != 0)
@@ -130,7 +129,6 @@ int coupled_run (coupled_t *self, const engine_t *eng, const config_t *cfg,
     return 0;
 oom:
     coupled_result_free (r);
-    snprintf (err, err_len, "coupled: out of memory copying the flood result of episode %u",
-              episode);
-    return -1;
+    return err_fail (err, err_len, "coupled: out of memory copying the flood result of episode %u",
+                     episode);
 }

@@ -10,6 +10,7 @@
 
 #include "coupled.h"
 #include "engine.h"
+#include "errmsg.h"
 #include "wire.h"
 
 #include <stdbool.h>
@@ -137,22 +138,20 @@ static int s_run (runner_t *self, const runner_unit_t *u, zframe_t **out, uint32
     const study_t *s = &self->study;
     if (!self->have) {
         *code = WIRE_ERR_UNIT;
-        snprintf (err, err_len, "no study loaded");
-        return -1;
+        return err_fail (err, err_len, "no study loaded");
     }
     if (strcmp (u->study_id, s->id) != 0) {
         *code = WIRE_ERR_UNIT;
-        snprintf (err, err_len, "unit for study %s, this worker holds %s", u->study_id, s->id);
-        return -1;
+        return err_fail (err, err_len,
+                         "unit for study %s, this worker holds %s", u->study_id, s->id);
     }
     if (u->event >= self->n_events || u->config >= s->n_configs || u->episode_count == 0
         || u->episode_start > s->episodes || u->episode_count > s->episodes - u->episode_start) {
         *code = WIRE_ERR_UNIT;
-        snprintf (err, err_len,
-                  "unit out of range: event %u of %u, config %u of %u, episodes %u+%u of %u",
-                  u->event, self->n_events, u->config, s->n_configs, u->episode_start,
-                  u->episode_count, s->episodes);
-        return -1;
+        return err_fail (err, err_len,
+                         "unit out of range: event %u of %u, config %u of %u, episodes %u+%u of %u",
+                         u->event, self->n_events, u->config, s->n_configs, u->episode_start,
+                         u->episode_count, s->episodes);
     }
     const config_t *cfg = &s->configs[u->config];
     const event_t *ev = &self->events[u->event];
@@ -171,7 +170,7 @@ static int s_run (runner_t *self, const runner_unit_t *u, zframe_t **out, uint32
     Resil__EpisodeResult **ptrs = calloc (n, sizeof *ptrs);
     int rc = 0;
     if (!eps || !ptrs) {
-        snprintf (err, err_len, "worker out of memory");
+        err_set (err, err_len, "worker out of memory");
         rc = -1;
         goto out;
     }
@@ -179,7 +178,7 @@ static int s_run (runner_t *self, const runner_unit_t *u, zframe_t **out, uint32
         /* The only thing that can arrive while a unit runs is $TERM. */
         if (zsys_interrupted || (zsock_events (self->pipe) & ZMQ_POLLIN)) {
             self->stop = true;
-            snprintf (err, err_len, "interrupted");
+            err_set (err, err_len, "interrupted");
             rc = -1;
             goto out;
         }
@@ -200,7 +199,7 @@ static int s_run (runner_t *self, const runner_unit_t *u, zframe_t **out, uint32
         if (self->res.n_traj > 0) {
             r->trajectory = malloc (self->res.n_traj * sizeof (uint32_t));
             if (!r->trajectory) {
-                snprintf (err, err_len, "worker out of memory");
+                err_set (err, err_len, "worker out of memory");
                 rc = -1;
                 goto out;
             }
@@ -218,7 +217,7 @@ static int s_run (runner_t *self, const runner_unit_t *u, zframe_t **out, uint32
             r->feeder_ids = malloc (nfh * sizeof (uint32_t));
             r->feeder_cust_hours = malloc (nfh * sizeof (double));
             if (!r->feeder_ids || !r->feeder_cust_hours) {
-                snprintf (err, err_len, "worker out of memory");
+                err_set (err, err_len, "worker out of memory");
                 rc = -1;
                 goto out;
             }
@@ -247,7 +246,7 @@ static int s_run (runner_t *self, const runner_unit_t *u, zframe_t **out, uint32
     env.result = &ur;
     *out = wire_pack (&env);
     if (!*out) {
-        snprintf (err, err_len, "worker out of memory packing results");
+        err_set (err, err_len, "worker out of memory packing results");
         rc = -1;
     }
 out:
