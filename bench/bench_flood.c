@@ -58,7 +58,8 @@ int main (int argc, char **argv)
     int rc = 1;
     uint32_t np = area->n_pumps;
     interval_t **iv = calloc (np ? np : 1, sizeof *iv);
-    uint32_t *n_iv = calloc (np ? np : 1, sizeof *n_iv), *caps = calloc (np ? np : 1, sizeof *caps);
+    uint32_t *n_iv = calloc (np ? np : 1, sizeof *n_iv);
+    size_t *caps = calloc (np ? np : 1, sizeof *caps);
     episode_result_t er = {0};
     flood_result_t fr = {0};
     if (!iv || !n_iv || !caps) {

@@ -19,6 +19,7 @@
 #include "damage.h"
 #include "errmsg.h"
 #include "fragility.h"
+#include "vec.h"
 
 #include <math.h>
 #include <stdio.h>
@@ -247,14 +248,9 @@ static uint32_t s_failure_hour (const damage_t *self, uint32_t i, rng_t *r)
 
 static int s_push (uint64_t **buf, size_t *cap, size_t n, uint64_t v)
 {
-    if (n >= *cap) {
-        size_t nc = *cap ? *cap * 2 : 256;
-        uint64_t *p = realloc (*buf, nc * sizeof *p);
-        if (!p)
-            return -1;
-        *buf = p;
-        *cap = nc;
-    }
+    /* The capacity test stays inline: this runs once per failure drawn. */
+    if (n >= *cap && VEC_RESERVE (*buf, *cap, n + 1) != 0)
+        return -1;
     (*buf)[n] = v;
     return 0;
 }

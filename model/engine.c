@@ -17,6 +17,7 @@
 #include "outage.h"
 #include "restore.h"
 #include "rng.h"
+#include "vec.h"
 
 #include <math.h>
 #include <stdio.h>
@@ -32,11 +33,11 @@ struct engine_t {
     /* per-episode scratch */
     uint64_t *packed;
     size_t packed_cap;
-    uint32_t job_cap;
+    size_t job_cap;
     uint32_t *j_edge, *j_feeder;
     double *j_t, *j_x, *j_y, *j_dur;
     uint32_t *next_ok;
-    uint32_t next_ok_cap;
+    size_t next_ok_cap;
     /* The last episode's failures, kept for engine_node_outages: j_rest[i]
      * is when job i's component was restored, edge_job[e] the job index of
      * edge e (OUTAGE_NONE when it did not fail). last_n jobs are mapped;
@@ -52,7 +53,7 @@ struct engine_t {
     double *feeder_acc;
     uint32_t *feeder_touched;
     interval_t *chain;
-    uint32_t chain_cap;
+    size_t chain_cap;
 };
 
 const area_t *engine_area (const engine_t *eng)
@@ -137,29 +138,12 @@ void engine_destroy (engine_t **self_p)
 
 static int s_reserve_jobs (engine_t *self, uint32_t n)
 {
-    if (n <= self->job_cap)
-        return 0;
-    uint32_t cap = self->job_cap ? self->job_cap : 256;
-    while (cap < n)
-        cap *= 2;
-#define GROW(field) \
-    do { \
-        void *p = realloc (self->field, (size_t) cap * sizeof *self->field); \
-        if (!p) \
-            return -1; \
-        self->field = p; \
-    } while (0)
-    GROW (j_edge);
-    GROW (j_feeder);
-    GROW (j_t);
-    GROW (j_x);
-    GROW (j_y);
-    GROW (j_dur);
-    GROW (j_rest);
-    GROW (j_excl);
-#undef GROW
-    self->job_cap = cap;
-    return 0;
+    const vec_item_t arrays[] = {
+        VEC_ITEM (self->j_edge), VEC_ITEM (self->j_feeder), VEC_ITEM (self->j_t),
+        VEC_ITEM (self->j_x), VEC_ITEM (self->j_y), VEC_ITEM (self->j_dur),
+        VEC_ITEM (self->j_rest), VEC_ITEM (self->j_excl),
+    };
+    return vec_reserve_all (&self->job_cap, n, arrays, sizeof arrays / sizeof arrays[0]);
 }
 
 /* The restoration fields the damage sampler does not check. */
@@ -235,13 +219,8 @@ int engine_run_episode (engine_t *eng, const damage_t *dmg, const event_t *ev,
 
     uint32_t n_hours;
     const float *hour_max = damage_hour_max (dmg, &n_hours);
-    if (n_hours > eng->next_ok_cap) {
-        uint32_t *p = realloc (eng->next_ok, (size_t) n_hours * sizeof *p);
-        if (!p)
-            return err_fail (err, err_len, "engine: out of memory for %u hours", n_hours);
-        eng->next_ok = p;
-        eng->next_ok_cap = n_hours;
-    }
+    if (VEC_RESERVE (eng->next_ok, eng->next_ok_cap, n_hours) != 0)
+        return err_fail (err, err_len, "engine: out of memory for %u hours", n_hours);
     restore_window_t win;
     restore_window_init (&win, eng->next_ok, hour_max, n_hours, cfg);
 
@@ -300,7 +279,7 @@ static uint32_t s_merge_intervals (interval_t *iv, uint32_t n)
  * path: walking the path through node_in_edge and looking each edge up in
  * edge_job costs the path length, whatever the size of the area. */
 int engine_node_outages (const engine_t *eng, const uint32_t *nodes, uint32_t n_nodes,
-                         interval_t **intervals, uint32_t *n_intervals, uint32_t *caps,
+                         interval_t **intervals, uint32_t *n_intervals, size_t *caps,
                          char *err, size_t err_len)
 {
     if (!eng->last_ok)
@@ -321,14 +300,8 @@ int engine_node_outages (const engine_t *eng, const uint32_t *nodes, uint32_t n_
             uint32_t i = eng->edge_job[e];
             if (i == OUTAGE_NONE)
                 continue;
-            if (m >= caps[k]) {
-                uint32_t cap = caps[k] ? 2 * caps[k] : 4;
-                interval_t *p = realloc (intervals[k], (size_t) cap * sizeof *p);
-                if (!p)
-                    return err_fail (err, err_len, "engine_node_outages: out of memory");
-                intervals[k] = p;
-                caps[k] = cap;
-            }
+            if (VEC_RESERVE (intervals[k], caps[k], (size_t) m + 1) != 0)
+                return err_fail (err, err_len, "engine_node_outages: out of memory");
             intervals[k][m].start = eng->j_t[i];
             intervals[k][m].end = eng->j_rest[i];
             m++;
@@ -370,7 +343,7 @@ static int s_cmp_u32 (const void *a, const void *b)
  * feeders is the episode's AUC. Cost: failures x forest depth, plus a sort
  * of the touched feeders; the feeders without failures are never read. */
 int engine_feeder_hours (engine_t *eng, uint32_t **feeders, double **cust_hours,
-                         uint32_t *n, uint32_t *cap, char *err, size_t err_len)
+                         uint32_t *n, size_t *cap, char *err, size_t err_len)
 {
     *n = 0;
     if (!eng->last_ok)
@@ -392,14 +365,8 @@ int engine_feeder_hours (engine_t *eng, uint32_t **feeders, double **cust_hours,
             continue;
         uint32_t m = 0;
         for (uint32_t a = i; a != OUTAGE_NONE; a = outage_forest_parent (eng->outage, a)) {
-            if (m >= eng->chain_cap) {
-                uint32_t c = eng->chain_cap ? 2 * eng->chain_cap : 16;
-                interval_t *p = realloc (eng->chain, (size_t) c * sizeof *p);
-                if (!p)
-                    return err_fail (err, err_len, "engine_feeder_hours: out of memory");
-                eng->chain = p;
-                eng->chain_cap = c;
-            }
+            if (VEC_RESERVE (eng->chain, eng->chain_cap, (size_t) m + 1) != 0)
+                return err_fail (err, err_len, "engine_feeder_hours: out of memory");
             eng->chain[m].start = eng->j_t[a];
             eng->chain[m].end = eng->j_rest[a];
             m++;
@@ -415,20 +382,12 @@ int engine_feeder_hours (engine_t *eng, uint32_t **feeders, double **cust_hours,
             eng->feeder_touched[n_touched++] = f;
         eng->feeder_acc[f] += eng->j_excl[i] * len;
     }
-    if (n_touched > *cap) {
-        uint32_t *pf = realloc (*feeders, (size_t) n_touched * sizeof *pf);
-        if (pf)
-            *feeders = pf;
-        double *ph = pf ? realloc (*cust_hours, (size_t) n_touched * sizeof *ph) : NULL;
-        if (ph)
-            *cust_hours = ph;
-        if (!pf || !ph) {
-            for (uint32_t k = 0; k < n_touched; k++)
-                eng->feeder_acc[eng->feeder_touched[k]] = 0.0;
-            return err_fail (err, err_len, "engine_feeder_hours: out of memory for %u feeders",
-                             n_touched);
-        }
-        *cap = n_touched;
+    const vec_item_t out_arrays[] = {VEC_ITEM (*feeders), VEC_ITEM (*cust_hours)};
+    if (vec_reserve_all (cap, n_touched, out_arrays, 2) != 0) {
+        for (uint32_t k = 0; k < n_touched; k++)
+            eng->feeder_acc[eng->feeder_touched[k]] = 0.0;
+        return err_fail (err, err_len, "engine_feeder_hours: out of memory for %u feeders",
+                         n_touched);
     }
     qsort (eng->feeder_touched, n_touched, sizeof (uint32_t), s_cmp_u32);
     for (uint32_t k = 0; k < n_touched; k++) {

@@ -35,7 +35,7 @@ typedef struct {
     uint32_t n_failed;    /* components that failed */
     uint32_t n_traj;      /* hour marks 0..n_traj-1 from event start */
     uint32_t *traj;       /* customers out at each hour mark */
-    uint32_t traj_cap;    /* allocated length of traj */
+    size_t traj_cap;      /* allocated length of traj */
 } episode_result_t;
 
 /* Frees the trajectory buffer of a result and zeroes it. */
@@ -71,7 +71,7 @@ typedef struct {
  * arrays are owned by the caller and reused across episodes. Cost: the
  * path length of each node, not the size of the area. Returns 0 / -1. */
 int engine_node_outages (const engine_t *eng, const uint32_t *nodes, uint32_t n_nodes,
-                         interval_t **intervals, uint32_t *n_intervals, uint32_t *caps,
+                         interval_t **intervals, uint32_t *n_intervals, size_t *caps,
                          char *err, size_t err_len);
 
 /* After engine_run_episode: the failed components of that episode, in the
@@ -96,6 +96,6 @@ int64_t engine_last_failures (const engine_t *eng, const uint32_t **edges,
  * visited. Returns 0, or -1 with a message in err (no completed episode,
  * out of memory). */
 int engine_feeder_hours (engine_t *eng, uint32_t **feeders, double **cust_hours,
-                         uint32_t *n, uint32_t *cap, char *err, size_t err_len);
+                         uint32_t *n, size_t *cap, char *err, size_t err_len);
 
 #endif

@@ -5,26 +5,12 @@
  */
 #include "metrics.h"
 #include "errmsg.h"
+#include "vec.h"
 
 #include <math.h>
 #include <stdbool.h>
 #include <stdio.h>
 #include <stdlib.h>
-
-static int s_reserve (episode_result_t *r, uint32_t n)
-{
-    if (n <= r->traj_cap)
-        return 0;
-    uint32_t cap = r->traj_cap ? r->traj_cap : 64;
-    while (cap < n)
-        cap *= 2;
-    uint32_t *p = realloc (r->traj, (size_t) cap * sizeof *p);
-    if (!p)
-        return -1;
-    r->traj = p;
-    r->traj_cap = cap;
-    return 0;
-}
 
 int metrics_compute (const step_t *steps, size_t n, episode_result_t *out,
                      char *err, size_t err_len)
@@ -72,7 +58,7 @@ int metrics_compute (const step_t *steps, size_t n, episode_result_t *out,
         return err_fail (err, err_len,
                          "metrics: restoration at %g h is too long for a trajectory", last_restore);
     uint32_t marks = (uint32_t) end + 1;
-    if (s_reserve (out, marks) != 0)
+    if (VEC_RESERVE (out->traj, out->traj_cap, marks) != 0)
         return err_fail (err, err_len, "metrics: out of memory for %u hour marks", marks);
     size_t k = 0;
     uint64_t v = 0;

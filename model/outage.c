@@ -12,6 +12,7 @@
  */
 #include "outage.h"
 #include "errmsg.h"
+#include "vec.h"
 
 #include <stdio.h>
 #include <stdlib.h>
@@ -148,7 +149,8 @@ void outage_tree_destroy (outage_tree_t **self_p)
 
 struct outage_t {
     const outage_tree_t *tree;
-    uint32_t n, cap;
+    uint32_t n;
+    size_t cap;
     uint32_t *edge;    /* edge id of local component i */
     uint32_t *parent;  /* forest parent, OUTAGE_NONE at forest roots */
     uint8_t *active;
@@ -190,27 +192,11 @@ static int s_cmp_u64 (const void *a, const void *b)
 
 static int s_grow (outage_t *self, uint32_t n)
 {
-    if (n <= self->cap)
-        return 0;
-    uint32_t cap = self->cap ? self->cap : 64;
-    while (cap < n)
-        cap = cap > UINT32_MAX / 2 ? n : cap * 2;
-#define GROW(field) \
-    do { \
-        void *p = realloc (self->field, (size_t) cap * sizeof *self->field); \
-        if (!p) \
-            return -1; \
-        self->field = p; \
-    } while (0)
-    GROW (edge);
-    GROW (parent);
-    GROW (active);
-    GROW (cov);
-    GROW (key);
-    GROW (stack);
-#undef GROW
-    self->cap = cap;
-    return 0;
+    const vec_item_t arrays[] = {
+        VEC_ITEM (self->edge), VEC_ITEM (self->parent), VEC_ITEM (self->active),
+        VEC_ITEM (self->cov), VEC_ITEM (self->key), VEC_ITEM (self->stack),
+    };
+    return vec_reserve_all (&self->cap, n, arrays, sizeof arrays / sizeof arrays[0]);
 }
 
 int outage_reset (outage_t *self, uint32_t n, const uint32_t *edges, char *err, size_t err_len)

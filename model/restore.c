@@ -14,6 +14,7 @@
 #include "restore.h"
 #include "errmsg.h"
 #include "nearest.h"
+#include "vec.h"
 
 #include <math.h>
 #include <stdbool.h>
@@ -31,12 +32,12 @@ typedef struct {
 
 struct restore_t {
     /* crews */
-    uint32_t crew_cap;
+    size_t crew_cap;
     uint8_t *busy;
     double *done_t, *cx, *cy;
     uint32_t *job;
     /* candidates: the jobs failed and unclaimed, cand[0..n_cand-1] */
-    uint32_t job_cap;
+    size_t job_cap;
     uint32_t *cand;
     double *dist; /* scratch per candidate */
     uint64_t *crit;
@@ -54,7 +55,7 @@ struct restore_t {
     uint64_t *ccache;
     uint32_t *bk; /* scratch per candidate: its feeder's backlog */
     /* per-feeder backlog of failed, unrestored components */
-    uint32_t feeder_cap;
+    size_t feeder_cap;
     uint32_t *backlog;
     /* output step function */
     step_t *steps;
@@ -137,53 +138,34 @@ static double s_start_allowed (const restore_window_t *w, double t)
     return next == (uint32_t) h ? t : (double) next;
 }
 
-#define GROW_TO(ptr, need, type) \
-    do { \
-        type *p_ = realloc (ptr, (size_t) (need) * sizeof (type)); \
-        if (!p_) \
-            return -1; \
-        ptr = p_; \
-    } while (0)
-
 static int s_reserve (restore_t *self, uint32_t crews, uint32_t n, uint32_t n_feeders)
 {
-    if (crews > self->crew_cap) {
-        GROW_TO (self->busy, crews, uint8_t);
-        GROW_TO (self->done_t, crews, double);
-        GROW_TO (self->cx, crews, double);
-        GROW_TO (self->cy, crews, double);
-        GROW_TO (self->job, crews, uint32_t);
-        self->crew_cap = crews;
-    }
-    if (n > self->job_cap) {
-        GROW_TO (self->cand, n, uint32_t);
-        GROW_TO (self->dist, n, double);
-        GROW_TO (self->crit, n, uint64_t);
-        GROW_TO (self->pos, n, uint32_t);
-        GROW_TO (self->child, n, uint32_t);
-        GROW_TO (self->sibling, n, uint32_t);
-        GROW_TO (self->stack, n, uint32_t);
-        GROW_TO (self->ccache, n, uint64_t);
-        GROW_TO (self->bk, n, uint32_t);
-        self->job_cap = n;
-    }
-    if (n_feeders > self->feeder_cap) {
-        GROW_TO (self->backlog, n_feeders, uint32_t);
-        /* Entries are returned to 0 by the end of every run; only new
-         * ones need clearing. */
-        memset (self->backlog + self->feeder_cap, 0,
-                (size_t) (n_feeders - self->feeder_cap) * sizeof (uint32_t));
-        self->feeder_cap = n_feeders;
-    }
+    const vec_item_t crew_arrays[] = {
+        VEC_ITEM (self->busy), VEC_ITEM (self->done_t), VEC_ITEM (self->cx),
+        VEC_ITEM (self->cy), VEC_ITEM (self->job),
+    };
+    const vec_item_t job_arrays[] = {
+        VEC_ITEM (self->cand), VEC_ITEM (self->dist), VEC_ITEM (self->crit),
+        VEC_ITEM (self->pos), VEC_ITEM (self->child), VEC_ITEM (self->sibling),
+        VEC_ITEM (self->stack), VEC_ITEM (self->ccache), VEC_ITEM (self->bk),
+    };
+    if (vec_reserve_all (&self->crew_cap, crews, crew_arrays,
+                         sizeof crew_arrays / sizeof crew_arrays[0]) != 0
+        || vec_reserve_all (&self->job_cap, n, job_arrays,
+                            sizeof job_arrays / sizeof job_arrays[0]) != 0)
+        return -1;
+    size_t old_feeders = self->feeder_cap;
+    if (VEC_RESERVE (self->backlog, self->feeder_cap, n_feeders) != 0)
+        return -1;
+    /* Entries are returned to 0 by the end of every run; only new ones
+     * need clearing. */
+    if (self->feeder_cap > old_feeders)
+        memset (self->backlog + old_feeders, 0,
+                (self->feeder_cap - old_feeders) * sizeof *self->backlog);
     if (!self->nn && !(self->nn = nearest_new ()))
         return -1;
     /* Steps: at most one per failure time and per completion time. */
-    size_t need = 2 * (size_t) n + 1;
-    if (need > self->steps_cap) {
-        GROW_TO (self->steps, need, step_t);
-        self->steps_cap = need;
-    }
-    return 0;
+    return VEC_RESERVE (self->steps, self->steps_cap, 2 * (size_t) n + 1);
 }
 
 static void s_push_step (restore_t *self, double t, uint64_t out)
@@ -220,14 +202,11 @@ static bool s_nearer (const restore_jobs_t *jobs, double da, uint32_t a, double 
  * pushing a fresh entry for each of those keeps the invariant. */
 static int s_heap_push (restore_t *self, uint64_t key, uint32_t i)
 {
-    if (self->n_heap == self->heap_cap) {
-        size_t cap = self->heap_cap ? 2 * self->heap_cap : 256;
-        heap_entry_t *h = realloc (self->heap, cap * sizeof (heap_entry_t));
-        if (!h)
-            return -1;
-        self->heap = h;
-        self->heap_cap = cap;
-    }
+    /* The capacity test stays inline: pushes are the criticality policy's
+     * inner loop. */
+    if (self->n_heap == self->heap_cap
+        && VEC_RESERVE (self->heap, self->heap_cap, self->n_heap + 1) != 0)
+        return -1;
     heap_entry_t *h = self->heap;
     size_t k = self->n_heap++;
     while (k > 0) {
@@ -423,6 +402,181 @@ static void s_cand_remove (restore_t *self, uint32_t *n_cand, uint32_t k)
     (*n_cand)--;
 }
 
+/* One run's inputs and progress, shared by its phases. */
+typedef struct {
+    const config_t *cfg;
+    const restore_jobs_t *jobs;
+    const restore_window_t *win;
+    outage_t *outage;
+    rng_t *rng;
+    double *restored_t;   /* optional output */
+    uint32_t *pick_order; /* optional output */
+    bool use_grid;        /* proximity and criticality query the grid */
+    bool track_crit;      /* criticality and hybrid follow criticalities */
+    double speed_mph;     /* crew speed, metres per hour */
+    uint32_t fi;          /* next job to fail */
+    uint32_t n_cand, n_restored, n_picked, n_busy;
+    double now;
+} run_t;
+
+/* The inputs restore_run refuses: no crews or depots, a bad speed, a job
+ * out of range or out of failure-time order. */
+static int s_check_run (const config_t *cfg, uint32_t n_depots, uint32_t n_feeders,
+                        const restore_jobs_t *jobs, char *err, size_t err_len)
+{
+    if (cfg->crews == 0)
+        return err_fail (err, err_len, "%s.crews: must be a positive integer, got 0", cfg->name);
+    if (n_depots == 0)
+        return err_fail (err, err_len,
+                         "restore: the study area has no depot for the crews to start from");
+    if (!(cfg->speed_kmh > 0.0) || !isfinite (cfg->speed_kmh))
+        return err_fail (err, err_len, "%s.speed_kmh: must be a finite number > 0, got %g",
+                         cfg->name, cfg->speed_kmh);
+    for (uint32_t i = 0; i < jobs->n; i++) {
+        if (jobs->feeder[i] >= n_feeders)
+            return err_fail (err, err_len, "restore: job %u feeder %u out of range (%u feeders)",
+                             i, jobs->feeder[i], n_feeders);
+        if (!(jobs->duration[i] >= 0.0) || !isfinite (jobs->duration[i])
+            || !(jobs->fail_t[i] >= 0.0) || !isfinite (jobs->fail_t[i])
+            || (i > 0 && jobs->fail_t[i] < jobs->fail_t[i - 1]))
+            return err_fail (err, err_len,
+                             "restore: job %u has a bad failure time %g or duration %g",
+                             i, jobs->fail_t[i], jobs->duration[i]);
+    }
+    return 0;
+}
+
+/* Sizes the scratch, builds the indexes the policy needs (the grid, the
+ * forest's child lists) and puts every crew, idle, at its depot. */
+static int s_prepare (restore_t *self, const run_t *run, const double *depot_x,
+                      const double *depot_y, uint32_t n_depots, uint32_t n_feeders,
+                      char *err, size_t err_len)
+{
+    const restore_jobs_t *jobs = run->jobs;
+    const uint32_t n = jobs->n;
+    if (s_reserve (self, run->cfg->crews, n, n_feeders) != 0)
+        return err_fail (err, err_len, "restore: out of memory for %u jobs and %u crews",
+                         n, run->cfg->crews);
+    self->cache_crit = run->cfg->policy == POLICY_HYBRID;
+    if (run->use_grid && nearest_reset (self->nn, n, jobs->x, jobs->y, jobs->edge) != 0)
+        return err_fail (err, err_len, "restore: out of memory for the index of %u jobs", n);
+    for (uint32_t i = 0; i < n; i++)
+        self->pos[i] = NO_POS;
+    self->n_heap = 0;
+    if (run->track_crit) {
+        for (uint32_t i = 0; i < n; i++) {
+            self->child[i] = OUTAGE_NONE;
+            self->ccache[i] = 0;
+        }
+        for (uint32_t i = n; i > 0; i--) {
+            uint32_t p = outage_forest_parent (run->outage, i - 1);
+            if (p != OUTAGE_NONE) {
+                self->sibling[i - 1] = self->child[p];
+                self->child[p] = i - 1;
+            }
+        }
+    }
+    for (uint32_t c = 0; c < run->cfg->crews; c++) {
+        self->busy[c] = 0;
+        self->cx[c] = depot_x[c % n_depots];
+        self->cy[c] = depot_y[c % n_depots];
+    }
+    return 0;
+}
+
+/* The time of the next event: a failure, a completion, or an idle crew
+ * allowed to start on a waiting candidate; INFINITY when there is none. */
+static double s_next_time (const restore_t *self, const run_t *run)
+{
+    const uint32_t crews = run->cfg->crews;
+    double tf = run->fi < run->jobs->n ? run->jobs->fail_t[run->fi] : INFINITY;
+    double tc = INFINITY;
+    for (uint32_t c = 0; c < crews; c++)
+        if (self->busy[c] && self->done_t[c] < tc)
+            tc = self->done_t[c];
+    double tp = (run->n_cand > 0 && run->n_busy < crews) ? s_start_allowed (run->win, run->now)
+                                                          : INFINITY;
+    double t = tf < tc ? tf : tc;
+    return tp < t ? tp : t;
+}
+
+/* The components failing by now become candidates. Returns whether any
+ * did, or -1 when the criticality queue runs out of memory. */
+static int s_arrive (restore_t *self, run_t *run)
+{
+    const restore_jobs_t *jobs = run->jobs;
+    int changed = 0;
+    while (run->fi < jobs->n && jobs->fail_t[run->fi] <= run->now) {
+        uint32_t fi = run->fi;
+        outage_fail (run->outage, fi);
+        self->backlog[jobs->feeder[fi]]++;
+        self->pos[fi] = run->n_cand;
+        self->cand[run->n_cand++] = fi;
+        if (run->use_grid)
+            nearest_insert (self->nn, fi);
+        if (run->track_crit && s_crit_update (self, run->outage, fi, false) != 0)
+            return -1;
+        run->fi++;
+        changed = 1;
+    }
+    return changed;
+}
+
+/* The crews finishing now repair their components and stay where they
+ * are, idle. Returns whether any did, or -1 as s_arrive. */
+static int s_complete (restore_t *self, run_t *run)
+{
+    const restore_jobs_t *jobs = run->jobs;
+    int changed = 0;
+    for (uint32_t c = 0; c < run->cfg->crews; c++) {
+        if (!self->busy[c] || self->done_t[c] != run->now)
+            continue;
+        uint32_t i = self->job[c];
+        outage_repair (run->outage, i);
+        if (run->track_crit && s_crit_update (self, run->outage, i, true) != 0)
+            return -1;
+        self->backlog[jobs->feeder[i]]--;
+        if (run->restored_t)
+            run->restored_t[i] = run->now;
+        self->cx[c] = jobs->x[i];
+        self->cy[c] = jobs->y[i];
+        self->busy[c] = 0;
+        run->n_busy--;
+        run->n_restored++;
+        changed = 1;
+    }
+    return changed;
+}
+
+/* Every idle crew, in crew order, claims the candidate its policy picks
+ * and travels there. Returns 0, or -1 as s_arrive. */
+static int s_dispatch (restore_t *self, run_t *run)
+{
+    const restore_jobs_t *jobs = run->jobs;
+    for (uint32_t c = 0; c < run->cfg->crews && run->n_cand > 0; c++) {
+        if (self->busy[c])
+            continue;
+        uint32_t k = s_pick (self, run->cfg, jobs, run->win, run->outage, run->rng,
+                             run->n_cand, c, run->now);
+        if (k == NO_POS)
+            return -1;
+        uint32_t i = self->cand[k];
+        s_cand_remove (self, &run->n_cand, k);
+        if (run->use_grid)
+            nearest_remove (self->nn, i);
+        double dx = jobs->x[i] - self->cx[c], dy = jobs->y[i] - self->cy[c];
+        double travel = sqrt (dx * dx + dy * dy) / run->speed_mph;
+        self->busy[c] = 1;
+        self->job[c] = i;
+        self->done_t[c] = run->now + travel + jobs->duration[i];
+        run->n_busy++;
+        if (run->pick_order)
+            run->pick_order[run->n_picked] = i;
+        run->n_picked++;
+    }
+    return 0;
+}
+
 int restore_run (restore_t *self, const config_t *cfg,
                  const double *depot_x, const double *depot_y, uint32_t n_depots,
                  uint32_t n_feeders, const restore_jobs_t *jobs,
@@ -434,129 +588,37 @@ int restore_run (restore_t *self, const config_t *cfg,
     self->n_steps = 0;
     if (n == 0)
         return 0;
-    if (cfg->crews == 0)
-        return err_fail (err, err_len, "%s.crews: must be a positive integer, got 0", cfg->name);
-    if (n_depots == 0)
-        return err_fail (err, err_len,
-                         "restore: the study area has no depot for the crews to start from");
-    if (!(cfg->speed_kmh > 0.0) || !isfinite (cfg->speed_kmh))
-        return err_fail (err, err_len, "%s.speed_kmh: must be a finite number > 0, got %g",
-                         cfg->name, cfg->speed_kmh);
-    for (uint32_t i = 0; i < n; i++) {
-        if (jobs->feeder[i] >= n_feeders)
-            return err_fail (err, err_len, "restore: job %u feeder %u out of range (%u feeders)",
-                             i, jobs->feeder[i], n_feeders);
-        if (!(jobs->duration[i] >= 0.0) || !isfinite (jobs->duration[i])
-            || !(jobs->fail_t[i] >= 0.0) || !isfinite (jobs->fail_t[i])
-            || (i > 0 && jobs->fail_t[i] < jobs->fail_t[i - 1])) {
-            return err_fail (err, err_len,
-                             "restore: job %u has a bad failure time %g or duration %g",
-                             i, jobs->fail_t[i], jobs->duration[i]);
-        }
-    }
-    if (s_reserve (self, cfg->crews, n, n_feeders) != 0)
-        return err_fail (err, err_len,
-                         "restore: out of memory for %u jobs and %u crews", n, cfg->crews);
-    const bool use_grid = cfg->policy == POLICY_PROXIMITY || cfg->policy == POLICY_CRITICALITY;
-    const bool track_crit = cfg->policy == POLICY_CRITICALITY || cfg->policy == POLICY_HYBRID;
-    self->cache_crit = cfg->policy == POLICY_HYBRID;
-    if (use_grid && nearest_reset (self->nn, n, jobs->x, jobs->y, jobs->edge) != 0)
-        return err_fail (err, err_len, "restore: out of memory for the index of %u jobs", n);
-    for (uint32_t i = 0; i < n; i++)
-        self->pos[i] = NO_POS;
-    self->n_heap = 0;
-    if (track_crit) {
-        for (uint32_t i = 0; i < n; i++) {
-            self->child[i] = OUTAGE_NONE;
-            self->ccache[i] = 0;
-        }
-        for (uint32_t i = n; i > 0; i--) {
-            uint32_t p = outage_forest_parent (outage, i - 1);
-            if (p != OUTAGE_NONE) {
-                self->sibling[i - 1] = self->child[p];
-                self->child[p] = i - 1;
-            }
-        }
-    }
-    const uint32_t crews = cfg->crews;
-    const double speed_mph = cfg->speed_kmh * 1000.0; /* metres per hour */
-    for (uint32_t c = 0; c < crews; c++) {
-        self->busy[c] = 0;
-        self->cx[c] = depot_x[c % n_depots];
-        self->cy[c] = depot_y[c % n_depots];
-    }
-    uint32_t fi = 0, n_cand = 0, n_restored = 0, n_picked = 0, n_busy = 0;
-    double now = 0.0;
-    while (n_restored < n) {
-        double tf = fi < n ? jobs->fail_t[fi] : INFINITY;
-        double tc = INFINITY;
-        for (uint32_t c = 0; c < crews; c++)
-            if (self->busy[c] && self->done_t[c] < tc)
-                tc = self->done_t[c];
-        double tp = (n_cand > 0 && n_busy < crews) ? s_start_allowed (win, now) : INFINITY;
-        double t = tf < tc ? tf : tc;
-        t = tp < t ? tp : t;
+    if (s_check_run (cfg, n_depots, n_feeders, jobs, err, err_len) != 0)
+        return -1;
+    run_t run = {
+        .cfg = cfg, .jobs = jobs, .win = win, .outage = outage, .rng = policy_rng,
+        .restored_t = restored_t, .pick_order = pick_order,
+        .use_grid = cfg->policy == POLICY_PROXIMITY || cfg->policy == POLICY_CRITICALITY,
+        .track_crit = cfg->policy == POLICY_CRITICALITY || cfg->policy == POLICY_HYBRID,
+        .speed_mph = cfg->speed_kmh * 1000.0,
+    };
+    if (s_prepare (self, &run, depot_x, depot_y, n_depots, n_feeders, err, err_len) != 0)
+        return -1;
+    while (run.n_restored < n) {
+        double t = s_next_time (self, &run);
         if (!isfinite (t)) {
             /* Unreachable with crews > 0: every candidate is eventually
              * picked and every job completes. Kept as an error, not a hang. */
-            err_set (err, err_len, "restore: no next event with %u of %u restored", n_restored, n);
+            err_set (err, err_len, "restore: no next event with %u of %u restored",
+                     run.n_restored, n);
             goto fail;
         }
-        now = t;
-        bool changed = false;
-        while (fi < n && jobs->fail_t[fi] <= now) {
-            outage_fail (outage, fi);
-            self->backlog[jobs->feeder[fi]]++;
-            self->pos[fi] = n_cand;
-            self->cand[n_cand++] = fi;
-            if (use_grid)
-                nearest_insert (self->nn, fi);
-            if (track_crit && s_crit_update (self, outage, fi, false) != 0)
-                goto oom;
-            fi++;
-            changed = true;
-        }
-        for (uint32_t c = 0; c < crews; c++) {
-            if (!self->busy[c] || self->done_t[c] != now)
-                continue;
-            uint32_t i = self->job[c];
-            outage_repair (outage, i);
-            if (track_crit && s_crit_update (self, outage, i, true) != 0)
-                goto oom;
-            self->backlog[jobs->feeder[i]]--;
-            if (restored_t)
-                restored_t[i] = now;
-            self->cx[c] = jobs->x[i];
-            self->cy[c] = jobs->y[i];
-            self->busy[c] = 0;
-            n_busy--;
-            n_restored++;
-            changed = true;
-        }
-        if (changed)
-            s_push_step (self, now, outage_customers_out (outage));
-        if (n_cand == 0 || n_busy == crews || s_start_allowed (win, now) != now)
-            continue;
-        for (uint32_t c = 0; c < crews && n_cand > 0; c++) {
-            if (self->busy[c])
-                continue;
-            uint32_t k = s_pick (self, cfg, jobs, win, outage, policy_rng, n_cand, c, now);
-            if (k == NO_POS)
-                goto oom;
-            uint32_t i = self->cand[k];
-            s_cand_remove (self, &n_cand, k);
-            if (use_grid)
-                nearest_remove (self->nn, i);
-            double dx = jobs->x[i] - self->cx[c], dy = jobs->y[i] - self->cy[c];
-            double travel = sqrt (dx * dx + dy * dy) / speed_mph;
-            self->busy[c] = 1;
-            self->job[c] = i;
-            self->done_t[c] = now + travel + jobs->duration[i];
-            n_busy++;
-            if (pick_order)
-                pick_order[n_picked] = i;
-            n_picked++;
-        }
+        run.now = t;
+        int arrived = s_arrive (self, &run);
+        int completed = arrived < 0 ? -1 : s_complete (self, &run);
+        if (completed < 0)
+            goto oom;
+        if (arrived || completed)
+            s_push_step (self, run.now, outage_customers_out (outage));
+        bool can_start = run.n_cand > 0 && run.n_busy < cfg->crews
+                         && s_start_allowed (win, run.now) == run.now;
+        if (can_start && s_dispatch (self, &run) != 0)
+            goto oom;
     }
     return 0;
 oom:

@@ -73,7 +73,8 @@ static void test_before_episode (void **state)
     (void) state;
     area_t *a = synth_area ("tiny", 3, err, sizeof err);
     engine_t *e = engine_new (a, err, sizeof err);
-    uint32_t *ids = NULL, n = 7, cap = 0;
+    uint32_t *ids = NULL, n = 7;
+    size_t cap = 0;
     double *v = NULL;
     assert_int_equal (engine_feeder_hours (e, &ids, &v, &n, &cap, err, sizeof err), -1);
     assert_int_equal (n, 0);
@@ -88,12 +89,13 @@ static void test_against_paths_and_auc (void **state)
     const area_t *a = f->area;
     episode_result_t r;
     memset (&r, 0, sizeof r);
-    uint32_t *ids = NULL, n = 0, cap = 0;
+    uint32_t *ids = NULL, n = 0;
+    size_t cap = 0;
     double *v = NULL;
     double *by_path = calloc (a->n_feeders, sizeof *by_path);
     interval_t **iv = calloc (a->n_customers, sizeof *iv);
-    uint32_t *niv = calloc (a->n_customers, sizeof *niv), *caps = calloc (a->n_customers,
-                                                                          sizeof *caps);
+    uint32_t *niv = calloc (a->n_customers, sizeof *niv);
+    size_t *caps = calloc (a->n_customers, sizeof *caps);
     uint32_t multi = 0, nested = 0;
     for (uint32_t ep = 0; ep < 40; ep++) {
         assert_int_equal (engine_run_episode (f->eng, f->dmg, &f->ev, &f->cfg, 5, ep, &r, err,
@@ -158,7 +160,8 @@ static void test_rerun_identical (void **state)
     fx_t *f = *state;
     episode_result_t r;
     memset (&r, 0, sizeof r);
-    uint32_t *i1 = NULL, *i2 = NULL, n1 = 0, n2 = 0, c1 = 0, c2 = 0;
+    uint32_t *i1 = NULL, *i2 = NULL, n1 = 0, n2 = 0;
+    size_t c1 = 0, c2 = 0;
     double *v1 = NULL, *v2 = NULL;
     assert_int_equal (engine_run_episode (f->eng, f->dmg, &f->ev, &f->cfg, 9, 3, &r, err,
                                           sizeof err), 0);

@@ -183,7 +183,8 @@ static void test_line_exact (void **state)
     cfg.repair_min_h = cfg.repair_max_h = 4;
 
     interval_t *iv = NULL;
-    uint32_t n_iv = 0, cap = 0;
+    uint32_t n_iv = 0;
+    size_t cap = 0;
     uint32_t node = a->pump_power_node[0];
     assert_int_equal (engine_node_outages (eng, &node, 1, &iv, &n_iv, &cap, err, sizeof err), -1);
 
@@ -653,7 +654,8 @@ static void test_node_outages (void **state)
     for (uint32_t v = 0; v < nn; v++)
         nodes[v] = v;
     interval_t **iv = calloc (nn, sizeof *iv);
-    uint32_t *n_iv = calloc (nn, sizeof *n_iv), *caps = calloc (nn, sizeof *caps);
+    uint32_t *n_iv = calloc (nn, sizeof *n_iv);
+    size_t *caps = calloc (nn, sizeof *caps);
     episode_result_t er = {0};
     uint32_t nested = 0, total_failed = 0;
     for (int pol = 0; pol < POLICY_COUNT; pol++) {

@@ -28,3 +28,19 @@ int vec_reserve (void *ptr, size_t *cap, size_t need, size_t elem_size)
     *cap = want;
     return 0;
 }
+
+int vec_reserve_all (size_t *cap, size_t need, const vec_item_t *items, size_t n)
+{
+    if (need <= *cap)
+        return 0;
+    size_t grown = *cap;
+    for (size_t i = 0; i < n; i++) {
+        /* Every array starts from the shared capacity, so each reaches the
+         * same new one. */
+        grown = *cap;
+        if (vec_reserve (items[i].ptr, &grown, need, items[i].elem_size) != 0)
+            return -1;
+    }
+    *cap = grown;
+    return 0;
+}

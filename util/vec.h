@@ -21,4 +21,19 @@ int vec_reserve (void *ptr, size_t *cap, size_t need, size_t elem_size);
 /* vec_reserve for a typed pointer variable and a size_t capacity. */
 #define VEC_RESERVE(ptr, cap, need) vec_reserve (&(ptr), &(cap), (need), sizeof *(ptr))
 
+/* One of a group of parallel arrays that share one capacity: the address
+ * of its pointer variable and its element size. Write VEC_ITEM (p). */
+typedef struct {
+    void *ptr;
+    size_t elem_size;
+} vec_item_t;
+
+#define VEC_ITEM(ptr) {&(ptr), sizeof *(ptr)}
+
+/* vec_reserve for n parallel arrays sharing the capacity *cap: makes each
+ * hold at least need elements (all grow to the same new capacity). Returns
+ * 0, or -1 with *cap unchanged when one cannot grow; the arrays grown
+ * before it stay valid, only larger than *cap says. */
+int vec_reserve_all (size_t *cap, size_t need, const vec_item_t *items, size_t n);
+
 #endif

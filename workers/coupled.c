@@ -20,7 +20,8 @@ struct coupled_t {
     flood_t *flood;
     uint32_t n_pumps;
     interval_t **iv;      /* per pump, grown by engine_node_outages */
-    uint32_t *n_iv, *cap;
+    uint32_t *n_iv;
+    size_t *cap;
     flood_result_t res;
 };
 

@@ -51,7 +51,7 @@ typedef struct {
     episode_result_t res;
     uint32_t *fh_ids;         /* engine_feeder_hours scratch, reused across episodes */
     double *fh_vals;
-    uint32_t fh_cap;
+    size_t fh_cap;
     bool stop;
 } runner_t;
 
