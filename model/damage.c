@@ -120,40 +120,32 @@ void damage_destroy (damage_t **self_p)
     *self_p = NULL;
 }
 
-damage_t *damage_new (const area_t *area, const event_t *ev,
-                      const config_t *cfg, char *err, size_t err_len)
+/* The event's gusts must match the area's weather patches and be finite. */
+static int s_check_event (const area_t *area, const event_t *ev, char *err, size_t err_len)
 {
-    damage_t *self = NULL;
-    uint8_t *tmp_band = NULL;
-    if (fragility_check_config (cfg, err, err_len) != 0)
-        return NULL;
-    if (ev->n_patches != area->n_patches) {
-        err_set (err, err_len, "event %s: gusts for %u patches, the study area has %u",
-                 ev->name, ev->n_patches, area->n_patches);
-        return NULL;
-    }
+    if (ev->n_patches != area->n_patches)
+        return err_fail (err, err_len, "event %s: gusts for %u patches, the study area has %u",
+                         ev->name, ev->n_patches, area->n_patches);
     size_t ng = (size_t) ev->n_hours * ev->n_patches;
-    if (ng > 0 && !ev->gust) {
-        err_set (err, err_len, "event %s: no gust array", ev->name);
-        return NULL;
-    }
+    if (ng > 0 && !ev->gust)
+        return err_fail (err, err_len, "event %s: no gust array", ev->name);
     for (size_t i = 0; i < ng; i++)
-        if (!isfinite (ev->gust[i])) {
-            err_set (err, err_len, "event %s: gust of patch %zu in hour %zu is not finite",
-                     ev->name, i % ev->n_patches, i / ev->n_patches);
-            return NULL;
-        }
+        if (!isfinite (ev->gust[i]))
+            return err_fail (err, err_len,
+                             "event %s: gust of patch %zu in hour %zu is not finite",
+                             ev->name, i % ev->n_patches, i / ev->n_patches);
+    return 0;
+}
 
-    self = calloc (1, sizeof *self);
-    if (!self)
-        goto oom;
-    self->key = damage_key (ev, cfg);
-    self->n_hours = ev->n_hours;
-    self->n_patches = ev->n_patches;
+/* ln gust per (hour, patch) and the spatial maximum per hour. Returns 0,
+ * or -1 when out of memory. */
+static int s_gust_tables (damage_t *self, const event_t *ev)
+{
+    size_t ng = (size_t) ev->n_hours * ev->n_patches;
     self->ln_g = malloc ((ng ? ng : 1) * sizeof *self->ln_g);
     self->hour_max = malloc ((ev->n_hours ? ev->n_hours : 1) * sizeof *self->hour_max);
     if (!self->ln_g || !self->hour_max)
-        goto oom;
+        return -1;
     for (uint32_t h = 0; h < ev->n_hours; h++) {
         float mx = 0.0f;
         for (uint32_t p = 0; p < ev->n_patches; p++) {
@@ -164,14 +156,18 @@ damage_t *damage_new (const area_t *area, const event_t *ev,
         }
         self->hour_max[h] = mx;
     }
-    for (int k = 0; k < KIND_COUNT; k++)
-        self->inv_beta[k] = 1.0 / cfg->kind[k].beta;
+    return 0;
+}
 
-    /* Components are kept in edge order (slot n); by_band lists the slots
-     * by band by a counting sort, which keeps edge order within a band, the
-     * order the sampler visits them in. */
+/* The exposed components with a positive failure probability, kept in
+ * edge order (slot n); by_band lists the slots by band by a counting sort,
+ * which keeps edge order within a band, the order the sampler visits them
+ * in. Returns 0, or -1 with a message in err. */
+static int s_components (damage_t *self, const area_t *area, const event_t *ev,
+                         const config_t *cfg, char *err, size_t err_len)
+{
     uint32_t ne = area->n_edges, n = 0;
-    tmp_band = malloc (ne ? ne : 1);
+    uint8_t *band = malloc (ne ? ne : 1);
     self->edge = malloc ((ne ? ne : 1) * sizeof *self->edge);
     self->patch = malloc ((ne ? ne : 1) * sizeof *self->patch);
     self->kind = malloc (ne ? ne : 1);
@@ -179,17 +175,20 @@ damage_t *damage_new (const area_t *area, const event_t *ev,
     self->ln_theta = malloc ((ne ? ne : 1) * sizeof *self->ln_theta);
     self->p = malloc ((ne ? ne : 1) * sizeof *self->p);
     self->by_band = malloc ((ne ? ne : 1) * sizeof *self->by_band);
-    if (!tmp_band || !self->edge || !self->patch || !self->kind || !self->scale
-        || !self->ln_theta || !self->p || !self->by_band)
-        goto oom;
+    if (!band || !self->edge || !self->patch || !self->kind || !self->scale
+        || !self->ln_theta || !self->p || !self->by_band) {
+        free (band);
+        return err_fail (err, err_len, "damage: out of memory for %u components", ne);
+    }
     uint32_t count[N_BANDS] = {0};
     for (uint32_t e = 0; e < ne; e++) {
         if (!fragility_exposed (area, cfg, e) || !(area->edge_length[e] > 0.0))
             continue;
         if (area->edge_patch[e] >= area->n_patches || area->edge_kind[e] >= KIND_COUNT) {
-            err_set (err, err_len,
-                     "damage: edge %u has an invalid patch or kind (validate the area)", e);
-            goto fail;
+            free (band);
+            return err_fail (err, err_len,
+                             "damage: edge %u has an invalid patch or kind (validate the area)",
+                             e);
         }
         /* Fill slot n first so that hour_hazard can evaluate it; the slot
          * is reused when the component turns out to have no hazard. */
@@ -205,8 +204,8 @@ damage_t *damage_new (const area_t *area, const event_t *ev,
             continue;
         self->p[n] = -expm1 (-H);
         self->expected += self->p[n];
-        tmp_band[n] = (uint8_t) s_band_of (self->p[n]);
-        count[tmp_band[n]]++;
+        band[n] = (uint8_t) s_band_of (self->p[n]);
+        count[band[n]]++;
         n++;
     }
     self->n_comp = n;
@@ -216,15 +215,33 @@ damage_t *damage_new (const area_t *area, const event_t *ev,
     uint32_t cursor[N_BANDS];
     memcpy (cursor, self->band_start, sizeof cursor);
     for (uint32_t i = 0; i < n; i++)
-        self->by_band[cursor[tmp_band[i]]++] = i;
-    free (tmp_band);
+        self->by_band[cursor[band[i]]++] = i;
+    free (band);
+    return 0;
+}
+
+damage_t *damage_new (const area_t *area, const event_t *ev,
+                      const config_t *cfg, char *err, size_t err_len)
+{
+    if (fragility_check_config (cfg, err, err_len) != 0
+        || s_check_event (area, ev, err, err_len) != 0)
+        return NULL;
+    damage_t *self = calloc (1, sizeof *self);
+    if (!self || s_gust_tables (self, ev) != 0) {
+        err_set (err, err_len, "damage: out of memory for %u components", area->n_edges);
+        damage_destroy (&self);
+        return NULL;
+    }
+    self->key = damage_key (ev, cfg);
+    self->n_hours = ev->n_hours;
+    self->n_patches = ev->n_patches;
+    for (int k = 0; k < KIND_COUNT; k++)
+        self->inv_beta[k] = 1.0 / cfg->kind[k].beta;
+    if (s_components (self, area, ev, cfg, err, err_len) != 0) {
+        damage_destroy (&self);
+        return NULL;
+    }
     return self;
-oom:
-    err_set (err, err_len, "damage: out of memory for %u components", area->n_edges);
-fail:
-    free (tmp_band);
-    damage_destroy (&self);
-    return NULL;
 }
 
 /* Hour of failure of component i given that it fails: the first hour whose

@@ -18,97 +18,109 @@
 #include <stdlib.h>
 #include <string.h>
 
-outage_tree_t *outage_tree_new (const area_t *area, char *err, size_t err_len)
-{
-    outage_tree_t *self = calloc (1, sizeof *self);
-    uint32_t *child_start = NULL, *child_list = NULL, *stack = NULL, *order = NULL;
-    uint64_t *node_cust = NULL;
-    if (!self)
-        goto oom;
-    uint32_t nn = area->n_nodes, ne = area->n_edges;
-    self->n_nodes = nn;
-    self->n_edges = ne;
-    self->node_in_edge = malloc ((nn ? nn : 1) * sizeof (uint32_t));
-    self->tin = malloc ((ne ? ne : 1) * sizeof (uint32_t));
-    self->tout = malloc ((ne ? ne : 1) * sizeof (uint32_t));
-    self->sub_cust = calloc (ne ? ne : 1, sizeof (uint64_t));
-    child_start = calloc ((size_t) nn + 1, sizeof (uint32_t));
-    child_list = malloc ((ne ? ne : 1) * sizeof (uint32_t));
-    stack = malloc (((size_t) ne + 1) * sizeof (uint32_t));
-    order = malloc ((ne ? ne : 1) * sizeof (uint32_t));
-    node_cust = calloc (nn ? nn : 1, sizeof (uint64_t));
-    if (!self->node_in_edge || !self->tin || !self->tout || !self->sub_cust || !child_start
-        || !child_list || !stack || !order || !node_cust)
-        goto oom;
+/* outage_tree_new's scratch: each node's children in CSR form
+ * (child_list[child_start[n] .. child_start[n + 1] - 1]), the DFS stack and
+ * preorder, and the customers on each node. */
+typedef struct {
+    uint32_t *child_start, *child_list, *stack, *order;
+    uint64_t *node_cust;
+} tree_scratch_t;
 
+static void s_scratch_free (tree_scratch_t *w)
+{
+    free (w->child_start);
+    free (w->child_list);
+    free (w->stack);
+    free (w->order);
+    free (w->node_cust);
+}
+
+/* Each node's incoming edge (refusing a node with two) and the children of
+ * each node in edge id order, so the DFS and hence the Euler intervals are
+ * a deterministic function of the area. */
+static int s_tree_children (outage_tree_t *self, const area_t *area, tree_scratch_t *w,
+                            char *err, size_t err_len)
+{
+    uint32_t nn = area->n_nodes, ne = area->n_edges;
     for (uint32_t n = 0; n < nn; n++)
         self->node_in_edge[n] = OUTAGE_NONE;
     for (uint32_t e = 0; e < ne; e++) {
         if (area->edge_from[e] >= nn || area->edge_to[e] >= nn
-            || self->node_in_edge[area->edge_to[e]] != OUTAGE_NONE) {
-            err_set (err, err_len, "outage: edge %u breaks the radial tree (validate the area)", e);
-            goto fail;
-        }
+            || self->node_in_edge[area->edge_to[e]] != OUTAGE_NONE)
+            return err_fail (err, err_len,
+                             "outage: edge %u breaks the radial tree (validate the area)", e);
         self->node_in_edge[area->edge_to[e]] = e;
-        child_start[area->edge_from[e] + 1]++;
+        w->child_start[area->edge_from[e] + 1]++;
     }
-    /* Children of each node in CSR form, in edge id order, so the DFS and
-     * hence the Euler intervals are a deterministic function of the area. */
     for (uint32_t n = 0; n < nn; n++)
-        child_start[n + 1] += child_start[n];
+        w->child_start[n + 1] += w->child_start[n];
     for (uint32_t e = 0; e < ne; e++) {
         uint32_t from = area->edge_from[e];
-        child_list[child_start[from]++] = e;
+        w->child_list[w->child_start[from]++] = e;
     }
     /* child_start[n] now holds the end of n's range; shift back. */
     for (uint32_t n = nn; n > 0; n--)
-        child_start[n] = child_start[n - 1];
-    child_start[0] = 0;
+        w->child_start[n] = w->child_start[n - 1];
+    w->child_start[0] = 0;
+    return 0;
+}
 
+/* Customers per node, and their total. */
+static int s_tree_customers (outage_tree_t *self, const area_t *area, tree_scratch_t *w,
+                             char *err, size_t err_len)
+{
     for (uint32_t c = 0; c < area->n_customers; c++) {
-        if (area->cust_node[c] >= nn) {
-            err_set (err, err_len,
-                     "outage: customer %u on node %u out of range", c, area->cust_node[c]);
-            goto fail;
-        }
-        node_cust[area->cust_node[c]] += area->cust_count[c];
+        if (area->cust_node[c] >= area->n_nodes)
+            return err_fail (err, err_len, "outage: customer %u on node %u out of range",
+                             c, area->cust_node[c]);
+        w->node_cust[area->cust_node[c]] += area->cust_count[c];
         self->total_customers += area->cust_count[c];
     }
+    return 0;
+}
 
-    /* Iterative preorder DFS from each feeder root over edges. */
-    uint32_t pos = 0;
+/* Iterative preorder DFS from each feeder root over edges: every edge's
+ * entry time and the preorder itself. */
+static int s_tree_preorder (outage_tree_t *self, const area_t *area, tree_scratch_t *w,
+                            char *err, size_t err_len)
+{
+    uint32_t nn = area->n_nodes, ne = area->n_edges, pos = 0;
+    const uint32_t *cs = w->child_start, *cl = w->child_list;
     for (uint32_t f = 0; f < area->n_feeders; f++) {
         uint32_t root = area->feeder_root[f];
-        if (root >= nn || self->node_in_edge[root] != OUTAGE_NONE) {
-            err_set (err, err_len, "outage: feeder %u root %u is not a tree root", f, root);
-            goto fail;
-        }
+        if (root >= nn || self->node_in_edge[root] != OUTAGE_NONE)
+            return err_fail (err, err_len, "outage: feeder %u root %u is not a tree root",
+                             f, root);
         uint32_t sp = 0;
-        for (uint32_t k = child_start[root + 1]; k > child_start[root]; k--)
-            stack[sp++] = child_list[k - 1];
+        for (uint32_t k = cs[root + 1]; k > cs[root]; k--)
+            w->stack[sp++] = cl[k - 1];
         while (sp > 0) {
-            uint32_t e = stack[--sp];
-            if (pos >= ne) {
-                err_set (err, err_len, "outage: edge %u visited twice; the graph is not a tree", e);
-                goto fail;
-            }
+            uint32_t e = w->stack[--sp];
+            if (pos >= ne)
+                return err_fail (err, err_len,
+                                 "outage: edge %u visited twice; the graph is not a tree", e);
             self->tin[e] = pos;
             self->tout[e] = pos + 1;
-            order[pos++] = e;
+            w->order[pos++] = e;
             uint32_t to = area->edge_to[e];
-            for (uint32_t k = child_start[to + 1]; k > child_start[to]; k--)
-                stack[sp++] = child_list[k - 1];
+            for (uint32_t k = cs[to + 1]; k > cs[to]; k--)
+                w->stack[sp++] = cl[k - 1];
         }
     }
-    if (pos != ne) {
-        err_set (err, err_len, "outage: %u of %u edges are not reachable from a feeder root",
-                 ne - pos, ne);
-        goto fail;
-    }
-    /* Reverse preorder visits every edge after all of its descendants. */
-    for (uint32_t i = ne; i > 0; i--) {
-        uint32_t e = order[i - 1];
-        self->sub_cust[e] += node_cust[area->edge_to[e]];
+    if (pos != ne)
+        return err_fail (err, err_len,
+                         "outage: %u of %u edges are not reachable from a feeder root",
+                         ne - pos, ne);
+    return 0;
+}
+
+/* Subtree customers and Euler exit times: reverse preorder visits every
+ * edge after all of its descendants. */
+static void s_tree_subtrees (outage_tree_t *self, const area_t *area, const tree_scratch_t *w)
+{
+    for (uint32_t i = area->n_edges; i > 0; i--) {
+        uint32_t e = w->order[i - 1];
+        self->sub_cust[e] += w->node_cust[area->edge_to[e]];
         uint32_t pe = self->node_in_edge[area->edge_from[e]];
         if (pe != OUTAGE_NONE) {
             self->sub_cust[pe] += self->sub_cust[e];
@@ -116,20 +128,40 @@ outage_tree_t *outage_tree_new (const area_t *area, char *err, size_t err_len)
                 self->tout[pe] = self->tout[e];
         }
     }
-    free (child_start);
-    free (child_list);
-    free (stack);
-    free (order);
-    free (node_cust);
+}
+
+outage_tree_t *outage_tree_new (const area_t *area, char *err, size_t err_len)
+{
+    outage_tree_t *self = calloc (1, sizeof *self);
+    tree_scratch_t w = {0};
+    uint32_t nn = area->n_nodes, ne = area->n_edges;
+    if (self) {
+        self->n_nodes = nn;
+        self->n_edges = ne;
+        self->node_in_edge = malloc ((nn ? nn : 1) * sizeof (uint32_t));
+        self->tin = malloc ((ne ? ne : 1) * sizeof (uint32_t));
+        self->tout = malloc ((ne ? ne : 1) * sizeof (uint32_t));
+        self->sub_cust = calloc (ne ? ne : 1, sizeof (uint64_t));
+    }
+    w.child_start = calloc ((size_t) nn + 1, sizeof (uint32_t));
+    w.child_list = malloc ((ne ? ne : 1) * sizeof (uint32_t));
+    w.stack = malloc (((size_t) ne + 1) * sizeof (uint32_t));
+    w.order = malloc ((ne ? ne : 1) * sizeof (uint32_t));
+    w.node_cust = calloc (nn ? nn : 1, sizeof (uint64_t));
+    if (!self || !self->node_in_edge || !self->tin || !self->tout || !self->sub_cust
+        || !w.child_start || !w.child_list || !w.stack || !w.order || !w.node_cust) {
+        err_set (err, err_len, "outage: out of memory building the tree");
+        goto fail;
+    }
+    if (s_tree_children (self, area, &w, err, err_len) != 0
+        || s_tree_customers (self, area, &w, err, err_len) != 0
+        || s_tree_preorder (self, area, &w, err, err_len) != 0)
+        goto fail;
+    s_tree_subtrees (self, area, &w);
+    s_scratch_free (&w);
     return self;
-oom:
-    err_set (err, err_len, "outage: out of memory building the tree");
 fail:
-    free (child_start);
-    free (child_list);
-    free (stack);
-    free (order);
-    free (node_cust);
+    s_scratch_free (&w);
     outage_tree_destroy (&self);
     return NULL;
 }
