@@ -31,6 +31,7 @@
  */
 #include "flood.h"
 #include "errmsg.h"
+#include "vec.h"
 
 #include <geos_c.h>
 #include <math.h>
@@ -89,13 +90,15 @@ struct flood_t {
     uint32_t *stamp, stamp_now;
     uint8_t *cflag;
     uint32_t *fl, n_fl;       /* customers flooded at some hour */
-    uint32_t *cand, n_cand, cand_cap;
+    uint32_t *cand, n_cand;
+    size_t cand_cap;
     int cand_oom;
 
     /* scratch */
     GEOSGeometry **gv;
-    uint32_t gv_cap;
-    uint32_t *q, n_q, q_cap;
+    size_t gv_cap;
+    uint32_t *q, n_q;
+    size_t q_cap;
     int q_oom;
 
     flood_observer_fn *obs;
@@ -300,20 +303,9 @@ static int s_build_upstream (flood_t *self, char *err, size_t err_len)
             done[touched[j]] = 0;
         }
         qsort (items, n_items, sizeof *items, s_up_cmp);
-        if (len + n_items > cap) {
-            size_t ncap = cap ? cap : 1024;
-            while (ncap < len + n_items)
-                ncap *= 2;
-            uint32_t *pc = realloc (self->up_c, ncap * sizeof *pc);
-            if (pc)
-                self->up_c = pc;
-            double *pd = realloc (self->up_d, ncap * sizeof *pd);
-            if (pd)
-                self->up_d = pd;
-            if (!pc || !pd)
-                goto oom;
-            cap = ncap;
-        }
+        const vec_item_t lists[] = {VEC_ITEM (self->up_c), VEC_ITEM (self->up_d)};
+        if (vec_reserve_all (&cap, len + n_items, lists, 2) != 0)
+            goto oom;
         for (uint32_t j = 0; j < n_items; j++) {
             self->up_c[len + j] = items[j].c;
             self->up_d[len + j] = items[j].d;
@@ -336,27 +328,10 @@ done:
     return rc;
 }
 
-flood_t *flood_new (const area_t *area, char *err, size_t err_len)
+/* The per-conduit, per-pump and per-customer arrays, and the WKB writer.
+ * Returns 0, or -1 with a message in err. */
+static int s_alloc (flood_t *self, char *err, size_t err_len)
 {
-    if (s_check_sewer (area, err, err_len) != 0)
-        return NULL;
-    flood_t *self = calloc (1, sizeof *self);
-    if (!self) {
-        err_set (err, err_len, "flood: out of memory");
-        return NULL;
-    }
-    self->area = area;
-    self->nc = area->n_conduits;
-    self->np = area->n_pumps;
-    self->ncust = area->n_customers;
-    self->ctx = GEOS_init_r ();
-    if (!self->ctx) {
-        err_set (err, err_len, "flood: GEOS_init_r failed");
-        goto fail;
-    }
-    GEOSContext_setErrorMessageHandler_r (self->ctx, s_geos_error, self);
-    GEOSContext_setNoticeMessageHandler_r (self->ctx, s_geos_notice, self);
-
     size_t nc = self->nc, np = self->np ? self->np : 1, nu = self->ncust ? self->ncust : 1;
     self->line = calloc (nc, sizeof *self->line);
     self->rbuf = calloc (nc, sizeof *self->rbuf);
@@ -380,11 +355,9 @@ flood_t *flood_new (const area_t *area, char *err, size_t err_len)
     if (!self->line || !self->rbuf || !self->bbox || !self->radius || !self->hold || !self->flag
         || !self->set || !self->set2 || !self->newc || !self->leave || !self->add || !self->reach
         || !self->k || !self->cur || !self->front_iv || !self->stamp || !self->cflag || !self->fl
-        || !self->wkb) {
-        err_set (err, err_len, "flood: out of memory for %u conduits and %u customers",
-                 self->nc, self->ncust);
-        goto fail;
-    }
+        || !self->wkb)
+        return err_fail (err, err_len, "flood: out of memory for %u conduits and %u customers",
+                         self->nc, self->ncust);
     /* WKB as PostGIS reads it, the same bytes on every machine. */
     GEOSWKBWriter_setOutputDimension_r (self->ctx, self->wkb, 2);
     GEOSWKBWriter_setByteOrder_r (self->ctx, self->wkb, GEOS_WKB_NDR);
@@ -393,69 +366,98 @@ flood_t *flood_new (const area_t *area, char *err, size_t err_len)
         self->radius[c] = -1.0;
     for (uint32_t p = 0; p < np; p++)
         self->front_iv[p] = -1;
+    return 0;
+}
 
+/* Conduit c's linestring, checked valid, its bounding box, and its entry
+ * in the conduit STRtree. */
+static int s_add_conduit (flood_t *self, uint32_t c, char *err, size_t err_len)
+{
+    const area_t *area = self->area;
+    uint32_t v0 = area->conduit_vert[c], nv = area->conduit_vert[c + 1] - v0;
+    GEOSCoordSequence *seq = GEOSCoordSeq_create_r (self->ctx, nv, 2);
+    if (!seq)
+        return s_gfail (self, err, err_len, "coordinate sequence");
+    double x0 = INFINITY, y0 = INFINITY, x1 = -INFINITY, y1 = -INFINITY;
+    for (uint32_t j = 0; j < nv; j++) {
+        double x = area->vert_x[v0 + j], y = area->vert_y[v0 + j];
+        if (!isfinite (x) || !isfinite (y)) {
+            GEOSCoordSeq_destroy_r (self->ctx, seq);
+            return err_fail (err, err_len, "flood: conduit %u has a non-finite vertex", c);
+        }
+        GEOSCoordSeq_setXY_r (self->ctx, seq, j, x, y);
+        x0 = fmin (x0, x);
+        y0 = fmin (y0, y);
+        x1 = fmax (x1, x);
+        y1 = fmax (y1, y);
+    }
+    self->bbox[4 * c + 0] = x0;
+    self->bbox[4 * c + 1] = y0;
+    self->bbox[4 * c + 2] = x1;
+    self->bbox[4 * c + 3] = y1;
+    self->line[c] = GEOSGeom_createLineString_r (self->ctx, seq);
+    if (!self->line[c])
+        return s_gfail (self, err, err_len, "conduit linestring");
+    char valid = GEOSisValid_r (self->ctx, self->line[c]);
+    if (valid != 1)
+        return err_fail (err, err_len, "flood: conduit %u is not a valid linestring%s%s", c,
+                         valid == 2 ? ": " : " (fewer than two distinct vertices)",
+                         valid == 2 ? self->gmsg : "");
+    GEOSSTRtree_insert_r (self->ctx, self->ctree, self->line[c], (void *) (uintptr_t) (c + 1));
+    return 0;
+}
+
+/* The customer STRtree. The tree copies each envelope (GEOS >= 3.9), so a
+ * customer's point lives only while it is inserted: 300,000 GEOS points
+ * would cost tens of megabytes per worker for nothing. */
+static int s_add_customers (flood_t *self, char *err, size_t err_len)
+{
+    const area_t *area = self->area;
+    for (uint32_t i = 0; i < self->ncust; i++) {
+        if (!isfinite (area->cust_x[i]) || !isfinite (area->cust_y[i]))
+            return err_fail (err, err_len, "flood: customer %u has a non-finite position", i);
+        GEOSGeometry *pt = GEOSGeom_createPointFromXY_r (self->ctx, area->cust_x[i],
+                                                         area->cust_y[i]);
+        if (!pt)
+            return s_gfail (self, err, err_len, "customer point");
+        GEOSSTRtree_insert_r (self->ctx, self->utree, pt, (void *) (uintptr_t) (i + 1));
+        GEOSGeom_destroy_r (self->ctx, pt);
+    }
+    return 0;
+}
+
+flood_t *flood_new (const area_t *area, char *err, size_t err_len)
+{
+    if (s_check_sewer (area, err, err_len) != 0)
+        return NULL;
+    flood_t *self = calloc (1, sizeof *self);
+    if (!self) {
+        err_set (err, err_len, "flood: out of memory");
+        return NULL;
+    }
+    self->area = area;
+    self->nc = area->n_conduits;
+    self->np = area->n_pumps;
+    self->ncust = area->n_customers;
+    self->ctx = GEOS_init_r ();
+    if (!self->ctx) {
+        err_set (err, err_len, "flood: GEOS_init_r failed");
+        goto fail;
+    }
+    GEOSContext_setErrorMessageHandler_r (self->ctx, s_geos_error, self);
+    GEOSContext_setNoticeMessageHandler_r (self->ctx, s_geos_notice, self);
+    if (s_alloc (self, err, err_len) != 0)
+        goto fail;
     self->ctree = GEOSSTRtree_create_r (self->ctx, 10);
     self->utree = GEOSSTRtree_create_r (self->ctx, 10);
     if (!self->ctree || !self->utree) {
         s_gfail (self, err, err_len, "STRtree creation");
         goto fail;
     }
-    for (uint32_t c = 0; c < self->nc; c++) {
-        uint32_t v0 = area->conduit_vert[c], nv = area->conduit_vert[c + 1] - v0;
-        GEOSCoordSequence *seq = GEOSCoordSeq_create_r (self->ctx, nv, 2);
-        if (!seq) {
-            s_gfail (self, err, err_len, "coordinate sequence");
+    for (uint32_t c = 0; c < self->nc; c++)
+        if (s_add_conduit (self, c, err, err_len) != 0)
             goto fail;
-        }
-        double x0 = INFINITY, y0 = INFINITY, x1 = -INFINITY, y1 = -INFINITY;
-        for (uint32_t j = 0; j < nv; j++) {
-            double x = area->vert_x[v0 + j], y = area->vert_y[v0 + j];
-            if (!isfinite (x) || !isfinite (y)) {
-                GEOSCoordSeq_destroy_r (self->ctx, seq);
-                err_set (err, err_len, "flood: conduit %u has a non-finite vertex", c);
-                goto fail;
-            }
-            GEOSCoordSeq_setXY_r (self->ctx, seq, j, x, y);
-            x0 = fmin (x0, x);
-            y0 = fmin (y0, y);
-            x1 = fmax (x1, x);
-            y1 = fmax (y1, y);
-        }
-        self->bbox[4 * c + 0] = x0;
-        self->bbox[4 * c + 1] = y0;
-        self->bbox[4 * c + 2] = x1;
-        self->bbox[4 * c + 3] = y1;
-        self->line[c] = GEOSGeom_createLineString_r (self->ctx, seq);
-        if (!self->line[c]) {
-            s_gfail (self, err, err_len, "conduit linestring");
-            goto fail;
-        }
-        char valid = GEOSisValid_r (self->ctx, self->line[c]);
-        if (valid != 1) {
-            err_set (err, err_len, "flood: conduit %u is not a valid linestring%s%s", c,
-                     valid == 2 ? ": " : " (fewer than two distinct vertices)",
-                     valid == 2 ? self->gmsg : "");
-            goto fail;
-        }
-        GEOSSTRtree_insert_r (self->ctx, self->ctree, self->line[c], (void *) (uintptr_t) (c + 1));
-    }
-    /* The tree copies each envelope (GEOS >= 3.9), so a customer's point
-     * lives only while it is inserted: 300,000 GEOS points would cost tens
-     * of megabytes per worker for nothing. */
-    for (uint32_t i = 0; i < self->ncust; i++) {
-        if (!isfinite (area->cust_x[i]) || !isfinite (area->cust_y[i])) {
-            err_set (err, err_len, "flood: customer %u has a non-finite position", i);
-            goto fail;
-        }
-        GEOSGeometry *pt = GEOSGeom_createPointFromXY_r (self->ctx, area->cust_x[i], area->cust_y[i]);
-        if (!pt) {
-            s_gfail (self, err, err_len, "customer point");
-            goto fail;
-        }
-        GEOSSTRtree_insert_r (self->ctx, self->utree, pt, (void *) (uintptr_t) (i + 1));
-        GEOSGeom_destroy_r (self->ctx, pt);
-    }
-    if (s_build_upstream (self, err, err_len) != 0)
+    if (s_add_customers (self, err, err_len) != 0 || s_build_upstream (self, err, err_len) != 0)
         goto fail;
     return self;
 fail:
@@ -703,21 +705,6 @@ static GEOSGeometry *s_rmax_clone (flood_t *self, uint32_t c, double rmax)
     return GEOSGeom_clone_r (self->ctx, self->rbuf[c]);
 }
 
-static int s_gv_reserve (flood_t *self, uint32_t n)
-{
-    if (n <= self->gv_cap)
-        return 0;
-    uint32_t cap = self->gv_cap ? self->gv_cap : 64;
-    while (cap < n)
-        cap *= 2;
-    GEOSGeometry **p = realloc (self->gv, (size_t) cap * sizeof *p);
-    if (!p)
-        return -1;
-    self->gv = p;
-    self->gv_cap = cap;
-    return 0;
-}
-
 /* Union of n geometries in self->gv, which it takes. NULL for
  * n = 0 without an error; on error NULL with gmsg set, *ok = 0. */
 static GEOSGeometry *s_union_gv (flood_t *self, uint32_t n, int *ok)
@@ -759,7 +746,7 @@ static GEOSGeometry *s_union2 (flood_t *self, GEOSGeometry *a, GEOSGeometry *b, 
 /* The union of the r_max buffers of the given conduits. */
 static GEOSGeometry *s_union_rmax (flood_t *self, const uint32_t *cs, uint32_t n, double rmax, int *ok)
 {
-    if (s_gv_reserve (self, n) != 0) {
+    if (VEC_RESERVE (self->gv, self->gv_cap, n) != 0) {
         snprintf (self->gmsg, sizeof self->gmsg, "out of memory");
         *ok = 0;
         return NULL;
@@ -777,15 +764,9 @@ static GEOSGeometry *s_union_rmax (flood_t *self, const uint32_t *cs, uint32_t n
 static void s_q_push (void *item, void *arg)
 {
     flood_t *self = arg;
-    if (self->n_q >= self->q_cap) {
-        uint32_t cap = self->q_cap ? 2 * self->q_cap : 256;
-        uint32_t *p = realloc (self->q, (size_t) cap * sizeof *p);
-        if (!p) {
-            self->q_oom = 1;
-            return;
-        }
-        self->q = p;
-        self->q_cap = cap;
+    if (VEC_RESERVE (self->q, self->q_cap, (size_t) self->n_q + 1) != 0) {
+        self->q_oom = 1;
+        return;
     }
     self->q[self->n_q++] = (uint32_t) ((uintptr_t) item - 1);
 }
@@ -888,15 +869,9 @@ static void s_cand_push (void *item, void *arg)
     if (self->stamp[i] == self->stamp_now)
         return;
     self->stamp[i] = self->stamp_now;
-    if (self->n_cand >= self->cand_cap) {
-        uint32_t cap = self->cand_cap ? 2 * self->cand_cap : 1024;
-        uint32_t *p = realloc (self->cand, (size_t) cap * sizeof *p);
-        if (!p) {
-            self->cand_oom = 1;
-            return;
-        }
-        self->cand = p;
-        self->cand_cap = cap;
+    if (VEC_RESERVE (self->cand, self->cand_cap, (size_t) self->n_cand + 1) != 0) {
+        self->cand_oom = 1;
+        return;
     }
     self->cand[self->n_cand++] = i;
 }
@@ -996,14 +971,9 @@ static int s_write_wkb (flood_t *self, const GEOSGeometry *peak, flood_result_t 
         GEOSGeom_destroy_r (self->ctx, multi);
     if (!buf)
         return s_gfail (self, err, err_len, "WKB writer");
-    if (len > out->peak_wkb_cap) {
-        uint8_t *p = realloc (out->peak_wkb, len);
-        if (!p) {
-            GEOSFree_r (self->ctx, buf);
-            return err_fail (err, err_len, "flood: out of memory for %zu bytes of WKB", len);
-        }
-        out->peak_wkb = p;
-        out->peak_wkb_cap = len;
+    if (VEC_RESERVE (out->peak_wkb, out->peak_wkb_cap, len) != 0) {
+        GEOSFree_r (self->ctx, buf);
+        return err_fail (err, err_len, "flood: out of memory for %zu bytes of WKB", len);
     }
     memcpy (out->peak_wkb, buf, len);
     out->peak_wkb_len = len;
@@ -1020,6 +990,140 @@ static void s_zero_result (flood_result_t *out)
     out->n_flooded = 0;
 }
 
+/* One episode's polygons and running sums, shared by flood_run's phases.
+ * cur is the polygon of the latest hour, peak the one of largest area
+ * (they may be the same geometry), cache the union of the stable
+ * conduits' buffers. */
+typedef struct {
+    GEOSGeometry *cache, *cur, *peak;
+    uint64_t cust, cust_peak, cust_auc;
+    double area;
+} episode_t;
+
+/* The first hour mark at which some front is active (INFINITY when none
+ * is: the fast path) and the end of the last outage. */
+static void s_first_mark (const flood_t *self, const config_t *cfg,
+                          const interval_t *const *outages, const uint32_t *n_outages,
+                          double *t_first, double *t_end)
+{
+    *t_end = 0.0;
+    *t_first = INFINITY;
+    for (uint32_t p = 0; p < self->np; p++)
+        for (uint32_t i = 0; i < n_outages[p]; i++) {
+            const interval_t *iv = &outages[p][i];
+            *t_end = fmax (*t_end, iv->end);
+            double t0 = ceil (iv->start + cfg->flood_delay_h);
+            if (t0 < iv->end)
+                *t_first = fmin (*t_first, t0);
+        }
+}
+
+/* The buffers of the flooded conduits that are not stable, into gv.
+ * Returns how many, or -1 with gmsg set and none left over. */
+static int64_t s_moving_buffers (flood_t *self)
+{
+    uint32_t ng = 0;
+    for (uint32_t i = 0; i < self->n_set; i++) {
+        uint32_t c = self->set[i];
+        if (!(self->radius[c] > 0.0) || (self->flag[c] & F_STABLE))
+            continue;
+        bool fail = false;
+        if (VEC_RESERVE (self->gv, self->gv_cap, (size_t) ng + 1) != 0) {
+            snprintf (self->gmsg, sizeof self->gmsg, "out of memory");
+            fail = true;
+        } else if (!(self->gv[ng] = s_buffer_of (self, c, self->radius[c])))
+            fail = true;
+        if (fail) {
+            for (uint32_t k = 0; k < ng; k++)
+                GEOSGeom_destroy_r (self->ctx, self->gv[k]);
+            return -1;
+        }
+        ng++;
+    }
+    return ng;
+}
+
+/* Steps 3 and 4 for an hour in which some radius changed: the stable
+ * cache brought up to date, the new polygon (cache plus moving buffers) in
+ * ep->cur, and its area and customers. */
+static int s_hour_polygon (flood_t *self, const config_t *cfg, episode_t *ep,
+                           char *err, size_t err_len)
+{
+    int ok = 1;
+    if (self->n_leave > 0 && s_rebuild_cache (self, &ep->cache, cfg->r_max_m) != 0)
+        return s_gfail (self, err, err_len, "stable-cache rebuild");
+    if (self->n_add > 0) {
+        ep->cache = s_union2 (self, ep->cache,
+                              s_union_rmax (self, self->add, self->n_add, cfg->r_max_m, &ok),
+                              &ok);
+        if (!ok)
+            return s_gfail (self, err, err_len, "stable-cache union");
+        self->n_stable += self->n_add;
+    }
+    int64_t ng = s_moving_buffers (self);
+    if (ng < 0)
+        return s_gfail (self, err, err_len, "conduit buffer");
+    GEOSGeometry *moving = s_union_gv (self, (uint32_t) ng, &ok);
+    GEOSGeometry *base = NULL;
+    if (ok && ep->cache && !(base = GEOSGeom_clone_r (self->ctx, ep->cache)))
+        ok = 0;
+    GEOSGeometry *poly = ok ? s_union2 (self, base, moving, &ok) : NULL;
+    if (!ok) {
+        if (moving && !base)
+            GEOSGeom_destroy_r (self->ctx, moving);
+        return s_gfail (self, err, err_len, "hourly union");
+    }
+    if (ep->cur && ep->cur != ep->peak)
+        GEOSGeom_destroy_r (self->ctx, ep->cur);
+    ep->cur = poly;
+    ep->area = 0.0;
+    ep->cust = 0;
+    if (!ep->cur)
+        return 0;
+    if (GEOSArea_r (self->ctx, ep->cur, &ep->area) != 1)
+        return s_gfail (self, err, err_len, "GEOSArea");
+    return s_count_customers (self, ep->cur, &ep->cust, err, err_len);
+}
+
+/* Adds hour t's polygon to the episode's sums and keeps it when it is the
+ * largest so far. */
+static void s_record_hour (flood_t *self, episode_t *ep, double t, flood_result_t *out)
+{
+    if (!ep->cur || !(ep->area > 0.0))
+        return;
+    out->persistence_h += 1.0;
+    ep->cust_auc += ep->cust;
+    out->area_auc_m2h += ep->area;
+    if (ep->cust > ep->cust_peak)
+        ep->cust_peak = ep->cust;
+    if (ep->area > out->area_peak_m2) {
+        out->area_peak_m2 = ep->area;
+        out->peak_hour = (uint32_t) t;
+        if (ep->peak && ep->peak != ep->cur)
+            GEOSGeom_destroy_r (self->ctx, ep->peak);
+        ep->peak = ep->cur;
+    }
+}
+
+/* The episode's results: the customer sums, the peak polygon's WKB and
+ * the sorted list of customers flooded at some hour. */
+static int s_finish (flood_t *self, const episode_t *ep, flood_result_t *out,
+                     char *err, size_t err_len)
+{
+    out->cust_peak = (double) ep->cust_peak;
+    out->cust_auc = (double) ep->cust_auc;
+    if (ep->peak && s_write_wkb (self, ep->peak, out, err, err_len) != 0)
+        return -1;
+    qsort (self->fl, self->n_fl, sizeof *self->fl, s_u32_cmp);
+    if (VEC_RESERVE (out->flooded, out->flooded_cap, self->n_fl) != 0)
+        return err_fail (err, err_len, "flood: out of memory for %u flooded customers",
+                         self->n_fl);
+    if (self->n_fl)
+        memcpy (out->flooded, self->fl, (size_t) self->n_fl * sizeof *self->fl);
+    out->n_flooded = self->n_fl;
+    return 0;
+}
+
 int flood_run (flood_t *self, const config_t *cfg, const interval_t *const *outages,
                const uint32_t *n_outages, rng_t *rng, flood_result_t *out,
                char *err, size_t err_len)
@@ -1030,18 +1134,8 @@ int flood_run (flood_t *self, const config_t *cfg, const interval_t *const *outa
     s_episode_reset (self);
     s_zero_result (out);
     self->gmsg[0] = '\0';
-
-    /* First hour mark at which some front is active, and the end of the
-     * last outage; no such mark means the fast path. */
-    double t_end = 0.0, t_first = INFINITY;
-    for (uint32_t p = 0; p < self->np; p++)
-        for (uint32_t i = 0; i < n_outages[p]; i++) {
-            const interval_t *iv = &outages[p][i];
-            t_end = fmax (t_end, iv->end);
-            double t0 = ceil (iv->start + cfg->flood_delay_h);
-            if (t0 < iv->end)
-                t_first = fmin (t_first, t0);
-        }
+    double t_first, t_end;
+    s_first_mark (self, cfg, outages, n_outages, &t_first, &t_end);
     if (!isfinite (t_first)) {
         self->st.runs++;
         self->st.fast_runs++;
@@ -1050,10 +1144,7 @@ int flood_run (flood_t *self, const config_t *cfg, const interval_t *const *outa
     /* Every conduit leaves the set at most ceil(r_max / shrink_min) hours
      * after the last outage ends; more hours would be a bug, not a flood. */
     const double t_limit = ceil (t_end) + ceil (cfg->r_max_m / cfg->shrink_min_m) + 2.0;
-
-    GEOSGeometry *cache = NULL, *cur = NULL, *peak = NULL;
-    uint64_t cust = 0, cust_peak = 0, cust_auc = 0;
-    double area = 0.0;
+    episode_t ep = {0};
     int rc = -1;
     for (double t = t_first;; t += 1.0) {
         if (t > t_limit) {
@@ -1064,114 +1155,28 @@ int flood_run (flood_t *self, const config_t *cfg, const interval_t *const *outa
             s_step_pump (self, p, t, outages[p], n_outages[p], cfg, rng);
         bool changed = s_step_conduits (self, cfg, rng);
         self->st.hours++;
-        if (changed) {
-            int ok = 1;
-            if (self->n_leave > 0 && s_rebuild_cache (self, &cache, cfg->r_max_m) != 0) {
-                s_gfail (self, err, err_len, "stable-cache rebuild");
-                goto done;
-            }
-            if (self->n_add > 0) {
-                cache = s_union2 (self, cache, s_union_rmax (self, self->add, self->n_add, cfg->r_max_m, &ok), &ok);
-                if (!ok) {
-                    s_gfail (self, err, err_len, "stable-cache union");
-                    goto done;
-                }
-                self->n_stable += self->n_add;
-            }
-            uint32_t ng = 0;
-            for (uint32_t i = 0; i < self->n_set; i++) {
-                uint32_t c = self->set[i];
-                if (self->radius[c] > 0.0 && !(self->flag[c] & F_STABLE)) {
-                    if (s_gv_reserve (self, ng + 1) != 0) {
-                        snprintf (self->gmsg, sizeof self->gmsg, "out of memory");
-                        ok = 0;
-                        break;
-                    }
-                    if (!(self->gv[ng] = s_buffer_of (self, c, self->radius[c]))) {
-                        ok = 0;
-                        break;
-                    }
-                    ng++;
-                }
-            }
-            if (!ok) {
-                for (uint32_t i = 0; i < ng; i++)
-                    GEOSGeom_destroy_r (self->ctx, self->gv[i]);
-                s_gfail (self, err, err_len, "conduit buffer");
-                goto done;
-            }
-            GEOSGeometry *moving = s_union_gv (self, ng, &ok);
-            GEOSGeometry *base = NULL;
-            if (ok && cache && !(base = GEOSGeom_clone_r (self->ctx, cache)))
-                ok = 0;
-            GEOSGeometry *poly = ok ? s_union2 (self, base, moving, &ok) : NULL;
-            if (!ok) {
-                if (moving && !base)
-                    GEOSGeom_destroy_r (self->ctx, moving);
-                s_gfail (self, err, err_len, "hourly union");
-                goto done;
-            }
-            if (cur && cur != peak)
-                GEOSGeom_destroy_r (self->ctx, cur);
-            cur = poly;
-            area = 0.0;
-            cust = 0;
-            if (cur) {
-                if (GEOSArea_r (self->ctx, cur, &area) != 1) {
-                    s_gfail (self, err, err_len, "GEOSArea");
-                    goto done;
-                }
-                if (s_count_customers (self, cur, &cust, err, err_len) != 0)
-                    goto done;
-            }
-        } else
+        if (!changed)
             self->st.hours_reused++;
-        if (cur && area > 0.0) {
-            out->persistence_h += 1.0;
-            cust_auc += cust;
-            out->area_auc_m2h += area;
-            if (cust > cust_peak)
-                cust_peak = cust;
-            if (area > out->area_peak_m2) {
-                out->area_peak_m2 = area;
-                out->peak_hour = (uint32_t) t;
-                if (peak && peak != cur)
-                    GEOSGeom_destroy_r (self->ctx, peak);
-                peak = cur;
-            }
-        }
+        else if (s_hour_polygon (self, cfg, &ep, err, err_len) != 0)
+            goto done;
+        s_record_hour (self, &ep, t, out);
         if (self->obs)
             self->obs (self->obs_arg, (uint32_t) t, self->reach, self->np, self->radius, self->nc,
-                       cur ? cust : 0, cur ? area : 0.0);
+                       ep.cur ? ep.cust : 0, ep.cur ? ep.area : 0.0);
         if (t + 1.0 >= t_end && self->n_set == 0)
             break;
     }
-    out->cust_peak = (double) cust_peak;
-    out->cust_auc = (double) cust_auc;
-    if (peak && s_write_wkb (self, peak, out, err, err_len) != 0)
+    if (s_finish (self, &ep, out, err, err_len) != 0)
         goto done;
-    qsort (self->fl, self->n_fl, sizeof *self->fl, s_u32_cmp);
-    if (self->n_fl > out->flooded_cap) {
-        uint32_t *p = realloc (out->flooded, (size_t) self->n_fl * sizeof *p);
-        if (!p) {
-            err_set (err, err_len, "flood: out of memory for %u flooded customers", self->n_fl);
-            goto done;
-        }
-        out->flooded = p;
-        out->flooded_cap = self->n_fl;
-    }
-    if (self->n_fl)
-        memcpy (out->flooded, self->fl, (size_t) self->n_fl * sizeof *self->fl);
-    out->n_flooded = self->n_fl;
     self->st.runs++;
     rc = 0;
 done:
-    if (cur && cur != peak)
-        GEOSGeom_destroy_r (self->ctx, cur);
-    if (peak)
-        GEOSGeom_destroy_r (self->ctx, peak);
-    if (cache)
-        GEOSGeom_destroy_r (self->ctx, cache);
+    if (ep.cur && ep.cur != ep.peak)
+        GEOSGeom_destroy_r (self->ctx, ep.cur);
+    if (ep.peak)
+        GEOSGeom_destroy_r (self->ctx, ep.peak);
+    if (ep.cache)
+        GEOSGeom_destroy_r (self->ctx, ep.cache);
     if (rc != 0) {
         s_episode_reset (self);
         s_zero_result (out);

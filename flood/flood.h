@@ -49,7 +49,7 @@ typedef struct {
     size_t peak_wkb_len, peak_wkb_cap;
     uint32_t n_flooded;      /* customers flooded at any hour, ascending ids */
     uint32_t *flooded;
-    uint32_t flooded_cap;
+    size_t flooded_cap;
 } flood_result_t;
 
 void flood_result_free (flood_result_t *r);
