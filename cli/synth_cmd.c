@@ -11,6 +11,7 @@
 #include "storms.h"
 #include "synth.h"
 #include "synth_outages.h"
+#include "utc.h"
 
 #include <errno.h>
 #include <getopt.h>
@@ -21,7 +22,6 @@
 #include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
-#include <time.h>
 
 enum { SYN_OK = 0, SYN_INPUT = 1, SYN_DB = 2, SYN_WRITE = 3 };
 
@@ -115,14 +115,6 @@ static int s_parse_events (const char *spec, uint32_t *idx, uint32_t *n_out)
     return 0;
 }
 
-static void s_iso_hour (int64_t t, char *buf, size_t len)
-{
-    time_t tt = (time_t) t;
-    struct tm tm;
-    gmtime_r (&tt, &tm);
-    strftime (buf, len, "%Y-%m-%dT%H:%M:%SZ", &tm);
-}
-
 /* Stores the area as `resil run` would (db_store_area, keyed by name, so a
  * second call changes nothing). */
 static int s_store_area (const area_t *area, const char *db, const char *data)
@@ -147,7 +139,17 @@ static int s_store_area (const area_t *area, const char *db, const char *data)
     return rc;
 }
 
-static int s_synth_outages_cmd (int argc, char **argv)
+/* The options of `resil synth outages`. */
+typedef struct {
+    const char *preset, *out_dir, *events, *db, *data;
+    uint64_t seed;
+    double buffer_m;
+    bool store;
+} outages_opts_t;
+
+/* Parses the options into o (defaults first). Returns -1 when they are
+ * good, else the exit code (SYN_OK after --help). */
+static int s_outages_opts (int argc, char **argv, outages_opts_t *o)
 {
     static struct option opts[] = {
         {"preset", required_argument, NULL, 'p'}, {"seed", required_argument, NULL, 's'},
@@ -155,77 +157,58 @@ static int s_synth_outages_cmd (int argc, char **argv)
         {"buffer", required_argument, NULL, 'b'}, {"store-area", no_argument, NULL, 'S'},
         {"db", required_argument, NULL, 'd'},     {"data", required_argument, NULL, 'D'},
         {"help", no_argument, NULL, 'h'},         {NULL, 0, NULL, 0}};
-    const char *preset = "city", *out_dir = NULL, *events = "all";
-    const char *db = NULL, *data = getenv ("RESIL_DATA");
-    uint64_t seed = 7;
-    double buffer_m = SYNTH_OUTAGES_BUFFER_M;
-    bool store = false;
+    *o = (outages_opts_t) {
+        .preset = "city", .events = "all", .data = getenv ("RESIL_DATA"), .seed = 7,
+        .buffer_m = SYNTH_OUTAGES_BUFFER_M,
+    };
     int c;
     optind = 1;
     while ((c = getopt_long (argc, argv, "", opts, NULL)) != -1) {
         char *end;
         switch (c) {
-        case 'p': preset = optarg; break;
+        case 'p': o->preset = optarg; break;
         case 's':
             errno = 0;
-            seed = strtoull (optarg, &end, 10);
+            o->seed = strtoull (optarg, &end, 10);
             if (end == optarg || *end || errno == ERANGE || optarg[0] == '-') {
                 fprintf (stderr, "resil synth outages: --seed: must be a non-negative "
                          "integer, got %s\n", optarg);
                 return SYN_INPUT;
             }
             break;
-        case 'o': out_dir = optarg; break;
-        case 'e': events = optarg; break;
+        case 'o': o->out_dir = optarg; break;
+        case 'e': o->events = optarg; break;
         case 'b':
             errno = 0;
-            buffer_m = strtod (optarg, &end);
-            if (end == optarg || *end || errno == ERANGE || !(buffer_m > 0)
-                || !isfinite (buffer_m)) {
+            o->buffer_m = strtod (optarg, &end);
+            if (end == optarg || *end || errno == ERANGE || !(o->buffer_m > 0)
+                || !isfinite (o->buffer_m)) {
                 fprintf (stderr, "resil synth outages: --buffer: must be a positive number of "
                          "metres, got %s\n", optarg);
                 return SYN_INPUT;
             }
             break;
-        case 'S': store = true; break;
-        case 'd': db = optarg; break;
-        case 'D': data = optarg; break;
+        case 'S': o->store = true; break;
+        case 'd': o->db = optarg; break;
+        case 'D': o->data = optarg; break;
         case 'h': s_synth_usage (stdout); return SYN_OK;
         default: s_synth_usage (stderr); return SYN_INPUT;
         }
     }
-    if (!out_dir || optind != argc) {
+    if (!o->out_dir || optind != argc) {
         fprintf (stderr, "resil synth outages: needs --out DIR and no other arguments\n");
         s_synth_usage (stderr);
         return SYN_INPUT;
     }
-    uint32_t idx[64], n_ev = 0;
-    if (storms_count () > sizeof idx / sizeof idx[0] || s_parse_events (events, idx, &n_ev) != 0)
-        return SYN_INPUT;
+    return -1;
+}
 
+/* Writes the snapshots of the events idx[0..n_ev-1] and prints a line per
+ * event and the totals. Returns the exit code. */
+static int s_write_events (synth_outages_t *so, const area_t *area, const uint32_t *idx,
+                           uint32_t n_ev, const char *out_dir)
+{
     char err[1024];
-    area_t *area = synth_area (preset, seed, err, sizeof err);
-    if (!area) {
-        fprintf (stderr, "resil synth outages: --preset: %s\n", err);
-        return SYN_INPUT;
-    }
-    int rc = SYN_OK;
-    synth_outages_t *so = NULL;
-    if (s_make_dirs (out_dir) != 0) {
-        fprintf (stderr, "resil synth outages: --out %s: %s\n", out_dir, strerror (errno));
-        rc = SYN_WRITE;
-        goto done;
-    }
-    so = synth_outages_new (area, buffer_m, err, sizeof err);
-    if (!so) {
-        fprintf (stderr, "resil synth outages: %s\n", err);
-        rc = SYN_INPUT;
-        goto done;
-    }
-    printf ("area: %s\nsrid: %d\ncustomers: %" PRIu64 "\nout: %s\n", area->name,
-            (int) area->srid, area_total_customers (area), out_dir);
-    if (store && (rc = s_store_area (area, db, data)) != SYN_OK)
-        goto done;
     uint64_t total_files = 0, total_features = 0;
     for (uint32_t k = 0; k < n_ev; k++) {
         event_t ev;
@@ -233,20 +216,18 @@ static int s_synth_outages_cmd (int argc, char **argv)
         const char *name = storms_name (idx[k]);
         if (storms_event (name, area, &ev, err, sizeof err) != 0) {
             fprintf (stderr, "resil synth outages: %s\n", err);
-            rc = SYN_INPUT;
-            goto done;
+            return SYN_INPUT;
         }
         synth_outages_report_t r;
         int w = synth_outages_write_event (so, &ev, out_dir, &r, err, sizeof err);
         event_free (&ev);
         if (w != 0) {
             fprintf (stderr, "resil synth outages: %s\n", err);
-            rc = SYN_WRITE;
-            goto done;
+            return SYN_WRITE;
         }
         char first[32], last[32];
-        s_iso_hour (r.first_unix, first, sizeof first);
-        s_iso_hour (r.last_unix, last, sizeof last);
+        utc_format (r.first_unix, UTC_ISO_SECONDS, first, sizeof first);
+        utc_format (r.last_unix, UTC_ISO_SECONDS, last, sizeof last);
         printf ("event: %s files=%u first=%s last=%s failures=%u polygons=%u features=%" PRIu64
                 " peak=%" PRIu64 " peak_hour=%u customer_hours=%" PRIu64 "\n",
                 name, r.n_files, first, last, r.n_failed, r.n_polygons, r.n_features,
@@ -257,6 +238,43 @@ static int s_synth_outages_cmd (int argc, char **argv)
     printf ("events: %u\nfiles: %" PRIu64 "\nfeatures: %" PRIu64 "\n", n_ev, total_files,
             total_features);
     fprintf (stderr, "next: resil import outages --area %s %s/*.geojson\n", area->name, out_dir);
+    return SYN_OK;
+}
+
+static int s_synth_outages_cmd (int argc, char **argv)
+{
+    outages_opts_t o;
+    int rc = s_outages_opts (argc, argv, &o);
+    if (rc >= 0)
+        return rc;
+    uint32_t idx[64], n_ev = 0;
+    if (storms_count () > sizeof idx / sizeof idx[0] || s_parse_events (o.events, idx, &n_ev) != 0)
+        return SYN_INPUT;
+
+    char err[1024];
+    area_t *area = synth_area (o.preset, o.seed, err, sizeof err);
+    if (!area) {
+        fprintf (stderr, "resil synth outages: --preset: %s\n", err);
+        return SYN_INPUT;
+    }
+    rc = SYN_OK;
+    synth_outages_t *so = NULL;
+    if (s_make_dirs (o.out_dir) != 0) {
+        fprintf (stderr, "resil synth outages: --out %s: %s\n", o.out_dir, strerror (errno));
+        rc = SYN_WRITE;
+        goto done;
+    }
+    so = synth_outages_new (area, o.buffer_m, err, sizeof err);
+    if (!so) {
+        fprintf (stderr, "resil synth outages: %s\n", err);
+        rc = SYN_INPUT;
+        goto done;
+    }
+    printf ("area: %s\nsrid: %d\ncustomers: %" PRIu64 "\nout: %s\n", area->name,
+            (int) area->srid, area_total_customers (area), o.out_dir);
+    if (o.store && (rc = s_store_area (area, o.db, o.data)) != SYN_OK)
+        goto done;
+    rc = s_write_events (so, area, idx, n_ev, o.out_dir);
 done:
     synth_outages_destroy (&so);
     area_destroy (&area);

@@ -21,6 +21,7 @@
 #include "errmsg.h"
 #include "restore.h"
 #include "rng.h"
+#include "utc.h"
 
 #include <math.h>
 #include <stdio.h>
@@ -138,18 +139,6 @@ const char *storms_strongest (void)
     return s_storms[0].name;
 }
 
-/* Days since 1970-01-01 of a proleptic Gregorian date (H. Hinnant's
- * days_from_civil), so start times do not depend on the local time zone. */
-static int64_t s_days_from_civil (int y, int m, int d)
-{
-    y -= m <= 2;
-    int64_t era = (y >= 0 ? y : y - 399) / 400;
-    int64_t yoe = y - era * 400;
-    int64_t doy = (153 * (m + (m > 2 ? -3 : 9)) + 2) / 5 + d - 1;
-    int64_t doe = yoe * 365 + yoe / 4 - yoe / 100 + doy;
-    return era * 146097 + doe - 719468;
-}
-
 /* Value in [-1, 1] at an integer lattice point of a keyed noise field. */
 static double s_lattice (uint64_t key, int64_t i, int64_t j, int64_t k)
 {
@@ -203,7 +192,8 @@ int storms_event (const char *name, const area_t *area, event_t *out,
         return err_fail (err, err_len, "event \"%s\": out of memory for %u x %u gusts",
                          name, st->n_hours, area->n_patches);
     snprintf (out->name, sizeof out->name, "%s", st->name);
-    out->start_unix = s_days_from_civil (st->year, st->month, st->day) * 86400 +
+    /* utc.h's calendar, so start times do not depend on the local time zone. */
+    out->start_unix = utc_days_from_civil (st->year, st->month, st->day) * 86400 +
                       (int64_t) st->hour * 3600;
 
     /* Centre of the patches' extent: the storm geometry's origin. */

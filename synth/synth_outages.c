@@ -16,6 +16,7 @@
 
 #include "errmsg.h"
 #include "truth.h"
+#include "utc.h"
 
 #include <errno.h>
 #include <geos_c.h>
@@ -26,7 +27,6 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <time.h>
 
 /* Quarter-circle segments of the buffer: 4 keeps a polygon at about 30
  * vertices, and the chords still stay >= 98 % of buffer_m away from the
@@ -340,14 +340,6 @@ done:
 
 /* ---- one event ---------------------------------------------------------- */
 
-static void s_rfc3339 (int64_t t, char *buf, size_t len)
-{
-    time_t tt = (time_t) t;
-    struct tm tm;
-    gmtime_r (&tt, &tm);
-    strftime (buf, len, "%Y-%m-%dT%H:%M:%SZ", &tm);
-}
-
 static int s_cmp_u64 (const void *x, const void *y)
 {
     uint64_t a = *(const uint64_t *) x, b = *(const uint64_t *) y;
@@ -366,143 +358,182 @@ static int s_write_file (const char *path, const sbuf_t *b, char *err, size_t er
     return 0;
 }
 
+/* One event's files in progress: its truth episode, each failure's
+ * downstream node, the components active at the current hour, the
+ * polygons built so far as GeoJSON text (component i's is poly_len[i]
+ * bytes at poly_at[i] in poly, poly_at[i] = SIZE_MAX until built), the
+ * current hour's file and the report. */
+typedef struct {
+    const event_t *ev;
+    truth_outage_t tr;
+    uint32_t *node;
+    uint64_t *active;
+    size_t *poly_at, *poly_len;
+    sbuf_t file, poly;
+    synth_outages_report_t rep;
+} event_files_t;
+
+static void s_event_files_free (event_files_t *w)
+{
+    truth_outage_free (&w->tr);
+    sbuf_free (&w->file);
+    sbuf_free (&w->poly);
+    free (w->node);
+    free (w->active);
+    free (w->poly_at);
+    free (w->poly_len);
+}
+
+/* The event's truth episode and the per-failure arrays. */
+static int s_event_files_init (const synth_outages_t *self, const event_t *ev, event_files_t *w,
+                               char *err, size_t err_len)
+{
+    const area_t *a = self->area;
+    char terr[512];
+    w->ev = ev;
+    if (truth_outage (a, ev, &w->tr, terr, sizeof terr) != 0)
+        return err_fail (err, err_len, "synth outages: %s: %s", ev ? ev->name : "(null)", terr);
+    uint32_t nf = w->tr.n_failed;
+    size_t cap = nf ? nf : 1;
+    w->node = malloc (cap * sizeof *w->node);
+    w->active = malloc (cap * sizeof *w->active);
+    w->poly_at = malloc (cap * sizeof *w->poly_at);
+    w->poly_len = calloc (cap, sizeof *w->poly_len);
+    if (!w->node || !w->active || !w->poly_at || !w->poly_len)
+        return err_fail (err, err_len, "synth outages: %s: out of memory for %u failures",
+                         ev->name, nf);
+    for (uint32_t i = 0; i < nf; i++) {
+        w->node[i] = a->edge_to[w->tr.edge[i]];
+        w->poly_at[i] = SIZE_MAX; /* not built yet */
+    }
+    w->rep.n_failed = nf;
+    return 0;
+}
+
+/* The components failed and unrepaired at mark h, with the engine's rule
+ * (out during [fail_t, rest_t)), into active by the preorder position of
+ * their downstream node (unique per component: a node has one incoming
+ * edge). Returns how many. */
+static uint32_t s_active_at (const synth_outages_t *self, event_files_t *w, uint32_t h)
+{
+    uint32_t na = 0;
+    for (uint32_t i = 0; i < w->tr.n_failed; i++)
+        if (w->tr.fail_t[i] <= (double) h && (double) h < w->tr.rest_t[i])
+            w->active[na++] = ((uint64_t) self->pre[w->node[i]] << 32) | i;
+    qsort (w->active, na, sizeof *w->active, s_cmp_u64);
+    return na;
+}
+
+/* Hour h's FeatureCollection (timestamp t) into w->file: one feature per
+ * topmost outage with customers downstream, its polygon built the first
+ * time it is needed. *out gets the customers dropped, *n_feat the count. */
+static int s_hour_json (synth_outages_t *self, event_files_t *w, uint32_t h, int64_t t,
+                        uint64_t *out, uint32_t *n_feat, char *err, size_t err_len)
+{
+    const area_t *a = self->area;
+    const event_t *ev = w->ev;
+    uint32_t na = s_active_at (self, w, h);
+    char ts[32];
+    utc_format (t, UTC_ISO_SECONDS, ts, sizeof ts);
+    w->file.len = 0;
+    sbuf_printf (&w->file, "{\"type\":\"FeatureCollection\",\"timestamp\":\"%s\","
+                 "\"event\":\"%s\",\"area\":\"%s\",\"hour\":%u,\"features\":[",
+                 ts, ev->name, a->name, h);
+    uint32_t cur_end = 0;
+    *out = 0;
+    *n_feat = 0;
+    for (uint32_t k = 0; k < na; k++) {
+        uint32_t i = (uint32_t) (w->active[k] & 0xffffffffu), v = w->node[i];
+        if (self->pre[v] < cur_end)
+            continue; /* below a topmost outage: already dark */
+        cur_end = self->pre_end[v];
+        uint32_t lo = self->cust_off[self->pre[v]], hi = self->cust_off[self->pre_end[v]];
+        if (lo == hi)
+            continue; /* nobody downstream: nothing to draw */
+        uint64_t dropped = self->cust_cum[hi] - self->cust_cum[lo];
+        *out += dropped;
+        if (w->poly_at[i] == SIZE_MAX) {
+            size_t at = w->poly.len;
+            char perr[256];
+            if (s_polygon_json (self, lo, hi, &w->poly, perr, sizeof perr) != 0)
+                return err_fail (err, err_len, "synth outages: %s: component %u: %s", ev->name,
+                                 w->tr.edge[i], perr);
+            w->poly_at[i] = at;
+            w->poly_len[i] = w->poly.len - at;
+            w->rep.n_polygons++;
+        }
+        uint32_t e = w->tr.edge[i];
+        char since[32];
+        utc_format (ev->start_unix + (int64_t) (3600.0 * w->tr.fail_t[i]), UTC_ISO_SECONDS,
+                    since, sizeof since);
+        sbuf_printf (&w->file, "%s{\"type\":\"Feature\",\"properties\":{\"component\":%u,"
+                     "\"kind\":\"%s\",\"feeder\":%u,\"customers\":%llu,\"out_since\":\"%s\"},"
+                     "\"geometry\":%.*s}",
+                     *n_feat ? "," : "", e, comp_kind_name (a->edge_kind[e]),
+                     a->edge_feeder[e], (unsigned long long) dropped, since,
+                     (int) w->poly_len[i], w->poly.data + w->poly_at[i]);
+        (*n_feat)++;
+    }
+    sbuf_printf (&w->file, "]}\n");
+    if (w->file.failed || w->poly.failed)
+        return err_fail (err, err_len, "synth outages: %s: out of memory for hour %u",
+                         ev->name, h);
+    return 0;
+}
+
+/* Writes the hour's file as DIR/EVENT_YYYYMMDDTHHMMZ.geojson. */
+static int s_hour_file (const char *dir, const event_files_t *w, int64_t t,
+                        char *err, size_t err_len)
+{
+    char stamp[32], path[4096], terr[512];
+    utc_format (t, UTC_COMPACT_MIN, stamp, sizeof stamp);
+    int pn = snprintf (path, sizeof path, "%s/%s_%s.geojson", dir, w->ev->name, stamp);
+    if (pn < 0 || (size_t) pn >= sizeof path)
+        return err_fail (err, err_len, "synth outages: %s: the folder name is too long",
+                         w->ev->name);
+    if (s_write_file (path, &w->file, terr, sizeof terr) != 0)
+        return err_fail (err, err_len, "synth outages: %s: %s", w->ev->name, terr);
+    return 0;
+}
+
 int synth_outages_write_event (synth_outages_t *self, const event_t *ev, const char *dir,
                                synth_outages_report_t *report, char *err, size_t err_len)
 {
-    const area_t *a = self->area;
+    event_files_t w = {0};
     int rc = -1;
-    char terr[512];
-    truth_outage_t tr;
-    memset (&tr, 0, sizeof tr);
-    sbuf_t file = {0};
-    sbuf_t poly = {0};
-    uint32_t *node = NULL;
-    uint64_t *active = NULL;
-    size_t *poly_at = NULL, *poly_len = NULL;
-    synth_outages_report_t rep;
-    memset (&rep, 0, sizeof rep);
-
-    if (truth_outage (a, ev, &tr, terr, sizeof terr) != 0) {
-        err_set (err, err_len, "synth outages: %s: %s", ev ? ev->name : "(null)", terr);
-        return -1;
-    }
-    uint32_t nf = tr.n_failed;
-    size_t cap = nf ? nf : 1;
-    node = malloc (cap * sizeof *node);
-    active = malloc (cap * sizeof *active);
-    poly_at = malloc (cap * sizeof *poly_at);
-    poly_len = calloc (cap, sizeof *poly_len);
-    if (!node || !active || !poly_at || !poly_len) {
-        err_set (err, err_len, "synth outages: %s: out of memory for %u failures", ev->name, nf);
+    if (s_event_files_init (self, ev, &w, err, err_len) != 0)
         goto done;
-    }
-    for (uint32_t i = 0; i < nf; i++) {
-        node[i] = a->edge_to[tr.edge[i]];
-        poly_at[i] = SIZE_MAX; /* not built yet */
-    }
-    rep.n_failed = nf;
-
-    for (uint32_t h = 0; h < tr.n_traj; h++) {
-        /* Components failed and unrepaired at mark h, with the engine's
-         * rule: out during [fail_t, rest_t). */
-        uint32_t na = 0;
-        for (uint32_t i = 0; i < nf; i++)
-            if (tr.fail_t[i] <= (double) h && (double) h < tr.rest_t[i])
-                active[na++] = ((uint64_t) self->pre[node[i]] << 32) | i;
-        /* By preorder position of the downstream node (unique per
-         * component: a node has one incoming edge). */
-        qsort (active, na, sizeof *active, s_cmp_u64);
-
+    for (uint32_t h = 0; h < w.tr.n_traj; h++) {
         int64_t t = ev->start_unix + 3600 * (int64_t) h;
-        char ts[32];
-        s_rfc3339 (t, ts, sizeof ts);
-        file.len = 0;
-        sbuf_printf (&file, "{\"type\":\"FeatureCollection\",\"timestamp\":\"%s\","
-                   "\"event\":\"%s\",\"area\":\"%s\",\"hour\":%u,\"features\":[",
-                   ts, ev->name, a->name, h);
-        uint64_t out = 0;
-        uint32_t cur_end = 0, n_feat = 0;
-        for (uint32_t k = 0; k < na; k++) {
-            uint32_t i = (uint32_t) (active[k] & 0xffffffffu), v = node[i];
-            if (self->pre[v] < cur_end)
-                continue; /* below a topmost outage: already dark */
-            cur_end = self->pre_end[v];
-            uint32_t lo = self->cust_off[self->pre[v]], hi = self->cust_off[self->pre_end[v]];
-            if (lo == hi)
-                continue; /* nobody downstream: nothing to draw */
-            uint64_t dropped = self->cust_cum[hi] - self->cust_cum[lo];
-            out += dropped;
-            if (poly_at[i] == SIZE_MAX) {
-                size_t at = poly.len;
-                char perr[256];
-                if (s_polygon_json (self, lo, hi, &poly, perr, sizeof perr) != 0) {
-                    err_set (err, err_len, "synth outages: %s: component %u: %s", ev->name,
-                             tr.edge[i], perr);
-                    goto done;
-                }
-                poly_at[i] = at;
-                poly_len[i] = poly.len - at;
-                rep.n_polygons++;
-            }
-            uint32_t e = tr.edge[i];
-            char since[32];
-            s_rfc3339 (ev->start_unix + (int64_t) (3600.0 * tr.fail_t[i]), since, sizeof since);
-            sbuf_printf (&file, "%s{\"type\":\"Feature\",\"properties\":{\"component\":%u,"
-                       "\"kind\":\"%s\",\"feeder\":%u,\"customers\":%llu,\"out_since\":\"%s\"},"
-                       "\"geometry\":%.*s}",
-                       n_feat ? "," : "", e, comp_kind_name (a->edge_kind[e]),
-                       a->edge_feeder[e], (unsigned long long) dropped, since,
-                       (int) poly_len[i], poly.data + poly_at[i]);
-            n_feat++;
-        }
-        sbuf_printf (&file, "]}\n");
-        if (file.failed || poly.failed) {
-            err_set (err, err_len, "synth outages: %s: out of memory for hour %u", ev->name, h);
+        uint64_t out;
+        uint32_t n_feat;
+        if (s_hour_json (self, &w, h, t, &out, &n_feat, err, err_len) != 0)
             goto done;
-        }
         /* The polygons' customers are exactly the engine's count: the check
          * that the hours and the outage rule above are the engine's own. */
-        if (out != tr.traj[h]) {
+        if (out != w.tr.traj[h]) {
             err_set (err, err_len, "synth outages: %s: hour %u: the outages drop %llu customers "
                      "but the truth trajectory has %u", ev->name, h,
-                     (unsigned long long) out, tr.traj[h]);
+                     (unsigned long long) out, w.tr.traj[h]);
             goto done;
         }
-        char stamp[32], path[4096];
-        time_t tt = (time_t) t;
-        struct tm tm;
-        gmtime_r (&tt, &tm);
-        strftime (stamp, sizeof stamp, "%Y%m%dT%H%MZ", &tm);
-        int pn = snprintf (path, sizeof path, "%s/%s_%s.geojson", dir, ev->name, stamp);
-        if (pn < 0 || (size_t) pn >= sizeof path) {
-            err_set (err, err_len, "synth outages: %s: the folder name is too long", ev->name);
+        if (s_hour_file (dir, &w, t, err, err_len) != 0)
             goto done;
-        }
-        if (s_write_file (path, &file, terr, sizeof terr) != 0) {
-            err_set (err, err_len, "synth outages: %s: %s", ev->name, terr);
-            goto done;
-        }
         if (h == 0)
-            rep.first_unix = t;
-        rep.last_unix = t;
-        rep.n_files++;
-        rep.n_features += n_feat;
-        rep.customer_hours += out;
-        if (out > rep.peak_out) {
-            rep.peak_out = out;
-            rep.peak_hour = h;
+            w.rep.first_unix = t;
+        w.rep.last_unix = t;
+        w.rep.n_files++;
+        w.rep.n_features += n_feat;
+        w.rep.customer_hours += out;
+        if (out > w.rep.peak_out) {
+            w.rep.peak_out = out;
+            w.rep.peak_hour = h;
         }
     }
     if (report)
-        *report = rep;
+        *report = w.rep;
     rc = 0;
 done:
-    truth_outage_free (&tr);
-    sbuf_free (&file);
-    sbuf_free (&poly);
-    free (node);
-    free (active);
-    free (poly_at);
-    free (poly_len);
+    s_event_files_free (&w);
     return rc;
 }
