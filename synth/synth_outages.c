@@ -249,10 +249,8 @@ static int s_polygon_json (synth_outages_t *self, uint32_t lo, uint32_t hi, sbuf
     GEOSGeometry **pts = calloc (k, sizeof *pts);
     GEOSGeometry *mp = NULL, *hull = NULL, *buf = NULL;
     double *lon = NULL, *lat = NULL;
-    if (!pts) {
-        err_set (err, err_len, "out of memory for %u points", k);
-        return -1;
-    }
+    if (!pts)
+        return err_fail (err, err_len, "out of memory for %u points", k);
     self->geos_msg[0] = '\0';
     for (uint32_t i = 0; i < k; i++) {
         uint32_t c = self->cust_order[lo + i];

@@ -183,121 +183,103 @@ static void s_pack_tmp_free (pack_tmp_t *t)
  * reads through them; this one cast keeps that fact in a single place. */
 #define RO(p) ((void *) (uintptr_t) (p))
 
-int wire_study_pack (const study_t *s, const area_t *a, const event_t *ev,
-                     uint32_t n_ev, uint8_t **blob, size_t *len,
-                     uint8_t hash[32], char *err, size_t err_len)
+static int s_pack_nomem (char *err, size_t err_len)
 {
-    if (!s || !a || (n_ev > 0 && !ev) || !blob || !len || !hash) {
-        err_set (err, err_len, "wire_study_pack: missing argument");
-        return -1;
-    }
-    *blob = NULL;
-    *len = 0;
-    pack_tmp_t t = { 0 };
+    return err_fail (err, err_len, "out of memory packing the study blob");
+}
 
-    Resil__Area area = RESIL__AREA__INIT;
-    area.name = RO (a->name);
-    area.srid = a->srid;
-    area.n_node_x = area.n_node_y = a->n_nodes;
-    area.node_x = RO (a->node_x);
-    area.node_y = RO (a->node_y);
-    area.n_edge_from = area.n_edge_to = area.n_edge_kind = area.n_edge_overhead =
-        area.n_edge_veg = area.n_edge_length = area.n_edge_patch =
-            area.n_edge_feeder = a->n_edges;
-    area.edge_from = RO (a->edge_from);
-    area.edge_to = RO (a->edge_to);
-    area.edge_veg = RO (a->edge_veg);
-    area.edge_length = RO (a->edge_length);
-    area.edge_patch = RO (a->edge_patch);
-    area.edge_feeder = RO (a->edge_feeder);
+/* The sewer layer, which travels only when the area has one; its presence
+ * on the wire is the offsets array, which has n_conduits + 1 entries even
+ * for a layer without conduits. */
+static int s_pack_sewer (const area_t *a, Resil__Area *area, char *err, size_t err_len)
+{
+    if (!a->sewer_x)
+        return 0;
+    if (!a->sewer_y || !a->conduit_from || !a->conduit_to || !a->conduit_length
+        || !a->conduit_vert || !a->vert_x || !a->vert_y || !a->pump_node
+        || !a->pump_power_node)
+        return err_fail (err, err_len, "area sewer layer: missing array");
+    area->n_sewer_x = area->n_sewer_y = a->n_sewer_nodes;
+    area->sewer_x = RO (a->sewer_x);
+    area->sewer_y = RO (a->sewer_y);
+    area->n_conduit_from = area->n_conduit_to = area->n_conduit_length = a->n_conduits;
+    area->conduit_from = RO (a->conduit_from);
+    area->conduit_to = RO (a->conduit_to);
+    area->conduit_length = RO (a->conduit_length);
+    area->n_conduit_vert = (size_t) a->n_conduits + 1;
+    area->conduit_vert = RO (a->conduit_vert);
+    area->n_vert_x = area->n_vert_y = a->n_vertices;
+    area->vert_x = RO (a->vert_x);
+    area->vert_y = RO (a->vert_y);
+    area->n_pump_node = area->n_pump_power_node = a->n_pumps;
+    area->pump_node = RO (a->pump_node);
+    area->pump_power_node = RO (a->pump_power_node);
+    return 0;
+}
+
+/* The area's message: its arrays borrowed where the C types agree, the
+ * uint8 kinds and overhead flags widened into t's arrays. */
+static int s_pack_area (const area_t *a, Resil__Area *area, pack_tmp_t *t,
+                        char *err, size_t err_len)
+{
+    area->name = RO (a->name);
+    area->srid = a->srid;
+    area->n_node_x = area->n_node_y = a->n_nodes;
+    area->node_x = RO (a->node_x);
+    area->node_y = RO (a->node_y);
+    area->n_edge_from = area->n_edge_to = area->n_edge_kind = area->n_edge_overhead =
+        area->n_edge_veg = area->n_edge_length = area->n_edge_patch =
+            area->n_edge_feeder = a->n_edges;
+    area->edge_from = RO (a->edge_from);
+    area->edge_to = RO (a->edge_to);
+    area->edge_veg = RO (a->edge_veg);
+    area->edge_length = RO (a->edge_length);
+    area->edge_patch = RO (a->edge_patch);
+    area->edge_feeder = RO (a->edge_feeder);
     if (a->n_edges > 0) {
-        t.edge_kind = malloc (a->n_edges * sizeof *t.edge_kind);
-        t.edge_overhead = malloc (a->n_edges * sizeof *t.edge_overhead);
-        if (!t.edge_kind || !t.edge_overhead)
-            goto nomem;
+        t->edge_kind = malloc (a->n_edges * sizeof *t->edge_kind);
+        t->edge_overhead = malloc (a->n_edges * sizeof *t->edge_overhead);
+        if (!t->edge_kind || !t->edge_overhead)
+            return s_pack_nomem (err, err_len);
         for (uint32_t i = 0; i < a->n_edges; i++) {
-            t.edge_kind[i] = a->edge_kind[i];
-            if (a->edge_overhead[i] > 1) {
-                err_set (err, err_len,
-                         "area.edge_overhead[%u]: must be 0 or 1, got %u", i,
-                         (unsigned) a->edge_overhead[i]);
-                goto fail;
-            }
-            t.edge_overhead[i] = a->edge_overhead[i];
+            t->edge_kind[i] = a->edge_kind[i];
+            if (a->edge_overhead[i] > 1)
+                return err_fail (err, err_len,
+                                 "area.edge_overhead[%u]: must be 0 or 1, got %u", i,
+                                 (unsigned) a->edge_overhead[i]);
+            t->edge_overhead[i] = a->edge_overhead[i];
         }
     }
-    area.edge_kind = t.edge_kind;
-    area.edge_overhead = t.edge_overhead;
-    area.n_feeder_root = a->n_feeders;
-    area.feeder_root = RO (a->feeder_root);
-    area.n_cust_x = area.n_cust_y = area.n_cust_count = area.n_cust_node =
+    area->edge_kind = t->edge_kind;
+    area->edge_overhead = t->edge_overhead;
+    area->n_feeder_root = a->n_feeders;
+    area->feeder_root = RO (a->feeder_root);
+    area->n_cust_x = area->n_cust_y = area->n_cust_count = area->n_cust_node =
         a->n_customers;
-    area.cust_x = RO (a->cust_x);
-    area.cust_y = RO (a->cust_y);
-    area.cust_count = RO (a->cust_count);
-    area.cust_node = RO (a->cust_node);
-    area.n_patch_box = (size_t) a->n_patches * 4;
-    area.patch_box = RO (a->patch_box);
-    area.n_depot_x = area.n_depot_y = a->n_depots;
-    area.depot_x = RO (a->depot_x);
-    area.depot_y = RO (a->depot_y);
-    /* The sewer layer travels only when the area has one; its presence on
-     * the wire is the offsets array, which has n_conduits + 1 entries even
-     * for a layer without conduits. */
-    if (a->sewer_x) {
-        if (!a->sewer_y || !a->conduit_from || !a->conduit_to || !a->conduit_length
-            || !a->conduit_vert || !a->vert_x || !a->vert_y || !a->pump_node
-            || !a->pump_power_node) {
-            err_set (err, err_len, "area sewer layer: missing array");
-            goto fail;
-        }
-        area.n_sewer_x = area.n_sewer_y = a->n_sewer_nodes;
-        area.sewer_x = RO (a->sewer_x);
-        area.sewer_y = RO (a->sewer_y);
-        area.n_conduit_from = area.n_conduit_to = area.n_conduit_length = a->n_conduits;
-        area.conduit_from = RO (a->conduit_from);
-        area.conduit_to = RO (a->conduit_to);
-        area.conduit_length = RO (a->conduit_length);
-        area.n_conduit_vert = (size_t) a->n_conduits + 1;
-        area.conduit_vert = RO (a->conduit_vert);
-        area.n_vert_x = area.n_vert_y = a->n_vertices;
-        area.vert_x = RO (a->vert_x);
-        area.vert_y = RO (a->vert_y);
-        area.n_pump_node = area.n_pump_power_node = a->n_pumps;
-        area.pump_node = RO (a->pump_node);
-        area.pump_power_node = RO (a->pump_power_node);
-    }
+    area->cust_x = RO (a->cust_x);
+    area->cust_y = RO (a->cust_y);
+    area->cust_count = RO (a->cust_count);
+    area->cust_node = RO (a->cust_node);
+    area->n_patch_box = (size_t) a->n_patches * 4;
+    area->patch_box = RO (a->patch_box);
+    area->n_depot_x = area->n_depot_y = a->n_depots;
+    area->depot_x = RO (a->depot_x);
+    area->depot_y = RO (a->depot_y);
+    return s_pack_sewer (a, area, err, err_len);
+}
 
-    Resil__Study st = RESIL__STUDY__INIT;
-    st.name = RO (s->name);
-    st.id = RO (s->id);
-    st.seed = s->seed;
-    st.episodes = s->episodes;
-    st.unit_episodes = s->unit_episodes;
-    st.area_generator = RO (s->area_source.generator);
-    st.area_preset = RO (s->area_source.preset);
-    st.area_seed = s->area_source.seed;
-    st.ladder_tolerance = s->ladder_tolerance;
-    st.area = &area;
-
-    if (s->n_event_names > 0) {
-        t.event_names = malloc (s->n_event_names * sizeof *t.event_names);
-        if (!t.event_names)
-            goto nomem;
-        for (uint32_t i = 0; i < s->n_event_names; i++)
-            t.event_names[i] = RO (s->event_names[i]);
-    }
-    st.n_event_names = s->n_event_names;
-    st.event_names = t.event_names;
-
+/* The events' messages, gusts and observations borrowed. */
+static int s_pack_events (const event_t *ev, uint32_t n_ev, Resil__Study *st, pack_tmp_t *t,
+                          char *err, size_t err_len)
+{
     if (n_ev > 0) {
-        t.events = calloc (n_ev, sizeof *t.events);
-        t.event_ptrs = calloc (n_ev, sizeof *t.event_ptrs);
-        if (!t.events || !t.event_ptrs)
-            goto nomem;
+        t->events = calloc (n_ev, sizeof *t->events);
+        t->event_ptrs = calloc (n_ev, sizeof *t->event_ptrs);
+        if (!t->events || !t->event_ptrs)
+            return s_pack_nomem (err, err_len);
     }
     for (uint32_t i = 0; i < n_ev; i++) {
-        Resil__Event *e = &t.events[i];
+        Resil__Event *e = &t->events[i];
         resil__event__init (e);
         e->name = RO (ev[i].name);
         e->start_unix = ev[i].start_unix;
@@ -305,93 +287,137 @@ int wire_study_pack (const study_t *s, const area_t *a, const event_t *ev,
         e->n_patches = ev[i].n_patches;
         e->n_gust = (size_t) ev[i].n_hours * ev[i].n_patches;
         e->gust = RO (ev[i].gust);
-        if (e->n_gust > 0 && !e->gust) {
-            err_set (err, err_len, "events[%u].gust: missing array", i);
-            goto fail;
-        }
+        if (e->n_gust > 0 && !e->gust)
+            return err_fail (err, err_len, "events[%u].gust: missing array", i);
         e->n_observed = ev[i].n_observed;
         e->observed = RO (ev[i].observed);
-        if (e->n_observed > 0 && !e->observed) {
-            err_set (err, err_len, "events[%u].observed: missing array", i);
-            goto fail;
-        }
-        t.event_ptrs[i] = e;
+        if (e->n_observed > 0 && !e->observed)
+            return err_fail (err, err_len, "events[%u].observed: missing array", i);
+        t->event_ptrs[i] = e;
     }
-    st.n_events = n_ev;
-    st.events = t.event_ptrs;
+    st->n_events = n_ev;
+    st->events = t->event_ptrs;
+    return 0;
+}
 
+/* One configuration's message; kinds holds its KIND_COUNT fragilities. */
+static void s_pack_config (const config_t *c, Resil__Config *m, Resil__KindFragility *kinds,
+                           Resil__KindFragility **kind_ptrs)
+{
+    resil__config__init (m);
+    m->name = RO (c->name);
+    m->fragility_factor = c->fragility_factor;
+    for (int k = 0; k < KIND_COUNT; k++) {
+        resil__kind_fragility__init (&kinds[k]);
+        kinds[k].theta = c->kind[k].theta;
+        kinds[k].beta = c->kind[k].beta;
+        kind_ptrs[k] = &kinds[k];
+    }
+    m->n_kind = KIND_COUNT;
+    m->kind = kind_ptrs;
+    m->k_v = c->k_v;
+    m->l_ref = c->l_ref;
+    m->services_overhead = c->services_overhead;
+    m->crews = c->crews;
+    m->repair_min_h = c->repair_min_h;
+    m->repair_max_h = c->repair_max_h;
+    m->speed_kmh = c->speed_kmh;
+    m->policy = (uint32_t) c->policy;
+    m->w_c = c->w_c;
+    m->w_b = c->w_b;
+    m->w_d = c->w_d;
+    m->backlog_ramp_h = c->backlog_ramp_h;
+    m->repair_start = (uint32_t) c->repair_start;
+    m->safety_gust = c->safety_gust;
+    m->flood = c->flood;
+    m->flood_delay_h = c->flood_delay_h;
+    m->front_min_m = c->front_min_m;
+    m->front_extra_m = c->front_extra_m;
+    m->grow_min_m = c->grow_min_m;
+    m->grow_max_m = c->grow_max_m;
+    m->r_max_m = c->r_max_m;
+    m->shrink_min_m = c->shrink_min_m;
+    m->shrink_max_m = c->shrink_max_m;
+}
+
+/* The study's own fields, its event names and its configurations. */
+static int s_pack_study (const study_t *s, Resil__Study *st, pack_tmp_t *t,
+                         char *err, size_t err_len)
+{
+    st->name = RO (s->name);
+    st->id = RO (s->id);
+    st->seed = s->seed;
+    st->episodes = s->episodes;
+    st->unit_episodes = s->unit_episodes;
+    st->area_generator = RO (s->area_source.generator);
+    st->area_preset = RO (s->area_source.preset);
+    st->area_seed = s->area_source.seed;
+    st->ladder_tolerance = s->ladder_tolerance;
+    if (s->n_event_names > 0) {
+        t->event_names = malloc (s->n_event_names * sizeof *t->event_names);
+        if (!t->event_names)
+            return s_pack_nomem (err, err_len);
+        for (uint32_t i = 0; i < s->n_event_names; i++)
+            t->event_names[i] = RO (s->event_names[i]);
+    }
+    st->n_event_names = s->n_event_names;
+    st->event_names = t->event_names;
     if (s->n_configs > 0) {
-        t.configs = calloc (s->n_configs, sizeof *t.configs);
-        t.config_ptrs = calloc (s->n_configs, sizeof *t.config_ptrs);
-        t.kinds = calloc ((size_t) s->n_configs * KIND_COUNT, sizeof *t.kinds);
-        t.kind_ptrs =
-            calloc ((size_t) s->n_configs * KIND_COUNT, sizeof *t.kind_ptrs);
-        if (!t.configs || !t.config_ptrs || !t.kinds || !t.kind_ptrs)
-            goto nomem;
+        size_t nk = (size_t) s->n_configs * KIND_COUNT;
+        t->configs = calloc (s->n_configs, sizeof *t->configs);
+        t->config_ptrs = calloc (s->n_configs, sizeof *t->config_ptrs);
+        t->kinds = calloc (nk, sizeof *t->kinds);
+        t->kind_ptrs = calloc (nk, sizeof *t->kind_ptrs);
+        if (!t->configs || !t->config_ptrs || !t->kinds || !t->kind_ptrs)
+            return s_pack_nomem (err, err_len);
     }
     for (uint32_t i = 0; i < s->n_configs; i++) {
-        const config_t *c = &s->configs[i];
-        Resil__Config *m = &t.configs[i];
-        resil__config__init (m);
-        m->name = RO (c->name);
-        m->fragility_factor = c->fragility_factor;
-        for (int k = 0; k < KIND_COUNT; k++) {
-            Resil__KindFragility *kf = &t.kinds[(size_t) i * KIND_COUNT + k];
-            resil__kind_fragility__init (kf);
-            kf->theta = c->kind[k].theta;
-            kf->beta = c->kind[k].beta;
-            t.kind_ptrs[(size_t) i * KIND_COUNT + k] = kf;
-        }
-        m->n_kind = KIND_COUNT;
-        m->kind = &t.kind_ptrs[(size_t) i * KIND_COUNT];
-        m->k_v = c->k_v;
-        m->l_ref = c->l_ref;
-        m->services_overhead = c->services_overhead;
-        m->crews = c->crews;
-        m->repair_min_h = c->repair_min_h;
-        m->repair_max_h = c->repair_max_h;
-        m->speed_kmh = c->speed_kmh;
-        m->policy = (uint32_t) c->policy;
-        m->w_c = c->w_c;
-        m->w_b = c->w_b;
-        m->w_d = c->w_d;
-        m->backlog_ramp_h = c->backlog_ramp_h;
-        m->repair_start = (uint32_t) c->repair_start;
-        m->safety_gust = c->safety_gust;
-        m->flood = c->flood;
-        m->flood_delay_h = c->flood_delay_h;
-        m->front_min_m = c->front_min_m;
-        m->front_extra_m = c->front_extra_m;
-        m->grow_min_m = c->grow_min_m;
-        m->grow_max_m = c->grow_max_m;
-        m->r_max_m = c->r_max_m;
-        m->shrink_min_m = c->shrink_min_m;
-        m->shrink_max_m = c->shrink_max_m;
-        t.config_ptrs[i] = m;
+        s_pack_config (&s->configs[i], &t->configs[i], &t->kinds[(size_t) i * KIND_COUNT],
+                       &t->kind_ptrs[(size_t) i * KIND_COUNT]);
+        t->config_ptrs[i] = &t->configs[i];
     }
-    st.n_configs = s->n_configs;
-    st.configs = t.config_ptrs;
+    st->n_configs = s->n_configs;
+    st->configs = t->config_ptrs;
+    return 0;
+}
 
-    size_t size = resil__study__get_packed_size (&st);
-    uint8_t *out = malloc (size > 0 ? size : 1);
-    if (!out)
-        goto nomem;
+int wire_study_pack (const study_t *s, const area_t *a, const event_t *ev,
+                     uint32_t n_ev, uint8_t **blob, size_t *len,
+                     uint8_t hash[32], char *err, size_t err_len)
+{
+    if (!s || !a || (n_ev > 0 && !ev) || !blob || !len || !hash)
+        return err_fail (err, err_len, "wire_study_pack: missing argument");
+    *blob = NULL;
+    *len = 0;
+    pack_tmp_t t = {0};
+    Resil__Area area = RESIL__AREA__INIT;
+    Resil__Study st = RESIL__STUDY__INIT;
+    st.area = &area;
+    uint8_t *out = NULL;
+    size_t size = 0;
+    int rc = -1;
+    if (s_pack_area (a, &area, &t, err, err_len) != 0
+        || s_pack_study (s, &st, &t, err, err_len) != 0
+        || s_pack_events (ev, n_ev, &st, &t, err, err_len) != 0)
+        goto done;
+    size = resil__study__get_packed_size (&st);
+    out = malloc (size > 0 ? size : 1);
+    if (!out) {
+        s_pack_nomem (err, err_len);
+        goto done;
+    }
     resil__study__pack (&st, out);
     if (wire_sha256 (out, size, hash) != 0) {
         free (out);
         err_set (err, err_len, "SHA-256 of the study blob failed");
-        goto fail;
+        goto done;
     }
-    s_pack_tmp_free (&t);
     *blob = out;
     *len = size;
-    return 0;
-
-nomem:
-    err_set (err, err_len, "out of memory packing the study blob");
-fail:
+    rc = 0;
+done:
     s_pack_tmp_free (&t);
-    return -1;
+    return rc;
 }
 
 /* ---- Study blob: unpacking ------------------------------------------ */
@@ -402,11 +428,9 @@ static int s_copy_str (char *dst, size_t cap, const char *src, const char *what,
                      char *err, size_t err_len)
 {
     size_t n = src ? strlen (src) : 0;
-    if (n >= cap) {
-        err_set (err, err_len, "%s: %zu characters, at most %zu fit", what, n,
-                 cap - 1);
-        return -1;
-    }
+    if (n >= cap)
+        return err_fail (err, err_len, "%s: %zu characters, at most %zu fit", what, n,
+                         cap - 1);
     memcpy (dst, src ? src : "", n);
     dst[n] = '\0';
     return 0;
@@ -422,41 +446,28 @@ static int s_unpack_sewer (const Resil__Area *m, area_t *a, char *err, size_t er
         if (m->n_sewer_x || m->n_sewer_y || m->n_conduit_from || m->n_conduit_to
             || m->n_conduit_length || m->n_vert_x || m->n_vert_y || m->n_pump_node
             || m->n_pump_power_node) {
-            err_set (err, err_len,
-                     "study blob: area sewer arrays present without conduit offsets");
-            return -1;
+            return err_fail (err, err_len,
+                             "study blob: area sewer arrays present without conduit offsets");
         }
         return 0;
     }
     size_t ns = m->n_sewer_x, nc = m->n_conduit_vert - 1, nv = m->n_vert_x,
            np = m->n_pump_node;
-    if (m->n_sewer_y != ns) {
-        err_set (err, err_len, "study blob: area sewer node arrays differ in length");
-        return -1;
-    }
-    if (m->n_conduit_from != nc || m->n_conduit_to != nc || m->n_conduit_length != nc) {
-        err_set (err, err_len,
-                 "study blob: area conduit arrays differ in length (%zu offsets for "
-                 "%zu/%zu/%zu conduits)", m->n_conduit_vert, m->n_conduit_from,
-                 m->n_conduit_to, m->n_conduit_length);
-        return -1;
-    }
-    if (m->n_vert_y != nv) {
-        err_set (err, err_len, "study blob: area conduit vertex arrays differ in length");
-        return -1;
-    }
-    if (m->n_pump_power_node != np) {
-        err_set (err, err_len, "study blob: area pump arrays differ in length");
-        return -1;
-    }
-    if (ns > UINT32_MAX || nc >= UINT32_MAX || nv > UINT32_MAX || np > UINT32_MAX) {
-        err_set (err, err_len, "study blob: area sewer layer too large");
-        return -1;
-    }
-    if (area_add_sewer (a, (uint32_t) ns, (uint32_t) nc, (uint32_t) nv, (uint32_t) np) != 0) {
-        err_set (err, err_len, "out of memory unpacking the sewer layer");
-        return -1;
-    }
+    if (m->n_sewer_y != ns)
+        return err_fail (err, err_len, "study blob: area sewer node arrays differ in length");
+    if (m->n_conduit_from != nc || m->n_conduit_to != nc || m->n_conduit_length != nc)
+        return err_fail (err, err_len,
+                         "study blob: area conduit arrays differ in length (%zu offsets for "
+                         "%zu/%zu/%zu conduits)", m->n_conduit_vert, m->n_conduit_from,
+                         m->n_conduit_to, m->n_conduit_length);
+    if (m->n_vert_y != nv)
+        return err_fail (err, err_len, "study blob: area conduit vertex arrays differ in length");
+    if (m->n_pump_power_node != np)
+        return err_fail (err, err_len, "study blob: area pump arrays differ in length");
+    if (ns > UINT32_MAX || nc >= UINT32_MAX || nv > UINT32_MAX || np > UINT32_MAX)
+        return err_fail (err, err_len, "study blob: area sewer layer too large");
+    if (area_add_sewer (a, (uint32_t) ns, (uint32_t) nc, (uint32_t) nv, (uint32_t) np) != 0)
+        return err_fail (err, err_len, "out of memory unpacking the sewer layer");
     if (ns) {
         memcpy (a->sewer_x, m->sewer_x, ns * sizeof (double));
         memcpy (a->sewer_y, m->sewer_y, ns * sizeof (double));
@@ -478,59 +489,36 @@ static int s_unpack_sewer (const Resil__Area *m, area_t *a, char *err, size_t er
     return 0;
 }
 
-static area_t *s_unpack_area (const Resil__Area *m, char *err, size_t err_len)
+/* The power-network arrays of a decoded Area must agree in length, fit
+ * the C counts and name known kinds. */
+static int s_check_area_arrays (const Resil__Area *m, char *err, size_t err_len)
 {
-    if (!m) {
-        err_set (err, err_len, "study blob: area missing");
-        return NULL;
-    }
     size_t nn = m->n_node_x, ne = m->n_edge_from, nc = m->n_cust_x;
-    if (m->n_node_y != nn) {
-        err_set (err, err_len, "study blob: area node arrays differ in length");
-        return NULL;
-    }
+    if (m->n_node_y != nn)
+        return err_fail (err, err_len, "study blob: area node arrays differ in length");
     if (m->n_edge_to != ne || m->n_edge_kind != ne || m->n_edge_overhead != ne
         || m->n_edge_veg != ne || m->n_edge_length != ne
-        || m->n_edge_patch != ne || m->n_edge_feeder != ne) {
-        err_set (err, err_len, "study blob: area edge arrays differ in length");
-        return NULL;
-    }
-    if (m->n_cust_y != nc || m->n_cust_count != nc || m->n_cust_node != nc) {
-        err_set (err, err_len,
-                 "study blob: area customer arrays differ in length");
-        return NULL;
-    }
-    if (m->n_patch_box % 4 != 0) {
-        err_set (err, err_len,
-                 "study blob: area patch boxes not a multiple of 4 values");
-        return NULL;
-    }
-    if (m->n_depot_y != m->n_depot_x) {
-        err_set (err, err_len, "study blob: area depot arrays differ in length");
-        return NULL;
-    }
-    if (nn > UINT32_MAX || ne > UINT32_MAX || nc > UINT32_MAX) {
-        err_set (err, err_len, "study blob: area too large");
-        return NULL;
-    }
+        || m->n_edge_patch != ne || m->n_edge_feeder != ne)
+        return err_fail (err, err_len, "study blob: area edge arrays differ in length");
+    if (m->n_cust_y != nc || m->n_cust_count != nc || m->n_cust_node != nc)
+        return err_fail (err, err_len, "study blob: area customer arrays differ in length");
+    if (m->n_patch_box % 4 != 0)
+        return err_fail (err, err_len, "study blob: area patch boxes not a multiple of 4 values");
+    if (m->n_depot_y != m->n_depot_x)
+        return err_fail (err, err_len, "study blob: area depot arrays differ in length");
+    if (nn > UINT32_MAX || ne > UINT32_MAX || nc > UINT32_MAX)
+        return err_fail (err, err_len, "study blob: area too large");
     for (size_t i = 0; i < ne; i++)
-        if (m->edge_kind[i] >= KIND_COUNT) {
-            err_set (err, err_len, "study blob: area.edge_kind[%zu] = %u is not a kind",
-                     i, m->edge_kind[i]);
-            return NULL;
-        }
-    area_t *a = area_new ((uint32_t) nn, (uint32_t) ne,
-                          (uint32_t) m->n_feeder_root, (uint32_t) nc,
-                          (uint32_t) (m->n_patch_box / 4),
-                          (uint32_t) m->n_depot_x);
-    if (!a) {
-        err_set (err, err_len, "out of memory unpacking the study area");
-        return NULL;
-    }
-    if (s_copy_str (a->name, sizeof a->name, m->name, "area.name", err, err_len) != 0) {
-        area_destroy (&a);
-        return NULL;
-    }
+        if (m->edge_kind[i] >= KIND_COUNT)
+            return err_fail (err, err_len, "study blob: area.edge_kind[%zu] = %u is not a kind",
+                             i, m->edge_kind[i]);
+    return 0;
+}
+
+/* Copies the power-network arrays of a checked Area into a. */
+static void s_copy_area_arrays (const Resil__Area *m, area_t *a)
+{
+    size_t nn = m->n_node_x, ne = m->n_edge_from, nc = m->n_cust_x;
     a->srid = m->srid;
     if (nn) {
         memcpy (a->node_x, m->node_x, nn * sizeof (double));
@@ -549,8 +537,7 @@ static area_t *s_unpack_area (const Resil__Area *m, char *err, size_t err_len)
         }
     }
     if (m->n_feeder_root)
-        memcpy (a->feeder_root, m->feeder_root,
-                m->n_feeder_root * sizeof (uint32_t));
+        memcpy (a->feeder_root, m->feeder_root, m->n_feeder_root * sizeof (uint32_t));
     if (nc) {
         memcpy (a->cust_x, m->cust_x, nc * sizeof (double));
         memcpy (a->cust_y, m->cust_y, nc * sizeof (double));
@@ -563,10 +550,28 @@ static area_t *s_unpack_area (const Resil__Area *m, char *err, size_t err_len)
         memcpy (a->depot_x, m->depot_x, m->n_depot_x * sizeof (double));
         memcpy (a->depot_y, m->depot_y, m->n_depot_x * sizeof (double));
     }
-    if (s_unpack_sewer (m, a, err, err_len) != 0) {
-        area_destroy (&a);
+}
+
+static area_t *s_unpack_area (const Resil__Area *m, char *err, size_t err_len)
+{
+    if (!m) {
+        err_set (err, err_len, "study blob: area missing");
         return NULL;
     }
+    if (s_check_area_arrays (m, err, err_len) != 0)
+        return NULL;
+    area_t *a = area_new ((uint32_t) m->n_node_x, (uint32_t) m->n_edge_from,
+                          (uint32_t) m->n_feeder_root, (uint32_t) m->n_cust_x,
+                          (uint32_t) (m->n_patch_box / 4), (uint32_t) m->n_depot_x);
+    if (!a) {
+        err_set (err, err_len, "out of memory unpacking the study area");
+        return NULL;
+    }
+    if (s_copy_str (a->name, sizeof a->name, m->name, "area.name", err, err_len) != 0)
+        goto fail;
+    s_copy_area_arrays (m, a);
+    if (s_unpack_sewer (m, a, err, err_len) != 0)
+        goto fail;
     /* The engine indexes these arrays without bounds checks, so whatever a
      * blob says is checked here once: a corrupt or hostile blob (offsets not
      * monotone, an index out of range) is refused with area_validate's
@@ -574,10 +579,12 @@ static area_t *s_unpack_area (const Resil__Area *m, char *err, size_t err_len)
     char why[256];
     if (area_validate (a, why, sizeof why) != 0) {
         err_set (err, err_len, "study blob: %s", why);
-        area_destroy (&a);
-        return NULL;
+        goto fail;
     }
     return a;
+fail:
+    area_destroy (&a);
+    return NULL;
 }
 
 static int s_unpack_config (const Resil__Config *m, config_t *c, uint32_t i,
@@ -587,23 +594,17 @@ static int s_unpack_config (const Resil__Config *m, config_t *c, uint32_t i,
     snprintf (what, sizeof what, "configs[%u].name", i);
     if (s_copy_str (c->name, sizeof c->name, m->name, what, err, err_len) != 0)
         return -1;
-    if (m->n_kind != KIND_COUNT) {
-        err_set (err, err_len,
-                 "study blob: configs[%u] has %zu kind fragilities, expected %d",
-                 i, m->n_kind, KIND_COUNT);
-        return -1;
-    }
-    if (m->policy >= POLICY_COUNT) {
-        err_set (err, err_len, "study blob: configs[%u].policy = %u is not a policy",
-                 i, m->policy);
-        return -1;
-    }
-    if (m->repair_start > REPAIR_DURING) {
-        err_set (err, err_len,
-                 "study blob: configs[%u].repair_start = %u is not a rule", i,
-                 m->repair_start);
-        return -1;
-    }
+    if (m->n_kind != KIND_COUNT)
+        return err_fail (err, err_len,
+                         "study blob: configs[%u] has %zu kind fragilities, expected %d",
+                         i, m->n_kind, KIND_COUNT);
+    if (m->policy >= POLICY_COUNT)
+        return err_fail (err, err_len, "study blob: configs[%u].policy = %u is not a policy",
+                         i, m->policy);
+    if (m->repair_start > REPAIR_DURING)
+        return err_fail (err, err_len,
+                         "study blob: configs[%u].repair_start = %u is not a rule", i,
+                         m->repair_start);
     c->fragility_factor = m->fragility_factor;
     for (int k = 0; k < KIND_COUNT; k++) {
         c->kind[k].theta = m->kind[k]->theta;
@@ -644,114 +645,113 @@ static void s_free_events (event_t *ev, uint32_t n)
     free (ev);
 }
 
+static int s_unpack_nomem (char *err, size_t err_len)
+{
+    return err_fail (err, err_len, "out of memory unpacking the study blob");
+}
+
+/* The study's own fields, event names and configurations into st (whose
+ * arrays the caller frees, also on failure). */
+static int s_unpack_study (const Resil__Study *m, study_t *st, char *err, size_t err_len)
+{
+    if (s_copy_str (st->name, sizeof st->name, m->name, "study.name", err, err_len)
+        || s_copy_str (st->id, sizeof st->id, m->id, "study.id", err, err_len)
+        || s_copy_str (st->area_source.generator, sizeof st->area_source.generator,
+                       m->area_generator, "study.area_generator", err, err_len)
+        || s_copy_str (st->area_source.preset, sizeof st->area_source.preset,
+                       m->area_preset, "study.area_preset", err, err_len))
+        return -1;
+    st->seed = m->seed;
+    st->episodes = m->episodes;
+    st->unit_episodes = m->unit_episodes;
+    st->area_source.seed = m->area_seed;
+    st->ladder_tolerance = m->ladder_tolerance;
+    if (m->n_event_names > 0) {
+        st->event_names = calloc (m->n_event_names, sizeof *st->event_names);
+        if (!st->event_names)
+            return s_unpack_nomem (err, err_len);
+        st->n_event_names = (uint32_t) m->n_event_names;
+        for (size_t i = 0; i < m->n_event_names; i++) {
+            char what[48];
+            snprintf (what, sizeof what, "study.event_names[%zu]", i);
+            if (s_copy_str (st->event_names[i], sizeof st->event_names[i],
+                            m->event_names[i], what, err, err_len) != 0)
+                return -1;
+        }
+    }
+    if (m->n_configs > 0) {
+        st->configs = calloc (m->n_configs, sizeof *st->configs);
+        if (!st->configs)
+            return s_unpack_nomem (err, err_len);
+        st->n_configs = (uint32_t) m->n_configs;
+        for (size_t i = 0; i < m->n_configs; i++)
+            if (s_unpack_config (m->configs[i], &st->configs[i], (uint32_t) i,
+                                 err, err_len) != 0)
+                return -1;
+    }
+    return 0;
+}
+
+/* Decoded event i into ev (allocated here; the caller frees it). */
+static int s_unpack_event (const Resil__Event *e, size_t i, event_t *ev,
+                           char *err, size_t err_len)
+{
+    if ((uint64_t) e->n_hours * e->n_patches != e->n_gust)
+        return err_fail (err, err_len,
+                         "study blob: events[%zu] has %zu gusts, expected %u hours x %u patches",
+                         i, e->n_gust, e->n_hours, e->n_patches);
+    if (e->n_observed > UINT32_MAX)
+        return err_fail (err, err_len, "study blob: events[%zu] observed too long", i);
+    if (event_alloc (ev, e->n_hours, e->n_patches, (uint32_t) e->n_observed) != 0)
+        return s_unpack_nomem (err, err_len);
+    char what[48];
+    snprintf (what, sizeof what, "events[%zu].name", i);
+    if (s_copy_str (ev->name, sizeof ev->name, e->name, what, err, err_len) != 0)
+        return -1;
+    ev->start_unix = e->start_unix;
+    ev->n_hours = e->n_hours;
+    ev->n_patches = e->n_patches;
+    ev->n_observed = (uint32_t) e->n_observed;
+    if (e->n_gust)
+        memcpy (ev->gust, e->gust, e->n_gust * sizeof (float));
+    if (e->n_observed)
+        memcpy (ev->observed, e->observed, e->n_observed * sizeof (uint32_t));
+    return 0;
+}
+
 int wire_study_unpack (const uint8_t *blob, size_t len, study_t *s,
                        area_t **a, event_t **ev, uint32_t *n_ev,
                        char *err, size_t err_len)
 {
-    if (!blob || !s || !a || !ev || !n_ev) {
-        err_set (err, err_len, "wire_study_unpack: missing argument");
-        return -1;
-    }
+    if (!blob || !s || !a || !ev || !n_ev)
+        return err_fail (err, err_len, "wire_study_unpack: missing argument");
     Resil__Study *m = resil__study__unpack (NULL, len, blob);
-    if (!m) {
-        err_set (err, err_len,
-                 "study blob: protobuf decode failed (%zu bytes)", len);
-        return -1;
-    }
+    if (!m)
+        return err_fail (err, err_len, "study blob: protobuf decode failed (%zu bytes)", len);
     area_t *area = NULL;
     event_t *events = NULL;
     uint32_t n_events = 0;
     study_t st;
     memset (&st, 0, sizeof st);
-
-    if (s_copy_str (st.name, sizeof st.name, m->name, "study.name", err, err_len)
-        || s_copy_str (st.id, sizeof st.id, m->id, "study.id", err, err_len)
-        || s_copy_str (st.area_source.generator, sizeof st.area_source.generator,
-                     m->area_generator, "study.area_generator", err, err_len)
-        || s_copy_str (st.area_source.preset, sizeof st.area_source.preset,
-                     m->area_preset, "study.area_preset", err, err_len))
+    if (s_unpack_study (m, &st, err, err_len) != 0
+        || !(area = s_unpack_area (m->area, err, err_len)))
         goto fail;
-    st.seed = m->seed;
-    st.episodes = m->episodes;
-    st.unit_episodes = m->unit_episodes;
-    st.area_source.seed = m->area_seed;
-    st.ladder_tolerance = m->ladder_tolerance;
-
-    if (m->n_event_names > 0) {
-        st.event_names = calloc (m->n_event_names, sizeof *st.event_names);
-        if (!st.event_names)
-            goto nomem;
-        st.n_event_names = (uint32_t) m->n_event_names;
-        for (size_t i = 0; i < m->n_event_names; i++) {
-            char what[48];
-            snprintf (what, sizeof what, "study.event_names[%zu]", i);
-            if (s_copy_str (st.event_names[i], sizeof st.event_names[i],
-                          m->event_names[i], what, err, err_len) != 0)
-                goto fail;
-        }
-    }
-    if (m->n_configs > 0) {
-        st.configs = calloc (m->n_configs, sizeof *st.configs);
-        if (!st.configs)
-            goto nomem;
-        st.n_configs = (uint32_t) m->n_configs;
-        for (size_t i = 0; i < m->n_configs; i++)
-            if (s_unpack_config (m->configs[i], &st.configs[i], (uint32_t) i,
-                               err, err_len) != 0)
-                goto fail;
-    }
-
-    area = s_unpack_area (m->area, err, err_len);
-    if (!area)
+    if (m->n_events > 0 && !(events = calloc (m->n_events, sizeof *events))) {
+        s_unpack_nomem (err, err_len);
         goto fail;
-
-    if (m->n_events > 0) {
-        events = calloc (m->n_events, sizeof *events);
-        if (!events)
-            goto nomem;
     }
+    /* events[0..n_events-1] are the ones to free on failure. */
     for (size_t i = 0; i < m->n_events; i++) {
-        const Resil__Event *e = m->events[i];
-        if ((uint64_t) e->n_hours * e->n_patches != e->n_gust) {
-            err_set (err, err_len,
-                     "study blob: events[%zu] has %zu gusts, expected %u hours x %u patches",
-                     i, e->n_gust, e->n_hours, e->n_patches);
-            goto fail;
-        }
-        if (e->n_observed > UINT32_MAX) {
-            err_set (err, err_len, "study blob: events[%zu] observed too long", i);
-            goto fail;
-        }
-        if (event_alloc (&events[i], e->n_hours, e->n_patches,
-                         (uint32_t) e->n_observed) != 0)
-            goto nomem;
         n_events = (uint32_t) i + 1;
-        char what[48];
-        snprintf (what, sizeof what, "events[%zu].name", i);
-        if (s_copy_str (events[i].name, sizeof events[i].name, e->name, what, err,
-                      err_len) != 0)
+        if (s_unpack_event (m->events[i], i, &events[i], err, err_len) != 0)
             goto fail;
-        events[i].start_unix = e->start_unix;
-        events[i].n_hours = e->n_hours;
-        events[i].n_patches = e->n_patches;
-        events[i].n_observed = (uint32_t) e->n_observed;
-        if (e->n_gust)
-            memcpy (events[i].gust, e->gust, e->n_gust * sizeof (float));
-        if (e->n_observed)
-            memcpy (events[i].observed, e->observed,
-                    e->n_observed * sizeof (uint32_t));
     }
-    n_events = (uint32_t) m->n_events;
-
     resil__study__free_unpacked (m, NULL);
     *s = st;
     *a = area;
     *ev = events;
     *n_ev = n_events;
     return 0;
-
-nomem:
-    err_set (err, err_len, "out of memory unpacking the study blob");
 fail:
     s_free_events (events, n_events);
     area_destroy (&area);
