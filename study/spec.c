@@ -15,6 +15,7 @@
  */
 #include "spec.h"
 #include "errmsg.h"
+#include "fileio.h"
 
 #include <errno.h>
 #include <jansson.h>
@@ -26,6 +27,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
 
 /* Spec files are small; the cap only keeps a wrong path (a data dump)
  * from being read whole into memory. */
@@ -775,31 +777,93 @@ static int s_check_unique_names (const config_t *cfgs, size_t n, const size_t *o
                  cfgs[best_later].name, origin[best_first]);
 }
 
-static int s_parse_configs (const json_t *root, config_t **cfgs_p, uint32_t *n_p,
-                          char *err, size_t err_len)
+/* The "defaults" object, when there is one, into *defaults. */
+static int s_parse_defaults (const json_t *root, leafset_t *defaults, char *err, size_t err_len)
 {
-    char got[96], where[48];
-    leafset_t defaults = { .n = 0 };
+    char got[96];
+    defaults->n = 0;
     json_t *d = json_object_get (root, "defaults");
-    if (d) {
-        if (!json_is_object (d))
-            return err_fail (err, err_len, "defaults: must be an object, got %s",
+    if (!d)
+        return 0;
+    if (!json_is_object (d))
+        return err_fail (err, err_len, "defaults: must be an object, got %s",
                          s_describe (d, got, sizeof got));
-        if (s_read_config (d, "defaults", true, &defaults, err, err_len))
-            return -1;
-    }
+    return s_read_config (d, "defaults", true, defaults, err, err_len) ? -1 : 0;
+}
 
+/* The "configs" list: present, a non-empty array, within the limit. */
+static int s_config_list (const json_t *root, json_t **list_p, char *err, size_t err_len)
+{
+    char got[96];
     json_t *list = json_object_get (root, "configs");
     if (!list)
         return err_fail (err, err_len, "configs: missing");
     if (!json_is_array (list) || json_array_size (list) == 0)
-        return err_fail (err, err_len, "configs: must be a non-empty list of configurations, got %s",
-                     s_describe (list, got, sizeof got));
+        return err_fail (err, err_len,
+                         "configs: must be a non-empty list of configurations, got %s",
+                         s_describe (list, got, sizeof got));
     size_t n_spec = json_array_size (list);
     if (n_spec > SPEC_MAX_CONFIGS)
         return err_fail (err, err_len, "configs: %zu configurations, more than the limit of %d",
-                     n_spec, SPEC_MAX_CONFIGS);
+                         n_spec, SPEC_MAX_CONFIGS);
+    *list_p = list;
+    return 0;
+}
 
+/* Configuration i of the list: an object with a good name, its leaves
+ * laid over the defaults' into *set, *swept when any leaf is a sweep. */
+static int s_read_one_config (const json_t *list, size_t i, const leafset_t *defaults,
+                              leafset_t *set, bool *swept, char *err, size_t err_len)
+{
+    char got[96], where[48];
+    json_t *c = json_array_get (list, i);
+    snprintf (where, sizeof where, "configs[%zu]", i);
+    if (!json_is_object (c))
+        return err_fail (err, err_len, "%s: must be an object, got %s", where,
+                         s_describe (c, got, sizeof got));
+    json_t *name = json_object_get (c, "name");
+    if (!name)
+        return err_fail (err, err_len, "%s.name: missing", where);
+    /* Up to the full config_t name, so that expanded names read back. */
+    if (!json_is_string (name)
+        || !s_name_ok (json_string_value (name), CONFIG_NAME_MAX_LEN, true))
+        return err_fail (err, err_len, "%s.name: must be a name of 1-%d characters from "
+                         "A-Za-z0-9_.-[]=,+, got %s", where, CONFIG_NAME_MAX_LEN,
+                         s_describe (name, got, sizeof got));
+    leafset_t own;
+    if (s_read_config (c, where, false, &own, err, err_len))
+        return -1;
+    s_merge_leaves (defaults, &own, set);
+    *swept = false;
+    for (int k = 0; k < set->n; k++)
+        *swept = *swept || set->leaf[k].sweep;
+    return 0;
+}
+
+/* Multiplies out configuration i's sweeps into cfgs, noting i as the
+ * origin of each configuration made. */
+static int s_expand_one (const json_t *list, size_t i, const leafset_t *set, size_t count,
+                         config_t *cfgs, size_t *origin, char *err, size_t err_len)
+{
+    char where[48];
+    snprintf (where, sizeof where, "configs[%zu]", i);
+    const char *base = json_string_value (json_object_get (json_array_get (list, i), "name"));
+    if (s_expand (set, base, where, cfgs, err, err_len))
+        return -1;
+    for (size_t k = 0; k < count; k++)
+        origin[k] = i;
+    return 0;
+}
+
+static int s_parse_configs (const json_t *root, config_t **cfgs_p, uint32_t *n_p,
+                            char *err, size_t err_len)
+{
+    leafset_t defaults;
+    json_t *list = NULL;
+    if (s_parse_defaults (root, &defaults, err, err_len) != 0
+        || s_config_list (root, &list, err, err_len) != 0)
+        return -1;
+    size_t n_spec = json_array_size (list);
     int rc = -1;
     leafset_t *sets = calloc (n_spec, sizeof *sets);
     size_t *counts = calloc (n_spec, sizeof *counts);
@@ -807,70 +871,37 @@ static int s_parse_configs (const json_t *root, config_t **cfgs_p, uint32_t *n_p
     config_t *cfgs = NULL;
     size_t *origin = NULL;
     if (!sets || !counts || !swept) {
-        err_fail (err, err_len, "configs: out of memory");
+        err_set (err, err_len, "configs: out of memory");
         goto done;
     }
-
     /* Read and check every configuration before expanding any, so that a
      * field error is reported before a count error further on. */
     size_t total = 0;
     for (size_t i = 0; i < n_spec; i++) {
-        json_t *c = json_array_get (list, i);
-        snprintf (where, sizeof where, "configs[%zu]", i);
-        if (!json_is_object (c)) {
-            err_fail (err, err_len, "%s: must be an object, got %s", where,
-                  s_describe (c, got, sizeof got));
+        if (s_read_one_config (list, i, &defaults, &sets[i], &swept[i], err, err_len) != 0)
             goto done;
-        }
-        json_t *name = json_object_get (c, "name");
-        if (!name) {
-            err_fail (err, err_len, "%s.name: missing", where);
-            goto done;
-        }
-        /* Up to the full config_t name, so that expanded names read back. */
-        if (!json_is_string (name)
-            || !s_name_ok (json_string_value (name), CONFIG_NAME_MAX_LEN, true)) {
-            err_fail (err, err_len, "%s.name: must be a name of 1-%d characters from "
-                  "A-Za-z0-9_.-[]=,+, got %s", where, CONFIG_NAME_MAX_LEN,
-                  s_describe (name, got, sizeof got));
-            goto done;
-        }
-        leafset_t own;
-        if (s_read_config (c, where, false, &own, err, err_len))
-            goto done;
-        s_merge_leaves (&defaults, &own, &sets[i]);
-        for (int k = 0; k < sets[i].n; k++)
-            swept[i] = swept[i] || sets[i].leaf[k].sweep;
         counts[i] = s_expansion_count (&sets[i]);
         total += counts[i];
         if (total > SPEC_MAX_CONFIGS)
             total = SPEC_MAX_CONFIGS + 1;
     }
     if (total > SPEC_MAX_CONFIGS) {
-        err_fail (err, err_len, "configs: the sweeps expand to more than %d configurations",
-              SPEC_MAX_CONFIGS);
+        err_set (err, err_len, "configs: the sweeps expand to more than %d configurations",
+                 SPEC_MAX_CONFIGS);
         goto done;
     }
-
     cfgs = calloc (total, sizeof *cfgs);
     origin = calloc (total, sizeof *origin);
     if (!cfgs || !origin) {
-        err_fail (err, err_len, "configs: out of memory");
+        err_set (err, err_len, "configs: out of memory");
         goto done;
     }
-    size_t at = 0;
-    for (size_t i = 0; i < n_spec; i++) {
-        snprintf (where, sizeof where, "configs[%zu]", i);
-        const char *base = json_string_value (json_object_get (json_array_get (list, i), "name"));
-        if (s_expand (&sets[i], base, where, cfgs + at, err, err_len))
+    for (size_t i = 0, at = 0; i < n_spec; at += counts[i], i++)
+        if (s_expand_one (list, i, &sets[i], counts[i], cfgs + at, origin + at,
+                          err, err_len) != 0)
             goto done;
-        for (size_t k = 0; k < counts[i]; k++)
-            origin[at + k] = i;
-        at += counts[i];
-    }
     if (s_check_unique_names (cfgs, total, origin, swept, err, err_len))
         goto done;
-
     *cfgs_p = cfgs;
     *n_p = (uint32_t) total;
     cfgs = NULL;
@@ -960,54 +991,49 @@ int spec_parse_string (const char *json_text, study_t *out, char *err, size_t er
     return 0;
 }
 
+/* file_read's messages ("cannot open PATH: why") in this module's form,
+ * which leads with the path like every other spec error
+ * ("PATH: cannot open: why", "PATH: out of memory"). */
+static int s_file_error (const char *path, const char *msg, char *err, size_t err_len)
+{
+    static const char *const verbs[] = {"cannot open", "cannot read"};
+    size_t pn = strlen (path);
+    for (size_t i = 0; i < sizeof verbs / sizeof verbs[0]; i++) {
+        size_t vn = strlen (verbs[i]);
+        if (strncmp (msg, verbs[i], vn) != 0 || msg[vn] != ' '
+            || strncmp (msg + vn + 1, path, pn) != 0 || strncmp (msg + vn + 1 + pn, ": ", 2) != 0)
+            continue;
+        const char *why = msg + vn + 1 + pn + 2;
+        if (strcmp (why, "out of memory") == 0)
+            return err_fail (err, err_len, "%s: out of memory", path);
+        return err_fail (err, err_len, "%s: %s: %s", path, verbs[i], why);
+    }
+    return err_fail (err, err_len, "%s: %s", path, msg);
+}
+
 int spec_load_file (const char *path, study_t *out, char *err, size_t err_len)
 {
     memset (out, 0, sizeof *out);
     if (!path)
         return err_fail (err, err_len, "study spec: no path given");
-    FILE *f = fopen (path, "rb");
-    if (!f)
-        return err_fail (err, err_len, "%s: cannot open: %s", path, strerror (errno));
-    size_t cap = 4096, len = 0;
-    char *text = malloc (cap);
-    if (!text) {
-        fclose (f);
-        return err_fail (err, err_len, "%s: out of memory", path);
-    }
-    for (;;) {
-        if (len + 1 >= cap) {
-            if (cap >= SPEC_MAX_FILE_BYTES) {
-                free (text);
-                fclose (f);
-                return err_fail (err, err_len, "%s: larger than %u bytes; not a study spec",
-                             path, SPEC_MAX_FILE_BYTES);
-            }
-            char *bigger = realloc (text, cap * 2);
-            if (!bigger) {
-                free (text);
-                fclose (f);
-                return err_fail (err, err_len, "%s: out of memory", path);
-            }
-            text = bigger;
-            cap *= 2;
-        }
-        size_t got = fread (text + len, 1, cap - 1 - len, f);
-        len += got;
-        if (got == 0)
-            break;
-    }
-    int read_err = ferror (f) ? errno : 0;
-    fclose (f);
-    if (read_err) {
+    /* Refused before reading when the size is known, after when not (a pipe). */
+    struct stat st;
+    bool too_large = stat (path, &st) == 0 && S_ISREG (st.st_mode)
+                     && (uint64_t) st.st_size > SPEC_MAX_FILE_BYTES;
+    char ferr[1024];
+    size_t len = 0;
+    char *text = too_large ? NULL : file_read (path, &len, ferr, sizeof ferr);
+    if (!too_large && !text)
+        return s_file_error (path, ferr, err, err_len);
+    if (too_large || len > SPEC_MAX_FILE_BYTES) {
         free (text);
-        return err_fail (err, err_len, "%s: cannot read: %s", path, strerror (read_err));
+        return err_fail (err, err_len, "%s: larger than %u bytes; not a study spec",
+                         path, SPEC_MAX_FILE_BYTES);
     }
-    text[len] = '\0';
     if (strlen (text) != len) {
         free (text);
         return err_fail (err, err_len, "%s: contains a NUL byte; not a JSON text", path);
     }
-
     char inner[1024];
     int rc = spec_parse_string (text, out, inner, sizeof inner);
     free (text);
