@@ -37,6 +37,8 @@
 #define BROKER_MAX_UNIT_ERRORS 3
 /* Progress lines at most this often. */
 #define BROKER_PROGRESS_MS 2000
+/* A leased unit not acknowledged by then is reissued, s. */
+#define BROKER_LEASE_S 120.0
 
 typedef struct {
     zframe_t *rid;            /* ROUTER routing id */
@@ -810,14 +812,22 @@ static int s_broker_loop (broker_t *self)
     return rc;
 }
 
+void broker_args_defaults (broker_args_t *args)
+{
+    memset (args, 0, sizeof *args);
+    args->bind = "tcp://*:5555";
+    args->lease_s = BROKER_LEASE_S;
+    args->heartbeat_ms = WIRE_HEARTBEAT_MS;
+}
+
 static int s_broker_main (const broker_args_t *args, zsock_t *pipe)
 {
     broker_t self;
     memset (&self, 0, sizeof self);
     self.args = args;
     self.pipe = pipe;
-    self.hb_ms = args->heartbeat_ms ? args->heartbeat_ms : 1000;
-    double lease_s = args->lease_s > 0 ? args->lease_s : 120;
+    self.hb_ms = args->heartbeat_ms ? args->heartbeat_ms : WIRE_HEARTBEAT_MS;
+    double lease_s = args->lease_s > 0 ? args->lease_s : BROKER_LEASE_S;
     self.lease_ms = (int64_t) llround (lease_s * 1000.0);
     if (!args->study_path || !args->bind) {
         log_error ("broker needs a study spec and a bind endpoint", NULL);

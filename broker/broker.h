@@ -24,6 +24,11 @@ typedef struct {
                                  once started, workers may come and go */
 } broker_args_t;
 
+/* Fills args with the defaults: no study, the PG* environment, the ROUTER
+ * bound on every interface at port 5555, lease 120 s, heartbeat 1000 ms
+ * (WIRE_HEARTBEAT_MS), progress lines on, start with the first worker. */
+void broker_args_defaults (broker_args_t *args);
+
 /* Runs the study to the end: plans units (skipping episodes the database
  * already holds), serves the study blob, leases units, reissues expired
  * leases, tells the collector to finalize, says Bye to every peer, returns.

@@ -35,9 +35,8 @@ static void s_usage (FILE *out)
 int main (int argc, char **argv)
 {
     log_init ("broker", RLOG_INFO);
-    broker_args_t args = {
-        .db_conninfo = NULL, .bind = "tcp://*:5555", .lease_s = 120, .heartbeat_ms = 1000,
-    };
+    broker_args_t args;
+    broker_args_defaults (&args);
     static const struct option opts[] = {
         {"db", required_argument, NULL, 'd'},
         {"bind", required_argument, NULL, 'b'},

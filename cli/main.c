@@ -80,25 +80,51 @@ static int s_wait_done (zactor_t *actor)
     }
 }
 
-static int s_cmd_run (int argc, char **argv)
+/* Loads and checks the study spec and works out the database to use (a
+ * local cluster under data when db is NULL). Returns EXIT_OK, or the exit
+ * code with the reason printed and nothing left to free. */
+static int s_load_study (const char *path, const char *db, const char *data, study_t *study,
+                         char *conninfo, size_t conninfo_len)
+{
+    char err[1024];
+    if (spec_load_file (path, study, err, sizeof err) != 0) {
+        fprintf (stderr, "resil: %s\n", err);
+        return EXIT_USAGE;
+    }
+    if (cli_conninfo (db, data, conninfo, conninfo_len) != 0) {
+        study_clear (study);
+        return EXIT_DB;
+    }
+    return EXIT_OK;
+}
+
+/* The options of resil run. */
+typedef struct {
+    const char *db, *data, *study_path;
+    long workers;
+    int quiet;
+} run_opts_t;
+
+/* Parses resil run's options into o. Returns -1 when they are good, else
+ * the exit code (EXIT_OK after --help). */
+static int s_run_opts (int argc, char **argv, run_opts_t *o)
 {
     static struct option opts[] = {
         {"db", required_argument, NULL, 'd'},      {"workers", required_argument, NULL, 'w'},
         {"data", required_argument, NULL, 'D'},    {"quiet", no_argument, NULL, 'q'},
         {"help", no_argument, NULL, 'h'},          {NULL, 0, NULL, 0}};
-    const char *db = NULL, *data = getenv ("RESIL_DATA");
-    long workers = sysconf (_SC_NPROCESSORS_ONLN);
-    int quiet = 0, c;
+    *o = (run_opts_t) {.data = getenv ("RESIL_DATA"), .workers = sysconf (_SC_NPROCESSORS_ONLN)};
+    int c;
     optind = 1;
     while ((c = getopt_long (argc, argv, "", opts, NULL)) != -1) {
         switch (c) {
-        case 'd': db = optarg; break;
-        case 'D': data = optarg; break;
-        case 'q': quiet = 1; break;
+        case 'd': o->db = optarg; break;
+        case 'D': o->data = optarg; break;
+        case 'q': o->quiet = 1; break;
         case 'w': {
             char *end;
-            workers = strtol (optarg, &end, 10);
-            if (*end || workers < 1 || workers > 256) {
+            o->workers = strtol (optarg, &end, 10);
+            if (*end || o->workers < 1 || o->workers > 256) {
                 fprintf (stderr, "resil: --workers: must be an integer in 1..256, got %s\n", optarg);
                 return EXIT_USAGE;
             }
@@ -112,60 +138,46 @@ static int s_cmd_run (int argc, char **argv)
         s_usage (stderr);
         return EXIT_USAGE;
     }
-    const char *study_path = argv[optind];
-    if (workers < 1)
-        workers = 1;
+    o->study_path = argv[optind];
+    if (o->workers < 1)
+        o->workers = 1;
+    return -1;
+}
 
-    /* Validate the spec before anything starts or is written. */
-    char err[1024];
-    study_t study = {0};
-    if (spec_load_file (study_path, &study, err, sizeof err) != 0) {
-        fprintf (stderr, "resil: %s\n", err);
-        return EXIT_USAGE;
-    }
-
-    char conninfo[4096];
-    if (cli_conninfo (db, data, conninfo, sizeof conninfo) != 0) {
-        study_clear (&study);
-        return EXIT_DB;
-    }
-    /* Fail early, with the server's reason, when the database is not there. */
-    PGconn *conn = db_connect (conninfo, err, sizeof err);
-    if (!conn) {
-        fprintf (stderr, "resil: %s\n", err);
-        study_clear (&study);
-        return EXIT_DB;
-    }
-    PQfinish (conn);
-
-    char dir_tmpl[] = "/tmp/resil-run-XXXXXX";
-    if (!mkdtemp (dir_tmpl)) {
-        fprintf (stderr, "resil: cannot create a folder for sockets: %s\n", strerror (errno));
-        study_clear (&study);
-        return EXIT_INTERNAL;
-    }
+/* Runs the broker, the collector and o->workers workers as actors on
+ * ipc:// sockets in dir until the broker is done. Returns the exit code. */
+static int s_run_actors (const run_opts_t *o, const char *conninfo, const char *dir)
+{
     char broker_ep[256], collector_ep[256];
-    snprintf (broker_ep, sizeof broker_ep, "ipc://%s/broker", dir_tmpl);
-    snprintf (collector_ep, sizeof collector_ep, "ipc://%s/collector", dir_tmpl);
-
-    broker_args_t bargs = {.study_path = study_path, .db_conninfo = conninfo,
-                           .bind = broker_ep, .lease_s = 120, .heartbeat_ms = 1000,
-                           .quiet = quiet};
-    collector_args_t cargs = {.broker = broker_ep, .bind = collector_ep,
-                              .db_conninfo = conninfo, .heartbeat_ms = 1000};
+    snprintf (broker_ep, sizeof broker_ep, "ipc://%s/broker", dir);
+    snprintf (collector_ep, sizeof collector_ep, "ipc://%s/collector", dir);
+    broker_args_t bargs;
+    broker_args_defaults (&bargs);
+    bargs.study_path = o->study_path;
+    bargs.db_conninfo = conninfo;
+    bargs.bind = broker_ep;
+    bargs.quiet = o->quiet;
+    collector_args_t cargs;
+    collector_args_defaults (&cargs);
+    cargs.broker = broker_ep;
+    cargs.bind = collector_ep;
+    cargs.db_conninfo = conninfo;
+    long workers = o->workers;
     worker_args_t *wargs = calloc ((size_t) workers, sizeof *wargs);
     zactor_t **wact = calloc ((size_t) workers, sizeof *wact);
     char (*names)[64] = calloc ((size_t) workers, sizeof *names);
     int rc = EXIT_INTERNAL;
     if (!wargs || !wact || !names)
         goto done;
-
     zactor_t *broker = zactor_new (broker_actor, &bargs);
     zactor_t *collector = zactor_new (collector_actor, &cargs);
     for (long i = 0; i < workers; i++) {
         snprintf (names[i], sizeof names[i], "local-%ld", i);
-        wargs[i] = (worker_args_t){.broker = broker_ep, .name = names[i], .credit = 2,
-                                   .heartbeat_ms = 1000, .max_retries = 10};
+        worker_args_defaults (&wargs[i]);
+        wargs[i].broker = broker_ep;
+        wargs[i].name = names[i];
+        /* A local worker whose broker is gone for good ends the run. */
+        wargs[i].max_retries = 10;
         wact[i] = zactor_new (worker_actor, &wargs[i]);
     }
     rc = s_wait_done (broker);
@@ -181,27 +193,64 @@ static int s_cmd_run (int argc, char **argv)
     }
     zactor_destroy (&collector);
     zactor_destroy (&broker);
-
-    if (rc == EXIT_OK) {
-        conn = db_connect (conninfo, err, sizeof err);
-        if (!conn || report_summary (conn, study.id, stdout, err, sizeof err) != 0) {
-            fprintf (stderr, "resil: cannot print the summary: %s\n", err);
-            rc = EXIT_DB;
-        }
-        if (conn)
-            PQfinish (conn);
-    }
 done:
     free (names);
     free (wact);
     free (wargs);
+    return rc;
+}
+
+/* Prints the summary table of the study with the given id; a failure's
+ * reason goes to stderr after what. */
+static int s_print_summary (const char *conninfo, const char *study_id, const char *what)
+{
+    char err[1024];
+    int rc = EXIT_OK;
+    PGconn *conn = db_connect (conninfo, err, sizeof err);
+    if (!conn || report_summary (conn, study_id, stdout, err, sizeof err) != 0) {
+        fprintf (stderr, "resil: %s%s\n", what, err);
+        rc = EXIT_DB;
+    }
+    if (conn)
+        PQfinish (conn);
+    return rc;
+}
+
+static int s_cmd_run (int argc, char **argv)
+{
+    run_opts_t o;
+    int rc = s_run_opts (argc, argv, &o);
+    if (rc >= 0)
+        return rc;
+    /* Validate the spec before anything starts or is written. */
+    study_t study = {0};
+    char conninfo[4096], err[1024];
+    if ((rc = s_load_study (o.study_path, o.db, o.data, &study, conninfo, sizeof conninfo)))
+        return rc;
+    /* Fail early, with the server's reason, when the database is not there. */
+    PGconn *conn = db_connect (conninfo, err, sizeof err);
+    if (!conn) {
+        fprintf (stderr, "resil: %s\n", err);
+        study_clear (&study);
+        return EXIT_DB;
+    }
+    PQfinish (conn);
+    char dir[] = "/tmp/resil-run-XXXXXX";
+    if (!mkdtemp (dir)) {
+        fprintf (stderr, "resil: cannot create a folder for sockets: %s\n", strerror (errno));
+        study_clear (&study);
+        return EXIT_INTERNAL;
+    }
+    rc = s_run_actors (&o, conninfo, dir);
+    if (rc == EXIT_OK)
+        rc = s_print_summary (conninfo, study.id, "cannot print the summary: ");
     study_clear (&study);
     char sock[300];
-    snprintf (sock, sizeof sock, "%s/broker", dir_tmpl);
+    snprintf (sock, sizeof sock, "%s/broker", dir);
     unlink (sock);
-    snprintf (sock, sizeof sock, "%s/collector", dir_tmpl);
+    snprintf (sock, sizeof sock, "%s/collector", dir);
     unlink (sock);
-    rmdir (dir_tmpl);
+    rmdir (dir);
     return rc;
 }
 
@@ -227,25 +276,12 @@ static int s_cmd_report (int argc, char **argv)
         s_usage (stderr);
         return EXIT_USAGE;
     }
-    char err[1024];
     study_t study = {0};
-    if (spec_load_file (argv[optind], &study, err, sizeof err) != 0) {
-        fprintf (stderr, "resil: %s\n", err);
-        return EXIT_USAGE;
-    }
     char conninfo[4096];
-    if (cli_conninfo (db, data, conninfo, sizeof conninfo) != 0) {
-        study_clear (&study);
-        return EXIT_DB;
-    }
-    int rc = EXIT_OK;
-    PGconn *conn = db_connect (conninfo, err, sizeof err);
-    if (!conn || report_summary (conn, study.id, stdout, err, sizeof err) != 0) {
-        fprintf (stderr, "resil: %s\n", err);
-        rc = EXIT_DB;
-    }
-    if (conn)
-        PQfinish (conn);
+    int rc = s_load_study (argv[optind], db, data, &study, conninfo, sizeof conninfo);
+    if (rc != EXIT_OK)
+        return rc;
+    rc = s_print_summary (conninfo, study.id, "");
     study_clear (&study);
     return rc;
 }

@@ -61,6 +61,12 @@ typedef struct {
     uint32_t db_backoff_ms;
 } collector_t;
 
+void collector_args_defaults (collector_args_t *args)
+{
+    memset (args, 0, sizeof *args);
+    args->heartbeat_ms = WIRE_HEARTBEAT_MS;
+}
+
 static int s_send_env (collector_t *self, Resil__Envelope *env)
 {
     env->version = RESIL_PROTOCOL_VERSION;
@@ -386,7 +392,7 @@ static int s_run (const collector_args_t *args, zsock_t *pipe)
     collector_t self_s = {0}, *self = &self_s;
     self->args = args;
     self->pipe = pipe;
-    self->heartbeat_ms = args->heartbeat_ms ? args->heartbeat_ms : 1000;
+    self->heartbeat_ms = args->heartbeat_ms ? args->heartbeat_ms : WIRE_HEARTBEAT_MS;
     self->reconnect_ms = self->heartbeat_ms;
     self->db_backoff_ms = DB_RETRY_MIN_MS;
     char host[64] = "localhost";

@@ -18,6 +18,10 @@ typedef struct {
     uint32_t heartbeat_ms;    /* default 1000 */
 } collector_args_t;
 
+/* Fills args with the defaults above: no endpoints, the PG* environment,
+ * heartbeat 1000 ms (WIRE_HEARTBEAT_MS). */
+void collector_args_defaults (collector_args_t *args);
+
 /* Runs until the broker says Bye after Finalized (0), interrupted (4), or a
  * database failure it cannot recover from (2). */
 int collector_run (const collector_args_t *args);

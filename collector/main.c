@@ -38,7 +38,8 @@ static void s_usage (FILE *out)
 
 int main (int argc, char **argv)
 {
-    collector_args_t args = {.heartbeat_ms = 1000};
+    collector_args_t args;
+    collector_args_defaults (&args);
     int verbose = 0;
     static const struct option opts[] = {
         {"broker", required_argument, NULL, 'b'},   {"bind", required_argument, NULL, 'l'},

@@ -35,6 +35,9 @@ static inline char *wire_str (const char *s)
 /* Liveness: a peer not heard from for this many heartbeats is dead. */
 #define WIRE_LIVENESS 3
 
+/* The heartbeat interval every program uses unless told otherwise, ms. */
+#define WIRE_HEARTBEAT_MS 1000u
+
 /* Error.code values. */
 enum {
     WIRE_ERR_BAD_MESSAGE = 1,  /* refused by wire_unpack or unexpected here */

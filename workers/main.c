@@ -46,7 +46,8 @@ static int s_parse_u32 (const char *opt, const char *s, uint32_t min, uint32_t *
 int main (int argc, char **argv)
 {
     log_init ("worker", RLOG_INFO);
-    worker_args_t args = {.broker = NULL, .name = NULL, .credit = 2, .heartbeat_ms = 1000};
+    worker_args_t args;
+    worker_args_defaults (&args);
     static const struct option opts[] = {
         {"broker", required_argument, NULL, 'b'},
         {"credit", required_argument, NULL, 'c'},

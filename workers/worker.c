@@ -29,6 +29,8 @@
 #define WORKER_FETCH_PIPELINE 4
 #define WORKER_BACKOFF_MIN_MS 1000
 #define WORKER_BACKOFF_MAX_MS 32000
+/* Units held at once unless told otherwise: one running, one queued. */
+#define WORKER_CREDIT 2u
 
 typedef struct {
     uint64_t unit_id;
@@ -539,6 +541,13 @@ static void s_worker_free (worker_t *self)
     zsock_destroy (&self->dealer);
 }
 
+void worker_args_defaults (worker_args_t *args)
+{
+    memset (args, 0, sizeof *args);
+    args->credit = WORKER_CREDIT;
+    args->heartbeat_ms = WIRE_HEARTBEAT_MS;
+}
+
 static int s_worker_main (const worker_args_t *args, zsock_t *pipe)
 {
     if (!args || !args->broker || !*args->broker) {
@@ -549,8 +558,8 @@ static int s_worker_main (const worker_args_t *args, zsock_t *pipe)
     memset (&self, 0, sizeof self);
     self.args = args;
     self.pipe = pipe;
-    self.credit = args->credit ? args->credit : 2;
-    self.hb_ms = args->heartbeat_ms ? args->heartbeat_ms : 1000;
+    self.credit = args->credit ? args->credit : WORKER_CREDIT;
+    self.hb_ms = args->heartbeat_ms ? args->heartbeat_ms : WIRE_HEARTBEAT_MS;
     self.backoff_ms = WORKER_BACKOFF_MIN_MS;
     if (args->name && *args->name)
         snprintf (self.name, sizeof self.name, "%s", args->name);

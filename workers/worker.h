@@ -17,6 +17,10 @@ typedef struct {
     uint32_t max_retries;     /* reconnects before giving up; 0 = forever */
 } worker_args_t;
 
+/* Fills args with the defaults above: no broker, named host:pid, credit 2,
+ * heartbeat 1000 ms (WIRE_HEARTBEAT_MS), reconnect forever. */
+void worker_args_defaults (worker_args_t *args);
+
 /* Runs until the broker says Bye (returns 0), or until interrupted (4), or
  * until max_retries reconnects failed (5). */
 int worker_run (const worker_args_t *args);
