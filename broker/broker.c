@@ -21,6 +21,7 @@
 #include "lease.h"
 #include "log.h"
 #include "spec.h"
+#include "vec.h"
 #include "wire.h"
 
 #include <inttypes.h>
@@ -104,14 +105,8 @@ static peer_t *s_peer_find (broker_t *self, const char *key)
 
 static peer_t *s_peer_add (broker_t *self, zframe_t *rid, const char *key)
 {
-    if (self->n_peers == self->cap_peers) {
-        size_t cap = self->cap_peers ? self->cap_peers * 2 : 16;
-        peer_t **p = realloc (self->peers, cap * sizeof *p);
-        if (!p)
-            return NULL;
-        self->peers = p;
-        self->cap_peers = cap;
-    }
+    if (VEC_RESERVE (self->peers, self->cap_peers, self->n_peers + 1) != 0)
+        return NULL;
     peer_t *peer = calloc (1, sizeof *peer);
     if (!peer)
         return NULL;
@@ -205,82 +200,38 @@ static void s_unquote (char *s)
             *s = ' ';
 }
 
-/* Loads, compiles and stores the study and plans the units the database
- * does not hold yet. Returns 0, or the exit code (1 input, 2 database,
- * 3 internal) after logging the reason. */
-static int s_broker_prepare (broker_t *self)
+/* Connects to the database, logging where it tried to go when it cannot:
+ * a wrong host or socket folder is the commonest cause, and libpq's
+ * message alone does not always say. */
+static PGconn *s_db_connect (const char *conninfo)
 {
-    const broker_args_t *args = self->args;
     char err[1024] = "";
-    if (spec_load_file (args->study_path, &self->study, err, sizeof err) != 0) {
-        s_unquote (err);
-        log_error ("bad study spec", "reason=\"%s\"", err);
-        return 1;
-    }
-    if (self->study.unit_episodes == 0)
-        self->study.unit_episodes = 50;
+    PGconn *conn = db_connect (conninfo, err, sizeof err);
+    if (conn)
+        return conn;
+    const char *host = NULL;
+    PQconninfoOption *opts = conninfo && *conninfo ? PQconninfoParse (conninfo, NULL) : NULL;
+    for (PQconninfoOption *o = opts; o && o->keyword; o++)
+        if (strcmp (o->keyword, "host") == 0 && o->val && *o->val)
+            host = o->val;
+    if (!host)
+        host = getenv ("PGHOST");
+    s_unquote (err);
+    log_error ("database unreachable", "host=\"%s\" reason=\"%s\"",
+               host ? host : "(libpq default socket)", err);
+    PQconninfoFree (opts);
+    return NULL;
+}
 
-    PGconn *conn = db_connect (args->db_conninfo, err, sizeof err);
-    if (!conn) {
-        /* Name where we tried to go: a wrong host or socket folder is the
-         * commonest cause, and libpq's message alone does not always say. */
-        const char *host = NULL;
-        PQconninfoOption *opts = args->db_conninfo && *args->db_conninfo
-                                     ? PQconninfoParse (args->db_conninfo, NULL)
-                                     : NULL;
-        for (PQconninfoOption *o = opts; o && o->keyword; o++)
-            if (strcmp (o->keyword, "host") == 0 && o->val && *o->val)
-                host = o->val;
-        if (!host)
-            host = getenv ("PGHOST");
-        s_unquote (err);
-        log_error ("database unreachable", "host=\"%s\" reason=\"%s\"",
-                   host ? host : "(libpq default socket)", err);
-        PQconninfoFree (opts);
-        return 2;
-    }
-    /* Compiled once connected, because an imported area and its events are
-     * read from the database; a study that does not compile is still bad
-     * input (exit 1) refused before anything is written. */
-    if (study_compile (&self->study, conn, &self->area, &self->events, &self->n_events,
-                       err, sizeof err) != 0) {
-        s_unquote (err);
-        log_error ("cannot compile the study", "study=%s reason=\"%s\"",
-                   self->study.id, err);
-        PQfinish (conn);
-        return 1;
-    }
-    int rc = 0;
-    uint8_t *done = NULL;
-    if (db_migrate (conn, err, sizeof err) != 0
-        || db_store_study (conn, &self->study, self->area, self->events,
-                           self->n_events, err, sizeof err) != 0) {
-        s_unquote (err);
-        log_error ("database error", "reason=\"%s\"", err);
-        rc = 2;
-        goto out;
-    }
+/* Books every unit with an episode the database does not hold (done[] is
+ * 1 per stored episode, by event, configuration and episode). Returns 0 or
+ * the exit code. */
+static int s_plan_units (broker_t *self, const uint8_t *done)
+{
     const study_t *s = &self->study;
-    size_t n_done = (size_t) self->n_events * s->n_configs * s->episodes;
-    done = calloc (n_done ? n_done : 1, 1);
-    if (!done) {
-        log_error ("out of memory", "what=\"episode map\" bytes=%zu", n_done);
-        rc = 3;
-        goto out;
-    }
-    if (db_stored_episodes (conn, s->id, self->n_events, s->n_configs,
-                            s->episodes, done, err, sizeof err) != 0) {
-        s_unquote (err);
-        log_error ("database error", "reason=\"%s\"", err);
-        rc = 2;
-        goto out;
-    }
-
     self->book = lease_new (self->lease_ms);
-    if (!self->book) {
-        rc = 3;
-        goto out;
-    }
+    if (!self->book)
+        return 3;
     uint32_t per = s->unit_episodes;
     uint64_t units_per_pair = (s->episodes + per - 1) / per;
     uint64_t stored = 0;
@@ -300,8 +251,7 @@ static int s_broker_prepare (broker_t *self)
                 uint64_t id = ((uint64_t) e * s->n_configs + c) * units_per_pair + k + 1;
                 if (lease_add (self->book, id, e, c, start, count) != 0) {
                     log_error ("out of memory", "what=\"unit book\"%s", "");
-                    rc = 3;
-                    goto out;
+                    return 3;
                 }
                 self->planned_episodes += count;
             }
@@ -310,19 +260,80 @@ static int s_broker_prepare (broker_t *self)
               "episodes_stored=%" PRIu64 " episodes_to_run=%" PRIu64,
               s->id, self->n_events, s->n_configs, s->episodes,
               lease_total (self->book), stored, self->planned_episodes);
+    return 0;
+}
 
-    if (wire_study_pack (s, self->area, self->events, self->n_events, &self->blob,
+/* Stores the study and plans its units from the episodes already stored.
+ * Returns 0 or the exit code. */
+static int s_store_and_plan (broker_t *self, PGconn *conn)
+{
+    const study_t *s = &self->study;
+    char err[1024] = "";
+    if (db_migrate (conn, err, sizeof err) != 0
+        || db_store_study (conn, s, self->area, self->events, self->n_events,
+                           err, sizeof err) != 0) {
+        s_unquote (err);
+        log_error ("database error", "reason=\"%s\"", err);
+        return 2;
+    }
+    size_t n_done = (size_t) self->n_events * s->n_configs * s->episodes;
+    uint8_t *done = calloc (n_done ? n_done : 1, 1);
+    if (!done) {
+        log_error ("out of memory", "what=\"episode map\" bytes=%zu", n_done);
+        return 3;
+    }
+    int rc = 0;
+    if (db_stored_episodes (conn, s->id, self->n_events, s->n_configs,
+                            s->episodes, done, err, sizeof err) != 0) {
+        s_unquote (err);
+        log_error ("database error", "reason=\"%s\"", err);
+        rc = 2;
+    } else
+        rc = s_plan_units (self, done);
+    free (done);
+    return rc;
+}
+
+/* Loads, compiles and stores the study and plans the units the database
+ * does not hold yet. Returns 0, or the exit code (1 input, 2 database,
+ * 3 internal) after logging the reason. */
+static int s_broker_prepare (broker_t *self)
+{
+    const broker_args_t *args = self->args;
+    char err[1024] = "";
+    if (spec_load_file (args->study_path, &self->study, err, sizeof err) != 0) {
+        s_unquote (err);
+        log_error ("bad study spec", "reason=\"%s\"", err);
+        return 1;
+    }
+    if (self->study.unit_episodes == 0)
+        self->study.unit_episodes = 50;
+    PGconn *conn = s_db_connect (args->db_conninfo);
+    if (!conn)
+        return 2;
+    /* Compiled once connected, because an imported area and its events are
+     * read from the database; a study that does not compile is still bad
+     * input (exit 1) refused before anything is written. */
+    if (study_compile (&self->study, conn, &self->area, &self->events, &self->n_events,
+                       err, sizeof err) != 0) {
+        s_unquote (err);
+        log_error ("cannot compile the study", "study=%s reason=\"%s\"",
+                   self->study.id, err);
+        PQfinish (conn);
+        return 1;
+    }
+    int rc = s_store_and_plan (self, conn);
+    PQfinish (conn);
+    if (rc != 0)
+        return rc;
+    if (wire_study_pack (&self->study, self->area, self->events, self->n_events, &self->blob,
                          &self->blob_len, self->hash, err, sizeof err) != 0) {
         log_error ("cannot pack the study blob", "reason=\"%s\"", err);
-        rc = 3;
-        goto out;
+        return 3;
     }
     wire_hex (self->hash, sizeof self->hash, self->hash_hex);
     log_info ("study blob ready", "bytes=%zu sha256=%s", self->blob_len, self->hash_hex);
-out:
-    free (done);
-    PQfinish (conn);
-    return rc;
+    return 0;
 }
 
 /* ---- Messages -------------------------------------------------------- */

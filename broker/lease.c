@@ -7,6 +7,7 @@
  * that was unlucky does not wait behind the whole remaining study.
  */
 #include "lease.h"
+#include "vec.h"
 
 #include <stdlib.h>
 #include <string.h>
@@ -47,14 +48,8 @@ int lease_add (lease_t *self, uint64_t id, uint32_t event, uint32_t config,
 {
     if (id == 0 || (self->n_units > 0 && id <= self->units[self->n_units - 1].id))
         return -1;
-    if (self->n_units == self->cap_units) {
-        size_t cap = self->cap_units ? self->cap_units * 2 : 64;
-        lease_unit_t *u = realloc (self->units, cap * sizeof *u);
-        if (!u)
-            return -1;
-        self->units = u;
-        self->cap_units = cap;
-    }
+    if (VEC_RESERVE (self->units, self->cap_units, self->n_units + 1) != 0)
+        return -1;
     lease_unit_t *u = &self->units[self->n_units];
     memset (u, 0, sizeof *u);
     u->id = id;
@@ -88,16 +83,13 @@ static ptrdiff_t s_find (const lease_t *self, uint64_t id)
 static int s_rq_push (lease_t *self, size_t idx)
 {
     if (self->rq_len == self->rq_cap) {
-        size_t cap = self->rq_cap ? self->rq_cap * 2 : 32;
-        size_t *q = malloc (cap * sizeof *q);
-        if (!q)
+        size_t old = self->rq_cap;
+        if (VEC_RESERVE (self->requeue, self->rq_cap, old + 1) != 0)
             return -1;
-        for (size_t i = 0; i < self->rq_len; i++)
-            q[i] = self->requeue[(self->rq_head + i) % self->rq_cap];
-        free (self->requeue);
-        self->requeue = q;
-        self->rq_cap = cap;
-        self->rq_head = 0;
+        /* The full ring wrapped at old: its first rq_head elements move
+         * to just after the old end, which the growth left room for. */
+        for (size_t i = 0; i < self->rq_head; i++)
+            self->requeue[old + i] = self->requeue[i];
     }
     self->requeue[(self->rq_head + self->rq_len) % self->rq_cap] = idx;
     self->rq_len++;

@@ -266,6 +266,36 @@ static void test_caller_ids_with_gaps (void **state)
     lease_destroy (&b);
 }
 
+/* The reissue FIFO grows when full: with requeues interleaved with
+ * reissues it grows several times while holding units, and they must
+ * still come back in the order they were requeued. */
+static void test_requeue_order_across_growth (void **state)
+{
+    (void) state;
+    enum { N = 300 };
+    lease_t *b = book_with (10000, N);
+    for (size_t i = 0; i < N; i++)
+        assert_non_null (lease_next (b, "w1", 0));
+    uint64_t fifo[N];
+    size_t head = 0, tail = 0;
+    for (uint64_t id = 1; id <= N; id++) {
+        assert_int_equal (lease_fail (b, id), 1);
+        fifo[tail++] = id;
+        if (id % 3 == 0) {
+            const lease_unit_t *u = lease_next (b, "w2", 1);
+            assert_non_null (u);
+            assert_int_equal (u->id, fifo[head++]);
+        }
+    }
+    while (head < tail) {
+        const lease_unit_t *u = lease_next (b, "w2", 1);
+        assert_non_null (u);
+        assert_int_equal (u->id, fifo[head++]);
+    }
+    assert_null (lease_next (b, "w2", 1));
+    lease_destroy (&b);
+}
+
 int main (void)
 {
     const struct CMUnitTest tests[] = {
@@ -278,6 +308,7 @@ int main (void)
         cmocka_unit_test (test_ack_after_reissue),
         cmocka_unit_test (test_dead_worker_requeue),
         cmocka_unit_test (test_fail_requeues_and_counts),
+        cmocka_unit_test (test_requeue_order_across_growth),
         cmocka_unit_test (test_many_units_drain),
         cmocka_unit_test (test_caller_ids_with_gaps),
     };
