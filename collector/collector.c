@@ -16,9 +16,9 @@
 #include "collector.h"
 
 #include "db.h"
-#include "wire.h"
-
+#include "errmsg.h"
 #include "log.h"
+#include "wire.h"
 
 #include <stdbool.h>
 #include <stdio.h>
@@ -242,21 +242,30 @@ static int s_flush (collector_t *self)
     return 0;
 }
 
-static void s_on_result (collector_t *self)
+/* Receives one message from sock and decodes its last frame (a DEALER's
+ * or PULL's message is the envelope alone). NULL when nothing came or,
+ * after logging what on a refusal, when it is not a valid envelope. */
+static Resil__Envelope *s_recv_env (zsock_t *sock, const char *what)
 {
-    zmsg_t *msg = zmsg_recv (self->pull);
+    zmsg_t *msg = zmsg_recv (sock);
     if (!msg)
-        return;
+        return NULL;
     char err[256];
     zframe_t *frame = zmsg_last (msg);
     Resil__Envelope *env = frame ? wire_unpack (frame, err, sizeof err) : NULL;
     if (!frame)
-        snprintf (err, sizeof err, "empty message");
+        err_set (err, sizeof err, "empty message");
     zmsg_destroy (&msg);
-    if (!env) {
-        log_warn ("result dropped", "reason=\"%s\"", err);
+    if (!env)
+        log_warn (what, "reason=\"%s\"", err);
+    return env;
+}
+
+static void s_on_result (collector_t *self)
+{
+    Resil__Envelope *env = s_recv_env (self->pull, "result dropped");
+    if (!env)
         return;
-    }
     if (env->body_case != RESIL__ENVELOPE__BODY_RESULT || !env->result) {
         log_warn ("result dropped", "reason=\"unexpected %s message on the results socket\"",
                   wire_body_name (env));
@@ -308,19 +317,9 @@ static void s_on_finalize (collector_t *self, const Resil__Finalize *f)
 /* Handles one broker message. Returns 1 on Bye, else 0. */
 static int s_on_broker (collector_t *self)
 {
-    zmsg_t *msg = zmsg_recv (self->dealer);
-    if (!msg)
+    Resil__Envelope *env = s_recv_env (self->dealer, "broker message dropped");
+    if (!env)
         return 0;
-    char err[256];
-    zframe_t *frame = zmsg_last (msg);
-    Resil__Envelope *env = frame ? wire_unpack (frame, err, sizeof err) : NULL;
-    if (!frame)
-        snprintf (err, sizeof err, "empty message");
-    zmsg_destroy (&msg);
-    if (!env) {
-        log_warn ("broker message dropped", "reason=\"%s\"", err);
-        return 0;
-    }
     /* Any valid message proves the broker alive. */
     self->liveness = WIRE_LIVENESS;
     self->reconnect_ms = self->heartbeat_ms;
@@ -373,47 +372,40 @@ static void s_collector_free (collector_t *self)
         PQfinish (self->db);
 }
 
-static int s_run (const collector_args_t *args, zsock_t *pipe)
+/* A conninfo libpq cannot even parse is a usage error, refused before
+ * anything starts (retrying would not help). */
+static int s_check_conninfo (const char *conninfo)
 {
-    if (!args || !args->broker || !args->bind) {
-        log_error ("collector needs a broker and a bind endpoint", NULL);
-        return 1;
+    if (!conninfo || !*conninfo)
+        return 0;
+    char *perr = NULL;
+    PQconninfoOption *opts = PQconninfoParse (conninfo, &perr);
+    if (!opts) {
+        log_error ("bad database conninfo", "reason=\"%s\"", perr ? perr : "out of memory");
+        PQfreemem (perr);
+        return -1;
     }
-    if (args->db_conninfo && *args->db_conninfo) {
-        char *perr = NULL;
-        PQconninfoOption *opts = PQconninfoParse (args->db_conninfo, &perr);
-        if (!opts) {
-            log_error ("bad database conninfo", "reason=\"%s\"", perr ? perr : "out of memory");
-            PQfreemem (perr);
-            return 2;
-        }
-        PQconninfoFree (opts);
-    }
-    collector_t self_s = {0}, *self = &self_s;
-    self->args = args;
-    self->pipe = pipe;
-    self->heartbeat_ms = args->heartbeat_ms ? args->heartbeat_ms : WIRE_HEARTBEAT_MS;
-    self->reconnect_ms = self->heartbeat_ms;
-    self->db_backoff_ms = DB_RETRY_MIN_MS;
-    char host[64] = "localhost";
-    gethostname (host, sizeof host - 1);
-    snprintf (self->name, sizeof self->name, "%s:%d", host, (int) getpid ());
-    int rc = 0;
+    PQconninfoFree (opts);
+    return 0;
+}
 
+/* The results socket, bound, and the endpoint workers are told to use.
+ * Returns 0 or the exit code. */
+static int s_open_results (collector_t *self)
+{
+    const collector_args_t *args = self->args;
     self->pending = calloc (PENDING_MAX, sizeof *self->pending);
     self->pull = zsock_new (ZMQ_PULL);
     self->poller = zpoller_new (NULL);
     if (!self->pending || !self->pull || !self->poller) {
         log_error ("collector: out of memory", NULL);
-        rc = 3;
-        goto out;
+        return 3;
     }
     zsock_set_rcvhwm (self->pull, 10000);
     if (zsock_bind (self->pull, "%s", args->bind) < 0) {
         log_error ("cannot bind the results socket", "bind=%s reason=\"%s\"", args->bind,
                    zmq_strerror (zmq_errno ()));
-        rc = 3;
-        goto out;
+        return 3;
     }
     if (args->advertise && *args->advertise)
         snprintf (self->endpoint, sizeof self->endpoint, "%s", args->advertise);
@@ -425,9 +417,99 @@ static int s_run (const collector_args_t *args, zsock_t *pipe)
         free (last);
     }
     zpoller_add (self->poller, self->pull);
-    if (pipe)
-        zpoller_add (self->poller, pipe);
+    if (self->pipe)
+        zpoller_add (self->poller, self->pipe);
+    return 0;
+}
 
+/* Waits for and handles one message (or a timer). Returns -1 to go on, or
+ * the exit code to stop with. */
+static int s_poll_once (collector_t *self)
+{
+    int64_t now = zclock_mono ();
+    int64_t wake = self->heartbeat_at < self->broker_check_at ? self->heartbeat_at
+                                                              : self->broker_check_at;
+    if (self->n_pending && self->db && self->batch_since + BATCH_MS < wake)
+        wake = self->batch_since + BATCH_MS;
+    if (!self->db && self->db_retry_at < wake)
+        wake = self->db_retry_at;
+    int timeout = wake > now ? (int) (wake - now) : 0;
+    void *which = zpoller_wait (self->poller, timeout);
+    if (zpoller_terminated (self->poller))
+        return 4;
+    if (which && which == (void *) self->pipe) {
+        char *cmd = zstr_recv (self->pipe);
+        bool term = !cmd || streq (cmd, "$TERM");
+        zstr_free (&cmd);
+        if (term)
+            return 4;
+    } else if (which == self->pull) {
+        /* Drain what is queued so a burst becomes one batch. */
+        do
+            s_on_result (self);
+        while (self->n_pending < BATCH_UNITS && (zsock_events (self->pull) & ZMQ_POLLIN));
+    } else if (which && which == (void *) self->dealer) {
+        if (s_on_broker (self)) {
+            s_flush (self);
+            return 0;
+        }
+    }
+    return -1;
+}
+
+/* The timers: database retry, batch flush, heartbeat, and the broker's
+ * liveness with its reconnect. Returns -1 to go on, or the exit code. */
+static int s_on_timers (collector_t *self)
+{
+    int64_t now = zclock_mono ();
+    if (!self->db && now >= self->db_retry_at) {
+        int d = s_db_open (self);
+        if (d == -2)
+            return 2;
+        if (d != 0) {
+            self->db_backoff_ms = wire_backoff_next (self->db_backoff_ms, DB_RETRY_MAX_MS);
+            self->db_retry_at = now + self->db_backoff_ms;
+        }
+    }
+    if (self->db && self->n_pending
+        && (self->n_pending >= BATCH_UNITS || now - self->batch_since >= BATCH_MS))
+        s_flush (self);
+    if (now >= self->heartbeat_at) {
+        s_send_heartbeat (self);
+        self->heartbeat_at = now + self->heartbeat_ms;
+    }
+    if (now < self->broker_check_at)
+        return -1;
+    if (--self->liveness > 0) {
+        self->broker_check_at = now + self->heartbeat_ms;
+        return -1;
+    }
+    log_warn ("broker silent; reconnecting", "after_ms=%u", self->reconnect_ms);
+    if (s_broker_connect (self) != 0)
+        return 1;
+    self->reconnect_ms = wire_backoff_next (self->reconnect_ms, RECONNECT_MAX_MS);
+    self->broker_check_at = now + self->reconnect_ms;
+    return -1;
+}
+
+static int s_run (const collector_args_t *args, zsock_t *pipe)
+{
+    if (!args || !args->broker || !args->bind) {
+        log_error ("collector needs a broker and a bind endpoint", NULL);
+        return 1;
+    }
+    if (s_check_conninfo (args->db_conninfo) != 0)
+        return 2;
+    collector_t self_s = {0}, *self = &self_s;
+    self->args = args;
+    self->pipe = pipe;
+    self->heartbeat_ms = args->heartbeat_ms ? args->heartbeat_ms : WIRE_HEARTBEAT_MS;
+    self->reconnect_ms = self->heartbeat_ms;
+    self->db_backoff_ms = DB_RETRY_MIN_MS;
+    wire_peer_name (self->name, sizeof self->name);
+    int rc = s_open_results (self);
+    if (rc != 0)
+        goto out;
     int d = s_db_open (self);
     if (d == -2) {
         rc = 2;
@@ -444,81 +526,17 @@ static int s_run (const collector_args_t *args, zsock_t *pipe)
     if (pipe)
         zsock_signal (pipe, 0);
     pipe = NULL; /* signalled; do not signal again below */
-
     int64_t now = zclock_mono ();
     self->heartbeat_at = now + self->heartbeat_ms;
     self->broker_check_at = now + self->heartbeat_ms;
-    while (!zsys_interrupted) {
-        now = zclock_mono ();
-        int64_t wake = self->heartbeat_at < self->broker_check_at ? self->heartbeat_at
-                                                                  : self->broker_check_at;
-        if (self->n_pending && self->db && self->batch_since + BATCH_MS < wake)
-            wake = self->batch_since + BATCH_MS;
-        if (!self->db && self->db_retry_at < wake)
-            wake = self->db_retry_at;
-        int timeout = wake > now ? (int) (wake - now) : 0;
-        void *which = zpoller_wait (self->poller, timeout);
-        if (zpoller_terminated (self->poller)) {
-            rc = 4;
-            break;
-        }
-        if (which && which == (void *) self->pipe) {
-            char *cmd = zstr_recv (self->pipe);
-            bool term = !cmd || streq (cmd, "$TERM");
-            zstr_free (&cmd);
-            if (term) {
-                rc = 4;
-                break;
-            }
-        } else if (which == self->pull) {
-            /* Drain what is queued so a burst becomes one batch. */
-            do
-                s_on_result (self);
-            while (self->n_pending < BATCH_UNITS &&
-                   (zsock_events (self->pull) & ZMQ_POLLIN));
-        } else if (which && which == (void *) self->dealer) {
-            if (s_on_broker (self)) {
-                s_flush (self);
-                rc = 0;
-                break;
-            }
-        }
-        now = zclock_mono ();
-        if (!self->db && now >= self->db_retry_at) {
-            d = s_db_open (self);
-            if (d == -2) {
-                rc = 2;
-                break;
-            }
-            if (d != 0) {
-                self->db_backoff_ms = self->db_backoff_ms * 2 > DB_RETRY_MAX_MS
-                                          ? DB_RETRY_MAX_MS
-                                          : self->db_backoff_ms * 2;
-                self->db_retry_at = now + self->db_backoff_ms;
-            }
-        }
-        if (self->db && self->n_pending &&
-            (self->n_pending >= BATCH_UNITS || now - self->batch_since >= BATCH_MS))
-            s_flush (self);
-        if (now >= self->heartbeat_at) {
-            s_send_heartbeat (self);
-            self->heartbeat_at = now + self->heartbeat_ms;
-        }
-        if (now >= self->broker_check_at) {
-            if (--self->liveness <= 0) {
-                log_warn ("broker silent; reconnecting", "after_ms=%u", self->reconnect_ms);
-                if (s_broker_connect (self) != 0) {
-                    rc = 1;
-                    break;
-                }
-                self->reconnect_ms = self->reconnect_ms * 2 > RECONNECT_MAX_MS
-                                         ? RECONNECT_MAX_MS
-                                         : self->reconnect_ms * 2;
-                self->broker_check_at = now + self->reconnect_ms;
-            } else
-                self->broker_check_at = now + self->heartbeat_ms;
-        }
+    rc = -1;
+    while (rc < 0 && !zsys_interrupted) {
+        rc = s_poll_once (self);
+        if (rc < 0)
+            rc = s_on_timers (self);
     }
+    if (rc < 0)
+        rc = 4; /* interrupted */
     if (zsys_interrupted && rc == 0)
         rc = 4;
     if (rc == 4)

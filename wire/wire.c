@@ -14,6 +14,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <unistd.h>
 
 /* ---- Envelopes ------------------------------------------------------ */
 
@@ -149,6 +150,14 @@ void wire_hex (const uint8_t *hash, size_t n, char *out)
         out[2 * i + 1] = digits[hash[i] & 15];
     }
     out[2 * n] = '\0';
+}
+
+void wire_peer_name (char *buf, size_t len)
+{
+    char host[64] = "localhost";
+    gethostname (host, sizeof host - 1);
+    host[sizeof host - 1] = '\0';
+    snprintf (buf, len, "%s:%d", host, (int) getpid ());
 }
 
 /* ---- Study blob: packing -------------------------------------------- */

@@ -38,6 +38,13 @@ static inline char *wire_str (const char *s)
 /* The heartbeat interval every program uses unless told otherwise, ms. */
 #define WIRE_HEARTBEAT_MS 1000u
 
+/* The next wait of an exponential back-off (Paranoid Pirate reconnects,
+ * database retries): twice ms, at most max_ms. */
+static inline uint32_t wire_backoff_next (uint32_t ms, uint32_t max_ms)
+{
+    return ms > max_ms / 2 ? max_ms : ms * 2;
+}
+
 /* Error.code values. */
 enum {
     WIRE_ERR_BAD_MESSAGE = 1,  /* refused by wire_unpack or unexpected here */
@@ -97,5 +104,8 @@ int wire_sha256 (const uint8_t *data, size_t len, uint8_t hash[32]);
 
 /* Lower-case hex of the first n bytes of hash into out (2n+1 bytes). */
 void wire_hex (const uint8_t *hash, size_t n, char *out);
+
+/* A program's default name towards the broker and in logs: "host:pid". */
+void wire_peer_name (char *buf, size_t len);
 
 #endif

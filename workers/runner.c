@@ -130,30 +130,100 @@ static const damage_t *s_damage_for (runner_t *self, uint32_t event, const confi
     return victim->dmg;
 }
 
-/* Runs every episode of the unit and packs the UnitResult. Returns 0, or -1
- * with code and reason set; sets self->stop when told to end meanwhile. */
-static int s_run (runner_t *self, const runner_unit_t *u, zframe_t **out, uint32_t *code,
-                char *err, size_t err_len)
+/* A unit must be for the loaded study and within its events, configs and
+ * episodes. */
+static int s_check_unit (const runner_t *self, const runner_unit_t *u, char *err, size_t err_len)
 {
     const study_t *s = &self->study;
-    if (!self->have) {
-        *code = WIRE_ERR_UNIT;
+    if (!self->have)
         return err_fail (err, err_len, "no study loaded");
-    }
-    if (strcmp (u->study_id, s->id) != 0) {
-        *code = WIRE_ERR_UNIT;
+    if (strcmp (u->study_id, s->id) != 0)
         return err_fail (err, err_len,
                          "unit for study %s, this worker holds %s", u->study_id, s->id);
-    }
     if (u->event >= self->n_events || u->config >= s->n_configs || u->episode_count == 0
-        || u->episode_start > s->episodes || u->episode_count > s->episodes - u->episode_start) {
-        *code = WIRE_ERR_UNIT;
+        || u->episode_start > s->episodes || u->episode_count > s->episodes - u->episode_start)
         return err_fail (err, err_len,
                          "unit out of range: event %u of %u, config %u of %u, episodes %u+%u of %u",
                          u->event, self->n_events, u->config, s->n_configs, u->episode_start,
                          u->episode_count, s->episodes);
+    return 0;
+}
+
+/* Runs episode ep and fills r with its metrics, trajectory, per-feeder
+ * customer-hours and, for a coupled configuration, its flood results. */
+static int s_episode (runner_t *self, const damage_t *dmg, const event_t *ev,
+                      const config_t *cfg, uint32_t ep, Resil__EpisodeResult *r,
+                      char *err, size_t err_len)
+{
+    uint64_t seed = self->study.seed;
+    if (engine_run_episode (self->engine, dmg, ev, cfg, seed, ep, &self->res, err,
+                            err_len) != 0)
+        return -1;
+    r->episode = ep;
+    r->peak = self->res.peak;
+    r->duration = self->res.duration;
+    r->auc = self->res.auc;
+    r->n_failed = self->res.n_failed;
+    r->n_trajectory = self->res.n_traj;
+    if (self->res.n_traj > 0) {
+        r->trajectory = malloc (self->res.n_traj * sizeof (uint32_t));
+        if (!r->trajectory)
+            return err_fail (err, err_len, "worker out of memory");
+        memcpy (r->trajectory, self->res.traj, self->res.n_traj * sizeof (uint32_t));
     }
-    const config_t *cfg = &s->configs[u->config];
+    /* Per-feeder customer-hours feed the survey comparison (MODEL.md 8);
+     * sparse, so an episode costs only the feeders it touched. */
+    uint32_t nfh = 0;
+    if (engine_feeder_hours (self->engine, &self->fh_ids, &self->fh_vals, &nfh,
+                             &self->fh_cap, err, err_len) != 0)
+        return -1;
+    if (nfh > 0) {
+        r->feeder_ids = malloc (nfh * sizeof (uint32_t));
+        r->feeder_cust_hours = malloc (nfh * sizeof (double));
+        if (!r->feeder_ids || !r->feeder_cust_hours)
+            return err_fail (err, err_len, "worker out of memory");
+        memcpy (r->feeder_ids, self->fh_ids, nfh * sizeof (uint32_t));
+        memcpy (r->feeder_cust_hours, self->fh_vals, nfh * sizeof (double));
+        r->n_feeder_ids = nfh;
+        r->n_feeder_cust_hours = nfh;
+    }
+    if (cfg->flood && coupled_run (self->coupled, self->engine, cfg, seed, ev->name, ep,
+                                   r, err, err_len) != 0)
+        return -1;
+    return 0;
+}
+
+/* The unit's Result envelope, packed into *out. */
+static int s_pack_result (const runner_t *self, const runner_unit_t *u,
+                          Resil__EpisodeResult **ptrs, zframe_t **out,
+                          char *err, size_t err_len)
+{
+    Resil__UnitResult ur = RESIL__UNIT_RESULT__INIT;
+    ur.unit_id = u->unit_id;
+    ur.study_id = wire_str (u->study_id);
+    ur.event = u->event;
+    ur.config = u->config;
+    ur.n_episodes = u->episode_count;
+    ur.episodes = ptrs;
+    ur.worker = wire_str (self->name);
+    Resil__Envelope env = RESIL__ENVELOPE__INIT;
+    env.body_case = RESIL__ENVELOPE__BODY_RESULT;
+    env.result = &ur;
+    *out = wire_pack (&env);
+    if (!*out)
+        return err_fail (err, err_len, "worker out of memory packing results");
+    return 0;
+}
+
+/* Runs every episode of the unit and packs the UnitResult. Returns 0, or -1
+ * with code and reason set; sets self->stop when told to end meanwhile. */
+static int s_run (runner_t *self, const runner_unit_t *u, zframe_t **out, uint32_t *code,
+                  char *err, size_t err_len)
+{
+    *code = WIRE_ERR_UNIT;
+    if (s_check_unit (self, u, err, err_len) != 0)
+        return -1;
+    const config_t *cfg = &self->study.configs[u->config];
     const event_t *ev = &self->events[u->event];
     *code = WIRE_ERR_ENGINE;
     const damage_t *dmg = s_damage_for (self, u->event, cfg, err, err_len);
@@ -164,14 +234,12 @@ static int s_run (runner_t *self, const runner_unit_t *u, zframe_t **out, uint32
         if (!self->coupled)
             return -1;
     }
-
     uint32_t n = u->episode_count;
     Resil__EpisodeResult *eps = calloc (n, sizeof *eps);
     Resil__EpisodeResult **ptrs = calloc (n, sizeof *ptrs);
-    int rc = 0;
+    int rc = -1;
     if (!eps || !ptrs) {
         err_set (err, err_len, "worker out of memory");
-        rc = -1;
         goto out;
     }
     for (uint32_t i = 0; i < n; i++) {
@@ -179,76 +247,14 @@ static int s_run (runner_t *self, const runner_unit_t *u, zframe_t **out, uint32
         if (zsys_interrupted || (zsock_events (self->pipe) & ZMQ_POLLIN)) {
             self->stop = true;
             err_set (err, err_len, "interrupted");
-            rc = -1;
             goto out;
         }
-        uint32_t ep = u->episode_start + i;
-        if (engine_run_episode (self->engine, dmg, ev, cfg, s->seed, ep, &self->res, err,
-                                err_len) != 0) {
-            rc = -1;
+        resil__episode_result__init (&eps[i]);
+        if (s_episode (self, dmg, ev, cfg, u->episode_start + i, &eps[i], err, err_len) != 0)
             goto out;
-        }
-        Resil__EpisodeResult *r = &eps[i];
-        resil__episode_result__init (r);
-        r->episode = ep;
-        r->peak = self->res.peak;
-        r->duration = self->res.duration;
-        r->auc = self->res.auc;
-        r->n_failed = self->res.n_failed;
-        r->n_trajectory = self->res.n_traj;
-        if (self->res.n_traj > 0) {
-            r->trajectory = malloc (self->res.n_traj * sizeof (uint32_t));
-            if (!r->trajectory) {
-                err_set (err, err_len, "worker out of memory");
-                rc = -1;
-                goto out;
-            }
-            memcpy (r->trajectory, self->res.traj, self->res.n_traj * sizeof (uint32_t));
-        }
-        /* Per-feeder customer-hours feed the survey comparison (MODEL.md 8);
-         * sparse, so an episode costs only the feeders it touched. */
-        uint32_t nfh = 0;
-        if (engine_feeder_hours (self->engine, &self->fh_ids, &self->fh_vals, &nfh,
-                                 &self->fh_cap, err, err_len) != 0) {
-            rc = -1;
-            goto out;
-        }
-        if (nfh > 0) {
-            r->feeder_ids = malloc (nfh * sizeof (uint32_t));
-            r->feeder_cust_hours = malloc (nfh * sizeof (double));
-            if (!r->feeder_ids || !r->feeder_cust_hours) {
-                err_set (err, err_len, "worker out of memory");
-                rc = -1;
-                goto out;
-            }
-            memcpy (r->feeder_ids, self->fh_ids, nfh * sizeof (uint32_t));
-            memcpy (r->feeder_cust_hours, self->fh_vals, nfh * sizeof (double));
-            r->n_feeder_ids = nfh;
-            r->n_feeder_cust_hours = nfh;
-        }
-        if (cfg->flood && coupled_run (self->coupled, self->engine, cfg, s->seed, ev->name, ep,
-                                       r, err, err_len) != 0) {
-            rc = -1;
-            goto out;
-        }
-        ptrs[i] = r;
+        ptrs[i] = &eps[i];
     }
-    Resil__UnitResult ur = RESIL__UNIT_RESULT__INIT;
-    ur.unit_id = u->unit_id;
-    ur.study_id = wire_str (u->study_id);
-    ur.event = u->event;
-    ur.config = u->config;
-    ur.n_episodes = n;
-    ur.episodes = ptrs;
-    ur.worker = wire_str (self->name);
-    Resil__Envelope env = RESIL__ENVELOPE__INIT;
-    env.body_case = RESIL__ENVELOPE__BODY_RESULT;
-    env.result = &ur;
-    *out = wire_pack (&env);
-    if (!*out) {
-        err_set (err, err_len, "worker out of memory packing results");
-        rc = -1;
-    }
+    rc = s_pack_result (self, u, ptrs, out, err, err_len);
 out:
     for (uint32_t i = 0; eps && i < n; i++) {
         free (eps[i].trajectory);

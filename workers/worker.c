@@ -548,6 +548,91 @@ void worker_args_defaults (worker_args_t *args)
     args->heartbeat_ms = WIRE_HEARTBEAT_MS;
 }
 
+/* Reconnects after the broker fell silent, Paranoid Pirate style: close
+ * the socket, sleep the back-off, connect again. Returns -1 to go on, or
+ * the exit code to stop with (5 after max_retries, 3, or 4 when told to
+ * stop while asleep). */
+static int s_reconnect (worker_t *self)
+{
+    const worker_args_t *args = self->args;
+    if (args->max_retries && self->retries >= args->max_retries) {
+        log_error ("broker unreachable; giving up", "broker=%s retries=%u",
+                   args->broker, self->retries);
+        return 5;
+    }
+    log_warn ("broker silent; reconnecting", "broker=%s backoff_ms=%u retry=%u",
+              args->broker, self->backoff_ms, self->retries + 1);
+    /* Close the old socket before sleeping: left open, it would keep
+     * reconnecting on its own and deliver its queued Hello to a broker
+     * that then leases units to a worker that is asleep. */
+    zsock_destroy (&self->dealer);
+    s_session_reset (self);
+    if (s_nap (self, self->backoff_ms) != 0)
+        return 4;
+    self->backoff_ms = wire_backoff_next (self->backoff_ms, WORKER_BACKOFF_MAX_MS);
+    self->retries++;
+    return s_connect_broker (self) != 0 ? 3 : -1;
+}
+
+/* One turn of the main loop: install a fetched blob, start the units
+ * that can start, wait for a message or the next heartbeat and handle it,
+ * then the timers. Returns -1 to go on, or the exit code. */
+static int s_turn (worker_t *self)
+{
+    if (self->fetch_ready && !self->runner_busy)
+        s_fetch_install (self);
+    while (s_head_ready (self)) {
+        unit_t u = self->queue[self->q_head];
+        self->q_head = (self->q_head + 1) % self->q_cap;
+        self->q_len--;
+        s_start_unit (self, &u);
+    }
+    int64_t now = zclock_mono ();
+    int64_t wait = self->next_hb_ms - now;
+    if (wait < 0)
+        wait = 0;
+    zpoller_t *poller = zpoller_new (self->dealer, self->runner, self->pipe, NULL);
+    void *which = poller ? zpoller_wait (poller, (int) wait) : NULL;
+    bool term = poller && zpoller_terminated (poller);
+    zpoller_destroy (&poller);
+    if (term || zsys_interrupted)
+        return 4;
+    if (which && which == self->pipe) {
+        char *cmd = zstr_recv (self->pipe);
+        bool stop = !cmd || streq (cmd, "$TERM");
+        zstr_free (&cmd);
+        if (stop)
+            return 4;
+    }
+    if (which == self->dealer)
+        s_drain (self);
+    else if (which == self->runner)
+        s_on_runner (self);
+    now = zclock_mono ();
+    if (now >= self->next_hb_ms) {
+        s_send_heartbeat (self);
+        self->next_hb_ms = now + self->hb_ms;
+    }
+    if (!self->stop && now >= self->expiry_ms)
+        return s_reconnect (self);
+    return -1;
+}
+
+/* Tells the broker this worker is going away, and lets the message leave. */
+static void s_say_bye (worker_t *self)
+{
+    Resil__Bye b = RESIL__BYE__INIT;
+    b.reason = "interrupted";
+    Resil__Envelope env = RESIL__ENVELOPE__INIT;
+    env.body_case = RESIL__ENVELOPE__BODY_BYE;
+    env.bye = &b;
+    s_send_broker (self, &env);
+    if (self->dealer)
+        zsock_set_linger (self->dealer, 200);
+    if (self->push)
+        zsock_set_linger (self->push, 0);
+}
+
 static int s_worker_main (const worker_args_t *args, zsock_t *pipe)
 {
     if (!args || !args->broker || !*args->broker) {
@@ -563,12 +648,8 @@ static int s_worker_main (const worker_args_t *args, zsock_t *pipe)
     self.backoff_ms = WORKER_BACKOFF_MIN_MS;
     if (args->name && *args->name)
         snprintf (self.name, sizeof self.name, "%s", args->name);
-    else {
-        char host[64] = "localhost";
-        gethostname (host, sizeof host - 1);
-        host[sizeof host - 1] = '\0';
-        snprintf (self.name, sizeof self.name, "%s:%d", host, (int) getpid ());
-    }
+    else
+        wire_peer_name (self.name, sizeof self.name);
     self.runner = zactor_new (runner_actor, self.name);
     if (!self.runner) {
         log_error ("cannot start the compute thread", NULL);
@@ -581,81 +662,17 @@ static int s_worker_main (const worker_args_t *args, zsock_t *pipe)
     log_info ("worker started", "worker=%s broker=%s credit=%u", self.name, args->broker,
               self.credit);
     self.rc = 4;
-    while (!self.stop) {
-        if (zsys_interrupted)
+    while (!self.stop && !zsys_interrupted) {
+        int rc = s_turn (&self);
+        if (rc >= 0) {
+            if (rc != 4)
+                self.rc = rc;
             break;
-        if (self.fetch_ready && !self.runner_busy)
-            s_fetch_install (&self);
-        while (s_head_ready (&self)) {
-            unit_t u = self.queue[self.q_head];
-            self.q_head = (self.q_head + 1) % self.q_cap;
-            self.q_len--;
-            s_start_unit (&self, &u);
-        }
-        int64_t now = zclock_mono ();
-        int64_t wait = self.next_hb_ms - now;
-        if (wait < 0)
-            wait = 0;
-        zpoller_t *poller = zpoller_new (self.dealer, self.runner, self.pipe, NULL);
-        void *which = poller ? zpoller_wait (poller, (int) wait) : NULL;
-        bool term = poller && zpoller_terminated (poller);
-        zpoller_destroy (&poller);
-        if (term || zsys_interrupted)
-            break;
-        if (which && which == self.pipe) {
-            char *cmd = zstr_recv (self.pipe);
-            bool stop = !cmd || streq (cmd, "$TERM");
-            zstr_free (&cmd);
-            if (stop)
-                break;
-        }
-        if (which == self.dealer)
-            s_drain (&self);
-        else if (which == self.runner)
-            s_on_runner (&self);
-        now = zclock_mono ();
-        if (now >= self.next_hb_ms) {
-            s_send_heartbeat (&self);
-            self.next_hb_ms = now + self.hb_ms;
-        }
-        if (!self.stop && now >= self.expiry_ms) {
-            if (args->max_retries && self.retries >= args->max_retries) {
-                log_error ("broker unreachable; giving up", "broker=%s retries=%u",
-                           args->broker, self.retries);
-                self.rc = 5;
-                break;
-            }
-            log_warn ("broker silent; reconnecting", "broker=%s backoff_ms=%u retry=%u",
-                      args->broker, self.backoff_ms, self.retries + 1);
-            /* Close the old socket before sleeping: left open, it would keep
-             * reconnecting on its own and deliver its queued Hello to a
-             * broker that then leases units to a worker that is asleep. */
-            zsock_destroy (&self.dealer);
-            s_session_reset (&self);
-            if (s_nap (&self, self.backoff_ms) != 0)
-                break;
-            self.backoff_ms = self.backoff_ms * 2 > WORKER_BACKOFF_MAX_MS
-                                  ? WORKER_BACKOFF_MAX_MS
-                                  : self.backoff_ms * 2;
-            self.retries++;
-            if (s_connect_broker (&self) != 0) {
-                self.rc = 3;
-                break;
-            }
         }
     }
     if (self.rc == 4) {
         log_info ("interrupted", "worker=%s", self.name);
-        Resil__Bye b = RESIL__BYE__INIT;
-        b.reason = "interrupted";
-        Resil__Envelope env = RESIL__ENVELOPE__INIT;
-        env.body_case = RESIL__ENVELOPE__BODY_BYE;
-        env.bye = &b;
-        s_send_broker (&self, &env);
-        if (self.dealer)
-            zsock_set_linger (self.dealer, 200); /* let the Bye leave */
-        if (self.push)
-            zsock_set_linger (self.push, 0);
+        s_say_bye (&self);
     }
     s_worker_free (&self);
     return self.rc;
