@@ -32,6 +32,31 @@ int comp_kind_from_name (const char *name)
     return -1;
 }
 
+/* One array of the area to allocate: the address of its pointer field,
+ * its element size and its length. */
+typedef struct {
+    void *ptr;
+    size_t elem_size;
+    size_t n;
+} area_array_t;
+
+#define AREA_ARRAY(field, len) {&self->field, sizeof *self->field, (len)}
+
+/* Allocates zeroed arrays. calloc(0) may return NULL legitimately, so each
+ * gets at least one element and NULL always means out of memory. Returns
+ * 0, or -1 with the arrays allocated so far left in place for the caller's
+ * cleanup. */
+static int s_alloc_arrays (const area_array_t *a, size_t n)
+{
+    for (size_t i = 0; i < n; i++) {
+        void *p = calloc (a[i].n ? a[i].n : 1, a[i].elem_size);
+        if (!p)
+            return -1;
+        memcpy (a[i].ptr, &p, sizeof p);
+    }
+    return 0;
+}
+
 area_t *area_new (uint32_t n_nodes, uint32_t n_edges, uint32_t n_feeders,
                   uint32_t n_customers, uint32_t n_patches, uint32_t n_depots)
 {
@@ -44,38 +69,20 @@ area_t *area_new (uint32_t n_nodes, uint32_t n_edges, uint32_t n_feeders,
     self->n_customers = n_customers;
     self->n_patches = n_patches;
     self->n_depots = n_depots;
-
-    /* calloc(0) may return NULL legitimately; allocate at least one element
-     * so that NULL always means out of memory. */
-#define ALLOC(field, n) \
-    do { \
-        self->field = calloc ((n) != 0 ? (size_t) (n) : 1, sizeof *self->field); \
-        if (!self->field) \
-            goto fail; \
-    } while (0)
-    ALLOC (node_x, n_nodes);
-    ALLOC (node_y, n_nodes);
-    ALLOC (edge_from, n_edges);
-    ALLOC (edge_to, n_edges);
-    ALLOC (edge_kind, n_edges);
-    ALLOC (edge_overhead, n_edges);
-    ALLOC (edge_veg, n_edges);
-    ALLOC (edge_length, n_edges);
-    ALLOC (edge_patch, n_edges);
-    ALLOC (edge_feeder, n_edges);
-    ALLOC (feeder_root, n_feeders);
-    ALLOC (cust_x, n_customers);
-    ALLOC (cust_y, n_customers);
-    ALLOC (cust_count, n_customers);
-    ALLOC (cust_node, n_customers);
-    ALLOC (patch_box, (size_t) n_patches * 4);
-    ALLOC (depot_x, n_depots);
-    ALLOC (depot_y, n_depots);
-#undef ALLOC
+    const area_array_t arrays[] = {
+        AREA_ARRAY (node_x, n_nodes),          AREA_ARRAY (node_y, n_nodes),
+        AREA_ARRAY (edge_from, n_edges),       AREA_ARRAY (edge_to, n_edges),
+        AREA_ARRAY (edge_kind, n_edges),       AREA_ARRAY (edge_overhead, n_edges),
+        AREA_ARRAY (edge_veg, n_edges),        AREA_ARRAY (edge_length, n_edges),
+        AREA_ARRAY (edge_patch, n_edges),      AREA_ARRAY (edge_feeder, n_edges),
+        AREA_ARRAY (feeder_root, n_feeders),   AREA_ARRAY (cust_x, n_customers),
+        AREA_ARRAY (cust_y, n_customers),      AREA_ARRAY (cust_count, n_customers),
+        AREA_ARRAY (cust_node, n_customers),   AREA_ARRAY (patch_box, (size_t) n_patches * 4),
+        AREA_ARRAY (depot_x, n_depots),        AREA_ARRAY (depot_y, n_depots),
+    };
+    if (s_alloc_arrays (arrays, sizeof arrays / sizeof arrays[0]) != 0)
+        area_destroy (&self);
     return self;
-fail:
-    area_destroy (&self);
-    return NULL;
 }
 
 /* The sewer arrays are allocated together and freed together: a layer is
@@ -113,25 +120,16 @@ int area_add_sewer (area_t *self, uint32_t n_sewer_nodes, uint32_t n_conduits,
     self->n_conduits = n_conduits;
     self->n_vertices = n_vertices;
     self->n_pumps = n_pumps;
-#define ALLOC(field, n) \
-    do { \
-        self->field = calloc ((n) != 0 ? (size_t) (n) : 1, sizeof *self->field); \
-        if (!self->field) \
-            goto fail; \
-    } while (0)
-    ALLOC (sewer_x, n_sewer_nodes);
-    ALLOC (sewer_y, n_sewer_nodes);
-    ALLOC (conduit_from, n_conduits);
-    ALLOC (conduit_to, n_conduits);
-    ALLOC (conduit_length, n_conduits);
-    ALLOC (conduit_vert, (size_t) n_conduits + 1);
-    ALLOC (vert_x, n_vertices);
-    ALLOC (vert_y, n_vertices);
-    ALLOC (pump_node, n_pumps);
-    ALLOC (pump_power_node, n_pumps);
-#undef ALLOC
-    return 0;
-fail:
+    const area_array_t arrays[] = {
+        AREA_ARRAY (sewer_x, n_sewer_nodes),   AREA_ARRAY (sewer_y, n_sewer_nodes),
+        AREA_ARRAY (conduit_from, n_conduits), AREA_ARRAY (conduit_to, n_conduits),
+        AREA_ARRAY (conduit_length, n_conduits),
+        AREA_ARRAY (conduit_vert, (size_t) n_conduits + 1),
+        AREA_ARRAY (vert_x, n_vertices),       AREA_ARRAY (vert_y, n_vertices),
+        AREA_ARRAY (pump_node, n_pumps),       AREA_ARRAY (pump_power_node, n_pumps),
+    };
+    if (s_alloc_arrays (arrays, sizeof arrays / sizeof arrays[0]) == 0)
+        return 0;
     s_free_sewer (self);
     return -1;
 }

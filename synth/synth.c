@@ -368,27 +368,43 @@ static void s_add_transformer (builder_t *b, uint32_t t, double tx, double ty,
     }
 }
 
+/* A straight line of the network being laid from a node: its last node
+ * prev at (x, y), its direction (dx, dy), its length and how much of it is
+ * laid. */
+typedef struct {
+    uint32_t prev;
+    double x, y, dx, dy, len, done;
+} line_t;
+
+/* Lays the line's next span: a step drawn from gap (cut to what is left),
+ * a node there and an edge of kind to it, which becomes l->prev. Returns
+ * false, drawing nothing, when less than gap[0] is left. */
+static bool s_line_next (builder_t *b, line_t *l, const double gap[2], int kind,
+                         uint32_t feeder)
+{
+    if (l->len - l->done < gap[0])
+        return false;
+    double step = rng_range (&b->rng, gap[0], gap[1]);
+    if (l->done + step > l->len)
+        step = l->len - l->done;
+    l->done += step;
+    l->x += l->dx * step;
+    l->y += l->dy * step;
+    uint32_t n = s_add_node (b, l->x, l->y);
+    s_add_edge (b, l->prev, n, kind, feeder);
+    l->prev = n;
+    return true;
+}
+
 /* A lateral from spine node s at (x, y) along (dx, dy) for len metres, a
  * transformer at each of its nodes. */
 static void s_add_lateral (builder_t *b, uint32_t s, double x, double y,
-                         double dx, double dy, double len, uint32_t feeder)
+                           double dx, double dy, double len, uint32_t feeder)
 {
-    const preset_t *ps = b->ps;
-    double done = 0;
-    uint32_t prev = s;
-    while (len - done >= ps->xf_gap[0]) {
-        double step = rng_range (&b->rng, ps->xf_gap[0], ps->xf_gap[1]);
-        if (done + step > len)
-            step = len - done;
-        done += step;
-        x += dx * step;
-        y += dy * step;
-        uint32_t n = s_add_node (b, x, y);
-        s_add_edge (b, prev, n, KIND_LATERAL, feeder);
-        prev = n;
+    line_t l = {.prev = s, .x = x, .y = y, .dx = dx, .dy = dy, .len = len};
+    while (s_line_next (b, &l, b->ps->xf_gap, KIND_LATERAL, feeder))
         /* Secondaries run perpendicular to the lateral. */
-        s_add_transformer (b, n, x, y, dy, dx, feeder);
-    }
+        s_add_transformer (b, l.prev, l.x, l.y, dy, dx, feeder);
 }
 
 /* A spine arm from node s at (x, y) along (dx, dy) for len metres; at each
@@ -396,24 +412,13 @@ static void s_add_lateral (builder_t *b, uint32_t s, double x, double y,
  * on the positive side (-dy, dx) and lat_neg on the other (the distances to
  * the block edges). */
 static void s_add_spine (builder_t *b, uint32_t s, double x, double y, double dx, double dy,
-                       double len, double lat_neg, double lat_pos, uint32_t feeder)
+                         double len, double lat_neg, double lat_pos, uint32_t feeder)
 {
-    const preset_t *ps = b->ps;
-    double done = 0;
-    uint32_t prev = s;
-    while (len - done >= ps->lat_gap[0]) {
-        double step = rng_range (&b->rng, ps->lat_gap[0], ps->lat_gap[1]);
-        if (done + step > len)
-            step = len - done;
-        done += step;
-        x += dx * step;
-        y += dy * step;
-        uint32_t n = s_add_node (b, x, y);
-        s_add_edge (b, prev, n, KIND_PRIMARY, feeder);
-        prev = n;
+    line_t l = {.prev = s, .x = x, .y = y, .dx = dx, .dy = dy, .len = len};
+    while (s_line_next (b, &l, b->ps->lat_gap, KIND_PRIMARY, feeder)) {
         /* Perpendicular (-dy, dx) is the positive side. */
-        s_add_lateral (b, n, x, y, -dy, dx, lat_pos, feeder);
-        s_add_lateral (b, n, x, y, dy, -dx, lat_neg, feeder);
+        s_add_lateral (b, l.prev, l.x, l.y, -dy, dx, lat_pos, feeder);
+        s_add_lateral (b, l.prev, l.x, l.y, dy, -dx, lat_neg, feeder);
     }
 }
 
