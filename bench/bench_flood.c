@@ -14,6 +14,7 @@
  * work counters and the process's peak RSS.
  */
 #include "engine.h"
+#include "errmsg.h"
 #include "flood.h"
 #include "rng.h"
 #include "storms.h"
@@ -80,18 +81,14 @@ static int s_run_episodes (bench_t *b, uint32_t episodes, sums_t *sums, char *er
         if (engine_run_episode (b->eng, b->dmg, &b->ev, &b->cfg, 1, i, &b->er, why,
                                 sizeof why) != 0
             || engine_node_outages (b->eng, b->area->pump_power_node, b->np, b->iv, b->n_iv,
-                                    b->caps, why, sizeof why) != 0) {
-            snprintf (err, err_len, "episode %u: %s", i, why);
-            return -1;
-        }
+                                    b->caps, why, sizeof why) != 0)
+            return err_fail (err, err_len, "episode %u: %s", i, why);
         double ta = s_now_s ();
         rng_t r;
         rng_seed (&r, 1, b->ev.name, i, RNG_STREAM_FLOOD);
         if (flood_run (b->fl, &b->cfg, (const interval_t *const *) b->iv, b->n_iv, &r, &b->fr,
-                       why, sizeof why) != 0) {
-            snprintf (err, err_len, "episode %u: %s", i, why);
-            return -1;
-        }
+                       why, sizeof why) != 0)
+            return err_fail (err, err_len, "episode %u: %s", i, why);
         sums->t_flood += s_now_s () - ta;
         for (uint32_t p = 0; p < b->np; p++)
             sums->pumps_down += b->n_iv[p] > 0;

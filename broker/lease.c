@@ -82,15 +82,9 @@ static ptrdiff_t s_find (const lease_t *self, uint64_t id)
 /* Appends a unit index to the requeue FIFO (a ring buffer). */
 static int s_rq_push (lease_t *self, size_t idx)
 {
-    if (self->rq_len == self->rq_cap) {
-        size_t old = self->rq_cap;
-        if (VEC_RESERVE (self->requeue, self->rq_cap, old + 1) != 0)
-            return -1;
-        /* The full ring wrapped at old: its first rq_head elements move
-         * to just after the old end, which the growth left room for. */
-        for (size_t i = 0; i < self->rq_head; i++)
-            self->requeue[old + i] = self->requeue[i];
-    }
+    if (self->rq_len == self->rq_cap
+        && VEC_RING_GROW (self->requeue, self->rq_cap, self->rq_head) != 0)
+        return -1;
     self->requeue[(self->rq_head + self->rq_len) % self->rq_cap] = idx;
     self->rq_len++;
     return 0;

@@ -44,3 +44,18 @@ int vec_reserve_all (size_t *cap, size_t need, const vec_item_t *items, size_t n
     *cap = grown;
     return 0;
 }
+
+int vec_ring_grow (void *ptr, size_t *cap, size_t head, size_t elem_size)
+{
+    size_t old = *cap;
+    if (old == SIZE_MAX || vec_reserve (ptr, cap, old + 1, elem_size) != 0)
+        return -1;
+    /* vec_reserve at least doubles (or makes 8), so there is room for the
+     * head elements after the old end. */
+    if (head > 0 && old > 0) {
+        char *base;
+        memcpy (&base, ptr, sizeof base);
+        memcpy (base + old * elem_size, base, head * elem_size);
+    }
+    return 0;
+}

@@ -36,4 +36,14 @@ typedef struct {
  * before it stay valid, only larger than *cap says. */
 int vec_reserve_all (size_t *cap, size_t need, const vec_item_t *items, size_t n);
 
+/* Grows a full ring buffer: *ptr holds *cap elements in order from index
+ * head on, wrapping at *cap. Afterwards *cap is larger and the same
+ * elements run in order from head, wrapping at the new *cap (the wrapped
+ * part is moved up past the old end). Returns 0, or -1 with the ring
+ * unchanged. */
+int vec_ring_grow (void *ptr, size_t *cap, size_t head, size_t elem_size);
+
+/* vec_ring_grow for a typed pointer variable and a size_t capacity. */
+#define VEC_RING_GROW(ptr, cap, head) vec_ring_grow (&(ptr), &(cap), (head), sizeof *(ptr))
+
 #endif

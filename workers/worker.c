@@ -16,6 +16,7 @@
 
 #include "runner.h"
 #include "log.h"
+#include "vec.h"
 #include "wire.h"
 
 #include <inttypes.h>
@@ -256,18 +257,8 @@ static void s_queue_clear (worker_t *self)
 
 static int s_queue_push (worker_t *self, const unit_t *u)
 {
-    if (self->q_len == self->q_cap) {
-        size_t cap = self->q_cap ? self->q_cap * 2 : 8;
-        unit_t *q = malloc (cap * sizeof *q);
-        if (!q)
-            return -1;
-        for (size_t i = 0; i < self->q_len; i++)
-            q[i] = self->queue[(self->q_head + i) % self->q_cap];
-        free (self->queue);
-        self->queue = q;
-        self->q_cap = cap;
-        self->q_head = 0;
-    }
+    if (self->q_len == self->q_cap && VEC_RING_GROW (self->queue, self->q_cap, self->q_head) != 0)
+        return -1;
     self->queue[(self->q_head + self->q_len) % self->q_cap] = *u;
     self->q_len++;
     return 0;
