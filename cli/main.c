@@ -105,6 +105,15 @@ typedef struct {
     int quiet;
 } run_opts_t;
 
+/* resil run's defaults: the local cluster under $RESIL_DATA, one worker
+ * per core. */
+static void s_run_opts_defaults (run_opts_t *o)
+{
+    memset (o, 0, sizeof *o);
+    o->data = getenv ("RESIL_DATA");
+    o->workers = sysconf (_SC_NPROCESSORS_ONLN);
+}
+
 /* Parses resil run's options into o. Returns -1 when they are good, else
  * the exit code (EXIT_OK after --help). */
 static int s_run_opts (int argc, char **argv, run_opts_t *o)
@@ -113,7 +122,7 @@ static int s_run_opts (int argc, char **argv, run_opts_t *o)
         {"db", required_argument, NULL, 'd'},      {"workers", required_argument, NULL, 'w'},
         {"data", required_argument, NULL, 'D'},    {"quiet", no_argument, NULL, 'q'},
         {"help", no_argument, NULL, 'h'},          {NULL, 0, NULL, 0}};
-    *o = (run_opts_t) {.data = getenv ("RESIL_DATA"), .workers = sysconf (_SC_NPROCESSORS_ONLN)};
+    s_run_opts_defaults (o);
     int c;
     optind = 1;
     while ((c = getopt_long (argc, argv, "", opts, NULL)) != -1) {

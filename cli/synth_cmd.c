@@ -147,6 +147,18 @@ typedef struct {
     bool store;
 } outages_opts_t;
 
+/* The defaults: --preset city --seed 7 --events all --buffer 30, the
+ * local cluster under $RESIL_DATA. */
+static void s_outages_opts_defaults (outages_opts_t *o)
+{
+    memset (o, 0, sizeof *o);
+    o->preset = "city";
+    o->events = "all";
+    o->data = getenv ("RESIL_DATA");
+    o->seed = 7;
+    o->buffer_m = SYNTH_OUTAGES_BUFFER_M;
+}
+
 /* Parses the options into o (defaults first). Returns -1 when they are
  * good, else the exit code (SYN_OK after --help). */
 static int s_outages_opts (int argc, char **argv, outages_opts_t *o)
@@ -157,10 +169,7 @@ static int s_outages_opts (int argc, char **argv, outages_opts_t *o)
         {"buffer", required_argument, NULL, 'b'}, {"store-area", no_argument, NULL, 'S'},
         {"db", required_argument, NULL, 'd'},     {"data", required_argument, NULL, 'D'},
         {"help", no_argument, NULL, 'h'},         {NULL, 0, NULL, 0}};
-    *o = (outages_opts_t) {
-        .preset = "city", .events = "all", .data = getenv ("RESIL_DATA"), .seed = 7,
-        .buffer_m = SYNTH_OUTAGES_BUFFER_M,
-    };
+    s_outages_opts_defaults (o);
     int c;
     optind = 1;
     while ((c = getopt_long (argc, argv, "", opts, NULL)) != -1) {
