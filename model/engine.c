@@ -12,10 +12,12 @@
  */
 #include "engine.h"
 #include "damage.h"
+#include "errmsg.h"
 #include "metrics.h"
 #include "outage.h"
 #include "restore.h"
 #include "rng.h"
+#include "vec.h"
 
 #include <math.h>
 #include <stdio.h>
@@ -31,11 +33,11 @@ struct engine_t {
     /* per-episode scratch */
     uint64_t *packed;
     size_t packed_cap;
-    uint32_t job_cap;
+    size_t job_cap;
     uint32_t *j_edge, *j_feeder;
     double *j_t, *j_x, *j_y, *j_dur;
     uint32_t *next_ok;
-    uint32_t next_ok_cap;
+    size_t next_ok_cap;
     /* The last episode's failures, kept for engine_node_outages: j_rest[i]
      * is when job i's component was restored, edge_job[e] the job index of
      * edge e (OUTAGE_NONE when it did not fail). last_n jobs are mapped;
@@ -51,7 +53,7 @@ struct engine_t {
     double *feeder_acc;
     uint32_t *feeder_touched;
     interval_t *chain;
-    uint32_t chain_cap;
+    size_t chain_cap;
 };
 
 const area_t *engine_area (const engine_t *eng)
@@ -73,7 +75,7 @@ engine_t *engine_new (const area_t *area, char *err, size_t err_len)
         return NULL;
     engine_t *self = calloc (1, sizeof *self);
     if (!self) {
-        snprintf (err, err_len, "engine: out of memory");
+        err_set (err, err_len, "engine: out of memory");
         return NULL;
     }
     self->area = area;
@@ -91,7 +93,7 @@ engine_t *engine_new (const area_t *area, char *err, size_t err_len)
     self->feeder_touched = malloc (nf * sizeof (uint32_t));
     if (!self->mid_x || !self->mid_y || !self->outage || !self->restore || !self->edge_job
         || !self->feeder_acc || !self->feeder_touched) {
-        snprintf (err, err_len, "engine: out of memory for %u edges", area->n_edges);
+        err_set (err, err_len, "engine: out of memory for %u edges", area->n_edges);
         goto fail;
     }
     for (uint32_t e = 0; e < area->n_edges; e++) {
@@ -136,57 +138,36 @@ void engine_destroy (engine_t **self_p)
 
 static int s_reserve_jobs (engine_t *self, uint32_t n)
 {
-    if (n <= self->job_cap)
-        return 0;
-    uint32_t cap = self->job_cap ? self->job_cap : 256;
-    while (cap < n)
-        cap *= 2;
-#define GROW(field) \
-    do { \
-        void *p = realloc (self->field, (size_t) cap * sizeof *self->field); \
-        if (!p) \
-            return -1; \
-        self->field = p; \
-    } while (0)
-    GROW (j_edge);
-    GROW (j_feeder);
-    GROW (j_t);
-    GROW (j_x);
-    GROW (j_y);
-    GROW (j_dur);
-    GROW (j_rest);
-    GROW (j_excl);
-#undef GROW
-    self->job_cap = cap;
-    return 0;
+    const vec_item_t arrays[] = {
+        VEC_ITEM (self->j_edge), VEC_ITEM (self->j_feeder), VEC_ITEM (self->j_t),
+        VEC_ITEM (self->j_x), VEC_ITEM (self->j_y), VEC_ITEM (self->j_dur),
+        VEC_ITEM (self->j_rest), VEC_ITEM (self->j_excl),
+    };
+    return vec_reserve_all (&self->job_cap, n, arrays, sizeof arrays / sizeof arrays[0]);
 }
 
 /* The restoration fields the damage sampler does not check. */
 static int s_check_restore_config (const config_t *cfg, char *err, size_t err_len)
 {
-    if (cfg->crews == 0) {
-        snprintf (err, err_len, "%s.crews: must be a positive integer, got 0", cfg->name);
-        return -1;
-    }
+    if (cfg->crews == 0)
+        return err_fail (err, err_len, "%s.crews: must be a positive integer, got 0", cfg->name);
     if (!(cfg->repair_min_h >= 0.0) || !(cfg->repair_max_h >= cfg->repair_min_h)
         || !isfinite (cfg->repair_max_h)) {
-        snprintf (err, err_len, "%s.repair: need 0 <= repair_min_h <= repair_max_h, got %g, %g",
-                  cfg->name, cfg->repair_min_h, cfg->repair_max_h);
-        return -1;
+        return err_fail (err, err_len,
+                         "%s.repair: need 0 <= repair_min_h <= repair_max_h, got %g, %g",
+                         cfg->name, cfg->repair_min_h, cfg->repair_max_h);
     }
-    if (cfg->policy < 0 || cfg->policy >= POLICY_COUNT) {
-        snprintf (err, err_len, "%s.policy: unknown policy %d", cfg->name, (int) cfg->policy);
-        return -1;
-    }
-    if (cfg->repair_start != REPAIR_AFTER && cfg->repair_start != REPAIR_DURING) {
-        snprintf (err, err_len, "%s.repair_start: unknown rule %d", cfg->name, (int) cfg->repair_start);
-        return -1;
-    }
+    if (cfg->policy < 0 || cfg->policy >= POLICY_COUNT)
+        return err_fail (err, err_len,
+                         "%s.policy: unknown policy %d", cfg->name, (int) cfg->policy);
+    if (cfg->repair_start != REPAIR_AFTER && cfg->repair_start != REPAIR_DURING)
+        return err_fail (err, err_len,
+                         "%s.repair_start: unknown rule %d", cfg->name, (int) cfg->repair_start);
     if (!isfinite (cfg->safety_gust) || !isfinite (cfg->w_c) || !isfinite (cfg->w_b)
         || !isfinite (cfg->w_d) || !isfinite (cfg->backlog_ramp_h)) {
-        snprintf (err, err_len, "%s: safety gust, hybrid weights and backlog ramp must be finite",
-                  cfg->name);
-        return -1;
+        return err_fail (err, err_len,
+                         "%s: safety gust, hybrid weights and backlog ramp must be finite",
+                         cfg->name);
     }
     return 0;
 }
@@ -197,12 +178,11 @@ int engine_run_episode (engine_t *eng, const damage_t *dmg, const event_t *ev,
                         char *err, size_t err_len)
 {
     const area_t *area = eng->area;
-    if (damage_built_key (dmg) != damage_key (ev, cfg)) {
-        snprintf (err, err_len,
-                  "engine: the damage sampler was not built for event %s under configuration %s",
-                  ev->name, cfg->name);
-        return -1;
-    }
+    if (damage_built_key (dmg) != damage_key (ev, cfg))
+        return err_fail (err, err_len,
+                         "engine: the damage sampler was not built for event %s "
+                         "under configuration %s",
+                         ev->name, cfg->name);
     if (s_check_restore_config (cfg, err, err_len) != 0)
         return -1;
     /* Forget the previous episode's failures first, so that a failure
@@ -219,10 +199,8 @@ int engine_run_episode (engine_t *eng, const damage_t *dmg, const event_t *ev,
     if (nf < 0)
         return -1;
     uint32_t n = (uint32_t) nf;
-    if (s_reserve_jobs (eng, n) != 0) {
-        snprintf (err, err_len, "engine: out of memory for %u failures", n);
-        return -1;
-    }
+    if (s_reserve_jobs (eng, n) != 0)
+        return err_fail (err, err_len, "engine: out of memory for %u failures", n);
     rng_seed (&r, study_seed, ev->name, episode, RNG_STREAM_REPAIR);
     for (uint32_t i = 0; i < n; i++) {
         uint32_t e = (uint32_t) (eng->packed[i] & 0xffffffffu);
@@ -241,15 +219,8 @@ int engine_run_episode (engine_t *eng, const damage_t *dmg, const event_t *ev,
 
     uint32_t n_hours;
     const float *hour_max = damage_hour_max (dmg, &n_hours);
-    if (n_hours > eng->next_ok_cap) {
-        uint32_t *p = realloc (eng->next_ok, (size_t) n_hours * sizeof *p);
-        if (!p) {
-            snprintf (err, err_len, "engine: out of memory for %u hours", n_hours);
-            return -1;
-        }
-        eng->next_ok = p;
-        eng->next_ok_cap = n_hours;
-    }
+    if (VEC_RESERVE (eng->next_ok, eng->next_ok_cap, n_hours) != 0)
+        return err_fail (err, err_len, "engine: out of memory for %u hours", n_hours);
     restore_window_t win;
     restore_window_init (&win, eng->next_ok, hour_max, n_hours, cfg);
 
@@ -308,40 +279,29 @@ static uint32_t s_merge_intervals (interval_t *iv, uint32_t n)
  * path: walking the path through node_in_edge and looking each edge up in
  * edge_job costs the path length, whatever the size of the area. */
 int engine_node_outages (const engine_t *eng, const uint32_t *nodes, uint32_t n_nodes,
-                         interval_t **intervals, uint32_t *n_intervals, uint32_t *caps,
+                         interval_t **intervals, uint32_t *n_intervals, size_t *caps,
                          char *err, size_t err_len)
 {
-    if (!eng->last_ok) {
-        snprintf (err, err_len,
-                  "engine_node_outages: no completed episode to report on (run an episode first)");
-        return -1;
-    }
+    if (!eng->last_ok)
+        return err_fail (err, err_len,
+                         "engine_node_outages: no completed episode to report on "
+                         "(run an episode first)");
     const area_t *area = eng->area;
     const outage_tree_t *tree = eng->tree;
     for (uint32_t k = 0; k < n_nodes; k++) {
         n_intervals[k] = 0;
         uint32_t v = nodes[k];
-        if (v >= area->n_nodes) {
-            snprintf (err, err_len, "engine_node_outages: node %u out of range (%u nodes)",
-                      v, area->n_nodes);
-            return -1;
-        }
+        if (v >= area->n_nodes)
+            return err_fail (err, err_len, "engine_node_outages: node %u out of range (%u nodes)",
+                             v, area->n_nodes);
         uint32_t m = 0;
         for (uint32_t e = tree->node_in_edge[v]; e != OUTAGE_NONE;
              e = tree->node_in_edge[area->edge_from[e]]) {
             uint32_t i = eng->edge_job[e];
             if (i == OUTAGE_NONE)
                 continue;
-            if (m >= caps[k]) {
-                uint32_t cap = caps[k] ? 2 * caps[k] : 4;
-                interval_t *p = realloc (intervals[k], (size_t) cap * sizeof *p);
-                if (!p) {
-                    snprintf (err, err_len, "engine_node_outages: out of memory");
-                    return -1;
-                }
-                intervals[k] = p;
-                caps[k] = cap;
-            }
+            if (VEC_RESERVE (intervals[k], caps[k], (size_t) m + 1) != 0)
+                return err_fail (err, err_len, "engine_node_outages: out of memory");
             intervals[k][m].start = eng->j_t[i];
             intervals[k][m].end = eng->j_rest[i];
             m++;
@@ -355,11 +315,10 @@ int64_t engine_last_failures (const engine_t *eng, const uint32_t **edges,
                               const double **fail_t, const double **rest_t,
                               char *err, size_t err_len)
 {
-    if (!eng->last_ok) {
-        snprintf (err, err_len,
-                  "engine_last_failures: no completed episode to report on (run an episode first)");
-        return -1;
-    }
+    if (!eng->last_ok)
+        return err_fail (err, err_len,
+                         "engine_last_failures: no completed episode to report on "
+                         "(run an episode first)");
     *edges = eng->j_edge;
     *fail_t = eng->j_t;
     *rest_t = eng->j_rest;
@@ -384,14 +343,13 @@ static int s_cmp_u32 (const void *a, const void *b)
  * feeders is the episode's AUC. Cost: failures x forest depth, plus a sort
  * of the touched feeders; the feeders without failures are never read. */
 int engine_feeder_hours (engine_t *eng, uint32_t **feeders, double **cust_hours,
-                         uint32_t *n, uint32_t *cap, char *err, size_t err_len)
+                         uint32_t *n, size_t *cap, char *err, size_t err_len)
 {
     *n = 0;
-    if (!eng->last_ok) {
-        snprintf (err, err_len,
-                  "engine_feeder_hours: no completed episode to report on (run an episode first)");
-        return -1;
-    }
+    if (!eng->last_ok)
+        return err_fail (err, err_len,
+                         "engine_feeder_hours: no completed episode to report on "
+                         "(run an episode first)");
     const outage_tree_t *tree = eng->tree;
     uint32_t nj = eng->last_n;
     for (uint32_t i = 0; i < nj; i++)
@@ -407,16 +365,8 @@ int engine_feeder_hours (engine_t *eng, uint32_t **feeders, double **cust_hours,
             continue;
         uint32_t m = 0;
         for (uint32_t a = i; a != OUTAGE_NONE; a = outage_forest_parent (eng->outage, a)) {
-            if (m >= eng->chain_cap) {
-                uint32_t c = eng->chain_cap ? 2 * eng->chain_cap : 16;
-                interval_t *p = realloc (eng->chain, (size_t) c * sizeof *p);
-                if (!p) {
-                    snprintf (err, err_len, "engine_feeder_hours: out of memory");
-                    return -1;
-                }
-                eng->chain = p;
-                eng->chain_cap = c;
-            }
+            if (VEC_RESERVE (eng->chain, eng->chain_cap, (size_t) m + 1) != 0)
+                return err_fail (err, err_len, "engine_feeder_hours: out of memory");
             eng->chain[m].start = eng->j_t[a];
             eng->chain[m].end = eng->j_rest[a];
             m++;
@@ -432,21 +382,12 @@ int engine_feeder_hours (engine_t *eng, uint32_t **feeders, double **cust_hours,
             eng->feeder_touched[n_touched++] = f;
         eng->feeder_acc[f] += eng->j_excl[i] * len;
     }
-    if (n_touched > *cap) {
-        uint32_t *pf = realloc (*feeders, (size_t) n_touched * sizeof *pf);
-        if (pf)
-            *feeders = pf;
-        double *ph = pf ? realloc (*cust_hours, (size_t) n_touched * sizeof *ph) : NULL;
-        if (ph)
-            *cust_hours = ph;
-        if (!pf || !ph) {
-            for (uint32_t k = 0; k < n_touched; k++)
-                eng->feeder_acc[eng->feeder_touched[k]] = 0.0;
-            snprintf (err, err_len, "engine_feeder_hours: out of memory for %u feeders",
-                      n_touched);
-            return -1;
-        }
-        *cap = n_touched;
+    const vec_item_t out_arrays[] = {VEC_ITEM (*feeders), VEC_ITEM (*cust_hours)};
+    if (vec_reserve_all (cap, n_touched, out_arrays, 2) != 0) {
+        for (uint32_t k = 0; k < n_touched; k++)
+            eng->feeder_acc[eng->feeder_touched[k]] = 0.0;
+        return err_fail (err, err_len, "engine_feeder_hours: out of memory for %u feeders",
+                         n_touched);
     }
     qsort (eng->feeder_touched, n_touched, sizeof (uint32_t), s_cmp_u32);
     for (uint32_t k = 0; k < n_touched; k++) {
