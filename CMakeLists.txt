@@ -14,10 +14,11 @@ option(RESIL_WERROR "Treat warnings as errors" OFF)
 
 add_compile_options(-Wall -Wextra -Wshadow -Wstrict-prototypes -Wmissing-prototypes
   -Wformat=2 -Wcast-qual -Wvla -Wno-unused-parameter)
+# No path of the source tree is compiled into a program: an installed
+# program finds what it needs beside itself (RESIL_DATADIR below).
 add_compile_definitions(_POSIX_C_SOURCE=200809L _DEFAULT_SOURCE
   GEOS_USE_ONLY_R_API
-  RESIL_VERSION="${PROJECT_VERSION}"
-  RESIL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  RESIL_VERSION="${PROJECT_VERSION}")
 if(RESIL_WERROR)
   add_compile_options(-Werror)
 endif()
@@ -25,7 +26,10 @@ if(RESIL_ASAN AND RESIL_TSAN)
   message(FATAL_ERROR "RESIL_ASAN and RESIL_TSAN cannot be combined")
 endif()
 if(RESIL_ASAN)
-  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer)
+  # Undefined behaviour is an error, not a message: without
+  # -fno-sanitize-recover UBSan prints and carries on, and the test passes.
+  add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=undefined
+    -fno-omit-frame-pointer)
   add_link_options(-fsanitize=address,undefined)
 endif()
 if(RESIL_TSAN)
@@ -33,10 +37,14 @@ if(RESIL_TSAN)
   add_link_options(-fsanitize=thread)
 endif()
 
-# Programs land in bin/ of the build tree, as they do in an installation,
-# so that what a program finds relative to its own path (share/resil) is
-# found the same way in both.
-set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+# The layout of an installation, which the build tree copies: programs in
+# bin/, the local-cluster script and the bundled studies in share/resil/.
+# A program finds share/resil from its own path (cli/conninfo.c), so the
+# one rule works in the build tree and in any installation prefix.
+set(RESIL_BINDIR bin)
+set(RESIL_DATADIR share/resil)
+set(RESIL_DOCDIR share/doc/resil)
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/${RESIL_BINDIR})
 
 # ---- dependencies, with the oldest versions the code is written for -----
 find_package(PkgConfig REQUIRED)
@@ -117,6 +125,27 @@ add_subdirectory(broker)
 add_subdirectory(workers)
 add_subdirectory(collector)
 add_subdirectory(cli)
+# Where resil looks for share/resil, relative to the folder it runs from.
+file(RELATIVE_PATH RESIL_DATA_FROM_BIN /${RESIL_BINDIR} /${RESIL_DATADIR})
+target_compile_definitions(resil PRIVATE RESIL_DATA_FROM_BIN="${RESIL_DATA_FROM_BIN}")
+# db.c reads its migrations from the source tree's schemas/ until they are
+# compiled into the programs (the db branch); drop this line with that.
+target_compile_definitions(resil_db PRIVATE RESIL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
+# ---- share/resil: in the build tree now, in the prefix at install --------
+# Copied at configure time (configure_file re-runs configuration when a
+# source changes, CONFIGURE_DEPENDS when a study is added), so build/ is a
+# working installation as soon as it is built.
+file(GLOB RESIL_STUDIES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/studies/*.json)
+configure_file(scripts/localdb.sh ${CMAKE_BINARY_DIR}/${RESIL_DATADIR}/localdb.sh COPYONLY)
+foreach(f ${RESIL_STUDIES})
+  get_filename_component(n ${f} NAME)
+  configure_file(${f} ${CMAKE_BINARY_DIR}/${RESIL_DATADIR}/studies/${n} COPYONLY)
+endforeach()
+install(PROGRAMS scripts/localdb.sh DESTINATION ${RESIL_DATADIR})
+install(FILES ${RESIL_STUDIES} DESTINATION ${RESIL_DATADIR}/studies)
+install(FILES README.md DESTINATION ${RESIL_DOCDIR})
+install(DIRECTORY docs/ DESTINATION ${RESIL_DOCDIR})
 
 # ---- benchmarks ---------------------------------------------------------
 file(GLOB RESIL_BENCH_SRC CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/bench/bench_*.c)

@@ -1,7 +1,9 @@
 /*
  * conninfo.h - the database the resil front end talks to: the conninfo a
- * user gave with --db, or the project's local PostgreSQL/PostGIS cluster
- * (scripts/localdb.sh), started or reused under a data folder.
+ * user gave with --db, or the project's local PostgreSQL/PostGIS cluster,
+ * started or reused under a data folder by localdb.sh (scripts/localdb.sh,
+ * installed as <prefix>/share/resil/localdb.sh and copied to the same place
+ * in the build tree; $RESIL_LOCALDB overrides where it is looked for).
  */
 #ifndef RESIL_CLI_CONNINFO_H
 #define RESIL_CLI_CONNINFO_H

@@ -2,22 +2,59 @@
 # layer libraries and cmocka. Tests whose name starts with test_db_ or test_e2e_
 # need the PostgreSQL/PostGIS that scripts/test.sh starts; they read its
 # conninfo from RESIL_TEST_DB and fail (not skip) when it is absent.
-pkg_check_modules(CMOCKA REQUIRED IMPORTED_TARGET cmocka)
+#
+# Labels (ctest -L), which scripts/test.sh uses to pick what each build runs:
+#   unit      needs no database
+#   db        needs the database (RESIL_TEST_DB); run one at a time
+#   sanitize  run in the ASan+UBSan build: every unit test, and the tiny
+#             study end to end (test_e2e_pipeline)
+#   threaded  run in the TSan build: the tests that run our threads, the
+#             in-process actors of resil run and the collector, and the
+#             worker's compute thread (workers/runner.c) beside its socket
+#   install   installs the build into a temporary prefix and runs from it
+pkg_check_modules(CMOCKA REQUIRED IMPORTED_TARGET cmocka>=1.1)
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
+
+set(RESIL_SANITIZE_TESTS test_e2e_pipeline)
+set(RESIL_THREADED_TESTS test_e2e_pipeline test_db_collector test_e2e_flood)
+
 file(GLOB RESIL_TEST_SRC CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.c)
 foreach(src ${RESIL_TEST_SRC})
   get_filename_component(name ${src} NAME_WE)
   add_executable(${name} ${src})
   target_link_libraries(${name} PRIVATE resil_broker_lib resil_worker_lib resil_collector_lib
     resil_study resil_db resil_import resil_synth resil_flood PkgConfig::CMOCKA)
+  # test_spec and test_wire fall back to the source tree when run by hand
+  # without ctest's environment; the programs themselves never see it.
+  target_compile_definitions(${name} PRIVATE RESIL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  # The tests build argv arrays for posix_spawn and tables of printf
+  # formats from string constants, which these two warnings flag at every
+  # use; the programs keep both.
+  target_compile_options(${name} PRIVATE -Wno-cast-qual -Wno-format-nonliteral)
   add_test(NAME ${name} COMMAND ${name})
   set_tests_properties(${name} PROPERTIES
     WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR}
     ENVIRONMENT "RESIL_SOURCE_DIR=${PROJECT_SOURCE_DIR};RESIL_BIN_DIR=${CMAKE_BINARY_DIR}/bin;RESIL_SHARED_DIR=${PROJECT_SOURCE_DIR}/../shared"
     TIMEOUT 600)
   if(name MATCHES "^test_(db|e2e)_")
-    set_tests_properties(${name} PROPERTIES LABELS "db" RUN_SERIAL TRUE)
+    set(labels db)
+    set_tests_properties(${name} PROPERTIES RUN_SERIAL TRUE)
   else()
-    set_tests_properties(${name} PROPERTIES LABELS "unit")
+    set(labels unit sanitize)
   endif()
+  if(name IN_LIST RESIL_SANITIZE_TESTS)
+    list(APPEND labels sanitize)
+  endif()
+  if(name IN_LIST RESIL_THREADED_TESTS)
+    list(APPEND labels threaded)
+  endif()
+  set_tests_properties(${name} PROPERTIES LABELS "${labels}")
 endforeach()
+
+# test_install.sh: `cmake --install` into a temporary prefix, then the
+# installed resil runs the tiny study from an unrelated folder, with the
+# source and build trees out of reach, and prints what the build tree's
+# resil prints.
+add_test(NAME test_install
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_install.sh ${CMAKE_BINARY_DIR} ${PROJECT_SOURCE_DIR})
+set_tests_properties(test_install PROPERTIES LABELS "db;install" RUN_SERIAL TRUE TIMEOUT 600)
