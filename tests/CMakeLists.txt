@@ -58,3 +58,4 @@ endforeach()
 add_test(NAME test_install
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_install.sh ${CMAKE_BINARY_DIR} ${PROJECT_SOURCE_DIR})
 set_tests_properties(test_install PROPERTIES LABELS "db;install" RUN_SERIAL TRUE TIMEOUT 600)
+
