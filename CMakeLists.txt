@@ -47,19 +47,35 @@ set(RESIL_DOCDIR share/doc/resil)
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/${RESIL_BINDIR})
 
 # ---- dependencies, with the oldest versions the code is written for -----
+# Each floor is the newest thing the code needs from that library, or the
+# oldest release that has every call we make, where nothing stricter
+# applies. cmocka (1.1.4, assert_float_equal) is checked in tests/.
 find_package(PkgConfig REQUIRED)
+# libzmq 4.3: the 4.x ROUTER/DEALER behaviour CZMQ 4.2 is built on, and
+# the 4.3 fixes to it.
 pkg_check_modules(ZMQ REQUIRED IMPORTED_TARGET libzmq>=4.3)
+# CZMQ 4.2: zactor, zpoller, zsock_send/recv pictures and the zsock_set_*
+# options we use (router_mandatory, hwm, sndtimeo).
 pkg_check_modules(CZMQ REQUIRED IMPORTED_TARGET libczmq>=4.2)
+# protobuf-c 1.4: the runtime the protoc-c of the same release generates for.
 pkg_check_modules(PROTOBUFC REQUIRED IMPORTED_TARGET libprotobuf-c>=1.4)
+# jansson 2.13: nothing newer than JSON_REAL_PRECISION (2.7) is used, but
+# releases before 2.13 are untested.
 pkg_check_modules(JANSSON REQUIRED IMPORTED_TARGET jansson>=2.13)
-# GEOS 3.11: GEOSGeom_createRectangle_r.
+# GEOS 3.11: GEOSGeom_createRectangle_r (3.8: GEOSGeom_createPointFromXY_r,
+# GEOSCoordSeq_getXY_r).
 pkg_check_modules(GEOS REQUIRED IMPORTED_TARGET geos>=3.11)
+# libpq 13: nothing newer than PQconninfoParse (8.4) is used, but older
+# releases are untested (the server is PostgreSQL 15 + PostGIS 3).
 pkg_check_modules(LIBPQ REQUIRED IMPORTED_TARGET libpq>=13)
+# OpenSSL 1.1: EVP_MD_CTX_new / EVP_MD_CTX_free.
 pkg_check_modules(CRYPTO REQUIRED IMPORTED_TARGET libcrypto>=1.1)
+# PROJ 8.0: proj_context_errno_string.
 pkg_check_modules(PROJ REQUIRED IMPORTED_TARGET proj>=8.0)
-# Debian's eccodes.pc points its include dir at a path that does not exist
-# (/usr/lib/include), which an imported target refuses; find it directly and
-# check the version pkg-config reports.
+# eccodes 2.20: codes_grib_nearest_find, codes_get_double_elements and the
+# codes_* handle API. Debian's eccodes.pc points its include dir at a path
+# that does not exist (/usr/lib/include), which an imported target refuses;
+# find it directly and check the version pkg-config reports.
 pkg_check_modules(ECCODES_PC QUIET eccodes>=2.20)
 if(NOT ECCODES_PC_FOUND)
   message(FATAL_ERROR "eccodes >= 2.20 is required (libeccodes-dev)")

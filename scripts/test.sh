@@ -51,17 +51,14 @@ phase_done tests
 
 [ "${RESIL_TEST_SANITIZERS:-1}" = 0 ] && exit 0
 
-# Configures tree $1 with the cmake options that follow and builds only the
-# four programs and the test programs of ctest label $label.
+# Configures tree $1 with the cmake options that follow and builds target
+# tests_$label: the four programs and the test programs of that ctest label.
 san_build() {
   local tree=$1; shift
   # Warnings are checked in build/; sanitizer instrumentation makes GCC warn
   # about code it has rewritten, so here they are not errors.
   cmake -S . -B "$tree" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DRESIL_WERROR=OFF "$@" >/dev/null
-  local tests
-  tests=$(ctest --test-dir "$tree" -N -L "$label" | sed -n 's/^ *Test *#[0-9]*: //p')
-  # shellcheck disable=SC2086 # one target per word
-  cmake --build "$tree" -j"$jobs" --target resil resil-broker resil-worker resil-collector $tests >&2
+  cmake --build "$tree" -j"$jobs" --target "tests_$label" >&2
   rm -rf "$tree/sanitizer"
   mkdir -p "$tree/sanitizer"
 }

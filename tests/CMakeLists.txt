@@ -12,7 +12,8 @@
 #             in-process actors of resil run and the collector, and the
 #             worker's compute thread (workers/runner.c) beside its socket
 #   install   installs the build into a temporary prefix and runs from it
-pkg_check_modules(CMOCKA REQUIRED IMPORTED_TARGET cmocka>=1.1)
+# cmocka 1.1.4: assert_float_equal.
+pkg_check_modules(CMOCKA REQUIRED IMPORTED_TARGET cmocka>=1.1.4)
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
 
 set(RESIL_SANITIZE_TESTS test_e2e_pipeline)
@@ -49,7 +50,20 @@ foreach(src ${RESIL_TEST_SRC})
     list(APPEND labels threaded)
   endif()
   set_tests_properties(${name} PROPERTIES LABELS "${labels}")
+  if("sanitize" IN_LIST labels)
+    list(APPEND sanitize_targets ${name})
+  endif()
+  if("threaded" IN_LIST labels)
+    list(APPEND threaded_targets ${name})
+  endif()
 endforeach()
+
+# What the sanitizer trees build (scripts/test.sh): the programs the tests
+# start and the test programs of one label, in one parallel build.
+add_custom_target(tests_sanitize)
+add_dependencies(tests_sanitize resil resil-broker resil-worker resil-collector ${sanitize_targets})
+add_custom_target(tests_threaded)
+add_dependencies(tests_threaded resil resil-broker resil-worker resil-collector ${threaded_targets})
 
 # test_install.sh: `cmake --install` into a temporary prefix, then the
 # installed resil runs the tiny study from an unrelated folder, with the

@@ -45,7 +45,7 @@ done
 psql "$RESIL_TEST_DB" -qXc "DROP DATABASE IF EXISTS $refdb" >/dev/null
 psql "$RESIL_TEST_DB" -qXc "CREATE DATABASE $refdb" >/dev/null
 psql "$RESIL_TEST_DB dbname=$refdb" -qXc "CREATE EXTENSION postgis" >/dev/null
-"$build/bin/resil" run --db "$RESIL_TEST_DB dbname=$refdb" --workers 2 --quiet \
+timeout 300 "$build/bin/resil" run --db "$RESIL_TEST_DB dbname=$refdb" --workers 2 --quiet \
   "$src/studies/tiny.json" >"$tmp/ref.txt" 2>"$tmp/ref.log" \
   || { cat "$tmp/ref.log" >&2; fail "the build tree's resil run failed"; }
 head -1 "$tmp/ref.txt" | grep -q '^study tiny-' || fail "the build tree's summary does not start with the study line"
@@ -59,7 +59,9 @@ case "$build/" in "$src/"*) ;; *) hide+=("$build") ;; esac
 run_installed() {
   # $1: 1 to hide the trees; the rest: resil's arguments.
   local h=$1; shift
-  local envs=(env -u RESIL_SOURCE_DIR -u RESIL_LOCALDB -u RESIL_DATA -u RESIL_BIN_DIR -u RESIL_TEST_DB
+  # timeout: a resil that cannot reach its database waits for its workers'
+  # retries; the test should fail well before ctest's limit instead.
+  local envs=(timeout 300 env -u RESIL_SOURCE_DIR -u RESIL_LOCALDB -u RESIL_DATA -u RESIL_BIN_DIR -u RESIL_TEST_DB
               PATH=/usr/local/sbin:/usr/local/bin:/usr/sbin:/usr/bin:/sbin:/bin)
   if [ "$h" = 1 ]; then
     # The tmpfs mounts live in a namespace of their own: nothing outside it
