@@ -14,10 +14,11 @@ option(RESIL_WERROR "Treat warnings as errors" OFF)
 
 add_compile_options(-Wall -Wextra -Wshadow -Wstrict-prototypes -Wmissing-prototypes
   -Wformat=2 -Wcast-qual -Wvla -Wno-unused-parameter)
+# No path of the source tree is compiled into a program: an installed
+# program finds what it needs beside itself (RESIL_DATADIR below).
 add_compile_definitions(_POSIX_C_SOURCE=200809L _DEFAULT_SOURCE
   GEOS_USE_ONLY_R_API
-  RESIL_VERSION="${PROJECT_VERSION}"
-  RESIL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  RESIL_VERSION="${PROJECT_VERSION}")
 if(RESIL_WERROR)
   add_compile_options(-Werror)
 endif()
@@ -25,7 +26,10 @@ if(RESIL_ASAN AND RESIL_TSAN)
   message(FATAL_ERROR "RESIL_ASAN and RESIL_TSAN cannot be combined")
 endif()
 if(RESIL_ASAN)
-  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer)
+  # Undefined behaviour is an error, not a message: without
+  # -fno-sanitize-recover UBSan prints and carries on, and the test passes.
+  add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=undefined
+    -fno-omit-frame-pointer)
   add_link_options(-fsanitize=address,undefined)
 endif()
 if(RESIL_TSAN)
@@ -33,25 +37,45 @@ if(RESIL_TSAN)
   add_link_options(-fsanitize=thread)
 endif()
 
-# Programs land in bin/ of the build tree, as they do in an installation,
-# so that what a program finds relative to its own path (share/resil) is
-# found the same way in both.
-set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+# The layout of an installation, which the build tree copies: programs in
+# bin/, the local-cluster script and the bundled studies in share/resil/.
+# A program finds share/resil from its own path (cli/conninfo.c), so the
+# one rule works in the build tree and in any installation prefix.
+set(RESIL_BINDIR bin)
+set(RESIL_DATADIR share/resil)
+set(RESIL_DOCDIR share/doc/resil)
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/${RESIL_BINDIR})
 
 # ---- dependencies, with the oldest versions the code is written for -----
+# Each floor is the newest thing the code needs from that library, or the
+# oldest release that has every call we make, where nothing stricter
+# applies. cmocka (1.1.4, assert_float_equal) is checked in tests/.
 find_package(PkgConfig REQUIRED)
+# libzmq 4.3: the 4.x ROUTER/DEALER behaviour CZMQ 4.2 is built on, and
+# the 4.3 fixes to it.
 pkg_check_modules(ZMQ REQUIRED IMPORTED_TARGET libzmq>=4.3)
+# CZMQ 4.2: zactor, zpoller, zsock_send/recv pictures and the zsock_set_*
+# options we use (router_mandatory, hwm, sndtimeo).
 pkg_check_modules(CZMQ REQUIRED IMPORTED_TARGET libczmq>=4.2)
+# protobuf-c 1.4: the runtime the protoc-c of the same release generates for.
 pkg_check_modules(PROTOBUFC REQUIRED IMPORTED_TARGET libprotobuf-c>=1.4)
+# jansson 2.13: nothing newer than JSON_REAL_PRECISION (2.7) is used, but
+# releases before 2.13 are untested.
 pkg_check_modules(JANSSON REQUIRED IMPORTED_TARGET jansson>=2.13)
-# GEOS 3.11: GEOSGeom_createRectangle_r.
+# GEOS 3.11: GEOSGeom_createRectangle_r (3.8: GEOSGeom_createPointFromXY_r,
+# GEOSCoordSeq_getXY_r).
 pkg_check_modules(GEOS REQUIRED IMPORTED_TARGET geos>=3.11)
+# libpq 13: nothing newer than PQconninfoParse (8.4) is used, but older
+# releases are untested (the server is PostgreSQL 15 + PostGIS 3).
 pkg_check_modules(LIBPQ REQUIRED IMPORTED_TARGET libpq>=13)
+# OpenSSL 1.1: EVP_MD_CTX_new / EVP_MD_CTX_free.
 pkg_check_modules(CRYPTO REQUIRED IMPORTED_TARGET libcrypto>=1.1)
+# PROJ 8.0: proj_context_errno_string.
 pkg_check_modules(PROJ REQUIRED IMPORTED_TARGET proj>=8.0)
-# Debian's eccodes.pc points its include dir at a path that does not exist
-# (/usr/lib/include), which an imported target refuses; find it directly and
-# check the version pkg-config reports.
+# eccodes 2.20: codes_grib_nearest_find, codes_get_double_elements and the
+# codes_* handle API. Debian's eccodes.pc points its include dir at a path
+# that does not exist (/usr/lib/include), which an imported target refuses;
+# find it directly and check the version pkg-config reports.
 pkg_check_modules(ECCODES_PC QUIET eccodes>=2.20)
 if(NOT ECCODES_PC_FOUND)
   message(FATAL_ERROR "eccodes >= 2.20 is required (libeccodes-dev)")
@@ -117,6 +141,24 @@ add_subdirectory(broker)
 add_subdirectory(workers)
 add_subdirectory(collector)
 add_subdirectory(cli)
+# Where resil looks for share/resil, relative to the folder it runs from.
+file(RELATIVE_PATH RESIL_DATA_FROM_BIN /${RESIL_BINDIR} /${RESIL_DATADIR})
+target_compile_definitions(resil PRIVATE RESIL_DATA_FROM_BIN="${RESIL_DATA_FROM_BIN}")
+
+# ---- share/resil: in the build tree now, in the prefix at install --------
+# Copied at configure time (configure_file re-runs configuration when a
+# source changes, CONFIGURE_DEPENDS when a study is added), so build/ is a
+# working installation as soon as it is built.
+file(GLOB RESIL_STUDIES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/studies/*.json)
+configure_file(scripts/localdb.sh ${CMAKE_BINARY_DIR}/${RESIL_DATADIR}/localdb.sh COPYONLY)
+foreach(f ${RESIL_STUDIES})
+  get_filename_component(n ${f} NAME)
+  configure_file(${f} ${CMAKE_BINARY_DIR}/${RESIL_DATADIR}/studies/${n} COPYONLY)
+endforeach()
+install(PROGRAMS scripts/localdb.sh DESTINATION ${RESIL_DATADIR})
+install(FILES ${RESIL_STUDIES} DESTINATION ${RESIL_DATADIR}/studies)
+install(FILES README.md DESTINATION ${RESIL_DOCDIR})
+install(DIRECTORY docs/ DESTINATION ${RESIL_DOCDIR})
 
 # ---- benchmarks ---------------------------------------------------------
 file(GLOB RESIL_BENCH_SRC CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/bench/bench_*.c)

@@ -882,5 +882,6 @@ void broker_actor (zsock_t *pipe, void *args)
 {
     zsock_signal (pipe, 0);
     int rc = s_broker_main ((const broker_args_t *) args, pipe);
+    wire_thread_stop ();
     zstr_sendf (pipe, "DONE %d", rc);
 }

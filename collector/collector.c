@@ -556,5 +556,6 @@ int collector_run (const collector_args_t *args)
 void collector_actor (zsock_t *pipe, void *args)
 {
     int rc = s_run ((const collector_args_t *) args, pipe);
+    wire_thread_stop ();
     zstr_sendf (pipe, "DONE %d", rc);
 }

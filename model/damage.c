@@ -302,7 +302,8 @@ int64_t damage_sample (const damage_t *self, rng_t *r, uint64_t **buf, size_t *c
                 return err_fail (err, err_len, "damage: out of memory for %zu failures", n);
         }
     }
-    qsort (*buf, n, sizeof **buf, s_cmp_u64);
+    if (n > 1) /* qsort with a NULL array is undefined even for n = 0 */
+        qsort (*buf, n, sizeof **buf, s_cmp_u64);
     return (int64_t) n;
 }
 

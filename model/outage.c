@@ -249,7 +249,8 @@ int outage_reset (outage_t *self, uint32_t n, const uint32_t *edges, char *err, 
     }
     /* In preorder, a component's nearest failed ancestor is the deepest
      * stack entry whose Euler interval still contains it. */
-    qsort (self->key, n, sizeof *self->key, s_cmp_u64);
+    if (n > 1) /* qsort with a NULL array is undefined even for n = 0 */
+        qsort (self->key, n, sizeof *self->key, s_cmp_u64);
     uint32_t sp = 0;
     for (uint32_t k = 0; k < n; k++) {
         uint32_t i = (uint32_t) (self->key[k] & 0xffffffffu);

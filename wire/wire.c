@@ -9,6 +9,7 @@
 #include "wire.h"
 #include "errmsg.h"
 
+#include <openssl/crypto.h>
 #include <openssl/evp.h>
 #include <stdarg.h>
 #include <stdio.h>
@@ -140,6 +141,11 @@ int wire_sha256 (const uint8_t *data, size_t len, uint8_t hash[32])
              && EVP_DigestFinal_ex (ctx, hash, &out_len) == 1 && out_len == 32;
     EVP_MD_CTX_free (ctx);
     return ok ? 0 : -1;
+}
+
+void wire_thread_stop (void)
+{
+    OPENSSL_thread_stop ();
 }
 
 void wire_hex (const uint8_t *hash, size_t n, char *out)

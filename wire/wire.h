@@ -99,6 +99,12 @@ int wire_study_unpack (const uint8_t *blob, size_t len, study_t *s,
                        area_t **a, event_t **ev, uint32_t *n_ev,
                        char *err, size_t err_len);
 
+/* Frees the per-thread state hashing left in this thread (OpenSSL's error
+ * state). Actors call it last, before they signal that they are done: CZMQ
+ * actor threads are detached, so OpenSSL's own thread-exit handler could
+ * otherwise still be running when the process tears OpenSSL down. */
+void wire_thread_stop (void);
+
 /* SHA-256 of len bytes (through libcrypto EVP). Returns 0 or -1. */
 int wire_sha256 (const uint8_t *data, size_t len, uint8_t hash[32]);
 

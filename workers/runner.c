@@ -316,6 +316,7 @@ void runner_actor (zsock_t *pipe, void *args)
     episode_result_free (&self.res);
     free (self.fh_ids);
     free (self.fh_vals);
+    wire_thread_stop ();
 }
 
 int runner_send_study (zactor_t *runner, uint8_t *blob, size_t len, const uint8_t hash[32])

@@ -678,5 +678,6 @@ void worker_actor (zsock_t *pipe, void *args)
 {
     zsock_signal (pipe, 0);
     int rc = s_worker_main ((const worker_args_t *) args, pipe);
+    wire_thread_stop ();
     zstr_sendf (pipe, "DONE %d", rc);
 }
