@@ -2,12 +2,13 @@
  * db_compare.c - the survey comparison in the database (db_compare.h,
  * schemas/006_survey.sql, MODEL.md section 8).
  *
- * Storing: the units' per-feeder customer-hours are COPYed into a session
- * staging table and folded into resil.feeder_hours by one statement whose
- * first step records the episodes in resil.feeder_hours_episodes with ON
- * CONFLICT DO NOTHING: only the episodes that statement really inserted
- * are added, so a unit stored twice adds nothing the second time. Sums are
- * numeric, exact and therefore independent of the order units arrive in.
+ * Storing: db_store_units inserts a batch's episodes with ON CONFLICT DO
+ * NOTHING and hands over the keys it really inserted; only those episodes'
+ * per-feeder customer-hours are added, so a unit stored twice (a reissue,
+ * a restarted collector, a second collector) adds nothing the second time.
+ * The batch's values are summed here as fixed-point integers, one row per
+ * (event, configuration, feeder), and added to resil.feeder_hours in the
+ * batch's transaction: exact, hence independent of arrival order.
  *
  * Finalizing: the vulnerability and the per-feeder survey table are SQL
  * over those sums; the correlations are computed here by compare.c over the
@@ -21,6 +22,7 @@
 #include "vec.h"
 
 #include <inttypes.h>
+#include <stdbool.h>
 #include <math.h>
 #include <stdint.h>
 #include <stdio.h>
@@ -28,6 +30,19 @@
 #include <string.h>
 
 /* ---- Storing --------------------------------------------------------------- */
+
+/* The per-feeder values are summed as integers of 2^-20 customer-hours
+ * (about 3.4 ms of one customer out): integer sums are exact, so the order
+ * in which units arrive, and the collector that stores them, cannot change
+ * a bit of them, and one batch costs one row per (event, configuration,
+ * feeder) it touches instead of one numeric addition per value. The
+ * stored numeric sums are those integers times 2^-20 (and the sums of
+ * squares times 2^-40), written as exact decimals. */
+#define FH_FRAC_BITS 20
+#define FH_MAX_VALUE 4398046511104.0 /* 2^42 customer-hours: q stays below 2^62 */
+static const char *const s_FH_UNIT = "0.00000095367431640625";                     /* 2^-20 */
+static const char *const s_FH_UNIT_SQ = "0.0000000000009094947017729282379150390625"; /* 2^-40 */
+
 
 int db_compare_check_units (const Resil__UnitResult *const *units, size_t n_units,
                             char *err, size_t err_len)
@@ -50,10 +65,10 @@ int db_compare_check_units (const Resil__UnitResult *const *units, size_t n_unit
                                      "ascending integers, got %u at position %zu",
                                      ur->unit_id, ep->episode, ep->feeder_ids[k], k);
                 double h = ep->feeder_cust_hours[k];
-                if (!isfinite (h) || !(h > 0.0))
+                if (!isfinite (h) || !(h > 0.0) || h > FH_MAX_VALUE)
                     return err_fail (err, err_len,
                                      "unit %" PRIu64 " episode %u: feeder %u customer-hours must "
-                                     "be finite and positive, got %g",
+                                     "be finite, positive and at most 2^42, got %g",
                                      ur->unit_id, ep->episode, ep->feeder_ids[k], h);
                 sum += h;
             }
@@ -68,76 +83,200 @@ int db_compare_check_units (const Resil__UnitResult *const *units, size_t n_unit
     return 0;
 }
 
-int db_compare_store_units (PGconn *conn, const Resil__UnitResult *const *units,
-                            size_t n_units, char *err, size_t err_len)
+typedef unsigned __int128 u128_t;
+
+/* One (study, event, configuration, feeder) sum of a batch. */
+typedef struct {
+    uint32_t study, event, config, feeder;
+    u128_t sum;     /* sum of q, q = value * 2^20 rounded */
+    u128_t sum_sq;  /* sum of q^2 */
+    bool used;
+} fh_cell_t;
+
+typedef struct {
+    fh_cell_t *cell;
+    size_t cap, n; /* cap is a power of two */
+} fh_acc_t;
+
+static uint64_t s_fh_hash (uint32_t s, uint32_t e, uint32_t c, uint32_t f)
 {
-    sbuf_t b = {0};
-    size_t n_rows = 0;
+    uint64_t h = ((uint64_t) e << 32 | c) * 0x9e3779b97f4a7c15ULL;
+    h ^= ((uint64_t) s << 32 | f) * 0xc2b2ae3d27d4eb4fULL;
+    return h ^ (h >> 29);
+}
+
+static fh_cell_t *s_fh_slot (fh_cell_t *cell, size_t cap, uint32_t s, uint32_t e, uint32_t c,
+                             uint32_t f)
+{
+    size_t i = (size_t) s_fh_hash (s, e, c, f) & (cap - 1);
+    while (cell[i].used && !(cell[i].feeder == f && cell[i].event == e && cell[i].config == c &&
+                             cell[i].study == s))
+        i = (i + 1) & (cap - 1);
+    return &cell[i];
+}
+
+/* The cell of a key, created empty when new. NULL when out of memory. */
+static fh_cell_t *s_fh_cell (fh_acc_t *a, uint32_t s, uint32_t e, uint32_t c, uint32_t f)
+{
+    if (2 * (a->n + 1) > a->cap) {
+        size_t cap = a->cap ? 2 * a->cap : 1024;
+        fh_cell_t *cell = calloc (cap, sizeof *cell);
+        if (!cell)
+            return NULL;
+        for (size_t i = 0; i < a->cap; i++)
+            if (a->cell[i].used)
+                *s_fh_slot (cell, cap, a->cell[i].study, a->cell[i].event, a->cell[i].config,
+                            a->cell[i].feeder) = a->cell[i];
+        free (a->cell);
+        a->cell = cell;
+        a->cap = cap;
+    }
+    fh_cell_t *x = s_fh_slot (a->cell, a->cap, s, e, c, f);
+    if (!x->used) {
+        *x = (fh_cell_t){.study = s, .event = e, .config = c, .feeder = f, .used = true};
+        a->n++;
+    }
+    return x;
+}
+
+/* Appends v in decimal. */
+static void s_sbuf_u128 (sbuf_t *b, u128_t v)
+{
+    char tmp[48];
+    size_t n = 0;
+    do {
+        tmp[n++] = (char) ('0' + (int) (v % 10));
+        v /= 10;
+    } while (v);
+    char out[48];
+    for (size_t i = 0; i < n; i++)
+        out[i] = tmp[n - 1 - i];
+    out[n] = '\0';
+    sbuf_printf (b, "%s", out);
+}
+
+static int s_key_cmp (const void *x, const void *y)
+{
+    const db_episode_key_t *a = x, *b = y;
+    if (a->study != b->study)
+        return a->study < b->study ? -1 : 1;
+    if (a->event != b->event)
+        return a->event < b->event ? -1 : 1;
+    if (a->config != b->config)
+        return a->config < b->config ? -1 : 1;
+    return a->episode < b->episode ? -1 : a->episode > b->episode;
+}
+
+/* Adds the values of the episodes in fresh (sorted; each taken once, so an
+ * episode twice in one batch counts once) into acc. 0 / -1 (memory). */
+static int s_fold (const Resil__UnitResult *const *units, size_t n_units,
+                   const char *const *studies, db_episode_key_t *fresh, size_t n_fresh,
+                   fh_acc_t *acc)
+{
     for (size_t u = 0; u < n_units; u++) {
         const Resil__UnitResult *ur = units[u];
+        uint32_t s = 0;
+        while (strcmp (studies[s], ur->study_id) != 0)
+            s++;
         for (size_t i = 0; i < ur->n_episodes; i++) {
             const Resil__EpisodeResult *ep = ur->episodes[i];
-            /* Nothing out: every feeder's value is known to be 0. Customers
-             * out but no values: a worker that does not fill them. */
-            if (ep->n_feeder_ids == 0 && ep->auc != 0.0)
+            db_episode_key_t k = {s, ur->event, ur->config, ep->episode, false};
+            db_episode_key_t *hit = bsearch (&k, fresh, n_fresh, sizeof k, s_key_cmp);
+            if (!hit || hit->taken)
                 continue;
-            sbuf_copy_text (&b, ur->study_id);
-            sbuf_printf (&b, "\t%u\t%u\t%u\t", ur->event, ur->config, ep->episode);
-            sbuf_uint_array (&b, ep->feeder_ids, ep->n_feeder_ids);
-            sbuf_printf (&b, "\t{");
-            for (size_t k = 0; k < ep->n_feeder_ids; k++)
-                sbuf_printf (&b, k ? ",%.17g" : "%.17g", ep->feeder_cust_hours[k]);
-            sbuf_printf (&b, "}\n");
-            n_rows++;
+            hit->taken = true;
+            for (size_t j = 0; j < ep->n_feeder_ids; j++) {
+                fh_cell_t *x = s_fh_cell (acc, s, ur->event, ur->config, ep->feeder_ids[j]);
+                if (!x)
+                    return -1;
+                uint64_t q = (uint64_t) llround (ldexp (ep->feeder_cust_hours[j], FH_FRAC_BITS));
+                x->sum += (u128_t) q;
+                x->sum_sq += (u128_t) q * q;
+            }
         }
     }
-    if (b.failed) {
+    return 0;
+}
+
+/* The COPY rows of the batch's sums, in key order so that two collectors
+ * upserting the same rows lock them in the same order. */
+static int s_cell_cmp (const void *x, const void *y)
+{
+    const fh_cell_t *a = *(const fh_cell_t *const *) x, *b = *(const fh_cell_t *const *) y;
+    db_episode_key_t ka = {a->study, a->event, a->config, a->feeder, false};
+    db_episode_key_t kb = {b->study, b->event, b->config, b->feeder, false};
+    return s_key_cmp (&ka, &kb);
+}
+
+static int s_sum_rows (const fh_acc_t *acc, const char *const *studies, sbuf_t *b)
+{
+    const fh_cell_t **order = malloc ((acc->n ? acc->n : 1) * sizeof *order);
+    if (!order)
+        return -1;
+    size_t n = 0;
+    for (size_t i = 0; i < acc->cap; i++)
+        if (acc->cell[i].used)
+            order[n++] = &acc->cell[i];
+    qsort (order, n, sizeof *order, s_cell_cmp);
+    for (size_t i = 0; i < n; i++) {
+        const fh_cell_t *x = order[i];
+        sbuf_copy_text (b, studies[x->study]);
+        sbuf_printf (b, "\t%u\t%u\t%u\t", x->event, x->config, x->feeder);
+        s_sbuf_u128 (b, x->sum);
+        sbuf_printf (b, "\t");
+        s_sbuf_u128 (b, x->sum_sq);
+        sbuf_printf (b, "\n");
+    }
+    free (order);
+    return 0;
+}
+
+int db_compare_store_units (PGconn *conn, const Resil__UnitResult *const *units,
+                            size_t n_units, db_episode_key_t *fresh, size_t n_fresh,
+                            const char *const *studies, char *err, size_t err_len)
+{
+    if (n_fresh == 0)
+        return 0;
+    qsort (fresh, n_fresh, sizeof *fresh, s_key_cmp);
+    fh_acc_t acc = {0};
+    sbuf_t b = {0};
+    if (s_fold (units, n_units, studies, fresh, n_fresh, &acc) != 0 ||
+        s_sum_rows (&acc, studies, &b) != 0 || b.failed) {
+        free (acc.cell);
         sbuf_free (&b);
         return err_fail (err, err_len, "storing feeder customer-hours: out of memory");
     }
-    if (n_rows == 0) {
+    free (acc.cell);
+    if (b.len == 0) {
         sbuf_free (&b);
         return 0;
     }
     int rc = db_exec_params_cmd (
         conn,
-        "CREATE TEMP TABLE IF NOT EXISTS resil_stage_feeder_hours ("
-        " study_id text, event_idx integer, config_idx integer, episode integer,"
-        " feeders integer[], cust_hours float8[]) ON COMMIT DELETE ROWS",
+        "CREATE TEMP TABLE IF NOT EXISTS resil_stage_feeder_sums ("
+        " study_id text, event_idx integer, config_idx integer, feeder integer,"
+        " q numeric, q_sq numeric) ON COMMIT DELETE ROWS",
         0, NULL, "storing feeder customer-hours: staging table", err, err_len);
     if (rc == 0)
-        rc = db_copy_buffer (
-            conn,
-            "COPY resil_stage_feeder_hours (study_id, event_idx, config_idx, episode,"
-            " feeders, cust_hours) FROM STDIN",
-            &b, "storing feeder customer-hours", err, err_len);
+        rc = db_copy_buffer (conn,
+                             "COPY resil_stage_feeder_sums (study_id, event_idx, config_idx,"
+                             " feeder, q, q_sq) FROM STDIN",
+                             &b, "storing feeder customer-hours", err, err_len);
     sbuf_free (&b);
     if (rc != 0)
         return -1;
-    /* The same episode twice in one batch counts once (DISTINCT ON), and
-     * only the episodes the marker insert really added are summed. Rows
-     * are upserted in key order so that two collectors lock them alike. */
+    const char *units_p[2] = {s_FH_UNIT, s_FH_UNIT_SQ};
     return db_exec_params_cmd (
         conn,
-        "WITH st AS (SELECT DISTINCT ON (study_id, event_idx, config_idx, episode) *"
-        "  FROM resil_stage_feeder_hours"
-        "  ORDER BY study_id, event_idx, config_idx, episode),"
-        " new AS (INSERT INTO resil.feeder_hours_episodes"
-        "  (study_id, event_idx, config_idx, episode)"
-        "  SELECT study_id, event_idx, config_idx, episode FROM st"
-        "  ON CONFLICT DO NOTHING"
-        "  RETURNING study_id, event_idx, config_idx, episode)"
-        " INSERT INTO resil.feeder_hours AS h (study_id, event_idx, config_idx, feeder,"
+        "INSERT INTO resil.feeder_hours AS h (study_id, event_idx, config_idx, feeder,"
         "  sum_cust_hours, sum_sq_cust_hours)"
-        " SELECT st.study_id, st.event_idx, st.config_idx, u.feeder,"
-        "  sum (u.h::numeric), sum (u.h::numeric * u.h::numeric)"
-        " FROM st JOIN new USING (study_id, event_idx, config_idx, episode)"
-        " CROSS JOIN LATERAL unnest (st.feeders, st.cust_hours) AS u (feeder, h)"
-        " GROUP BY 1, 2, 3, 4 ORDER BY 1, 2, 3, 4"
+        " SELECT study_id, event_idx, config_idx, feeder,"
+        "  trim_scale (q * $1::numeric), trim_scale (q_sq * $2::numeric)"
+        " FROM resil_stage_feeder_sums ORDER BY 1, 2, 3, 4"
         " ON CONFLICT (study_id, event_idx, config_idx, feeder) DO UPDATE"
-        " SET sum_cust_hours = h.sum_cust_hours + EXCLUDED.sum_cust_hours,"
-        "  sum_sq_cust_hours = h.sum_sq_cust_hours + EXCLUDED.sum_sq_cust_hours",
-        0, NULL, "storing resil.feeder_hours", err, err_len);
+        " SET sum_cust_hours = trim_scale (h.sum_cust_hours + EXCLUDED.sum_cust_hours),"
+        "  sum_sq_cust_hours = trim_scale (h.sum_sq_cust_hours + EXCLUDED.sum_sq_cust_hours)",
+        2, units_p, "storing resil.feeder_hours", err, err_len);
 }
 
 /* ---- Finalizing ------------------------------------------------------------ */
@@ -148,7 +287,7 @@ int db_compare_store_units (PGconn *conn, const Resil__UnitResult *const *units,
  * (resil.flood_frequency) over coupled episodes x its customers. */
 static const char *s_SQL_VULNERABILITY =
     "WITH n AS (SELECT event_idx, config_idx, count (*) AS n"
-    "  FROM resil.feeder_hours_episodes WHERE study_id = $1 GROUP BY 1, 2),"
+    "  FROM resil.episodes WHERE study_id = $1 AND has_feeder_hours GROUP BY 1, 2),"
     " fl AS (SELECT event_idx, config_idx, count (*) AS n"
     "  FROM resil.flood_episodes WHERE study_id = $1 GROUP BY 1, 2),"
     " ff AS (SELECT q.event_idx, q.config_idx, c.feeder,"
@@ -190,8 +329,8 @@ static const char *s_SQL_SURVEY_FEEDERS =
     "  JOIN resil.feeders f ON f.area_id = p.area_id AND f.feeder_id = p.feeder"
     "  WHERE f.n_customers > 0 GROUP BY 1),"
     " cust AS (SELECT f.feeder_id AS feeder, f.n_customers FROM resil.feeders f JOIN st USING (area_id)),"
-    " ne AS (SELECT config_idx, count (*) AS n FROM resil.feeder_hours_episodes"
-    "  WHERE study_id = $1 GROUP BY 1),"
+    " ne AS (SELECT config_idx, count (*) AS n FROM resil.episodes"
+    "  WHERE study_id = $1 AND has_feeder_hours GROUP BY 1),"
     " hs AS (SELECT config_idx, feeder, sum (sum_cust_hours) AS s FROM resil.feeder_hours"
     "  WHERE study_id = $1 GROUP BY 1, 2),"
     " nf AS (SELECT config_idx, count (*) AS n FROM resil.flood_episodes"
@@ -316,7 +455,7 @@ int db_compare_finalize (PGconn *conn, const char *study_id, char *err, size_t e
         conn,
         "SELECT k.config_idx, k.kind, f.n_points, f.survey_rate, f.simulated"
         " FROM (SELECT DISTINCT config_idx, 'outage' AS kind"
-        "   FROM resil.feeder_hours_episodes WHERE study_id = $1"
+        "   FROM resil.episodes WHERE study_id = $1 AND has_feeder_hours"
         "  UNION SELECT DISTINCT config_idx, 'flood' FROM resil.flood_episodes"
         "   WHERE study_id = $1) k"
         " LEFT JOIN resil.survey_feeders f ON f.study_id = $1"

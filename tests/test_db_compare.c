@@ -170,19 +170,12 @@ static Resil__UnitResult *make_unit (uint64_t id, int event, int config, int sta
     return u;
 }
 
+/* Stores units as the collector does: db_store_units checks them, inserts
+ * the episodes and folds the per-feeder values of the ones it inserted. */
 static int store_all (Resil__UnitResult **units, size_t n, char *err, size_t err_len)
 {
     const Resil__UnitResult *const *b = (const Resil__UnitResult *const *) units;
-    if (db_store_units (s_conn, b, n, NULL, err, err_len) != 0)
-        return -1;
-    PGresult *r = PQexec (s_conn, "BEGIN");
-    PQclear (r);
-    int rc = db_compare_check_units (b, n, err, err_len);
-    if (rc == 0)
-        rc = db_compare_store_units (s_conn, b, n, err, err_len);
-    r = PQexec (s_conn, rc == 0 ? "COMMIT" : "ROLLBACK");
-    PQclear (r);
-    return rc;
+    return db_store_units (s_conn, b, n, NULL, err, err_len);
 }
 
 static int finalize (char *err, size_t err_len)
@@ -243,7 +236,7 @@ static void free_units (Resil__UnitResult **u, size_t n)
 
 static char *folded (void)
 {
-    return tu_query_text (s_ci, "SELECT (SELECT count(*) FROM resil.feeder_hours_episodes),"
+    return tu_query_text (s_ci, "SELECT (SELECT count(*) FROM resil.episodes WHERE has_feeder_hours),"
                                 " (SELECT string_agg (format ('%s/%s/%s:%s:%s', event_idx,"
                                 "  config_idx, feeder, sum_cust_hours, sum_sq_cust_hours), ','"
                                 "  ORDER BY event_idx, config_idx, feeder)"
