@@ -8,7 +8,10 @@
  * a restarted collector, a second collector) adds nothing the second time.
  * The batch's values are summed here as fixed-point integers, one row per
  * (event, configuration, feeder), and added to resil.feeder_hours in the
- * batch's transaction: exact, hence independent of arrival order.
+ * batch's transaction: exact, hence independent of arrival order. Each
+ * database session adds into rows of its own (shard = its backend pid),
+ * so two collectors storing the same (event, configuration) never wait
+ * for each other's row locks; the summaries add the shards up.
  *
  * Finalizing: the vulnerability and the per-feeder survey table are SQL
  * over those sums; the correlations are computed here by compare.c over the
@@ -269,11 +272,11 @@ int db_compare_store_units (PGconn *conn, const Resil__UnitResult *const *units,
     return db_exec_params_cmd (
         conn,
         "INSERT INTO resil.feeder_hours AS h (study_id, event_idx, config_idx, feeder,"
-        "  sum_cust_hours, sum_sq_cust_hours)"
-        " SELECT study_id, event_idx, config_idx, feeder,"
+        "  shard, sum_cust_hours, sum_sq_cust_hours)"
+        " SELECT study_id, event_idx, config_idx, feeder, pg_backend_pid (),"
         "  trim_scale (q * $1::numeric), trim_scale (q_sq * $2::numeric)"
         " FROM resil_stage_feeder_sums ORDER BY 1, 2, 3, 4"
-        " ON CONFLICT (study_id, event_idx, config_idx, feeder) DO UPDATE"
+        " ON CONFLICT (study_id, event_idx, config_idx, feeder, shard) DO UPDATE"
         " SET sum_cust_hours = trim_scale (h.sum_cust_hours + EXCLUDED.sum_cust_hours),"
         "  sum_sq_cust_hours = trim_scale (h.sum_sq_cust_hours + EXCLUDED.sum_sq_cust_hours)",
         2, units_p, "storing resil.feeder_hours", err, err_len);
@@ -310,7 +313,9 @@ static const char *s_SQL_VULNERABILITY =
     "   THEN (coalesce (ff.cust_eps, 0) / (fl.n * f.n_customers))::float8 END"
     " FROM n JOIN resil.studies st ON st.study_id = $1"
     " JOIN resil.feeders f ON f.area_id = st.area_id"
-    " LEFT JOIN resil.feeder_hours h ON h.study_id = $1 AND h.event_idx = n.event_idx"
+    " LEFT JOIN (SELECT event_idx, config_idx, feeder, sum (sum_cust_hours) AS sum_cust_hours,"
+    "   sum (sum_sq_cust_hours) AS sum_sq_cust_hours FROM resil.feeder_hours"
+    "   WHERE study_id = $1 GROUP BY 1, 2, 3) h ON h.event_idx = n.event_idx"
     "  AND h.config_idx = n.config_idx AND h.feeder = f.feeder_id"
     " LEFT JOIN fl ON fl.event_idx = n.event_idx AND fl.config_idx = n.config_idx"
     " LEFT JOIN ff ON ff.event_idx = n.event_idx AND ff.config_idx = n.config_idx"

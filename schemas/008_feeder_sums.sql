@@ -17,3 +17,12 @@ WHERE m.study_id = e.study_id AND m.event_idx = e.event_idx
   AND m.config_idx = e.config_idx AND m.episode = e.episode;
 
 DROP TABLE resil.feeder_hours_episodes;
+
+-- Each database session (a collector's connection) adds into rows of its
+-- own, keyed by its backend pid, so that collectors storing the same
+-- (event, configuration) at once never wait for each other's row locks;
+-- readers sum the shards of a key. Existing sums become shard 0.
+ALTER TABLE resil.feeder_hours ADD COLUMN shard integer NOT NULL DEFAULT 0;
+ALTER TABLE resil.feeder_hours DROP CONSTRAINT feeder_hours_pkey;
+ALTER TABLE resil.feeder_hours
+    ADD PRIMARY KEY (study_id, event_idx, config_idx, feeder, shard);

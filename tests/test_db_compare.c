@@ -240,7 +240,9 @@ static char *folded (void)
                                 " (SELECT string_agg (format ('%s/%s/%s:%s:%s', event_idx,"
                                 "  config_idx, feeder, sum_cust_hours, sum_sq_cust_hours), ','"
                                 "  ORDER BY event_idx, config_idx, feeder)"
-                                "  FROM resil.feeder_hours)");
+                                "  FROM (SELECT event_idx, config_idx, feeder, sum (sum_cust_hours) AS sum_cust_hours,"
+                                "   sum (sum_sq_cust_hours) AS sum_sq_cust_hours"
+                                "   FROM resil.feeder_hours GROUP BY 1, 2, 3) h)");
 }
 
 static void test_store_once (void **state)

@@ -1,0 +1,86 @@
+#!/usr/bin/env bash
+# collector_load.sh - the collector's ingest capacity, apart from the
+# workers': one real run (resil-broker, resil-collector, 2 resil-worker, city
+# area, strongest event, reference configuration) is recorded by
+# bench_collector_load between the workers and the collector; then, REPEAT
+# times each, a fresh database, the same study's broker and N collectors
+# (N = 1, then 2) take the recorded UnitResult frames replayed at full speed.
+# The rate is stored episodes over the span between the first and the last
+# committed batch (resil.episodes.stored_at), as in bench/pipeline.sh; the
+# median is printed.
+#
+#   bench/collector_load.sh [EPISODES] [REPEAT]
+set -euo pipefail
+here=$(cd "$(dirname "$0")/.." && pwd)
+bin=${RESIL_BIN:-$here/build/bin}
+episodes=${1:-20000}
+repeat=${2:-3}
+base=$(bash "$here/scripts/localdb.sh" start "$here/var/benchdb")
+event=$("$bin/bench_engine" --strongest)
+work=$(mktemp -d /tmp/resil-load-XXXXXX)
+trap 'rm -rf "$work"' EXIT
+spec=$work/study.json
+cat >"$spec" <<JSON
+{"name": "bench-collector", "seed": 1, "episodes": $episodes, "unit_episodes": 10,
+ "area": {"generator": "synthetic", "preset": "city", "seed": 7},
+ "events": ["$event"], "configs": [{"name": "reference"}]}
+JSON
+
+fresh_db() { # name -> conninfo
+  psql "$base" -qc "DROP DATABASE IF EXISTS $1 WITH (FORCE)" >/dev/null
+  psql "$base" -qc "CREATE DATABASE $1" >/dev/null
+  psql "$base dbname=$1" -qc "CREATE EXTENSION postgis" >/dev/null
+  echo "$base dbname=$1"
+}
+port() { echo $((20000 + RANDOM % 20000)); }
+
+# ---- record --------------------------------------------------------------
+ci=$(fresh_db resil_load_rec)
+p=$(port)
+"$bin/resil-broker" --db "$ci" --bind "tcp://127.0.0.1:$p" --quiet "$spec" 2>"$work/rec-broker.log" & b=$!
+"$bin/bench_collector_load" record --listen "tcp://127.0.0.1:$((p + 2))" \
+  --forward "tcp://127.0.0.1:$((p + 1))" --out "$work/results.bin" 2>"$work/rec.log" & r=$!
+"$bin/resil-collector" --broker "tcp://127.0.0.1:$p" --bind "tcp://127.0.0.1:$((p + 1))" \
+  --advertise "tcp://127.0.0.1:$((p + 2))" --db "$ci" 2>"$work/rec-collector.log" & c=$!
+w=()
+for i in 1 2; do "$bin/resil-worker" --broker "tcp://127.0.0.1:$p" 2>/dev/null & w+=($!); done
+wait "$b"
+wait "$c" "${w[@]}" 2>/dev/null || true
+kill -INT "$r"; wait "$r" || true
+stored=$(psql "$ci" -tAc "SELECT count(*) FROM resil.episodes")
+psql "$base" -qc "DROP DATABASE IF EXISTS resil_load_rec WITH (FORCE)" >/dev/null
+echo "collector load: city, event $event, reference, $episodes episodes recorded ($stored stored), $(stat -c %s "$work/results.bin") bytes; median of $repeat"
+[ "$stored" = "$episodes" ] || { echo "collector load: the recording run stored $stored of $episodes episodes" >&2; exit 1; }
+
+# ---- replay --------------------------------------------------------------
+replay_once() { # collectors -> episodes_per_s
+  local n=$1 ci p b cs=() to=() i
+  ci=$(fresh_db resil_load_rep)
+  p=$(port)
+  "$bin/resil-broker" --db "$ci" --bind "tcp://127.0.0.1:$p" --quiet "$spec" 2>"$work/rep-broker.log" & b=$!
+  for i in $(seq 1 "$n"); do
+    "$bin/resil-collector" --broker "tcp://127.0.0.1:$p" --bind "tcp://127.0.0.1:$((p + i))" \
+      --db "$ci" 2>>"$work/rep-collector.log" & cs+=($!)
+    to+=(--to "tcp://127.0.0.1:$((p + i))")
+  done
+  # The broker stores the study (and its area) before its first unit: wait
+  # until the study row exists, so that the collectors can store episodes.
+  until [ "$(psql "$ci" -tAc "SELECT count(*) FROM resil.studies" 2>/dev/null)" = 1 ]; do sleep 0.2; done
+  "$bin/bench_collector_load" replay --in "$work/results.bin" "${to[@]}" >/dev/null
+  wait "$b" || true
+  wait "${cs[@]}" 2>/dev/null || true
+  psql "$ci" -tAc "SELECT round((count(*) / greatest(extract(epoch FROM max(stored_at) - min(stored_at)), 1e-3))::numeric, 0) || ' ' || count(*) FROM resil.episodes"
+}
+
+median() { sort -n | awk '{a[NR]=$1} END {print (NR % 2) ? a[(NR + 1) / 2] : (a[NR / 2] + a[NR / 2 + 1]) / 2}'; }
+
+for n in 1 2; do
+  rates=()
+  for k in $(seq 1 "$repeat"); do
+    read -r rate count < <(replay_once "$n")
+    [ "$count" = "$episodes" ] || echo "collector load: replay stored $count of $episodes episodes" >&2
+    rates+=("$rate")
+  done
+  echo "collectors=$n  episodes/s=$(printf '%s\n' "${rates[@]}" | median) (runs: ${rates[*]})"
+done
+psql "$base" -qc "DROP DATABASE IF EXISTS resil_load_rep WITH (FORCE)" >/dev/null
