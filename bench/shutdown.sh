@@ -1,0 +1,62 @@
+#!/usr/bin/env bash
+# shutdown.sh - how promptly `resil run` ends once its study is done. Runs
+# `resil run` on a study (default studies/tiny.json) REPEAT times (default 5),
+# each into a fresh database of the local PostgreSQL, and prints the medians
+# of:
+#   wall   the whole process, start to exit (setup and work included);
+#   work   start to the broker's "study summarised" log line (the study's work:
+#          planning, every unit stored, the summaries committed);
+#   exit   that line to the process's exit (saying Bye, the workers and the
+#          collector leaving, printing the summary table).
+# It also counts the warn/error log lines over all runs (0 for a clean run).
+#
+#   bench/shutdown.sh [REPEAT] [STUDY.json] [WORKERS]
+set -euo pipefail
+here=$(cd "$(dirname "$0")/.." && pwd)
+bin=${RESIL_BIN:-$here/build/bin}
+repeat=${1:-5}
+study=${2:-$here/studies/tiny.json}
+workers=${3:-2}
+base=$(bash "$here/scripts/localdb.sh" start "$here/var/benchdb")
+log=$(mktemp /tmp/resil-shutdown-XXXXXX.log)
+trap 'rm -f "$log"' EXIT
+
+# A log line's UTC timestamp (2026-01-02T03:04:05.678Z) in epoch seconds.
+stamp() { date -u -d "$1" +%s.%N; }
+
+run_once() { # -> "wall work exit warnings"
+  local db="resil_shutdown_$$" t0 t1 rc=0
+  PGOPTIONS="-c client_min_messages=warning" psql "$base" -qc "DROP DATABASE IF EXISTS $db" >/dev/null
+  psql "$base" -qc "CREATE DATABASE $db" >/dev/null
+  local ci="$base dbname=$db"
+  psql "$ci" -qc "CREATE EXTENSION postgis" >/dev/null
+  t0=$(date +%s.%N)
+  "$bin/resil" run --db "$ci" --workers "$workers" --quiet "$study" >/dev/null 2>"$log" || rc=$?
+  t1=$(date +%s.%N)
+  psql "$base" -qc "DROP DATABASE IF EXISTS $db WITH (FORCE)" >/dev/null
+  if [ "$rc" -ne 0 ]; then
+    echo "shutdown.sh: resil run exited $rc; its log:" >&2
+    cat "$log" >&2
+    exit 1
+  fi
+  local line ts
+  line=$(grep 'msg="study summarised"' "$log" | tail -1)
+  ts=$(stamp "${line%% *}")
+  local warn
+  warn=$(grep -c 'level=warn\|level=error' "$log" || true)
+  awk -v a="$t0" -v b="$ts" -v c="$t1" -v w="$warn" \
+    'BEGIN {printf "%.3f %.3f %.3f %d\n", c - a, b - a, c - b, w}'
+}
+
+median() { sort -n | awk '{a[NR]=$1} END {print (NR % 2) ? a[(NR + 1) / 2] : (a[NR / 2] + a[NR / 2 + 1]) / 2}'; }
+
+echo "shutdown benchmark: resil run $(basename "$study"), $workers workers, median of $repeat"
+walls=() works=() exits=() warns=0
+for r in $(seq 1 "$repeat"); do
+  read -r w k e n < <(run_once)
+  printf 'run %d: wall=%.3f s  work=%.3f s  exit=%.3f s  warn/error lines=%d\n' "$r" "$w" "$k" "$e" "$n"
+  walls+=("$w"); works+=("$k"); exits+=("$e"); warns=$((warns + n))
+done
+printf 'median: wall=%.3f s  work=%.3f s  exit after "study summarised"=%.3f s  warn/error lines (all runs)=%d\n' \
+  "$(printf '%s\n' "${walls[@]}" | median)" "$(printf '%s\n' "${works[@]}" | median)" \
+  "$(printf '%s\n' "${exits[@]}" | median)" "$warns"
