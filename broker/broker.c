@@ -57,6 +57,8 @@ typedef struct {
     const broker_args_t *args;
     zsock_t *pipe;            /* actor pipe, NULL when run as a program */
     zsock_t *router;
+    zsock_t *monitor;         /* the router's connect/disconnect events */
+    int connections;          /* peers connected to the router right now */
     uint32_t hb_ms;
     int64_t lease_ms;
 
@@ -158,16 +160,6 @@ static void s_send_error_to (broker_t *self, zframe_t *rid, uint32_t code,
     env.body_case = RESIL__ENVELOPE__BODY_ERROR;
     env.error = &e;
     wire_send_to (self->router, rid, &env);
-}
-
-static void s_send_bye (broker_t *self, peer_t *peer, const char *reason)
-{
-    Resil__Bye b = RESIL__BYE__INIT;
-    b.reason = wire_str (reason);
-    Resil__Envelope env = RESIL__ENVELOPE__INIT;
-    env.body_case = RESIL__ENVELOPE__BODY_BYE;
-    env.bye = &b;
-    s_send_env (self, peer, &env);
 }
 
 static void s_send_welcome (broker_t *self, peer_t *peer)
@@ -686,6 +678,9 @@ static void s_broker_free (broker_t *self)
         free (p);
     }
     free (self->peers);
+    if (self->monitor)
+        zmq_socket_monitor (zsock_resolve (self->router), NULL, 0);
+    zsock_destroy (&self->monitor);
     zsock_destroy (&self->router);
     lease_destroy (&self->book);
     free (self->blob);
@@ -696,26 +691,94 @@ static void s_broker_free (broker_t *self)
     study_clear (&self->study);
 }
 
-/* After the study ends, answers every message with Bye for a while. A
- * worker still connected from before a broker restart may not have said
- * Hello to this broker yet; without this it would keep waiting for a
- * broker that is gone. Within this window every connected peer sends at
- * least one heartbeat. */
-static void s_linger_bye (broker_t *self, zpoller_t *poller, const char *why)
+/* ---- Connections and the way out ------------------------------------- */
+
+/* Watches the router's connections (libzmq's socket monitor, read in this
+ * thread): the way out waits for the peers to hang up, and only while one
+ * is still connected. Returns 0 or -1. */
+static int s_monitor_start (broker_t *self)
 {
-    int64_t window = 2 * (int64_t) WIRE_LIVENESS * self->hb_ms;
-    if (window < 1000)
-        window = 1000;
-    int64_t end = zclock_mono () + window;
+    char ep[64];
+    snprintf (ep, sizeof ep, "inproc://resil-broker-monitor-%p", (void *) self);
+    if (zmq_socket_monitor (zsock_resolve (self->router), ep,
+                            ZMQ_EVENT_ACCEPTED | ZMQ_EVENT_DISCONNECTED) != 0)
+        return -1;
+    self->monitor = zsock_new (ZMQ_PAIR);
+    if (!self->monitor || zsock_connect (self->monitor, "%s", ep) != 0)
+        return -1;
+    return 0;
+}
+
+/* Reads one monitor event and counts the connection in or out. */
+static void s_on_monitor (broker_t *self)
+{
+    zmsg_t *msg = zmsg_recv (self->monitor);
+    zframe_t *f = msg ? zmsg_first (msg) : NULL;
+    if (f && zframe_size (f) >= sizeof (uint16_t)) {
+        uint16_t event;
+        memcpy (&event, zframe_data (f), sizeof event);
+        if (event == ZMQ_EVENT_ACCEPTED)
+            self->connections++;
+        else if (event == ZMQ_EVENT_DISCONNECTED && self->connections > 0)
+            self->connections--;
+    }
+    zmsg_destroy (&msg);
+}
+
+/* Answers a message that arrives after the study ended with Bye, if it
+ * comes from a peer this broker has not released yet: one still connected
+ * from before a broker restart that never said Hello here. */
+static void s_answer_bye (broker_t *self, const Resil__Envelope *bye)
+{
+    zmsg_t *msg = zmsg_recv (self->router);
+    zframe_t *rid = msg ? zmsg_pop (msg) : NULL;
+    zframe_t *body = msg ? zmsg_pop (msg) : NULL;
+    Resil__Envelope *in = body ? wire_unpack (body, NULL, 0) : NULL;
+    if (rid && in && in->body_case != RESIL__ENVELOPE__BODY_BYE) {
+        char *key = zframe_strhex (rid);
+        if (!s_peer_find (self, key) && s_peer_add (self, rid, key)
+            && wire_send_to (self->router, rid, bye) != 0)
+            log_debug ("bye not delivered; the peer has gone", "peer=%s", key);
+        zstr_free (&key);
+    }
+    wire_free (in);
+    zframe_destroy (&body);
+    zframe_destroy (&rid);
+    zmsg_destroy (&msg);
+}
+
+/* The study is over: says Bye to every peer, then waits until every
+ * connection to the router has closed, at most 2 x liveness heartbeats.
+ * Workers and the collector leave at once on Bye, so in a clean run this
+ * takes a few milliseconds; a peer that has gone has no connection and is
+ * not waited for, and a Bye to it failing (ROUTER_MANDATORY) is expected,
+ * not a warning. While waiting, a connected peer this broker does not know
+ * (still connected from before a broker restart, it has not said Hello
+ * here) is answered with Bye at its next message, which comes within a
+ * heartbeat. A peer still connected when the wait ends (frozen, or
+ * ignoring Bye) is left to notice by liveness that the broker is gone. */
+static void s_release_peers (broker_t *self, zpoller_t *poller, const char *why)
+{
     Resil__Bye b = RESIL__BYE__INIT;
     b.reason = wire_str (why);
     Resil__Envelope env = RESIL__ENVELOPE__INIT;
     env.body_case = RESIL__ENVELOPE__BODY_BYE;
     env.bye = &b;
-    for (;;) {
+    for (size_t i = 0; i < self->n_peers; i++)
+        if (wire_send_to (self->router, self->peers[i]->rid, &env) != 0)
+            log_debug ("bye not delivered; the peer has gone", "peer=%s",
+                       self->peers[i]->name);
+    int64_t window = 2 * (int64_t) WIRE_LIVENESS * self->hb_ms;
+    if (window < 1000)
+        window = 1000;
+    int64_t start = zclock_mono (), end = start + window;
+    while (self->connections > 0) {
         int64_t left = end - zclock_mono ();
-        if (left <= 0 || zsys_interrupted)
+        if (left <= 0 || zsys_interrupted) {
+            log_info ("peers still connected at exit are left to their liveness",
+                      "connections=%d", self->connections);
             break;
+        }
         void *which = zpoller_wait (poller, (int) left);
         if (zpoller_terminated (poller))
             break;
@@ -725,33 +788,37 @@ static void s_linger_bye (broker_t *self, zpoller_t *poller, const char *why)
             zstr_free (&cmd);
             if (term)
                 break;
-            continue;
         }
-        if (which != self->router)
-            continue;
-        zmsg_t *msg = zmsg_recv (self->router);
-        zframe_t *rid = msg ? zmsg_pop (msg) : NULL;
-        zframe_t *body = msg ? zmsg_pop (msg) : NULL;
-        Resil__Envelope *in = body ? wire_unpack (body, NULL, 0) : NULL;
-        if (rid && in && in->body_case != RESIL__ENVELOPE__BODY_BYE) {
-            char *key = zframe_strhex (rid);
-            bool told = false;
-            for (size_t i = 0; i < self->n_peers && !told; i++)
-                told = strcmp (self->peers[i]->key, key) == 0;
-            if (!told && s_peer_add (self, rid, key))
-                wire_send_to (self->router, rid, &env);
-            zstr_free (&key);
-        }
-        wire_free (in);
-        zframe_destroy (&body);
-        zframe_destroy (&rid);
-        zmsg_destroy (&msg);
+        else if (which == self->monitor)
+            s_on_monitor (self);
+        else if (which == self->router)
+            s_answer_bye (self, &env);
+    }
+    log_debug ("peers released", "ms=%lld connections=%d",
+               (long long) (zclock_mono () - start), self->connections);
+}
+
+/* Sends Finalize once every unit is acknowledged and a collector is there. */
+static void s_finalize_if_done (broker_t *self, int64_t now)
+{
+    if (lease_done (self->book) != lease_total (self->book) || !self->collector
+        || self->finalize_sent)
+        return;
+    Resil__Finalize f = RESIL__FINALIZE__INIT;
+    f.study_id = self->study.id;
+    Resil__Envelope env = RESIL__ENVELOPE__INIT;
+    env.body_case = RESIL__ENVELOPE__BODY_FINALIZE;
+    env.finalize = &f;
+    if (s_send_env (self, self->collector, &env) == 0) {
+        self->finalize_sent = true;
+        s_progress (self, now, true);
+        log_info ("every unit stored; finalizing", "study=%s", self->study.id);
     }
 }
 
 static int s_broker_loop (broker_t *self)
 {
-    zpoller_t *poller = zpoller_new (self->router, self->pipe, NULL);
+    zpoller_t *poller = zpoller_new (self->router, self->monitor, self->pipe, NULL);
     if (!poller)
         return 3;
     int rc = -1;
@@ -780,6 +847,8 @@ static int s_broker_loop (broker_t *self)
                 break;
             }
         }
+        if (which == self->monitor)
+            s_on_monitor (self);
         /* Drain everything that is waiting before looking at timers. */
         while (rc < 0 && which == self->router) {
             rc = s_broker_recv (self, now);
@@ -798,27 +867,12 @@ static int s_broker_loop (broker_t *self)
             log_info ("leases expired", "units=%zu", expired);
         s_dispatch (self, now);
         s_progress (self, now, false);
-        if (lease_done (self->book) == lease_total (self->book) && self->collector
-            && !self->finalize_sent) {
-            Resil__Finalize f = RESIL__FINALIZE__INIT;
-            f.study_id = self->study.id;
-            Resil__Envelope env = RESIL__ENVELOPE__INIT;
-            env.body_case = RESIL__ENVELOPE__BODY_FINALIZE;
-            env.finalize = &f;
-            if (s_send_env (self, self->collector, &env) == 0) {
-                self->finalize_sent = true;
-                s_progress (self, now, true);
-                log_info ("every unit stored; finalizing", "study=%s", self->study.id);
-            }
-        }
+        s_finalize_if_done (self, now);
     }
-    if (rc == 0 || rc == 2 || rc == 3) {
-        /* The study is over one way or the other: release every peer. */
-        const char *why = rc == 0 ? "study complete" : "study stopped";
-        for (size_t i = 0; i < self->n_peers; i++)
-            s_send_bye (self, self->peers[i], why);
-        s_linger_bye (self, poller, why);
-    }
+    /* The study is over one way or the other (an interrupted broker says
+     * nothing: its peers wait for the next one). */
+    if (rc == 0 || rc == 2 || rc == 3)
+        s_release_peers (self, poller, rc == 0 ? "study complete" : "study stopped");
     zpoller_destroy (&poller);
     return rc;
 }
@@ -829,6 +883,34 @@ void broker_args_defaults (broker_args_t *args)
     args->bind = "tcp://*:5555";
     args->lease_s = BROKER_LEASE_S;
     args->heartbeat_ms = WIRE_HEARTBEAT_MS;
+}
+
+/* The ROUTER, watched and bound. Returns 0 or the exit code. */
+static int s_broker_listen (broker_t *self)
+{
+    self->router = zsock_new (ZMQ_ROUTER);
+    if (!self->router)
+        return 3;
+    /* Sends to a vanished peer fail instead of vanishing silently. Linger
+     * 0: the way out waits until the peers have read their Bye and hung up
+     * (s_release_peers), so whatever is still queued when the socket closes
+     * is for a peer that will not read it - a work unit its lease reissues,
+     * a heartbeat, or the Bye of a peer frozen past the wait. */
+    zsock_set_router_mandatory (self->router, 1);
+    zsock_set_linger (self->router, 0);
+    zsock_set_sndhwm (self->router, 0);
+    zsock_set_rcvhwm (self->router, 0);
+    if (s_monitor_start (self) != 0) {
+        log_error ("cannot watch the broker socket", "reason=\"%s\"",
+                   zmq_strerror (zmq_errno ()));
+        return 3;
+    }
+    if (zsock_bind (self->router, "%s", self->args->bind) < 0) {
+        log_error ("cannot bind", "endpoint=%s reason=\"%s\"", self->args->bind,
+                   zmq_strerror (zmq_errno ()));
+        return 1;
+    }
+    return 0;
 }
 
 static int s_broker_main (const broker_args_t *args, zsock_t *pipe)
@@ -845,29 +927,18 @@ static int s_broker_main (const broker_args_t *args, zsock_t *pipe)
         return 1;
     }
     int rc = s_broker_prepare (&self);
+    if (rc == 0)
+        rc = s_broker_listen (&self);
     if (rc != 0) {
         s_broker_free (&self);
         return rc;
     }
-    self.router = zsock_new (ZMQ_ROUTER);
-    if (!self.router) {
-        s_broker_free (&self);
-        return 3;
-    }
-    /* Sends to a vanished peer fail instead of vanishing silently, and the
-     * final Byes get a moment to leave when the socket closes. */
-    zsock_set_router_mandatory (self.router, 1);
-    zsock_set_linger (self.router, 1000);
-    zsock_set_sndhwm (self.router, 0);
-    zsock_set_rcvhwm (self.router, 0);
-    if (zsock_bind (self.router, "%s", args->bind) < 0) {
-        log_error ("cannot bind", "endpoint=%s reason=\"%s\"", args->bind,
-                   zmq_strerror (zmq_errno ()));
-        s_broker_free (&self);
-        return 1;
-    }
     log_info ("broker listening", "endpoint=%s study=%s heartbeat_ms=%u lease_s=%.1f",
               args->bind, self.study.id, self.hb_ms, lease_s);
+    /* resil run starts its workers and collector only now: before this they
+     * would only wait, and a study that cannot be prepared needs none. */
+    if (pipe)
+        zstr_send (pipe, "LISTENING");
     rc = s_broker_loop (&self);
     s_broker_free (&self);
     return rc;

@@ -21,10 +21,12 @@
 #include "report.h"
 #include "spec.h"
 #include "synth_cmd.h"
+#include "wire.h"
 #include "worker.h"
 
 #include <czmq.h>
 #include <errno.h>
+#include <stdbool.h>
 #include <getopt.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -64,20 +66,88 @@ static void s_usage (FILE *out)
              "            3 internal error, 4 interrupted (what was stored stays stored)\n");
 }
 
-/* Waits for "DONE <code>" from an actor; returns the code, or -1 when the
- * actor went away without saying it. */
-static int s_wait_done (zactor_t *actor)
+/* Waits for "DONE <code>" from an actor, or for "LISTENING" too when
+ * listening is not NULL (the broker says it once its socket is bound).
+ * Returns the code, -1 after LISTENING, or EXIT_INTERRUPTED / EXIT_INTERNAL
+ * when the actor went away without saying either. */
+static int s_wait_actor (zactor_t *actor, bool listening)
 {
     while (true) {
         char *msg = zstr_recv (actor);
         if (!msg)
-            return zsys_interrupted ? EXIT_INTERRUPTED : -1;
+            return zsys_interrupted ? EXIT_INTERRUPTED : EXIT_INTERNAL;
         int code = -1;
-        int matched = sscanf (msg, "DONE %d", &code) == 1;
+        bool done = sscanf (msg, "DONE %d", &code) == 1;
+        bool ready = listening && streq (msg, "LISTENING");
         zstr_free (&msg);
-        if (matched)
+        if (done)
             return code;
+        if (ready)
+            return -1;
     }
+}
+
+/* Waits for the broker's "DONE <code>" and returns the code. The collector
+ * may end first: with 0 when it left on the broker's Bye (the broker then
+ * waits for it to hang up before it ends), and it is then destroyed here.
+ * With any other code it failed (it leaves on its own only on an error it
+ * cannot wait out, such as a failed migration), the study cannot finish,
+ * its code is returned at once (EXIT_INTERNAL when it gave none) and
+ * *failed set; the caller then stops the broker. */
+static int s_wait_study (zactor_t *broker, zactor_t **collector_p, bool *failed)
+{
+    zpoller_t *poller = zpoller_new (broker, *collector_p, NULL);
+    if (!poller)
+        return EXIT_INTERNAL;
+    int rc = EXIT_INTERNAL;
+    while (true) {
+        void *which = zpoller_wait (poller, -1);
+        if (!which || which == broker) {
+            rc = s_wait_actor (broker, false);
+            break;
+        }
+        int crc = s_wait_actor (*collector_p, false);
+        zpoller_remove (poller, *collector_p);
+        zactor_destroy (collector_p);
+        if (crc != EXIT_OK) {
+            log_error ("the collector stopped before the study ended; stopping the study",
+                       "code=%d", crc);
+            rc = crc > EXIT_OK ? crc : EXIT_INTERNAL;
+            *failed = true;
+            break;
+        }
+    }
+    zpoller_destroy (&poller);
+    return rc;
+}
+
+/* Waits until deadline (zclock_mono ms) for "DONE <code>" from a peer the
+ * broker has released, then destroys the actor. A peer still running at the
+ * deadline missed the broker's Bye; destroying it sends $TERM, which stops
+ * it at once. Returns the peer's code, or -1 when it had to be stopped. */
+static int s_finish_peer (zactor_t **actor_p, int64_t deadline, const char *what)
+{
+    zactor_t *actor = *actor_p;
+    zpoller_t *poller = zpoller_new (actor, NULL);
+    int code = -1;
+    while (poller) {
+        int64_t left = deadline - zclock_mono ();
+        if (!zpoller_wait (poller, left > 0 ? (int) left : 0))
+            break;
+        char *msg = zstr_recv (actor);
+        if (!msg)
+            break;
+        bool done = sscanf (msg, "DONE %d", &code) == 1;
+        zstr_free (&msg);
+        if (done)
+            break;
+        code = -1;
+    }
+    zpoller_destroy (&poller);
+    if (code < 0 && !zsys_interrupted)
+        log_info ("still running after the broker finished; stopping it", "peer=%s", what);
+    zactor_destroy (actor_p);
+    return code;
 }
 
 /* Loads and checks the study spec and works out the database to use (a
@@ -179,29 +249,42 @@ static int s_run_actors (const run_opts_t *o, const char *conninfo, const char *
     if (!wargs || !wact || !names)
         goto done;
     zactor_t *broker = zactor_new (broker_actor, &bargs);
-    zactor_t *collector = zactor_new (collector_actor, &cargs);
-    for (long i = 0; i < workers; i++) {
-        snprintf (names[i], sizeof names[i], "local-%ld", i);
-        worker_args_defaults (&wargs[i]);
-        wargs[i].broker = broker_ep;
-        wargs[i].name = names[i];
-        /* A local worker whose broker is gone for good ends the run. */
-        wargs[i].max_retries = 10;
-        wact[i] = zactor_new (worker_actor, &wargs[i]);
+    zactor_t *collector = NULL;
+    bool collector_failed = false;
+    /* The collector and the workers start once the broker listens: a study
+     * the broker cannot prepare (bad event, database error) needs none, and
+     * the exit code comes at once. */
+    rc = broker ? s_wait_actor (broker, true) : EXIT_INTERNAL;
+    if (rc < 0) {
+        collector = zactor_new (collector_actor, &cargs);
+        for (long i = 0; i < workers; i++) {
+            snprintf (names[i], sizeof names[i], "local-%ld", i);
+            worker_args_defaults (&wargs[i]);
+            wargs[i].broker = broker_ep;
+            wargs[i].name = names[i];
+            /* A local worker whose broker is gone for good ends the run. */
+            wargs[i].max_retries = 10;
+            wact[i] = zactor_new (worker_actor, &wargs[i]);
+        }
+        rc = collector ? s_wait_study (broker, &collector, &collector_failed) : EXIT_INTERNAL;
     }
-    rc = s_wait_done (broker);
-    if (rc < 0)
-        rc = EXIT_INTERNAL;
-    /* The broker said Bye to every peer; collect their exit codes. */
-    int crc = s_wait_done (collector);
-    if (rc == EXIT_OK && crc != EXIT_OK)
-        rc = crc < 0 ? EXIT_INTERNAL : crc;
-    for (long i = 0; i < workers; i++) {
-        s_wait_done (wact[i]);
-        zactor_destroy (&wact[i]);
-    }
-    zactor_destroy (&collector);
+    /* The broker has said Bye to every peer and waited for them to hang up
+     * (or was interrupted, which every actor sees): they end within
+     * moments. One that has not ended a heartbeat later missed the Bye and
+     * is stopped; the collector is never cut short while it stores what it
+     * had pending at Bye, as it reads no command after Bye. When the
+     * collector failed, the broker is stopped without a Bye (its peers
+     * would wait for the next broker) and so are the workers, at once. */
+    int64_t deadline = zclock_mono () + (collector_failed ? 0 : WIRE_HEARTBEAT_MS);
     zactor_destroy (&broker);
+    if (collector) {
+        int crc = s_finish_peer (&collector, deadline, "collector");
+        if (rc == EXIT_OK && crc > EXIT_OK)
+            rc = crc;
+    }
+    for (long i = 0; i < workers; i++)
+        if (wact[i])
+            s_finish_peer (&wact[i], deadline, names[i]);
 done:
     free (names);
     free (wact);

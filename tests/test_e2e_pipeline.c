@@ -8,7 +8,8 @@
  * resil.episodes; a broker killed mid-study (and a worker with it) resumes
  * from what the database holds and ends with the same episodes; a bad spec
  * or a database that is down fails clearly and writes nothing; resil run
- * prints the same bytes twice.
+ * prints the same bytes twice and warns about nothing, and exits at once
+ * when its broker cannot prepare the study.
  */
 #include <setjmp.h>
 #include <stdarg.h>
@@ -333,6 +334,42 @@ static void test_resil_run_deterministic (void **state)
     assert_string_equal (a, b);
     free (a);
     free (b);
+    /* A clean run warns about nothing, on the way in or out (issue 8: no
+     * "send failed" for a Bye to a peer that has already left). */
+    if (file_contains (log, "level=warn") || file_contains (log, "level=error"))
+        tu_dump_file (log);
+    assert_false (file_contains (log, "level=warn"));
+    assert_false (file_contains (log, "level=error"));
+    tu_db_drop (db);
+}
+
+/* resil run on a study its broker cannot prepare (an area that is not
+ * stored) exits 1 with the broker's reason, without waiting for its
+ * in-process workers to give up on a broker that never listened. */
+static void test_resil_run_prepare_fails (void **state)
+{
+    char db[64], ci[4096];
+    assert_int_equal (tu_db_create ("resil_e2e_noarea", db, sizeof db, ci, sizeof ci), 0);
+    char spec[4200], log[4200];
+    snprintf (spec, sizeof spec, "%s/e2e-noarea.json", s_logdir);
+    snprintf (log, sizeof log, "%s/e2e-noarea.log", s_logdir);
+    unlink (log);
+    FILE *f = fopen (spec, "w");
+    assert_non_null (f);
+    fprintf (f, "{\"name\": \"noarea\", \"seed\": 1, \"episodes\": 4,"
+                " \"area\": {\"generator\": \"database\", \"name\": \"no_such_area\"},"
+                " \"events\": [\"all\"], \"configs\": [{\"name\": \"reference\"}]}\n");
+    fclose (f);
+    char *argv[] = {"resil", "run", "--db", ci, "--workers", "2", spec, NULL};
+    /* Before issue 8 this took the workers' 10 reconnects (minutes); the
+     * bound only keeps a regression from hanging the suite. */
+    int rc = tu_wait (tu_spawn (argv, log, NULL), 30);
+    if (rc != 1 || !file_contains (log, "area.name"))
+        tu_dump_file (log);
+    assert_int_equal (rc, 1);
+    assert_true (file_contains (log, "area.name"));
+    /* No worker or collector was started for a study that never ran. */
+    assert_false (file_contains (log, "worker started"));
     tu_db_drop (db);
 }
 
@@ -356,6 +393,7 @@ int main (void)
         cmocka_unit_test (test_two_workers_equal_one),
         cmocka_unit_test (test_resume_after_kill),
         cmocka_unit_test (test_resil_run_deterministic),
+        cmocka_unit_test (test_resil_run_prepare_fails),
     };
     return cmocka_run_group_tests (tests, NULL, NULL);
 }

@@ -354,7 +354,13 @@ static void s_handle (worker_t *self, Resil__Envelope *env)
                       env->error->reason ? env->error->reason : "");
         break;
     case RESIL__ENVELOPE__BODY_BYE:
+        /* The study is over: leave now, without a reconnect. Results not
+         * yet pushed are dropped on close (linger 0): every unit the study
+         * needs is acknowledged already, or, when the study stopped, its
+         * lease reissues it to whichever broker resumes the study. */
         log_info ("broker said bye", "reason=\"%s\"", env->bye->reason ? env->bye->reason : "");
+        if (self->push)
+            zsock_set_linger (self->push, 0);
         self->stop = true;
         self->rc = 0;
         break;
