@@ -9,6 +9,10 @@
 #   exit   that line to the process's exit (saying Bye, the workers and the
 #          collector leaving, printing the summary table).
 # It also counts the warn/error log lines over all runs (0 for a clean run).
+# Then the same study through the separate programs (resil-broker,
+# resil-collector and WORKERS resil-worker processes over loopback tcp):
+# the median, over the runs, of the time from "study summarised" to the exit
+# of the last of them.
 #
 #   bench/shutdown.sh [REPEAT] [STUDY.json] [WORKERS]
 set -euo pipefail
@@ -17,23 +21,27 @@ bin=${RESIL_BIN:-$here/build/bin}
 repeat=${1:-5}
 study=${2:-$here/studies/tiny.json}
 workers=${3:-2}
-base=$(bash "$here/scripts/localdb.sh" start "$here/var/benchdb")
+base=$(PGOPTIONS="-c client_min_messages=warning" bash "$here/scripts/localdb.sh" start "$here/var/benchdb")
 log=$(mktemp /tmp/resil-shutdown-XXXXXX.log)
 trap 'rm -f "$log"' EXIT
 
 # A log line's UTC timestamp (2026-01-02T03:04:05.678Z) in epoch seconds.
 stamp() { date -u -d "$1" +%s.%N; }
 
-run_once() { # -> "wall work exit warnings"
-  local db="resil_shutdown_$$" t0 t1 rc=0
+db="resil_shutdown_$$"
+ci="$base dbname=$db"
+fresh_db() {
   PGOPTIONS="-c client_min_messages=warning" psql "$base" -qc "DROP DATABASE IF EXISTS $db" >/dev/null
   psql "$base" -qc "CREATE DATABASE $db" >/dev/null
-  local ci="$base dbname=$db"
   psql "$ci" -qc "CREATE EXTENSION postgis" >/dev/null
+}
+
+run_once() { # -> "wall work exit warnings"
+  local t0 t1 rc=0
+  fresh_db
   t0=$(date +%s.%N)
   "$bin/resil" run --db "$ci" --workers "$workers" --quiet "$study" >/dev/null 2>"$log" || rc=$?
   t1=$(date +%s.%N)
-  psql "$base" -qc "DROP DATABASE IF EXISTS $db WITH (FORCE)" >/dev/null
   if [ "$rc" -ne 0 ]; then
     echo "shutdown.sh: resil run exited $rc; its log:" >&2
     cat "$log" >&2
@@ -60,3 +68,37 @@ done
 printf 'median: wall=%.3f s  work=%.3f s  exit after "study summarised"=%.3f s  warn/error lines (all runs)=%d\n' \
   "$(printf '%s\n' "${walls[@]}" | median)" "$(printf '%s\n' "${works[@]}" | median)" \
   "$(printf '%s\n' "${exits[@]}" | median)" "$warns"
+
+programs_once() { # -> seconds from "study summarised" to the last program's exit
+  local port=$((20000 + RANDOM % 20000)) out
+  out=$(mktemp -d /tmp/resil-shutdown-XXXXXX)
+  fresh_db
+  # Each program's exit time is taken by the subshell that waited for it.
+  ( "$bin/resil-broker" --db "$ci" --bind "tcp://127.0.0.1:$port" --quiet "$study" 2>>"$log"
+    date +%s.%N >"$out/broker" ) &
+  ( "$bin/resil-collector" --broker "tcp://127.0.0.1:$port" --bind "tcp://127.0.0.1:$((port + 1))" \
+      --db "$ci" 2>>"$log"; date +%s.%N >"$out/collector" ) &
+  for i in $(seq 1 "$workers"); do
+    ( "$bin/resil-worker" --broker "tcp://127.0.0.1:$port" --max-retries 3 2>>"$log"
+      date +%s.%N >"$out/worker$i" ) &
+  done
+  wait
+  local line ts last
+  line=$(grep 'msg="study summarised"' "$log" | tail -1)
+  ts=$(stamp "${line%% *}")
+  last=$(cat "$out"/* | sort -n | tail -1)
+  rm -rf "$out"
+  : >"$log"
+  awk -v a="$ts" -v b="$last" 'BEGIN {printf "%.3f\n", b - a}'
+}
+
+echo "the same study through resil-broker, resil-collector and $workers resil-worker processes"
+lasts=()
+for r in $(seq 1 "$repeat"); do
+  e=$(programs_once)
+  printf 'run %d: last program exited %.3f s after "study summarised"\n' "$r" "$e"
+  lasts+=("$e")
+done
+printf 'median: last program exited %.3f s after "study summarised"\n' \
+  "$(printf '%s\n' "${lasts[@]}" | median)"
+PGOPTIONS="-c client_min_messages=warning" psql "$base" -qc "DROP DATABASE IF EXISTS $db WITH (FORCE)" >/dev/null

@@ -709,20 +709,27 @@ static int s_monitor_start (broker_t *self)
     return 0;
 }
 
-/* Reads one monitor event and counts the connection in or out. */
+/* Reads the monitor's waiting events and counts connections in and out.
+ * Called on every turn, not only when the poller names the monitor: the
+ * poller names the first ready socket, and a busy router would otherwise
+ * keep the monitor's queue growing. */
 static void s_on_monitor (broker_t *self)
 {
-    zmsg_t *msg = zmsg_recv (self->monitor);
-    zframe_t *f = msg ? zmsg_first (msg) : NULL;
-    if (f && zframe_size (f) >= sizeof (uint16_t)) {
-        uint16_t event;
-        memcpy (&event, zframe_data (f), sizeof event);
-        if (event == ZMQ_EVENT_ACCEPTED)
-            self->connections++;
-        else if (event == ZMQ_EVENT_DISCONNECTED && self->connections > 0)
-            self->connections--;
+    while (zsock_events (self->monitor) & ZMQ_POLLIN) {
+        zmsg_t *msg = zmsg_recv (self->monitor);
+        if (!msg)
+            break; /* interrupted */
+        zframe_t *f = zmsg_first (msg);
+        if (f && zframe_size (f) >= sizeof (uint16_t)) {
+            uint16_t event;
+            memcpy (&event, zframe_data (f), sizeof event);
+            if (event == ZMQ_EVENT_ACCEPTED)
+                self->connections++;
+            else if (event == ZMQ_EVENT_DISCONNECTED && self->connections > 0)
+                self->connections--;
+        }
+        zmsg_destroy (&msg);
     }
-    zmsg_destroy (&msg);
 }
 
 /* Answers a message that arrives after the study ended with Bye, if it
@@ -789,10 +796,9 @@ static void s_release_peers (broker_t *self, zpoller_t *poller, const char *why)
             if (term)
                 break;
         }
-        else if (which == self->monitor)
-            s_on_monitor (self);
         else if (which == self->router)
             s_answer_bye (self, &env);
+        s_on_monitor (self);
     }
     log_debug ("peers released", "ms=%lld connections=%d",
                (long long) (zclock_mono () - start), self->connections);
@@ -847,8 +853,7 @@ static int s_broker_loop (broker_t *self)
                 break;
             }
         }
-        if (which == self->monitor)
-            s_on_monitor (self);
+        s_on_monitor (self);
         /* Drain everything that is waiting before looking at timers. */
         while (rc < 0 && which == self->router) {
             rc = s_broker_recv (self, now);

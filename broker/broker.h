@@ -31,7 +31,8 @@ void broker_args_defaults (broker_args_t *args);
 
 /* Runs the study to the end: plans units (skipping episodes the database
  * already holds), serves the study blob, leases units, reissues expired
- * leases, tells the collector to finalize, says Bye to every peer, returns.
+ * leases, tells the collector to finalize, says Bye to every peer and waits
+ * (briefly: they leave at once) until their connections have closed, returns.
  * Returns 0 when the study is complete and summarised, 1 on bad input
  * (spec, study area), 2 on a database error, 3 on an internal error; the
  * reason is logged. If interrupted (zsys_interrupted or a $TERM on the
@@ -39,8 +40,9 @@ void broker_args_defaults (broker_args_t *args);
 int broker_run (const broker_args_t *args);
 
 /* zactor body running broker_run; args is a broker_args_t* that must outlive
- * the actor. Signals the pipe when ready, and its exit code as
- * "DONE <code>" before exiting. */
+ * the actor. Signals the pipe when ready, sends "LISTENING" once its socket
+ * is bound (a study that cannot be prepared never gets there), and its exit
+ * code as "DONE <code>" before exiting. */
 void broker_actor (zsock_t *pipe, void *args);
 
 #endif

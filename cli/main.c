@@ -6,11 +6,11 @@
  *   resil synth outages ...                                (cli/synth_cmd.c)
  *
  * Validates the study, makes sure a database is there (a project-owned local
- * PostgreSQL/PostGIS cluster when --db is not given), starts a broker, N
- * workers and a collector as in-process actors talking over ipc:// sockets
- * (the same code and protocol as the separate programs), waits for the study
- * to finish and prints only the summary table on stdout. Progress and logs
- * go to stderr.
+ * PostgreSQL/PostGIS cluster when --db is not given), starts a broker and,
+ * once it listens, N workers and a collector as in-process actors talking
+ * over ipc:// sockets (the same code and protocol as the separate programs),
+ * waits for the study to finish and prints only the summary table on stdout.
+ * Progress and logs go to stderr.
  */
 #include "broker.h"
 #include "collector.h"

@@ -450,6 +450,10 @@ static int s_poll_once (collector_t *self)
         while (self->n_pending < BATCH_UNITS && (zsock_events (self->pull) & ZMQ_POLLIN));
     } else if (which && which == (void *) self->dealer) {
         if (s_on_broker (self)) {
+            /* Bye: store what is pending, then leave at once, with no
+             * reconnect. Its Acks may not reach the broker, which has
+             * finished; they are dropped on close (linger 0), and a broker
+             * resuming the study plans from what is stored, not from Acks. */
             s_flush (self);
             return 0;
         }

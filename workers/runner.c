@@ -319,7 +319,7 @@ void runner_actor (zsock_t *pipe, void *args)
     wire_thread_stop ();
 }
 
-int runner_send_study (zactor_t *runner, uint8_t *blob, size_t len, const uint8_t hash[32])
+int runner_send_study (zsock_t *runner, uint8_t *blob, size_t len, const uint8_t hash[32])
 {
     study_cmd_t c;
     memset (&c, 0, sizeof c);
@@ -333,12 +333,12 @@ int runner_send_study (zactor_t *runner, uint8_t *blob, size_t len, const uint8_
     return 0;
 }
 
-int runner_send_unit (zactor_t *runner, const runner_unit_t *unit)
+int runner_send_unit (zsock_t *runner, const runner_unit_t *unit)
 {
     return zsock_send (runner, "sb", "UNIT", unit, sizeof *unit);
 }
 
-int runner_recv (zactor_t *runner, runner_reply_t *out, zframe_t **result)
+int runner_recv (zsock_t *runner, runner_reply_t *out, zframe_t **result)
 {
     if (result)
         *result = NULL;

@@ -5,9 +5,10 @@
  * Building the engine for a city area, building a damage sampler and
  * running a unit's episodes each take long enough to miss heartbeats, so
  * they run here while the worker's socket thread (worker.c) keeps talking
- * to the broker. The two threads share nothing but this actor's pipe: one
- * command goes in, exactly one reply comes out, and the worker sends the
- * next command only after the reply.
+ * to the broker. The two threads share nothing but a pipe (a pair of
+ * inproc PAIR sockets, zsys_create_pipe): one command goes in, exactly one
+ * reply comes out, and the worker sends the next command only after the
+ * reply.
  */
 #ifndef RESIL_RUNNER_H
 #define RESIL_RUNNER_H
@@ -33,22 +34,27 @@ typedef struct {
     char study_id[128];   /* RUNNER_READY: the id inside the blob */
 } runner_reply_t;
 
-/* zactor body; args is the worker's name (a const char * that outlives the
- * actor), written into every UnitResult. */
+/* The compute thread's body, with a zactor's signature: pipe is its end of
+ * the pipe (signalled once ready; any message while a unit runs, such as
+ * $TERM, stops it between episodes, and $TERM ends it), args the worker's
+ * name (a const char * that outlives the thread), written into every
+ * UnitResult. The caller keeps pipe. */
 void runner_actor (zsock_t *pipe, void *args);
+
+/* runner below is the worker's end of the pipe. */
 
 /* Hands a fetched blob to the runner, which verifies that its SHA-256 is
  * hash, unpacks it and builds the engine, replacing any previous study.
  * Takes ownership of blob (malloc'd) whatever the outcome. Replies
  * RUNNER_READY. Returns 0, or -1 when the command could not be sent. */
-int runner_send_study (zactor_t *runner, uint8_t *blob, size_t len, const uint8_t hash[32]);
+int runner_send_study (zsock_t *runner, uint8_t *blob, size_t len, const uint8_t hash[32]);
 
 /* Asks the runner to run a unit of the current study. Replies
  * RUNNER_RESULT, with the packed result Envelope when ok. 0 / -1. */
-int runner_send_unit (zactor_t *runner, const runner_unit_t *unit);
+int runner_send_unit (zsock_t *runner, const runner_unit_t *unit);
 
 /* Receives one reply into *out; *result (may be NULL) gets the packed
  * Envelope of a successful unit, owned by the caller. 0 / -1. */
-int runner_recv (zactor_t *runner, runner_reply_t *out, zframe_t **result);
+int runner_recv (zsock_t *runner, runner_reply_t *out, zframe_t **result);
 
 #endif

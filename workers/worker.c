@@ -20,6 +20,7 @@
 #include "wire.h"
 
 #include <inttypes.h>
+#include <pthread.h>
 #include <stdbool.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -68,8 +69,12 @@ typedef struct {
     uint64_t n_chunks, next_chunk, chunks_got;
     uint32_t in_flight;
 
+    /* The compute thread (runner.c) and the two ends of its pipe. */
+    zsock_t *runner;          /* this thread's end */
+    zsock_t *runner_end;      /* the compute thread's end, closed by it */
+    pthread_t runner_thread;
+    bool runner_started;
     /* The study the runner holds (have_study) or is loading (installing). */
-    zactor_t *runner;
     bool runner_busy, installing;
     bool have_study;
     uint8_t hash[32];
@@ -529,9 +534,50 @@ static int s_nap (worker_t *self, uint32_t ms)
     return rc;
 }
 
+/* ---- The compute thread ------------------------------------------------- */
+
+/* The compute thread is a joinable pthread, not a zactor: a zactor's thread
+ * is detached and closes its end of the pipe only after it has signalled
+ * that it is done, so the worker could reach the process's exit while that
+ * socket was still open - and CZMQ's exit handler then sleeps 200 ms (it
+ * waits for actors it suspects are still closing sockets). Joining the
+ * thread makes the exit wait for exactly what it must. */
+static void *s_runner_thread (void *arg)
+{
+    worker_t *self = arg;
+    runner_actor (self->runner_end, self->name);
+    zsock_destroy (&self->runner_end);
+    return NULL;
+}
+
+static int s_runner_start (worker_t *self)
+{
+    self->runner = zsys_create_pipe (&self->runner_end);
+    if (!self->runner)
+        return -1;
+    if (pthread_create (&self->runner_thread, NULL, s_runner_thread, self) != 0) {
+        zsock_destroy (&self->runner_end);
+        zsock_destroy (&self->runner);
+        return -1;
+    }
+    self->runner_started = true;
+    return zsock_wait (self->runner) == 0 ? 0 : -1;
+}
+
+/* $TERM stops the compute thread between episodes; then it is joined. */
+static void s_runner_stop (worker_t *self)
+{
+    if (self->runner_started) {
+        zstr_send (self->runner, "$TERM");
+        pthread_join (self->runner_thread, NULL);
+        self->runner_started = false;
+    }
+    zsock_destroy (&self->runner);
+}
+
 static void s_worker_free (worker_t *self)
 {
-    zactor_destroy (&self->runner); /* $TERM stops it between episodes */
+    s_runner_stop (self);
     s_fetch_cancel (self);
     free (self->queue);
     zsock_destroy (&self->push);
@@ -647,9 +693,9 @@ static int s_worker_main (const worker_args_t *args, zsock_t *pipe)
         snprintf (self.name, sizeof self.name, "%s", args->name);
     else
         wire_peer_name (self.name, sizeof self.name);
-    self.runner = zactor_new (runner_actor, self.name);
-    if (!self.runner) {
+    if (s_runner_start (&self) != 0) {
         log_error ("cannot start the compute thread", NULL);
+        s_worker_free (&self);
         return 3;
     }
     if (s_connect_broker (&self) != 0) {
