@@ -51,6 +51,11 @@ phase_done tests
 
 [ "${RESIL_TEST_SANITIZERS:-1}" = 0 ] && exit 0
 
+# Instrumented programs run several times slower (TSan 5-15x): the
+# end-to-end tests give them a heartbeat of 1 s instead of 200 ms, so that
+# liveness 3 does not mistake a busy peer for a dead one.
+export RESIL_TEST_HEARTBEAT_MS=1000
+
 # Configures tree $1 with the cmake options that follow and builds target
 # tests_$label: the four programs and the test programs of that ctest label.
 san_build() {

@@ -62,18 +62,18 @@ static void pipeline_start (pipeline_t *p, const char *conninfo, int n_workers, 
     char minw[16];
     snprintf (minw, sizeof minw, "%d", n_workers);
     char *bargv[] = {"resil-broker", "--db", tu_arg (conninfo), "--bind", p->broker_ep,
-                     "--lease", "30", "--heartbeat", "200", "--quiet",
+                     "--lease", "30", "--heartbeat", tu_heartbeat (), "--quiet",
                      "--min-workers", minw, s_spec, NULL};
     p->broker = tu_spawn (bargv, p->log, NULL);
     char *cargv[] = {"resil-collector", "--broker", p->broker_ep, "--bind", p->collector_ep,
-                     "--db", tu_arg (conninfo), "--heartbeat", "200", NULL};
+                     "--db", tu_arg (conninfo), "--heartbeat", tu_heartbeat (), NULL};
     p->collector = tu_spawn (cargv, p->log, NULL);
     p->n_workers = n_workers;
     for (int i = 0; i < n_workers; i++) {
         char name[32];
         snprintf (name, sizeof name, "w%d", i);
         char *wargv[] = {"resil-worker", "--broker", p->broker_ep, "--name", name,
-                         "--heartbeat", "200", NULL};
+                         "--heartbeat", tu_heartbeat (), NULL};
         p->workers[i] = tu_spawn (wargv, p->log, NULL);
     }
     assert_true (p->broker > 0 && p->collector > 0);

@@ -132,16 +132,16 @@ static void pipeline_run (const char *ci, const char *spec, int n, const char *t
     /* --min-workers: the broker holds units until every worker joined, so
      * that both workers take part. */
     char *bargv[] = {"resil-broker", "--db", tu_arg (ci), "--bind", p.broker_ep, "--lease", "30",
-                     "--heartbeat", "200", "--quiet", "--min-workers", minw, tu_arg (spec), NULL};
+                     "--heartbeat", tu_heartbeat (), "--quiet", "--min-workers", minw, tu_arg (spec), NULL};
     p.broker = tu_spawn (bargv, p.log, NULL);
     char *cargv[] = {"resil-collector", "--broker", p.broker_ep, "--bind", p.collector_ep,
-                     "--db", tu_arg (ci), "--heartbeat", "200", NULL};
+                     "--db", tu_arg (ci), "--heartbeat", tu_heartbeat (), NULL};
     p.collector = tu_spawn (cargv, p.log, NULL);
     for (int i = 0; i < n; i++) {
         char name[16];
         snprintf (name, sizeof name, "w%d", i);
         char *wargv[] = {"resil-worker", "--broker", p.broker_ep, "--name", name,
-                         "--heartbeat", "200", NULL};
+                         "--heartbeat", tu_heartbeat (), NULL};
         p.workers[i] = tu_spawn (wargv, p.log, NULL);
     }
     int rc = tu_wait (p.broker, 600);

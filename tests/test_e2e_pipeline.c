@@ -54,7 +54,7 @@ static pid_t spawn_broker (pipeline_t *p, const char *conninfo, const char *spec
     char minw[16];
     snprintf (minw, sizeof minw, "%d", p->min_workers);
     char *argv[] = {"resil-broker", "--db", tu_arg (conninfo), "--bind", p->broker_ep,
-                    "--lease", "20", "--heartbeat", "200", "--quiet",
+                    "--lease", "20", "--heartbeat", tu_heartbeat (), "--quiet",
                     "--min-workers", minw, tu_arg (spec), NULL};
     return tu_spawn (argv, p->log, NULL);
 }
@@ -64,7 +64,7 @@ static pid_t spawn_worker (pipeline_t *p, int i)
     char name[32];
     snprintf (name, sizeof name, "w%d", i);
     char *argv[] = {"resil-worker", "--broker", p->broker_ep, "--name", name,
-                    "--heartbeat", "200", NULL};
+                    "--heartbeat", tu_heartbeat (), NULL};
     return tu_spawn (argv, p->log, NULL);
 }
 
@@ -81,7 +81,7 @@ static void pipeline_start (pipeline_t *p, const char *conninfo, const char *spe
     p->min_workers = n_workers;
     p->broker = spawn_broker (p, conninfo, spec);
     char *cargv[] = {"resil-collector", "--broker", p->broker_ep, "--bind", p->collector_ep,
-                     "--db", tu_arg (conninfo), "--heartbeat", "200", NULL};
+                     "--db", tu_arg (conninfo), "--heartbeat", tu_heartbeat (), NULL};
     p->collector = tu_spawn (cargv, p->log, NULL);
     for (int i = 0; i < n_workers; i++)
         p->workers[i] = spawn_worker (p, i);

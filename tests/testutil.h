@@ -35,6 +35,16 @@ static inline char *tu_arg (const char *s)
     return (char *) (uintptr_t) s;
 }
 
+/* The heartbeat interval (ms, as an argument) the end-to-end tests give
+ * the programs: 200, or $RESIL_TEST_HEARTBEAT_MS. scripts/test.sh sets a
+ * longer one for the sanitizer trees, whose programs run several times
+ * slower: with liveness 3 a busy peer must still be told from a dead one. */
+static inline char *tu_heartbeat (void)
+{
+    const char *v = getenv ("RESIL_TEST_HEARTBEAT_MS");
+    return tu_arg (v && *v ? v : "200");
+}
+
 /* The base conninfo, or a test failure when the suite was started without
  * a database (scripts/test.sh sets it). */
 static inline const char *tu_base_conninfo (void)
