@@ -90,8 +90,9 @@ static int s_wait_actor (zactor_t *actor, bool listening)
 /* Waits for the broker's "DONE <code>" and returns the code. The collector
  * may end first: with 0 when it left on the broker's Bye (the broker then
  * waits for it to hang up before it ends), and it is then destroyed here.
- * With any other code it failed (it leaves on its own only on an error it
- * cannot wait out, such as a failed migration), the study cannot finish,
+ * With any other code, unless interrupted, it failed (it leaves on its own
+ * only on an error it cannot wait out, such as a failed migration), the
+ * study cannot finish,
  * its code is returned at once (EXIT_INTERNAL when it gave none) and
  * *failed set; the caller then stops the broker. */
 static int s_wait_study (zactor_t *broker, zactor_t **collector_p, bool *failed)
@@ -109,7 +110,8 @@ static int s_wait_study (zactor_t *broker, zactor_t **collector_p, bool *failed)
         int crc = s_wait_actor (*collector_p, false);
         zpoller_remove (poller, *collector_p);
         zactor_destroy (collector_p);
-        if (crc != EXIT_OK) {
+        /* Interrupted, every actor stops: the broker's code follows. */
+        if (crc != EXIT_OK && !zsys_interrupted) {
             log_error ("the collector stopped before the study ended; stopping the study",
                        "code=%d", crc);
             rc = crc > EXIT_OK ? crc : EXIT_INTERNAL;
