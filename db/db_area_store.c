@@ -4,9 +4,13 @@
  * then nodes, components, customers, patches, depots and feeders, and the
  * sewer layer when the area has one, all as geometries in the area's SRID.
  *
- * Rows go through COPY in text format (db_int.h), flushed every megabyte so
- * a city area never sits in memory twice. An area is keyed by its name and
- * stored once: storing it again finds it and leaves it as it is.
+ * Rows go through COPY in binary format (db_int.h), flushed every megabyte
+ * so a city area never sits in memory twice; the three large tables get a
+ * partition of their own per area whose indexes are built after its rows
+ * are in (s_store_partition). Storing the city this way takes about a
+ * quarter of the time of a text COPY into the indexed tables
+ * (docs/benchmarks.md). An area is keyed by its name and stored once:
+ * storing it again finds it and leaves it as it is.
  */
 #include "db.h"
 #include "db_int.h"
@@ -62,17 +66,17 @@ int db_area_check (const area_t *a, char *err, size_t err_len)
 static void s_put_feeder (sbuf_t *b, uint32_t feeder)
 {
     if (feeder == UINT32_MAX)
-        sbuf_printf (b, "\\N");
+        db_bin_null (b);
     else
-        sbuf_printf (b, "%u", feeder);
+        db_bin_int4 (b, (int32_t) feeder);
 }
 
 /* What the row writers of one area share: the area and its id, and what is
  * derived from it for the rows. */
 typedef struct {
     const area_t *a;
-    const char *area_id;
-    int srid;
+    int32_t area_id;
+    int32_t srid;
     uint32_t *node_feeder; /* per node, its feeder; UINT32_MAX when none reaches it */
     uint32_t *f_edges;     /* per feeder: components */
     uint32_t *f_points;    /* per feeder: customer points */
@@ -146,15 +150,15 @@ static int s_sewer_kinds (rows_t *r, char *err, size_t err_len)
     return 0;
 }
 
-/* Appends row i of one table as COPY text. */
+/* Appends row i of one table in binary COPY format. */
 typedef void (*row_fn_t) (const rows_t *r, uint32_t i, sbuf_t *b);
 
-/* One COPY statement sql of n rows, row i written by row. 0 / -1. */
+/* One binary COPY statement sql of n rows, row i written by row. 0 / -1. */
 static int s_copy_rows (PGconn *conn, const rows_t *r, const char *sql, const char *step,
                         uint32_t n, row_fn_t row, char *err, size_t err_len)
 {
     db_copy_t c;
-    if (db_copy_begin (&c, conn, sql, step, err, err_len) != 0)
+    if (db_copy_begin_binary (&c, conn, sql, step, err, err_len) != 0)
         return -1;
     int rc = 0;
     for (uint32_t i = 0; rc == 0 && i < n; i++) {
@@ -166,115 +170,184 @@ static int s_copy_rows (PGconn *conn, const rows_t *r, const char *sql, const ch
 
 static void s_node_row (const rows_t *r, uint32_t i, sbuf_t *b)
 {
-    sbuf_printf (b, "%s\t%u\t", r->area_id, i);
+    db_bin_row (b, 4);
+    db_bin_int4 (b, r->area_id);
+    db_bin_int4 (b, (int32_t) i);
     s_put_feeder (b, r->node_feeder[i]);
-    sbuf_printf (b, "\tSRID=%d;POINT(%.17g %.17g)\n", r->srid, r->a->node_x[i], r->a->node_y[i]);
+    db_bin_point (b, r->srid, r->a->node_x[i], r->a->node_y[i]);
 }
 
 static void s_component_row (const rows_t *r, uint32_t e, sbuf_t *b)
 {
     const area_t *a = r->a;
     uint32_t u = a->edge_from[e], v = a->edge_to[e];
-    sbuf_printf (b, "%s\t%u\t%s\t%u\t%s\t%.9g\t%.17g\t%u\t%u\t%u\t"
-                    "SRID=%d;LINESTRING(%.17g %.17g,%.17g %.17g)\n",
-                 r->area_id, e, comp_kind_name (a->edge_kind[e]), a->edge_feeder[e],
-                 db_bool_text (a->edge_overhead[e]), (double) a->edge_veg[e], a->edge_length[e],
-                 a->edge_patch[e], u, v, r->srid, a->node_x[u], a->node_y[u], a->node_x[v],
-                 a->node_y[v]);
+    double x[2] = {a->node_x[u], a->node_x[v]}, y[2] = {a->node_y[u], a->node_y[v]};
+    db_bin_row (b, 11);
+    db_bin_int4 (b, r->area_id);
+    db_bin_int4 (b, (int32_t) e);
+    db_bin_text (b, comp_kind_name (a->edge_kind[e]));
+    db_bin_int4 (b, (int32_t) a->edge_feeder[e]);
+    db_bin_bool (b, a->edge_overhead[e]);
+    db_bin_float4 (b, a->edge_veg[e]);
+    db_bin_float8 (b, a->edge_length[e]);
+    db_bin_int4 (b, (int32_t) a->edge_patch[e]);
+    db_bin_int4 (b, (int32_t) u);
+    db_bin_int4 (b, (int32_t) v);
+    db_bin_linestring (b, r->srid, x, y, 2);
 }
 
 static void s_customer_row (const rows_t *r, uint32_t k, sbuf_t *b)
 {
     const area_t *a = r->a;
-    sbuf_printf (b, "%s\t%u\t%u\t", r->area_id, k, a->cust_node[k]);
+    db_bin_row (b, 6);
+    db_bin_int4 (b, r->area_id);
+    db_bin_int4 (b, (int32_t) k);
+    db_bin_int4 (b, (int32_t) a->cust_node[k]);
     s_put_feeder (b, r->node_feeder[a->cust_node[k]]);
-    sbuf_printf (b, "\t%u\tSRID=%d;POINT(%.17g %.17g)\n", a->cust_count[k], r->srid, a->cust_x[k],
-                 a->cust_y[k]);
+    db_bin_int4 (b, (int32_t) a->cust_count[k]);
+    db_bin_point (b, r->srid, a->cust_x[k], a->cust_y[k]);
 }
 
 /* A patch: its axis-aligned box as a closed counter-clockwise ring. */
 static void s_patch_row (const rows_t *r, uint32_t p, sbuf_t *b)
 {
-    const double *x = r->a->patch_box + 4 * (size_t) p;
-    sbuf_printf (b,
-                 "%s\t%u\tSRID=%d;POLYGON((%.17g %.17g,%.17g %.17g,%.17g %.17g,"
-                 "%.17g %.17g,%.17g %.17g))\n",
-                 r->area_id, p, r->srid, x[0], x[1], x[2], x[1], x[2], x[3], x[0], x[3], x[0],
-                 x[1]);
+    db_bin_row (b, 3);
+    db_bin_int4 (b, r->area_id);
+    db_bin_int4 (b, (int32_t) p);
+    db_bin_box (b, r->srid, r->a->patch_box + 4 * (size_t) p);
 }
 
 static void s_depot_row (const rows_t *r, uint32_t d, sbuf_t *b)
 {
-    sbuf_printf (b, "%s\t%u\tSRID=%d;POINT(%.17g %.17g)\n", r->area_id, d, r->srid,
-                 r->a->depot_x[d], r->a->depot_y[d]);
+    db_bin_row (b, 3);
+    db_bin_int4 (b, r->area_id);
+    db_bin_int4 (b, (int32_t) d);
+    db_bin_point (b, r->srid, r->a->depot_x[d], r->a->depot_y[d]);
 }
 
 static void s_feeder_row (const rows_t *r, uint32_t f, sbuf_t *b)
 {
-    sbuf_printf (b, "%s\t%u\t%u\t%u\t%u\t%" PRIu64 "\n", r->area_id, f, r->a->feeder_root[f],
-                 r->f_edges[f], r->f_points[f], r->f_cust[f]);
+    db_bin_row (b, 6);
+    db_bin_int4 (b, r->area_id);
+    db_bin_int4 (b, (int32_t) f);
+    db_bin_int4 (b, (int32_t) r->a->feeder_root[f]);
+    db_bin_int4 (b, (int32_t) r->f_edges[f]);
+    db_bin_int4 (b, (int32_t) r->f_points[f]);
+    db_bin_int8 (b, (int64_t) r->f_cust[f]);
 }
 
 static void s_sewer_node_row (const rows_t *r, uint32_t n, sbuf_t *b)
 {
     static const char *const kind_names[] = {"junction", "wet_well", "outfall"};
-    sbuf_printf (b, "%s\t%u\t%s\tSRID=%d;POINT(%.17g %.17g)\n", r->area_id, n,
-                 kind_names[r->sewer_kind[n]], r->srid, r->a->sewer_x[n], r->a->sewer_y[n]);
+    db_bin_row (b, 4);
+    db_bin_int4 (b, r->area_id);
+    db_bin_int4 (b, (int32_t) n);
+    db_bin_text (b, kind_names[r->sewer_kind[n]]);
+    db_bin_point (b, r->srid, r->a->sewer_x[n], r->a->sewer_y[n]);
 }
 
 static void s_conduit_row (const rows_t *r, uint32_t k, sbuf_t *b)
 {
     const area_t *a = r->a;
-    sbuf_printf (b, "%s\t%u\t%u\t%u\t%.17g\tSRID=%d;LINESTRING(", r->area_id, k,
-                 a->conduit_from[k], a->conduit_to[k], a->conduit_length[k], r->srid);
-    for (uint32_t v = a->conduit_vert[k]; v < a->conduit_vert[k + 1]; v++)
-        sbuf_printf (b, "%s%.17g %.17g", v > a->conduit_vert[k] ? "," : "", a->vert_x[v],
-                     a->vert_y[v]);
-    sbuf_printf (b, ")\n");
+    uint32_t v0 = a->conduit_vert[k];
+    db_bin_row (b, 6);
+    db_bin_int4 (b, r->area_id);
+    db_bin_int4 (b, (int32_t) k);
+    db_bin_int4 (b, (int32_t) a->conduit_from[k]);
+    db_bin_int4 (b, (int32_t) a->conduit_to[k]);
+    db_bin_float8 (b, a->conduit_length[k]);
+    db_bin_linestring (b, r->srid, a->vert_x + v0, a->vert_y + v0, a->conduit_vert[k + 1] - v0);
 }
 
 static void s_pump_row (const rows_t *r, uint32_t p, sbuf_t *b)
 {
     const area_t *a = r->a;
     uint32_t w = a->pump_node[p], bus = a->pump_power_node[p];
-    sbuf_printf (b, "%s\t%u\t%u\t%u\t", r->area_id, p, w, bus);
+    db_bin_row (b, 6);
+    db_bin_int4 (b, r->area_id);
+    db_bin_int4 (b, (int32_t) p);
+    db_bin_int4 (b, (int32_t) w);
+    db_bin_int4 (b, (int32_t) bus);
     s_put_feeder (b, r->node_feeder[bus]);
-    sbuf_printf (b, "\tSRID=%d;POINT(%.17g %.17g)\n", r->srid, a->sewer_x[w], a->sewer_y[w]);
+    db_bin_point (b, r->srid, a->sewer_x[w], a->sewer_y[w]);
+}
+
+/* Rows of one of the per-area partitions of resil.nodes, components and
+ * customers (schemas/008_area_partitions.sql): a fresh table in
+ * resil_parts, loaded with no index to maintain, then attached, which
+ * builds the parent's indexes (primary key, GiST, feeder) on the loaded
+ * rows in one pass each - a third of the cost of updating them row by row.
+ * The CHECK on area_id is what lets the attach skip its scan for rows
+ * outside the partition; FREEZE, allowed because the table is new in this
+ * transaction, spares autovacuum a later pass over every page. With
+ * analyse the partition is analysed at once: the spatial joins that follow
+ * an import (outage counting, survey points, flood footprints: all on
+ * customers) pick plans 10x slower without statistics; the other tables
+ * are only ever read by area and id, and autovacuum analyses them soon
+ * after. Table names are built from the area's integer id, as identifiers
+ * cannot be parameters. 0 / -1. */
+static int s_store_partition (PGconn *conn, const rows_t *r, const char *table,
+                              const char *columns, uint32_t n, row_fn_t row, int analyse,
+                              char *err, size_t err_len)
+{
+    char sql[512], step[96], part[96];
+    int id = (int) r->area_id;
+    snprintf (part, sizeof part, "resil_parts.%s_%d", table, id);
+    snprintf (step, sizeof step, "storing resil.%s", table);
+    snprintf (sql, sizeof sql,
+              "CREATE TABLE %s (LIKE resil.%s INCLUDING DEFAULTS INCLUDING CONSTRAINTS, "
+              "CHECK (area_id = %d))",
+              part, table, id);
+    if (db_exec_cmd (conn, sql, step, err, err_len) != 0)
+        return -1;
+    snprintf (sql, sizeof sql, "COPY %s (%s) FROM STDIN (FORMAT binary, FREEZE)", part, columns);
+    if (s_copy_rows (conn, r, sql, step, n, row, err, err_len) != 0)
+        return -1;
+    snprintf (sql, sizeof sql, "ALTER TABLE resil.%s ATTACH PARTITION %s FOR VALUES IN (%d)",
+              table, part, id);
+    if (db_exec_cmd (conn, sql, step, err, err_len) != 0)
+        return -1;
+    if (!analyse)
+        return 0;
+    snprintf (sql, sizeof sql, "ANALYZE %s", part);
+    return db_exec_cmd (conn, sql, step, err, err_len);
 }
 
 /* The power side's rows: nodes, components, customers, patches, depots,
  * and feeders with their sizes, for analysts joining results to feeders. */
-static int s_store_area_rows (PGconn *conn, const area_t *a, const char *area_id, char *err,
+static int s_store_area_rows (PGconn *conn, const area_t *a, int32_t area_id, char *err,
                               size_t err_len)
 {
-    rows_t r = {.a = a, .area_id = area_id, .srid = (int) a->srid};
+    rows_t r = {.a = a, .area_id = area_id, .srid = a->srid};
     int rc = s_node_feeders (&r, err, err_len);
     if (rc == 0)
         rc = s_feeder_sizes (&r, err, err_len);
     if (rc == 0)
-        rc = s_copy_rows (conn, &r, "COPY resil.nodes (area_id, node_id, feeder, geom) FROM STDIN",
-                          "storing resil.nodes", a->n_nodes, s_node_row, err, err_len);
+        rc = s_store_partition (conn, &r, "nodes", "area_id, node_id, feeder, geom", a->n_nodes,
+                                s_node_row, 0, err, err_len);
+    if (rc == 0)
+        rc = s_store_partition (conn, &r, "components",
+                                "area_id, edge_id, kind, feeder, overhead, veg, length_m, "
+                                "patch, from_node, to_node, geom",
+                                a->n_edges, s_component_row, 0, err, err_len);
+    if (rc == 0)
+        rc = s_store_partition (conn, &r, "customers",
+                                "area_id, cust_id, node_id, feeder, customers, geom",
+                                a->n_customers, s_customer_row, 1, err, err_len);
     if (rc == 0)
         rc = s_copy_rows (conn, &r,
-                          "COPY resil.components (area_id, edge_id, kind, feeder, overhead, veg, "
-                          "length_m, patch, from_node, to_node, geom) FROM STDIN",
-                          "storing resil.components", a->n_edges, s_component_row, err, err_len);
-    if (rc == 0)
-        rc = s_copy_rows (conn, &r,
-                          "COPY resil.customers (area_id, cust_id, node_id, feeder, customers, "
-                          "geom) FROM STDIN",
-                          "storing resil.customers", a->n_customers, s_customer_row, err,
-                          err_len);
-    if (rc == 0)
-        rc = s_copy_rows (conn, &r, "COPY resil.patches (area_id, patch_id, geom) FROM STDIN",
+                          "COPY resil.patches (area_id, patch_id, geom) FROM STDIN "
+                          "(FORMAT binary)",
                           "storing resil.patches", a->n_patches, s_patch_row, err, err_len);
     if (rc == 0)
-        rc = s_copy_rows (conn, &r, "COPY resil.depots (area_id, depot_id, geom) FROM STDIN",
+        rc = s_copy_rows (conn, &r,
+                          "COPY resil.depots (area_id, depot_id, geom) FROM STDIN "
+                          "(FORMAT binary)",
                           "storing resil.depots", a->n_depots, s_depot_row, err, err_len);
     if (rc == 0)
         rc = s_copy_rows (conn, &r,
                           "COPY resil.feeders (area_id, feeder_id, root_node, n_components, "
-                          "n_customer_points, n_customers) FROM STDIN",
+                          "n_customer_points, n_customers) FROM STDIN (FORMAT binary)",
                           "storing resil.feeders", a->n_feeders, s_feeder_row, err, err_len);
     s_rows_free (&r);
     return rc;
@@ -290,24 +363,25 @@ static int s_store_sewer_rows (PGconn *conn, const area_t *a, const char *area_i
     char why[256];
     if (area_validate (a, why, sizeof why) != 0)
         return err_fail (err, err_len, "area %s: %s", a->name, why);
-    rows_t r = {.a = a, .area_id = area_id, .srid = (int) a->srid};
+    rows_t r = {.a = a, .area_id = (int32_t) strtol (area_id, NULL, 10), .srid = a->srid};
     int rc = s_sewer_kinds (&r, err, err_len);
     if (rc == 0)
         rc = s_node_feeders (&r, err, err_len);
     if (rc == 0)
         rc = s_copy_rows (conn, &r,
-                          "COPY resil.sewer_nodes (area_id, sewer_node_id, kind, geom) FROM STDIN",
+                          "COPY resil.sewer_nodes (area_id, sewer_node_id, kind, geom) FROM STDIN "
+                          "(FORMAT binary)",
                           "storing resil.sewer_nodes", a->n_sewer_nodes, s_sewer_node_row, err,
                           err_len);
     if (rc == 0)
         rc = s_copy_rows (conn, &r,
                           "COPY resil.conduits (area_id, conduit_id, from_node, to_node, "
-                          "length_m, geom) FROM STDIN",
+                          "length_m, geom) FROM STDIN (FORMAT binary)",
                           "storing resil.conduits", a->n_conduits, s_conduit_row, err, err_len);
     if (rc == 0)
         rc = s_copy_rows (conn, &r,
                           "COPY resil.pumps (area_id, pump_id, sewer_node_id, power_node, "
-                          "feeder, geom) FROM STDIN",
+                          "feeder, geom) FROM STDIN (FORMAT binary)",
                           "storing resil.pumps", a->n_pumps, s_pump_row, err, err_len);
     s_rows_free (&r);
     if (rc != 0)
@@ -377,15 +451,11 @@ int db_area_put (PGconn *conn, const area_t *a, char *area_id, size_t id_len, ch
         return -1;
     snprintf (area_id, id_len, "%s", PQgetvalue (r, 0, 0));
     PQclear (r);
-    if (s_store_area_rows (conn, a, area_id, err, err_len) != 0)
+    if (s_store_area_rows (conn, a, (int32_t) strtol (area_id, NULL, 10), err, err_len) != 0)
         return -1;
     if (a->sewer_x && s_store_sewer_rows (conn, a, area_id, err, err_len) != 0)
         return -1;
-    /* A bulk load leaves the planner without statistics until autovacuum
-     * runs; the spatial joins that follow an import (outage counting) then
-     * pick plans that are 10x slower. ANALYZE samples, so this is cheap. */
-    return db_exec_cmd (conn, "ANALYZE resil.nodes, resil.components, resil.customers",
-                        "storing the area: ANALYZE", err, err_len);
+    return 0;
 }
 
 /* The public face of db_area_put. An importer that must do more in the same

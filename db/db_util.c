@@ -1,8 +1,9 @@
 /*
  * db_util.c - the helpers every database module shares (see db_int.h): the
  * text buffer COPY rows and array literals are built in, query wrappers
- * that turn a failed result into "<step>: <reason>", and COPY in text
- * format with every PQputCopyData / PQputCopyEnd / PQgetResult checked.
+ * that turn a failed result into "<step>: <reason>", and COPY in text and
+ * binary format with every PQputCopyData / PQputCopyEnd / PQgetResult
+ * checked.
  */
 #include "db_int.h"
 #include "errmsg.h"
@@ -174,6 +175,15 @@ int db_copy_row_done (db_copy_t *c, char *err, size_t err_len)
 int db_copy_end (db_copy_t *c, int ok, char *err, size_t err_len)
 {
     int rc = 0;
+    /* The binary trailer: a field count of -1. */
+    if (ok && c->binary) {
+        static const char trailer[2] = {'\xff', '\xff'};
+        sbuf_reserve (&c->buf, sizeof trailer);
+        if (!c->buf.failed) {
+            memcpy (c->buf.data + c->buf.len, trailer, sizeof trailer);
+            c->buf.len += sizeof trailer;
+        }
+    }
     if (ok && s_copy_flush (c, err, err_len) != 0)
         ok = 0, rc = -1;
     if (PQputCopyEnd (c->conn, ok ? NULL : "aborted by client") != 1) {
@@ -220,4 +230,145 @@ int db_copy_buffer (PGconn *conn, const char *sql, sbuf_t *b, const char *step, 
     c.buf = *b;
     memset (b, 0, sizeof *b);
     return db_copy_end (&c, 1, err, err_len);
+}
+
+/* ---- COPY in binary format -------------------------------------------- */
+
+/* Appends n raw bytes. */
+static void s_put (sbuf_t *b, const void *p, size_t n)
+{
+    sbuf_reserve (b, n);
+    if (b->failed)
+        return;
+    memcpy (b->data + b->len, p, n);
+    b->len += n;
+}
+
+/* Appends v's low `bytes` bytes, most significant first (network order). */
+static void s_put_be (sbuf_t *b, uint64_t v, int bytes)
+{
+    unsigned char o[8];
+    for (int i = 0; i < bytes; i++)
+        o[i] = (unsigned char) (v >> (8 * (bytes - 1 - i)));
+    s_put (b, o, (size_t) bytes);
+}
+
+/* Appends v's low `bytes` bytes, least significant first (EWKB's NDR). */
+static void s_put_le (sbuf_t *b, uint64_t v, int bytes)
+{
+    unsigned char o[8];
+    for (int i = 0; i < bytes; i++)
+        o[i] = (unsigned char) (v >> (8 * i));
+    s_put (b, o, (size_t) bytes);
+}
+
+static uint64_t s_bits64 (double v)
+{
+    uint64_t u;
+    memcpy (&u, &v, sizeof u);
+    return u;
+}
+
+int db_copy_begin_binary (db_copy_t *c, PGconn *conn, const char *sql, const char *step,
+                          char *err, size_t err_len)
+{
+    if (db_copy_begin (c, conn, sql, step, err, err_len) != 0)
+        return -1;
+    c->binary = 1;
+    /* Signature, flags (no OIDs), header extension length 0. */
+    static const char sig[11] = {'P', 'G', 'C', 'O', 'P', 'Y', '\n', '\xff', '\r', '\n', '\0'};
+    s_put (&c->buf, sig, sizeof sig);
+    s_put_be (&c->buf, 0, 4);
+    s_put_be (&c->buf, 0, 4);
+    return 0;
+}
+
+void db_bin_row (sbuf_t *b, uint16_t n_fields) { s_put_be (b, n_fields, 2); }
+
+void db_bin_null (sbuf_t *b) { s_put_be (b, 0xffffffffu, 4); }
+
+void db_bin_int4 (sbuf_t *b, int32_t v)
+{
+    s_put_be (b, 4, 4);
+    s_put_be (b, (uint32_t) v, 4);
+}
+
+void db_bin_int8 (sbuf_t *b, int64_t v)
+{
+    s_put_be (b, 8, 4);
+    s_put_be (b, (uint64_t) v, 8);
+}
+
+void db_bin_float4 (sbuf_t *b, float v)
+{
+    uint32_t u;
+    memcpy (&u, &v, sizeof u);
+    s_put_be (b, 4, 4);
+    s_put_be (b, u, 4);
+}
+
+void db_bin_float8 (sbuf_t *b, double v)
+{
+    s_put_be (b, 8, 4);
+    s_put_be (b, s_bits64 (v), 8);
+}
+
+void db_bin_bool (sbuf_t *b, int v)
+{
+    s_put_be (b, 1, 4);
+    s_put_be (b, v ? 1 : 0, 1);
+}
+
+void db_bin_text (sbuf_t *b, const char *s)
+{
+    size_t n = strlen (s);
+    s_put_be (b, (uint32_t) n, 4);
+    s_put (b, s, n);
+}
+
+/* EWKB geometry types and the flag saying an SRID follows the type. */
+#define EWKB_POINT 1u
+#define EWKB_LINESTRING 2u
+#define EWKB_POLYGON 3u
+#define EWKB_SRID_FLAG 0x20000000u
+
+/* The field length and the EWKB header: byte order, type, SRID. */
+static void s_ewkb_head (sbuf_t *b, size_t payload, uint32_t type, int32_t srid)
+{
+    s_put_be (b, (uint32_t) (1 + 4 + 4 + payload), 4);
+    s_put_le (b, 1, 1);
+    s_put_le (b, type | EWKB_SRID_FLAG, 4);
+    s_put_le (b, (uint32_t) srid, 4);
+}
+
+static void s_ewkb_xy (sbuf_t *b, double x, double y)
+{
+    s_put_le (b, s_bits64 (x), 8);
+    s_put_le (b, s_bits64 (y), 8);
+}
+
+void db_bin_point (sbuf_t *b, int32_t srid, double x, double y)
+{
+    s_ewkb_head (b, 16, EWKB_POINT, srid);
+    s_ewkb_xy (b, x, y);
+}
+
+void db_bin_linestring (sbuf_t *b, int32_t srid, const double *x, const double *y, uint32_t n)
+{
+    s_ewkb_head (b, 4 + 16 * (size_t) n, EWKB_LINESTRING, srid);
+    s_put_le (b, n, 4);
+    for (uint32_t i = 0; i < n; i++)
+        s_ewkb_xy (b, x[i], y[i]);
+}
+
+void db_bin_box (sbuf_t *b, int32_t srid, const double box[4])
+{
+    s_ewkb_head (b, 4 + 4 + 5 * 16, EWKB_POLYGON, srid);
+    s_put_le (b, 1, 4);
+    s_put_le (b, 5, 4);
+    s_ewkb_xy (b, box[0], box[1]);
+    s_ewkb_xy (b, box[2], box[1]);
+    s_ewkb_xy (b, box[2], box[3]);
+    s_ewkb_xy (b, box[0], box[3]);
+    s_ewkb_xy (b, box[0], box[1]);
 }

@@ -4,7 +4,9 @@
  * db_store_area and loaded back with db_load_area equals the original in
  * every array, bit for bit; storing it twice keeps one copy and the same id;
  * an unknown name is an error that lists the stored names; a table damaged
- * by hand is an error naming it. The database is created fresh for this
+ * by hand is an error naming it; each area's nodes, components and
+ * customers are a partition of their own with the parents' indexes, and a
+ * store that fails half-way leaves no partition behind. The database is created fresh for this
  * program and dropped at the end.
  */
 #include <setjmp.h>
@@ -146,12 +148,83 @@ static void test_damaged_table (void **state)
     area_destroy (&a);
 }
 
+/* How many partitions named resil_parts.<table>_<id> resil.<table> has (0
+ * or 1), and how many of that partition's indexes are attached to the
+ * parent's. */
+static void s_partition (const char *table, int id, long *n_parts, long *n_indexes)
+{
+    char sql[512];
+    snprintf (sql, sizeof sql,
+              "SELECT count(*) FROM pg_inherits i JOIN pg_class c ON c.oid = i.inhrelid "
+              "JOIN pg_namespace n ON n.oid = c.relnamespace WHERE i.inhparent = "
+              "'resil.%s'::regclass AND n.nspname = 'resil_parts' AND c.relname = '%s_%d'",
+              table, table, id);
+    *n_parts = tu_query_long (s_ci, sql);
+    snprintf (sql, sizeof sql,
+              "SELECT count(*) FROM pg_index x JOIN pg_inherits i ON i.inhrelid = "
+              "x.indexrelid WHERE x.indrelid = 'resil_parts.%s_%d'::regclass",
+              table, id);
+    *n_indexes = tu_query_long (s_ci, sql);
+}
+
+static void test_partitions (void **state)
+{
+    char err[1024];
+    area_t *a = synth_area ("tiny", 3, err, sizeof err);
+    assert_non_null (a);
+    snprintf (a->name, sizeof a->name, "partition-a");
+    int32_t ida = 0, idb = 0;
+    assert_int_equal (db_store_area (s_conn, a, &ida, err, sizeof err), 0);
+    snprintf (a->name, sizeof a->name, "partition-b");
+    assert_int_equal (db_store_area (s_conn, a, &idb, err, sizeof err), 0);
+    assert_true (ida != idb);
+    static const char *const tables[3] = {"nodes", "components", "customers"};
+    /* Primary key and GiST each; components and customers also the
+     * (area_id, feeder) btree. */
+    static const long n_index[3] = {2, 3, 3};
+    for (int t = 0; t < 3; t++) {
+        long np = 0, ni = 0;
+        s_partition (tables[t], ida, &np, &ni);
+        assert_int_equal (np, 1);
+        assert_int_equal (ni, n_index[t]);
+        s_partition (tables[t], idb, &np, &ni);
+        assert_int_equal (np, 1);
+        assert_int_equal (ni, n_index[t]);
+    }
+    char sql[256];
+    snprintf (sql, sizeof sql, "SELECT count(*) FROM resil.components WHERE area_id = %d",
+              (int) idb);
+    assert_int_equal (tu_query_long (s_ci, sql), (long) a->n_edges);
+    snprintf (sql, sizeof sql, "SELECT count(*) FROM resil_parts.customers_%d", (int) ida);
+    assert_int_equal (tu_query_long (s_ci, sql), (long) a->n_customers);
+    /* The customers partition has statistics for the spatial joins. */
+    snprintf (sql, sizeof sql, "SELECT count(*) FROM pg_stats WHERE schemaname = "
+              "'resil_parts' AND tablename = 'customers_%d'", (int) ida);
+    assert_true (tu_query_long (s_ci, sql) > 0);
+
+    /* A value the components table refuses (veg > 1) fails the store after
+     * the nodes partition was made: nothing of the area is left. */
+    long parts = tu_query_long (s_ci, "SELECT count(*) FROM pg_tables WHERE schemaname = "
+                                      "'resil_parts'");
+    snprintf (a->name, sizeof a->name, "partition-bad");
+    a->edge_veg[0] = 2.0f;
+    assert_int_equal (db_store_area (s_conn, a, NULL, err, sizeof err), -1);
+    assert_non_null (strstr (err, "resil.components"));
+    assert_int_equal (PQtransactionStatus (s_conn), PQTRANS_IDLE);
+    assert_int_equal (tu_query_long (s_ci, "SELECT count(*) FROM pg_tables WHERE schemaname = "
+                                           "'resil_parts'"), parts);
+    assert_int_equal (tu_query_long (s_ci, "SELECT count(*) FROM resil.areas WHERE name = "
+                                           "'partition-bad'"), 0);
+    area_destroy (&a);
+}
+
 int main (void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test (test_round_trip_exact),
         cmocka_unit_test (test_unknown_lists_names),
         cmocka_unit_test (test_damaged_table),
+        cmocka_unit_test (test_partitions),
     };
     return cmocka_run_group_tests (tests, setup, teardown);
 }

@@ -3,7 +3,7 @@
  * db/: every .c file there uses it (db_util.c implements it), from db.c and
  * db_finalize.c to catalogue.c, outages.c and report.c. It holds the COPY
  * appends for the text buffer (sbuf.h), query helpers that name the failing
- * step, and COPY in text format with every libpq call checked. It sits in
+ * step, and COPY in text and binary format with every libpq call checked. It sits in
  * db/internal/, which only the db library sees: nothing outside db/
  * includes it; the library's public faces are db.h, db_area.h,
  * db_compare.h, catalogue.h, report.h and outages.h.
@@ -79,6 +79,7 @@ typedef struct {
     PGconn *conn;
     const char *step;
     sbuf_t buf;
+    int binary;     /* db_copy_begin_binary: the trailer goes out at the end */
 } db_copy_t;
 
 /* Starts the COPY statement sql. 0 / -1; on -1 there is nothing to end. */
@@ -103,6 +104,40 @@ int db_copy_close (db_copy_t *c, int rc, char *err, size_t err_len);
  * building failed is refused before the COPY starts. 0 / -1. */
 int db_copy_buffer (PGconn *conn, const char *sql, sbuf_t *b, const char *step, char *err,
                     size_t err_len);
+
+/* ---- COPY in binary format ------------------------------------------ */
+/* PostgreSQL's binary COPY (the PGCOPY signature, then per row a field
+ * count and length-prefixed fields in network byte order): the server
+ * reads integers, floats and geometries without parsing text, which is
+ * most of the cost of a text COPY of a city area. Floats travel as their
+ * IEEE bits, so a value stored this way is the value a %.17g text COPY
+ * stores. Geometries go as EWKB (little-endian, with the SRID), which
+ * PostGIS's binary receive function takes as it is. */
+
+/* Starts the COPY statement sql, which must say (FORMAT binary), and puts
+ * the file header in c's buffer; rows then go in with the db_bin_* appends
+ * and db_copy_row_done, and db_copy_end / db_copy_close send the trailer.
+ * 0 / -1; on -1 there is nothing to end. */
+int db_copy_begin_binary (db_copy_t *c, PGconn *conn, const char *sql, const char *step,
+                          char *err, size_t err_len);
+
+/* A row's field count, then each of its fields in column order. */
+void db_bin_row (sbuf_t *b, uint16_t n_fields);
+void db_bin_null (sbuf_t *b);
+void db_bin_int4 (sbuf_t *b, int32_t v);
+void db_bin_int8 (sbuf_t *b, int64_t v);
+void db_bin_float4 (sbuf_t *b, float v);
+void db_bin_float8 (sbuf_t *b, double v);
+void db_bin_bool (sbuf_t *b, int v);
+/* A text field: s's bytes, without escaping (ASCII here: kind names). */
+void db_bin_text (sbuf_t *b, const char *s);
+
+/* Geometry fields as EWKB with srid: a point; a linestring through the n
+ * vertices (x[i], y[i]); a polygon whose one ring is the axis-aligned box
+ * {xmin, ymin, xmax, ymax}, counter-clockwise from (xmin, ymin) and closed. */
+void db_bin_point (sbuf_t *b, int32_t srid, double x, double y);
+void db_bin_linestring (sbuf_t *b, int32_t srid, const double *x, const double *y, uint32_t n);
+void db_bin_box (sbuf_t *b, int32_t srid, const double box[4]);
 
 /* ---- Areas (db_area_store.c) ----------------------------------------- */
 
