@@ -12,7 +12,8 @@
  *
  * Unit ids are a pure function of (event, config, episode range) so that an
  * Ack reaching a restarted broker for a unit its predecessor issued still
- * names the right episodes.
+ * names the right episodes; the lease book derives units from them on
+ * demand (lease.h), so planning a 10^7-episode study takes a bit per unit.
  */
 #include "broker.h"
 
@@ -223,47 +224,36 @@ static PGconn *s_db_connect (const char *conninfo)
     return NULL;
 }
 
-/* Books every unit with an episode the database does not hold (done[] is
- * 1 per stored episode, by event, configuration and episode). Returns 0 or
- * the exit code. */
-static int s_plan_units (broker_t *self, const uint8_t *done)
+/* Planning as the stored episodes stream in: each run of stored episodes
+ * skips the units wholly inside it. */
+typedef struct {
+    broker_t *self;
+    uint64_t stored;          /* stored episodes within the study's shape */
+} plan_t;
+
+static int s_plan_run (void *arg, uint32_t event, uint32_t config, uint32_t first,
+                       uint32_t last, char *err, size_t err_len)
 {
-    const study_t *s = &self->study;
-    self->book = lease_new (self->lease_ms);
-    if (!self->book)
-        return 3;
-    uint32_t per = s->unit_episodes;
-    uint64_t units_per_pair = (s->episodes + per - 1) / per;
-    uint64_t stored = 0;
-    for (uint32_t e = 0; e < self->n_events; e++)
-        for (uint32_t c = 0; c < s->n_configs; c++)
-            for (uint64_t k = 0; k < units_per_pair; k++) {
-                uint32_t start = (uint32_t) (k * per);
-                uint32_t count = s->episodes - start < per ? s->episodes - start : per;
-                const uint8_t *d =
-                    done + ((size_t) e * s->n_configs + c) * s->episodes + start;
-                uint32_t have = 0;
-                for (uint32_t i = 0; i < count; i++)
-                    have += d[i];
-                stored += have;
-                if (have == count)
-                    continue; /* resume: every episode of it is stored */
-                uint64_t id = ((uint64_t) e * s->n_configs + c) * units_per_pair + k + 1;
-                if (lease_add (self->book, id, e, c, start, count) != 0) {
-                    log_error ("out of memory", "what=\"unit book\"%s", "");
-                    return 3;
-                }
-                self->planned_episodes += count;
-            }
-    log_info ("study planned",
-              "study=%s events=%u configs=%u episodes=%u units=%zu "
-              "episodes_stored=%" PRIu64 " episodes_to_run=%" PRIu64,
-              s->id, self->n_events, s->n_configs, s->episodes,
-              lease_total (self->book), stored, self->planned_episodes);
+    (void) err;
+    (void) err_len;
+    plan_t *p = arg;
+    const study_t *s = &p->self->study;
+    /* Rows outside the study's current shape are not episodes it can
+     * plan. */
+    if (event >= p->self->n_events || config >= s->n_configs || first >= s->episodes)
+        return 0;
+    if (last >= s->episodes)
+        last = s->episodes - 1;
+    p->stored += (uint64_t) (last - first) + 1;
+    lease_skip_stored (p->self->book, event, config, first, last);
     return 0;
 }
 
-/* Stores the study and plans its units from the episodes already stored.
+/* Stores the study and plans its units: the book holds every unit of the
+ * study arithmetically, and the episodes already stored - read as runs,
+ * never one row per episode - skip the units they cover wholly, so a
+ * restarted broker issues exactly the units with a missing episode.
+ * Memory is a bit per unit whatever the study's size (docs/broker.md).
  * Returns 0 or the exit code. */
 static int s_store_and_plan (broker_t *self, PGconn *conn)
 {
@@ -276,22 +266,26 @@ static int s_store_and_plan (broker_t *self, PGconn *conn)
         log_error ("database error", "reason=\"%s\"", err);
         return 2;
     }
-    size_t n_done = (size_t) self->n_events * s->n_configs * s->episodes;
-    uint8_t *done = calloc (n_done ? n_done : 1, 1);
-    if (!done) {
-        log_error ("out of memory", "what=\"episode map\" bytes=%zu", n_done);
+    self->book = lease_new (self->lease_ms, self->n_events, s->n_configs, s->episodes,
+                            s->unit_episodes);
+    if (!self->book) {
+        log_error ("cannot plan the study", "what=\"unit book\" events=%u configs=%u "
+                   "episodes=%u", self->n_events, s->n_configs, s->episodes);
         return 3;
     }
-    int rc = 0;
-    if (db_stored_episodes (conn, s->id, self->n_events, s->n_configs,
-                            s->episodes, done, err, sizeof err) != 0) {
+    plan_t plan = {self, 0};
+    if (db_stored_episode_runs (conn, s->id, s_plan_run, &plan, err, sizeof err) != 0) {
         s_unquote (err);
         log_error ("database error", "reason=\"%s\"", err);
-        rc = 2;
-    } else
-        rc = s_plan_units (self, done);
-    free (done);
-    return rc;
+        return 2;
+    }
+    self->planned_episodes = lease_total_episodes (self->book);
+    log_info ("study planned",
+              "study=%s events=%u configs=%u episodes=%u units=%zu "
+              "episodes_stored=%" PRIu64 " episodes_to_run=%" PRIu64,
+              s->id, self->n_events, s->n_configs, s->episodes,
+              lease_total (self->book), plan.stored, self->planned_episodes);
+    return 0;
 }
 
 /* Loads, compiles and stores the study and plans the units the database

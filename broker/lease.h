@@ -1,6 +1,17 @@
 /*
  * lease.h - the broker's book of work units and their leases.
  *
+ * A study's units are arithmetic, not a list: for each (event, config)
+ * pair in order, its episodes cut into units of unit_episodes (the last
+ * one shorter). Unit k of pair p = event * n_configs + config has id
+ * p * units_per_pair + k + 1, a pure function of the study's shape, so an
+ * Ack reaching a restarted broker for a unit its predecessor issued still
+ * names the right episodes. The book keeps one bit per unit (done, or
+ * skipped because the database already held it when the study was
+ * planned) and a record only for the units out with a worker or waiting to
+ * be reissued, so its memory does not grow with the study: 10^7 episodes in
+ * units of 10 are 125 KB of bits.
+ *
  * A unit is queued, then issued to a worker with a deadline, then done when
  * the collector acknowledges it (never earlier: a worker's Credit only means
  * the results left the worker). A lease that expires, or whose worker is
@@ -25,7 +36,7 @@ typedef enum {
 } lease_state_t;
 
 typedef struct {
-    uint64_t id;              /* as given to lease_add */
+    uint64_t id;              /* 1 .. number of units */
     uint32_t event, config;
     uint32_t episode_start, episode_count;
     uint32_t attempt;         /* times issued so far */
@@ -37,51 +48,63 @@ typedef struct {
 
 typedef struct lease_t lease_t;
 
-/* A book whose leases last lease_ms. Returns NULL on allocation failure.
- * Caller owns the result. */
-lease_t *lease_new (int64_t lease_ms);
+/* A book of the units of n_events x n_configs pairs of `episodes` episodes
+ * each in units of unit_episodes, every unit queued, whose leases last
+ * lease_ms. Returns NULL for an empty shape (a zero count) or on allocation
+ * failure. Caller owns the result. */
+lease_t *lease_new (int64_t lease_ms, uint32_t n_events, uint32_t n_configs,
+                    uint32_t episodes, uint32_t unit_episodes);
 void lease_destroy (lease_t **self_p);
 
-/* Queues a new unit under id. Ids are chosen by the caller so that they
- * mean the same unit across broker restarts (an Ack that reaches a new
- * broker for a unit the old one issued still names the right episodes);
- * they must be > 0 and strictly increasing from one call to the next.
- * Returns 0, or -1 for a bad id or on allocation failure. */
-int lease_add (lease_t *self, uint64_t id, uint32_t event, uint32_t config,
-               uint32_t episode_start, uint32_t episode_count);
+/* Planning, before any unit is issued: episodes first..last (inclusive)
+ * of (event, config) are already stored, so every unit lying wholly inside
+ * them is skipped - never issued, and not counted in lease_total. A unit
+ * only partly inside stays queued (it is run whole; the collector stores
+ * each episode once). Ranges beyond the shape are clipped, out-of-range
+ * pairs ignored. Returns the units newly skipped. */
+uint64_t lease_skip_stored (lease_t *self, uint32_t event, uint32_t config, uint32_t first,
+                            uint32_t last);
 
 /* Issues the next unit to `holder` with deadline now_ms + lease_ms:
  * reissued units first (one last held by someone else if there is one),
- * then fresh units in lease_add order. Returns the unit (owned by the book,
- * valid until the next lease_add), or NULL when nothing is queued. */
+ * then fresh units in id order. Returns the unit (owned by the book, valid
+ * until the next call on the book), or NULL when nothing is queued. */
 const lease_unit_t *lease_next (lease_t *self, const char *holder,
                                 int64_t now_ms);
 
 /* The collector acknowledged the unit. Returns 1 when it became done now,
- * 0 when it was already done (duplicate Ack), -1 for an unknown id. */
+ * 0 when it was already done (duplicate Ack, or a unit skipped at
+ * planning), -1 for an id that is no unit. */
 int lease_ack (lease_t *self, uint64_t id);
 
 /* A worker reported that it could not run the unit: if the unit is still
  * issued, it goes back on the queue now. Returns the unit's error count
- * after this report, 0 when the unit is not issued (already done, or
- * requeued meanwhile), -1 for an unknown id. */
+ * after this report, 0 when the unit is not issued (already done, queued,
+ * or requeued meanwhile), -1 for an id that is no unit. */
 int lease_fail (lease_t *self, uint64_t id);
 
-/* Requeues every issued unit whose deadline is <= now_ms. Returns how many. */
+/* Requeues every issued unit whose deadline is <= now_ms, in id order.
+ * Returns how many. Cheap when none can have expired yet. */
 size_t lease_expire (lease_t *self, int64_t now_ms);
 
-/* Requeues every unit issued to holder (a dead or departed worker).
- * Returns how many. */
+/* Requeues every unit issued to holder (a dead or departed worker), in id
+ * order. Returns how many. */
 size_t lease_requeue_holder (lease_t *self, const char *holder);
 
-/* The unit with this id, or NULL. */
-const lease_unit_t *lease_get (const lease_t *self, uint64_t id);
+/* The unit with this id (its state, range and, while it is issued or
+ * waiting to be reissued, its attempt, errors and holder; for a unit never
+ * issued or already done those may read 0), or NULL for an id that is no
+ * unit. The pointer is valid until the next call on the book. */
+const lease_unit_t *lease_get (lease_t *self, uint64_t id);
 
+/* Units to run (every unit but those skipped at planning), and of them
+ * those done, queued and issued. */
 size_t lease_total (const lease_t *self);
 size_t lease_done (const lease_t *self);
 size_t lease_queued (const lease_t *self);
 size_t lease_issued (const lease_t *self);
-/* Episodes in units that are done. */
+/* Episodes in the units to run, and in those of them that are done. */
+uint64_t lease_total_episodes (const lease_t *self);
 uint64_t lease_done_episodes (const lease_t *self);
 
 #endif

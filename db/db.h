@@ -51,6 +51,21 @@ int db_stored_episodes (PGconn *conn, const char *study_id, uint32_t n_events,
                         uint32_t n_configs, uint32_t episodes, uint8_t *done,
                         char *err, size_t err_len);
 
+/* Called for each run of consecutive stored episodes first..last
+ * (inclusive) of one (event, config); returns 0 to go on, else the
+ * reading stops with that error (the callback writes err). */
+typedef int (*db_episode_run_fn) (void *arg, uint32_t event, uint32_t config, uint32_t first,
+                                  uint32_t last, char *err, size_t err_len);
+
+/* Which episodes of a study are stored, as runs of consecutive episodes,
+ * each handed to fn in no particular order. The runs are found by the
+ * server and streamed a row at a time, so memory stays flat however many
+ * episodes are stored (a study stored unit by unit is a few runs per
+ * (event, config)); this is how a restarted broker plans only the missing
+ * units of a 10^7-episode study. 0 / -1. */
+int db_stored_episode_runs (PGconn *conn, const char *study_id, db_episode_run_fn fn,
+                            void *arg, char *err, size_t err_len);
+
 /* ---- Collector additions --------------------------------------------- */
 
 #include "resil.pb-c.h"

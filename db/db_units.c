@@ -15,6 +15,29 @@
 #include <stdlib.h>
 #include <string.h>
 
+/* db_stored_episodes' byte map, filled run by run. */
+typedef struct {
+    uint32_t n_events, n_configs, episodes;
+    uint8_t *done;
+} s_done_map_t;
+
+static int s_mark_run (void *arg, uint32_t event, uint32_t config, uint32_t first,
+                       uint32_t last, char *err, size_t err_len)
+{
+    (void) err;
+    (void) err_len;
+    const s_done_map_t *m = arg;
+    /* Rows outside the study's current shape are not episodes the broker
+     * can plan; ignoring them keeps the index in bounds. */
+    if (event >= m->n_events || config >= m->n_configs || first >= m->episodes)
+        return 0;
+    if (last >= m->episodes)
+        last = m->episodes - 1;
+    memset (m->done + ((size_t) event * m->n_configs + config) * m->episodes + first, 1,
+            (size_t) (last - first) + 1);
+    return 0;
+}
+
 int db_stored_episodes (PGconn *conn, const char *study_id, uint32_t n_events,
                         uint32_t n_configs, uint32_t episodes, uint8_t *done, char *err,
                         size_t err_len)
@@ -23,25 +46,8 @@ int db_stored_episodes (PGconn *conn, const char *study_id, uint32_t n_events,
         err_set (err, err_len, "db_stored_episodes: missing connection, study id or buffer");
         return -1;
     }
-    const char *p1[1] = {study_id};
-    PGresult *r = db_exec_params (conn,
-                                  "SELECT event_idx, config_idx, episode FROM resil.episodes "
-                                  "WHERE study_id = $1",
-                                  1, p1, "reading stored episodes", err, err_len);
-    if (!r)
-        return -1;
-    int n = PQntuples (r);
-    for (int i = 0; i < n; i++) {
-        unsigned long e = strtoul (PQgetvalue (r, i, 0), NULL, 10);
-        unsigned long c = strtoul (PQgetvalue (r, i, 1), NULL, 10);
-        unsigned long k = strtoul (PQgetvalue (r, i, 2), NULL, 10);
-        /* Rows outside the study's current shape are not episodes the
-         * broker can plan; ignoring them keeps the index in bounds. */
-        if (e < n_events && c < n_configs && k < episodes)
-            done[((size_t) e * n_configs + c) * episodes + k] = 1;
-    }
-    PQclear (r);
-    return 0;
+    s_done_map_t m = {n_events, n_configs, episodes, done};
+    return db_stored_episode_runs (conn, study_id, s_mark_run, &m, err, err_len);
 }
 
 /* ---- Storing episode batches -------------------------------------------- */
@@ -175,3 +181,69 @@ int db_store_units (PGconn *conn, const Resil__UnitResult *const *units, size_t 
     return rc;
 }
 
+
+/* ---- Stored episodes as runs -------------------------------------------- */
+
+/* One result row of the runs query: event, config, first, last. Rows with
+ * a negative value or one beyond uint32 cannot name an episode of any
+ * study and are skipped. 0 / -1. */
+static int s_run_row (const PGresult *r, int row, db_episode_run_fn fn, void *arg, char *err,
+                      size_t err_len)
+{
+    long long v[4];
+    for (int f = 0; f < 4; f++) {
+        v[f] = strtoll (PQgetvalue (r, row, f), NULL, 10);
+        if (v[f] < 0 || v[f] > (long long) UINT32_MAX)
+            return 0;
+    }
+    return fn (arg, (uint32_t) v[0], (uint32_t) v[1], (uint32_t) v[2], (uint32_t) v[3], err,
+               err_len);
+}
+
+int db_stored_episode_runs (PGconn *conn, const char *study_id, db_episode_run_fn fn,
+                            void *arg, char *err, size_t err_len)
+{
+    if (!conn || !study_id || !fn) {
+        err_set (err, err_len, "db_stored_episode_runs: missing connection, study id or "
+                               "callback");
+        return -1;
+    }
+    /* Gaps and islands: within an (event, config), episode minus its rank
+     * is the same for every episode of a run of consecutive ones. The
+     * primary key's order feeds the window without a sort. */
+    const char *sql =
+        "SELECT event_idx, config_idx, min (episode), max (episode) FROM ("
+        "  SELECT event_idx, config_idx, episode, episode - row_number () OVER "
+        "    (PARTITION BY event_idx, config_idx ORDER BY episode) AS run "
+        "  FROM resil.episodes WHERE study_id = $1) e "
+        "GROUP BY event_idx, config_idx, run";
+    const char *p1[1] = {study_id};
+    if (!PQsendQueryParams (conn, sql, 1, NULL, p1, NULL, NULL, 0)) {
+        char why[512];
+        err_set (err, err_len, "reading stored episodes: %s",
+                 pq_reason (conn, NULL, why, sizeof why));
+        return -1;
+    }
+    /* A row at a time, so that a study with millions of scattered stored
+     * episodes does not arrive as one result of millions of rows. If
+     * single-row mode cannot be set the result simply comes whole. */
+    PQsetSingleRowMode (conn);
+    int rc = 0;
+    PGresult *r;
+    /* Every result is drained, so the connection is ready for the next
+     * statement whatever happened. */
+    while ((r = PQgetResult (conn)) != NULL) {
+        ExecStatusType st = PQresultStatus (r);
+        if (st == PGRES_SINGLE_TUPLE || st == PGRES_TUPLES_OK) {
+            for (int i = 0; rc == 0 && i < PQntuples (r); i++)
+                rc = s_run_row (r, i, fn, arg, err, err_len);
+        } else if (rc == 0) {
+            char why[512];
+            err_set (err, err_len, "reading stored episodes: %s",
+                     pq_reason (conn, r, why, sizeof why));
+            rc = -1;
+        }
+        PQclear (r);
+    }
+    return rc;
+}

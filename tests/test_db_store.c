@@ -273,6 +273,38 @@ static void free_unit (Resil__UnitResult *u)
     resil__unit_result__free_unpacked (u, NULL);
 }
 
+/* Runs collected from db_stored_episode_runs, as {event, config, first,
+ * last}; with fail_after > 0 the callback fails once it has that many. */
+typedef struct {
+    uint32_t run[16][4];
+    size_t n, fail_after;
+} runs_t;
+
+static int collect_run (void *arg, uint32_t event, uint32_t config, uint32_t first,
+                        uint32_t last, char *err, size_t err_len)
+{
+    runs_t *r = arg;
+    if (r->fail_after && r->n >= r->fail_after) {
+        snprintf (err, err_len, "enough runs");
+        return -1;
+    }
+    if (r->n < 16) {
+        uint32_t v[4] = {event, config, first, last};
+        memcpy (r->run[r->n], v, sizeof v);
+    }
+    r->n++;
+    return 0;
+}
+
+static int cmp_run (const void *a, const void *b)
+{
+    const uint32_t *x = a, *y = b;
+    for (int i = 0; i < 4; i++)
+        if (x[i] != y[i])
+            return x[i] < y[i] ? -1 : 1;
+    return 0;
+}
+
 static void test_store_units_once (void **state)
 {
     (void) state;
@@ -311,6 +343,36 @@ static void test_store_units_once (void **state)
     free_unit (u0);
     free_unit (u1);
     free_unit (dup);
+
+    /* Scattered episodes of (1, 0): 0-2, 5 and 7-8, read back as runs. */
+    Resil__UnitResult *s0 = make_unit (3, 1, 0, 0, 3, 300);
+    Resil__UnitResult *s1 = make_unit (4, 1, 0, 5, 1, 300);
+    Resil__UnitResult *s2 = make_unit (5, 1, 0, 7, 2, 300);
+    const Resil__UnitResult *scattered[3] = {s0, s1, s2};
+    if (db_store_units (s_conn, scattered, 3, &n_new, err, sizeof err) != 0)
+        fail_msg ("db_store_units scattered: %s", err);
+    runs_t got = {0};
+    assert_int_equal (db_stored_episode_runs (s_conn, STUDY_ID, collect_run, &got, err,
+                                              sizeof err), 0);
+    qsort (got.run, got.n, sizeof got.run[0], cmp_run);
+    static const uint32_t want[5][4] = {
+        {0, 0, 0, 4}, {0, 1, 0, 4}, {1, 0, 0, 2}, {1, 0, 5, 5}, {1, 0, 7, 8}};
+    assert_int_equal (got.n, 5);
+    assert_memory_equal (got.run, want, sizeof want);
+    /* A callback's error stops the reading and is the error returned; the
+     * connection is usable afterwards. */
+    got.n = 0;
+    got.fail_after = 2;
+    assert_int_equal (db_stored_episode_runs (s_conn, STUDY_ID, collect_run, &got, err,
+                                              sizeof err), -1);
+    assert_string_equal (err, "enough runs");
+    assert_int_equal (got.n, 2);
+    assert_int_equal (tu_query_long (s_ci, "SELECT count(*) FROM resil.episodes"), 16);
+    assert_int_equal (db_stored_episode_runs (s_conn, "no-such-study", collect_run, &got,
+                                              err, sizeof err), 0);
+    free_unit (s0);
+    free_unit (s1);
+    free_unit (s2);
 }
 
 static void test_failed_stores_change_nothing (void **state)

@@ -201,9 +201,32 @@ static void write_resume_spec (char *path, size_t len)
     fclose (f);
 }
 
+/* The value of key=<number> on the last "study planned" line of the log,
+ * or -1. */
+static long planned_value (const char *log, const char *key)
+{
+    char *text = tu_read_file (log);
+    long v = -1;
+    const char *line = NULL;
+    for (const char *q = text; q && (q = strstr (q, "study planned")) != NULL; q++)
+        line = q;
+    if (line) {
+        char pat[64];
+        snprintf (pat, sizeof pat, " %s=", key);
+        const char *end = strchr (line, '\n');
+        const char *k = strstr (line, pat);
+        if (k && (!end || k < end))
+            v = strtol (k + strlen (pat), NULL, 10);
+    }
+    free (text);
+    return v;
+}
+
 /* Kill -9 the broker and one worker mid-study; a new broker resumes from the
- * database, the surviving worker and the collector reconnect to it, and the
- * stored episodes equal those of an uninterrupted run. */
+ * database, planning exactly the units with an episode missing (its
+ * "study planned" line against the stored episodes counted in SQL), the
+ * surviving worker and the collector reconnect to it, and the stored
+ * episodes equal those of an uninterrupted run. */
 static void test_resume_after_kill (void **state)
 {
     char spec[4200];
@@ -236,10 +259,29 @@ static void test_resume_after_kill (void **state)
     fprintf (stderr, "killed broker and a worker at %ld of %ld episodes\n", at_kill, total);
     /* The kill must land mid-study for the test to mean anything. */
     assert_true (at_kill < total);
+    /* Results already on their way (the surviving worker's units) still
+     * reach the database; once the count holds still for a second, it is
+     * what the new broker will find. */
+    long settled = -1;
+    for (int i = 0, same = 0; i < 300 && same < 10; i++) {
+        usleep (100000);
+        long n = tu_query_long (cik, "SELECT count(*) FROM resil.episodes");
+        same = n == settled ? same + 1 : 0;
+        settled = n;
+    }
+    /* Units of 2 episodes: a unit is left out only when both are stored. */
+    long complete = tu_query_long (cik, "SELECT count(*) FROM (SELECT 1 FROM resil.episodes "
+                                        "GROUP BY event_idx, config_idx, episode / 2 "
+                                        "HAVING count(*) = 2) u");
     /* Nothing stored is lost: the new broker starts from here. */
     p.min_workers = 1; /* one worker is left */
     p.broker = spawn_broker (&p, cik, spec);
     assert_int_equal (pipeline_wait (&p), 0);
+    fprintf (stderr, "restart planned %ld units for %ld stored episodes\n",
+             planned_value (p.log, "units"), settled);
+    assert_int_equal (planned_value (p.log, "episodes_stored"), settled);
+    assert_int_equal (planned_value (p.log, "units"), total / 2 - complete);
+    assert_int_equal (planned_value (p.log, "episodes_to_run"), total - 2 * complete);
     assert_true (tu_query_long (cik, "SELECT count(*) FROM resil.episodes") == total);
 
     pipeline_start (&p, cic, spec, 2, "clean");

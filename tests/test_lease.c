@@ -1,7 +1,9 @@
 /*
  * test_lease.c - the broker's lease book, driven with explicit clock values
  * (no sleeping): issue, ack, expiry and reissue, dead-worker requeue,
- * duplicate and unknown acks, worker-reported failures.
+ * duplicate and unknown acks, worker-reported failures, units derived from
+ * the study's shape and skipped where the database holds their episodes,
+ * and a 10^7-unit book that stays small.
  */
 #include <setjmp.h>
 #include <stdarg.h>
@@ -11,14 +13,12 @@
 
 #include "lease.h"
 
+/* A book of n units of 10 episodes: one event, one configuration, unit id
+ * i + 1 holding episodes 10 i .. 10 i + 9. */
 static lease_t *book_with (int64_t lease_ms, size_t n)
 {
-    lease_t *b = lease_new (lease_ms);
+    lease_t *b = lease_new (lease_ms, 1, 1, (uint32_t) (10 * n), 10);
     assert_non_null (b);
-    for (size_t i = 0; i < n; i++)
-        assert_int_equal (lease_add (b, i + 1, (uint32_t) (i / 2), (uint32_t) (i % 2),
-                                     (uint32_t) (i * 10), 10),
-                          0);
     return b;
 }
 
@@ -218,9 +218,8 @@ static void test_many_units_drain (void **state)
     /* A larger book exercises the growth of both arrays: every unit expires
      * once and is then acknowledged; the totals must add up. */
     const size_t n = 1000;
-    lease_t *b = lease_new (50);
-    for (size_t i = 0; i < n; i++)
-        assert_int_equal (lease_add (b, i + 1, 0, 0, (uint32_t) i, 1), 0);
+    lease_t *b = lease_new (50, 1, 1, (uint32_t) n, 1);
+    assert_non_null (b);
     for (size_t i = 0; i < n; i++)
         assert_non_null (lease_next (b, "w1", 0));
     assert_int_equal (lease_expire (b, 50), n);
@@ -237,32 +236,81 @@ static void test_many_units_drain (void **state)
     lease_destroy (&b);
 }
 
-/* Ids are the broker's stable unit ids: gaps (units skipped because the
- * database already holds them) are fine, out-of-order or zero ids are not. */
-static void test_caller_ids_with_gaps (void **state)
+/* Units follow from the shape: 3 events x 2 configurations x 10 episodes
+ * in units of 4 are three units per pair (0-3, 4-7 and the short 8-9),
+ * unit k of pair p having id 3 p + k + 1. Stored runs skip the units they
+ * cover wholly and no others. */
+static void test_shape_and_skip_stored (void **state)
 {
     (void) state;
-    lease_t *b = lease_new (100);
-    assert_int_equal (lease_add (b, 0, 0, 0, 0, 4), -1);
-    assert_int_equal (lease_add (b, 3, 0, 0, 8, 4), 0);
-    assert_int_equal (lease_add (b, 3, 0, 0, 8, 4), -1);
-    assert_int_equal (lease_add (b, 2, 0, 0, 4, 4), -1);
-    assert_int_equal (lease_add (b, 17, 1, 0, 0, 4), 0);
-    assert_int_equal (lease_add (b, 40, 2, 1, 12, 4), 0);
-    assert_int_equal (lease_total (b), 3);
-    assert_null (lease_get (b, 1));
-    assert_null (lease_get (b, 18));
-    assert_int_equal (lease_get (b, 17)->event, 1);
-    assert_int_equal (lease_get (b, 40)->episode_start, 12);
-    /* An Ack for a unit this broker skipped is unknown. */
-    assert_int_equal (lease_ack (b, 4), -1);
-    const lease_unit_t *u = lease_next (b, "w", 0);
-    assert_int_equal (u->id, 3);
-    assert_int_equal (lease_ack (b, 40), 1);   /* a late Ack for a queued unit */
-    u = lease_next (b, "w", 0);
-    assert_int_equal (u->id, 17);
+    assert_null (lease_new (100, 0, 2, 10, 4));
+    assert_null (lease_new (100, 3, 2, 10, 0));
+    lease_t *b = lease_new (100, 3, 2, 10, 4);
+    assert_non_null (b);
+    assert_int_equal (lease_total (b), 18);
+    assert_int_equal (lease_total_episodes (b), 60);
+    const lease_unit_t *g = lease_get (b, 12);
+    assert_int_equal (g->event, 1);
+    assert_int_equal (g->config, 1);
+    assert_int_equal (g->episode_start, 8);
+    assert_int_equal (g->episode_count, 2);
+    assert_int_equal (g->state, LEASE_QUEUED);
+    assert_null (lease_get (b, 0));
+    assert_null (lease_get (b, 19));
+
+    assert_int_equal (lease_skip_stored (b, 0, 0, 0, 9), 3);  /* the whole pair */
+    assert_int_equal (lease_skip_stored (b, 0, 0, 0, 9), 0);  /* already skipped */
+    assert_int_equal (lease_skip_stored (b, 1, 1, 3, 9), 2);  /* 0-3 lacks episode 0 */
+    assert_int_equal (lease_skip_stored (b, 2, 0, 0, 6), 1);  /* 4-7 lacks episode 7 */
+    assert_int_equal (lease_skip_stored (b, 2, 1, 5, 7), 0);  /* inside one unit */
+    assert_int_equal (lease_skip_stored (b, 2, 1, 8, 50), 1); /* clipped: the short unit */
+    assert_int_equal (lease_skip_stored (b, 3, 0, 0, 9), 0);  /* no such event */
+    assert_int_equal (lease_skip_stored (b, 0, 2, 0, 9), 0);  /* no such configuration */
+    assert_int_equal (lease_total (b), 11);
+    assert_int_equal (lease_total_episodes (b), 60 - 10 - 6 - 4 - 2);
+    assert_int_equal (lease_get (b, 13)->state, LEASE_DONE);
+
+    /* A skipped unit's Ack is a duplicate; a late Ack for a unit not yet
+     * issued makes it done, and it is never issued. */
+    assert_int_equal (lease_ack (b, 1), 0);
+    assert_int_equal (lease_ack (b, 0), -1);
+    assert_int_equal (lease_ack (b, 19), -1);
+    assert_int_equal (lease_ack (b, 8), 1);
+    static const uint64_t order[] = {4, 5, 6, 7, 9, 10, 14, 15, 16, 17};
+    for (size_t i = 0; i < sizeof order / sizeof order[0]; i++) {
+        const lease_unit_t *u = lease_next (b, "w", 0);
+        assert_non_null (u);
+        assert_int_equal (u->id, order[i]);
+    }
     assert_null (lease_next (b, "w", 0));
+    assert_int_equal (lease_issued (b), 10);
+    assert_int_equal (lease_done (b), 1);
     assert_int_equal (lease_done_episodes (b), 4);
+    lease_destroy (&b);
+}
+
+/* 10^7 units (10 events of 10^6 one-episode units) are a bit each: the
+ * book is made, planned and drained near its end without listing them. */
+static void test_large_study_is_lazy (void **state)
+{
+    (void) state;
+    lease_t *b = lease_new (1000, 10, 1, 1000000, 1);
+    assert_non_null (b);
+    assert_int_equal (lease_total (b), 10000000);
+    for (uint32_t e = 0; e < 9; e++)
+        assert_int_equal (lease_skip_stored (b, e, 0, 0, 999999), 1000000);
+    assert_int_equal (lease_skip_stored (b, 9, 0, 0, 999989), 999990);
+    assert_int_equal (lease_total (b), 10);
+    for (uint64_t id = 9999991; id <= 10000000; id++) {
+        const lease_unit_t *u = lease_next (b, "w", 0);
+        assert_non_null (u);
+        assert_int_equal (u->id, id);
+        assert_int_equal (u->event, 9);
+        assert_int_equal (u->episode_start, id - 9000001);
+        assert_int_equal (lease_ack (b, id), 1);
+    }
+    assert_null (lease_next (b, "w", 0));
+    assert_int_equal (lease_done (b), lease_total (b));
     lease_destroy (&b);
 }
 
@@ -310,7 +358,8 @@ int main (void)
         cmocka_unit_test (test_fail_requeues_and_counts),
         cmocka_unit_test (test_requeue_order_across_growth),
         cmocka_unit_test (test_many_units_drain),
-        cmocka_unit_test (test_caller_ids_with_gaps),
+        cmocka_unit_test (test_shape_and_skip_stored),
+        cmocka_unit_test (test_large_study_is_lazy),
     };
     return cmocka_run_group_tests (tests, NULL, NULL);
 }
