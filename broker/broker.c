@@ -266,6 +266,7 @@ static int s_store_and_plan (broker_t *self, PGconn *conn)
         log_error ("database error", "reason=\"%s\"", err);
         return 2;
     }
+    int64_t t0 = zclock_usecs ();
     self->book = lease_new (self->lease_ms, self->n_events, s->n_configs, s->episodes,
                             s->unit_episodes);
     if (!self->book) {
@@ -282,9 +283,10 @@ static int s_store_and_plan (broker_t *self, PGconn *conn)
     self->planned_episodes = lease_total_episodes (self->book);
     log_info ("study planned",
               "study=%s events=%u configs=%u episodes=%u units=%zu "
-              "episodes_stored=%" PRIu64 " episodes_to_run=%" PRIu64,
+              "episodes_stored=%" PRIu64 " episodes_to_run=%" PRIu64 " plan_ms=%.1f",
               s->id, self->n_events, s->n_configs, s->episodes,
-              lease_total (self->book), plan.stored, self->planned_episodes);
+              lease_total (self->book), plan.stored, self->planned_episodes,
+              (double) (zclock_usecs () - t0) / 1000.0);
     return 0;
 }
 

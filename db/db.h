@@ -57,12 +57,12 @@ int db_stored_episodes (PGconn *conn, const char *study_id, uint32_t n_events,
 typedef int (*db_episode_run_fn) (void *arg, uint32_t event, uint32_t config, uint32_t first,
                                   uint32_t last, char *err, size_t err_len);
 
-/* Which episodes of a study are stored, as runs of consecutive episodes,
- * each handed to fn in no particular order. The runs are found by the
- * server and streamed a row at a time, so memory stays flat however many
- * episodes are stored (a study stored unit by unit is a few runs per
- * (event, config)); this is how a restarted broker plans only the missing
- * units of a 10^7-episode study. 0 / -1. */
+/* Which episodes of a study are stored, as maximal runs of consecutive
+ * episodes, handed to fn in (event, config, first) order. The server sends
+ * them as one 64-bit word per 64 episodes, streamed a row at a time, so
+ * memory stays flat however many episodes are stored; this is how a
+ * restarted broker plans only the missing units of a 10^7-episode study.
+ * In its own transaction when none is open. 0 / -1. */
 int db_stored_episode_runs (PGconn *conn, const char *study_id, db_episode_run_fn fn,
                             void *arg, char *err, size_t err_len);
 

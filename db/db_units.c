@@ -184,20 +184,103 @@ int db_store_units (PGconn *conn, const Resil__UnitResult *const *units, size_t 
 
 /* ---- Stored episodes as runs -------------------------------------------- */
 
-/* One result row of the runs query: event, config, first, last. Rows with
- * a negative value or one beyond uint32 cannot name an episode of any
- * study and are skipped. 0 / -1. */
-static int s_run_row (const PGresult *r, int row, db_episode_run_fn fn, void *arg, char *err,
-                      size_t err_len)
+/* Turns the stored-episode words of the query below, which arrive in
+ * (event, config, word) order, into runs of consecutive episodes. */
+typedef struct {
+    db_episode_run_fn fn;
+    void *arg;
+    int open;                 /* a run is being extended */
+    uint32_t event, config, first, last;
+} s_runs_t;
+
+static int s_run_flush (s_runs_t *st, char *err, size_t err_len)
 {
-    long long v[4];
-    for (int f = 0; f < 4; f++) {
-        v[f] = strtoll (PQgetvalue (r, row, f), NULL, 10);
-        if (v[f] < 0 || v[f] > (long long) UINT32_MAX)
-            return 0;
+    if (!st->open)
+        return 0;
+    st->open = 0;
+    return st->fn (st->arg, st->event, st->config, st->first, st->last, err, err_len);
+}
+
+/* One word: episodes 64 w + b for each bit b set in bits. */
+static int s_run_word (s_runs_t *st, uint32_t event, uint32_t config, uint64_t w, uint64_t bits,
+                       char *err, size_t err_len)
+{
+    if (st->open && (event != st->event || config != st->config)
+        && s_run_flush (st, err, err_len) != 0)
+        return -1;
+    st->event = event;
+    st->config = config;
+    while (bits) {
+        int b = __builtin_ctzll (bits);
+        bits &= bits - 1;
+        uint64_t ep = 64 * w + (uint64_t) b;
+        if (ep > UINT32_MAX)
+            break;
+        if (st->open && ep == (uint64_t) st->last + 1) {
+            st->last = (uint32_t) ep;
+            continue;
+        }
+        if (s_run_flush (st, err, err_len) != 0)
+            return -1;
+        st->open = 1;
+        st->first = st->last = (uint32_t) ep;
     }
-    return fn (arg, (uint32_t) v[0], (uint32_t) v[1], (uint32_t) v[2], (uint32_t) v[3], err,
-               err_len);
+    return 0;
+}
+
+/* One result row: event, config, word index, the word's bits. Rows with a
+ * negative index cannot name an episode of any study and are skipped. */
+static int s_run_row (s_runs_t *st, const PGresult *r, int row, char *err, size_t err_len)
+{
+    long long e = strtoll (PQgetvalue (r, row, 0), NULL, 10);
+    long long c = strtoll (PQgetvalue (r, row, 1), NULL, 10);
+    long long w = strtoll (PQgetvalue (r, row, 2), NULL, 10);
+    uint64_t bits = (uint64_t) strtoll (PQgetvalue (r, row, 3), NULL, 10);
+    if (e < 0 || c < 0 || w < 0 || e > (long long) UINT32_MAX || c > (long long) UINT32_MAX)
+        return 0;
+    return s_run_word (st, (uint32_t) e, (uint32_t) c, (uint64_t) w, bits, err, err_len);
+}
+
+/* Sends the words query and streams its rows into st. 0 / -1. */
+static int s_stream_words (PGconn *conn, const char *study_id, s_runs_t *st, char *err,
+                           size_t err_len)
+{
+    /* Each group of 64 episodes as one bigint of bits: the server reads
+     * every stored key once (a parallel scan, no sort of the episodes),
+     * and what travels and is walked here is a 64th of the rows. */
+    const char *sql =
+        "SELECT event_idx, config_idx, episode / 64, bit_or (1::bigint << (episode % 64)) "
+        "FROM resil.episodes WHERE study_id = $1 GROUP BY 1, 2, 3 ORDER BY 1, 2, 3";
+    const char *p1[1] = {study_id};
+    if (!PQsendQueryParams (conn, sql, 1, NULL, p1, NULL, NULL, 0)) {
+        char why[512];
+        err_set (err, err_len, "reading stored episodes: %s",
+                 pq_reason (conn, NULL, why, sizeof why));
+        return -1;
+    }
+    /* A row at a time, so that 10^7 stored episodes never arrive as one
+     * result; if single-row mode cannot be set the result comes whole. */
+    PQsetSingleRowMode (conn);
+    int rc = 0;
+    PGresult *r;
+    /* Every result is drained, so the connection is ready for the next
+     * statement whatever happened. */
+    while ((r = PQgetResult (conn)) != NULL) {
+        ExecStatusType status = PQresultStatus (r);
+        if (status == PGRES_SINGLE_TUPLE || status == PGRES_TUPLES_OK) {
+            for (int i = 0; rc == 0 && i < PQntuples (r); i++)
+                rc = s_run_row (st, r, i, err, err_len);
+        } else if (rc == 0) {
+            char why[512];
+            err_set (err, err_len, "reading stored episodes: %s",
+                     pq_reason (conn, r, why, sizeof why));
+            rc = -1;
+        }
+        PQclear (r);
+    }
+    if (rc == 0)
+        rc = s_run_flush (st, err, err_len);
+    return rc;
 }
 
 int db_stored_episode_runs (PGconn *conn, const char *study_id, db_episode_run_fn fn,
@@ -208,42 +291,20 @@ int db_stored_episode_runs (PGconn *conn, const char *study_id, db_episode_run_f
                                "callback");
         return -1;
     }
-    /* Gaps and islands: within an (event, config), episode minus its rank
-     * is the same for every episode of a run of consecutive ones. The
-     * primary key's order feeds the window without a sort. */
-    const char *sql =
-        "SELECT event_idx, config_idx, min (episode), max (episode) FROM ("
-        "  SELECT event_idx, config_idx, episode, episode - row_number () OVER "
-        "    (PARTITION BY event_idx, config_idx ORDER BY episode) AS run "
-        "  FROM resil.episodes WHERE study_id = $1) e "
-        "GROUP BY event_idx, config_idx, run";
-    const char *p1[1] = {study_id};
-    if (!PQsendQueryParams (conn, sql, 1, NULL, p1, NULL, NULL, 0)) {
-        char why[512];
-        err_set (err, err_len, "reading stored episodes: %s",
-                 pq_reason (conn, NULL, why, sizeof why));
+    /* JIT compiling the scan costs a quarter of a second and saves nothing
+     * on a query this simple; SET LOCAL keeps the change to this
+     * transaction (or to the caller's, when one is open). */
+    int own = PQtransactionStatus (conn) == PQTRANS_IDLE;
+    if (own && db_exec_cmd (conn, "BEGIN", "reading stored episodes: BEGIN", err, err_len) != 0)
         return -1;
-    }
-    /* A row at a time, so that a study with millions of scattered stored
-     * episodes does not arrive as one result of millions of rows. If
-     * single-row mode cannot be set the result simply comes whole. */
-    PQsetSingleRowMode (conn);
-    int rc = 0;
-    PGresult *r;
-    /* Every result is drained, so the connection is ready for the next
-     * statement whatever happened. */
-    while ((r = PQgetResult (conn)) != NULL) {
-        ExecStatusType st = PQresultStatus (r);
-        if (st == PGRES_SINGLE_TUPLE || st == PGRES_TUPLES_OK) {
-            for (int i = 0; rc == 0 && i < PQntuples (r); i++)
-                rc = s_run_row (r, i, fn, arg, err, err_len);
-        } else if (rc == 0) {
-            char why[512];
-            err_set (err, err_len, "reading stored episodes: %s",
-                     pq_reason (conn, r, why, sizeof why));
-            rc = -1;
-        }
-        PQclear (r);
-    }
+    s_runs_t st = {.fn = fn, .arg = arg};
+    int rc = db_exec_cmd (conn, "SET LOCAL jit = off", "reading stored episodes: SET", err,
+                          err_len);
+    if (rc == 0)
+        rc = s_stream_words (conn, study_id, &st, err, err_len);
+    if (own && rc == 0)
+        rc = db_exec_cmd (conn, "COMMIT", "reading stored episodes: COMMIT", err, err_len);
+    if (own && rc != 0)
+        db_rollback (conn);
     return rc;
 }

@@ -296,15 +296,6 @@ static int collect_run (void *arg, uint32_t event, uint32_t config, uint32_t fir
     return 0;
 }
 
-static int cmp_run (const void *a, const void *b)
-{
-    const uint32_t *x = a, *y = b;
-    for (int i = 0; i < 4; i++)
-        if (x[i] != y[i])
-            return x[i] < y[i] ? -1 : 1;
-    return 0;
-}
-
 static void test_store_units_once (void **state)
 {
     (void) state;
@@ -344,20 +335,21 @@ static void test_store_units_once (void **state)
     free_unit (u1);
     free_unit (dup);
 
-    /* Scattered episodes of (1, 0): 0-2, 5 and 7-8, read back as runs. */
+    /* Scattered episodes of (1, 0): 0-2, 5 and 7-8, and of (1, 1) 60-69
+     * (across the server's 64-episode words), read back as runs in order. */
     Resil__UnitResult *s0 = make_unit (3, 1, 0, 0, 3, 300);
     Resil__UnitResult *s1 = make_unit (4, 1, 0, 5, 1, 300);
     Resil__UnitResult *s2 = make_unit (5, 1, 0, 7, 2, 300);
-    const Resil__UnitResult *scattered[3] = {s0, s1, s2};
-    if (db_store_units (s_conn, scattered, 3, &n_new, err, sizeof err) != 0)
+    Resil__UnitResult *s3 = make_unit (6, 1, 1, 60, 10, 300);
+    const Resil__UnitResult *scattered[4] = {s0, s1, s2, s3};
+    if (db_store_units (s_conn, scattered, 4, &n_new, err, sizeof err) != 0)
         fail_msg ("db_store_units scattered: %s", err);
     runs_t got = {0};
     assert_int_equal (db_stored_episode_runs (s_conn, STUDY_ID, collect_run, &got, err,
                                               sizeof err), 0);
-    qsort (got.run, got.n, sizeof got.run[0], cmp_run);
-    static const uint32_t want[5][4] = {
-        {0, 0, 0, 4}, {0, 1, 0, 4}, {1, 0, 0, 2}, {1, 0, 5, 5}, {1, 0, 7, 8}};
-    assert_int_equal (got.n, 5);
+    static const uint32_t want[6][4] = {{0, 0, 0, 4}, {0, 1, 0, 4}, {1, 0, 0, 2},
+                                        {1, 0, 5, 5}, {1, 0, 7, 8}, {1, 1, 60, 69}};
+    assert_int_equal (got.n, 6);
     assert_memory_equal (got.run, want, sizeof want);
     /* A callback's error stops the reading and is the error returned; the
      * connection is usable afterwards. */
@@ -367,12 +359,13 @@ static void test_store_units_once (void **state)
                                               sizeof err), -1);
     assert_string_equal (err, "enough runs");
     assert_int_equal (got.n, 2);
-    assert_int_equal (tu_query_long (s_ci, "SELECT count(*) FROM resil.episodes"), 16);
+    assert_int_equal (tu_query_long (s_ci, "SELECT count(*) FROM resil.episodes"), 26);
     assert_int_equal (db_stored_episode_runs (s_conn, "no-such-study", collect_run, &got,
                                               err, sizeof err), 0);
     free_unit (s0);
     free_unit (s1);
     free_unit (s2);
+    free_unit (s3);
 }
 
 static void test_failed_stores_change_nothing (void **state)
