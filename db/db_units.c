@@ -15,6 +15,29 @@
 #include <stdlib.h>
 #include <string.h>
 
+/* db_stored_episodes' byte map, filled run by run. */
+typedef struct {
+    uint32_t n_events, n_configs, episodes;
+    uint8_t *done;
+} s_done_map_t;
+
+static int s_mark_run (void *arg, uint32_t event, uint32_t config, uint32_t first,
+                       uint32_t last, char *err, size_t err_len)
+{
+    (void) err;
+    (void) err_len;
+    const s_done_map_t *m = arg;
+    /* Rows outside the study's current shape are not episodes the broker
+     * can plan; ignoring them keeps the index in bounds. */
+    if (event >= m->n_events || config >= m->n_configs || first >= m->episodes)
+        return 0;
+    if (last >= m->episodes)
+        last = m->episodes - 1;
+    memset (m->done + ((size_t) event * m->n_configs + config) * m->episodes + first, 1,
+            (size_t) (last - first) + 1);
+    return 0;
+}
+
 int db_stored_episodes (PGconn *conn, const char *study_id, uint32_t n_events,
                         uint32_t n_configs, uint32_t episodes, uint8_t *done, char *err,
                         size_t err_len)
@@ -23,25 +46,8 @@ int db_stored_episodes (PGconn *conn, const char *study_id, uint32_t n_events,
         err_set (err, err_len, "db_stored_episodes: missing connection, study id or buffer");
         return -1;
     }
-    const char *p1[1] = {study_id};
-    PGresult *r = db_exec_params (conn,
-                                  "SELECT event_idx, config_idx, episode FROM resil.episodes "
-                                  "WHERE study_id = $1",
-                                  1, p1, "reading stored episodes", err, err_len);
-    if (!r)
-        return -1;
-    int n = PQntuples (r);
-    for (int i = 0; i < n; i++) {
-        unsigned long e = strtoul (PQgetvalue (r, i, 0), NULL, 10);
-        unsigned long c = strtoul (PQgetvalue (r, i, 1), NULL, 10);
-        unsigned long k = strtoul (PQgetvalue (r, i, 2), NULL, 10);
-        /* Rows outside the study's current shape are not episodes the
-         * broker can plan; ignoring them keeps the index in bounds. */
-        if (e < n_events && c < n_configs && k < episodes)
-            done[((size_t) e * n_configs + c) * episodes + k] = 1;
-    }
-    PQclear (r);
-    return 0;
+    s_done_map_t m = {n_events, n_configs, episodes, done};
+    return db_stored_episode_runs (conn, study_id, s_mark_run, &m, err, err_len);
 }
 
 /* ---- Storing episode batches -------------------------------------------- */
@@ -235,3 +241,130 @@ int db_store_units (PGconn *conn, const Resil__UnitResult *const *units, size_t 
     return rc;
 }
 
+
+/* ---- Stored episodes as runs -------------------------------------------- */
+
+/* Turns the stored-episode words of the query below, which arrive in
+ * (event, config, word) order, into runs of consecutive episodes. */
+typedef struct {
+    db_episode_run_fn fn;
+    void *arg;
+    int open;                 /* a run is being extended */
+    uint32_t event, config, first, last;
+} s_runs_t;
+
+static int s_run_flush (s_runs_t *st, char *err, size_t err_len)
+{
+    if (!st->open)
+        return 0;
+    st->open = 0;
+    return st->fn (st->arg, st->event, st->config, st->first, st->last, err, err_len);
+}
+
+/* One word: episodes 64 w + b for each bit b set in bits. */
+static int s_run_word (s_runs_t *st, uint32_t event, uint32_t config, uint64_t w, uint64_t bits,
+                       char *err, size_t err_len)
+{
+    if (st->open && (event != st->event || config != st->config)
+        && s_run_flush (st, err, err_len) != 0)
+        return -1;
+    st->event = event;
+    st->config = config;
+    while (bits) {
+        int b = __builtin_ctzll (bits);
+        bits &= bits - 1;
+        uint64_t ep = 64 * w + (uint64_t) b;
+        if (ep > UINT32_MAX)
+            break;
+        if (st->open && ep == (uint64_t) st->last + 1) {
+            st->last = (uint32_t) ep;
+            continue;
+        }
+        if (s_run_flush (st, err, err_len) != 0)
+            return -1;
+        st->open = 1;
+        st->first = st->last = (uint32_t) ep;
+    }
+    return 0;
+}
+
+/* One result row: event, config, word index, the word's bits. Rows with a
+ * negative index cannot name an episode of any study and are skipped. */
+static int s_run_row (s_runs_t *st, const PGresult *r, int row, char *err, size_t err_len)
+{
+    long long e = strtoll (PQgetvalue (r, row, 0), NULL, 10);
+    long long c = strtoll (PQgetvalue (r, row, 1), NULL, 10);
+    long long w = strtoll (PQgetvalue (r, row, 2), NULL, 10);
+    uint64_t bits = (uint64_t) strtoll (PQgetvalue (r, row, 3), NULL, 10);
+    if (e < 0 || c < 0 || w < 0 || e > (long long) UINT32_MAX || c > (long long) UINT32_MAX)
+        return 0;
+    return s_run_word (st, (uint32_t) e, (uint32_t) c, (uint64_t) w, bits, err, err_len);
+}
+
+/* Sends the words query and streams its rows into st. 0 / -1. */
+static int s_stream_words (PGconn *conn, const char *study_id, s_runs_t *st, char *err,
+                           size_t err_len)
+{
+    /* Each group of 64 episodes as one bigint of bits: the server reads
+     * every stored key once (a parallel scan, no sort of the episodes),
+     * and what travels and is walked here is a 64th of the rows. */
+    const char *sql =
+        "SELECT event_idx, config_idx, episode / 64, bit_or (1::bigint << (episode % 64)) "
+        "FROM resil.episodes WHERE study_id = $1 GROUP BY 1, 2, 3 ORDER BY 1, 2, 3";
+    const char *p1[1] = {study_id};
+    if (!PQsendQueryParams (conn, sql, 1, NULL, p1, NULL, NULL, 0)) {
+        char why[512];
+        err_set (err, err_len, "reading stored episodes: %s",
+                 pq_reason (conn, NULL, why, sizeof why));
+        return -1;
+    }
+    /* A row at a time, so that 10^7 stored episodes never arrive as one
+     * result; if single-row mode cannot be set the result comes whole. */
+    PQsetSingleRowMode (conn);
+    int rc = 0;
+    PGresult *r;
+    /* Every result is drained, so the connection is ready for the next
+     * statement whatever happened. */
+    while ((r = PQgetResult (conn)) != NULL) {
+        ExecStatusType status = PQresultStatus (r);
+        if (status == PGRES_SINGLE_TUPLE || status == PGRES_TUPLES_OK) {
+            for (int i = 0; rc == 0 && i < PQntuples (r); i++)
+                rc = s_run_row (st, r, i, err, err_len);
+        } else if (rc == 0) {
+            char why[512];
+            err_set (err, err_len, "reading stored episodes: %s",
+                     pq_reason (conn, r, why, sizeof why));
+            rc = -1;
+        }
+        PQclear (r);
+    }
+    if (rc == 0)
+        rc = s_run_flush (st, err, err_len);
+    return rc;
+}
+
+int db_stored_episode_runs (PGconn *conn, const char *study_id, db_episode_run_fn fn,
+                            void *arg, char *err, size_t err_len)
+{
+    if (!conn || !study_id || !fn) {
+        err_set (err, err_len, "db_stored_episode_runs: missing connection, study id or "
+                               "callback");
+        return -1;
+    }
+    /* JIT compiling the scan costs a quarter of a second and saves nothing
+     * on a query this simple; SET LOCAL keeps the change to this
+     * transaction (or to the caller's, when one is open). */
+    int own = PQtransactionStatus (conn) == PQTRANS_IDLE;
+    if (own && db_exec_cmd (conn, "BEGIN", "reading stored episodes: BEGIN", err, err_len) != 0)
+        return -1;
+    s_runs_t st = {.fn = fn, .arg = arg};
+    int rc = db_exec_cmd (conn, "SET LOCAL jit = off", "reading stored episodes: SET", err,
+                          err_len);
+    if (rc == 0)
+        rc = s_stream_words (conn, study_id, &st, err, err_len);
+    if (own && rc == 0)
+        rc = db_exec_cmd (conn, "COMMIT", "reading stored episodes: COMMIT", err, err_len);
+    if (own && rc != 0)
+        db_rollback (conn);
+    return rc;
+}
