@@ -165,7 +165,7 @@ file(GLOB RESIL_BENCH_SRC CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/bench/bench_*.
 foreach(src ${RESIL_BENCH_SRC})
   get_filename_component(name ${src} NAME_WE)
   add_executable(${name} ${src})
-  target_link_libraries(${name} PRIVATE resil_db resil_flood resil_synth resil_model)
+  target_link_libraries(${name} PRIVATE resil_worker_lib resil_study resil_db resil_flood resil_synth resil_model)
 endforeach()
 
 # ---- tests --------------------------------------------------------------
