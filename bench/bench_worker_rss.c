@@ -107,8 +107,8 @@ int main (int argc, char **argv)
     zactor_t *runner = zactor_new (runner_actor, (void *) "bench");
     runner_reply_t rep;
     double t0 = s_now_s ();
-    if (!runner || runner_send_study (runner, blob, len, hash) != 0
-        || runner_recv (runner, &rep, NULL) != 0 || !rep.ok) {
+    if (!runner || runner_send_study (zactor_sock (runner), blob, len, hash) != 0
+        || runner_recv (zactor_sock (runner), &rep, NULL) != 0 || !rep.ok) {
         fprintf (stderr, "bench_worker_rss: the runner refused the study: %s\n",
                  runner ? rep.reason : "no actor");
         return 1;
@@ -136,7 +136,7 @@ int main (int argc, char **argv)
         u.episode_count = unit;
         zframe_t *result = NULL;
         runner_reply_t r;
-        if (runner_send_unit (runner, &u) != 0 || runner_recv (runner, &r, &result) != 0
+        if (runner_send_unit (zactor_sock (runner), &u) != 0 || runner_recv (zactor_sock (runner), &r, &result) != 0
             || !r.ok) {
             fprintf (stderr, "bench_worker_rss: unit %" PRIu64 " failed: %s\n", u.unit_id,
                      r.reason);
