@@ -82,6 +82,8 @@ typedef struct {
     char collector_endpoint[256]; /* where workers push results */
     bool finalize_sent;
     bool started;             /* min_workers reached once: dispatch freely */
+    bool stragglers;          /* a peer was lost to missed heartbeats: it may be
+                                 reconnecting when the study ends */
 
     /* Recent "say hello first" answers, so that a burst of queued messages
      * from a peer that predates this broker gets one answer, not hundreds. */
@@ -573,8 +575,10 @@ static void s_reap_dead (broker_t *self, int64_t now)
 {
     for (size_t i = 0; i < self->n_peers;) {
         peer_t *p = self->peers[i];
-        if (p->expiry_ms <= now)
+        if (p->expiry_ms <= now) {
+            self->stragglers = true;
             s_peer_remove (self, p, "missed heartbeats"); /* swaps in the last */
+        }
         else
             i++;
     }
@@ -775,7 +779,10 @@ static void s_release_peers (broker_t *self, zpoller_t *poller, const char *why)
     if (window < 1000)
         window = 1000;
     int64_t start = zclock_mono (), end = start + window;
-    while (self->connections > 0) {
+    /* A peer lost to missed heartbeats may be between reconnects (its
+     * back-off) when the study ends: then the whole window is waited, so
+     * that it is answered with Bye when it comes back, as before. */
+    while (self->connections > 0 || (self->stragglers && zclock_mono () < end)) {
         int64_t left = end - zclock_mono ();
         if (left <= 0 || zsys_interrupted) {
             log_info ("peers still connected at exit are left to their liveness",
