@@ -82,8 +82,10 @@ typedef struct {
     char collector_endpoint[256]; /* where workers push results */
     bool finalize_sent;
     bool started;             /* min_workers reached once: dispatch freely */
-    bool stragglers;          /* a peer was lost to missed heartbeats: it may be
-                                 reconnecting when the study ends */
+    bool peers_in_doubt;      /* a peer may be between reconnects when the study
+                                 ends: one was lost to missed heartbeats, or
+                                 this broker resumed a study (its peers from
+                                 before the restart come back with back-off) */
 
     /* Recent "say hello first" answers, so that a burst of queued messages
      * from a peer that predates this broker gets one answer, not hundreds. */
@@ -275,6 +277,8 @@ static int s_store_and_plan (broker_t *self, PGconn *conn)
         return 2;
     }
     self->planned_episodes = lease_total_episodes (self->book);
+    if (plan.stored > 0)
+        self->peers_in_doubt = true;
     log_info ("study planned",
               "study=%s events=%u configs=%u episodes=%u units=%zu "
               "episodes_stored=%" PRIu64 " episodes_to_run=%" PRIu64 " plan_ms=%.1f",
@@ -576,7 +580,7 @@ static void s_reap_dead (broker_t *self, int64_t now)
     for (size_t i = 0; i < self->n_peers;) {
         peer_t *p = self->peers[i];
         if (p->expiry_ms <= now) {
-            self->stragglers = true;
+            self->peers_in_doubt = true;
             s_peer_remove (self, p, "missed heartbeats"); /* swaps in the last */
         }
         else
@@ -778,11 +782,14 @@ static void s_release_peers (broker_t *self, zpoller_t *poller, const char *why)
     int64_t window = 2 * (int64_t) WIRE_LIVENESS * self->hb_ms;
     if (window < 1000)
         window = 1000;
+    /* A peer that may be between reconnects comes back within its longest
+     * back-off: then the broker waits that long whether or not anyone is
+     * connected, so that it is answered with Bye instead of retrying into
+     * the void. A clean study has no such peer and ends at once. */
+    if (self->peers_in_doubt)
+        window += WIRE_RECONNECT_MAX_MS;
     int64_t start = zclock_mono (), end = start + window;
-    /* A peer lost to missed heartbeats may be between reconnects (its
-     * back-off) when the study ends: then the whole window is waited, so
-     * that it is answered with Bye when it comes back, as before. */
-    while (self->connections > 0 || (self->stragglers && zclock_mono () < end)) {
+    while (self->connections > 0 || (self->peers_in_doubt && zclock_mono () < end)) {
         int64_t left = end - zclock_mono ();
         if (left <= 0 || zsys_interrupted) {
             log_info ("peers still connected at exit are left to their liveness",

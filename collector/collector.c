@@ -31,7 +31,6 @@
  * units in memory new ones are dropped unacked (the broker reissues them)
  * rather than letting the collector grow without bound. */
 #define PENDING_MAX 4096
-#define RECONNECT_MAX_MS 32000
 #define DB_RETRY_MIN_MS 250
 #define DB_RETRY_MAX_MS 10000
 
@@ -491,7 +490,7 @@ static int s_on_timers (collector_t *self)
     log_warn ("broker silent; reconnecting", "after_ms=%u", self->reconnect_ms);
     if (s_broker_connect (self) != 0)
         return 1;
-    self->reconnect_ms = wire_backoff_next (self->reconnect_ms, RECONNECT_MAX_MS);
+    self->reconnect_ms = wire_backoff_next (self->reconnect_ms, WIRE_RECONNECT_MAX_MS);
     self->broker_check_at = now + self->reconnect_ms;
     return -1;
 }

@@ -38,6 +38,12 @@ static inline char *wire_str (const char *s)
 /* The heartbeat interval every program uses unless told otherwise, ms. */
 #define WIRE_HEARTBEAT_MS 1000u
 
+/* The longest wait between two reconnects of a worker or a collector whose
+ * broker is silent (Paranoid Pirate back-off doubles up to it). A broker
+ * that may have peers between reconnects when its study ends waits this
+ * long for them to come back and hear Bye (broker.c, s_release_peers). */
+#define WIRE_RECONNECT_MAX_MS 32000u
+
 /* The next wait of an exponential back-off (Paranoid Pirate reconnects,
  * database retries): twice ms, at most max_ms. */
 static inline uint32_t wire_backoff_next (uint32_t ms, uint32_t max_ms)

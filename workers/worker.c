@@ -30,7 +30,6 @@
 /* Chunk requests kept in flight while fetching the blob. */
 #define WORKER_FETCH_PIPELINE 4
 #define WORKER_BACKOFF_MIN_MS 1000
-#define WORKER_BACKOFF_MAX_MS 32000
 /* Units held at once unless told otherwise: one running, one queued. */
 #define WORKER_CREDIT 2u
 
@@ -612,7 +611,7 @@ static int s_reconnect (worker_t *self)
     s_session_reset (self);
     if (s_nap (self, self->backoff_ms) != 0)
         return 4;
-    self->backoff_ms = wire_backoff_next (self->backoff_ms, WORKER_BACKOFF_MAX_MS);
+    self->backoff_ms = wire_backoff_next (self->backoff_ms, WIRE_RECONNECT_MAX_MS);
     self->retries++;
     return s_connect_broker (self) != 0 ? 3 : -1;
 }
