@@ -88,108 +88,149 @@ int db_compare_check_units (const Resil__UnitResult *const *units, size_t n_unit
 
 typedef unsigned __int128 u128_t;
 
-/* One (study, event, configuration, feeder) sum of a batch. */
+/* (study, event, configuration, id): id is an episode for the keys of the
+ * inserted episodes and a feeder for the cells of the sums; study indexes
+ * the batch's distinct study ids. */
 typedef struct {
-    uint32_t study, event, config, feeder;
-    u128_t sum;     /* sum of q, q = value * 2^20 rounded */
-    u128_t sum_sq;  /* sum of q^2 */
-    bool used;
-} fh_cell_t;
-
-typedef struct {
-    fh_cell_t *cell;
-    size_t cap, n; /* cap is a power of two */
-} fh_acc_t;
-
-static uint64_t s_fh_hash (uint32_t s, uint32_t e, uint32_t c, uint32_t f)
-{
-    uint64_t h = ((uint64_t) e << 32 | c) * 0x9e3779b97f4a7c15ULL;
-    h ^= ((uint64_t) s << 32 | f) * 0xc2b2ae3d27d4eb4fULL;
-    return h ^ (h >> 29);
-}
-
-static fh_cell_t *s_fh_slot (fh_cell_t *cell, size_t cap, uint32_t s, uint32_t e, uint32_t c,
-                             uint32_t f)
-{
-    size_t i = (size_t) s_fh_hash (s, e, c, f) & (cap - 1);
-    while (cell[i].used && !(cell[i].feeder == f && cell[i].event == e && cell[i].config == c &&
-                             cell[i].study == s))
-        i = (i + 1) & (cap - 1);
-    return &cell[i];
-}
-
-/* The cell of a key, created empty when new. NULL when out of memory. */
-static fh_cell_t *s_fh_cell (fh_acc_t *a, uint32_t s, uint32_t e, uint32_t c, uint32_t f)
-{
-    if (2 * (a->n + 1) > a->cap) {
-        size_t cap = a->cap ? 2 * a->cap : 1024;
-        fh_cell_t *cell = calloc (cap, sizeof *cell);
-        if (!cell)
-            return NULL;
-        for (size_t i = 0; i < a->cap; i++)
-            if (a->cell[i].used)
-                *s_fh_slot (cell, cap, a->cell[i].study, a->cell[i].event, a->cell[i].config,
-                            a->cell[i].feeder) = a->cell[i];
-        free (a->cell);
-        a->cell = cell;
-        a->cap = cap;
-    }
-    fh_cell_t *x = s_fh_slot (a->cell, a->cap, s, e, c, f);
-    if (!x->used) {
-        *x = (fh_cell_t){.study = s, .event = e, .config = c, .feeder = f, .used = true};
-        a->n++;
-    }
-    return x;
-}
-
-/* Appends v in decimal. */
-static void s_sbuf_u128 (sbuf_t *b, u128_t v)
-{
-    char tmp[48];
-    size_t n = 0;
-    do {
-        tmp[n++] = (char) ('0' + (int) (v % 10));
-        v /= 10;
-    } while (v);
-    char out[48];
-    for (size_t i = 0; i < n; i++)
-        out[i] = tmp[n - 1 - i];
-    out[n] = '\0';
-    sbuf_printf (b, "%s", out);
-}
+    uint32_t study, event, config, id;
+} fh_key_t;
 
 static int s_key_cmp (const void *x, const void *y)
 {
-    const db_episode_key_t *a = x, *b = y;
+    const fh_key_t *a = x, *b = y;
     if (a->study != b->study)
         return a->study < b->study ? -1 : 1;
     if (a->event != b->event)
         return a->event < b->event ? -1 : 1;
     if (a->config != b->config)
         return a->config < b->config ? -1 : 1;
-    return a->episode < b->episode ? -1 : a->episode > b->episode;
+    return a->id < b->id ? -1 : a->id > b->id;
 }
 
-/* Adds the values of the episodes in fresh (sorted; each taken once, so an
- * episode twice in one batch counts once) into acc. 0 / -1 (memory). */
-static int s_fold (const Resil__UnitResult *const *units, size_t n_units,
-                   const char *const *studies, db_episode_key_t *fresh, size_t n_fresh,
-                   fh_acc_t *acc)
+static bool s_key_eq (const fh_key_t *a, const fh_key_t *b)
+{
+    return a->id == b->id && a->event == b->event && a->config == b->config &&
+           a->study == b->study;
+}
+
+/* One (study, event, configuration, feeder) sum of a batch. */
+typedef struct {
+    fh_key_t key;
+    u128_t sum;    /* sum of q, q = value * 2^20 rounded */
+    u128_t sum_sq; /* sum of q^2 */
+    bool used;
+} fh_cell_t;
+
+/* The batch: its distinct study ids (borrowed from the units) with each
+ * unit's index among them, the keys of the episodes the insert added
+ * (sorted, each folded once: an episode twice in one batch counts once),
+ * and the sums, an open-addressing table whose capacity is a power of two. */
+typedef struct {
+    const char **study;
+    uint32_t *unit_study;
+    size_t n_studies;
+    fh_key_t *fresh;
+    bool *taken;
+    size_t n_fresh;
+    fh_cell_t *cell;
+    size_t cap, n_cells;
+} fold_t;
+
+static void s_fold_free (fold_t *f)
+{
+    free (f->study);
+    free (f->unit_study);
+    free (f->fresh);
+    free (f->taken);
+    free (f->cell);
+}
+
+static fh_cell_t *s_fh_slot (fh_cell_t *cell, size_t cap, const fh_key_t *k)
+{
+    uint64_t h = ((uint64_t) k->event << 32 | k->config) * 0x9e3779b97f4a7c15ULL;
+    h ^= ((uint64_t) k->study << 32 | k->id) * 0xc2b2ae3d27d4eb4fULL;
+    size_t i = (size_t) (h ^ (h >> 29)) & (cap - 1);
+    while (cell[i].used && !s_key_eq (&cell[i].key, k))
+        i = (i + 1) & (cap - 1);
+    return &cell[i];
+}
+
+/* The cell of a key, created empty when new. NULL when out of memory. */
+static fh_cell_t *s_fh_cell (fold_t *f, const fh_key_t *k)
+{
+    if (2 * (f->n_cells + 1) > f->cap) {
+        size_t cap = f->cap ? 2 * f->cap : 1024;
+        fh_cell_t *cell = calloc (cap, sizeof *cell);
+        if (!cell)
+            return NULL;
+        for (size_t i = 0; i < f->cap; i++)
+            if (f->cell[i].used)
+                *s_fh_slot (cell, cap, &f->cell[i].key) = f->cell[i];
+        free (f->cell);
+        f->cell = cell;
+        f->cap = cap;
+    }
+    fh_cell_t *x = s_fh_slot (f->cell, f->cap, k);
+    if (!x->used) {
+        *x = (fh_cell_t){.key = *k, .used = true};
+        f->n_cells++;
+    }
+    return x;
+}
+
+/* The batch's studies and the inserted keys, from the RETURNING rows
+ * (study_id, event_idx, config_idx, episode) of the episode insert. */
+static int s_fold_keys (fold_t *f, const Resil__UnitResult *const *units, size_t n_units,
+                        const PGresult *inserted, char *err, size_t err_len)
+{
+    size_t n = (size_t) PQntuples (inserted);
+    f->study = calloc (n_units, sizeof *f->study);
+    f->unit_study = calloc (n_units, sizeof *f->unit_study);
+    f->fresh = calloc (n ? n : 1, sizeof *f->fresh);
+    f->taken = calloc (n ? n : 1, sizeof *f->taken);
+    if (!f->study || !f->unit_study || !f->fresh || !f->taken)
+        return err_fail (err, err_len, "storing feeder customer-hours: out of memory");
+    for (size_t u = 0; u < n_units; u++) {
+        size_t s = 0;
+        while (s < f->n_studies && strcmp (f->study[s], units[u]->study_id) != 0)
+            s++;
+        if (s == f->n_studies)
+            f->study[f->n_studies++] = units[u]->study_id;
+        f->unit_study[u] = (uint32_t) s;
+    }
+    for (size_t i = 0; i < n; i++) {
+        const char *sid = PQgetvalue (inserted, (int) i, 0);
+        uint32_t s = 0;
+        while (s < f->n_studies && strcmp (f->study[s], sid) != 0)
+            s++;
+        if (s == f->n_studies)
+            return err_fail (err, err_len, "storing feeder customer-hours: the insert returned "
+                             "study %s, which is in no unit of the batch", sid);
+        f->fresh[i] = (fh_key_t){
+            s, (uint32_t) strtoul (PQgetvalue (inserted, (int) i, 1), NULL, 10),
+            (uint32_t) strtoul (PQgetvalue (inserted, (int) i, 2), NULL, 10),
+            (uint32_t) strtoul (PQgetvalue (inserted, (int) i, 3), NULL, 10)};
+    }
+    f->n_fresh = n;
+    qsort (f->fresh, n, sizeof *f->fresh, s_key_cmp);
+    return 0;
+}
+
+/* Adds the values of the inserted episodes into the cells. 0 / -1 (memory). */
+static int s_fold_values (fold_t *f, const Resil__UnitResult *const *units, size_t n_units)
 {
     for (size_t u = 0; u < n_units; u++) {
         const Resil__UnitResult *ur = units[u];
-        uint32_t s = 0;
-        while (strcmp (studies[s], ur->study_id) != 0)
-            s++;
         for (size_t i = 0; i < ur->n_episodes; i++) {
             const Resil__EpisodeResult *ep = ur->episodes[i];
-            db_episode_key_t k = {s, ur->event, ur->config, ep->episode, false};
-            db_episode_key_t *hit = bsearch (&k, fresh, n_fresh, sizeof k, s_key_cmp);
-            if (!hit || hit->taken)
+            fh_key_t k = {f->unit_study[u], ur->event, ur->config, ep->episode};
+            fh_key_t *hit = bsearch (&k, f->fresh, f->n_fresh, sizeof k, s_key_cmp);
+            if (!hit || f->taken[hit - f->fresh])
                 continue;
-            hit->taken = true;
+            f->taken[hit - f->fresh] = true;
             for (size_t j = 0; j < ep->n_feeder_ids; j++) {
-                fh_cell_t *x = s_fh_cell (acc, s, ur->event, ur->config, ep->feeder_ids[j]);
+                k.id = ep->feeder_ids[j];
+                fh_cell_t *x = s_fh_cell (f, &k);
                 if (!x)
                     return -1;
                 uint64_t q = (uint64_t) llround (ldexp (ep->feeder_cust_hours[j], FH_FRAC_BITS));
@@ -201,70 +242,63 @@ static int s_fold (const Resil__UnitResult *const *units, size_t n_units,
     return 0;
 }
 
-/* The COPY rows of the batch's sums, in key order so that two collectors
- * upserting the same rows lock them in the same order. */
-static int s_cell_cmp (const void *x, const void *y)
+/* Appends v in decimal. */
+static void s_sbuf_u128 (sbuf_t *b, u128_t v)
 {
-    const fh_cell_t *a = *(const fh_cell_t *const *) x, *b = *(const fh_cell_t *const *) y;
-    db_episode_key_t ka = {a->study, a->event, a->config, a->feeder, false};
-    db_episode_key_t kb = {b->study, b->event, b->config, b->feeder, false};
-    return s_key_cmp (&ka, &kb);
+    char digits[48];
+    char *p = digits + sizeof digits;
+    *--p = '\0';
+    do {
+        *--p = (char) ('0' + (int) (v % 10));
+        v /= 10;
+    } while (v);
+    sbuf_printf (b, "%s", p);
 }
 
-static int s_sum_rows (const fh_acc_t *acc, const char *const *studies, sbuf_t *b)
+/* The COPY rows of the sums. Their order does not matter: every session
+ * adds into rows of its own, so no two collectors wait on the same rows. */
+static void s_sum_rows (const fold_t *f, sbuf_t *b)
 {
-    const fh_cell_t **order = malloc ((acc->n ? acc->n : 1) * sizeof *order);
-    if (!order)
-        return -1;
-    size_t n = 0;
-    for (size_t i = 0; i < acc->cap; i++)
-        if (acc->cell[i].used)
-            order[n++] = &acc->cell[i];
-    qsort (order, n, sizeof *order, s_cell_cmp);
-    for (size_t i = 0; i < n; i++) {
-        const fh_cell_t *x = order[i];
-        sbuf_copy_text (b, studies[x->study]);
-        sbuf_printf (b, "\t%u\t%u\t%u\t", x->event, x->config, x->feeder);
+    for (size_t i = 0; i < f->cap; i++) {
+        const fh_cell_t *x = &f->cell[i];
+        if (!x->used)
+            continue;
+        sbuf_copy_text (b, f->study[x->key.study]);
+        sbuf_printf (b, "\t%u\t%u\t%u\t", x->key.event, x->key.config, x->key.id);
         s_sbuf_u128 (b, x->sum);
         sbuf_printf (b, "\t");
         s_sbuf_u128 (b, x->sum_sq);
         sbuf_printf (b, "\n");
     }
-    free (order);
-    return 0;
 }
 
 int db_compare_store_units (PGconn *conn, const Resil__UnitResult *const *units,
-                            size_t n_units, db_episode_key_t *fresh, size_t n_fresh,
-                            const char *const *studies, char *err, size_t err_len)
+                            size_t n_units, const PGresult *inserted, char *err,
+                            size_t err_len)
 {
-    if (n_fresh == 0)
+    if (PQntuples (inserted) == 0)
         return 0;
-    qsort (fresh, n_fresh, sizeof *fresh, s_key_cmp);
-    fh_acc_t acc = {0};
+    fold_t f = {0};
     sbuf_t b = {0};
-    if (s_fold (units, n_units, studies, fresh, n_fresh, &acc) != 0 ||
-        s_sum_rows (&acc, studies, &b) != 0 || b.failed) {
-        free (acc.cell);
-        sbuf_free (&b);
-        return err_fail (err, err_len, "storing feeder customer-hours: out of memory");
-    }
-    free (acc.cell);
-    if (b.len == 0) {
-        sbuf_free (&b);
-        return 0;
-    }
-    int rc = db_exec_params_cmd (
-        conn,
-        "CREATE TEMP TABLE IF NOT EXISTS resil_stage_feeder_sums ("
-        " study_id text, event_idx integer, config_idx integer, feeder integer,"
-        " q numeric, q_sq numeric) ON COMMIT DELETE ROWS",
-        0, NULL, "storing feeder customer-hours: staging table", err, err_len);
+    int rc = s_fold_keys (&f, units, n_units, inserted, err, err_len);
+    if (rc == 0 && s_fold_values (&f, units, n_units) != 0)
+        rc = err_fail (err, err_len, "storing feeder customer-hours: out of memory");
     if (rc == 0)
-        rc = db_copy_buffer (conn,
-                             "COPY resil_stage_feeder_sums (study_id, event_idx, config_idx,"
-                             " feeder, q, q_sq) FROM STDIN",
-                             &b, "storing feeder customer-hours", err, err_len);
+        s_sum_rows (&f, &b);
+    s_fold_free (&f);
+    if (rc == 0 && b.failed)
+        rc = err_fail (err, err_len, "storing feeder customer-hours: out of memory");
+    if (rc != 0 || b.len == 0) {
+        sbuf_free (&b);
+        return rc;
+    }
+    rc = db_stage_copy (conn,
+                        "CREATE TEMP TABLE IF NOT EXISTS resil_stage_feeder_sums ("
+                        " study_id text, event_idx integer, config_idx integer, feeder integer,"
+                        " q numeric, q_sq numeric) ON COMMIT DELETE ROWS",
+                        "COPY resil_stage_feeder_sums (study_id, event_idx, config_idx,"
+                        " feeder, q, q_sq) FROM STDIN",
+                        &b, "storing feeder customer-hours", err, err_len);
     sbuf_free (&b);
     if (rc != 0)
         return -1;
@@ -275,7 +309,7 @@ int db_compare_store_units (PGconn *conn, const Resil__UnitResult *const *units,
         "  shard, sum_cust_hours, sum_sq_cust_hours)"
         " SELECT study_id, event_idx, config_idx, feeder, pg_backend_pid (),"
         "  trim_scale (q * $1::numeric), trim_scale (q_sq * $2::numeric)"
-        " FROM resil_stage_feeder_sums ORDER BY 1, 2, 3, 4"
+        " FROM resil_stage_feeder_sums"
         " ON CONFLICT (study_id, event_idx, config_idx, feeder, shard) DO UPDATE"
         " SET sum_cust_hours = trim_scale (h.sum_cust_hours + EXCLUDED.sum_cust_hours),"
         "  sum_sq_cust_hours = trim_scale (h.sum_sq_cust_hours + EXCLUDED.sum_sq_cust_hours)",

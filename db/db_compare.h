@@ -8,8 +8,8 @@
  * Like the flood module (db.h, "Flood"), the store and finalize functions
  * run inside a transaction their caller opened and neither commits nor
  * rolls back; on -1 the caller rolls back. Order inside that transaction:
- *   db_store_units: check_units before BEGIN, store_units with the keys
- *     of the episodes the batch really inserted;
+ *   db_store_units: check_units before BEGIN, store_units with the rows
+ *     the episode insert returned (the episodes it really added);
  *   db_finalize: db_compare_finalize after db_flood_finalize (the flood
  *     probability per customer reads resil.flood_frequency).
  */
@@ -18,9 +18,7 @@
 
 #include "resil.pb-c.h"
 #include <libpq-fe.h>
-#include <stdbool.h>
 #include <stddef.h>
-#include <stdint.h>
 
 /* Checks the per-feeder fields of every episode before anything is sent:
  * feeder_ids and feeder_cust_hours of equal length, ids strictly ascending
@@ -30,23 +28,15 @@
 int db_compare_check_units (const Resil__UnitResult *const *units, size_t n_units,
                             char *err, size_t err_len);
 
-/* An episode's key within one call of db_compare_store_units: study is an
- * index into that call's studies array. */
-typedef struct {
-    uint32_t study, event, config, episode;
-    bool taken; /* set while folding: an episode twice in one batch counts once */
-} db_episode_key_t;
-
-/* Adds the per-feeder customer-hours of the units' episodes whose keys are
- * in fresh (the episodes this transaction inserted, so each episode is
- * added at most once ever: a reissued unit is harmless) into
- * resil.feeder_hours. studies names the study ids the keys index (every
- * unit's study must be among them). Sorts fresh. The episodes must already
- * be in resil.episodes and the units must have passed
- * db_compare_check_units. 0 / -1. */
+/* Adds the per-feeder customer-hours of the units' episodes that the
+ * batch's episode insert really added (inserted: its RETURNING rows
+ * study_id, event_idx, config_idx, episode) into resil.feeder_hours, so
+ * each episode is added at most once ever: a reissued unit, or one stored
+ * by another collector, adds nothing. Borrows units and inserted. The
+ * units must have passed db_compare_check_units. 0 / -1. */
 int db_compare_store_units (PGconn *conn, const Resil__UnitResult *const *units,
-                            size_t n_units, db_episode_key_t *fresh, size_t n_fresh,
-                            const char *const *studies, char *err, size_t err_len);
+                            size_t n_units, const PGresult *inserted, char *err,
+                            size_t err_len);
 
 /* Replaces the study's resil.feeder_vulnerability from the folded sums and,
  * when the study's area has survey points, its resil.survey_feeders and

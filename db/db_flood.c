@@ -267,20 +267,17 @@ int db_flood_store_units (PGconn *conn, const Resil__UnitResult *const *units, s
         sbuf_free (&b);
         return 0;
     }
-    int rc = db_exec_params_cmd (
+    int rc = db_stage_copy (
         conn,
         "CREATE TEMP TABLE IF NOT EXISTS resil_stage_flood ("
         " study_id text, event_idx integer, config_idx integer, episode integer,"
         " cust_peak float8, persistence_h float8, cust_auc float8,"
         " area_peak_m2 float8, area_auc_m2h float8, peak_hour integer,"
         " flooded_customers integer[], wkb bytea) ON COMMIT DELETE ROWS",
-        0, NULL, "storing flood results: staging table", err, err_len);
-    if (rc == 0)
-        rc = db_copy_buffer (conn,
-                             "COPY resil_stage_flood (study_id, event_idx, config_idx, episode, "
-                             "cust_peak, persistence_h, cust_auc, area_peak_m2, area_auc_m2h, "
-                             "peak_hour, flooded_customers, wkb) FROM STDIN",
-                             &b, "storing flood results", err, err_len);
+        "COPY resil_stage_flood (study_id, event_idx, config_idx, episode, "
+        "cust_peak, persistence_h, cust_auc, area_peak_m2, area_auc_m2h, "
+        "peak_hour, flooded_customers, wkb) FROM STDIN",
+        &b, "storing flood results", err, err_len);
     sbuf_free (&b);
     if (rc != 0)
         return -1;

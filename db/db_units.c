@@ -90,54 +90,6 @@ static int s_check_units (const Resil__UnitResult *const *units, size_t n_units,
     return 0;
 }
 
-/* The study ids of a batch (borrowed from its units) and the keys of the
- * episodes its insert really added, for the per-feeder sums. */
-typedef struct {
-    const char **name;
-    size_t n;
-} studies_t;
-
-typedef struct {
-    db_episode_key_t *key;
-    size_t n;
-} fresh_t;
-
-/* Reads the RETURNING rows (study_id, event_idx, config_idx, episode) of
- * the episode insert into keys whose study is an index into studies, the
- * distinct study ids of the units. 0 / -1 (memory). */
-static int s_fresh_keys (const PGresult *r, const Resil__UnitResult *const *units,
-                         size_t n_units, fresh_t *fresh, studies_t *studies, char *err,
-                         size_t err_len)
-{
-    studies->name = calloc (n_units, sizeof *studies->name);
-    size_t n = (size_t) PQntuples (r);
-    fresh->key = calloc (n ? n : 1, sizeof *fresh->key);
-    if (!studies->name || !fresh->key)
-        return err_fail (err, err_len, "storing episodes: out of memory");
-    for (size_t u = 0; u < n_units; u++) {
-        size_t s = 0;
-        while (s < studies->n && strcmp (studies->name[s], units[u]->study_id) != 0)
-            s++;
-        if (s == studies->n)
-            studies->name[studies->n++] = units[u]->study_id;
-    }
-    for (size_t i = 0; i < n; i++) {
-        const char *sid = PQgetvalue (r, (int) i, 0);
-        uint32_t s = 0;
-        while (s < studies->n && strcmp (studies->name[s], sid) != 0)
-            s++;
-        if (s == studies->n)
-            return err_fail (err, err_len, "storing episodes: the insert returned study %s, "
-                             "which is in no unit of the batch", sid);
-        fresh->key[fresh->n++] = (db_episode_key_t){
-            .study = s,
-            .event = (uint32_t) strtoul (PQgetvalue (r, (int) i, 1), NULL, 10),
-            .config = (uint32_t) strtoul (PQgetvalue (r, (int) i, 2), NULL, 10),
-            .episode = (uint32_t) strtoul (PQgetvalue (r, (int) i, 3), NULL, 10)};
-    }
-    return 0;
-}
-
 int db_store_units (PGconn *conn, const Resil__UnitResult *const *units, size_t n_units,
                     uint64_t *n_new, char *err, size_t err_len)
 {
@@ -149,8 +101,6 @@ int db_store_units (PGconn *conn, const Resil__UnitResult *const *units, size_t 
     }
     if (n_units == 0)
         return 0;
-    fresh_t fresh = {0};
-    studies_t studies = {0};
     if (s_check_units (units, n_units, err, err_len) != 0 ||
         db_flood_check_units (units, n_units, err, err_len) != 0 ||
         db_compare_check_units (units, n_units, err, err_len) != 0)
@@ -215,22 +165,16 @@ int db_store_units (PGconn *conn, const Resil__UnitResult *const *units, size_t 
                                       0, NULL, "storing episodes: insert", err, err_len);
         if (!r)
             rc = -1;
-        else {
-            if (n_new)
-                *n_new = (uint64_t) PQntuples (r);
-            rc = s_fresh_keys (r, units, n_units, &fresh, &studies, err, err_len);
-            PQclear (r);
-        }
+        if (rc == 0 && n_new)
+            *n_new = (uint64_t) PQntuples (r);
+        /* Coupled episodes' flood rows and the per-feeder customer-hours of
+         * the episodes this insert added commit with them. */
+        if (rc == 0)
+            rc = db_flood_store_units (conn, units, n_units, err, err_len);
+        if (rc == 0)
+            rc = db_compare_store_units (conn, units, n_units, r, err, err_len);
+        PQclear (r);
     }
-    /* Coupled episodes' flood rows and every episode's per-feeder
-     * customer-hours commit with their episodes. */
-    if (rc == 0)
-        rc = db_flood_store_units (conn, units, n_units, err, err_len);
-    if (rc == 0)
-        rc = db_compare_store_units (conn, units, n_units, fresh.key, fresh.n,
-                                     (const char *const *) studies.name, err, err_len);
-    free (fresh.key);
-    free (studies.name);
     if (rc == 0)
         rc = db_exec_cmd (conn, "COMMIT", "storing episodes: COMMIT", err, err_len);
     if (rc != 0) {

@@ -232,6 +232,16 @@ int db_copy_buffer (PGconn *conn, const char *sql, sbuf_t *b, const char *step, 
     return db_copy_end (&c, 1, err, err_len);
 }
 
+int db_stage_copy (PGconn *conn, const char *create_sql, const char *copy_sql, sbuf_t *b,
+                   const char *step, char *err, size_t err_len)
+{
+    if (db_exec_params_cmd (conn, create_sql, 0, NULL, step, err, err_len) != 0) {
+        sbuf_free (b);
+        return -1;
+    }
+    return db_copy_buffer (conn, copy_sql, b, step, err, err_len);
+}
+
 /* ---- COPY in binary format -------------------------------------------- */
 
 /* Appends n raw bytes. */

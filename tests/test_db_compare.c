@@ -240,8 +240,9 @@ static char *folded (void)
                                 " (SELECT string_agg (format ('%s/%s/%s:%s:%s', event_idx,"
                                 "  config_idx, feeder, sum_cust_hours, sum_sq_cust_hours), ','"
                                 "  ORDER BY event_idx, config_idx, feeder)"
-                                "  FROM (SELECT event_idx, config_idx, feeder, sum (sum_cust_hours) AS sum_cust_hours,"
-                                "   sum (sum_sq_cust_hours) AS sum_sq_cust_hours"
+                                "  FROM (SELECT event_idx, config_idx, feeder,"
+                                "   trim_scale (sum (sum_cust_hours)) AS sum_cust_hours,"
+                                "   trim_scale (sum (sum_sq_cust_hours)) AS sum_sq_cust_hours"
                                 "   FROM resil.feeder_hours GROUP BY 1, 2, 3) h)");
 }
 
@@ -273,6 +274,51 @@ static void test_store_once (void **state)
         free (again);
     }
     free (first);
+    free_units (u, (size_t) n);
+}
+
+/* Two collectors (two database sessions) storing the halves of a study
+ * add into rows of their own and give the same sums as one; units stored
+ * again through either add nothing. */
+static void test_two_sessions (void **state)
+{
+    (void) state;
+    char err[512] = "";
+    Resil__UnitResult *u[8];
+    int n = 0;
+    for (int e = 0; e < 2; e++)
+        for (int c = 0; c < 2; c++) {
+            u[n] = make_unit ((uint64_t) n + 1, e, c, 0, 10);
+            n++;
+            u[n] = make_unit ((uint64_t) n + 1, e, c, 10, 10);
+            n++;
+        }
+    const Resil__UnitResult *const *b = (const Resil__UnitResult *const *) u;
+    if (db_store_units (s_conn, b, (size_t) n, NULL, err, sizeof err) != 0)
+        fail_msg ("store: %s", err);
+    char *one = folded ();
+    assert_int_equal (tu_exec (s_ci, "DELETE FROM resil.feeder_hours; DELETE FROM resil.episodes"), 0);
+
+    PGconn *other = db_connect (s_ci, err, sizeof err);
+    assert_non_null (other);
+    for (int k = 0; k < n; k++) /* interleaved: each session sees every group */
+        if (db_store_units (k % 2 ? other : s_conn, b + k, 1, NULL, err, sizeof err) != 0)
+            fail_msg ("store half: %s", err);
+    char *two = folded ();
+    assert_string_equal (one, two);
+    assert_int_equal (tu_query_long (s_ci, "SELECT count (DISTINCT shard) FROM resil.feeder_hours"),
+                      2);
+    long rows = tu_query_long (s_ci, "SELECT count (*) FROM resil.feeder_hours");
+    for (int round = 0; round < 2; round++)
+        if (db_store_units (round ? other : s_conn, b, (size_t) n, NULL, err, sizeof err) != 0)
+            fail_msg ("store again: %s", err);
+    char *again = folded ();
+    assert_string_equal (one, again);
+    assert_int_equal (tu_query_long (s_ci, "SELECT count (*) FROM resil.feeder_hours"), rows);
+    PQfinish (other);
+    free (one);
+    free (two);
+    free (again);
     free_units (u, (size_t) n);
 }
 
@@ -475,6 +521,7 @@ int main (void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test (test_store_once),
+        cmocka_unit_test (test_two_sessions),
         cmocka_unit_test (test_vulnerability),
         cmocka_unit_test (test_survey_feeders),
         cmocka_unit_test (test_statistics_match_sql),

@@ -105,6 +105,13 @@ int db_copy_close (db_copy_t *c, int rc, char *err, size_t err_len);
 int db_copy_buffer (PGconn *conn, const char *sql, sbuf_t *b, const char *step, char *err,
                     size_t err_len);
 
+/* A batch's staging table: creates it when this session has none yet
+ * (create_sql: CREATE TEMP TABLE IF NOT EXISTS ... ON COMMIT DELETE ROWS,
+ * so later batches cost no catalog change) and fills it with the rows in b
+ * through copy_sql (db_copy_buffer: takes b's text). 0 / -1. */
+int db_stage_copy (PGconn *conn, const char *create_sql, const char *copy_sql, sbuf_t *b,
+                   const char *step, char *err, size_t err_len);
+
 /* ---- COPY in binary format ------------------------------------------ */
 /* PostgreSQL's binary COPY (the PGCOPY signature, then per row a field
  * count and length-prefixed fields in network byte order): the server
