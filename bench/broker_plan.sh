@@ -20,13 +20,12 @@
 # RESIL_BIN_BEFORE=DIR also times the resil-broker in DIR on the same
 # database, for before/after figures.
 set -euo pipefail
-here=$(cd "$(dirname "$0")/.." && pwd)
-bin=${RESIL_BIN:-$here/build/bin}
+. "$(dirname "$0")/lib.sh"
 episodes=${1:-1000000}
 unit=${2:-10}
 stored_pct=${3:-90}
 repeat=${4:-3}
-base=$(bash "$here/scripts/localdb.sh" start "$here/var/benchdb")
+base=$(bench_cluster)
 db="resil_bench_plan_$$"
 ci="$base dbname=$db"
 spec=$(mktemp /tmp/resil-bench-plan-XXXXXX.json)
@@ -34,7 +33,7 @@ log=$(mktemp /tmp/resil-bench-plan-XXXXXX.log)
 cleanup() {
   rm -f "$spec" "$log"
   if [ "${RESIL_BENCH_KEEP:-0}" = 1 ]; then echo "kept database $db"; return; fi
-  psql "$base" -qc "DROP DATABASE IF EXISTS $db WITH (FORCE)" >/dev/null 2>&1 || true
+  drop_db "$base" "$db"
 }
 trap cleanup EXIT
 cat >"$spec" <<JSON
@@ -42,15 +41,13 @@ cat >"$spec" <<JSON
  "area": {"generator": "synthetic", "preset": "tiny", "seed": 3},
  "events": ["all"], "configs": [{"name": "reference"}, {"name": "crit", "policy": "criticality"}]}
 JSON
-psql "$base" -qc "DROP DATABASE IF EXISTS $db" >/dev/null 2>&1
-psql "$base" -qc "CREATE DATABASE $db" >/dev/null
-psql "$ci" -qc "CREATE EXTENSION IF NOT EXISTS postgis" >/dev/null 2>&1
+fresh_db "$base" "$db" >/dev/null
 
 now() { date +%s.%N; }
 
 start_once() { # BIN_DIR -> "seconds_to_planned plan_ms peak_kb units episodes_to_run"
   local dir=$1 port b t0 t1 hwm
-  port=$((20000 + RANDOM % 20000))
+  port=$(free_port)
   : >"$log"
   t0=$(now)
   "$dir/resil-broker" --db "$ci" --bind "tcp://127.0.0.1:$port" --quiet "$spec" 2>"$log" &
@@ -62,7 +59,7 @@ start_once() { # BIN_DIR -> "seconds_to_planned plan_ms peak_kb units episodes_t
     sleep 0.005
   done
   [ -n "$t1" ] || t1=$(now)
-  hwm=$(awk '/VmHWM/ {print $2}' "/proc/$b/status" 2>/dev/null || echo 0)
+  hwm=$(proc_kb "$b" VmHWM)
   kill -TERM "$b" 2>/dev/null || true
   wait "$b" 2>/dev/null || true
   grep -q "study planned" "$log" || { cat "$log" >&2; echo "broker did not plan" >&2; exit 1; }
@@ -72,7 +69,6 @@ start_once() { # BIN_DIR -> "seconds_to_planned plan_ms peak_kb units episodes_t
   echo "$(awk "BEGIN {print $t1 - $t0}") $(val plan_ms) ${hwm:-0} $(val units) $(val episodes_to_run)"
 }
 
-median() { sort -n | awk '{a[NR]=$1} END {print (NR % 2) ? a[(NR + 1) / 2] : (a[NR / 2] + a[NR / 2 + 1]) / 2}'; }
 
 report() { # name bin_dir
   local secs=() plans=() peaks=() units="" torun=""

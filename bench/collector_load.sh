@@ -11,11 +11,10 @@
 #
 #   bench/collector_load.sh [EPISODES] [REPEAT]
 set -euo pipefail
-here=$(cd "$(dirname "$0")/.." && pwd)
-bin=${RESIL_BIN:-$here/build/bin}
+. "$(dirname "$0")/lib.sh"
 episodes=${1:-20000}
 repeat=${2:-3}
-base=$(bash "$here/scripts/localdb.sh" start "$here/var/benchdb")
+base=$(bench_cluster)
 event=$("$bin/bench_engine" --strongest)
 work=$(mktemp -d /tmp/resil-load-XXXXXX)
 trap 'rm -rf "$work"' EXIT
@@ -26,17 +25,10 @@ cat >"$spec" <<JSON
  "events": ["$event"], "configs": [{"name": "reference"}]}
 JSON
 
-fresh_db() { # name -> conninfo
-  psql "$base" -qc "DROP DATABASE IF EXISTS $1 WITH (FORCE)" >/dev/null
-  psql "$base" -qc "CREATE DATABASE $1" >/dev/null
-  psql "$base dbname=$1" -qc "CREATE EXTENSION postgis" >/dev/null
-  echo "$base dbname=$1"
-}
-port() { echo $((20000 + RANDOM % 20000)); }
 
 # ---- record --------------------------------------------------------------
-ci=$(fresh_db resil_load_rec)
-p=$(port)
+ci=$(fresh_db "$base" resil_load_rec)
+p=$(free_port)
 "$bin/resil-broker" --db "$ci" --bind "tcp://127.0.0.1:$p" --quiet "$spec" 2>"$work/rec-broker.log" & b=$!
 "$bin/bench_collector_load" record --listen "tcp://127.0.0.1:$((p + 2))" \
   --forward "tcp://127.0.0.1:$((p + 1))" --out "$work/results.bin" 2>"$work/rec.log" & r=$!
@@ -48,15 +40,15 @@ wait "$b"
 wait "$c" "${w[@]}" 2>/dev/null || true
 kill -INT "$r"; wait "$r" || true
 stored=$(psql "$ci" -tAc "SELECT count(*) FROM resil.episodes")
-psql "$base" -qc "DROP DATABASE IF EXISTS resil_load_rec WITH (FORCE)" >/dev/null
+drop_db "$base" resil_load_rec
 echo "collector load: city, event $event, reference, $episodes episodes recorded ($stored stored), $(stat -c %s "$work/results.bin") bytes; median of $repeat"
 [ "$stored" = "$episodes" ] || { echo "collector load: the recording run stored $stored of $episodes episodes" >&2; exit 1; }
 
 # ---- replay --------------------------------------------------------------
 replay_once() { # collectors -> episodes_per_s
   local n=$1 ci p b cs=() to=() i
-  ci=$(fresh_db resil_load_rep)
-  p=$(port)
+  ci=$(fresh_db "$base" resil_load_rep)
+  p=$(free_port)
   "$bin/resil-broker" --db "$ci" --bind "tcp://127.0.0.1:$p" --quiet "$spec" 2>"$work/rep-broker.log" & b=$!
   for i in $(seq 1 "$n"); do
     "$bin/resil-collector" --broker "tcp://127.0.0.1:$p" --bind "tcp://127.0.0.1:$((p + i))" \
@@ -72,7 +64,6 @@ replay_once() { # collectors -> episodes_per_s
   psql "$ci" -tAc "SELECT round((count(*) / greatest(extract(epoch FROM max(stored_at) - min(stored_at)), 1e-3))::numeric, 0) || ' ' || count(*) FROM resil.episodes"
 }
 
-median() { sort -n | awk '{a[NR]=$1} END {print (NR % 2) ? a[(NR + 1) / 2] : (a[NR / 2] + a[NR / 2 + 1]) / 2}'; }
 
 for n in 1 2; do
   rates=()
@@ -83,4 +74,4 @@ for n in 1 2; do
   done
   echo "collectors=$n  episodes/s=$(printf '%s\n' "${rates[@]}" | median) (runs: ${rates[*]})"
 done
-psql "$base" -qc "DROP DATABASE IF EXISTS resil_load_rep WITH (FORCE)" >/dev/null
+drop_db "$base" resil_load_rep

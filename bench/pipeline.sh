@@ -8,11 +8,10 @@
 #
 #   bench/pipeline.sh [EPISODES] [REPEAT]
 set -euo pipefail
-here=$(cd "$(dirname "$0")/.." && pwd)
-bin=${RESIL_BIN:-$here/build/bin}
+. "$(dirname "$0")/lib.sh"
 episodes=${1:-200}
 repeat=${2:-3}
-base=$(bash "$here/scripts/localdb.sh" start "$here/var/benchdb")
+base=$(bench_cluster)
 event=$("$bin/bench_engine" --strongest)
 spec=$(mktemp /tmp/resil-bench-XXXXXX.json)
 cat >"$spec" <<JSON
@@ -21,23 +20,19 @@ cat >"$spec" <<JSON
  "events": ["$event"], "configs": [{"name": "reference"}]}
 JSON
 
-hwm() { awk '/VmHWM/ {print $2}' "/proc/$1/status" 2>/dev/null || true; }
-
 run_once() { # workers -> "episodes_per_s wall_seconds peak_kb"
   local n=$1 port db
-  port=$((20000 + RANDOM % 20000))
+  port=$(free_port)
   db="resil_bench_$$"
-  psql "$base" -qc "DROP DATABASE IF EXISTS $db" >/dev/null
-  psql "$base" -qc "CREATE DATABASE $db" >/dev/null
-  local ci="$base dbname=$db"
-  psql "$ci" -qc "CREATE EXTENSION postgis" >/dev/null
+  local ci
+  ci=$(fresh_db "$base" "$db")
   local t0 t1 wp=() peak=0
   t0=$(date +%s.%N)
   "$bin/resil-broker" --db "$ci" --bind "tcp://127.0.0.1:$port" --quiet "$spec" 2>/dev/null & local b=$!
   "$bin/resil-collector" --broker "tcp://127.0.0.1:$port" --bind "tcp://127.0.0.1:$((port + 1))" --db "$ci" 2>/dev/null & local c=$!
   for i in $(seq 1 "$n"); do "$bin/resil-worker" --broker "tcp://127.0.0.1:$port" 2>/dev/null & wp+=($!); done
   while kill -0 "$b" 2>/dev/null; do
-    for p in "${wp[@]}"; do k=$(hwm "$p"); [ -n "$k" ] && [ "$k" -gt "$peak" ] && peak=$k; done
+    for p in "${wp[@]}"; do k=$(proc_kb "$p" VmHWM); [ -n "$k" ] && [ "$k" -gt "$peak" ] && peak=$k; done
     sleep 0.2
   done
   wait "$b"; t1=$(date +%s.%N)
@@ -47,11 +42,10 @@ run_once() { # workers -> "episodes_per_s wall_seconds peak_kb"
   # is not counted; the wall time including it is reported too.
   local rate
   rate=$(psql "$ci" -tAc "SELECT round((count(*) / greatest(extract(epoch FROM max(stored_at) - min(stored_at)), 1e-3))::numeric, 1) FROM resil.episodes")
-  psql "$base" -qc "DROP DATABASE IF EXISTS $db WITH (FORCE)" >/dev/null
+  drop_db "$base" "$db"
   echo "$rate $(awk "BEGIN {print $t1 - $t0}") $peak"
 }
 
-median() { sort -n | awk '{a[NR]=$1} END {print (NR % 2) ? a[(NR + 1) / 2] : (a[NR / 2] + a[NR / 2 + 1]) / 2}'; }
 
 echo "pipeline benchmark: city, event $event, reference, $episodes episodes, median of $repeat"
 for n in 1 2; do

@@ -16,12 +16,11 @@
 #
 #   bench/shutdown.sh [REPEAT] [STUDY.json] [WORKERS]
 set -euo pipefail
-here=$(cd "$(dirname "$0")/.." && pwd)
-bin=${RESIL_BIN:-$here/build/bin}
+. "$(dirname "$0")/lib.sh"
 repeat=${1:-5}
 study=${2:-$here/studies/tiny.json}
 workers=${3:-2}
-base=$(PGOPTIONS="-c client_min_messages=warning" bash "$here/scripts/localdb.sh" start "$here/var/benchdb")
+base=$(bench_cluster)
 log=$(mktemp /tmp/resil-shutdown-XXXXXX.log)
 trap 'rm -f "$log"' EXIT
 
@@ -30,15 +29,10 @@ stamp() { date -u -d "$1" +%s.%N; }
 
 db="resil_shutdown_$$"
 ci="$base dbname=$db"
-fresh_db() {
-  PGOPTIONS="-c client_min_messages=warning" psql "$base" -qc "DROP DATABASE IF EXISTS $db" >/dev/null
-  psql "$base" -qc "CREATE DATABASE $db" >/dev/null
-  psql "$ci" -qc "CREATE EXTENSION postgis" >/dev/null
-}
 
 run_once() { # -> "wall work exit warnings"
   local t0 t1 rc=0
-  fresh_db
+  fresh_db "$base" "$db" >/dev/null
   t0=$(date +%s.%N)
   "$bin/resil" run --db "$ci" --workers "$workers" --quiet "$study" >/dev/null 2>"$log" || rc=$?
   t1=$(date +%s.%N)
@@ -56,7 +50,6 @@ run_once() { # -> "wall work exit warnings"
     'BEGIN {printf "%.3f %.3f %.3f %d\n", c - a, b - a, c - b, w}'
 }
 
-median() { sort -n | awk '{a[NR]=$1} END {print (NR % 2) ? a[(NR + 1) / 2] : (a[NR / 2] + a[NR / 2 + 1]) / 2}'; }
 
 echo "shutdown benchmark: resil run $(basename "$study"), $workers workers, median of $repeat"
 walls=() works=() exits=() warns=0
@@ -70,9 +63,10 @@ printf 'median: wall=%.3f s  work=%.3f s  exit after "study summarised"=%.3f s  
   "$(printf '%s\n' "${exits[@]}" | median)" "$warns"
 
 programs_once() { # -> seconds from "study summarised" to the last program's exit
-  local port=$((20000 + RANDOM % 20000)) out
+  local port out
+  port=$(free_port)
   out=$(mktemp -d /tmp/resil-shutdown-XXXXXX)
-  fresh_db
+  fresh_db "$base" "$db" >/dev/null
   # Each program's exit time is taken by the subshell that waited for it.
   ( "$bin/resil-broker" --db "$ci" --bind "tcp://127.0.0.1:$port" --quiet "$study" 2>>"$log"
     date +%s.%N >"$out/broker" ) &
@@ -101,4 +95,4 @@ for r in $(seq 1 "$repeat"); do
 done
 printf 'median: last program exited %.3f s after "study summarised"\n' \
   "$(printf '%s\n' "${lasts[@]}" | median)"
-PGOPTIONS="-c client_min_messages=warning" psql "$base" -qc "DROP DATABASE IF EXISTS $db WITH (FORCE)" >/dev/null
+drop_db "$base" "$db"

@@ -9,11 +9,10 @@
 #
 #   bench/worker_rss.sh [EPISODES_PER_EVENT [UNIT]]     defaults: 20000 50
 set -euo pipefail
-here=$(cd "$(dirname "$0")/.." && pwd)
-bin=${RESIL_BIN:-$here/build/bin}
+. "$(dirname "$0")/lib.sh"
 episodes=${1:-20000}
 unit=${2:-50}
-base=$(bash "$here/scripts/localdb.sh" start "$here/var/benchdb")
+base=$(bench_cluster)
 db="resil_bench_rss_$$"
 ci="$base dbname=$db"
 spec=$(mktemp /tmp/resil-bench-rss-XXXXXX.json)
@@ -21,7 +20,7 @@ pids=()
 cleanup() {
   for p in "${pids[@]}"; do kill "$p" 2>/dev/null || true; done
   rm -f "$spec"
-  psql "$base" -qc "DROP DATABASE IF EXISTS $db WITH (FORCE)" >/dev/null 2>&1 || true
+  drop_db "$base" "$db"
 }
 trap cleanup EXIT
 cat >"$spec" <<JSON
@@ -29,10 +28,8 @@ cat >"$spec" <<JSON
  "area": {"generator": "synthetic", "preset": "city", "seed": 7},
  "events": ["all"], "configs": [{"name": "reference"}]}
 JSON
-psql "$base" -qc "DROP DATABASE IF EXISTS $db" >/dev/null 2>&1
-psql "$base" -qc "CREATE DATABASE $db" >/dev/null
-psql "$ci" -qc "CREATE EXTENSION IF NOT EXISTS postgis" >/dev/null 2>&1
-port=$((20000 + RANDOM % 20000))
+fresh_db "$base" "$db" >/dev/null
+port=$(free_port)
 "$bin/resil-broker" --db "$ci" --bind "tcp://127.0.0.1:$port" --quiet "$spec" 2>/dev/null &
 b=$!; pids+=("$b")
 "$bin/resil-collector" --broker "tcp://127.0.0.1:$port" --bind "tcp://127.0.0.1:$((port + 1))" \
@@ -41,7 +38,6 @@ pids+=($!)
 "$bin/resil-worker" --broker "tcp://127.0.0.1:$port" 2>/dev/null &
 w=$!; pids+=("$w")
 
-status() { awk -v k="$2" '$1 == k":" {print $2}' "/proc/$1/status" 2>/dev/null || true; }
 echo "worker memory: city, 5 events x $episodes episodes, units of $unit, one worker"
 printf '%12s %10s %12s %12s\n' episodes seconds "VmRSS MiB" "VmHWM MiB"
 # Marks 1, 2 and 5 times each power of ten; the last reading before the
@@ -51,7 +47,7 @@ t0=$(date +%s)
 last=""
 while kill -0 "$b" 2>/dev/null && kill -0 "$w" 2>/dev/null; do
   n=$(psql "$ci" -tAc "SELECT count(*) FROM resil.episodes" 2>/dev/null || echo 0)
-  rss=$(status "$w" VmRSS); hwm=$(status "$w" VmHWM)
+  rss=$(proc_kb "$w" VmRSS); hwm=$(proc_kb "$w" VmHWM)
   if [ -n "$rss" ] && [ -n "$hwm" ]; then
     line=$(printf '%12d %10d %12.1f %12.1f' "${n:-0}" $(($(date +%s) - t0)) \
       "$(awk "BEGIN {print $rss / 1024}")" "$(awk "BEGIN {print $hwm / 1024}")")
