@@ -43,14 +43,6 @@ int db_store_study (PGconn *conn, const study_t *study, const area_t *area,
                     const event_t *events, uint32_t n_events,
                     char *err, size_t err_len);
 
-/* Marks which episodes of a study are already stored: done has
- * n_events * n_configs * episodes bytes, index
- * (event * n_configs + config) * episodes + episode, set to 1 when stored.
- * The caller allocates and zeroes done. */
-int db_stored_episodes (PGconn *conn, const char *study_id, uint32_t n_events,
-                        uint32_t n_configs, uint32_t episodes, uint8_t *done,
-                        char *err, size_t err_len);
-
 /* Called for each run of consecutive stored episodes first..last
  * (inclusive) of one (event, config); returns 0 to go on, else the
  * reading stops with that error (the callback writes err). */

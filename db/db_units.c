@@ -15,41 +15,6 @@
 #include <stdlib.h>
 #include <string.h>
 
-/* db_stored_episodes' byte map, filled run by run. */
-typedef struct {
-    uint32_t n_events, n_configs, episodes;
-    uint8_t *done;
-} s_done_map_t;
-
-static int s_mark_run (void *arg, uint32_t event, uint32_t config, uint32_t first,
-                       uint32_t last, char *err, size_t err_len)
-{
-    (void) err;
-    (void) err_len;
-    const s_done_map_t *m = arg;
-    /* Rows outside the study's current shape are not episodes the broker
-     * can plan; ignoring them keeps the index in bounds. */
-    if (event >= m->n_events || config >= m->n_configs || first >= m->episodes)
-        return 0;
-    if (last >= m->episodes)
-        last = m->episodes - 1;
-    memset (m->done + ((size_t) event * m->n_configs + config) * m->episodes + first, 1,
-            (size_t) (last - first) + 1);
-    return 0;
-}
-
-int db_stored_episodes (PGconn *conn, const char *study_id, uint32_t n_events,
-                        uint32_t n_configs, uint32_t episodes, uint8_t *done, char *err,
-                        size_t err_len)
-{
-    if (!conn || !study_id || (!done && n_events && n_configs && episodes)) {
-        err_set (err, err_len, "db_stored_episodes: missing connection, study id or buffer");
-        return -1;
-    }
-    s_done_map_t m = {n_events, n_configs, episodes, done};
-    return db_stored_episode_runs (conn, study_id, s_mark_run, &m, err, err_len);
-}
-
 /* ---- Storing episode batches -------------------------------------------- */
 
 static int s_check_units (const Resil__UnitResult *const *units, size_t n_units, char *err,

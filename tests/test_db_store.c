@@ -296,6 +296,18 @@ static int collect_run (void *arg, uint32_t event, uint32_t config, uint32_t fir
     return 0;
 }
 
+/* Marks the episodes of a run in a (2 events x 2 configs x 10) byte map. */
+static int s_mark_run (void *arg, uint32_t event, uint32_t config, uint32_t first, uint32_t last,
+                       char *err, size_t err_len)
+{
+    (void) err;
+    (void) err_len;
+    uint8_t *done = arg;
+    assert_true (event < 2 && config < 2 && first <= last && last < 10);
+    memset (done + ((size_t) event * 2 + config) * 10 + first, 1, (size_t) (last - first) + 1);
+    return 0;
+}
+
 static void test_store_units_once (void **state)
 {
     (void) state;
@@ -320,9 +332,10 @@ static void test_store_units_once (void **state)
     assert_string_equal (t, "203|2.5|609|1|{0,203,0}|test:1\n");
     free (t);
 
-    /* db_stored_episodes marks exactly what is stored. */
+    /* The stored runs mark exactly what is stored. */
     uint8_t done[2 * 2 * 10] = {0};
-    assert_int_equal (db_stored_episodes (s_conn, STUDY_ID, 2, 2, 10, done, err, sizeof err), 0);
+    assert_int_equal (db_stored_episode_runs (s_conn, STUDY_ID, s_mark_run, done, err, sizeof err),
+                      0);
     int marked = 0;
     for (int i = 0; i < 40; i++)
         marked += done[i];
