@@ -3,12 +3,16 @@
  * workers over a ZeroMQ ROUTER socket (broker.h, docs/broker.md).
  *
  * The shape is zguide's Paranoid Pirate queue with fileio3-style credit:
- * peers (workers and one collector, DEALER sockets) say Hello; workers are
- * welcomed only once a collector is known, because their results have
- * nowhere to go before that; each worker holds at most `credit` units; a
- * unit is done only when the collector acknowledges it after its database
- * commit, so a lease that expires or a worker that dies loses nothing - the
- * unit is simply issued again.
+ * peers (workers and collectors, DEALER sockets) say Hello; each worker
+ * holds at most `credit` units; each unit names the collector its results
+ * go to, one of those registered, the one with the smallest share of its
+ * window in use, and a collector has at most its window of units out, so
+ * adding collectors adds ingest capacity and a slow database holds the
+ * workers back instead of filling a collector's memory. A unit is done
+ * only when a collector acknowledges it after its database commit, so a
+ * lease that expires, a worker that dies or a collector that dies loses
+ * nothing - the unit is simply issued again (a lost collector's units at
+ * once, to the others). Finalize goes to one collector.
  *
  * Unit ids are a pure function of (event, config, episode range) so that an
  * Ack reaching a restarted broker for a unit its predecessor issued still
@@ -41,13 +45,18 @@
 #define BROKER_PROGRESS_MS 2000
 /* A leased unit not acknowledged by then is reissued, s. */
 #define BROKER_LEASE_S 120.0
+/* Units out at once with results going to one collector, unless its Hello
+ * asks for another window. */
+#define BROKER_COLLECTOR_WINDOW 512
 
 typedef struct {
     zframe_t *rid;            /* ROUTER routing id */
     char key[64];             /* routing id in hex: the lease holder name */
     char name[64];            /* what the peer calls itself, for logs */
     int role;                 /* RESIL__ROLE__* */
-    uint32_t credit;          /* worker pipeline depth */
+    uint32_t credit;          /* worker: pipeline depth; collector: window */
+    int sink;                 /* collector: its slot in sinks[]; -1 otherwise */
+    char endpoint[256];       /* collector: where workers push its units */
     uint32_t n_held;          /* units issued and not yet credited back */
     uint64_t held[BROKER_MAX_CREDIT];
     int64_t expiry_ms;        /* dead when not heard from by then */
@@ -78,9 +87,8 @@ typedef struct {
     peer_t **peers;
     size_t n_peers, cap_peers;
     size_t rr;                /* round-robin start for dispatch */
-    peer_t *collector;
-    char collector_endpoint[256]; /* where workers push results */
-    bool finalize_sent;
+    peer_t *sinks[LEASE_MAX_SINKS]; /* registered collectors by slot */
+    peer_t *finalizer;        /* the collector Finalize went to, if any */
     bool started;             /* min_workers reached once: dispatch freely */
     bool peers_in_doubt;      /* a peer may be between reconnects when the study
                                  ends: one was lost to missed heartbeats, or
@@ -118,23 +126,38 @@ static peer_t *s_peer_add (broker_t *self, zframe_t *rid, const char *key)
     if (!peer)
         return NULL;
     peer->rid = zframe_dup (rid);
+    peer->sink = -1;
     snprintf (peer->key, sizeof peer->key, "%s", key);
     snprintf (peer->name, sizeof peer->name, "%s", key);
     self->peers[self->n_peers++] = peer;
     return peer;
 }
 
+/* Gives up a collector's slot: the units whose results were to go to it
+ * go back on the queue for the other collectors (what it had stored is
+ * acknowledged or will be stored again as a no-op), and a Finalize it was
+ * sent goes to another. Returns the units requeued. */
+static size_t s_sink_release (broker_t *self, peer_t *peer)
+{
+    if (peer->sink < 0)
+        return 0;
+    size_t n = lease_requeue_sink (self->book, peer->sink);
+    self->sinks[peer->sink] = NULL;
+    peer->sink = -1;
+    if (self->finalizer == peer)
+        self->finalizer = NULL;
+    return n;
+}
+
 /* Forgets a peer: its units go back on the queue at once (a dead worker's
- * leases need not run out), and a lost collector must say Hello again. */
+ * leases need not run out, nor a dead collector's), and a lost collector
+ * must say Hello again. */
 static void s_peer_remove (broker_t *self, peer_t *peer, const char *why)
 {
     size_t requeued = lease_requeue_holder (self->book, peer->key);
+    requeued += s_sink_release (self, peer);
     log_info ("peer removed", "peer=%s role=%d reason=\"%s\" units_requeued=%zu",
               peer->name, peer->role, why, requeued);
-    if (self->collector == peer) {
-        self->collector = NULL;
-        self->finalize_sent = false;
-    }
     for (size_t i = 0; i < self->n_peers; i++)
         if (self->peers[i] == peer) {
             self->peers[i] = self->peers[--self->n_peers];
@@ -174,8 +197,6 @@ static void s_send_welcome (broker_t *self, peer_t *peer)
     w.blob_hash.data = self->hash;
     w.blob_hash.len = sizeof self->hash;
     w.blob_size = self->blob_len;
-    w.collector = peer->role == RESIL__ROLE__ROLE_WORKER ? self->collector_endpoint
-                                                         : (char *) "";
     w.heartbeat_ms = self->hb_ms;
     Resil__Envelope env = RESIL__ENVELOPE__INIT;
     env.body_case = RESIL__ENVELOPE__BODY_WELCOME;
@@ -332,6 +353,40 @@ static int s_broker_prepare (broker_t *self)
 
 /* ---- Messages -------------------------------------------------------- */
 
+/* Registers a collector in a free slot; a collector already registered
+ * (a second Hello on its socket: a new session) keeps its slot, but the
+ * units of its old session go back on the queue. */
+static void s_collector_hello (broker_t *self, peer_t *peer, const Resil__Hello *h)
+{
+    if (!h->endpoint || !*h->endpoint || strlen (h->endpoint) >= sizeof peer->endpoint) {
+        log_warn ("collector hello without a usable endpoint dropped", "peer=%s", peer->name);
+        s_send_error_to (self, peer->rid, WIRE_ERR_BAD_MESSAGE, 0,
+                         "a collector's hello needs the endpoint workers push to");
+        return;
+    }
+    int slot = peer->sink;
+    if (slot >= 0)
+        lease_requeue_sink (self->book, slot);
+    for (int i = 0; slot < 0 && i < LEASE_MAX_SINKS; i++)
+        if (!self->sinks[i])
+            slot = i;
+    if (slot < 0) {
+        log_warn ("collector refused: every slot is taken", "collector=%s slots=%d",
+                  peer->name, LEASE_MAX_SINKS);
+        s_send_error_to (self, peer->rid, WIRE_ERR_FULL, 0, "no room for another collector");
+        return;
+    }
+    self->sinks[slot] = peer;
+    peer->sink = slot;
+    peer->credit = h->credit ? h->credit : BROKER_COLLECTOR_WINDOW;
+    snprintf (peer->endpoint, sizeof peer->endpoint, "%s", h->endpoint);
+    if (self->finalizer == peer)
+        self->finalizer = NULL; /* its new session has not been asked */
+    log_info ("collector joined", "collector=%s endpoint=%s slot=%d window=%u", peer->name,
+              peer->endpoint, slot, peer->credit);
+    s_send_welcome (self, peer);
+}
+
 static void s_on_hello (broker_t *self, peer_t *peer, const Resil__Hello *h)
 {
     if (h->role != RESIL__ROLE__ROLE_WORKER && h->role != RESIL__ROLE__ROLE_COLLECTOR) {
@@ -342,40 +397,20 @@ static void s_on_hello (broker_t *self, peer_t *peer, const Resil__Hello *h)
     lease_requeue_holder (self->book, peer->key);
     peer->n_held = 0;
     peer->welcomed = false;
+    if (peer->role != (int) h->role)
+        s_sink_release (self, peer);
     peer->role = h->role;
     if (h->name && *h->name)
         snprintf (peer->name, sizeof peer->name, "%s", h->name);
-    if (peer->role == RESIL__ROLE__ROLE_WORKER) {
-        peer->credit = h->credit == 0 ? 1 : h->credit;
-        if (peer->credit > BROKER_MAX_CREDIT)
-            peer->credit = BROKER_MAX_CREDIT;
-        log_info ("worker joined", "worker=%s credit=%u collector_known=%s",
-                  peer->name, peer->credit, self->collector ? "yes" : "no");
-        if (self->collector)
-            s_send_welcome (self, peer);
+    if (peer->role == RESIL__ROLE__ROLE_COLLECTOR) {
+        s_collector_hello (self, peer, h);
         return;
     }
-    if (!h->endpoint || !*h->endpoint) {
-        log_warn ("collector hello without an endpoint dropped", "peer=%s", peer->name);
-        return;
-    }
-    if (self->collector && self->collector != peer)
-        log_warn ("a new collector replaces the previous one", "old=%s new=%s",
-                  self->collector->name, peer->name);
-    bool moved = strcmp (self->collector_endpoint, h->endpoint) != 0;
-    self->collector = peer;
-    self->finalize_sent = false;
-    snprintf (self->collector_endpoint, sizeof self->collector_endpoint, "%s",
-              h->endpoint);
-    log_info ("collector joined", "collector=%s endpoint=%s", peer->name, h->endpoint);
+    peer->credit = h->credit == 0 ? 1 : h->credit;
+    if (peer->credit > BROKER_MAX_CREDIT)
+        peer->credit = BROKER_MAX_CREDIT;
+    log_info ("worker joined", "worker=%s credit=%u", peer->name, peer->credit);
     s_send_welcome (self, peer);
-    /* Workers that waited for a collector, or push to an old endpoint,
-     * learn the current one now. */
-    for (size_t i = 0; i < self->n_peers; i++) {
-        peer_t *w = self->peers[i];
-        if (w->role == RESIL__ROLE__ROLE_WORKER && (moved || !w->welcomed))
-            s_send_welcome (self, w);
-    }
 }
 
 static void s_on_blob_request (broker_t *self, peer_t *peer, const Resil__BlobRequest *r)
@@ -531,7 +566,7 @@ static int s_broker_recv (broker_t *self, int64_t now)
         break;
     case RESIL__ENVELOPE__BODY_FINALIZED: {
         const Resil__Finalized *f = env->finalized;
-        if (peer != self->collector || !self->finalize_sent) {
+        if (peer != self->finalizer) {
             log_warn ("unexpected finalized ignored", "peer=%s", peer->name);
             break;
         }
@@ -588,8 +623,34 @@ static void s_reap_dead (broker_t *self, int64_t now)
     }
 }
 
+/* The collector the next unit's results go to: of those with room in
+ * their window, the one using the smallest share of it (lowest slot on a
+ * tie). -1 when none has room, or none is registered. */
+static int s_pick_sink (const broker_t *self)
+{
+    int best = -1;
+    size_t best_out = 0;
+    uint32_t best_win = 1;
+    for (int i = 0; i < LEASE_MAX_SINKS; i++) {
+        const peer_t *c = self->sinks[i];
+        if (!c)
+            continue;
+        size_t out = lease_sink_issued (self->book, i);
+        if (out >= c->credit)
+            continue;
+        /* out / credit < best_out / best_win, without division */
+        if (best < 0 || (uint64_t) out * best_win < (uint64_t) best_out * c->credit) {
+            best = i;
+            best_out = out;
+            best_win = c->credit;
+        }
+    }
+    return best;
+}
+
 /* Gives queued units to workers with free credit, one unit per worker per
- * round so that every worker gets work early. */
+ * round so that every worker gets work early, each to the collector
+ * s_pick_sink names. */
 static void s_dispatch (broker_t *self, int64_t now)
 {
     if (!self->started) {
@@ -608,7 +669,10 @@ static void s_dispatch (broker_t *self, int64_t now)
             if (p->role != RESIL__ROLE__ROLE_WORKER || !p->welcomed
                 || p->n_held >= p->credit)
                 continue;
-            const lease_unit_t *u = lease_next (self->book, p->key, now);
+            int sink = s_pick_sink (self);
+            if (sink < 0)
+                return;
+            const lease_unit_t *u = lease_next (self->book, p->key, sink, now);
             if (!u)
                 return;
             Resil__WorkUnit w = RESIL__WORK_UNIT__INIT;
@@ -621,6 +685,7 @@ static void s_dispatch (broker_t *self, int64_t now)
             w.episode_start = u->episode_start;
             w.episode_count = u->episode_count;
             w.attempt = u->attempt;
+            w.collector = self->sinks[sink]->endpoint;
             Resil__Envelope env = RESIL__ENVELOPE__INIT;
             env.body_case = RESIL__ENVELOPE__BODY_WORK;
             env.work = &w;
@@ -641,11 +706,11 @@ static void s_dispatch (broker_t *self, int64_t now)
     }
 }
 
-static size_t s_live_workers (const broker_t *self)
+static size_t s_live (const broker_t *self, int role)
 {
     size_t n = 0;
     for (size_t i = 0; i < self->n_peers; i++)
-        n += self->peers[i]->role == RESIL__ROLE__ROLE_WORKER;
+        n += self->peers[i]->role == role;
     return n;
 }
 
@@ -667,9 +732,9 @@ static void s_progress (broker_t *self, int64_t now, bool force)
         snprintf (eta, sizeof eta, "unknown");
     log_info ("progress",
               "units_done=%zu units_total=%zu episodes_done=%" PRIu64
-              " episodes_per_s=%.1f eta_s=%s live_workers=%zu",
+              " episodes_per_s=%.1f eta_s=%s live_workers=%zu live_collectors=%zu",
               lease_done (self->book), lease_total (self->book), eps, rate, eta,
-              s_live_workers (self));
+              s_live (self, RESIL__ROLE__ROLE_WORKER), s_live (self, RESIL__ROLE__ROLE_COLLECTOR));
 }
 
 /* ---- Main loop -------------------------------------------------------- */
@@ -814,19 +879,26 @@ static void s_release_peers (broker_t *self, zpoller_t *poller, const char *why)
                (long long) (zclock_mono () - start), self->connections);
 }
 
-/* Sends Finalize once every unit is acknowledged and a collector is there. */
+/* Sends Finalize, once every unit is acknowledged, to one collector: the
+ * one in the lowest slot (the summaries are computed from the database, so
+ * any collector gives the same). If that collector is lost before it
+ * answers, the next call sends Finalize to another. */
 static void s_finalize_if_done (broker_t *self, int64_t now)
 {
-    if (lease_done (self->book) != lease_total (self->book) || !self->collector
-        || self->finalize_sent)
+    if (lease_done (self->book) != lease_total (self->book) || self->finalizer)
+        return;
+    peer_t *c = NULL;
+    for (int i = 0; !c && i < LEASE_MAX_SINKS; i++)
+        c = self->sinks[i];
+    if (!c)
         return;
     Resil__Finalize f = RESIL__FINALIZE__INIT;
     f.study_id = self->study.id;
     Resil__Envelope env = RESIL__ENVELOPE__INIT;
     env.body_case = RESIL__ENVELOPE__BODY_FINALIZE;
     env.finalize = &f;
-    if (s_send_env (self, self->collector, &env) == 0) {
-        self->finalize_sent = true;
+    if (s_send_env (self, c, &env) == 0) {
+        self->finalizer = c;
         s_progress (self, now, true);
         log_info ("every unit stored; finalizing", "study=%s", self->study.id);
     }

@@ -34,6 +34,7 @@ struct lease_t {
     uint64_t *requeue;        /* FIFO of unit ids waiting to be reissued */
     size_t rq_head, rq_len, rq_cap;
     size_t n_issued;
+    size_t sink_issued[LEASE_MAX_SINKS];
     int64_t min_deadline;     /* no issued unit expires before this */
     lease_unit_t scratch;     /* lease_get of a unit with no record */
 };
@@ -175,6 +176,19 @@ static uint64_t s_rq_take (lease_t *self, size_t pos)
     return id;
 }
 
+static int s_sink_ok (int sink)
+{
+    return sink >= 0 && sink < LEASE_MAX_SINKS;
+}
+
+/* An issued unit stops being issued (requeued or done). */
+static void s_unissue (lease_t *self, const lease_unit_t *u)
+{
+    self->n_issued--;
+    if (s_sink_ok (u->sink))
+        self->sink_issued[u->sink]--;
+}
+
 /* Puts an issued unit back on the queue. If the FIFO cannot grow the unit
  * stays issued and simply expires again later, which loses nothing. */
 static int s_requeue_unit (lease_t *self, lease_unit_t *u)
@@ -184,11 +198,12 @@ static int s_requeue_unit (lease_t *self, lease_unit_t *u)
     if (s_rq_push (self, u->id) != 0)
         return 0;
     u->state = LEASE_QUEUED;
-    self->n_issued--;
+    s_unissue (self, u);
     return 1;
 }
 
-static void s_issue (lease_t *self, lease_unit_t *u, const char *holder, int64_t now_ms)
+static void s_issue (lease_t *self, lease_unit_t *u, const char *holder, int sink,
+                     int64_t now_ms)
 {
     u->state = LEASE_ISSUED;
     u->attempt++;
@@ -200,6 +215,9 @@ static void s_issue (lease_t *self, lease_unit_t *u, const char *holder, int64_t
         n = sizeof u->holder - 1;
     memcpy (u->holder, holder, n);
     u->holder[n] = '\0';
+    u->sink = s_sink_ok (sink) ? sink : -1;
+    if (s_sink_ok (sink))
+        self->sink_issued[sink]++;
     self->n_issued++;
 }
 
@@ -207,7 +225,8 @@ static void s_issue (lease_t *self, lease_unit_t *u, const char *holder, int64_t
  * holder; NULL when there is none (or no memory for its record: it is
  * then issued on a later call). A unit acknowledged before it was issued
  * has its bit set and is passed over. */
-static const lease_unit_t *s_next_fresh (lease_t *self, const char *holder, int64_t now_ms)
+static const lease_unit_t *s_next_fresh (lease_t *self, const char *holder, int sink,
+                                         int64_t now_ms)
 {
     /* The first unit at or after the cursor whose done bit is clear, a
      * word of bits at a time (most of a resumed study may be done). Bits
@@ -230,7 +249,7 @@ static const lease_unit_t *s_next_fresh (lease_t *self, const char *holder, int6
     memset (u, 0, sizeof *u);
     s_shape (self, i, u);
     self->next_fresh = i + 1;
-    s_issue (self, u, holder, now_ms);
+    s_issue (self, u, holder, sink, now_ms);
     return u;
 }
 
@@ -239,7 +258,8 @@ static int s_is_holder (const lease_unit_t *u, const char *who)
     return strncmp (u->holder, who, sizeof u->holder) == 0;
 }
 
-const lease_unit_t *lease_next (lease_t *self, const char *holder, int64_t now_ms)
+const lease_unit_t *lease_next (lease_t *self, const char *holder, int sink,
+                                int64_t now_ms)
 {
     const char *who = holder ? holder : "";
     /* Drop requeued entries that were acknowledged meanwhile (a late Ack
@@ -262,15 +282,15 @@ const lease_unit_t *lease_next (lease_t *self, const char *holder, int64_t now_m
          * worker is better than leaving the unit unworked. Fresh units are
          * still served before a unit this worker already failed to finish. */
         if (s_is_holder (s_find (self, s_rq_at (self, pick)), who)) {
-            const lease_unit_t *f = s_next_fresh (self, who, now_ms);
+            const lease_unit_t *f = s_next_fresh (self, who, sink, now_ms);
             if (f)
                 return f;
         }
         lease_unit_t *u = s_find (self, s_rq_take (self, pick));
-        s_issue (self, u, who, now_ms);
+        s_issue (self, u, who, sink, now_ms);
         return u;
     }
-    return s_next_fresh (self, who, now_ms);
+    return s_next_fresh (self, who, sink, now_ms);
 }
 
 int lease_ack (lease_t *self, uint64_t id)
@@ -290,7 +310,7 @@ int lease_ack (lease_t *self, uint64_t id)
         u = &shape;
     } else {
         if (u->state == LEASE_ISSUED)
-            self->n_issued--;
+            s_unissue (self, u);
         /* A queued unit (expired lease, results arrived after all) is done
          * too; lease_next drops it from the FIFO. */
         u->state = LEASE_DONE;
@@ -346,6 +366,22 @@ size_t lease_requeue_holder (lease_t *self, const char *holder)
     return n;
 }
 
+size_t lease_requeue_sink (lease_t *self, int sink)
+{
+    if (!s_sink_ok (sink) || self->sink_issued[sink] == 0)
+        return 0;
+    size_t n = 0;
+    for (size_t r = 0; r < self->n_act; r++)
+        if (self->act[r].state == LEASE_ISSUED && self->act[r].sink == sink)
+            n += (size_t) s_requeue_unit (self, &self->act[r]);
+    return n;
+}
+
+size_t lease_sink_issued (const lease_t *self, int sink)
+{
+    return s_sink_ok (sink) ? self->sink_issued[sink] : 0;
+}
+
 const lease_unit_t *lease_get (lease_t *self, uint64_t id)
 {
     if (id == 0 || id > self->n_units)
@@ -356,6 +392,7 @@ const lease_unit_t *lease_get (lease_t *self, uint64_t id)
     memset (&self->scratch, 0, sizeof self->scratch);
     s_shape (self, id - 1, &self->scratch);
     self->scratch.state = s_bit (self, id - 1) ? LEASE_DONE : LEASE_QUEUED;
+    self->scratch.sink = -1;
     return &self->scratch;
 }
 

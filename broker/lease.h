@@ -29,6 +29,11 @@
 #include <stddef.h>
 #include <stdint.h>
 
+/* Sinks: where an issued unit's results go (the broker's collector slots),
+ * 0 .. LEASE_MAX_SINKS - 1. The book counts the units issued per sink so
+ * that the broker can keep each collector's share within its window. */
+#define LEASE_MAX_SINKS 16
+
 typedef enum {
     LEASE_QUEUED = 0,
     LEASE_ISSUED = 1,
@@ -44,6 +49,7 @@ typedef struct {
     lease_state_t state;
     int64_t deadline_ms;      /* while issued */
     char holder[64];          /* worker holding (or last holding) the unit */
+    int sink;                 /* sink of the current (or last) issue; -1 none */
 } lease_unit_t;
 
 typedef struct lease_t lease_t;
@@ -65,11 +71,12 @@ void lease_destroy (lease_t **self_p);
 uint64_t lease_skip_stored (lease_t *self, uint32_t event, uint32_t config, uint32_t first,
                             uint32_t last);
 
-/* Issues the next unit to `holder` with deadline now_ms + lease_ms:
- * reissued units first (one last held by someone else if there is one),
- * then fresh units in id order. Returns the unit (owned by the book, valid
- * until the next call on the book), or NULL when nothing is queued. */
-const lease_unit_t *lease_next (lease_t *self, const char *holder,
+/* Issues the next unit to `holder` with deadline now_ms + lease_ms, its
+ * results going to `sink` (-1 for none counted): reissued units first (one
+ * last held by someone else if there is one), then fresh units in id
+ * order. Returns the unit (owned by the book, valid until the next call on
+ * the book), or NULL when nothing is queued. */
+const lease_unit_t *lease_next (lease_t *self, const char *holder, int sink,
                                 int64_t now_ms);
 
 /* The collector acknowledged the unit. Returns 1 when it became done now,
@@ -90,6 +97,13 @@ size_t lease_expire (lease_t *self, int64_t now_ms);
 /* Requeues every unit issued to holder (a dead or departed worker), in id
  * order. Returns how many. */
 size_t lease_requeue_holder (lease_t *self, const char *holder);
+
+/* Requeues every unit issued with results going to sink (a collector
+ * that is gone), in id order. Returns how many. */
+size_t lease_requeue_sink (lease_t *self, int sink);
+
+/* Units issued now whose results go to sink; 0 for a sink out of range. */
+size_t lease_sink_issued (const lease_t *self, int sink);
 
 /* The unit with this id (its state, range and, while it is issued or
  * waiting to be reissued, its attempt, errors and holder; for a unit never

@@ -83,6 +83,7 @@ static void s_send_hello (collector_t *self)
     hello.role = RESIL__ROLE__ROLE_COLLECTOR;
     hello.name = self->name;
     hello.endpoint = self->endpoint;
+    hello.credit = self->args->window;
     env.body_case = RESIL__ENVELOPE__BODY_HELLO;
     env.hello = &hello;
     s_send_env (self, &env);

@@ -16,10 +16,12 @@ typedef struct {
     const char *advertise;    /* endpoint given to workers; NULL = bind */
     const char *db_conninfo;  /* libpq conninfo; NULL = PG* environment */
     uint32_t heartbeat_ms;    /* default 1000 */
+    uint32_t window;          /* units out at once with results for this
+                                 collector; 0 = the broker's default (512) */
 } collector_args_t;
 
 /* Fills args with the defaults above: no endpoints, the PG* environment,
- * heartbeat 1000 ms (WIRE_HEARTBEAT_MS). */
+ * heartbeat 1000 ms (WIRE_HEARTBEAT_MS), the broker's window. */
 void collector_args_defaults (collector_args_t *args);
 
 /* Runs until the broker says Bye after Finalized (0), interrupted (4), or a

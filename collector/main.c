@@ -15,7 +15,7 @@ static void s_usage (FILE *out)
 {
     fprintf (out,
              "usage: resil-collector --broker EP --bind EP [--advertise EP] [--db CONNINFO]\n"
-             "                       [--heartbeat MS]\n"
+             "                       [--heartbeat MS] [--window N]\n"
              "\n"
              "Receives episode results from resil workers, stores each episode exactly once in\n"
              "PostgreSQL/PostGIS (schema resil, migrated on start), acknowledges units to the\n"
@@ -27,6 +27,9 @@ static void s_usage (FILE *out)
              "  --advertise EP    endpoint workers are told to use (default: the bound one)\n"
              "  --db CONNINFO     libpq conninfo or URL (default: the PG* environment)\n"
              "  --heartbeat MS    heartbeat interval to the broker (default 1000)\n"
+             "  --window N        units out at once with results for this collector; the\n"
+             "                    broker sends no more its way until some are stored\n"
+             "                    (default: the broker's, 512)\n"
              "  --verbose         debug logs\n"
              "  --help, --version\n"
              "\n"
@@ -45,6 +48,7 @@ int main (int argc, char **argv)
         {"broker", required_argument, NULL, 'b'},   {"bind", required_argument, NULL, 'l'},
         {"advertise", required_argument, NULL, 'a'}, {"db", required_argument, NULL, 'd'},
         {"heartbeat", required_argument, NULL, 'H'}, {"verbose", no_argument, NULL, 'v'},
+        {"window", required_argument, NULL, 'w'},
         {"help", no_argument, NULL, 'h'},           {"version", no_argument, NULL, 'V'},
         {NULL, 0, NULL, 0}};
     int c;
@@ -64,6 +68,17 @@ int main (int argc, char **argv)
                 return 1;
             }
             args.heartbeat_ms = (uint32_t) v;
+            break;
+        }
+        case 'w': {
+            char *end;
+            long v = strtol (optarg, &end, 10);
+            if (*end || v < 1 || v > 1000000) {
+                fprintf (stderr, "resil-collector: --window must be 1..1000000 units, got %s\n",
+                         optarg);
+                return 1;
+            }
+            args.window = (uint32_t) v;
             break;
         }
         case 'h': s_usage (stdout); return 0;

@@ -43,10 +43,12 @@ static const char *Q_SENS =
     "FROM resil.sensitivity ORDER BY 1, 2, 3";
 
 typedef struct {
-    pid_t broker, collector, workers[4];
-    int n_workers;
+    pid_t broker, collectors[2], workers[4];
+    int n_workers, n_collectors;
     int min_workers; /* the broker issues nothing before this many joined */
-    char broker_ep[64], collector_ep[64], log[4200];
+    char broker_ep[64], collector_ep[2][64], log[4200];
+    const char *conninfo;
+    const char *window[2]; /* collectors' --window, NULL for the default */
 } pipeline_t;
 
 static pid_t spawn_broker (pipeline_t *p, const char *conninfo, const char *spec)
@@ -68,31 +70,64 @@ static pid_t spawn_worker (pipeline_t *p, int i)
     return tu_spawn (argv, p->log, NULL);
 }
 
-/* Starts broker, collector and n workers on fresh loopback ports. */
-static void pipeline_start (pipeline_t *p, const char *conninfo, const char *spec,
-                            int n_workers, const char *tag)
+/* Collector i of the pipeline, on its own endpoint (the same one when it
+ * is started again). */
+static pid_t spawn_collector (pipeline_t *p, int i)
 {
+    char *argv[16] = {"resil-collector", "--broker", p->broker_ep, "--bind",
+                      p->collector_ep[i], "--db", tu_arg (p->conninfo), "--heartbeat",
+                      tu_heartbeat (), NULL};
+    if (p->window[i]) {
+        argv[9] = "--window";
+        argv[10] = tu_arg (p->window[i]);
+    }
+    return tu_spawn (argv, p->log, NULL);
+}
+
+/* Starts broker, n_collectors collectors and n_workers workers on fresh
+ * loopback ports; p's windows (set before the call) are kept. */
+static void pipeline_start_n (pipeline_t *p, const char *conninfo, const char *spec,
+                              int n_workers, int n_collectors, const char *tag)
+{
+    const char *window[2] = {p->window[0], p->window[1]};
     memset (p, 0, sizeof *p);
+    memcpy (p->window, window, sizeof window);
+    p->conninfo = conninfo;
     snprintf (p->broker_ep, sizeof p->broker_ep, "tcp://127.0.0.1:%d", tu_free_port ());
-    snprintf (p->collector_ep, sizeof p->collector_ep, "tcp://127.0.0.1:%d", tu_free_port ());
     snprintf (p->log, sizeof p->log, "%s/e2e-%s.log", s_logdir, tag);
     unlink (p->log);
     p->n_workers = n_workers;
+    p->n_collectors = n_collectors;
     p->min_workers = n_workers;
     p->broker = spawn_broker (p, conninfo, spec);
-    char *cargv[] = {"resil-collector", "--broker", p->broker_ep, "--bind", p->collector_ep,
-                     "--db", tu_arg (conninfo), "--heartbeat", tu_heartbeat (), NULL};
-    p->collector = tu_spawn (cargv, p->log, NULL);
+    assert_true (p->broker > 0);
+    for (int i = 0; i < n_collectors; i++) {
+        snprintf (p->collector_ep[i], sizeof p->collector_ep[i], "tcp://127.0.0.1:%d",
+                  tu_free_port ());
+        p->collectors[i] = spawn_collector (p, i);
+        assert_true (p->collectors[i] > 0);
+    }
     for (int i = 0; i < n_workers; i++)
         p->workers[i] = spawn_worker (p, i);
-    assert_true (p->broker > 0 && p->collector > 0);
+}
+
+static void pipeline_start (pipeline_t *p, const char *conninfo, const char *spec,
+                            int n_workers, const char *tag)
+{
+    p->window[0] = p->window[1] = NULL;
+    pipeline_start_n (p, conninfo, spec, n_workers, 1, tag);
 }
 
 /* Waits for the broker and then for every peer, which leave on its Bye. */
 static int pipeline_wait (pipeline_t *p)
 {
     int rc = tu_wait (p->broker, 600);
-    int crc = tu_wait (p->collector, 60);
+    int crc = 0;
+    for (int i = 0; i < p->n_collectors; i++) {
+        int r = tu_wait (p->collectors[i], 60);
+        if (r != 0)
+            crc = r;
+    }
     int wrc = 0;
     for (int i = 0; i < p->n_workers; i++)
         if (p->workers[i] > 0) {
@@ -293,6 +328,92 @@ static void test_resume_after_kill (void **state)
     tu_db_drop (dbc);
 }
 
+/* Waits until at least `fraction` of the study's episodes are stored. */
+static long wait_stored (const char *ci, long total, double fraction)
+{
+    long stored = 0;
+    for (int i = 0; i < 6000; i++) {
+        stored = tu_query_long (ci, "SELECT count(*) FROM resil.episodes");
+        if (stored >= (long) (fraction * (double) total))
+            break;
+        usleep (5000);
+    }
+    return stored;
+}
+
+/* Two collectors share a study: the broker spreads units over both (each
+ * within its window, here 1 and 3 units), both store some, and episodes,
+ * summaries, ladders, hits and per-feeder sums equal a one-collector run.
+ * Then the collector of a one-collector run is killed -9 mid-study and
+ * started again on its endpoint: the dead one's units go back on the
+ * queue, results the workers pushed meanwhile reach the new process, and
+ * the results are again the same. */
+static void test_collectors_scale_and_restart (void **state)
+{
+    char spec[4200];
+    write_resume_spec (spec, sizeof spec);
+    char db1[64], db2[64], dbr[64], ci1[4096], ci2[4096], cir[4096];
+    assert_int_equal (tu_db_create ("resil_e2e_c1", db1, sizeof db1, ci1, sizeof ci1), 0);
+    assert_int_equal (tu_db_create ("resil_e2e_c2", db2, sizeof db2, ci2, sizeof ci2), 0);
+    assert_int_equal (tu_db_create ("resil_e2e_cr", dbr, sizeof dbr, cir, sizeof cir), 0);
+    const char *feeders = "SELECT event_idx, config_idx, feeder, trim_scale (sum (sum_cust_hours)),"
+                          " trim_scale (sum (sum_sq_cust_hours)) FROM resil.feeder_hours"
+                          " GROUP BY 1, 2, 3 ORDER BY 1, 2, 3";
+    const char *vuln = "SELECT event_idx, config_idx, feeder, customers, n_episodes,"
+                       " mean_cust_hours, sd_cust_hours, outage_hours_per_customer"
+                       " FROM resil.feeder_vulnerability ORDER BY 1, 2, 3";
+
+    pipeline_t p;
+    pipeline_start (&p, ci1, spec, 2, "one-collector");
+    assert_int_equal (pipeline_wait (&p), 0);
+
+    p.window[0] = "1";
+    p.window[1] = "3";
+    pipeline_start_n (&p, ci2, spec, 2, 2, "two-collectors");
+    assert_int_equal (pipeline_wait (&p), 0);
+    long total = tu_query_long (ci1, "SELECT count(*) FROM resil.episodes");
+    assert_true (total > 0);
+    assert_int_equal (tu_query_long (ci2, "SELECT count(*) FROM resil.episodes"), total);
+    /* Each collector's database session adds into per-feeder rows of its
+     * own: two shards mean both collectors stored episodes. */
+    assert_int_equal (tu_query_long (ci2, "SELECT count(DISTINCT shard) FROM resil.feeder_hours"),
+                      2);
+    /* One collector finalised the study, once. */
+    assert_int_equal (tu_count_in_file (p.log, "summaries stored"), 1);
+    assert_same (ci1, ci2, Q_EPISODES);
+    assert_same (ci1, ci2, Q_SUMMARIES);
+    assert_same (ci1, ci2, Q_LADDERS);
+    assert_same (ci1, ci2, Q_HITS);
+    assert_same (ci1, ci2, Q_STABLE);
+    assert_same (ci1, ci2, feeders);
+    assert_same (ci1, ci2, vuln);
+
+    /* The only collector is killed mid-study and started again at once on
+     * its endpoint: nothing can be stored while it is away, so the study
+     * finishes only through the restarted one. */
+    pipeline_start (&p, cir, spec, 2, "collector-restart");
+    long at_kill = wait_stored (cir, total, 0.3);
+    tu_kill (p.collectors[0]);
+    fprintf (stderr, "killed the collector at %ld of %ld episodes\n", at_kill, total);
+    assert_true (at_kill > 0 && at_kill < total);
+    p.collectors[0] = spawn_collector (&p, 0);
+    assert_true (p.collectors[0] > 0);
+    assert_int_equal (pipeline_wait (&p), 0);
+    assert_int_equal (tu_query_long (cir, "SELECT count(*) FROM resil.episodes"), total);
+    /* The killed session and the restarted one both stored episodes. */
+    assert_int_equal (tu_query_long (cir, "SELECT count(DISTINCT shard) FROM resil.feeder_hours"),
+                      2);
+    assert_same (ci1, cir, Q_EPISODES);
+    assert_same (ci1, cir, Q_SUMMARIES);
+    assert_same (ci1, cir, Q_LADDERS);
+    assert_same (ci1, cir, Q_HITS);
+    assert_same (ci1, cir, feeders);
+    assert_same (ci1, cir, vuln);
+    tu_db_drop (db1);
+    tu_db_drop (db2);
+    tu_db_drop (dbr);
+}
+
 static int file_contains (const char *path, const char *needle)
 {
     FILE *f = fopen (path, "r");
@@ -434,6 +555,7 @@ int main (void)
         cmocka_unit_test (test_bad_spec_writes_nothing),
         cmocka_unit_test (test_two_workers_equal_one),
         cmocka_unit_test (test_resume_after_kill),
+        cmocka_unit_test (test_collectors_scale_and_restart),
         cmocka_unit_test (test_resil_run_deterministic),
         cmocka_unit_test (test_resil_run_prepare_fails),
     };

@@ -29,14 +29,14 @@ static void test_issue_in_order_and_ack (void **state)
     assert_int_equal (lease_total (b), 3);
     assert_int_equal (lease_queued (b), 3);
 
-    const lease_unit_t *u = lease_next (b, "w1", 0);
+    const lease_unit_t *u = lease_next (b, "w1", -1, 0);
     assert_non_null (u);
     assert_int_equal (u->id, 1);
     assert_int_equal (u->attempt, 1);
     assert_int_equal (u->deadline_ms, 1000);
     assert_string_equal (u->holder, "w1");
     assert_int_equal (u->state, LEASE_ISSUED);
-    u = lease_next (b, "w2", 5);
+    u = lease_next (b, "w2", -1, 5);
     assert_int_equal (u->id, 2);
     assert_int_equal (u->episode_start, 10);
     assert_int_equal (lease_issued (b), 2);
@@ -47,9 +47,9 @@ static void test_issue_in_order_and_ack (void **state)
     assert_int_equal (lease_done_episodes (b), 10);
     assert_int_equal (lease_get (b, 2)->state, LEASE_DONE);
 
-    u = lease_next (b, "w2", 10);
+    u = lease_next (b, "w2", -1, 10);
     assert_int_equal (u->id, 3);
-    assert_null (lease_next (b, "w2", 10));
+    assert_null (lease_next (b, "w2", -1, 10));
     assert_int_equal (lease_ack (b, 1), 1);
     assert_int_equal (lease_ack (b, 3), 1);
     assert_int_equal (lease_done (b), 3);
@@ -63,7 +63,7 @@ static void test_duplicate_and_unknown_ack (void **state)
 {
     (void) state;
     lease_t *b = book_with (1000, 2);
-    lease_next (b, "w1", 0);
+    lease_next (b, "w1", -1, 0);
     assert_int_equal (lease_ack (b, 1), 1);
     assert_int_equal (lease_ack (b, 1), 0);      /* duplicate */
     assert_int_equal (lease_ack (b, 0), -1);     /* never a unit id */
@@ -78,7 +78,7 @@ static void test_expire_reissues_to_another_worker (void **state)
 {
     (void) state;
     lease_t *b = book_with (1000, 2);
-    const lease_unit_t *u1 = lease_next (b, "w1", 0);
+    const lease_unit_t *u1 = lease_next (b, "w1", -1, 0);
     assert_int_equal (u1->id, 1);
     /* Deadline is 1000: not expired one millisecond before, expired at it. */
     assert_int_equal (lease_expire (b, 999), 0);
@@ -88,9 +88,9 @@ static void test_expire_reissues_to_another_worker (void **state)
 
     /* w1 asks again: the reissue should go to another worker, so w1 gets
      * the fresh unit 2 instead. */
-    const lease_unit_t *u = lease_next (b, "w1", 1100);
+    const lease_unit_t *u = lease_next (b, "w1", -1, 1100);
     assert_int_equal (u->id, 2);
-    u = lease_next (b, "w2", 1200);
+    u = lease_next (b, "w2", -1, 1200);
     assert_int_equal (u->id, 1);
     assert_int_equal (u->attempt, 2);
     assert_int_equal (u->deadline_ms, 2200);
@@ -103,13 +103,13 @@ static void test_reissued_before_fresh (void **state)
 {
     (void) state;
     lease_t *b = book_with (100, 4);
-    lease_next (b, "w1", 0); /* unit 1 */
+    lease_next (b, "w1", -1, 0); /* unit 1 */
     lease_expire (b, 100);
     /* Another worker gets the expired unit before fresh unit 2. */
-    const lease_unit_t *u = lease_next (b, "w2", 150);
+    const lease_unit_t *u = lease_next (b, "w2", -1, 150);
     assert_int_equal (u->id, 1);
     assert_int_equal (u->attempt, 2);
-    u = lease_next (b, "w2", 150);
+    u = lease_next (b, "w2", -1, 150);
     assert_int_equal (u->id, 2);
     lease_destroy (&b);
 }
@@ -118,14 +118,14 @@ static void test_same_worker_when_nothing_else (void **state)
 {
     (void) state;
     lease_t *b = book_with (100, 1);
-    lease_next (b, "w1", 0);
+    lease_next (b, "w1", -1, 0);
     assert_int_equal (lease_expire (b, 500), 1);
     /* Only w1 is left and no fresh work: it gets the unit back. */
-    const lease_unit_t *u = lease_next (b, "w1", 500);
+    const lease_unit_t *u = lease_next (b, "w1", -1, 500);
     assert_non_null (u);
     assert_int_equal (u->id, 1);
     assert_int_equal (u->attempt, 2);
-    assert_null (lease_next (b, "w1", 500));
+    assert_null (lease_next (b, "w1", -1, 500));
     lease_destroy (&b);
 }
 
@@ -133,15 +133,15 @@ static void test_late_ack_of_requeued_unit (void **state)
 {
     (void) state;
     lease_t *b = book_with (100, 2);
-    lease_next (b, "w1", 0);
+    lease_next (b, "w1", -1, 0);
     lease_expire (b, 100);
     /* The slow worker's results reach the collector after the expiry. */
     assert_int_equal (lease_ack (b, 1), 1);
     assert_int_equal (lease_done (b), 1);
     /* The acknowledged unit is not issued again. */
-    const lease_unit_t *u = lease_next (b, "w2", 200);
+    const lease_unit_t *u = lease_next (b, "w2", -1, 200);
     assert_int_equal (u->id, 2);
-    assert_null (lease_next (b, "w2", 200));
+    assert_null (lease_next (b, "w2", -1, 200));
     assert_int_equal (lease_get (b, 1)->attempt, 1);
     lease_destroy (&b);
 }
@@ -150,9 +150,9 @@ static void test_ack_after_reissue (void **state)
 {
     (void) state;
     lease_t *b = book_with (100, 1);
-    lease_next (b, "w1", 0);
+    lease_next (b, "w1", -1, 0);
     lease_expire (b, 100);
-    lease_next (b, "w2", 100);
+    lease_next (b, "w2", -1, 100);
     /* Both copies finish: first Ack counts, the second is a duplicate. */
     assert_int_equal (lease_ack (b, 1), 1);
     assert_int_equal (lease_ack (b, 1), 0);
@@ -167,11 +167,11 @@ static void test_dead_worker_requeue (void **state)
 {
     (void) state;
     lease_t *b = book_with (10000, 5);
-    lease_next (b, "w1", 0); /* 1 */
-    lease_next (b, "w2", 0); /* 2 */
-    lease_next (b, "w1", 0); /* 3 */
+    lease_next (b, "w1", -1, 0); /* 1 */
+    lease_next (b, "w2", -1, 0); /* 2 */
+    lease_next (b, "w1", -1, 0); /* 3 */
     assert_int_equal (lease_ack (b, 3), 1);
-    lease_next (b, "w1", 0); /* 4 */
+    lease_next (b, "w1", -1, 0); /* 4 */
     /* w1 dies long before its deadlines: 1 and 4 go back now, 3 stays done,
      * 2 stays with w2. */
     assert_int_equal (lease_requeue_holder (b, "w1"), 2);
@@ -183,14 +183,14 @@ static void test_dead_worker_requeue (void **state)
     assert_int_equal (lease_requeue_holder (b, "nobody"), 0);
 
     /* Requeued units come back first, in the order they were requeued. */
-    const lease_unit_t *u = lease_next (b, "w2", 10);
+    const lease_unit_t *u = lease_next (b, "w2", -1, 10);
     assert_int_equal (u->id, 1);
     assert_int_equal (u->attempt, 2);
-    u = lease_next (b, "w2", 10);
+    u = lease_next (b, "w2", -1, 10);
     assert_int_equal (u->id, 4);
-    u = lease_next (b, "w2", 10);
+    u = lease_next (b, "w2", -1, 10);
     assert_int_equal (u->id, 5);
-    assert_null (lease_next (b, "w2", 10));
+    assert_null (lease_next (b, "w2", -1, 10));
     lease_destroy (&b);
 }
 
@@ -198,14 +198,14 @@ static void test_fail_requeues_and_counts (void **state)
 {
     (void) state;
     lease_t *b = book_with (10000, 1);
-    lease_next (b, "w1", 0);
+    lease_next (b, "w1", -1, 0);
     assert_int_equal (lease_fail (b, 1), 1);
     assert_int_equal (lease_get (b, 1)->state, LEASE_QUEUED);
     assert_int_equal (lease_fail (b, 1), 0);   /* not issued any more */
     assert_int_equal (lease_fail (b, 42), -1);
-    lease_next (b, "w2", 5);
+    lease_next (b, "w2", -1, 5);
     assert_int_equal (lease_fail (b, 1), 2);
-    lease_next (b, "w2", 6);
+    lease_next (b, "w2", -1, 6);
     assert_int_equal (lease_get (b, 1)->attempt, 3);
     assert_int_equal (lease_ack (b, 1), 1);
     assert_int_equal (lease_fail (b, 1), 0);
@@ -221,11 +221,11 @@ static void test_many_units_drain (void **state)
     lease_t *b = lease_new (50, 1, 1, (uint32_t) n, 1);
     assert_non_null (b);
     for (size_t i = 0; i < n; i++)
-        assert_non_null (lease_next (b, "w1", 0));
+        assert_non_null (lease_next (b, "w1", -1, 0));
     assert_int_equal (lease_expire (b, 50), n);
     size_t got = 0;
     const lease_unit_t *u;
-    while ((u = lease_next (b, "w2", 60)) != NULL) {
+    while ((u = lease_next (b, "w2", -1, 60)) != NULL) {
         assert_int_equal (u->attempt, 2);
         assert_int_equal (lease_ack (b, u->id), 1);
         got++;
@@ -278,11 +278,11 @@ static void test_shape_and_skip_stored (void **state)
     assert_int_equal (lease_ack (b, 8), 1);
     static const uint64_t order[] = {4, 5, 6, 7, 9, 10, 14, 15, 16, 17};
     for (size_t i = 0; i < sizeof order / sizeof order[0]; i++) {
-        const lease_unit_t *u = lease_next (b, "w", 0);
+        const lease_unit_t *u = lease_next (b, "w", -1, 0);
         assert_non_null (u);
         assert_int_equal (u->id, order[i]);
     }
-    assert_null (lease_next (b, "w", 0));
+    assert_null (lease_next (b, "w", -1, 0));
     assert_int_equal (lease_issued (b), 10);
     assert_int_equal (lease_done (b), 1);
     assert_int_equal (lease_done_episodes (b), 4);
@@ -302,14 +302,14 @@ static void test_large_study_is_lazy (void **state)
     assert_int_equal (lease_skip_stored (b, 9, 0, 0, 999989), 999990);
     assert_int_equal (lease_total (b), 10);
     for (uint64_t id = 9999991; id <= 10000000; id++) {
-        const lease_unit_t *u = lease_next (b, "w", 0);
+        const lease_unit_t *u = lease_next (b, "w", -1, 0);
         assert_non_null (u);
         assert_int_equal (u->id, id);
         assert_int_equal (u->event, 9);
         assert_int_equal (u->episode_start, id - 9000001);
         assert_int_equal (lease_ack (b, id), 1);
     }
-    assert_null (lease_next (b, "w", 0));
+    assert_null (lease_next (b, "w", -1, 0));
     assert_int_equal (lease_done (b), lease_total (b));
     lease_destroy (&b);
 }
@@ -323,24 +323,68 @@ static void test_requeue_order_across_growth (void **state)
     enum { N = 300 };
     lease_t *b = book_with (10000, N);
     for (size_t i = 0; i < N; i++)
-        assert_non_null (lease_next (b, "w1", 0));
+        assert_non_null (lease_next (b, "w1", -1, 0));
     uint64_t fifo[N];
     size_t head = 0, tail = 0;
     for (uint64_t id = 1; id <= N; id++) {
         assert_int_equal (lease_fail (b, id), 1);
         fifo[tail++] = id;
         if (id % 3 == 0) {
-            const lease_unit_t *u = lease_next (b, "w2", 1);
+            const lease_unit_t *u = lease_next (b, "w2", -1, 1);
             assert_non_null (u);
             assert_int_equal (u->id, fifo[head++]);
         }
     }
     while (head < tail) {
-        const lease_unit_t *u = lease_next (b, "w2", 1);
+        const lease_unit_t *u = lease_next (b, "w2", -1, 1);
         assert_non_null (u);
         assert_int_equal (u->id, fifo[head++]);
     }
-    assert_null (lease_next (b, "w2", 1));
+    assert_null (lease_next (b, "w2", -1, 1));
+    lease_destroy (&b);
+}
+
+/* The per-sink counts follow every way a unit stops being issued (Ack,
+ * expiry, worker error, dead holder), and a lost sink's units go back on
+ * the queue and are issued to another. */
+static void test_sink_counts_and_requeue (void **state)
+{
+    (void) state;
+    lease_t *b = lease_new (100, 1, 1, 80, 10); /* 8 units */
+    for (int i = 0; i < 6; i++)
+        assert_non_null (lease_next (b, i < 3 ? "w1" : "w2", i % 2, 0));
+    assert_int_equal (lease_sink_issued (b, 0), 3);
+    assert_int_equal (lease_sink_issued (b, 1), 3);
+    assert_int_equal (lease_sink_issued (b, 2), 0);
+    assert_int_equal (lease_sink_issued (b, -1), 0);
+    assert_int_equal (lease_sink_issued (b, LEASE_MAX_SINKS), 0);
+    assert_int_equal (lease_ack (b, 1), 1);          /* sink 0 */
+    assert_int_equal (lease_ack (b, 1), 0);          /* duplicate: no change */
+    assert_int_equal (lease_sink_issued (b, 0), 2);
+    assert_int_equal (lease_fail (b, 2), 1);         /* sink 1 */
+    assert_int_equal (lease_sink_issued (b, 1), 2);
+    assert_int_equal (lease_requeue_holder (b, "w2"), 3); /* units 4 (1), 5 (0), 6 (1) */
+    assert_int_equal (lease_sink_issued (b, 0), 1);
+    assert_int_equal (lease_sink_issued (b, 1), 0);
+    assert_int_equal (lease_requeue_sink (b, 0), 1); /* unit 3 */
+    assert_int_equal (lease_sink_issued (b, 0), 0);
+    assert_int_equal (lease_issued (b), 0);
+    /* Reissued to sink 1, in FIFO order: 2, then 4, 5, 6, 3. */
+    uint64_t want[] = {2, 4, 5, 6, 3, 7, 8};
+    for (size_t i = 0; i < sizeof want / sizeof want[0]; i++) {
+        const lease_unit_t *u = lease_next (b, "w3", 1, 10);
+        assert_non_null (u);
+        assert_int_equal (u->id, want[i]);
+        assert_int_equal (u->sink, 1);
+    }
+    assert_int_equal (lease_sink_issued (b, 1), 7);
+    assert_int_equal (lease_expire (b, 110), 7);
+    assert_int_equal (lease_sink_issued (b, 1), 0);
+    /* An unknown sink issues but is counted nowhere. */
+    const lease_unit_t *u = lease_next (b, "w3", 99, 200);
+    assert_non_null (u);
+    assert_int_equal (u->sink, -1);
+    assert_int_equal (lease_requeue_sink (b, 99), 0);
     lease_destroy (&b);
 }
 
@@ -360,6 +404,7 @@ int main (void)
         cmocka_unit_test (test_many_units_drain),
         cmocka_unit_test (test_shape_and_skip_stored),
         cmocka_unit_test (test_large_study_is_lazy),
+        cmocka_unit_test (test_sink_counts_and_requeue),
     };
     return cmocka_run_group_tests (tests, NULL, NULL);
 }

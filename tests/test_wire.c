@@ -117,6 +117,11 @@ static zframe_t *raw_frame (const Resil__Envelope *env)
     return f;
 }
 
+/* This build's protocol version as a string literal, for the refusals. */
+#define S_STR(x) #x
+#define S_XSTR(x) S_STR (x)
+#define SPEAKS " (this build speaks " S_XSTR (RESIL_PROTOCOL_VERSION) ")"
+
 static void expect_refused (zframe_t *f, const char *reason)
 {
     char err[256] = "";
@@ -136,13 +141,13 @@ static void test_refusals (void **state)
     env.body_case = RESIL__ENVELOPE__BODY_HEARTBEAT;
     env.heartbeat = &hb;
     zframe_t *f = raw_frame (&env);
-    expect_refused (f, "protocol version 7 not supported (this build speaks 1)");
+    expect_refused (f, "protocol version 7 not supported" SPEAKS);
     zframe_destroy (&f);
 
     /* Version missing (an Envelope from a build that never set it). */
     env.version = 0;
     f = raw_frame (&env);
-    expect_refused (f, "protocol version missing (this build speaks 1)");
+    expect_refused (f, "protocol version missing" SPEAKS);
     zframe_destroy (&f);
 
     /* Empty body. */
@@ -155,7 +160,7 @@ static void test_refusals (void **state)
 
     /* A zero-length frame decodes to nothing at all. */
     f = zframe_new (NULL, 0);
-    expect_refused (f, "protocol version missing (this build speaks 1)");
+    expect_refused (f, "protocol version missing" SPEAKS);
     zframe_destroy (&f);
 
     /* Corrupt bytes: a varint that never ends. */
@@ -195,7 +200,7 @@ static void test_refusals (void **state)
      * (field 5, a varint) decodes with unknown fields only: no version. */
     static const uint8_t foreign[] = {0x28, 0x2a};
     f = zframe_new (foreign, sizeof foreign);
-    expect_refused (f, "protocol version missing (this build speaks 1)");
+    expect_refused (f, "protocol version missing" SPEAKS);
     zframe_destroy (&f);
 
     /* NULL frame. */

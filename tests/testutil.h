@@ -163,6 +163,18 @@ static inline char *tu_read_file (const char *path)
     return s;
 }
 
+/* How many times needle occurs in the file at path (0 when it is missing). */
+static inline int tu_count_in_file (const char *path, const char *needle)
+{
+    char *text = tu_read_file (path);
+    int n = 0;
+    for (const char *q = text; q && *needle && (q = strstr (q, needle)) != NULL;
+         q += strlen (needle))
+        n++;
+    free (text);
+    return n;
+}
+
 /* A free TCP port on 127.0.0.1 (bound then released). */
 static inline int tu_free_port (void)
 {

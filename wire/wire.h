@@ -27,7 +27,7 @@ static inline char *wire_str (const char *s)
 }
 
 /* Protocol version carried in every Envelope. Defined here and only here. */
-#define RESIL_PROTOCOL_VERSION 1
+#define RESIL_PROTOCOL_VERSION 2
 
 /* Largest BlobChunk payload a broker serves and a worker asks for. */
 #define WIRE_CHUNK_MAX (1024u * 1024u)
@@ -57,7 +57,8 @@ enum {
     WIRE_ERR_UNKNOWN_PEER = 2, /* broker: say Hello first (e.g. broker restarted) */
     WIRE_ERR_BLOB = 3,         /* unknown blob hash or bad chunk request */
     WIRE_ERR_UNIT = 4,         /* unit for an unknown blob, event or config */
-    WIRE_ERR_ENGINE = 5        /* the engine failed on the unit */
+    WIRE_ERR_ENGINE = 5,       /* the engine failed on the unit */
+    WIRE_ERR_FULL = 6          /* broker: no room for another collector */
 };
 
 /* Serializes env into a new frame, stamping RESIL_PROTOCOL_VERSION whatever

@@ -2,11 +2,11 @@
  * worker.c - a stateless worker (worker.h, docs/worker.md).
  *
  * It holds nothing that the broker could not give it again: it says Hello,
- * learns the study and the collector from the Welcome, fetches the study
- * blob in chunks (zguide fileio3: a few requests in flight) unless the blob
- * with that hash is already cached in memory, runs the units it is leased,
- * pushes each unit's results to the collector and returns one credit to the
- * broker. Heartbeats go both ways (Paranoid Pirate); a silent broker means
+ * learns the study from the Welcome, fetches the study blob in chunks
+ * (zguide fileio3: a few requests in flight) unless the blob with that hash
+ * is already cached in memory, runs the units it is leased, pushes each
+ * unit's results to the collector the unit names (sinks.h) and returns one
+ * credit to the broker. Heartbeats go both ways (Paranoid Pirate); a silent broker means
  * a new socket and a new Hello after an exponential back-off.
  *
  * Units run in a compute thread (runner.c), so this thread keeps heartbeating
@@ -15,6 +15,7 @@
 #include "worker.h"
 
 #include "runner.h"
+#include "sinks.h"
 #include "log.h"
 #include "vec.h"
 #include "wire.h"
@@ -39,6 +40,7 @@ typedef struct {
     uint8_t hash[32];
     size_t hash_len;
     uint32_t event, config, episode_start, episode_count, attempt;
+    char collector[256];      /* where its results go */
 } unit_t;
 
 typedef struct {
@@ -80,8 +82,8 @@ typedef struct {
     uint8_t install_hash[32];
     char loaded_id[128];
 
-    char collector_ep[256];
-    zsock_t *push;
+    sinks_t *sinks;           /* PUSH sockets to the collectors */
+    char running_ep[256];     /* collector of the unit the runner holds */
 
     unit_t *queue;
     size_t q_head, q_len, q_cap;
@@ -274,24 +276,7 @@ static void s_on_welcome (worker_t *self, const Resil__Welcome *w)
     if (w->heartbeat_ms > 0)
         self->hb_ms = w->heartbeat_ms;
     snprintf (self->study_id, sizeof self->study_id, "%s", w->study_id ? w->study_id : "");
-    const char *ep = w->collector ? w->collector : "";
-    if (strcmp (ep, self->collector_ep) != 0 || !self->push) {
-        zsock_destroy (&self->push);
-        snprintf (self->collector_ep, sizeof self->collector_ep, "%s", ep);
-        if (*ep) {
-            self->push = zsock_new (ZMQ_PUSH);
-            if (self->push) {
-                zsock_set_linger (self->push, 2000);
-                zsock_set_sndtimeo (self->push, 10000);
-                if (zsock_connect (self->push, "%s", ep) != 0) {
-                    log_error ("cannot connect to the collector", "endpoint=%s", ep);
-                    zsock_destroy (&self->push);
-                }
-            }
-        }
-    }
-    log_info ("welcomed", "study=%s collector=%s heartbeat_ms=%u", self->study_id,
-              self->collector_ep, self->hb_ms);
+    log_info ("welcomed", "study=%s heartbeat_ms=%u", self->study_id, self->hb_ms);
     if (w->blob_hash.len != 32) {
         log_warn ("welcome without a valid blob hash", NULL);
         return;
@@ -319,6 +304,7 @@ static void s_on_work (worker_t *self, const Resil__WorkUnit *w)
     u.episode_start = w->episode_start;
     u.episode_count = w->episode_count;
     u.attempt = w->attempt;
+    snprintf (u.collector, sizeof u.collector, "%s", w->collector ? w->collector : "");
     if (s_queue_push (self, &u) != 0)
         s_send_unit_error (self, &u, WIRE_ERR_UNIT, "worker out of memory");
 }
@@ -363,8 +349,7 @@ static void s_handle (worker_t *self, Resil__Envelope *env)
          * needs is acknowledged already, or, when the study stopped, its
          * lease reissues it to whichever broker resumes the study. */
         log_info ("broker said bye", "reason=\"%s\"", env->bye->reason ? env->bye->reason : "");
-        if (self->push)
-            zsock_set_linger (self->push, 0);
+        sinks_set_linger (self->sinks, 0);
         self->stop = true;
         self->rc = 0;
         break;
@@ -423,8 +408,10 @@ static void s_start_unit (worker_t *self, const unit_t *u)
         s_send_unit_error (self, u, WIRE_ERR_UNIT, "unit for an unknown blob hash");
         return;
     }
-    if (!self->push) {
-        s_send_unit_error (self, u, WIRE_ERR_UNIT, "no collector endpoint known");
+    if (!sinks_get (self->sinks, u->collector)) {
+        s_send_unit_error (self, u, WIRE_ERR_UNIT,
+                           *u->collector ? "cannot connect to the unit's collector"
+                                         : "the unit names no collector");
         return;
     }
     runner_unit_t ru;
@@ -440,6 +427,7 @@ static void s_start_unit (worker_t *self, const unit_t *u)
         return;
     }
     self->runner_busy = true;
+    snprintf (self->running_ep, sizeof self->running_ep, "%s", u->collector);
 }
 
 /* Handles the runner's reply: a loaded study, or a finished unit whose
@@ -470,9 +458,10 @@ static void s_on_runner (worker_t *self)
         s_send_unit_error (self, &u, r.code, r.reason);
         return;
     }
-    if (!self->push || zframe_send (&result, self->push, 0) != 0) {
+    zsock_t *push = sinks_get (self->sinks, self->running_ep);
+    if (!push || zframe_send (&result, push, 0) != 0) {
         log_warn ("results not delivered to the collector; the lease will reissue",
-                  "unit=%" PRIu64 " collector=%s", r.unit_id, self->collector_ep);
+                  "unit=%" PRIu64 " collector=%s", r.unit_id, self->running_ep);
         zframe_destroy (&result);
     }
     s_send_credit (self, r.unit_id);
@@ -579,7 +568,7 @@ static void s_worker_free (worker_t *self)
     s_runner_stop (self);
     s_fetch_cancel (self);
     free (self->queue);
-    zsock_destroy (&self->push);
+    sinks_destroy (&self->sinks);
     zsock_destroy (&self->dealer);
 }
 
@@ -671,8 +660,7 @@ static void s_say_bye (worker_t *self)
     s_send_broker (self, &env);
     if (self->dealer)
         zsock_set_linger (self->dealer, 200);
-    if (self->push)
-        zsock_set_linger (self->push, 0);
+    sinks_set_linger (self->sinks, 0);
 }
 
 static int s_worker_main (const worker_args_t *args, zsock_t *pipe)
@@ -692,6 +680,11 @@ static int s_worker_main (const worker_args_t *args, zsock_t *pipe)
         snprintf (self.name, sizeof self.name, "%s", args->name);
     else
         wire_peer_name (self.name, sizeof self.name);
+    self.sinks = sinks_new (2000);
+    if (!self.sinks) {
+        log_error ("out of memory", "what=\"%s\"", "collector sockets");
+        return 3;
+    }
     if (s_runner_start (&self) != 0) {
         log_error ("cannot start the compute thread", NULL);
         s_worker_free (&self);
