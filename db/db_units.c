@@ -82,37 +82,38 @@ int db_store_units (PGconn *conn, const Resil__UnitResult *const *units, size_t 
                       " n_failed integer, trajectory integer[], worker text,"
                       " has_feeder_hours boolean) ON COMMIT DELETE ROWS",
                       "storing episodes: staging table", err, err_len);
+    /* Binary COPY: no number is printed here or parsed by the server (the
+     * values were checked above: finite, within int4). */
     db_copy_t c;
     if (rc == 0)
-        rc = db_copy_begin (&c, conn,
-                            "COPY resil_stage_episodes (study_id, event_idx, config_idx, episode, "
-                            "peak, duration, auc, n_failed, trajectory, worker, "
-                            "has_feeder_hours) FROM STDIN",
-                            "storing episodes", err, err_len);
+        rc = db_copy_begin_binary (&c, conn,
+                                   "COPY resil_stage_episodes (study_id, event_idx, config_idx, "
+                                   "episode, peak, duration, auc, n_failed, trajectory, worker, "
+                                   "has_feeder_hours) FROM STDIN (FORMAT binary)",
+                                   "storing episodes", err, err_len);
     if (rc == 0) {
         for (size_t u = 0; rc == 0 && u < n_units; u++) {
             const Resil__UnitResult *ur = units[u];
             for (size_t i = 0; rc == 0 && i < ur->n_episodes; i++) {
                 const Resil__EpisodeResult *ep = ur->episodes[i];
-                sbuf_copy_text (&c.buf, ur->study_id);
-                sbuf_printf (&c.buf, "\t%u\t%u\t%u\t", ur->event, ur->config, ep->episode);
-                sbuf_double (&c.buf, ep->peak);
-                sbuf_printf (&c.buf, "\t");
-                sbuf_double (&c.buf, ep->duration);
-                sbuf_printf (&c.buf, "\t");
-                sbuf_double (&c.buf, ep->auc);
-                sbuf_printf (&c.buf, "\t%u\t", ep->n_failed);
-                sbuf_uint_array (&c.buf, ep->trajectory, ep->n_trajectory);
-                sbuf_printf (&c.buf, "\t");
+                db_bin_row (&c.buf, 11);
+                db_bin_text (&c.buf, ur->study_id);
+                db_bin_int4 (&c.buf, (int32_t) ur->event);
+                db_bin_int4 (&c.buf, (int32_t) ur->config);
+                db_bin_int4 (&c.buf, (int32_t) ep->episode);
+                db_bin_float8 (&c.buf, ep->peak);
+                db_bin_float8 (&c.buf, ep->duration);
+                db_bin_float8 (&c.buf, ep->auc);
+                db_bin_int4 (&c.buf, (int32_t) ep->n_failed);
+                db_bin_int4_array (&c.buf, ep->trajectory, ep->n_trajectory);
                 if (ur->worker && ur->worker[0])
-                    sbuf_copy_text (&c.buf, ur->worker);
+                    db_bin_text (&c.buf, ur->worker);
                 else
-                    sbuf_printf (&c.buf, "\\N");
+                    db_bin_null (&c.buf);
                 /* Nothing out: every feeder's value is known to be 0.
                  * Customers out but no values: a worker that does not fill
                  * them, whose episode counts in no per-feeder mean. */
-                sbuf_printf (&c.buf, "\t%s\n",
-                             db_bool_text (ep->n_feeder_ids > 0 || ep->auc == 0.0));
+                db_bin_bool (&c.buf, ep->n_feeder_ids > 0 || ep->auc == 0.0);
                 rc = db_copy_row_done (&c, err, err_len);
             }
         }

@@ -336,6 +336,44 @@ void db_bin_text (sbuf_t *b, const char *s)
     s_put (b, s, n);
 }
 
+/* Writes v big-endian at p. */
+static unsigned char *s_be32 (unsigned char *p, uint32_t v)
+{
+    p[0] = (unsigned char) (v >> 24);
+    p[1] = (unsigned char) (v >> 16);
+    p[2] = (unsigned char) (v >> 8);
+    p[3] = (unsigned char) v;
+    return p + 4;
+}
+
+/* PostgreSQL's oid of int4, the element type named in a binary array. */
+#define PG_INT4_OID 23u
+
+void db_bin_int4_array (sbuf_t *b, const uint32_t *v, size_t n)
+{
+    /* array_recv's layout: dimensions, has-nulls flag, element type, then
+     * per dimension its length and lower bound, then each element as its
+     * length and value. An empty array has no dimension. */
+    size_t body = 12 + (n ? 8 : 0) + 8 * n;
+    sbuf_reserve (b, 4 + body);
+    if (b->failed)
+        return;
+    unsigned char *p = (unsigned char *) b->data + b->len;
+    p = s_be32 (p, (uint32_t) body);
+    p = s_be32 (p, n ? 1u : 0u);
+    p = s_be32 (p, 0);
+    p = s_be32 (p, PG_INT4_OID);
+    if (n) {
+        p = s_be32 (p, (uint32_t) n);
+        p = s_be32 (p, 1);
+    }
+    for (size_t i = 0; i < n; i++) {
+        p = s_be32 (p, 4);
+        p = s_be32 (p, v[i]);
+    }
+    b->len += 4 + body;
+}
+
 /* EWKB geometry types and the flag saying an SRID follows the type. */
 #define EWKB_POINT 1u
 #define EWKB_LINESTRING 2u

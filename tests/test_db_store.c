@@ -617,6 +617,53 @@ static void test_store_sewer (void **state)
     area_destroy (&a);
 }
 
+/* What the binary COPY of episode rows must get exactly right: an empty
+ * trajectory, the largest int4 values, doubles with no short decimal form,
+ * a worker name outside ASCII and a missing one (NULL). */
+static void test_store_binary_edges (void **state)
+{
+    (void) state;
+    char err[512] = "";
+    uint64_t n_new = 0;
+    Resil__UnitResult *u = make_unit (40, 1, 1, 8, 2, 0);
+    Resil__EpisodeResult *e0 = u->episodes[0], *e1 = u->episodes[1];
+    e0->n_trajectory = 0;
+    e0->peak = 0.1;
+    e0->duration = 1e-300;
+    e0->auc = 9007199254740993.0; /* 2^53 + 1 rounds to 2^53 */
+    e0->n_failed = INT32_MAX;
+    e1->trajectory[0] = INT32_MAX;
+    e1->trajectory[2] = 7;
+    e1->peak = 1.0 / 3.0;
+    free (u->worker);
+    u->worker = strdup ("wörker-é:7");
+    const Resil__UnitResult *batch[1] = {u};
+    if (db_store_units (s_conn, batch, 1, &n_new, err, sizeof err) != 0)
+        fail_msg ("db_store_units: %s", err);
+    assert_int_equal (n_new, 2);
+    char *t = tu_query_text (s_ci, "SELECT episode, peak = 0.1::float8, duration = 1e-300::float8,"
+                                   " auc = 9007199254740992::float8, n_failed, trajectory,"
+                                   " cardinality (trajectory), worker, peak = 1::float8 / 3"
+                                   " FROM resil.episodes WHERE event_idx = 1 AND config_idx = 1"
+                                   " AND episode IN (8, 9) ORDER BY episode");
+    assert_string_equal (t, "8|t|t|t|2147483647|{}|0|wörker-é:7|f\n"
+                            "9|f|f|f|1|{2147483647,9,7}|3|wörker-é:7|t\n");
+    free (t);
+    /* No worker name: NULL, not an empty string. */
+    Resil__UnitResult *v = make_unit (41, 1, 1, 7, 1, 0);
+    free (v->worker);
+    v->worker = strdup ("");
+    batch[0] = v;
+    if (db_store_units (s_conn, batch, 1, &n_new, err, sizeof err) != 0)
+        fail_msg ("db_store_units: %s", err);
+    assert_int_equal (tu_query_long (s_ci, "SELECT count(*) FROM resil.episodes WHERE"
+                                           " event_idx = 1 AND config_idx = 1 AND episode = 7"
+                                           " AND worker IS NULL"),
+                      1);
+    free_unit (u);
+    free_unit (v);
+}
+
 int main (void)
 {
     tu_base_conninfo ();
@@ -628,6 +675,7 @@ int main (void)
         cmocka_unit_test (test_bad_host),
         cmocka_unit_test (test_area_scale),
         cmocka_unit_test (test_store_sewer),
+        cmocka_unit_test (test_store_binary_edges),
     };
     return cmocka_run_group_tests (tests, setup, teardown);
 }

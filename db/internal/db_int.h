@@ -136,8 +136,12 @@ void db_bin_int8 (sbuf_t *b, int64_t v);
 void db_bin_float4 (sbuf_t *b, float v);
 void db_bin_float8 (sbuf_t *b, double v);
 void db_bin_bool (sbuf_t *b, int v);
-/* A text field: s's bytes, without escaping (ASCII here: kind names). */
+/* A text field: s's bytes, without escaping (binary COPY has none; the
+ * server converts from the client encoding and refuses invalid bytes). */
 void db_bin_text (sbuf_t *b, const char *s);
+/* An integer[] field of n elements, none NULL; each v[i] <= INT32_MAX
+ * (the caller checked). */
+void db_bin_int4_array (sbuf_t *b, const uint32_t *v, size_t n);
 
 /* Geometry fields as EWKB with srid: a point; a linestring through the n
  * vertices (x[i], y[i]); a polygon whose one ring is the axis-aligned box
