@@ -10,6 +10,9 @@
 # median is printed.
 #
 #   bench/collector_load.sh [EPISODES] [REPEAT]
+#
+# RESIL_LOAD_RECORDING=FILE keeps the recording in FILE, and reuses it when
+# FILE exists already (to replay the same frames again, e.g. under perf).
 set -euo pipefail
 . "$(dirname "$0")/lib.sh"
 episodes=${1:-20000}
@@ -27,11 +30,15 @@ JSON
 
 
 # ---- record --------------------------------------------------------------
+rec=${RESIL_LOAD_RECORDING:-$work/results.bin}
+if [ -s "$rec" ]; then
+  echo "collector load: city, event $event, reference, replaying $rec ($(stat -c %s "$rec") bytes); median of $repeat"
+else
 ci=$(fresh_db "$base" resil_load_rec)
 p=$(free_port)
 "$bin/resil-broker" --db "$ci" --bind "tcp://127.0.0.1:$p" --quiet "$spec" 2>"$work/rec-broker.log" & b=$!
 "$bin/bench_collector_load" record --listen "tcp://127.0.0.1:$((p + 2))" \
-  --forward "tcp://127.0.0.1:$((p + 1))" --out "$work/results.bin" 2>"$work/rec.log" & r=$!
+  --forward "tcp://127.0.0.1:$((p + 1))" --out "$rec" 2>"$work/rec.log" & r=$!
 "$bin/resil-collector" --broker "tcp://127.0.0.1:$p" --bind "tcp://127.0.0.1:$((p + 1))" \
   --advertise "tcp://127.0.0.1:$((p + 2))" --db "$ci" 2>"$work/rec-collector.log" & c=$!
 w=()
@@ -41,8 +48,9 @@ wait "$c" "${w[@]}" 2>/dev/null || true
 kill -INT "$r"; wait "$r" || true
 stored=$(psql "$ci" -tAc "SELECT count(*) FROM resil.episodes")
 drop_db "$base" resil_load_rec
-echo "collector load: city, event $event, reference, $episodes episodes recorded ($stored stored), $(stat -c %s "$work/results.bin") bytes; median of $repeat"
+echo "collector load: city, event $event, reference, $episodes episodes recorded ($stored stored), $(stat -c %s "$rec") bytes; median of $repeat"
 [ "$stored" = "$episodes" ] || { echo "collector load: the recording run stored $stored of $episodes episodes" >&2; exit 1; }
+fi
 
 # ---- replay --------------------------------------------------------------
 replay_once() { # collectors -> episodes_per_s
@@ -58,7 +66,7 @@ replay_once() { # collectors -> episodes_per_s
   # The broker stores the study (and its area) before its first unit: wait
   # until the study row exists, so that the collectors can store episodes.
   until [ "$(psql "$ci" -tAc "SELECT count(*) FROM resil.studies" 2>/dev/null)" = 1 ]; do sleep 0.2; done
-  "$bin/bench_collector_load" replay --in "$work/results.bin" "${to[@]}" >/dev/null
+  "$bin/bench_collector_load" replay --in "$rec" "${to[@]}" >/dev/null
   wait "$b" || true
   wait "${cs[@]}" 2>/dev/null || true
   psql "$ci" -tAc "SELECT round((count(*) / greatest(extract(epoch FROM max(stored_at) - min(stored_at)), 1e-3))::numeric, 0) || ' ' || count(*) FROM resil.episodes"

@@ -1,23 +1,27 @@
 #!/usr/bin/env bash
 # pipeline.sh - through-the-pipeline benchmark: the city area, one strong
-# event, the reference configuration, run by resil-broker + resil-collector
+# event, one configuration (the reference, or the reference with POLICY as
+# its restoration policy), run by resil-broker + resil-collector
 # + 1 and then 2 resil-worker processes over loopback tcp into the local
 # PostgreSQL. Reports episodes/s and each worker's peak RSS (from
 # /proc/PID/status VmHWM, sampled until the worker exits). Each setting runs
 # REPEAT times (default 3) into a fresh database and the median is printed.
 #
-#   bench/pipeline.sh [EPISODES] [REPEAT]
+#   bench/pipeline.sh [EPISODES] [REPEAT] [POLICY]
 set -euo pipefail
 . "$(dirname "$0")/lib.sh"
 episodes=${1:-200}
 repeat=${2:-3}
+policy=${3:-}
+config='{"name": "reference"}'
+[ -z "$policy" ] || config="{\"name\": \"$policy\", \"policy\": \"$policy\"}"
 base=$(bench_cluster)
 event=$("$bin/bench_engine" --strongest)
 spec=$(mktemp /tmp/resil-bench-XXXXXX.json)
 cat >"$spec" <<JSON
 {"name": "bench-pipeline", "seed": 1, "episodes": $episodes, "unit_episodes": 10,
  "area": {"generator": "synthetic", "preset": "city", "seed": 7},
- "events": ["$event"], "configs": [{"name": "reference"}]}
+ "events": ["$event"], "configs": [$config]}
 JSON
 
 run_once() { # workers -> "episodes_per_s wall_seconds peak_kb"
@@ -47,7 +51,7 @@ run_once() { # workers -> "episodes_per_s wall_seconds peak_kb"
 }
 
 
-echo "pipeline benchmark: city, event $event, reference, $episodes episodes, median of $repeat"
+echo "pipeline benchmark: city, event $event, ${policy:-reference}, $episodes episodes, median of $repeat"
 for n in 1 2; do
   rates=() secs=() peaks=()
   for r in $(seq 1 "$repeat"); do

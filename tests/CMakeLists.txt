@@ -63,6 +63,14 @@ add_dependencies(tests_sanitize resil resil-broker resil-worker resil-collector 
 add_custom_target(tests_threaded)
 add_dependencies(tests_threaded resil resil-broker resil-worker resil-collector ${threaded_targets})
 
+# The several-collectors scenario of test_e2e_pipeline, on its own so that
+# the sanitizer trees, which run test_e2e_pipeline, need not run it too.
+add_test(NAME test_e2e_collectors COMMAND test_e2e_pipeline --collectors)
+set_tests_properties(test_e2e_collectors PROPERTIES
+  WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR}
+  ENVIRONMENT "RESIL_SOURCE_DIR=${PROJECT_SOURCE_DIR};RESIL_BIN_DIR=${CMAKE_BINARY_DIR}/bin;RESIL_DATA_DIR=${PROJECT_SOURCE_DIR}/tests/data"
+  LABELS db RUN_SERIAL TRUE TIMEOUT 600)
+
 # test_install.sh: `cmake --install` into a temporary prefix, then the
 # installed resil runs the tiny study from an unrelated folder, with the
 # source and build trees out of reach, and prints what the build tree's

@@ -10,6 +10,11 @@
  * or a database that is down fails clearly and writes nothing; resil run
  * prints the same bytes twice and warns about nothing, and exits at once
  * when its broker cannot prepare the study.
+ *
+ * With --collectors it runs only the several-collectors scenario (issue 8:
+ * two collectors, and a collector killed and restarted, equal one). ctest
+ * registers that as test_e2e_collectors, outside the sanitizer trees: it
+ * runs the same programs as the rest, three times longer.
  */
 #include <setjmp.h>
 #include <stdarg.h>
@@ -536,7 +541,7 @@ static void test_resil_run_prepare_fails (void **state)
     tu_db_drop (db);
 }
 
-int main (void)
+int main (int argc, char **argv)
 {
     const char *src = getenv ("RESIL_SOURCE_DIR");
     const char *bin = getenv ("RESIL_BIN_DIR");
@@ -551,11 +556,20 @@ int main (void)
         perror ("getcwd");
         return 1;
     }
+    if (argc == 2 && strcmp (argv[1], "--collectors") == 0) {
+        const struct CMUnitTest collectors[] = {
+            cmocka_unit_test (test_collectors_scale_and_restart),
+        };
+        return cmocka_run_group_tests (collectors, NULL, NULL);
+    }
+    if (argc != 1) {
+        fprintf (stderr, "usage: test_e2e_pipeline [--collectors]\n");
+        return 1;
+    }
     const struct CMUnitTest tests[] = {
         cmocka_unit_test (test_bad_spec_writes_nothing),
         cmocka_unit_test (test_two_workers_equal_one),
         cmocka_unit_test (test_resume_after_kill),
-        cmocka_unit_test (test_collectors_scale_and_restart),
         cmocka_unit_test (test_resil_run_deterministic),
         cmocka_unit_test (test_resil_run_prepare_fails),
     };
