@@ -55,6 +55,34 @@ static int s_check_units (const Resil__UnitResult *const *units, size_t n_units,
     return 0;
 }
 
+/* The staged episodes' events and configurations exist in their study:
+ * checked once per batch over its few distinct (study, event, config)
+ * keys, in place of foreign keys checked row by row
+ * (schemas/010_episode_checks.sql). 0, or -1 naming the first missing one. */
+static int s_check_keys (PGconn *conn, char *err, size_t err_len)
+{
+    PGresult *r = db_exec_params (
+        conn,
+        "WITH k AS (SELECT DISTINCT study_id, event_idx, config_idx FROM resil_stage_episodes)"
+        " SELECT k.study_id, k.event_idx, k.config_idx, e.study_id IS NULL"
+        " FROM k LEFT JOIN resil.events e USING (study_id, event_idx)"
+        " LEFT JOIN resil.configs c USING (study_id, config_idx)"
+        " WHERE e.study_id IS NULL OR c.study_id IS NULL"
+        " ORDER BY 1, 2, 3 LIMIT 1",
+        0, NULL, "storing episodes: checking events and configurations", err, err_len);
+    if (!r)
+        return -1;
+    int rc = 0;
+    if (PQntuples (r) > 0) {
+        int no_event = strcmp (PQgetvalue (r, 0, 3), "t") == 0;
+        rc = err_fail (err, err_len, "storing episodes: study %s has no %s %s",
+                       PQgetvalue (r, 0, 0), no_event ? "event" : "configuration",
+                       PQgetvalue (r, 0, no_event ? 1 : 2));
+    }
+    PQclear (r);
+    return rc;
+}
+
 int db_store_units (PGconn *conn, const Resil__UnitResult *const *units, size_t n_units,
                     uint64_t *n_new, char *err, size_t err_len)
 {
@@ -119,6 +147,8 @@ int db_store_units (PGconn *conn, const Resil__UnitResult *const *units, size_t 
         }
         rc = db_copy_close (&c, rc, err, err_len);
     }
+    if (rc == 0)
+        rc = s_check_keys (conn, err, err_len);
     if (rc == 0) {
         PGresult *r = db_exec_params (conn,
                                       "INSERT INTO resil.episodes (study_id, event_idx, "

@@ -415,7 +415,15 @@ static void test_failed_stores_change_nothing (void **state)
     uint64_t n_new = 5;
     assert_int_equal (db_store_units (s_conn, batch, 2, &n_new, err, sizeof err), -1);
     assert_int_equal (n_new, 0);
+    assert_non_null (strstr (err, "study " STUDY_ID " has no event 7"));
     assert_int_equal (PQstatus (s_conn), CONNECTION_OK);
+    /* And one for a configuration it does not have. */
+    Resil__UnitResult *bad_config = make_unit (12, 1, 9, 0, 3, 5);
+    batch[1] = bad_config;
+    assert_int_equal (db_store_units (s_conn, batch, 2, &n_new, err, sizeof err), -1);
+    assert_non_null (strstr (err, "study " STUDY_ID " has no configuration 9"));
+    free_unit (bad_config);
+    batch[1] = bad;
     /* Non-finite metrics are refused before anything is sent. */
     ok->episodes[0]->peak = NAN;
     assert_int_equal (db_store_units (s_conn, batch, 1, &n_new, err, sizeof err), -1);
@@ -664,6 +672,27 @@ static void test_store_binary_edges (void **state)
     free_unit (v);
 }
 
+/* Deleting a configuration, or the whole study, deletes its episodes (the
+ * statement triggers of schemas/010_episode_checks.sql, in place of
+ * foreign keys). Runs last: it deletes the study the others use. */
+static void test_delete_cascades (void **state)
+{
+    (void) state;
+    const char *n_cfg1 = "SELECT count(*) FROM resil.episodes WHERE study_id = '" STUDY_ID
+                         "' AND config_idx = 1";
+    const char *n_all = "SELECT count(*) FROM resil.episodes WHERE study_id = '" STUDY_ID "'";
+    long all = tu_query_long (s_ci, n_all), cfg1 = tu_query_long (s_ci, n_cfg1);
+    assert_true (cfg1 > 0 && all > cfg1);
+    assert_int_equal (tu_exec (s_ci, "DELETE FROM resil.configs WHERE study_id = '" STUDY_ID
+                                     "' AND config_idx = 1"),
+                      0);
+    assert_int_equal (tu_query_long (s_ci, n_cfg1), 0);
+    assert_int_equal (tu_query_long (s_ci, n_all), all - cfg1);
+    assert_int_equal (tu_exec (s_ci, "DELETE FROM resil.studies WHERE study_id = '" STUDY_ID "'"),
+                      0);
+    assert_int_equal (tu_query_long (s_ci, n_all), 0);
+}
+
 int main (void)
 {
     tu_base_conninfo ();
@@ -676,6 +705,7 @@ int main (void)
         cmocka_unit_test (test_area_scale),
         cmocka_unit_test (test_store_sewer),
         cmocka_unit_test (test_store_binary_edges),
+        cmocka_unit_test (test_delete_cascades),
     };
     return cmocka_run_group_tests (tests, setup, teardown);
 }
