@@ -3,8 +3,10 @@
  *
  * Results arrive from workers on a PULL socket and are batched (up to
  * BATCH_UNITS units or BATCH_MS milliseconds) into one database
- * transaction; each unit is acknowledged to the broker only after that
- * transaction committed, so an Ack always means "stored". Anything not
+ * transaction, stored by one of the collector's database sessions
+ * (storer.h: a thread and a connection each, so that one batch commits
+ * while the next is copied); each unit is acknowledged to the broker only
+ * after that transaction committed, so an Ack always means "stored". Anything not
  * acknowledged - because the database was down or the broker was away - is
  * reissued by the broker's leases, and storing it again is a no-op (unique
  * episode key), so nothing is lost and nothing is stored twice.
@@ -18,6 +20,7 @@
 #include "db.h"
 #include "errmsg.h"
 #include "log.h"
+#include "storer.h"
 #include "wire.h"
 
 #include <stdbool.h>
@@ -49,6 +52,11 @@ typedef struct {
     Resil__Envelope **pending; /* each holds a UnitResult; owned */
     size_t n_pending;
     int64_t batch_since;
+    storer_t *storers[COLLECTOR_MAX_SESSIONS]; /* the storing sessions */
+    size_t n_storers;
+    size_t n_storing;         /* units out with the storers */
+    size_t next_storer;       /* round robin over the idle ones */
+    bool store_down;          /* a session lost the database: wait for db_retry_at */
 
     int liveness;
     int64_t heartbeat_at;
@@ -64,6 +72,7 @@ void collector_args_defaults (collector_args_t *args)
 {
     memset (args, 0, sizeof *args);
     args->heartbeat_ms = WIRE_HEARTBEAT_MS;
+    args->sessions = COLLECTOR_SESSIONS;
 }
 
 static int s_send_env (collector_t *self, Resil__Envelope *env)
@@ -178,66 +187,106 @@ static void s_db_lost (collector_t *self, const char *err)
     self->db_retry_at = zclock_mono () + self->db_backoff_ms;
 }
 
-/* Removes pending[i] (freeing it) keeping the order of the rest. */
-static void s_pending_drop (collector_t *self, size_t i)
+/* Hands batches to idle storing sessions: every pending unit when `all`,
+ * else full batches, and a partial one once it is BATCH_MS old. Nothing
+ * while the database is away (store_down, until db_retry_at). */
+static void s_store_pending (collector_t *self, bool all)
 {
-    wire_free (self->pending[i]);
-    memmove (self->pending + i, self->pending + i + 1,
-             (self->n_pending - i - 1) * sizeof *self->pending);
-    self->n_pending--;
+    int64_t now = zclock_mono ();
+    if (self->store_down && now < self->db_retry_at)
+        return;
+    for (size_t k = 0; k < self->n_storers && self->n_pending > 0; k++) {
+        size_t which = (self->next_storer + k) % self->n_storers;
+        storer_t *st = self->storers[which];
+        if (storer_busy (st))
+            continue;
+        if (!all && self->n_pending < BATCH_UNITS && now - self->batch_since < BATCH_MS)
+            return;
+        size_t n = self->n_pending < BATCH_UNITS ? self->n_pending : BATCH_UNITS;
+        if (storer_send (st, self->pending, n) != 0)
+            return; /* out of memory: the units stay pending */
+        memmove (self->pending, self->pending + n, (self->n_pending - n) * sizeof *self->pending);
+        self->n_pending -= n;
+        self->n_storing += n;
+        self->batch_since = now;
+        self->next_storer = which + 1;
+    }
 }
 
-/* Stores what is pending and acknowledges it. A batch the server refuses
- * for its data is retried unit by unit so one bad unit cannot hold back
- * the others; a refused unit is logged and dropped unacknowledged. When
- * the connection is lost, whatever is not stored stays pending. Returns 0
- * when nothing is left pending. */
-static int s_flush (collector_t *self)
+/* A session's job is back: its stored units are acknowledged, refused
+ * ones dropped (logged), the rest - the database went away - pending again,
+ * ahead of what arrived meanwhile, to be sent once it is back. */
+static void s_on_stored (collector_t *self, storer_t *st)
 {
-    if (self->n_pending == 0)
-        return 0;
-    if (!self->db)
-        return -1;
-    char err[512];
-    const Resil__UnitResult **units = malloc (self->n_pending * sizeof *units);
-    if (!units)
-        return -1;
-    for (size_t i = 0; i < self->n_pending; i++)
-        units[i] = self->pending[i]->result;
-    uint64_t n_new = 0;
-    int rc = db_store_units (self->db, units, self->n_pending, &n_new, err, sizeof err);
-    free (units);
-    if (rc == 0) {
-        log_debug ("batch stored", "units=%zu new_episodes=%llu", self->n_pending,
-                   (unsigned long long) n_new);
-        for (size_t i = 0; i < self->n_pending; i++) {
-            s_send_ack (self, self->pending[i]->result);
-            wire_free (self->pending[i]);
-        }
-        self->n_pending = 0;
-        return 0;
-    }
-    if (PQstatus (self->db) == CONNECTION_BAD) {
-        s_db_lost (self, err);
-        return -1;
-    }
-    log_warn ("batch refused; storing its units one by one", "units=%zu reason=\"%s\"",
-              self->n_pending, err);
-    size_t i = 0;
-    while (i < self->n_pending) {
-        const Resil__UnitResult *one[1] = {self->pending[i]->result};
-        if (db_store_units (self->db, one, 1, &n_new, err, sizeof err) == 0) {
-            s_send_ack (self, one[0]);
-            s_pending_drop (self, i);
-        } else if (PQstatus (self->db) == CONNECTION_BAD) {
-            s_db_lost (self, err);
-            return -1;
-        } else {
+    storer_job_t *job = storer_recv (st);
+    if (!job)
+        return;
+    self->n_storing -= job->n;
+    /* Room for them: what is pending and what is out together stay within
+     * PENDING_MAX (s_on_result). */
+    size_t back = 0;
+    for (size_t i = 0; i < job->n; i++)
+        back += job->state[i] == STORER_PENDING;
+    memmove (self->pending + back, self->pending, self->n_pending * sizeof *self->pending);
+    size_t put = 0;
+    for (size_t i = 0; i < job->n; i++) {
+        const Resil__UnitResult *ur = job->units[i]->result;
+        if (job->state[i] == STORER_STORED)
+            s_send_ack (self, ur);
+        else if (job->state[i] == STORER_REFUSED)
             log_error ("result refused by the database; dropped unacknowledged",
-                       "unit=%llu study=%s reason=\"%s\"", (unsigned long long) one[0]->unit_id,
-                       one[0]->study_id, err);
-            s_pending_drop (self, i);
+                       "unit=%llu study=%s", (unsigned long long) ur->unit_id, ur->study_id);
+        else {
+            self->pending[put++] = job->units[i];
+            job->units[i] = NULL;
         }
+    }
+    self->n_pending += put;
+    log_debug ("batch stored", "units=%zu new_episodes=%llu", job->n,
+               (unsigned long long) job->n_new);
+    if (job->db_lost) {
+        if (!self->store_down)
+            log_error ("database unavailable; results stay unacknowledged until it is back",
+                       "reason=\"%s\" pending=%zu", job->err, self->n_pending);
+        self->db_backoff_ms = self->store_down
+                                  ? wire_backoff_next (self->db_backoff_ms, DB_RETRY_MAX_MS)
+                                  : DB_RETRY_MIN_MS;
+        self->store_down = true;
+        self->db_retry_at = zclock_mono () + self->db_backoff_ms;
+    }
+    else if (self->store_down) {
+        log_info ("database connected", NULL);
+        self->store_down = false;
+        self->db_backoff_ms = DB_RETRY_MIN_MS;
+    }
+    storer_job_free (&job); /* the units moved to pending are NULL in it */
+    if (self->n_pending)
+        self->batch_since = zclock_mono () - BATCH_MS; /* due now */
+}
+
+/* Stores everything pending and waits for every session to finish.
+ * Returns 0 when nothing is left pending, -1 when the database is away. */
+static int s_store_all (collector_t *self)
+{
+    while (self->n_pending > 0 || self->n_storing > 0) {
+        s_store_pending (self, true);
+        if (self->n_storing == 0)
+            return -1; /* nothing went out: the database is away */
+        zpoller_t *p = zpoller_new (NULL);
+        if (!p)
+            return -1;
+        for (size_t k = 0; k < self->n_storers; k++)
+            if (storer_busy (self->storers[k]))
+                zpoller_add (p, storer_sock (self->storers[k]));
+        void *which = zpoller_wait (p, -1);
+        zpoller_destroy (&p);
+        if (!which)
+            return -1; /* interrupted */
+        for (size_t k = 0; k < self->n_storers; k++)
+            if (storer_sock (self->storers[k]) == which)
+                s_on_stored (self, self->storers[k]);
+        if (self->store_down)
+            return -1;
     }
     return 0;
 }
@@ -279,9 +328,10 @@ static void s_on_result (collector_t *self)
         wire_free (env);
         return;
     }
-    if (self->n_pending >= PENDING_MAX) {
+    if (self->n_pending + self->n_storing >= PENDING_MAX) {
         log_warn ("result dropped unacknowledged: too many results waiting for the database",
-                  "unit=%llu pending=%zu", (unsigned long long) ur->unit_id, self->n_pending);
+                  "unit=%llu pending=%zu storing=%zu", (unsigned long long) ur->unit_id,
+                  self->n_pending, self->n_storing);
         wire_free (env);
         return;
     }
@@ -298,7 +348,7 @@ static void s_on_finalize (collector_t *self, const Resil__Finalize *f)
         s_send_finalized (self, study, false, "database unavailable");
         return;
     }
-    if (s_flush (self) != 0) {
+    if (s_store_all (self) != 0) {
         s_send_finalized (self, study, false, "results still waiting for the database");
         return;
     }
@@ -362,6 +412,8 @@ static int s_on_broker (collector_t *self)
 
 static void s_collector_free (collector_t *self)
 {
+    for (size_t k = 0; k < self->n_storers; k++)
+        storer_destroy (&self->storers[k]);
     for (size_t i = 0; i < self->n_pending; i++)
         wire_free (self->pending[i]);
     free (self->pending);
@@ -419,6 +471,18 @@ static int s_open_results (collector_t *self)
     zpoller_add (self->poller, self->pull);
     if (self->pipe)
         zpoller_add (self->poller, self->pipe);
+    uint32_t n = args->sessions ? args->sessions : COLLECTOR_SESSIONS;
+    if (n > COLLECTOR_MAX_SESSIONS)
+        n = COLLECTOR_MAX_SESSIONS;
+    for (uint32_t k = 0; k < n; k++) {
+        self->storers[k] = storer_new (args->db_conninfo, (int) k);
+        if (!self->storers[k]) {
+            log_error ("collector: cannot start a storing session", "session=%u", k);
+            return 3;
+        }
+        self->n_storers++;
+        zpoller_add (self->poller, storer_sock (self->storers[k]));
+    }
     return 0;
 }
 
@@ -429,9 +493,9 @@ static int s_poll_once (collector_t *self)
     int64_t now = zclock_mono ();
     int64_t wake = self->heartbeat_at < self->broker_check_at ? self->heartbeat_at
                                                               : self->broker_check_at;
-    if (self->n_pending && self->db && self->batch_since + BATCH_MS < wake)
+    if (self->n_pending && !self->store_down && self->batch_since + BATCH_MS < wake)
         wake = self->batch_since + BATCH_MS;
-    if (!self->db && self->db_retry_at < wake)
+    if ((!self->db || (self->store_down && self->n_pending)) && self->db_retry_at < wake)
         wake = self->db_retry_at;
     int timeout = wake > now ? (int) (wake - now) : 0;
     void *which = zpoller_wait (self->poller, timeout);
@@ -448,13 +512,14 @@ static int s_poll_once (collector_t *self)
         do
             s_on_result (self);
         while (self->n_pending < BATCH_UNITS && (zsock_events (self->pull) & ZMQ_POLLIN));
+        s_store_pending (self, false);
     } else if (which && which == (void *) self->dealer) {
         if (s_on_broker (self)) {
             /* Bye: store what is pending, then leave at once, with no
              * reconnect. Its Acks may not reach the broker, which has
              * finished; they are dropped on close (linger 0), and a broker
              * resuming the study plans from what is stored, not from Acks. */
-            s_flush (self);
+            s_store_all (self);
             return 0;
         }
     }
@@ -475,9 +540,9 @@ static int s_on_timers (collector_t *self)
             self->db_retry_at = now + self->db_backoff_ms;
         }
     }
-    if (self->db && self->n_pending
-        && (self->n_pending >= BATCH_UNITS || now - self->batch_since >= BATCH_MS))
-        s_flush (self);
+    for (size_t k = 0; k < self->n_storers; k++)
+        s_on_stored (self, self->storers[k]); /* no-op unless its job is back */
+    s_store_pending (self, false);
     if (now >= self->heartbeat_at) {
         s_send_heartbeat (self);
         self->heartbeat_at = now + self->heartbeat_ms;

@@ -10,6 +10,11 @@
 #include <czmq.h>
 #include <stdint.h>
 
+/* Database sessions storing batches side by side, unless told otherwise,
+ * and the most a collector opens. */
+#define COLLECTOR_SESSIONS 2
+#define COLLECTOR_MAX_SESSIONS 16
+
 typedef struct {
     const char *broker;       /* broker ROUTER endpoint */
     const char *bind;         /* PULL endpoint workers push results to */
@@ -18,10 +23,11 @@ typedef struct {
     uint32_t heartbeat_ms;    /* default 1000 */
     uint32_t window;          /* units out at once with results for this
                                  collector; 0 = the broker's default (512) */
+    uint32_t sessions;        /* database sessions storing batches, 1..16 */
 } collector_args_t;
 
 /* Fills args with the defaults above: no endpoints, the PG* environment,
- * heartbeat 1000 ms (WIRE_HEARTBEAT_MS), the broker's window. */
+ * heartbeat 1000 ms (WIRE_HEARTBEAT_MS), the broker's window, 2 sessions. */
 void collector_args_defaults (collector_args_t *args);
 
 /* Runs until the broker says Bye after Finalized (0), interrupted (4), or a

@@ -15,7 +15,7 @@ static void s_usage (FILE *out)
 {
     fprintf (out,
              "usage: resil-collector --broker EP --bind EP [--advertise EP] [--db CONNINFO]\n"
-             "                       [--heartbeat MS] [--window N]\n"
+             "                       [--heartbeat MS] [--window N] [--db-sessions N]\n"
              "\n"
              "Receives episode results from resil workers, stores each episode exactly once in\n"
              "PostgreSQL/PostGIS (schema resil, migrated on start), acknowledges units to the\n"
@@ -30,6 +30,8 @@ static void s_usage (FILE *out)
              "  --window N        units out at once with results for this collector; the\n"
              "                    broker sends no more its way until some are stored\n"
              "                    (default: the broker's, 512)\n"
+             "  --db-sessions N   database sessions storing batches side by side, 1..16\n"
+             "                    (default 2)\n"
              "  --verbose         debug logs\n"
              "  --help, --version\n"
              "\n"
@@ -48,7 +50,7 @@ int main (int argc, char **argv)
         {"broker", required_argument, NULL, 'b'},   {"bind", required_argument, NULL, 'l'},
         {"advertise", required_argument, NULL, 'a'}, {"db", required_argument, NULL, 'd'},
         {"heartbeat", required_argument, NULL, 'H'}, {"verbose", no_argument, NULL, 'v'},
-        {"window", required_argument, NULL, 'w'},
+        {"window", required_argument, NULL, 'w'}, {"db-sessions", required_argument, NULL, 's'},
         {"help", no_argument, NULL, 'h'},           {"version", no_argument, NULL, 'V'},
         {NULL, 0, NULL, 0}};
     int c;
@@ -79,6 +81,17 @@ int main (int argc, char **argv)
                 return 1;
             }
             args.window = (uint32_t) v;
+            break;
+        }
+        case 's': {
+            char *end;
+            long v = strtol (optarg, &end, 10);
+            if (*end || v < 1 || v > COLLECTOR_MAX_SESSIONS) {
+                fprintf (stderr, "resil-collector: --db-sessions must be 1..%d, got %s\n",
+                         COLLECTOR_MAX_SESSIONS, optarg);
+                return 1;
+            }
+            args.sessions = (uint32_t) v;
             break;
         }
         case 'h': s_usage (stdout); return 0;

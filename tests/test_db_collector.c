@@ -125,6 +125,23 @@ static Resil__UnitResult *unit (uint64_t id, const char *study, uint32_t start)
     return u;
 }
 
+/* A unit whose episodes carry their customer-hours on feeder 3. */
+static Resil__UnitResult *unit_with_feeder (uint64_t id, uint32_t start)
+{
+    Resil__UnitResult *u = unit (id, STUDY_ID, start);
+    for (size_t i = 0; i < u->n_episodes; i++) {
+        Resil__EpisodeResult *e = u->episodes[i];
+        if (e->auc <= 0)
+            continue;
+        e->n_feeder_ids = e->n_feeder_cust_hours = 1;
+        e->feeder_ids = calloc (1, sizeof *e->feeder_ids);
+        e->feeder_cust_hours = calloc (1, sizeof *e->feeder_cust_hours);
+        e->feeder_ids[0] = 3;
+        e->feeder_cust_hours[0] = e->auc;
+    }
+    return u;
+}
+
 static void push_unit (zsock_t *push, Resil__UnitResult *u)
 {
     Resil__Envelope env = RESIL__ENVELOPE__INIT;
@@ -237,11 +254,95 @@ static void test_collector_round_trip (void **state)
     zsock_destroy (&router);
 }
 
+/* Four storing sessions take batches side by side; every unit delivered
+ * twice (the second copies arriving while the first are being stored by
+ * other sessions) is acknowledged twice and stored once. */
+static void test_sessions_store_once (void **state)
+{
+    (void) state;
+    zsock_t *router = zsock_new (ZMQ_ROUTER);
+    int port = zsock_bind (router, "tcp://127.0.0.1:*");
+    assert_true (port > 0);
+    char broker_ep[64];
+    snprintf (broker_ep, sizeof broker_ep, "tcp://127.0.0.1:%d", port);
+    collector_args_t args;
+    collector_args_defaults (&args);
+    args.broker = broker_ep;
+    args.bind = "tcp://127.0.0.1:*";
+    args.db_conninfo = s_ci;
+    args.heartbeat_ms = 200;
+    args.sessions = 4;
+    zactor_t *actor = zactor_new (collector_actor, &args);
+    assert_non_null (actor);
+    zframe_t *id = NULL;
+    Resil__Envelope *hello = recv_from (router, &id, 10000);
+    assert_non_null (hello);
+    char endpoint[256];
+    snprintf (endpoint, sizeof endpoint, "%s", hello->hello->endpoint);
+    wire_free (hello);
+    Resil__Envelope env = RESIL__ENVELOPE__INIT;
+    Resil__Welcome welcome = RESIL__WELCOME__INIT;
+    welcome.study_id = STUDY_ID;
+    env.body_case = RESIL__ENVELOPE__BODY_WELCOME;
+    env.welcome = &welcome;
+    send_to (router, id, &env);
+    zclock_sleep (100);
+
+    long before = tu_query_long (s_ci, "SELECT count (*) FROM resil.episodes");
+    enum { N = 400 };
+    zsock_t *push = zsock_new (ZMQ_PUSH);
+    assert_int_equal (zsock_connect (push, "%s", endpoint), 0);
+    for (int copy = 0; copy < 2; copy++)
+        for (uint32_t k = 0; k < N; k++)
+            push_unit (push, unit_with_feeder (1000 + k, 1000 + 2 * k));
+    static int acked[N];
+    int n_acks = 0;
+    while (n_acks < 2 * N) {
+        Resil__Envelope *a = recv_from (router, NULL, 20000);
+        assert_non_null (a);
+        if (a->body_case == RESIL__ENVELOPE__BODY_ACK) {
+            assert_true (a->ack->unit_id >= 1000 && a->ack->unit_id < 1000 + N);
+            acked[a->ack->unit_id - 1000]++;
+            n_acks++;
+        }
+        wire_free (a);
+    }
+    for (int k = 0; k < N; k++)
+        assert_int_equal (acked[k], 2);
+    assert_int_equal (tu_query_long (s_ci, "SELECT count (*) FROM resil.episodes"),
+                      before + 2 * N);
+    /* Each episode's one feeder value (its auc, 7 for the second of each
+     * unit) was added once, and by more than one session (each adds into
+     * rows of its own backend: the batches go round the idle sessions). */
+    assert_int_equal (tu_query_long (s_ci, "SELECT sum (sum_cust_hours) FROM resil.feeder_hours"
+                                           " WHERE feeder = 3"),
+                      7 * N);
+    assert_true (tu_query_long (s_ci, "SELECT count (DISTINCT shard) FROM resil.feeder_hours"
+                                      " WHERE feeder = 3")
+                 >= 2);
+
+    Resil__Bye bye = RESIL__BYE__INIT;
+    bye.reason = "study complete";
+    env.body_case = RESIL__ENVELOPE__BODY_BYE;
+    env.bye = &bye;
+    send_to (router, id, &env);
+    zsock_set_rcvtimeo (zactor_sock (actor), 10000);
+    char *line = zstr_recv (actor);
+    assert_non_null (line);
+    assert_string_equal (line, "DONE 0");
+    zstr_free (&line);
+    zactor_destroy (&actor);
+    zframe_destroy (&id);
+    zsock_destroy (&push);
+    zsock_destroy (&router);
+}
+
 int main (void)
 {
     tu_base_conninfo ();
     const struct CMUnitTest tests[] = {
         cmocka_unit_test (test_collector_round_trip),
+        cmocka_unit_test (test_sessions_store_once),
     };
     return cmocka_run_group_tests (tests, setup, teardown);
 }
