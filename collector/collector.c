@@ -30,10 +30,15 @@
 
 #define BATCH_UNITS 64
 #define BATCH_MS 100
-/* While the database is down results keep arriving; beyond this many
- * units in memory new ones are dropped unacked (the broker reissues them)
- * rather than letting the collector grow without bound. */
-#define PENDING_MAX 4096
+/* Results are read only while fewer than this many batches wait in memory
+ * or are out with the sessions, per session plus two (one being gathered,
+ * one ready): beyond that they wait in ZeroMQ's queue and the workers'
+ * (whose sends block), so a slow or absent database holds the workers back
+ * instead of growing the collector. */
+#define HOLD_EXTRA_BATCHES 2
+/* Results queued by ZeroMQ for the PULL socket before the workers' sends
+ * block; the broker's window keeps it far lower in practice. */
+#define RESULTS_HWM 1000
 #define DB_RETRY_MIN_MS 250
 #define DB_RETRY_MAX_MS 10000
 
@@ -55,6 +60,8 @@ typedef struct {
     storer_t *storers[COLLECTOR_MAX_SESSIONS]; /* the storing sessions */
     size_t n_storers;
     size_t n_storing;         /* units out with the storers */
+    size_t hold_max;          /* most units pending + storing (HOLD_EXTRA_BATCHES) */
+    bool reading;             /* the PULL socket is in the poller */
     size_t next_storer;       /* round robin over the idle ones */
     bool store_down;          /* a session lost the database: wait for db_retry_at */
 
@@ -223,7 +230,7 @@ static void s_on_stored (collector_t *self, storer_t *st)
         return;
     self->n_storing -= job->n;
     /* Room for them: what is pending and what is out together stay within
-     * PENDING_MAX (s_on_result). */
+     * hold_max (s_has_room). */
     size_t back = 0;
     for (size_t i = 0; i < job->n; i++)
         back += job->state[i] == STORER_PENDING;
@@ -325,13 +332,6 @@ static void s_on_result (collector_t *self)
     if (self->study_id[0] && strcmp (ur->study_id, self->study_id) != 0) {
         log_warn ("result dropped", "reason=\"foreign study\" study=%s expected=%s unit=%llu",
                   ur->study_id, self->study_id, (unsigned long long) ur->unit_id);
-        wire_free (env);
-        return;
-    }
-    if (self->n_pending + self->n_storing >= PENDING_MAX) {
-        log_warn ("result dropped unacknowledged: too many results waiting for the database",
-                  "unit=%llu pending=%zu storing=%zu", (unsigned long long) ur->unit_id,
-                  self->n_pending, self->n_storing);
         wire_free (env);
         return;
     }
@@ -446,14 +446,18 @@ static int s_check_conninfo (const char *conninfo)
 static int s_open_results (collector_t *self)
 {
     const collector_args_t *args = self->args;
-    self->pending = calloc (PENDING_MAX, sizeof *self->pending);
+    uint32_t n = args->sessions ? args->sessions : COLLECTOR_SESSIONS;
+    if (n > COLLECTOR_MAX_SESSIONS)
+        n = COLLECTOR_MAX_SESSIONS;
+    self->hold_max = ((size_t) n + HOLD_EXTRA_BATCHES) * BATCH_UNITS;
+    self->pending = calloc (self->hold_max, sizeof *self->pending);
     self->pull = zsock_new (ZMQ_PULL);
     self->poller = zpoller_new (NULL);
     if (!self->pending || !self->pull || !self->poller) {
         log_error ("collector: out of memory", NULL);
         return 3;
     }
-    zsock_set_rcvhwm (self->pull, 10000);
+    zsock_set_rcvhwm (self->pull, RESULTS_HWM);
     if (zsock_bind (self->pull, "%s", args->bind) < 0) {
         log_error ("cannot bind the results socket", "bind=%s reason=\"%s\"", args->bind,
                    zmq_strerror (zmq_errno ()));
@@ -469,11 +473,9 @@ static int s_open_results (collector_t *self)
         free (last);
     }
     zpoller_add (self->poller, self->pull);
+    self->reading = true;
     if (self->pipe)
         zpoller_add (self->poller, self->pipe);
-    uint32_t n = args->sessions ? args->sessions : COLLECTOR_SESSIONS;
-    if (n > COLLECTOR_MAX_SESSIONS)
-        n = COLLECTOR_MAX_SESSIONS;
     for (uint32_t k = 0; k < n; k++) {
         self->storers[k] = storer_new (args->db_conninfo, (int) k);
         if (!self->storers[k]) {
@@ -486,10 +488,29 @@ static int s_open_results (collector_t *self)
     return 0;
 }
 
+static bool s_has_room (const collector_t *self)
+{
+    return self->n_pending + self->n_storing < self->hold_max;
+}
+
+/* Reads results only while there is room for them (HOLD_EXTRA_BATCHES). */
+static void s_read_if_room (collector_t *self)
+{
+    bool room = s_has_room (self);
+    if (room == self->reading)
+        return;
+    if (room)
+        zpoller_add (self->poller, self->pull);
+    else
+        zpoller_remove (self->poller, self->pull);
+    self->reading = room;
+}
+
 /* Waits for and handles one message (or a timer). Returns -1 to go on, or
  * the exit code to stop with. */
 static int s_poll_once (collector_t *self)
 {
+    s_read_if_room (self);
     int64_t now = zclock_mono ();
     int64_t wake = self->heartbeat_at < self->broker_check_at ? self->heartbeat_at
                                                               : self->broker_check_at;
@@ -511,7 +532,8 @@ static int s_poll_once (collector_t *self)
         /* Drain what is queued so a burst becomes one batch. */
         do
             s_on_result (self);
-        while (self->n_pending < BATCH_UNITS && (zsock_events (self->pull) & ZMQ_POLLIN));
+        while (self->n_pending < BATCH_UNITS && s_has_room (self)
+               && (zsock_events (self->pull) & ZMQ_POLLIN));
         s_store_pending (self, false);
     } else if (which && which == (void *) self->dealer) {
         if (s_on_broker (self)) {
