@@ -13,6 +13,8 @@
 #
 # RESIL_LOAD_RECORDING=FILE keeps the recording in FILE, and reuses it when
 # FILE exists already (to replay the same frames again, e.g. under perf).
+# RESIL_LOAD_SESSIONS=N gives each replaying collector N database sessions
+# (--db-sessions; default the collector's own, 2).
 set -euo pipefail
 . "$(dirname "$0")/lib.sh"
 episodes=${1:-20000}
@@ -60,6 +62,7 @@ replay_once() { # collectors -> episodes_per_s
   "$bin/resil-broker" --db "$ci" --bind "tcp://127.0.0.1:$p" --quiet "$spec" 2>"$work/rep-broker.log" & b=$!
   for i in $(seq 1 "$n"); do
     "$bin/resil-collector" --broker "tcp://127.0.0.1:$p" --bind "tcp://127.0.0.1:$((p + i))" \
+      ${RESIL_LOAD_SESSIONS:+--db-sessions "$RESIL_LOAD_SESSIONS"} \
       --db "$ci" 2>>"$work/rep-collector.log" & cs+=($!)
     to+=(--to "tcp://127.0.0.1:$((p + i))")
   done
