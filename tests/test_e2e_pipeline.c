@@ -54,6 +54,7 @@ typedef struct {
     char broker_ep[64], collector_ep[2][64], log[4200];
     const char *conninfo;
     const char *window[2]; /* collectors' --window, NULL for the default */
+    const char *sessions;  /* collectors' --db-sessions, NULL for the default */
 } pipeline_t;
 
 static pid_t spawn_broker (pipeline_t *p, const char *conninfo, const char *spec)
@@ -82,9 +83,14 @@ static pid_t spawn_collector (pipeline_t *p, int i)
     char *argv[16] = {"resil-collector", "--broker", p->broker_ep, "--bind",
                       p->collector_ep[i], "--db", tu_arg (p->conninfo), "--heartbeat",
                       tu_heartbeat (), NULL};
+    int n = 9;
     if (p->window[i]) {
-        argv[9] = "--window";
-        argv[10] = tu_arg (p->window[i]);
+        argv[n++] = "--window";
+        argv[n++] = tu_arg (p->window[i]);
+    }
+    if (p->sessions) {
+        argv[n++] = "--db-sessions";
+        argv[n++] = tu_arg (p->sessions);
     }
     return tu_spawn (argv, p->log, NULL);
 }
@@ -95,8 +101,10 @@ static void pipeline_start_n (pipeline_t *p, const char *conninfo, const char *s
                               int n_workers, int n_collectors, const char *tag)
 {
     const char *window[2] = {p->window[0], p->window[1]};
+    const char *sessions = p->sessions;
     memset (p, 0, sizeof *p);
     memcpy (p->window, window, sizeof window);
+    p->sessions = sessions;
     p->conninfo = conninfo;
     snprintf (p->broker_ep, sizeof p->broker_ep, "tcp://127.0.0.1:%d", tu_free_port ());
     snprintf (p->log, sizeof p->log, "%s/e2e-%s.log", s_logdir, tag);
@@ -120,6 +128,7 @@ static void pipeline_start (pipeline_t *p, const char *conninfo, const char *spe
                             int n_workers, const char *tag)
 {
     p->window[0] = p->window[1] = NULL;
+    p->sessions = NULL;
     pipeline_start_n (p, conninfo, spec, n_workers, 1, tag);
 }
 
@@ -372,8 +381,11 @@ static void test_collectors_scale_and_restart (void **state)
     pipeline_start (&p, ci1, spec, 2, "one-collector");
     assert_int_equal (pipeline_wait (&p), 0);
 
+    /* One database session each, so that two shards (sessions) are two
+     * collectors. */
     p.window[0] = "1";
     p.window[1] = "3";
+    p.sessions = "1";
     pipeline_start_n (&p, ci2, spec, 2, 2, "two-collectors");
     assert_int_equal (pipeline_wait (&p), 0);
     long total = tu_query_long (ci1, "SELECT count(*) FROM resil.episodes");
@@ -396,7 +408,9 @@ static void test_collectors_scale_and_restart (void **state)
     /* The only collector is killed mid-study and started again at once on
      * its endpoint: nothing can be stored while it is away, so the study
      * finishes only through the restarted one. */
-    pipeline_start (&p, cir, spec, 2, "collector-restart");
+    p.window[0] = p.window[1] = NULL;
+    p.sessions = "1";
+    pipeline_start_n (&p, cir, spec, 2, 1, "collector-restart");
     long at_kill = wait_stored (cir, total, 0.3);
     tu_kill (p.collectors[0]);
     fprintf (stderr, "killed the collector at %ld of %ld episodes\n", at_kill, total);
