@@ -179,11 +179,17 @@ static fh_cell_t *s_fh_cell (fold_t *f, const fh_key_t *k)
 }
 
 /* The batch's studies and the inserted keys, from the RETURNING rows
- * (study_id, event_idx, config_idx, episode) of the episode insert. */
+ * (study_id, event_idx, config_idx, episode) of the episode insert, or
+ * every episode of the units when inserted is NULL. */
 static int s_fold_keys (fold_t *f, const Resil__UnitResult *const *units, size_t n_units,
                         const PGresult *inserted, char *err, size_t err_len)
 {
-    size_t n = (size_t) PQntuples (inserted);
+    size_t n = 0;
+    if (inserted)
+        n = (size_t) PQntuples (inserted);
+    else
+        for (size_t u = 0; u < n_units; u++)
+            n += units[u]->n_episodes;
     f->study = calloc (n_units, sizeof *f->study);
     f->unit_study = calloc (n_units, sizeof *f->unit_study);
     f->fresh = calloc (n ? n : 1, sizeof *f->fresh);
@@ -198,7 +204,11 @@ static int s_fold_keys (fold_t *f, const Resil__UnitResult *const *units, size_t
             f->study[f->n_studies++] = units[u]->study_id;
         f->unit_study[u] = (uint32_t) s;
     }
-    for (size_t i = 0; i < n; i++) {
+    for (size_t u = 0, i = 0; !inserted && u < n_units; u++)
+        for (size_t k = 0; k < units[u]->n_episodes; k++, i++)
+            f->fresh[i] = (fh_key_t){f->unit_study[u], units[u]->event, units[u]->config,
+                                     units[u]->episodes[k]->episode};
+    for (size_t i = 0; inserted && i < n; i++) {
         const char *sid = PQgetvalue (inserted, (int) i, 0);
         uint32_t s = 0;
         while (s < f->n_studies && strcmp (f->study[s], sid) != 0)
@@ -276,7 +286,7 @@ int db_compare_store_units (PGconn *conn, const Resil__UnitResult *const *units,
                             size_t n_units, const PGresult *inserted, char *err,
                             size_t err_len)
 {
-    if (PQntuples (inserted) == 0)
+    if (inserted && PQntuples (inserted) == 0)
         return 0;
     fold_t f = {0};
     sbuf_t b = {0};

@@ -30,7 +30,8 @@ int db_compare_check_units (const Resil__UnitResult *const *units, size_t n_unit
 
 /* Adds the per-feeder customer-hours of the units' episodes that the
  * batch's episode insert really added (inserted: its RETURNING rows
- * study_id, event_idx, config_idx, episode) into resil.feeder_hours, so
+ * study_id, event_idx, config_idx, episode; NULL when every episode of the
+ * units was added, each once) into resil.feeder_hours, so
  * each episode is added at most once ever: a reissued unit, or one stored
  * by another collector, adds nothing. Borrows units and inserted. The
  * units must have passed db_compare_check_units. 0 / -1. */

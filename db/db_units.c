@@ -55,31 +55,265 @@ static int s_check_units (const Resil__UnitResult *const *units, size_t n_units,
     return 0;
 }
 
-/* The staged episodes' events and configurations exist in their study:
- * checked once per batch over its few distinct (study, event, config)
- * keys, in place of foreign keys checked row by row
- * (schemas/010_episode_checks.sql). 0, or -1 naming the first missing one. */
-static int s_check_keys (PGconn *conn, char *err, size_t err_len)
+/* A batch's units as parallel array literals for unnest: each unit's study,
+ * event, configuration and first and last episode. */
+typedef struct {
+    sbuf_t study, event, config, lo, hi;
+} s_ranges_t;
+
+/* Appends s to a text[] literal as one quoted element. */
+static void s_array_text (sbuf_t *b, const char *s)
 {
-    PGresult *r = db_exec_params (
+    sbuf_printf (b, "%s\"", b->len > 1 ? "," : "");
+    for (; *s; s++)
+        sbuf_printf (b, "%s%c", *s == '"' || *s == '\\' ? "\\" : "", *s);
+    sbuf_printf (b, "\"");
+}
+
+static void s_ranges_free (s_ranges_t *r)
+{
+    sbuf_free (&r->study);
+    sbuf_free (&r->event);
+    sbuf_free (&r->config);
+    sbuf_free (&r->lo);
+    sbuf_free (&r->hi);
+}
+
+/* The first and last episode of a unit; 0 when it has none. */
+static int s_unit_range (const Resil__UnitResult *ur, uint32_t *lo, uint32_t *hi)
+{
+    *lo = UINT32_MAX;
+    *hi = 0;
+    for (size_t i = 0; i < ur->n_episodes; i++) {
+        uint32_t e = ur->episodes[i]->episode;
+        *lo = e < *lo ? e : *lo;
+        *hi = e > *hi ? e : *hi;
+    }
+    return ur->n_episodes > 0;
+}
+
+/* The units' ranges (a unit with no episode has none). 0 / -1 (memory). */
+static int s_ranges (const Resil__UnitResult *const *units, size_t n_units, s_ranges_t *r)
+{
+    memset (r, 0, sizeof *r);
+    sbuf_t *all[5] = {&r->study, &r->event, &r->config, &r->lo, &r->hi};
+    for (int k = 0; k < 5; k++)
+        sbuf_printf (all[k], "{");
+    for (size_t u = 0; u < n_units; u++) {
+        const Resil__UnitResult *ur = units[u];
+        uint32_t lo, hi;
+        if (!s_unit_range (ur, &lo, &hi))
+            continue;
+        const char *sep = r->event.len > 1 ? "," : "";
+        s_array_text (&r->study, ur->study_id);
+        sbuf_printf (&r->event, "%s%u", sep, ur->event);
+        sbuf_printf (&r->config, "%s%u", sep, ur->config);
+        sbuf_printf (&r->lo, "%s%u", sep, lo);
+        sbuf_printf (&r->hi, "%s%u", sep, hi);
+    }
+    int failed = 0;
+    for (int k = 0; k < 5; k++) {
+        sbuf_printf (all[k], "}");
+        failed |= all[k]->failed;
+    }
+    return failed ? -1 : 0;
+}
+
+/* The batch's events and configurations exist in their study: checked once
+ * per batch over its distinct (study, event, config) keys, in place of
+ * foreign keys checked row by row (schemas/010_episode_checks.sql). 0, or
+ * -1 naming the first missing one. */
+static int s_check_keys (PGconn *conn, const s_ranges_t *r, char *err, size_t err_len)
+{
+    const char *p[3] = {r->study.data, r->event.data, r->config.data};
+    PGresult *res = db_exec_params (
         conn,
-        "WITH k AS (SELECT DISTINCT study_id, event_idx, config_idx FROM resil_stage_episodes)"
-        " SELECT k.study_id, k.event_idx, k.config_idx, e.study_id IS NULL"
-        " FROM k LEFT JOIN resil.events e USING (study_id, event_idx)"
-        " LEFT JOIN resil.configs c USING (study_id, config_idx)"
+        "SELECT k.s, k.e, k.c, e.study_id IS NULL"
+        " FROM (SELECT DISTINCT s, e, c FROM unnest ($1::text[], $2::int[], $3::int[])"
+        "       AS u (s, e, c)) k"
+        " LEFT JOIN resil.events e ON e.study_id = k.s AND e.event_idx = k.e"
+        " LEFT JOIN resil.configs c ON c.study_id = k.s AND c.config_idx = k.c"
         " WHERE e.study_id IS NULL OR c.study_id IS NULL"
         " ORDER BY 1, 2, 3 LIMIT 1",
-        0, NULL, "storing episodes: checking events and configurations", err, err_len);
-    if (!r)
+        3, p, "storing episodes: checking events and configurations", err, err_len);
+    if (!res)
         return -1;
     int rc = 0;
-    if (PQntuples (r) > 0) {
-        int no_event = strcmp (PQgetvalue (r, 0, 3), "t") == 0;
+    if (PQntuples (res) > 0) {
+        int no_event = strcmp (PQgetvalue (res, 0, 3), "t") == 0;
         rc = err_fail (err, err_len, "storing episodes: study %s has no %s %s",
-                       PQgetvalue (r, 0, 0), no_event ? "event" : "configuration",
-                       PQgetvalue (r, 0, no_event ? 1 : 2));
+                       PQgetvalue (res, 0, 0), no_event ? "event" : "configuration",
+                       PQgetvalue (res, 0, no_event ? 1 : 2));
     }
+    PQclear (res);
+    return rc;
+}
+
+/* Whether no episode of the batch can be stored already: no key twice in
+ * the batch, and no stored episode within any unit's range (one index range
+ * scan per unit). 1 fresh, 0 not, -1 on a database error. */
+static int s_batch_fresh (PGconn *conn, const Resil__UnitResult *const *units, size_t n_units,
+                          const s_ranges_t *r, char *err, size_t err_len)
+{
+    /* Units of one cell whose episode ranges overlap may hold a key twice
+     * (a reissued unit delivered twice in the batch): not fresh. Pairwise
+     * over the batch's few dozen units. */
+    for (size_t u = 0; u < n_units; u++) {
+        uint32_t alo, ahi;
+        if (!s_unit_range (units[u], &alo, &ahi))
+            continue;
+        for (size_t v = u + 1; v < n_units; v++) {
+            const Resil__UnitResult *a = units[u], *b = units[v];
+            uint32_t blo, bhi;
+            if (s_unit_range (b, &blo, &bhi) && a->event == b->event && a->config == b->config
+                && alo <= bhi && blo <= ahi && strcmp (a->study_id, b->study_id) == 0)
+                return 0;
+        }
+    }
+    const char *p[5] = {r->study.data, r->event.data, r->config.data, r->lo.data, r->hi.data};
+    PGresult *res = db_exec_params (
+        conn,
+        "SELECT EXISTS (SELECT 1 FROM unnest ($1::text[], $2::int[], $3::int[], $4::int[],"
+        " $5::int[]) AS k (s, e, c, lo, hi) JOIN resil.episodes x ON x.study_id = k.s"
+        " AND x.event_idx = k.e AND x.config_idx = k.c AND x.episode BETWEEN k.lo AND k.hi)",
+        5, p, "storing episodes: looking for stored ones", err, err_len);
+    if (!res)
+        return -1;
+    int fresh = strcmp (PQgetvalue (res, 0, 0), "f") == 0;
+    PQclear (res);
+    return fresh;
+}
+
+/* Binary COPY of the units' episode rows through sql (11 columns, as in
+ * resil.episodes). 0 / -1. */
+static int s_copy_episodes (PGconn *conn, const char *sql, const Resil__UnitResult *const *units,
+                            size_t n_units, char *err, size_t err_len)
+{
+    /* No number is printed here or parsed by the server: the values were
+     * checked (finite, within int4). */
+    db_copy_t c;
+    if (db_copy_begin_binary (&c, conn, sql, "storing episodes", err, err_len) != 0)
+        return -1;
+    int rc = 0;
+    for (size_t u = 0; rc == 0 && u < n_units; u++) {
+        const Resil__UnitResult *ur = units[u];
+        for (size_t i = 0; rc == 0 && i < ur->n_episodes; i++) {
+            const Resil__EpisodeResult *ep = ur->episodes[i];
+            db_bin_row (&c.buf, 11);
+            db_bin_text (&c.buf, ur->study_id);
+            db_bin_int4 (&c.buf, (int32_t) ur->event);
+            db_bin_int4 (&c.buf, (int32_t) ur->config);
+            db_bin_int4 (&c.buf, (int32_t) ep->episode);
+            db_bin_float8 (&c.buf, ep->peak);
+            db_bin_float8 (&c.buf, ep->duration);
+            db_bin_float8 (&c.buf, ep->auc);
+            db_bin_int4 (&c.buf, (int32_t) ep->n_failed);
+            db_bin_int4_array (&c.buf, ep->trajectory, ep->n_trajectory);
+            if (ur->worker && ur->worker[0])
+                db_bin_text (&c.buf, ur->worker);
+            else
+                db_bin_null (&c.buf);
+            /* Nothing out: every feeder's value is known to be 0. Customers
+             * out but no values: a worker that does not fill them, whose
+             * episode counts in no per-feeder mean. */
+            db_bin_bool (&c.buf, ep->n_feeder_ids > 0 || ep->auc == 0.0);
+            rc = db_copy_row_done (&c, err, err_len);
+        }
+    }
+    return db_copy_close (&c, rc, err, err_len);
+}
+
+#define S_EPISODE_COLUMNS                                                                     \
+    "(study_id, event_idx, config_idx, episode, peak, duration, auc, n_failed, trajectory, "  \
+    "worker, has_feeder_hours)"
+
+/* The fast way, for a batch none of whose episodes is stored: straight into
+ * resil.episodes, every episode new. */
+static int s_store_fresh (PGconn *conn, const Resil__UnitResult *const *units, size_t n_units,
+                          uint64_t *n_new, char *err, size_t err_len)
+{
+    int rc = s_copy_episodes (conn, "COPY resil.episodes " S_EPISODE_COLUMNS
+                                    " FROM STDIN (FORMAT binary)",
+                              units, n_units, err, err_len);
+    if (rc == 0)
+        rc = db_flood_store_units (conn, units, n_units, err, err_len);
+    if (rc == 0)
+        rc = db_compare_store_units (conn, units, n_units, NULL, err, err_len);
+    if (rc == 0 && n_new)
+        for (size_t u = 0; u < n_units; u++)
+            *n_new += units[u]->n_episodes;
+    return rc;
+}
+
+/* The general way: through a staging table and an insert that skips the
+ * episodes already stored, whose RETURNING rows say which ones were new. */
+static int s_store_staged (PGconn *conn, const Resil__UnitResult *const *units, size_t n_units,
+                           uint64_t *n_new, char *err, size_t err_len)
+{
+    /* The staging table lives for the session and empties at each commit,
+     * so a batch costs no catalog changes after the first. */
+    int rc = db_exec_cmd (conn,
+                          "CREATE TEMP TABLE IF NOT EXISTS resil_stage_episodes ("
+                          " study_id text, event_idx integer, config_idx integer, episode integer,"
+                          " peak double precision, duration double precision, auc double precision,"
+                          " n_failed integer, trajectory integer[], worker text,"
+                          " has_feeder_hours boolean) ON COMMIT DELETE ROWS",
+                          "storing episodes: staging table", err, err_len);
+    if (rc == 0)
+        rc = s_copy_episodes (conn, "COPY resil_stage_episodes " S_EPISODE_COLUMNS
+                                    " FROM STDIN (FORMAT binary)",
+                              units, n_units, err, err_len);
+    if (rc != 0)
+        return -1;
+    PGresult *r = db_exec_params (conn,
+                                  "INSERT INTO resil.episodes " S_EPISODE_COLUMNS
+                                  " SELECT study_id, event_idx, config_idx, episode, peak,"
+                                  " duration, auc, n_failed, trajectory, worker, has_feeder_hours"
+                                  " FROM resil_stage_episodes ON CONFLICT DO NOTHING"
+                                  " RETURNING study_id, event_idx, config_idx, episode",
+                                  0, NULL, "storing episodes: insert", err, err_len);
+    if (!r)
+        return -1;
+    if (n_new)
+        *n_new = (uint64_t) PQntuples (r);
+    /* Coupled episodes' flood rows and the per-feeder customer-hours of the
+     * episodes this insert added commit with them. */
+    rc = db_flood_store_units (conn, units, n_units, err, err_len);
+    if (rc == 0)
+        rc = db_compare_store_units (conn, units, n_units, r, err, err_len);
     PQclear (r);
+    return rc;
+}
+
+/* One transaction storing the batch, the fast way when `fast`. 0 / -1
+ * (rolled back). */
+static int s_store_tx (PGconn *conn, const Resil__UnitResult *const *units, size_t n_units,
+                       const s_ranges_t *ranges, int try_fast, int *was_fast, uint64_t *n_new,
+                       char *err, size_t err_len)
+{
+    *was_fast = 0;
+    if (n_new)
+        *n_new = 0;
+    if (db_exec_cmd (conn, "BEGIN", "storing episodes: BEGIN", err, err_len) != 0)
+        return -1;
+    int rc = s_check_keys (conn, ranges, err, err_len);
+    int fresh = 0;
+    if (rc == 0 && try_fast) {
+        fresh = s_batch_fresh (conn, units, n_units, ranges, err, err_len);
+        rc = fresh < 0 ? -1 : 0;
+    }
+    if (rc == 0) {
+        *was_fast = fresh == 1;
+        rc = fresh == 1 ? s_store_fresh (conn, units, n_units, n_new, err, err_len)
+                        : s_store_staged (conn, units, n_units, n_new, err, err_len);
+    }
+    if (rc == 0)
+        rc = db_exec_cmd (conn, "COMMIT", "storing episodes: COMMIT", err, err_len);
+    if (rc != 0) {
+        db_rollback (conn);
+        if (n_new)
+            *n_new = 0;
+    }
     return rc;
 }
 
@@ -98,86 +332,19 @@ int db_store_units (PGconn *conn, const Resil__UnitResult *const *units, size_t 
         db_flood_check_units (units, n_units, err, err_len) != 0 ||
         db_compare_check_units (units, n_units, err, err_len) != 0)
         return -1;
-    int rc = db_exec_cmd (conn, "BEGIN", "storing episodes: BEGIN", err, err_len);
-    if (rc != 0)
-        return -1;
-    /* The staging table lives for the session and empties at each commit,
-     * so a batch costs no catalog changes after the first. */
-    rc = db_exec_cmd (conn,
-                      "CREATE TEMP TABLE IF NOT EXISTS resil_stage_episodes ("
-                      " study_id text, event_idx integer, config_idx integer, episode integer,"
-                      " peak double precision, duration double precision, auc double precision,"
-                      " n_failed integer, trajectory integer[], worker text,"
-                      " has_feeder_hours boolean) ON COMMIT DELETE ROWS",
-                      "storing episodes: staging table", err, err_len);
-    /* Binary COPY: no number is printed here or parsed by the server (the
-     * values were checked above: finite, within int4). */
-    db_copy_t c;
-    if (rc == 0)
-        rc = db_copy_begin_binary (&c, conn,
-                                   "COPY resil_stage_episodes (study_id, event_idx, config_idx, "
-                                   "episode, peak, duration, auc, n_failed, trajectory, worker, "
-                                   "has_feeder_hours) FROM STDIN (FORMAT binary)",
-                                   "storing episodes", err, err_len);
-    if (rc == 0) {
-        for (size_t u = 0; rc == 0 && u < n_units; u++) {
-            const Resil__UnitResult *ur = units[u];
-            for (size_t i = 0; rc == 0 && i < ur->n_episodes; i++) {
-                const Resil__EpisodeResult *ep = ur->episodes[i];
-                db_bin_row (&c.buf, 11);
-                db_bin_text (&c.buf, ur->study_id);
-                db_bin_int4 (&c.buf, (int32_t) ur->event);
-                db_bin_int4 (&c.buf, (int32_t) ur->config);
-                db_bin_int4 (&c.buf, (int32_t) ep->episode);
-                db_bin_float8 (&c.buf, ep->peak);
-                db_bin_float8 (&c.buf, ep->duration);
-                db_bin_float8 (&c.buf, ep->auc);
-                db_bin_int4 (&c.buf, (int32_t) ep->n_failed);
-                db_bin_int4_array (&c.buf, ep->trajectory, ep->n_trajectory);
-                if (ur->worker && ur->worker[0])
-                    db_bin_text (&c.buf, ur->worker);
-                else
-                    db_bin_null (&c.buf);
-                /* Nothing out: every feeder's value is known to be 0.
-                 * Customers out but no values: a worker that does not fill
-                 * them, whose episode counts in no per-feeder mean. */
-                db_bin_bool (&c.buf, ep->n_feeder_ids > 0 || ep->auc == 0.0);
-                rc = db_copy_row_done (&c, err, err_len);
-            }
-        }
-        rc = db_copy_close (&c, rc, err, err_len);
+    s_ranges_t ranges;
+    if (s_ranges (units, n_units, &ranges) != 0) {
+        s_ranges_free (&ranges);
+        return err_fail (err, err_len, "storing episodes: out of memory");
     }
-    if (rc == 0)
-        rc = s_check_keys (conn, err, err_len);
-    if (rc == 0) {
-        PGresult *r = db_exec_params (conn,
-                                      "INSERT INTO resil.episodes (study_id, event_idx, "
-                                      "config_idx, episode, peak, duration, auc, n_failed, "
-                                      "trajectory, worker, has_feeder_hours) SELECT study_id, "
-                                      "event_idx, config_idx, episode, peak, duration, auc, "
-                                      "n_failed, trajectory, worker, has_feeder_hours "
-                                      "FROM resil_stage_episodes ON CONFLICT DO NOTHING "
-                                      "RETURNING study_id, event_idx, config_idx, episode",
-                                      0, NULL, "storing episodes: insert", err, err_len);
-        if (!r)
-            rc = -1;
-        if (rc == 0 && n_new)
-            *n_new = (uint64_t) PQntuples (r);
-        /* Coupled episodes' flood rows and the per-feeder customer-hours of
-         * the episodes this insert added commit with them. */
-        if (rc == 0)
-            rc = db_flood_store_units (conn, units, n_units, err, err_len);
-        if (rc == 0)
-            rc = db_compare_store_units (conn, units, n_units, r, err, err_len);
-        PQclear (r);
-    }
-    if (rc == 0)
-        rc = db_exec_cmd (conn, "COMMIT", "storing episodes: COMMIT", err, err_len);
-    if (rc != 0) {
-        db_rollback (conn);
-        if (n_new)
-            *n_new = 0;
-    }
+    int fast = 0;
+    int rc = s_store_tx (conn, units, n_units, &ranges, 1, &fast, n_new, err, err_len);
+    /* The fast way collides when another session stored one of the
+     * episodes between the look and the COPY (a unique violation): the
+     * general way then settles it. */
+    if (rc != 0 && fast && PQstatus (conn) == CONNECTION_OK)
+        rc = s_store_tx (conn, units, n_units, &ranges, 0, &fast, n_new, err, err_len);
+    s_ranges_free (&ranges);
     return rc;
 }
 

@@ -11,6 +11,7 @@
  * at the end.
  */
 #include <math.h>
+#include <pthread.h>
 #include <setjmp.h>
 #include <stdarg.h>
 #include <stddef.h>
@@ -672,6 +673,57 @@ static void test_store_binary_edges (void **state)
     free_unit (v);
 }
 
+typedef struct {
+    Resil__UnitResult *unit;
+    uint64_t n_new;
+    int rc;
+    char err[512];
+} store_job_t;
+
+static void *s_store_thread (void *arg)
+{
+    store_job_t *j = arg;
+    const Resil__UnitResult *const batch[1] = {j->unit};
+    j->rc = db_store_units (s_conn, batch, 1, &j->n_new, j->err, sizeof j->err);
+    return NULL;
+}
+
+/* Another session stores one of a batch's episodes while the batch is on
+ * its way: the batch finds nothing stored, goes straight into
+ * resil.episodes, waits on the other session's key and collides when it
+ * commits; the staged insert then stores the rest, and the other session's
+ * row stays as it was. */
+static void test_store_collision (void **state)
+{
+    (void) state;
+    PGconn *other = PQconnectdb (s_ci);
+    assert_int_equal (PQstatus (other), CONNECTION_OK);
+    PGresult *r = PQexec (other, "BEGIN; INSERT INTO resil.episodes (study_id, event_idx,"
+                                 " config_idx, episode, peak, duration, auc, n_failed,"
+                                 " trajectory, worker) VALUES ('" STUDY_ID "', 1, 0, 30, 1, 1,"
+                                 " 1, 0, '{}', 'other')");
+    assert_int_equal (PQresultStatus (r), PGRES_COMMAND_OK);
+    PQclear (r);
+    store_job_t j = {.unit = make_unit (50, 1, 0, 30, 3, 0)};
+    pthread_t t;
+    assert_int_equal (pthread_create (&t, NULL, s_store_thread, &j), 0);
+    usleep (500000); /* the batch is waiting on episode 30's key by now */
+    r = PQexec (other, "COMMIT");
+    assert_int_equal (PQresultStatus (r), PGRES_COMMAND_OK);
+    PQclear (r);
+    pthread_join (t, NULL);
+    PQfinish (other);
+    if (j.rc != 0)
+        fail_msg ("db_store_units: %s", j.err);
+    assert_int_equal (j.n_new, 2);
+    char *t2 = tu_query_text (s_ci, "SELECT episode, worker FROM resil.episodes WHERE"
+                                    " study_id = '" STUDY_ID "' AND event_idx = 1 AND"
+                                    " config_idx = 0 AND episode BETWEEN 30 AND 32 ORDER BY 1");
+    assert_string_equal (t2, "30|other\n31|test:1\n32|test:1\n");
+    free (t2);
+    free_unit (j.unit);
+}
+
 /* Deleting a configuration, or the whole study, deletes its episodes (the
  * statement triggers of schemas/010_episode_checks.sql, in place of
  * foreign keys). Runs last: it deletes the study the others use. */
@@ -705,6 +757,7 @@ int main (void)
         cmocka_unit_test (test_area_scale),
         cmocka_unit_test (test_store_sewer),
         cmocka_unit_test (test_store_binary_edges),
+        cmocka_unit_test (test_store_collision),
         cmocka_unit_test (test_delete_cascades),
     };
     return cmocka_run_group_tests (tests, setup, teardown);
