@@ -1,9 +1,12 @@
 /*
  * storer.c - one of the collector's database sessions (storer.h).
  *
- * A CZMQ actor: the collector's thread sends a job's address down the
- * actor's pipe, the actor stores the job and sends the same address back.
- * Nothing else crosses between the threads.
+ * A joined thread. The job passes between the threads under a mutex (the
+ * collector's thread puts it in `todo` and signals; the session's thread
+ * takes it, stores it, puts it in `done`); a PAIR socket over inproc is only
+ * the doorbell that wakes the collector's poller when a job is done. Every
+ * byte both threads touch is ordered by the mutex, which ThreadSanitizer
+ * sees (a pointer sent through libzmq would order them too, but invisibly).
  */
 #include "storer.h"
 
@@ -11,22 +14,27 @@
 #include "log.h"
 #include "wire.h"
 
+#include <pthread.h>
 #include <stdbool.h>
 #include <stdlib.h>
 #include <string.h>
 
 struct storer_t {
-    zactor_t *actor;
-    bool busy;
+    pthread_t thread;
+    pthread_mutex_t lock;
+    pthread_cond_t wake;
+    storer_job_t *todo;       /* handed over, not taken yet */
+    storer_job_t *done;       /* stored, not received yet */
+    bool stop;
+    bool busy;                /* the collector's view: a job is out (its thread only) */
+    zsock_t *bell_rx;         /* the collector's end of the doorbell */
+    zsock_t *bell_tx;         /* the session's end */
+    char *conninfo;
+    int id;
 };
 
 typedef struct {
-    const char *conninfo;
-    int id;
-} storer_args_t;
-
-typedef struct {
-    char *conninfo;           /* owned copy, or NULL */
+    const char *conninfo;     /* the storer's, or NULL */
     int id;
     PGconn *db;
 } session_t;
@@ -122,30 +130,31 @@ static void s_store (session_t *s, storer_job_t *job)
     free (units);
 }
 
-static void s_actor (zsock_t *pipe, void *arg)
+static void *s_thread (void *arg)
 {
-    const storer_args_t *a = arg;
-    session_t s = {a->conninfo ? strdup (a->conninfo) : NULL, a->id, NULL};
-    zsock_signal (pipe, 0); /* a is the creator's; copied above */
-    while (!zsys_interrupted) {
-        char *cmd = NULL;
-        storer_job_t *job = NULL;
-        if (zsock_recv (pipe, "sp", &cmd, &job) != 0)
-            break;
-        bool term = !cmd || streq (cmd, "$TERM");
-        if (!term && streq (cmd, "JOB")) {
-            if (job)
-                s_store (&s, job);
-            zsock_send (pipe, "p", job);
+    storer_t *self = arg;
+    session_t s = {self->conninfo, self->id, NULL};
+    pthread_mutex_lock (&self->lock);
+    while (!self->stop) {
+        if (!self->todo) {
+            pthread_cond_wait (&self->wake, &self->lock);
+            continue;
         }
-        zstr_free (&cmd);
-        if (term)
-            break;
+        storer_job_t *job = self->todo;
+        self->todo = NULL;
+        pthread_mutex_unlock (&self->lock);
+        s_store (&s, job);
+        pthread_mutex_lock (&self->lock);
+        self->done = job;
+        pthread_mutex_unlock (&self->lock);
+        zstr_send (self->bell_tx, "DONE");
+        pthread_mutex_lock (&self->lock);
     }
+    pthread_mutex_unlock (&self->lock);
     if (s.db)
         PQfinish (s.db);
-    free (s.conninfo);
     wire_thread_stop ();
+    return NULL;
 }
 
 storer_t *storer_new (const char *conninfo, int id)
@@ -153,9 +162,23 @@ storer_t *storer_new (const char *conninfo, int id)
     storer_t *self = calloc (1, sizeof *self);
     if (!self)
         return NULL;
-    storer_args_t a = {conninfo, id};
-    self->actor = zactor_new (s_actor, &a);
-    if (!self->actor) {
+    self->id = id;
+    self->conninfo = conninfo ? strdup (conninfo) : NULL;
+    char ep[64];
+    snprintf (ep, sizeof ep, "inproc://resil-storer-%p", (void *) self);
+    self->bell_rx = zsock_new (ZMQ_PAIR);
+    self->bell_tx = zsock_new (ZMQ_PAIR);
+    bool ok = (!conninfo || self->conninfo) && self->bell_rx && self->bell_tx
+              && zsock_bind (self->bell_rx, "%s", ep) == 0
+              && zsock_connect (self->bell_tx, "%s", ep) == 0;
+    pthread_mutex_init (&self->lock, NULL);
+    pthread_cond_init (&self->wake, NULL);
+    if (!ok || pthread_create (&self->thread, NULL, s_thread, self) != 0) {
+        zsock_destroy (&self->bell_rx);
+        zsock_destroy (&self->bell_tx);
+        pthread_mutex_destroy (&self->lock);
+        pthread_cond_destroy (&self->wake);
+        free (self->conninfo);
         free (self);
         return NULL;
     }
@@ -167,13 +190,20 @@ void storer_destroy (storer_t **self_p)
     if (!self_p || !*self_p)
         return;
     storer_t *self = *self_p;
-    if (self->busy) {
-        /* The job in flight comes back first; freed here. */
-        storer_job_t *job = NULL;
-        if (zsock_recv (self->actor, "p", &job) == 0)
-            storer_job_free (&job);
-    }
-    zactor_destroy (&self->actor);
+    /* The job being stored, if any, is finished first (the thread checks
+     * stop between jobs); whatever was not received is freed here. */
+    pthread_mutex_lock (&self->lock);
+    self->stop = true;
+    pthread_cond_signal (&self->wake);
+    pthread_mutex_unlock (&self->lock);
+    pthread_join (self->thread, NULL);
+    storer_job_free (&self->todo);
+    storer_job_free (&self->done);
+    zsock_destroy (&self->bell_rx);
+    zsock_destroy (&self->bell_tx);
+    pthread_mutex_destroy (&self->lock);
+    pthread_cond_destroy (&self->wake);
+    free (self->conninfo);
     free (self);
     *self_p = NULL;
 }
@@ -195,28 +225,31 @@ int storer_send (storer_t *self, Resil__Envelope **units, size_t n)
     job->units = copy;
     job->n = n;
     job->state = state;
-    if (zsock_send (self->actor, "sp", "JOB", job) != 0) {
-        job->n = 0; /* the units stay the caller's */
-        storer_job_free (&job);
-        return -1;
-    }
+    pthread_mutex_lock (&self->lock);
+    self->todo = job;
+    pthread_cond_signal (&self->wake);
+    pthread_mutex_unlock (&self->lock);
     self->busy = true;
     return 0;
 }
 
 zsock_t *storer_sock (storer_t *self)
 {
-    return zactor_sock (self->actor);
+    return self->bell_rx;
 }
 
 storer_job_t *storer_recv (storer_t *self)
 {
-    if (!self->busy || !(zsock_events (zactor_sock (self->actor)) & ZMQ_POLLIN))
+    if (!self->busy || !(zsock_events (self->bell_rx) & ZMQ_POLLIN))
         return NULL;
-    storer_job_t *job = NULL;
-    if (zsock_recv (self->actor, "p", &job) != 0)
-        return NULL;
-    self->busy = false;
+    char *bell = zstr_recv (self->bell_rx);
+    zstr_free (&bell);
+    pthread_mutex_lock (&self->lock);
+    storer_job_t *job = self->done;
+    self->done = NULL;
+    pthread_mutex_unlock (&self->lock);
+    if (job)
+        self->busy = false;
     return job;
 }
 
