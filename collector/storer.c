@@ -2,8 +2,8 @@
  * storer.c - one of the collector's database sessions (storer.h).
  *
  * A joined thread. The job passes between the threads under a mutex (the
- * collector's thread puts it in `todo` and signals; the session's thread
- * takes it, stores it, puts it in `done`); a PAIR socket over inproc is only
+ * collector's thread puts it in `handed` and signals; the session's thread
+ * takes it, stores it, puts it in `stored`); a PAIR socket over inproc is only
  * the doorbell that wakes the collector's poller when a job is done. Every
  * byte both threads touch is ordered by the mutex, which ThreadSanitizer
  * sees (a pointer sent through libzmq would order them too, but invisibly).
@@ -23,8 +23,8 @@ struct storer_t {
     pthread_t thread;
     pthread_mutex_t lock;
     pthread_cond_t wake;
-    storer_job_t *todo;       /* handed over, not taken yet */
-    storer_job_t *done;       /* stored, not received yet */
+    storer_job_t *handed;     /* handed over, not taken by the session yet */
+    storer_job_t *stored;     /* back from the session, not received yet */
     bool stop;
     bool busy;                /* the collector's view: a job is out (its thread only) */
     zsock_t *bell_rx;         /* the collector's end of the doorbell */
@@ -136,16 +136,16 @@ static void *s_thread (void *arg)
     session_t s = {self->conninfo, self->id, NULL};
     pthread_mutex_lock (&self->lock);
     while (!self->stop) {
-        if (!self->todo) {
+        if (!self->handed) {
             pthread_cond_wait (&self->wake, &self->lock);
             continue;
         }
-        storer_job_t *job = self->todo;
-        self->todo = NULL;
+        storer_job_t *job = self->handed;
+        self->handed = NULL;
         pthread_mutex_unlock (&self->lock);
         s_store (&s, job);
         pthread_mutex_lock (&self->lock);
-        self->done = job;
+        self->stored = job;
         pthread_mutex_unlock (&self->lock);
         zstr_send (self->bell_tx, "DONE");
         pthread_mutex_lock (&self->lock);
@@ -155,6 +155,19 @@ static void *s_thread (void *arg)
         PQfinish (s.db);
     wire_thread_stop ();
     return NULL;
+}
+
+/* Frees what storer_new made (the thread is not running). */
+static void s_free (storer_t *self)
+{
+    storer_job_free (&self->handed);
+    storer_job_free (&self->stored);
+    zsock_destroy (&self->bell_rx);
+    zsock_destroy (&self->bell_tx);
+    pthread_mutex_destroy (&self->lock);
+    pthread_cond_destroy (&self->wake);
+    free (self->conninfo);
+    free (self);
 }
 
 storer_t *storer_new (const char *conninfo, int id)
@@ -174,12 +187,7 @@ storer_t *storer_new (const char *conninfo, int id)
     pthread_mutex_init (&self->lock, NULL);
     pthread_cond_init (&self->wake, NULL);
     if (!ok || pthread_create (&self->thread, NULL, s_thread, self) != 0) {
-        zsock_destroy (&self->bell_rx);
-        zsock_destroy (&self->bell_tx);
-        pthread_mutex_destroy (&self->lock);
-        pthread_cond_destroy (&self->wake);
-        free (self->conninfo);
-        free (self);
+        s_free (self);
         return NULL;
     }
     return self;
@@ -197,14 +205,7 @@ void storer_destroy (storer_t **self_p)
     pthread_cond_signal (&self->wake);
     pthread_mutex_unlock (&self->lock);
     pthread_join (self->thread, NULL);
-    storer_job_free (&self->todo);
-    storer_job_free (&self->done);
-    zsock_destroy (&self->bell_rx);
-    zsock_destroy (&self->bell_tx);
-    pthread_mutex_destroy (&self->lock);
-    pthread_cond_destroy (&self->wake);
-    free (self->conninfo);
-    free (self);
+    s_free (self);
     *self_p = NULL;
 }
 
@@ -226,7 +227,7 @@ int storer_send (storer_t *self, Resil__Envelope **units, size_t n)
     job->n = n;
     job->state = state;
     pthread_mutex_lock (&self->lock);
-    self->todo = job;
+    self->handed = job;
     pthread_cond_signal (&self->wake);
     pthread_mutex_unlock (&self->lock);
     self->busy = true;
@@ -245,8 +246,8 @@ storer_job_t *storer_recv (storer_t *self)
     char *bell = zstr_recv (self->bell_rx);
     zstr_free (&bell);
     pthread_mutex_lock (&self->lock);
-    storer_job_t *job = self->done;
-    self->done = NULL;
+    storer_job_t *job = self->stored;
+    self->stored = NULL;
     pthread_mutex_unlock (&self->lock);
     if (job)
         self->busy = false;

@@ -61,12 +61,18 @@ typedef struct {
     sbuf_t study, event, config, lo, hi;
 } s_ranges_t;
 
-/* Appends s to a text[] literal as one quoted element. */
+/* Appends s to a text[] literal as one quoted element: runs of plain bytes
+ * at once, a backslash before each quote or backslash. */
 static void s_array_text (sbuf_t *b, const char *s)
 {
     sbuf_printf (b, "%s\"", b->len > 1 ? "," : "");
-    for (; *s; s++)
-        sbuf_printf (b, "%s%c", *s == '"' || *s == '\\' ? "\\" : "", *s);
+    while (*s) {
+        size_t n = strcspn (s, "\"\\");
+        sbuf_printf (b, "%.*s", (int) n, s);
+        s += n;
+        if (*s)
+            sbuf_printf (b, "\\%c", *s++);
+    }
     sbuf_printf (b, "\"");
 }
 

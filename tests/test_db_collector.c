@@ -156,39 +156,80 @@ static void send_to (zsock_t *router, zframe_t *id, Resil__Envelope *env)
     assert_int_equal (wire_send_to (router, id, env), 0);
 }
 
-static void test_collector_round_trip (void **state)
-{
-    (void) state;
-    zsock_t *router = zsock_new (ZMQ_ROUTER);
-    int port = zsock_bind (router, "tcp://127.0.0.1:*");
-    assert_true (port > 0);
-    char broker_ep[64];
-    snprintf (broker_ep, sizeof broker_ep, "tcp://127.0.0.1:%d", port);
-    collector_args_t args = {.broker = broker_ep, .bind = "tcp://127.0.0.1:*",
-                             .db_conninfo = s_ci, .heartbeat_ms = 200};
-    zactor_t *actor = zactor_new (collector_actor, &args);
-    assert_non_null (actor);
+/* A collector actor with this test as its broker: a ROUTER it says Hello
+ * to (checked), welcomed into STUDY_ID, and a PUSH connected to the
+ * endpoint it advertised. */
+typedef struct {
+    zsock_t *router, *push;
+    zactor_t *actor;
+    zframe_t *id;             /* the collector's routing id */
+    char broker_ep[64], endpoint[256];
+    collector_args_t args;
+} rig_t;
 
-    zframe_t *id = NULL;
-    Resil__Envelope *hello = recv_from (router, &id, 10000);
+static void rig_start (rig_t *r, uint32_t sessions)
+{
+    memset (r, 0, sizeof *r);
+    r->router = zsock_new (ZMQ_ROUTER);
+    int port = zsock_bind (r->router, "tcp://127.0.0.1:*");
+    assert_true (port > 0);
+    snprintf (r->broker_ep, sizeof r->broker_ep, "tcp://127.0.0.1:%d", port);
+    collector_args_defaults (&r->args);
+    r->args.broker = r->broker_ep;
+    r->args.bind = "tcp://127.0.0.1:*";
+    r->args.db_conninfo = s_ci;
+    r->args.heartbeat_ms = 200;
+    r->args.sessions = sessions;
+    r->actor = zactor_new (collector_actor, &r->args);
+    assert_non_null (r->actor);
+
+    Resil__Envelope *hello = recv_from (r->router, &r->id, 10000);
     assert_non_null (hello);
     assert_int_equal (hello->body_case, RESIL__ENVELOPE__BODY_HELLO);
     assert_int_equal (hello->hello->role, RESIL__ROLE__ROLE_COLLECTOR);
-    char endpoint[256];
-    snprintf (endpoint, sizeof endpoint, "%s", hello->hello->endpoint);
+    snprintf (r->endpoint, sizeof r->endpoint, "%s", hello->hello->endpoint);
     wire_free (hello);
-    assert_non_null (strstr (endpoint, "tcp://127.0.0.1:"));
+    assert_non_null (strstr (r->endpoint, "tcp://127.0.0.1:"));
 
     Resil__Envelope env = RESIL__ENVELOPE__INIT;
     Resil__Welcome welcome = RESIL__WELCOME__INIT;
     welcome.study_id = STUDY_ID;
     env.body_case = RESIL__ENVELOPE__BODY_WELCOME;
     env.welcome = &welcome;
-    send_to (router, id, &env);
+    send_to (r->router, r->id, &env);
     zclock_sleep (100);
+    r->push = zsock_new (ZMQ_PUSH);
+    assert_int_equal (zsock_connect (r->push, "%s", r->endpoint), 0);
+}
 
-    zsock_t *push = zsock_new (ZMQ_PUSH);
-    assert_int_equal (zsock_connect (push, "%s", endpoint), 0);
+/* Bye: the collector stores what is pending and its actor ends with 0. */
+static void rig_stop (rig_t *r)
+{
+    Resil__Envelope env = RESIL__ENVELOPE__INIT;
+    Resil__Bye bye = RESIL__BYE__INIT;
+    bye.reason = "study complete";
+    env.body_case = RESIL__ENVELOPE__BODY_BYE;
+    env.bye = &bye;
+    send_to (r->router, r->id, &env);
+    zsock_set_rcvtimeo (zactor_sock (r->actor), 10000);
+    char *line = zstr_recv (r->actor);
+    assert_non_null (line);
+    assert_string_equal (line, "DONE 0");
+    zstr_free (&line);
+    zactor_destroy (&r->actor);
+    zframe_destroy (&r->id);
+    zsock_destroy (&r->push);
+    zsock_destroy (&r->router);
+}
+
+static void test_collector_round_trip (void **state)
+{
+    (void) state;
+    rig_t rig;
+    rig_start (&rig, 0);
+    zsock_t *router = rig.router, *push = rig.push;
+    zframe_t *id = rig.id;
+    Resil__Envelope env = RESIL__ENVELOPE__INIT;
     /* Garbage, a foreign study, two good units and a duplicate of one. */
     zstr_send (push, "not a protobuf envelope");
     push_unit (push, unit (99, "another-study", 0));
@@ -236,22 +277,7 @@ static void test_collector_round_trip (void **state)
     assert_int_equal (tu_query_long (s_ci, "SELECT n FROM resil.summaries "
                                            "WHERE metric = 'peak'"),
                       4);
-
-    Resil__Bye bye = RESIL__BYE__INIT;
-    bye.reason = "study complete";
-    env.body_case = RESIL__ENVELOPE__BODY_BYE;
-    env.bye = &bye;
-    send_to (router, id, &env);
-    zsock_set_rcvtimeo (zactor_sock (actor), 10000);
-    char *line = zstr_recv (actor);
-    assert_non_null (line);
-    assert_string_equal (line, "DONE 0");
-    zstr_free (&line);
-
-    zactor_destroy (&actor);
-    zframe_destroy (&id);
-    zsock_destroy (&push);
-    zsock_destroy (&router);
+    rig_stop (&rig);
 }
 
 /* Four storing sessions take batches side by side; every unit delivered
@@ -260,45 +286,17 @@ static void test_collector_round_trip (void **state)
 static void test_sessions_store_once (void **state)
 {
     (void) state;
-    zsock_t *router = zsock_new (ZMQ_ROUTER);
-    int port = zsock_bind (router, "tcp://127.0.0.1:*");
-    assert_true (port > 0);
-    char broker_ep[64];
-    snprintf (broker_ep, sizeof broker_ep, "tcp://127.0.0.1:%d", port);
-    collector_args_t args;
-    collector_args_defaults (&args);
-    args.broker = broker_ep;
-    args.bind = "tcp://127.0.0.1:*";
-    args.db_conninfo = s_ci;
-    args.heartbeat_ms = 200;
-    args.sessions = 4;
-    zactor_t *actor = zactor_new (collector_actor, &args);
-    assert_non_null (actor);
-    zframe_t *id = NULL;
-    Resil__Envelope *hello = recv_from (router, &id, 10000);
-    assert_non_null (hello);
-    char endpoint[256];
-    snprintf (endpoint, sizeof endpoint, "%s", hello->hello->endpoint);
-    wire_free (hello);
-    Resil__Envelope env = RESIL__ENVELOPE__INIT;
-    Resil__Welcome welcome = RESIL__WELCOME__INIT;
-    welcome.study_id = STUDY_ID;
-    env.body_case = RESIL__ENVELOPE__BODY_WELCOME;
-    env.welcome = &welcome;
-    send_to (router, id, &env);
-    zclock_sleep (100);
-
+    rig_t rig;
+    rig_start (&rig, 4);
     long before = tu_query_long (s_ci, "SELECT count (*) FROM resil.episodes");
     enum { N = 400 };
-    zsock_t *push = zsock_new (ZMQ_PUSH);
-    assert_int_equal (zsock_connect (push, "%s", endpoint), 0);
     for (int copy = 0; copy < 2; copy++)
         for (uint32_t k = 0; k < N; k++)
-            push_unit (push, unit_with_feeder (1000 + k, 1000 + 2 * k));
+            push_unit (rig.push, unit_with_feeder (1000 + k, 1000 + 2 * k));
     static int acked[N];
     int n_acks = 0;
     while (n_acks < 2 * N) {
-        Resil__Envelope *a = recv_from (router, NULL, 20000);
+        Resil__Envelope *a = recv_from (rig.router, NULL, 20000);
         assert_non_null (a);
         if (a->body_case == RESIL__ENVELOPE__BODY_ACK) {
             assert_true (a->ack->unit_id >= 1000 && a->ack->unit_id < 1000 + N);
@@ -320,21 +318,7 @@ static void test_sessions_store_once (void **state)
     assert_true (tu_query_long (s_ci, "SELECT count (DISTINCT shard) FROM resil.feeder_hours"
                                       " WHERE feeder = 3")
                  >= 2);
-
-    Resil__Bye bye = RESIL__BYE__INIT;
-    bye.reason = "study complete";
-    env.body_case = RESIL__ENVELOPE__BODY_BYE;
-    env.bye = &bye;
-    send_to (router, id, &env);
-    zsock_set_rcvtimeo (zactor_sock (actor), 10000);
-    char *line = zstr_recv (actor);
-    assert_non_null (line);
-    assert_string_equal (line, "DONE 0");
-    zstr_free (&line);
-    zactor_destroy (&actor);
-    zframe_destroy (&id);
-    zsock_destroy (&push);
-    zsock_destroy (&router);
+    rig_stop (&rig);
 }
 
 int main (void)
