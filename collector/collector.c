@@ -2,7 +2,8 @@
  * collector.c - the collector's main loop (see collector.h).
  *
  * Results arrive from workers on a PULL socket and are batched (up to
- * BATCH_UNITS units or BATCH_MS milliseconds) into one database
+ * BATCH_UNITS units, BATCH_MAX_MS old, or until the stream pauses for
+ * BATCH_IDLE_MS) into one database
  * transaction, stored by one of the collector's database sessions
  * (storer.h: a thread and a connection each, so that one batch commits
  * while the next is copied); each unit is acknowledged to the broker only
@@ -28,8 +29,16 @@
 #include <string.h>
 #include <unistd.h>
 
+/* A batch goes to a session when it holds BATCH_UNITS units, when its
+ * oldest unit is BATCH_MAX_MS old, or when no result has arrived for
+ * BATCH_IDLE_MS (the stream paused or ended, so waiting gains nothing).
+ * Every batch costs the database a fixed amount beside its episodes - it
+ * upserts its per-feeder sums, one row per feeder touched - so at a low
+ * arrival rate batches gather results for a while rather than go out a few
+ * units at a time, and the end of a study still commits at once. */
 #define BATCH_UNITS 64
-#define BATCH_MS 100
+#define BATCH_MAX_MS 500
+#define BATCH_IDLE_MS 50
 /* Results are read only while fewer than this many batches wait in memory
  * or are out with the sessions, per session plus two (one being gathered,
  * one ready): beyond that they wait in ZeroMQ's queue and the workers'
@@ -56,7 +65,8 @@ typedef struct {
 
     Resil__Envelope **pending; /* each holds a UnitResult; owned */
     size_t n_pending;
-    int64_t batch_since;
+    int64_t batch_since;      /* arrival of the oldest pending unit */
+    int64_t last_arrival;     /* of the newest result */
     storer_t *storers[COLLECTOR_MAX_SESSIONS]; /* the storing sessions */
     size_t n_storers;
     size_t n_storing;         /* units out with the storers */
@@ -194,9 +204,25 @@ static void s_db_lost (collector_t *self, const char *err)
     self->db_retry_at = zclock_mono () + self->db_backoff_ms;
 }
 
+static bool s_any_idle (const collector_t *self)
+{
+    for (size_t k = 0; k < self->n_storers; k++)
+        if (!storer_busy (self->storers[k]))
+            return true;
+    return false;
+}
+
+/* When the pending units make a batch due (BATCH_MAX_MS, BATCH_IDLE_MS). */
+static int64_t s_batch_due (const collector_t *self)
+{
+    int64_t aged = self->batch_since + BATCH_MAX_MS;
+    int64_t idle = self->last_arrival + BATCH_IDLE_MS;
+    return aged < idle ? aged : idle;
+}
+
 /* Hands batches to idle storing sessions: every pending unit when `all`,
- * else full batches, and a partial one once it is BATCH_MS old. Nothing
- * while the database is away (store_down, until db_retry_at). */
+ * else full batches, and a partial one once it is due (s_batch_due).
+ * Nothing while the database is away (store_down, until db_retry_at). */
 static void s_store_pending (collector_t *self, bool all)
 {
     int64_t now = zclock_mono ();
@@ -207,7 +233,7 @@ static void s_store_pending (collector_t *self, bool all)
         storer_t *st = self->storers[which];
         if (storer_busy (st))
             continue;
-        if (!all && self->n_pending < BATCH_UNITS && now - self->batch_since < BATCH_MS)
+        if (!all && self->n_pending < BATCH_UNITS && now < s_batch_due (self))
             return;
         size_t n = self->n_pending < BATCH_UNITS ? self->n_pending : BATCH_UNITS;
         if (storer_send (st, self->pending, n) != 0)
@@ -267,8 +293,11 @@ static void s_on_stored (collector_t *self, storer_t *st)
         self->db_backoff_ms = DB_RETRY_MIN_MS;
     }
     storer_job_free (&job); /* the units moved to pending are NULL in it */
-    if (self->n_pending)
-        self->batch_since = zclock_mono () - BATCH_MS; /* due now */
+    /* Units given back are the oldest there are: due now. Otherwise what
+     * arrived meanwhile keeps its age (s_batch_due), rather than going out
+     * as the few units that came in while the last batch committed. */
+    if (put)
+        self->batch_since = zclock_mono () - BATCH_MAX_MS;
 }
 
 /* Stores everything pending and waits for every session to finish.
@@ -335,8 +364,9 @@ static void s_on_result (collector_t *self)
         wire_free (env);
         return;
     }
+    self->last_arrival = zclock_mono ();
     if (self->n_pending == 0)
-        self->batch_since = zclock_mono ();
+        self->batch_since = self->last_arrival;
     self->pending[self->n_pending++] = env;
 }
 
@@ -514,8 +544,10 @@ static int s_poll_once (collector_t *self)
     int64_t now = zclock_mono ();
     int64_t wake = self->heartbeat_at < self->broker_check_at ? self->heartbeat_at
                                                               : self->broker_check_at;
-    if (self->n_pending && !self->store_down && self->batch_since + BATCH_MS < wake)
-        wake = self->batch_since + BATCH_MS;
+    /* A due batch wakes the loop only when a session can take it; a busy
+     * session's doorbell wakes it when its job is back. */
+    if (self->n_pending && !self->store_down && s_batch_due (self) < wake && s_any_idle (self))
+        wake = s_batch_due (self);
     if ((!self->db || (self->store_down && self->n_pending)) && self->db_retry_at < wake)
         wake = self->db_retry_at;
     int timeout = wake > now ? (int) (wake - now) : 0;
