@@ -61,7 +61,7 @@ for n in 1 2; do
   me=$(printf '%s\n' "${rates[@]}" | median)
   ms=$(printf '%s\n' "${secs[@]}" | median)
   mp=$(printf '%s\n' "${peaks[@]}" | median)
-  printf 'workers=%d  episodes/s=%s (steady state)  wall=%.1f s (incl. setup)  worker peak RSS=%.1f MiB\n' \
-    "$n" "$me" "$ms" "$(awk "BEGIN {print $mp / 1024}")"
+  printf 'workers=%d  episodes/s=%s (steady state; runs: %s)  wall=%.1f s (incl. setup)  worker peak RSS=%.1f MiB\n' \
+    "$n" "$me" "${rates[*]}" "$ms" "$(awk "BEGIN {print $mp / 1024}")"
 done
 rm -f "$spec"

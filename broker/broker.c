@@ -57,6 +57,8 @@ typedef struct {
     uint32_t credit;          /* worker: pipeline depth; collector: window */
     int sink;                 /* collector: its slot in sinks[]; -1 otherwise */
     char endpoint[256];       /* collector: where workers push its units */
+    char pubkey[TRUST_KEY_TXT + 1]; /* its CURVE key ("" unsecured): tokens bind it */
+    trust_role_t auth;        /* the role its certificate gives it (TRUST_ROLE_ANY unsecured) */
     uint32_t n_held;          /* units issued and not yet credited back */
     uint64_t held[BROKER_MAX_CREDIT];
     int64_t expiry_ms;        /* dead when not heard from by then */
@@ -65,6 +67,10 @@ typedef struct {
 
 typedef struct {
     const broker_args_t *args;
+    const char *bind;         /* args->bind, or the default for its security */
+    trust_t *trust;
+    uint8_t lease_secret[TRUST_SECRET_LEN]; /* this run's; collectors get it in Welcome */
+    uint64_t refused;         /* messages refused for who sent them (s_refuse) */
     zsock_t *pipe;            /* actor pipe, NULL when run as a program */
     zsock_t *router;
     zsock_t *monitor;         /* the router's connect/disconnect events */
@@ -198,6 +204,10 @@ static void s_send_welcome (broker_t *self, peer_t *peer)
     w.blob_hash.len = sizeof self->hash;
     w.blob_size = self->blob_len;
     w.heartbeat_ms = self->hb_ms;
+    if (peer->role == RESIL__ROLE__ROLE_COLLECTOR) {
+        w.lease_secret.data = self->lease_secret;
+        w.lease_secret.len = sizeof self->lease_secret;
+    }
     Resil__Envelope env = RESIL__ENVELOPE__INIT;
     env.body_case = RESIL__ENVELOPE__BODY_WELCOME;
     env.welcome = &w;
@@ -356,6 +366,26 @@ static int s_broker_prepare (broker_t *self)
 /* Registers a collector in a free slot; a collector already registered
  * (a second Hello on its socket: a new session) keeps its slot, but the
  * units of its old session go back on the queue. */
+/* Drops a message its sender may not send (the wrong role, a unit it does
+ * not hold): counted, and logged the first times and then at every power
+ * of two, so that a flood of forgeries cannot flood the log. */
+static void s_refuse (broker_t *self, const char *who, const char *what, const char *why)
+{
+    uint64_t n = ++self->refused;
+    if (n <= 16 || (n & (n - 1)) == 0)
+        log_warn ("message refused", "peer=%s body=%s reason=\"%s\" refused=%" PRIu64, who,
+                  what, why, n);
+}
+
+/* Whether peer's certificate lets it say Hello as role (RESIL__ROLE__*). */
+static bool s_role_allowed (const peer_t *peer, int role)
+{
+    if (peer->auth == TRUST_ROLE_ANY)
+        return true;
+    return (role == RESIL__ROLE__ROLE_WORKER && peer->auth == TRUST_ROLE_WORKER)
+           || (role == RESIL__ROLE__ROLE_COLLECTOR && peer->auth == TRUST_ROLE_COLLECTOR);
+}
+
 static void s_collector_hello (broker_t *self, peer_t *peer, const Resil__Hello *h)
 {
     if (!h->endpoint || !*h->endpoint || strlen (h->endpoint) >= sizeof peer->endpoint) {
@@ -393,6 +423,15 @@ static void s_on_hello (broker_t *self, peer_t *peer, const Resil__Hello *h)
         log_warn ("hello with unknown role dropped", "peer=%s role=%d", peer->key, h->role);
         return;
     }
+    if (!s_role_allowed (peer, (int) h->role)) {
+        char why[96];
+        snprintf (why, sizeof why, "hello as a %s from a %s certificate",
+                  h->role == RESIL__ROLE__ROLE_WORKER ? "worker" : "collector",
+                  trust_role_name (peer->auth));
+        s_refuse (self, peer->name, "hello", why);
+        s_send_error_to (self, peer->rid, WIRE_ERR_DENIED, 0, why);
+        return;
+    }
     /* A second Hello on the same socket restarts that peer's session. */
     lease_requeue_holder (self->book, peer->key);
     peer->n_held = 0;
@@ -415,6 +454,10 @@ static void s_on_hello (broker_t *self, peer_t *peer, const Resil__Hello *h)
 
 static void s_on_blob_request (broker_t *self, peer_t *peer, const Resil__BlobRequest *r)
 {
+    if (peer->role != RESIL__ROLE__ROLE_WORKER || !peer->welcomed) {
+        s_refuse (self, peer->name, "blob_request", "the study blob is for welcomed workers");
+        return;
+    }
     if (r->blob_hash.len != sizeof self->hash
         || memcmp (r->blob_hash.data, self->hash, sizeof self->hash) != 0) {
         s_send_error_to (self, peer->rid, WIRE_ERR_BLOB, 0, "unknown blob hash");
@@ -459,6 +502,13 @@ static void s_on_credit (broker_t *self, peer_t *peer, const Resil__Credit *c)
 
 static void s_on_ack (broker_t *self, peer_t *peer, const Resil__Ack *a)
 {
+    /* An Ack is a fact about the database, so only a collector may state
+     * it: one that said Hello to this broker and holds a slot. */
+    if (!peer || peer->role != RESIL__ROLE__ROLE_COLLECTOR || peer->sink < 0) {
+        s_refuse (self, peer ? peer->name : "unknown", "ack",
+                  "an ack from a peer that is not a registered collector");
+        return;
+    }
     if (!a->study_id || strcmp (a->study_id, self->study.id) != 0) {
         log_warn ("ack for another study ignored", "from=%s study=%s unit=%" PRIu64,
                   peer ? peer->name : "unknown", a->study_id ? a->study_id : "",
@@ -488,6 +538,14 @@ static void s_tell_unknown (broker_t *self, zframe_t *rid, const char *key, int6
 /* Returns 0, or 3 when a unit failed too often to go on. */
 static int s_on_error (broker_t *self, peer_t *peer, const Resil__Error *e)
 {
+    if (e->unit_id != 0) {
+        /* Only the worker a unit is leased to may say it failed. */
+        const lease_unit_t *u = lease_get (self->book, e->unit_id);
+        if (!u || u->state != LEASE_ISSUED || strcmp (u->holder, peer->key) != 0) {
+            s_refuse (self, peer->name, "error", "an error about a unit the peer does not hold");
+            return 0;
+        }
+    }
     log_warn ("peer reported an error", "peer=%s code=%u unit=%" PRIu64 " reason=\"%s\"",
               peer->name, e->code, e->unit_id, e->reason ? e->reason : "");
     if (e->unit_id == 0)
@@ -519,6 +577,8 @@ static int s_broker_recv (broker_t *self, int64_t now)
     zmsg_destroy (&msg);
     char *key = zframe_strhex (rid);
     char err[256];
+    char pubkey[TRUST_KEY_TXT + 1];
+    trust_role_t auth = trust_peer (self->trust, body, pubkey);
     Resil__Envelope *env = wire_unpack (body, err, sizeof err);
     zframe_destroy (&body);
     int rc = -1;
@@ -528,18 +588,15 @@ static int s_broker_recv (broker_t *self, int64_t now)
         goto out;
     }
     peer_t *peer = s_peer_find (self, key);
-    if (env->body_case == RESIL__ENVELOPE__BODY_ACK) {
-        /* An Ack is a fact about the database whoever carries it (e.g. a
-         * collector still connected from before a broker restart). */
-        s_on_ack (self, peer, env->ack);
-        if (!peer)
-            s_tell_unknown (self, rid, key, now);
-    }
-    if (!peer && env->body_case == RESIL__ENVELOPE__BODY_HELLO)
+    if (!peer && env->body_case == RESIL__ENVELOPE__BODY_HELLO) {
         peer = s_peer_add (self, rid, key);
+        if (peer) {
+            peer->auth = auth;
+            memcpy (peer->pubkey, pubkey, sizeof pubkey);
+        }
+    }
     if (!peer) {
-        if (env->body_case != RESIL__ENVELOPE__BODY_ACK
-            && env->body_case != RESIL__ENVELOPE__BODY_BYE) {
+        if (env->body_case != RESIL__ENVELOPE__BODY_BYE) {
             log_debug ("message from an unknown peer", "peer=%s body=%s", key,
                        wire_body_name (env));
             s_tell_unknown (self, rid, key, now);
@@ -558,6 +615,8 @@ static int s_broker_recv (broker_t *self, int64_t now)
         s_on_credit (self, peer, env->credit);
         break;
     case RESIL__ENVELOPE__BODY_ACK:
+        s_on_ack (self, peer, env->ack);
+        break;
     case RESIL__ENVELOPE__BODY_HEARTBEAT:
         break;
     case RESIL__ENVELOPE__BODY_ERROR:
@@ -686,6 +745,16 @@ static void s_dispatch (broker_t *self, int64_t now)
             w.episode_count = u->episode_count;
             w.attempt = u->attempt;
             w.collector = self->sinks[sink]->endpoint;
+            w.collector_key = self->sinks[sink]->pubkey;
+            uint8_t token[TRUST_TOKEN_LEN];
+            trust_lease_t l = {self->study.id, u->id, u->event, u->config,
+                               u->episode_start, u->episode_count, p->pubkey};
+            if (trust_token (self->lease_secret, &l, token) != 0) {
+                log_error ("cannot compute a lease token", "unit=%" PRIu64, u->id);
+                return;
+            }
+            w.token.data = token;
+            w.token.len = sizeof token;
             Resil__Envelope env = RESIL__ENVELOPE__INIT;
             env.body_case = RESIL__ENVELOPE__BODY_WORK;
             env.work = &w;
@@ -751,6 +820,7 @@ static void s_broker_free (broker_t *self)
         zmq_socket_monitor (zsock_resolve (self->router), NULL, 0);
     zsock_destroy (&self->monitor);
     zsock_destroy (&self->router);
+    trust_destroy (&self->trust); /* its authenticator outlived the socket */
     lease_destroy (&self->book);
     free (self->blob);
     for (uint32_t i = 0; self->events && i < self->n_events; i++)
@@ -967,7 +1037,7 @@ static int s_broker_loop (broker_t *self)
 void broker_args_defaults (broker_args_t *args)
 {
     memset (args, 0, sizeof *args);
-    args->bind = "tcp://*:5555";
+    args->bind = NULL;
     args->lease_s = BROKER_LEASE_S;
     args->heartbeat_ms = WIRE_HEARTBEAT_MS;
 }
@@ -987,13 +1057,19 @@ static int s_broker_listen (broker_t *self)
     zsock_set_linger (self->router, 0);
     zsock_set_sndhwm (self->router, 0);
     zsock_set_rcvhwm (self->router, 0);
+    zsock_set_maxmsgsize (self->router, WIRE_MAX_TO_BROKER);
     if (s_monitor_start (self) != 0) {
         log_error ("cannot watch the broker socket", "reason=\"%s\"",
                    zmq_strerror (zmq_errno ()));
         return 3;
     }
-    if (zsock_bind (self->router, "%s", self->args->bind) < 0) {
-        log_error ("cannot bind", "endpoint=%s reason=\"%s\"", self->args->bind,
+    char err[256];
+    if (trust_server (self->trust, self->router, self->bind, err, sizeof err) != 0) {
+        log_error ("cannot secure the broker socket", "reason=\"%s\"", err);
+        return 1;
+    }
+    if (zsock_bind (self->router, "%s", self->bind) < 0) {
+        log_error ("cannot bind", "endpoint=%s reason=\"%s\"", self->bind,
                    zmq_strerror (zmq_errno ()));
         return 1;
     }
@@ -1009,8 +1085,24 @@ static int s_broker_main (const broker_args_t *args, zsock_t *pipe)
     self.hb_ms = args->heartbeat_ms ? args->heartbeat_ms : WIRE_HEARTBEAT_MS;
     double lease_s = args->lease_s > 0 ? args->lease_s : BROKER_LEASE_S;
     self.lease_ms = (int64_t) llround (lease_s * 1000.0);
-    if (!args->study_path || !args->bind) {
-        log_error ("broker needs a study spec and a bind endpoint", NULL);
+    if (!args->study_path) {
+        log_error ("broker needs a study spec", NULL);
+        return 1;
+    }
+    /* Keys first: a broker that will not be allowed to listen must not
+     * touch the database either. */
+    char err[256];
+    self.trust = trust_new (&args->trust, TRUST_ROLE_BROKER, err, sizeof err);
+    if (!self.trust) {
+        log_error ("cannot load the broker's keys", "reason=\"%s\"", err);
+        return 1;
+    }
+    self.bind = args->bind ? args->bind
+                           : trust_secured (self.trust) ? "tcp://*:5555" : "tcp://127.0.0.1:5555";
+    if (trust_server (self.trust, NULL, self.bind, err, sizeof err) != 0
+        || trust_random (self.lease_secret, sizeof self.lease_secret) != 0) {
+        log_error ("broker will not listen", "reason=\"%s\"", err);
+        trust_destroy (&self.trust);
         return 1;
     }
     int rc = s_broker_prepare (&self);
@@ -1020,8 +1112,9 @@ static int s_broker_main (const broker_args_t *args, zsock_t *pipe)
         s_broker_free (&self);
         return rc;
     }
-    log_info ("broker listening", "endpoint=%s study=%s heartbeat_ms=%u lease_s=%.1f",
-              args->bind, self.study.id, self.hb_ms, lease_s);
+    log_info ("broker listening", "endpoint=%s study=%s heartbeat_ms=%u lease_s=%.1f secured=%s",
+              self.bind, self.study.id, self.hb_ms, lease_s,
+              trust_secured (self.trust) ? "yes" : "no");
     /* resil run starts its workers and collector only now: before this they
      * would only wait, and a study that cannot be prepared needs none. */
     if (pipe)

@@ -9,24 +9,29 @@
 #ifndef RESIL_BROKER_H
 #define RESIL_BROKER_H
 
+#include "trust.h"
+
 #include <czmq.h>
 #include <stdint.h>
 
 typedef struct {
     const char *study_path;   /* study spec JSON */
     const char *db_conninfo;  /* libpq conninfo; NULL = PG* environment */
-    const char *bind;         /* ROUTER endpoint, e.g. "tcp://0.0.0.0:5555" */
+    const char *bind;         /* ROUTER endpoint; NULL = every interface, port 5555, when secured,
+                                 tcp://127.0.0.1:5555 when not */
     double lease_s;           /* a unit not acknowledged by then is reissued; default 120 */
     uint32_t heartbeat_ms;    /* default 1000; liveness 3 */
     int quiet;                /* no progress lines on stderr */
     uint32_t min_workers;     /* issue nothing until this many workers are
                                  welcomed (0 or 1: start with the first);
                                  once started, workers may come and go */
+    trust_args_t trust;       /* its certificate and allow-list (trust.h) */
 } broker_args_t;
 
 /* Fills args with the defaults: no study, the PG* environment, the ROUTER
- * bound on every interface at port 5555, lease 120 s, heartbeat 1000 ms
- * (WIRE_HEARTBEAT_MS), progress lines on, start with the first worker. */
+ * bound at port 5555 (every interface when secured, loopback when not),
+ * lease 120 s, heartbeat 1000 ms (WIRE_HEARTBEAT_MS), progress lines on,
+ * start with the first worker, no keys. */
 void broker_args_defaults (broker_args_t *args);
 
 /* Runs the study to the end: plans units (skipping episodes the database

@@ -14,18 +14,25 @@ static void s_usage (FILE *out)
 {
     fprintf (out,
              "usage: resil-broker [--db CONNINFO] [--bind EP] [--lease SEC] [--heartbeat MS]\n"
-             "                    [--quiet] STUDY.json\n"
+             "                    [--quiet] [--cert FILE --allow DIR | --insecure] STUDY.json\n"
              "\n"
              "Plans STUDY.json into episode work units (skipping episodes the database\n"
              "already holds), serves the study blob and leases the units to resil-worker\n"
              "processes; resil-collector stores the results.\n"
              "\n"
              "  --db CONNINFO    libpq conninfo or URL (default: PG* environment)\n"
-             "  --bind EP        ROUTER endpoint (default tcp://*:5555)\n"
+             "  --bind EP        ROUTER endpoint (default tcp://*:5555 with --cert,\n"
+             "                   tcp://127.0.0.1:5555 without)\n"
              "  --lease SEC      reissue a unit not acknowledged within SEC s (default 120)\n"
              "  --heartbeat MS   heartbeat interval, liveness 3 (default 1000)\n"
              "  --quiet          no progress lines on stderr\n"
              "  --min-workers N  issue no unit before N workers have joined (default 0)\n"
+             "  --cert FILE      the broker's certificate (resil keygen broker NAME):\n"
+             "                   CURVE on its socket, peers checked against --allow\n"
+             "  --allow DIR      the public certificates of the workers and collectors\n"
+             "                   let in (their role is in each certificate)\n"
+             "  --insecure       bind a non-loopback endpoint without keys (anyone who\n"
+             "                   reaches it can join the study)\n"
              "  --help, --version\n"
              "\n"
              "exit codes: 0 study complete and summarised, 1 bad input or usage,\n"
@@ -44,6 +51,7 @@ int main (int argc, char **argv)
         {"heartbeat", required_argument, NULL, 'H'},
         {"quiet", no_argument, NULL, 'q'},
         {"min-workers", required_argument, NULL, 'm'},
+        TRUST_LONG_OPTIONS,
         {"help", no_argument, NULL, 'h'},
         {"version", no_argument, NULL, 'V'},
         {NULL, 0, NULL, 0},
@@ -82,7 +90,11 @@ int main (int argc, char **argv)
         }
         case 'h': s_usage (stdout); return 0;
         case 'V': printf ("resil-broker %s\n", RESIL_VERSION); return 0;
-        default: s_usage (stderr); return 1;
+        default:
+            if (trust_option (&args.trust, c, optarg))
+                break;
+            s_usage (stderr);
+            return 1;
         }
     }
     if (optind != argc - 1) {

@@ -4,6 +4,7 @@
  *   resil run [--db CONNINFO] [--workers N] [--data DIR] [--quiet] STUDY.json
  *   resil import opendss|swmm|weather|outages|survey ...   (cli/import.c)
  *   resil synth outages ...                                (cli/synth_cmd.c)
+ *   resil keygen ROLE NAME...                              (cli/keygen.c)
  *
  * Validates the study, makes sure a database is there (a project-owned local
  * PostgreSQL/PostGIS cluster when --db is not given), starts a broker and,
@@ -17,6 +18,7 @@
 #include "conninfo.h"
 #include "db.h"
 #include "import.h"
+#include "keygen.h"
 #include "log.h"
 #include "report.h"
 #include "spec.h"
@@ -42,6 +44,7 @@ static void s_usage (FILE *out)
              "       resil report [--db CONNINFO] [--data DIR] STUDY.json\n"
              "       resil import opendss|swmm|weather|outages|survey ... (resil import --help)\n"
              "       resil synth outages --out DIR [--preset P] [--seed N] ... (resil synth --help)\n"
+             "       resil keygen [--dir DIR] broker|collector|worker NAME... (resil keygen --help)\n"
              "       resil --help | --version\n"
              "\n"
              "Runs a study end to end on this machine: broker, N workers and a\n"
@@ -403,6 +406,8 @@ int main (int argc, char **argv)
         return cmd_import (argc - 1, argv + 1);
     if (!strcmp (argv[1], "synth"))
         return cmd_synth (argc - 1, argv + 1);
+    if (!strcmp (argv[1], "keygen"))
+        return cmd_keygen (argc - 1, argv + 1);
     fprintf (stderr, "resil: unknown command '%s' (try resil --help)\n", argv[1]);
     return EXIT_USAGE;
 }

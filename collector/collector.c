@@ -22,6 +22,7 @@
 #include "errmsg.h"
 #include "log.h"
 #include "storer.h"
+#include "trust.h"
 #include "wire.h"
 
 #include <stdbool.h>
@@ -62,6 +63,10 @@ typedef struct {
     char endpoint[512];
     char name[128];
     char study_id[128]; /* from Welcome; empty until then */
+    trust_t *trust;
+    uint8_t lease_secret[TRUST_SECRET_LEN]; /* from Welcome: checks result tokens */
+    bool have_secret;         /* results are read only once it is known */
+    uint64_t refused;         /* results refused (s_refuse) */
 
     Resil__Envelope **pending; /* each holds a UnitResult; owned */
     size_t n_pending;
@@ -159,6 +164,13 @@ static int s_broker_connect (collector_t *self)
     if (!self->dealer)
         return -1;
     zsock_set_linger (self->dealer, 0);
+    zsock_set_maxmsgsize (self->dealer, WIRE_MAX_FROM_BROKER);
+    char err[256];
+    if (trust_client (self->trust, self->dealer, NULL, err, sizeof err) != 0) {
+        log_error ("cannot secure the broker link", "reason=\"%s\"", err);
+        zsock_destroy (&self->dealer);
+        return -1;
+    }
     if (zsock_connect (self->dealer, "%s", self->args->broker) != 0) {
         log_error ("cannot connect to the broker", "broker=%s", self->args->broker);
         zsock_destroy (&self->dealer);
@@ -346,21 +358,63 @@ static Resil__Envelope *s_recv_env (zsock_t *sock, const char *what)
     return env;
 }
 
+/* Drops a result the collector may not store, counted and logged the first
+ * times and then at every power of two (a flood of forgeries must not
+ * flood the log). */
+static void s_refuse (collector_t *self, const Resil__UnitResult *ur, const char *why)
+{
+    uint64_t n = ++self->refused;
+    if (n <= 16 || (n & (n - 1)) == 0)
+        log_warn ("result refused", "reason=\"%s\" unit=%llu worker=%s refused=%llu", why,
+                  ur ? (unsigned long long) ur->unit_id : 0ULL,
+                  ur && ur->worker ? ur->worker : "", (unsigned long long) n);
+}
+
+/* Whether ur answers a lease the broker gave the worker whose key sent it:
+ * its token, and exactly the leased episodes, each once in order. */
+static const char *s_check_lease (const collector_t *self, const Resil__UnitResult *ur,
+                                  const char *worker_key)
+{
+    if (strcmp (ur->study_id, self->study_id) != 0)
+        return "a result for another study";
+    trust_lease_t l = {ur->study_id, ur->unit_id, ur->event, ur->config, ur->episode_start,
+                       ur->episode_count, worker_key};
+    if (!trust_token_ok (self->lease_secret, &l, ur->token.data, ur->token.len))
+        return "its lease token does not match (not leased by this broker to its sender)";
+    if (ur->n_episodes != ur->episode_count)
+        return "its episodes are not the leased range";
+    for (size_t i = 0; i < ur->n_episodes; i++)
+        if (!ur->episodes[i] || ur->episodes[i]->episode != ur->episode_start + i)
+            return "its episodes are not the leased range";
+    return NULL;
+}
+
 static void s_on_result (collector_t *self)
 {
-    Resil__Envelope *env = s_recv_env (self->pull, "result dropped");
-    if (!env)
+    zmsg_t *msg = zmsg_recv (self->pull);
+    if (!msg)
         return;
-    if (env->body_case != RESIL__ENVELOPE__BODY_RESULT || !env->result) {
-        log_warn ("result dropped", "reason=\"unexpected %s message on the results socket\"",
-                  wire_body_name (env));
-        wire_free (env);
+    zframe_t *frame = zmsg_last (msg);
+    char key[TRUST_KEY_TXT + 1];
+    trust_role_t role = trust_peer (self->trust, frame, key);
+    char err[256] = "empty message";
+    Resil__Envelope *env = frame ? wire_unpack (frame, err, sizeof err) : NULL;
+    zmsg_destroy (&msg);
+    if (!env) {
+        log_warn ("result dropped", "reason=\"%s\"", err);
         return;
     }
-    const Resil__UnitResult *ur = env->result;
-    if (self->study_id[0] && strcmp (ur->study_id, self->study_id) != 0) {
-        log_warn ("result dropped", "reason=\"foreign study\" study=%s expected=%s unit=%llu",
-                  ur->study_id, self->study_id, (unsigned long long) ur->unit_id);
+    const Resil__UnitResult *ur = env->body_case == RESIL__ENVELOPE__BODY_RESULT ? env->result
+                                                                                : NULL;
+    const char *why = NULL;
+    if (!ur)
+        why = "not a result";
+    else if (role != TRUST_ROLE_WORKER && role != TRUST_ROLE_ANY)
+        why = "sent by a certificate that is not a worker's";
+    else
+        why = s_check_lease (self, ur, key);
+    if (why) {
+        s_refuse (self, ur, why);
         wire_free (env);
         return;
     }
@@ -407,11 +461,17 @@ static int s_on_broker (collector_t *self)
     int bye = 0;
     switch (env->body_case) {
     case RESIL__ENVELOPE__BODY_WELCOME:
-        if (env->welcome && env->welcome->study_id) {
+        if (env->welcome && env->welcome->study_id
+            && env->welcome->lease_secret.len == sizeof self->lease_secret) {
             if (strcmp (self->study_id, env->welcome->study_id) != 0)
                 log_info ("broker welcomed us", "study=%s", env->welcome->study_id);
             snprintf (self->study_id, sizeof self->study_id, "%s", env->welcome->study_id);
+            memcpy (self->lease_secret, env->welcome->lease_secret.data,
+                    sizeof self->lease_secret);
+            self->have_secret = true;
         }
+        else
+            log_warn ("welcome without a study or a lease secret ignored", NULL);
         break;
     case RESIL__ENVELOPE__BODY_HEARTBEAT:
         break;
@@ -450,6 +510,7 @@ static void s_collector_free (collector_t *self)
     zpoller_destroy (&self->poller);
     zsock_destroy (&self->dealer);
     zsock_destroy (&self->pull);
+    trust_destroy (&self->trust); /* its authenticator outlived the sockets */
     if (self->db)
         PQfinish (self->db);
 }
@@ -488,6 +549,12 @@ static int s_open_results (collector_t *self)
         return 3;
     }
     zsock_set_rcvhwm (self->pull, RESULTS_HWM);
+    zsock_set_maxmsgsize (self->pull, WIRE_MAX_RESULT);
+    char err[256];
+    if (trust_server (self->trust, self->pull, args->bind, err, sizeof err) != 0) {
+        log_error ("cannot secure the results socket", "reason=\"%s\"", err);
+        return 1;
+    }
     if (zsock_bind (self->pull, "%s", args->bind) < 0) {
         log_error ("cannot bind the results socket", "bind=%s reason=\"%s\"", args->bind,
                    zmq_strerror (zmq_errno ()));
@@ -502,8 +569,7 @@ static int s_open_results (collector_t *self)
         snprintf (self->endpoint, sizeof self->endpoint, "%s", last ? last : args->bind);
         free (last);
     }
-    zpoller_add (self->poller, self->pull);
-    self->reading = true;
+    self->reading = false; /* until the broker's Welcome gives the lease secret */
     if (self->pipe)
         zpoller_add (self->poller, self->pipe);
     for (uint32_t k = 0; k < n; k++) {
@@ -518,9 +584,11 @@ static int s_open_results (collector_t *self)
     return 0;
 }
 
+/* Results are read once they can be checked (the lease secret is known)
+ * and while there is room for them. */
 static bool s_has_room (const collector_t *self)
 {
-    return self->n_pending + self->n_storing < self->hold_max;
+    return self->have_secret && self->n_pending + self->n_storing < self->hold_max;
 }
 
 /* Reads results only while there is room for them (HOLD_EXTRA_BATCHES). */
@@ -630,6 +698,12 @@ static int s_run (const collector_args_t *args, zsock_t *pipe)
     self->reconnect_ms = self->heartbeat_ms;
     self->db_backoff_ms = DB_RETRY_MIN_MS;
     wire_peer_name (self->name, sizeof self->name);
+    char err[256];
+    self->trust = trust_new (&args->trust, TRUST_ROLE_COLLECTOR, err, sizeof err);
+    if (!self->trust) {
+        log_error ("cannot load the collector's keys", "reason=\"%s\"", err);
+        return 1;
+    }
     int rc = s_open_results (self);
     if (rc != 0)
         goto out;

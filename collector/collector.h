@@ -7,6 +7,8 @@
 #ifndef RESIL_COLLECTOR_H
 #define RESIL_COLLECTOR_H
 
+#include "trust.h"
+
 #include <czmq.h>
 #include <stdint.h>
 
@@ -24,6 +26,7 @@ typedef struct {
     uint32_t window;          /* units out at once with results for this
                                  collector; 0 = the broker's default (512) */
     uint32_t sessions;        /* database sessions storing batches, 1..16 */
+    trust_args_t trust;       /* its certificate, the workers let in, the broker's key */
 } collector_args_t;
 
 /* Fills args with the defaults above: no endpoints, the PG* environment,

@@ -16,6 +16,7 @@ static void s_usage (FILE *out)
     fprintf (out,
              "usage: resil-collector --broker EP --bind EP [--advertise EP] [--db CONNINFO]\n"
              "                       [--heartbeat MS] [--window N] [--db-sessions N]\n"
+             "                       [--cert FILE --allow DIR --broker-key FILE | --insecure]\n"
              "\n"
              "Receives episode results from resil workers, stores each episode exactly once in\n"
              "PostgreSQL/PostGIS (schema resil, migrated on start), acknowledges units to the\n"
@@ -32,6 +33,11 @@ static void s_usage (FILE *out)
              "                    (default: the broker's, 512)\n"
              "  --db-sessions N   database sessions storing batches side by side, 1..16\n"
              "                    (default 2)\n"
+             "  --cert FILE       the collector's certificate (resil keygen collector NAME):\n"
+             "                    CURVE on both its sockets\n"
+             "  --allow DIR       the public certificates of the workers let in\n"
+             "  --broker-key FILE the broker's public certificate (with --cert)\n"
+             "  --insecure        bind a non-loopback endpoint without keys\n"
              "  --verbose         debug logs\n"
              "  --help, --version\n"
              "\n"
@@ -52,6 +58,7 @@ int main (int argc, char **argv)
         {"heartbeat", required_argument, NULL, 'H'}, {"verbose", no_argument, NULL, 'v'},
         {"window", required_argument, NULL, 'w'}, {"db-sessions", required_argument, NULL, 's'},
         {"help", no_argument, NULL, 'h'},           {"version", no_argument, NULL, 'V'},
+        TRUST_LONG_OPTIONS,
         {NULL, 0, NULL, 0}};
     int c;
     while ((c = getopt_long (argc, argv, "", opts, NULL)) != -1) {
@@ -96,7 +103,11 @@ int main (int argc, char **argv)
         }
         case 'h': s_usage (stdout); return 0;
         case 'V': printf ("resil-collector %s\n", RESIL_VERSION); return 0;
-        default: s_usage (stderr); return 1;
+        default:
+            if (trust_option (&args.trust, c, optarg))
+                break;
+            s_usage (stderr);
+            return 1;
         }
     }
     if (optind < argc) {

@@ -408,6 +408,52 @@ typedef struct {
     int n;
 } leafset_t;
 
+/* What the model can run: the range of each numeric field, by its last
+ * path component (so "fragility.primary.theta" is "theta"). Beyond it the
+ * engine's arithmetic leaves the doubles (a speed of 1e-300 km/h makes
+ * travel times infinite; a radius of 1e300 m, polygons no geometry library
+ * can buffer), so a study asking for it is refused before anything is
+ * stored rather than failing half-run. Generous: every real setting is far
+ * inside. */
+static const struct {
+    const char *key;
+    double lo, hi;
+} s_bounds[] = {
+    { "fragility_factor", 1e-3, 1e3 }, { "k_v", 0, 1e3 },         { "l_ref", 1e-3, 1e7 },
+    { "repair_hours", 1e-3, 1e4 },     { "speed_kmh", 1e-2, 1e4 }, { "safety_gust", 1e-2, 500 },
+    { "theta", 1e-2, 500 },            { "beta", 1e-3, 100 },      { "w_c", 0, 1e6 },
+    { "w_b", 0, 1e6 },                 { "w_d", 0, 1e6 },          { "backlog_ramp_h", 1e-3, 1e5 },
+    { "delay_h", 1e-3, 1e4 },          { "front_min_m", 1e-3, 1e5 },
+    { "front_extra_m", 0, 1e5 },       { "grow_m", 1e-3, 1e5 },    { "r_max_m", 1e-3, 1e5 },
+    { "shrink_m", 1e-3, 1e5 },
+};
+
+/* The bounds of the field at path; 0 when it has none. */
+static int s_bounds_of (const char *path, double *lo, double *hi)
+{
+    const char *dot = strrchr (path, '.');
+    const char *key = dot ? dot + 1 : path;
+    size_t n = strcspn (key, "["); /* a sweep's element: "speed_kmh[3]" */
+    for (size_t i = 0; i < sizeof s_bounds / sizeof s_bounds[0]; i++)
+        if (strlen (s_bounds[i].key) == n && strncmp (s_bounds[i].key, key, n) == 0) {
+            *lo = s_bounds[i].lo;
+            *hi = s_bounds[i].hi;
+            return 1;
+        }
+    return 0;
+}
+
+/* A number within the field's bounds (s_bounds), or -1 naming them. */
+static int s_check_bounds (const char *path, double x, const char *what, char *err,
+                           size_t err_len)
+{
+    double lo, hi;
+    if (!s_bounds_of (path, &lo, &hi) || (x >= lo && x <= hi))
+        return 0;
+    return err_fail (err, err_len, "%s: %s %g is outside %g..%g, what the model can run",
+                     path, what, x, lo, hi);
+}
+
 /* Checks one value (not a sweep list) of a field. */
 static int s_check_value (ftype_t type, const json_t *v, const char *path,
                         char *err, size_t err_len)
@@ -418,11 +464,11 @@ static int s_check_value (ftype_t type, const json_t *v, const char *path,
     case FT_POSITIVE:
         if (!json_is_number (v) || !(json_number_value (v) > 0))
             return err_fail (err, err_len, "%s: must be a positive number, got %s", path, got);
-        return 0;
+        return s_check_bounds (path, json_number_value (v), "value", err, err_len);
     case FT_NONNEG:
         if (!json_is_number (v) || !(json_number_value (v) >= 0))
             return err_fail (err, err_len, "%s: must be a number >= 0, got %s", path, got);
-        return 0;
+        return s_check_bounds (path, json_number_value (v), "value", err, err_len);
     case FT_CREWS:
         if (!json_is_integer (v) || json_integer_value (v) < 1)
             return err_fail (err, err_len, "%s: must be a positive integer, got %s", path, got);
@@ -455,7 +501,9 @@ static int s_check_value (ftype_t type, const json_t *v, const char *path,
             return err_fail (err, err_len, "%s: min must be a positive number, got %g", path, lo);
         if (lo > hi)
             return err_fail (err, err_len, "%s: min %g must not exceed max %g", path, lo, hi);
-        return 0;
+        if (s_check_bounds (path, lo, "min", err, err_len) != 0)
+            return -1;
+        return s_check_bounds (path, hi, "max", err, err_len);
     }
     }
     return err_fail (err, err_len, "%s: unhandled field type", path);

@@ -70,6 +70,11 @@ set_tests_properties(test_e2e_collectors PROPERTIES
   WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR}
   ENVIRONMENT "RESIL_SOURCE_DIR=${PROJECT_SOURCE_DIR};RESIL_BIN_DIR=${CMAKE_BINARY_DIR}/bin;RESIL_DATA_DIR=${PROJECT_SOURCE_DIR}/tests/data"
   LABELS db RUN_SERIAL TRUE TIMEOUT 600)
+add_test(NAME test_e2e_trust COMMAND test_e2e_pipeline --trust)
+set_tests_properties(test_e2e_trust PROPERTIES
+  WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR}
+  ENVIRONMENT "RESIL_SOURCE_DIR=${PROJECT_SOURCE_DIR};RESIL_BIN_DIR=${CMAKE_BINARY_DIR}/bin;RESIL_DATA_DIR=${PROJECT_SOURCE_DIR}/tests/data"
+  LABELS db RUN_SERIAL TRUE TIMEOUT 600)
 
 # test_install.sh: `cmake --install` into a temporary prefix, then the
 # installed resil runs the tiny study from an unrelated folder, with the

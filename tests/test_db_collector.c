@@ -15,12 +15,17 @@
 
 #include "collector.h"
 #include "db.h"
+#include "trust.h"
 #include "wire.h"
 #include "testdb.h"
 
 #define STUDY_ID "coll-test-000000000001"
 
 static char s_db[128], s_ci[4096];
+/* The stand-in broker's lease secret, given in its Welcome. */
+static const uint8_t s_secret[TRUST_SECRET_LEN] = {
+    1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16,
+    17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 28, 29, 30, 31, 32};
 
 static int setup (void **state)
 {
@@ -122,6 +127,13 @@ static Resil__UnitResult *unit (uint64_t id, const char *study, uint32_t start)
         e->auc = 7 * i;
         u->episodes[i] = e;
     }
+    /* Leased, as a broker would (unsecured: no worker key). */
+    u->episode_start = start;
+    u->episode_count = 2;
+    trust_lease_t l = {study, id, 0, 0, start, 2, ""};
+    u->token.data = malloc (TRUST_TOKEN_LEN);
+    u->token.len = TRUST_TOKEN_LEN;
+    assert_int_equal (trust_token (s_secret, &l, u->token.data), 0);
     return u;
 }
 
@@ -194,6 +206,8 @@ static void rig_start (rig_t *r, uint32_t sessions)
     Resil__Envelope env = RESIL__ENVELOPE__INIT;
     Resil__Welcome welcome = RESIL__WELCOME__INIT;
     welcome.study_id = STUDY_ID;
+    welcome.lease_secret.data = wire_bytes (s_secret);
+    welcome.lease_secret.len = sizeof s_secret;
     env.body_case = RESIL__ENVELOPE__BODY_WELCOME;
     env.welcome = &welcome;
     send_to (r->router, r->id, &env);
@@ -230,9 +244,25 @@ static void test_collector_round_trip (void **state)
     zsock_t *router = rig.router, *push = rig.push;
     zframe_t *id = rig.id;
     Resil__Envelope env = RESIL__ENVELOPE__INIT;
-    /* Garbage, a foreign study, two good units and a duplicate of one. */
+    /* Garbage, a foreign study, results whose lease token does not match
+     * (another unit's, a tampered one, none) or whose episodes are not the
+     * leased ones, two good units and a duplicate of one. */
     zstr_send (push, "not a protobuf envelope");
     push_unit (push, unit (99, "another-study", 0));
+    Resil__UnitResult *forged = unit (98, STUDY_ID, 0);
+    Resil__UnitResult *donor = unit (1, STUDY_ID, 0);
+    memcpy (forged->token.data, donor->token.data, TRUST_TOKEN_LEN);
+    resil__unit_result__free_unpacked (donor, NULL);
+    push_unit (push, forged);
+    forged = unit (97, STUDY_ID, 2);
+    forged->token.data[5] ^= 1;
+    push_unit (push, forged);
+    forged = unit (96, STUDY_ID, 2);
+    forged->token.len = 0;
+    push_unit (push, forged);
+    forged = unit (95, STUDY_ID, 0);
+    forged->episodes[1]->episode = 3; /* leased 0..1 */
+    push_unit (push, forged);
     push_unit (push, unit (1, STUDY_ID, 0));
     push_unit (push, unit (2, STUDY_ID, 2));
     push_unit (push, unit (1, STUDY_ID, 0));
@@ -257,7 +287,8 @@ static void test_collector_round_trip (void **state)
         assert_int_not_equal (extra->body_case, RESIL__ENVELOPE__BODY_ACK);
         wire_free (extra);
     }
-    assert_int_equal (acked[99], 0);
+    for (int u = 95; u <= 99; u++)
+        assert_int_equal (acked[u], 0);
     assert_int_equal (tu_query_long (s_ci, "SELECT count (*) FROM resil.episodes"), 4);
 
     Resil__Finalize fin = RESIL__FINALIZE__INIT;

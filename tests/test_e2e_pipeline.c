@@ -23,6 +23,8 @@
 #include <cmocka.h>
 
 #include "testutil.h"
+#include "trust.h"
+#include "wire.h"
 
 static char s_tiny[4096];
 static char s_logdir[4096];
@@ -55,15 +57,45 @@ typedef struct {
     const char *conninfo;
     const char *window[2]; /* collectors' --window, NULL for the default */
     const char *sessions;  /* collectors' --db-sessions, NULL for the default */
+    const char *keys;      /* certificates (s_keygen), NULL to run unsecured */
+    int extra_workers;     /* workers beyond ours the broker waits for */
 } pipeline_t;
+
+/* A program's key arguments: --cert DIR/NAME.key_secret, and with it the
+ * allow-list (servers) and the broker's key (clients). */
+static int s_key_args (const pipeline_t *p, char **argv, int n, const char *name, bool server,
+                       bool client)
+{
+    static char buf[8][4200];
+    static int next;
+    if (!p->keys)
+        return n;
+    char *cert = buf[next++ % 8], *allow = buf[next++ % 8], *broker = buf[next++ % 8];
+    snprintf (cert, 4200, "%s/%s.key_secret", p->keys, name);
+    snprintf (allow, 4200, "%s/allow", p->keys);
+    snprintf (broker, 4200, "%s/broker.key", p->keys);
+    argv[n++] = "--cert";
+    argv[n++] = cert;
+    if (server) {
+        argv[n++] = "--allow";
+        argv[n++] = allow;
+    }
+    if (client) {
+        argv[n++] = "--broker-key";
+        argv[n++] = broker;
+    }
+    return n;
+}
 
 static pid_t spawn_broker (pipeline_t *p, const char *conninfo, const char *spec)
 {
     char minw[16];
-    snprintf (minw, sizeof minw, "%d", p->min_workers);
-    char *argv[] = {"resil-broker", "--db", tu_arg (conninfo), "--bind", p->broker_ep,
-                    "--lease", "20", "--heartbeat", tu_heartbeat (), "--quiet",
-                    "--min-workers", minw, tu_arg (spec), NULL};
+    snprintf (minw, sizeof minw, "%d", p->min_workers + p->extra_workers);
+    char *argv[24] = {"resil-broker", "--db", tu_arg (conninfo), "--bind", p->broker_ep,
+                      "--lease", "20", "--heartbeat", tu_heartbeat (), "--quiet",
+                      "--min-workers", minw};
+    int n = s_key_args (p, argv, 12, "broker", true, false);
+    argv[n] = tu_arg (spec);
     return tu_spawn (argv, p->log, NULL);
 }
 
@@ -71,8 +103,9 @@ static pid_t spawn_worker (pipeline_t *p, int i)
 {
     char name[32];
     snprintf (name, sizeof name, "w%d", i);
-    char *argv[] = {"resil-worker", "--broker", p->broker_ep, "--name", name,
-                    "--heartbeat", tu_heartbeat (), NULL};
+    char *argv[16] = {"resil-worker", "--broker", p->broker_ep, "--name", name,
+                      "--heartbeat", tu_heartbeat ()};
+    s_key_args (p, argv, 7, name, false, true);
     return tu_spawn (argv, p->log, NULL);
 }
 
@@ -80,7 +113,7 @@ static pid_t spawn_worker (pipeline_t *p, int i)
  * is started again). */
 static pid_t spawn_collector (pipeline_t *p, int i)
 {
-    char *argv[16] = {"resil-collector", "--broker", p->broker_ep, "--bind",
+    char *argv[24] = {"resil-collector", "--broker", p->broker_ep, "--bind",
                       p->collector_ep[i], "--db", tu_arg (p->conninfo), "--heartbeat",
                       tu_heartbeat (), NULL};
     int n = 9;
@@ -92,6 +125,7 @@ static pid_t spawn_collector (pipeline_t *p, int i)
         argv[n++] = "--db-sessions";
         argv[n++] = tu_arg (p->sessions);
     }
+    n = s_key_args (p, argv, n, "c0", true, true);
     return tu_spawn (argv, p->log, NULL);
 }
 
@@ -101,10 +135,13 @@ static void pipeline_start_n (pipeline_t *p, const char *conninfo, const char *s
                               int n_workers, int n_collectors, const char *tag)
 {
     const char *window[2] = {p->window[0], p->window[1]};
-    const char *sessions = p->sessions;
+    const char *sessions = p->sessions, *keys = p->keys;
+    int extra = p->extra_workers;
     memset (p, 0, sizeof *p);
     memcpy (p->window, window, sizeof window);
     p->sessions = sessions;
+    p->keys = keys;
+    p->extra_workers = extra;
     p->conninfo = conninfo;
     snprintf (p->broker_ep, sizeof p->broker_ep, "tcp://127.0.0.1:%d", tu_free_port ());
     snprintf (p->log, sizeof p->log, "%s/e2e-%s.log", s_logdir, tag);
@@ -129,6 +166,8 @@ static void pipeline_start (pipeline_t *p, const char *conninfo, const char *spe
 {
     p->window[0] = p->window[1] = NULL;
     p->sessions = NULL;
+    p->keys = NULL;
+    p->extra_workers = 0;
     pipeline_start_n (p, conninfo, spec, n_workers, 1, tag);
 }
 
@@ -179,7 +218,7 @@ static void test_two_workers_equal_one (void **state)
     assert_int_equal (tu_db_create ("resil_e2e_two", db2, sizeof db2, ci2, sizeof ci2), 0);
     assert_int_equal (tu_db_create ("resil_e2e_one", db1, sizeof db1, ci1, sizeof ci1), 0);
 
-    pipeline_t p;
+    pipeline_t p = {0};
     pipeline_start (&p, ci2, s_tiny, 2, "two-workers");
     assert_int_equal (pipeline_wait (&p), 0);
     pipeline_start (&p, ci1, s_tiny, 1, "one-worker");
@@ -285,7 +324,7 @@ static void test_resume_after_kill (void **state)
     assert_int_equal (tu_db_create ("resil_e2e_kill", dbk, sizeof dbk, cik, sizeof cik), 0);
     assert_int_equal (tu_db_create ("resil_e2e_clean", dbc, sizeof dbc, cic, sizeof cic), 0);
 
-    pipeline_t p;
+    pipeline_t p = {0};
     pipeline_start (&p, cik, spec, 2, "kill");
     long total = 0, stored = 0;
     /* The broker creates the tables (migrations) and stores the study first. */
@@ -377,7 +416,7 @@ static void test_collectors_scale_and_restart (void **state)
                        " mean_cust_hours, sd_cust_hours, outage_hours_per_customer"
                        " FROM resil.feeder_vulnerability ORDER BY 1, 2, 3";
 
-    pipeline_t p;
+    pipeline_t p = {0};
     pipeline_start (&p, ci1, spec, 2, "one-collector");
     assert_int_equal (pipeline_wait (&p), 0);
 
@@ -433,6 +472,273 @@ static void test_collectors_scale_and_restart (void **state)
     tu_db_drop (dbr);
 }
 
+/* ---- Trust (issue 10) ------------------------------------------------- */
+
+/* Certificates in a fresh directory: the broker, collector c0, workers w0,
+ * w1 and mallory (a keyed worker turned attacker), all in allow/. */
+static void s_keygen (char dir[1024], size_t len)
+{
+    assert_true (snprintf (dir, len, "%s/e2e-keys-XXXXXX", s_logdir) < (int) len);
+    assert_non_null (mkdtemp (dir));
+    char allow[1100], err[256];
+    snprintf (allow, sizeof allow, "%s/allow", dir);
+    assert_int_equal (mkdir (allow, 0755), 0);
+    struct { const char *name; trust_role_t role; } k[] = {
+        {"broker", TRUST_ROLE_BROKER}, {"c0", TRUST_ROLE_COLLECTOR}, {"w0", TRUST_ROLE_WORKER},
+        {"w1", TRUST_ROLE_WORKER},     {"mallory", TRUST_ROLE_WORKER}};
+    for (size_t i = 0; i < sizeof k / sizeof k[0]; i++) {
+        assert_int_equal (trust_keygen (dir, k[i].name, k[i].role, err, sizeof err), 0);
+        if (k[i].role == TRUST_ROLE_BROKER)
+            continue;
+        char from[1200], to[1200];
+        snprintf (from, sizeof from, "%s/%s.key", dir, k[i].name);
+        snprintf (to, sizeof to, "%s/%s.key", allow, k[i].name);
+        char *text = tu_read_file (from);
+        assert_non_null (text);
+        FILE *f = fopen (to, "w");
+        assert_non_null (f);
+        fputs (text, f);
+        fclose (f);
+        free (text);
+    }
+}
+
+/* A peer of the test's own: a socket to ep, keyed with cert (NULL: none). */
+static zsock_t *s_rogue (int type, const char *keys, const char *cert, const char *ep,
+                         const char *server_key, trust_t **trust)
+{
+    char c[4200], b[4200], err[256];
+    trust_args_t a = {0};
+    if (cert) {
+        snprintf (c, sizeof c, "%s/%s.key_secret", keys, cert);
+        snprintf (b, sizeof b, "%s/broker.key", keys);
+        a.cert = c;
+        a.broker_key = b;
+    }
+    *trust = trust_new (&a, TRUST_ROLE_WORKER, err, sizeof err);
+    assert_non_null (*trust);
+    zsock_t *s = zsock_new (type);
+    zsock_set_linger (s, 0);
+    /* A socket whose handshake was refused has no pipe between reconnects:
+     * a send then waits, so none may wait long. */
+    zsock_set_sndtimeo (s, 500);
+    assert_int_equal (trust_client (*trust, s, server_key, err, sizeof err), 0);
+    assert_int_equal (zsock_connect (s, "%s", ep), 0);
+    return s;
+}
+
+static void s_send (zsock_t *s, Resil__Envelope *env)
+{
+    assert_int_equal (wire_send (s, env), 0);
+}
+
+/* The next message on s of kind body (others skipped) within ms, or NULL;
+ * heartbeats go out meanwhile so the broker keeps the peer. */
+static Resil__Envelope *s_expect (zsock_t *s, Resil__Envelope__BodyCase body, int ms)
+{
+    int64_t end = zclock_mono () + ms;
+    zpoller_t *p = zpoller_new (s, NULL);
+    Resil__Envelope *got = NULL;
+    while (!got && zclock_mono () < end) {
+        if (zpoller_wait (p, 100) == s) {
+            zframe_t *f = zframe_recv (s);
+            char err[256];
+            Resil__Envelope *env = f ? wire_unpack (f, err, sizeof err) : NULL;
+            zframe_destroy (&f);
+            if (env && env->body_case == body)
+                got = env;
+            else
+                wire_free (env);
+        }
+        Resil__Heartbeat hb = RESIL__HEARTBEAT__INIT;
+        Resil__Envelope e = RESIL__ENVELOPE__INIT;
+        e.body_case = RESIL__ENVELOPE__BODY_HEARTBEAT;
+        e.heartbeat = &hb;
+        wire_send (s, &e);
+    }
+    zpoller_destroy (&p);
+    return got;
+}
+
+static void s_hello (zsock_t *s, Resil__Role role, const char *endpoint)
+{
+    Resil__Hello h = RESIL__HELLO__INIT;
+    h.role = role;
+    h.name = "mallory";
+    h.credit = 1;
+    h.endpoint = wire_str (endpoint);
+    Resil__Envelope env = RESIL__ENVELOPE__INIT;
+    env.body_case = RESIL__ENVELOPE__BODY_HELLO;
+    env.hello = &h;
+    wire_send (s, &env); /* may time out on the socket without a key */
+}
+
+/* A UnitResult for unit `id` declaring episodes start..start+n-1 and
+ * holding episodes from start + shift, each with peak 999999. */
+static void s_push_forged (zsock_t *push, const Resil__WorkUnit *u, uint64_t id, uint32_t start,
+                           uint32_t n, uint32_t shift, const uint8_t *token, size_t token_len)
+{
+    Resil__EpisodeResult eps[64], *ptrs[64];
+    assert_true (n <= 64);
+    for (uint32_t i = 0; i < n; i++) {
+        resil__episode_result__init (&eps[i]);
+        eps[i].episode = start + shift + i;
+        eps[i].peak = 999999;
+        ptrs[i] = &eps[i];
+    }
+    Resil__UnitResult r = RESIL__UNIT_RESULT__INIT;
+    r.unit_id = id;
+    r.study_id = u->study_id;
+    r.event = u->event;
+    r.config = u->config;
+    r.n_episodes = n;
+    r.episodes = ptrs;
+    r.episode_start = start;
+    r.episode_count = n;
+    r.token.data = wire_bytes (token);
+    r.token.len = token_len;
+    r.worker = "mallory";
+    Resil__Envelope env = RESIL__ENVELOPE__INIT;
+    env.body_case = RESIL__ENVELOPE__BODY_RESULT;
+    env.result = &r;
+    s_send (push, &env);
+}
+
+/* mallory, once the study runs: a collector Hello refused for its role; a
+ * worker Hello welcomed; then, holding one real unit, acks for every unit,
+ * errors for every unit it does not hold, and forged results pushed to the
+ * collector (s_push_forged's calls); then Bye, which gives its unit back. */
+static void s_mallory (const pipeline_t *p, long n_units)
+{
+    trust_t *t_none, *t_coll, *t_work, *t_push;
+    /* No key: the handshake fails, nothing comes back. */
+    zsock_t *none = s_rogue (ZMQ_DEALER, p->keys, NULL, p->broker_ep, NULL, &t_none);
+    s_hello (none, RESIL__ROLE__ROLE_WORKER, NULL);
+    Resil__Envelope *env = s_expect (none, RESIL__ENVELOPE__BODY_WELCOME, 1000);
+    assert_null (env);
+
+    zsock_t *coll = s_rogue (ZMQ_DEALER, p->keys, "mallory", p->broker_ep, NULL, &t_coll);
+    s_hello (coll, RESIL__ROLE__ROLE_COLLECTOR, "tcp://127.0.0.1:9");
+    env = s_expect (coll, RESIL__ENVELOPE__BODY_ERROR, 5000);
+    assert_non_null (env);
+    assert_int_equal (env->error->code, WIRE_ERR_DENIED);
+    wire_free (env);
+
+    zsock_t *work = s_rogue (ZMQ_DEALER, p->keys, "mallory", p->broker_ep, NULL, &t_work);
+    s_hello (work, RESIL__ROLE__ROLE_WORKER, NULL);
+    env = s_expect (work, RESIL__ENVELOPE__BODY_WELCOME, 5000);
+    assert_non_null (env);
+    wire_free (env);
+    Resil__Envelope *unit = s_expect (work, RESIL__ENVELOPE__BODY_WORK, 30000);
+    assert_non_null (unit);
+    const Resil__WorkUnit *u = unit->work;
+    for (long id = 1; id <= n_units; id++) {
+        Resil__Ack a = RESIL__ACK__INIT;
+        a.unit_id = (uint64_t) id;
+        a.study_id = u->study_id;
+        Resil__Envelope e = RESIL__ENVELOPE__INIT;
+        e.body_case = RESIL__ENVELOPE__BODY_ACK;
+        e.ack = &a;
+        s_send (work, &e);
+        if ((uint64_t) id == u->unit_id)
+            continue;
+        for (int k = 0; k < 3; k++) {
+            Resil__Error er = RESIL__ERROR__INIT;
+            er.code = WIRE_ERR_ENGINE;
+            er.reason = "forged";
+            er.unit_id = (uint64_t) id;
+            e.body_case = RESIL__ENVELOPE__BODY_ERROR;
+            e.error = &er;
+            s_send (work, &e);
+        }
+    }
+    zsock_t *push = s_rogue (ZMQ_PUSH, p->keys, "mallory", u->collector, u->collector_key,
+                             &t_push);
+    uint64_t other = u->unit_id == 1 ? 2 : u->unit_id - 1;
+    static const uint8_t zero[32];
+    /* Someone else's unit under this one's token; this one stretched; this
+     * one's token over other episodes; no token; a unit never planned. */
+    s_push_forged (push, u, other, u->episode_start, u->episode_count, 0, u->token.data,
+                   u->token.len);
+    s_push_forged (push, u, u->unit_id, u->episode_start, u->episode_count + 1, 0,
+                   u->token.data, u->token.len);
+    s_push_forged (push, u, u->unit_id, u->episode_start, u->episode_count, 1, u->token.data,
+                   u->token.len);
+    s_push_forged (push, u, u->unit_id, u->episode_start, u->episode_count, 0, zero,
+                   sizeof zero);
+    s_push_forged (push, u, 999999, 0, 1, 0, u->token.data, u->token.len);
+    zclock_sleep (300); /* let the pushes go out before the socket closes */
+    Resil__Bye bye = RESIL__BYE__INIT;
+    bye.reason = "done forging";
+    Resil__Envelope e = RESIL__ENVELOPE__INIT;
+    e.body_case = RESIL__ENVELOPE__BODY_BYE;
+    e.bye = &bye;
+    s_send (work, &e);
+    zclock_sleep (100);
+    wire_free (unit);
+    zsock_t *socks[] = {none, coll, work, push};
+    for (size_t i = 0; i < 4; i++)
+        zsock_destroy (&socks[i]);
+    trust_destroy (&t_none);
+    trust_destroy (&t_coll);
+    trust_destroy (&t_work);
+    trust_destroy (&t_push);
+}
+
+/* A study run with keys by real programs, with mallory attacking it, stores
+ * exactly what an undisturbed unsecured run stores; an unsecured broker will
+ * not bind every interface and touches no database when it refuses. */
+static void test_trust (void **state)
+{
+    (void) state;
+    char dbr[64], dbs[64], cir[4096], cis[4096];
+    assert_int_equal (tu_db_create ("resil_e2e_tref", dbr, sizeof dbr, cir, sizeof cir), 0);
+    assert_int_equal (tu_db_create ("resil_e2e_tsec", dbs, sizeof dbs, cis, sizeof cis), 0);
+    pipeline_t p = {0};
+    pipeline_start (&p, cir, s_tiny, 2, "trust-reference");
+    assert_int_equal (pipeline_wait (&p), 0);
+    long n_units = tu_query_long (cir, "SELECT count(*) FROM resil.episodes") / 16;
+    assert_true (n_units > 0);
+
+    char keys[1024];
+    s_keygen (keys, sizeof keys);
+    p.keys = keys;
+    p.extra_workers = 1; /* mallory: the broker waits for her to begin */
+    pipeline_start_n (&p, cis, s_tiny, 2, 1, "trust-secured");
+    s_mallory (&p, n_units);
+    assert_int_equal (pipeline_wait (&p), 0);
+    assert_same (cir, cis, Q_EPISODES);
+    assert_same (cir, cis, Q_SUMMARIES);
+    assert_same (cir, cis, Q_LADDERS);
+    assert_same (cir, cis, Q_HITS);
+    assert_int_equal (tu_query_long (cis, "SELECT count(*) FROM resil.episodes WHERE peak = 999999"
+                                          " OR worker = 'mallory'"), 0);
+    /* Each forgery was refused and said so. */
+    assert_true (tu_count_in_file (p.log, "hello as a collector from a worker certificate") >= 1);
+    assert_true (tu_count_in_file (p.log, "an ack from a peer that is not a registered collector")
+                 >= 1);
+    assert_true (tu_count_in_file (p.log, "an error about a unit the peer does not hold") >= 1);
+    assert_int_equal (tu_count_in_file (p.log, "result refused"), 5);
+    assert_int_equal (tu_count_in_file (p.log, "its lease token does not match"), 4);
+    assert_int_equal (tu_count_in_file (p.log, "its episodes are not the leased range"), 1);
+
+    /* Unsecured, every interface: refused before the database is touched. */
+    char bad[64], log[4200];
+    snprintf (bad, sizeof bad, "tcp://0.0.0.0:%d", tu_free_port ());
+    snprintf (log, sizeof log, "%s/e2e-trust-refused.log", s_logdir);
+    unlink (log);
+    char dbn[64], cin[4096];
+    assert_int_equal (tu_db_create ("resil_e2e_tnone", dbn, sizeof dbn, cin, sizeof cin), 0);
+    char *argv[] = {"resil-broker", "--db", cin, "--bind", bad, "--quiet", tu_arg (s_tiny), NULL};
+    assert_int_equal (tu_wait (tu_spawn (argv, log, NULL), 60), 1);
+    assert_int_equal (tu_count_in_file (log, "without keys"), 1);
+    assert_int_equal (tu_query_long (cin, "SELECT count(*) FROM pg_namespace WHERE nspname = 'resil'"),
+                      0);
+    tu_db_drop (dbr);
+    tu_db_drop (dbs);
+    tu_db_drop (dbn);
+}
+
 static int file_contains (const char *path, const char *needle)
 {
     FILE *f = fopen (path, "r");
@@ -459,7 +765,7 @@ static void test_bad_spec_writes_nothing (void **state)
                 " \"events\": [\"all\"], \"configs\": [{\"name\": \"a\"}, {\"name\": \"b\"},"
                 " {\"name\": \"c\", \"crews\": -3}]}\n");
     fclose (f);
-    pipeline_t p;
+    pipeline_t p = {0};
     memset (&p, 0, sizeof p);
     snprintf (p.broker_ep, sizeof p.broker_ep, "tcp://127.0.0.1:%d", tu_free_port ());
     snprintf (p.log, sizeof p.log, "%s/e2e-bad.log", s_logdir);
@@ -570,6 +876,12 @@ int main (int argc, char **argv)
         perror ("getcwd");
         return 1;
     }
+    if (argc == 2 && strcmp (argv[1], "--trust") == 0) {
+        const struct CMUnitTest trust[] = {
+            cmocka_unit_test (test_trust),
+        };
+        return cmocka_run_group_tests (trust, NULL, NULL);
+    }
     if (argc == 2 && strcmp (argv[1], "--collectors") == 0) {
         const struct CMUnitTest collectors[] = {
             cmocka_unit_test (test_collectors_scale_and_restart),
@@ -577,7 +889,7 @@ int main (int argc, char **argv)
         return cmocka_run_group_tests (collectors, NULL, NULL);
     }
     if (argc != 1) {
-        fprintf (stderr, "usage: test_e2e_pipeline [--collectors]\n");
+        fprintf (stderr, "usage: test_e2e_pipeline [--collectors | --trust]\n");
         return 1;
     }
     const struct CMUnitTest tests[] = {

@@ -800,6 +800,20 @@ static void test_errors_config_fields (void **state)
                          "configs[0].l_ref: must be a positive number, got -100");
     expect_config_error ("{\"name\":\"a\",\"speed_kmh\":0.0}",
                          "configs[0].speed_kmh: must be a positive number, got 0.0");
+    /* Positive but beyond what the model can run (issue 10): refused with
+     * the bounds, in a single value, a sweep element and a pair. */
+    expect_config_error ("{\"name\":\"a\",\"speed_kmh\":1e-300}",
+                         "configs[0].speed_kmh: value 1e-300 is outside 0.01..10000, what the "
+                         "model can run");
+    expect_config_error ("{\"name\":\"a\",\"flood\":{\"enabled\":true,\"r_max_m\":1e300}}",
+                         "configs[0].flood.r_max_m: value 1e+300 is outside 0.001..100000, what "
+                         "the model can run");
+    expect_config_error ("{\"name\":\"a\",\"fragility_factor\":[1,2,5000]}",
+                         "configs[0].fragility_factor[2]: value 5000 is outside 0.001..1000, "
+                         "what the model can run");
+    expect_config_error ("{\"name\":\"a\",\"repair_hours\":[1,1e9]}",
+                         "configs[0].repair_hours: max 1e+09 is outside 0.001..10000, what the "
+                         "model can run");
     expect_config_error ("{\"name\":\"a\",\"safety_gust\":null}",
                          "configs[0].safety_gust: must be a positive number, got null");
 }

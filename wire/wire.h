@@ -26,11 +26,27 @@ static inline char *wire_str (const char *s)
     return (char *) (uintptr_t) s;
 }
 
+/* The same for a borrowed const bytes field. */
+static inline uint8_t *wire_bytes (const uint8_t *b)
+{
+    return (uint8_t *) (uintptr_t) b;
+}
+
 /* Protocol version carried in every Envelope. Defined here and only here. */
-#define RESIL_PROTOCOL_VERSION 2
+#define RESIL_PROTOCOL_VERSION 3
 
 /* Largest BlobChunk payload a broker serves and a worker asks for. */
 #define WIRE_CHUNK_MAX (1024u * 1024u)
+
+/* The largest message each socket takes (ZMQ_MAXMSGSIZE; a peer that sends
+ * more is disconnected by libzmq before the bytes are held): what peers
+ * send the broker (Hello, BlobRequest, Credit, Ack, Error: small); what the
+ * broker sends (a BlobChunk and its envelope at most); a UnitResult (a
+ * worker reports a unit whose result is larger as failed, naming the limit,
+ * rather than send it). */
+#define WIRE_MAX_TO_BROKER (1024 * 1024)
+#define WIRE_MAX_FROM_BROKER (WIRE_CHUNK_MAX + 64 * 1024)
+#define WIRE_MAX_RESULT (64 * 1024 * 1024)
 
 /* Liveness: a peer not heard from for this many heartbeats is dead. */
 #define WIRE_LIVENESS 3
@@ -58,7 +74,8 @@ enum {
     WIRE_ERR_BLOB = 3,         /* unknown blob hash or bad chunk request */
     WIRE_ERR_UNIT = 4,         /* unit for an unknown blob, event or config */
     WIRE_ERR_ENGINE = 5,       /* the engine failed on the unit */
-    WIRE_ERR_FULL = 6          /* broker: no room for another collector */
+    WIRE_ERR_FULL = 6,         /* broker: no room for another collector */
+    WIRE_ERR_DENIED = 7        /* the sender's certificate does not allow it */
 };
 
 /* Serializes env into a new frame, stamping RESIL_PROTOCOL_VERSION whatever

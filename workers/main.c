@@ -14,7 +14,7 @@ static void s_usage (FILE *out)
 {
     fprintf (out,
              "usage: resil-worker --broker EP [--credit N] [--name NAME] [--max-retries N]\n"
-             "                    [--heartbeat MS]\n"
+             "                    [--heartbeat MS] [--cert FILE --broker-key FILE]\n"
              "\n"
              "Connects to a resil-broker, learns the study and the collector from it,\n"
              "fetches the study blob once and runs the episode units it is given.\n"
@@ -25,6 +25,9 @@ static void s_usage (FILE *out)
              "  --max-retries N   reconnects to a silent broker before giving up\n"
              "                    (default 0 = forever; back-off 1 s doubling to 32 s)\n"
              "  --heartbeat MS    heartbeat until the broker says otherwise (default 1000)\n"
+             "  --cert FILE       the worker's certificate (resil keygen worker NAME);\n"
+             "                    with it every link uses CURVE\n"
+             "  --broker-key FILE the broker's public certificate (with --cert)\n"
              "  --help, --version\n"
              "\n"
              "exit codes: 0 the broker said bye, 1 bad usage, 3 internal error,\n"
@@ -54,6 +57,7 @@ int main (int argc, char **argv)
         {"name", required_argument, NULL, 'n'},
         {"max-retries", required_argument, NULL, 'r'},
         {"heartbeat", required_argument, NULL, 'H'},
+        TRUST_LONG_OPTIONS,
         {"help", no_argument, NULL, 'h'},
         {"version", no_argument, NULL, 'V'},
         {NULL, 0, NULL, 0},
@@ -77,7 +81,11 @@ int main (int argc, char **argv)
             break;
         case 'h': s_usage (stdout); return 0;
         case 'V': printf ("resil-worker %s\n", RESIL_VERSION); return 0;
-        default: s_usage (stderr); return 1;
+        default:
+            if (trust_option (&args.trust, c, optarg))
+                break;
+            s_usage (stderr);
+            return 1;
         }
     }
     if (optind != argc || !args.broker) {

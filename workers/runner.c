@@ -205,6 +205,10 @@ static int s_pack_result (const runner_t *self, const runner_unit_t *u,
     ur.config = u->config;
     ur.n_episodes = u->episode_count;
     ur.episodes = ptrs;
+    ur.episode_start = u->episode_start;
+    ur.episode_count = u->episode_count;
+    ur.token.data = wire_bytes (u->token);
+    ur.token.len = u->token_len;
     ur.worker = wire_str (self->name);
     Resil__Envelope env = RESIL__ENVELOPE__INIT;
     env.body_case = RESIL__ENVELOPE__BODY_RESULT;

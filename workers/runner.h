@@ -21,6 +21,8 @@ typedef struct {
     uint64_t unit_id;
     char study_id[128];
     uint32_t event, config, episode_start, episode_count;
+    uint8_t token[32];        /* the lease token, echoed in the UnitResult */
+    uint32_t token_len;
 } runner_unit_t;
 
 typedef enum { RUNNER_READY = 1, RUNNER_RESULT = 2 } runner_kind_t;

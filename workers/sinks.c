@@ -15,6 +15,7 @@
 
 typedef struct {
     char endpoint[256];
+    char key[TRUST_KEY_TXT + 1];
     zsock_t *push;
     uint64_t used;            /* the set's clock at the last sinks_get */
 } sink_t;
@@ -24,13 +25,16 @@ struct sinks_t {
     size_t n;
     uint64_t clock;
     int linger_ms;
+    const trust_t *trust;
 };
 
-sinks_t *sinks_new (int linger_ms)
+sinks_t *sinks_new (int linger_ms, const trust_t *trust)
 {
     sinks_t *self = calloc (1, sizeof *self);
-    if (self)
+    if (self) {
         self->linger_ms = linger_ms;
+        self->trust = trust;
+    }
     return self;
 }
 
@@ -45,13 +49,17 @@ void sinks_destroy (sinks_t **self_p)
     *self_p = NULL;
 }
 
-zsock_t *sinks_get (sinks_t *self, const char *endpoint)
+zsock_t *sinks_get (sinks_t *self, const char *endpoint, const char *key)
 {
     if (!endpoint || !*endpoint || strlen (endpoint) >= sizeof self->sink[0].endpoint)
         return NULL;
+    if (!key)
+        key = "";
+    if (strlen (key) >= sizeof self->sink[0].key)
+        return NULL;
     self->clock++;
     for (size_t i = 0; i < self->n; i++)
-        if (strcmp (self->sink[i].endpoint, endpoint) == 0) {
+        if (strcmp (self->sink[i].endpoint, endpoint) == 0 && strcmp (self->sink[i].key, key) == 0) {
             self->sink[i].used = self->clock;
             return self->sink[i].push;
         }
@@ -60,6 +68,13 @@ zsock_t *sinks_get (sinks_t *self, const char *endpoint)
         return NULL;
     zsock_set_linger (push, self->linger_ms);
     zsock_set_sndtimeo (push, SINKS_SNDTIMEO_MS);
+    char err[256];
+    if (trust_client (self->trust, push, key, err, sizeof err) != 0) {
+        log_error ("cannot secure the link to the collector", "endpoint=%s reason=\"%s\"",
+                   endpoint, err);
+        zsock_destroy (&push);
+        return NULL;
+    }
     if (zsock_connect (push, "%s", endpoint) != 0) {
         log_error ("cannot connect to the collector", "endpoint=%s", endpoint);
         zsock_destroy (&push);
@@ -79,6 +94,7 @@ zsock_t *sinks_get (sinks_t *self, const char *endpoint)
         self->n++;
     sink_t *s = &self->sink[slot];
     snprintf (s->endpoint, sizeof s->endpoint, "%s", endpoint);
+    snprintf (s->key, sizeof s->key, "%s", key);
     s->push = push;
     s->used = self->clock;
     log_info ("collector connected", "endpoint=%s", endpoint);

@@ -13,21 +13,27 @@
 #ifndef RESIL_SINKS_H
 #define RESIL_SINKS_H
 
+#include "trust.h"
+
 #include <czmq.h>
 
 #define SINKS_MAX 16
 
 typedef struct sinks_t sinks_t;
 
-/* An empty set whose sockets linger linger_ms on close. NULL on allocation
+/* An empty set whose sockets linger linger_ms on close and are secured
+ * with trust (borrowed; it must outlive the set). NULL on allocation
  * failure. Caller owns the result. */
-sinks_t *sinks_new (int linger_ms);
+sinks_t *sinks_new (int linger_ms, const trust_t *trust);
 void sinks_destroy (sinks_t **self_p);
 
-/* The PUSH socket to endpoint, connected now if none is. Returns NULL when
- * the endpoint cannot be connected (not a ZeroMQ endpoint, or no memory).
- * The socket is owned by the set and valid until the next sinks_get. */
-zsock_t *sinks_get (sinks_t *self, const char *endpoint);
+/* The PUSH socket to the collector at endpoint whose CURVE key is key (""
+ * when it runs unsecured), connected now if none is: a collector restarted
+ * on the same endpoint with another key gets a socket of its own. Returns
+ * NULL when it cannot be connected (not a ZeroMQ endpoint, a keyed
+ * collector and no certificate here, or no memory). The socket is owned by
+ * the set and valid until the next sinks_get. */
+zsock_t *sinks_get (sinks_t *self, const char *endpoint, const char *key);
 
 /* Sets every socket's linger (0 when leaving: whatever is still queued is
  * for units the broker reissues). */

@@ -41,11 +41,15 @@ typedef struct {
     size_t hash_len;
     uint32_t event, config, episode_start, episode_count, attempt;
     char collector[256];      /* where its results go */
+    char collector_key[TRUST_KEY_TXT + 1]; /* that collector's CURVE key, "" unsecured */
+    uint8_t token[32];        /* the lease token, echoed with the results */
+    uint32_t token_len;
 } unit_t;
 
 typedef struct {
     const worker_args_t *args;
     zsock_t *pipe;
+    trust_t *trust;
     char name[128];
     uint32_t credit;
     uint32_t hb_ms;
@@ -84,6 +88,7 @@ typedef struct {
 
     sinks_t *sinks;           /* PUSH sockets to the collectors */
     char running_ep[256];     /* collector of the unit the runner holds */
+    char running_key[TRUST_KEY_TXT + 1];
 
     unit_t *queue;
     size_t q_head, q_len, q_cap;
@@ -305,6 +310,12 @@ static void s_on_work (worker_t *self, const Resil__WorkUnit *w)
     u.episode_count = w->episode_count;
     u.attempt = w->attempt;
     snprintf (u.collector, sizeof u.collector, "%s", w->collector ? w->collector : "");
+    snprintf (u.collector_key, sizeof u.collector_key, "%s",
+              w->collector_key ? w->collector_key : "");
+    if (w->token.len == sizeof u.token) {
+        memcpy (u.token, w->token.data, sizeof u.token);
+        u.token_len = sizeof u.token;
+    }
     if (s_queue_push (self, &u) != 0)
         s_send_unit_error (self, &u, WIRE_ERR_UNIT, "worker out of memory");
 }
@@ -408,7 +419,7 @@ static void s_start_unit (worker_t *self, const unit_t *u)
         s_send_unit_error (self, u, WIRE_ERR_UNIT, "unit for an unknown blob hash");
         return;
     }
-    if (!sinks_get (self->sinks, u->collector)) {
+    if (!sinks_get (self->sinks, u->collector, u->collector_key)) {
         s_send_unit_error (self, u, WIRE_ERR_UNIT,
                            *u->collector ? "cannot connect to the unit's collector"
                                          : "the unit names no collector");
@@ -422,12 +433,15 @@ static void s_start_unit (worker_t *self, const unit_t *u)
     ru.config = u->config;
     ru.episode_start = u->episode_start;
     ru.episode_count = u->episode_count;
+    memcpy (ru.token, u->token, sizeof ru.token);
+    ru.token_len = u->token_len;
     if (runner_send_unit (self->runner, &ru) != 0) {
         s_send_unit_error (self, u, WIRE_ERR_ENGINE, "cannot reach the compute thread");
         return;
     }
     self->runner_busy = true;
     snprintf (self->running_ep, sizeof self->running_ep, "%s", u->collector);
+    snprintf (self->running_key, sizeof self->running_key, "%s", u->collector_key);
 }
 
 /* Handles the runner's reply: a loaded study, or a finished unit whose
@@ -458,7 +472,19 @@ static void s_on_runner (worker_t *self)
         s_send_unit_error (self, &u, r.code, r.reason);
         return;
     }
-    zsock_t *push = sinks_get (self->sinks, self->running_ep);
+    if (result && zframe_size (result) > WIRE_MAX_RESULT) {
+        char why[160];
+        snprintf (why, sizeof why,
+                  "the unit's result is %zu bytes, over the %d-byte limit of a result: give "
+                  "the study a smaller unit_episodes", zframe_size (result), WIRE_MAX_RESULT);
+        zframe_destroy (&result);
+        unit_t u;
+        memset (&u, 0, sizeof u);
+        u.unit_id = r.unit_id;
+        s_send_unit_error (self, &u, WIRE_ERR_ENGINE, why);
+        return;
+    }
+    zsock_t *push = sinks_get (self->sinks, self->running_ep, self->running_key);
     if (!push || zframe_send (&result, push, 0) != 0) {
         log_warn ("results not delivered to the collector; the lease will reissue",
                   "unit=%" PRIu64 " collector=%s", r.unit_id, self->running_ep);
@@ -477,6 +503,12 @@ static int s_connect_broker (worker_t *self)
         return -1;
     zsock_set_linger (self->dealer, 0);
     zsock_set_rcvhwm (self->dealer, 0);
+    zsock_set_maxmsgsize (self->dealer, WIRE_MAX_FROM_BROKER);
+    char err[256];
+    if (trust_client (self->trust, self->dealer, NULL, err, sizeof err) != 0) {
+        log_error ("cannot secure the broker link", "reason=\"%s\"", err);
+        return -1;
+    }
     if (zsock_connect (self->dealer, "%s", self->args->broker) != 0) {
         log_error ("bad broker endpoint", "endpoint=%s", self->args->broker);
         return -1;
@@ -570,6 +602,7 @@ static void s_worker_free (worker_t *self)
     free (self->queue);
     sinks_destroy (&self->sinks);
     zsock_destroy (&self->dealer);
+    trust_destroy (&self->trust);
 }
 
 void worker_args_defaults (worker_args_t *args)
@@ -680,8 +713,15 @@ static int s_worker_main (const worker_args_t *args, zsock_t *pipe)
         snprintf (self.name, sizeof self.name, "%s", args->name);
     else
         wire_peer_name (self.name, sizeof self.name);
-    self.sinks = sinks_new (2000);
+    char err[256];
+    self.trust = trust_new (&args->trust, TRUST_ROLE_WORKER, err, sizeof err);
+    if (!self.trust) {
+        log_error ("cannot load the worker's keys", "reason=\"%s\"", err);
+        return 1;
+    }
+    self.sinks = sinks_new (2000, self.trust);
     if (!self.sinks) {
+        trust_destroy (&self.trust);
         log_error ("out of memory", "what=\"%s\"", "collector sockets");
         return 3;
     }

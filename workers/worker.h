@@ -6,6 +6,8 @@
 #ifndef RESIL_WORKER_H
 #define RESIL_WORKER_H
 
+#include "trust.h"
+
 #include <czmq.h>
 #include <stdint.h>
 
@@ -15,6 +17,7 @@ typedef struct {
     uint32_t credit;          /* units held at once (pipeline depth); default 2 */
     uint32_t heartbeat_ms;    /* default 1000; liveness 3, back-off to 32 s */
     uint32_t max_retries;     /* reconnects before giving up; 0 = forever */
+    trust_args_t trust;       /* its certificate and the broker's key (trust.h) */
 } worker_args_t;
 
 /* Fills args with the defaults above: no broker, named host:pid, credit 2,
