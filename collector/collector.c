@@ -59,7 +59,7 @@ typedef struct {
     zsock_t *pull;
     zsock_t *dealer;
     zpoller_t *poller;
-    PGconn *db;
+    bool db_ready;            /* the schema is migrated (s_db_open); sessions connect on their own */
     char endpoint[512];
     char name[128];
     char study_id[128]; /* from Welcome; empty until then */
@@ -67,6 +67,8 @@ typedef struct {
     uint8_t lease_secret[TRUST_SECRET_LEN]; /* from Welcome: checks result tokens */
     bool have_secret;         /* results are read only once it is known */
     uint64_t refused;         /* results refused (s_refuse) */
+    char finalizing[128];     /* the study the broker asked to finalize, "" none */
+    bool finalize_out;        /* its finalize job is with a session */
 
     Resil__Envelope **pending; /* each holds a UnitResult; owned */
     size_t n_pending;
@@ -182,38 +184,31 @@ static int s_broker_connect (collector_t *self)
     return 0;
 }
 
-/* Connects to the database and applies migrations. Returns 0, -1 when
- * the server is unreachable (retry later), -2 when it answered but the
- * schema cannot be brought up to date (not recoverable by waiting). */
+/* Connects to the database once and applies migrations, so that a schema
+ * that cannot be brought up to date ends the collector at once; the
+ * storing sessions keep connections of their own. Returns 0, -1 when the
+ * server is unreachable (retry later), -2 when it answered but the schema
+ * cannot be brought up to date (not recoverable by waiting). */
 static int s_db_open (collector_t *self)
 {
     char err[512];
-    self->db = db_connect (self->args->db_conninfo, err, sizeof err);
-    if (!self->db) {
+    PGconn *db = db_connect (self->args->db_conninfo, err, sizeof err);
+    if (!db) {
         log_error ("database unavailable; results stay unacknowledged until it is back",
                    "reason=\"%s\" retry_ms=%u", err, self->db_backoff_ms);
         return -1;
     }
-    if (db_migrate (self->db, err, sizeof err) != 0) {
-        bool lost = PQstatus (self->db) == CONNECTION_BAD;
+    int rc = db_migrate (db, err, sizeof err);
+    bool lost = rc != 0 && PQstatus (db) == CONNECTION_BAD;
+    PQfinish (db);
+    if (rc != 0) {
         log_error ("database migration failed", "reason=\"%s\"", err);
-        PQfinish (self->db);
-        self->db = NULL;
         return lost ? -1 : -2;
     }
+    self->db_ready = true;
     log_info ("database connected", NULL);
     self->db_backoff_ms = DB_RETRY_MIN_MS;
     return 0;
-}
-
-static void s_db_lost (collector_t *self, const char *err)
-{
-    log_error ("database unavailable; results stay unacknowledged until it is back",
-               "reason=\"%s\" pending=%zu", err, self->n_pending);
-    PQfinish (self->db);
-    self->db = NULL;
-    self->db_backoff_ms = DB_RETRY_MIN_MS;
-    self->db_retry_at = zclock_mono () + self->db_backoff_ms;
 }
 
 static bool s_any_idle (const collector_t *self)
@@ -261,11 +256,25 @@ static void s_store_pending (collector_t *self, bool all)
 /* A session's job is back: its stored units are acknowledged, refused
  * ones dropped (logged), the rest - the database went away - pending again,
  * ahead of what arrived meanwhile, to be sent once it is back. */
+/* A finalize job is back: the broker hears how it went. */
+static void s_on_finalized (collector_t *self, storer_job_t *job)
+{
+    self->finalize_out = false;
+    s_send_finalized (self, job->finalize, job->finalized != 0,
+                      job->finalized ? "" : job->err[0] ? job->err : "database unavailable");
+    self->finalizing[0] = '\0';
+    storer_job_free (&job);
+}
+
 static void s_on_stored (collector_t *self, storer_t *st)
 {
     storer_job_t *job = storer_recv (st);
     if (!job)
         return;
+    if (job->finalize[0]) {
+        s_on_finalized (self, job);
+        return;
+    }
     self->n_storing -= job->n;
     /* Room for them: what is pending and what is out together stay within
      * hold_max (s_has_room). */
@@ -424,28 +433,41 @@ static void s_on_result (collector_t *self)
     self->pending[self->n_pending++] = env;
 }
 
+/* Moves a finalisation on: once every result is stored, an idle session
+ * writes the summaries (storer_send_finalize) while this thread goes on
+ * heartbeating; s_on_finalized answers the broker. */
+static void s_finalize_step (collector_t *self)
+{
+    if (!self->finalizing[0] || self->finalize_out)
+        return;
+    if (self->store_down) {
+        s_send_finalized (self, self->finalizing, false, "results still waiting for the database");
+        self->finalizing[0] = '\0';
+        return;
+    }
+    if (self->n_pending > 0)
+        s_store_pending (self, true);
+    if (self->n_pending > 0 || self->n_storing > 0)
+        return;
+    for (size_t k = 0; k < self->n_storers; k++)
+        if (!storer_busy (self->storers[k])
+            && storer_send_finalize (self->storers[k], self->finalizing) == 0) {
+            self->finalize_out = true;
+            return;
+        }
+}
+
 static void s_on_finalize (collector_t *self, const Resil__Finalize *f)
 {
     const char *study = f && f->study_id ? f->study_id : "";
-    char err[512] = "";
-    if (!self->db && s_db_open (self) != 0) {
-        s_send_finalized (self, study, false, "database unavailable");
+    if (!*study || strlen (study) >= sizeof self->finalizing) {
+        s_send_finalized (self, study, false, "finalize names no study");
         return;
     }
-    if (s_store_all (self) != 0) {
-        s_send_finalized (self, study, false, "results still waiting for the database");
-        return;
-    }
-    int64_t t0 = zclock_mono ();
-    if (db_finalize (self->db, study, err, sizeof err) != 0) {
-        log_error ("summaries failed", "study=%s reason=\"%s\"", study, err);
-        if (PQstatus (self->db) == CONNECTION_BAD)
-            s_db_lost (self, err);
-        s_send_finalized (self, study, false, err);
-        return;
-    }
-    log_info ("summaries stored", "study=%s ms=%lld", study, (long long) (zclock_mono () - t0));
-    s_send_finalized (self, study, true, "");
+    if (self->finalizing[0])
+        return; /* under way; a repeat changes nothing */
+    snprintf (self->finalizing, sizeof self->finalizing, "%s", study);
+    s_finalize_step (self);
 }
 
 /* Handles one broker message. Returns 1 on Bye, else 0. */
@@ -511,8 +533,6 @@ static void s_collector_free (collector_t *self)
     zsock_destroy (&self->dealer);
     zsock_destroy (&self->pull);
     trust_destroy (&self->trust); /* its authenticator outlived the sockets */
-    if (self->db)
-        PQfinish (self->db);
 }
 
 /* A conninfo libpq cannot even parse is a usage error, refused before
@@ -616,7 +636,7 @@ static int s_poll_once (collector_t *self)
      * session's doorbell wakes it when its job is back. */
     if (self->n_pending && !self->store_down && s_batch_due (self) < wake && s_any_idle (self))
         wake = s_batch_due (self);
-    if ((!self->db || (self->store_down && self->n_pending)) && self->db_retry_at < wake)
+    if ((!self->db_ready || (self->store_down && self->n_pending)) && self->db_retry_at < wake)
         wake = self->db_retry_at;
     int timeout = wake > now ? (int) (wake - now) : 0;
     void *which = zpoller_wait (self->poller, timeout);
@@ -653,7 +673,7 @@ static int s_poll_once (collector_t *self)
 static int s_on_timers (collector_t *self)
 {
     int64_t now = zclock_mono ();
-    if (!self->db && now >= self->db_retry_at) {
+    if (!self->db_ready && now >= self->db_retry_at) {
         int d = s_db_open (self);
         if (d == -2)
             return 2;
@@ -665,6 +685,7 @@ static int s_on_timers (collector_t *self)
     for (size_t k = 0; k < self->n_storers; k++)
         s_on_stored (self, self->storers[k]); /* no-op unless its job is back */
     s_store_pending (self, false);
+    s_finalize_step (self);
     if (now >= self->heartbeat_at) {
         s_send_heartbeat (self);
         self->heartbeat_at = now + self->heartbeat_ms;

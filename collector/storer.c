@@ -130,6 +130,25 @@ static void s_store (session_t *s, storer_job_t *job)
     free (units);
 }
 
+/* Writes the study's summaries (db_finalize); job->finalized on success. */
+static void s_finalize (session_t *s, storer_job_t *job)
+{
+    if (s_session_open (s, job) != 0) {
+        job->db_lost = 1;
+        return;
+    }
+    int64_t t0 = zclock_mono ();
+    if (db_finalize (s->db, job->finalize, job->err, sizeof job->err) != 0) {
+        log_error ("summaries failed", "study=%s reason=\"%s\"", job->finalize, job->err);
+        if (PQstatus (s->db) == CONNECTION_BAD)
+            s_lost (s, job);
+        return;
+    }
+    job->finalized = 1;
+    log_info ("summaries stored", "study=%s ms=%lld", job->finalize,
+              (long long) (zclock_mono () - t0));
+}
+
 static void *s_thread (void *arg)
 {
     storer_t *self = arg;
@@ -143,7 +162,10 @@ static void *s_thread (void *arg)
         storer_job_t *job = self->handed;
         self->handed = NULL;
         pthread_mutex_unlock (&self->lock);
-        s_store (&s, job);
+        if (job->finalize[0])
+            s_finalize (&s, job);
+        else
+            s_store (&s, job);
         pthread_mutex_lock (&self->lock);
         self->stored = job;
         pthread_mutex_unlock (&self->lock);
@@ -209,6 +231,27 @@ void storer_destroy (storer_t **self_p)
     *self_p = NULL;
 }
 
+static void s_hand (storer_t *self, storer_job_t *job)
+{
+    pthread_mutex_lock (&self->lock);
+    self->handed = job;
+    pthread_cond_signal (&self->wake);
+    pthread_mutex_unlock (&self->lock);
+    self->busy = true;
+}
+
+int storer_send_finalize (storer_t *self, const char *study_id)
+{
+    if (self->busy || !study_id || !*study_id)
+        return -1;
+    storer_job_t *job = calloc (1, sizeof *job);
+    if (!job)
+        return -1;
+    snprintf (job->finalize, sizeof job->finalize, "%s", study_id);
+    s_hand (self, job);
+    return 0;
+}
+
 int storer_send (storer_t *self, Resil__Envelope **units, size_t n)
 {
     if (self->busy || n == 0)
@@ -226,11 +269,7 @@ int storer_send (storer_t *self, Resil__Envelope **units, size_t n)
     job->units = copy;
     job->n = n;
     job->state = state;
-    pthread_mutex_lock (&self->lock);
-    self->handed = job;
-    pthread_cond_signal (&self->wake);
-    pthread_mutex_unlock (&self->lock);
-    self->busy = true;
+    s_hand (self, job);
     return 0;
 }
 

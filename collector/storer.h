@@ -39,6 +39,8 @@ typedef enum {
 typedef struct {
     Resil__Envelope **units;  /* each holds a UnitResult; owned by the job */
     size_t n;
+    char finalize[128];       /* a finalize job (n == 0): the study to summarise */
+    int finalized;            /* filled: the summaries are committed */
     /* Filled by the storer: */
     uint8_t *state;           /* storer_unit_state_t per unit */
     uint64_t n_new;           /* episodes the batch added */
@@ -59,6 +61,10 @@ void storer_destroy (storer_t **self_p);
  * Returns 0, or -1 (out of memory, or the storer is busy) with the units
  * left to the caller. One job at a time. */
 int storer_send (storer_t *self, Resil__Envelope **units, size_t n);
+/* Hands over the study's finalisation (db_finalize: the summaries, in one
+ * transaction) as a job of its own, so that the collector's thread keeps
+ * its heartbeats while it runs. 0, or -1 (busy, out of memory). */
+int storer_send_finalize (storer_t *self, const char *study_id);
 /* The socket that becomes readable when the job is done (for a poller). */
 zsock_t *storer_sock (storer_t *self);
 /* The finished job, or NULL when none is ready. The caller owns it and

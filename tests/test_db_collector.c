@@ -72,8 +72,9 @@ static int teardown (void **state)
 }
 
 /* Receives one envelope from the collector on the ROUTER, skipping
- * heartbeats; NULL on timeout. *id gets the routing id (caller destroys). */
-static Resil__Envelope *recv_from (zsock_t *router, zframe_t **id, int timeout_ms)
+ * heartbeats unless keep_hb; NULL on timeout. *id gets the routing id
+ * (caller destroys). */
+static Resil__Envelope *recv_env (zsock_t *router, zframe_t **id, int timeout_ms, bool keep_hb)
 {
     zpoller_t *p = zpoller_new (router, NULL);
     int64_t end = zclock_mono () + timeout_ms;
@@ -95,7 +96,7 @@ static Resil__Envelope *recv_from (zsock_t *router, zframe_t **id, int timeout_m
         char err[256];
         env = body ? wire_unpack (body, err, sizeof err) : NULL;
         zmsg_destroy (&m);
-        if (env && env->body_case == RESIL__ENVELOPE__BODY_HEARTBEAT) {
+        if (env && !keep_hb && env->body_case == RESIL__ENVELOPE__BODY_HEARTBEAT) {
             wire_free (env);
             env = NULL;
         }
@@ -107,6 +108,11 @@ static Resil__Envelope *recv_from (zsock_t *router, zframe_t **id, int timeout_m
     }
     zpoller_destroy (&p);
     return env;
+}
+
+static Resil__Envelope *recv_from (zsock_t *router, zframe_t **id, int timeout_ms)
+{
+    return recv_env (router, id, timeout_ms, false);
 }
 
 static Resil__UnitResult *unit (uint64_t id, const char *study, uint32_t start)
@@ -352,12 +358,66 @@ static void test_sessions_store_once (void **state)
     rig_stop (&rig);
 }
 
+/* The summaries are written by a storing session: while they wait (here on
+ * a lock the test holds on resil.summaries), the collector's own thread
+ * keeps heartbeating, so a broker never finds it silent mid-finalize (issue
+ * 10); once the lock is gone, Finalized(ok) comes. */
+static void test_heartbeats_while_finalizing (void **state)
+{
+    (void) state;
+    rig_t rig;
+    rig_start (&rig, 0);
+    push_unit (rig.push, unit (1, STUDY_ID, 0));
+    Resil__Envelope *a = recv_from (rig.router, NULL, 10000);
+    assert_non_null (a);
+    assert_int_equal (a->body_case, RESIL__ENVELOPE__BODY_ACK);
+    wire_free (a);
+
+    PGconn *lock = PQconnectdb (s_ci);
+    assert_int_equal (PQstatus (lock), CONNECTION_OK);
+    PQclear (PQexec (lock, "BEGIN"));
+    PGresult *r = PQexec (lock, "LOCK TABLE resil.summaries IN ACCESS EXCLUSIVE MODE");
+    assert_int_equal (PQresultStatus (r), PGRES_COMMAND_OK);
+    PQclear (r);
+
+    Resil__Finalize fin = RESIL__FINALIZE__INIT;
+    fin.study_id = STUDY_ID;
+    Resil__Envelope env = RESIL__ENVELOPE__INIT;
+    env.body_case = RESIL__ENVELOPE__BODY_FINALIZE;
+    env.finalize = &fin;
+    send_to (rig.router, rig.id, &env);
+    /* 1.5 s blocked, 7.5 heartbeat intervals: heartbeats keep coming and
+     * no Finalized does. */
+    int beats = 0;
+    int64_t end = zclock_mono () + 1500;
+    while (zclock_mono () < end) {
+        Resil__Envelope *e = recv_env (rig.router, NULL, (int) (end - zclock_mono ()), true);
+        if (!e)
+            break;
+        assert_int_not_equal (e->body_case, RESIL__ENVELOPE__BODY_FINALIZED);
+        beats += e->body_case == RESIL__ENVELOPE__BODY_HEARTBEAT;
+        wire_free (e);
+    }
+    assert_true (beats >= 5);
+    PQclear (PQexec (lock, "COMMIT"));
+    PQfinish (lock);
+    Resil__Envelope *done;
+    while ((done = recv_from (rig.router, NULL, 20000)) != NULL
+           && done->body_case != RESIL__ENVELOPE__BODY_FINALIZED)
+        wire_free (done);
+    assert_non_null (done);
+    assert_true (done->finalized->ok);
+    wire_free (done);
+    rig_stop (&rig);
+}
+
 int main (void)
 {
     tu_base_conninfo ();
     const struct CMUnitTest tests[] = {
         cmocka_unit_test (test_collector_round_trip),
         cmocka_unit_test (test_sessions_store_once),
+        cmocka_unit_test (test_heartbeats_while_finalizing),
     };
     return cmocka_run_group_tests (tests, setup, teardown);
 }
