@@ -10,6 +10,7 @@
 #include "catalogue.h"
 #include "db_area.h"
 #include "errmsg.h"
+#include "spec.h"
 #include "storms.h"
 #include "synth.h"
 #include "truth.h"
@@ -111,6 +112,10 @@ static int s_compile_synthetic (const study_t *study, area_t **area_out, event_t
     char eerr[512];
     if (s_resolve_events (study, &idx, &n, err, err_len) != 0)
         return -1;
+    if (spec_check_size (study, n, err, err_len) != 0) {
+        free (idx);
+        return -1;
+    }
     area = synth_area (src->preset, src->seed, eerr, sizeof eerr);
     if (!area) {
         err_set (err, err_len, "area.preset: %s", eerr);
@@ -178,6 +183,8 @@ static int s_compile_database (const study_t *study, PGconn *conn, area_t **area
                      "import weather", area->name);
             goto fail;
         }
+        if (spec_check_size (study, n, err, err_len) != 0)
+            goto fail;
     } else {
         n = study->n_event_names;
         names = calloc (n, sizeof *names);

@@ -14,6 +14,8 @@
  * Only when all of that succeeded is the caller's study_t filled in.
  */
 #include "spec.h"
+
+#include "strmap.h"
 #include "errmsg.h"
 #include "fileio.h"
 
@@ -283,6 +285,7 @@ static int s_parse_events (const json_t *root, char (**names_p)[64], uint32_t *n
     char (*names)[64] = calloc (n, sizeof *names);
     if (!names)
         return err_fail (err, err_len, "events: out of memory");
+    strmap_t seen = {0}; /* name -> first index: duplicates found in linear time */
     for (size_t i = 0; i < n; i++) {
         json_t *e = json_array_get (ev, i);
         if (!json_is_string (e) || !s_name_ok (json_string_value (e), EVENT_NAME_MAX_LEN, false)) {
@@ -296,18 +299,24 @@ static int s_parse_events (const json_t *root, char (**names_p)[64], uint32_t *n
             err_fail (err, err_len, "events[%zu]: \"all\" must be the only entry when given", i);
             goto fail;
         }
-        for (size_t j = 0; j < i; j++)
-            if (strcmp (names[j], s) == 0) {
-                err_fail (err, err_len, "events[%zu]: duplicate event name \"%s\" (also events[%zu])",
+        uint32_t j = strmap_get (&seen, s);
+        if (j != STRMAP_NONE) {
+            err_fail (err, err_len, "events[%zu]: duplicate event name \"%s\" (also events[%u])",
                       i, s, j);
-                goto fail;
-            }
+            goto fail;
+        }
+        if (strmap_put (&seen, s, (uint32_t) i) != 0) {
+            err_fail (err, err_len, "events: out of memory");
+            goto fail;
+        }
         snprintf (names[i], sizeof names[i], "%s", s);
     }
+    strmap_free (&seen);
     *names_p = names;
     *n_p = (uint32_t) n;
     return 0;
 fail:
+    strmap_free (&seen);
     free (names);
     return -1;
 }
@@ -1015,7 +1024,29 @@ static int s_parse_document (const json_t *root, study_t *s, char *err, size_t e
 
     if (s_parse_configs (root, &s->configs, &s->n_configs, err, err_len))
         return -1;
+    if (spec_check_size (s, s->n_event_names, err, err_len) != 0)
+        return -1;
     return spec_study_id (s, s->id, sizeof s->id, err, err_len);
+}
+
+int spec_check_size (const study_t *s, uint64_t n_events, char *err, size_t err_len)
+{
+    uint64_t pairs = n_events * s->n_configs; /* both far below 2^32 */
+    uint64_t episodes = pairs * s->episodes;
+    uint64_t per = s->unit_episodes ? s->unit_episodes : 1;
+    uint64_t units = pairs * ((s->episodes + per - 1) / per);
+    if (episodes > SPEC_MAX_STUDY_EPISODES)
+        return err_fail (err, err_len,
+                         "the study has %llu episodes (%llu events x %u configurations x %u "
+                         "episodes); at most %llu", (unsigned long long) episodes,
+                         (unsigned long long) n_events, s->n_configs, s->episodes,
+                         (unsigned long long) SPEC_MAX_STUDY_EPISODES);
+    if (units > SPEC_MAX_STUDY_UNITS)
+        return err_fail (err, err_len,
+                         "the study has %llu work units (unit_episodes %u); at most %llu: "
+                         "raise unit_episodes", (unsigned long long) units, s->unit_episodes,
+                         (unsigned long long) SPEC_MAX_STUDY_UNITS);
+    return 0;
 }
 
 int spec_parse_string (const char *json_text, study_t *out, char *err, size_t err_len)

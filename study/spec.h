@@ -23,6 +23,18 @@
 
 /* Most configurations a spec may expand to, sweeps included. */
 #define SPEC_MAX_CONFIGS 10000
+/* Most episodes (events x configurations x episodes) and work units a study
+ * may hold: beyond them the broker's plan and the database's rows are past
+ * what a study can finish, so the study is refused before anything is
+ * stored. */
+#define SPEC_MAX_STUDY_EPISODES 1000000000ULL
+#define SPEC_MAX_STUDY_UNITS 100000000ULL
+
+/* Refuses a study of n_events x s->n_configs x s->episodes beyond the
+ * limits above, naming its size. 0 / -1 with a reason in err. The parser
+ * checks with the events it names; the compiler again once "all" is
+ * resolved. */
+int spec_check_size (const study_t *s, uint64_t n_events, char *err, size_t err_len);
 
 /* Parses and validates the spec in json_text and fills *out (its previous
  * contents are overwritten, not freed: clear it first if it holds a study).

@@ -729,6 +729,28 @@ static void test_errors_events (void **state)
                        "events[1]: \"all\" must be the only entry when given");
     expect_root_error ("events", "[\"a\",\"b\",\"a\"]",
                        "events[2]: duplicate event name \"a\" (also events[0])");
+    /* A study too large to plan is refused before anything is stored, by
+     * episodes (2 events x 600 configurations x 10^6) and by work units
+     * (2 x 100 x 10^6 at one episode a unit). */
+    char *big = malloc (64 * 1024);
+    assert_non_null (big);
+    const int n_cfg[] = {600, 100};
+    const char *unit[] = {"", ",\"unit_episodes\":1"};
+    const char *want[] = {
+        "the study has 1200000000 episodes (2 events x 600 configurations x 1000000 episodes); "
+        "at most 1000000000",
+        "the study has 200000000 work units (unit_episodes 1); at most 100000000: raise "
+        "unit_episodes"};
+    for (int t = 0; t < 2; t++) {
+        int n = snprintf (big, 64 * 1024, "{\"name\":\"t\",\"seed\":1,\"episodes\":1000000%s,"
+                          AREA_TINY ",\"events\":[\"e1\",\"e2\"],\"configs\":[{\"name\":\"r\","
+                          "\"fragility_factor\":[", unit[t]);
+        for (int i = 0; i < n_cfg[t]; i++)
+            n += snprintf (big + n, (size_t) (64 * 1024 - n), "%s%g", i ? "," : "", 0.01 * (i + 1));
+        snprintf (big + n, (size_t) (64 * 1024 - n), "]}]}");
+        expect_error_text (big, want[t]);
+    }
+    free (big);
     /* Well-formed names pass; the catalogue check belongs to compile.c. */
     study_t s;
     char err[1024];
