@@ -11,8 +11,9 @@
 #
 #   bench/collector_load.sh [EPISODES] [REPEAT]
 #
-# RESIL_LOAD_RECORDING=FILE keeps the recording in FILE, and reuses it when
-# FILE exists already (to replay the same frames again, e.g. under perf).
+# RESIL_LOAD_RECORDING=FILE keeps the recording in FILE (and its brokers'
+# lease secret in FILE.secret), and reuses them when FILE exists already (to
+# replay the same frames again, e.g. under perf).
 # RESIL_LOAD_SESSIONS=N gives each replaying collector N database sessions
 # (--db-sessions; default the collector's own, 2).
 set -euo pipefail
@@ -33,12 +34,18 @@ JSON
 
 # ---- record --------------------------------------------------------------
 rec=${RESIL_LOAD_RECORDING:-$work/results.bin}
+# Recorded results carry lease tokens under the recording broker's secret:
+# both brokers use the one kept beside the recording (--lease-secret).
+secret=$rec.secret
 if [ -s "$rec" ]; then
+  [ -s "$secret" ] || { echo "collector load: $rec has no $secret (made before lease tokens): delete it to record again" >&2; exit 1; }
   echo "collector load: city, event $event, reference, replaying $rec ($(stat -c %s "$rec") bytes); median of $repeat"
 else
+(umask 077; head -c 32 /dev/urandom | od -An -tx1 | tr -d ' \n' >"$secret")
 ci=$(fresh_db "$base" resil_load_rec)
 p=$(free_port)
-"$bin/resil-broker" --db "$ci" --bind "tcp://127.0.0.1:$p" --quiet "$spec" 2>"$work/rec-broker.log" & b=$!
+"$bin/resil-broker" --db "$ci" --bind "tcp://127.0.0.1:$p" --quiet --lease-secret "$secret" "$spec" \
+  2>"$work/rec-broker.log" & b=$!
 "$bin/bench_collector_load" record --listen "tcp://127.0.0.1:$((p + 2))" \
   --forward "tcp://127.0.0.1:$((p + 1))" --out "$rec" 2>"$work/rec.log" & r=$!
 "$bin/resil-collector" --broker "tcp://127.0.0.1:$p" --bind "tcp://127.0.0.1:$((p + 1))" \
@@ -59,7 +66,8 @@ replay_once() { # collectors -> episodes_per_s
   local n=$1 ci p b cs=() to=() i
   ci=$(fresh_db "$base" resil_load_rep)
   p=$(free_port)
-  "$bin/resil-broker" --db "$ci" --bind "tcp://127.0.0.1:$p" --quiet "$spec" 2>"$work/rep-broker.log" & b=$!
+  "$bin/resil-broker" --db "$ci" --bind "tcp://127.0.0.1:$p" --quiet --lease-secret "$secret" \
+    "$spec" 2>"$work/rep-broker.log" & b=$!
   for i in $(seq 1 "$n"); do
     "$bin/resil-collector" --broker "tcp://127.0.0.1:$p" --bind "tcp://127.0.0.1:$((p + i))" \
       ${RESIL_LOAD_SESSIONS:+--db-sessions "$RESIL_LOAD_SESSIONS"} \

@@ -34,7 +34,7 @@ collector() {
 }
 collector
 for i in 1 2; do "$bin/resil-worker" --broker "tcp://127.0.0.1:$port" 2>/dev/null & pids+=($!); done
-until [ "$(psql "$ci" -tAc "SELECT count(*) >= $at FROM resil.episodes")" = t ]; do sleep 0.05; done
+until [ "$(psql "$ci" -tAc "SELECT count(*) >= $at FROM resil.episodes" 2>/dev/null)" = t ]; do sleep 0.05; done
 kill -9 "$c"
 wait "$c" 2>/dev/null || true
 collector

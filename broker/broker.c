@@ -1100,7 +1100,10 @@ static int s_broker_main (const broker_args_t *args, zsock_t *pipe)
     self.bind = args->bind ? args->bind
                            : trust_secured (self.trust) ? "tcp://*:5555" : "tcp://127.0.0.1:5555";
     if (trust_server (self.trust, NULL, self.bind, err, sizeof err) != 0
-        || trust_random (self.lease_secret, sizeof self.lease_secret) != 0) {
+        || (args->lease_secret
+                ? trust_secret_load (args->lease_secret, self.lease_secret, err, sizeof err)
+                : trust_random (self.lease_secret, sizeof self.lease_secret))
+               != 0) {
         log_error ("broker will not listen", "reason=\"%s\"", err);
         trust_destroy (&self.trust);
         return 1;

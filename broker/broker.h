@@ -26,6 +26,8 @@ typedef struct {
                                  welcomed (0 or 1: start with the first);
                                  once started, workers may come and go */
     trust_args_t trust;       /* its certificate and allow-list (trust.h) */
+    const char *lease_secret; /* file holding the lease secret as 64 hex digits;
+                                 NULL = a random one per run */
 } broker_args_t;
 
 /* Fills args with the defaults: no study, the PG* environment, the ROUTER

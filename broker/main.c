@@ -33,6 +33,9 @@ static void s_usage (FILE *out)
              "                   let in (their role is in each certificate)\n"
              "  --insecure       bind a non-loopback endpoint without keys (anyone who\n"
              "                   reaches it can join the study)\n"
+             "  --lease-secret FILE  the lease secret (64 hex digits, a file only its owner\n"
+             "                   reads) instead of a random one per run, so that results\n"
+             "                   leased before a restart are still accepted\n"
              "  --help, --version\n"
              "\n"
              "exit codes: 0 study complete and summarised, 1 bad input or usage,\n"
@@ -52,6 +55,7 @@ int main (int argc, char **argv)
         {"quiet", no_argument, NULL, 'q'},
         {"min-workers", required_argument, NULL, 'm'},
         TRUST_LONG_OPTIONS,
+        {"lease-secret", required_argument, NULL, 'S'},
         {"help", no_argument, NULL, 'h'},
         {"version", no_argument, NULL, 'V'},
         {NULL, 0, NULL, 0},
@@ -88,6 +92,7 @@ int main (int argc, char **argv)
             args.min_workers = (uint32_t) v;
             break;
         }
+        case 'S': args.lease_secret = optarg; break;
         case 'h': s_usage (stdout); return 0;
         case 'V': printf ("resil-broker %s\n", RESIL_VERSION); return 0;
         default:

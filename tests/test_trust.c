@@ -259,6 +259,35 @@ static void test_tokens (void **state)
     assert_true (trust_token_ok (secret, &l, tok, sizeof tok));
 }
 
+/* A lease secret from a file: 64 hex digits, owner-only, nothing else. */
+static void test_secret_file (void **state)
+{
+    keys_t *k = *state;
+    char path[160], err[256];
+    s_path (path, sizeof path, k->dir, "lease.secret");
+    const char *hex = "000102030405060708090a0b0c0d0e0f101112131415161718191a1b1c1d1e1F\n";
+    FILE *f = fopen (path, "w");
+    fputs (hex, f);
+    fclose (f);
+    chmod (path, 0600);
+    uint8_t secret[TRUST_SECRET_LEN];
+    assert_int_equal (trust_secret_load (path, secret, err, sizeof err), 0);
+    for (int i = 0; i < TRUST_SECRET_LEN; i++)
+        assert_int_equal (secret[i], i);
+    chmod (path, 0644);
+    assert_int_equal (trust_secret_load (path, secret, err, sizeof err), -1);
+    assert_non_null (strstr (err, "only its owner can read"));
+    f = fopen (path, "w");
+    fputs ("0001zz", f);
+    fclose (f);
+    chmod (path, 0600);
+    assert_int_equal (trust_secret_load (path, secret, err, sizeof err), -1);
+    assert_non_null (strstr (err, "must hold 64 hex digits"));
+    s_path (path, sizeof path, k->dir, "none.secret");
+    assert_int_equal (trust_secret_load (path, secret, err, sizeof err), -1);
+    assert_non_null (strstr (err, "none.secret"));
+}
+
 int main (void)
 {
     const struct CMUnitTest tests[] = {
@@ -266,6 +295,7 @@ int main (void)
         cmocka_unit_test (test_unsecured_binds),
         cmocka_unit_test (test_sockets),
         cmocka_unit_test (test_tokens),
+        cmocka_unit_test (test_secret_file),
     };
     return cmocka_run_group_tests (tests, s_setup, s_teardown);
 }

@@ -11,6 +11,8 @@
 #include <openssl/crypto.h>
 #include <openssl/hmac.h>
 #include <openssl/rand.h>
+#include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
 #include <unistd.h>
@@ -306,6 +308,34 @@ bool trust_token_ok (const uint8_t secret[TRUST_SECRET_LEN], const trust_lease_t
     if (!token || len != TRUST_TOKEN_LEN || trust_token (secret, l, want) != 0)
         return false;
     return CRYPTO_memcmp (want, token, TRUST_TOKEN_LEN) == 0;
+}
+
+int trust_secret_load (const char *path, uint8_t secret[TRUST_SECRET_LEN], char *err,
+                       size_t err_len)
+{
+    struct stat st;
+    if (stat (path, &st) != 0)
+        return err_fail (err, err_len, "lease secret %s: %s", path, strerror (errno));
+    if (!S_ISREG (st.st_mode) || (st.st_mode & 077))
+        return err_fail (err, err_len, "lease secret %s must be a regular file only its owner "
+                         "can read (chmod 600)", path);
+    FILE *f = fopen (path, "r");
+    if (!f)
+        return err_fail (err, err_len, "lease secret %s: %s", path, strerror (errno));
+    char text[2 * TRUST_SECRET_LEN + 3] = "";
+    size_t n = fread (text, 1, sizeof text - 1, f);
+    fclose (f);
+    text[n] = '\0';
+    text[strcspn (text, "\r\n")] = '\0';
+    if (strlen (text) != 2 * TRUST_SECRET_LEN
+        || strspn (text, "0123456789abcdefABCDEF") != 2 * TRUST_SECRET_LEN)
+        return err_fail (err, err_len, "lease secret %s must hold 64 hex digits", path);
+    for (size_t i = 0; i < TRUST_SECRET_LEN; i++) {
+        unsigned v;
+        sscanf (text + 2 * i, "%2x", &v);
+        secret[i] = (uint8_t) v;
+    }
+    return 0;
 }
 
 int trust_random (uint8_t *buf, size_t n)

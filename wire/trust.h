@@ -113,6 +113,12 @@ int trust_token (const uint8_t secret[TRUST_SECRET_LEN], const trust_lease_t *l,
 bool trust_token_ok (const uint8_t secret[TRUST_SECRET_LEN], const trust_lease_t *l,
                      const uint8_t *token, size_t len);
 
+/* Reads a lease secret written as 64 hex digits (a trailing newline
+ * allowed) from path, which must be a regular file no one else can read.
+ * 0, or -1 with a reason in err. */
+int trust_secret_load (const char *path, uint8_t secret[TRUST_SECRET_LEN], char *err,
+                       size_t err_len);
+
 /* n random bytes from the operating system's generator. Returns 0 or -1. */
 int trust_random (uint8_t *buf, size_t n);
 
