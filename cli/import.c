@@ -37,7 +37,8 @@ static void s_import_usage (FILE *out)
 {
     fprintf (out,
              "usage: resil import opendss --name NAME --srid N [--coord-unit U]\n"
-             "                            [--length-unit U] [--underground-default] MASTER.dss\n"
+             "                            [--length-unit U] [--underground-default]\n"
+             "                            [--allow-outside] MASTER.dss\n"
              "       resil import swmm --area NAME [--coord-unit U] [--offset X,Y]\n"
              "                         [--pump-map CSV] [--max-pump-distance M]\n"
              "                         [--length-unit U] [--length-column] [--drop-unmapped]\n"
@@ -250,7 +251,8 @@ static int s_import_opendss (int argc, char **argv)
         {"name", required_argument, NULL, 'n'},   {"srid", required_argument, NULL, 's'},
         {"coord-unit", required_argument, NULL, 'c'},
         {"length-unit", required_argument, NULL, 'l'},
-        {"underground-default", no_argument, NULL, 'u'}, COMMON_OPTS, {NULL, 0, NULL, 0}};
+        {"underground-default", no_argument, NULL, 'u'},
+        {"allow-outside", no_argument, NULL, 'O'}, COMMON_OPTS, {NULL, 0, NULL, 0}};
     common_t co = s_common_begin ();
     opendss_opts_t o;
     opendss_opts_defaults (&o);
@@ -279,6 +281,7 @@ static int s_import_opendss (int argc, char **argv)
                 return IMP_INPUT;
             break;
         case 'u': o.underground_default = 1; break;
+        case 'O': o.allow_outside = 1; break;
         }
     }
     if (c == OPT_STOP)

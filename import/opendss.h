@@ -37,6 +37,8 @@ typedef struct {
                                      Master ended with "Buscoords FILE" (for circuits whose
                                      Buscoords command sits in a separate run script); path
                                      relative to the working directory; NULL for none */
+    int allow_outside;            /* 1: Redirect/Compile/Buscoords may read files outside the
+                                     Master's folder; default 0 (refused, unread) */
 } opendss_opts_t;
 
 /* Fills opts with the defaults above. */

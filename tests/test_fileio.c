@@ -137,8 +137,18 @@ static void test_directory (void **state)
     assert_null (file_read (s_dir, &len, err, sizeof err));
     assert_int_equal (len, 42);
     char want[700];
-    snprintf (want, sizeof want, "cannot read %s: Is a directory", s_dir);
+    snprintf (want, sizeof want, "cannot read %s: not a regular file", s_dir);
     assert_string_equal (err, want);
+}
+
+/* A device is refused before a byte is read: /dev/zero would never end
+ * (issue 10: an OpenDSS Redirect to it grew the importer to 2.7 GB). */
+static void test_device (void **state)
+{
+    (void) state;
+    char err[512] = "";
+    assert_null (file_read ("/dev/zero", NULL, err, sizeof err));
+    assert_string_equal (err, "cannot read /dev/zero: not a regular file");
 }
 
 /* A short error buffer gets the start of the message, terminated. */
@@ -159,6 +169,7 @@ int main (void)
         cmocka_unit_test (test_text_with_nul),
         cmocka_unit_test (test_missing),
         cmocka_unit_test (test_directory),
+        cmocka_unit_test (test_device),
         cmocka_unit_test (test_short_err),
     };
     return cmocka_run_group_tests (tests, s_setup, s_teardown);

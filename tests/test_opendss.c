@@ -307,8 +307,12 @@ static void test_ieee123 (void **state)
             *p = '\\';
     fprintf (f, "Compile (%s)\nSolve\nBusCoords \"%s\"  ! load in bus coordinates\n", master, win);
     fclose (f);
+    /* The wrapper reads files outside its own tree: allowed explicitly. */
+    opendss_opts_t wo;
+    opendss_opts_defaults (&wo);
+    wo.allow_outside = 1;
     opendss_report_t r2;
-    a = opendss_import (wrap, NULL, &r2, err, sizeof err);
+    a = opendss_import (wrap, &wo, &r2, err, sizeof err);
     if (!a)
         fail_msg ("%s", err);
     assert_int_equal (r2.nodes, r.nodes);
@@ -651,6 +655,29 @@ static void test_bad_files (void **state)
 
     tmp_write (&t, "Master.dss", "New Circuit.T bus1=src\n#%$ garbage\n");
     expect_error (&t, "Master.dss:2:", "not an OpenDSS command");
+
+    /* Files outside the model's tree (its folder's parent) are refused unread (issue 10): a
+     * device that never ends, a system file whose first line must not be
+     * echoed, a coordinate file reached through "..". */
+    tmp_write (&t, "Master.dss", "New Circuit.T bus1=src\nRedirect /dev/zero\n");
+    expect_error (&t, "Master.dss:2:", "lies outside the model's folder");
+    tmp_write (&t, "Master.dss", "New Circuit.T bus1=src\nRedirect /etc/passwd\n");
+    expect_error (&t, "Master.dss:2:", "/etc/passwd lies outside the model's folder");
+    assert_null (strstr (err, "root:"));
+    tmp_write (&t, "Master.dss", "New Circuit.T bus1=src\nBuscoords ../../etc/hostname\n");
+    expect_error (&t, "Master.dss:2: buscoords:", "lies outside the model's folder");
+    /* Allowed outside, a device is still no file to read. */
+    {
+        char path[256];
+        snprintf (path, sizeof path, "%s/Master.dss", t.dir);
+        tmp_write (&t, "Master.dss", "New Circuit.T bus1=src\nRedirect /dev/zero\n");
+        opendss_opts_t o;
+        opendss_opts_defaults (&o);
+        o.allow_outside = 1;
+        opendss_report_t r;
+        assert_null (opendss_import_names (path, &o, &r, NULL, err, sizeof err));
+        assert_non_null (strstr (err, "not a regular file"));
+    }
 
     tmp_write (&t, "loop.dss", "! includes itself\nRedirect LOOP.DSS\n");
     tmp_write (&t, "Master.dss", "New Circuit.T bus1=src\nRedirect loop.dss\n");

@@ -8,6 +8,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
 
 char *file_read (const char *path, size_t *len_out, char *err, size_t err_len)
 {
@@ -16,9 +17,28 @@ char *file_read (const char *path, size_t *len_out, char *err, size_t err_len)
         err_set (err, err_len, "cannot open %s: %s", path, strerror (errno));
         return NULL;
     }
+    struct stat st;
+    if (fstat (fileno (f), &st) != 0 || !S_ISREG (st.st_mode)) {
+        fclose (f);
+        err_set (err, err_len, "cannot read %s: not a regular file", path);
+        return NULL;
+    }
+    if ((unsigned long long) st.st_size > FILE_READ_MAX) {
+        fclose (f);
+        err_set (err, err_len, "cannot read %s: %lld bytes, more than the %zu a file may have",
+                 path, (long long) st.st_size, FILE_READ_MAX);
+        return NULL;
+    }
     size_t cap = 1 << 16, len = 0;
     char *buf = malloc (cap);
     while (buf) {
+        if (len > FILE_READ_MAX) { /* it grew while being read */
+            free (buf);
+            fclose (f);
+            err_set (err, err_len, "cannot read %s: more than the %zu bytes a file may have",
+                     path, FILE_READ_MAX);
+            return NULL;
+        }
         size_t got = fread (buf + len, 1, cap - len - 1, f);
         len += got;
         if (got == 0)

@@ -7,11 +7,16 @@
 
 #include <stddef.h>
 
+/* The largest file file_read takes. */
+#define FILE_READ_MAX ((size_t) 1 << 30)
+
 /* Reads the file at path into a new NUL-terminated buffer (the caller owns
  * it and frees it with free). *len_out, when not NULL, gets the length
  * without the NUL. Returns NULL with "cannot open PATH: reason" or
- * "cannot read PATH: reason" in err. A file with a NUL byte is read as is:
- * callers that parse text check for one themselves. */
+ * "cannot read PATH: reason" in err; a device, a FIFO or a directory ("PATH
+ * is not a regular file") and a file over FILE_READ_MAX are refused before
+ * a byte is read. A file with a NUL byte is read as is: callers that parse
+ * text check for one themselves. */
 char *file_read (const char *path, size_t *len_out, char *err, size_t err_len);
 
 #endif

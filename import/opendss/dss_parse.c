@@ -11,6 +11,9 @@
 
 #include <ctype.h>
 #include <dirent.h>
+#include <errno.h>
+#include <limits.h>
+#include <stdbool.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -38,6 +41,8 @@ struct dss_reader_t {
     dss_param_t *params;
     size_t cap_params;
     char last_dir[4096];
+    char root[4096];  /* the entry file's folder, resolved: files must lie under it */
+    int allow_outside;
 };
 
 static void s_dirname (const char *path, char *out, size_t out_len)
@@ -78,7 +83,7 @@ static int s_open_frame (dss_reader_t *self, const char *path, char *err, size_t
     return 0;
 }
 
-dss_reader_t *dss_reader_new (const char *path, char *err, size_t err_len)
+dss_reader_t *dss_reader_new (const char *path, int allow_outside, char *err, size_t err_len)
 {
     if (!path || !*path) {
         err_set (err, err_len, "OpenDSS: no master file given");
@@ -89,11 +94,41 @@ dss_reader_t *dss_reader_new (const char *path, char *err, size_t err_len)
         err_set (err, err_len, "%s: out of memory", path);
         return NULL;
     }
+    self->allow_outside = allow_outside;
+    char real[PATH_MAX];
+    if (!realpath (path, real)) {
+        err_set (err, err_len, "cannot open %s: %s", path, strerror (errno));
+        dss_reader_destroy (&self);
+        return NULL;
+    }
+    /* The model's tree: the Master's folder and its parent, since models
+     * share files one level up (the IEEE test feeders of the OpenDSS
+     * distribution all Redirect ../IEEELineCodes.DSS). */
+    char dir[4096];
+    s_dirname (real, dir, sizeof dir);
+    s_dirname (dir, self->root, sizeof self->root);
     if (s_open_frame (self, path, err, err_len) != 0) {
         dss_reader_destroy (&self);
         return NULL;
     }
     return self;
+}
+
+int dss_reader_confine (const dss_reader_t *self, const char *path, char *err, size_t err_len)
+{
+    if (self->allow_outside)
+        return 0;
+    char real[PATH_MAX];
+    if (!realpath (path, real))
+        return err_fail (err, err_len, "cannot open %s: %s", path, strerror (errno));
+    size_t n = strlen (self->root);
+    bool inside = strcmp (self->root, "/") == 0
+                  || (strncmp (real, self->root, n) == 0 && real[n] == '/');
+    if (!inside)
+        return err_fail (err, err_len,
+                         "%s lies outside the model's folder %s (resil import opendss "
+                         "--allow-outside reads it anyway)", path, self->root);
+    return 0;
 }
 
 void dss_reader_destroy (dss_reader_t **self_p)
@@ -175,7 +210,8 @@ int dss_reader_push (dss_reader_t *self, const char *name, int at_line, char *er
                          "%s:%d: redirected file '%s' does not exist (looked for %s)", from,
                          at_line, name, path);
     char sub[4200];
-    if (s_open_frame (self, path, sub, sizeof sub) != 0)
+    if (dss_reader_confine (self, path, sub, sizeof sub) != 0
+        || s_open_frame (self, path, sub, sizeof sub) != 0)
         return err_fail (err, err_len, "%s:%d: %s", from, at_line, sub);
     return 0;
 }

@@ -42,9 +42,15 @@ typedef struct {
 
 typedef struct dss_reader_t dss_reader_t;
 
-/* Opens the entry file. Returns NULL with a message in err when it cannot be
- * read. Caller owns the result (dss_reader_destroy). */
-dss_reader_t *dss_reader_new (const char *path, char *err, size_t err_len);
+/* Opens the entry file. Every file read later (Redirect, Compile,
+ * Buscoords) must lie under the model's tree - the parent of the entry
+ * file's folder, symbolic links resolved - unless allow_outside. Returns NULL with a message in err when
+ * it cannot be read. Caller owns the result (dss_reader_destroy). */
+dss_reader_t *dss_reader_new (const char *path, int allow_outside, char *err, size_t err_len);
+
+/* 0 when the file at path may be read (dss_reader_new), else -1 naming
+ * the folder it lies outside; no byte of it is read either way. */
+int dss_reader_confine (const dss_reader_t *self, const char *path, char *err, size_t err_len);
 
 /* Frees the reader and every file it holds; sets *self_p to NULL. Safe on NULL. */
 void dss_reader_destroy (dss_reader_t **self_p);

@@ -183,6 +183,9 @@ static int s_buscoords (dss_model_t *m, dss_reader_t *rd, const dss_cmd_t *cmd, 
     if (dss_reader_resolve (rd, cmd->params[0].value, path, sizeof path) != 0)
         return err_fail (err, err_len, "%s:%d: %s: file '%s' does not exist (looked for %s)",
                          cmd->file, cmd->line, cmd->verb, cmd->params[0].value, path);
+    char why[4400];
+    if (dss_reader_confine (rd, path, why, sizeof why) != 0)
+        return err_fail (err, err_len, "%s:%d: %s: %s", cmd->file, cmd->line, cmd->verb, why);
     return dss_script_read_coords (m, path, err, err_len);
 }
 

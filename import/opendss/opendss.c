@@ -75,7 +75,7 @@ area_t *opendss_import_names (const char *master_path, const opendss_opts_t *opt
     memset (report, 0, sizeof *report);
     if (s_check_opts (opts, err, err_len) != 0)
         return NULL;
-    dss_reader_t *rd = dss_reader_new (master_path, err, err_len);
+    dss_reader_t *rd = dss_reader_new (master_path, opts->allow_outside, err, err_len);
     if (!rd)
         return NULL;
     dss_model_t m;
