@@ -65,8 +65,8 @@ static void s_find_unparsable (PGconn *conn, const char *path, const snapshot_t 
 /* Checks and stores one snapshot; *replaced is 1 when it replaced a stored
  * snapshot of the same time. */
 static int s_store_snapshot (PGconn *conn, const char *area_id, const char *srid,
-                           const char *path, const snapshot_t *s, int *replaced, char *err,
-                           size_t err_len)
+                           const char *box, const char *path, const snapshot_t *s,
+                           int *replaced, char *err, size_t err_len)
 {
     char *geoms = json_dumps (s->geoms, JSON_COMPACT);
     if (!geoms) {
@@ -79,17 +79,27 @@ static int s_store_snapshot (PGconn *conn, const char *area_id, const char *srid
         goto done;
 
     /* Validity is judged on the geometry as given, before any transform. */
-    const char *pc[1] = {geoms};
+    /* And it must come near the area: a polygon wholly outside the area's
+     * extent (box, WGS 84, with a margin) is most often one whose axes were
+     * swapped, [latitude, longitude] where GeoJSON has [longitude,
+     * latitude], which would otherwise count no customer without a word. */
+    const char *pc[2] = {geoms, box};
     PGresult *r = db_exec_params (
         conn,
         "WITH g AS (" GEOMS_4326 ") "
-        "SELECT k, CASE WHEN NOT ST_IsValid (g) THEN ST_IsValidReason (g) "
-        "  ELSE 'coordinates outside longitude [-180, 180] / latitude [-90, 90]: "
-        "GeoJSON must be WGS 84 (RFC 7946)' END "
-        "FROM g WHERE NOT ST_IsValid (g) OR ST_XMin (g) < -180 OR ST_XMax (g) > 180 "
-        "  OR ST_YMin (g) < -90 OR ST_YMax (g) > 90 "
+        "SELECT k, CASE WHEN ST_IsEmpty (g) THEN 'empty geometry: a polygon with no ring or "
+        "an empty ring' "
+        "  WHEN NOT ST_IsValid (g) THEN ST_IsValidReason (g) "
+        "  WHEN ST_XMin (g) < -180 OR ST_XMax (g) > 180 OR ST_YMin (g) < -90 OR ST_YMax (g) > 90 "
+        "  THEN 'coordinates outside longitude [-180, 180] / latitude [-90, 90]: "
+        "GeoJSON must be WGS 84 (RFC 7946)' "
+        "  ELSE 'lies wholly outside the study area''s extent (' || $2::text || '): GeoJSON "
+        "positions are [longitude, latitude]; are they swapped?' END "
+        "FROM g WHERE ST_IsEmpty (g) OR NOT ST_IsValid (g) OR ST_XMin (g) < -180 "
+        "  OR ST_XMax (g) > 180 OR ST_YMin (g) < -90 OR ST_YMax (g) > 90 "
+        "  OR ($2::text IS NOT NULL AND NOT ST_Intersects (g, ST_GeomFromText ($2::text, 4326))) "
         "ORDER BY k LIMIT 1",
-        1, pc, "check", reason, sizeof reason);
+        2, pc, "check", reason, sizeof reason);
     if (!r) {
         PGresult *rb = PQexec (conn, "ROLLBACK TO SAVEPOINT outages_snapshot");
         PQclear (rb);
@@ -592,10 +602,32 @@ static int s_open_area (PGconn *conn, const char *area_name, char *area_id, char
 
 /* Reads and stores each snapshot file in turn; two files with one time in
  * the same import are refused. */
+/* The area's extent in WGS 84 with half a degree around it, as WKT into
+ * box; "" when the area has no nodes. 0 / -1. */
+static int s_area_box (PGconn *conn, const char *area_id, const char *srid, char *box,
+                       size_t len, char *err, size_t err_len)
+{
+    const char *p[2] = {area_id, srid};
+    PGresult *r = db_exec_params (
+        conn,
+        "SELECT ST_AsText (ST_Expand (ST_Envelope (ST_Transform (ST_SetSRID ("
+        "  ST_Extent (geom)::geometry, $2::int), 4326)), 0.5)) "
+        "FROM resil.nodes WHERE area_id = $1::int",
+        2, p, "the area's extent", err, err_len);
+    if (!r)
+        return -1;
+    snprintf (box, len, "%s", PQntuples (r) && !PQgetisnull (r, 0, 0) ? PQgetvalue (r, 0, 0) : "");
+    PQclear (r);
+    return 0;
+}
+
 static int s_store_files (PGconn *conn, const char *area_id, const char *srid,
                           const char *const *paths, size_t n, outages_report_t *rep, char *err,
                           size_t err_len)
 {
+    char box[512];
+    if (s_area_box (conn, area_id, srid, box, sizeof box, err, err_len) != 0)
+        return -1;
     int64_t *times = malloc ((n ? n : 1) * sizeof *times);
     if (!times)
         return err_fail (err, err_len, "out of memory for %zu snapshot files", n);
@@ -618,7 +650,8 @@ static int s_store_files (PGconn *conn, const char *area_id, const char *srid,
         times[i] = s->ts;
         int replaced = 0;
         if (rc == 0)
-            rc = s_store_snapshot (conn, area_id, srid, paths[i], s, &replaced, err, err_len);
+            rc = s_store_snapshot (conn, area_id, srid, *box ? box : NULL, paths[i], s, &replaced,
+                                   err, err_len);
         if (rc == 0) {
             rep->n_files++;
             rep->n_features += json_array_size (s->geoms);

@@ -5,6 +5,8 @@
  * database layer to hand to PostGIS.
  */
 #include "snapshot.h"
+
+#include "fileio.h"
 #include "errmsg.h"
 #include "utc.h"
 
@@ -133,8 +135,16 @@ static int s_read_features (const json_t *root, const char *path, snapshot_t *s,
 
 snapshot_t *snapshot_read (const char *path, char *err, size_t err_len)
 {
+    /* Through file_read (regular files, bounded size), and a key given
+     * twice in one object - two "timestamp"s, say - is an error, not the
+     * last one silently winning. */
+    size_t len = 0;
+    char *text = file_read (path, &len, err, err_len);
+    if (!text)
+        return NULL;
     json_error_t je;
-    json_t *root = json_load_file (path, 0, &je);
+    json_t *root = json_loadb (text, len, JSON_REJECT_DUPLICATES, &je);
+    free (text);
     if (!root) {
         if (je.line > 0)
             err_set (err, err_len, "%s: line %d column %d: %s", path, je.line, je.column,

@@ -469,6 +469,27 @@ static void test_other_bad_files_refused (void **state)
     expect_refused (path, "feature 0", "longitude");
     free (utm);
 
+    /* Latitude and longitude swapped: in range, but nowhere near the area
+     * (issue 10). */
+    const char *sw[] = {a, "{\"type\": \"Polygon\", \"coordinates\": [[[42.30, -83.10], "
+                           "[42.31, -83.10], [42.31, -83.09], [42.30, -83.09], [42.30, -83.10]]]}",
+                        NULL};
+    write_snapshot (path, sizeof path, "swap_20230825T0400Z.geojson", NULL, sw);
+    expect_refused (path, "feature 1", "are they swapped?");
+
+    /* An empty ring. */
+    const char *em[] = {a, "{\"type\": \"Polygon\", \"coordinates\": [[]]}", NULL};
+    write_snapshot (path, sizeof path, "empty_20230825T0400Z.geojson", NULL, em);
+    expect_refused (path, "feature 1", "empty");
+
+    /* Two "timestamp" members: an error, not the last one winning. */
+    snprintf (path, sizeof path, "%s/twice.geojson", s_dir);
+    f = fopen (path, "w");
+    fprintf (f, "{\"type\": \"FeatureCollection\", \"timestamp\": \"2023-08-25T05:00:00Z\", "
+                "\"timestamp\": \"2023-08-25T06:00:00Z\", \"features\": []}");
+    fclose (f);
+    expect_refused (path, "duplicate object key", NULL);
+
     /* No time anywhere. */
     const char *g[] = {a, NULL};
     write_snapshot (path, sizeof path, "notime.geojson", NULL, g);
