@@ -25,11 +25,7 @@ event=$("$bin/bench_engine" --strongest)
 work=$(mktemp -d /tmp/resil-load-XXXXXX)
 trap 'rm -rf "$work"' EXIT
 spec=$work/study.json
-cat >"$spec" <<JSON
-{"name": "bench-collector", "seed": 1, "episodes": $episodes, "unit_episodes": 10,
- "area": {"generator": "synthetic", "preset": "city", "seed": 7},
- "events": ["$event"], "configs": [{"name": "reference"}]}
-JSON
+city_study "$spec" bench-collector "$episodes"
 
 
 # ---- record --------------------------------------------------------------
@@ -80,7 +76,7 @@ replay_once() { # collectors -> episodes_per_s
   "$bin/bench_collector_load" replay --in "$rec" "${to[@]}" >/dev/null
   wait "$b" || true
   wait "${cs[@]}" 2>/dev/null || true
-  psql "$ci" -tAc "SELECT round((count(*) / greatest(extract(epoch FROM max(stored_at) - min(stored_at)), 1e-3))::numeric, 0) || ' ' || count(*) FROM resil.episodes"
+  echo "$(steady_rate "$ci") $(psql "$ci" -tAc "SELECT count(*) FROM resil.episodes")"
 }
 
 

@@ -17,11 +17,7 @@ event=$("$bin/bench_engine" --strongest)
 work=$(mktemp -d /tmp/resil-loss-XXXXXX)
 pids=()
 trap 'kill "${pids[@]}" 2>/dev/null || true; rm -rf "$work"' EXIT
-cat >"$work/study.json" <<JSON
-{"name": "bench-collector-loss", "seed": 1, "episodes": $episodes, "unit_episodes": 10,
- "area": {"generator": "synthetic", "preset": "city", "seed": 7},
- "events": ["$event"], "configs": [{"name": "reference"}]}
-JSON
+city_study "$work/study.json" bench-collector-loss "$episodes"
 port=$(free_port)
 db=resil_loss_$$
 ci=$(fresh_db "$base" "$db")

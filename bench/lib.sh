@@ -8,6 +8,14 @@
 #                     refuse to bind one in use, which a run then reports)
 #   median            the median of the numbers on stdin, one a line
 #   proc_kb PID FIELD a /proc/PID/status field in kB (VmRSS, VmHWM), or ""
+#   steady_rate CONNINFO
+#                     episodes/s stored between the first and the last committed
+#                     batch, the first batch's own episodes left out (they were
+#                     computed before the span begins)
+#   city_study FILE NAME EPISODES [CONFIG_JSON]
+#                     writes the benchmarks' study: the city area (seed 7),
+#                     the strongest bundled event, units of 10 episodes, one
+#                     configuration (default the reference)
 here=$(cd "$(dirname "${BASH_SOURCE[1]}")/.." && pwd)
 bin=${RESIL_BIN:-$here/build/bin}
 # Notices ("database ... does not exist, skipping") are not results.
@@ -29,3 +37,19 @@ free_port() { echo $((20000 + RANDOM % 20000)); }
 median() { sort -n | awk '{a[NR]=$1} END {print (NR % 2) ? a[(NR + 1) / 2] : (a[NR / 2] + a[NR / 2 + 1]) / 2}'; }
 
 proc_kb() { awk -v k="$2:" '$1 == k {print $2}' "/proc/$1/status" 2>/dev/null || true; }
+
+steady_rate() {
+  psql "$1" -tAc "WITH t AS (SELECT min (stored_at) AS t0, max (stored_at) AS t1 FROM resil.episodes)
+    SELECT round ((count(*) FILTER (WHERE e.stored_at > t.t0)
+                   / greatest (extract (epoch FROM t.t1 - t.t0), 1e-3))::numeric, 1)
+    FROM resil.episodes e, t GROUP BY t.t0, t.t1"
+}
+
+city_study() {
+  local config=${4:-'{"name": "reference"}'}
+  cat >"$1" <<JSON
+{"name": "$2", "seed": 1, "episodes": $3, "unit_episodes": 10,
+ "area": {"generator": "synthetic", "preset": "city", "seed": 7},
+ "events": ["$("$bin/bench_engine" --strongest)"], "configs": [$config]}
+JSON
+}

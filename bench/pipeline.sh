@@ -19,11 +19,7 @@ config='{"name": "reference"}'
 base=$(bench_cluster)
 event=$("$bin/bench_engine" --strongest)
 spec=$(mktemp /tmp/resil-bench-XXXXXX.json)
-cat >"$spec" <<JSON
-{"name": "bench-pipeline", "seed": 1, "episodes": $episodes, "unit_episodes": 10,
- "area": {"generator": "synthetic", "preset": "city", "seed": 7},
- "events": ["$event"], "configs": [$config]}
-JSON
+city_study "$spec" bench-pipeline "$episodes" "$config"
 
 run_once() { # workers -> "episodes_per_s wall_seconds peak_kb"
   local n=$1 port db
@@ -42,11 +38,11 @@ run_once() { # workers -> "episodes_per_s wall_seconds peak_kb"
   done
   wait "$b"; t1=$(date +%s.%N)
   wait "$c" "${wp[@]}" 2>/dev/null || true
-  # Steady-state rate: episodes over the span between the first and the last
-  # stored batch, so study setup (generation, storing the area, blob fetch)
-  # is not counted; the wall time including it is reported too.
+  # Steady-state rate (steady_rate): study setup (generation, storing the
+  # area, blob fetch) is not counted; the wall time including it is
+  # reported too.
   local rate
-  rate=$(psql "$ci" -tAc "SELECT round((count(*) / greatest(extract(epoch FROM max(stored_at) - min(stored_at)), 1e-3))::numeric, 1) FROM resil.episodes")
+  rate=$(steady_rate "$ci")
   drop_db "$base" "$db"
   echo "$rate $(awk "BEGIN {print $t1 - $t0}") $peak"
 }

@@ -367,12 +367,11 @@ static int s_broker_prepare (broker_t *self)
  * (a second Hello on its socket: a new session) keeps its slot, but the
  * units of its old session go back on the queue. */
 /* Drops a message its sender may not send (the wrong role, a unit it does
- * not hold): counted, and logged the first times and then at every power
- * of two, so that a flood of forgeries cannot flood the log. */
+ * not hold): counted, and logged as log_sampled says. */
 static void s_refuse (broker_t *self, const char *who, const char *what, const char *why)
 {
     uint64_t n = ++self->refused;
-    if (n <= 16 || (n & (n - 1)) == 0)
+    if (log_sampled (n))
         log_warn ("message refused", "peer=%s body=%s reason=\"%s\" refused=%" PRIu64, who,
                   what, why, n);
 }

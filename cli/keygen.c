@@ -9,7 +9,6 @@
 
 #include <getopt.h>
 #include <stdio.h>
-#include <string.h>
 
 static void s_usage (FILE *out)
 {
@@ -46,10 +45,7 @@ int cmd_keygen (int argc, char **argv)
         return 1;
     }
     const char *role_name = argv[optind];
-    trust_role_t role = TRUST_ROLE_NONE;
-    for (int r = TRUST_ROLE_BROKER; r <= TRUST_ROLE_WORKER; r++)
-        if (strcmp (role_name, trust_role_name ((trust_role_t) r)) == 0)
-            role = (trust_role_t) r;
+    trust_role_t role = trust_role_from_name (role_name);
     if (role == TRUST_ROLE_NONE) {
         fprintf (stderr, "resil keygen: role must be broker, collector or worker, got '%s'\n",
                  role_name);

@@ -349,15 +349,20 @@ static int s_store_all (collector_t *self)
 }
 
 /* Receives one message from sock and decodes its last frame (a DEALER's
- * or PULL's message is the envelope alone). NULL when nothing came or,
- * after logging what on a refusal, when it is not a valid envelope. */
-static Resil__Envelope *s_recv_env (zsock_t *sock, const char *what)
+ * or PULL's message is the envelope alone); when role is not NULL, the
+ * sender's role and key as trust_peer reads them off the frame. NULL when
+ * nothing came or, after logging what on a refusal, when it is not a valid
+ * envelope. */
+static Resil__Envelope *s_recv_env (collector_t *self, zsock_t *sock, const char *what,
+                                    trust_role_t *role, char *key)
 {
     zmsg_t *msg = zmsg_recv (sock);
     if (!msg)
         return NULL;
     char err[256];
     zframe_t *frame = zmsg_last (msg);
+    if (role)
+        *role = trust_peer (self->trust, frame, key);
     Resil__Envelope *env = frame ? wire_unpack (frame, err, sizeof err) : NULL;
     if (!frame)
         err_set (err, sizeof err, "empty message");
@@ -367,13 +372,12 @@ static Resil__Envelope *s_recv_env (zsock_t *sock, const char *what)
     return env;
 }
 
-/* Drops a result the collector may not store, counted and logged the first
- * times and then at every power of two (a flood of forgeries must not
- * flood the log). */
+/* Drops a result the collector may not store: counted, and logged as
+ * log_sampled says. */
 static void s_refuse (collector_t *self, const Resil__UnitResult *ur, const char *why)
 {
     uint64_t n = ++self->refused;
-    if (n <= 16 || (n & (n - 1)) == 0)
+    if (log_sampled (n))
         log_warn ("result refused", "reason=\"%s\" unit=%llu worker=%s refused=%llu", why,
                   ur ? (unsigned long long) ur->unit_id : 0ULL,
                   ur && ur->worker ? ur->worker : "", (unsigned long long) n);
@@ -400,19 +404,11 @@ static const char *s_check_lease (const collector_t *self, const Resil__UnitResu
 
 static void s_on_result (collector_t *self)
 {
-    zmsg_t *msg = zmsg_recv (self->pull);
-    if (!msg)
-        return;
-    zframe_t *frame = zmsg_last (msg);
     char key[TRUST_KEY_TXT + 1];
-    trust_role_t role = trust_peer (self->trust, frame, key);
-    char err[256] = "empty message";
-    Resil__Envelope *env = frame ? wire_unpack (frame, err, sizeof err) : NULL;
-    zmsg_destroy (&msg);
-    if (!env) {
-        log_warn ("result dropped", "reason=\"%s\"", err);
+    trust_role_t role;
+    Resil__Envelope *env = s_recv_env (self, self->pull, "result dropped", &role, key);
+    if (!env)
         return;
-    }
     const Resil__UnitResult *ur = env->body_case == RESIL__ENVELOPE__BODY_RESULT ? env->result
                                                                                 : NULL;
     const char *why = NULL;
@@ -473,7 +469,7 @@ static void s_on_finalize (collector_t *self, const Resil__Finalize *f)
 /* Handles one broker message. Returns 1 on Bye, else 0. */
 static int s_on_broker (collector_t *self)
 {
-    Resil__Envelope *env = s_recv_env (self->dealer, "broker message dropped");
+    Resil__Envelope *env = s_recv_env (self, self->dealer, "broker message dropped", NULL, NULL);
     if (!env)
         return 0;
     /* Any valid message proves the broker alive. */

@@ -22,4 +22,13 @@ void log_msg (log_level_t level, const char *msg, const char *fmt, ...)
 #define log_error(msg, ...) log_msg (RLOG_ERROR, msg, __VA_ARGS__)
 #define log_debug(msg, ...) log_msg (RLOG_DEBUG, msg, __VA_ARGS__)
 
+/* Whether the n-th (1-based) occurrence of an event that may repeat without
+ * bound (a refused forgery, say) is worth a log line: the first 16, then
+ * every power of two, so that a flood of them cannot flood the log while
+ * the running count still shows. */
+static inline int log_sampled (unsigned long long n)
+{
+    return n <= 16 || (n & (n - 1)) == 0;
+}
+
 #endif

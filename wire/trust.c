@@ -37,7 +37,7 @@ const char *trust_role_name (trust_role_t role)
                                                                          : "none";
 }
 
-static trust_role_t s_role_of (const char *name)
+trust_role_t trust_role_from_name (const char *name)
 {
     for (int r = TRUST_ROLE_BROKER; r <= TRUST_ROLE_WORKER; r++)
         if (name && strcmp (name, s_role_names[r]) == 0)
@@ -103,7 +103,7 @@ trust_t *trust_new (const trust_args_t *args, trust_role_t self_role, char *err,
                  "NAME.key_secret file, not the public NAME.key", args->cert);
         goto fail;
     }
-    trust_role_t got = s_role_of (zcert_meta (self->cert, TRUST_META_ROLE));
+    trust_role_t got = trust_role_from_name (zcert_meta (self->cert, TRUST_META_ROLE));
     if (got != self_role) {
         err_set (err, err_len, "certificate %s is for role \"%s\", this program is a %s",
                  args->cert, zcert_meta (self->cert, TRUST_META_ROLE)
@@ -258,7 +258,7 @@ trust_role_t trust_peer (const trust_t *self, zframe_t *frame, char *key)
     if (!id || strlen (id) != TRUST_KEY_TXT)
         return TRUST_ROLE_NONE;
     memcpy (key, id, TRUST_KEY_TXT + 1);
-    return s_role_of (zframe_meta (frame, TRUST_META_ROLE));
+    return trust_role_from_name (zframe_meta (frame, TRUST_META_ROLE));
 }
 
 /* ---- Lease tokens -------------------------------------------------------- */

@@ -96,6 +96,9 @@ trust_role_t trust_peer (const trust_t *self, zframe_t *frame, char *key);
 
 /* The role's name ("broker", ...; "none", "any"). */
 const char *trust_role_name (trust_role_t role);
+/* The role a certificate names: "broker", "collector" or "worker";
+ * TRUST_ROLE_NONE for anything else (NULL included). */
+trust_role_t trust_role_from_name (const char *name);
 
 /* What a lease token binds. */
 typedef struct {

@@ -132,20 +132,20 @@ static void s_send_credit (worker_t *self, uint64_t unit_id)
 
 /* Reports a unit the worker cannot run, then returns its credit: the
  * worker no longer holds it either way. */
-static void s_send_unit_error (worker_t *self, const unit_t *u, uint32_t code,
+static void s_send_unit_error (worker_t *self, uint64_t unit_id, uint32_t code,
                              const char *reason)
 {
-    log_warn ("unit refused", "unit=%" PRIu64 " code=%u reason=\"%s\"", u->unit_id,
+    log_warn ("unit refused", "unit=%" PRIu64 " code=%u reason=\"%s\"", unit_id,
               code, reason);
     Resil__Error e = RESIL__ERROR__INIT;
     e.code = code;
     e.reason = wire_str (reason);
-    e.unit_id = u->unit_id;
+    e.unit_id = unit_id;
     Resil__Envelope env = RESIL__ENVELOPE__INIT;
     env.body_case = RESIL__ENVELOPE__BODY_ERROR;
     env.error = &e;
     s_send_broker (self, &env);
-    s_send_credit (self, u->unit_id);
+    s_send_credit (self, unit_id);
 }
 
 static void s_send_heartbeat (worker_t *self)
@@ -317,7 +317,7 @@ static void s_on_work (worker_t *self, const Resil__WorkUnit *w)
         u.token_len = sizeof u.token;
     }
     if (s_queue_push (self, &u) != 0)
-        s_send_unit_error (self, &u, WIRE_ERR_UNIT, "worker out of memory");
+        s_send_unit_error (self, u.unit_id, WIRE_ERR_UNIT, "worker out of memory");
 }
 
 /* A fresh session: new units will come, the old ones will be reissued. */
@@ -416,11 +416,11 @@ static bool s_head_ready (const worker_t *self)
 static void s_start_unit (worker_t *self, const unit_t *u)
 {
     if (!self->have_study || u->hash_len != 32 || memcmp (u->hash, self->hash, 32) != 0) {
-        s_send_unit_error (self, u, WIRE_ERR_UNIT, "unit for an unknown blob hash");
+        s_send_unit_error (self, u->unit_id, WIRE_ERR_UNIT, "unit for an unknown blob hash");
         return;
     }
     if (!sinks_get (self->sinks, u->collector, u->collector_key)) {
-        s_send_unit_error (self, u, WIRE_ERR_UNIT,
+        s_send_unit_error (self, u->unit_id, WIRE_ERR_UNIT,
                            *u->collector ? "cannot connect to the unit's collector"
                                          : "the unit names no collector");
         return;
@@ -436,7 +436,7 @@ static void s_start_unit (worker_t *self, const unit_t *u)
     memcpy (ru.token, u->token, sizeof ru.token);
     ru.token_len = u->token_len;
     if (runner_send_unit (self->runner, &ru) != 0) {
-        s_send_unit_error (self, u, WIRE_ERR_ENGINE, "cannot reach the compute thread");
+        s_send_unit_error (self, u->unit_id, WIRE_ERR_ENGINE, "cannot reach the compute thread");
         return;
     }
     self->runner_busy = true;
@@ -466,10 +466,7 @@ static void s_on_runner (worker_t *self)
         return;
     }
     if (!r.ok) {
-        unit_t u;
-        memset (&u, 0, sizeof u);
-        u.unit_id = r.unit_id;
-        s_send_unit_error (self, &u, r.code, r.reason);
+        s_send_unit_error (self, r.unit_id, r.code, r.reason);
         return;
     }
     if (result && zframe_size (result) > WIRE_MAX_RESULT) {
@@ -478,10 +475,7 @@ static void s_on_runner (worker_t *self)
                   "the unit's result is %zu bytes, over the %d-byte limit of a result: give "
                   "the study a smaller unit_episodes", zframe_size (result), WIRE_MAX_RESULT);
         zframe_destroy (&result);
-        unit_t u;
-        memset (&u, 0, sizeof u);
-        u.unit_id = r.unit_id;
-        s_send_unit_error (self, &u, WIRE_ERR_ENGINE, why);
+        s_send_unit_error (self, r.unit_id, WIRE_ERR_ENGINE, why);
         return;
     }
     zsock_t *push = sinks_get (self->sinks, self->running_ep, self->running_key);
