@@ -11,6 +11,7 @@ endif()
 option(RESIL_ASAN "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(RESIL_TSAN "Build with ThreadSanitizer" OFF)
 option(RESIL_WERROR "Treat warnings as errors" OFF)
+option(RESIL_FUZZ "Build the libFuzzer harnesses (tests/fuzz; clang only)" OFF)
 
 add_compile_options(-Wall -Wextra -Wshadow -Wstrict-prototypes -Wmissing-prototypes
   -Wformat=2 -Wcast-qual -Wvla -Wno-unused-parameter)
@@ -30,6 +31,19 @@ if(RESIL_ASAN)
   # -fno-sanitize-recover UBSan prints and carries on, and the test passes.
   add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=undefined
     -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+if(RESIL_FUZZ)
+  if(NOT CMAKE_C_COMPILER_ID MATCHES "Clang")
+    message(FATAL_ERROR "RESIL_FUZZ needs clang (CC=clang): libFuzzer is part of it")
+  endif()
+  if(RESIL_TSAN OR RESIL_ASAN)
+    message(FATAL_ERROR "RESIL_FUZZ brings its own sanitizers; leave RESIL_ASAN/RESIL_TSAN off")
+  endif()
+  # Warnings are checked in the GCC build (scripts/test.sh); clang's
+  # -Wcast-qual also flags protobuf-c's generated initialisers.
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined
+    -fno-sanitize-recover=undefined -fno-omit-frame-pointer -Wno-cast-qual)
   add_link_options(-fsanitize=address,undefined)
 endif()
 if(RESIL_TSAN)

@@ -5,6 +5,7 @@
 #include "log.h"
 
 #include <errno.h>
+#include <getopt.h>
 #include <limits.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -142,4 +143,30 @@ int cli_conninfo (const char *db, const char *data, char *buf, size_t len)
         return 0;
     }
     return s_local_db (data ? data : "var/pg", buf, len);
+}
+
+int cli_db_options (int argc, char **argv, int n_operands, void (*usage) (FILE *out),
+                    const char **db, const char **data)
+{
+    static struct option opts[] = {{"db", required_argument, NULL, 'd'},
+                                   {"data", required_argument, NULL, 'D'},
+                                   {"help", no_argument, NULL, 'h'},
+                                   {NULL, 0, NULL, 0}};
+    *db = NULL;
+    *data = getenv ("RESIL_DATA");
+    int c;
+    optind = 1;
+    while ((c = getopt_long (argc, argv, "", opts, NULL)) != -1) {
+        switch (c) {
+        case 'd': *db = optarg; break;
+        case 'D': *data = optarg; break;
+        case 'h': usage (stdout); return 0;
+        default: usage (stderr); return 1;
+        }
+    }
+    if (argc - optind != n_operands) {
+        usage (stderr);
+        return 1;
+    }
+    return -1;
 }

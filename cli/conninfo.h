@@ -9,10 +9,19 @@
 #define RESIL_CLI_CONNINFO_H
 
 #include <stddef.h>
+#include <stdio.h>
 
 /* The conninfo `resil run` would use: db when given, else the project's
  * local cluster under data (default var/pg; started or reused). 0, or -1
  * with the reason already on stderr. */
 int cli_conninfo (const char *db, const char *data, char *buf, size_t len);
+
+/* Parses the options of a command that takes only --db CONNINFO and
+ * --data DIR (default $RESIL_DATA) and --help, and n_operands operands
+ * after them (argv[0] is the command). Sets *db and *data. Returns -1 when
+ * they are good, else the exit code: 0 after --help, 1 on bad usage (usage
+ * printed to stdout or stderr). */
+int cli_db_options (int argc, char **argv, int n_operands, void (*usage) (FILE *out),
+                    const char **db, const char **data);
 
 #endif

@@ -5,6 +5,7 @@
  *   resil import opendss|swmm|weather|outages|survey ...   (cli/import.c)
  *   resil synth outages ...                                (cli/synth_cmd.c)
  *   resil keygen ROLE NAME...                              (cli/keygen.c)
+ *   resil migrate | resil roles ...                        (cli/dbadmin.c)
  *
  * Validates the study, makes sure a database is there (a project-owned local
  * PostgreSQL/PostGIS cluster when --db is not given), starts a broker and,
@@ -17,6 +18,7 @@
 #include "collector.h"
 #include "conninfo.h"
 #include "db.h"
+#include "dbadmin.h"
 #include "import.h"
 #include "keygen.h"
 #include "log.h"
@@ -45,6 +47,8 @@ static void s_usage (FILE *out)
              "       resil import opendss|swmm|weather|outages|survey ... (resil import --help)\n"
              "       resil synth outages --out DIR [--preset P] [--seed N] ... (resil synth --help)\n"
              "       resil keygen [--dir DIR] broker|collector|worker NAME... (resil keygen --help)\n"
+             "       resil migrate [--db CONNINFO]                  (resil migrate --help)\n"
+             "       resil roles [--db CONNINFO] [--writer NAME]... [--analyst NAME]... (--help)\n"
              "       resil --help | --version\n"
              "\n"
              "Runs a study end to end on this machine: broker, N workers and a\n"
@@ -354,28 +358,13 @@ static int s_cmd_run (int argc, char **argv)
 /* resil report: the summary table of a stored study, same bytes as run. */
 static int s_cmd_report (int argc, char **argv)
 {
-    static struct option opts[] = {{"db", required_argument, NULL, 'd'},
-                                   {"data", required_argument, NULL, 'D'},
-                                   {"help", no_argument, NULL, 'h'},
-                                   {NULL, 0, NULL, 0}};
-    const char *db = NULL, *data = getenv ("RESIL_DATA");
-    int c;
-    optind = 1;
-    while ((c = getopt_long (argc, argv, "", opts, NULL)) != -1) {
-        switch (c) {
-        case 'd': db = optarg; break;
-        case 'D': data = optarg; break;
-        case 'h': s_usage (stdout); return EXIT_OK;
-        default: s_usage (stderr); return EXIT_USAGE;
-        }
-    }
-    if (optind != argc - 1) {
-        s_usage (stderr);
-        return EXIT_USAGE;
-    }
+    const char *db, *data;
+    int opt = cli_db_options (argc, argv, 1, s_usage, &db, &data);
+    if (opt >= 0)
+        return opt;
     study_t study = {0};
     char conninfo[4096];
-    int rc = s_load_study (argv[optind], db, data, &study, conninfo, sizeof conninfo);
+    int rc = s_load_study (argv[argc - 1], db, data, &study, conninfo, sizeof conninfo);
     if (rc != EXIT_OK)
         return rc;
     rc = s_print_summary (conninfo, study.id, "");
@@ -408,6 +397,10 @@ int main (int argc, char **argv)
         return cmd_synth (argc - 1, argv + 1);
     if (!strcmp (argv[1], "keygen"))
         return cmd_keygen (argc - 1, argv + 1);
+    if (!strcmp (argv[1], "migrate"))
+        return cmd_migrate (argc - 1, argv + 1);
+    if (!strcmp (argv[1], "roles"))
+        return cmd_roles (argc - 1, argv + 1);
     fprintf (stderr, "resil: unknown command '%s' (try resil --help)\n", argv[1]);
     return EXIT_USAGE;
 }

@@ -15,6 +15,7 @@
 #include "errmsg.h"
 
 #include <ctype.h>
+#include <stdbool.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -103,8 +104,10 @@ static int s_list_migrations (migration_t **out, size_t *n_out, char *err, size_
 /* Applies one migration unless resil.schema_migrations has its version:
  * its text and its row in one transaction, so a failed one leaves no trace
  * and is tried again on the next start. */
-static int s_apply_migration (PGconn *conn, const migration_t *m, char *err, size_t err_len)
+static int s_apply_migration (PGconn *conn, const migration_t *m, int *applied, char *err,
+                              size_t err_len)
 {
+    *applied = 0;
     char ver[16], step[320];
     snprintf (ver, sizeof ver, "%d", m->version);
     const char *p1[1] = {ver};
@@ -131,11 +134,86 @@ static int s_apply_migration (PGconn *conn, const migration_t *m, char *err, siz
         rc = db_exec_cmd (conn, "COMMIT", step, err, err_len);
     if (rc != 0)
         db_rollback (conn);
+    else
+        *applied = 1;
     return rc;
 }
 
-int db_migrate (PGconn *conn, char *err, size_t err_len)
+/* Marks in pending[i] whether list[i] is not yet recorded: all of them when
+ * the database has no resil.schema_migrations. Reads only, so any login may
+ * ask. Returns the number pending, or -1. */
+static int s_pending (PGconn *conn, const migration_t *list, size_t n, bool *pending, char *err,
+                      size_t err_len)
 {
+    PGresult *r = db_exec_params (conn, "SELECT to_regclass ('resil.schema_migrations') IS NOT NULL",
+                                  0, NULL, "migrations: looking for resil.schema_migrations", err,
+                                  err_len);
+    if (!r)
+        return -1;
+    bool exists = PQgetvalue (r, 0, 0)[0] == 't';
+    PQclear (r);
+    for (size_t i = 0; i < n; i++)
+        pending[i] = true;
+    if (exists) {
+        r = db_exec_params (conn, "SELECT version FROM resil.schema_migrations", 0, NULL,
+                            "migrations: reading resil.schema_migrations", err, err_len);
+        if (!r)
+            return -1;
+        for (int row = 0; row < PQntuples (r); row++) {
+            long v = strtol (PQgetvalue (r, row, 0), NULL, 10);
+            for (size_t i = 0; i < n; i++)
+                if (list[i].version == v)
+                    pending[i] = false;
+        }
+        PQclear (r);
+    }
+    int count = 0;
+    for (size_t i = 0; i < n; i++)
+        count += pending[i];
+    return count;
+}
+
+/* Whether this login may apply migrations: it owns (or is a member of the
+ * owner of) schema resil, or, before there is one, may create schemas in
+ * the database. When not, err names the first pending migration and who
+ * may apply it. 0 / -1. */
+static int s_may_migrate (PGconn *conn, const char *first, char *err, size_t err_len)
+{
+    PGresult *r = db_exec_params (
+        conn,
+        "SELECT current_user, coalesce ((SELECT pg_has_role (nspowner, 'USAGE')"
+        " FROM pg_namespace WHERE nspname = 'resil'),"
+        " has_database_privilege (current_database (), 'CREATE')),"
+        " (SELECT pg_get_userbyid (nspowner) FROM pg_namespace WHERE nspname = 'resil')",
+        0, NULL, "migrations: checking the login's rights", err, err_len);
+    if (!r)
+        return -1;
+    int rc = 0;
+    if (PQgetvalue (r, 0, 1)[0] != 't') {
+        if (PQgetisnull (r, 0, 2))
+            err_set (err, err_len,
+                     "migrations: the database has no resil schema and login '%s' may not create "
+                     "one; apply the migrations as the database's owner: resil migrate --db "
+                     "OWNER_CONNINFO",
+                     PQgetvalue (r, 0, 0));
+        else
+            err_set (err, err_len,
+                     "migrations: the schema needs migration %s and login '%s' does not own "
+                     "schema resil (owner '%s'); apply it as the owner: resil migrate --db "
+                     "OWNER_CONNINFO",
+                     first, PQgetvalue (r, 0, 0), PQgetvalue (r, 0, 2));
+        rc = -1;
+    }
+    PQclear (r);
+    return rc;
+}
+
+int db_migrate_report (PGconn *conn, int *n_applied, int *version, char *err, size_t err_len)
+{
+    if (n_applied)
+        *n_applied = 0;
+    if (version)
+        *version = 0;
     if (!conn) {
         err_set (err, err_len, "migrations: no database connection");
         return -1;
@@ -148,28 +226,75 @@ int db_migrate (PGconn *conn, char *err, size_t err_len)
         free (list);
         return err_fail (err, err_len, "migrations: none built in (schemas/NNN_*.sql)");
     }
+    bool *pending = calloc (n, sizeof *pending);
+    if (!pending) {
+        free (list);
+        return err_fail (err, err_len, "migrations: out of memory");
+    }
+    /* Up to date is the common case of every program start, and the only
+     * one a writer or analyst login meets: it reads and changes nothing. */
+    int n_pending = s_pending (conn, list, n, pending, err, err_len);
+    size_t first = 0;
+    while (first < n && n_pending > 0 && !pending[first])
+        first++;
+    int rc = n_pending < 0 ? -1 : 0;
+    if (n_pending > 0)
+        rc = s_may_migrate (conn, list[first].schema->name, err, err_len);
+    if (rc != 0 || n_pending == 0) {
+        if (rc == 0 && version)
+            *version = list[n - 1].version;
+        free (pending);
+        free (list);
+        return rc;
+    }
     char cls[16], key[16];
     snprintf (cls, sizeof cls, "%d", DB_LOCK_CLASS);
     snprintf (key, sizeof key, "%d", DB_LOCK_MIGRATE);
     const char *lk[2] = {cls, key};
     if (db_exec_params_cmd (conn, "SELECT pg_advisory_lock ($1::int, $2::int)", 2, lk,
                             "migrations: taking the advisory lock", err, err_len) != 0) {
+        free (pending);
         free (list);
         return -1;
     }
     /* The bookkeeping table itself is created outside the numbered files
      * so that the first migration can be recorded like any other. */
-    int rc = db_exec_cmd (conn,
-                          "CREATE SCHEMA IF NOT EXISTS resil; "
-                          "CREATE TABLE IF NOT EXISTS resil.schema_migrations ("
-                          " version integer PRIMARY KEY, name text NOT NULL,"
-                          " applied_at timestamptz NOT NULL DEFAULT now())",
-                          "migrations: creating resil.schema_migrations", err, err_len);
-    for (size_t i = 0; rc == 0 && i < n; i++)
-        rc = s_apply_migration (conn, &list[i], err, err_len);
+    rc = db_exec_cmd (conn,
+                      "CREATE SCHEMA IF NOT EXISTS resil; "
+                      "CREATE TABLE IF NOT EXISTS resil.schema_migrations ("
+                      " version integer PRIMARY KEY, name text NOT NULL,"
+                      " applied_at timestamptz NOT NULL DEFAULT now())",
+                      "migrations: creating resil.schema_migrations", err, err_len);
+    /* Each is checked again under the lock: another program may have
+     * applied it meanwhile. */
+    int n_done = 0;
+    for (size_t i = first; rc == 0 && i < n; i++)
+        if (pending[i]) {
+            int applied = 0;
+            rc = s_apply_migration (conn, &list[i], &applied, err, err_len);
+            n_done += applied;
+        }
+    if (n_applied)
+        *n_applied = n_done;
+    /* A table a migration added is the writer's and the analyst's to use
+     * at once (schemas/011_roles.sql). Only by the program that applied
+     * one, before it goes on: another's GRANT on every table would race
+     * with a broker attaching an area's partitions meanwhile ("tuple
+     * concurrently updated"). */
+    if (rc == 0 && n_done > 0)
+        rc = db_exec_cmd (conn, "SELECT resil.apply_grants ()", "migrations: granting the roles",
+                          err, err_len);
+    if (rc == 0 && version)
+        *version = list[n - 1].version;
+    free (pending);
     free (list);
     char ignore[8];
     db_exec_params_cmd (conn, "SELECT pg_advisory_unlock ($1::int, $2::int)", 2, lk,
                         "migrations: releasing the advisory lock", ignore, sizeof ignore);
     return rc;
+}
+
+int db_migrate (PGconn *conn, char *err, size_t err_len)
+{
+    return db_migrate_report (conn, NULL, NULL, err, err_len);
 }

@@ -34,6 +34,13 @@ PGconn *db_connect (const char *conninfo, char *err, size_t err_len);
  * from. */
 int db_migrate (PGconn *conn, char *err, size_t err_len);
 
+/* db_migrate, also telling how many migrations it applied now and the
+ * schema's version after (the highest built in) when given. A database
+ * already up to date is only read, so the writer and analyst logins
+ * (schemas/011_roles.sql) may call it; when one is not and the login does
+ * not own schema resil, err says who may apply it (resil migrate). */
+int db_migrate_report (PGconn *conn, int *n_applied, int *version, char *err, size_t err_len);
+
 /* Stores the resolved study (resil.studies, resil.configs), its events
  * (resil.events, resil.event_gusts, observed trajectories) and its area
  * (resil.areas, nodes, components, customers, patches, depots as PostGIS
@@ -73,6 +80,12 @@ int db_stored_episode_runs (PGconn *conn, const char *study_id, db_episode_run_f
  * refused batch (the data: do not retry as is). */
 int db_store_units (PGconn *conn, const Resil__UnitResult *const *units, size_t n_units,
                     uint64_t *n_new, char *err, size_t err_len);
+
+/* The checks db_store_units makes before it sends anything, on their own
+ * (no database): every unit has a study id, every index and count fits the
+ * database's integers, every metric is finite. 0, or -1 naming the unit. */
+int db_units_check (const Resil__UnitResult *const *units, size_t n_units, char *err,
+                    size_t err_len);
 
 /* Computes every summary of a study from its stored episodes with stats.c
  * (resil.summaries, hit_counts, ladders, stabilisation, sensitivity,

@@ -284,33 +284,30 @@ static void s_pump_row (const rows_t *r, uint32_t p, sbuf_t *b)
  * an import (outage counting, survey points, flood footprints: all on
  * customers) pick plans 10x slower without statistics; the other tables
  * are only ever read by area and id, and autovacuum analyses them soon
- * after. Table names are built from the area's integer id, as identifiers
- * cannot be parameters. 0 / -1. */
+ * after. Creating and attaching a partition are the schema owner's rights:
+ * the owner's functions resil.new_area_partition and attach_area_partition
+ * (schemas/011_roles.sql) do them for a writer login. 0 / -1. */
 static int s_store_partition (PGconn *conn, const rows_t *r, const char *table,
                               const char *columns, uint32_t n, row_fn_t row, int analyse,
                               char *err, size_t err_len)
 {
-    char sql[512], step[96], part[96];
-    int id = (int) r->area_id;
-    snprintf (part, sizeof part, "resil_parts.%s_%d", table, id);
+    char sql[512], step[96], area[16];
     snprintf (step, sizeof step, "storing resil.%s", table);
-    snprintf (sql, sizeof sql,
-              "CREATE TABLE %s (LIKE resil.%s INCLUDING DEFAULTS INCLUDING CONSTRAINTS, "
-              "CHECK (area_id = %d))",
-              part, table, id);
-    if (db_exec_cmd (conn, sql, step, err, err_len) != 0)
+    snprintf (area, sizeof area, "%d", (int) r->area_id);
+    const char *p[3] = {table, area, analyse ? "true" : "false"};
+    PGresult *res = db_exec_params (conn, "SELECT resil.new_area_partition ($1, $2::int)", 2, p,
+                                    step, err, err_len);
+    if (!res)
         return -1;
-    snprintf (sql, sizeof sql, "COPY %s (%s) FROM STDIN (FORMAT binary, FREEZE)", part, columns);
+    int len = snprintf (sql, sizeof sql, "COPY %s (%s) FROM STDIN (FORMAT binary, FREEZE)",
+                        PQgetvalue (res, 0, 0), columns);
+    PQclear (res);
+    if (len < 0 || (size_t) len >= sizeof sql)
+        return err_fail (err, err_len, "%s: the partition's COPY statement is too long", step);
     if (s_copy_rows (conn, r, sql, step, n, row, err, err_len) != 0)
         return -1;
-    snprintf (sql, sizeof sql, "ALTER TABLE resil.%s ATTACH PARTITION %s FOR VALUES IN (%d)",
-              table, part, id);
-    if (db_exec_cmd (conn, sql, step, err, err_len) != 0)
-        return -1;
-    if (!analyse)
-        return 0;
-    snprintf (sql, sizeof sql, "ANALYZE %s", part);
-    return db_exec_cmd (conn, sql, step, err, err_len);
+    return db_exec_params_cmd (conn, "SELECT resil.attach_area_partition ($1, $2::int, $3::bool)",
+                               3, p, step, err, err_len);
 }
 
 /* The power side's rows: nodes, components, customers, patches, depots,

@@ -485,8 +485,9 @@ int db_finalize (PGconn *conn, const char *study_id, char *err, size_t err_len)
      * than autovacuum analyzes, and with the statistics of an earlier, small
      * study the planner joined the default study's 5,000 flood episodes to
      * its 35,000 episodes by a plan that took 56 s instead of 30 ms. ANALYZE
-     * samples a bounded number of rows whatever the table's size. */
-    if (db_exec_cmd (conn, "ANALYZE resil.episodes, resil.flood_episodes",
+     * samples a bounded number of rows whatever the table's size; it is the
+     * tables' owner's right, so the owner's function does it for a writer. */
+    if (db_exec_cmd (conn, "SELECT resil.analyze_results ()",
                      "finalize: ANALYZE", err, err_len) != 0)
         return -1;
     if (db_exec_cmd (conn, "BEGIN", "finalize: BEGIN", err, err_len) != 0)

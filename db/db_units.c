@@ -17,8 +17,8 @@
 
 /* ---- Storing episode batches -------------------------------------------- */
 
-static int s_check_units (const Resil__UnitResult *const *units, size_t n_units, char *err,
-                        size_t err_len)
+int db_units_check (const Resil__UnitResult *const *units, size_t n_units, char *err,
+                    size_t err_len)
 {
     for (size_t u = 0; u < n_units; u++) {
         const Resil__UnitResult *ur = units[u];
@@ -334,7 +334,7 @@ int db_store_units (PGconn *conn, const Resil__UnitResult *const *units, size_t 
     }
     if (n_units == 0)
         return 0;
-    if (s_check_units (units, n_units, err, err_len) != 0 ||
+    if (db_units_check (units, n_units, err, err_len) != 0 ||
         db_flood_check_units (units, n_units, err, err_len) != 0 ||
         db_compare_check_units (units, n_units, err, err_len) != 0)
         return -1;

@@ -180,6 +180,9 @@ static int s_fail (ctx_t *c, uint32_t line, const char *fmt, ...)
     __attribute__ ((format (printf, 3, 4)));
 
 static void s_vfail (ctx_t *c, const char *path, uint32_t line, const char *fmt, va_list ap)
+    __attribute__ ((format (printf, 4, 0)));
+
+static void s_vfail (ctx_t *c, const char *path, uint32_t line, const char *fmt, va_list ap)
 {
     char msg[1024];
     vsnprintf (msg, sizeof msg, fmt, ap);

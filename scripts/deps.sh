@@ -10,6 +10,7 @@ pkgs=(
   libgeos-dev libpq-dev libjansson-dev libssl-dev libcmocka-dev
   libeccodes-dev libeccodes-tools libproj-dev proj-data
   postgresql-15 postgresql-15-postgis-3 postgresql-client-15
+  clang libclang-rt-14-dev
 )
 
 missing=()

@@ -12,8 +12,11 @@
 #
 # A sanitizer report fails the suite: each stops the program that hits it
 # (halt_on_error) and is kept under build-*/sanitizer/, printed at the end of
-# its phase. Extra arguments go to the first ctest run (e.g. -R test_utc);
-# RESIL_TEST_SANITIZERS=0 skips the two sanitizer trees. Prints each phase's
+# its phase. Then build-fuzz/ (clang, libFuzzer with ASan + UBSan) runs
+# every harness of tests/fuzz for a bounded time (scripts/fuzz.sh).
+# Extra arguments go to the first ctest run (e.g. -R test_utc);
+# RESIL_TEST_SANITIZERS=0 skips the sanitizer trees and the fuzzing,
+# RESIL_TEST_FUZZ=0 only the fuzzing. Prints each phase's
 # wall time on stderr. Exits non-zero when any test fails.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -43,6 +46,8 @@ rm -rf "$dbdir"
 trap 'bash scripts/localdb.sh stop "$dbdir"; report_times' EXIT
 RESIL_TEST_DB=$(bash scripts/localdb.sh start "$dbdir")
 export RESIL_TEST_DB
+# The chaos test (test_e2e_chaos) crashes and restarts this cluster.
+export RESIL_TEST_DB_DIR=$root/$dbdir
 echo "test: database $RESIL_TEST_DB" >&2
 phase_done database
 
@@ -111,3 +116,13 @@ ctest --test-dir build-tsan --output-on-failure -L threaded || status=1
 san_check build-tsan
 [ $status = 0 ] || exit 1
 phase_done tsan-tests
+
+# ---- libFuzzer --------------------------------------------------------------
+# Every reader of outside input for a bounded time on its committed corpus
+# (scripts/fuzz.sh; $RESIL_FUZZ_SECONDS each, default 15). RESIL_TEST_FUZZ=0
+# skips it. The sanitizer settings above are the ctest trees'; the harnesses
+# report through libFuzzer itself.
+if [ "${RESIL_TEST_FUZZ:-1}" != 0 ]; then
+  env -u UBSAN_OPTIONS -u LSAN_OPTIONS -u TSAN_OPTIONS -u ASAN_OPTIONS bash scripts/fuzz.sh
+  phase_done fuzz
+fi

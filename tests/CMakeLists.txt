@@ -63,18 +63,18 @@ add_dependencies(tests_sanitize resil resil-broker resil-worker resil-collector 
 add_custom_target(tests_threaded)
 add_dependencies(tests_threaded resil resil-broker resil-worker resil-collector ${threaded_targets})
 
-# The several-collectors scenario of test_e2e_pipeline, on its own so that
-# the sanitizer trees, which run test_e2e_pipeline, need not run it too.
-add_test(NAME test_e2e_collectors COMMAND test_e2e_pipeline --collectors)
-set_tests_properties(test_e2e_collectors PROPERTIES
-  WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR}
-  ENVIRONMENT "RESIL_SOURCE_DIR=${PROJECT_SOURCE_DIR};RESIL_BIN_DIR=${CMAKE_BINARY_DIR}/bin;RESIL_DATA_DIR=${PROJECT_SOURCE_DIR}/tests/data"
-  LABELS db RUN_SERIAL TRUE TIMEOUT 600)
-add_test(NAME test_e2e_trust COMMAND test_e2e_pipeline --trust)
-set_tests_properties(test_e2e_trust PROPERTIES
-  WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR}
-  ENVIRONMENT "RESIL_SOURCE_DIR=${PROJECT_SOURCE_DIR};RESIL_BIN_DIR=${CMAKE_BINARY_DIR}/bin;RESIL_DATA_DIR=${PROJECT_SOURCE_DIR}/tests/data"
-  LABELS db RUN_SERIAL TRUE TIMEOUT 600)
+# The scenarios of test_e2e_pipeline that run on their own, outside the
+# sanitizer trees (which run test_e2e_pipeline): several collectors (three
+# times as long as the rest), the attack and the chaos (kills and a
+# PostgreSQL crash during one study; it needs $RESIL_TEST_DB_DIR, which
+# scripts/test.sh sets).
+foreach(scenario collectors trust chaos)
+  add_test(NAME test_e2e_${scenario} COMMAND test_e2e_pipeline --${scenario})
+  set_tests_properties(test_e2e_${scenario} PROPERTIES
+    WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR}
+    ENVIRONMENT "RESIL_SOURCE_DIR=${PROJECT_SOURCE_DIR};RESIL_BIN_DIR=${CMAKE_BINARY_DIR}/bin;RESIL_DATA_DIR=${PROJECT_SOURCE_DIR}/tests/data"
+    LABELS db RUN_SERIAL TRUE TIMEOUT 600)
+endforeach()
 
 # test_install.sh: `cmake --install` into a temporary prefix, then the
 # installed resil runs the tiny study from an unrelated folder, with the
@@ -84,3 +84,7 @@ add_test(NAME test_install
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_install.sh ${CMAKE_BINARY_DIR} ${PROJECT_SOURCE_DIR})
 set_tests_properties(test_install PROPERTIES LABELS "db;install" RUN_SERIAL TRUE TIMEOUT 600)
 
+
+if(RESIL_FUZZ)
+  add_subdirectory(fuzz)
+endif()

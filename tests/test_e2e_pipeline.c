@@ -14,7 +14,9 @@
  * With --collectors it runs only the several-collectors scenario (issue 8:
  * two collectors, and a collector killed and restarted, equal one). ctest
  * registers that as test_e2e_collectors, outside the sanitizer trees: it
- * runs the same programs as the rest, three times longer.
+ * runs the same programs as the rest, three times longer. With --trust the
+ * attack scenario (test_e2e_trust), with --chaos the fault scenario
+ * (test_e2e_chaos: kills and a PostgreSQL crash during one study).
  */
 #include <setjmp.h>
 #include <stdarg.h>
@@ -277,17 +279,26 @@ static void test_two_workers_equal_one (void **state)
     tu_db_drop (db1);
 }
 
-/* A bigger single-config study, so that killing mid-way lands mid-way. */
-static void write_resume_spec (char *path, size_t len)
+/* A study on the tiny area, every bundled event, a reference and a
+ * criticality configuration, written to s_logdir/e2e-NAME.json. */
+static void write_spec (char *path, size_t len, const char *name, int seed, int episodes,
+                        int unit_episodes)
 {
-    snprintf (path, len, "%s/e2e-resume.json", s_logdir);
+    snprintf (path, len, "%s/e2e-%s.json", s_logdir, name);
     FILE *f = fopen (path, "w");
     assert_non_null (f);
-    fprintf (f, "{\"name\": \"resume\", \"seed\": 99, \"episodes\": 400, \"unit_episodes\": 2,"
+    fprintf (f, "{\"name\": \"%s\", \"seed\": %d, \"episodes\": %d, \"unit_episodes\": %d,"
                 " \"area\": {\"generator\": \"synthetic\", \"preset\": \"tiny\", \"seed\": 3},"
                 " \"events\": [\"all\"], \"configs\": [{\"name\": \"reference\"},"
-                " {\"name\": \"crit\", \"policy\": \"criticality\"}]}\n");
+                " {\"name\": \"crit\", \"policy\": \"criticality\"}]}\n",
+             name, seed, episodes, unit_episodes);
     fclose (f);
+}
+
+/* A bigger study, so that killing mid-way lands mid-way. */
+static void write_resume_spec (char *path, size_t len)
+{
+    write_spec (path, len, "resume", 99, 400, 2);
 }
 
 /* The value of key=<number> on the last "study planned" line of the log,
@@ -470,6 +481,153 @@ static void test_collectors_scale_and_restart (void **state)
     tu_db_drop (db1);
     tu_db_drop (db2);
     tu_db_drop (dbr);
+}
+
+/* ---- Chaos (issue 10) ------------------------------------------------- */
+
+/* Runs bash SCRIPT ARG... from the source tree and waits; its exit status. */
+static int s_script (const char *script, const char *cmd, const char *arg)
+{
+    char path[4200];
+    snprintf (path, sizeof path, "%s/scripts/%s", getenv ("RESIL_SOURCE_DIR"), script);
+    char *argv[] = {"bash", path, tu_arg (cmd), tu_arg (arg), NULL};
+    pid_t pid;
+    if (posix_spawnp (&pid, "bash", NULL, NULL, argv, environ) != 0)
+        return -1;
+    int st;
+    if (waitpid (pid, &st, 0) != pid)
+        return -1;
+    return WIFEXITED (st) ? WEXITSTATUS (st) : 128 + WTERMSIG (st);
+}
+
+/* The stored episode count, or -1 while the database cannot answer (it is
+ * being restarted), without the complaint tu_query_long would print. */
+static long s_stored_quiet (const char *ci)
+{
+    PGconn *c = PQconnectdb (ci);
+    long n = -1;
+    if (PQstatus (c) == CONNECTION_OK) {
+        PGresult *r = PQexec (c, "SELECT count(*) FROM resil.episodes");
+        if (PQresultStatus (r) == PGRES_TUPLES_OK)
+            n = strtol (PQgetvalue (r, 0, 0), NULL, 10);
+        PQclear (r);
+    }
+    PQfinish (c);
+    return n;
+}
+
+/* One chaos run's state: the pipeline, the study's size and the seeded
+ * stream that picks which worker dies when. */
+typedef struct {
+    pipeline_t p;
+    const char *ci, *spec;
+    long total, stored;
+    unsigned seed;
+    int worker_kills;
+} chaos_t;
+
+/* Polls for 50 ms: records the stored count and, one poll in six, kills a
+ * random worker -9 and starts it again. */
+static void s_chaos_tick (chaos_t *c)
+{
+    usleep (50000);
+    long n = s_stored_quiet (c->ci);
+    if (n >= 0)
+        c->stored = n;
+    if (rand_r (&c->seed) % 6 == 0) {
+        int w = (int) (rand_r (&c->seed) % (unsigned) c->p.n_workers);
+        tu_kill (c->p.workers[w]);
+        c->p.workers[w] = spawn_worker (&c->p, w);
+        c->worker_kills++;
+    }
+}
+
+/* Ticks until fraction of the episodes are stored; fails when the study
+ * ends first (the blow that follows must land mid-study) or stalls. */
+static void s_chaos_until (chaos_t *c, double fraction, const char *next)
+{
+    for (int i = 0; i < 2400 && c->stored < (long) (fraction * (double) c->total); i++)
+        s_chaos_tick (c);
+    fprintf (stderr, "chaos: %s at %ld of %ld episodes\n", next, c->stored, c->total);
+    if (c->stored >= c->total || c->stored < (long) (fraction * (double) c->total))
+        tu_dump_file (c->p.log);
+    assert_true (c->stored < c->total);
+    assert_true (c->stored >= (long) (fraction * (double) c->total));
+}
+
+/* One small study under fire: workers killed -9 at random all along; the
+ * collector killed -9 and started again; the broker killed -9 and started
+ * again; PostgreSQL stopped as a crash would stop it (no shutdown
+ * checkpoint) and started again; then the collector, the broker and a
+ * worker at once. The stored episodes, summaries, ladders, hit counts,
+ * stabilisation and per-feeder sums equal an undisturbed run
+ * of the same study byte for byte, with every episode stored once. The
+ * seed of the worker kills is printed (RESIL_CHAOS_SEED repeats a run). */
+static void test_chaos (void **state)
+{
+    const char *dbdir = getenv ("RESIL_TEST_DB_DIR");
+    if (!dbdir || !*dbdir)
+        fail_msg ("RESIL_TEST_DB_DIR is not set: the chaos test restarts the suite's "
+                  "PostgreSQL (scripts/localdb.sh) and must be run through scripts/test.sh");
+    char spec[4200];
+    /* Big enough to outlast the blows below. */
+    write_spec (spec, sizeof spec, "chaos", 7, 1600, 4);
+    char dbc[64], dbx[64], cic[4096], cix[4096];
+    assert_int_equal (tu_db_create ("resil_e2e_calm", dbc, sizeof dbc, cic, sizeof cic), 0);
+    assert_int_equal (tu_db_create ("resil_e2e_chaos", dbx, sizeof dbx, cix, sizeof cix), 0);
+
+    chaos_t c = {.ci = cix, .spec = spec};
+    pipeline_start (&c.p, cic, spec, 2, "calm");
+    assert_int_equal (pipeline_wait (&c.p), 0);
+    c.total = tu_query_long (cic, "SELECT count(*) FROM resil.episodes");
+    assert_true (c.total > 0);
+
+    const char *env_seed = getenv ("RESIL_CHAOS_SEED");
+    c.seed = env_seed && *env_seed ? (unsigned) strtoul (env_seed, NULL, 10) : (unsigned) getpid ();
+    fprintf (stderr, "chaos: seed %u (RESIL_CHAOS_SEED), %ld episodes\n", c.seed, c.total);
+    pipeline_start (&c.p, cix, spec, 2, "chaos");
+
+    s_chaos_until (&c, 0.10, "killing the collector");
+    tu_kill (c.p.collectors[0]);
+    c.p.collectors[0] = spawn_collector (&c.p, 0);
+
+    s_chaos_until (&c, 0.25, "killing the broker");
+    tu_kill (c.p.broker);
+    c.p.broker = spawn_broker (&c.p, cix, spec);
+
+    s_chaos_until (&c, 0.40, "crashing PostgreSQL");
+    assert_int_equal (s_script ("localdb.sh", "crash", dbdir), 0);
+    usleep (300000);
+    assert_int_equal (s_script ("localdb.sh", "start", dbdir), 0);
+
+    s_chaos_until (&c, 0.60, "killing the collector, the broker and a worker at once");
+    tu_kill (c.p.collectors[0]);
+    tu_kill (c.p.broker);
+    tu_kill (c.p.workers[0]);
+    c.p.collectors[0] = spawn_collector (&c.p, 0);
+    c.p.broker = spawn_broker (&c.p, cix, spec);
+    c.p.workers[0] = spawn_worker (&c.p, 0);
+
+    s_chaos_until (&c, 0.80, "letting the study finish");
+    fprintf (stderr, "chaos: %d workers killed\n", c.worker_kills);
+    assert_int_equal (pipeline_wait (&c.p), 0);
+
+    /* 0 lost, 0 duplicated, the same bytes. */
+    assert_int_equal (tu_query_long (cix, "SELECT count(*) FROM resil.episodes"), c.total);
+    assert_int_equal (tu_query_long (cix, "SELECT count(*) FROM (SELECT DISTINCT event_idx,"
+                                          " config_idx, episode FROM resil.episodes) d"),
+                      c.total);
+    const char *feeders = "SELECT event_idx, config_idx, feeder, trim_scale (sum (sum_cust_hours)),"
+                          " trim_scale (sum (sum_sq_cust_hours)) FROM resil.feeder_hours"
+                          " GROUP BY 1, 2, 3 ORDER BY 1, 2, 3";
+    assert_same (cic, cix, Q_EPISODES);
+    assert_same (cic, cix, Q_SUMMARIES);
+    assert_same (cic, cix, Q_LADDERS);
+    assert_same (cic, cix, Q_HITS);
+    assert_same (cic, cix, Q_STABLE);
+    assert_same (cic, cix, feeders);
+    tu_db_drop (dbc);
+    tu_db_drop (dbx);
 }
 
 /* ---- Trust (issue 10) ------------------------------------------------- */
@@ -882,6 +1040,12 @@ int main (int argc, char **argv)
         };
         return cmocka_run_group_tests (trust, NULL, NULL);
     }
+    if (argc == 2 && strcmp (argv[1], "--chaos") == 0) {
+        const struct CMUnitTest chaos[] = {
+            cmocka_unit_test (test_chaos),
+        };
+        return cmocka_run_group_tests (chaos, NULL, NULL);
+    }
     if (argc == 2 && strcmp (argv[1], "--collectors") == 0) {
         const struct CMUnitTest collectors[] = {
             cmocka_unit_test (test_collectors_scale_and_restart),
@@ -889,7 +1053,7 @@ int main (int argc, char **argv)
         return cmocka_run_group_tests (collectors, NULL, NULL);
     }
     if (argc != 1) {
-        fprintf (stderr, "usage: test_e2e_pipeline [--collectors | --trust]\n");
+        fprintf (stderr, "usage: test_e2e_pipeline [--collectors | --trust | --chaos]\n");
         return 1;
     }
     const struct CMUnitTest tests[] = {

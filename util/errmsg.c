@@ -8,6 +8,9 @@
 #include <string.h>
 
 static void s_err_vset (char *err, size_t err_len, const char *fmt, va_list ap)
+    __attribute__ ((format (printf, 3, 0)));
+
+static void s_err_vset (char *err, size_t err_len, const char *fmt, va_list ap)
 {
     if (!err || err_len == 0)
         return;
