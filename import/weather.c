@@ -667,9 +667,9 @@ static int s_grib_message (grib_read_t *g, codes_handle *h, size_t fi, unsigned 
 static int s_grib_file (grib_read_t *g, size_t fi)
 {
     const char *path = g->paths[fi];
-    FILE *f = fopen (path, "rb");
+    FILE *f = file_open (path, g->err, g->err_len);
     if (!f)
-        return err_fail (g->err, g->err_len, "%s: %s", path, strerror (errno));
+        return -1;
     int roles = 0, rc = 0;
     unsigned msgno = 0;
     for (;;) {
@@ -852,11 +852,9 @@ int weather_value_nearest (const char *grib_path, weather_field_t field, const c
         err_set (err, err_len, "weather: a named field needs a shortName");
         return -1;
     }
-    FILE *f = fopen (grib_path, "rb");
-    if (!f) {
-        err_set (err, err_len, "%s: %s", grib_path, strerror (errno));
+    FILE *f = file_open (grib_path, err, err_len);
+    if (!f)
         return -1;
-    }
     codes_handle *hu = NULL, *hv = NULL, *h = NULL;
     int rc = -1;
     unsigned msgno = 0;

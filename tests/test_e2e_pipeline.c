@@ -571,7 +571,7 @@ static void test_chaos (void **state)
                   "PostgreSQL (scripts/localdb.sh) and must be run through scripts/test.sh");
     char spec[4200];
     /* Big enough to outlast the blows below. */
-    write_spec (spec, sizeof spec, "chaos", 7, 1600, 4);
+    write_spec (spec, sizeof spec, "chaos", 7, 4800, 2);
     char dbc[64], dbx[64], cic[4096], cix[4096];
     assert_int_equal (tu_db_create ("resil_e2e_calm", dbc, sizeof dbc, cic, sizeof cic), 0);
     assert_int_equal (tu_db_create ("resil_e2e_chaos", dbx, sizeof dbx, cix, sizeof cix), 0);
@@ -597,7 +597,6 @@ static void test_chaos (void **state)
 
     s_chaos_until (&c, 0.40, "crashing PostgreSQL");
     assert_int_equal (s_script ("localdb.sh", "crash", dbdir), 0);
-    usleep (300000);
     assert_int_equal (s_script ("localdb.sh", "start", dbdir), 0);
 
     s_chaos_until (&c, 0.60, "killing the collector, the broker and a worker at once");

@@ -15,6 +15,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 static char s_dir[256];
@@ -151,6 +152,21 @@ static void test_device (void **state)
     assert_string_equal (err, "cannot read /dev/zero: not a regular file");
 }
 
+/* A FIFO with no writer is refused at once, not waited on. */
+static void test_fifo (void **state)
+{
+    (void) state;
+    char path[300], err[512] = "", want[400];
+    snprintf (path, sizeof path, "%s/fifo", s_dir);
+    assert_int_equal (mkfifo (path, 0600), 0);
+    assert_null (file_read (path, NULL, err, sizeof err));
+    snprintf (want, sizeof want, "cannot read %s: not a regular file", path);
+    assert_string_equal (err, want);
+    assert_null (file_open (path, err, sizeof err));
+    assert_string_equal (err, want);
+    unlink (path);
+}
+
 /* A short error buffer gets the start of the message, terminated. */
 static void test_short_err (void **state)
 {
@@ -170,6 +186,7 @@ int main (void)
         cmocka_unit_test (test_missing),
         cmocka_unit_test (test_directory),
         cmocka_unit_test (test_device),
+        cmocka_unit_test (test_fifo),
         cmocka_unit_test (test_short_err),
     };
     return cmocka_run_group_tests (tests, s_setup, s_teardown);

@@ -185,6 +185,15 @@ static void test_hrrr_missing_fields (void **state)
     assert_int_equal (weather_grib_files (paths, 1, WEATHER_NAMED, "10u", a, hrrr_valid () + 3600, 2,
                                           &ev, err, sizeof err), -1);
     assert_non_null (strstr (err, "hour(s) 0-1"));
+    /* A device is no GRIB file: refused before eccodes reads from it
+     * (/dev/zero would never end). */
+    const char *dev[1] = {"/dev/zero"};
+    assert_int_equal (weather_grib_files (dev, 1, WEATHER_GUST, NULL, a, hrrr_valid (), 1, &ev, err,
+                                          sizeof err), -1);
+    assert_string_equal (err, "cannot read /dev/zero: not a regular file");
+    assert_int_equal (weather_value_nearest ("/dev/zero", WEATHER_GUST, NULL, 42.33, -83.05, &v,
+                                             NULL, NULL, err, sizeof err), -1);
+    assert_string_equal (err, "cannot read /dev/zero: not a regular file");
     area_destroy (&a);
 }
 

@@ -5,22 +5,47 @@
 #include "errmsg.h"
 
 #include <errno.h>
+#include <fcntl.h>
+#include <unistd.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
 
-char *file_read (const char *path, size_t *len_out, char *err, size_t err_len)
+FILE *file_open (const char *path, char *err, size_t err_len)
 {
-    FILE *f = fopen (path, "rb");
-    if (!f) {
+    /* O_NONBLOCK only so that opening a FIFO does not wait for a writer;
+     * a regular file is read blocking as usual. */
+    int fd = open (path, O_RDONLY | O_CLOEXEC | O_NONBLOCK);
+    if (fd < 0) {
         err_set (err, err_len, "cannot open %s: %s", path, strerror (errno));
         return NULL;
     }
     struct stat st;
-    if (fstat (fileno (f), &st) != 0 || !S_ISREG (st.st_mode)) {
-        fclose (f);
+    if (fstat (fd, &st) != 0 || !S_ISREG (st.st_mode)) {
+        close (fd);
         err_set (err, err_len, "cannot read %s: not a regular file", path);
+        return NULL;
+    }
+    int fl = fcntl (fd, F_GETFL);
+    FILE *f = fl >= 0 && fcntl (fd, F_SETFL, fl & ~O_NONBLOCK) == 0 ? fdopen (fd, "rb") : NULL;
+    if (!f) {
+        err_set (err, err_len, "cannot open %s: %s", path, strerror (errno));
+        close (fd);
+    }
+    return f;
+}
+
+char *file_read (const char *path, size_t *len_out, char *err, size_t err_len)
+{
+    FILE *f = file_open (path, err, err_len);
+    if (!f)
+        return NULL;
+    struct stat st;
+    if (fstat (fileno (f), &st) != 0) {
+        int e = errno;
+        fclose (f);
+        err_set (err, err_len, "cannot read %s: %s", path, strerror (e));
         return NULL;
     }
     if ((unsigned long long) st.st_size > FILE_READ_MAX) {

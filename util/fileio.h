@@ -7,6 +7,15 @@
 
 #include <stddef.h>
 
+#include <stdio.h>
+
+/* Opens path for reading only when it is a regular file: a device, a FIFO
+ * (without waiting for a writer) or a directory is refused with "cannot
+ * read PATH: not a regular file". Returns the stream (fclose), or NULL with
+ * "cannot open PATH: reason" in err. For readers that hand a FILE to a
+ * library (eccodes); file_read uses it too. */
+FILE *file_open (const char *path, char *err, size_t err_len);
+
 /* The largest file file_read takes. */
 #define FILE_READ_MAX ((size_t) 1 << 30)
 
