@@ -174,6 +174,24 @@ install(FILES ${RESIL_STUDIES} DESTINATION ${RESIL_DATADIR}/studies)
 install(FILES README.md DESTINATION ${RESIL_DOCDIR})
 install(DIRECTORY docs/ DESTINATION ${RESIL_DOCDIR})
 
+# ---- systemd units (compose/systemd/*.in) --------------------------------
+# Twice: for the installation prefix (installed into lib/systemd/system),
+# and in the build tree naming the build's own programs, so that
+# tests/test_deploy.sh can check them with systemd-analyze verify.
+file(GLOB RESIL_UNITS CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/compose/systemd/*.in)
+foreach(f ${RESIL_UNITS})
+  get_filename_component(n ${f} NAME)
+  string(REGEX REPLACE "\\.in$" "" n ${n})
+  set(UNIT_BINDIR ${CMAKE_BINARY_DIR}/${RESIL_BINDIR})
+  set(UNIT_DOCDIR ${PROJECT_SOURCE_DIR}/docs)
+  configure_file(${f} ${CMAKE_BINARY_DIR}/${RESIL_DATADIR}/systemd/${n} @ONLY)
+  set(UNIT_BINDIR ${CMAKE_INSTALL_PREFIX}/${RESIL_BINDIR})
+  set(UNIT_DOCDIR ${CMAKE_INSTALL_PREFIX}/${RESIL_DOCDIR})
+  configure_file(${f} ${CMAKE_BINARY_DIR}/systemd-install/${n} @ONLY)
+  install(FILES ${CMAKE_BINARY_DIR}/systemd-install/${n} DESTINATION lib/systemd/system)
+endforeach()
+install(FILES compose/systemd/resil.env.example DESTINATION ${RESIL_DATADIR}/systemd)
+
 # ---- benchmarks ---------------------------------------------------------
 file(GLOB RESIL_BENCH_SRC CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/bench/bench_*.c)
 foreach(src ${RESIL_BENCH_SRC})
@@ -184,5 +202,9 @@ foreach(src ${RESIL_BENCH_SRC})
 endforeach()
 
 # ---- tests --------------------------------------------------------------
-enable_testing()
-add_subdirectory(tests)
+# Off for an image or a package build, which then needs no cmocka.
+option(RESIL_TESTS "Build the tests (tests/, needs cmocka)" ON)
+if(RESIL_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()

@@ -25,6 +25,7 @@
 #include "db.h"
 #include "lease.h"
 #include "log.h"
+#include "queue.h"
 #include "spec.h"
 #include "vec.h"
 #include "wire.h"
@@ -48,6 +49,9 @@
 /* Units out at once with results going to one collector, unless its Hello
  * asks for another window. */
 #define BROKER_COLLECTOR_WINDOW 512
+/* A broker serving the queue looks for a study this often when idle, and
+ * records progress and looks for a cancel this often while one runs, ms. */
+#define BROKER_QUEUE_POLL_MS 1000
 
 typedef struct {
     zframe_t *rid;            /* ROUTER routing id */
@@ -78,6 +82,10 @@ typedef struct {
     uint32_t hb_ms;
     int64_t lease_ms;
 
+    /* The study being run: a job. Between studies (a broker serving the
+     * queue, idle) have_job is false, every field below is empty and the
+     * book NULL, which lease.h takes as an empty one. */
+    bool have_job;
     study_t study;
     area_t *area;
     event_t *events;
@@ -112,6 +120,16 @@ typedef struct {
     int64_t next_hb_ms;
     uint64_t hb_seq;
     int64_t started_ms, last_progress_ms;
+
+    /* Serving the queue (no study file): the session that holds the queue
+     * lock, and when to look for the next study. */
+    bool serving;
+    PGconn *queue;
+    char name[64];            /* host:pid, recorded with each study it takes */
+    char queue_id[128];       /* the queue row of the study being run */
+    char job_err[512];        /* why the study being run failed, for the queue */
+    int64_t next_queue_ms, next_tick_ms;
+    bool queue_lost;          /* another broker took the queue over */
 } broker_t;
 
 /* ---- Peers ----------------------------------------------------------- */
@@ -196,13 +214,17 @@ static void s_send_error_to (broker_t *self, zframe_t *rid, uint32_t code,
     wire_send_to (self->router, rid, &env);
 }
 
+/* Welcome names the study being run, or none (study_id "", no blob) when
+ * the broker is between studies: the peer stays connected and waits. */
 static void s_send_welcome (broker_t *self, peer_t *peer)
 {
     Resil__Welcome w = RESIL__WELCOME__INIT;
-    w.study_id = self->study.id;
-    w.blob_hash.data = self->hash;
-    w.blob_hash.len = sizeof self->hash;
-    w.blob_size = self->blob_len;
+    w.study_id = self->have_job ? self->study.id : wire_str ("");
+    if (self->have_job) {
+        w.blob_hash.data = self->hash;
+        w.blob_hash.len = sizeof self->hash;
+        w.blob_size = self->blob_len;
+    }
     w.heartbeat_ms = self->hb_ms;
     if (peer->role == RESIL__ROLE__ROLE_COLLECTOR) {
         w.lease_secret.data = self->lease_secret;
@@ -291,6 +313,7 @@ static int s_store_and_plan (broker_t *self, PGconn *conn)
                            err, sizeof err) != 0) {
         s_unquote (err);
         log_error ("database error", "reason=\"%s\"", err);
+        snprintf (self->job_err, sizeof self->job_err, "database error: %s", err);
         return 2;
     }
     int64_t t0 = zclock_usecs ();
@@ -319,15 +342,19 @@ static int s_store_and_plan (broker_t *self, PGconn *conn)
     return 0;
 }
 
-/* Loads, compiles and stores the study and plans the units the database
- * does not hold yet. Returns 0, or the exit code (1 input, 2 database,
- * 3 internal) after logging the reason. */
-static int s_broker_prepare (broker_t *self)
+/* Loads (from json, else from the study file), compiles and stores the
+ * study and plans the units the database does not hold yet. Returns 0, or
+ * the exit code (1 input, 2 database, 3 internal) after logging the
+ * reason; the caller then clears the job (s_job_clear). */
+static int s_broker_prepare (broker_t *self, const char *json)
 {
     const broker_args_t *args = self->args;
     char err[1024] = "";
-    if (spec_load_file (args->study_path, &self->study, err, sizeof err) != 0) {
+    int parsed = json ? spec_parse_string (json, &self->study, err, sizeof err)
+                      : spec_load_file (args->study_path, &self->study, err, sizeof err);
+    if (parsed != 0) {
         s_unquote (err);
+        snprintf (self->job_err, sizeof self->job_err, "bad study spec: %s", err);
         log_error ("bad study spec", "reason=\"%s\"", err);
         return 1;
     }
@@ -344,6 +371,7 @@ static int s_broker_prepare (broker_t *self)
         s_unquote (err);
         log_error ("cannot compile the study", "study=%s reason=\"%s\"",
                    self->study.id, err);
+        snprintf (self->job_err, sizeof self->job_err, "cannot compile the study: %s", err);
         PQfinish (conn);
         return 1;
     }
@@ -358,7 +386,25 @@ static int s_broker_prepare (broker_t *self)
     }
     wire_hex (self->hash, sizeof self->hash, self->hash_hex);
     log_info ("study blob ready", "bytes=%zu sha256=%s", self->blob_len, self->hash_hex);
+    self->have_job = true;
     return 0;
+}
+
+/* Frees the study being run, if any, and everything planned for it. */
+static void s_job_clear (broker_t *self)
+{
+    lease_destroy (&self->book);
+    free (self->blob);
+    self->blob = NULL;
+    self->blob_len = 0;
+    study_compiled_free (&self->area, &self->events, &self->n_events);
+    study_clear (&self->study);
+    memset (self->hash, 0, sizeof self->hash);
+    self->hash_hex[0] = '\0';
+    self->planned_episodes = 0;
+    self->finalizer = NULL;
+    self->started = false;
+    self->have_job = false;
 }
 
 /* ---- Messages -------------------------------------------------------- */
@@ -457,7 +503,7 @@ static void s_on_blob_request (broker_t *self, peer_t *peer, const Resil__BlobRe
         s_refuse (self, peer->name, "blob_request", "the study blob is for welcomed workers");
         return;
     }
-    if (r->blob_hash.len != sizeof self->hash
+    if (!self->have_job || r->blob_hash.len != sizeof self->hash
         || memcmp (r->blob_hash.data, self->hash, sizeof self->hash) != 0) {
         s_send_error_to (self, peer->rid, WIRE_ERR_BLOB, 0, "unknown blob hash");
         return;
@@ -508,7 +554,7 @@ static void s_on_ack (broker_t *self, peer_t *peer, const Resil__Ack *a)
                   "an ack from a peer that is not a registered collector");
         return;
     }
-    if (!a->study_id || strcmp (a->study_id, self->study.id) != 0) {
+    if (!self->have_job || !a->study_id || strcmp (a->study_id, self->study.id) != 0) {
         log_warn ("ack for another study ignored", "from=%s study=%s unit=%" PRIu64,
                   peer ? peer->name : "unknown", a->study_id ? a->study_id : "",
                   a->unit_id);
@@ -554,6 +600,8 @@ static int s_on_error (broker_t *self, peer_t *peer, const Resil__Error *e)
         log_error ("unit failed too many times; stopping the study",
                    "unit=%" PRIu64 " errors=%d reason=\"%s\"", e->unit_id, n,
                    e->reason ? e->reason : "");
+        snprintf (self->job_err, sizeof self->job_err, "unit %" PRIu64 " failed %d times: %s",
+                  e->unit_id, n, e->reason ? e->reason : "");
         return 3;
     }
     return 0;
@@ -635,6 +683,8 @@ static int s_broker_recv (broker_t *self, int64_t now)
         else {
             log_error ("collector could not summarise the study", "study=%s reason=\"%s\"",
                        self->study.id, f->reason ? f->reason : "");
+            snprintf (self->job_err, sizeof self->job_err, "summaries failed: %s",
+                      f->reason ? f->reason : "");
             rc = 2;
         }
         break;
@@ -711,6 +761,8 @@ static int s_pick_sink (const broker_t *self)
  * s_pick_sink names. */
 static void s_dispatch (broker_t *self, int64_t now)
 {
+    if (!self->have_job)
+        return;
     if (!self->started) {
         size_t welcomed = 0;
         for (size_t i = 0; i < self->n_peers; i++)
@@ -784,7 +836,8 @@ static size_t s_live (const broker_t *self, int role)
 
 static void s_progress (broker_t *self, int64_t now, bool force)
 {
-    if (self->args->quiet || (!force && now - self->last_progress_ms < BROKER_PROGRESS_MS))
+    if (!self->have_job || self->args->quiet
+        || (!force && now - self->last_progress_ms < BROKER_PROGRESS_MS))
         return;
     self->last_progress_ms = now;
     double secs = (double) (now - self->started_ms) / 1000.0;
@@ -820,13 +873,10 @@ static void s_broker_free (broker_t *self)
     zsock_destroy (&self->monitor);
     zsock_destroy (&self->router);
     trust_destroy (&self->trust); /* its authenticator outlived the socket */
-    lease_destroy (&self->book);
-    free (self->blob);
-    for (uint32_t i = 0; self->events && i < self->n_events; i++)
-        event_free (&self->events[i]);
-    free (self->events);
-    area_destroy (&self->area);
-    study_clear (&self->study);
+    s_job_clear (self);
+    if (self->queue)
+        PQfinish (self->queue);
+    self->queue = NULL;
 }
 
 /* ---- Connections and the way out ------------------------------------- */
@@ -954,7 +1004,8 @@ static void s_release_peers (broker_t *self, zpoller_t *poller, const char *why)
  * answers, the next call sends Finalize to another. */
 static void s_finalize_if_done (broker_t *self, int64_t now)
 {
-    if (lease_done (self->book) != lease_total (self->book) || self->finalizer)
+    if (!self->have_job || lease_done (self->book) != lease_total (self->book)
+        || self->finalizer)
         return;
     peer_t *c = NULL;
     for (int i = 0; !c && i < LEASE_MAX_SINKS; i++)
@@ -973,6 +1024,169 @@ static void s_finalize_if_done (broker_t *self, int64_t now)
     }
 }
 
+
+/* ---- Serving the queue ------------------------------------------------ */
+
+static bool s_queue_ready (broker_t *self);
+
+/* A broker serving the queue starts with its schema up to date and the
+ * queue lock: one broker per database's queue. Returns 0 or the exit code. */
+static int s_queue_open (broker_t *self)
+{
+    self->queue = s_db_connect (self->args->db_conninfo);
+    if (!self->queue)
+        return 2;
+    char err[1024];
+    if (db_migrate (self->queue, err, sizeof err) != 0) {
+        s_unquote (err);
+        log_error ("database error", "reason=\"%s\"", err);
+        return 2;
+    }
+    PQfinish (self->queue); /* s_queue_ready connects again and takes the lock */
+    self->queue = NULL;
+    if (!s_queue_ready (self))
+        return self->queue_lost ? 1 : 2;
+    return 0;
+}
+
+/* Welcomes again every peer that said Hello, for the study now being run
+ * or for none: workers drop units of the study before and fetch the new
+ * one's blob unless they hold it, collectors learn the new study. */
+static void s_welcome_all (broker_t *self)
+{
+    for (size_t i = 0; i < self->n_peers; i++) {
+        peer_t *p = self->peers[i];
+        if (p->role != RESIL__ROLE__ROLE_WORKER && p->role != RESIL__ROLE__ROLE_COLLECTOR)
+            continue;
+        p->n_held = 0;
+        s_send_welcome (self, p);
+    }
+}
+
+/* The queue's session, reconnected when it was lost, with the queue lock
+ * (taken again after a reconnect: a lock dies with its session). false
+ * when the database cannot be reached now (the next look tries again), or
+ * when another broker took the queue meanwhile (queue_lost: this one
+ * stops). */
+static bool s_queue_ready (broker_t *self)
+{
+    if (self->queue && PQstatus (self->queue) == CONNECTION_OK)
+        return true;
+    if (self->queue)
+        PQreset (self->queue);
+    else
+        self->queue = s_db_connect (self->args->db_conninfo);
+    if (!self->queue || PQstatus (self->queue) != CONNECTION_OK)
+        return false;
+    char err[1024];
+    int got = db_queue_lock (self->queue, err, sizeof err);
+    if (got == 1) {
+        log_info ("serving the queue", "broker=%s", self->name);
+        return true;
+    }
+    if (got == 0) {
+        log_error ("another broker serves this database's queue; stopping", NULL);
+        self->queue_lost = true;
+    }
+    else {
+        s_unquote (err);
+        log_warn ("cannot take the queue lock", "reason=\"%s\"", err);
+    }
+    return false;
+}
+
+/* The study's episodes in all, and those stored (before this broker took
+ * it, and since). */
+static void s_job_counts (const broker_t *self, uint64_t *done, uint64_t *total)
+{
+    *total = (uint64_t) self->n_events * self->study.n_configs * self->study.episodes;
+    *done = *total - self->planned_episodes + lease_done_episodes (self->book);
+}
+
+/* Takes the next study from the queue, prepares it and welcomes every peer
+ * to it. A study that cannot be prepared is marked failed with the reason. */
+static void s_queue_next (broker_t *self, int64_t now)
+{
+    self->next_queue_ms = now + BROKER_QUEUE_POLL_MS;
+    if (!s_queue_ready (self))
+        return;
+    char err[1024];
+    char *json = db_queue_take (self->queue, self->name, self->queue_id, sizeof self->queue_id,
+                                err, sizeof err);
+    if (!json) {
+        if (*err) {
+            s_unquote (err);
+            log_warn ("cannot read the queue", "reason=\"%s\"", err);
+        }
+        return;
+    }
+    log_info ("study taken from the queue", "study=%s", self->queue_id);
+    self->job_err[0] = '\0';
+    int rc = s_broker_prepare (self, json);
+    free (json);
+    if (rc != 0) {
+        s_job_clear (self);
+        if (db_queue_finish (self->queue, self->queue_id, "failed",
+                             *self->job_err ? self->job_err : "could not be prepared", err,
+                             sizeof err) != 0)
+            log_warn ("cannot record the failed study", "study=%s", self->queue_id);
+        self->next_queue_ms = now; /* the next one at once */
+        return;
+    }
+    uint64_t done, total;
+    s_job_counts (self, &done, &total);
+    if (db_queue_progress (self->queue, self->queue_id, done, total, err, sizeof err) != 0)
+        log_warn ("cannot record progress", "study=%s", self->queue_id);
+    self->started_ms = self->last_progress_ms = now;
+    self->next_tick_ms = now + BROKER_QUEUE_POLL_MS;
+    s_welcome_all (self);
+}
+
+/* Ends the study being run from the queue with exit code rc (0 done, else
+ * failed), records it, and welcomes every peer to nothing until the next. */
+static void s_queue_end (broker_t *self, int rc, int64_t now)
+{
+    char err[1024];
+    uint64_t done, total;
+    s_job_counts (self, &done, &total);
+    const char *state = rc == 0 ? "done" : "failed";
+    if (!s_queue_ready (self)
+        || db_queue_progress (self->queue, self->queue_id, done, total, err, sizeof err) != 0
+        || db_queue_finish (self->queue, self->queue_id, state,
+                            rc == 0 ? NULL : *self->job_err ? self->job_err : "stopped", err,
+                            sizeof err) != 0)
+        log_warn ("cannot record the study's end; the next broker looks at it again",
+                  "study=%s state=%s", self->queue_id, state);
+    log_info ("study ended", "study=%s state=%s episodes=%" PRIu64, self->queue_id, state, done);
+    s_job_clear (self);
+    s_welcome_all (self);
+    self->next_queue_ms = now;
+}
+
+/* While a study from the queue runs: records its progress every second
+ * and stops it when it was cancelled (what is stored stays). */
+static void s_queue_tick (broker_t *self, int64_t now)
+{
+    if (now < self->next_tick_ms)
+        return;
+    self->next_tick_ms = now + BROKER_QUEUE_POLL_MS;
+    if (!s_queue_ready (self))
+        return;
+    char err[1024], state[QUEUE_STATE_LEN];
+    uint64_t done, total;
+    s_job_counts (self, &done, &total);
+    if (db_queue_progress (self->queue, self->queue_id, done, total, err, sizeof err) != 0
+        || db_queue_state (self->queue, self->queue_id, state, err, sizeof err) != 0)
+        return;
+    if (strcmp (state, "cancelled") == 0) {
+        log_info ("study cancelled; stopping it", "study=%s episodes=%" PRIu64, self->queue_id,
+                  done);
+        s_job_clear (self);
+        s_welcome_all (self);
+        self->next_queue_ms = now;
+    }
+}
+
 static int s_broker_loop (broker_t *self)
 {
     zpoller_t *poller = zpoller_new (self->router, self->monitor, self->pipe, NULL);
@@ -984,7 +1198,10 @@ static int s_broker_loop (broker_t *self)
     self->next_hb_ms = now + self->hb_ms;
     while (rc < 0) {
         now = zclock_mono ();
-        int64_t wait = self->next_hb_ms - now;
+        int64_t due = self->next_hb_ms;
+        if (self->serving && !self->have_job && self->next_queue_ms < due)
+            due = self->next_queue_ms;
+        int64_t wait = due - now;
         if (wait < 0)
             wait = 0;
         void *which = zpoller_wait (poller, (int) wait);
@@ -1011,6 +1228,11 @@ static int s_broker_loop (broker_t *self)
             if (!(zsock_events (self->router) & ZMQ_POLLIN))
                 break;
         }
+        /* Serving the queue, the end of a study is the start of the next. */
+        if (self->serving && rc >= 0 && rc != 4) {
+            s_queue_end (self, rc, now);
+            rc = -1;
+        }
         if (rc >= 0)
             break;
         if (now >= self->next_hb_ms) {
@@ -1021,15 +1243,30 @@ static int s_broker_loop (broker_t *self)
         size_t expired = lease_expire (self->book, now);
         if (expired > 0)
             log_info ("leases expired", "units=%zu", expired);
+        if (self->serving) {
+            if (!self->have_job && now >= self->next_queue_ms)
+                s_queue_next (self, now);
+            else if (self->have_job)
+                s_queue_tick (self, now);
+            if (self->queue_lost) {
+                rc = 1;
+                break;
+            }
+        }
         s_dispatch (self, now);
         s_progress (self, now, false);
         s_finalize_if_done (self, now);
     }
     /* The study is over one way or the other (an interrupted broker says
-     * nothing: its peers wait for the next one). */
-    if (rc == 0 || rc == 2 || rc == 3)
+     * nothing: its peers wait for the next one). A broker serving the
+     * queue ends only when stopped, which is its normal end. */
+    if (!self->serving && (rc == 0 || rc == 2 || rc == 3))
         s_release_peers (self, poller, rc == 0 ? "study complete" : "study stopped");
     zpoller_destroy (&poller);
+    if (self->serving && rc == 4) {
+        log_info ("stopped; the queue and every stored result stay in the database", NULL);
+        rc = 0;
+    }
     return rc;
 }
 
@@ -1084,10 +1321,8 @@ static int s_broker_main (const broker_args_t *args, zsock_t *pipe)
     self.hb_ms = args->heartbeat_ms ? args->heartbeat_ms : WIRE_HEARTBEAT_MS;
     double lease_s = args->lease_s > 0 ? args->lease_s : BROKER_LEASE_S;
     self.lease_ms = (int64_t) llround (lease_s * 1000.0);
-    if (!args->study_path) {
-        log_error ("broker needs a study spec", NULL);
-        return 1;
-    }
+    self.serving = args->study_path == NULL;
+    wire_peer_name (self.name, sizeof self.name);
     /* Keys first: a broker that will not be allowed to listen must not
      * touch the database either. */
     char err[256];
@@ -1107,7 +1342,7 @@ static int s_broker_main (const broker_args_t *args, zsock_t *pipe)
         trust_destroy (&self.trust);
         return 1;
     }
-    int rc = s_broker_prepare (&self);
+    int rc = self.serving ? s_queue_open (&self) : s_broker_prepare (&self, NULL);
     if (rc == 0)
         rc = s_broker_listen (&self);
     if (rc != 0) {
@@ -1115,7 +1350,7 @@ static int s_broker_main (const broker_args_t *args, zsock_t *pipe)
         return rc;
     }
     log_info ("broker listening", "endpoint=%s study=%s heartbeat_ms=%u lease_s=%.1f secured=%s",
-              self.bind, self.study.id, self.hb_ms, lease_s,
+              self.bind, self.serving ? "(the queue)" : self.study.id, self.hb_ms, lease_s,
               trust_secured (self.trust) ? "yes" : "no");
     /* resil run starts its workers and collector only now: before this they
      * would only wait, and a study that cannot be prepared needs none. */

@@ -15,7 +15,8 @@
 #include <stdint.h>
 
 typedef struct {
-    const char *study_path;   /* study spec JSON */
+    const char *study_path;   /* study spec JSON; NULL: serve the database's queue of
+                                 studies (resil.queue) until stopped */
     const char *db_conninfo;  /* libpq conninfo; NULL = PG* environment */
     const char *bind;         /* ROUTER endpoint; NULL = every interface, port 5555, when secured,
                                  tcp://127.0.0.1:5555 when not */
@@ -36,7 +37,7 @@ typedef struct {
  * start with the first worker, no keys. */
 void broker_args_defaults (broker_args_t *args);
 
-/* Runs the study to the end: plans units (skipping episodes the database
+/* With a study_path, runs that study to the end: plans units (skipping episodes the database
  * already holds), serves the study blob, leases units, reissues expired
  * leases, tells the collector to finalize, says Bye to every peer and waits
  * (briefly: they leave at once) until their connections have closed, returns.
@@ -44,6 +45,12 @@ void broker_args_defaults (broker_args_t *args);
  * (spec, study area), 2 on a database error, 3 on an internal error; the
  * reason is logged. If interrupted (zsys_interrupted or a $TERM on the
  * actor pipe) it returns 4 with nothing lost: what was stored stays stored. */
+/* Without one, serves the queue (queue.h): takes each study in turn,
+ * runs it as above but without Bye (its peers are welcomed to the next
+ * study, or to none while the queue is empty), records its progress and
+ * how it ended in the queue, stops a study cancelled meanwhile, and returns
+ * 0 when stopped (zsys_interrupted, $TERM), 1 when another broker holds the
+ * queue, 2 when the database cannot be reached at start. */
 int broker_run (const broker_args_t *args);
 
 /* zactor body running broker_run; args is a broker_args_t* that must outlive

@@ -99,6 +99,8 @@ static void s_shape (const lease_t *self, uint64_t i, lease_unit_t *u)
 uint64_t lease_skip_stored (lease_t *self, uint32_t event, uint32_t config, uint32_t first,
                             uint32_t last)
 {
+    if (!self)
+        return 0;
     uint64_t n_pairs = self->n_units / self->units_per_pair;
     uint64_t pair = (uint64_t) event * self->n_configs + config;
     if (config >= self->n_configs || pair >= n_pairs || first > last || first >= self->episodes)
@@ -261,6 +263,8 @@ static int s_is_holder (const lease_unit_t *u, const char *who)
 const lease_unit_t *lease_next (lease_t *self, const char *holder, int sink,
                                 int64_t now_ms)
 {
+    if (!self)
+        return NULL;
     const char *who = holder ? holder : "";
     /* Drop requeued entries that were acknowledged meanwhile (a late Ack
      * from the worker whose lease had expired). */
@@ -295,6 +299,8 @@ const lease_unit_t *lease_next (lease_t *self, const char *holder, int sink,
 
 int lease_ack (lease_t *self, uint64_t id)
 {
+    if (!self)
+        return -1;
     if (id == 0 || id > self->n_units)
         return -1;
     uint64_t i = id - 1;
@@ -325,6 +331,8 @@ int lease_ack (lease_t *self, uint64_t id)
 
 int lease_fail (lease_t *self, uint64_t id)
 {
+    if (!self)
+        return -1;
     if (id == 0 || id > self->n_units)
         return -1;
     lease_unit_t *u = s_find (self, id);
@@ -337,6 +345,8 @@ int lease_fail (lease_t *self, uint64_t id)
 
 size_t lease_expire (lease_t *self, int64_t now_ms)
 {
+    if (!self)
+        return 0;
     if (self->n_issued == 0 || now_ms < self->min_deadline)
         return 0;
     size_t n = 0;
@@ -356,6 +366,8 @@ size_t lease_expire (lease_t *self, int64_t now_ms)
 
 size_t lease_requeue_holder (lease_t *self, const char *holder)
 {
+    if (!self)
+        return 0;
     size_t n = 0;
     const char *who = holder ? holder : "";
     if (self->n_issued == 0)
@@ -368,6 +380,8 @@ size_t lease_requeue_holder (lease_t *self, const char *holder)
 
 size_t lease_requeue_sink (lease_t *self, int sink)
 {
+    if (!self)
+        return 0;
     if (!s_sink_ok (sink) || self->sink_issued[sink] == 0)
         return 0;
     size_t n = 0;
@@ -379,11 +393,13 @@ size_t lease_requeue_sink (lease_t *self, int sink)
 
 size_t lease_sink_issued (const lease_t *self, int sink)
 {
-    return s_sink_ok (sink) ? self->sink_issued[sink] : 0;
+    return self && s_sink_ok (sink) ? self->sink_issued[sink] : 0;
 }
 
 const lease_unit_t *lease_get (lease_t *self, uint64_t id)
 {
+    if (!self)
+        return NULL;
     if (id == 0 || id > self->n_units)
         return NULL;
     const lease_unit_t *u = s_find (self, id);
@@ -396,19 +412,24 @@ const lease_unit_t *lease_get (lease_t *self, uint64_t id)
     return &self->scratch;
 }
 
-size_t lease_total (const lease_t *self) { return (size_t) (self->n_units - self->n_skipped); }
-size_t lease_done (const lease_t *self) { return (size_t) self->n_done; }
-size_t lease_issued (const lease_t *self) { return self->n_issued; }
+size_t lease_total (const lease_t *self)
+{
+    return self ? (size_t) (self->n_units - self->n_skipped) : 0;
+}
+size_t lease_done (const lease_t *self) { return self ? (size_t) self->n_done : 0; }
+size_t lease_issued (const lease_t *self) { return self ? self->n_issued : 0; }
 
 size_t lease_queued (const lease_t *self)
 {
-    return lease_total (self) - lease_done (self) - self->n_issued;
+    return lease_total (self) - lease_done (self) - lease_issued (self);
 }
 
 uint64_t lease_total_episodes (const lease_t *self)
 {
+    if (!self)
+        return 0;
     uint64_t n_pairs = self->n_units / self->units_per_pair;
     return n_pairs * self->episodes - self->skipped_episodes;
 }
 
-uint64_t lease_done_episodes (const lease_t *self) { return self->done_episodes; }
+uint64_t lease_done_episodes (const lease_t *self) { return self ? self->done_episodes : 0; }

@@ -54,6 +54,9 @@ typedef struct {
 
 typedef struct lease_t lease_t;
 
+/* Every function below takes a NULL book as an empty one (a broker between
+ * studies): nothing to issue or requeue, every count 0, every id unknown. */
+
 /* A book of the units of n_events x n_configs pairs of `episodes` episodes
  * each in units of unit_episodes, every unit queued, whose leases last
  * lease_ms. Returns NULL for an empty shape (a zero count) or on allocation

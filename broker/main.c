@@ -14,11 +14,14 @@ static void s_usage (FILE *out)
 {
     fprintf (out,
              "usage: resil-broker [--db CONNINFO] [--bind EP] [--lease SEC] [--heartbeat MS]\n"
-             "                    [--quiet] [--cert FILE --allow DIR | --insecure] STUDY.json\n"
+             "                    [--quiet] [--cert FILE --allow DIR | --insecure] [STUDY.json]\n"
              "\n"
-             "Plans STUDY.json into episode work units (skipping episodes the database\n"
+             "Plans a study into episode work units (skipping episodes the database\n"
              "already holds), serves the study blob and leases the units to resil-worker\n"
-             "processes; resil-collector stores the results.\n"
+             "processes; resil-collector stores the results. With STUDY.json it runs that\n"
+             "study and exits; without, it serves the database's queue of studies (resil\n"
+             "submit) one after the other until stopped (SIGTERM/SIGINT, exit 0), while\n"
+             "workers and collectors stay connected between studies.\n"
              "\n"
              "  --db CONNINFO    libpq conninfo or URL (default: PG* environment)\n"
              "  --bind EP        ROUTER endpoint (default tcp://*:5555 with --cert,\n"
@@ -38,8 +41,9 @@ static void s_usage (FILE *out)
              "                   leased before a restart are still accepted\n"
              "  --help, --version\n"
              "\n"
-             "exit codes: 0 study complete and summarised, 1 bad input or usage,\n"
-             "            2 database error, 3 internal error, 4 interrupted\n");
+             "exit codes: 0 study complete and summarised (serving: stopped), 1 bad input\n"
+             "            or usage (serving: another broker serves the queue), 2 database\n"
+             "            error, 3 internal error, 4 interrupted (a study file's run)\n");
 }
 
 int main (int argc, char **argv)
@@ -102,11 +106,11 @@ int main (int argc, char **argv)
             return 1;
         }
     }
-    if (optind != argc - 1) {
-        fprintf (stderr, "resil-broker: expected exactly one STUDY.json\n");
+    if (optind < argc - 1) {
+        fprintf (stderr, "resil-broker: expected at most one STUDY.json\n");
         s_usage (stderr);
         return 1;
     }
-    args.study_path = argv[optind];
+    args.study_path = optind == argc - 1 ? argv[optind] : NULL;
     return broker_run (&args);
 }

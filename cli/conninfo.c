@@ -2,6 +2,7 @@
  * conninfo.c - where the resil front end finds its database (conninfo.h).
  */
 #include "conninfo.h"
+#include "db.h"
 #include "log.h"
 
 #include <errno.h>
@@ -145,6 +146,21 @@ int cli_conninfo (const char *db, const char *data, char *buf, size_t len)
     return s_local_db (data ? data : "var/pg", buf, len);
 }
 
+PGconn *cli_db_connect (const char *cmd, const char *db, const char *data, int migrate)
+{
+    char conninfo[2048], err[1024];
+    if (cli_conninfo (db, data, conninfo, sizeof conninfo) != 0)
+        return NULL;
+    PGconn *conn = db_connect (conninfo, err, sizeof err);
+    if (conn && migrate && db_migrate (conn, err, sizeof err) != 0) {
+        PQfinish (conn);
+        conn = NULL;
+    }
+    if (!conn)
+        fprintf (stderr, "resil %s: %s\n", cmd, err);
+    return conn;
+}
+
 int cli_db_options (int argc, char **argv, int n_operands, void (*usage) (FILE *out),
                     const char **db, const char **data)
 {
@@ -164,7 +180,7 @@ int cli_db_options (int argc, char **argv, int n_operands, void (*usage) (FILE *
         default: usage (stderr); return 1;
         }
     }
-    if (argc - optind != n_operands) {
+    if (n_operands >= 0 ? argc - optind != n_operands : argc - optind < 1) {
         usage (stderr);
         return 1;
     }

@@ -23,18 +23,6 @@
 
 enum { EXIT_OK = 0, EXIT_USAGE = 1, EXIT_DB = 2 };
 
-/* Connects to db (or the local cluster under data). NULL after saying why. */
-static PGconn *s_connect (const char *cmd, const char *db, const char *data)
-{
-    char conninfo[2048], err[1024];
-    if (cli_conninfo (db, data, conninfo, sizeof conninfo) != 0)
-        return NULL;
-    PGconn *conn = db_connect (conninfo, err, sizeof err);
-    if (!conn)
-        fprintf (stderr, "resil %s: %s\n", cmd, err);
-    return conn;
-}
-
 static void s_migrate_usage (FILE *out)
 {
     fprintf (out,
@@ -56,7 +44,7 @@ int cmd_migrate (int argc, char **argv)
     int opt = cli_db_options (argc, argv, 0, s_migrate_usage, &db, &data);
     if (opt >= 0)
         return opt;
-    PGconn *conn = s_connect ("migrate", db, data);
+    PGconn *conn = cli_db_connect ("migrate", db, data, 0);
     if (!conn)
         return EXIT_DB;
     char err[1024];
@@ -180,7 +168,7 @@ int cmd_roles (int argc, char **argv)
         s_roles_usage (stderr);
         return EXIT_USAGE;
     }
-    PGconn *conn = s_connect ("roles", db, data);
+    PGconn *conn = cli_db_connect ("roles", db, data, 0);
     if (!conn) {
         free (logins);
         return EXIT_DB;

@@ -6,6 +6,7 @@
  *   resil synth outages ...                                (cli/synth_cmd.c)
  *   resil keygen ROLE NAME...                              (cli/keygen.c)
  *   resil migrate | resil roles ...                        (cli/dbadmin.c)
+ *   resil submit | cancel | studies ...                    (cli/queue_cmd.c)
  *
  * Validates the study, makes sure a database is there (a project-owned local
  * PostgreSQL/PostGIS cluster when --db is not given), starts a broker and,
@@ -21,6 +22,7 @@
 #include "dbadmin.h"
 #include "import.h"
 #include "keygen.h"
+#include "queue_cmd.h"
 #include "log.h"
 #include "report.h"
 #include "spec.h"
@@ -49,6 +51,9 @@ static void s_usage (FILE *out)
              "       resil keygen [--dir DIR] broker|collector|worker NAME... (resil keygen --help)\n"
              "       resil migrate [--db CONNINFO]                  (resil migrate --help)\n"
              "       resil roles [--db CONNINFO] [--writer NAME]... [--analyst NAME]... (--help)\n"
+             "       resil submit [--db CONNINFO] [--priority N] STUDY.json...  (queue a study)\n"
+             "       resil cancel [--db CONNINFO] STUDY_ID...\n"
+             "       resil studies [--db CONNINFO] [--all]        (the queue, with progress)\n"
              "       resil --help | --version\n"
              "\n"
              "Runs a study end to end on this machine: broker, N workers and a\n"
@@ -401,6 +406,12 @@ int main (int argc, char **argv)
         return cmd_migrate (argc - 1, argv + 1);
     if (!strcmp (argv[1], "roles"))
         return cmd_roles (argc - 1, argv + 1);
+    if (!strcmp (argv[1], "submit"))
+        return cmd_submit (argc - 1, argv + 1);
+    if (!strcmp (argv[1], "cancel"))
+        return cmd_cancel (argc - 1, argv + 1);
+    if (!strcmp (argv[1], "studies"))
+        return cmd_studies (argc - 1, argv + 1);
     fprintf (stderr, "resil: unknown command '%s' (try resil --help)\n", argv[1]);
     return EXIT_USAGE;
 }

@@ -158,3 +158,17 @@ void study_clear (study_t *s)
     free (s->configs);
     memset (s, 0, sizeof *s);
 }
+
+void study_compiled_free (area_t **area, event_t **events, uint32_t *n_events)
+{
+    if (area)
+        area_destroy (area);
+    if (events && *events) {
+        for (uint32_t i = 0; n_events && i < *n_events; i++)
+            event_free (&(*events)[i]);
+        free (*events);
+        *events = NULL;
+    }
+    if (n_events)
+        *n_events = 0;
+}

@@ -81,6 +81,11 @@ int event_alloc (event_t *ev, uint32_t n_hours, uint32_t n_patches, uint32_t n_o
 /* Frees the arrays inside ev (not ev itself). */
 void event_free (event_t *ev);
 
+/* Frees a compiled study's area and its array of *n_events events (as
+ * study_compile and wire_study_unpack return them; any may be NULL) and
+ * resets the pointers and the count. */
+void study_compiled_free (area_t **area, event_t **events, uint32_t *n_events);
+
 /* Where the study area comes from. */
 typedef struct {
     char generator[32]; /* "synthetic", or "database" for an imported area */

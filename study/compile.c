@@ -72,20 +72,6 @@ static int s_resolve_events (const study_t *study, uint32_t **idx_out, uint32_t 
     return 0;
 }
 
-void study_compiled_free (area_t **area, event_t **events, uint32_t *n_events)
-{
-    if (area)
-        area_destroy (area);
-    if (events && *events) {
-        for (uint32_t i = 0; n_events && i < *n_events; i++)
-            event_free (&(*events)[i]);
-        free (*events);
-        *events = NULL;
-    }
-    if (n_events)
-        *n_events = 0;
-}
-
 /* A coupled configuration needs pumps and conduits to flood; without them
  * it would silently run as a power-only one. Every synthetic preset has a
  * sewer layer; imported areas may not. */

@@ -41,8 +41,6 @@
 int study_compile (const study_t *study, PGconn *conn, area_t **area_out, event_t **events_out,
                    uint32_t *n_events_out, char *err, size_t err_len);
 
-/* Frees what study_compile returned (any of them may be NULL) and resets
- * the pointers. */
-void study_compiled_free (area_t **area, event_t **events, uint32_t *n_events);
+/* What study_compile returned is freed with study_compiled_free (study.h). */
 
 #endif

@@ -65,16 +65,30 @@ add_dependencies(tests_threaded resil resil-broker resil-worker resil-collector 
 
 # The scenarios of test_e2e_pipeline that run on their own, outside the
 # sanitizer trees (which run test_e2e_pipeline): several collectors (three
-# times as long as the rest), the attack and the chaos (kills and a
+# times as long as the rest), the attack, the chaos (kills and a
 # PostgreSQL crash during one study; it needs $RESIL_TEST_DB_DIR, which
-# scripts/test.sh sets).
-foreach(scenario collectors trust chaos)
+# scripts/test.sh sets) and the broker serving a queue of studies.
+foreach(scenario collectors trust chaos queue)
   add_test(NAME test_e2e_${scenario} COMMAND test_e2e_pipeline --${scenario})
   set_tests_properties(test_e2e_${scenario} PROPERTIES
     WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR}
     ENVIRONMENT "RESIL_SOURCE_DIR=${PROJECT_SOURCE_DIR};RESIL_BIN_DIR=${CMAKE_BINARY_DIR}/bin;RESIL_DATA_DIR=${PROJECT_SOURCE_DIR}/tests/data"
     LABELS db RUN_SERIAL TRUE TIMEOUT 600)
 endforeach()
+# Many worker exits, in the sanitizer tree too (where a memory error on the
+# way out is caught).
+add_test(NAME test_e2e_exits COMMAND test_e2e_pipeline --exits)
+set_tests_properties(test_e2e_exits PROPERTIES
+  WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR}
+  ENVIRONMENT "RESIL_SOURCE_DIR=${PROJECT_SOURCE_DIR};RESIL_BIN_DIR=${CMAKE_BINARY_DIR}/bin;RESIL_DATA_DIR=${PROJECT_SOURCE_DIR}/tests/data"
+  LABELS "db;sanitize" RUN_SERIAL TRUE TIMEOUT 600)
+
+# test_deploy.sh: compose/compose.yaml through docker-compose config, the
+# build's systemd units through systemd-analyze verify, the Containerfile's
+# packages against Debian's (issue 11).
+add_test(NAME test_deploy
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_deploy.sh ${CMAKE_BINARY_DIR} ${PROJECT_SOURCE_DIR})
+set_tests_properties(test_deploy PROPERTIES LABELS "deploy" TIMEOUT 300)
 
 # test_install.sh: `cmake --install` into a temporary prefix, then the
 # installed resil runs the tiny study from an unrelated folder, with the

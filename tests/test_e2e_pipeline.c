@@ -24,6 +24,7 @@
 #include <stdint.h>
 #include <cmocka.h>
 
+#include "spec.h"
 #include "testutil.h"
 #include "trust.h"
 #include "wire.h"
@@ -97,7 +98,7 @@ static pid_t spawn_broker (pipeline_t *p, const char *conninfo, const char *spec
                       "--lease", "20", "--heartbeat", tu_heartbeat (), "--quiet",
                       "--min-workers", minw};
     int n = s_key_args (p, argv, 12, "broker", true, false);
-    argv[n] = tu_arg (spec);
+    argv[n] = tu_arg (spec); /* NULL: the broker serves the queue */
     return tu_spawn (argv, p->log, NULL);
 }
 
@@ -629,6 +630,189 @@ static void test_chaos (void **state)
     tu_db_drop (dbx);
 }
 
+/* ---- Many exits (issue 10, item 7) ------------------------------------ */
+
+/* Twelve short studies, each with four workers that leave on the broker's
+ * Bye: 48 worker exits (and 24 of broker and collector), every one 0. A
+ * worker once aborted at exit with "double free or corruption" (1 exit in
+ * 57, never reproduced since); in the AddressSanitizer tree this catches
+ * any memory error on the way out (bench/worker_exits.sh runs more). */
+static void test_worker_exits (void **state)
+{
+    char spec[4200];
+    write_spec (spec, sizeof spec, "exits", 5, 8, 1);
+    char db[64], ci[4096];
+    assert_int_equal (tu_db_create ("resil_e2e_exits", db, sizeof db, ci, sizeof ci), 0);
+    for (int round = 0; round < 12; round++) {
+        pipeline_t p = {0};
+        char tag[32];
+        snprintf (tag, sizeof tag, "exits-%d", round);
+        pipeline_start (&p, ci, spec, 4, tag);
+        assert_int_equal (pipeline_wait (&p), 0);
+        /* A fresh study each round, so every round runs and says Bye. */
+        assert_int_equal (tu_exec (ci, "DELETE FROM resil.studies"), 0);
+    }
+    tu_db_drop (db);
+}
+
+/* ---- The queue of studies (issue 11) ---------------------------------- */
+
+/* Runs resil with argv (after "resil") and returns its exit status; its
+ * output is appended to the pipeline's log. */
+static int s_resil (const pipeline_t *p, char **argv)
+{
+    char *full[16] = {"resil"};
+    int n = 1;
+    for (; argv[n - 1] && n < 15; n++)
+        full[n] = argv[n - 1];
+    full[n] = NULL;
+    return tu_wait (tu_spawn (full, p->log, NULL), 120);
+}
+
+/* The queue state of a study ("" when absent). Caller frees. */
+static char *s_queue_state (const char *ci, const char *study)
+{
+    char sql[256];
+    snprintf (sql, sizeof sql,
+              "SELECT coalesce ((SELECT state FROM resil.queue WHERE study_id = '%s'), '')",
+              study);
+    char *t = tu_query_text (ci, sql);
+    if (t && *t)
+        t[strlen (t) - 1] = '\0'; /* the row's newline */
+    return t;
+}
+
+/* Waits up to timeout_s for study to reach state; fails otherwise. */
+static void s_wait_state (const char *ci, const char *study, const char *want, double timeout_s)
+{
+    char *st = NULL;
+    for (int i = 0; i < (int) (timeout_s * 20); i++) {
+        free (st);
+        st = s_queue_state (ci, study);
+        if (st && strcmp (st, want) == 0)
+            break;
+        usleep (50000);
+    }
+    if (!st || strcmp (st, want) != 0)
+        fail_msg ("study %s is '%s', not '%s'", study, st ? st : "?", want);
+    free (st);
+}
+
+/* The study id a spec file resolves to. */
+static void s_spec_id (const char *spec, char *id, size_t len)
+{
+    study_t s;
+    char err[512];
+    assert_int_equal (spec_load_file (spec, &s, err, sizeof err), 0);
+    snprintf (id, len, "%s", s.id);
+    study_clear (&s);
+}
+
+static bool s_alive (pid_t pid)
+{
+    return pid > 0 && waitpid (pid, NULL, WNOHANG) == 0;
+}
+
+/* A broker serving the queue (no study file) with one collector and two
+ * workers: two studies submitted together run one after the other while
+ * the workers and the collector stay up, each stored byte-identical to a
+ * study-file run of the same spec; a third, bigger study is cancelled
+ * mid-run (its stored episodes stay, the broker goes on to the next); the
+ * broker is killed -9 mid-study and a new one resumes the study the queue
+ * says was running; SIGTERM stops the broker with exit 0 and the queue
+ * as it was. */
+static void test_queue (void **state)
+{
+    char big[4200], a[4200], b[4200];
+    write_spec (a, sizeof a, "queue-a", 11, 64, 4);
+    write_spec (b, sizeof b, "queue-b", 12, 96, 8);
+    const long big_episodes = 8000, big_total = big_episodes * 2 * 5; /* 2 configs, 5 events */
+    write_spec (big, sizeof big, "queue-big", 13, (int) big_episodes, 4);
+    char ida[128], idb[128], idbig[128];
+    s_spec_id (a, ida, sizeof ida);
+    s_spec_id (b, idb, sizeof idb);
+    s_spec_id (big, idbig, sizeof idbig);
+    char dbq[64], dbf[64], ciq[4096], cif[4096];
+    assert_int_equal (tu_db_create ("resil_e2e_queue", dbq, sizeof dbq, ciq, sizeof ciq), 0);
+    assert_int_equal (tu_db_create ("resil_e2e_qfile", dbf, sizeof dbf, cif, sizeof cif), 0);
+
+    /* The reference: both studies from their files. */
+    pipeline_t p = {0};
+    pipeline_start (&p, cif, a, 2, "queue-file-a");
+    assert_int_equal (pipeline_wait (&p), 0);
+    pipeline_start (&p, cif, b, 2, "queue-file-b");
+    assert_int_equal (pipeline_wait (&p), 0);
+
+    pipeline_start (&p, ciq, NULL, 2, "queue");
+    pid_t collector = p.collectors[0], w0 = p.workers[0], w1 = p.workers[1];
+    char *sub[] = {"submit", "--db", ciq, a, b, NULL};
+    assert_int_equal (s_resil (&p, sub), 0);
+    s_wait_state (ciq, ida, "done", 120);
+    s_wait_state (ciq, idb, "done", 120);
+    /* Nobody left or was restarted between the studies. */
+    assert_true (s_alive (collector) && s_alive (w0) && s_alive (w1) && s_alive (p.broker));
+    assert_int_equal (tu_count_in_file (p.log, "worker started"), 2);
+    const char *q_eps = "SELECT study_id, event_idx, config_idx, episode, peak, duration, auc,"
+                        " n_failed, trajectory FROM resil.episodes ORDER BY 1, 2, 3, 4";
+    const char *q_sum = "SELECT study_id, event_idx, config_idx, metric, n, mean, sd, p05, p50,"
+                        " p95, ratio, strict_hit, pragmatic_hit FROM resil.summaries"
+                        " ORDER BY 1, 2, 3, 4";
+    assert_same (cif, ciq, q_eps);
+    assert_same (cif, ciq, q_sum);
+
+    /* Cancelled mid-run: it stops and keeps what it stored. */
+    char *sub_big[] = {"submit", "--db", ciq, big, NULL};
+    assert_int_equal (s_resil (&p, sub_big), 0);
+    s_wait_state (ciq, idbig, "running", 60);
+    long mid = 0;
+    for (int i = 0; i < 1200 && mid < 2000; i++) {
+        usleep (50000);
+        char sql[256];
+        snprintf (sql, sizeof sql, "SELECT count(*) FROM resil.episodes WHERE study_id = '%s'",
+                  idbig);
+        mid = tu_query_long (ciq, sql);
+    }
+    char *cancel[] = {"cancel", "--db", ciq, idbig, NULL};
+    assert_int_equal (s_resil (&p, cancel), 0);
+    for (int i = 0; i < 200 && tu_count_in_file (p.log, "study cancelled; stopping it") == 0; i++)
+        usleep (50000);
+    assert_int_equal (tu_count_in_file (p.log, "study cancelled; stopping it"), 1);
+    char *st = s_queue_state (ciq, idbig);
+    assert_string_equal (st, "cancelled");
+    free (st);
+    char sql[256];
+    snprintf (sql, sizeof sql, "SELECT count(*) FROM resil.episodes WHERE study_id = '%s'", idbig);
+    long kept = tu_query_long (ciq, sql);
+    assert_true (kept >= mid && kept < big_total);
+
+    /* Queued again, it goes on from what is stored; the broker is killed
+     * mid-way and a new one resumes it. */
+    assert_int_equal (s_resil (&p, sub_big), 0);
+    s_wait_state (ciq, idbig, "running", 60);
+    for (int i = 0; i < 1200 && tu_query_long (ciq, sql) < kept + 2000; i++)
+        usleep (50000);
+    tu_kill (p.broker);
+    st = s_queue_state (ciq, idbig);
+    assert_string_equal (st, "running");
+    free (st);
+    p.broker = spawn_broker (&p, ciq, NULL);
+    s_wait_state (ciq, idbig, "done", 300);
+    assert_int_equal (tu_query_long (ciq, sql), big_total);
+    assert_true (s_alive (collector) && s_alive (w0) && s_alive (w1));
+
+    /* SIGTERM: the broker stops, exit 0; the queue stays as it was. */
+    kill (p.broker, SIGTERM);
+    assert_int_equal (tu_wait (p.broker, 30), 0);
+    p.broker = 0;
+    tu_kill (p.collectors[0]);
+    tu_kill (p.workers[0]);
+    tu_kill (p.workers[1]);
+    assert_int_equal (tu_query_long (ciq, "SELECT count(*) FROM resil.queue WHERE state = 'done'"),
+                      3);
+    tu_db_drop (dbq);
+    tu_db_drop (dbf);
+}
+
 /* ---- Trust (issue 10) ------------------------------------------------- */
 
 /* Certificates in a fresh directory: the broker, collector c0, workers w0,
@@ -1039,6 +1223,18 @@ int main (int argc, char **argv)
         };
         return cmocka_run_group_tests (trust, NULL, NULL);
     }
+    if (argc == 2 && strcmp (argv[1], "--exits") == 0) {
+        const struct CMUnitTest exits[] = {
+            cmocka_unit_test (test_worker_exits),
+        };
+        return cmocka_run_group_tests (exits, NULL, NULL);
+    }
+    if (argc == 2 && strcmp (argv[1], "--queue") == 0) {
+        const struct CMUnitTest queue[] = {
+            cmocka_unit_test (test_queue),
+        };
+        return cmocka_run_group_tests (queue, NULL, NULL);
+    }
     if (argc == 2 && strcmp (argv[1], "--chaos") == 0) {
         const struct CMUnitTest chaos[] = {
             cmocka_unit_test (test_chaos),
@@ -1052,7 +1248,8 @@ int main (int argc, char **argv)
         return cmocka_run_group_tests (collectors, NULL, NULL);
     }
     if (argc != 1) {
-        fprintf (stderr, "usage: test_e2e_pipeline [--collectors | --trust | --chaos]\n");
+        fprintf (stderr, "usage: test_e2e_pipeline [--collectors | --trust | --chaos | --queue | "
+                         "--exits]\n");
         return 1;
     }
     const struct CMUnitTest tests[] = {

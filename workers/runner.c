@@ -62,12 +62,7 @@ static void s_drop_study (runner_t *self)
     memset (self->cache, 0, sizeof self->cache);
     coupled_destroy (&self->coupled);
     engine_destroy (&self->engine);
-    for (uint32_t i = 0; self->events && i < self->n_events; i++)
-        event_free (&self->events[i]);
-    free (self->events);
-    self->events = NULL;
-    self->n_events = 0;
-    area_destroy (&self->area);
+    study_compiled_free (&self->area, &self->events, &self->n_events);
     study_clear (&self->study);
     self->have = false;
 }

@@ -275,12 +275,24 @@ static int s_queue_push (worker_t *self, const unit_t *u)
     return 0;
 }
 
+/* Welcome starts a session, or, from a broker serving a queue of studies,
+ * moves this one to another study or to none (study_id "": wait). Units
+ * of another study still queued here are dropped (the broker has moved
+ * on); the study in the compute thread stays cached, so a study that comes
+ * back needs no fetch. */
 static void s_on_welcome (worker_t *self, const Resil__Welcome *w)
 {
     self->welcomed = true;
     if (w->heartbeat_ms > 0)
         self->hb_ms = w->heartbeat_ms;
-    snprintf (self->study_id, sizeof self->study_id, "%s", w->study_id ? w->study_id : "");
+    const char *study = w->study_id ? w->study_id : "";
+    if (strcmp (study, self->study_id) != 0)
+        s_queue_clear (self);
+    snprintf (self->study_id, sizeof self->study_id, "%s", study);
+    if (!*study) {
+        log_info ("welcomed; no study now, waiting", "heartbeat_ms=%u", self->hb_ms);
+        return;
+    }
     log_info ("welcomed", "study=%s heartbeat_ms=%u", self->study_id, self->hb_ms);
     if (w->blob_hash.len != 32) {
         log_warn ("welcome without a valid blob hash", NULL);

@@ -43,10 +43,7 @@ int LLVMFuzzerTestOneInput (const uint8_t *data, size_t len)
     uint32_t n_events = 0;
     if (wire_study_unpack (data + 1, len - 1, &s, &area, &events, &n_events, err, sizeof err)
         == 0) {
-        for (uint32_t i = 0; i < n_events; i++)
-            event_free (&events[i]);
-        free (events);
-        area_destroy (&area);
+        study_compiled_free (&area, &events, &n_events);
         study_clear (&s);
     }
     return 0;

@@ -166,10 +166,7 @@ int main (int argc, char **argv)
     }
     s_write ("study_blob_tiny", 1, blob, len);
     free (blob);
-    for (uint32_t i = 0; i < n_events; i++)
-        event_free (&events[i]);
-    free (events);
-    area_destroy (&area);
+    study_compiled_free (&area, &events, &n_events);
     study_clear (&st);
     return 0;
 }
