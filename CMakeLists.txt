@@ -82,6 +82,8 @@ pkg_check_modules(GEOS REQUIRED IMPORTED_TARGET geos>=3.11)
 # libpq 13: nothing newer than PQconninfoParse (8.4) is used, but older
 # releases are untested (the server is PostgreSQL 15 + PostGIS 3).
 pkg_check_modules(LIBPQ REQUIRED IMPORTED_TARGET libpq>=13)
+# libmicrohttpd 0.9.71: enum MHD_Result as the handler's return type.
+pkg_check_modules(MHD REQUIRED IMPORTED_TARGET libmicrohttpd>=0.9.71)
 # OpenSSL 1.1: EVP_MD_CTX_new / EVP_MD_CTX_free.
 pkg_check_modules(CRYPTO REQUIRED IMPORTED_TARGET libcrypto>=1.1)
 # PROJ 8.0: proj_context_errno_string.

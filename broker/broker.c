@@ -25,12 +25,14 @@
 #include "db.h"
 #include "lease.h"
 #include "log.h"
+#include "prom.h"
 #include "queue.h"
 #include "spec.h"
 #include "vec.h"
 #include "wire.h"
 
 #include <inttypes.h>
+#include <jansson.h>
 #include <math.h>
 #include <stdbool.h>
 #include <stdio.h>
@@ -67,6 +69,11 @@ typedef struct {
     uint64_t held[BROKER_MAX_CREDIT];
     int64_t expiry_ms;        /* dead when not heard from by then */
     bool welcomed;
+    /* For resil status and the metrics: */
+    int64_t joined_ms, heard_ms; /* its Hello; its last message */
+    uint64_t units_done, episodes_done; /* worker: units it credited back */
+    uint32_t backlog, commit_ms; /* collector: from its heartbeats */
+    uint64_t units_stored;
 } peer_t;
 
 typedef struct {
@@ -130,7 +137,18 @@ typedef struct {
     char job_err[512];        /* why the study being run failed, for the queue */
     int64_t next_queue_ms, next_tick_ms;
     bool queue_lost;          /* another broker took the queue over */
+
+    /* Running totals, for resil status and the metrics (--metrics). */
+    struct {
+        uint64_t leased, reissued, expired, acked_units, acked_episodes, db_errors;
+        uint64_t studies_done, studies_failed;
+        int64_t queue_depth;  /* studies waiting, as last read (-1 unknown) */
+    } n;
+    prom_t *metrics;
+    int64_t started_mono_ms;  /* when this broker started */
 } broker_t;
+
+static void s_send_status (broker_t *self, zframe_t *rid, int64_t now);
 
 /* ---- Peers ----------------------------------------------------------- */
 
@@ -480,6 +498,7 @@ static void s_on_hello (broker_t *self, peer_t *peer, const Resil__Hello *h)
     /* A second Hello on the same socket restarts that peer's session. */
     lease_requeue_holder (self->book, peer->key);
     peer->n_held = 0;
+    peer->joined_ms = zclock_mono ();
     peer->welcomed = false;
     if (peer->role != (int) h->role)
         s_sink_release (self, peer);
@@ -539,6 +558,9 @@ static void s_on_credit (broker_t *self, peer_t *peer, const Resil__Credit *c)
     for (uint32_t i = 0; i < peer->n_held; i++)
         if (peer->held[i] == c->unit_id) {
             peer->held[i] = peer->held[--peer->n_held];
+            const lease_unit_t *u = lease_get (self->book, c->unit_id);
+            peer->units_done++;
+            peer->episodes_done += u ? u->episode_count : 0;
             return;
         }
     log_debug ("credit for a unit not held ignored", "worker=%s unit=%" PRIu64,
@@ -561,6 +583,11 @@ static void s_on_ack (broker_t *self, peer_t *peer, const Resil__Ack *a)
         return;
     }
     int r = lease_ack (self->book, a->unit_id);
+    if (r == 1) {
+        const lease_unit_t *u = lease_get (self->book, a->unit_id);
+        self->n.acked_units++;
+        self->n.acked_episodes += u ? u->episode_count : 0;
+    }
     if (r == 0)
         log_info ("duplicate ack ignored", "unit=%" PRIu64, a->unit_id);
     else if (r < 0)
@@ -634,6 +661,18 @@ static int s_broker_recv (broker_t *self, int64_t now)
         s_send_error_to (self, rid, WIRE_ERR_BAD_MESSAGE, 0, err);
         goto out;
     }
+    /* A status request needs no Hello: it is answered at once, to an
+     * operator certificate (anyone, unsecured on loopback). */
+    if (env->body_case == RESIL__ENVELOPE__BODY_STATUS_REQUEST) {
+        if (auth == TRUST_ROLE_OPERATOR || auth == TRUST_ROLE_ANY)
+            s_send_status (self, rid, now);
+        else {
+            s_refuse (self, key, "status_request", "status is for operator certificates");
+            s_send_error_to (self, rid, WIRE_ERR_DENIED, 0,
+                             "status is for operator certificates");
+        }
+        goto out;
+    }
     peer_t *peer = s_peer_find (self, key);
     if (!peer && env->body_case == RESIL__ENVELOPE__BODY_HELLO) {
         peer = s_peer_add (self, rid, key);
@@ -651,6 +690,7 @@ static int s_broker_recv (broker_t *self, int64_t now)
         goto out;
     }
     peer->expiry_ms = now + (int64_t) WIRE_LIVENESS * self->hb_ms;
+    peer->heard_ms = now;
     switch (env->body_case) {
     case RESIL__ENVELOPE__BODY_HELLO:
         s_on_hello (self, peer, env->hello);
@@ -665,6 +705,11 @@ static int s_broker_recv (broker_t *self, int64_t now)
         s_on_ack (self, peer, env->ack);
         break;
     case RESIL__ENVELOPE__BODY_HEARTBEAT:
+        if (peer->role == RESIL__ROLE__ROLE_COLLECTOR) {
+            peer->backlog = env->heartbeat->backlog;
+            peer->commit_ms = env->heartbeat->commit_ms;
+            peer->units_stored = env->heartbeat->units_stored;
+        }
         break;
     case RESIL__ENVELOPE__BODY_ERROR:
         if (s_on_error (self, peer, env->error) != 0)
@@ -810,6 +855,8 @@ static void s_dispatch (broker_t *self, int64_t now)
             env.body_case = RESIL__ENVELOPE__BODY_WORK;
             env.work = &w;
             p->held[p->n_held++] = u->id;
+            self->n.leased++;
+            self->n.reissued += u->attempt > 1;
             if (u->attempt > 1)
                 log_info ("unit reissued", "unit=%" PRIu64 " attempt=%u worker=%s",
                           u->id, u->attempt, p->name);
@@ -877,6 +924,7 @@ static void s_broker_free (broker_t *self)
     if (self->queue)
         PQfinish (self->queue);
     self->queue = NULL;
+    prom_destroy (&self->metrics);
 }
 
 /* ---- Connections and the way out ------------------------------------- */
@@ -1117,7 +1165,10 @@ static void s_queue_next (broker_t *self, int64_t now)
         if (*err) {
             s_unquote (err);
             log_warn ("cannot read the queue", "reason=\"%s\"", err);
+            self->n.db_errors++;
         }
+        else
+            self->n.queue_depth = 0;
         return;
     }
     log_info ("study taken from the queue", "study=%s", self->queue_id);
@@ -1158,6 +1209,10 @@ static void s_queue_end (broker_t *self, int rc, int64_t now)
         log_warn ("cannot record the study's end; the next broker looks at it again",
                   "study=%s state=%s", self->queue_id, state);
     log_info ("study ended", "study=%s state=%s episodes=%" PRIu64, self->queue_id, state, done);
+    if (rc == 0)
+        self->n.studies_done++;
+    else
+        self->n.studies_failed++;
     s_job_clear (self);
     s_welcome_all (self);
     self->next_queue_ms = now;
@@ -1176,14 +1231,227 @@ static void s_queue_tick (broker_t *self, int64_t now)
     uint64_t done, total;
     s_job_counts (self, &done, &total);
     if (db_queue_progress (self->queue, self->queue_id, done, total, err, sizeof err) != 0
-        || db_queue_state (self->queue, self->queue_id, state, err, sizeof err) != 0)
+        || db_queue_state (self->queue, self->queue_id, state, err, sizeof err) != 0
+        || db_queue_depth (self->queue, &self->n.queue_depth, err, sizeof err) != 0) {
+        self->n.db_errors++;
         return;
+    }
     if (strcmp (state, "cancelled") == 0) {
         log_info ("study cancelled; stopping it", "study=%s episodes=%" PRIu64, self->queue_id,
                   done);
         s_job_clear (self);
         s_welcome_all (self);
         self->next_queue_ms = now;
+    }
+}
+
+/* ---- Status and metrics ----------------------------------------------- */
+
+static double s_rate (uint64_t n, int64_t since_ms, int64_t now)
+{
+    double secs = (double) (now - since_ms) / 1000.0;
+    return secs > 0 ? (double) n / secs : 0.0;
+}
+
+/* The broker's state as JSON for resil status (docs/broker.md "Status").
+ * Caller frees; NULL when out of memory. */
+static char *s_status_json (broker_t *self, int64_t now)
+{
+    json_t *root = json_object ();
+    json_object_set_new (root, "broker", json_string (self->name));
+    json_object_set_new (root, "serving_queue", json_boolean (self->serving));
+    json_object_set_new (root, "uptime_s",
+                         json_real ((double) (now - self->started_mono_ms) / 1000.0));
+    if (self->have_job) {
+        uint64_t done, total;
+        s_job_counts (self, &done, &total);
+        double rate = s_rate (lease_done_episodes (self->book), self->started_ms, now);
+        uint64_t left = self->planned_episodes - lease_done_episodes (self->book);
+        json_t *st = json_object ();
+        json_object_set_new (st, "id", json_string (self->study.id));
+        json_object_set_new (st, "name", json_string (self->study.name));
+        json_object_set_new (st, "units_done", json_integer ((json_int_t) lease_done (self->book)));
+        json_object_set_new (st, "units_total",
+                             json_integer ((json_int_t) lease_total (self->book)));
+        json_object_set_new (st, "episodes_done", json_integer ((json_int_t) done));
+        json_object_set_new (st, "episodes_total", json_integer ((json_int_t) total));
+        json_object_set_new (st, "episodes_per_s", json_real (rate));
+        json_object_set_new (st, "eta_s", left == 0 ? json_real (0)
+                                          : rate > 0 ? json_real ((double) left / rate)
+                                                     : json_null ());
+        json_object_set_new (root, "study", st);
+    }
+    else
+        json_object_set_new (root, "study", json_null ());
+    json_t *waiting = json_array ();
+    queue_row_t *rows = NULL;
+    size_t n = 0;
+    char err[512];
+    if (self->serving && s_queue_ready (self)
+        && db_queue_list (self->queue, 1, &rows, &n, err, sizeof err) == 0) {
+        for (size_t i = 0; i < n; i++) {
+            if (strcmp (rows[i].state, "queued") != 0)
+                continue;
+            json_t *q = json_object ();
+            json_object_set_new (q, "id", json_string (rows[i].study_id));
+            json_object_set_new (q, "name", json_string (rows[i].name));
+            json_object_set_new (q, "priority", json_integer (rows[i].priority));
+            json_object_set_new (q, "submitted_at", json_string (rows[i].submitted_at));
+            json_array_append_new (waiting, q);
+        }
+    }
+    free (rows);
+    json_object_set_new (root, "queued", waiting);
+    json_t *workers = json_array (), *collectors = json_array ();
+    for (size_t i = 0; i < self->n_peers; i++) {
+        const peer_t *p = self->peers[i];
+        json_t *o = json_object ();
+        json_object_set_new (o, "name", json_string (p->name));
+        json_object_set_new (o, "last_heard_ms", json_integer ((json_int_t) (now - p->heard_ms)));
+        if (p->role == RESIL__ROLE__ROLE_WORKER) {
+            json_object_set_new (o, "units_held", json_integer (p->n_held));
+            json_object_set_new (o, "units_done", json_integer ((json_int_t) p->units_done));
+            json_object_set_new (o, "episodes_done",
+                                 json_integer ((json_int_t) p->episodes_done));
+            json_object_set_new (o, "episodes_per_s",
+                                 json_real (s_rate (p->episodes_done, p->joined_ms, now)));
+            json_array_append_new (workers, o);
+        }
+        else if (p->role == RESIL__ROLE__ROLE_COLLECTOR) {
+            json_object_set_new (o, "endpoint", json_string (p->endpoint));
+            json_object_set_new (o, "slot", json_integer (p->sink));
+            json_object_set_new (o, "window", json_integer (p->credit));
+            json_object_set_new (o, "units_out",
+                                 json_integer ((json_int_t) lease_sink_issued (self->book,
+                                                                               p->sink)));
+            json_object_set_new (o, "backlog", json_integer (p->backlog));
+            json_object_set_new (o, "commit_ms", json_integer (p->commit_ms));
+            json_object_set_new (o, "units_stored", json_integer ((json_int_t) p->units_stored));
+            json_array_append_new (collectors, o);
+        }
+        else
+            json_decref (o);
+    }
+    json_object_set_new (root, "workers", workers);
+    json_object_set_new (root, "collectors", collectors);
+    char *text = json_dumps (root, JSON_COMPACT);
+    json_decref (root);
+    return text;
+}
+
+static void s_send_status (broker_t *self, zframe_t *rid, int64_t now)
+{
+    char *json = s_status_json (self, now);
+    if (!json) {
+        s_send_error_to (self, rid, WIRE_ERR_BAD_MESSAGE, 0, "out of memory");
+        return;
+    }
+    Resil__StatusReply r = RESIL__STATUS_REPLY__INIT;
+    r.json = json;
+    Resil__Envelope env = RESIL__ENVELOPE__INIT;
+    env.body_case = RESIL__ENVELOPE__BODY_STATUS_REPLY;
+    env.status_reply = &r;
+    if (wire_send_to (self->router, rid, &env) != 0)
+        log_debug ("status reply not delivered", NULL);
+    free (json);
+}
+
+/* The families the broker's --metrics serves (docs/broker.md "Metrics"). */
+static const struct {
+    const char *name;
+    prom_type_t type;
+    const char *help;
+} s_families[] = {
+    {"resil_broker_units_leased_total", PROM_COUNTER, "Work units leased to workers"},
+    {"resil_broker_units_reissued_total", PROM_COUNTER, "Leases of units leased before"},
+    {"resil_broker_units_expired_total", PROM_COUNTER, "Leases that ran out unacknowledged"},
+    {"resil_broker_units_stored_total", PROM_COUNTER, "Units a collector acknowledged"},
+    {"resil_broker_episodes_stored_total", PROM_COUNTER, "Episodes in acknowledged units"},
+    {"resil_broker_messages_refused_total", PROM_COUNTER,
+     "Messages refused for who sent them"},
+    {"resil_broker_db_errors_total", PROM_COUNTER, "Failed queue reads and writes"},
+    {"resil_broker_studies_total", PROM_COUNTER, "Studies ended, by state"},
+    {"resil_broker_queue_depth", PROM_GAUGE, "Studies waiting in the queue"},
+    {"resil_broker_study_episodes_done", PROM_GAUGE, "Episodes stored of the running study"},
+    {"resil_broker_study_episodes_total", PROM_GAUGE, "Episodes of the running study"},
+    {"resil_broker_workers", PROM_GAUGE, "Workers connected"},
+    {"resil_broker_collectors", PROM_GAUGE, "Collectors connected"},
+    {"resil_broker_worker_episodes_total", PROM_COUNTER, "Episodes run, by worker"},
+    {"resil_broker_worker_episodes_per_second", PROM_GAUGE,
+     "Episodes per second since it joined, by worker"},
+    {"resil_broker_collector_backlog", PROM_GAUGE,
+     "Units received by a collector, not yet committed"},
+    {"resil_broker_collector_commit_seconds", PROM_GAUGE,
+     "A collector's last batch commit"},
+};
+
+static int s_metrics_start (broker_t *self)
+{
+    const char *addr = self->args->metrics;
+    if (!addr)
+        return 0;
+    char err[256];
+    self->metrics = prom_new ();
+    if (!self->metrics)
+        return 3;
+    for (size_t i = 0; i < sizeof s_families / sizeof s_families[0]; i++)
+        if (prom_declare (self->metrics, s_families[i].name, s_families[i].type,
+                             s_families[i].help) != 0)
+            return 3;
+    if (prom_serve (self->metrics, addr, err, sizeof err) != 0) {
+        log_error ("cannot serve metrics", "reason=\"%s\"", err);
+        return 1;
+    }
+    log_info ("metrics served", "addr=%s path=/metrics", addr);
+    return 0;
+}
+
+/* Sets every metric from the broker's state (each heartbeat). */
+static void s_metrics_update (broker_t *self, int64_t now)
+{
+    prom_t *m = self->metrics;
+    if (!m)
+        return;
+    prom_set (m, "resil_broker_units_leased_total", NULL, NULL, (double) self->n.leased);
+    prom_set (m, "resil_broker_units_reissued_total", NULL, NULL, (double) self->n.reissued);
+    prom_set (m, "resil_broker_units_expired_total", NULL, NULL, (double) self->n.expired);
+    prom_set (m, "resil_broker_units_stored_total", NULL, NULL, (double) self->n.acked_units);
+    prom_set (m, "resil_broker_episodes_stored_total", NULL, NULL,
+                 (double) self->n.acked_episodes);
+    prom_set (m, "resil_broker_messages_refused_total", NULL, NULL, (double) self->refused);
+    prom_set (m, "resil_broker_db_errors_total", NULL, NULL, (double) self->n.db_errors);
+    prom_set (m, "resil_broker_studies_total", "state", "done", (double) self->n.studies_done);
+    prom_set (m, "resil_broker_studies_total", "state", "failed",
+                 (double) self->n.studies_failed);
+    if (self->serving)
+        prom_set (m, "resil_broker_queue_depth", NULL, NULL, (double) self->n.queue_depth);
+    uint64_t done = 0, total = 0;
+    if (self->have_job)
+        s_job_counts (self, &done, &total);
+    prom_set (m, "resil_broker_study_episodes_done", NULL, NULL, (double) done);
+    prom_set (m, "resil_broker_study_episodes_total", NULL, NULL, (double) total);
+    prom_set (m, "resil_broker_workers", NULL, NULL,
+                 (double) s_live (self, RESIL__ROLE__ROLE_WORKER));
+    prom_set (m, "resil_broker_collectors", NULL, NULL,
+                 (double) s_live (self, RESIL__ROLE__ROLE_COLLECTOR));
+    prom_clear (m, "resil_broker_worker_episodes_total");
+    prom_clear (m, "resil_broker_worker_episodes_per_second");
+    prom_clear (m, "resil_broker_collector_backlog");
+    prom_clear (m, "resil_broker_collector_commit_seconds");
+    for (size_t i = 0; i < self->n_peers; i++) {
+        const peer_t *p = self->peers[i];
+        if (p->role == RESIL__ROLE__ROLE_WORKER) {
+            prom_set (m, "resil_broker_worker_episodes_total", "worker", p->name,
+                         (double) p->episodes_done);
+            prom_set (m, "resil_broker_worker_episodes_per_second", "worker", p->name,
+                         s_rate (p->episodes_done, p->joined_ms, now));
+        }
+        else if (p->role == RESIL__ROLE__ROLE_COLLECTOR) {
+            prom_set (m, "resil_broker_collector_backlog", "collector", p->name,
+                         (double) p->backlog);
+            prom_set (m, "resil_broker_collector_commit_seconds", "collector", p->name,
+                         (double) p->commit_ms / 1000.0);
+        }
     }
 }
 
@@ -1239,8 +1507,10 @@ static int s_broker_loop (broker_t *self)
             s_send_heartbeats (self);
             self->next_hb_ms = now + self->hb_ms;
             s_reap_dead (self, now);
+            s_metrics_update (self, now);
         }
         size_t expired = lease_expire (self->book, now);
+        self->n.expired += expired;
         if (expired > 0)
             log_info ("leases expired", "units=%zu", expired);
         if (self->serving) {
@@ -1342,9 +1612,13 @@ static int s_broker_main (const broker_args_t *args, zsock_t *pipe)
         trust_destroy (&self.trust);
         return 1;
     }
+    self.started_mono_ms = zclock_mono ();
+    self.n.queue_depth = -1;
     int rc = self.serving ? s_queue_open (&self) : s_broker_prepare (&self, NULL);
     if (rc == 0)
         rc = s_broker_listen (&self);
+    if (rc == 0)
+        rc = s_metrics_start (&self);
     if (rc != 0) {
         s_broker_free (&self);
         return rc;

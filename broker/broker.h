@@ -29,6 +29,7 @@ typedef struct {
     trust_args_t trust;       /* its certificate and allow-list (trust.h) */
     const char *lease_secret; /* file holding the lease secret as 64 hex digits;
                                  NULL = a random one per run */
+    const char *metrics;      /* HOST:PORT to serve Prometheus metrics on; NULL none */
 } broker_args_t;
 
 /* Fills args with the defaults: no study, the PG* environment, the ROUTER

@@ -14,7 +14,8 @@ static void s_usage (FILE *out)
 {
     fprintf (out,
              "usage: resil-broker [--db CONNINFO] [--bind EP] [--lease SEC] [--heartbeat MS]\n"
-             "                    [--quiet] [--cert FILE --allow DIR | --insecure] [STUDY.json]\n"
+             "                    [--quiet] [--cert FILE --allow DIR | --insecure] [--metrics ADDR]\n"
+             "                    [STUDY.json]\n"
              "\n"
              "Plans a study into episode work units (skipping episodes the database\n"
              "already holds), serves the study blob and leases the units to resil-worker\n"
@@ -39,6 +40,8 @@ static void s_usage (FILE *out)
              "  --lease-secret FILE  the lease secret (64 hex digits, a file only its owner\n"
              "                   reads) instead of a random one per run, so that results\n"
              "                   leased before a restart are still accepted\n"
+             "  --metrics ADDR   serve Prometheus metrics at http://ADDR/metrics\n"
+             "                   (HOST:PORT, or :PORT for every interface)\n"
              "  --help, --version\n"
              "\n"
              "exit codes: 0 study complete and summarised (serving: stopped), 1 bad input\n"
@@ -60,6 +63,7 @@ int main (int argc, char **argv)
         {"min-workers", required_argument, NULL, 'm'},
         TRUST_LONG_OPTIONS,
         {"lease-secret", required_argument, NULL, 'S'},
+        {"metrics", required_argument, NULL, 'M'},
         {"help", no_argument, NULL, 'h'},
         {"version", no_argument, NULL, 'V'},
         {NULL, 0, NULL, 0},
@@ -97,6 +101,7 @@ int main (int argc, char **argv)
             break;
         }
         case 'S': args.lease_secret = optarg; break;
+        case 'M': args.metrics = optarg; break;
         case 'h': s_usage (stdout); return 0;
         case 'V': printf ("resil-broker %s\n", RESIL_VERSION); return 0;
         default:

@@ -1,6 +1,6 @@
 /*
  * keygen.c - `resil keygen`: writes one CURVE certificate per NAME for a
- * broker, a collector or workers (trust_keygen), and says where each half
+ * broker, a collector, workers or operators (resil status) (trust_keygen), and says where each half
  * goes (docs/security.md).
  */
 #include "keygen.h"
@@ -13,7 +13,7 @@
 static void s_usage (FILE *out)
 {
     fprintf (out,
-             "usage: resil keygen [--dir DIR] broker|collector|worker NAME...\n"
+             "usage: resil keygen [--dir DIR] broker|collector|worker|operator NAME...\n"
              "\n"
              "Writes DIR/NAME.key (public: copy it to the allow-list directory of the\n"
              "programs it connects to, and the broker's to every client as --broker-key)\n"
@@ -47,7 +47,7 @@ int cmd_keygen (int argc, char **argv)
     const char *role_name = argv[optind];
     trust_role_t role = trust_role_from_name (role_name);
     if (role == TRUST_ROLE_NONE) {
-        fprintf (stderr, "resil keygen: role must be broker, collector or worker, got '%s'\n",
+        fprintf (stderr, "resil keygen: role must be broker, collector, worker or operator, got '%s'\n",
                  role_name);
         return 1;
     }

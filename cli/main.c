@@ -7,6 +7,7 @@
  *   resil keygen ROLE NAME...                              (cli/keygen.c)
  *   resil migrate | resil roles ...                        (cli/dbadmin.c)
  *   resil submit | cancel | studies ...                    (cli/queue_cmd.c)
+ *   resil status --broker EP                               (cli/status.c)
  *
  * Validates the study, makes sure a database is there (a project-owned local
  * PostgreSQL/PostGIS cluster when --db is not given), starts a broker and,
@@ -26,6 +27,7 @@
 #include "log.h"
 #include "report.h"
 #include "spec.h"
+#include "status.h"
 #include "synth_cmd.h"
 #include "wire.h"
 #include "worker.h"
@@ -48,12 +50,13 @@ static void s_usage (FILE *out)
              "       resil report [--db CONNINFO] [--data DIR] STUDY.json\n"
              "       resil import opendss|swmm|weather|outages|survey ... (resil import --help)\n"
              "       resil synth outages --out DIR [--preset P] [--seed N] ... (resil synth --help)\n"
-             "       resil keygen [--dir DIR] broker|collector|worker NAME... (resil keygen --help)\n"
+             "       resil keygen [--dir DIR] broker|collector|worker|operator NAME... (--help)\n"
              "       resil migrate [--db CONNINFO]                  (resil migrate --help)\n"
              "       resil roles [--db CONNINFO] [--writer NAME]... [--analyst NAME]... (--help)\n"
              "       resil submit [--db CONNINFO] [--priority N] STUDY.json...  (queue a study)\n"
              "       resil cancel [--db CONNINFO] STUDY_ID...\n"
              "       resil studies [--db CONNINFO] [--all]        (the queue, with progress)\n"
+             "       resil status --broker EP [--json]       (a running broker's state)\n"
              "       resil --help | --version\n"
              "\n"
              "Runs a study end to end on this machine: broker, N workers and a\n"
@@ -412,6 +415,8 @@ int main (int argc, char **argv)
         return cmd_cancel (argc - 1, argv + 1);
     if (!strcmp (argv[1], "studies"))
         return cmd_studies (argc - 1, argv + 1);
+    if (!strcmp (argv[1], "status"))
+        return cmd_status (argc - 1, argv + 1);
     fprintf (stderr, "resil: unknown command '%s' (try resil --help)\n", argv[1]);
     return EXIT_USAGE;
 }

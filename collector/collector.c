@@ -21,6 +21,7 @@
 #include "db.h"
 #include "errmsg.h"
 #include "log.h"
+#include "prom.h"
 #include "storer.h"
 #include "trust.h"
 #include "wire.h"
@@ -67,6 +68,10 @@ typedef struct {
     uint8_t lease_secret[TRUST_SECRET_LEN]; /* from Welcome: checks result tokens */
     bool have_secret;         /* results are read only once it is known */
     uint64_t refused;         /* results refused (s_refuse) */
+    /* For the broker's status and the metrics (--metrics): */
+    uint64_t units_stored, episodes_stored, db_errors;
+    uint32_t commit_ms;       /* the last batch's */
+    prom_t *metrics;
     char finalizing[128];     /* the study the broker asked to finalize, "" none */
     bool finalize_out;        /* its finalize job is with a session */
 
@@ -127,6 +132,9 @@ static void s_send_heartbeat (collector_t *self)
     Resil__Envelope env = RESIL__ENVELOPE__INIT;
     Resil__Heartbeat hb = RESIL__HEARTBEAT__INIT;
     hb.seq = ++self->hb_seq;
+    hb.backlog = (uint32_t) (self->n_pending + self->n_storing);
+    hb.commit_ms = self->commit_ms;
+    hb.units_stored = self->units_stored;
     env.body_case = RESIL__ENVELOPE__BODY_HEARTBEAT;
     env.heartbeat = &hb;
     s_send_env (self, &env);
@@ -276,6 +284,9 @@ static void s_on_stored (collector_t *self, storer_t *st)
         return;
     }
     self->n_storing -= job->n;
+    self->commit_ms = job->ms;
+    self->episodes_stored += job->n_new;
+    self->db_errors += job->db_lost != 0;
     /* Room for them: what is pending and what is out together stay within
      * hold_max (s_has_room). */
     size_t back = 0;
@@ -285,8 +296,10 @@ static void s_on_stored (collector_t *self, storer_t *st)
     size_t put = 0;
     for (size_t i = 0; i < job->n; i++) {
         const Resil__UnitResult *ur = job->units[i]->result;
-        if (job->state[i] == STORER_STORED)
+        if (job->state[i] == STORER_STORED) {
             s_send_ack (self, ur);
+            self->units_stored++;
+        }
         else if (job->state[i] == STORER_REFUSED)
             log_error ("result refused by the database; dropped unacknowledged",
                        "unit=%llu study=%s", (unsigned long long) ur->unit_id, ur->study_id);
@@ -529,6 +542,7 @@ static void s_collector_free (collector_t *self)
     zsock_destroy (&self->dealer);
     zsock_destroy (&self->pull);
     trust_destroy (&self->trust); /* its authenticator outlived the sockets */
+    prom_destroy (&self->metrics);
 }
 
 /* A conninfo libpq cannot even parse is a usage error, refused before
@@ -664,6 +678,58 @@ static int s_poll_once (collector_t *self)
     return -1;
 }
 
+/* The families the collector's --metrics serves (docs/collector.md). */
+static const struct {
+    const char *name;
+    prom_type_t type;
+    const char *help;
+} s_families[] = {
+    {"resil_collector_units_stored_total", PROM_COUNTER, "Units committed and acknowledged"},
+    {"resil_collector_episodes_stored_total", PROM_COUNTER, "Episodes new to the database"},
+    {"resil_collector_results_refused_total", PROM_COUNTER,
+     "Results refused (lease token, range, sender)"},
+    {"resil_collector_db_errors_total", PROM_COUNTER, "Batches the database went away under"},
+    {"resil_collector_backlog", PROM_GAUGE, "Units received, not yet committed"},
+    {"resil_collector_commit_seconds", PROM_GAUGE, "The last batch's store and commit"},
+    {"resil_collector_database_up", PROM_GAUGE, "1 while the database takes batches"},
+};
+
+static int s_metrics_start (collector_t *self)
+{
+    if (!self->args->metrics)
+        return 0;
+    char err[256];
+    self->metrics = prom_new ();
+    if (!self->metrics)
+        return 3;
+    for (size_t i = 0; i < sizeof s_families / sizeof s_families[0]; i++)
+        if (prom_declare (self->metrics, s_families[i].name, s_families[i].type,
+                          s_families[i].help) != 0)
+            return 3;
+    if (prom_serve (self->metrics, self->args->metrics, err, sizeof err) != 0) {
+        log_error ("cannot serve metrics", "reason=\"%s\"", err);
+        return 1;
+    }
+    log_info ("metrics served", "addr=%s path=/metrics", self->args->metrics);
+    return 0;
+}
+
+static void s_metrics_update (collector_t *self)
+{
+    prom_t *m = self->metrics;
+    if (!m)
+        return;
+    prom_set (m, "resil_collector_units_stored_total", NULL, NULL, (double) self->units_stored);
+    prom_set (m, "resil_collector_episodes_stored_total", NULL, NULL,
+              (double) self->episodes_stored);
+    prom_set (m, "resil_collector_results_refused_total", NULL, NULL, (double) self->refused);
+    prom_set (m, "resil_collector_db_errors_total", NULL, NULL, (double) self->db_errors);
+    prom_set (m, "resil_collector_backlog", NULL, NULL,
+              (double) (self->n_pending + self->n_storing));
+    prom_set (m, "resil_collector_commit_seconds", NULL, NULL, (double) self->commit_ms / 1000.0);
+    prom_set (m, "resil_collector_database_up", NULL, NULL, self->store_down ? 0 : 1);
+}
+
 /* The timers: database retry, batch flush, heartbeat, and the broker's
  * liveness with its reconnect. Returns -1 to go on, or the exit code. */
 static int s_on_timers (collector_t *self)
@@ -684,6 +750,7 @@ static int s_on_timers (collector_t *self)
     s_finalize_step (self);
     if (now >= self->heartbeat_at) {
         s_send_heartbeat (self);
+        s_metrics_update (self);
         self->heartbeat_at = now + self->heartbeat_ms;
     }
     if (now < self->broker_check_at)
@@ -722,6 +789,8 @@ static int s_run (const collector_args_t *args, zsock_t *pipe)
         return 1;
     }
     int rc = s_open_results (self);
+    if (rc == 0)
+        rc = s_metrics_start (self);
     if (rc != 0)
         goto out;
     int d = s_db_open (self);

@@ -27,6 +27,7 @@ typedef struct {
                                  collector; 0 = the broker's default (512) */
     uint32_t sessions;        /* database sessions storing batches, 1..16 */
     trust_args_t trust;       /* its certificate, the workers let in, the broker's key */
+    const char *metrics;      /* HOST:PORT to serve Prometheus metrics on; NULL none */
 } collector_args_t;
 
 /* Fills args with the defaults above: no endpoints, the PG* environment,

@@ -17,6 +17,7 @@ static void s_usage (FILE *out)
              "usage: resil-collector --broker EP --bind EP [--advertise EP] [--db CONNINFO]\n"
              "                       [--heartbeat MS] [--window N] [--db-sessions N]\n"
              "                       [--cert FILE --allow DIR --broker-key FILE | --insecure]\n"
+             "                       [--metrics ADDR]\n"
              "\n"
              "Receives episode results from resil workers, stores each episode exactly once in\n"
              "PostgreSQL/PostGIS (schema resil; migrations by its owner: resil migrate),\n"
@@ -39,6 +40,8 @@ static void s_usage (FILE *out)
              "  --allow DIR       the public certificates of the workers let in\n"
              "  --broker-key FILE the broker's public certificate (with --cert)\n"
              "  --insecure        bind a non-loopback endpoint without keys\n"
+             "  --metrics ADDR    serve Prometheus metrics at http://ADDR/metrics\n"
+             "                    (HOST:PORT, or :PORT for every interface)\n"
              "  --verbose         debug logs\n"
              "  --help, --version\n"
              "\n"
@@ -59,6 +62,7 @@ int main (int argc, char **argv)
         {"heartbeat", required_argument, NULL, 'H'}, {"verbose", no_argument, NULL, 'v'},
         {"window", required_argument, NULL, 'w'}, {"db-sessions", required_argument, NULL, 's'},
         {"help", no_argument, NULL, 'h'},           {"version", no_argument, NULL, 'V'},
+        {"metrics", required_argument, NULL, 'M'},
         TRUST_LONG_OPTIONS,
         {NULL, 0, NULL, 0}};
     int c;
@@ -102,6 +106,7 @@ int main (int argc, char **argv)
             args.sessions = (uint32_t) v;
             break;
         }
+        case 'M': args.metrics = optarg; break;
         case 'h': s_usage (stdout); return 0;
         case 'V': printf ("resil-collector %s\n", RESIL_VERSION); return 0;
         default:

@@ -97,7 +97,9 @@ static void s_store (session_t *s, storer_job_t *job)
     }
     for (size_t i = 0; i < job->n; i++)
         units[i] = job->units[i]->result;
+    int64_t t0 = zclock_mono ();
     int rc = db_store_units (s->db, units, job->n, &job->n_new, job->err, sizeof job->err);
+    job->ms = (uint32_t) (zclock_mono () - t0);
     if (rc == 0) {
         memset (job->state, STORER_STORED, job->n);
         free (units);

@@ -45,6 +45,7 @@ typedef struct {
     uint8_t *state;           /* storer_unit_state_t per unit */
     uint64_t n_new;           /* episodes the batch added */
     int db_lost;              /* the database went away; err says why */
+    uint32_t ms;              /* how long storing the batch took */
     char err[512];            /* the last refusal or the loss */
 } storer_job_t;
 

@@ -135,6 +135,17 @@ int db_queue_cancel (PGconn *conn, const char *study_id, char was[QUEUE_STATE_LE
                                1, p, "queue: cancelling", err, err_len);
 }
 
+int db_queue_depth (PGconn *conn, int64_t *n, char *err, size_t err_len)
+{
+    PGresult *r = db_exec_params (conn, "SELECT count(*) FROM resil.queue WHERE state = 'queued'",
+                                  0, NULL, "queue: counting the waiting studies", err, err_len);
+    if (!r)
+        return -1;
+    *n = strtoll (PQgetvalue (r, 0, 0), NULL, 10);
+    PQclear (r);
+    return 0;
+}
+
 static void s_field (char *dst, size_t cap, const PGresult *r, int row, int col)
 {
     snprintf (dst, cap, "%s", PQgetisnull (r, row, col) ? "" : PQgetvalue (r, row, col));

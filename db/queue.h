@@ -62,6 +62,9 @@ int db_queue_state (PGconn *conn, const char *study_id, char state[QUEUE_STATE_L
 int db_queue_cancel (PGconn *conn, const char *study_id, char was[QUEUE_STATE_LEN], char *err,
                      size_t err_len);
 
+/* The number of studies waiting (state queued) into *n. */
+int db_queue_depth (PGconn *conn, int64_t *n, char *err, size_t err_len);
+
 /* One row of resil.v_queue, for listing. Times are as PostgreSQL prints
  * them ("" when NULL); counts -1 when NULL. */
 typedef struct {

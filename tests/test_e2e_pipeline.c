@@ -26,6 +26,8 @@
 
 #include "spec.h"
 #include "testutil.h"
+
+#include <jansson.h>
 #include "trust.h"
 #include "wire.h"
 
@@ -62,6 +64,8 @@ typedef struct {
     const char *sessions;  /* collectors' --db-sessions, NULL for the default */
     const char *keys;      /* certificates (s_keygen), NULL to run unsecured */
     int extra_workers;     /* workers beyond ours the broker waits for */
+    int metrics_port;      /* > 0: the broker serves metrics on it, collector 0 on +1 */
+    char metrics_arg[2][32];
 } pipeline_t;
 
 /* A program's key arguments: --cert DIR/NAME.key_secret, and with it the
@@ -98,6 +102,11 @@ static pid_t spawn_broker (pipeline_t *p, const char *conninfo, const char *spec
                       "--lease", "20", "--heartbeat", tu_heartbeat (), "--quiet",
                       "--min-workers", minw};
     int n = s_key_args (p, argv, 12, "broker", true, false);
+    if (p->metrics_port > 0) {
+        snprintf (p->metrics_arg[0], sizeof p->metrics_arg[0], "127.0.0.1:%d", p->metrics_port);
+        argv[n++] = "--metrics";
+        argv[n++] = p->metrics_arg[0];
+    }
     argv[n] = tu_arg (spec); /* NULL: the broker serves the queue */
     return tu_spawn (argv, p->log, NULL);
 }
@@ -129,6 +138,12 @@ static pid_t spawn_collector (pipeline_t *p, int i)
         argv[n++] = tu_arg (p->sessions);
     }
     n = s_key_args (p, argv, n, "c0", true, true);
+    if (p->metrics_port > 0 && i == 0) {
+        snprintf (p->metrics_arg[1], sizeof p->metrics_arg[1], "127.0.0.1:%d",
+                  p->metrics_port + 1);
+        argv[n++] = "--metrics";
+        argv[n++] = p->metrics_arg[1];
+    }
     return tu_spawn (argv, p->log, NULL);
 }
 
@@ -139,8 +154,9 @@ static void pipeline_start_n (pipeline_t *p, const char *conninfo, const char *s
 {
     const char *window[2] = {p->window[0], p->window[1]};
     const char *sessions = p->sessions, *keys = p->keys;
-    int extra = p->extra_workers;
+    int extra = p->extra_workers, metrics_port = p->metrics_port;
     memset (p, 0, sizeof *p);
+    p->metrics_port = metrics_port;
     memcpy (p->window, window, sizeof window);
     p->sessions = sessions;
     p->keys = keys;
@@ -171,6 +187,7 @@ static void pipeline_start (pipeline_t *p, const char *conninfo, const char *spe
     p->sessions = NULL;
     p->keys = NULL;
     p->extra_workers = 0;
+    p->metrics_port = 0;
     pipeline_start_n (p, conninfo, spec, n_workers, 1, tag);
 }
 
@@ -708,6 +725,50 @@ static void s_spec_id (const char *spec, char *id, size_t len)
     study_clear (&s);
 }
 
+/* GET http://127.0.0.1:port/metrics: the body, or NULL. Caller frees. */
+static char *s_http_metrics (int port)
+{
+    int fd = socket (AF_INET, SOCK_STREAM, 0);
+    struct sockaddr_in a = {.sin_family = AF_INET, .sin_port = htons ((uint16_t) port)};
+    a.sin_addr.s_addr = htonl (INADDR_LOOPBACK);
+    if (fd < 0 || connect (fd, (struct sockaddr *) &a, sizeof a) != 0) {
+        if (fd >= 0)
+            close (fd);
+        return NULL;
+    }
+    static const char req[] = "GET /metrics HTTP/1.0\r\nHost: localhost\r\n\r\n";
+    if (write (fd, req, sizeof req - 1) != (ssize_t) (sizeof req - 1)) {
+        close (fd);
+        return NULL;
+    }
+    size_t cap = 1 << 16, len = 0;
+    char *buf = malloc (cap);
+    ssize_t got;
+    while (buf && len + 1 < cap && (got = read (fd, buf + len, cap - len - 1)) > 0)
+        len += (size_t) got;
+    close (fd);
+    if (!buf)
+        return NULL;
+    buf[len] = '\0';
+    char *body = strstr (buf, "\r\n\r\n");
+    char *eol = strstr (buf, "\r\n");
+    bool ok = body && eol && strncmp (buf, "HTTP/1.", 7) == 0 && strstr (buf, " 200 ")
+              && strstr (buf, " 200 ") < eol;
+    char *out = ok ? strdup (body + 4) : NULL;
+    free (buf);
+    return out;
+}
+
+/* The value of the unlabelled sample name in a metrics text; -1 if absent. */
+static double s_metric (const char *text, const char *name)
+{
+    size_t n = strlen (name);
+    for (const char *l = text; l && *l; l = strchr (l, '\n') ? strchr (l, '\n') + 1 : NULL)
+        if (strncmp (l, name, n) == 0 && l[n] == ' ')
+            return strtod (l + n + 1, NULL);
+    return -1;
+}
+
 static bool s_alive (pid_t pid)
 {
     return pid > 0 && waitpid (pid, NULL, WNOHANG) == 0;
@@ -743,7 +804,12 @@ static void test_queue (void **state)
     pipeline_start (&p, cif, b, 2, "queue-file-b");
     assert_int_equal (pipeline_wait (&p), 0);
 
-    pipeline_start (&p, ciq, NULL, 2, "queue");
+    p.window[0] = p.window[1] = NULL;
+    p.sessions = NULL;
+    p.keys = NULL;
+    p.extra_workers = 0;
+    p.metrics_port = tu_free_port ();
+    pipeline_start_n (&p, ciq, NULL, 2, 1, "queue");
     pid_t collector = p.collectors[0], w0 = p.workers[0], w1 = p.workers[1];
     char *sub[] = {"submit", "--db", ciq, a, b, NULL};
     assert_int_equal (s_resil (&p, sub), 0);
@@ -772,6 +838,42 @@ static void test_queue (void **state)
                   idbig);
         mid = tu_query_long (ciq, sql);
     }
+    /* Live numbers while it runs: resil status and both /metrics. */
+    char status_out[4300];
+    snprintf (status_out, sizeof status_out, "%s/e2e-queue-status.json", s_logdir);
+    unlink (status_out);
+    char *status[] = {"resil", "status", "--broker", p.broker_ep, "--json", NULL};
+    assert_int_equal (tu_wait (tu_spawn (status, p.log, status_out), 30), 0);
+    char *js = tu_read_file (status_out);
+    assert_non_null (js);
+    json_error_t jerr;
+    json_t *root = json_loads (js, 0, &jerr);
+    if (!root)
+        fail_msg ("resil status --json printed '%s': %s", js, jerr.text);
+    free (js);
+    json_t *study = json_object_get (root, "study");
+    assert_string_equal (json_string_value (json_object_get (study, "id")), idbig);
+    assert_true (json_integer_value (json_object_get (study, "episodes_done")) > 0);
+    assert_int_equal (json_integer_value (json_object_get (study, "episodes_total")), big_total);
+    json_t *workers = json_object_get (root, "workers");
+    assert_int_equal (json_array_size (workers), 2);
+    size_t wi;
+    json_t *wo;
+    json_array_foreach (workers, wi, wo)
+        assert_true (json_integer_value (json_object_get (wo, "episodes_done")) > 0);
+    assert_int_equal (json_array_size (json_object_get (root, "collectors")), 1);
+    json_decref (root);
+    char *bm = s_http_metrics (p.metrics_port), *cm = s_http_metrics (p.metrics_port + 1);
+    assert_non_null (bm);
+    assert_non_null (cm);
+    assert_true (s_metric (bm, "resil_broker_study_episodes_done") > 0);
+    assert_true (s_metric (bm, "resil_broker_units_leased_total") > 0);
+    assert_true (s_metric (bm, "resil_broker_workers") == 2);
+    assert_true (s_metric (cm, "resil_collector_units_stored_total") > 0);
+    assert_true (s_metric (cm, "resil_collector_database_up") == 1);
+    free (bm);
+    free (cm);
+
     char *cancel[] = {"cancel", "--db", ciq, idbig, NULL};
     assert_int_equal (s_resil (&p, cancel), 0);
     for (int i = 0; i < 200 && tu_count_in_file (p.log, "study cancelled; stopping it") == 0; i++)

@@ -388,9 +388,32 @@ static void test_sink_counts_and_requeue (void **state)
     lease_destroy (&b);
 }
 
+/* A NULL book is an empty one (a broker between studies serving its
+ * queue): nothing to issue, ack, fail or requeue, every count 0. */
+static void test_null_book (void **state)
+{
+    (void) state;
+    assert_null (lease_next (NULL, "w", 0, 0));
+    assert_int_equal (lease_ack (NULL, 1), -1);
+    assert_int_equal (lease_fail (NULL, 1), -1);
+    assert_null (lease_get (NULL, 1));
+    assert_int_equal (lease_expire (NULL, 1000), 0);
+    assert_int_equal (lease_requeue_holder (NULL, "w"), 0);
+    assert_int_equal (lease_requeue_sink (NULL, 0), 0);
+    assert_int_equal (lease_sink_issued (NULL, 0), 0);
+    assert_int_equal (lease_skip_stored (NULL, 0, 0, 0, 9), 0);
+    assert_int_equal (lease_total (NULL), 0);
+    assert_int_equal (lease_done (NULL), 0);
+    assert_int_equal (lease_queued (NULL), 0);
+    assert_int_equal (lease_issued (NULL), 0);
+    assert_int_equal (lease_total_episodes (NULL), 0);
+    assert_int_equal (lease_done_episodes (NULL), 0);
+}
+
 int main (void)
 {
     const struct CMUnitTest tests[] = {
+        cmocka_unit_test (test_null_book),
         cmocka_unit_test (test_issue_in_order_and_ack),
         cmocka_unit_test (test_duplicate_and_unknown_ack),
         cmocka_unit_test (test_expire_reissues_to_another_worker),

@@ -29,7 +29,8 @@ struct trust_t {
     bool insecure;
 };
 
-static const char *const s_role_names[] = {"none", "broker", "collector", "worker", "any"};
+static const char *const s_role_names[] = {"none",   "broker",   "collector",
+                                           "worker", "operator", "any"};
 
 const char *trust_role_name (trust_role_t role)
 {
@@ -39,7 +40,7 @@ const char *trust_role_name (trust_role_t role)
 
 trust_role_t trust_role_from_name (const char *name)
 {
-    for (int r = TRUST_ROLE_BROKER; r <= TRUST_ROLE_WORKER; r++)
+    for (int r = TRUST_ROLE_BROKER; r <= TRUST_ROLE_OPERATOR; r++)
         if (name && strcmp (name, s_role_names[r]) == 0)
             return (trust_role_t) r;
     return TRUST_ROLE_NONE;
@@ -346,7 +347,7 @@ int trust_random (uint8_t *buf, size_t n)
 int trust_keygen (const char *dir, const char *name, trust_role_t role, char *err,
                   size_t err_len)
 {
-    if (role < TRUST_ROLE_BROKER || role > TRUST_ROLE_WORKER)
+    if (role < TRUST_ROLE_BROKER || role > TRUST_ROLE_OPERATOR)
         return err_fail (err, err_len, "a certificate is for a broker, a collector or a worker");
     if (!name || !*name || strchr (name, '/') || name[0] == '.')
         return err_fail (err, err_len, "certificate name \"%s\" must be a plain file name",

@@ -42,6 +42,7 @@ typedef enum {
     TRUST_ROLE_BROKER,
     TRUST_ROLE_COLLECTOR,
     TRUST_ROLE_WORKER,
+    TRUST_ROLE_OPERATOR,   /* asks a broker for its status (resil status) */
     TRUST_ROLE_ANY         /* unsecured: nobody is authenticated, any role is claimed freely */
 } trust_role_t;
 

@@ -94,6 +94,8 @@ const char *wire_body_name (const Resil__Envelope *env)
     case RESIL__ENVELOPE__BODY_HEARTBEAT: return "heartbeat";
     case RESIL__ENVELOPE__BODY_ERROR: return "error";
     case RESIL__ENVELOPE__BODY_BYE: return "bye";
+    case RESIL__ENVELOPE__BODY_STATUS_REQUEST: return "status_request";
+    case RESIL__ENVELOPE__BODY_STATUS_REPLY: return "status_reply";
     default: return "none";
     }
 }
