@@ -69,6 +69,7 @@ typedef struct {
     uint64_t held[BROKER_MAX_CREDIT];
     int64_t expiry_ms;        /* dead when not heard from by then */
     bool welcomed;
+    bool draining;            /* worker: finishing its units, taking no more */
     /* For resil status and the metrics: */
     int64_t joined_ms, heard_ms; /* its Hello; its last message */
     uint64_t units_done, episodes_done; /* worker: units it credited back */
@@ -196,7 +197,14 @@ static size_t s_sink_release (broker_t *self, peer_t *peer)
  * must say Hello again. */
 static void s_peer_remove (broker_t *self, peer_t *peer, const char *why)
 {
-    size_t requeued = lease_requeue_holder (self->book, peer->key);
+    /* A drained worker's finished units are at their collectors: only what
+     * it still holds goes back (the leases cover the rest). */
+    size_t requeued = 0;
+    if (peer->draining)
+        for (uint32_t i = 0; i < peer->n_held; i++)
+            requeued += lease_requeue (self->book, peer->held[i]);
+    else
+        requeued = lease_requeue_holder (self->book, peer->key);
     requeued += s_sink_release (self, peer);
     log_info ("peer removed", "peer=%s role=%d reason=\"%s\" units_requeued=%zu",
               peer->name, peer->role, why, requeued);
@@ -498,6 +506,7 @@ static void s_on_hello (broker_t *self, peer_t *peer, const Resil__Hello *h)
     /* A second Hello on the same socket restarts that peer's session. */
     lease_requeue_holder (self->book, peer->key);
     peer->n_held = 0;
+    peer->draining = false;
     peer->joined_ms = zclock_mono ();
     peer->welcomed = false;
     if (peer->role != (int) h->role)
@@ -552,6 +561,22 @@ static void s_on_blob_request (broker_t *self, peer_t *peer, const Resil__BlobRe
 
 static void s_on_credit (broker_t *self, peer_t *peer, const Resil__Credit *c)
 {
+    /* Credit 0 is a draining worker's: it finishes what it holds and takes
+     * nothing more. */
+    if (c->credit == 0 && peer->role == RESIL__ROLE__ROLE_WORKER) {
+        if (!peer->draining)
+            log_info ("worker draining", "worker=%s units_held=%u", peer->name, peer->n_held);
+        peer->draining = true;
+        peer->credit = 0;
+        /* The answer tells it every unit sent its way is already ahead of
+         * this one on its socket: once idle it may leave. */
+        Resil__Credit ack = RESIL__CREDIT__INIT;
+        Resil__Envelope env = RESIL__ENVELOPE__INIT;
+        env.body_case = RESIL__ENVELOPE__BODY_CREDIT;
+        env.credit = &ack;
+        s_send_env (self, peer, &env);
+        return;
+    }
     /* Only a unit this worker holds returns credit: a Credit for a unit from
      * an earlier session (before a reconnect or a broker restart) must not
      * let the worker be given more than its pipeline depth. */

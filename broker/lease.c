@@ -364,6 +364,14 @@ size_t lease_expire (lease_t *self, int64_t now_ms)
     return n;
 }
 
+size_t lease_requeue (lease_t *self, uint64_t id)
+{
+    if (!self || id == 0 || id > self->n_units)
+        return 0;
+    lease_unit_t *u = s_find (self, id);
+    return u && u->state == LEASE_ISSUED ? (size_t) s_requeue_unit (self, u) : 0;
+}
+
 size_t lease_requeue_holder (lease_t *self, const char *holder)
 {
     if (!self)

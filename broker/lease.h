@@ -101,6 +101,10 @@ size_t lease_expire (lease_t *self, int64_t now_ms);
  * order. Returns how many. */
 size_t lease_requeue_holder (lease_t *self, const char *holder);
 
+/* Requeues the unit if it is issued (a drained worker left holding it).
+ * Returns 1 when it did, else 0. */
+size_t lease_requeue (lease_t *self, uint64_t id);
+
 /* Requeues every unit issued with results going to sink (a collector
  * that is gone), in id order. Returns how many. */
 size_t lease_requeue_sink (lease_t *self, int sink);

@@ -87,8 +87,10 @@ services:
 
   worker:
     <<: *resil
-    command: ["resil-worker", "--broker", "tcp://broker:5555",
+    command: ["resil-worker", "--drain", "--broker", "tcp://broker:5555",
               "--cert", "/keys/worker.key_secret", "--broker-key", "/keys/broker.key"]
+    # docker stop sends SIGTERM: the worker finishes its units first.
+    stop_grace_period: 5m
     depends_on: [broker, collector]
     deploy:
       replicas: 2

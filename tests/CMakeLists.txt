@@ -68,7 +68,7 @@ add_dependencies(tests_threaded resil resil-broker resil-worker resil-collector 
 # times as long as the rest), the attack, the chaos (kills and a
 # PostgreSQL crash during one study; it needs $RESIL_TEST_DB_DIR, which
 # scripts/test.sh sets) and the broker serving a queue of studies.
-foreach(scenario collectors trust chaos queue)
+foreach(scenario collectors trust chaos queue drain)
   add_test(NAME test_e2e_${scenario} COMMAND test_e2e_pipeline --${scenario})
   set_tests_properties(test_e2e_${scenario} PROPERTIES
     WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR}

@@ -65,6 +65,7 @@ typedef struct {
     const char *keys;      /* certificates (s_keygen), NULL to run unsecured */
     int extra_workers;     /* workers beyond ours the broker waits for */
     int metrics_port;      /* > 0: the broker serves metrics on it, collector 0 on +1 */
+    bool drain;            /* workers get --drain */
     char metrics_arg[2][32];
 } pipeline_t;
 
@@ -117,7 +118,9 @@ static pid_t spawn_worker (pipeline_t *p, int i)
     snprintf (name, sizeof name, "w%d", i);
     char *argv[16] = {"resil-worker", "--broker", p->broker_ep, "--name", name,
                       "--heartbeat", tu_heartbeat ()};
-    s_key_args (p, argv, 7, name, false, true);
+    int n = s_key_args (p, argv, 7, name, false, true);
+    if (p->drain)
+        argv[n++] = "--drain";
     return tu_spawn (argv, p->log, NULL);
 }
 
@@ -155,8 +158,10 @@ static void pipeline_start_n (pipeline_t *p, const char *conninfo, const char *s
     const char *window[2] = {p->window[0], p->window[1]};
     const char *sessions = p->sessions, *keys = p->keys;
     int extra = p->extra_workers, metrics_port = p->metrics_port;
+    bool drain = p->drain;
     memset (p, 0, sizeof *p);
     p->metrics_port = metrics_port;
+    p->drain = drain;
     memcpy (p->window, window, sizeof window);
     p->sessions = sessions;
     p->keys = keys;
@@ -188,6 +193,7 @@ static void pipeline_start (pipeline_t *p, const char *conninfo, const char *spe
     p->keys = NULL;
     p->extra_workers = 0;
     p->metrics_port = 0;
+    p->drain = false;
     pipeline_start_n (p, conninfo, spec, n_workers, 1, tag);
 }
 
@@ -670,6 +676,63 @@ static void test_worker_exits (void **state)
         assert_int_equal (tu_exec (ci, "DELETE FROM resil.studies"), 0);
     }
     tu_db_drop (db);
+}
+
+/* ---- Graceful stop (issue 11) ------------------------------------------ */
+
+/* SIGTERM on a worker started with --drain: it finishes the units it
+ * holds, takes no more, says Bye and exits 0, and the broker requeues
+ * nothing of it (no unit is run twice); SIGTERM on a worker without it
+ * leaves at once and the broker gives its units to the others. The study
+ * still ends with every episode, equal to an undisturbed run. */
+static void test_drain (void **state)
+{
+    char spec[4200];
+    write_spec (spec, sizeof spec, "drain", 21, 1600, 8);
+    char dbd[64], dbc[64], cid[4096], cic[4096];
+    assert_int_equal (tu_db_create ("resil_e2e_drain", dbd, sizeof dbd, cid, sizeof cid), 0);
+    assert_int_equal (tu_db_create ("resil_e2e_dcalm", dbc, sizeof dbc, cic, sizeof cic), 0);
+    pipeline_t p = {0};
+    pipeline_start (&p, cic, spec, 2, "drain-calm");
+    assert_int_equal (pipeline_wait (&p), 0);
+    long total = tu_query_long (cic, "SELECT count(*) FROM resil.episodes");
+
+    p.window[0] = p.window[1] = NULL;
+    p.sessions = NULL;
+    p.keys = NULL;
+    p.extra_workers = 0;
+    p.metrics_port = 0;
+    p.drain = true;
+    pipeline_start_n (&p, cid, spec, 3, 1, "drain");
+    long at = wait_stored (cid, total, 0.2);
+    assert_true (at < total);
+    kill (p.workers[1], SIGTERM);
+    assert_int_equal (tu_wait (p.workers[1], 60), 0);
+    p.workers[1] = 0;
+    assert_int_equal (tu_count_in_file (p.log, "worker draining"), 1);
+    assert_int_equal (tu_count_in_file (p.log, "drained; leaving"), 1);
+    long after = tu_query_long (cid, "SELECT count(*) FROM resil.episodes");
+    fprintf (stderr, "drained a worker at %ld of %ld episodes (%ld when it left)\n", at, total,
+             after);
+    /* Two SIGTERMs: the first drains, the second leaves at once (exit 4). */
+    kill (p.workers[2], SIGTERM);
+    kill (p.workers[2], SIGTERM);
+    int rc2 = tu_wait (p.workers[2], 60);
+    assert_true (rc2 == 4 || rc2 == 0);
+    p.workers[2] = 0;
+    assert_int_equal (pipeline_wait (&p), 0);
+    /* The drained worker's units were not run again. */
+    char *log = tu_read_file (p.log);
+    const char *w1 = strstr (log, "peer removed\" peer=w1 ");
+    assert_non_null (w1);
+    const char *eol = strchr (w1, '\n');
+    const char *zero = strstr (w1, "units_requeued=0\n");
+    assert_true (zero && eol && zero < eol);
+    free (log);
+    assert_same (cic, cid, Q_EPISODES);
+    assert_same (cic, cid, Q_SUMMARIES);
+    tu_db_drop (dbd);
+    tu_db_drop (dbc);
 }
 
 /* ---- The queue of studies (issue 11) ---------------------------------- */
@@ -1325,6 +1388,12 @@ int main (int argc, char **argv)
         };
         return cmocka_run_group_tests (trust, NULL, NULL);
     }
+    if (argc == 2 && strcmp (argv[1], "--drain") == 0) {
+        const struct CMUnitTest drain[] = {
+            cmocka_unit_test (test_drain),
+        };
+        return cmocka_run_group_tests (drain, NULL, NULL);
+    }
     if (argc == 2 && strcmp (argv[1], "--exits") == 0) {
         const struct CMUnitTest exits[] = {
             cmocka_unit_test (test_worker_exits),
@@ -1351,7 +1420,7 @@ int main (int argc, char **argv)
     }
     if (argc != 1) {
         fprintf (stderr, "usage: test_e2e_pipeline [--collectors | --trust | --chaos | --queue | "
-                         "--exits]\n");
+                         "--exits | --drain]\n");
         return 1;
     }
     const struct CMUnitTest tests[] = {

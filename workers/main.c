@@ -5,7 +5,9 @@
 #include "worker.h"
 #include "log.h"
 
+#include <czmq.h>
 #include <getopt.h>
+#include <signal.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -14,7 +16,7 @@ static void s_usage (FILE *out)
 {
     fprintf (out,
              "usage: resil-worker --broker EP [--credit N] [--name NAME] [--max-retries N]\n"
-             "                    [--heartbeat MS] [--cert FILE --broker-key FILE]\n"
+             "                    [--heartbeat MS] [--cert FILE --broker-key FILE] [--drain]\n"
              "\n"
              "Connects to a resil-broker, learns the study and the collector from it,\n"
              "fetches the study blob once and runs the episode units it is given.\n"
@@ -28,10 +30,24 @@ static void s_usage (FILE *out)
              "  --cert FILE       the worker's certificate (resil keygen worker NAME);\n"
              "                    with it every link uses CURVE\n"
              "  --broker-key FILE the broker's public certificate (with --cert)\n"
+             "  --drain           on SIGTERM finish the units held, take no more, then\n"
+             "                    leave with exit 0 (a second SIGTERM, or SIGINT, leaves\n"
+             "                    at once); without it SIGTERM leaves at once and the\n"
+             "                    broker gives the units held to other workers\n"
              "  --help, --version\n"
              "\n"
-             "exit codes: 0 the broker said bye, 1 bad usage, 3 internal error,\n"
+             "exit codes: 0 the broker said bye (or drained), 1 bad usage, 3 internal error,\n"
              "            4 interrupted, 5 broker unreachable after --max-retries\n");
+}
+
+/* --drain: the first SIGTERM drains, a second one (or SIGINT) stops at
+ * once, as CZMQ's own handler would. */
+static void s_on_signal (int sig)
+{
+    if (sig == SIGTERM && !worker_drain_requested)
+        worker_drain_requested = 1;
+    else
+        zsys_interrupted = 1;
 }
 
 static int s_parse_u32 (const char *opt, const char *s, uint32_t min, uint32_t *out)
@@ -51,12 +67,14 @@ int main (int argc, char **argv)
     log_init ("worker", RLOG_INFO);
     worker_args_t args;
     worker_args_defaults (&args);
+    int drain = 0;
     static const struct option opts[] = {
         {"broker", required_argument, NULL, 'b'},
         {"credit", required_argument, NULL, 'c'},
         {"name", required_argument, NULL, 'n'},
         {"max-retries", required_argument, NULL, 'r'},
         {"heartbeat", required_argument, NULL, 'H'},
+        {"drain", no_argument, NULL, 'D'},
         TRUST_LONG_OPTIONS,
         {"help", no_argument, NULL, 'h'},
         {"version", no_argument, NULL, 'V'},
@@ -79,6 +97,7 @@ int main (int argc, char **argv)
             if (s_parse_u32 ("--heartbeat", optarg, 1, &args.heartbeat_ms) != 0)
                 return 1;
             break;
+        case 'D': drain = 1; break;
         case 'h': s_usage (stdout); return 0;
         case 'V': printf ("resil-worker %s\n", RESIL_VERSION); return 0;
         default:
@@ -92,6 +111,19 @@ int main (int argc, char **argv)
         fprintf (stderr, "resil-worker: --broker EP is required and takes no operands\n");
         s_usage (stderr);
         return 1;
+    }
+    if (drain) {
+        /* CZMQ's handler would stop at the first SIGTERM: ours instead.
+         * ZSYS_SIGHANDLER=false keeps CZMQ from installing its own when it
+         * initialises (zsys_handler_set (NULL) alone does not hold: CZMQ
+         * installs it again later). */
+        setenv ("ZSYS_SIGHANDLER", "false", 1);
+        struct sigaction sa;
+        memset (&sa, 0, sizeof sa);
+        sa.sa_handler = s_on_signal;
+        sigemptyset (&sa.sa_mask);
+        sigaction (SIGTERM, &sa, NULL);
+        sigaction (SIGINT, &sa, NULL);
     }
     return worker_run (&args);
 }

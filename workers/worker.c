@@ -52,6 +52,8 @@ typedef struct {
     trust_t *trust;
     char name[128];
     uint32_t credit;
+    bool draining;            /* told the broker: no new units; leave once idle */
+    bool drain_heard;         /* the broker answered: nothing more is on its way */
     uint32_t hb_ms;
 
     zsock_t *dealer;
@@ -116,6 +118,22 @@ static void s_send_hello (worker_t *self)
     Resil__Envelope env = RESIL__ENVELOPE__INIT;
     env.body_case = RESIL__ENVELOPE__BODY_HELLO;
     env.hello = &h;
+    s_send_broker (self, &env);
+}
+
+/* Set from a signal handler (resil-worker --drain): finish what is held,
+ * take nothing more, leave. */
+volatile sig_atomic_t worker_drain_requested;
+
+/* Credit 0: this worker is draining, the broker sends it nothing more
+ * (and answers with Credit 0). */
+static void s_send_drain (worker_t *self)
+{
+    Resil__Credit c = RESIL__CREDIT__INIT;
+    c.credit = 0;
+    Resil__Envelope env = RESIL__ENVELOPE__INIT;
+    env.body_case = RESIL__ENVELOPE__BODY_CREDIT;
+    env.credit = &c;
     s_send_broker (self, &env);
 }
 
@@ -288,6 +306,11 @@ static void s_on_welcome (worker_t *self, const Resil__Welcome *w)
     const char *study = w->study_id ? w->study_id : "";
     if (strcmp (study, self->study_id) != 0)
         s_queue_clear (self);
+    /* A new session of a draining worker drains too. */
+    if (self->draining) {
+        self->drain_heard = false;
+        s_send_drain (self);
+    }
     snprintf (self->study_id, sizeof self->study_id, "%s", study);
     if (!*study) {
         log_info ("welcomed; no study now, waiting", "heartbeat_ms=%u", self->hb_ms);
@@ -354,6 +377,12 @@ static void s_handle (worker_t *self, Resil__Envelope *env)
         s_on_work (self, env->work);
         break;
     case RESIL__ENVELOPE__BODY_HEARTBEAT:
+        break;
+    case RESIL__ENVELOPE__BODY_CREDIT:
+        /* The broker's answer to our Credit 0 (draining): every unit it
+         * sent us came before it. */
+        if (self->draining && env->credit->credit == 0)
+            self->drain_heard = true;
         break;
     case RESIL__ENVELOPE__BODY_ERROR:
         if (env->error->code == WIRE_ERR_UNKNOWN_PEER) {
@@ -663,7 +692,9 @@ static int s_turn (worker_t *self)
         wait = 0;
     zpoller_t *poller = zpoller_new (self->dealer, self->runner, self->pipe, NULL);
     void *which = poller ? zpoller_wait (poller, (int) wait) : NULL;
-    bool term = poller && zpoller_terminated (poller);
+    /* A signal ends the wait too ("terminated"): the SIGTERM that asks a
+     * --drain worker to drain is not a stop. */
+    bool term = poller && zpoller_terminated (poller) && !worker_drain_requested;
     zpoller_destroy (&poller);
     if (term || zsys_interrupted)
         return 4;
@@ -688,18 +719,45 @@ static int s_turn (worker_t *self)
     return -1;
 }
 
-/* Tells the broker this worker is going away, and lets the message leave. */
-static void s_say_bye (worker_t *self)
+/* Tells the broker this worker is going away, and lets the message leave;
+ * results still queued for collectors get sink_linger_ms to leave too (0:
+ * dropped - interrupted, the broker reissues their units). */
+static void s_say_bye (worker_t *self, const char *reason, int sink_linger_ms)
 {
     Resil__Bye b = RESIL__BYE__INIT;
-    b.reason = "interrupted";
+    b.reason = wire_str (reason);
     Resil__Envelope env = RESIL__ENVELOPE__INIT;
     env.body_case = RESIL__ENVELOPE__BODY_BYE;
     env.bye = &b;
     s_send_broker (self, &env);
     if (self->dealer)
         zsock_set_linger (self->dealer, 200);
-    sinks_set_linger (self->sinks, 0);
+    sinks_set_linger (self->sinks, sink_linger_ms);
+}
+
+/* Draining (worker_drain_requested): first tells the broker to send no
+ * new unit (Credit with credit 0), then, once nothing is queued or
+ * running, says Bye and leaves with exit 0. Returns true when it is time
+ * to leave. */
+static bool s_drain_step (worker_t *self)
+{
+    if (!worker_drain_requested)
+        return false;
+    if (!self->draining) {
+        self->draining = true;
+        log_info ("draining: finishing the units held, taking no more", "queued=%zu running=%s",
+                  self->q_len, self->runner_busy && !self->installing ? "yes" : "no");
+        s_send_drain (self);
+    }
+    /* Leave once the broker has answered (so no unit is still on its way)
+     * and nothing is queued or running - or, with the broker gone silent,
+     * once idle: whatever it sent is its to reissue. */
+    if (self->q_len > 0 || self->runner_busy || (!self->drain_heard && self->welcomed))
+        return false;
+    log_info ("drained; leaving", "worker=%s", self->name);
+    /* Results already pushed get 10 s to reach their collectors. */
+    s_say_bye (self, "drained", 10000);
+    return true;
 }
 
 static int s_worker_main (const worker_args_t *args, zsock_t *pipe)
@@ -750,10 +808,14 @@ static int s_worker_main (const worker_args_t *args, zsock_t *pipe)
                 self.rc = rc;
             break;
         }
+        if (s_drain_step (&self)) {
+            self.rc = 0;
+            break;
+        }
     }
     if (self.rc == 4) {
         log_info ("interrupted", "worker=%s", self.name);
-        s_say_bye (&self);
+        s_say_bye (&self, "interrupted", 0);
     }
     s_worker_free (&self);
     return self.rc;

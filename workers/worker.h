@@ -9,6 +9,7 @@
 #include "trust.h"
 
 #include <czmq.h>
+#include <signal.h>
 #include <stdint.h>
 
 typedef struct {
@@ -31,5 +32,9 @@ int worker_run (const worker_args_t *args);
 /* zactor body running worker_run; args must outlive the actor. Signals
  * the pipe when ready, and "DONE <code>" before exiting. */
 void worker_actor (zsock_t *pipe, void *args);
+
+/* Set (from a signal handler: resil-worker --drain on SIGTERM) to make the
+ * worker finish the units it holds, take no more, say Bye and return 0. */
+extern volatile sig_atomic_t worker_drain_requested;
 
 #endif
