@@ -11,7 +11,7 @@ pkgs=(
   libeccodes-dev libeccodes-tools libproj-dev proj-data
   postgresql-15 postgresql-15-postgis-3 postgresql-client-15
   clang libclang-rt-14-dev
-  docker-compose systemd libmicrohttpd-dev
+  docker-compose systemd libmicrohttpd-dev iproute2
 )
 
 missing=()

@@ -39,7 +39,9 @@ for n in "${names[@]}"; do
     failed=1
     echo "fuzz: $n FAILED; the end of $log:" >&2
     tail -40 "$log" >&2
-    ls build-fuzz/fuzz-findings/$n-* 2>/dev/null | sed 's/^/fuzz: reproduce with '"$bin"'\/fuzz_'"$n"' /' >&2 || true
+    for f in build-fuzz/fuzz-findings/"$n"-*; do
+      [ -e "$f" ] && echo "fuzz: reproduce with $bin/fuzz_$n $f" >&2
+    done
   fi
 done
 exit $failed

@@ -10,6 +10,10 @@
 #
 # The cluster has one database, "resil", with the postgis extension.
 #
+# RESIL_LOCALDB_LISTEN=ADDR and RESIL_LOCALDB_CLIENTS=CIDR (both, for the
+# test that puts the database on a network namespace of its own) make it
+# also listen on TCP at ADDR and let logins from CIDR in by SCRAM password.
+#
 # Who may log in (pg_hba.conf, rewritten on every start): the cluster's
 # superuser "postgres" only by peer authentication, for the operating-system
 # user that started the cluster (and postgres itself); every other login
@@ -61,6 +65,7 @@ CONF
 # TYPE  DATABASE  USER      METHOD
 local   all       postgres  peer map=owner
 local   all       all       scram-sha-256
+${RESIL_LOCALDB_CLIENTS:+host    all       all       $RESIL_LOCALDB_CLIENTS  scram-sha-256}
 HBA
   as_pg tee "$data/pg_ident.conf" >/dev/null <<IDENT
 # MAP   SYSTEM-USER  PG-USER
@@ -68,7 +73,8 @@ owner   postgres     postgres
 owner   $me          postgres
 IDENT
   if ! as_pg "$pgbin/pg_ctl" -D "$data" status >/dev/null 2>&1; then
-    as_pg "$pgbin/pg_ctl" -D "$data" -l "$dir/postgres.log" -w -t 60 start >/dev/null \
+    as_pg "$pgbin/pg_ctl" -D "$data" -l "$dir/postgres.log" -w -t 60 \
+      ${RESIL_LOCALDB_LISTEN:+-o "-c listen_addresses=$RESIL_LOCALDB_LISTEN"} start >/dev/null \
       || { echo "localdb: postgres did not start, see $dir/postgres.log" >&2; exit 1; }
   else
     as_pg "$pgbin/pg_ctl" -D "$data" reload >/dev/null

@@ -90,6 +90,12 @@ add_test(NAME test_deploy
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_deploy.sh ${CMAKE_BINARY_DIR} ${PROJECT_SOURCE_DIR})
 set_tests_properties(test_deploy PROPERTIES LABELS "deploy" TIMEOUT 300)
 
+# test_netns.sh: database, broker, collector and two workers in network
+# namespaces of their own, one worker's link down mid-study (issue 11; root).
+add_test(NAME test_netns
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_netns.sh ${CMAKE_BINARY_DIR} ${PROJECT_SOURCE_DIR})
+set_tests_properties(test_netns PROPERTIES LABELS "db;netns" RUN_SERIAL TRUE TIMEOUT 600)
+
 # test_install.sh: `cmake --install` into a temporary prefix, then the
 # installed resil runs the tiny study from an unrelated folder, with the
 # source and build trees out of reach, and prints what the build tree's

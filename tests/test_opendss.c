@@ -656,6 +656,19 @@ static void test_bad_files (void **state)
     tmp_write (&t, "Master.dss", "New Circuit.T bus1=src\n#%$ garbage\n");
     expect_error (&t, "Master.dss:2:", "not an OpenDSS command");
 
+    /* Counts beyond an int, or NaN from in-line RPN math (0 0 /), are
+     * refused, not converted (libFuzzer found phases=1.5e18 converted to
+     * int: undefined behaviour). */
+    tmp_write (&t, "Master.dss",
+               "New Circuit.T bus1=src\nNew Transformer.X phases=1555555555555555555\n");
+    expect_error (&t, "Master.dss:2: New Transformer.X:", "phases=1555555555555555555 is out of range");
+    tmp_write (&t, "Master.dss", "New Circuit.T bus1=src\nNew Linecode.C nphases=(0 0 /)\n");
+    expect_error (&t, "Master.dss:2: New Linecode.C:", "nphases=0 0 / is out of range");
+    tmp_write (&t, "Master.dss", "New Circuit.T bus1=src\nNew Line.L bus1=src phases=(0 0 /)\n");
+    expect_error (&t, "Master.dss:2: New Line.L:", "phases=0 0 / is out of range");
+    tmp_write (&t, "Master.dss", "New Circuit.T bus1=src\nNew Transformer.X windings=(0 0 /)\n");
+    expect_error (&t, "Master.dss:2:", "1 to 8 windings are supported");
+
     /* Files outside the model's tree (its folder's parent) are refused unread (issue 10): a
      * device that never ends, a system file whose first line must not be
      * echoed, a coordinate file reached through "..". */

@@ -195,8 +195,8 @@ static int s_apply_line (dss_model_t *m, uint32_t idx, const char *pname, const 
     } else if (strcmp (pname, "phases") == 0) {
         double v;
         NUM (v);
-        if (v < 1 || v > 16)
-            FAIL ("phases=%s is out of range", p->value);
+        if (!(v >= 1 && v <= DSS_MAX_PHASES)) /* NaN too: an RPN (0 0 /) */
+            FAIL ("phases=%s is out of range (1 to %d)", p->value, DSS_MAX_PHASES);
         l->phases = (int) v;
     } else if (strcmp (pname, "switch") == 0) {
         BOOL (l->is_switch);
@@ -244,6 +244,8 @@ static int s_apply_code (dss_model_t *m, uint32_t idx, const char *pname, const 
     } else if (strcmp (pname, "nphases") == 0) {
         double v;
         NUM (v);
+        if (!(v >= 1 && v <= DSS_MAX_PHASES))
+            FAIL ("nphases=%s is out of range (1 to %d)", p->value, DSS_MAX_PHASES);
         c->nphases = (int) v;
     } else if (strcmp (pname, "linetype") == 0) {
         int u = dss_ug_from_linetype (p->value);
@@ -296,7 +298,7 @@ static int s_apply_xfmr (dss_model_t *m, dss_table_t *t, uint32_t idx, const cha
     if (strcmp (pname, "windings") == 0) {
         double v;
         NUM (v);
-        if (v < 1 || v > DSS_MAX_WDG)
+        if (!(v >= 1 && v <= DSS_MAX_WDG))
             FAIL ("windings=%s: 1 to %d windings are supported", p->value, DSS_MAX_WDG);
         for (int w = x->nw; w < (int) v; w++)
             x->kv[w] = 12.47;
@@ -304,7 +306,7 @@ static int s_apply_xfmr (dss_model_t *m, dss_table_t *t, uint32_t idx, const cha
     } else if (strcmp (pname, "wdg") == 0) {
         double v;
         NUM (v);
-        if (v < 1 || v > x->nw)
+        if (!(v >= 1 && v <= x->nw))
             FAIL ("wdg=%s: the transformer has %d windings", p->value, x->nw);
         x->active_w = (int) v - 1;
     } else if (strcmp (pname, "bus") == 0 && t == &m->xfmrs) {
@@ -338,6 +340,8 @@ static int s_apply_xfmr (dss_model_t *m, dss_table_t *t, uint32_t idx, const cha
     } else if (strcmp (pname, "phases") == 0) {
         double v;
         NUM (v);
+        if (!(v >= 1 && v <= DSS_MAX_PHASES))
+            FAIL ("phases=%s is out of range (1 to %d)", p->value, DSS_MAX_PHASES);
         x->phases = (int) v;
     } else if (strcmp (pname, "enabled") == 0) {
         BOOL (x->enabled);

@@ -21,6 +21,8 @@
 
 #define DSS_NONE UINT32_MAX
 #define DSS_MAX_WDG 8
+/* The most phases a line, line code or transformer may have. */
+#define DSS_MAX_PHASES 16
 
 /* Item i of a table, as a pointer to type. */
 #define DSS_ITEM(t, type, i) (&((type *) (t).items)[i])
