@@ -150,6 +150,7 @@ typedef struct {
 } broker_t;
 
 static void s_send_status (broker_t *self, zframe_t *rid, int64_t now);
+static void s_on_submit (broker_t *self, zframe_t *rid, const Resil__Submit *sub);
 
 /* ---- Peers ----------------------------------------------------------- */
 
@@ -688,14 +689,17 @@ static int s_broker_recv (broker_t *self, int64_t now)
     }
     /* A status request needs no Hello: it is answered at once, to an
      * operator certificate (anyone, unsecured on loopback). */
-    if (env->body_case == RESIL__ENVELOPE__BODY_STATUS_REQUEST) {
-        if (auth == TRUST_ROLE_OPERATOR || auth == TRUST_ROLE_ANY)
-            s_send_status (self, rid, now);
-        else {
-            s_refuse (self, key, "status_request", "status is for operator certificates");
+    if (env->body_case == RESIL__ENVELOPE__BODY_STATUS_REQUEST
+        || env->body_case == RESIL__ENVELOPE__BODY_SUBMIT) {
+        if (auth != TRUST_ROLE_OPERATOR && auth != TRUST_ROLE_ANY) {
+            s_refuse (self, key, wire_body_name (env), "for operator certificates only");
             s_send_error_to (self, rid, WIRE_ERR_DENIED, 0,
-                             "status is for operator certificates");
+                             "status and submit are for operator certificates");
         }
+        else if (env->body_case == RESIL__ENVELOPE__BODY_STATUS_REQUEST)
+            s_send_status (self, rid, now);
+        else
+            s_on_submit (self, rid, env->submit);
         goto out;
     }
     peer_t *peer = s_peer_find (self, key);
@@ -1379,6 +1383,50 @@ static void s_send_status (broker_t *self, zframe_t *rid, int64_t now)
     if (wire_send_to (self->router, rid, &env) != 0)
         log_debug ("status reply not delivered", NULL);
     free (json);
+}
+
+/* Queues a study an operator sent (resil submit --broker): checked as a
+ * study file is, then stored as resil submit --db stores it; answered at
+ * once with its id and state, or why it was refused. */
+static void s_on_submit (broker_t *self, zframe_t *rid, const Resil__Submit *sub)
+{
+    Resil__SubmitReply r = RESIL__SUBMIT_REPLY__INIT;
+    char err[1024] = "", state[QUEUE_STATE_LEN] = "", id[sizeof self->study.id] = "";
+    study_t st;
+    memset (&st, 0, sizeof st);
+    char *json = NULL;
+    bool added = false;
+    if (!self->serving)
+        snprintf (err, sizeof err, "this broker runs one study file; it serves no queue");
+    else if (!sub->spec || spec_parse_string (sub->spec, &st, err, sizeof err) != 0) {
+        if (!sub->spec)
+            snprintf (err, sizeof err, "no spec");
+    }
+    else if (!(json = spec_canonical_json (&st, err, sizeof err)))
+        ;
+    else if (!s_queue_ready (self))
+        snprintf (err, sizeof err, "the broker cannot reach its database now");
+    else if (db_queue_submit (self->queue, &st, json, sub->priority, &added, state, err,
+                              sizeof err) != 0)
+        self->n.db_errors++;
+    else {
+        snprintf (id, sizeof id, "%s", st.id);
+        err[0] = '\0';
+        self->next_queue_ms = 0; /* look at once when idle */
+        log_info ("study submitted", "study=%s state=%s added=%s", id, state,
+                  added ? "yes" : "no");
+    }
+    free (json);
+    study_clear (&st);
+    r.study_id = id;
+    r.state = state;
+    r.added = added;
+    r.error = err;
+    Resil__Envelope env = RESIL__ENVELOPE__INIT;
+    env.body_case = RESIL__ENVELOPE__BODY_SUBMIT_REPLY;
+    env.submit_reply = &r;
+    if (wire_send_to (self->router, rid, &env) != 0)
+        log_debug ("submit reply not delivered", NULL);
 }
 
 /* The families the broker's --metrics serves (docs/broker.md "Metrics"). */

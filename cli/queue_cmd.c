@@ -3,12 +3,14 @@
  */
 #include "queue_cmd.h"
 
+#include "ask.h"
 #include "conninfo.h"
 #include "db.h"
 #include "queue.h"
 #include "spec.h"
 
 #include <getopt.h>
+#include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -18,7 +20,8 @@ enum { EXIT_OK = 0, EXIT_USAGE = 1, EXIT_DB = 2 };
 static void s_submit_usage (FILE *out)
 {
     fprintf (out,
-             "usage: resil submit [--db CONNINFO] [--data DIR] [--priority N] STUDY.json...\n"
+             "usage: resil submit [--db CONNINFO | --broker EP [--cert FILE --broker-key FILE]]\n"
+             "                    [--data DIR] [--priority N] STUDY.json...\n"
              "\n"
              "Checks each study spec and queues it in the database for a broker serving the\n"
              "queue (resil-broker started without a study file), which runs the studies one\n"
@@ -28,8 +31,38 @@ static void s_submit_usage (FILE *out)
              "Prints one line per study: its id and its state.\n"
              "\n"
              "  --db CONNINFO   libpq conninfo or URL (default: the local cluster)\n"
+             "  --broker EP     send the studies to the broker serving the queue instead\n"
+             "                  (no database login needed: the broker stores them; secured,\n"
+             "                  with an operator certificate, --cert and --broker-key)\n"
              "  --data DIR      folder of the local cluster (default: $RESIL_DATA, else ./var/pg)\n"
              "  --priority N    integer, higher runs first (default 0)\n");
+}
+
+/* Sends one checked study to the broker (Submit) and prints its answer.
+ * Returns the exit code. */
+static int s_submit_to_broker (const char *broker, const trust_args_t *keys, const study_t *s,
+                               const char *json, int priority)
+{
+    Resil__Submit sub = RESIL__SUBMIT__INIT;
+    sub.spec = (char *) (uintptr_t) json;
+    sub.priority = priority;
+    Resil__Envelope env = RESIL__ENVELOPE__INIT;
+    env.body_case = RESIL__ENVELOPE__BODY_SUBMIT;
+    env.submit = &sub;
+    Resil__Envelope *in = cli_ask_broker ("submit", broker, keys, &env,
+                                          RESIL__ENVELOPE__BODY_SUBMIT_REPLY);
+    if (!in)
+        return EXIT_DB;
+    const Resil__SubmitReply *r = in->submit_reply;
+    int rc = EXIT_OK;
+    if (r->error && *r->error) {
+        fprintf (stderr, "resil submit: %s: the broker refused it: %s\n", s->name, r->error);
+        rc = EXIT_USAGE;
+    }
+    else
+        printf ("%s %s%s\n", r->study_id, r->state, r->added ? "" : " (already)");
+    wire_free (in);
+    return rc;
 }
 
 int cmd_submit (int argc, char **argv)
@@ -37,9 +70,13 @@ int cmd_submit (int argc, char **argv)
     static struct option opts[] = {{"db", required_argument, NULL, 'd'},
                                    {"data", required_argument, NULL, 'D'},
                                    {"priority", required_argument, NULL, 'p'},
+                                   {"broker", required_argument, NULL, 'b'},
                                    {"help", no_argument, NULL, 'h'},
+                                   TRUST_LONG_OPTIONS,
                                    {NULL, 0, NULL, 0}};
-    const char *db = NULL, *data = getenv ("RESIL_DATA");
+    const char *db = NULL, *data = getenv ("RESIL_DATA"), *broker = NULL;
+    trust_args_t keys;
+    memset (&keys, 0, sizeof keys);
     long priority = 0;
     int c;
     optind = 1;
@@ -56,11 +93,16 @@ int cmd_submit (int argc, char **argv)
                 return EXIT_USAGE;
             }
             break;
+        case 'b': broker = optarg; break;
         case 'h': s_submit_usage (stdout); return EXIT_OK;
-        default: s_submit_usage (stderr); return EXIT_USAGE;
+        default:
+            if (trust_option (&keys, c, optarg))
+                break;
+            s_submit_usage (stderr);
+            return EXIT_USAGE;
         }
     }
-    if (optind >= argc) {
+    if (optind >= argc || (broker && db)) {
         s_submit_usage (stderr);
         return EXIT_USAGE;
     }
@@ -77,10 +119,12 @@ int cmd_submit (int argc, char **argv)
             rc = EXIT_USAGE;
         }
     }
-    PGconn *conn = rc == EXIT_OK ? cli_db_connect ("submit", db, data, 1) : NULL;
-    if (rc == EXIT_OK && !conn)
+    for (int i = 0; broker && rc == EXIT_OK && i < n; i++)
+        rc = s_submit_to_broker (broker, &keys, &studies[i], json[i], (int) priority);
+    PGconn *conn = rc == EXIT_OK && !broker ? cli_db_connect ("submit", db, data, 1) : NULL;
+    if (rc == EXIT_OK && !broker && !conn)
         rc = EXIT_DB;
-    for (int i = 0; rc == EXIT_OK && i < n; i++) {
+    for (int i = 0; conn && rc == EXIT_OK && i < n; i++) {
         bool added = false;
         char state[QUEUE_STATE_LEN];
         if (db_queue_submit (conn, &studies[i], json[i], (int) priority, &added, state, err,

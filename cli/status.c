@@ -4,19 +4,14 @@
  */
 #include "status.h"
 
-#include "trust.h"
-#include "wire.h"
+#include "ask.h"
 
-#include <czmq.h>
 #include <getopt.h>
 #include <jansson.h>
 #include <stdio.h>
 #include <string.h>
 
 enum { EXIT_OK = 0, EXIT_USAGE = 1, EXIT_NO_ANSWER = 2 };
-
-/* How long to wait for the broker's answer. */
-#define STATUS_TIMEOUT_MS 5000
 
 static void s_usage (FILE *out)
 {
@@ -122,68 +117,27 @@ int cmd_status (int argc, char **argv)
         s_usage (stderr);
         return EXIT_USAGE;
     }
-    char err[512];
-    trust_t *trust = trust_new (&targs, TRUST_ROLE_OPERATOR, err, sizeof err);
-    if (!trust) {
-        fprintf (stderr, "resil status: %s\n", err);
-        return EXIT_USAGE;
-    }
-    zsock_t *sock = zsock_new (ZMQ_DEALER);
-    int rc = EXIT_NO_ANSWER;
-    if (!sock || trust_client (trust, sock, NULL, err, sizeof err) != 0) {
-        fprintf (stderr, "resil status: %s\n", sock ? err : "cannot make a socket");
-        rc = EXIT_USAGE;
-        goto out;
-    }
-    zsock_set_linger (sock, 0);
-    zsock_set_maxmsgsize (sock, WIRE_MAX_FROM_BROKER);
-    zsock_set_sndtimeo (sock, STATUS_TIMEOUT_MS);
-    zsock_set_rcvtimeo (sock, STATUS_TIMEOUT_MS);
-    if (zsock_connect (sock, "%s", broker) != 0) {
-        fprintf (stderr, "resil status: cannot connect to %s\n", broker);
-        rc = EXIT_USAGE;
-        goto out;
-    }
     Resil__StatusRequest req = RESIL__STATUS_REQUEST__INIT;
     Resil__Envelope env = RESIL__ENVELOPE__INIT;
     env.body_case = RESIL__ENVELOPE__BODY_STATUS_REQUEST;
     env.status_request = &req;
-    if (wire_send (sock, &env) != 0) {
-        fprintf (stderr, "resil status: could not send to %s\n", broker);
-        goto out;
-    }
-    zframe_t *frame = zframe_recv (sock);
-    if (!frame) {
-        fprintf (stderr, "resil status: no answer from %s within %d s (is it running, and are "
-                         "the keys right?)\n", broker, STATUS_TIMEOUT_MS / 1000);
-        goto out;
-    }
-    Resil__Envelope *in = wire_unpack (frame, err, sizeof err);
-    zframe_destroy (&frame);
+    Resil__Envelope *in = cli_ask_broker ("status", broker, &targs, &env,
+                                          RESIL__ENVELOPE__BODY_STATUS_REPLY);
     if (!in)
-        fprintf (stderr, "resil status: bad answer from %s: %s\n", broker, err);
-    else if (in->body_case == RESIL__ENVELOPE__BODY_ERROR)
-        fprintf (stderr, "resil status: the broker refused: %s\n",
-                 in->error->reason ? in->error->reason : "");
-    else if (in->body_case != RESIL__ENVELOPE__BODY_STATUS_REPLY || !in->status_reply->json)
-        fprintf (stderr, "resil status: unexpected %s from %s\n", wire_body_name (in), broker);
+        return EXIT_NO_ANSWER;
+    int rc = EXIT_NO_ANSWER;
+    json_error_t jerr;
+    json_t *root = in->status_reply->json ? json_loads (in->status_reply->json, 0, &jerr) : NULL;
+    if (!root)
+        fprintf (stderr, "resil status: the broker's answer is not JSON\n");
     else {
-        json_error_t jerr;
-        json_t *root = json_loads (in->status_reply->json, 0, &jerr);
-        if (!root)
-            fprintf (stderr, "resil status: the broker's answer is not JSON: %s\n", jerr.text);
-        else {
-            if (as_json)
-                printf ("%s\n", in->status_reply->json);
-            else
-                s_print (root);
-            json_decref (root);
-            rc = EXIT_OK;
-        }
+        if (as_json)
+            printf ("%s\n", in->status_reply->json);
+        else
+            s_print (root);
+        json_decref (root);
+        rc = EXIT_OK;
     }
     wire_free (in);
-out:
-    zsock_destroy (&sock);
-    trust_destroy (&trust);
     return rc;
 }

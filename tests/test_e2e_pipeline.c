@@ -874,8 +874,11 @@ static void test_queue (void **state)
     p.metrics_port = tu_free_port ();
     pipeline_start_n (&p, ciq, NULL, 2, 1, "queue");
     pid_t collector = p.collectors[0], w0 = p.workers[0], w1 = p.workers[1];
-    char *sub[] = {"submit", "--db", ciq, a, b, NULL};
+    /* One study through the database, one through the broker itself. */
+    char *sub[] = {"submit", "--db", ciq, a, NULL};
     assert_int_equal (s_resil (&p, sub), 0);
+    char *sub_b[] = {"submit", "--broker", p.broker_ep, b, NULL};
+    assert_int_equal (s_resil (&p, sub_b), 0);
     s_wait_state (ciq, ida, "done", 120);
     s_wait_state (ciq, idb, "done", 120);
     /* Nobody left or was restarted between the studies. */

@@ -96,6 +96,8 @@ const char *wire_body_name (const Resil__Envelope *env)
     case RESIL__ENVELOPE__BODY_BYE: return "bye";
     case RESIL__ENVELOPE__BODY_STATUS_REQUEST: return "status_request";
     case RESIL__ENVELOPE__BODY_STATUS_REPLY: return "status_reply";
+    case RESIL__ENVELOPE__BODY_SUBMIT: return "submit";
+    case RESIL__ENVELOPE__BODY_SUBMIT_REPLY: return "submit_reply";
     default: return "none";
     }
 }
