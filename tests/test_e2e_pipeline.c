@@ -843,8 +843,8 @@ static bool s_alive (pid_t pid)
  * study-file run of the same spec; a third, bigger study is cancelled
  * mid-run (its stored episodes stay, the broker goes on to the next); the
  * broker is killed -9 mid-study and a new one resumes the study the queue
- * says was running; SIGTERM stops the broker with exit 0 and the queue
- * as it was. */
+ * says was running, while a worker joins and another is killed; SIGTERM
+ * stops the broker with exit 0 and the queue as it was. */
 static void test_queue (void **state)
 {
     char big[4200], a[4200], b[4200];
@@ -964,17 +964,27 @@ static void test_queue (void **state)
     assert_string_equal (st, "running");
     free (st);
     p.broker = spawn_broker (&p, ciq, NULL);
+    /* Workers join and leave while it runs: a third joins, the first is
+     * killed -9. */
+    long resumed = tu_query_long (ciq, sql);
+    for (int i = 0; i < 1200 && tu_query_long (ciq, sql) < resumed + 1000; i++)
+        usleep (50000);
+    p.workers[2] = spawn_worker (&p, 2);
+    p.n_workers = 3;
+    tu_kill (p.workers[0]);
+    p.workers[0] = 0;
     s_wait_state (ciq, idbig, "done", 300);
     assert_int_equal (tu_query_long (ciq, sql), big_total);
-    assert_true (s_alive (collector) && s_alive (w0) && s_alive (w1));
+    assert_true (s_alive (collector) && s_alive (w1) && s_alive (p.workers[2]));
+    assert_false (s_alive (w0));
 
     /* SIGTERM: the broker stops, exit 0; the queue stays as it was. */
     kill (p.broker, SIGTERM);
     assert_int_equal (tu_wait (p.broker, 30), 0);
     p.broker = 0;
     tu_kill (p.collectors[0]);
-    tu_kill (p.workers[0]);
     tu_kill (p.workers[1]);
+    tu_kill (p.workers[2]);
     assert_int_equal (tu_query_long (ciq, "SELECT count(*) FROM resil.queue WHERE state = 'done'"),
                       3);
     tu_db_drop (dbq);
