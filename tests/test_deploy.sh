@@ -53,7 +53,10 @@ pkgs=$(awk '/apt-get install/,/rm -rf/' "$src/compose/Containerfile" \
   | tr ' \\' '\n\n' | grep -E '^[a-z0-9][a-z0-9.+-]+$' \
   | grep -vE '^(apt-get|install|rm|rf|y|no|recommends|var|lib|apt|lists|useradd|system|home|dir|create|resil)$' | sort -u)
 [ -n "$pkgs" ] || fail "no packages found in compose/Containerfile"
+# One apt-cache call for all (one per package took 20 s); it names each it
+# knows in a Package: line.
+known=$( (apt-cache show --no-all-versions $pkgs 2>/dev/null || true) | sed -n "s/^Package: //p" | sort -u)
 for p in $pkgs; do
-  apt-cache show "$p" >/dev/null 2>&1 || fail "compose/Containerfile installs '$p', which Debian does not have"
+  grep -qx "$p" <<<"$known" || fail "compose/Containerfile installs '$p', which Debian does not have"
 done
 echo "test_deploy: Containerfile packages: $(echo $pkgs | wc -w), all in Debian" >&2
