@@ -30,9 +30,37 @@ static void s_quiet_notice (void *arg, const char *message)
     (void) message;
 }
 
+/* Seconds a connection attempt may take, unless the conninfo or
+ * PGCONNECT_TIMEOUT says otherwise. libpq's own default is to wait as long
+ * as the operating system does - minutes for a host whose packets vanish
+ * (a link down) - and a broker or collector waiting that long in its loop
+ * would miss every heartbeat meanwhile. */
+#define DB_CONNECT_TIMEOUT "10"
+
+static bool s_sets_timeout (const char *conninfo)
+{
+    const char *env = getenv ("PGCONNECT_TIMEOUT");
+    if (env && *env)
+        return true;
+    PQconninfoOption *opts = PQconninfoParse (conninfo, NULL);
+    bool set = false;
+    for (PQconninfoOption *o = opts; o && o->keyword; o++)
+        if (strcmp (o->keyword, "connect_timeout") == 0 && o->val && *o->val)
+            set = true;
+    PQconninfoFree (opts);
+    return set;
+}
+
 PGconn *db_connect (const char *conninfo, char *err, size_t err_len)
 {
-    PGconn *conn = PQconnectdb (conninfo ? conninfo : "");
+    /* The conninfo (or URL) expanded as dbname, then the timeout, which
+     * PQreset keeps too. */
+    const char *ci = conninfo ? conninfo : "";
+    const char *keys[3] = {"dbname", "connect_timeout", NULL};
+    const char *vals[3] = {ci, DB_CONNECT_TIMEOUT, NULL};
+    if (s_sets_timeout (ci))
+        keys[1] = NULL;
+    PGconn *conn = PQconnectdbParams (keys, vals, 1);
     if (!conn) {
         err_set (err, err_len, "cannot connect to PostgreSQL: out of memory");
         return NULL;

@@ -20,7 +20,8 @@
 #include <stdint.h>
 
 /* Connects with a libpq conninfo string or URL (NULL or "" means libpq's
- * defaults and the PG* environment variables). Returns NULL with the
+ * defaults and the PG* environment variables), giving up after 10 s unless
+ * the conninfo's connect_timeout or PGCONNECT_TIMEOUT says otherwise. Returns NULL with the
  * server's reason in err when the database is unreachable. Caller owns the
  * connection (PQfinish). */
 PGconn *db_connect (const char *conninfo, char *err, size_t err_len);

@@ -460,6 +460,32 @@ static void test_bad_host (void **state)
     assert_null (strchr (err, '\n'));
 }
 
+/* A connection gives up after 10 s unless told otherwise (libpq alone
+ * waits as long as the kernel does for a host whose packets vanish, and a
+ * broker or collector would miss its heartbeats meanwhile); a conninfo's
+ * own connect_timeout wins. Read back from the live connection. */
+static void test_connect_timeout (void **state)
+{
+    (void) state;
+    char err[512], ci[4200];
+    const char *env = getenv ("PGCONNECT_TIMEOUT");
+    assert_true (env == NULL || *env == '\0');
+    for (int own = 0; own < 2; own++) {
+        snprintf (ci, sizeof ci, "%s%s", s_ci, own ? " connect_timeout=3" : "");
+        PGconn *c = db_connect (ci, err, sizeof err);
+        assert_non_null (c);
+        const char *want = own ? "3" : "10", *got = NULL;
+        PQconninfoOption *opts = PQconninfo (c);
+        for (PQconninfoOption *o = opts; o && o->keyword; o++)
+            if (strcmp (o->keyword, "connect_timeout") == 0)
+                got = o->val;
+        if (!got || strcmp (got, want) != 0)
+            fail_msg ("connect_timeout is '%s', not %s", got ? got : "(none)", want);
+        PQconninfoFree (opts);
+        PQfinish (c);
+    }
+}
+
 static void test_area_scale (void **state)
 {
     (void) state;
@@ -754,6 +780,7 @@ int main (void)
         cmocka_unit_test (test_store_units_once),
         cmocka_unit_test (test_failed_stores_change_nothing),
         cmocka_unit_test (test_bad_host),
+        cmocka_unit_test (test_connect_timeout),
         cmocka_unit_test (test_area_scale),
         cmocka_unit_test (test_store_sewer),
         cmocka_unit_test (test_store_binary_edges),
