@@ -113,9 +113,14 @@ typedef struct {
     peer_t *finalizer;        /* the collector Finalize went to, if any */
     bool started;             /* min_workers reached once: dispatch freely */
     bool peers_in_doubt;      /* a peer may be between reconnects when the study
-                                 ends: one was lost to missed heartbeats, or
-                                 this broker resumed a study (its peers from
-                                 before the restart come back with back-off) */
+                                 ends: this broker resumed a study (its peers
+                                 from before the restart come back with
+                                 back-off), or more peers were lost than fit
+                                 in lost[] */
+    /* Peers lost to missed heartbeats that have not said Hello again (by
+     * name): while one is missing at the end it may be in its back-off. */
+    char lost[16][64];
+    size_t n_lost;
 
     /* Recent "say hello first" answers, so that a burst of queued messages
      * from a peer that predates this broker gets one answer, not hundreds. */
@@ -504,6 +509,14 @@ static void s_on_hello (broker_t *self, peer_t *peer, const Resil__Hello *h)
         s_send_error_to (self, peer->rid, WIRE_ERR_DENIED, 0, why);
         return;
     }
+    /* A peer lost before is back: no need to wait for it at the end. */
+    for (size_t i = 0; h->name && i < self->n_lost; i++)
+        if (strcmp (self->lost[i], h->name) == 0) {
+            memmove (self->lost[i], self->lost[i + 1],
+                     (self->n_lost - i - 1) * sizeof self->lost[0]);
+            self->n_lost--;
+            break;
+        }
     /* A second Hello on the same socket restarts that peer's session. */
     lease_requeue_holder (self->book, peer->key);
     peer->n_held = 0;
@@ -797,7 +810,10 @@ static void s_reap_dead (broker_t *self, int64_t now)
     for (size_t i = 0; i < self->n_peers;) {
         peer_t *p = self->peers[i];
         if (p->expiry_ms <= now) {
-            self->peers_in_doubt = true;
+            if (self->n_lost < sizeof self->lost / sizeof self->lost[0])
+                snprintf (self->lost[self->n_lost++], sizeof self->lost[0], "%s", p->name);
+            else
+                self->peers_in_doubt = true;
             s_peer_remove (self, p, "missed heartbeats"); /* swaps in the last */
         }
         else
@@ -1047,10 +1063,11 @@ static void s_release_peers (broker_t *self, zpoller_t *poller, const char *why)
      * back-off: then the broker waits that long whether or not anyone is
      * connected, so that it is answered with Bye instead of retrying into
      * the void. A clean study has no such peer and ends at once. */
-    if (self->peers_in_doubt)
+    bool doubt = self->peers_in_doubt || self->n_lost > 0;
+    if (doubt)
         window += WIRE_RECONNECT_MAX_MS;
     int64_t start = zclock_mono (), end = start + window;
-    while (self->connections > 0 || (self->peers_in_doubt && zclock_mono () < end)) {
+    while (self->connections > 0 || (doubt && zclock_mono () < end)) {
         int64_t left = end - zclock_mono ();
         if (left <= 0 || zsys_interrupted) {
             log_info ("peers still connected at exit are left to their liveness",
