@@ -138,6 +138,7 @@ typedef struct {
      * lock, and when to look for the next study. */
     bool serving;
     PGconn *queue;
+    bool queue_locked;        /* this session holds the queue lock */
     char name[64];            /* host:pid, recorded with each study it takes */
     char queue_id[128];       /* the queue row of the study being run */
     char job_err[512];        /* why the study being run failed, for the queue */
@@ -1127,19 +1128,14 @@ static bool s_queue_ready (broker_t *self);
  * queue lock: one broker per database's queue. Returns 0 or the exit code. */
 static int s_queue_open (broker_t *self)
 {
-    self->queue = s_db_connect (self->args->db_conninfo);
-    if (!self->queue)
-        return 2;
+    if (!s_queue_ready (self))
+        return self->queue_lost ? 1 : 2;
     char err[1024];
     if (db_migrate (self->queue, err, sizeof err) != 0) {
         s_unquote (err);
         log_error ("database error", "reason=\"%s\"", err);
         return 2;
     }
-    PQfinish (self->queue); /* s_queue_ready connects again and takes the lock */
-    self->queue = NULL;
-    if (!s_queue_ready (self))
-        return self->queue_lost ? 1 : 2;
     return 0;
 }
 
@@ -1164,17 +1160,20 @@ static void s_welcome_all (broker_t *self)
  * stops). */
 static bool s_queue_ready (broker_t *self)
 {
-    if (self->queue && PQstatus (self->queue) == CONNECTION_OK)
-        return true;
-    if (self->queue)
+    if (self->queue && PQstatus (self->queue) != CONNECTION_OK) {
         PQreset (self->queue);
-    else
+        self->queue_locked = false;
+    }
+    if (!self->queue)
         self->queue = s_db_connect (self->args->db_conninfo);
     if (!self->queue || PQstatus (self->queue) != CONNECTION_OK)
         return false;
+    if (self->queue_locked)
+        return true;
     char err[1024];
     int got = db_queue_lock (self->queue, err, sizeof err);
     if (got == 1) {
+        self->queue_locked = true;
         log_info ("serving the queue", "broker=%s", self->name);
         return true;
     }
@@ -1447,11 +1446,7 @@ static void s_on_submit (broker_t *self, zframe_t *rid, const Resil__Submit *sub
 }
 
 /* The families the broker's --metrics serves (docs/broker.md "Metrics"). */
-static const struct {
-    const char *name;
-    prom_type_t type;
-    const char *help;
-} s_families[] = {
+static const prom_family_t s_families[] = {
     {"resil_broker_units_leased_total", PROM_COUNTER, "Work units leased to workers"},
     {"resil_broker_units_reissued_total", PROM_COUNTER, "Leases of units leased before"},
     {"resil_broker_units_expired_total", PROM_COUNTER, "Leases that ran out unacknowledged"},
@@ -1475,24 +1470,16 @@ static const struct {
      "A collector's last batch commit"},
 };
 
+/* --metrics ADDR: the families above, served. 0, or 1 (logged). */
 static int s_metrics_start (broker_t *self)
 {
-    const char *addr = self->args->metrics;
-    if (!addr)
-        return 0;
     char err[256];
-    self->metrics = prom_new ();
-    if (!self->metrics)
-        return 3;
-    for (size_t i = 0; i < sizeof s_families / sizeof s_families[0]; i++)
-        if (prom_declare (self->metrics, s_families[i].name, s_families[i].type,
-                             s_families[i].help) != 0)
-            return 3;
-    if (prom_serve (self->metrics, addr, err, sizeof err) != 0) {
+    if (self->args->metrics
+        && !(self->metrics = prom_start (s_families, sizeof s_families / sizeof s_families[0],
+                                         self->args->metrics, err, sizeof err))) {
         log_error ("cannot serve metrics", "reason=\"%s\"", err);
         return 1;
     }
-    log_info ("metrics served", "addr=%s path=/metrics", addr);
     return 0;
 }
 

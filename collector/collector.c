@@ -679,11 +679,7 @@ static int s_poll_once (collector_t *self)
 }
 
 /* The families the collector's --metrics serves (docs/collector.md). */
-static const struct {
-    const char *name;
-    prom_type_t type;
-    const char *help;
-} s_families[] = {
+static const prom_family_t s_families[] = {
     {"resil_collector_units_stored_total", PROM_COUNTER, "Units committed and acknowledged"},
     {"resil_collector_episodes_stored_total", PROM_COUNTER, "Episodes new to the database"},
     {"resil_collector_results_refused_total", PROM_COUNTER,
@@ -694,23 +690,16 @@ static const struct {
     {"resil_collector_database_up", PROM_GAUGE, "1 while the database takes batches"},
 };
 
+/* --metrics ADDR: the families above, served. 0, or 1 (logged). */
 static int s_metrics_start (collector_t *self)
 {
-    if (!self->args->metrics)
-        return 0;
     char err[256];
-    self->metrics = prom_new ();
-    if (!self->metrics)
-        return 3;
-    for (size_t i = 0; i < sizeof s_families / sizeof s_families[0]; i++)
-        if (prom_declare (self->metrics, s_families[i].name, s_families[i].type,
-                          s_families[i].help) != 0)
-            return 3;
-    if (prom_serve (self->metrics, self->args->metrics, err, sizeof err) != 0) {
+    if (self->args->metrics
+        && !(self->metrics = prom_start (s_families, sizeof s_families / sizeof s_families[0],
+                                         self->args->metrics, err, sizeof err))) {
         log_error ("cannot serve metrics", "reason=\"%s\"", err);
         return 1;
     }
-    log_info ("metrics served", "addr=%s path=/metrics", self->args->metrics);
     return 0;
 }
 

@@ -4,6 +4,7 @@
 #include "prom.h"
 
 #include "errmsg.h"
+#include "log.h"
 #include "sbuf.h"
 
 #include <arpa/inet.h>
@@ -321,4 +322,25 @@ int prom_serve (prom_t *self, const char *addr, char *err, size_t err_len)
         return err_fail (err, err_len, "--metrics: cannot listen on %s: %s", addr,
                          errno ? strerror (errno) : "libmicrohttpd refused");
     return 0;
+}
+
+prom_t *prom_start (const prom_family_t *families, size_t n, const char *addr, char *err,
+                    size_t err_len)
+{
+    prom_t *self = prom_new ();
+    if (!self) {
+        err_set (err, err_len, "--metrics: out of memory");
+        return NULL;
+    }
+    for (size_t i = 0; i < n; i++)
+        if (prom_declare (self, families[i].name, families[i].type, families[i].help) != 0) {
+            err_set (err, err_len, "--metrics: cannot declare %s", families[i].name);
+            prom_destroy (&self);
+            return NULL;
+        }
+    if (prom_serve (self, addr, err, err_len) != 0)
+        prom_destroy (&self);
+    else
+        log_info ("metrics served", "addr=%s path=/metrics", addr);
+    return self;
 }

@@ -17,6 +17,13 @@ typedef struct prom_t prom_t;
 
 typedef enum { PROM_COUNTER, PROM_GAUGE } prom_type_t;
 
+/* One family, for the tables a program declares (prom_start). */
+typedef struct {
+    const char *name;
+    prom_type_t type;
+    const char *help;
+} prom_family_t;
+
 /* A new, empty registry, or NULL when out of memory. */
 prom_t *prom_new (void);
 
@@ -46,5 +53,10 @@ char *prom_render (prom_t *self);
  * interface), from a thread of libmicrohttpd's. 0, or -1 with the reason
  * in err (bad address, port in use). */
 int prom_serve (prom_t *self, const char *addr, char *err, size_t err_len);
+
+/* What a program's --metrics ADDR needs: a registry with the n families
+ * declared, served on addr (logged). NULL with the reason in err. */
+prom_t *prom_start (const prom_family_t *families, size_t n, const char *addr, char *err,
+                    size_t err_len);
 
 #endif
