@@ -125,23 +125,14 @@ static void s_send_hello (worker_t *self)
  * take nothing more, leave. */
 volatile sig_atomic_t worker_drain_requested;
 
-/* Credit 0: this worker is draining, the broker sends it nothing more
- * (and answers with Credit 0). */
-static void s_send_drain (worker_t *self)
-{
-    Resil__Credit c = RESIL__CREDIT__INIT;
-    c.credit = 0;
-    Resil__Envelope env = RESIL__ENVELOPE__INIT;
-    env.body_case = RESIL__ENVELOPE__BODY_CREDIT;
-    env.credit = &c;
-    s_send_broker (self, &env);
-}
-
-static void s_send_credit (worker_t *self, uint64_t unit_id)
+/* Returns the unit's credit (credit 1); unit 0 with credit 0 says this
+ * worker is draining: the broker sends it nothing more, and answers the
+ * same. */
+static void s_send_credit (worker_t *self, uint64_t unit_id, uint32_t credit)
 {
     Resil__Credit c = RESIL__CREDIT__INIT;
     c.unit_id = unit_id;
-    c.credit = 1;
+    c.credit = credit;
     Resil__Envelope env = RESIL__ENVELOPE__INIT;
     env.body_case = RESIL__ENVELOPE__BODY_CREDIT;
     env.credit = &c;
@@ -163,7 +154,7 @@ static void s_send_unit_error (worker_t *self, uint64_t unit_id, uint32_t code,
     env.body_case = RESIL__ENVELOPE__BODY_ERROR;
     env.error = &e;
     s_send_broker (self, &env);
-    s_send_credit (self, unit_id);
+    s_send_credit (self, unit_id, 1);
 }
 
 static void s_send_heartbeat (worker_t *self)
@@ -309,7 +300,7 @@ static void s_on_welcome (worker_t *self, const Resil__Welcome *w)
     /* A new session of a draining worker drains too. */
     if (self->draining) {
         self->drain_heard = false;
-        s_send_drain (self);
+        s_send_credit (self, 0, 0);
     }
     snprintf (self->study_id, sizeof self->study_id, "%s", study);
     if (!*study) {
@@ -525,7 +516,7 @@ static void s_on_runner (worker_t *self)
                   "unit=%" PRIu64 " collector=%s", r.unit_id, self->running_ep);
         zframe_destroy (&result);
     }
-    s_send_credit (self, r.unit_id);
+    s_send_credit (self, r.unit_id, 1);
 }
 
 /* ---- Connection ---------------------------------------------------------- */
@@ -747,7 +738,7 @@ static bool s_drain_step (worker_t *self)
         self->draining = true;
         log_info ("draining: finishing the units held, taking no more", "queued=%zu running=%s",
                   self->q_len, self->runner_busy && !self->installing ? "yes" : "no");
-        s_send_drain (self);
+        s_send_credit (self, 0, 0);
     }
     /* Leave once the broker has answered (so no unit is still on its way)
      * and nothing is queued or running - or, with the broker gone silent,
