@@ -38,7 +38,9 @@ static void s_import_usage (FILE *out)
     fprintf (out,
              "usage: resil import opendss --name NAME --srid N [--coord-unit U]\n"
              "                            [--length-unit U] [--underground-default]\n"
-             "                            [--allow-outside] MASTER.dss\n"
+             "                            [--allow-outside] [--coords FILE [--coords-srid N]]\n"
+             "                            [--require-coords] [--max-unreachable SHARE]\n"
+             "                            [--sub-kv KV] [--check] MASTER.dss\n"
              "       resil import swmm --area NAME [--coord-unit U] [--offset X,Y]\n"
              "                         [--pump-map CSV] [--max-pump-distance M]\n"
              "                         [--length-unit U] [--length-column] [--drop-unmapped]\n"
@@ -224,16 +226,19 @@ static void s_print_opendss (const char *path, const area_t *a, int32_t id, cons
     printf ("imported: opendss %s\n", path);
     printf ("area: %s\narea_id: %d\nsrid: %d\nstatus: %s\n", a->name, (int) id, (int) a->srid,
             status);
-    printf ("files: %u\ncommands: %u\ncoord_rows: %u\nbuses: %u\nbuses_without_coords: %u\n"
-            "lines: %u\nswitches: %u\ntransformers: %u\nloads: %u\ncustomers_defined: %" PRIu64
-            "\ndisabled: %u\nopen_points: %u\nopened_loops: %u\nparallel_merged: %u\n"
-            "self_loops: %u\nunreachable_buses: %u\ndropped_loads: %u\n"
-            "dropped_customers: %" PRIu64 "\nignored_elements: %u\nignored_commands: %u\n",
-            r->files, r->commands, r->coord_rows, r->buses, r->buses_without_coords, r->lines,
-            r->switches, r->transformers, r->loads, r->customers_defined, r->disabled,
-            r->open_points, r->opened_loops, r->parallel_merged, r->self_loops,
-            r->unreachable_buses, r->dropped_loads, r->dropped_customers, r->ignored_elements,
-            r->ignored_commands);
+    printf ("files: %u\ncommands: %u\ncoord_rows: %u\nbuses: %u\nbuses_placed: %u\n"
+            "lines: %u\nswitches: %u\ntransformers: %u\nseries_devices: %u\nsources: %u\n"
+            "loads_defined: %u\nloads_imported: %u\nloads_dropped: %u\n"
+            "customers_defined: %" PRIu64 "\ncustomers_imported: %" PRIu64
+            "\ncustomers_dropped: %" PRIu64 "\ndisabled: %u\nopen_points: %u\nopened_loops: %u\n"
+            "parallel_merged: %u\nself_loops: %u\nunreachable_buses: %u\n"
+            "ignored_elements: %u\nignored_commands: %u\nsubstations: %u\n",
+            r->files, r->commands, r->coord_rows, r->buses, r->buses_placed, r->lines,
+            r->switches, r->transformers, r->series_devices, r->sources, r->loads,
+            r->imported_loads, r->dropped_loads, r->customers_defined, r->imported_customers,
+            r->dropped_customers, r->disabled, r->open_points, r->opened_loops,
+            r->parallel_merged, r->self_loops, r->unreachable_buses, r->ignored_elements,
+            r->ignored_commands, r->substations);
     printf ("nodes: %u\ncomponents: %u\n", a->n_nodes, a->n_edges);
     for (int k = 0; k < KIND_COUNT; k++)
         printf ("components_%s: %u\n", comp_kind_name (k), r->edges_by_kind[k]);
@@ -252,8 +257,13 @@ static int s_import_opendss (int argc, char **argv)
         {"coord-unit", required_argument, NULL, 'c'},
         {"length-unit", required_argument, NULL, 'l'},
         {"underground-default", no_argument, NULL, 'u'},
-        {"allow-outside", no_argument, NULL, 'O'}, COMMON_OPTS, {NULL, 0, NULL, 0}};
+        {"allow-outside", no_argument, NULL, 'O'}, {"coords", required_argument, NULL, 'C'},
+        {"check", no_argument, NULL, 'K'}, {"coords-srid", required_argument, NULL, 'S'},
+        {"require-coords", no_argument, NULL, 'R'},
+        {"max-unreachable", required_argument, NULL, 'M'},
+        {"sub-kv", required_argument, NULL, 'V'}, COMMON_OPTS, {NULL, 0, NULL, 0}};
     common_t co = s_common_begin ();
+    bool check = false;
     opendss_opts_t o;
     opendss_opts_defaults (&o);
     bool have_srid = false;
@@ -282,11 +292,27 @@ static int s_import_opendss (int argc, char **argv)
             break;
         case 'u': o.underground_default = 1; break;
         case 'O': o.allow_outside = 1; break;
+        case 'C': o.buscoords = optarg; break;
+        case 'K': check = true; break;
+        case 'R': o.require_coords = 1; break;
+        case 'S':
+            if (s_parse_long ("--coords-srid", optarg, 1, 999999, &srid) != 0)
+                return IMP_INPUT;
+            o.coords_srid = (int32_t) srid;
+            break;
+        case 'M':
+            if (s_parse_double ("--max-unreachable", optarg, 0.0, 1.0, &o.max_unreachable) != 0)
+                return IMP_INPUT;
+            break;
+        case 'V':
+            if (s_parse_double ("--sub-kv", optarg, 1e-3, 1e4, &o.sub_kv) != 0)
+                return IMP_INPUT;
+            break;
         }
     }
     if (c == OPT_STOP)
         return code;
-    if (optind != argc - 1 || !o.name || !have_srid) {
+    if (optind != argc - 1 || ((!o.name || !have_srid) && !check)) {
         fprintf (stderr, "resil import opendss: needs --name, --srid and one MASTER.dss\n");
         return IMP_INPUT;
     }
@@ -297,6 +323,11 @@ static int s_import_opendss (int argc, char **argv)
     if (!a) {
         fprintf (stderr, "resil import opendss: %s\n", err);
         return IMP_INPUT;
+    }
+    if (check) {
+        s_print_opendss (path, a, 0, "checked (not stored)", &rep);
+        area_destroy (&a);
+        return IMP_OK;
     }
     PGconn *conn = s_open_db (co.db, co.data, &code);
     if (!conn) {

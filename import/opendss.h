@@ -37,8 +37,18 @@ typedef struct {
                                      Master ended with "Buscoords FILE" (for circuits whose
                                      Buscoords command sits in a separate run script); path
                                      relative to the working directory; NULL for none */
+    int32_t coords_srid;          /* the SRID the buscoords file's values are in (for
+                                     example 4326 for lon/lat rows), transformed with PROJ
+                                     into srid; 0: Buscoords units like the scripts' */
     int allow_outside;            /* 1: Redirect/Compile/Buscoords may read files outside the
                                      Master's folder; default 0 (refused, unread) */
+    int require_coords;           /* 1: a connected bus without coordinates is an error;
+                                     default 0 (placed from its neighbours) */
+    double max_unreachable;       /* largest share of the customers defined that may sit on
+                                     buses not connected to a source (dropped, reported);
+                                     more is an error; default 0.01 */
+    double sub_kv;                /* a transformer from at least this many kV down to below it
+                                     is a substation transformer; default 35 */
 } opendss_opts_t;
 
 /* Fills opts with the defaults above. */
@@ -53,11 +63,16 @@ typedef struct {
     uint32_t commands;          /* commands read, continuation lines included */
     uint32_t coord_rows;        /* bus coordinate rows read */
     uint32_t buses;             /* distinct buses referenced by enabled lines, transformers, loads */
-    uint32_t buses_without_coords; /* of these, buses with no coordinates that took those of
-                                      the switch or transformer joining them to the network */
+    uint32_t buses_placed;      /* connected buses without coordinates, placed from their
+                                   neighbours along the network */
     uint32_t lines;             /* enabled lines that are not switches */
     uint32_t switches;          /* enabled lines with switch=yes */
-    uint32_t transformers;      /* enabled transformers, regulators included */
+    uint32_t transformers;      /* enabled transformers and autotransformers, regulators
+                                   included */
+    uint32_t series_devices;    /* enabled series reactors, capacitors and faults (bus2 on
+                                   another bus); shunt ones join nothing */
+    uint32_t sources;           /* enabled voltage sources: the circuit's and other Vsources */
+    uint32_t substations;       /* substation buses feeders were split at */
     uint32_t loads;             /* enabled loads */
     uint64_t customers_defined; /* sum of numcust over enabled loads (1 per load by default) */
     uint32_t disabled;          /* lines, transformers and loads with enabled=false, ignored */
@@ -66,9 +81,11 @@ typedef struct {
     uint32_t parallel_merged;   /* components merged into another joining the same two buses
                                    (the phases of a regulator bank, bypass switches) */
     uint32_t self_loops;        /* elements whose two ends are the same bus, ignored */
-    uint32_t unreachable_buses; /* buses not connected to the source, dropped */
-    uint32_t dropped_loads;     /* loads on those buses, dropped */
+    uint32_t unreachable_buses; /* buses not connected to a source, dropped */
+    uint32_t dropped_loads;     /* enabled loads on those buses, dropped */
     uint64_t dropped_customers; /* their customers */
+    uint32_t imported_loads;    /* enabled loads on connected buses */
+    uint64_t imported_customers; /* their customers */
     uint32_t ignored_elements;  /* elements of classes the model has no use for (Capacitor,
                                    Monitor, LoadShape, ...) */
     uint32_t ignored_commands;  /* unknown command words that look like OpenDSS commands */

@@ -18,11 +18,11 @@
 #include "weather.h"
 #include "errmsg.h"
 #include "fileio.h"
+#include "crs.h"
 #include "utc.h"
 #include "vec.h"
 
 #include <eccodes.h>
-#include <proj.h>
 
 #include <ctype.h>
 #include <errno.h>
@@ -115,59 +115,6 @@ static int s_msg_valid_time (codes_handle *h, int64_t *t)
         return -1;
     return utc_from_civil ((int) (d / 10000), (int) (d / 100 % 100), (int) (d % 100),
                            (int) (hm / 100), (int) (hm % 100), 0, t);
-}
-
-/* ---- PROJ: lon/lat <-> the area's CRS -------------------------------- */
-
-typedef struct {
-    PJ_CONTEXT *ctx;
-    PJ *pj; /* EPSG:4326 -> EPSG:srid, lon/lat order */
-} xform_t;
-
-static void s_xform_close (xform_t *x)
-{
-    if (x->pj)
-        proj_destroy (x->pj);
-    if (x->ctx)
-        proj_context_destroy (x->ctx);
-    x->pj = NULL;
-    x->ctx = NULL;
-}
-
-static int s_xform_open (xform_t *x, int32_t srid, char *err, size_t err_len)
-{
-    x->pj = NULL;
-    x->ctx = proj_context_create ();
-    if (!x->ctx) {
-        err_set (err, err_len, "PROJ: cannot create a context");
-        return -1;
-    }
-    /* Errors are reported through err; PROJ's own log would only repeat them. */
-    proj_log_level (x->ctx, PJ_LOG_NONE);
-    char target[32];
-    snprintf (target, sizeof target, "EPSG:%d", (int) srid);
-    PJ *raw = proj_create_crs_to_crs (x->ctx, "EPSG:4326", target, NULL);
-    if (raw) {
-        x->pj = proj_normalize_for_visualization (x->ctx, raw);
-        proj_destroy (raw);
-    }
-    if (!x->pj) {
-        err_set (err, err_len, "PROJ: no transformation from EPSG:4326 to %s: %s", target,
-                 proj_context_errno_string (x->ctx, proj_context_errno (x->ctx)));
-        s_xform_close (x);
-        return -1;
-    }
-    return 0;
-}
-
-static bool s_xform (const xform_t *x, PJ_DIRECTION dir, double a, double b, double *oa, double *ob)
-{
-    PJ_COORD c = proj_trans (x->pj, dir, proj_coord (a, b, 0, 0));
-    if (!isfinite (c.xy.x) || !isfinite (c.xy.y) || c.xy.x == HUGE_VAL)
-        return false;
-    *oa = c.xy.x;
-    *ob = c.xy.y;
-    return true;
 }
 
 /* ---- the cell map ----------------------------------------------------- */
@@ -376,7 +323,7 @@ static box_t s_area_box (const area_t *area, double margin)
 /* The lon/lat extent of box bx (lon in x, lat in y) from its densified
  * boundary: the box's image is not a box, but for a projected area its
  * extremes lie on the boundary. 0 / -1 when a point cannot be converted. */
-static int s_lonlat_extent (const xform_t *x, box_t bx, box_t *ll)
+static int s_lonlat_extent (const crs_t *x, box_t bx, box_t *ll)
 {
     *ll = (box_t){INFINITY, INFINITY, -INFINITY, -INFINITY};
     const int nseg = 32;
@@ -386,7 +333,7 @@ static int s_lonlat_extent (const xform_t *x, box_t bx, box_t *ll)
         double py[4] = {bx.y0, bx.y0 + t * (bx.y1 - bx.y0), bx.y1, bx.y1 - t * (bx.y1 - bx.y0)};
         for (int e = 0; e < 4; e++) {
             double lo, la;
-            if (!s_xform (x, PJ_INV, px[e], py[e], &lo, &la))
+            if (!crs_inv (x, px[e], py[e], &lo, &la))
                 return -1;
             ll->y0 = fmin (ll->y0, la);
             ll->y1 = fmax (ll->y1, la);
@@ -439,7 +386,7 @@ static int s_gmap_candidates (gmap_t *m, codes_handle *h, box_t ll, double **lat
 
 /* Projects the candidates into the area's CRS and keeps those within the
  * widened box bx (cell_x, cell_y; n_cells shrinks to them). 0 / -1. */
-static int s_gmap_project (gmap_t *m, const xform_t *x, const double *lat, const double *lon,
+static int s_gmap_project (gmap_t *m, const crs_t *x, const double *lat, const double *lon,
                            box_t bx, const char *where, char *err, size_t err_len)
 {
     m->cell_x = malloc ((m->n_cells ? m->n_cells : 1) * sizeof *m->cell_x);
@@ -449,7 +396,7 @@ static int s_gmap_project (gmap_t *m, const xform_t *x, const double *lat, const
     uint32_t kept = 0;
     for (uint32_t c = 0; c < m->n_cells; c++) {
         double px, py;
-        if (!s_xform (x, PJ_FWD, lon[c], lat[c], &px, &py))
+        if (!crs_fwd (x, lon[c], lat[c], &px, &py))
             continue;
         if (px < bx.x0 || px > bx.x1 || py < bx.y0 || py > bx.y1)
             continue;
@@ -479,23 +426,23 @@ static int s_gmap_build (gmap_t *m, codes_handle *h, const area_t *area, const c
 
     /* The area's bounding box widened by two cells, and its lon/lat extent. */
     box_t bx = s_area_box (area, 2.0 * s_spacing_guess (h)), ll;
-    xform_t x = {0};
-    if (s_xform_open (&x, area->srid, err, err_len) != 0)
+    crs_t *x = crs_open (4326, area->srid, err, err_len);
+    if (!x)
         return -1;
     double *lat = NULL, *lon = NULL;
     int rc = -1;
-    if (s_lonlat_extent (&x, bx, &ll) != 0)
+    if (s_lonlat_extent (x, bx, &ll) != 0)
         err_set (err, err_len, "%s: the area's extent cannot be converted to lon/lat (EPSG:%d)",
                  where, (int) area->srid);
     else if (s_gmap_candidates (m, h, ll, &lat, &lon, where, err, err_len) == 0
-             && s_gmap_project (m, &x, lat, lon, bx, where, err, err_len) == 0
+             && s_gmap_project (m, x, lat, lon, bx, where, err, err_len) == 0
              && s_gmap_spacing (m, h, (bx.x0 + bx.x1) / 2, (bx.y0 + bx.y1) / 2, where, err,
                                 err_len) == 0
              && s_gmap_weights (m, area, where, err, err_len) == 0)
         rc = 0;
     free (lat);
     free (lon);
-    s_xform_close (&x);
+    crs_close (&x);
     if (rc != 0)
         s_gmap_free (m);
     return rc;

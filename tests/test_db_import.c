@@ -297,8 +297,12 @@ static void test_opendss_and_bad_circuits (void **state)
                 "New Line.l2 bus1=b1 bus2=b2 length=100 units=m\n"
                 "New Load.ld1 bus1=b2 kw=5 kv=12.47\nBuscoords coords.csv\n",
                 m, sizeof m);
-    EXPECT_REFUSED ("nocoord.dss", "opendss", "--name", "bad1", "--srid", "32617", m);
+    EXPECT_REFUSED ("nocoord.dss", "opendss", "--name", "bad1", "--srid", "32617",
+                    "--require-coords", m);
     assert_non_null (strstr (s_errtext, "b2"));
+    /* Without --require-coords b2 is placed at b1, the bus it hangs off. */
+    assert_int_equal (run_import ("opendss", "--check", m, NULL), 0);
+    assert_int_equal ((long) out_num ("buses_placed"), 1);
     /* Truncated: a quote left open in the last line. */
     write_file ("trunc.dss", "Clear\nNew Circuit.bad bus1=src basekv=12.47\n"
                              "New Line.l1 bus1=src bus2=\"b1", m, sizeof m);

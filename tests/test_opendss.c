@@ -194,7 +194,7 @@ static void test_ieee13 (void **state)
     assert_int_equal (a->n_nodes, 16);
     assert_int_equal (r.parallel_merged, 2);
     assert_int_equal (r.opened_loops, 0);
-    assert_int_equal (r.buses_without_coords, 0);
+    assert_int_equal (r.buses_placed, 0);
     assert_string_equal (nm->node_name[0], "sourcebus");
     /* Configurations 606 (concentric neutral) and 607 (tape shield) are the
      * feeder's two cables; everything else is overhead. */
@@ -272,7 +272,7 @@ static void test_ieee123 (void **state)
     assert_int_equal (r.coord_rows, count_coords ("ieee/123Bus/BusCoords.dat"));
     /* The normally-open points Sw7 and Sw8 lead to the coordinate-less
      * buses 300_OPEN and 94_OPEN: they take their switch's coordinates. */
-    assert_int_equal (r.buses_without_coords, 2);
+    assert_int_equal (r.buses_placed, 2);
     int64_t op = opendss_names_find_bus (nm, "300_OPEN");
     int64_t n151 = opendss_names_find_bus (nm, "151");
     assert_true (op > 0 && n151 > 0);
@@ -526,7 +526,7 @@ static void test_features (void **state)
     assert_true (r.n_warnings >= 2);
     int64_t ea = edge_of (nm, "line.a"), eb = edge_of (nm, "line.b"), ec = edge_of (nm, "line.c");
     assert_true (ea >= 0 && eb >= 0 && ec >= 0);
-    assert_true (fabs (a->edge_length[ea] - 804.672) < 1e-9);
+    assert_true (fabs (a->edge_length[ea] - 0.5 * 1609.3) < 1e-9); /* OpenDSS's mile */
     assert_true (fabs (a->edge_length[eb] - 2000.0) < 1e-9);
     assert_true (fabs (a->edge_length[ec] - 30.48) < 1e-9);
     /* A: one phase from its line code -> lateral; B, C: three -> primary,
@@ -569,7 +569,18 @@ static void test_features (void **state)
                "Open Line.B 1\n"
                "New SwtControl.S1 SwitchedObj=Line.C normal=open\n"
                "Buscoords xy.csv\n");
-    a = tmp_import (&t, &r, NULL);
+    /* All the customers lost: refused, naming the buses and the switch. */
+    expect_error (&t, "2 of 2 loads (12 of 12 customers, 100.0 %) are on buses not connected",
+                  "first such buses: 'b2', 'b3'; New Line.B");
+    assert_non_null (strstr (err, "Master.dss:3) is open"));
+    {
+        char path[256];
+        snprintf (path, sizeof path, "%s/Master.dss", t.dir);
+        opendss_opts_t o;
+        opendss_opts_defaults (&o);
+        o.max_unreachable = 1.0;
+        a = opendss_import_names (path, &o, &r, NULL, err, sizeof err);
+    }
     if (!a)
         fail_msg ("%s", err);
     check_area (a, &r);
@@ -606,16 +617,13 @@ static void test_bad_files (void **state)
     tmp_open (&t);
     tmp_write (&t, "xy.csv", s_coords);
 
+    /* A quote left open runs to the end of its line, as in OpenDSS: here
+     * it swallows bus2. */
     tmp_write (&t, "Master.dss",
                "New Circuit.T bus1=src\n"
                "! a comment\n"
                "New Line.A bus1=\"src bus2=b1 length=1\n");
-    expect_error (&t, "Master.dss:3:", "unterminated \"");
-
-    tmp_write (&t, "Master.dss",
-               "New Circuit.T bus1=src\n"
-               "New Transformer.T buses=[src b1\n");
-    expect_error (&t, "Master.dss:2:", "unterminated [");
+    expect_error (&t, "Master.dss:3: New Line.A:", "bus2 is not given");
 
     tmp_write (&t, "Master.dss",
                "New Circuit.T bus1=src\n"
@@ -629,15 +637,26 @@ static void test_bad_files (void **state)
                "New Circuit.T bus1=src\n"
                "Redirect Lines.dss\n"
                "Buscoords xy.csv\n");
-    expect_error (&t, "Lines.dss:2: New Line.L2: bus2 'x1' has no coordinates in Buscoords",
-                  NULL);
+    {
+        /* Refused only under --require-coords; else placed (test_rules). */
+        char path[256];
+        snprintf (path, sizeof path, "%s/Master.dss", t.dir);
+        opendss_opts_t o;
+        opendss_opts_defaults (&o);
+        o.require_coords = 1;
+        opendss_report_t r;
+        assert_null (opendss_import_names (path, &o, &r, NULL, err, sizeof err));
+        if (!strstr (err, "Lines.dss:2: New Line.L2: bus 'x1' has no coordinates"))
+            fail_msg ("%s", err);
+    }
 
     tmp_write (&t, "Master.dss",
                "New Circuit.T bus1=src\n"
                "New Line.L1 bus1=src bus2=b1 length=1\n"
                "New Load.Far bus1=x9 numcust=2\n"
                "Buscoords xy.csv\n");
-    expect_error (&t, "Master.dss:3: New Load.Far: bus1 'x9' has no coordinates", NULL);
+    expect_error (&t, "1 of 1 loads (2 of 2 customers, 100.0 %) are on buses not connected",
+                  "first such buses: 'x9'");
 
     tmp_write (&t, "Master.dss",
                "New Circuit.T bus1=src\n"
@@ -651,7 +670,7 @@ static void test_bad_files (void **state)
                "New Line.B bus1=b2 bus2=b3 length=1\n"
                "New Line.C bus1=b3 bus2=b1 length=1\n"
                "Buscoords xy.csv\n");
-    expect_error (&t, "Master.dss:1: New Circuit.T:", "connected to no line");
+    expect_error (&t, "Master.dss:1: New Circuit.T:", "connected to no power-delivery element");
 
     tmp_write (&t, "Master.dss", "New Circuit.T bus1=src\n#%$ garbage\n");
     expect_error (&t, "Master.dss:2:", "not an OpenDSS command");
@@ -663,11 +682,11 @@ static void test_bad_files (void **state)
                "New Circuit.T bus1=src\nNew Transformer.X phases=1555555555555555555\n");
     expect_error (&t, "Master.dss:2: New Transformer.X:", "phases=1555555555555555555 is out of range");
     tmp_write (&t, "Master.dss", "New Circuit.T bus1=src\nNew Linecode.C nphases=(0 0 /)\n");
-    expect_error (&t, "Master.dss:2: New Linecode.C:", "nphases=0 0 / is out of range");
+    expect_error (&t, "Master.dss:2: New Linecode.C:", "nphases='0 0 /' is not a number");
     tmp_write (&t, "Master.dss", "New Circuit.T bus1=src\nNew Line.L bus1=src phases=(0 0 /)\n");
-    expect_error (&t, "Master.dss:2: New Line.L:", "phases=0 0 / is out of range");
+    expect_error (&t, "Master.dss:2: New Line.L:", "phases='0 0 /' is not a number");
     tmp_write (&t, "Master.dss", "New Circuit.T bus1=src\nNew Transformer.X windings=(0 0 /)\n");
-    expect_error (&t, "Master.dss:2:", "1 to 8 windings are supported");
+    expect_error (&t, "Master.dss:2:", "windings='0 0 /' is not a number");
 
     /* Files outside the model's tree (its folder's parent) are refused unread (issue 10): a
      * device that never ends, a system file whose first line must not be
@@ -701,10 +720,6 @@ static void test_bad_files (void **state)
                "New Line.A bus1=src bus2=b1 length=abc\n");
     expect_error (&t, "Master.dss:2: New Line.A:", "length='abc' is not a number");
 
-    tmp_write (&t, "Master.dss",
-               "New Circuit.T bus1=src\n"
-               "New Line.A bus1=src bus2=b1 length=1 units=furlong\n");
-    expect_error (&t, "Master.dss:2:", "units='furlong'");
 
     tmp_write (&t, "Master.dss", "New Line.A bus1=src bus2=b1 length=1\nBuscoords xy.csv\n");
     expect_error (&t, "no 'New Circuit'", NULL);

@@ -53,6 +53,25 @@ static const char *const s_circ_props[] = {
     "x0r0", "isc3", "isc1", "r1", "x1", "r0", "x0", "scantype", "sequence", "bus2", "z1",
     "z0", "z2", "puz1", "puz0", "puz2", "basemva", "yearly", "daily", "duty", "model", "puzideal",
     "spectrum", "basefreq", "enabled", "like", NULL};
+static const char *const s_autotrans_props[] = {
+    "phases", "windings", "wdg", "bus", "conn", "kv", "kva", "tap", "%r", "rdcohms", "core",
+    "buses", "conns", "kvs", "kvas", "taps", "xhx", "xht", "xxt", "xscarray", "thermal", "n",
+    "m", "flrise", "hsrise", "%loadloss", "%noloadloss", "normhkva", "emerghkva", "sub",
+    "maxtap", "mintap", "numtaps", "subname", "%imag", "ppm_antifloat", "%rs", "bank",
+    "xrconst", "leadlag", "wdgcurrents", "normamps", "emergamps", "faultrate", "pctperm",
+    "repair", "basefreq", "enabled", "like", NULL};
+static const char *const s_reactor_props[] = {
+    "bus1", "bus2", "phases", "kvar", "kv", "conn", "rmatrix", "xmatrix", "parallel", "r",
+    "x", "rp", "z1", "z2", "z0", "z", "rcurve", "lcurve", "lmh", "normamps", "emergamps",
+    "faultrate", "pctperm", "repair", "basefreq", "enabled", "like", NULL};
+static const char *const s_capacitor_props[] = {
+    "bus1", "bus2", "phases", "kvar", "kv", "conn", "cmatrix", "cuf", "r", "xl", "harm",
+    "numsteps", "states", "normamps", "emergamps", "faultrate", "pctperm", "repair",
+    "basefreq", "enabled", "like", NULL};
+static const char *const s_fault_props[] = {
+    "bus1", "bus2", "phases", "r", "%stddev", "gmatrix", "ontime", "temporary", "minamps",
+    "normamps", "emergamps", "faultrate", "pctperm", "repair", "basefreq", "enabled", "like",
+    NULL};
 static const char *const s_swt_props[] = {
     "switchedobj", "switchedterm", "action", "lock", "delay", "normal", "state", "reset",
     "basefreq", "enabled", "like", NULL};
@@ -60,13 +79,13 @@ static const char *const s_swt_props[] = {
 /* OpenDSS classes the model has no use for: their definitions are read and
  * skipped. A class in neither list is an error. */
 static const char *const s_ignored_classes[] = {
-    "capacitor", "capcontrol", "regcontrol", "reactor", "fuse", "recloser", "relay",
+    "capcontrol", "regcontrol", "fuse", "recloser", "relay",
     "energymeter", "monitor", "sensor", "loadshape", "growthshape", "tcc_curve", "spectrum",
     "pvsystem", "pvsystem2", "storage", "storage2", "storagecontroller", "storagecontroller2",
     "generator", "gendispatcher", "invcontrol", "invcontrol2", "expcontrol", "gicline",
     "gictransformer", "gicsource", "isource", "fault", "priceshape", "xycurve", "tshape",
     "upfc", "upfccontrol", "espvlcontrol", "indmach012", "vccs", "linespacing", "wiredata",
-    "cndata", "tsdata", "fmonitor", "generic5", "dynamicexp", "autotrans", "wiredata",
+    "cndata", "tsdata", "fmonitor", "generic5", "dynamicexp", "wiredata",
     "gicsource", "vsconverter", "groupcontrol", NULL};
 
 int dss_elem_class (const char *cls)
@@ -83,10 +102,20 @@ int dss_elem_class (const char *cls)
         return DSS_C_XFMRCODE;
     if (strcmp (cls, "load") == 0)
         return DSS_C_LOAD;
-    if (strcmp (cls, "circuit") == 0 || strcmp (cls, "vsource") == 0)
+    if (strcmp (cls, "circuit") == 0)
         return DSS_C_CIRCUIT;
+    if (strcmp (cls, "vsource") == 0)
+        return DSS_C_VSOURCE;
     if (strcmp (cls, "swtcontrol") == 0)
         return DSS_C_SWT;
+    if (strcmp (cls, "autotrans") == 0)
+        return DSS_C_AUTOTRANS;
+    if (strcmp (cls, "reactor") == 0)
+        return DSS_C_REACTOR;
+    if (strcmp (cls, "capacitor") == 0)
+        return DSS_C_CAPACITOR;
+    if (strcmp (cls, "fault") == 0)
+        return DSS_C_FAULT;
     if (dss_in_list (s_ignored_classes, cls) >= 0)
         return DSS_C_IGNORED;
     return DSS_C_NONE;
@@ -101,21 +130,40 @@ static const char *const *s_props_of (int cls)
     case DSS_C_XFMR: return s_xfmr_props;
     case DSS_C_XFMRCODE: return s_xcode_props;
     case DSS_C_LOAD: return s_load_props;
-    case DSS_C_CIRCUIT: return s_circ_props;
+    case DSS_C_CIRCUIT:
+    case DSS_C_VSOURCE: return s_circ_props;
     case DSS_C_SWT: return s_swt_props;
+    case DSS_C_AUTOTRANS: return s_autotrans_props;
+    case DSS_C_REACTOR: return s_reactor_props;
+    case DSS_C_CAPACITOR: return s_capacitor_props;
+    case DSS_C_FAULT: return s_fault_props;
     default: return NULL;
     }
 }
 
+void dss_elem_key (int cls, const char *cls_name, const char *name, char *key, size_t key_len)
+{
+    /* Autotransformers share the transformers' table and the series
+     * devices one table, so their keys carry the class. */
+    if (cls == DSS_C_AUTOTRANS || cls == DSS_C_REACTOR || cls == DSS_C_CAPACITOR
+        || cls == DSS_C_FAULT) {
+        char low[256];
+        dss_lower (low, sizeof low, name);
+        snprintf (key, key_len, "%s.%s", cls_name, low);
+    } else
+        dss_lower (key, key_len, name);
+}
+
 /* Property index as OpenDSS matches names: exact, else the first property
- * the name abbreviates (at least three letters, or "bus" for "bus1"). */
+ * in OpenDSS's order whose name starts with the given text ("en" is
+ * enabled, "l" linecode); the lists above are in that order. */
 static int s_prop_index (const char *const *list, const char *name)
 {
     int k = dss_in_list (list, name);
     if (k >= 0)
         return k;
     size_t n = strlen (name);
-    if (n < 3)
+    if (n == 0)
         return -1;
     for (int i = 0; list[i]; i++)
         if (strncmp (list[i], name, n) == 0)
@@ -129,10 +177,15 @@ dss_table_t *dss_elem_table (dss_model_t *m, int cls)
     case DSS_C_LINE: return &m->lines;
     case DSS_C_LINECODE: return &m->codes;
     case DSS_C_GEOMETRY: return &m->geoms;
-    case DSS_C_XFMR: return &m->xfmrs;
+    case DSS_C_XFMR:
+    case DSS_C_AUTOTRANS: return &m->xfmrs;
     case DSS_C_XFMRCODE: return &m->xcodes;
     case DSS_C_LOAD: return &m->loads;
     case DSS_C_SWT: return &m->swts;
+    case DSS_C_REACTOR:
+    case DSS_C_CAPACITOR:
+    case DSS_C_FAULT: return &m->pds;
+    case DSS_C_VSOURCE: return &m->srcs;
     default: return NULL;
     }
 }
@@ -152,13 +205,7 @@ dss_table_t *dss_elem_table (dss_model_t *m, int cls)
             FAIL ("%s='%s' is not a number", pname, p->value); \
     } while (0)
 
-#define BOOL(var) \
-    do { \
-        int b_ = dss_value_bool (p->value); \
-        if (b_ < 0) \
-            FAIL ("%s='%s' is not yes/no", pname, p->value); \
-        (var) = b_; \
-    } while (0)
+#define BOOL(var) ((var) = dss_value_bool (p->value))
 
 static int s_apply_line (dss_model_t *m, uint32_t idx, const char *pname, const dss_param_t *p,
                          const dss_cmd_t *cmd, char *err, size_t err_len)
@@ -187,9 +234,12 @@ static int s_apply_line (dss_model_t *m, uint32_t idx, const char *pname, const 
         l->has_length = 1;
     } else if (strcmp (pname, "units") == 0) {
         double u = dss_unit_m (p->value);
-        if (u < 0)
-            FAIL ("units='%s' is not a length unit (none, mi, kft, km, m, ft, in, cm, mm)",
-                  p->value);
+        if (u < 0) {
+            dss_model_warn (m, "%s:%d: %s: units='%s' is no OpenDSS length unit (none, mi, kft, "
+                            "km, m, ft, in, cm, mm) and reads as none, as in OpenDSS",
+                            cmd->file, cmd->line, label, p->value);
+            u = 0;
+        }
         l->unit_m = u;
         l->has_units = u > 0;
     } else if (strcmp (pname, "phases") == 0) {
@@ -217,11 +267,18 @@ static int s_apply_line (dss_model_t *m, uint32_t idx, const char *pname, const 
         uint32_t o = strmap_get (&m->lines.map, key);
         if (o == DSS_NONE)
             FAIL ("like='%s': no such line defined before", p->value);
-        dss_line_t keep = *l;
-        *l = *DSS_ITEM (m->lines, dss_line_t, o);
-        l->label = keep.label;
-        l->at = keep.at;
-        l->service_file = keep.service_file;
+        /* OpenDSS's MakeLike copies the electrical definition (line code,
+         * geometry, impedances, phases, length and its units), not the
+         * terminals or the state. */
+        const dss_line_t *src = DSS_ITEM (m->lines, dss_line_t, o);
+        l->phases = src->phases;
+        l->length = src->length;
+        l->has_length = src->has_length;
+        l->unit_m = src->unit_m;
+        l->has_units = src->has_units;
+        l->linecode = src->linecode;
+        l->geometry = src->geometry;
+        l->ug = src->ug;
     }
     return 0;
 }
@@ -233,13 +290,21 @@ static int s_apply_code (dss_model_t *m, uint32_t idx, const char *pname, const 
     const char *label = c->label;
     if (strcmp (pname, "units") == 0) {
         double u = dss_unit_m (p->value);
-        if (u < 0)
-            FAIL ("units='%s' is not a length unit (none, mi, kft, km, m, ft, in, cm, mm)",
-                  p->value);
+        if (u < 0) {
+            dss_model_warn (m, "%s:%d: %s: units='%s' is no OpenDSS length unit (none, mi, kft, "
+                            "km, m, ft, in, cm, mm) and reads as none, as in OpenDSS",
+                            cmd->file, cmd->line, label, p->value);
+            u = 0;
+        }
         c->unit_m = u;
-    } else if (strcmp (pname, "c1") == 0 || strcmp (pname, "cmatrix") == 0) {
+    } else if (strcmp (pname, "c1") == 0) {
         double v;
         NUM (v);
+        c->c_per_unit = v;
+    } else if (strcmp (pname, "cmatrix") == 0) {
+        double v;
+        if (dss_value_first (p, &v) != 0)
+            FAIL ("cmatrix='%s' does not start with a number", p->value);
         c->c_per_unit = v;
     } else if (strcmp (pname, "nphases") == 0) {
         double v;
@@ -310,6 +375,7 @@ static int s_apply_xfmr (dss_model_t *m, dss_table_t *t, uint32_t idx, const cha
             FAIL ("wdg=%s: the transformer has %d windings", p->value, x->nw);
         x->active_w = (int) v - 1;
     } else if (strcmp (pname, "bus") == 0 && t == &m->xfmrs) {
+        /* Transformers and autotransformers (both in m->xfmrs). */
         uint32_t b = dss_model_bus (m, p->value, NULL);
         if (b == DSS_NONE)
             FAIL ("bus='%s' is not a bus name", p->value);
@@ -347,8 +413,11 @@ static int s_apply_xfmr (dss_model_t *m, dss_table_t *t, uint32_t idx, const cha
         BOOL (x->enabled);
     } else if (strcmp (pname, "xfmrcode") == 0 || strcmp (pname, "like") == 0) {
         dss_table_t *src = strcmp (pname, "like") == 0 ? t : &m->xcodes;
-        char key[256];
-        dss_lower (key, sizeof key, p->value);
+        char key[320];
+        if (x->autotrans && src == t)
+            dss_elem_key (DSS_C_AUTOTRANS, "autotrans", p->value, key, sizeof key);
+        else
+            dss_lower (key, sizeof key, p->value);
         uint32_t o = strmap_get (&src->map, key);
         if (o == DSS_NONE)
             FAIL ("%s='%s': not defined before", pname, p->value);
@@ -409,6 +478,63 @@ static int s_apply_circ (dss_model_t *m, const char *pname, const dss_param_t *p
     return 0;
 }
 
+static int s_apply_pd (dss_model_t *m, uint32_t idx, const char *pname, const dss_param_t *p,
+                       const dss_cmd_t *cmd, char *err, size_t err_len)
+{
+    dss_pd_t *d = DSS_ITEM (m->pds, dss_pd_t, idx);
+    const char *label = d->label;
+    if (strcmp (pname, "bus1") == 0 || strcmp (pname, "bus2") == 0) {
+        int k = pname[3] - '1';
+        uint32_t b = dss_model_bus (m, p->value, NULL);
+        if (b == DSS_NONE)
+            FAIL ("%s='%s' is not a bus name", pname, p->value);
+        d = DSS_ITEM (m->pds, dss_pd_t, idx);
+        d->bus[k] = b;
+    } else if (strcmp (pname, "phases") == 0) {
+        double v;
+        NUM (v);
+        if (!(v >= 1 && v <= DSS_MAX_PHASES))
+            FAIL ("phases=%s is out of range (1 to %d)", p->value, DSS_MAX_PHASES);
+        d->phases = (int) v;
+    } else if (strcmp (pname, "enabled") == 0) {
+        BOOL (d->enabled);
+    } else if (strcmp (pname, "like") == 0) {
+        char key[320];
+        const char *dot = strchr (label, '.');
+        char cls[64];
+        snprintf (cls, sizeof cls, "%.*s", dot ? (int) (dot - label) : 0, label);
+        const char *sp = strrchr (cls, ' ');
+        dss_lower (cls, sizeof cls, sp ? sp + 1 : cls);
+        dss_elem_key (DSS_C_REACTOR, cls, p->value, key, sizeof key);
+        uint32_t o = strmap_get (&m->pds.map, key);
+        if (o == DSS_NONE)
+            FAIL ("like='%s': no such element defined before", p->value);
+        dss_pd_t keep = *d;
+        *d = *DSS_ITEM (m->pds, dss_pd_t, o);
+        d->label = keep.label;
+        d->at = keep.at;
+    }
+    return 0;
+}
+
+static int s_apply_src (dss_model_t *m, uint32_t idx, const char *pname, const dss_param_t *p,
+                        const dss_cmd_t *cmd, char *err, size_t err_len)
+{
+    dss_src_t *v = DSS_ITEM (m->srcs, dss_src_t, idx);
+    const char *label = v->label;
+    if (strcmp (pname, "bus1") == 0) {
+        uint32_t b = dss_model_bus (m, p->value, NULL);
+        if (b == DSS_NONE)
+            FAIL ("bus1='%s' is not a bus name", p->value);
+        DSS_ITEM (m->srcs, dss_src_t, idx)->bus = b;
+    } else if (strcmp (pname, "basekv") == 0) {
+        NUM (v->kv);
+    } else if (strcmp (pname, "enabled") == 0) {
+        BOOL (v->enabled);
+    }
+    return 0;
+}
+
 static int s_apply_swt (dss_model_t *m, uint32_t idx, const char *pname, const dss_param_t *p,
                         const dss_cmd_t *cmd, char *err, size_t err_len)
 {
@@ -442,6 +568,8 @@ int dss_elem_apply (dss_model_t *m, const dss_cmd_t *cmd, size_t from, char *err
     const char *const *props = s_props_of (m->act_cls);
     if (!props)
         return 0;
+    if (from == 0 && cmd->continuation)
+        m->act_pos = -1; /* positional values restart on every line, as in OpenDSS */
     for (size_t i = from; i < cmd->n_params; i++) {
         const dss_param_t *p = &cmd->params[i];
         const char *pname;
@@ -456,8 +584,10 @@ int dss_elem_apply (dss_model_t *m, const dss_cmd_t *cmd, size_t from, char *err
             pname = props[k];
         } else {
             int k = s_prop_index (props, p->name);
-            if (k < 0)
+            if (k < 0) {
+                m->act_pos = -1; /* OpenDSS: the next positional value is property 1 */
                 continue;
+            }
             m->act_pos = k;
             pname = props[k];
         }
@@ -467,8 +597,13 @@ int dss_elem_apply (dss_model_t *m, const dss_cmd_t *cmd, size_t from, char *err
         case DSS_C_LINECODE: rc = s_apply_code (m, m->act_idx, pname, p, cmd, err, err_len); break;
         case DSS_C_GEOMETRY: rc = s_apply_geom (m, m->act_idx, pname, p, cmd, err, err_len); break;
         case DSS_C_XFMR:
+        case DSS_C_AUTOTRANS:
             rc = s_apply_xfmr (m, &m->xfmrs, m->act_idx, pname, p, cmd, err, err_len);
             break;
+        case DSS_C_REACTOR:
+        case DSS_C_CAPACITOR:
+        case DSS_C_FAULT: rc = s_apply_pd (m, m->act_idx, pname, p, cmd, err, err_len); break;
+        case DSS_C_VSOURCE: rc = s_apply_src (m, m->act_idx, pname, p, cmd, err, err_len); break;
         case DSS_C_XFMRCODE:
             rc = s_apply_xfmr (m, &m->xcodes, m->act_idx, pname, p, cmd, err, err_len);
             break;
@@ -524,10 +659,12 @@ void dss_elem_defaults (dss_model_t *m, int c, uint32_t idx, char *label, dss_wh
         break;
     }
     case DSS_C_XFMR:
+    case DSS_C_AUTOTRANS:
     case DSS_C_XFMRCODE: {
         dss_xfmr_t *x = DSS_ITEM (*t, dss_xfmr_t, idx);
         x->label = label;
         x->at = at;
+        x->autotrans = c == DSS_C_AUTOTRANS;
         x->nw = 2;
         x->phases = 3;
         x->enabled = 1;
@@ -544,6 +681,26 @@ void dss_elem_defaults (dss_model_t *m, int c, uint32_t idx, char *label, dss_wh
         l->bus = DSS_NONE;
         l->numcust = 1;
         l->enabled = 1;
+        break;
+    }
+    case DSS_C_REACTOR:
+    case DSS_C_CAPACITOR:
+    case DSS_C_FAULT: {
+        dss_pd_t *d = DSS_ITEM (*t, dss_pd_t, idx);
+        d->label = label;
+        d->at = at;
+        d->bus[0] = d->bus[1] = DSS_NONE;
+        d->phases = 3;
+        d->enabled = 1;
+        break;
+    }
+    case DSS_C_VSOURCE: {
+        dss_src_t *v = DSS_ITEM (*t, dss_src_t, idx);
+        v->label = label;
+        v->at = at;
+        v->bus = DSS_NONE;
+        v->kv = 115.0;
+        v->enabled = 1;
         break;
     }
     case DSS_C_SWT: {

@@ -19,6 +19,11 @@
  * the model has no use for, DSS_C_NONE for names OpenDSS does not know. */
 int dss_elem_class (const char *cls);
 
+/* The key of element name of class cls (cls_name its lower-case name) in
+ * its table: the lower-case name, prefixed "class." for the classes that
+ * share a table with another (AutoTrans; Reactor, Capacitor, Fault). */
+void dss_elem_key (int cls, const char *cls_name, const char *name, char *key, size_t key_len);
+
 /* The model's table of a class, NULL for the circuit and ignored classes. */
 dss_table_t *dss_elem_table (dss_model_t *m, int cls);
 

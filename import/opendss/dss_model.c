@@ -43,8 +43,8 @@ uint32_t dss_table_new (dss_table_t *t, const char *key, int *redefined)
         idx = t->n++;
         if (strmap_put (&t->map, key, idx) != 0)
             return DSS_NONE;
+        memset ((char *) t->items + (size_t) idx * t->size, 0, t->size);
     }
-    memset ((char *) t->items + (size_t) idx * t->size, 0, t->size);
     return idx;
 }
 
@@ -75,6 +75,14 @@ void dss_model_free (dss_model_t *m)
     s_tab_free (&m->xcodes);
     s_tab_free (&m->loads);
     s_tab_free (&m->swts);
+    s_tab_free (&m->pds);
+    s_tab_free (&m->srcs);
+    strmap_free (&m->kept_map);
+    crs_close (&m->crs);
+    free (m->kept_xy);
+    m->kept_xy = NULL;
+    m->n_kept = 0;
+    m->cap_kept = 0;
     m->has_circuit = 0;
     m->act_cls = DSS_C_NONE;
     m->coords_given = 0;
@@ -92,6 +100,114 @@ void dss_model_init (dss_model_t *m, const opendss_opts_t *opts, opendss_report_
     m->xcodes.size = sizeof (dss_xfmr_t);
     m->loads.size = sizeof (dss_load_t);
     m->swts.size = sizeof (dss_swt_t);
+    m->pds.size = sizeof (dss_pd_t);
+    m->srcs.size = sizeof (dss_src_t);
+}
+
+int dss_model_kept_xy (const dss_model_t *m, const char *name, double *x, double *y, int *geo)
+{
+    uint32_t k = strmap_get (&m->kept_map, name);
+    if (k == DSS_NONE)
+        return 0;
+    *x = m->kept_xy[3 * k];
+    *y = m->kept_xy[3 * k + 1];
+    *geo = m->kept_xy[3 * k + 2] != 0;
+    return 1;
+}
+
+const crs_t *dss_model_crs (dss_model_t *m, int32_t from, char *err, size_t err_len)
+{
+    if (m->crs && m->crs_from == from)
+        return m->crs;
+    crs_close (&m->crs);
+    m->crs = crs_open (from, m->opts->srid, err, err_len);
+    m->crs_from = from;
+    return m->crs;
+}
+
+int dss_model_clear (dss_model_t *m)
+{
+    /* The coordinates survive: the old ones, then those of this circuit. */
+    strmap_t map = m->kept_map;
+    double *xy = m->kept_xy;
+    uint32_t n = m->n_kept;
+    size_t cap = m->cap_kept;
+    m->kept_map = (strmap_t) {0};
+    m->kept_xy = NULL;
+    int rc = 0;
+    for (uint32_t i = 0; i < m->n_bus && rc == 0; i++) {
+        const dss_bus_t *b = &m->bus[i];
+        if (!b->has_xy)
+            continue;
+        uint32_t k = strmap_get (&map, b->name);
+        if (k == DSS_NONE) {
+            if (VEC_RESERVE (xy, cap, 3 * ((size_t) n + 1)) != 0
+                || strmap_put (&map, b->name, n) != 0) {
+                rc = -1;
+                break;
+            }
+            k = n++;
+        }
+        xy[3 * k] = b->x;
+        xy[3 * k + 1] = b->y;
+        xy[3 * k + 2] = b->geo;
+    }
+    const opendss_opts_t *opts = m->opts;
+    opendss_report_t *rep = m->rep;
+    crs_t *crs = m->crs;
+    int32_t crs_from = m->crs_from;
+    m->crs = NULL;
+    dss_model_free (m);
+    dss_model_init (m, opts, rep);
+    m->crs = crs;
+    m->crs_from = crs_from;
+    m->kept_map = map;
+    m->kept_xy = xy;
+    m->n_kept = n;
+    m->cap_kept = cap;
+    return rc;
+}
+
+int dss_model_find_pd (dss_model_t *m, const char *ref, int **open, int **enabled,
+                       const char **label)
+{
+    const char *dot = strchr (ref, '.');
+    if (!dot)
+        return -1;
+    size_t n = (size_t) (dot - ref);
+    const char *name = dot + 1;
+    uint32_t i;
+    if (n == 4 && strncmp (ref, "line", 4) == 0) {
+        if ((i = strmap_get (&m->lines.map, name)) == DSS_NONE)
+            return -1;
+        dss_line_t *l = DSS_ITEM (m->lines, dss_line_t, i);
+        *open = &l->open;
+        *enabled = &l->enabled;
+        *label = l->label;
+        return 0;
+    }
+    int autotrans = n == 9 && strncmp (ref, "autotrans", 9) == 0;
+    if ((n == 11 && strncmp (ref, "transformer", 11) == 0) || autotrans) {
+        /* Both classes live in one table (dss_elem_table). */
+        if ((i = strmap_get (&m->xfmrs.map, autotrans ? ref : name)) == DSS_NONE)
+            return -1;
+        dss_xfmr_t *x = DSS_ITEM (m->xfmrs, dss_xfmr_t, i);
+        *open = &x->open;
+        *enabled = &x->enabled;
+        *label = x->label;
+        return 0;
+    }
+    if ((n == 7 && strncmp (ref, "reactor", 7) == 0) || (n == 9 && strncmp (ref, "capacitor", 9) == 0)
+        || (n == 5 && strncmp (ref, "fault", 5) == 0)) {
+        if ((i = strmap_get (&m->pds.map, ref)) == DSS_NONE)
+            return -1;
+        dss_pd_t *p = DSS_ITEM (m->pds, dss_pd_t, i);
+        *open = &p->open;
+        *enabled = &p->enabled;
+        *label = p->label;
+        return 0;
+    }
+    return -1;
 }
 
 uint32_t dss_model_bus (dss_model_t *m, const char *spec, int *phases)

@@ -13,6 +13,7 @@
 #ifndef RESIL_DSS_MODEL_H
 #define RESIL_DSS_MODEL_H
 
+#include "crs.h"
 #include "strmap.h"
 #include "opendss.h"
 
@@ -20,7 +21,7 @@
 #include <stdint.h>
 
 #define DSS_NONE UINT32_MAX
-#define DSS_MAX_WDG 8
+#define DSS_MAX_WDG 32
 /* The most phases a line, line code or transformer may have. */
 #define DSS_MAX_PHASES 16
 
@@ -35,7 +36,8 @@ typedef struct {
 typedef struct {
     char *name; /* lower case, for messages */
     double x, y;
-    int has_xy, inherited, referenced;
+    int has_xy, placed, referenced;
+    int geo; /* x, y are in the area's CRS already (not Buscoords units) */
 } dss_bus_t;
 
 typedef struct {
@@ -71,7 +73,7 @@ typedef struct {
 typedef struct {
     char *label;
     dss_where_t at;
-    int nw, active_w, phases, enabled, open;
+    int nw, active_w, phases, enabled, open, autotrans;
     uint32_t bus[DSS_MAX_WDG];
     double kv[DSS_MAX_WDG];
 } dss_xfmr_t;
@@ -83,6 +85,26 @@ typedef struct {
     double numcust;
     int enabled;
 } dss_load_t;
+
+/* A two-terminal power-delivery element other than a line: Reactor,
+ * Capacitor, Fault. It joins its buses when bus2 names another bus (a series
+ * element); a shunt one (bus2 not given, or the same bus) joins nothing. */
+typedef struct {
+    char *label;
+    dss_where_t at;
+    uint32_t bus[2];
+    int phases, enabled, open;
+} dss_pd_t;
+
+/* A voltage source other than the circuit's own (New Vsource.X): another
+ * root of the network. */
+typedef struct {
+    char *label;
+    dss_where_t at;
+    uint32_t bus;
+    double kv;
+    int enabled;
+} dss_src_t;
 
 typedef struct {
     char *label;
@@ -104,7 +126,8 @@ typedef struct {
 /* The classes the importer knows (dss_elem_class). */
 enum {
     DSS_C_NONE = 0, DSS_C_IGNORED, DSS_C_LINE, DSS_C_LINECODE, DSS_C_GEOMETRY, DSS_C_XFMR,
-    DSS_C_XFMRCODE, DSS_C_LOAD, DSS_C_CIRCUIT, DSS_C_SWT
+    DSS_C_XFMRCODE, DSS_C_LOAD, DSS_C_CIRCUIT, DSS_C_SWT, DSS_C_AUTOTRANS, DSS_C_REACTOR,
+    DSS_C_CAPACITOR, DSS_C_FAULT, DSS_C_VSOURCE
 };
 
 /* The circuit read so far. Strings (labels, line code names) live in the
@@ -118,7 +141,7 @@ typedef struct {
     uint32_t n_bus;
     size_t cap_bus;
     strmap_t bus_map;
-    dss_table_t lines, codes, geoms, xfmrs, xcodes, loads, swts;
+    dss_table_t lines, codes, geoms, xfmrs, xcodes, loads, swts, pds, srcs;
     int has_circuit;
     char *circ_label;
     dss_where_t circ_at;
@@ -129,6 +152,14 @@ typedef struct {
     uint32_t act_idx;
     int act_pos;   /* index of the last property set, for positional values */
     int coords_given;
+    /* Coordinates read before the last Clear, by bus name: a run script
+     * that compiles twice (Compile, Buscoords, Compile again) keeps them. */
+    strmap_t kept_map;
+    double *kept_xy; /* x, y, geo per bus */
+    uint32_t n_kept;
+    size_t cap_kept;
+    crs_t *crs;        /* EPSG:crs_from -> the area's SRID, opened on first use */
+    int32_t crs_from;
 } dss_model_t;
 
 /* An empty model for the given options; warnings and counts go to rep.
@@ -139,6 +170,27 @@ void dss_model_init (dss_model_t *m, const opendss_opts_t *opts, opendss_report_
  * dss_model_init must be called again before reuse. */
 void dss_model_free (dss_model_t *m);
 
+/* Clear: forgets the circuit read so far, as OpenDSS does, but remembers
+ * its bus coordinates by name (dss_model_kept_xy). 0, or -1 out of memory. */
+int dss_model_clear (dss_model_t *m);
+
+/* Coordinates a Clear forgot for bus name (lower case): 1 and *x, *y,
+ * *geo (see dss_bus_t), or 0. */
+int dss_model_kept_xy (const dss_model_t *m, const char *name, double *x, double *y, int *geo);
+
+/* The transformation from EPSG:from to the area's SRID, kept by the model;
+ * NULL with a message in err when PROJ has none. */
+const crs_t *dss_model_crs (dss_model_t *m, int32_t from, char *err, size_t err_len);
+
+/* The flags of a power-delivery element named "class.name" (lower case):
+ * Line, Transformer, AutoTrans, Reactor, Capacitor, Fault. Sets *open and
+ * *enabled to its fields and *label to its label; 0 when found, -1 when
+ * there is no such element. Lines and transformers are keyed by name in
+ * their tables, autotransformers (in the transformers' table) and the
+ * dss_pd_t classes by "class.name". */
+int dss_model_find_pd (dss_model_t *m, const char *ref, int **open, int **enabled,
+                       const char **label);
+
 /* Records a warning in the report (the first OPENDSS_MAX_WARNINGS are kept,
  * all are counted). */
 void dss_model_warn (dss_model_t *m, const char *fmt, ...) __attribute__ ((format (printf, 2, 3)));
@@ -146,8 +198,9 @@ void dss_model_warn (dss_model_t *m, const char *fmt, ...) __attribute__ ((forma
 /* A copy of s owned by the model (freed with it); NULL when out of memory. */
 char *dss_model_keep (dss_model_t *m, const char *s);
 
-/* Adds (or, for a name defined again, resets to zero) an item; returns its
- * index or DSS_NONE when out of memory. *redefined tells which. */
+/* Adds an item (zeroed) or, for a name defined before, finds it (as
+ * OpenDSS does, a second New edits the existing element); returns its index
+ * or DSS_NONE when out of memory. *redefined tells which. */
 uint32_t dss_table_new (dss_table_t *t, const char *key, int *redefined);
 
 /* Bus index of a bus spec ("650.1.2.3" -> bus "650"), created on first use;

@@ -28,6 +28,8 @@ typedef struct {
     size_t len, pos;
     int line;
     int in_block; /* inside a block comment */
+    int restore;  /* Redirect: the current folder returns to saved_cwd at the end */
+    char saved_cwd[4096];
 } frame_t;
 
 struct dss_reader_t {
@@ -40,7 +42,7 @@ struct dss_reader_t {
     size_t line_cap;
     dss_param_t *params;
     size_t cap_params;
-    char last_dir[4096];
+    char cwd[4096];   /* OpenDSS's current folder: relative names resolve against it */
     char root[4096];  /* the entry file's folder, resolved: files must lie under it */
     int allow_outside;
 };
@@ -56,7 +58,11 @@ static void s_dirname (const char *path, char *out, size_t out_len)
         snprintf (out, out_len, "%.*s", (int) (slash - path), path);
 }
 
-static int s_open_frame (dss_reader_t *self, const char *path, char *err, size_t err_len)
+/* Opens path as the next frame. OpenDSS reads a Redirect'ed file in its own
+ * folder and returns to the previous one after it; Compile (and the entry
+ * file) leave the current folder at the compiled file's. */
+static int s_open_frame (dss_reader_t *self, const char *path, int restore, char *err,
+                         size_t err_len)
 {
     if (VEC_RESERVE (self->paths, self->cap_paths, (size_t) self->n_paths + 1) != 0)
         return err_fail (err, err_len, "%s: out of memory", path);
@@ -75,11 +81,13 @@ static int s_open_frame (dss_reader_t *self, const char *path, char *err, size_t
     fr->path = copy;
     fr->buf = buf;
     fr->len = len;
+    fr->restore = restore;
+    snprintf (fr->saved_cwd, sizeof fr->saved_cwd, "%s", self->cwd);
     /* A UTF-8 byte-order mark is not part of the first command. */
     if (len >= 3 && (unsigned char) buf[0] == 0xEF && (unsigned char) buf[1] == 0xBB
         && (unsigned char) buf[2] == 0xBF)
         fr->pos = 3;
-    s_dirname (copy, self->last_dir, sizeof self->last_dir);
+    s_dirname (copy, self->cwd, sizeof self->cwd);
     return 0;
 }
 
@@ -107,7 +115,7 @@ dss_reader_t *dss_reader_new (const char *path, int allow_outside, char *err, si
     char dir[4096];
     s_dirname (real, dir, sizeof dir);
     s_dirname (dir, self->root, sizeof self->root);
-    if (s_open_frame (self, path, err, err_len) != 0) {
+    if (s_open_frame (self, path, 0, err, err_len) != 0) {
         dss_reader_destroy (&self);
         return NULL;
     }
@@ -147,6 +155,25 @@ void dss_reader_destroy (dss_reader_t **self_p)
     *self_p = NULL;
 }
 
+int dss_reader_chdir (dss_reader_t *self, const char *dir)
+{
+    char norm[2048], path[sizeof self->cwd];
+    snprintf (norm, sizeof norm, "%s", dir);
+    for (char *p = norm; *p; p++)
+        if (*p == '\\')
+            *p = '/';
+    int w = norm[0] == '/' ? snprintf (path, sizeof path, "%s", norm)
+                           : snprintf (path, sizeof path, "%.2000s/%s", self->cwd, norm);
+    if (w < 0 || (size_t) w >= sizeof path)
+        return -1;
+    DIR *d = opendir (path);
+    if (!d)
+        return -1;
+    closedir (d);
+    snprintf (self->cwd, sizeof self->cwd, "%s", path);
+    return 0;
+}
+
 unsigned dss_reader_files (const dss_reader_t *self)
 {
     return self ? self->n_paths : 0;
@@ -159,18 +186,25 @@ int dss_reader_resolve (const dss_reader_t *self, const char *name, char *out, s
     for (char *p = norm; *p; p++)
         if (*p == '\\')
             *p = '/';
-    const char *dir = self->depth > 0 ? NULL : self->last_dir;
-    char dirbuf[4096];
-    if (!dir) {
-        s_dirname (self->stack[self->depth - 1].path, dirbuf, sizeof dirbuf);
-        dir = dirbuf;
-    }
+    const char *dir = self->cwd;
     if (norm[0] == '/')
         snprintf (out, out_len, "%s", norm);
     else
         snprintf (out, out_len, "%s/%s", dir, norm);
     if (access (out, R_OK) == 0)
         return 0;
+    /* OpenDSS tries ".dss" after a name without an extension. */
+    const char *last = strrchr (norm, '/');
+    if (!strchr (last ? last + 1 : norm, '.')) {
+        char with[4200];
+        snprintf (with, sizeof with, "%s.dss", out);
+        if (access (with, R_OK) == 0) {
+            snprintf (out, out_len, "%s", with);
+            return 0;
+        }
+        if (strlen (with) < out_len)
+            snprintf (out, out_len, "%s", with);
+    }
 
     /* Case-insensitive fallback on the last path component. */
     char folder[4096];
@@ -194,7 +228,8 @@ int dss_reader_resolve (const dss_reader_t *self, const char *name, char *out, s
     return found;
 }
 
-int dss_reader_push (dss_reader_t *self, const char *name, int at_line, char *err, size_t err_len)
+int dss_reader_push (dss_reader_t *self, const char *name, int at_line, int compile, char *err,
+                     size_t err_len)
 {
     const char *from = self->depth > 0 ? self->stack[self->depth - 1].path : "?";
     if (!name || !*name)
@@ -211,19 +246,27 @@ int dss_reader_push (dss_reader_t *self, const char *name, int at_line, char *er
                          at_line, name, path);
     char sub[4200];
     if (dss_reader_confine (self, path, sub, sizeof sub) != 0
-        || s_open_frame (self, path, sub, sizeof sub) != 0)
+        || s_open_frame (self, path, !compile, sub, sizeof sub) != 0)
         return err_fail (err, err_len, "%s:%d: %s", from, at_line, sub);
     return 0;
 }
 
+/* OpenDSS's parser (ParserDel.pas): white space is blank and tab (a
+ * carriage return too, for files written on Windows); ',' and '=' are
+ * delimiters; '!' and "//" start a comment anywhere outside a quote. */
 static int s_is_space (char c)
 {
-    return c == ' ' || c == '\t' || c == '\r' || c == '\f' || c == '\v';
+    return c == ' ' || c == '\t' || c == '\r';
 }
 
-static int s_is_sep (char c)
+static int s_is_delim (char c)
 {
-    return s_is_space (c) || c == ',';
+    return c == ',' || c == '=';
+}
+
+static int s_is_comment (const char *s)
+{
+    return s[0] == '!' || (s[0] == '/' && s[1] == '/');
 }
 
 static char s_closer (char c)
@@ -249,127 +292,132 @@ static int s_add_param (dss_reader_t *self, size_t *n, char *name, char *value, 
     return 0;
 }
 
-/* Reads a value at s[*i]: a group (returns its inside, group char in *group)
- * or a bare word up to a separator or comment. NUL-terminates it in place.
- * -1 when a group is not closed on this line. */
-static int s_read_value (char *s, size_t *i, char **out, char *group)
+/* One token at s[*i], as OpenDSS's GetToken reads it: a quote or bracket
+ * at the start runs to the first matching closer (no nesting; to the end of
+ * the line when there is none); anything else runs to the next delimiter,
+ * white space or comment. Then white space and one delimiter are skipped;
+ * *delim gets that delimiter (or ' '), *comment is set when the token
+ * stopped at a comment. The token is NUL-terminated in place. */
+static char *s_token (char *s, size_t *i, char *group, char *delim, int *comment)
 {
-    char open = s[*i], close = s_closer (open);
-    if (close) {
-        int nest = 1;
-        size_t j = *i + 1;
-        for (; s[j]; j++) {
-            if (s[j] == close && (close == open || --nest == 0))
-                break;
-            if (close != open && s[j] == open)
-                nest++;
-        }
-        if (!s[j])
-            return -1;
-        s[j] = '\0';
-        *out = s + *i + 1;
-        *group = open;
-        *i = j + 1;
-        return 0;
-    }
-    size_t start = *i;
-    while (s[*i] && !s_is_sep (s[*i]) && s[*i] != '!')
-        (*i)++;
+    char *tok;
     *group = 0;
-    *out = s + start;
-    if (s[*i]) {
-        /* A '!' stays the terminator so that the caller stops there: the
-         * rest of the line is a comment. */
-        char c = s[*i];
-        s[*i] = '\0';
-        if (c != '!')
+    *delim = ' ';
+    char close = s_closer (s[*i]);
+    if (close) {
+        *group = s[*i];
+        size_t j = *i + 1;
+        while (s[j] && s[j] != close)
+            j++;
+        tok = s + *i + 1;
+        if (s[j]) {
+            s[j] = '\0';
+            *i = j + 1;
+        } else
+            *i = j;
+    } else {
+        size_t j = *i;
+        while (s[j] && !s_is_space (s[j]) && !s_is_delim (s[j]) && !s_is_comment (s + j))
+            j++;
+        tok = s + *i;
+        if (s[j] && s_is_comment (s + j)) {
+            *comment = 1;
+            s[j] = '\0';
+            *i = j;
+            return tok;
+        }
+        if (s_is_delim (s[j])) {
+            *delim = s[j];
+            s[j] = '\0';
+            *i = j + 1;
+            while (s[*i] && s_is_space (s[*i]))
+                (*i)++;
+            return tok;
+        }
+        if (s[j]) {
+            s[j] = '\0';
+            j++;
+        }
+        *i = j;
+    }
+    while (s[*i] && s_is_space (s[*i]))
+        (*i)++;
+    if (s_is_delim (s[*i])) {
+        *delim = s[*i];
+        (*i)++;
+        while (s[*i] && s_is_space (s[*i]))
             (*i)++;
     }
-    return 0;
+    return tok;
 }
 
-/* Splits one line into cmd. 0, 1 when the line holds no command, -1 on a
- * lexical error. */
+int dss_split_fields (char *line, char **out, int max)
+{
+    size_t i = 0;
+    int n = 0, comment = 0;
+    while (line[i] && s_is_space (line[i]))
+        i++;
+    while (line[i] && !comment && n < max) {
+        char group, delim;
+        out[n++] = s_token (line, &i, &group, &delim, &comment);
+    }
+    /* A line that is only a comment has no fields. */
+    if (n == 1 && !out[0][0] && comment)
+        n = 0;
+    return n;
+}
+
+/* Splits one line into cmd as OpenDSS's GetNextParam does: a token followed
+ * by '=' names the property whose value is the next token; the line ends at
+ * its end, at a comment, or at the first empty value (OpenDSS stops editing
+ * there). 0, or 1 when the line holds no command. */
 static int s_tokenize (dss_reader_t *self, char *s, dss_cmd_t *cmd, char *err, size_t err_len)
 {
     size_t i = 0, n = 0;
-    int first = 1;
-    char open = 0;
+    int first = 1, comment = 0;
     cmd->verb = NULL;
     cmd->continuation = 0;
-    for (;;) {
-        while (s[i] && s_is_sep (s[i]))
+    while (s[i] && s_is_space (s[i]))
+        i++;
+    if (s[i] == '~') {
+        /* "~" is a command word of its own; "~bus1=x" is read as "~ bus1=x". */
+        cmd->continuation = 1;
+        first = 0;
+        i++;
+        while (s[i] && s_is_space (s[i]))
             i++;
-        if (!s[i] || s[i] == '!' || (s[i] == '/' && s[i + 1] == '/'))
-            break;
-        if (first && s[i] == '~') {
-            cmd->continuation = 1;
-            first = 0;
-            i++;
-            continue;
-        }
-        char *tok = NULL, group = 0;
-        open = s[i];
-        if (s_closer (open)) {
-            if (s_read_value (s, &i, &tok, &group) != 0)
-                goto unterminated;
-            if (s_add_param (self, &n, NULL, tok, group) != 0)
-                goto oom;
-            first = 0;
-            continue;
-        }
-        /* A bare word: a name if '=' follows, else a positional value. */
-        size_t start = i;
-        while (s[i] && !s_is_sep (s[i]) && s[i] != '=' && s[i] != '!')
-            i++;
-        size_t end = i, j = i;
-        while (s[j] && s_is_space (s[j]))
-            j++;
-        if (s[j] == '=') {
-            s[end] = '\0';
-            char *name = s + start;
+    }
+    while (s[i] && !comment) {
+        char group = 0, delim = ' ', g2 = 0;
+        char *tok = s_token (s, &i, &group, &delim, &comment);
+        char *name = NULL, *value = tok;
+        if (delim == '=') {
+            name = tok;
             for (char *p = name; *p; p++)
                 *p = (char) tolower ((unsigned char) *p);
-            i = j + 1;
-            while (s[i] && s_is_space (s[i]))
-                i++;
-            char *val = s + i;
-            if (s[i] && s[i] != ',' && s[i] != '!') {
-                open = s[i];
-                if (s_read_value (s, &i, &val, &group) != 0)
-                    goto unterminated;
-            } else {
-                val = (char *) "";
-                if (s[i] == ',')
-                    i++;
-            }
-            if (s_add_param (self, &n, name, val, group) != 0)
-                goto oom;
-        } else {
-            char c = s[end];
-            s[end] = '\0';
-            tok = s + start;
-            i = (c && c != '!') ? end + 1 : end;
-            if (first && !cmd->continuation) {
-                for (char *p = tok; *p; p++)
-                    *p = (char) tolower ((unsigned char) *p);
-                if (strcmp (tok, "more") == 0 || strcmp (tok, "m") == 0)
-                    cmd->continuation = 1;
-                else
-                    cmd->verb = tok;
-            } else if (s_add_param (self, &n, NULL, tok, 0) != 0)
-                goto oom;
+            value = comment ? (char *) "" : s_token (s, &i, &g2, &delim, &comment);
+            group = g2;
+        }
+        if (!value[0] && !group)
+            break; /* an empty value ends the command */
+        if (first && !name && !group) {
+            first = 0;
+            for (char *p = value; *p; p++)
+                *p = (char) tolower ((unsigned char) *p);
+            if (strcmp (value, "more") == 0 || strcmp (value, "m") == 0
+                || strcmp (value, "~") == 0)
+                cmd->continuation = 1;
+            else
+                cmd->verb = value;
+            continue;
         }
         first = 0;
+        if (s_add_param (self, &n, name, value, group) != 0)
+            return err_fail (err, err_len, "%s:%d: out of memory", cmd->file, cmd->line);
     }
     cmd->n_params = n;
     cmd->params = self->params;
     return (cmd->verb || cmd->continuation || n > 0) ? 0 : 1;
-unterminated:
-    return err_fail (err, err_len, "%s:%d: unterminated %c%c: the value is not closed on its line",
-                     cmd->file, cmd->line, open, s_closer (open));
-oom:
-    return err_fail (err, err_len, "%s:%d: out of memory", cmd->file, cmd->line);
 }
 
 int dss_reader_next (dss_reader_t *self, dss_cmd_t *cmd, char *err, size_t err_len)
@@ -379,7 +427,8 @@ int dss_reader_next (dss_reader_t *self, dss_cmd_t *cmd, char *err, size_t err_l
         if (fr->pos >= fr->len) {
             free (fr->buf);
             fr->buf = NULL;
-            s_dirname (fr->path, self->last_dir, sizeof self->last_dir);
+            if (fr->restore)
+                snprintf (self->cwd, sizeof self->cwd, "%s", fr->saved_cwd);
             self->depth--;
             continue;
         }
@@ -393,23 +442,17 @@ int dss_reader_next (dss_reader_t *self, dss_cmd_t *cmd, char *err, size_t err_l
         memcpy (self->linebuf, start, llen);
         self->linebuf[llen] = '\0';
         char *s = self->linebuf;
+        /* Block comments as OpenDSS reads them: a line starting (in its
+         * first column) with slash-star opens one; every line up to and
+         * including the one holding star-slash is skipped whole. */
         if (fr->in_block) {
-            char *end = strstr (s, "*/");
-            if (!end)
-                continue;
-            fr->in_block = 0;
-            s = end + 2;
+            if (strstr (s, "*/"))
+                fr->in_block = 0;
+            continue;
         }
-        char *t = s;
-        while (*t && s_is_space (*t))
-            t++;
-        if (t[0] == '/' && t[1] == '*') {
-            char *end = strstr (t + 2, "*/");
-            if (!end) {
-                fr->in_block = 1;
-                continue;
-            }
-            s = end + 2;
+        if (s[0] == '/' && s[1] == '*') {
+            fr->in_block = strstr (s + 2, "*/") == NULL;
+            continue;
         }
         cmd->file = fr->path;
         cmd->line = fr->line;

@@ -3,17 +3,20 @@
  * OpenDSS script files (Master.dss and whatever it redirects to) and hands
  * out one command at a time, already split into parameters.
  *
- * What it knows of OpenDSS syntax (case-insensitive throughout):
- *   - comments: '!' and '//' to end of line, and block comments from a line
- *     starting with slash-star to the next star-slash;
- *   - parameters separated by white space or commas, either "name=value" or
- *     a bare positional value; values grouped by "...", '...', (...), [...]
- *     or {...} (the group character is kept so that callers can tell an
- *     array from an in-line RPN expression);
+ * What it knows of OpenDSS syntax (case-insensitive throughout), as
+ * OpenDSS's own parser (ParserDel.pas) reads it:
+ *   - comments: '!' and '//' anywhere outside a quote end the line; a line
+ *     starting with slash-star opens a block comment that ends with the line
+ *     holding star-slash, both skipped whole;
+ *   - tokens separated by blanks, tabs, ',' or '='; a token followed by '='
+ *     names the property the next token is the value of, else it is a
+ *     positional value; a token starting with '"', '\'', '(', '[' or '{'
+ *     runs to the first matching closer (no nesting; to the end of the line
+ *     when there is none), so "l(r:a-b)" inside a name is part of it; the
+ *     opening character is kept so that callers can evaluate in-line RPN;
+ *   - an empty value ("a=,", ",,") ends the command, as OpenDSS stops there;
  *   - a line starting with '~', "more" or "m" continues the previous
- *     command (dss_cmd_t.continuation);
- *   - a quote or bracket left open at the end of a line is an error, since
- *     OpenDSS never lets a value span lines.
+ *     command (dss_cmd_t.continuation).
  * It does not know what commands mean: opendss.c interprets them and calls
  * dss_reader_push for Redirect / Compile.
  */
@@ -61,18 +64,33 @@ void dss_reader_destroy (dss_reader_t **self_p);
  * that included it. */
 int dss_reader_next (dss_reader_t *self, dss_cmd_t *cmd, char *err, size_t err_len);
 
-/* Resolves a file name as OpenDSS does: relative to the folder of the file
- * being read (the entry file's folder before the first command), with '\'
- * taken as '/', and, when the exact name does not exist, a case-insensitive
- * match in that folder (scripts written on Windows rarely match the case of
- * their files). Writes the path to out. 0 when the file exists, -1 otherwise
- * (out then holds the unmatched path, for messages). */
+/* Resolves a file name as OpenDSS does: relative to its current folder
+ * (that of the entry file, of the file being redirected, or of the last
+ * file compiled, see dss_reader_push), with '\' taken as '/', ".dss" tried
+ * after a name without an extension, and, when the exact name does not
+ * exist, a case-insensitive match in that folder (scripts written on
+ * Windows rarely match the case of their files). Writes the path to out. 0
+ * when the file exists, -1 otherwise (out then holds the unmatched path,
+ * for messages). */
 int dss_reader_resolve (const dss_reader_t *self, const char *name, char *out, size_t out_len);
 
 /* Starts reading the named file (resolved as above) before the rest of the
- * current one. -1 with "file:line: reason" in err when it does not exist or
- * includes nest deeper than 32 (a file that redirects to itself). */
-int dss_reader_push (dss_reader_t *self, const char *name, int at_line, char *err, size_t err_len);
+ * current one. The current folder becomes the file's; after a Redirect
+ * (compile 0) it returns to what it was when the file ends, after a Compile
+ * (compile 1) it stays. -1 with "file:line: reason" in err when it does not
+ * exist or includes nest deeper than 32 (a file that redirects to itself). */
+int dss_reader_push (dss_reader_t *self, const char *name, int at_line, int compile, char *err,
+                     size_t err_len);
+
+/* OpenDSS's CD: makes dir (relative to the current folder) the current
+ * folder. 0, or -1 when it is not a folder. */
+int dss_reader_chdir (dss_reader_t *self, const char *dir);
+
+/* Splits line (modified in place) into at most max fields the way the
+ * OpenDSS parser splits tokens: separated by blanks, tabs and commas (",,"
+ * is an empty field), quotes and brackets removed, ending at a comment.
+ * Returns the number of fields; out[i] point into line. */
+int dss_split_fields (char *line, char **out, int max);
 
 /* Number of files opened so far, the entry file included. */
 unsigned dss_reader_files (const dss_reader_t *self);

@@ -7,12 +7,14 @@
  * do not change the network's structure are accepted and skipped.
  */
 #include "dss_script.h"
+#include "crs.h"
 #include "dss_elem.h"
 #include "dss_value.h"
 #include "errmsg.h"
 #include "fileio.h"
 
 #include <ctype.h>
+#include <stdint.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -45,47 +47,48 @@ static int s_new (dss_model_t *m, const dss_cmd_t *cmd, char *err, size_t err_le
     char label_buf[320];
     snprintf (label_buf, sizeof label_buf, "New %s", ref);
     char *label = dss_model_keep (m, label_buf);
-    char key[256];
+    char key[320];
     dss_lower (key, sizeof key, name);
     if (!label)
         goto oom;
-    if (c == DSS_C_CIRCUIT) {
-        /* The circuit is the Vsource "source"; other sources are not feeder roots. */
-        if (strcmp (cls, "vsource") == 0 && (strcmp (key, "source") != 0 || !m->has_circuit)) {
-            dss_model_warn (m, "%s:%d: %s: only the circuit's own source is a feeder root; "
-                               "this source is ignored", cmd->file, cmd->line, label);
-            m->act_cls = DSS_C_IGNORED;
-            m->rep->ignored_elements++;
-            return 0;
-        }
-        if (strcmp (cls, "circuit") == 0) {
-            if (m->has_circuit)
-                return err_fail (err, err_len, "%s:%d: %s: a second circuit (one circuit per "
-                                 "import; the first is at %s:%d)", cmd->file, cmd->line, label,
-                                 m->circ_at.file, m->circ_at.line);
-            m->has_circuit = 1;
-            m->circ_label = label;
-            m->circ_at.file = cmd->file;
-            m->circ_at.line = cmd->line;
-            m->circ_kv = 115.0; /* OpenDSS's default basekv */
-            m->circ_bus = dss_model_bus (m, "sourcebus", NULL);
-            snprintf (m->circ_name, sizeof m->circ_name, "%s", name);
-            if (m->circ_bus == DSS_NONE)
-                goto oom;
-        }
+    if (c == DSS_C_VSOURCE && strcmp (key, "source") == 0) {
+        /* Vsource.source is the circuit's own source. */
+        if (!m->has_circuit)
+            return err_fail (err, err_len, "%s:%d: %s before New Circuit: the circuit's source "
+                             "is defined by New Circuit", cmd->file, cmd->line, label);
+        m->act_cls = DSS_C_CIRCUIT;
         return dss_elem_apply (m, cmd, 1, err, err_len);
     }
+    if (c == DSS_C_CIRCUIT) {
+        if (m->has_circuit)
+            return err_fail (err, err_len, "%s:%d: %s: a second circuit (one circuit per "
+                             "import; the first is at %s:%d)", cmd->file, cmd->line, label,
+                             m->circ_at.file, m->circ_at.line);
+        m->has_circuit = 1;
+        m->circ_label = label;
+        m->circ_at.file = cmd->file;
+        m->circ_at.line = cmd->line;
+        m->circ_kv = 115.0; /* OpenDSS's default basekv */
+        m->circ_bus = dss_model_bus (m, "sourcebus", NULL);
+        snprintf (m->circ_name, sizeof m->circ_name, "%s", name);
+        if (m->circ_bus == DSS_NONE)
+            goto oom;
+        return dss_elem_apply (m, cmd, 1, err, err_len);
+    }
+    dss_elem_key (c, cls, name, key, sizeof key);
     dss_table_t *t = dss_elem_table (m, c);
     int redefined;
     uint32_t idx = dss_table_new (t, key, &redefined);
     if (idx == DSS_NONE)
         goto oom;
-    if (redefined)
-        dss_model_warn (m, "%s:%d: %s is defined again; the new definition replaces the old one",
-                cmd->file, cmd->line, label);
     m->act_idx = idx;
-    dss_where_t at = {cmd->file, cmd->line};
-    dss_elem_defaults (m, c, idx, label, at, key);
+    if (redefined)
+        dss_model_warn (m, "%s:%d: %s is defined again; as in OpenDSS, its properties edit the "
+                        "existing element", cmd->file, cmd->line, label);
+    else {
+        dss_where_t at = {cmd->file, cmd->line};
+        dss_elem_defaults (m, c, idx, label, at, key);
+    }
     return dss_elem_apply (m, cmd, 1, err, err_len);
 oom:
     return err_fail (err, err_len, "%s:%d: out of memory", cmd->file, cmd->line);
@@ -111,16 +114,16 @@ static int s_select (dss_model_t *m, const dss_cmd_t *cmd, const char *ref, char
         m->act_cls = DSS_C_IGNORED;
         return 0;
     }
-    char key[256];
+    char key[320];
     dss_lower (key, sizeof key, name);
-    if (c == DSS_C_CIRCUIT) {
-        if (!m->has_circuit || (strcmp (cls, "vsource") == 0 && strcmp (key, "source") != 0)) {
-            m->act_cls = DSS_C_IGNORED;
-            return 0;
-        }
+    if (c == DSS_C_CIRCUIT || (c == DSS_C_VSOURCE && strcmp (key, "source") == 0)) {
+        if (!m->has_circuit)
+            return err_fail (err, err_len, "%s:%d: %s: no circuit is defined yet", cmd->file,
+                             cmd->line, ref);
         m->act_cls = DSS_C_CIRCUIT;
         return 1;
     }
+    dss_elem_key (c, cls, name, key, sizeof key);
     uint32_t idx = strmap_get (&dss_elem_table (m, c)->map, key);
     if (idx == DSS_NONE)
         return err_fail (err, err_len, "%s:%d: %s: no such element is defined", cmd->file,
@@ -130,7 +133,44 @@ static int s_select (dss_model_t *m, const dss_cmd_t *cmd, const char *ref, char
     return 1;
 }
 
-/* Open/Close/Enable/Disable/Remove of a line, transformer or load. */
+/* Makes element name (its first len characters) of the active class the
+ * active element: OpenDSS's "Name.prop=value" form. 1, 0 for an ignored
+ * class, -1 (error written) when there is none. */
+static int s_select_in_class (dss_model_t *m, const dss_cmd_t *cmd, const char *name, size_t len,
+                              char *err, size_t err_len)
+{
+    dss_table_t *t = dss_elem_table (m, m->act_cls);
+    if (m->act_cls == DSS_C_IGNORED)
+        return 0;
+    if (m->act_cls == DSS_C_CIRCUIT)
+        return 1;
+    if (!t)
+        return err_fail (err, err_len, "%s:%d: '%.*s': no class is active to find it in",
+                         cmd->file, cmd->line, (int) len, name);
+    char key[320], raw[256], cls[64] = "";
+    snprintf (raw, sizeof raw, "%.*s", (int) len, name);
+    /* The class name in the keys of the shared tables. */
+    if (m->act_cls == DSS_C_AUTOTRANS)
+        snprintf (cls, sizeof cls, "autotrans");
+    else if (m->act_cls == DSS_C_REACTOR)
+        snprintf (cls, sizeof cls, "reactor");
+    else if (m->act_cls == DSS_C_CAPACITOR)
+        snprintf (cls, sizeof cls, "capacitor");
+    else if (m->act_cls == DSS_C_FAULT)
+        snprintf (cls, sizeof cls, "fault");
+    dss_elem_key (m->act_cls, cls, raw, key, sizeof key);
+    uint32_t idx = strmap_get (&t->map, key);
+    if (idx == DSS_NONE)
+        return err_fail (err, err_len, "%s:%d: %s: no such element of the active class",
+                         cmd->file, cmd->line, raw);
+    m->act_idx = idx;
+    m->act_pos = -1;
+    return 1;
+}
+
+/* Open/Close (Class.Name [terminal [conductor]]) and Enable/Disable/Remove
+ * of a power-delivery element or a load. OpenDSS's Open with a conductor
+ * opens that conductor only: the element still joins its buses. */
 static int s_switch_cmd (dss_model_t *m, const dss_cmd_t *cmd, int is_open, int value,
                          char *err, size_t err_len)
 {
@@ -143,38 +183,47 @@ static int s_switch_cmd (dss_model_t *m, const dss_cmd_t *cmd, int is_open, int 
     if (dss_split_ref (ref, cls, sizeof cls, &name) != 0)
         return err_fail (err, err_len, "%s:%d: %s '%s': expected Class.Name", cmd->file, cmd->line,
                          cmd->verb, ref);
-    char key[256];
-    dss_lower (key, sizeof key, name);
+    char low[320];
+    dss_lower (low, sizeof low, ref);
+    (void) name;
     int c = dss_elem_class (cls);
-    dss_table_t *t = (c == DSS_C_LINE || c == DSS_C_XFMR || c == DSS_C_LOAD)
-                         ? dss_elem_table (m, c) : NULL;
-    uint32_t idx = t ? strmap_get (&t->map, key) : DSS_NONE;
-    if (!t || idx == DSS_NONE) {
-        dss_model_warn (m, "%s:%d: %s %s: no such line, transformer or load; ignored", cmd->file,
-                cmd->line, cmd->verb, ref);
+    if (is_open && cmd->n_params >= 3 && !cmd->params[2].name) {
+        dss_param_t pc = cmd->params[2];
+        double cond;
+        if (dss_value_num (&pc, &cond) == 0 && cond > 0) {
+            dss_model_warn (m, "%s:%d: %s %s: one conductor only; the element still joins its "
+                            "buses", cmd->file, cmd->line, cmd->verb, ref);
+            return 0;
+        }
+    }
+    if (c == DSS_C_LOAD) {
+        uint32_t idx = strmap_get (&m->loads.map, low + strlen (cls) + 1);
+        if (idx == DSS_NONE) {
+            dss_model_warn (m, "%s:%d: %s %s: no such load; ignored", cmd->file, cmd->line,
+                            cmd->verb, ref);
+            return 0;
+        }
+        if (!is_open)
+            DSS_ITEM (m->loads, dss_load_t, idx)->enabled = value;
         return 0;
     }
-    if (c == DSS_C_LINE) {
-        dss_line_t *l = DSS_ITEM (*t, dss_line_t, idx);
-        if (is_open)
-            l->open = value;
-        else
-            l->enabled = value;
-    } else if (c == DSS_C_XFMR) {
-        dss_xfmr_t *x = DSS_ITEM (*t, dss_xfmr_t, idx);
-        if (is_open)
-            x->open = value;
-        else
-            x->enabled = value;
-    } else if (!is_open)
-        DSS_ITEM (*t, dss_load_t, idx)->enabled = value;
+    int *open = NULL, *enabled = NULL;
+    const char *label = NULL;
+    if (dss_model_find_pd (m, low, &open, &enabled, &label) != 0) {
+        dss_model_warn (m, "%s:%d: %s %s: no such power-delivery element or load; ignored",
+                        cmd->file, cmd->line, cmd->verb, ref);
+        return 0;
+    }
+    if (is_open)
+        *open = value;
+    else
+        *enabled = value;
     return 0;
 }
 
-/* Reads a Buscoords file: rows "bus, x, y" (commas or white space; more
- * columns are ignored; a first row whose x and y are not numbers is a header). */
-static int s_buscoords (dss_model_t *m, dss_reader_t *rd, const dss_cmd_t *cmd, char *err,
-                        size_t err_len)
+/* Buscoords FILE / LatLongCoords FILE. */
+static int s_buscoords (dss_model_t *m, dss_reader_t *rd, const dss_cmd_t *cmd, int latlong,
+                        char *err, size_t err_len)
 {
     if (cmd->n_params == 0)
         return err_fail (err, err_len, "%s:%d: %s without a file name", cmd->file, cmd->line,
@@ -186,15 +235,63 @@ static int s_buscoords (dss_model_t *m, dss_reader_t *rd, const dss_cmd_t *cmd, 
     char why[4400];
     if (dss_reader_confine (rd, path, why, sizeof why) != 0)
         return err_fail (err, err_len, "%s:%d: %s: %s", cmd->file, cmd->line, cmd->verb, why);
-    return dss_script_read_coords (m, path, err, err_len);
+    return dss_script_read_coords (m, path, latlong ? 4326 : 0, latlong, err, err_len);
+}
+
+/* SetBusXY bus=NAME x=X y=Y. */
+static int s_setbusxy (dss_model_t *m, const dss_cmd_t *cmd, char *err, size_t err_len)
+{
+    static const char *const props[] = {"bus", "x", "y", NULL};
+    const char *bus = NULL;
+    double xy[2] = {0, 0};
+    int pos = -1;
+    for (size_t i = 0; i < cmd->n_params; i++) {
+        const dss_param_t *p = &cmd->params[i];
+        int k = pos + 1;
+        if (p->name) {
+            k = -1;
+            for (int j = 0; props[j] && k < 0; j++)
+                if (strncmp (props[j], p->name, strlen (p->name)) == 0)
+                    k = j;
+        }
+        if (k < 0 || k > 2)
+            continue;
+        pos = k;
+        if (k == 0)
+            bus = p->value;
+        else if (dss_value_num (p, &xy[k - 1]) != 0)
+            return err_fail (err, err_len, "%s:%d: SetBusXY: %s='%s' is not a number", cmd->file,
+                             cmd->line, props[k], p->value);
+    }
+    if (!bus)
+        return err_fail (err, err_len, "%s:%d: SetBusXY without bus=", cmd->file, cmd->line);
+    uint32_t b = dss_model_bus (m, bus, NULL);
+    if (b == DSS_NONE)
+        return err_fail (err, err_len, "%s:%d: SetBusXY: '%s' is not a bus name", cmd->file,
+                         cmd->line, bus);
+    m->bus[b].x = xy[0];
+    m->bus[b].y = xy[1];
+    m->bus[b].has_xy = 1;
+    m->bus[b].geo = 0;
+    m->coords_given = 1;
+    m->rep->coord_rows++;
+    return 0;
 }
 
 /* Reads one coordinate file into the bus table. */
-int dss_script_read_coords (dss_model_t *m, const char *path, char *err, size_t err_len)
+int dss_script_read_coords (dss_model_t *m, const char *path, int32_t from_srid, int lat_first,
+                            char *err, size_t err_len)
 {
     char *buf = file_read (path, NULL, err, err_len);
     if (!buf)
         return -1;
+    const crs_t *crs = NULL;
+    int geo = from_srid > 0;
+    if (from_srid > 0 && from_srid != m->opts->srid
+        && !(crs = dss_model_crs (m, from_srid, err, err_len))) {
+        free (buf);
+        return -1;
+    }
     m->coords_given = 1;
     int lineno = 0, rows = 0, seen = 0;
     for (char *ln = buf, *next; ln; ln = next) {
@@ -202,35 +299,8 @@ int dss_script_read_coords (dss_model_t *m, const char *path, char *err, size_t 
         if (next)
             *next++ = '\0';
         lineno++;
-        char *bang = strchr (ln, '!');
-        if (bang)
-            *bang = '\0';
-        char *sl = strstr (ln, "//");
-        if (sl)
-            *sl = '\0';
-        /* Comma-separated when the row has a comma (fields may then be
-         * empty), else white-space separated. */
         char *f[3];
-        int nf = 0;
-        if (strchr (ln, ',')) {
-            for (char *q = ln; q && nf < 3;) {
-                char *comma = strchr (q, ',');
-                if (comma)
-                    *comma = '\0';
-                while (*q == ' ' || *q == '\t')
-                    q++;
-                char *end = q + strlen (q);
-                while (end > q && (end[-1] == ' ' || end[-1] == '\t' || end[-1] == '\r'))
-                    *--end = '\0';
-                f[nf++] = q;
-                q = comma ? comma + 1 : NULL;
-            }
-        } else {
-            char *s2 = NULL;
-            for (char *tok = strtok_r (ln, " \t\r;", &s2); tok && nf < 3;
-                 tok = strtok_r (NULL, " \t\r;", &s2))
-                f[nf++] = tok;
-        }
+        int nf = dss_split_fields (ln, f, 3);
         if (nf == 0 || (nf == 1 && !f[0][0]))
             continue;
         if (!f[0][0]) {
@@ -239,13 +309,26 @@ int dss_script_read_coords (dss_model_t *m, const char *path, char *err, size_t 
         }
         int first = !seen;
         seen = 1;
-        char *e1 = NULL, *e2 = NULL;
-        double x = nf == 3 ? strtod (f[1], &e1) : NAN, y = nf == 3 ? strtod (f[2], &e2) : NAN;
-        if (nf < 3 || *e1 || *e2 || !isfinite (x) || !isfinite (y)) {
-            if (first && nf == 3 && e1 == f[1] && e2 == f[2])
+        dss_param_t px = {.value = nf > 1 ? f[1] : (char *) ""},
+                    py = {.value = nf > 2 ? f[2] : (char *) ""};
+        double x, y;
+        if (nf < 3 || dss_value_num (&px, &x) != 0 || dss_value_num (&py, &y) != 0) {
+            double t;
+            if (first && nf == 3 && dss_value_num (&px, &t) != 0 && dss_value_num (&py, &t) != 0)
                 continue; /* a header row such as "Bus,X,Y" */
-            err_set (err, err_len, "%s:%d: expected 'bus, x, y' with numeric x and y", path,
-                     lineno);
+            err_set (err, err_len, "%s:%d: expected 'bus, %s' with numeric values", path, lineno,
+                     lat_first ? "latitude, longitude" : "x, y");
+            free (buf);
+            return -1;
+        }
+        if (lat_first) {
+            double t = x;
+            x = y;
+            y = t;
+        }
+        if (crs && !crs_fwd (crs, x, y, &x, &y)) {
+            err_set (err, err_len, "%s:%d: bus '%s' at (%g, %g) has no place in EPSG:%d", path,
+                     lineno, f[0], x, y, (int) m->opts->srid);
             free (buf);
             return -1;
         }
@@ -258,31 +341,13 @@ int dss_script_read_coords (dss_model_t *m, const char *path, char *err, size_t 
         m->bus[b].x = x;
         m->bus[b].y = y;
         m->bus[b].has_xy = 1;
+        m->bus[b].geo = geo;
         rows++;
     }
     m->rep->coord_rows += (uint32_t) rows;
     free (buf);
     return 0;
 }
-
-/* Commands OpenDSS knows that do not change the network's structure. */
-static const char *const s_harmless[] = {
-    "set", "get", "solve", "calcv", "calcvoltagebases", "show", "plot", "export", "help",
-    "quit", "exit", "sample", "reset", "select", "save", "dump", "makebuslist",
-    "latlongcoords", "guids", "cleanup", "var", "interpolate", "alignfile", "totals",
-    "capacity", "summary", "setkvbase", "fileedit", "zsc", "zsc10", "zscrefresh", "zsc012",
-    "ysc", "puvoltages", "losses", "phaselosses", "cktlosses", "allocateloads", "formedit",
-    "currents", "powers", "seqvoltages", "seqcurrents", "seqpowers", "voltages",
-    "allbusnames", "alllinenames", "estimate", "reconductor", "relcalc", "rotate", "refine",
-    "nodelist", "distribute", "di_plot", "comparecases", "yearlycurves", "visualize",
-    "closedi", "doscmd", "lambdas", "vardef", "varvalues", "varnames", "buspowers",
-    "text", "clearbusmarkers", "addbusmarker", "uuids", "setloadandgenkv", "cvrtloadshapes",
-    "nodediff", "about", "obfuscate", "calcincmatrix", "calcincmatrix_o", "calclaplacian",
-    "tear_circuit", "connect", "disconnect", "aggregateprofiles", "comhelp", "giscoords",
-    "cd", "?", "_initsnap", "_solvenocontrol", "_samplecontrols", "_docontrolactions",
-    "_showcontrolqueue", "_solvedirect", "_solvepflow", "init", "setbusxy", "updatestorage",
-    "monitors", "energymeters", "lineconstants", "voltagebases", "loadshapes", "batchedit",
-    NULL};
 
 static int s_is_word (const char *w)
 {
@@ -292,6 +357,54 @@ static int s_is_word (const char *w)
         if (!(isalnum ((unsigned char) *p) || *p == '_'))
             return 0;
     return 1;
+}
+
+/* OpenDSS's commands in its own order (ExecCommands.pas), which decides
+ * abbreviations: a word is the command it equals, else the first one it
+ * starts ("redir" is redirect, "b" buildy, "bus" buscoords). */
+static const char *const s_commands[] = {
+    "new", "edit", "more", "m", "~", "select", "save", "show", "solve", "enable", "disable",
+    "plot", "reset", "compile", "set", "dump", "open", "close", "//", "redirect", "help",
+    "quit", "?", "next", "panel", "sample", "clear", "about", "calcvoltagebases",
+    "setkvbase", "buildy", "get", "init", "export", "fileedit", "voltages", "currents",
+    "powers", "seqvoltages", "seqcurrents", "seqpowers", "losses", "phaselosses",
+    "cktlosses", "allocateloads", "formedit", "totals", "capacity", "classes",
+    "userclasses", "zsc", "zsc10", "zscrefresh", "ysc", "puvoltages", "varvalues",
+    "varnames", "buscoords", "makebuslist", "makeposseq", "reduce", "interpolate",
+    "alignfile", "top", "rotate", "vdiff", "summary", "distribute", "di_plot",
+    "comparecases", "yearlycurves", "cd", "visualize", "closedi", "doscmd", "estimate",
+    "reconductor", "_initsnap", "_solvenocontrol", "_samplecontrols", "_docontrolactions",
+    "_showcontrolqueue", "_solvedirect", "_solvepflow", "addbusmarker", "uuids",
+    "setloadandgenkv", "cvrtloadshapes", "nodediff", "rephase", "setbusxy",
+    "updatestorage", "obfuscate", "latlongcoords", "batchedit", "pstcalc", "variable",
+    "reprocessbuses", "clearbusmarkers", "relcalc", "var", "cleanup", "finishtimestep",
+    "nodelist", "connect", "disconnect", "remove", "calcincmatrix", "calcincmatrix_o",
+    "refine_buslevels", "calclaplacian", "exportoverloads", "exportvviolations", "zsc012",
+    "allpceatbus", "allpdeatbus", "totalpowers", "giscoords", "clearall", "comhelp",
+    "firstobj", "nextobj", "countobj", "activeobj", "classmembers", "newactor", "wait",
+    "solveall", "aggregateprofiles", "tear_circuit", "abort", "clone", "pushcompatflags",
+    "popcompatflags", "setcompatflag", "unsetcompatflag", "clearcompatflags", NULL};
+
+/* Commands that change what OpenDSS solves but not which buses the
+ * network joins or where they are; the import warns that it does not apply
+ * them. */
+static const char *const s_not_applied[] = {"batchedit", "reduce", "rephase", "rotate",
+                                            "connect", "disconnect", "makeposseq", NULL};
+
+/* The command a (lower-case) word stands for, NULL when OpenDSS has none. */
+static const char *s_command (const char *w)
+{
+    int k = dss_in_list (s_commands, w);
+    if (k >= 0)
+        return s_commands[k];
+    size_t n = strlen (w);
+    for (int i = 0; s_commands[i]; i++)
+        if (strncmp (s_commands[i], w, n) == 0)
+            return s_commands[i];
+    /* Not an OpenDSS command, but a name other tools write for buscoords. */
+    if (strcmp (w, "buscoordinates") == 0)
+        return "buscoords";
+    return NULL;
 }
 
 int dss_script_command (dss_model_t *m, dss_reader_t *rd, const dss_cmd_t *cmd, char *err,
@@ -306,27 +419,57 @@ int dss_script_command (dss_model_t *m, dss_reader_t *rd, const dss_cmd_t *cmd, 
         return dss_elem_apply (m, cmd, 0, err, err_len);
     }
     if (!v) {
-        /* Class.Name.prop=value ... sets properties of an existing element. */
+        /* prop=value ... edits the active element, Name.prop=value an element
+         * of the active class, Class.Name.prop=value any element (OpenDSS's
+         * ParseObjName: the object is what comes before the second dot). */
         const dss_param_t *p0 = &cmd->params[0];
         if (!p0->name)
             return err_fail (err, err_len, "%s:%d: '%s' is not an OpenDSS command", cmd->file,
                              cmd->line, p0->value);
-        const char *last = strrchr (p0->name, '.');
-        if (!last || last == p0->name)
-            return err_fail (err, err_len, "%s:%d: '%s=%s' is not a command", cmd->file, cmd->line,
-                             p0->name, p0->value);
-        char ref[256];
-        snprintf (ref, sizeof ref, "%.*s", (int) (last - p0->name), p0->name);
-        int rc = s_select (m, cmd, ref, err, err_len);
+        const char *d1 = strchr (p0->name, '.'), *d2 = d1 ? strchr (d1 + 1, '.') : NULL;
+        const char *prop = d2 ? d2 + 1 : d1 ? d1 + 1 : p0->name;
+        int rc;
+        if (d2) {
+            char ref[256];
+            snprintf (ref, sizeof ref, "%.*s", (int) (d2 - p0->name), p0->name);
+            rc = s_select (m, cmd, ref, err, err_len);
+        } else if (d1) {
+            rc = s_select_in_class (m, cmd, p0->name, (size_t) (d1 - p0->name), err, err_len);
+        } else if (m->act_cls == DSS_C_NONE) {
+            return err_fail (err, err_len, "%s:%d: '%s=%s': no element is active to set it on",
+                             cmd->file, cmd->line, p0->name, p0->value);
+        } else {
+            m->act_pos = -1;
+            rc = 1;
+        }
         if (rc <= 0)
             return rc;
-        dss_param_t first = {.name = p0->name + (last - p0->name) + 1, .value = p0->value, .group = p0->group};
+        dss_param_t first = {.name = (char *) (uintptr_t) prop, .value = p0->value,
+                             .group = p0->group};
         dss_cmd_t one = *cmd;
         one.params = &first;
         one.n_params = 1;
         if (dss_elem_apply (m, &one, 0, err, err_len) != 0)
             return -1;
         return dss_elem_apply (m, cmd, 1, err, err_len);
+    }
+    const char *word = v;
+    v = s_command (word);
+    if (!v) {
+        if (strchr (word, '.'))
+            return 0; /* "Class.Name" alone selects an element: harmless */
+        if (s_is_word (word)) {
+            m->rep->ignored_commands++;
+            dss_model_warn (m, "%s:%d: unknown command '%s' ignored", cmd->file, cmd->line, word);
+            return 0;
+        }
+        return err_fail (err, err_len, "%s:%d: '%s' is not an OpenDSS command", cmd->file,
+                         cmd->line, word);
+    }
+    if (strcmp (v, "more") == 0 || strcmp (v, "m") == 0 || strcmp (v, "~") == 0) {
+        dss_cmd_t c2 = *cmd;
+        c2.continuation = 1;
+        return dss_script_command (m, rd, &c2, err, err_len);
     }
     if (strcmp (v, "new") == 0)
         return s_new (m, cmd, err, err_len);
@@ -341,16 +484,25 @@ int dss_script_command (dss_model_t *m, dss_reader_t *rd, const dss_cmd_t *cmd, 
     if (strcmp (v, "redirect") == 0 || strcmp (v, "compile") == 0) {
         const char *f = cmd->n_params ? cmd->params[0].value : "";
         m->act_cls = DSS_C_NONE;
-        if (dss_reader_push (rd, f, cmd->line, err, err_len) != 0)
+        if (dss_reader_push (rd, f, cmd->line, v[0] == 'c', err, err_len) != 0)
             return -1;
         return 0;
     }
-    if (strcmp (v, "buscoords") == 0 || strcmp (v, "buscoordinates") == 0)
-        return s_buscoords (m, rd, cmd, err, err_len);
+    if (strcmp (v, "buscoords") == 0 || strcmp (v, "latlongcoords") == 0)
+        return s_buscoords (m, rd, cmd, v[0] == 'l', err, err_len);
+    if (strcmp (v, "setbusxy") == 0)
+        return s_setbusxy (m, cmd, err, err_len);
+    if (strcmp (v, "cd") == 0) {
+        if (cmd->n_params && dss_reader_chdir (rd, cmd->params[0].value) != 0)
+            dss_model_warn (m, "%s:%d: CD '%s': no such folder; ignored", cmd->file, cmd->line,
+                            cmd->params[0].value);
+        return 0;
+    }
     if (strcmp (v, "clear") == 0 || strcmp (v, "clearall") == 0) {
-        /* OpenDSS forgets every circuit on Clear; so does the import. */
-        dss_model_free (m);
-        dss_model_init (m, m->opts, m->rep);
+        /* OpenDSS forgets every circuit on Clear; so does the import, but
+         * it keeps the coordinates by bus name for a circuit compiled again. */
+        if (dss_model_clear (m) != 0)
+            return err_fail (err, err_len, "%s:%d: out of memory", cmd->file, cmd->line);
         return 0;
     }
     if (strcmp (v, "open") == 0 || strcmp (v, "close") == 0)
@@ -366,21 +518,7 @@ int dss_script_command (dss_model_t *m, dss_reader_t *rd, const dss_cmd_t *cmd, 
         }
         return s_switch_cmd (m, cmd, 0, v[0] == 'e', err, err_len);
     }
-    if (strcmp (v, "batchedit") == 0) {
-        dss_model_warn (m, "%s:%d: BatchEdit is not applied by the importer", cmd->file, cmd->line);
-        return 0;
-    }
-    if (dss_in_list (s_harmless, v) >= 0)
-        return 0;
-    if (strchr (v, '.')) {
-        /* "Class.Name" alone selects an element: harmless. */
-        return 0;
-    }
-    if (s_is_word (v)) {
-        m->rep->ignored_commands++;
-        dss_model_warn (m, "%s:%d: unknown command '%s' ignored", cmd->file, cmd->line, v);
-        return 0;
-    }
-    return err_fail (err, err_len, "%s:%d: '%s' is not an OpenDSS command", cmd->file, cmd->line,
-                     v);
+    if (dss_in_list (s_not_applied, v) >= 0)
+        dss_model_warn (m, "%s:%d: %s is not applied by the importer", cmd->file, cmd->line, v);
+    return 0;
 }

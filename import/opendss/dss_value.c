@@ -21,88 +21,153 @@ void dss_lower (char *dst, size_t len, const char *src)
     dst[i] = '\0';
 }
 
-/* OpenDSS's in-line RPN: "(8 1000 /)" is 0.008. */
-static int s_rpn (const char *text, double *out)
+/* A plain number as Pascal's Val reads it: decimal, optional exponent, the
+ * whole text (no hexadecimal floats, "inf" or "nan" as strtod would take). */
+static int s_val (const char *s, double *out)
 {
-    double st[32];
-    int sp = 0;
-    char buf[256];
-    snprintf (buf, sizeof buf, "%s", text);
-    for (char *tok = strtok (buf, " \t,"); tok; tok = strtok (NULL, " \t,")) {
-        char *end;
-        double v = strtod (tok, &end);
-        if (end != tok && *end == '\0') {
-            if (sp == 32)
-                return -1;
-            st[sp++] = v;
-            continue;
-        }
-        if (strlen (tok) == 1 && strchr ("+-*/^", tok[0])) {
-            if (sp < 2)
-                return -1;
-            double b = st[--sp], a = st[--sp];
-            switch (tok[0]) {
-            case '+': v = a + b; break;
-            case '-': v = a - b; break;
-            case '*': v = a * b; break;
-            case '/': v = a / b; break;
-            default: v = pow (a, b); break;
-            }
-            st[sp++] = v;
-        } else if (strcasecmp (tok, "sqrt") == 0 && sp >= 1)
-            st[sp - 1] = sqrt (st[sp - 1]);
-        else if (strcasecmp (tok, "sqr") == 0 && sp >= 1)
-            st[sp - 1] = st[sp - 1] * st[sp - 1];
-        else
-            return -1;
-    }
-    if (sp != 1 || !isfinite (st[0]))
+    if (!*s || strpbrk (s, "xXnN"))
         return -1;
-    *out = st[sp - 1];
-    return 0;
-}
-
-int dss_value_num (const dss_param_t *p, double *out)
-{
-    if ((p->group == '(' || p->group == '{') && s_rpn (p->value, out) == 0)
-        return 0;
-    const char *s = p->value;
-    while (*s == ' ' || *s == '\t')
-        s++;
     char *end;
     double v = strtod (s, &end);
-    if (end == s || !isfinite (v))
-        return -1;
-    while (*end == ' ' || *end == '\t')
-        end++;
-    /* An array's first element is its value ("[236]", "[0.1 | ...]"). */
-    if (*end && !(p->group && (*end == '|' || *end == ',' || isdigit ((unsigned char) *end)
-                               || *end == '-' || *end == '.')))
+    if (end == s || *end || !isfinite (v))
         return -1;
     *out = v;
     return 0;
 }
 
+/* OpenDSS's in-line RPN calculator (ParserDel.pas ProcessRPNCommand, RPN.pas):
+ * a ten-register stack whose X register is the result; a number is entered
+ * into X (the stack rolls up); angles are in degrees. "(8 1000 /)" is 0.008,
+ * "(2 pi *)" 6.283. */
+#define RPN_DEPTH 10
+static void s_roll_up (double *st)
+{
+    memmove (st + 1, st, (RPN_DEPTH - 1) * sizeof *st);
+}
+
+static void s_roll_dn (double *st)
+{
+    memmove (st, st + 1, (RPN_DEPTH - 1) * sizeof *st);
+    st[RPN_DEPTH - 1] = 0;
+}
+
+static int s_rpn (const char *text, double *out)
+{
+    double st[RPN_DEPTH] = {0};
+    const double deg = M_PI / 180.0;
+    char buf[512];
+    snprintf (buf, sizeof buf, "%s", text);
+    for (char *tok = strtok (buf, " \t,="); tok; tok = strtok (NULL, " \t,=")) {
+        double v;
+        if (s_val (tok, &v) == 0) {
+            s_roll_up (st);
+            st[0] = v;
+            continue;
+        }
+        char op[16];
+        dss_lower (op, sizeof op, tok);
+        double x = st[0], y = st[1];
+        int binary = 1;
+        if (!strcmp (op, "+"))
+            st[1] = y + x;
+        else if (!strcmp (op, "-"))
+            st[1] = y - x;
+        else if (!strcmp (op, "*"))
+            st[1] = y * x;
+        else if (!strcmp (op, "/"))
+            st[1] = y / x;
+        else if (!strcmp (op, "^"))
+            st[1] = pow (y, x);
+        else if (!strcmp (op, "atan2"))
+            st[1] = atan2 (y, x) / deg;
+        else {
+            binary = 0;
+            if (!strcmp (op, "sqrt"))
+                st[0] = sqrt (x);
+            else if (!strcmp (op, "sqr"))
+                st[0] = x * x;
+            else if (!strcmp (op, "sin"))
+                st[0] = sin (x * deg);
+            else if (!strcmp (op, "cos"))
+                st[0] = cos (x * deg);
+            else if (!strcmp (op, "tan"))
+                st[0] = tan (x * deg);
+            else if (!strcmp (op, "asin"))
+                st[0] = asin (x) / deg;
+            else if (!strcmp (op, "acos"))
+                st[0] = acos (x) / deg;
+            else if (!strcmp (op, "atan"))
+                st[0] = atan (x) / deg;
+            else if (!strcmp (op, "ln"))
+                st[0] = log (x);
+            else if (!strcmp (op, "log10"))
+                st[0] = log10 (x);
+            else if (!strcmp (op, "exp"))
+                st[0] = exp (x);
+            else if (!strcmp (op, "inv"))
+                st[0] = 1.0 / x;
+            else if (!strcmp (op, "pi")) {
+                s_roll_up (st);
+                st[0] = M_PI;
+            } else if (!strcmp (op, "swap")) {
+                st[0] = y;
+                st[1] = x;
+            } else if (!strcmp (op, "rollup"))
+                s_roll_up (st);
+            else if (!strcmp (op, "rolldn"))
+                s_roll_dn (st);
+            else
+                return -1;
+        }
+        if (binary)
+            s_roll_dn (st);
+    }
+    *out = st[0];
+    return 0;
+}
+
+int dss_value_num (const dss_param_t *p, double *out)
+{
+    const char *s = p->value;
+    while (*s == ' ' || *s == '\t')
+        s++;
+    /* A quoted or bracketed number is in-line RPN, whichever quote. */
+    if (p->group)
+        return s_rpn (s, out) == 0 && isfinite (*out) ? 0 : -1;
+    return s_val (s, out);
+}
+
+int dss_value_first (const dss_param_t *p, double *out)
+{
+    char list[1][128];
+    if (dss_split_list (p->value, list, 1) < 1)
+        return -1;
+    dss_param_t q = {.name = NULL, .value = list[0], .group = 0};
+    return dss_value_num (&q, out);
+}
+
 int dss_value_bool (const char *v)
 {
+    /* OpenDSS's InterpretYesNo: the first letter y or t is yes, anything
+     * else no ("enabled=1" disables, as in OpenDSS). */
     char c = (char) tolower ((unsigned char) v[0]);
-    if (c == 'y' || c == 't' || c == '1')
-        return 1;
-    if (c == 'n' || c == 'f' || c == '0')
-        return 0;
-    return -1;
+    return c == 'y' || c == 't';
 }
 
 /* Metres per OpenDSS length unit; 0 for "none", -1 when unknown. */
 double dss_unit_m (const char *u)
 {
-    static const struct { const char *name; double m; } units[] = {
-        {"none", 0.0}, {"mi", 1609.344}, {"mile", 1609.344}, {"miles", 1609.344},
-        {"kft", 304.8}, {"km", 1000.0}, {"m", 1.0}, {"meter", 1.0}, {"meters", 1.0},
-        {"metre", 1.0}, {"ft", 0.3048}, {"feet", 0.3048}, {"foot", 0.3048}, {"in", 0.0254},
-        {"inch", 0.0254}, {"cm", 0.01}, {"mm", 0.001}};
+    /* OpenDSS's GetUnitsCode: the first two letters decide ("metres" is m,
+     * "kms" km), "m" alone is metres; metres per unit as OpenDSS converts. */
+    static const struct { const char *two; double m; } units[] = {
+        {"no", 0.0},   {"mi", 1609.3}, {"kf", 304.8},  {"km", 1000.0}, {"me", 1.0},
+        {"ft", 0.3048}, {"in", 0.0254}, {"cm", 0.01},  {"mm", 0.001}};
+    if (strcasecmp (u, "m") == 0)
+        return 1.0;
+    if (strlen (u) < 2)
+        return -1.0;
     for (size_t i = 0; i < sizeof units / sizeof units[0]; i++)
-        if (strcasecmp (u, units[i].name) == 0)
+        if (strncasecmp (u, units[i].two, 2) == 0)
             return units[i].m;
     return -1.0;
 }

@@ -14,12 +14,17 @@
 /* Copies src lower-cased into dst (len bytes, always terminated). */
 void dss_lower (char *dst, size_t len, const char *src);
 
-/* The number a property value stands for: a plain number, an in-line RPN
- * expression in () or {} ("(8 1000 /)" is 0.008), or an array's first element
- * ("[236]"). 0, or -1 when the value is not a number. */
+/* The number a property value stands for, as OpenDSS's MakeDouble reads it:
+ * a plain decimal number, or, when the value was quoted or bracketed with
+ * any of " ' ( [ {, an in-line RPN expression ("(8 1000 /)" is 0.008,
+ * "[236]" 236). 0, or -1 when the value is not a number. */
 int dss_value_num (const dss_param_t *p, double *out);
 
-/* 1 for yes/true/1, 0 for no/false/0 (first letter decides), -1 otherwise. */
+/* The first element of an array or matrix value ("[0.1 | 0.2 0.3]" is
+ * 0.1). 0, or -1 when it is not a number. */
+int dss_value_first (const dss_param_t *p, double *out);
+
+/* 1 when the first letter is y or t (yes, true), else 0, as OpenDSS reads it. */
 int dss_value_bool (const char *v);
 
 /* Metres per OpenDSS length unit; 0 for "none", -1 when unknown. */

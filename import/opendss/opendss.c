@@ -33,6 +33,8 @@ void opendss_opts_defaults (opendss_opts_t *opts)
     opts->patch_margin_m = 1000.0;
     opts->lv_kv = 1.0;
     opts->name = NULL;
+    opts->max_unreachable = 0.01;
+    opts->sub_kv = 35.0;
 }
 
 static int s_check_opts (const opendss_opts_t *o, char *err, size_t err_len)
@@ -51,6 +53,12 @@ static int s_check_opts (const opendss_opts_t *o, char *err, size_t err_len)
         || !isfinite (o->patch_margin_m)) {
         return err_fail (err, err_len, "opendss: patch_size_m must be > 0 and patch_margin_m >= 0");
     }
+    if (!(o->max_unreachable >= 0 && o->max_unreachable <= 1))
+        return err_fail (err, err_len, "opendss: max_unreachable must be a share in [0,1], got %g",
+                         o->max_unreachable);
+    if (!(o->sub_kv > 0) || !isfinite (o->sub_kv))
+        return err_fail (err, err_len, "opendss: sub_kv must be a positive voltage, got %g",
+                         o->sub_kv);
     if (!(o->lv_kv > 0))
         return err_fail (err, err_len, "opendss: lv_kv must be positive, got %g", o->lv_kv);
     if (o->srid <= 0)
@@ -92,7 +100,7 @@ area_t *opendss_import_names (const char *master_path, const opendss_opts_t *opt
     }
     report->files = dss_reader_files (rd);
     if (rc == 0 && opts->buscoords
-        && dss_script_read_coords (&m, opts->buscoords, err, err_len) != 0)
+        && dss_script_read_coords (&m, opts->buscoords, opts->coords_srid, 0, err, err_len) != 0)
         rc = -1;
     if (rc == 0)
         area = dss_build (&m, master_path, names_p, err, err_len);
