@@ -149,21 +149,8 @@ static int s_check_name (const char *opt, const char *s)
 
 static PGconn *s_open_db (const char *db, const char *data, int *code)
 {
-    char conninfo[4096], err[1024];
-    *code = IMP_DB;
-    if (cli_conninfo (db, data, conninfo, sizeof conninfo) != 0)
-        return NULL;
-    PGconn *conn = db_connect (conninfo, err, sizeof err);
-    if (!conn) {
-        fprintf (stderr, "resil import: %s\n", err);
-        return NULL;
-    }
-    if (db_migrate (conn, err, sizeof err) != 0) {
-        fprintf (stderr, "resil import: %s\n", err);
-        PQfinish (conn);
-        return NULL;
-    }
-    *code = IMP_OK;
+    PGconn *conn = cli_db_connect ("import", db, data, 1);
+    *code = conn ? IMP_OK : IMP_DB;
     return conn;
 }
 

@@ -22,6 +22,7 @@
 #include "db.h"
 #include "dbadmin.h"
 #include "import.h"
+#include "export.h"
 #include "keygen.h"
 #include "queue_cmd.h"
 #include "log.h"
@@ -50,6 +51,7 @@ static void s_usage (FILE *out)
              "       resil report [--db CONNINFO] [--data DIR] STUDY.json\n"
              "       resil import opendss|swmm|weather|outages|survey ... (resil import --help)\n"
              "       resil synth outages --out DIR [--preset P] [--seed N] ... (resil synth --help)\n"
+             "       resil export opendss --area NAME [--db CONNINFO] DIR  (an area as OpenDSS)\n"
              "       resil keygen [--dir DIR] broker|collector|worker|operator NAME... (--help)\n"
              "       resil migrate [--db CONNINFO]                  (resil migrate --help)\n"
              "       resil roles [--db CONNINFO] [--writer NAME]... [--analyst NAME]... (--help)\n"
@@ -403,6 +405,8 @@ int main (int argc, char **argv)
         return cmd_import (argc - 1, argv + 1);
     if (!strcmp (argv[1], "synth"))
         return cmd_synth (argc - 1, argv + 1);
+    if (!strcmp (argv[1], "export"))
+        return cmd_export (argc - 1, argv + 1);
     if (!strcmp (argv[1], "keygen"))
         return cmd_keygen (argc - 1, argv + 1);
     if (!strcmp (argv[1], "migrate"))

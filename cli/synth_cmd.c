@@ -5,6 +5,7 @@
  * is db_store_area's.
  */
 #include "synth_cmd.h"
+#include "fileio.h"
 
 #include "db.h"
 #include "conninfo.h"
@@ -42,35 +43,6 @@ static void s_synth_usage (FILE *out)
              "\n"
              "exit codes: 0 written, 1 bad input or usage, 2 database error,\n"
              "            3 a file could not be written\n");
-}
-
-/* mkdir -p: every missing folder of path, mode 0777 before the umask. */
-static int s_make_dirs (const char *path)
-{
-    char buf[4096];
-    size_t n = strlen (path);
-    if (n == 0 || n >= sizeof buf) {
-        errno = ENAMETOOLONG;
-        return -1;
-    }
-    memcpy (buf, path, n + 1);
-    for (size_t i = 1; i <= n; i++) {
-        if (buf[i] != '/' && buf[i] != '\0')
-            continue;
-        char c = buf[i];
-        buf[i] = '\0';
-        if (mkdir (buf, 0777) != 0 && errno != EEXIST)
-            return -1;
-        buf[i] = c;
-    }
-    struct stat st;
-    if (stat (path, &st) != 0)
-        return -1;
-    if (!S_ISDIR (st.st_mode)) {
-        errno = ENOTDIR;
-        return -1;
-    }
-    return 0;
 }
 
 /* Resolves --events into indexes of the bundled catalogue, in catalogue
@@ -268,7 +240,7 @@ static int s_synth_outages_cmd (int argc, char **argv)
     }
     rc = SYN_OK;
     synth_outages_t *so = NULL;
-    if (s_make_dirs (o.out_dir) != 0) {
+    if (file_mkdirs (o.out_dir) != 0) {
         fprintf (stderr, "resil synth outages: --out %s: %s\n", o.out_dir, strerror (errno));
         rc = SYN_WRITE;
         goto done;

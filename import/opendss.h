@@ -116,4 +116,13 @@ area_t *opendss_import_names (const char *master_path, const opendss_opts_t *opt
                               char *err, size_t err_len);
 
 
+/* Writes area a as an OpenDSS model into folder dir (created when
+ * missing): Master.dss with one source per feeder root, Lines.dss,
+ * Services.dss, Transformers.dss, Loads.dss (numcust) and Buscoords.dss.
+ * Importing the Master with opendss_import gives the same tree, customers,
+ * kinds, overhead flags, lengths and coordinates (the rules are at the top
+ * of dss_export.c and in docs/import-opendss.md); vegetation, patches and
+ * depots are the importer's own. 0, or -1 with a message in err. */
+int opendss_export (const area_t *a, const char *dir, char *err, size_t err_len);
+
 #endif

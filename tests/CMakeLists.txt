@@ -83,6 +83,12 @@ set_tests_properties(test_e2e_exits PROPERTIES
   ENVIRONMENT "RESIL_SOURCE_DIR=${PROJECT_SOURCE_DIR};RESIL_BIN_DIR=${CMAKE_BINARY_DIR}/bin;RESIL_DATA_DIR=${PROJECT_SOURCE_DIR}/tests/data"
   LABELS "db;sanitize" RUN_SERIAL TRUE TIMEOUT 600)
 
+# test_opendss_oracle.sh: the OpenDSS importer against tests/opendss_oracle.py,
+# an independent stdlib-only reading of the shared models (issue 9).
+add_test(NAME test_opendss_oracle
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_opendss_oracle.sh ${CMAKE_BINARY_DIR} ${PROJECT_SOURCE_DIR})
+set_tests_properties(test_opendss_oracle PROPERTIES LABELS "unit" TIMEOUT 300)
+
 # test_deploy.sh: compose/compose.yaml through docker-compose config, the
 # build's systemd units through systemd-analyze verify, the Containerfile's
 # packages against Debian's (issue 11).

@@ -74,17 +74,14 @@ static char s_out[1 << 16], s_errtext[1 << 14];
 
 /* Runs `resil import ARGS... --db CONNINFO`; stdout into s_out, stderr
  * into s_errtext; returns the exit code. The argument list ends at NULL. */
-static int run_import (const char *first, ...)
+static int run_resil_v (const char *verb, const char *first, va_list ap)
 {
     char *argv[64];
     int n = 0;
     argv[n++] = "resil";
-    argv[n++] = "import";
-    va_list ap;
-    va_start (ap, first);
+    argv[n++] = tu_arg (verb);
     for (const char *a = first; a && n < 60; a = va_arg (ap, const char *))
         argv[n++] = tu_arg (a);
-    va_end (ap);
     argv[n++] = "--db";
     argv[n++] = s_ci;
     argv[n] = NULL;
@@ -102,8 +99,28 @@ static int run_import (const char *first, ...)
     free (o);
     free (e);
     if (rc != 0 && rc != 1)
-        fprintf (stderr, "resil import exit %d\nstdout:\n%s\nstderr:\n%s\n", rc, s_out,
+        fprintf (stderr, "resil %s exit %d\nstdout:\n%s\nstderr:\n%s\n", verb, rc, s_out,
                  s_errtext);
+    return rc;
+}
+
+/* Runs `resil import ARGS... --db TESTDB`, stdout in s_out, stderr in s_errtext. */
+static int run_import (const char *first, ...)
+{
+    va_list ap;
+    va_start (ap, first);
+    int rc = run_resil_v ("import", first, ap);
+    va_end (ap);
+    return rc;
+}
+
+/* Runs `resil export ARGS... --db TESTDB`. */
+static int run_export (const char *first, ...)
+{
+    va_list ap;
+    va_start (ap, first);
+    int rc = run_resil_v ("export", first, ap);
+    va_end (ap);
     return rc;
 }
 
@@ -308,6 +325,52 @@ static void test_opendss_and_bad_circuits (void **state)
                              "New Line.l1 bus1=src bus2=\"b1", m, sizeof m);
     EXPECT_REFUSED ("trunc.dss", "opendss", "--name", "bad2", "--srid", "32617", m);
     EXPECT_REFUSED ("--srid", "opendss", "--name", "bad3", "--srid", "-5", m);
+}
+
+/* `resil export opendss` of a stored area, imported back under another
+ * name: the same network in the database (test_opendss_export checks it
+ * edge by edge without one). */
+static void test_opendss_export (void **state)
+{
+    (void) state;
+    char p[4200], dir[4200], m[4300];
+    path_of (p, sizeof p, "opendss/epri-j1/Master_noPV.dss");
+    if (q ("SELECT count(*) FROM resil.areas WHERE name = 'j1'") == 0)
+        assert_int_equal (run_import ("opendss", "--name", "j1", "--srid", "32617",
+                                      "--coord-unit", "us-ft", p, NULL), 0);
+    snprintf (dir, sizeof dir, "%s/j1-export", s_dir);
+    assert_int_equal (run_export ("opendss", "--area", "j1", dir, NULL), 0);
+    assert_int_equal ((long) out_num ("components"),
+                      q ("SELECT count(*) FROM resil.components c JOIN resil.areas a USING "
+                         "(area_id) WHERE a.name = 'j1'"));
+    snprintf (m, sizeof m, "%s/Master.dss", dir);
+    assert_int_equal (run_import ("opendss", "--name", "j1x", "--srid", "32617", m, NULL), 0);
+    /* Per kind and construction: count, total length (mm), customers. */
+#define AGG(name)                                                                         \
+    "SELECT string_agg (format ('%s %s %s %s', kind, overhead, n, mm), ',' ORDER BY kind, "  \
+    "overhead) FROM (SELECT kind, overhead, count(*) AS n, round (sum (length_m) * 1000) AS " \
+    "mm FROM resil.components c JOIN resil.areas a USING (area_id) WHERE a.name = '" name    \
+    "' GROUP BY 1, 2) s"
+    char *a1 = tu_query_text (s_ci, AGG ("j1"));
+    char *a2 = tu_query_text (s_ci, AGG ("j1x"));
+#undef AGG
+    assert_non_null (a1);
+    assert_non_null (a2);
+    assert_string_equal (a1, a2);
+    free (a1);
+    free (a2);
+    assert_int_equal (q ("SELECT sum(customers) FROM resil.customers c JOIN resil.areas a USING "
+                         "(area_id) WHERE a.name = 'j1'"),
+                      q ("SELECT sum(customers) FROM resil.customers c JOIN resil.areas a USING "
+                         "(area_id) WHERE a.name = 'j1x'"));
+    /* The same footprint: every stored node of one lies on a node of the other. */
+    assert_int_equal (q ("SELECT count(*) FROM resil.nodes n JOIN resil.areas a USING (area_id) "
+                         "WHERE a.name = 'j1x' AND NOT EXISTS (SELECT 1 FROM resil.nodes o JOIN "
+                         "resil.areas b USING (area_id) WHERE b.name = 'j1' AND ST_Equals "
+                         "(o.geom, n.geom))"), 0);
+    /* An unknown area is refused, naming the stored ones. */
+    assert_int_equal (run_export ("opendss", "--area", "nope", dir, NULL), 1);
+    assert_non_null (strstr (s_errtext, "nope"));
 }
 
 /* ---- SWMM ---------------------------------------------------------------- */
@@ -569,6 +632,7 @@ int main (void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test (test_opendss_and_bad_circuits),
+        cmocka_unit_test (test_opendss_export),
         cmocka_unit_test (test_swmm),
         cmocka_unit_test (test_weather_grib_and_csv),
         cmocka_unit_test (test_outages_catalogue_survey),

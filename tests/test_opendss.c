@@ -740,6 +740,328 @@ static void test_bad_files (void **state)
     tmp_close (&t);
 }
 
+
+/* ---- the OpenDSS language and network rules (docs/import-opendss.md) ---- */
+
+/* Checks every import must pass, whatever its feeders: a valid forest
+ * whose feeders are contiguous node ranges, root first, edges in node
+ * order, customers at their nodes. */
+static void check_forest (const area_t *a, const opendss_report_t *r)
+{
+    assert_int_equal (area_validate (a, err, sizeof err), 0);
+    assert_int_equal (r->nodes, a->n_nodes);
+    assert_int_equal (a->n_edges, a->n_nodes - a->n_feeders);
+    for (uint32_t e = 0; e < a->n_edges; e++) {
+        assert_true (a->edge_from[e] < a->edge_to[e]);
+        if (e > 0)
+            assert_true (a->edge_to[e] > a->edge_to[e - 1]);
+    }
+    for (uint32_t f = 0; f + 1 < a->n_feeders; f++)
+        assert_true (a->feeder_root[f] < a->feeder_root[f + 1]);
+    for (uint32_t c = 0; c < a->n_customers; c++)
+        assert_true (a->cust_x[c] == a->node_x[a->cust_node[c]]);
+    assert_int_equal (area_total_customers (a), r->customer_count);
+    assert_int_equal (r->imported_customers, r->customer_count);
+}
+
+static area_t *tmp_import_opts (const tmpdir_t *t, const opendss_opts_t *o, opendss_report_t *r,
+                                opendss_names_t **nm)
+{
+    char path[256];
+    snprintf (path, sizeof path, "%s/Master.dss", t->dir);
+    area_t *a = opendss_import_names (path, o, r, nm, err, sizeof err);
+    if (!a)
+        fail_msg ("%s", err);
+    check_forest (a, r);
+    return a;
+}
+
+static uint32_t node_of (const opendss_names_t *nm, const char *bus)
+{
+    int64_t n = opendss_names_find_bus (nm, bus);
+    if (n < 0)
+        fail_msg ("no node for bus %s", bus);
+    return (uint32_t) n;
+}
+
+/* Parsing as OpenDSS's ParserDel and executive do. */
+static void test_language (void **state)
+{
+    (void) state;
+    tmpdir_t t;
+    tmp_open (&t);
+    opendss_opts_t o;
+    opendss_opts_defaults (&o);
+    opendss_report_t r;
+    opendss_names_t *nm = NULL;
+    assert_int_equal (mkdir (strcat (strcpy ((char[128]){0}, t.dir), "/sub"), 0777), 0);
+    tmp_write (&t, "sub/xy.csv", "\"src\" 0 0\nb1 100,0\nb2, 200, 0\nb3 , 300 , 0\n"
+                                 "b4 400 0\nb5 500 0\nl(r:x-y) 600 0\n");
+    tmp_write (&t, "sub/net.dss",
+               "New Circuit.T bus1=src basekv=12.47\n"
+               /* names with parentheses and colons are one token; RPN in any
+                * quote; "//" ends a token anywhere */
+               "New Line.A bus1=src bus2=b1 length=[0.5 2 *] units=km// a comment\n"
+               "New Line.B bus1=b1 bus2=b2 length=\"100 2 /\" units=metres\n"
+               "/* a block comment opens in column 1 only\n"
+               "New Line.Z bus1=b1 bus2=zz */\n"
+               "New Line.C b2 b3 length=(2 pi *) units=m\n"
+               /* a second New edits; positional values restart on ~ lines */
+               "New Line.D bus1=b3\n"
+               "New Line.D length=1 units=kft\n"
+               "~ b3 b4\n"
+               /* abbreviations in OpenDSS's order, bare and Name.prop forms */
+               "New Line.E b4 b5 length=1\n"
+               "e=no\n"
+               "Line.E.en=yes\n"
+               "E.length=3\n"
+               "New Line.l(r:x-y) bus1=b5 bus2=l(r:x-y) length=1 units=mm\n"
+               /* an empty value ends the command: units=ft is not read */
+               "New Line.F bus1=b5 bus2=b6 length=4 ,, units=ft\n"
+               "Open Line.F 1 2\n"
+               "redir more.dss\n"
+               /* Compile leaves the current folder at sub/, Buscoords reads sub/xy.csv */
+               "Buscoords xy.csv\n");
+    tmp_write (&t, "sub/more.dss", "New Load.L1 bus=b6 numcust=2\nNew Load.L2 1 b5 0.24 1 numcust=3\n");
+    tmp_write (&t, "Master.dss", "Compile sub/net\n");
+    area_t *a = tmp_import_opts (&t, &o, &r, &nm);
+    assert_int_equal (edge_of (nm, "line.z"), -1);
+    assert_true (fabs (a->edge_length[edge_of (nm, "line.a")] - 1000.0) < 1e-9);
+    assert_true (fabs (a->edge_length[edge_of (nm, "line.b")] - 50.0) < 1e-9);
+    assert_true (fabs (a->edge_length[edge_of (nm, "line.c")] - 2.0 * M_PI) < 1e-9);
+    int64_t ed = edge_of (nm, "line.d");
+    assert_true (ed >= 0 && fabs (a->edge_length[ed] - 304.8) < 1e-9);
+    assert_int_equal (a->edge_from[ed], node_of (nm, "b3"));
+    assert_int_equal (a->edge_to[ed], node_of (nm, "b4"));
+    int64_t ee = edge_of (nm, "line.e");
+    assert_true (ee >= 0 && fabs (a->edge_length[ee] - 3.0) < 1e-9);
+    assert_true (fabs (a->edge_length[edge_of (nm, "line.l(r:x-y)")] - 0.001) < 1e-12);
+    /* F: one conductor opened, still connected; its length in the default unit (m). */
+    int64_t ef = edge_of (nm, "line.f");
+    assert_true (ef >= 0 && fabs (a->edge_length[ef] - 4.0) < 1e-9);
+    assert_int_equal (a->n_customers, 2);
+    assert_int_equal (area_total_customers (a), 5);
+    /* b6 has no coordinates: placed at b5, which it hangs off. */
+    assert_int_equal (r.buses_placed, 1);
+    uint32_t b5 = node_of (nm, "b5"), b6 = node_of (nm, "b6");
+    assert_true (a->node_x[b6] == a->node_x[b5] && a->node_y[b6] == a->node_y[b5]);
+    opendss_names_destroy (&nm);
+    area_destroy (&a);
+    tmp_close (&t);
+}
+
+/* What connects, what opens, how buses are placed, what a lost load does,
+ * and how a region splits into feeders. */
+static void test_network_rules (void **state)
+{
+    (void) state;
+    tmpdir_t t;
+    tmp_open (&t);
+    opendss_opts_t o;
+    opendss_opts_defaults (&o);
+    opendss_report_t r;
+    opendss_names_t *nm = NULL;
+    tmp_write (&t, "xy.csv", "src 0 0\nhv 10 0\nm1 100 0\nm2 400 0\nd 1000 0\nlv 1000 10\n"
+                             "ld 1000 50\nx2 2000 0\n");
+    /* A source behind a series reactor; a series capacitor; a shunt
+     * capacitor joins nothing; an autotransformer; buses m1b (between m1
+     * and m2 on the way to d) and far (hanging off d) have no coordinates. */
+    tmp_write (&t, "Master.dss",
+               "New Circuit.R bus1=src basekv=12.47\n"
+               "New Reactor.R1 bus1=src bus2=hv x=0.1\n"
+               "New Line.L1 bus1=hv bus2=m1 length=90 units=m\n"
+               "New Line.L2 bus1=m1 bus2=m1b length=100 units=m\n"
+               "New Line.L3 bus1=m1b bus2=m2 length=200 units=m\n"
+               "New Capacitor.CS bus1=m2 bus2=m3 kvar=100\n"
+               "New Capacitor.Shunt bus1=m3 kvar=100\n"
+               "New AutoTrans.AT buses=[m3 d] kvs=[12.47 12.47]\n"
+               "New Transformer.T phases=1 buses=[d lv] kvs=[7.2 0.24]\n"
+               "New Line.S bus1=lv bus2=ld length=40 units=m\n"
+               "New Line.Far bus1=d bus2=far length=5 units=m\n"
+               "New Load.A bus1=ld numcust=10\n"
+               "New Load.B bus1=far numcust=5\n"
+               "Buscoords xy.csv\n");
+    area_t *a = tmp_import_opts (&t, &o, &r, &nm);
+    assert_int_equal (a->n_feeders, 1);
+    assert_int_equal (r.series_devices, 2);
+    assert_int_equal (r.transformers, 2);
+    assert_int_equal (r.buses_placed, 3); /* m1b, m3, far */
+    assert_int_equal (r.imported_customers, 15);
+    /* m1b sits 100/300 of the way from m1 (100) to m2 (400). */
+    uint32_t m1b = node_of (nm, "m1b");
+    assert_true (fabs (a->node_x[m1b] - 200.0) < 1e-3 && fabs (a->node_y[m1b]) < 1e-9);
+    uint32_t far = node_of (nm, "far"), d = node_of (nm, "d");
+    assert_true (a->node_x[far] == a->node_x[d] && a->node_y[far] == a->node_y[d]);
+    assert_true (edge_of (nm, "reactor.r1") >= 0 && edge_of (nm, "autotrans.at") >= 0);
+    opendss_names_destroy (&nm);
+    area_destroy (&a);
+
+    /* --require-coords refuses the same circuit, naming the first bus. */
+    o.require_coords = 1;
+    {
+        char path[256];
+        snprintf (path, sizeof path, "%s/Master.dss", t.dir);
+        assert_null (opendss_import_names (path, &o, &r, NULL, err, sizeof err));
+        if (!strstr (err, "New Line.L2: bus 'm1b' has no coordinates"))
+            fail_msg ("%s", err);
+    }
+    o.require_coords = 0;
+
+    /* A disabled switch cutting off 1 of 100 customers is allowed (1 %),
+     * 2 of 100 are not; the error names the bus and the element. */
+    tmp_write (&t, "Master.dss",
+               "New Circuit.U bus1=src basekv=12.47\n"
+               "New Line.L1 bus1=src bus2=m1 length=90 units=m\n"
+               "New Line.Sw bus1=m1 bus2=x2 switch=y enabled=n\n"
+               "New Load.A bus1=m1 numcust=99\n"
+               "New Load.B bus1=x2 numcust=1\n"
+               "Buscoords xy.csv\n");
+    a = tmp_import_opts (&t, &o, &r, &nm);
+    assert_int_equal (r.dropped_loads, 1);
+    assert_int_equal (r.dropped_customers, 1);
+    assert_int_equal (r.imported_loads, 1);
+    opendss_names_destroy (&nm);
+    area_destroy (&a);
+    tmp_write (&t, "Master.dss",
+               "New Circuit.U bus1=src basekv=12.47\n"
+               "New Line.L1 bus1=src bus2=m1 length=90 units=m\n"
+               "New Line.Sw bus1=m1 bus2=x2 switch=y enabled=n\n"
+               "New Load.A bus1=m1 numcust=98\n"
+               "New Load.B bus1=x2 numcust=2\n"
+               "Buscoords xy.csv\n");
+    expect_error (&t, "1 of 2 loads (2 of 100 customers, 2.0 %)",
+                  "New Line.Sw (");
+    assert_non_null (strstr (err, "is disabled (enabled=no, Disable) and would join bus 'x2'"));
+
+    /* A region: a 69 kV source, two substations (69/12.47 kV), the first
+     * with two feeder heads, the second with one, a second Vsource with a
+     * tie to the first feeder that is opened. */
+    tmp_write (&t, "xy.csv", "src 0 0\ns1h 100 0\ns1 110 0\na1 200 100\na2 200 -100\n"
+                             "s2h 1000 0\ns2 1010 0\nb1 1100 0\nsrc2 5000 0\nc1 5100 0\n");
+    tmp_write (&t, "Master.dss",
+               "New Circuit.Reg bus1=src basekv=69\n"
+               "New Line.T1 bus1=src bus2=s1h length=0.1 units=km\n"
+               "New Line.T2 bus1=s1h bus2=s2h length=0.9 units=km\n"
+               "New Transformer.Sub1 buses=[s1h s1] kvs=[69 12.47]\n"
+               "New Transformer.Sub2 buses=[s2h s2] kvs=[69 12.47]\n"
+               "New Line.FA bus1=s1 bus2=a1 length=100 units=m\n"
+               "New Line.FB bus1=s1 bus2=a2 length=100 units=m\n"
+               "New Line.FC bus1=s2 bus2=b1 length=100 units=m\n"
+               "New Load.SubLoad bus1=s1 numcust=1\n"
+               "New Load.A1 bus1=a1 numcust=4\nNew Load.A2 bus1=a2 numcust=5\n"
+               "New Load.B1 bus1=b1 numcust=6\n"
+               "New Vsource.Two bus1=src2 basekv=12.47\n"
+               "New Line.G bus1=src2 bus2=c1 length=100 units=m\n"
+               "New Line.Tie bus1=c1 bus2=a1 length=4000 units=m switch=y\n"
+               "New Load.C1 bus1=c1 numcust=7\n"
+               "Buscoords xy.csv\n");
+    a = tmp_import_opts (&t, &o, &r, &nm);
+    /* The supply (src, s1h, s2h, s1, s2 with the substation load), three
+     * feeders FA, FB, FC with roots of their own at s1 and s2, and the
+     * second source's feeder. */
+    assert_int_equal (a->n_feeders, 5);
+    assert_int_equal (r.sources, 2);
+    assert_int_equal (r.substations, 2);
+    assert_int_equal (r.opened_loops, 1);
+    assert_int_equal (edge_of (nm, "line.tie"), -1);
+    assert_int_equal (a->n_nodes, 13);
+    assert_int_equal (a->n_depots, 3);
+    uint32_t ca1 = node_of (nm, "a1");
+    int64_t efa = edge_of (nm, "line.fa"), efb = edge_of (nm, "line.fb");
+    uint32_t f_a = a->edge_feeder[efa], f_b = a->edge_feeder[efb];
+    assert_true (f_a != f_b && f_a != 0 && f_b != 0);
+    assert_int_equal (a->edge_to[efa], ca1);
+    uint32_t root_a = a->edge_from[efa];
+    assert_int_equal (a->feeder_root[f_a], root_a);
+    assert_string_equal (nm->node_name[root_a], "s1");
+    assert_true (a->node_x[root_a] == 110.0);
+    /* The substation load is the supply's customer. */
+    for (uint32_t c = 0; c < a->n_customers; c++)
+        if (!strcmp (nm->cust_name[c], "load.subload"))
+            assert_int_equal (a->cust_node[c], node_of (nm, "s1"));
+    opendss_names_destroy (&nm);
+    area_destroy (&a);
+
+    /* Clear keeps the coordinates a run script read before compiling again. */
+    tmp_write (&t, "net.dss", "Clear\nNew Circuit.K bus1=src basekv=12.47\n"
+                              "New Line.L1 bus1=src bus2=m1 length=90 units=m\n"
+                              "New Load.A bus1=m1\n");
+    tmp_write (&t, "k.csv", "src 0 0\nm1 100 0\n");
+    tmp_write (&t, "Master.dss", "Compile net.dss\nBuscoords k.csv\nCompile net.dss\n");
+    a = tmp_import_opts (&t, &o, &r, &nm);
+    assert_int_equal (r.buses_placed, 0);
+    assert_true (a->node_x[node_of (nm, "m1")] == 100.0);
+    opendss_names_destroy (&nm);
+    area_destroy (&a);
+
+    /* LatLongCoords rows are bus, latitude, longitude, transformed with PROJ
+     * into the area's SRID (UTM 17N), like --coords-srid 4326 for lon/lat rows. */
+    tmp_write (&t, "ll.csv", "src, 36.0, -80.0\nm1, 36.001, -80.0\n");
+    tmp_write (&t, "lonlat.txt", "src -80.0 36.0\nm1 -80.0 36.001\n");
+    tmp_write (&t, "Master.dss", "Compile net.dss\nLatLongCoords ll.csv\n");
+    a = tmp_import_opts (&t, &o, &r, &nm);
+    uint32_t s0 = node_of (nm, "src"), s1 = node_of (nm, "m1");
+    /* 0.001 degree of latitude is about 111 m; 80 W is one degree east of
+     * UTM 17N's central meridian, about 90 km at 36 N (k0 = 0.9996). */
+    assert_true (fabs (a->node_y[s1] - a->node_y[s0] - 110.9) < 0.5);
+    assert_true (fabs (a->node_x[s0] - (500000.0 + 0.9996 * 111320.0 * cos (36.0 * M_PI / 180.0)))
+                 < 300.0);
+    double y_ll = a->node_y[s1];
+    opendss_names_destroy (&nm);
+    area_destroy (&a);
+    tmp_write (&t, "Master.dss", "Compile net.dss\n");
+    {
+        char path[256];
+        snprintf (path, sizeof path, "%s/lonlat.txt", t.dir);
+        o.buscoords = path;
+        o.coords_srid = 4326;
+        a = tmp_import_opts (&t, &o, &r, &nm);
+        assert_true (a->node_y[node_of (nm, "m1")] == y_ll);
+        opendss_names_destroy (&nm);
+        area_destroy (&a);
+        o.buscoords = NULL;
+        o.coords_srid = 0;
+    }
+    tmp_close (&t);
+}
+
+/* Every shared model imports with all its loads (the independent oracle,
+ * tests/opendss_oracle.py, checks the same counts in test_opendss_oracle). */
+static void test_shared_models (void **state)
+{
+    (void) state;
+    static const struct {
+        const char *master, *coords;
+        uint32_t loads, feeders;
+    } models[] = {
+        {"ieee/13Bus/IEEE13Nodeckt.dss", NULL, 15, 1},
+        {"ieee/34Bus/Run_IEEE34Mod1.dss", NULL, 68, 1},
+        {"ieee/37Bus/ieee37.dss", NULL, 30, 1},
+        {"ieee/123Bus/Run_IEEE123Bus.DSS", NULL, 91, 1},
+        {"epri-j1/Master_noPV.dss", NULL, 1385, 1},
+        {"epri-ckt5/Master_ckt5.dss", NULL, 1379, 1},
+        {"epri-ckt7/Master_ckt7.dss", NULL, 906, 4},
+        {"smart-ds-gso-udt14717/Master.dss", NULL, 1825, 1},
+    };
+    for (size_t i = 0; i < sizeof models / sizeof models[0]; i++) {
+        char path[4096];
+        data_path (path, sizeof path, models[i].master);
+        opendss_opts_t o;
+        opendss_opts_defaults (&o);
+        opendss_report_t r;
+        area_t *a = opendss_import_names (path, &o, &r, NULL, err, sizeof err);
+        if (!a)
+            fail_msg ("%s: %s", models[i].master, err);
+        check_forest (a, &r);
+        if (r.loads != models[i].loads || r.imported_loads != r.loads || r.dropped_loads
+            || a->n_feeders != models[i].feeders)
+            fail_msg ("%s: %u loads defined, %u imported, %u dropped, %u feeders",
+                      models[i].master, r.loads, r.imported_loads, r.dropped_loads,
+                      a->n_feeders);
+        area_destroy (&a);
+    }
+}
+
 int main (void)
 {
     const struct CMUnitTest tests[] = {
@@ -748,6 +1070,9 @@ int main (void)
         cmocka_unit_test (test_epri_j1),
         cmocka_unit_test (test_features),
         cmocka_unit_test (test_bad_files),
+        cmocka_unit_test (test_language),
+        cmocka_unit_test (test_network_rules),
+        cmocka_unit_test (test_shared_models),
     };
     return cmocka_run_group_tests (tests, NULL, NULL);
 }

@@ -28,4 +28,9 @@ FILE *file_open (const char *path, char *err, size_t err_len);
  * text check for one themselves. */
 char *file_read (const char *path, size_t *len_out, char *err, size_t err_len);
 
+/* mkdir -p: creates every missing folder of path (mode 0777 before the
+ * umask). 0 when path is a folder afterwards, else -1 with errno set
+ * (ENOTDIR when it exists and is something else). */
+int file_mkdirs (const char *path);
+
 #endif

@@ -281,6 +281,8 @@ static int s_line_comps (build_t *b)
                 return err_fail (b->err, b->err_len, "%s:%d: %s: bus%d is not given",
                                  l->at.file, l->at.line, l->label, k + 1);
             }
+        if (l->enabled)
+            m->bus[l->bus[0]].referenced = m->bus[l->bus[1]].referenced = 1;
         if (!l->enabled || l->open) {
             if (l->enabled)
                 rep->open_points++;
@@ -288,7 +290,6 @@ static int s_line_comps (build_t *b)
                 return s_oom (b);
             continue;
         }
-        m->bus[l->bus[0]].referenced = m->bus[l->bus[1]].referenced = 1;
         if (l->bus[0] == l->bus[1]) {
             rep->self_loops++;
             continue;
@@ -323,6 +324,8 @@ static int s_xfmr_comps (build_t *b)
             if (x->bus[w] == DSS_NONE)
                 return err_fail (b->err, b->err_len, "%s:%d: %s: winding %d has no bus",
                                  x->at.file, x->at.line, x->label, w + 1);
+        for (int w = 0; w < x->nw; w++)
+            m->bus[x->bus[w]].referenced = 1;
         if (x->open) {
             rep->open_points++;
             for (int w = 1; w < x->nw; w++)
@@ -330,8 +333,6 @@ static int s_xfmr_comps (build_t *b)
                     return s_oom (b);
             continue;
         }
-        for (int w = 0; w < x->nw; w++)
-            m->bus[x->bus[w]].referenced = 1;
         /* A transformer joins its first winding's bus to each other one. */
         for (int w = 1; w < x->nw; w++) {
             if (x->bus[w] == x->bus[0]) {
@@ -359,6 +360,8 @@ static int s_device_comps (build_t *b)
             rep->ignored_elements++; /* a shunt element */
             continue;
         }
+        if (d->enabled)
+            m->bus[d->bus[0]].referenced = m->bus[d->bus[1]].referenced = 1;
         if (!d->enabled || d->open) {
             if (d->enabled)
                 rep->open_points++;
@@ -369,7 +372,6 @@ static int s_device_comps (build_t *b)
             continue;
         }
         rep->series_devices++;
-        m->bus[d->bus[0]].referenced = m->bus[d->bus[1]].referenced = 1;
         comp_t c = {.a = d->bus[0], .b = d->bus[1], .type = K_DEVICE, .elem = i,
                     .phases = d->phases};
         if (s_add_comp (b, c) != 0)
