@@ -77,7 +77,7 @@ cp "$keys"/c1.key "$keys"/w1.key "$keys"/w2.key "$keys/allow/"
 # ---- the study ----------------------------------------------------------------
 spec=$tmp/netns.json
 cat >"$spec" <<JSON
-{"name": "netns", "seed": 31, "episodes": 3000, "unit_episodes": 4,
+{"name": "netns", "seed": 31, "episodes": 9000, "unit_episodes": 4,
  "area": {"generator": "synthetic", "preset": "tiny", "seed": 3},
  "events": ["all"], "configs": [{"name": "reference"},
  {"name": "crit", "policy": "criticality"}]}
@@ -101,7 +101,7 @@ for w in w1 w2; do
 done
 
 q() { psql "$owner" -XtAqc "$1" 2>/dev/null || true; }
-total=$((5 * 2 * 3000))
+total=$((5 * 2 * 9000))
 stored=0
 for _ in $(seq 1 1200); do
   stored=$(q "SELECT count(*) FROM resil.episodes")

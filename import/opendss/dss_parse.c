@@ -398,8 +398,8 @@ static int s_tokenize (dss_reader_t *self, char *s, dss_cmd_t *cmd, char *err, s
             value = comment ? (char *) "" : s_token (s, &i, &g2, &delim, &comment);
             group = g2;
         }
-        if (!value[0] && !group)
-            break; /* an empty value ends the command */
+        if (!value[0])
+            break; /* an empty value, quoted or not, ends the command */
         if (first && !name && !group) {
             first = 0;
             for (char *p = value; *p; p++)
