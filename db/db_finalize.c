@@ -12,6 +12,8 @@
 #include "db_int.h"
 #include "errmsg.h"
 
+#include "intervals.h"
+#include "rng.h"
 #include "stats.h"
 
 #include <math.h>
@@ -19,11 +21,23 @@
 #include <stdlib.h>
 #include <string.h>
 
+/* Resamples behind the hit shares (docs/statistics.md: their own
+ * standard error is at most 0.016). */
+#define FIN_BOOTSTRAP 1000
+
+/* The 95 % intervals of one metric's summary, and the hit shares. */
+typedef struct {
+    double mean_lo, mean_hi, p05_lo, p05_hi, p95_lo, p95_hi;
+    double strict_share, pragmatic_share; /* NAN without an observation */
+} fin_ci_t;
+
 typedef struct {
     int present;                          /* has episodes */
     uint32_t n;
+    size_t off;                           /* first of its rows in the episode arrays */
     stats_summary_t all[STATS_N_METRICS];
     stats_compare_t cmp[STATS_N_METRICS];
+    fin_ci_t ci[STATS_N_METRICS];
     size_t n_rungs;
     uint32_t rungs[STATS_LADDER_MAX];
     stats_summary_t ladder[STATS_LADDER_MAX][STATS_N_METRICS];
@@ -50,10 +64,20 @@ static int s_cmp_config_f (const void *a, const void *b)
     return (x->idx > y->idx) - (x->idx < y->idx);
 }
 
+/* The bootstrap stream of a group's metric: the study's seed and the
+ * group's place, so that finalize is a function of the stored episodes. */
+static uint64_t s_boot_seed (uint64_t study_seed, int event_idx, int config_idx, int metric)
+{
+    char key[96];
+    snprintf (key, sizeof key, "bootstrap/%d/%d/%d", event_idx, config_idx, metric);
+    return study_seed ^ rng_hash_str (key);
+}
+
 /* Summarises one (event, configuration) group; vals[m] hold its episodes'
- * metric m in episode order. */
+ * metric m in episode order. scratch holds 2 n doubles. */
 static int s_summarise_group (group_t *g, double *const vals[STATS_N_METRICS], size_t n,
-                            const fin_event_t *ev, double tol, double *scratch)
+                            const fin_event_t *ev, int config_idx, uint64_t seed, double tol,
+                            double *scratch)
 {
     memset (g, 0, sizeof *g);
     g->present = 1;
@@ -61,8 +85,19 @@ static int s_summarise_group (group_t *g, double *const vals[STATS_N_METRICS], s
     for (int m = 0; m < STATS_N_METRICS; m++) {
         if (stats_summarise (vals[m], n, scratch, &g->all[m]) != 0)
             return -1;
-        if (ev->has_obs)
+        /* stats_summarise leaves the sorted copy in scratch. */
+        fin_ci_t *ci = &g->ci[m];
+        ci_mean (&g->all[m], &ci->mean_lo, &ci->mean_hi);
+        ci_quantile (scratch, n, 0.05, &ci->p05_lo, &ci->p05_hi);
+        ci_quantile (scratch, n, 0.95, &ci->p95_lo, &ci->p95_hi);
+        ci->strict_share = ci->pragmatic_share = NAN;
+        if (ev->has_obs) {
             stats_compare (&g->all[m], ev->obs[m], &g->cmp[m]);
+            if (ci_hit_shares (vals[m], n, ev->obs[m], s_boot_seed (seed, ev->idx, config_idx, m),
+                               FIN_BOOTSTRAP, scratch + n, &ci->strict_share,
+                               &ci->pragmatic_share) != 0)
+                return -1;
+        }
     }
     g->n_rungs = stats_ladder_rungs ((uint32_t) n, g->rungs);
     for (size_t i = 0; i < g->n_rungs; i++)
@@ -100,11 +135,19 @@ typedef struct {
     PGconn *conn;
     const char *study_id;
     double tol;
+    uint64_t seed;        /* the study's, for the bootstrap streams */
+    char baseline[96];    /* the spec's "baseline" configuration name, "" for the default */
+    int base;             /* position of the baseline configuration in cfs */
     fin_event_t *evs;
     int ne;
     fin_config_t *cfs;
     int nc;
     group_t *groups;
+    /* Every episode of the study, event, configuration and episode order:
+     * its index and metrics (paired differences join groups on the index). */
+    size_t n_rows;
+    int64_t *episode;
+    double *vals[STATS_N_METRICS];
 } fin_t;
 
 static void s_fin_free (fin_t *f)
@@ -112,7 +155,10 @@ static void s_fin_free (fin_t *f)
     free (f->groups);
     free (f->evs);
     free (f->cfs);
-    f->groups = NULL, f->evs = NULL, f->cfs = NULL;
+    free (f->episode);
+    for (int m = 0; m < STATS_N_METRICS; m++)
+        free (f->vals[m]), f->vals[m] = NULL;
+    f->groups = NULL, f->evs = NULL, f->cfs = NULL, f->episode = NULL;
 }
 
 static const group_t *s_group (const fin_t *f, int e, int k)
@@ -128,7 +174,9 @@ static int s_write_summary_rows (const fin_t *f, char *err, size_t err_len)
     int rc = db_copy_begin (&c, f->conn,
                             "COPY resil.summaries (study_id, event_idx, config_idx, metric, n, "
                             "mean, sd, p05, p50, p95, observed, ratio, strict_hit, "
-                            "pragmatic_hit) FROM STDIN",
+                            "pragmatic_hit, mean_lo, mean_hi, p05_lo, p05_hi, p95_lo, p95_hi, "
+                            "ratio_lo, ratio_hi, strict_share, pragmatic_share, bootstrap_n) "
+                            "FROM STDIN",
                             "finalize: resil.summaries", err, err_len);
     if (rc != 0)
         return -1;
@@ -143,16 +191,30 @@ static int s_write_summary_rows (const fin_t *f, char *err, size_t err_len)
                 sbuf_printf (&c.buf, "\t%d\t%d\t%s\t%u", ev->idx, f->cfs[k].idx,
                              stats_metric_name (m), g->n);
                 s_sbuf_summary_cols (&c.buf, &g->all[m]);
+                const fin_ci_t *ci = &g->ci[m];
+                const stats_compare_t *cm = &g->cmp[m];
                 if (ev->has_obs) {
-                    const stats_compare_t *cm = &g->cmp[m];
                     sbuf_printf (&c.buf, "\t");
                     sbuf_double (&c.buf, ev->obs[m]);
                     sbuf_printf (&c.buf, "\t");
                     sbuf_double (&c.buf, cm->has_ratio ? cm->ratio : NAN);
-                    sbuf_printf (&c.buf, "\t%s\t%s\n", db_bool_text (cm->strict_hit),
+                    sbuf_printf (&c.buf, "\t%s\t%s", db_bool_text (cm->strict_hit),
                                  cm->has_ratio ? db_bool_text (cm->pragmatic_hit) : "\\N");
                 } else
-                    sbuf_printf (&c.buf, "\t\\N\t\\N\t\\N\t\\N\n");
+                    sbuf_printf (&c.buf, "\t\\N\t\\N\t\\N\t\\N");
+                double obs = ev->has_obs && cm->has_ratio ? ev->obs[m] : NAN;
+                const double cols[10] = {ci->mean_lo, ci->mean_hi, ci->p05_lo, ci->p05_hi,
+                                         ci->p95_lo, ci->p95_hi, ci->mean_lo / obs,
+                                         ci->mean_hi / obs, ci->strict_share,
+                                         ci->pragmatic_share};
+                for (int j = 0; j < 10; j++) {
+                    sbuf_printf (&c.buf, "\t");
+                    sbuf_double (&c.buf, cols[j]);
+                }
+                if (ev->has_obs)
+                    sbuf_printf (&c.buf, "\t%d\n", FIN_BOOTSTRAP);
+                else
+                    sbuf_printf (&c.buf, "\t\\N\n");
             }
             rc = db_copy_row_done (&c, err, err_len);
             if (rc != 0)
@@ -346,11 +408,14 @@ static int s_write_sensitivity (const fin_t *f, char *err, size_t err_len)
     return rc;
 }
 
+static int s_write_paired (const fin_t *f, char *err, size_t err_len);
+
 /* Writes every computed row; the old ones were deleted by the caller. */
 static int s_write_summaries (const fin_t *f, char *err, size_t err_len)
 {
     if (s_write_summary_rows (f, err, err_len) != 0 || s_write_ladders (f, err, err_len) != 0 ||
-        s_write_stabilisation (f, err, err_len) != 0 || s_write_hit_counts (f, err, err_len) != 0)
+        s_write_stabilisation (f, err, err_len) != 0 || s_write_hit_counts (f, err, err_len) != 0
+        || s_write_paired (f, err, err_len) != 0)
         return -1;
     return s_write_sensitivity (f, err, err_len);
 }
@@ -371,7 +436,7 @@ static int s_read_events_configs (fin_t *f, char *err, size_t err_len)
         rcf = db_exec_params (f->conn,
                               "SELECT config_idx, (params->>'fragility_factor')::float8, "
                               " min (config_idx) OVER (PARTITION BY params - 'name' - "
-                              "'fragility_factor') "
+                              "'fragility_factor'), name "
                               "FROM resil.configs WHERE study_id = $1 ORDER BY config_idx",
                               1, p1, "finalize: reading configurations", err, err_len);
     int rc = -1;
@@ -392,11 +457,25 @@ static int s_read_events_configs (fin_t *f, char *err, size_t err_len)
         for (int m = 0; m < STATS_N_METRICS; m++)
             f->evs[e].obs[m] = s_field_double (re, e, 1 + m);
     }
+    /* The baseline: the spec's, else "reference", else the first. */
+    f->base = 0;
+    int named = -1, reference = -1;
     for (int k = 0; k < nc; k++) {
         f->cfs[k].idx = atoi (PQgetvalue (rcf, k, 0));
         f->cfs[k].f = s_field_double (rcf, k, 1);
         f->cfs[k].family = atoi (PQgetvalue (rcf, k, 2));
+        const char *name = PQgetvalue (rcf, k, 3);
+        if (f->baseline[0] && strcmp (name, f->baseline) == 0)
+            named = k;
+        if (strcmp (name, "reference") == 0 && reference < 0)
+            reference = k;
     }
+    if (f->baseline[0] && named < 0) {
+        err_set (err, err_len, "finalize: the baseline configuration '%s' is not in the study",
+                 f->baseline);
+        goto done;
+    }
+    f->base = named >= 0 ? named : reference >= 0 ? reference : 0;
     rc = 0;
 done:
     PQclear (re);
@@ -425,10 +504,12 @@ static int s_summarise_runs (fin_t *f, const PGresult *r, double *const vals[STA
             ci++;
         if (ei < f->ne && f->evs[ei].idx == e_idx && ci < f->nc && f->cfs[ci].idx == c_idx) {
             double *gv[STATS_N_METRICS] = {vals[0] + i, vals[1] + i, vals[2] + i};
-            if (s_summarise_group (&f->groups[(size_t) ei * f->nc + ci], gv, (size_t) (j - i),
-                                   &f->evs[ei], f->tol, scratch) != 0)
+            group_t *g = &f->groups[(size_t) ei * f->nc + ci];
+            if (s_summarise_group (g, gv, (size_t) (j - i), &f->evs[ei], c_idx, f->seed, f->tol,
+                                   scratch) != 0)
                 return err_fail (err, err_len, "finalize: summarising event %d configuration %d",
                                  e_idx, c_idx);
+            g->off = (size_t) i;
         }
         i = j;
     }
@@ -447,31 +528,103 @@ static int s_finalize_compute (fin_t *f, char *err, size_t err_len)
     if (s_read_events_configs (f, err, err_len) != 0)
         goto done;
     rep = db_exec_params (f->conn,
-                          "SELECT event_idx, config_idx, peak, duration, auc FROM resil.episodes "
+                          "SELECT event_idx, config_idx, peak, duration, auc, episode "
+                          "FROM resil.episodes "
                           "WHERE study_id = $1 ORDER BY event_idx, config_idx, episode",
                           1, p1, "finalize: reading episodes", err, err_len);
     if (!rep)
         goto done;
     int n = PQntuples (rep);
     for (int m = 0; m < STATS_N_METRICS; m++)
-        vals[m] = malloc ((size_t) (n ? n : 1) * sizeof (double));
-    scratch = malloc ((size_t) (n ? n : 1) * sizeof (double));
-    if (!vals[0] || !vals[1] || !vals[2] || !scratch) {
+        vals[m] = f->vals[m] = malloc ((size_t) (n ? n : 1) * sizeof (double));
+    f->episode = malloc ((size_t) (n ? n : 1) * sizeof *f->episode);
+    f->n_rows = (size_t) n;
+    scratch = malloc (2 * (size_t) (n ? n : 1) * sizeof (double));
+    if (!vals[0] || !vals[1] || !vals[2] || !scratch || !f->episode) {
         err_set (err, err_len, "finalize: out of memory for %d episodes", n);
         goto done;
     }
-    for (int i = 0; i < n; i++)
+    for (int i = 0; i < n; i++) {
         for (int m = 0; m < STATS_N_METRICS; m++)
             vals[m][i] = s_field_double (rep, i, 2 + m);
+        f->episode[i] = strtoll (PQgetvalue (rep, i, 5), NULL, 10);
+    }
     rc = s_summarise_runs (f, rep, vals, scratch, err, err_len);
 done:
     PQclear (rep);
-    for (int m = 0; m < STATS_N_METRICS; m++)
-        free (vals[m]);
     free (scratch);
     if (rc != 0)
         s_fin_free (f);
     return rc;
+}
+
+/* resil.paired_differences: each configuration against the baseline, per
+ * event and metric, over the episode indexes both groups have. */
+static int s_write_paired (const fin_t *f, char *err, size_t err_len)
+{
+    size_t cap = 0;
+    for (int e = 0; e < f->ne; e++)
+        for (int k = 0; k < f->nc; k++)
+            if (s_group (f, e, k)->n > cap)
+                cap = s_group (f, e, k)->n;
+    double *x = malloc ((cap ? cap : 1) * sizeof *x), *y = malloc ((cap ? cap : 1) * sizeof *y);
+    if (!x || !y) {
+        free (x);
+        free (y);
+        return err_fail (err, err_len, "finalize: out of memory for paired differences");
+    }
+    db_copy_t c;
+    int rc = db_copy_begin (&c, f->conn,
+                            "COPY resil.paired_differences (study_id, event_idx, config_idx, "
+                            "baseline_idx, metric, n, mean_diff, sd_diff, ci_lo, ci_hi, "
+                            "unpaired_ci_lo, unpaired_ci_hi, excludes_zero) FROM STDIN",
+                            "finalize: resil.paired_differences", err, err_len);
+    for (int e = 0; rc == 0 && e < f->ne; e++) {
+        const group_t *gb = s_group (f, e, f->base);
+        if (!gb->present)
+            continue;
+        for (int k = 0; rc == 0 && k < f->nc; k++) {
+            const group_t *g = s_group (f, e, k);
+            if (k == f->base || !g->present)
+                continue;
+            for (int m = 0; m < STATS_N_METRICS; m++) {
+                /* Merge join on the episode index (both runs ascending). */
+                size_t i = g->off, j = gb->off, ie = g->off + g->n, je = gb->off + gb->n, np = 0;
+                while (i < ie && j < je) {
+                    if (f->episode[i] < f->episode[j])
+                        i++;
+                    else if (f->episode[i] > f->episode[j])
+                        j++;
+                    else {
+                        x[np] = f->vals[m][i++];
+                        y[np++] = f->vals[m][j++];
+                    }
+                }
+                if (np == 0)
+                    continue;
+                ci_paired_t p;
+                ci_paired (x, y, np, &p);
+                sbuf_copy_text (&c.buf, f->study_id);
+                sbuf_printf (&c.buf, "\t%d\t%d\t%d\t%s\t%u\t", f->evs[e].idx, f->cfs[k].idx,
+                             f->cfs[f->base].idx, stats_metric_name (m), p.n);
+                const double cols[6] = {p.mean, p.sd, p.lo, p.hi, p.unpaired_lo, p.unpaired_hi};
+                for (int q = 0; q < 6; q++) {
+                    sbuf_double (&c.buf, cols[q]);
+                    sbuf_printf (&c.buf, "\t");
+                }
+                if (isnan (p.lo))
+                    sbuf_printf (&c.buf, "\\N\n");
+                else
+                    sbuf_printf (&c.buf, "%s\n", db_bool_text (p.lo > 0 || p.hi < 0));
+            }
+            rc = db_copy_row_done (&c, err, err_len);
+        }
+    }
+    free (x);
+    free (y);
+    if (db_copy_end (&c, rc == 0, err, err_len) != 0 || rc != 0)
+        return -1;
+    return 0;
 }
 
 int db_finalize (PGconn *conn, const char *study_id, char *err, size_t err_len)
@@ -494,7 +647,8 @@ int db_finalize (PGconn *conn, const char *study_id, char *err, size_t err_len)
         return -1;
     /* Locking the study row serialises two finalizers of the same study. */
     PGresult *r = db_exec_params (conn,
-                                  "SELECT coalesce ((spec->>'ladder_tolerance')::float8, 0.05) "
+                                  "SELECT coalesce ((spec->>'ladder_tolerance')::float8, 0.05), "
+                                  " seed::text, coalesce (spec->>'baseline', '') "
                                   "FROM resil.studies WHERE study_id = $1 FOR UPDATE",
                                   1, p1, "finalize: reading the study", err, err_len);
     if (!r) {
@@ -508,11 +662,10 @@ int db_finalize (PGconn *conn, const char *study_id, char *err, size_t err_len)
         return -1;
     }
     double tol = strtod (PQgetvalue (r, 0, 0), NULL);
+    fin_t f = {.conn = conn, .study_id = study_id, .tol = tol > 0 ? tol : 0.05,
+               .seed = strtoull (PQgetvalue (r, 0, 1), NULL, 10)};
+    snprintf (f.baseline, sizeof f.baseline, "%s", PQgetvalue (r, 0, 2));
     PQclear (r);
-    if (!(tol > 0))
-        tol = 0.05;
-
-    fin_t f = {.conn = conn, .study_id = study_id, .tol = tol};
     int rc = s_finalize_compute (&f, err, err_len);
     static const char *deletes[] = {
         "DELETE FROM resil.summaries WHERE study_id = $1",
@@ -521,6 +674,7 @@ int db_finalize (PGconn *conn, const char *study_id, char *err, size_t err_len)
         "DELETE FROM resil.hit_counts WHERE study_id = $1",
         "DELETE FROM resil.sensitivity WHERE study_id = $1",
         "DELETE FROM resil.sensitivity_monotone WHERE study_id = $1",
+        "DELETE FROM resil.paired_differences WHERE study_id = $1",
     };
     for (size_t d = 0; rc == 0 && d < sizeof deletes / sizeof deletes[0]; d++)
         rc = db_exec_params_cmd (conn, deletes[d], 1, p1, "finalize: clearing old summaries", err,

@@ -66,10 +66,14 @@ static json_t *s_study_json (const study_t *s, const event_t *events, uint32_t n
                              s->area_source.seed <= (uint64_t) INT64_MAX
                                  ? json_integer ((json_int_t) s->area_source.seed)
                                  : json_string (aseed));
-    return json_pack ("{s:s, s:s, s:o, s:I, s:I, s:o, s:o, s:o, s:f}", "name", s->name, "id",
-                      s->id, "seed", seed, "episodes", (json_int_t) s->episodes,
-                      "unit_episodes", (json_int_t) s->unit_episodes, "area", asrc, "events",
-                      evs, "configs", cfgs, "ladder_tolerance", s->ladder_tolerance);
+    json_t *doc = json_pack ("{s:s, s:s, s:o, s:I, s:I, s:o, s:o, s:o, s:f}", "name", s->name,
+                             "id", s->id, "seed", seed, "episodes", (json_int_t) s->episodes,
+                             "unit_episodes", (json_int_t) s->unit_episodes, "area", asrc,
+                             "events", evs, "configs", cfgs, "ladder_tolerance",
+                             s->ladder_tolerance);
+    if (doc && s->baseline[0])
+        json_object_set_new (doc, "baseline", json_string (s->baseline));
+    return doc;
 }
 
 static char *s_json_text (json_t *j)

@@ -7,6 +7,7 @@
 #include "db_int.h"
 #include "errmsg.h"
 
+#include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -43,12 +44,20 @@ static int s_decimals (const char *metric)
     return strcmp (metric, "duration") == 0 ? 2 : 1;
 }
 
+/* Column col of row as a number at dec decimals; a value that rounds to 0
+ * prints as 0, not -0. */
+static double s_num (const PGresult *r, int row, int col, int dec)
+{
+    double v = strtod (PQgetvalue (r, row, col), NULL);
+    return fabs (v) < 0.5 * pow (10.0, -dec) ? 0.0 : v;
+}
+
 static void s_print_num (FILE *out, const PGresult *r, int row, int col, int w, int dec)
 {
     if (PQgetisnull (r, row, col))
         fprintf (out, " %*s", w, "-");
     else
-        fprintf (out, " %*.*f", w, dec, strtod (PQgetvalue (r, row, col), NULL));
+        fprintf (out, " %*.*f", w, dec, s_num (r, row, col, dec));
 }
 
 static const char *s_yes_no (const PGresult *r, int row, int col)
@@ -58,13 +67,46 @@ static const char *s_yes_no (const PGresult *r, int row, int col)
     return PQgetvalue (r, row, col)[0] == 't' ? "yes" : "no";
 }
 
+/* "[lo, hi]" of columns lo and hi at dec decimals, "-" for an unbounded side. */
+static void s_print_interval (FILE *out, const PGresult *r, int row, int lo, int hi, int w,
+                              int dec)
+{
+    char a[40], b[40], t[96];
+    if (PQgetisnull (r, row, lo))
+        snprintf (a, sizeof a, "-");
+    else
+        snprintf (a, sizeof a, "%.*f", dec, s_num (r, row, lo, dec));
+    if (PQgetisnull (r, row, hi))
+        snprintf (b, sizeof b, "-");
+    else
+        snprintf (b, sizeof b, "%.*f", dec, s_num (r, row, hi, dec));
+    snprintf (t, sizeof t, "[%s, %s]", a, b);
+    fprintf (out, " %*s", w, t);
+}
+
+/* A hit decision with the share of bootstrap resamples that make it:
+ * "yes 0.97"; "-" without an observation. */
+static void s_print_hit (FILE *out, const PGresult *r, int row, int hit, int share, int w)
+{
+    char t[32];
+    if (PQgetisnull (r, row, hit))
+        snprintf (t, sizeof t, "-");
+    else if (PQgetisnull (r, row, share))
+        snprintf (t, sizeof t, "%s", s_yes_no (r, row, hit));
+    else
+        snprintf (t, sizeof t, "%s %.2f", s_yes_no (r, row, hit),
+                  strtod (PQgetvalue (r, row, share), NULL));
+    fprintf (out, " %*s", w, t);
+}
+
 static int s_print_summaries (PGconn *conn, const char *study_id, FILE *out, char *err,
                             size_t err_len)
 {
     PGresult *r = s_query (conn,
-                         "SELECT event, config, metric, n, mean, p05, p95, observed, ratio, "
-                         "strict_hit, pragmatic_hit FROM resil.v_summaries WHERE study_id = $1 "
-                         "ORDER BY event_idx, config_idx, " METRIC_ORDER,
+                         "SELECT event, config, metric, n, mean, mean_lo, mean_hi, p05, p95, "
+                         "observed, ratio, ratio_lo, ratio_hi, strict_hit, strict_share, "
+                         "pragmatic_hit, pragmatic_share FROM resil.v_summaries "
+                         "WHERE study_id = $1 ORDER BY event_idx, config_idx, " METRIC_ORDER,
                          study_id, "reading summaries", err, err_len);
     if (!r)
         return -1;
@@ -75,18 +117,66 @@ static int s_print_summaries (PGconn *conn, const char *study_id, FILE *out, cha
         return -1;
     }
     int we = s_width (r, 0, 5), wc = s_width (r, 1, 13);
-    fprintf (out, "%-*s  %-*s  %-8s %6s %14s %14s %14s %14s %8s %6s %9s\n", we, "event", wc,
-             "configuration", "metric", "n", "mean", "p05", "p95", "observed", "ratio", "strict",
-             "pragmatic");
+    fprintf (out, "intervals are 95 %%: the mean's (t), the ratio's (the mean's over the "
+                  "observed); hits with the share\nof 1000 bootstrap resamples that hit "
+                  "(docs/statistics.md)\n");
+    fprintf (out, "%-*s  %-*s  %-8s %6s %14s %29s %14s %14s %14s %8s %15s %8s %9s\n", we,
+             "event", wc, "configuration", "metric", "n", "mean", "mean 95% CI", "p05", "p95",
+             "observed", "ratio", "ratio 95% CI", "strict", "pragmatic");
     for (int i = 0; i < PQntuples (r); i++) {
         const char *metric = PQgetvalue (r, i, 2);
         int dec = s_decimals (metric);
         fprintf (out, "%-*s  %-*s  %-8s %6s", we, PQgetvalue (r, i, 0), wc, PQgetvalue (r, i, 1),
                  metric, PQgetvalue (r, i, 3));
-        for (int c = 4; c <= 7; c++)
+        s_print_num (out, r, i, 4, 14, dec);
+        s_print_interval (out, r, i, 5, 6, 29, dec);
+        for (int c = 7; c <= 9; c++)
             s_print_num (out, r, i, c, 14, dec);
-        s_print_num (out, r, i, 8, 8, 3);
-        fprintf (out, " %6s %9s\n", s_yes_no (r, i, 9), s_yes_no (r, i, 10));
+        s_print_num (out, r, i, 10, 8, 3);
+        if (PQgetisnull (r, i, 10))
+            fprintf (out, " %15s", "-");
+        else
+            s_print_interval (out, r, i, 11, 12, 15, 3);
+        s_print_hit (out, r, i, 13, 14, 8);
+        s_print_hit (out, r, i, 15, 16, 9);
+        fprintf (out, "\n");
+    }
+    PQclear (r);
+    return 0;
+}
+
+/* Paired differences against the baseline, per event and metric, the
+ * configurations ranked by their mean difference; "*" marks an interval
+ * that excludes 0. */
+static int s_print_paired (PGconn *conn, const char *study_id, FILE *out, char *err,
+                           size_t err_len)
+{
+    PGresult *r = s_query (conn,
+                         "SELECT event, config, baseline, metric, n, mean_diff, ci_lo, ci_hi, "
+                         "unpaired_ci_lo, unpaired_ci_hi, excludes_zero "
+                         "FROM resil.v_paired_differences WHERE study_id = $1 "
+                         "ORDER BY event_idx, " METRIC_ORDER ", mean_diff, config_idx",
+                         study_id, "reading paired differences", err, err_len);
+    if (!r)
+        return -1;
+    if (PQntuples (r) > 0) {
+        int we = s_width (r, 0, 5), wc = s_width (r, 1, 13);
+        fprintf (out, "\npaired differences against the baseline '%s' over common episodes "
+                      "(configuration - baseline, ranked;\n* the paired 95 %% interval "
+                      "excludes 0; the unpaired one is the same samples taken as independent)\n",
+                 PQgetvalue (r, 0, 2));
+        fprintf (out, "%-*s  %-8s %-*s %6s %14s %29s %29s %4s\n", we, "event", "metric", wc,
+                 "configuration", "n", "mean diff", "paired 95% CI", "unpaired 95% CI", "");
+        for (int i = 0; i < PQntuples (r); i++) {
+            int dec = s_decimals (PQgetvalue (r, i, 3));
+            fprintf (out, "%-*s  %-8s %-*s %6s", we, PQgetvalue (r, i, 0), PQgetvalue (r, i, 3),
+                     wc, PQgetvalue (r, i, 1), PQgetvalue (r, i, 4));
+            s_print_num (out, r, i, 5, 14, dec);
+            s_print_interval (out, r, i, 6, 7, 29, dec);
+            s_print_interval (out, r, i, 8, 9, 29, dec);
+            fprintf (out, " %4s\n", !PQgetisnull (r, i, 10) && PQgetvalue (r, i, 10)[0] == 't'
+                                        ? "*" : "");
+        }
     }
     PQclear (r);
     return 0;
@@ -327,6 +417,7 @@ int report_summary (PGconn *conn, const char *study_id, FILE *out, char *err, si
              PQgetvalue (r, 0, 1));
     PQclear (r);
     if (s_print_summaries (conn, study_id, out, err, err_len) != 0 ||
+        s_print_paired (conn, study_id, out, err, err_len) != 0 ||
         s_print_flood (conn, study_id, out, err, err_len) != 0 ||
         s_print_flood_pooled (conn, study_id, out, err, err_len) != 0 ||
         s_print_hits (conn, study_id, out, err, err_len) != 0 ||

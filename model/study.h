@@ -109,6 +109,9 @@ typedef struct {
     config_t *configs;
 
     double ladder_tolerance;  /* default 0.05 */
+    char baseline[96];        /* configuration the paired differences are taken against;
+                                 "" for the default ("reference" if there is one, else
+                                 the first) */
 } study_t;
 
 /* Frees what a study_t holds and zeroes it. */

@@ -193,7 +193,7 @@ static int s_get_int (const json_t *obj, const char *path, const char *key, bool
 
 static const char *const s_root_keys[] = {
     "name", "seed", "episodes", "unit_episodes", "area", "events",
-    "ladder_tolerance", "defaults", "configs", NULL
+    "ladder_tolerance", "defaults", "configs", "baseline", NULL
 };
 static const char *const s_area_keys[] = { "generator", "preset", "seed", NULL };
 static const char *const s_db_area_keys[] = { "generator", "name", NULL };
@@ -1024,6 +1024,19 @@ static int s_parse_document (const json_t *root, study_t *s, char *err, size_t e
 
     if (s_parse_configs (root, &s->configs, &s->n_configs, err, err_len))
         return -1;
+    json_t *base = json_object_get (root, "baseline");
+    if (base) {
+        if (!json_is_string (base) || !json_string_value (base)[0])
+            return err_fail (err, err_len, "baseline: must be the name of a configuration, got %s",
+                             s_describe (base, got, sizeof got));
+        uint32_t k = 0;
+        while (k < s->n_configs && strcmp (s->configs[k].name, json_string_value (base)) != 0)
+            k++;
+        if (k == s->n_configs)
+            return err_fail (err, err_len, "baseline: '%s' is not one of the study's "
+                             "configurations", json_string_value (base));
+        snprintf (s->baseline, sizeof s->baseline, "%s", json_string_value (base));
+    }
     if (spec_check_size (s, s->n_event_names, err, err_len) != 0)
         return -1;
     return spec_study_id (s, s->id, sizeof s->id, err, err_len);
@@ -1213,6 +1226,9 @@ char *spec_canonical_json (const study_t *s, char *err, size_t err_len)
         "events", events,
         "ladder_tolerance", s_real_or_flag (s->ladder_tolerance, &ok),
         "configs", configs);
+    /* Only when given, so that studies without one keep their ids. */
+    if (doc && s->baseline[0])
+        json_object_set_new (doc, "baseline", json_string (s->baseline));
     char *text = NULL;
     if (doc && ok)
         text = json_dumps (doc, JSON_SORT_KEYS | JSON_COMPACT);

@@ -176,7 +176,12 @@ static char *all_summary_rows (void)
         "SELECT 'f', family, config_idx, metric, n_events, fragility_factor, mean_ratio, NULL,"
         " NULL, NULL, NULL, NULL, NULL, NULL FROM resil.sensitivity UNION ALL "
         "SELECT 'm', family, NULL, metric || ':' || coalesce(direction, '-'), NULL, NULL, NULL,"
-        " NULL, NULL, NULL, NULL, NULL, monotone, NULL FROM resil.sensitivity_monotone "
+        " NULL, NULL, NULL, NULL, NULL, monotone, NULL FROM resil.sensitivity_monotone UNION ALL "
+        "SELECT 'i', event_idx, config_idx, metric, bootstrap_n, mean_lo, mean_hi, p05_lo, p05_hi,"
+        " p95_lo, ratio_lo, ratio_hi, strict_share > 0.5, pragmatic_share > 0.5 FROM "
+        "resil.summaries UNION ALL "
+        "SELECT 'p', event_idx, config_idx, metric, n, mean_diff, sd_diff, ci_lo, ci_hi,"
+        " unpaired_ci_lo, unpaired_ci_hi, NULL, excludes_zero, NULL FROM resil.paired_differences "
         "ORDER BY 1, 2, 3, 4, 5");
 }
 
@@ -323,6 +328,111 @@ static void test_finalize_matches_sql (void **state)
                       6);
 }
 
+
+/* The 1-based order statistics (l, u) of the distribution-free 95 %
+ * interval of the q-quantile of n values, by direct summation of the
+ * binomial law (ci_quantile works in logarithms): 0 / n + 1 when there is
+ * none. */
+static void s_order_stats (int n, double q, int *l, int *u)
+{
+    double cdf = 0, pmf = pow (1 - q, n); /* P(B = 0) */
+    *l = 0;
+    *u = n + 1;
+    for (int j = 0; j <= n; j++) {
+        if (cdf <= 0.025)
+            *l = j;
+        if (cdf >= 0.975) {
+            *u = j;
+            return;
+        }
+        cdf += pmf;
+        pmf *= (double) (n - j) / (j + 1) * q / (1 - q);
+    }
+}
+
+/* Intervals and paired differences against SQL recomputations: the t
+ * interval from avg and stddev_samp with t(0.975, 69) = 1.994945 (R's
+ * qt), the order-statistic bounds as the l-th and u-th smallest value,
+ * paired differences from a join on the episode index; the bootstrap
+ * shares are shares and agree with the point decisions where those are
+ * far from the boundary. */
+static void test_intervals_match_sql (void **state)
+{
+    (void) state;
+    char err[512] = "";
+    if (db_finalize (s_conn, STUDY_ID, err, sizeof err) != 0)
+        fail_msg ("db_finalize: %s", err);
+    long bad = tu_query_long (
+        s_ci, SQL_RECOMPUTE
+        " SELECT count (*) FROM (SELECT * FROM r WHERE n = 70) r"
+        " JOIN resil.summaries s USING (event_idx, config_idx, metric)"
+        " WHERE (r.sd > 0 AND (abs (s.mean_lo - (r.mean - 1.994945 * r.sd / sqrt (70)))"
+        "   > 2e-5 * r.sd OR abs (s.mean_hi - (r.mean + 1.994945 * r.sd / sqrt (70))) > 2e-5 * r.sd))"
+        "  OR (r.sd = 0 AND (s.mean_lo <> r.mean OR s.mean_hi <> r.mean))");
+    assert_int_equal (bad, 0);
+    int l05, u05, l95, u95;
+    s_order_stats (70, 0.05, &l05, &u05);
+    s_order_stats (70, 0.95, &l95, &u95);
+    assert_true (l05 == 0 && u05 == 8 && l95 == 63 && u95 == 71); /* by hand, see above */
+    char sql[2048];
+    snprintf (sql, sizeof sql,
+              "WITH v AS (SELECT event_idx, config_idx, 'peak' AS metric, peak AS x FROM "
+              "resil.episodes UNION ALL SELECT event_idx, config_idx, 'duration', duration FROM "
+              "resil.episodes UNION ALL SELECT event_idx, config_idx, 'auc', auc FROM "
+              "resil.episodes), a AS (SELECT event_idx, config_idx, metric, array_agg (x ORDER BY "
+              "x) AS xs FROM v GROUP BY 1, 2, 3) SELECT count (*) FROM a JOIN resil.summaries s "
+              "USING (event_idx, config_idx, metric) WHERE s.p05_lo IS NOT NULL OR s.p95_hi IS "
+              "NOT NULL OR s.p05_hi IS DISTINCT FROM xs[%d] OR s.p95_lo IS DISTINCT FROM xs[%d]",
+              u05, l95);
+    assert_int_equal (tu_query_long (s_ci, sql), 0);
+    /* Ratio bounds are the mean's over the observed value; shares are in
+     * [0, 1], present exactly where there is an observation. */
+    assert_int_equal (tu_query_long (s_ci, "SELECT count (*) FROM resil.summaries WHERE "
+                                           "ratio IS NOT NULL AND (abs (ratio_lo - mean_lo / "
+                                           "observed) > 1e-12 * abs (ratio_lo) OR abs (ratio_hi - "
+                                           "mean_hi / observed) > 1e-12 * abs (ratio_hi))"),
+                      0);
+    assert_int_equal (tu_query_long (s_ci, "SELECT count (*) FROM resil.summaries WHERE "
+                                           "(observed IS NULL) <> (strict_share IS NULL) OR "
+                                           "strict_share < 0 OR strict_share > 1 OR "
+                                           "pragmatic_share < 0 OR pragmatic_share > 1 OR "
+                                           "(ratio IS NULL) <> (pragmatic_share IS NULL) OR "
+                                           "(observed IS NOT NULL AND bootstrap_n <> 1000)"),
+                      0);
+    assert_int_equal (tu_query_long (s_ci, "SELECT count (*) FROM resil.summaries WHERE "
+                                           "ratio BETWEEN 0.7 AND 1.4 AND ratio_lo > 0.5 AND "
+                                           "ratio_hi < 2 AND pragmatic_share < 0.9"),
+                      0);
+    /* Paired differences against the reference (config 0), joined on the
+     * episode index. */
+    assert_int_equal (tu_query_long (s_ci, "SELECT count (*) FROM resil.paired_differences"),
+                      3 * 3 * 3);
+    bad = tu_query_long (
+        s_ci,
+        "WITH v AS (SELECT e.event_idx, e.config_idx, m.metric, (CASE m.metric WHEN 'peak' THEN "
+        " e.peak - b.peak WHEN 'duration' THEN e.duration - b.duration ELSE e.auc - b.auc END) AS d"
+        " FROM resil.episodes e JOIN resil.episodes b ON b.event_idx = e.event_idx AND"
+        " b.episode = e.episode AND b.config_idx = 0 AND e.config_idx <> 0,"
+        " (VALUES ('peak'), ('duration'), ('auc')) m (metric)),"
+        " r AS (SELECT event_idx, config_idx, metric, count (*) AS n, avg (d) AS mean,"
+        " stddev_samp (d) AS sd FROM v GROUP BY 1, 2, 3)"
+        " SELECT count (*) FROM r FULL JOIN resil.paired_differences p USING (event_idx,"
+        " config_idx, metric) WHERE p.n IS NULL OR r.n IS NULL OR p.n <> r.n OR p.baseline_idx <> 0"
+        " OR NOT " CLOSE ("p.mean_diff", "r.mean")
+        " OR (r.sd > 0 AND abs (p.ci_hi - p.ci_lo - 2 * 1.994945 * r.sd / sqrt (r.n)) > 4e-5 * r.sd)"
+        " OR (r.sd = 0 AND p.ci_lo <> p.ci_hi)"
+        " OR p.excludes_zero IS DISTINCT FROM (p.ci_lo > 0 OR p.ci_hi < 0)");
+    assert_int_equal (bad, 0);
+    /* The mean difference is the difference of the summaries' means. */
+    assert_int_equal (tu_query_long (s_ci, "SELECT count (*) FROM resil.paired_differences p "
+                                           "JOIN resil.summaries a USING (event_idx, config_idx, "
+                                           "metric) JOIN resil.summaries b ON b.event_idx = "
+                                           "p.event_idx AND b.config_idx = 0 AND b.metric = "
+                                           "p.metric WHERE NOT " CLOSE ("p.mean_diff",
+                                                                        "a.mean - b.mean")),
+                      0);
+}
+
 static void test_finalize_again_identical (void **state)
 {
     (void) state;
@@ -353,6 +463,7 @@ int main (void)
     tu_base_conninfo ();
     const struct CMUnitTest tests[] = {
         cmocka_unit_test (test_finalize_matches_sql),
+        cmocka_unit_test (test_intervals_match_sql),
         cmocka_unit_test (test_finalize_again_identical),
         cmocka_unit_test (test_finalize_unknown_study),
     };
