@@ -372,6 +372,24 @@ static void test_every_field_set (void **state)
     study_clear (&s);
 }
 
+/* A baseline is kept and makes another study (id); without it the id is
+ * what it always was. */
+static void test_baseline (void **state)
+{
+    (void) state;
+    study_t a, b;
+    char err[1024];
+    assert_int_equal (parse_fmt (&a, err, sizeof err, "%s", s_base), 0);
+    assert_int_equal (parse_fmt (&b, err, sizeof err, HEAD ",\"baseline\":\"reference\","
+                                                          "\"configs\":[{\"name\":\"reference\"}]}"),
+                      0);
+    assert_string_equal (a.baseline, "");
+    assert_string_equal (b.baseline, "reference");
+    assert_string_not_equal (a.id, b.id);
+    study_clear (&a);
+    study_clear (&b);
+}
+
 static void test_sweep_expansion (void **state)
 {
     (void) state;
@@ -639,6 +657,11 @@ static void test_errors_root (void **state)
     expect_root_error ("ladder_tolerance", "null",
         "ladder_tolerance: must be a number strictly between 0 and 1, got null");
     expect_root_error ("defaults", "[]", "defaults: must be an object, got []");
+    expect_root_error ("baseline", "\"nope\"",
+                       "baseline: 'nope' is not one of the study's configurations");
+    expect_root_error ("baseline", "3", "baseline: must be the name of a configuration, got 3");
+    expect_root_error ("baseline", "\"\"",
+                       "baseline: must be the name of a configuration, got \"\"");
 }
 
 static void test_errors_area (void **state)
@@ -1127,6 +1150,7 @@ int main (void)
         cmocka_unit_test (test_defaults_applied),
         cmocka_unit_test (test_defaults_block_and_partial_fragility),
         cmocka_unit_test (test_every_field_set),
+        cmocka_unit_test (test_baseline),
         cmocka_unit_test (test_sweep_expansion),
         cmocka_unit_test (test_sweep_kinds),
         cmocka_unit_test (test_config_limit),
