@@ -27,6 +27,7 @@
 #include "queue_cmd.h"
 #include "log.h"
 #include "report.h"
+#include "findings.h"
 #include "spec.h"
 #include "status.h"
 #include "synth_cmd.h"
@@ -49,6 +50,7 @@ static void s_usage (FILE *out)
     fprintf (out,
              "usage: resil run [options] STUDY.json\n"
              "       resil report [--db CONNINFO] [--data DIR] STUDY.json\n"
+             "       resil findings [--db CONNINFO] [--data DIR] STUDY.json  (docs/findings.md)\n"
              "       resil import opendss|swmm|weather|outages|survey ... (resil import --help)\n"
              "       resil synth outages --out DIR [--preset P] [--seed N] ... (resil synth --help)\n"
              "       resil export opendss --area NAME [--db CONNINFO] DIR  (an area as OpenDSS)\n"
@@ -382,6 +384,29 @@ static int s_cmd_report (int argc, char **argv)
     return rc;
 }
 
+/* resil findings: the paper's findings of a finalized study, as Markdown. */
+static int s_cmd_findings (int argc, char **argv)
+{
+    const char *db, *data;
+    int opt = cli_db_options (argc, argv, 1, s_usage, &db, &data);
+    if (opt >= 0)
+        return opt;
+    study_t study = {0};
+    char conninfo[4096], err[1024];
+    int rc = s_load_study (argv[argc - 1], db, data, &study, conninfo, sizeof conninfo);
+    if (rc != EXIT_OK)
+        return rc;
+    PGconn *conn = db_connect (conninfo, err, sizeof err);
+    if (!conn || findings_markdown (conn, study.id, stdout, err, sizeof err) != 0) {
+        fprintf (stderr, "resil findings: %s\n", err);
+        rc = EXIT_DB;
+    }
+    if (conn)
+        PQfinish (conn);
+    study_clear (&study);
+    return rc;
+}
+
 int main (int argc, char **argv)
 {
     log_init ("resil", RLOG_INFO);
@@ -401,6 +426,8 @@ int main (int argc, char **argv)
         return s_cmd_run (argc - 1, argv + 1);
     if (!strcmp (argv[1], "report"))
         return s_cmd_report (argc - 1, argv + 1);
+    if (!strcmp (argv[1], "findings"))
+        return s_cmd_findings (argc - 1, argv + 1);
     if (!strcmp (argv[1], "import"))
         return cmd_import (argc - 1, argv + 1);
     if (!strcmp (argv[1], "synth"))
