@@ -24,6 +24,7 @@
 #include "compile.h"
 #include "db.h"
 #include "lease.h"
+#include "stopper.h"
 #include "log.h"
 #include "prom.h"
 #include "queue.h"
@@ -104,6 +105,7 @@ typedef struct {
     char hash_hex[65];
 
     lease_t *book;
+    stopper_t *stopper;       /* adaptive stopping; NULL when the study has none */
     uint64_t planned_episodes;
 
     peer_t **peers;
@@ -363,6 +365,22 @@ static int s_store_and_plan (broker_t *self, PGconn *conn)
         log_error ("database error", "reason=\"%s\"", err);
         return 2;
     }
+    if (s->stopping.on) {
+        /* Its own connection: the planning one closes after planning. */
+        PGconn *sc = s_db_connect (self->args->db_conninfo);
+        if (!sc)
+            return 2;
+        self->stopper = stopper_new (s, self->n_events, self->book, sc, err, sizeof err);
+        if (!self->stopper) {
+            s_unquote (err);
+            log_error ("database error", "reason=\"%s\"", err);
+            return 2;
+        }
+        log_info ("adaptive stopping planned",
+                  "min=%u max=%u rel_half_width=%g cells_stopped=%u",
+                  s->stopping.min, s->stopping.max, s->stopping.rel_half_width,
+                  stopper_stopped (self->stopper));
+    }
     self->planned_episodes = lease_total_episodes (self->book);
     if (plan.stored > 0)
         self->peers_in_doubt = true;
@@ -426,6 +444,7 @@ static int s_broker_prepare (broker_t *self, const char *json)
 /* Frees the study being run, if any, and everything planned for it. */
 static void s_job_clear (broker_t *self)
 {
+    stopper_destroy (&self->stopper);
     lease_destroy (&self->book);
     free (self->blob);
     self->blob = NULL;
@@ -627,6 +646,15 @@ static void s_on_ack (broker_t *self, peer_t *peer, const Resil__Ack *a)
         const lease_unit_t *u = lease_get (self->book, a->unit_id);
         self->n.acked_units++;
         self->n.acked_episodes += u ? u->episode_count : 0;
+        if (self->stopper && u) {
+            lease_unit_t done = *u;
+            char err[1024] = "";
+            if (stopper_on_done (self->stopper, &done, err, sizeof err) != 0) {
+                s_unquote (err);
+                log_error ("adaptive stopping", "reason=\"%s\"", err);
+            }
+            self->planned_episodes = lease_total_episodes (self->book);
+        }
     }
     if (r == 0)
         log_info ("duplicate ack ignored", "unit=%" PRIu64, a->unit_id);

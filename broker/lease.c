@@ -25,7 +25,8 @@ struct lease_t {
     int64_t lease_ms;
     uint32_t n_configs, episodes, per;
     uint64_t units_per_pair, n_units;
-    uint64_t *done;           /* bit per unit index: done or skipped */
+    uint64_t *done;           /* bit per unit index: done, skipped or held */
+    uint64_t *held;           /* bit per unit index: held back (lease_hold); NULL until then */
     uint64_t n_skipped, skipped_episodes;
     uint64_t n_done, done_episodes;
     uint64_t next_fresh;      /* index of the next never-issued unit */
@@ -68,6 +69,7 @@ void lease_destroy (lease_t **self_p)
         return;
     lease_t *self = *self_p;
     free (self->done);
+    free (self->held);
     free (self->act);
     free (self->requeue);
     free (self);
@@ -121,6 +123,69 @@ uint64_t lease_skip_stored (lease_t *self, uint32_t event, uint32_t config, uint
         s_set_bit (self, i);
         self->n_skipped++;
         self->skipped_episodes += u.episode_count;
+        n++;
+    }
+    return n;
+}
+
+/* The unit range [k_lo, k_end) of pair's units whose first episode is at
+ * or after from (k_lo) and before to (k_end); 0 when the pair is out of range. */
+static int s_units_from (const lease_t *self, uint32_t event, uint32_t config, uint32_t from,
+                         uint32_t to, uint64_t *pair, uint64_t *k_lo, uint64_t *k_end)
+{
+    uint64_t n_pairs = self->n_units / self->units_per_pair;
+    *pair = (uint64_t) event * self->n_configs + config;
+    if (config >= self->n_configs || *pair >= n_pairs)
+        return 0;
+    *k_lo = ((uint64_t) from + self->per - 1) / self->per;
+    *k_end = ((uint64_t) to + self->per - 1) / self->per;
+    if (*k_end > self->units_per_pair)
+        *k_end = self->units_per_pair;
+    return *k_lo < *k_end;
+}
+
+uint64_t lease_hold (lease_t *self, uint32_t event, uint32_t config, uint32_t from)
+{
+    uint64_t pair, k_lo, k_end, n = 0;
+    if (!self || !s_units_from (self, event, config, from, self->episodes, &pair, &k_lo, &k_end))
+        return 0;
+    if (!self->held) {
+        self->held = calloc ((size_t) ((self->n_units + 63) / 64), sizeof *self->held);
+        if (!self->held)
+            return 0;
+    }
+    for (uint64_t k = k_lo; k < k_end; k++) {
+        uint64_t i = pair * self->units_per_pair + k;
+        if (s_bit (self, i))
+            continue; /* done, stored or held already */
+        lease_unit_t u;
+        s_shape (self, i, &u);
+        s_set_bit (self, i);
+        self->held[i / 64] |= (uint64_t) 1 << (i % 64);
+        self->n_skipped++;
+        self->skipped_episodes += u.episode_count;
+        n++;
+    }
+    return n;
+}
+
+uint64_t lease_release (lease_t *self, uint32_t event, uint32_t config, uint32_t to)
+{
+    uint64_t pair, k_lo, k_end, n = 0;
+    if (!self || !self->held || !s_units_from (self, event, config, 0, to, &pair, &k_lo, &k_end))
+        return 0;
+    for (uint64_t k = k_lo; k < k_end; k++) {
+        uint64_t i = pair * self->units_per_pair + k, bit = (uint64_t) 1 << (i % 64);
+        if (!(self->held[i / 64] & bit))
+            continue;
+        lease_unit_t u;
+        s_shape (self, i, &u);
+        self->held[i / 64] &= ~bit;
+        self->done[i / 64] &= ~bit;
+        self->n_skipped--;
+        self->skipped_episodes -= u.episode_count;
+        if (i < self->next_fresh)
+            self->next_fresh = i;
         n++;
     }
     return n;
@@ -247,7 +312,15 @@ static const lease_unit_t *s_next_fresh (lease_t *self, const char *holder, int 
         return NULL;
     if (VEC_RESERVE (self->act, self->cap_act, self->n_act + 1) != 0)
         return NULL;
-    lease_unit_t *u = &self->act[self->n_act++];
+    /* In id order: fresh units go out in id order, except that a released
+     * unit (lease_release) can come after higher ids; insert it in place. */
+    size_t at = self->n_act;
+    while (at > 0 && self->act[at - 1].id > i + 1)
+        at--;
+    if (at < self->n_act)
+        memmove (&self->act[at + 1], &self->act[at], (self->n_act - at) * sizeof *self->act);
+    self->n_act++;
+    lease_unit_t *u = &self->act[at];
     memset (u, 0, sizeof *u);
     s_shape (self, i, u);
     self->next_fresh = i + 1;

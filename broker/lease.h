@@ -74,6 +74,18 @@ void lease_destroy (lease_t **self_p);
 uint64_t lease_skip_stored (lease_t *self, uint32_t event, uint32_t config, uint32_t first,
                             uint32_t last);
 
+/* Adaptive stopping (docs/broker.md): the units of (event, config) whose
+ * first episode is at or after `from` are held back - not issued, and not
+ * counted in lease_total - until lease_release lets them go. Units done,
+ * stored or held already are left as they are. Returns the units newly
+ * held. A pair that stops for good simply stays held. */
+uint64_t lease_hold (lease_t *self, uint32_t event, uint32_t config, uint32_t from);
+
+/* Lets go the held units of (event, config) whose first episode is before
+ * `to`: they are queued again (issued in id order among the fresh ones).
+ * Returns how many. */
+uint64_t lease_release (lease_t *self, uint32_t event, uint32_t config, uint32_t to);
+
 /* Issues the next unit to `holder` with deadline now_ms + lease_ms, its
  * results going to `sink` (-1 for none counted): reissued units first (one
  * last held by someone else if there is one), then fresh units in id

@@ -66,6 +66,12 @@ typedef int (*db_episode_run_fn) (void *arg, uint32_t event, uint32_t config, ui
 int db_stored_episode_runs (PGconn *conn, const char *study_id, db_episode_run_fn fn,
                             void *arg, char *err, size_t err_len);
 
+/* The peak, duration and AUC of the first n episodes (episode < n, in
+ * episode order) of (event, config) of a stored study, into vals[0..2]
+ * (room for n each); *got is how many are stored. 0 / -1. */
+int db_first_episodes (PGconn *conn, const char *study_id, uint32_t event, uint32_t config,
+                       uint32_t n, double *vals[3], uint32_t *got, char *err, size_t err_len);
+
 /* ---- Collector additions --------------------------------------------- */
 
 #include "resil.pb-c.h"

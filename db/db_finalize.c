@@ -17,6 +17,7 @@
 #include "stats.h"
 
 #include <math.h>
+#include <stdbool.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -137,6 +138,9 @@ typedef struct {
     double tol;
     uint64_t seed;        /* the study's, for the bootstrap streams */
     char baseline[96];    /* the spec's "baseline" configuration name, "" for the default */
+    double stop_target;   /* the spec's stopping.rel_half_width; 0 without stopping */
+    unsigned stop_mask;   /* its metrics, bit per metric */
+    uint32_t stop_max;
     int base;             /* position of the baseline configuration in cfs */
     fin_event_t *evs;
     int ne;
@@ -410,12 +414,45 @@ static int s_write_sensitivity (const fin_t *f, char *err, size_t err_len)
 
 static int s_write_paired (const fin_t *f, char *err, size_t err_len);
 
+/* resil.stopping: for a study that stops adaptively, each cell's episodes
+ * and why it stopped, by the broker's rule (ci_precise_enough). */
+static int s_write_stopping (const fin_t *f, char *err, size_t err_len)
+{
+    if (!(f->stop_target > 0))
+        return 0;
+    db_copy_t c;
+    if (db_copy_begin (&c, f->conn,
+                       "COPY resil.stopping (study_id, event_idx, config_idx, n, reason, "
+                       "rel_half_width, target) FROM STDIN",
+                       "finalize: resil.stopping", err, err_len) != 0)
+        return -1;
+    for (int e = 0; e < f->ne; e++)
+        for (int k = 0; k < f->nc; k++) {
+            const group_t *g = s_group (f, e, k);
+            if (!g->present)
+                continue;
+            double worst = 0;
+            for (int m = 0; m < STATS_N_METRICS; m++)
+                if (f->stop_mask & (1u << m)) {
+                    double h = ci_rel_half_width (&g->all[m]);
+                    worst = h > worst ? h : worst;
+                }
+            bool met = ci_precise_enough (g->all, f->stop_mask, f->stop_target);
+            const char *why = met ? "precision" : g->n >= f->stop_max ? "max" : "incomplete";
+            sbuf_copy_text (&c.buf, f->study_id);
+            sbuf_printf (&c.buf, "\t%d\t%d\t%u\t%s\t", f->evs[e].idx, f->cfs[k].idx, g->n, why);
+            sbuf_double (&c.buf, isfinite (worst) ? worst : NAN);
+            sbuf_printf (&c.buf, "\t%.17g\n", f->stop_target);
+        }
+    return db_copy_end (&c, 1, err, err_len);
+}
+
 /* Writes every computed row; the old ones were deleted by the caller. */
 static int s_write_summaries (const fin_t *f, char *err, size_t err_len)
 {
     if (s_write_summary_rows (f, err, err_len) != 0 || s_write_ladders (f, err, err_len) != 0 ||
         s_write_stabilisation (f, err, err_len) != 0 || s_write_hit_counts (f, err, err_len) != 0
-        || s_write_paired (f, err, err_len) != 0)
+        || s_write_paired (f, err, err_len) != 0 || s_write_stopping (f, err, err_len) != 0)
         return -1;
     return s_write_sensitivity (f, err, err_len);
 }
@@ -648,7 +685,12 @@ int db_finalize (PGconn *conn, const char *study_id, char *err, size_t err_len)
     /* Locking the study row serialises two finalizers of the same study. */
     PGresult *r = db_exec_params (conn,
                                   "SELECT coalesce ((spec->>'ladder_tolerance')::float8, 0.05), "
-                                  " seed::text, coalesce (spec->>'baseline', '') "
+                                  " seed::text, coalesce (spec->>'baseline', ''), "
+                                  " coalesce ((spec->'stopping'->>'rel_half_width')::float8, 0), "
+                                  " coalesce ((SELECT sum (CASE m WHEN 'peak' THEN 1 WHEN "
+                                  "  'duration' THEN 2 ELSE 4 END) FROM jsonb_array_elements_text "
+                                  "  (spec->'stopping'->'metrics') m), 0), "
+                                  " coalesce ((spec->'stopping'->>'max')::int, 0) "
                                   "FROM resil.studies WHERE study_id = $1 FOR UPDATE",
                                   1, p1, "finalize: reading the study", err, err_len);
     if (!r) {
@@ -665,6 +707,9 @@ int db_finalize (PGconn *conn, const char *study_id, char *err, size_t err_len)
     fin_t f = {.conn = conn, .study_id = study_id, .tol = tol > 0 ? tol : 0.05,
                .seed = strtoull (PQgetvalue (r, 0, 1), NULL, 10)};
     snprintf (f.baseline, sizeof f.baseline, "%s", PQgetvalue (r, 0, 2));
+    f.stop_target = strtod (PQgetvalue (r, 0, 3), NULL);
+    f.stop_mask = (unsigned) atoi (PQgetvalue (r, 0, 4));
+    f.stop_max = (uint32_t) strtoul (PQgetvalue (r, 0, 5), NULL, 10);
     PQclear (r);
     int rc = s_finalize_compute (&f, err, err_len);
     static const char *deletes[] = {
@@ -675,6 +720,7 @@ int db_finalize (PGconn *conn, const char *study_id, char *err, size_t err_len)
         "DELETE FROM resil.sensitivity WHERE study_id = $1",
         "DELETE FROM resil.sensitivity_monotone WHERE study_id = $1",
         "DELETE FROM resil.paired_differences WHERE study_id = $1",
+        "DELETE FROM resil.stopping WHERE study_id = $1",
     };
     for (size_t d = 0; rc == 0 && d < sizeof deletes / sizeof deletes[0]; d++)
         rc = db_exec_params_cmd (conn, deletes[d], 1, p1, "finalize: clearing old summaries", err,

@@ -73,6 +73,18 @@ static json_t *s_study_json (const study_t *s, const event_t *events, uint32_t n
                              s->ladder_tolerance);
     if (doc && s->baseline[0])
         json_object_set_new (doc, "baseline", json_string (s->baseline));
+    if (doc && s->stopping.on) {
+        json_t *ms = json_array ();
+        static const char *names[3] = {"peak", "duration", "auc"};
+        for (int m = 0; m < 3; m++)
+            if (s->stopping.metrics & (1u << m))
+                json_array_append_new (ms, json_string (names[m]));
+        json_object_set_new (doc, "stopping",
+                             json_pack ("{s:f, s:o, s:I, s:I}", "rel_half_width",
+                                        s->stopping.rel_half_width, "metrics", ms, "min",
+                                        (json_int_t) s->stopping.min, "max",
+                                        (json_int_t) s->stopping.max));
+    }
     return doc;
 }
 

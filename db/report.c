@@ -393,6 +393,35 @@ static int s_print_sensitivity (PGconn *conn, const char *study_id, FILE *out, c
     return 0;
 }
 
+/* Adaptive stopping: per cell the episodes used and why it stopped. */
+static int s_print_stopping (PGconn *conn, const char *study_id, FILE *out, char *err,
+                             size_t err_len)
+{
+    PGresult *r = s_query (conn,
+                         "SELECT event, config, n, reason, rel_half_width, target "
+                         "FROM resil.v_stopping WHERE study_id = $1 "
+                         "ORDER BY event_idx, config_idx",
+                         study_id, "reading adaptive stopping", err, err_len);
+    if (!r)
+        return -1;
+    if (PQntuples (r) > 0) {
+        int we = s_width (r, 0, 5), wc = s_width (r, 1, 13);
+        fprintf (out, "\nadaptive stopping: episodes each cell used and why it stopped (target: "
+                      "95 %% interval half-width <= %.3f of the mean)\n",
+                 strtod (PQgetvalue (r, 0, 5), NULL));
+        fprintf (out, "%-*s  %-*s  %8s %-10s %14s\n", we, "event", wc, "configuration",
+                 "episodes", "reason", "rel_half_width");
+        for (int i = 0; i < PQntuples (r); i++) {
+            fprintf (out, "%-*s  %-*s  %8s %-10s", we, PQgetvalue (r, i, 0), wc,
+                     PQgetvalue (r, i, 1), PQgetvalue (r, i, 2), PQgetvalue (r, i, 3));
+            s_print_num (out, r, i, 4, 14, 4);
+            fprintf (out, "\n");
+        }
+    }
+    PQclear (r);
+    return 0;
+}
+
 int report_summary (PGconn *conn, const char *study_id, FILE *out, char *err, size_t err_len)
 {
     if (!conn || !study_id || !out) {
@@ -418,6 +447,7 @@ int report_summary (PGconn *conn, const char *study_id, FILE *out, char *err, si
     PQclear (r);
     if (s_print_summaries (conn, study_id, out, err, err_len) != 0 ||
         s_print_paired (conn, study_id, out, err, err_len) != 0 ||
+        s_print_stopping (conn, study_id, out, err, err_len) != 0 ||
         s_print_flood (conn, study_id, out, err, err_len) != 0 ||
         s_print_flood_pooled (conn, study_id, out, err, err_len) != 0 ||
         s_print_hits (conn, study_id, out, err, err_len) != 0 ||

@@ -214,3 +214,30 @@ int ci_paired (const double *x, const double *base, size_t n, ci_paired_t *out)
         out->unpaired_lo = out->unpaired_hi = mx - mb;
     return 0;
 }
+
+double ci_rel_half_width (const stats_summary_t *s)
+{
+    if (!s || s->n < 2 || !isfinite (s->sd))
+        return INFINITY;
+    if (s->sd == 0)
+        return 0;
+    if (s->mean == 0)
+        return INFINITY;
+    return ci_t975 ((double) (s->n - 1)) * s->sd / sqrt ((double) s->n) / fabs (s->mean);
+}
+
+bool ci_precise_enough (const stats_summary_t s[STATS_N_METRICS], unsigned mask, double target)
+{
+    for (int m = 0; m < STATS_N_METRICS; m++)
+        if ((mask & (1u << m)) && !(ci_rel_half_width (&s[m]) <= target))
+            return false;
+    return true;
+}
+
+uint32_t ci_next_rung (uint32_t n, uint32_t min, uint32_t max)
+{
+    if (n < min)
+        return min < max ? min : max;
+    uint64_t next = 2 * (uint64_t) n;
+    return next >= max ? max : (uint32_t) next;
+}

@@ -15,6 +15,7 @@
 
 #include "stats.h"
 
+#include <stdbool.h>
 #include <stddef.h>
 #include <stdint.h>
 
@@ -57,5 +58,19 @@ typedef struct {
  * when the differences vary (a constant difference has lo == hi). 0, or -1
  * for NULL arguments. */
 int ci_paired (const double *x, const double *base, size_t n, ci_paired_t *out);
+
+/* Adaptive stopping (study.h stopping_t): the relative half-width of the
+ * 95 % t interval of the mean of s, t(0.975, n-1) sd / sqrt(n) / |mean|: 0
+ * when every value is equal, infinite when the mean is 0 but the values
+ * vary, or n < 2. */
+double ci_rel_half_width (const stats_summary_t *s);
+
+/* Whether the cell whose first n episodes summarise to s[STATS_N_METRICS]
+ * meets the target for every metric in mask (bit m for metric m). */
+bool ci_precise_enough (const stats_summary_t s[STATS_N_METRICS], unsigned mask, double target);
+
+/* The rung after n of a cell stopping from min up to max: 2 n, or max when
+ * that reaches it; max when n is already max. */
+uint32_t ci_next_rung (uint32_t n, uint32_t min, uint32_t max);
 
 #endif

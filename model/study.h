@@ -94,6 +94,18 @@ typedef struct {
     char name[64];      /* database only: resil.areas.name */
 } area_source_t;
 
+/* Adaptive stopping (spec field "stopping", docs/study-spec.md): the broker
+ * issues a cell's episodes rung by rung (min, 2 min, 4 min, ..., max) and
+ * stops the cell at the first rung where the 95 % interval of the mean of
+ * every listed metric, over the first n episodes in episode order, has a
+ * half-width of at most rel_half_width of the mean. */
+typedef struct {
+    bool on;
+    double rel_half_width;
+    uint8_t metrics;          /* bit per STATS_* metric: 1 peak, 2 duration, 4 auc */
+    uint32_t min, max;        /* max is the study's episodes */
+} stopping_t;
+
 typedef struct {
     char name[96];
     char id[128];             /* name + "-" + 12 hex of the spec's hash */
@@ -109,6 +121,7 @@ typedef struct {
     config_t *configs;
 
     double ladder_tolerance;  /* default 0.05 */
+    stopping_t stopping;      /* off unless the spec asks for it */
     char baseline[96];        /* configuration the paired differences are taken against;
                                  "" for the default ("reference" if there is one, else
                                  the first) */

@@ -193,8 +193,9 @@ static int s_get_int (const json_t *obj, const char *path, const char *key, bool
 
 static const char *const s_root_keys[] = {
     "name", "seed", "episodes", "unit_episodes", "area", "events",
-    "ladder_tolerance", "defaults", "configs", "baseline", NULL
+    "ladder_tolerance", "defaults", "configs", "baseline", "stopping", NULL
 };
+static const char *const s_stopping_keys[] = {"rel_half_width", "metrics", "min", "max", NULL};
 static const char *const s_area_keys[] = { "generator", "preset", "seed", NULL };
 static const char *const s_db_area_keys[] = { "generator", "name", NULL };
 static const char *const s_presets[] = { "tiny", "city", NULL };
@@ -848,6 +849,68 @@ static int s_parse_defaults (const json_t *root, leafset_t *defaults, char *err,
     return s_read_config (d, "defaults", true, defaults, err, err_len) ? -1 : 0;
 }
 
+/* "stopping": {"rel_half_width": x, "metrics": [...], "min": n, "max": N}.
+ * max is the study's episodes (given or not); min a multiple of
+ * unit_episodes, so that every rung ends on a unit boundary. */
+static int s_parse_stopping (const json_t *root, study_t *s, char *err, size_t err_len)
+{
+    json_t *st = json_object_get (root, "stopping");
+    char got[96];
+    if (!st)
+        return 0;
+    if (!json_is_object (st))
+        return err_fail (err, err_len, "stopping: must be an object, got %s",
+                         s_describe (st, got, sizeof got));
+    if (s_check_keys (st, "stopping", s_stopping_keys, err, err_len) != 0)
+        return -1;
+    stopping_t *p = &s->stopping;
+    json_t *h = json_object_get (st, "rel_half_width");
+    if (!h)
+        return err_fail (err, err_len, "stopping.rel_half_width: missing");
+    if (!json_is_number (h) || !(json_number_value (h) > 0) || !(json_number_value (h) < 1))
+        return err_fail (err, err_len, "stopping.rel_half_width: must be a number strictly "
+                         "between 0 and 1, got %s", s_describe (h, got, sizeof got));
+    p->rel_half_width = json_number_value (h);
+    json_t *ms = json_object_get (st, "metrics");
+    p->metrics = 0;
+    if (!ms)
+        p->metrics = 1u << 2; /* auc */
+    else if (!json_is_array (ms) || json_array_size (ms) == 0)
+        return err_fail (err, err_len, "stopping.metrics: must be a non-empty list of peak, "
+                         "duration, auc, got %s", s_describe (ms, got, sizeof got));
+    else
+        for (size_t i = 0; i < json_array_size (ms); i++) {
+            const json_t *m = json_array_get (ms, i);
+            const char *name = json_is_string (m) ? json_string_value (m) : "";
+            int bit = !strcmp (name, "peak") ? 0 : !strcmp (name, "duration") ? 1
+                                              : !strcmp (name, "auc") ? 2 : -1;
+            if (bit < 0)
+                return err_fail (err, err_len, "stopping.metrics[%zu]: must be peak, duration "
+                                 "or auc, got %s", i, s_describe (m, got, sizeof got));
+            p->metrics |= (uint8_t) (1u << bit);
+        }
+    json_int_t v = 0;
+    if (s_get_int (st, "stopping", "max", false, 1, EPISODES_MAX, "an integer in 1..1000000",
+                   &v, err, err_len))
+        return -1;
+    if (json_object_get (st, "max") && (uint32_t) v != s->episodes)
+        return err_fail (err, err_len, "stopping.max: must equal episodes (%u), the most a "
+                         "cell runs, got %lld", s->episodes, (long long) v);
+    p->max = s->episodes;
+    if (s_get_int (st, "stopping", "min", true, 2, EPISODES_MAX, "an integer >= 2", &v, err,
+                   err_len))
+        return -1;
+    p->min = (uint32_t) v;
+    if (p->min > p->max)
+        return err_fail (err, err_len, "stopping.min: %u is more than the %u episodes of a "
+                         "cell", p->min, p->max);
+    if (p->min % s->unit_episodes != 0)
+        return err_fail (err, err_len, "stopping.min: %u must be a multiple of unit_episodes "
+                         "(%u), so that every rung ends on a unit", p->min, s->unit_episodes);
+    p->on = true;
+    return 0;
+}
+
 /* The "configs" list: present, a non-empty array, within the limit. */
 static int s_config_list (const json_t *root, json_t **list_p, char *err, size_t err_len)
 {
@@ -1023,6 +1086,8 @@ static int s_parse_document (const json_t *root, study_t *s, char *err, size_t e
     }
 
     if (s_parse_configs (root, &s->configs, &s->n_configs, err, err_len))
+        return -1;
+    if (s_parse_stopping (root, s, err, err_len) != 0)
         return -1;
     json_t *base = json_object_get (root, "baseline");
     if (base) {
@@ -1229,6 +1294,18 @@ char *spec_canonical_json (const study_t *s, char *err, size_t err_len)
     /* Only when given, so that studies without one keep their ids. */
     if (doc && s->baseline[0])
         json_object_set_new (doc, "baseline", json_string (s->baseline));
+    if (doc && s->stopping.on) {
+        json_t *ms = json_array ();
+        static const char *names[3] = {"peak", "duration", "auc"};
+        for (int m = 0; m < 3; m++)
+            if (s->stopping.metrics & (1u << m))
+                json_array_append_new (ms, json_string (names[m]));
+        json_object_set_new (doc, "stopping",
+                             json_pack ("{s:o, s:o, s:I, s:I}", "rel_half_width",
+                                        s_real_or_flag (s->stopping.rel_half_width, &ok),
+                                        "metrics", ms, "min", (json_int_t) s->stopping.min,
+                                        "max", (json_int_t) s->stopping.max));
+    }
     char *text = NULL;
     if (doc && ok)
         text = json_dumps (doc, JSON_SORT_KEYS | JSON_COMPACT);
