@@ -30,6 +30,9 @@ struct lease_t {
     uint64_t n_skipped, skipped_episodes;
     uint64_t n_done, done_episodes;
     uint64_t next_fresh;      /* index of the next never-issued unit */
+    uint64_t fresh_hwm;       /* one past the highest index ever issued fresh: below it
+                                 (after lease_release moved the cursor back) a unit with a
+                                 clear bit may be out already, with a record */
     lease_unit_t *act;        /* active units, ascending id */
     size_t n_act, cap_act, n_act_done;
     uint64_t *requeue;        /* FIFO of unit ids waiting to be reissued */
@@ -299,13 +302,22 @@ static const lease_unit_t *s_next_fresh (lease_t *self, const char *holder, int 
      * word of bits at a time (most of a resumed study may be done). Bits
      * past the last unit are clear, so a find there means none is left. */
     uint64_t i = self->next_fresh;
-    while (i < self->n_units) {
-        uint64_t w = self->done[i / 64] | (((uint64_t) 1 << (i % 64)) - 1);
-        if (w != UINT64_MAX) {
-            i = i / 64 * 64 + (uint64_t) __builtin_ctzll (~w);
-            break;
+    for (;;) {
+        while (i < self->n_units) {
+            uint64_t w = self->done[i / 64] | (((uint64_t) 1 << (i % 64)) - 1);
+            if (w != UINT64_MAX) {
+                i = i / 64 * 64 + (uint64_t) __builtin_ctzll (~w);
+                break;
+            }
+            i = (i / 64 + 1) * 64;
         }
-        i = (i / 64 + 1) * 64;
+        /* Below the high-water mark a clear bit may belong to a unit out
+         * with a worker or waiting to be reissued: not fresh. */
+        if (i < self->n_units && i < self->fresh_hwm && s_find (self, i + 1)) {
+            i++;
+            continue;
+        }
+        break;
     }
     self->next_fresh = i;
     if (i >= self->n_units)
@@ -324,6 +336,8 @@ static const lease_unit_t *s_next_fresh (lease_t *self, const char *holder, int 
     memset (u, 0, sizeof *u);
     s_shape (self, i, u);
     self->next_fresh = i + 1;
+    if (i + 1 > self->fresh_hwm)
+        self->fresh_hwm = i + 1;
     s_issue (self, u, holder, sink, now_ms);
     return u;
 }

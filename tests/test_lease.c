@@ -289,6 +289,53 @@ static void test_shape_and_skip_stored (void **state)
     lease_destroy (&b);
 }
 
+/* Adaptive stopping: held units are neither issued nor counted; released
+ * ones go out again, lower ids among higher ones already active, and the
+ * book keeps finding every record (ids stay sorted). */
+static void test_hold_and_release (void **state)
+{
+    (void) state;
+    /* 2 events x 1 config x 16 episodes in units of 4: ids 1-4 and 5-8. */
+    lease_t *b = lease_new (100, 2, 1, 16, 4);
+    assert_non_null (b);
+    assert_int_equal (lease_hold (b, 0, 0, 8), 2);  /* units 3, 4 */
+    assert_int_equal (lease_hold (b, 1, 0, 4), 3);  /* units 6, 7, 8 */
+    assert_int_equal (lease_hold (b, 1, 0, 4), 0);  /* already held */
+    assert_int_equal (lease_hold (b, 2, 0, 0), 0);  /* no such event */
+    assert_int_equal (lease_total (b), 3);
+    assert_int_equal (lease_total_episodes (b), 12);
+    static const uint64_t first[] = {1, 2, 5};
+    for (size_t i = 0; i < 3; i++)
+        assert_int_equal (lease_next (b, "w", -1, 0)->id, first[i]);
+    assert_null (lease_next (b, "w", -1, 0));
+    assert_int_equal (lease_get (b, 3)->state, LEASE_DONE); /* held reads as not to run */
+    /* Release pair 0 up to episode 12: unit 3 only; then pair 1 whole. */
+    assert_int_equal (lease_release (b, 0, 0, 12), 1);
+    assert_int_equal (lease_total (b), 4);
+    assert_int_equal (lease_next (b, "w", -1, 0)->id, 3);
+    assert_int_equal (lease_release (b, 1, 0, 16), 3);
+    assert_int_equal (lease_release (b, 1, 0, 16), 0);
+    static const uint64_t then[] = {6, 7, 8};
+    for (size_t i = 0; i < 3; i++)
+        assert_int_equal (lease_next (b, "w", -1, 0)->id, then[i]);
+    assert_null (lease_next (b, "w", -1, 0)); /* unit 4 stays held */
+    /* Every active unit is found: acks of all of them count. */
+    static const uint64_t acked[] = {5, 3, 1, 8, 2, 6, 7};
+    for (size_t i = 0; i < 7; i++)
+        assert_int_equal (lease_ack (b, acked[i]), 1);
+    assert_int_equal (lease_done (b), lease_total (b));
+    assert_int_equal (lease_total (b), 7);
+    assert_int_equal (lease_done_episodes (b), 28);
+    /* A stored unit is not held (it is done), and release leaves it done. */
+    lease_t *c = lease_new (100, 1, 1, 8, 4);
+    assert_int_equal (lease_skip_stored (c, 0, 0, 4, 7), 1);
+    assert_int_equal (lease_hold (c, 0, 0, 4), 0);
+    assert_int_equal (lease_release (c, 0, 0, 8), 0);
+    assert_int_equal (lease_get (c, 2)->state, LEASE_DONE);
+    lease_destroy (&c);
+    lease_destroy (&b);
+}
+
 /* 10^7 units (10 events of 10^6 one-episode units) are a bit each: the
  * book is made, planned and drained near its end without listing them. */
 static void test_large_study_is_lazy (void **state)
@@ -428,6 +475,7 @@ int main (void)
         cmocka_unit_test (test_shape_and_skip_stored),
         cmocka_unit_test (test_large_study_is_lazy),
         cmocka_unit_test (test_sink_counts_and_requeue),
+        cmocka_unit_test (test_hold_and_release),
     };
     return cmocka_run_group_tests (tests, NULL, NULL);
 }

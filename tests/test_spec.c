@@ -660,6 +660,26 @@ static void test_errors_root (void **state)
     expect_root_error ("baseline", "\"nope\"",
                        "baseline: 'nope' is not one of the study's configurations");
     expect_root_error ("baseline", "3", "baseline: must be the name of a configuration, got 3");
+    expect_root_error ("stopping", "[]", "stopping: must be an object, got []");
+    expect_root_error ("stopping", "{\"min\": 4}", "stopping.rel_half_width: missing");
+    expect_root_error ("stopping", "{\"rel_half_width\": 0, \"min\": 4}",
+                       "stopping.rel_half_width: must be a number strictly between 0 and 1, got 0");
+    expect_root_error ("stopping", "{\"rel_half_width\": 0.1}", "stopping.min: missing");
+    expect_root_error ("stopping", "{\"rel_half_width\": 0.1, \"min\": 1}",
+                       "stopping.min: must be an integer >= 2, got 1");
+    expect_root_error ("stopping", "{\"rel_half_width\": 0.1, \"min\": 4, \"metrics\": [\"area\"]}",
+                       "stopping.metrics[0]: must be peak, duration or auc, got \"area\"");
+    expect_root_error ("stopping", "{\"rel_half_width\": 0.1, \"min\": 4, \"metrics\": []}",
+                       "stopping.metrics: must be a non-empty list of peak, duration, auc, got []");
+    expect_root_error ("stopping", "{\"rel_half_width\": 0.1, \"min\": 4, \"max\": 7}",
+                       "stopping.max: must equal episodes (10), the most a cell runs, got 7");
+    expect_root_error ("stopping", "{\"rel_half_width\": 0.1, \"min\": 32}",
+                       "stopping.min: 32 is more than the 10 episodes of a cell");
+    expect_root_error ("stopping", "{\"rel_half_width\": 0.1, \"min\": 5}",
+                       "stopping.min: 5 must be a multiple of unit_episodes (50), so that every "
+                       "rung ends on a unit");
+    expect_root_error ("stopping", "{\"rel_half_width\": 0.1, \"min\": 20, \"mx\": 1}",
+                       "stopping.mx: unknown field (did you mean \"max\"?)");
     expect_root_error ("baseline", "\"\"",
                        "baseline: must be the name of a configuration, got \"\"");
 }
