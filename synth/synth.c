@@ -748,6 +748,13 @@ static const preset_t *s_find_preset (const char *name)
     return NULL;
 }
 
+int synth_area_name (const char *preset, uint64_t seed, char *buf, size_t len)
+{
+    int n = snprintf (buf, len, "synthetic-%s-%llu", preset ? preset : "",
+                      (unsigned long long) seed);
+    return n >= 0 && (size_t) n < len ? 0 : -1;
+}
+
 area_t *synth_area (const char *preset, uint64_t seed, char *err, size_t err_len)
 {
     const preset_t *ps = s_find_preset (preset);
@@ -782,8 +789,7 @@ area_t *synth_area (const char *preset, uint64_t seed, char *err, size_t err_len
     area = area_new (b.n_nodes, b.n_edges, b.n_feeders, b.n_cust, pnx * pny, ps->n_depots);
     if (!area)
         goto oom;
-    snprintf (area->name, sizeof area->name, "synthetic-%s-%llu", ps->name,
-              (unsigned long long) seed);
+    synth_area_name (ps->name, seed, area->name, sizeof area->name);
     area->srid = 32617;
     b.area = area;
     rng_seed64 (&b.attr, seed ^ 0x61747472ULL);

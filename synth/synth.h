@@ -33,6 +33,11 @@
  * Caller owns the result (area_destroy). */
 area_t *synth_area (const char *preset, uint64_t seed, char *err, size_t err_len);
 
+/* The name synth_area gives the area of (preset, seed),
+ * "synthetic-<preset>-<seed>", into buf (len bytes). Returns 0, or -1 when
+ * it does not fit (buf then holds a truncated name). */
+int synth_area_name (const char *preset, uint64_t seed, char *buf, size_t len);
+
 /* Number of presets and the name of preset i (NULL when out of range), in a
  * fixed order, so that error messages and help texts can list them. */
 uint32_t synth_preset_count (void);

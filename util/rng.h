@@ -20,7 +20,8 @@ enum {
     RNG_STREAM_REPAIR = 2,  /* repair durations */
     RNG_STREAM_POLICY = 3,  /* random-policy choices */
     RNG_STREAM_FLOOD = 4,
-    RNG_STREAM_TRUTH = 5    /* the synthetic observed-event process */
+    RNG_STREAM_TRUTH = 5,   /* the synthetic observed-event process */
+    RNG_STREAM_SURVEY = 6   /* the synthetic survey (synth_survey.h) */
 };
 
 typedef struct {
