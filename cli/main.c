@@ -3,7 +3,7 @@
  *
  *   resil run [--db CONNINFO] [--workers N] [--data DIR] [--quiet] STUDY.json
  *   resil import opendss|swmm|weather|outages|survey ...   (cli/import.c)
- *   resil synth outages ...                                (cli/synth_cmd.c)
+ *   resil synth outages|survey ...                         (cli/synth_cmd.c)
  *   resil keygen ROLE NAME...                              (cli/keygen.c)
  *   resil migrate | resil roles ...                        (cli/dbadmin.c)
  *   resil submit | cancel | studies ...                    (cli/queue_cmd.c)
@@ -50,7 +50,7 @@ static void s_usage (FILE *out)
              "usage: resil run [options] STUDY.json\n"
              "       resil report [--db CONNINFO] [--data DIR] STUDY.json\n"
              "       resil import opendss|swmm|weather|outages|survey ... (resil import --help)\n"
-             "       resil synth outages --out DIR [--preset P] [--seed N] ... (resil synth --help)\n"
+             "       resil synth outages|survey --out DIR|FILE [--preset P] [--seed N] ... (--help)\n"
              "       resil export opendss --area NAME [--db CONNINFO] DIR  (an area as OpenDSS)\n"
              "       resil keygen [--dir DIR] broker|collector|worker|operator NAME... (--help)\n"
              "       resil migrate [--db CONNINFO]                  (resil migrate --help)\n"
@@ -77,7 +77,8 @@ static void s_usage (FILE *out)
              "import puts real feeders, sewers, weather, outage snapshots and survey points\n"
              "into the database for studies on {\"generator\": \"database\"} (docs/import.md).\n"
              "synth outages writes the synthetic area's bundled events as hourly outage\n"
-             "polygon snapshots, for import outages (docs/synthetic.md).\n"
+             "polygon snapshots, for import outages; synth survey its households' survey\n"
+             "after those storms, for import survey (docs/synthetic.md).\n"
              "\n"
              "exit codes: 0 done, 1 bad input or usage, 2 database error,\n"
              "            3 internal error, 4 interrupted (what was stored stays stored)\n");

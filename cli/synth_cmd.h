@@ -2,7 +2,9 @@
  * synth_cmd.h - `resil synth outages ...`: the synthetic study's bundled
  * events as hourly outage-polygon snapshots (synth_outages.h), so that the
  * synthetic `city` reaches its observed events through `resil import
- * outages` like real records (docs/import.md, docs/synthetic.md).
+ * outages` like real records; `resil synth survey ...`: its households'
+ * outage-experience survey after those events (synth_survey.h) as the CSV
+ * `resil import survey` reads (docs/import.md, docs/synthetic.md).
  *
  * Exit codes: 0 written, 1 bad input or usage, 2 database unreachable
  * (only with --store-area), 3 a file could not be written.
