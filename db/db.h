@@ -46,7 +46,12 @@ int db_migrate_report (PGconn *conn, int *n_applied, int *version, char *err, si
  * (resil.events, resil.event_gusts, observed trajectories) and its area
  * (resil.areas, nodes, components, customers, patches, depots as PostGIS
  * geometries in area->srid) in one transaction. Idempotent: a study id or
- * area already stored is left as it is (the area is keyed by its name). */
+ * area already stored is left as it is (the area is keyed by its name).
+ * When the study's area is a synthetic one (generator "synthetic", named as
+ * synth_area names it) and has no survey points, the synthetic survey of
+ * its households after the bundled storms (synth_survey.h) is stored as
+ * its resil.survey_points in the same transaction, so the external
+ * comparison runs on it; points already there (an import) are kept. */
 int db_store_study (PGconn *conn, const study_t *study, const area_t *area,
                     const event_t *events, uint32_t n_events,
                     char *err, size_t err_len);

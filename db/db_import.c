@@ -132,10 +132,12 @@ static void s_double_array (sbuf_t *b, const double *v, size_t n)
     sbuf_printf (b, "}");
 }
 
-/* Inside the transaction: the area's points replaced by s, joined to the
- * feeders of their nearest customers, and counted. */
-static int s_put_survey (PGconn *conn, const char *ids, const survey_t *s, const char *source,
-                         db_survey_summary_t *sum, char *err, size_t err_len)
+/* Inside the transaction: s stored as the points of the area (which has
+ * none now), joined to the feeders of their nearest customers, and
+ * counted. */
+static int s_insert_survey (PGconn *conn, const char *ids, const survey_t *s,
+                            const char *source, db_survey_summary_t *sum, char *err,
+                            size_t err_len)
 {
     sbuf_t ax = {0}, ay = {0}, ar = {0};
     s_double_array (&ax, s->x, s->n);
@@ -151,9 +153,7 @@ static int s_put_survey (PGconn *conn, const char *ids, const survey_t *s, const
     const char *p6[6] = {ids, ax.data, ay.data, ar.data, source, db_bool_text (s->geo)};
     /* The feeder is that of the nearest customer point (KNN over the
      * customers' GiST index). */
-    if (db_exec_params_cmd (conn, "DELETE FROM resil.survey_points WHERE area_id = $1", 1, p1,
-                            "survey: deleting the old points", err, err_len) != 0
-        || db_exec_params_cmd (conn,
+    if (db_exec_params_cmd (conn,
              "INSERT INTO resil.survey_points (area_id, point_id, response, source, geom) "
              "SELECT $1, t.i - 1, t.r, $5, CASE WHEN $6::boolean "
              "THEN ST_Transform (ST_SetSRID (ST_MakePoint (t.x, t.y), 4326), a.srid) "
@@ -190,6 +190,51 @@ done:
     sbuf_free (&ay);
     sbuf_free (&ar);
     return rc;
+}
+
+/* Inside the transaction: the area's points replaced by s. */
+static int s_put_survey (PGconn *conn, const char *ids, const survey_t *s, const char *source,
+                         db_survey_summary_t *sum, char *err, size_t err_len)
+{
+    const char *p1[1] = {ids};
+    if (db_exec_params_cmd (conn, "DELETE FROM resil.survey_points WHERE area_id = $1", 1, p1,
+                            "survey: deleting the old points", err, err_len) != 0)
+        return -1;
+    return s_insert_survey (conn, ids, s, source, sum, err, err_len);
+}
+
+int db_survey_count (PGconn *conn, const char *area_name, long *n, char *err, size_t err_len)
+{
+    *n = 0;
+    const char *p1[1] = {area_name};
+    PGresult *r = db_exec_params (conn,
+                                  "SELECT count (*) FROM resil.survey_points p"
+                                  " JOIN resil.areas a USING (area_id) WHERE a.name = $1",
+                                  1, p1, "survey: counting the area's points", err, err_len);
+    if (!r)
+        return -1;
+    *n = strtol (PQgetvalue (r, 0, 0), NULL, 10);
+    PQclear (r);
+    return 0;
+}
+
+int db_put_survey_if_none (PGconn *conn, const char *area_id, const survey_t *s,
+                           const char *source, db_survey_summary_t *sum, char *err,
+                           size_t err_len)
+{
+    memset (sum, 0, sizeof *sum);
+    snprintf (sum->max_distance_m, sizeof sum->max_distance_m, "-");
+    const char *p1[1] = {area_id};
+    PGresult *r = db_exec_params (conn,
+                                  "SELECT 1 FROM resil.survey_points WHERE area_id = $1 LIMIT 1",
+                                  1, p1, "survey: looking for the area's points", err, err_len);
+    if (!r)
+        return -1;
+    int has = PQntuples (r) > 0;
+    PQclear (r);
+    if (has || s->n == 0)
+        return 0;
+    return s_insert_survey (conn, area_id, s, source, sum, err, err_len);
 }
 
 int db_import_survey (PGconn *conn, const char *area_name, const survey_t *s,

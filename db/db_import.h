@@ -70,6 +70,21 @@ typedef struct {
 int db_import_survey (PGconn *conn, const char *area_name, const survey_t *s,
                       const char *source, db_survey_summary_t *sum, char *err, size_t err_len);
 
+/* How many survey points the area stored under area_name has (0 when no
+ * such area is stored). Reads only. */
+int db_survey_count (PGconn *conn, const char *area_name, long *n, char *err, size_t err_len);
+
+/* Inside a transaction the caller opened that holds the area's lock (as
+ * db_store_study's area step does): stores s as the survey points of the
+ * area with id area_id (decimal text) when it has none, each joined to the
+ * feeder of its nearest customer point, and leaves points already there as
+ * they are, so that a survey someone imported is never overwritten. *sum
+ * gets the counts of what was stored (all 0 when nothing was). Borrows
+ * everything. 0 / -1; the caller rolls back on -1. */
+int db_put_survey_if_none (PGconn *conn, const char *area_id, const survey_t *s,
+                           const char *source, db_survey_summary_t *sum, char *err,
+                           size_t err_len);
+
 /* Writes one line per curated event of the area stored under area_name,
  * in event order: "event: NAME start=ISO hours=N peak=.. duration=.. auc=..
  * weather=yes|no (run resil import weather)". Reads only. */

@@ -2,16 +2,20 @@
  * db_study.c - storing a resolved study (db_store_study in db.h): its
  * resil.studies row with the resolved spec as JSON, its configurations,
  * its events with their hourly patch gusts and observed trajectories, and
- * its area (db_area_store.c), all in one transaction.
+ * its area (db_area_store.c), all in one transaction; for a synthetic area
+ * also the area's survey points (synth_survey.h), when it has none.
  *
  * A study is stored once: storing the same study id again finds it and
  * leaves it as it is, so a broker restarted on a study resumes it.
  */
 #include "db.h"
+#include "db_import.h"
 #include "db_int.h"
 #include "errmsg.h"
 
 #include "stats.h"
+#include "synth.h"
+#include "synth_survey.h"
 
 #include <inttypes.h>
 #include <jansson.h>
@@ -194,6 +198,55 @@ static int s_store_study_rows (PGconn *conn, const study_t *s, const event_t *ev
     return rc;
 }
 
+/* The survey of a synthetic study's area (synth_survey_bundled with
+ * SYNTH_SURVEY_SEED), into *out in the area's SRID, when the study's area
+ * comes from the synthetic generator - the study says so and the area has
+ * the name synth_area gives it, which hand-built areas do not - and the
+ * database holds no survey points for it yet: a synthetic area gets its
+ * survey the first time a study stores it (or the first time after this
+ * was added, for an area stored before), and a survey imported onto it
+ * stays. Otherwise *out stays empty. Generated here, before the study's
+ * transaction, because it runs a truth episode per bundled storm (about
+ * a second on the city); db_put_survey_if_none looks again under the
+ * area's lock. */
+static int s_synthetic_survey (PGconn *conn, const study_t *study, const area_t *area,
+                               survey_t *out, char *err, size_t err_len)
+{
+    memset (out, 0, sizeof *out);
+    const area_source_t *src = &study->area_source;
+    char name[sizeof area->name];
+    if (strcmp (src->generator, "synthetic") != 0
+        || synth_area_name (src->preset, src->seed, name, sizeof name) != 0
+        || strcmp (name, area->name) != 0)
+        return 0;
+    long have = 0;
+    if (db_survey_count (conn, area->name, &have, err, err_len) != 0)
+        return -1;
+    if (have > 0)
+        return 0;
+    synth_survey_t sv;
+    char serr[512];
+    if (synth_survey_bundled (area, SYNTH_SURVEY_SEED, NULL, &sv, serr, sizeof serr) != 0)
+        return err_fail (err, err_len, "the synthetic area's survey: %s", serr);
+    size_t cap = sv.n ? sv.n : 1;
+    out->x = malloc (cap * sizeof *out->x);
+    out->y = malloc (cap * sizeof *out->y);
+    out->r = malloc (cap * sizeof *out->r);
+    int rc = 0;
+    if (!out->x || !out->y || !out->r) {
+        survey_free (out);
+        rc = err_fail (err, err_len, "the synthetic area's survey: out of memory");
+    } else {
+        memcpy (out->x, sv.x, sv.n * sizeof *out->x);
+        memcpy (out->y, sv.y, sv.n * sizeof *out->y);
+        memcpy (out->r, sv.response, sv.n * sizeof *out->r);
+        out->n = out->cap_x = out->cap_y = out->cap_r = sv.n;
+        out->geo = false;
+    }
+    synth_survey_free (&sv);
+    return rc;
+}
+
 int db_store_study (PGconn *conn, const study_t *study, const area_t *area,
                     const event_t *events, uint32_t n_events, char *err, size_t err_len)
 {
@@ -232,10 +285,24 @@ int db_store_study (PGconn *conn, const study_t *study, const area_t *area,
             }
     }
 
-    if (db_exec_cmd (conn, "BEGIN", "db_store_study: BEGIN", err, err_len) != 0)
+    survey_t survey;
+    if (s_synthetic_survey (conn, study, area, &survey, err, err_len) != 0)
         return -1;
+    if (db_exec_cmd (conn, "BEGIN", "db_store_study: BEGIN", err, err_len) != 0) {
+        survey_free (&survey);
+        return -1;
+    }
     char area_id[24];
     int rc = db_area_put (conn, area, area_id, sizeof area_id, err, err_len);
+    if (rc == 0 && survey.n > 0) {
+        /* Under the area's lock, which db_area_put took. */
+        db_survey_summary_t sum;
+        char source[96];
+        snprintf (source, sizeof source, "synthetic survey (synth_survey, seed %" PRIu64 ")",
+                  SYNTH_SURVEY_SEED);
+        rc = db_put_survey_if_none (conn, area_id, &survey, source, &sum, err, err_len);
+    }
+    survey_free (&survey);
     if (rc == 0) {
         char cls[16];
         snprintf (cls, sizeof cls, "%d", DB_LOCK_CLASS);
