@@ -20,6 +20,7 @@
 #include "collector.h"
 #include "conninfo.h"
 #include "db.h"
+#include "db_compare.h"
 #include "dbadmin.h"
 #include "import.h"
 #include "export.h"
@@ -312,14 +313,16 @@ done:
     return rc;
 }
 
-/* Prints the summary table of the study with the given id; a failure's
+/* Prints the summary table of the study with the given id, then its survey
+ * comparison when its area has survey points (db_compare.h); a failure's
  * reason goes to stderr after what. */
 static int s_print_summary (const char *conninfo, const char *study_id, const char *what)
 {
     char err[1024];
     int rc = EXIT_OK;
     PGconn *conn = db_connect (conninfo, err, sizeof err);
-    if (!conn || report_summary (conn, study_id, stdout, err, sizeof err) != 0) {
+    if (!conn || report_summary (conn, study_id, stdout, err, sizeof err) != 0
+        || db_compare_print (conn, study_id, stdout, err, sizeof err) != 0) {
         fprintf (stderr, "resil: %s%s\n", what, err);
         rc = EXIT_DB;
     }

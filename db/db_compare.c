@@ -538,3 +538,58 @@ int db_compare_finalize (PGconn *conn, const char *study_id, char *err, size_t e
     free (g.w);
     return rc;
 }
+
+/* ---- Printing -------------------------------------------------------------- */
+
+/* A statistic to three decimals, "-" when undefined (NULL). */
+static void s_print_stat (FILE *out, const PGresult *r, int row, int col, int w)
+{
+    if (PQgetisnull (r, row, col))
+        fprintf (out, " %*s", w, "-");
+    else
+        fprintf (out, " %*.3f", w, strtod (PQgetvalue (r, row, col), NULL));
+}
+
+int db_compare_print (PGconn *conn, const char *study_id, FILE *out, char *err, size_t err_len)
+{
+    if (!conn || !study_id || !out)
+        return err_fail (err, err_len, "survey comparison: missing connection, study id or "
+                         "output");
+    const char *p1[1] = {study_id};
+    PGresult *r = db_exec_params (
+        conn,
+        "SELECT config, kind, n_points, n_joined, coverage, n_feeders, weighted_pearson,"
+        " pearson, spearman FROM resil.v_survey_comparison WHERE study_id = $1"
+        " ORDER BY config_idx, kind DESC",
+        1, p1, "survey comparison: reading resil.survey_comparison", err, err_len);
+    if (!r)
+        return -1;
+    int n = PQntuples (r), wc = 13;
+    for (int i = 0; i < n; i++) {
+        int l = (int) strlen (PQgetvalue (r, i, 0));
+        if (l > wc)
+            wc = l;
+    }
+    if (n > 0) {
+        fprintf (out, "\nsurvey comparison (MODEL.md 8): per feeder the mean survey response "
+                      "against outage hours per customer (outage) or flood probability per "
+                      "customer (flood), all events pooled\n");
+        fprintf (out, "%-*s  %-6s %7s %7s %8s %8s %16s %8s %8s\n", wc, "configuration", "kind",
+                 "points", "joined", "coverage", "feeders", "weighted_pearson", "pearson",
+                 "spearman");
+    }
+    for (int i = 0; i < n; i++) {
+        fprintf (out, "%-*s  %-6s %7s %7s", wc, PQgetvalue (r, i, 0), PQgetvalue (r, i, 1),
+                 PQgetvalue (r, i, 2), PQgetvalue (r, i, 3));
+        s_print_stat (out, r, i, 4, 8);
+        fprintf (out, " %8s", PQgetvalue (r, i, 5));
+        s_print_stat (out, r, i, 6, 16);
+        s_print_stat (out, r, i, 7, 8);
+        s_print_stat (out, r, i, 8, 8);
+        fprintf (out, "\n");
+    }
+    PQclear (r);
+    if (fflush (out) != 0 || ferror (out))
+        return err_fail (err, err_len, "survey comparison: writing the table failed");
+    return 0;
+}

@@ -19,6 +19,7 @@
 #include "resil.pb-c.h"
 #include <libpq-fe.h>
 #include <stddef.h>
+#include <stdio.h>
 
 /* Checks the per-feeder fields of every episode before anything is sent:
  * feeder_ids and feeder_cust_hours of equal length, ids strictly ascending
@@ -49,5 +50,14 @@ int db_compare_store_units (PGconn *conn, const Resil__UnitResult *const *units,
  * a compared feeder / points of the area. Rerunning it gives identical
  * rows. Fails when the study is not stored. 0 / -1. */
 int db_compare_finalize (PGconn *conn, const char *study_id, char *err, size_t err_len);
+
+/* Prints the study's resil.survey_comparison rows (after report.h's
+ * summary table in `resil run` and `resil report`): a blank line, a title
+ * line and one line per configuration and kind (outage first), the
+ * statistics to three decimals and "-" where undefined. Prints nothing
+ * when the study has no rows (its area has no survey points), so the
+ * output of a study without a survey is unchanged. Deterministic, like
+ * report.h. Borrows conn and out. 0 / -1 (query or write failure). */
+int db_compare_print (PGconn *conn, const char *study_id, FILE *out, char *err, size_t err_len);
 
 #endif
