@@ -4,6 +4,7 @@
  * and resil report on the same database print the same bytes.
  */
 #include "report.h"
+#include "db_compare.h"
 #include "db_int.h"
 #include "errmsg.h"
 
@@ -452,7 +453,8 @@ int report_summary (PGconn *conn, const char *study_id, FILE *out, char *err, si
         s_print_flood_pooled (conn, study_id, out, err, err_len) != 0 ||
         s_print_hits (conn, study_id, out, err, err_len) != 0 ||
         s_print_stabilisation (conn, study_id, out, err, err_len) != 0 ||
-        s_print_sensitivity (conn, study_id, out, err, err_len) != 0)
+        s_print_sensitivity (conn, study_id, out, err, err_len) != 0 ||
+        db_compare_print (conn, study_id, out, err, err_len) != 0)
         return -1;
     if (fflush (out) != 0 || ferror (out)) {
         err_set (err, err_len, "report: writing the table failed");

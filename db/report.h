@@ -18,7 +18,9 @@
  * strict / pragmatic hits; then hit counts per configuration, the
  * stabilisation points, the sensitivity table when the study swept F, and
  * for each coupled (event, configuration) the flood decile table and the
- * overall flood rates.
+ * overall flood rates, and the survey comparison when the area has survey
+ * points. Before them: the paired differences against the baseline and,
+ * for a study that stops adaptively, each cell's episodes and reason.
  * The connection and out are borrowed. Returns 0, or -1 with the reason in
  * err (study not stored or not finalized, query failure, write failure). */
 int report_summary (PGconn *conn, const char *study_id, FILE *out, char *err, size_t err_len);
