@@ -20,7 +20,6 @@
 #include "collector.h"
 #include "conninfo.h"
 #include "db.h"
-#include "db_compare.h"
 #include "dbadmin.h"
 #include "import.h"
 #include "export.h"
