@@ -35,6 +35,47 @@ typedef struct {
     double beta;  /* lognormal log-standard deviation */
 } kind_frag_t;
 
+/* A probability distribution over one numeric field of a configuration
+ * (parameter uncertainty, docs/study-spec.md): the field is drawn once per
+ * episode from it (params.h). dist.h has the arithmetic. */
+typedef enum {
+    DIST_NONE = 0,        /* the field is a plain number */
+    DIST_UNIFORM = 1,     /* p[0] = min, p[1] = max */
+    DIST_TRIANGULAR = 2,  /* p[0] = min, p[1] = mode, p[2] = max */
+    DIST_LOGNORMAL = 3,   /* p[0] = median, p[1] = sigma (of the log) */
+    DIST_COUNT = 4
+} dist_kind_t;
+
+typedef struct {
+    dist_kind_t kind;
+    double p[3];
+} dist_t;
+
+/* The fields a distribution may be put on (params.c names them and says
+ * why the others may not). The order is only an index into config_t.dist;
+ * nothing reproducible depends on it (each field's random stream is keyed
+ * by its name). */
+typedef enum {
+    PARAM_FRAGILITY_FACTOR = 0,
+    PARAM_THETA_PRIMARY,
+    PARAM_THETA_LATERAL,
+    PARAM_THETA_SECONDARY,
+    PARAM_THETA_SERVICE,
+    PARAM_K_V,
+    PARAM_L_REF,
+    PARAM_SPEED_KMH,
+    PARAM_SAFETY_GUST,
+    PARAM_W_C,
+    PARAM_W_B,
+    PARAM_W_D,
+    PARAM_BACKLOG_RAMP_H,
+    PARAM_FLOOD_DELAY_H,
+    PARAM_FRONT_MIN_M,
+    PARAM_FRONT_EXTRA_M,
+    PARAM_R_MAX_M,
+    PARAM_COUNT
+} param_t;
+
 /* One configuration of the model (MODEL.md sections 3-5). */
 typedef struct {
     char name[96];
@@ -60,6 +101,12 @@ typedef struct {
     double grow_min_m, grow_max_m;  /* buffer growth per hour U(a, b); default 30, 60 */
     double r_max_m;                 /* buffer radius cap; default 250 */
     double shrink_min_m, shrink_max_m; /* recession per hour U(a, b); default 30, 60 */
+
+    /* Parameter uncertainty: dist[p].kind != DIST_NONE makes field p a
+     * distribution drawn once per episode; the field itself then holds the
+     * distribution's median (what resil.configs.params shows). All
+     * DIST_NONE by default. */
+    dist_t dist[PARAM_COUNT];
 } config_t;
 
 /* Fills a configuration with the MODEL.md defaults and name "reference". */
