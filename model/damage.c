@@ -17,8 +17,10 @@
  * hazards with the same function that summed them.
  */
 #include "damage.h"
+#include "dist.h"
 #include "errmsg.h"
 #include "fragility.h"
+#include "params.h"
 #include "vec.h"
 
 #include <math.h>
@@ -32,6 +34,8 @@
 
 struct damage_t {
     uint64_t key;
+    uint64_t event_key; /* s_event_key of the event it was built for */
+    config_t built;     /* the configuration it was built for (damage fields read) */
     uint32_t n_hours, n_patches;
     double *ln_g;      /* ln gust per [h * n_patches + p], -inf where gust <= 0 */
     float *hour_max;   /* spatial max gust per hour */
@@ -61,7 +65,8 @@ static uint64_t s_dbits (double x)
     return u;
 }
 
-uint64_t damage_key (const event_t *ev, const config_t *cfg)
+/* The event's part of damage_key: its name and every gust. */
+static uint64_t s_event_key (const event_t *ev)
 {
     uint64_t h = 0x64616d616765ULL; /* "damage" */
     h = s_mix64 (h, rng_hash_str (ev->name));
@@ -74,6 +79,12 @@ uint64_t damage_key (const event_t *ev, const config_t *cfg)
             memcpy (&b, &ev->gust[i + 1], sizeof b);
         h = s_mix64 (h, (uint64_t) a << 32 | b);
     }
+    return h;
+}
+
+uint64_t damage_key (const event_t *ev, const config_t *cfg)
+{
+    uint64_t h = s_event_key (ev);
     h = s_mix64 (h, s_dbits (cfg->fragility_factor));
     for (int k = 0; k < KIND_COUNT; k++) {
         h = s_mix64 (h, s_dbits (cfg->kind[k].theta));
@@ -233,6 +244,8 @@ damage_t *damage_new (const area_t *area, const event_t *ev,
         return NULL;
     }
     self->key = damage_key (ev, cfg);
+    self->event_key = s_event_key (ev);
+    self->built = *cfg;
     self->n_hours = ev->n_hours;
     self->n_patches = ev->n_patches;
     for (int k = 0; k < KIND_COUNT; k++)
@@ -278,8 +291,63 @@ static int s_cmp_u64 (const void *a, const void *b)
     return (x > y) - (x < y);
 }
 
-int64_t damage_sample (const damage_t *self, rng_t *r, uint64_t **buf, size_t *cap,
-                       char *err, size_t err_len)
+/* A covered configuration's parts for one candidate component (see
+ * damage_sample_covered): the area, for the component's length and
+ * vegetation, and the configuration. */
+typedef struct {
+    const area_t *area;
+    const config_t *cfg;
+} s_thin_t;
+
+/* The covered configuration's per-hour hazard of candidate i: the covering
+ * sampler's ln gust table with the configuration's own span scale and
+ * effective theta (beta is the sampler's, damage_covers checked). */
+static inline double s_hour_hazard_at (const damage_t *self, uint32_t i, uint32_t h,
+                                       double scale, double ln_theta)
+{
+    double lg = self->ln_g[(size_t) h * self->n_patches + self->patch[i]];
+    if (lg == -INFINITY)
+        return 0.0;
+    return fragility_hazard_core (scale, ln_theta, self->inv_beta[self->kind[i]], lg);
+}
+
+/* Whether candidate c, drawn with the covering sampler's p_c, fails under
+ * the covered configuration: accepted with p'_c / p_c, where p'_c <= p_c
+ * is its own window probability, and then placed in an hour by its own
+ * hazards, exactly as s_failure_hour does with the sampler's. 1 with
+ * *hour set, 0 when thinned out. */
+static int s_thin_candidate (const damage_t *self, uint32_t c, const s_thin_t *thin, rng_t *r,
+                             uint32_t *hour)
+{
+    uint32_t e = self->edge[c];
+    double scale = thin->area->edge_length[e] / thin->cfg->l_ref;
+    double lt = fragility_ln_theta_eff (thin->cfg, self->kind[c], thin->area->edge_veg[e]);
+    double H = 0.0;
+    for (uint32_t h = 0; h < self->n_hours; h++)
+        H += s_hour_hazard_at (self, c, h, scale, lt);
+    double p = -expm1 (-H);
+    if (!(rng_uniform (r) * self->p[c] < p))
+        return 0;
+    double target = -log1p (-rng_uniform (r) * p);
+    double cum = 0.0;
+    uint32_t last_positive = 0;
+    for (uint32_t h = 0; h < self->n_hours; h++) {
+        double hz = s_hour_hazard_at (self, c, h, scale, lt);
+        if (hz > 0.0)
+            last_positive = h;
+        cum += hz;
+        if (cum > target) {
+            *hour = h;
+            return 1;
+        }
+    }
+    *hour = last_positive;
+    return 1;
+}
+
+/* The sampler's draw; with thin, of the covered configuration. */
+static int64_t s_sample (const damage_t *self, rng_t *r, uint64_t **buf, size_t *cap,
+                         const s_thin_t *thin, char *err, size_t err_len)
 {
     size_t n = 0;
     for (int k = 0; k < N_BANDS; k++) {
@@ -297,7 +365,11 @@ int64_t damage_sample (const damage_t *self, rng_t *r, uint64_t **buf, size_t *c
             uint32_t c = self->by_band[(uint32_t) i];
             if (rng_uniform (r) * q >= self->p[c])
                 continue;
-            uint32_t hour = s_failure_hour (self, c, r);
+            uint32_t hour;
+            if (!thin)
+                hour = s_failure_hour (self, c, r);
+            else if (!s_thin_candidate (self, c, thin, r, &hour))
+                continue;
             if (s_push (buf, cap, n++, (uint64_t) hour << 32 | self->edge[c]) != 0)
                 return err_fail (err, err_len, "damage: out of memory for %zu failures", n);
         }
@@ -305,6 +377,89 @@ int64_t damage_sample (const damage_t *self, rng_t *r, uint64_t **buf, size_t *c
     if (n > 1) /* qsort with a NULL array is undefined even for n = 0 */
         qsort (*buf, n, sizeof **buf, s_cmp_u64);
     return (int64_t) n;
+}
+
+int64_t damage_sample (const damage_t *self, rng_t *r, uint64_t **buf, size_t *cap,
+                       char *err, size_t err_len)
+{
+    return s_sample (self, r, buf, cap, NULL, err, err_len);
+}
+
+/* ---- Covering samplers (parameter uncertainty) ------------------------ */
+
+/* The damage parameters a distribution may be on, and in which direction
+ * a larger value moves every component's hourly hazard: up for F and k_v
+ * (theta_eff = theta / (F (1 + k_v v)) falls), down for theta and l_ref
+ * (the span scale L / l_ref falls). Beta is not monotone and is never
+ * uncertain (params.c). */
+static const struct {
+    int param;
+    int dir;
+} s_damage_params[] = {
+    {PARAM_FRAGILITY_FACTOR, +1}, {PARAM_THETA_PRIMARY, -1}, {PARAM_THETA_LATERAL, -1},
+    {PARAM_THETA_SECONDARY, -1},  {PARAM_THETA_SERVICE, -1}, {PARAM_K_V, +1},
+    {PARAM_L_REF, -1},
+};
+#define N_DAMAGE_PARAMS (sizeof s_damage_params / sizeof s_damage_params[0])
+
+/* The probabilities at which the covering levels sit: level k puts every
+ * uncertain damage field at its quantile s_levels[k] on the side of more
+ * failures (1 - s_levels[k] for the fields whose larger values fail
+ * less). Half the episodes use level 0, the median; a draw beyond the last
+ * (about one in 10^4 per field) gets a sampler of its own. */
+static const double s_levels[] = {0.5, 0.9, 0.99, 0.999, 0.9999};
+#define N_LEVELS ((int) (sizeof s_levels / sizeof s_levels[0]))
+
+bool damage_uncertain (const config_t *cfg)
+{
+    for (size_t i = 0; i < N_DAMAGE_PARAMS; i++)
+        if (cfg->dist[s_damage_params[i].param].kind != DIST_NONE)
+            return true;
+    return false;
+}
+
+int damage_cover_config (const config_t *base, const config_t *ep, config_t *cover)
+{
+    *cover = *ep;
+    for (int k = 0; k < N_LEVELS; k++) {
+        bool all = true;
+        for (size_t i = 0; i < N_DAMAGE_PARAMS && all; i++) {
+            int p = s_damage_params[i].param, dir = s_damage_params[i].dir;
+            if (base->dist[p].kind == DIST_NONE)
+                continue;
+            double v = dist_quantile (&base->dist[p], dir > 0 ? s_levels[k] : 1.0 - s_levels[k]);
+            double x = param_get (ep, p);
+            all = dir > 0 ? x <= v : x >= v;
+            param_set (cover, p, v);
+        }
+        if (all)
+            return k;
+    }
+    *cover = *ep;
+    return -1;
+}
+
+/* Whether every hourly hazard of cfg is at most the sampler's, component
+ * by component: the same event, the same exposure and betas, and each
+ * damage field on the side of fewer failures. */
+bool damage_covers (const damage_t *self, const event_t *ev, const config_t *cfg)
+{
+    const config_t *b = &self->built;
+    if (s_event_key (ev) != self->event_key || b->services_overhead != cfg->services_overhead)
+        return false;
+    for (int k = 0; k < KIND_COUNT; k++)
+        if (s_dbits (b->kind[k].beta) != s_dbits (cfg->kind[k].beta)
+            || !(cfg->kind[k].theta >= b->kind[k].theta))
+            return false;
+    return cfg->fragility_factor <= b->fragility_factor && cfg->k_v <= b->k_v
+           && cfg->l_ref >= b->l_ref;
+}
+
+int64_t damage_sample_covered (const damage_t *self, const area_t *area, const config_t *cfg,
+                               rng_t *r, uint64_t **buf, size_t *cap, char *err, size_t err_len)
+{
+    const s_thin_t thin = {.area = area, .cfg = cfg};
+    return s_sample (self, r, buf, cap, &thin, err, err_len);
 }
 
 const float *damage_hour_max (const damage_t *self, uint32_t *n_hours)

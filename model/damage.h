@@ -15,6 +15,7 @@
 #include "area.h"
 #include "rng.h"
 #include "study.h"
+#include <stdbool.h>
 #include <stddef.h>
 #include <stdint.h>
 
@@ -40,6 +41,50 @@ void damage_destroy (damage_t **self_p);
  * message in err on allocation failure. */
 int64_t damage_sample (const damage_t *self, rng_t *r, uint64_t **buf, size_t *cap,
                        char *err, size_t err_len);
+
+/* ---- Parameter uncertainty --------------------------------------------
+ *
+ * When a damage field (F, a theta, k_v, l_ref) is a distribution, every
+ * episode has its own damage parameters, and a sampler built per episode
+ * would cost a pass over the whole area each time. Instead an episode is
+ * drawn from a sampler built for a *covering* configuration, one whose
+ * every hourly hazard is at least the episode's, component by component:
+ * its candidates are thinned with p'_c / p_c, where p'_c is the
+ * component's own window probability under the episode's parameters, and
+ * the survivors are placed in an hour by their own hazards. That is exact
+ * (each component fails with probability p'_c, in the hour its own hazards
+ * give), and costs the covering sampler's candidates times one
+ * re-evaluation of a candidate's hourly hazards.
+ *
+ * The covering configurations are a few fixed levels of each field's
+ * distribution (damage_cover_config), so a worker keeps a handful of
+ * samplers per (event, configuration), and which one an episode uses
+ * depends only on its own drawn values: results do not depend on the
+ * worker, the unit or the order. */
+
+/* Whether any damage field of cfg is a distribution. */
+bool damage_uncertain (const config_t *cfg);
+
+/* The covering configuration of an episode: *cover is ep (base with the
+ * episode's drawn values, params_draw) with every uncertain damage field
+ * of base set to the lowest level of its distribution that covers every
+ * drawn value (quantile 0.5, 0.9, 0.99, 0.999 or 0.9999 on the side of
+ * more failures; one level for all fields). Returns the level (0-4), or -1
+ * when a draw lies beyond the last level, *cover is then ep itself, and
+ * the episode needs a sampler built for it (damage_new on ep). */
+int damage_cover_config (const config_t *base, const config_t *ep, config_t *cover);
+
+/* Whether the sampler covers cfg on event ev: built on the same event with
+ * the same exposure (services_overhead) and betas, F and k_v at least
+ * cfg's, every theta and l_ref at most cfg's. */
+bool damage_covers (const damage_t *self, const event_t *ev, const config_t *cfg);
+
+/* Draws one episode's failures under cfg from a sampler that covers it
+ * (damage_covers; area is the one the sampler was built on), like
+ * damage_sample: packed (hour << 32 | edge id), sorted, the count or -1. */
+int64_t damage_sample_covered (const damage_t *self, const area_t *area, const config_t *cfg,
+                               rng_t *r, uint64_t **buf, size_t *cap, char *err,
+                               size_t err_len);
 
 /* Spatial max gust of each hour of the event (n_hours values, owned by the
  * sampler), for the crew-safety rules. */

@@ -20,6 +20,7 @@
 #include "vec.h"
 
 #include <math.h>
+#include <stdbool.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -178,10 +179,13 @@ int engine_run_episode (engine_t *eng, const damage_t *dmg, const event_t *ev,
                         char *err, size_t err_len)
 {
     const area_t *area = eng->area;
-    if (damage_built_key (dmg) != damage_key (ev, cfg))
+    /* A sampler built for this very configuration, or (parameter
+     * uncertainty) one that covers the episode's damage parameters. */
+    bool exact = damage_built_key (dmg) == damage_key (ev, cfg);
+    if (!exact && !damage_covers (dmg, ev, cfg))
         return err_fail (err, err_len,
                          "engine: the damage sampler was not built for event %s "
-                         "under configuration %s",
+                         "under configuration %s, nor does it cover its damage parameters",
                          ev->name, cfg->name);
     if (s_check_restore_config (cfg, err, err_len) != 0)
         return -1;
@@ -195,7 +199,9 @@ int engine_run_episode (engine_t *eng, const damage_t *dmg, const event_t *ev,
 
     rng_t r;
     rng_seed (&r, study_seed, ev->name, episode, RNG_STREAM_DAMAGE);
-    int64_t nf = damage_sample (dmg, &r, &eng->packed, &eng->packed_cap, err, err_len);
+    int64_t nf = exact ? damage_sample (dmg, &r, &eng->packed, &eng->packed_cap, err, err_len)
+                       : damage_sample_covered (dmg, area, cfg, &r, &eng->packed,
+                                                &eng->packed_cap, err, err_len);
     if (nf < 0)
         return -1;
     uint32_t n = (uint32_t) nf;

@@ -52,8 +52,10 @@ const area_t *engine_area (const engine_t *eng);
 
 /* Runs episode `episode` of the event under cfg, seeded by
  * (study_seed, ev->name, episode, stream). dmg must have been built for the
- * same event and the damage parameters of cfg. Fills *out (growing its
- * trajectory buffer as needed). Returns 0, or -1 with a message in err. */
+ * same event and the damage parameters of cfg, or cover them (damage.h,
+ * "Parameter uncertainty": cfg is then an episode's drawn configuration and
+ * its failures are thinned from dmg's). Fills *out (growing its trajectory
+ * buffer as needed). Returns 0, or -1 with a message in err. */
 int engine_run_episode (engine_t *eng, const damage_t *dmg, const event_t *ev,
                         const config_t *cfg, uint64_t study_seed,
                         uint32_t episode, episode_result_t *out,
