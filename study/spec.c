@@ -15,6 +15,8 @@
  */
 #include "spec.h"
 
+#include "dist.h"
+#include "params.h"
 #include "strmap.h"
 #include "errmsg.h"
 #include "fileio.h"
@@ -463,12 +465,113 @@ static int s_check_bounds (const char *path, double x, const char *what, char *e
                      path, what, x, lo, hi);
 }
 
-/* Checks one value (not a sweep list) of a field. */
-static int s_check_value (ftype_t type, const json_t *v, const char *path,
-                        char *err, size_t err_len)
+/* ---- distributions (parameter uncertainty) ---------------------------- */
+
+/* Why a field that params.c leaves out may not be a distribution. */
+static int s_no_dist (ftype_t type, const char *path, char *err, size_t err_len)
+{
+    switch (type) {
+    case FT_CREWS:
+        return err_fail (err, err_len, "%s: a distribution is not allowed on an integer count "
+                         "(sweep it instead)", path);
+    case FT_PAIR:
+        return err_fail (err, err_len, "%s: a distribution is not allowed on a [min, max] pair "
+                         "(each repair or hour already draws U(min, max); sweep it instead)",
+                         path);
+    case FT_POSITIVE:
+    case FT_NONNEG:
+        /* The per-kind beta, the only real field params.c leaves out. */
+        return err_fail (err, err_len, "%s: a distribution is not allowed on beta (failure "
+                         "probabilities are not monotone in beta, so no failure sampler can "
+                         "cover a range of it; sweep it instead)", path);
+    default:
+        return err_fail (err, err_len, "%s: a distribution is not allowed on a field that is "
+                         "not a number", path);
+    }
+}
+
+/* The distribution a checked JSON object describes. */
+static void s_dist_of (const json_t *obj, dist_t *d)
+{
+    const char *name;
+    json_t *v;
+    json_t *it = (json_t *) (uintptr_t) obj; /* as in check_keys */
+    memset (d, 0, sizeof *d);
+    json_object_foreach (it, name, v) {
+        d->kind = (dist_kind_t) dist_from_name (name);
+        for (int i = 0; i < dist_n_params ((int) d->kind); i++)
+            d->p[i] = json_number_value (json_object_get (v, dist_param_name ((int) d->kind, i)));
+    }
+}
+
+/* Checks a distribution given for a field at path (of type type, whose
+ * bounds s_bounds gives): {"<kind>": {<its parameters>}}, valid
+ * (dist_check), and every value it can draw within the field's bounds. */
+static int s_check_dist (ftype_t type, const json_t *v, const char *path, char *err,
+                         size_t err_len)
+{
+    char got[96], dpath[224];
+    s_describe (v, got, sizeof got);
+    if (json_object_size (v) != 1)
+        return err_fail (err, err_len, "%s: a distribution is an object with one key, uniform, "
+                         "triangular or lognormal, got %s", path, got);
+    const char *name = json_object_iter_key (json_object_iter ((json_t *) (uintptr_t) v));
+    json_t *pv = json_object_get (v, name);
+    int kind = dist_from_name (name);
+    if (kind < 0)
+        return err_fail (err, err_len, "%s: unknown distribution \"%s\" (uniform, triangular "
+                         "or lognormal)", path, name);
+    snprintf (dpath, sizeof dpath, "%s.%s", path, name);
+    int n = dist_n_params (kind);
+    const char *known[4] = {NULL, NULL, NULL, NULL};
+    for (int i = 0; i < n; i++)
+        known[i] = dist_param_name (kind, i);
+    if (!json_is_object (pv))
+        return err_fail (err, err_len, "%s: must be an object of %s, %s%s%s, got %s", dpath,
+                         known[0], known[1], n > 2 ? ", " : "", n > 2 ? known[2] : "",
+                         s_describe (pv, got, sizeof got));
+    if (s_check_keys (pv, dpath, known, err, err_len))
+        return -1;
+    for (int i = 0; i < n; i++) {
+        json_t *x = json_object_get (pv, known[i]);
+        if (!x)
+            return err_fail (err, err_len, "%s.%s: missing", dpath, known[i]);
+        if (!json_is_number (x))
+            return err_fail (err, err_len, "%s.%s: must be a number, got %s", dpath, known[i],
+                             s_describe (x, got, sizeof got));
+    }
+    dist_t d;
+    s_dist_of (v, &d);
+    char why[256];
+    if (dist_check (&d, why, sizeof why) != 0)
+        return err_fail (err, err_len, "%s: %s", dpath, why);
+    /* Every value a draw can take must be one the field admits. */
+    double lo, hi, blo, bhi;
+    dist_extremes (&d, &lo, &hi);
+    (void) type; /* every field a distribution may be on has bounds, positive or from 0 */
+    if (!s_bounds_of (path, &blo, &bhi) || (lo >= blo && hi <= bhi))
+        return 0;
+    double bad = lo < blo ? lo : hi;
+    if (kind == DIST_LOGNORMAL)
+        return err_fail (err, err_len, "%s: the lognormal reaches %g at its most extreme draw "
+                         "(median %s), outside %g..%g, what the model can run", path, bad,
+                         bad == lo ? "/ exp (8.29 sigma)" : "x exp (8.21 sigma)", blo, bhi);
+    return err_fail (err, err_len, "%s: the %s's %s %g is outside %g..%g, what the model can run",
+                     path, name, bad == lo ? "min" : "max", bad, blo, bhi);
+}
+
+/* Checks one value (not a sweep list) of a field; off is where the field
+ * sits in config_t, which says whether it may be a distribution. */
+static int s_check_value (ftype_t type, size_t off, const json_t *v, const char *path,
+                          char *err, size_t err_len)
 {
     char got[96];
     s_describe (v, got, sizeof got);
+    if (json_is_object (v)) {
+        if (param_of_offset (off) < 0)
+            return s_no_dist (type, path, err, err_len);
+        return s_check_dist (type, v, path, err, err_len);
+    }
     switch (type) {
     case FT_POSITIVE:
         if (!json_is_number (v) || !(json_number_value (v) > 0))
@@ -550,14 +653,14 @@ static int s_add_leaf (leafset_t *ls, const char *path, ftype_t type, size_t off
         for (size_t i = 0; i < l->n; i++) {
             char ep[160];
             snprintf (ep, sizeof ep, "%s[%zu]", path, i);
-            if (s_check_value (type, json_array_get (v, i), ep, err, err_len))
+            if (s_check_value (type, off, json_array_get (v, i), ep, err, err_len))
                 return -1;
         }
     }
     else if (type == FT_PAIR && json_is_array (v) && json_array_size (v) == 0)
         return err_fail (err, err_len,
                      "%s: must be a [min, max] pair or a non-empty list of pairs, got []", path);
-    else if (s_check_value (type, v, path, err, err_len))
+    else if (s_check_value (type, off, v, path, err, err_len))
         return -1;
     ls->n++;
     return 0;
@@ -686,7 +789,13 @@ static void s_apply_value (config_t *c, const leaf_t *l, const json_t *v)
     switch (l->type) {
     case FT_POSITIVE:
     case FT_NONNEG:
-        *(double *) base = json_number_value (v);
+        if (json_is_object (v)) {
+            /* A distribution: the field holds its median (study.h). */
+            dist_t *d = &c->dist[param_of_offset (l->off)];
+            s_dist_of (v, d);
+            *(double *) base = dist_median (d);
+        } else
+            *(double *) base = json_number_value (v);
         break;
     case FT_CREWS:
         *(uint32_t *) base = (uint32_t) json_integer_value (v);
@@ -710,6 +819,15 @@ static void s_apply_value (config_t *c, const leaf_t *l, const json_t *v)
 /* Appends "path=value" to a name label; values print with %g. */
 static void s_label_value (char *buf, size_t len, const leaf_t *l, const json_t *v)
 {
+    if (json_is_object (v)) {
+        /* A distribution: its kind and parameters, "lognormal-0.8-0.1". */
+        dist_t d;
+        s_dist_of (v, &d);
+        int n = snprintf (buf, len, "%s=%s", l->path, dist_name ((int) d.kind));
+        for (int i = 0; i < dist_n_params ((int) d.kind) && n > 0 && (size_t) n < len; i++)
+            n += snprintf (buf + n, len - (size_t) n, "-%g", d.p[i]);
+        return;
+    }
     switch (l->type) {
     case FT_POSITIVE:
     case FT_NONNEG:
@@ -1181,6 +1299,52 @@ static json_t *s_config_json (const config_t *c, bool *ok)
     return j;
 }
 
+/* A distribution as the spec writes it, {"lognormal": {"median": m,
+ * "sigma": s}}, reals exact. */
+static json_t *s_dist_json (const dist_t *d, bool *ok)
+{
+    json_t *params = json_object ();
+    for (int i = 0; i < dist_n_params ((int) d->kind); i++)
+        if (!params || json_object_set_new (params, dist_param_name ((int) d->kind, i),
+                                            s_real_or_flag (d->p[i], ok)) != 0)
+            *ok = false;
+    const char *name = dist_name ((int) d->kind);
+    json_t *j = name && params ? json_pack ("{s:o}", name, params) : NULL;
+    if (!j) {
+        if (!name)
+            json_decref (params);
+        *ok = false;
+    }
+    return j;
+}
+
+/* Puts value (a new reference, taken) at the dotted path of obj, whose
+ * objects on the way exist ("fragility.primary.theta"). */
+static void s_set_path (json_t *obj, const char *path, json_t *value, bool *ok)
+{
+    char key[64];
+    const char *dot;
+    while (obj && (dot = strchr (path, '.')) != NULL) {
+        snprintf (key, sizeof key, "%.*s", (int) (dot - path), path);
+        obj = json_object_get (obj, key);
+        path = dot + 1;
+    }
+    if (!obj || !value || json_object_set_new (obj, path, value) != 0)
+        *ok = false;
+}
+
+/* s_config_json's configuration with its distributions in place of the
+ * medians its fields hold; a configuration without any is unchanged, so
+ * studies without parameter uncertainty keep their ids. */
+static json_t *s_config_json_dists (const config_t *c, bool *ok)
+{
+    json_t *j = s_config_json (c, ok);
+    for (int p = 0; j && p < PARAM_COUNT; p++)
+        if (c->dist[p].kind != DIST_NONE)
+            s_set_path (j, param_name (p), s_dist_json (&c->dist[p], ok), ok);
+    return j;
+}
+
 char *spec_canonical_json (const study_t *s, char *err, size_t err_len)
 {
     bool ok = true;
@@ -1189,7 +1353,7 @@ char *spec_canonical_json (const study_t *s, char *err, size_t err_len)
         json_array_append_new (events, json_string (s->event_names[i]));
     json_t *configs = json_array ();
     for (uint32_t i = 0; i < s->n_configs; i++) {
-        json_t *c = s_config_json (&s->configs[i], &ok);
+        json_t *c = s_config_json_dists (&s->configs[i], &ok);
         if (c)
             json_array_append_new (configs, c);
     }

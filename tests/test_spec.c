@@ -3,7 +3,8 @@
  * helpers of common/study.c: the bundled studies parse, defaults are those
  * of MODEL.md, sweeps expand in the documented order and names, the study
  * id is deterministic and follows the content, and every validation error
- * gives its exact message.
+ * gives its exact message; distributions on fields (parameter uncertainty)
+ * parse, name, sweep, hash and fail as documented.
  */
 #include <stdarg.h>
 #include <stddef.h>
@@ -18,8 +19,12 @@
 #include <string.h>
 #include <unistd.h>
 
+#include "dist.h"
+#include "params.h"
 #include "spec.h"
 #include "study.h"
+
+#include <math.h>
 
 #define AREA_TINY "\"area\":{\"generator\":\"synthetic\",\"preset\":\"tiny\",\"seed\":3}"
 #define HEAD "{\"name\":\"t\",\"seed\":1,\"episodes\":10," AREA_TINY ",\"events\":[\"all\"]"
@@ -1116,6 +1121,231 @@ static void test_errors_files (void **state)
     unlink (path);
 }
 
+/* ---- parameter uncertainty -------------------------------------------- */
+
+#define LOGN(m, sg) "{\"lognormal\":{\"median\":" #m ",\"sigma\":" #sg "}}"
+
+/* Distributions on fields of every level of nesting: each field keeps its
+ * distribution and holds its median; the rest of the configuration is the
+ * model defaults. */
+static void test_distributions (void **state)
+{
+    (void) state;
+    study_t s;
+    char err[1024];
+    assert_int_equal (parse_fmt (&s, err, sizeof err, HEAD ",\"configs\":[{\"name\":\"u\","
+        "\"fragility_factor\":" LOGN (0.8, 0.1) ","
+        "\"speed_kmh\":{\"uniform\":{\"min\":20,\"max\":60}},"
+        "\"flood\":{\"delay_h\":{\"triangular\":{\"min\":0.5,\"mode\":1,\"max\":3}}},"
+        "\"fragility\":{\"primary\":{\"theta\":{\"uniform\":{\"max\":90,\"min\":60}}}},"
+        "\"hybrid\":{\"w_b\":{\"uniform\":{\"min\":0,\"max\":2}}}}]}"), 0);
+    assert_int_equal (s.n_configs, 1);
+    const config_t *c = &s.configs[0];
+    assert_string_equal (c->name, "u");
+    assert_int_equal (params_count (c), 5);
+    assert_int_equal (c->dist[PARAM_FRAGILITY_FACTOR].kind, DIST_LOGNORMAL);
+    assert_true (c->dist[PARAM_FRAGILITY_FACTOR].p[0] == 0.8);
+    assert_true (c->dist[PARAM_FRAGILITY_FACTOR].p[1] == 0.1);
+    assert_true (c->fragility_factor == 0.8);
+    assert_int_equal (c->dist[PARAM_SPEED_KMH].kind, DIST_UNIFORM);
+    assert_true (c->speed_kmh == 40.0);
+    assert_int_equal (c->dist[PARAM_FLOOD_DELAY_H].kind, DIST_TRIANGULAR);
+    assert_true (c->dist[PARAM_FLOOD_DELAY_H].p[1] == 1.0);
+    assert_true (fabs (c->flood_delay_h - (3.0 - sqrt (2.5))) < 1e-15);
+    assert_true (c->dist[PARAM_THETA_PRIMARY].p[0] == 60 && c->dist[PARAM_THETA_PRIMARY].p[1] == 90);
+    assert_true (c->kind[KIND_PRIMARY].theta == 75.0);
+    assert_true (c->w_b == 1.0);
+    /* Everything else is the reference. */
+    config_t want;
+    config_defaults (&want);
+    config_t got = *c;
+    memset (got.dist, 0, sizeof got.dist);
+    got.fragility_factor = want.fragility_factor;
+    got.speed_kmh = want.speed_kmh;
+    got.flood_delay_h = want.flood_delay_h;
+    got.kind[KIND_PRIMARY].theta = want.kind[KIND_PRIMARY].theta;
+    got.w_b = want.w_b;
+    strcpy (got.name, want.name);
+    assert_memory_equal (&got, &want, sizeof got);
+    study_clear (&s);
+
+    /* From defaults into every configuration; a configuration's number
+     * replaces the distribution. */
+    assert_int_equal (parse_fmt (&s, err, sizeof err, HEAD ",\"defaults\":{\"k_v\":"
+        "{\"uniform\":{\"min\":0,\"max\":1}}},\"configs\":[{\"name\":\"a\"},"
+        "{\"name\":\"b\",\"k_v\":0.25}]}"), 0);
+    assert_int_equal (s.configs[0].dist[PARAM_K_V].kind, DIST_UNIFORM);
+    assert_true (s.configs[0].k_v == 0.5);
+    assert_int_equal (s.configs[1].dist[PARAM_K_V].kind, DIST_NONE);
+    assert_int_equal (params_count (&s.configs[1]), 0);
+    assert_true (s.configs[1].k_v == 0.25);
+    study_clear (&s);
+
+    /* A sweep may mix numbers and distributions; each is named by kind
+     * and parameters. */
+    assert_int_equal (parse_fmt (&s, err, sizeof err, HEAD ",\"configs\":[{\"name\":\"s\","
+        "\"fragility_factor\":[0.8," LOGN (0.8, 0.1) ",{\"uniform\":{\"min\":0.7,\"max\":0.9}},"
+        "{\"triangular\":{\"min\":0.7,\"mode\":0.8,\"max\":0.9}}]}]}"), 0);
+    const char *names[] = {"s[fragility_factor=0.8]", "s[fragility_factor=lognormal-0.8-0.1]",
+                           "s[fragility_factor=uniform-0.7-0.9]",
+                           "s[fragility_factor=triangular-0.7-0.8-0.9]"};
+    assert_int_equal (s.n_configs, 4);
+    for (int i = 0; i < 4; i++)
+        assert_string_equal (s.configs[i].name, names[i]);
+    assert_int_equal (s.configs[0].dist[PARAM_FRAGILITY_FACTOR].kind, DIST_NONE);
+    assert_int_equal (s.configs[3].dist[PARAM_FRAGILITY_FACTOR].kind, DIST_TRIANGULAR);
+    assert_true (fabs (s.configs[3].fragility_factor - 0.8) < 1e-15);
+    study_clear (&s);
+}
+
+/* The canonical form holds the distributions, reads back as the same
+ * study, and the id follows them; a study without any keeps the id it had
+ * before distributions existed. */
+static void test_distribution_id (void **state)
+{
+    (void) state;
+    study_t a, b;
+    char err[1024];
+    const char *spec = HEAD ",\"configs\":[{\"name\":\"u\",\"fragility_factor\":" LOGN (0.8, 0.1)
+                       ",\"flood\":{\"r_max_m\":{\"uniform\":{\"min\":200,\"max\":300}}}}]}";
+    parse_ok (spec, &a);
+    char *canon = spec_canonical_json (&a, err, sizeof err);
+    assert_non_null (canon);
+    assert_non_null (strstr (canon, "\"fragility_factor\":{\"lognormal\":{\"median\":0.80000000000000004,"
+                                    "\"sigma\":0.10000000000000001}}"));
+    assert_non_null (strstr (canon, "\"r_max_m\":{\"uniform\":{\"max\":300.0,\"min\":200.0}}"));
+    parse_ok (canon, &b);
+    assert_string_equal (a.id, b.id);
+    assert_memory_equal (a.configs[0].dist, b.configs[0].dist, sizeof a.configs[0].dist);
+    assert_true (a.configs[0].fragility_factor == b.configs[0].fragility_factor);
+    study_clear (&b);
+    free (canon);
+
+    /* The same study spelt otherwise: integers for reals, other key order,
+     * the distribution from defaults. */
+    parse_ok (HEAD ",\"defaults\":{\"fragility_factor\":{\"lognormal\":{\"sigma\":0.1,"
+              "\"median\":0.8}}},\"configs\":[{\"name\":\"u\",\"flood\":{\"r_max_m\":"
+              "{\"uniform\":{\"max\":300,\"min\":200.0}}}}]}", &b);
+    assert_string_equal (a.id, b.id);
+    study_clear (&b);
+
+    /* Different distributions, or a number in its place, are different
+     * studies. */
+    const char *others[] = {
+        HEAD ",\"configs\":[{\"name\":\"u\",\"fragility_factor\":0.8,"
+        "\"flood\":{\"r_max_m\":{\"uniform\":{\"min\":200,\"max\":300}}}}]}",
+        HEAD ",\"configs\":[{\"name\":\"u\",\"fragility_factor\":" LOGN (0.8, 0.2)
+        ",\"flood\":{\"r_max_m\":{\"uniform\":{\"min\":200,\"max\":300}}}}]}",
+        HEAD ",\"configs\":[{\"name\":\"u\",\"fragility_factor\":" LOGN (0.8, 0.1)
+        ",\"flood\":{\"r_max_m\":{\"uniform\":{\"min\":200,\"max\":301}}}}]}",
+        HEAD ",\"configs\":[{\"name\":\"u\",\"fragility_factor\":"
+        "{\"uniform\":{\"min\":0.8,\"max\":0.8}},"
+        "\"flood\":{\"r_max_m\":{\"uniform\":{\"min\":200,\"max\":300}}}}]}",
+        HEAD ",\"configs\":[{\"name\":\"u\",\"fragility_factor\":" LOGN (0.8, 0.1)
+        ",\"flood\":{\"r_max_m\":250}}]}",
+    };
+    for (size_t i = 0; i < sizeof others / sizeof others[0]; i++) {
+        parse_ok (others[i], &b);
+        assert_string_not_equal (a.id, b.id);
+        study_clear (&b);
+    }
+    study_clear (&a);
+
+    /* Without distributions nothing changed: the bundled tiny study keeps
+     * the id every stored tiny study has (the canonical JSON has no
+     * distribution in it). A change of the shipped defaults changes this
+     * id on purpose; anything else that does is a bug. */
+    char path[4096];
+    bundled_path ("tiny.json", path, sizeof path);
+    assert_int_equal (spec_load_file (path, &a, err, sizeof err), 0);
+    assert_string_equal (a.id, "tiny-abcf784cac1a");
+    canon = spec_canonical_json (&a, err, sizeof err);
+    assert_null (strstr (canon, "uniform"));
+    assert_null (strstr (canon, "lognormal"));
+    free (canon);
+    study_clear (&a);
+}
+
+static void test_errors_distributions (void **state)
+{
+    (void) state;
+    expect_config_error ("{\"name\":\"a\",\"fragility_factor\":" LOGN (0.8, -0.1) "}",
+                         "configs[0].fragility_factor.lognormal: sigma must be >= 0, got -0.1");
+    expect_config_error ("{\"name\":\"a\",\"fragility_factor\":" LOGN (0, 0.1) "}",
+        "configs[0].fragility_factor.lognormal: median must be a positive number, got 0");
+    expect_config_error ("{\"name\":\"a\",\"fragility_factor\":{\"uniform\":{\"min\":0.9,\"max\":0.7}}}",
+                         "configs[0].fragility_factor.uniform: min 0.9 must not exceed max 0.7");
+    expect_config_error ("{\"name\":\"a\",\"speed_kmh\":{\"triangular\":"
+                         "{\"min\":20,\"mode\":70,\"max\":60}}}",
+                         "configs[0].speed_kmh.triangular: mode 70 must lie between min 20 and "
+                         "max 60");
+    expect_config_error ("{\"name\":\"a\",\"fragility_factor\":{\"normal\":{\"mean\":0.8}}}",
+                         "configs[0].fragility_factor: unknown distribution \"normal\" (uniform, "
+                         "triangular or lognormal)");
+    expect_config_error ("{\"name\":\"a\",\"fragility_factor\":{}}",
+                         "configs[0].fragility_factor: a distribution is an object with one key, "
+                         "uniform, triangular or lognormal, got {}");
+    expect_config_error ("{\"name\":\"a\",\"fragility_factor\":{\"uniform\":{\"min\":1,\"max\":2},"
+                         "\"lognormal\":{\"median\":1,\"sigma\":0}}}",
+                         "configs[0].fragility_factor: a distribution is an object with one key, "
+                         "uniform, triangular or lognormal, got {\"uniform\":{\"min\":1,\"max\":2},"
+                         "\"lognormal\":{\"median\":1,\"sigma\"...");
+    expect_config_error ("{\"name\":\"a\",\"fragility_factor\":{\"lognormal\":0.8}}",
+        "configs[0].fragility_factor.lognormal: must be an object of median, sigma, got 0.8");
+    expect_config_error ("{\"name\":\"a\",\"fragility_factor\":{\"triangular\":[1,2,3]}}",
+        "configs[0].fragility_factor.triangular: must be an object of min, mode, max, got [1,2,3]");
+    expect_config_error ("{\"name\":\"a\",\"fragility_factor\":{\"lognormal\":{\"median\":0.8}}}",
+                         "configs[0].fragility_factor.lognormal.sigma: missing");
+    expect_config_error ("{\"name\":\"a\",\"fragility_factor\":{\"lognormal\":{\"median\":0.8,"
+                         "\"sigm\":0.1}}}",
+                         "configs[0].fragility_factor.lognormal.sigm: unknown field (did you mean "
+                         "\"sigma\"?)");
+    expect_config_error ("{\"name\":\"a\",\"fragility_factor\":{\"uniform\":{\"min\":0.7,\"max\":\"x\"}}}",
+                         "configs[0].fragility_factor.uniform.max: must be a number, got \"x\"");
+    /* Every value a draw can take must be one the model can run. */
+    expect_config_error ("{\"name\":\"a\",\"fragility_factor\":{\"uniform\":{\"min\":0.0005,\"max\":0.9}}}",
+                         "configs[0].fragility_factor: the uniform's min 0.0005 is outside "
+                         "0.001..1000, what the model can run");
+    expect_config_error ("{\"name\":\"a\",\"k_v\":{\"triangular\":{\"min\":0,\"mode\":1,\"max\":2000}}}",
+                         "configs[0].k_v: the triangular's max 2000 is outside 0..1000, what the "
+                         "model can run");
+    expect_config_error ("{\"name\":\"a\",\"fragility_factor\":" LOGN (10, 0.6) "}",
+                         "configs[0].fragility_factor: the lognormal reaches 1377.89 at its most "
+                         "extreme draw (median x exp (8.21 sigma)), outside 0.001..1000, what the "
+                         "model can run");
+    expect_config_error ("{\"name\":\"a\",\"speed_kmh\":" LOGN (0.05, 1) "}",
+                         "configs[0].speed_kmh: the lognormal reaches 1.25211e-05 at its most "
+                         "extreme draw (median / exp (8.29 sigma)), outside 0.01..10000, what the "
+                         "model can run");
+    /* Fields that may not be distributions say why. */
+    expect_config_error ("{\"name\":\"a\",\"crews\":{\"uniform\":{\"min\":6,\"max\":12}}}",
+                         "configs[0].crews: a distribution is not allowed on an integer count "
+                         "(sweep it instead)");
+    expect_config_error ("{\"name\":\"a\",\"repair_hours\":{\"uniform\":{\"min\":2,\"max\":3}}}",
+                         "configs[0].repair_hours: a distribution is not allowed on a [min, max] "
+                         "pair (each repair or hour already draws U(min, max); sweep it instead)");
+    expect_config_error ("{\"name\":\"a\",\"flood\":{\"grow_m\":" LOGN (40, 0.1) "}}",
+                         "configs[0].flood.grow_m: a distribution is not allowed on a [min, max] "
+                         "pair (each repair or hour already draws U(min, max); sweep it instead)");
+    expect_config_error ("{\"name\":\"a\",\"fragility\":{\"service\":{\"beta\":" LOGN (0.3, 0.1) "}}}",
+                         "configs[0].fragility.service.beta: a distribution is not allowed on beta "
+                         "(failure probabilities are not monotone in beta, so no failure sampler "
+                         "can cover a range of it; sweep it instead)");
+    expect_config_error ("{\"name\":\"a\",\"policy\":{\"uniform\":{\"min\":0,\"max\":3}}}",
+                         "configs[0].policy: a distribution is not allowed on a field that is not "
+                         "a number");
+    expect_config_error ("{\"name\":\"a\",\"flood\":{\"enabled\":{\"uniform\":{\"min\":0,\"max\":1}}}}",
+                         "configs[0].flood.enabled: a distribution is not allowed on a field that "
+                         "is not a number");
+    /* In a sweep and in defaults. */
+    expect_config_error ("{\"name\":\"a\",\"fragility_factor\":[0.8," LOGN (0.8, -1) "]}",
+                         "configs[0].fragility_factor[1].lognormal: sigma must be >= 0, got -1");
+    char text[512];
+    snprintf (text, sizeof text, HEAD ",\"defaults\":{\"k_v\":{\"uniform\":{\"min\":1,\"max\":0}}},"
+              "\"configs\":[{\"name\":\"a\"}]}");
+    expect_error_text (text, "defaults.k_v.uniform: min 1 must not exceed max 0");
+}
+
 int main (void)
 {
     const struct CMUnitTest tests[] = {
@@ -1147,6 +1377,9 @@ int main (void)
         cmocka_unit_test (test_errors_sweeps),
         cmocka_unit_test (test_errors_syntax),
         cmocka_unit_test (test_errors_files),
+        cmocka_unit_test (test_distributions),
+        cmocka_unit_test (test_distribution_id),
+        cmocka_unit_test (test_errors_distributions),
     };
     return cmocka_run_group_tests (tests, NULL, NULL);
 }
