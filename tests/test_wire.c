@@ -14,6 +14,7 @@
 #include <cmocka.h>
 
 #include "compile.h"
+#include "params.h"
 #include "spec.h"
 #include "synth.h"
 #include "wire.h"
@@ -77,6 +78,12 @@ static void test_envelope_round_trip (void **state)
     e1.n_failed = 2;
     e1.n_trajectory = 5;
     e1.trajectory = t1;
+    /* The values an episode of an uncertain configuration drew. */
+    char *pf[] = {"fragility_factor", "flood.delay_h"};
+    double pv[] = {0.8125, 1.75};
+    e1.n_param_fields = e1.n_param_values = 2;
+    e1.param_fields = pf;
+    e1.param_values = pv;
     e2.episode = 8;
     e2.n_trajectory = 1;
     e2.trajectory = t2;
@@ -102,6 +109,10 @@ static void test_envelope_round_trip (void **state)
     assert_int_equal (got->result->episodes[0]->n_trajectory, 5);
     assert_memory_equal (got->result->episodes[0]->trajectory, t1, sizeof t1);
     assert_int_equal (got->result->episodes[1]->n_trajectory, 1);
+    assert_int_equal (got->result->episodes[0]->n_param_fields, 2);
+    assert_string_equal (got->result->episodes[0]->param_fields[1], "flood.delay_h");
+    assert_memory_equal (got->result->episodes[0]->param_values, pv, sizeof pv);
+    assert_int_equal (got->result->episodes[1]->n_param_values, 0);
     assert_string_equal (got->result->worker, "host:1");
     wire_free (got);
     zframe_destroy (&f);
@@ -493,6 +504,7 @@ static void assert_study_equal (const study_t *x, const study_t *y)
         assert_true (a->r_max_m == b->r_max_m);
         assert_true (a->shrink_min_m == b->shrink_min_m);
         assert_true (a->shrink_max_m == b->shrink_max_m);
+        assert_memory_equal (a->dist, b->dist, sizeof a->dist);
     }
 }
 
@@ -863,6 +875,98 @@ static void test_blob_refusals_sewer (void **state)
     area_destroy (&a);
 }
 
+/* hand_study's second configuration with three uncertain fields. */
+static void add_hand_dists (study_t *s)
+{
+    config_t *c = &s->configs[1];
+    c->dist[PARAM_FRAGILITY_FACTOR] = (dist_t) {DIST_LOGNORMAL, {0.8125, 0.125, 0}};
+    c->dist[PARAM_SPEED_KMH] = (dist_t) {DIST_UNIFORM, {20.5, 60.25, 0}};
+    c->dist[PARAM_FLOOD_DELAY_H] = (dist_t) {DIST_TRIANGULAR, {0.5, 1.75, 3.125}};
+}
+
+/* Distributions travel with their configuration and come back whole; they
+ * change the blob's hash, and a study without them packs to the bytes it
+ * packed to before (no trace of the new field). */
+static void test_blob_dists (void **state)
+{
+    (void) state;
+    study_t s;
+    hand_study (&s);
+    area_t *a = hand_area ();
+    event_t *ev = hand_events (a->n_patches);
+    uint8_t h0[32], h1[32];
+    pack_hash (&s, a, ev, 2, h0);
+    add_hand_dists (&s);
+    round_trip (&s, a, ev, 2);
+    pack_hash (&s, a, ev, 2, h1);
+    assert_memory_not_equal (h0, h1, 32);
+    s.configs[1].dist[PARAM_SPEED_KMH].p[1] = 60.5;
+    pack_hash (&s, a, ev, 2, h1);
+    s.configs[1].dist[PARAM_SPEED_KMH].p[1] = 60.25;
+    uint8_t h2[32];
+    pack_hash (&s, a, ev, 2, h2);
+    assert_memory_not_equal (h1, h2, 32);
+    memset (s.configs[1].dist, 0, sizeof s.configs[1].dist);
+    pack_hash (&s, a, ev, 2, h1);
+    assert_memory_equal (h0, h1, 32);
+
+    /* A blob with a bad distribution is refused whole. */
+    add_hand_dists (&s);
+    s.configs[1].dist[PARAM_FRAGILITY_FACTOR].p[1] = -0.5;
+    expect_unpack_refused (&s, a,
+                           "study blob: configs[1].fragility_factor: sigma must be >= 0, got -0.5");
+    s.configs[1].dist[PARAM_FRAGILITY_FACTOR].p[1] = 0.125;
+    s.configs[1].dist[PARAM_SPEED_KMH].kind = (dist_kind_t) 7;
+    expect_unpack_refused (&s, a, "study blob: configs[1].speed_kmh: distribution kind 7 with 0 "
+                                  "parameters");
+    study_clear (&s);
+
+    /* A field no distribution may be on (hand-made with protobuf-c). */
+    Resil__KindFragility kf = RESIL__KIND_FRAGILITY__INIT, *kp[KIND_COUNT] = {&kf, &kf, &kf, &kf};
+    kf.theta = 80;
+    kf.beta = 0.3;
+    double p[2] = {6, 12};
+    Resil__ParamDist pd = RESIL__PARAM_DIST__INIT, *pdp[1] = {&pd};
+    pd.field = "crews";
+    pd.kind = DIST_UNIFORM;
+    pd.n_p = 2;
+    pd.p = p;
+    Resil__Config cm = RESIL__CONFIG__INIT, *cmp[1] = {&cm};
+    cm.name = "c";
+    cm.n_kind = KIND_COUNT;
+    cm.kind = kp;
+    cm.n_dists = 1;
+    cm.dists = pdp;
+    Resil__Study sm = RESIL__STUDY__INIT;
+    sm.n_configs = 1;
+    sm.configs = cmp;
+    size_t n = resil__study__get_packed_size (&sm);
+    uint8_t *bad = malloc (n);
+    resil__study__pack (&sm, bad);
+    study_t s2;
+    area_t *a2 = NULL;
+    event_t *ev2 = NULL;
+    uint32_t n2 = 0;
+    char err[512];
+    assert_int_equal (wire_study_unpack (bad, n, &s2, &a2, &ev2, &n2, err, sizeof err), -1);
+    assert_string_equal (err, "study blob: configs[0].dists[0]: \"crews\" is not a field a "
+                              "distribution may be on");
+    /* The same field twice. */
+    Resil__ParamDist *twice[2] = {&pd, &pd};
+    pd.field = "k_v";
+    cm.n_dists = 2;
+    cm.dists = twice;
+    free (bad);
+    n = resil__study__get_packed_size (&sm);
+    bad = malloc (n);
+    resil__study__pack (&sm, bad);
+    assert_int_equal (wire_study_unpack (bad, n, &s2, &a2, &ev2, &n2, err, sizeof err), -1);
+    assert_string_equal (err, "study blob: configs[0]: two distributions on k_v");
+    free (bad);
+    area_destroy (&a);
+    free_events (ev, 2);
+}
+
 int main (void)
 {
     const struct CMUnitTest tests[] = {
@@ -875,6 +979,7 @@ int main (void)
         cmocka_unit_test (test_blob_refusals),
         cmocka_unit_test (test_blob_round_trip_sewer),
         cmocka_unit_test (test_blob_refusals_sewer),
+        cmocka_unit_test (test_blob_dists),
     };
     return cmocka_run_group_tests (tests, NULL, NULL);
 }

@@ -7,7 +7,9 @@
  * (uint8 kinds, overhead flags) are widened into temporary arrays.
  */
 #include "wire.h"
+#include "dist.h"
 #include "errmsg.h"
+#include "params.h"
 
 #include <openssl/crypto.h>
 #include <openssl/evp.h>
@@ -182,6 +184,8 @@ typedef struct {
     Resil__Config **config_ptrs;
     Resil__KindFragility *kinds;
     Resil__KindFragility **kind_ptrs;
+    Resil__ParamDist *dists;        /* PARAM_COUNT per configuration */
+    Resil__ParamDist **dist_ptrs;
     char **event_names;
 } pack_tmp_t;
 
@@ -195,6 +199,8 @@ static void s_pack_tmp_free (pack_tmp_t *t)
     free (t->config_ptrs);
     free (t->kinds);
     free (t->kind_ptrs);
+    free (t->dists);
+    free (t->dist_ptrs);
     free (t->event_names);
 }
 
@@ -319,6 +325,29 @@ static int s_pack_events (const event_t *ev, uint32_t n_ev, Resil__Study *st, pa
     return 0;
 }
 
+/* The configuration's distributions into m, in param_t order; dists and
+ * dist_ptrs have room for PARAM_COUNT. A configuration without any packs
+ * to the bytes it packed to before distributions existed. */
+static void s_pack_dists (const config_t *c, Resil__Config *m, Resil__ParamDist *dists,
+                          Resil__ParamDist **dist_ptrs)
+{
+    size_t n = 0;
+    for (int p = 0; p < PARAM_COUNT; p++) {
+        const dist_t *d = &c->dist[p];
+        if (d->kind == DIST_NONE)
+            continue;
+        resil__param_dist__init (&dists[n]);
+        dists[n].field = wire_str (param_name (p));
+        dists[n].kind = (uint32_t) d->kind;
+        dists[n].n_p = (size_t) dist_n_params ((int) d->kind);
+        dists[n].p = RO (d->p);
+        dist_ptrs[n] = &dists[n];
+        n++;
+    }
+    m->n_dists = n;
+    m->dists = n ? dist_ptrs : NULL;
+}
+
 /* One configuration's message; kinds holds its KIND_COUNT fragilities. */
 static void s_pack_config (const config_t *c, Resil__Config *m, Resil__KindFragility *kinds,
                            Resil__KindFragility **kind_ptrs)
@@ -387,12 +416,18 @@ static int s_pack_study (const study_t *s, Resil__Study *st, pack_tmp_t *t,
         t->config_ptrs = calloc (s->n_configs, sizeof *t->config_ptrs);
         t->kinds = calloc (nk, sizeof *t->kinds);
         t->kind_ptrs = calloc (nk, sizeof *t->kind_ptrs);
-        if (!t->configs || !t->config_ptrs || !t->kinds || !t->kind_ptrs)
+        size_t nd = (size_t) s->n_configs * PARAM_COUNT;
+        t->dists = calloc (nd, sizeof *t->dists);
+        t->dist_ptrs = calloc (nd, sizeof *t->dist_ptrs);
+        if (!t->configs || !t->config_ptrs || !t->kinds || !t->kind_ptrs || !t->dists
+            || !t->dist_ptrs)
             return s_pack_nomem (err, err_len);
     }
     for (uint32_t i = 0; i < s->n_configs; i++) {
         s_pack_config (&s->configs[i], &t->configs[i], &t->kinds[(size_t) i * KIND_COUNT],
                        &t->kind_ptrs[(size_t) i * KIND_COUNT]);
+        s_pack_dists (&s->configs[i], &t->configs[i], &t->dists[(size_t) i * PARAM_COUNT],
+                      &t->dist_ptrs[(size_t) i * PARAM_COUNT]);
         t->config_ptrs[i] = &t->configs[i];
     }
     st->n_configs = s->n_configs;
@@ -606,6 +641,37 @@ fail:
     return NULL;
 }
 
+/* A decoded configuration's distributions: each on a field that may have
+ * one, at most once, of a known kind with its parameters, valid. */
+static int s_unpack_dists (const Resil__Config *m, config_t *c, uint32_t i, char *err,
+                           size_t err_len)
+{
+    memset (c->dist, 0, sizeof c->dist);
+    for (size_t k = 0; k < m->n_dists; k++) {
+        const Resil__ParamDist *d = m->dists[k];
+        int p = param_from_name (d->field);
+        if (p < 0)
+            return err_fail (err, err_len,
+                             "study blob: configs[%u].dists[%zu]: \"%.64s\" is not a field a "
+                             "distribution may be on", i, k, d->field ? d->field : "");
+        if (c->dist[p].kind != DIST_NONE)
+            return err_fail (err, err_len, "study blob: configs[%u]: two distributions on %s",
+                             i, param_name (p));
+        if (d->kind >= DIST_COUNT || d->n_p != (size_t) dist_n_params ((int) d->kind))
+            return err_fail (err, err_len,
+                             "study blob: configs[%u].%s: distribution kind %u with %zu "
+                             "parameters", i, param_name (p), d->kind, d->n_p);
+        dist_t x = {.kind = (dist_kind_t) d->kind};
+        memcpy (x.p, d->p, d->n_p * sizeof (double));
+        char why[256];
+        if (dist_check (&x, why, sizeof why) != 0)
+            return err_fail (err, err_len, "study blob: configs[%u].%s: %s", i, param_name (p),
+                             why);
+        c->dist[p] = x;
+    }
+    return 0;
+}
+
 static int s_unpack_config (const Resil__Config *m, config_t *c, uint32_t i,
                           char *err, size_t err_len)
 {
@@ -652,7 +718,7 @@ static int s_unpack_config (const Resil__Config *m, config_t *c, uint32_t i,
     c->r_max_m = m->r_max_m;
     c->shrink_min_m = m->shrink_min_m;
     c->shrink_max_m = m->shrink_max_m;
-    return 0;
+    return s_unpack_dists (m, c, i, err, err_len);
 }
 
 static void s_free_events (event_t *ev, uint32_t n)

@@ -33,7 +33,7 @@ static inline uint8_t *wire_bytes (const uint8_t *b)
 }
 
 /* Protocol version carried in every Envelope. Defined here and only here. */
-#define RESIL_PROTOCOL_VERSION 3
+#define RESIL_PROTOCOL_VERSION 4
 
 /* Largest BlobChunk payload a broker serves and a worker asks for. */
 #define WIRE_CHUNK_MAX (1024u * 1024u)
