@@ -126,6 +126,24 @@ int db_flood_store_units (PGconn *conn, const Resil__UnitResult *const *units,
  * without coupled episodes gets no rows. 0 / -1. */
 int db_flood_finalize (PGconn *conn, const char *study_id, char *err, size_t err_len);
 
+/* ---- Parameter uncertainty ------------------------------------------ */
+/* The values episodes drew for their configurations' uncertain fields
+ * (db_params.c, schemas/014_episode_params.sql): stored by db_store_units
+ * with their episodes, in its transaction. */
+
+/* Checks the drawn values of every episode before anything is sent: as
+ * many fields as values, each field one a distribution may be on
+ * (params.h) and given once, each value finite and >= 0. 0 / -1. */
+int db_params_check_units (const Resil__UnitResult *const *units, size_t n_units,
+                           char *err, size_t err_len);
+
+/* Stores the units' drawn values in resil.episode_params through a staging
+ * table, rows already stored kept as they are (ON CONFLICT DO NOTHING), like
+ * their episodes, which must be stored first in the same transaction.
+ * 0 / -1. */
+int db_params_store_units (PGconn *conn, const Resil__UnitResult *const *units,
+                           size_t n_units, char *err, size_t err_len);
+
 /* ---- Areas on their own (importers) --------------------------------- */
 
 /* Stores an area as db_store_study does (resil.areas and every area table,

@@ -11,6 +11,8 @@
 #include "db_int.h"
 #include "errmsg.h"
 
+#include "dist.h"
+#include "params.h"
 #include "stats.h"
 
 #include <inttypes.h>
@@ -19,8 +21,45 @@
 #include <stdlib.h>
 #include <string.h>
 
-/* A configuration as JSON with the field names of study.h / the spec. */
+static json_t *s_config_json_fields (const config_t *c);
+
+/* The configuration's distributions, {"fragility_factor": {"lognormal":
+ * {"median": 0.8, "sigma": 0.1}}, ...} keyed by field path, or NULL when
+ * it has none. */
+static json_t *s_dists_json (const config_t *c)
+{
+    if (params_count (c) == 0)
+        return NULL;
+    json_t *all = json_object ();
+    for (int p = 0; all && p < PARAM_COUNT; p++) {
+        const dist_t *d = &c->dist[p];
+        if (d->kind == DIST_NONE)
+            continue;
+        json_t *ps = json_object ();
+        for (int i = 0; ps && i < dist_n_params ((int) d->kind); i++)
+            json_object_set_new (ps, dist_param_name ((int) d->kind, i), json_real (d->p[i]));
+        json_object_set_new (all, param_name (p), json_pack ("{s:o}", dist_name ((int) d->kind),
+                                                             ps));
+    }
+    return all;
+}
+
+/* A configuration as JSON with the field names of study.h / the spec; a
+ * configuration with distributions lists them under "distributions" (its
+ * uncertain fields hold their medians), one without has no such key. */
 static json_t *s_config_json (const config_t *c)
+{
+    json_t *j = s_config_json_fields (c);
+    json_t *d = s_dists_json (c);
+    if (j && d)
+        json_object_set_new (j, "distributions", d);
+    else
+        json_decref (d);
+    return j;
+}
+
+/* The fields of a configuration, each as one number. */
+static json_t *s_config_json_fields (const config_t *c)
 {
     json_t *kinds = json_object ();
     for (int k = 0; k < KIND_COUNT; k++)

@@ -1,7 +1,8 @@
 /*
  * db_units.c - episode batches (db.h): storing the episodes of a batch of
  * unit results exactly once, with their flood rows (db_flood.c), and
- * reading back which episodes of a study are already stored so that a
+ * with their flood rows (db_flood.c) and drawn parameters (db_params.c),
+ * and reading back which episodes of a study are already stored so that a
  * restarted broker plans only the missing ones.
  */
 #include "db.h"
@@ -127,30 +128,40 @@ static int s_ranges (const Resil__UnitResult *const *units, size_t n_units, s_ra
 
 /* The batch's events and configurations exist in their study: checked once
  * per batch over its distinct (study, event, config) keys, in place of
- * foreign keys checked row by row (schemas/010_episode_checks.sql). 0, or
- * -1 naming the first missing one. */
-static int s_check_keys (PGconn *conn, const s_ranges_t *r, char *err, size_t err_len)
+ * foreign keys checked row by row (schemas/010_episode_checks.sql). The
+ * same query lists the uncertain fields of the batch's configurations that
+ * have distributions, against which every episode's drawn values are
+ * checked (db_params_check_configs; a batch of plain configurations gets
+ * no rows). 0, or -1 naming the first missing key or the first episode
+ * whose values do not match. */
+static int s_check_keys (PGconn *conn, const Resil__UnitResult *const *units, size_t n_units,
+                         const s_ranges_t *r, char *err, size_t err_len)
 {
     const char *p[3] = {r->study.data, r->event.data, r->config.data};
     PGresult *res = db_exec_params (
         conn,
-        "SELECT k.s, k.e, k.c, e.study_id IS NULL"
+        "SELECT k.s, k.e, k.c, e.study_id IS NULL, c.study_id IS NULL,"
+        " array_to_string (ARRAY (SELECT jsonb_object_keys (c.params -> 'distributions')"
+        "  ORDER BY 1), ',')"
         " FROM (SELECT DISTINCT s, e, c FROM unnest ($1::text[], $2::int[], $3::int[])"
         "       AS u (s, e, c)) k"
         " LEFT JOIN resil.events e ON e.study_id = k.s AND e.event_idx = k.e"
         " LEFT JOIN resil.configs c ON c.study_id = k.s AND c.config_idx = k.c"
-        " WHERE e.study_id IS NULL OR c.study_id IS NULL"
-        " ORDER BY 1, 2, 3 LIMIT 1",
+        " WHERE e.study_id IS NULL OR c.study_id IS NULL OR c.params ? 'distributions'"
+        " ORDER BY e.study_id IS NULL OR c.study_id IS NULL DESC, 1, 2, 3",
         3, p, "storing episodes: checking events and configurations", err, err_len);
     if (!res)
         return -1;
     int rc = 0;
-    if (PQntuples (res) > 0) {
+    if (PQntuples (res) > 0
+        && (strcmp (PQgetvalue (res, 0, 3), "t") == 0 || strcmp (PQgetvalue (res, 0, 4), "t") == 0)) {
         int no_event = strcmp (PQgetvalue (res, 0, 3), "t") == 0;
         rc = err_fail (err, err_len, "storing episodes: study %s has no %s %s",
                        PQgetvalue (res, 0, 0), no_event ? "event" : "configuration",
                        PQgetvalue (res, 0, no_event ? 1 : 2));
     }
+    if (rc == 0 && db_params_check_configs (units, n_units, res, err, err_len) != 0)
+        rc = -1;
     PQclear (res);
     return rc;
 }
@@ -244,6 +255,8 @@ static int s_store_fresh (PGconn *conn, const Resil__UnitResult *const *units, s
     if (rc == 0)
         rc = db_flood_store_units (conn, units, n_units, err, err_len);
     if (rc == 0)
+        rc = db_params_store_units (conn, units, n_units, err, err_len);
+    if (rc == 0)
         rc = db_compare_store_units (conn, units, n_units, NULL, err, err_len);
     if (rc == 0 && n_new)
         for (size_t u = 0; u < n_units; u++)
@@ -286,6 +299,8 @@ static int s_store_staged (PGconn *conn, const Resil__UnitResult *const *units, 
      * episodes this insert added commit with them. */
     rc = db_flood_store_units (conn, units, n_units, err, err_len);
     if (rc == 0)
+        rc = db_params_store_units (conn, units, n_units, err, err_len);
+    if (rc == 0)
         rc = db_compare_store_units (conn, units, n_units, r, err, err_len);
     PQclear (r);
     return rc;
@@ -302,7 +317,7 @@ static int s_store_tx (PGconn *conn, const Resil__UnitResult *const *units, size
         *n_new = 0;
     if (db_exec_cmd (conn, "BEGIN", "storing episodes: BEGIN", err, err_len) != 0)
         return -1;
-    int rc = s_check_keys (conn, ranges, err, err_len);
+    int rc = s_check_keys (conn, units, n_units, ranges, err, err_len);
     int fresh = 0;
     if (rc == 0 && try_fast) {
         fresh = s_batch_fresh (conn, units, n_units, ranges, err, err_len);
@@ -336,6 +351,7 @@ int db_store_units (PGconn *conn, const Resil__UnitResult *const *units, size_t 
         return 0;
     if (db_units_check (units, n_units, err, err_len) != 0 ||
         db_flood_check_units (units, n_units, err, err_len) != 0 ||
+        db_params_check_units (units, n_units, err, err_len) != 0 ||
         db_compare_check_units (units, n_units, err, err_len) != 0)
         return -1;
     s_ranges_t ranges;

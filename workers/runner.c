@@ -11,6 +11,7 @@
 #include "coupled.h"
 #include "engine.h"
 #include "errmsg.h"
+#include "params.h"
 #include "wire.h"
 
 #include <stdbool.h>
@@ -145,7 +146,8 @@ static int s_check_unit (const runner_t *self, const runner_unit_t *u, char *err
 }
 
 /* Runs episode ep and fills r with its metrics, trajectory, per-feeder
- * customer-hours and, for a coupled configuration, its flood results. */
+ * customer-hours and, for a coupled configuration, its flood results. cfg
+ * is the episode's configuration (its drawn values in place). */
 static int s_episode (runner_t *self, const damage_t *dmg, const event_t *ev,
                       const config_t *cfg, uint32_t ep, Resil__EpisodeResult *r,
                       char *err, size_t err_len)
@@ -188,6 +190,40 @@ static int s_episode (runner_t *self, const damage_t *dmg, const event_t *ev,
     return 0;
 }
 
+/* Parameter uncertainty: draws episode ep's uncertain fields of base
+ * (params.h) into *ep_cfg, records them in r, and finds the damage sampler
+ * for them: the base's own when no damage field is uncertain, else the
+ * cached sampler of the covering level (damage.h), or, for a draw beyond
+ * the last level, one built for this episode alone into *own (which the
+ * caller destroys after the episode). */
+static const damage_t *s_draw_episode (runner_t *self, uint32_t event, const config_t *base,
+                                       const damage_t *base_dmg, uint32_t ep,
+                                       config_t *ep_cfg, damage_t **own,
+                                       Resil__EpisodeResult *r, char *err, size_t err_len)
+{
+    const event_t *ev = &self->events[event];
+    param_draw_t draws[PARAM_COUNT];
+    int n = params_draw (base, self->study.seed, ev->name, ep, ep_cfg, draws);
+    r->param_fields = malloc ((size_t) n * sizeof *r->param_fields);
+    r->param_values = malloc ((size_t) n * sizeof *r->param_values);
+    if (!r->param_fields || !r->param_values) {
+        err_set (err, err_len, "worker out of memory");
+        return NULL;
+    }
+    for (int i = 0; i < n; i++) {
+        r->param_fields[i] = wire_str (param_name (draws[i].field));
+        r->param_values[i] = draws[i].value;
+    }
+    r->n_param_fields = r->n_param_values = (size_t) n;
+    if (!damage_uncertain (base))
+        return base_dmg;
+    config_t cover;
+    if (damage_cover_config (base, ep_cfg, &cover) >= 0)
+        return s_damage_for (self, event, &cover, err, err_len);
+    *own = damage_new (engine_area (self->engine), ev, ep_cfg, err, err_len);
+    return *own;
+}
+
 /* The unit's Result envelope, packed into *out. */
 static int s_pack_result (const runner_t *self, const runner_unit_t *u,
                           Resil__EpisodeResult **ptrs, zframe_t **out,
@@ -225,8 +261,10 @@ static int s_run (runner_t *self, const runner_unit_t *u, zframe_t **out, uint32
     const config_t *cfg = &self->study.configs[u->config];
     const event_t *ev = &self->events[u->event];
     *code = WIRE_ERR_ENGINE;
-    const damage_t *dmg = s_damage_for (self, u->event, cfg, err, err_len);
-    if (!dmg)
+    /* With uncertain damage fields each episode finds its own sampler. */
+    bool uncertain = params_count (cfg) > 0;
+    const damage_t *dmg = NULL;
+    if (!damage_uncertain (cfg) && !(dmg = s_damage_for (self, u->event, cfg, err, err_len)))
         return -1;
     if (cfg->flood && !self->coupled) {
         self->coupled = coupled_new (self->area, err, err_len);
@@ -249,9 +287,21 @@ static int s_run (runner_t *self, const runner_unit_t *u, zframe_t **out, uint32
             goto out;
         }
         resil__episode_result__init (&eps[i]);
-        if (s_episode (self, dmg, ev, cfg, u->episode_start + i, &eps[i], err, err_len) != 0)
-            goto out;
         ptrs[i] = &eps[i];
+        uint32_t ep = u->episode_start + i;
+        if (!uncertain) {
+            if (s_episode (self, dmg, ev, cfg, ep, &eps[i], err, err_len) != 0)
+                goto out;
+            continue;
+        }
+        config_t ep_cfg;
+        damage_t *own = NULL;
+        const damage_t *ep_dmg = s_draw_episode (self, u->event, cfg, dmg, ep, &ep_cfg, &own,
+                                                 &eps[i], err, err_len);
+        int erc = ep_dmg ? s_episode (self, ep_dmg, ev, &ep_cfg, ep, &eps[i], err, err_len) : -1;
+        damage_destroy (&own);
+        if (erc != 0)
+            goto out;
     }
     rc = s_pack_result (self, u, ptrs, out, err, err_len);
 out:
@@ -259,6 +309,8 @@ out:
         free (eps[i].trajectory);
         free (eps[i].feeder_ids);
         free (eps[i].feeder_cust_hours);
+        free (eps[i].param_fields); /* the strings are param_name's */
+        free (eps[i].param_values);
         coupled_result_free (&eps[i]);
     }
     free (eps);

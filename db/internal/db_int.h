@@ -16,6 +16,7 @@
 #define RESIL_DB_INT_H
 
 #include "area.h"
+#include "resil.pb-c.h"
 
 #include "sbuf.h"
 
@@ -43,6 +44,17 @@ void sbuf_uint_array (sbuf_t *b, const uint32_t *v, size_t n);
 
 /* "t" or "f", a boolean as COPY text and as a text parameter. */
 const char *db_bool_text (int b);
+
+/* ---- Parameter uncertainty (db_params.c) ------------------------------ */
+
+/* Checks that every episode of the units draws exactly its configuration's
+ * uncertain fields. keys holds one row per (study, event, config) of the
+ * batch whose configuration has distributions: study, event, config in
+ * columns 0-2 and the fields' paths, sorted and comma-separated, in
+ * column 5 (db_units.c asks for it with the batch's key check); a unit not
+ * in it must draw nothing. 0 / -1 naming the first episode that does not. */
+int db_params_check_configs (const Resil__UnitResult *const *units, size_t n_units,
+                             const PGresult *keys, char *err, size_t err_len);
 
 /* ---- Queries --------------------------------------------------------- */
 
