@@ -311,38 +311,57 @@ static inline double s_hour_hazard_at (const damage_t *self, uint32_t i, uint32_
     return fragility_hazard_core (scale, ln_theta, self->inv_beta[self->kind[i]], lg);
 }
 
-/* Whether candidate c, drawn with the covering sampler's p_c, fails under
- * the covered configuration: accepted with p'_c / p_c, where p'_c <= p_c
- * is its own window probability, and then placed in an hour by its own
- * hazards, exactly as s_failure_hour does with the sampler's. 1 with
- * *hour set, 0 when thinned out. */
+/* Whether candidate c of the covering sampler fails under the covered
+ * configuration, and in which hour: thinning of a Poisson process (Lewis
+ * and Shedler). The sampler's hazards are the rates, hour by hour, of a
+ * Poisson process whose first point is the component's failure under the
+ * sampler's configuration; a candidate is a component whose process has a
+ * point in the window (probability p_c). Keeping each point at time t with
+ * probability h'(t) / h(t), the covered configuration's hazard over the
+ * sampler's in that hour, leaves a Poisson process of rates h', and its
+ * first point is the failure under the covered configuration, in the hour
+ * its own hazards give. So the points are walked in time: the first at
+ * cumulative hazard E1 (Exp(1) conditioned below H_c, as s_failure_hour
+ * draws it), the next ones at E1 + E2 + ..., each kept or not, until one
+ * is kept (the failure hour) or the window ends (no failure). The walk
+ * reads the sampler's hazards up to the failure hour, as s_failure_hour
+ * does, and the covered configuration's only at the hours of points.
+ * 1 with *hour set, 0 when no point is kept. */
 static int s_thin_candidate (const damage_t *self, uint32_t c, const s_thin_t *thin, rng_t *r,
                              uint32_t *hour)
 {
     uint32_t e = self->edge[c];
     double scale = thin->area->edge_length[e] / thin->cfg->l_ref;
     double lt = fragility_ln_theta_eff (thin->cfg, self->kind[c], thin->area->edge_veg[e]);
-    double H = 0.0;
-    for (uint32_t h = 0; h < self->n_hours; h++)
-        H += s_hour_hazard_at (self, c, h, scale, lt);
-    double p = -expm1 (-H);
-    if (!(rng_uniform (r) * self->p[c] < p))
-        return 0;
-    double target = -log1p (-rng_uniform (r) * p);
+    double target = -log1p (-rng_uniform (r) * self->p[c]);
     double cum = 0.0;
     uint32_t last_positive = 0;
+    bool first = true;
     for (uint32_t h = 0; h < self->n_hours; h++) {
-        double hz = s_hour_hazard_at (self, c, h, scale, lt);
+        double hz = s_hour_hazard (self, c, h);
         if (hz > 0.0)
             last_positive = h;
         cum += hz;
-        if (cum > target) {
-            *hour = h;
-            return 1;
+        /* Every point in this hour: kept with h'/h, else the next one. */
+        while (cum > target) {
+            first = false;
+            if (rng_uniform (r) * hz < s_hour_hazard_at (self, c, h, scale, lt)) {
+                *hour = h;
+                return 1;
+            }
+            target -= log (rng_uniform (r));
         }
     }
-    *hour = last_positive;
-    return 1;
+    if (!first)
+        return 0;
+    /* Rounding left the first point a hair above the summed hazard, as in
+     * s_failure_hour: it lies in the last hour with a hazard. */
+    if (rng_uniform (r) * s_hour_hazard (self, c, last_positive)
+        < s_hour_hazard_at (self, c, last_positive, scale, lt)) {
+        *hour = last_positive;
+        return 1;
+    }
+    return 0;
 }
 
 /* The sampler's draw; with thin, of the covered configuration. */

@@ -49,12 +49,15 @@ int64_t damage_sample (const damage_t *self, rng_t *r, uint64_t **buf, size_t *c
  * would cost a pass over the whole area each time. Instead an episode is
  * drawn from a sampler built for a *covering* configuration, one whose
  * every hourly hazard is at least the episode's, component by component:
- * its candidates are thinned with p'_c / p_c, where p'_c is the
- * component's own window probability under the episode's parameters, and
- * the survivors are placed in an hour by their own hazards. That is exact
- * (each component fails with probability p'_c, in the hour its own hazards
- * give), and costs the covering sampler's candidates times one
- * re-evaluation of a candidate's hourly hazards.
+ * each of its candidates (a component whose Poisson process of failure
+ * points under the covering hazards has a point in the window) has those
+ * points walked in time and each kept with the episode's hazard over the
+ * covering one in its hour; the first point kept is the failure, and none
+ * kept is no failure. That is exact (Lewis-Shedler thinning: the kept
+ * points are a Poisson process of the episode's hazards, so each component
+ * fails with its own probability, in the hour its own hazards give), and
+ * costs the covering sampler's candidates, each about what a failure costs
+ * the exact sampler plus one hazard of the episode's per point.
  *
  * The covering configurations are a few fixed levels of each field's
  * distribution (damage_cover_config), so a worker keeps a handful of

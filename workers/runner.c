@@ -21,8 +21,12 @@
 
 /* Damage samplers kept (per event x damage parameters). A study's configs
  * usually share a few damage parameter sets, and units arrive event by
- * event, so a handful of slots covers the working set. */
-#define RUNNER_DAMAGE_CACHE 8
+ * event, so a handful of slots covers the working set; a set with
+ * uncertain damage fields needs up to five, one per covering level
+ * (damage.h), so that two such sets of one event and a few plain ones fit.
+ * A sampler holds about 37 bytes per exposed component (3 MB on the city
+ * area's strongest event). */
+#define RUNNER_DAMAGE_CACHE 16
 
 typedef struct {
     uint8_t *blob;
