@@ -40,6 +40,32 @@ static void s_env (const char *name, Resil__Envelope *env)
     zframe_destroy (&fr);
 }
 
+/* The blob of the study at SOURCE_DIR/rel, compiled as the broker compiles
+ * it, written as seed name. 0 / -1. */
+static int s_blob (const char *src, const char *rel, const char *name)
+{
+    char spec[4096], err[1024];
+    snprintf (spec, sizeof spec, "%s/%s", src, rel);
+    study_t st;
+    area_t *area = NULL;
+    event_t *events = NULL;
+    uint32_t n_events = 0;
+    uint8_t *blob = NULL, bhash[32];
+    size_t len = 0;
+    if (spec_load_file (spec, &st, err, sizeof err) != 0
+        || study_compile (&st, NULL, &area, &events, &n_events, err, sizeof err) != 0
+        || wire_study_pack (&st, area, events, n_events, &blob, &len, bhash, err, sizeof err)
+               != 0) {
+        fprintf (stderr, "fuzz_wire_seeds: %s\n", err);
+        return -1;
+    }
+    s_write (name, 1, blob, len);
+    free (blob);
+    study_compiled_free (&area, &events, &n_events);
+    study_clear (&st);
+    return 0;
+}
+
 int main (int argc, char **argv)
 {
     if (argc != 3) {
@@ -105,6 +131,11 @@ int main (int argc, char **argv)
     e1.n_feeder_ids = e1.n_feeder_cust_hours = 2;
     e1.feeder_ids = fids;
     e1.feeder_cust_hours = fch;
+    char *pfields[] = {"fragility_factor", "speed_kmh"};
+    double pvalues[] = {0.8125, 37.5};
+    e1.n_param_fields = e1.n_param_values = 2;
+    e1.param_fields = pfields;
+    e1.param_values = pvalues;
     e2.episode = 17;
     e2.has_flood = 1;
     e2.flood_cust_peak = 2;
@@ -149,24 +180,10 @@ int main (int argc, char **argv)
     env.heartbeat = &hb;
     s_env ("heartbeat", &env);
 
-    char spec[4096], err[1024];
-    snprintf (spec, sizeof spec, "%s/studies/tiny.json", argv[1]);
-    study_t st;
-    area_t *area = NULL;
-    event_t *events = NULL;
-    uint32_t n_events = 0;
-    uint8_t *blob = NULL, bhash[32];
-    size_t len = 0;
-    if (spec_load_file (spec, &st, err, sizeof err) != 0
-        || study_compile (&st, NULL, &area, &events, &n_events, err, sizeof err) != 0
-        || wire_study_pack (&st, area, events, n_events, &blob, &len, bhash, err, sizeof err)
-               != 0) {
-        fprintf (stderr, "fuzz_wire_seeds: %s\n", err);
+    /* The tiny study's blob, and one whose configurations have
+     * distributions (the spec corpus's uncertain.json). */
+    if (s_blob (argv[1], "studies/tiny.json", "study_blob_tiny") != 0
+        || s_blob (argv[1], "tests/fuzz/corpus/spec/uncertain.json", "study_blob_uncertain") != 0)
         return 1;
-    }
-    s_write ("study_blob_tiny", 1, blob, len);
-    free (blob);
-    study_compiled_free (&area, &events, &n_events);
-    study_clear (&st);
     return 0;
 }
