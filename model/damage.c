@@ -323,9 +323,10 @@ static inline double s_hour_hazard_at (const damage_t *self, uint32_t i, uint32_
  * its own hazards give. So the points are walked in time: the first at
  * cumulative hazard E1 (Exp(1) conditioned below H_c, as s_failure_hour
  * draws it), the next ones at E1 + E2 + ..., each kept or not, until one
- * is kept (the failure hour) or the window ends (no failure). The walk
- * reads the sampler's hazards up to the failure hour, as s_failure_hour
- * does, and the covered configuration's only at the hours of points.
+ * is kept (the failure hour) or the next lies beyond H_c (no failure). The
+ * walk reads the sampler's hazards up to the last point, as s_failure_hour
+ * does up to the failure, and the covered configuration's only at the
+ * hours of points.
  * 1 with *hour set, 0 when no point is kept. */
 static int s_thin_candidate (const damage_t *self, uint32_t c, const s_thin_t *thin, rng_t *r,
                              uint32_t *hour)
@@ -334,6 +335,7 @@ static int s_thin_candidate (const damage_t *self, uint32_t c, const s_thin_t *t
     double scale = thin->area->edge_length[e] / thin->cfg->l_ref;
     double lt = fragility_ln_theta_eff (thin->cfg, self->kind[c], thin->area->edge_veg[e]);
     double target = -log1p (-rng_uniform (r) * self->p[c]);
+    double total = -log1p (-self->p[c]); /* H_c, the sum the walk would reach */
     double cum = 0.0;
     uint32_t last_positive = 0;
     bool first = true;
@@ -350,6 +352,11 @@ static int s_thin_candidate (const damage_t *self, uint32_t c, const s_thin_t *t
                 return 1;
             }
             target -= log (rng_uniform (r));
+            /* Beyond the window's total hazard there is no further point:
+             * most candidates have one, so a rejected one costs no walk
+             * through the rest of the window. */
+            if (target >= total)
+                return 0;
         }
     }
     if (!first)
