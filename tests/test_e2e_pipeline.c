@@ -64,7 +64,8 @@ typedef struct {
     const char *sessions;  /* collectors' --db-sessions, NULL for the default */
     const char *keys;      /* certificates (s_keygen), NULL to run unsecured */
     int extra_workers;     /* workers beyond ours the broker waits for */
-    int metrics_port;      /* > 0: the broker serves metrics on it, collector 0 on +1 */
+    int metrics_port;      /* > 0: the broker serves metrics on it, collector 0 on the next */
+    int metrics_port2;     /* collector 0's metrics port (a free port of its own) */
     bool drain;            /* workers get --drain */
     char metrics_arg[2][32];
 } pipeline_t;
@@ -143,7 +144,7 @@ static pid_t spawn_collector (pipeline_t *p, int i)
     n = s_key_args (p, argv, n, "c0", true, true);
     if (p->metrics_port > 0 && i == 0) {
         snprintf (p->metrics_arg[1], sizeof p->metrics_arg[1], "127.0.0.1:%d",
-                  p->metrics_port + 1);
+                  p->metrics_port2);
         argv[n++] = "--metrics";
         argv[n++] = p->metrics_arg[1];
     }
@@ -157,10 +158,11 @@ static void pipeline_start_n (pipeline_t *p, const char *conninfo, const char *s
 {
     const char *window[2] = {p->window[0], p->window[1]};
     const char *sessions = p->sessions, *keys = p->keys;
-    int extra = p->extra_workers, metrics_port = p->metrics_port;
+    int extra = p->extra_workers, metrics_port = p->metrics_port, metrics_port2 = p->metrics_port2;
     bool drain = p->drain;
     memset (p, 0, sizeof *p);
     p->metrics_port = metrics_port;
+    p->metrics_port2 = metrics_port2;
     p->drain = drain;
     memcpy (p->window, window, sizeof window);
     p->sessions = sessions;
@@ -871,7 +873,10 @@ static void test_queue (void **state)
     p.sessions = NULL;
     p.keys = NULL;
     p.extra_workers = 0;
+    /* Two ports each free when asked: port + 1 of a free one may be any
+     * other process's ephemeral port (a libpq connection of another test). */
     p.metrics_port = tu_free_port ();
+    p.metrics_port2 = tu_free_port ();
     pipeline_start_n (&p, ciq, NULL, 2, 1, "queue");
     pid_t collector = p.collectors[0], w0 = p.workers[0], w1 = p.workers[1];
     /* One study through the database, one through the broker itself. */
@@ -929,7 +934,7 @@ static void test_queue (void **state)
         assert_true (json_integer_value (json_object_get (wo, "episodes_done")) > 0);
     assert_int_equal (json_array_size (json_object_get (root, "collectors")), 1);
     json_decref (root);
-    char *bm = s_http_metrics (p.metrics_port), *cm = s_http_metrics (p.metrics_port + 1);
+    char *bm = s_http_metrics (p.metrics_port), *cm = s_http_metrics (p.metrics_port2);
     assert_non_null (bm);
     assert_non_null (cm);
     assert_true (s_metric (bm, "resil_broker_study_episodes_done") > 0);
