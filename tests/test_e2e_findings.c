@@ -2,7 +2,8 @@
  * test_e2e_findings.c - `resil findings` end to end: a small study with
  * the configuration names of studies/paper.json (tiny area, 64 episodes) is
  * run by `resil run`, and `resil findings` writes every finding with a
- * verdict; the numbers it prints are the database's (the F sweep's mean
+ * verdict (seven: finding 5 has a within-event part for the configuration
+ * with an uncertain fragility factor); the numbers it prints are the database's (the F sweep's mean
  * ratios, the flood share, the stabilisation counts), and a study without
  * the paper's setups says "not testable here" instead of guessing.
  */
@@ -75,19 +76,22 @@ static void test_paper_names (void **state)
            " {\"name\": \"criticality\", \"policy\": \"criticality\"},"
            " {\"name\": \"hybrid\", \"policy\": \"hybrid\"},"
            " {\"name\": \"fragility\", \"fragility_factor\": [0.7, 0.9]},"
-           " {\"name\": \"coupled\", \"flood\": {\"enabled\": true}}]}\n", f);
+           " {\"name\": \"coupled\", \"flood\": {\"enabled\": true}},"
+           " {\"name\": \"coupled-uncertain-F\", \"flood\": {\"enabled\": true},"
+           " \"fragility_factor\": {\"lognormal\": {\"median\": 0.8, \"sigma\": 0.1}}}]}\n", f);
     fclose (f);
     char *run[] = {"resil", "run", "--db", s_ci, "--workers", "2", "--quiet", spec, NULL};
     assert_int_equal (run_logged (run, "run"), 0);
     char *md = s_findings (spec, "findings");
     static const char *sections[] = {"## 1. The convergence ladders", "## 2. Simulated-to-observed",
                                      "## 3. Topology and crew", "## 4. Random ordering",
-                                     "## 5. Flood episodes", "## 6. The survey comparison"};
+                                     "## 5. Flood episodes", "### 5b. Within one event",
+                                     "## 6. The survey comparison"};
     int verdicts = 0;
     for (const char *p = md; (p = strstr (p, "**Verdict: ")); p++)
         verdicts++;
-    assert_int_equal (verdicts, 6);
-    for (size_t i = 0; i < 6; i++)
+    assert_int_equal (verdicts, 7);
+    for (size_t i = 0; i < 7; i++)
         if (!strstr (md, sections[i]))
             fail_msg ("no section '%s' in:\n%s", sections[i], md);
     /* The sweep's F = 0.9 mean AUC ratio as the database has it. */
@@ -101,7 +105,8 @@ static void test_paper_names (void **state)
     /* The flood share and the stabilisation total. */
     want = tu_query_text (s_ci, "SELECT format ('Any flooded customer: %s %% of %s episodes',"
                                 " to_char (100.0 * sum (n_any_cust) / sum (n), 'FM990.00'), "
-                                "sum (n)) FROM resil.flood_overall");
+                                "sum (n)) FROM resil.flood_overall o JOIN resil.configs c USING "
+                                "(study_id, config_idx) WHERE c.name = 'coupled'");
     assert_non_null (want);
     want[strcspn (want, "\n")] = '\0';
     if (!strstr (md, want))
