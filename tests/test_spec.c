@@ -232,9 +232,9 @@ static void test_default_study (void **state)
     assert_true (s.ladder_tolerance == 0.05);
 
     const char *names[] = { "reference", "overhead-services", "crews6-u2-4",
-                            "random", "criticality", "hybrid", "coupled" };
-    assert_int_equal (s.n_configs, 7);
-    for (int i = 0; i < 7; i++)
+                            "random", "criticality", "hybrid", "coupled", "coupled-uncertain-F" };
+    assert_int_equal (s.n_configs, 8);
+    for (int i = 0; i < 8; i++)
         assert_string_equal (s.configs[i].name, names[i]);
 
     config_t want;
@@ -258,6 +258,12 @@ static void test_default_study (void **state)
     config_defaults (&want);
     want.flood = true;
     assert_true (same_model (&s.configs[6], &want));
+    /* And with the fragility factor drawn per episode: lognormal, median 0.8,
+     * sigma 0.1 (issue 13's parameter uncertainty). */
+    const dist_t *d = &s.configs[7].dist[PARAM_FRAGILITY_FACTOR];
+    assert_int_equal (d->kind, DIST_LOGNORMAL);
+    assert_true (d->p[0] == 0.8 && d->p[1] == 0.1);
+    assert_true (s.configs[7].flood);
     study_clear (&s);
     assert_null (s.configs);
 }
