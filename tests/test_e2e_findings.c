@@ -112,6 +112,18 @@ static void test_paper_names (void **state)
     if (!strstr (md, want))
         fail_msg ("'%s' not in the findings:\n%s", want, md);
     free (want);
+    /* Common random numbers at work: for every configuration and metric
+     * where the two samples vary, the paired interval is narrower than the
+     * unpaired one in most events, and never wider for criticality against
+     * the reference on peak (their failures are the same). */
+    assert_int_equal (tu_query_long (s_ci, "SELECT count (*) FROM resil.v_paired_differences "
+                                           "WHERE config = 'criticality' AND metric = 'peak' AND "
+                                           "ci_hi - ci_lo > unpaired_ci_hi - unpaired_ci_lo"),
+                      0);
+    assert_true (tu_query_long (s_ci, "SELECT count (*) FILTER (WHERE ci_hi - ci_lo < "
+                                      "unpaired_ci_hi - unpaired_ci_lo) * 10 - count (*) * 8 FROM "
+                                      "resil.paired_differences WHERE unpaired_ci_hi > "
+                                      "unpaired_ci_lo") >= 0);
     long groups = tu_query_long (s_ci, "SELECT count (*) FROM resil.stabilisation");
     char frag[64];
     snprintf (frag, sizeof frag, "of %ld groups are stable by 256", groups);
