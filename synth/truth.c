@@ -129,9 +129,11 @@ static int s_run_truth_episode (const area_t *area, const event_t *ev, episode_r
             err_set (err, err_len, "truth: out of memory for %lld failures", (long long) nf);
             goto done;
         }
-        memcpy (failures->edge, edges, (size_t) nf * sizeof *edges);
-        memcpy (failures->fail_t, ft, (size_t) nf * sizeof *ft);
-        memcpy (failures->rest_t, rt, (size_t) nf * sizeof *rt);
+        if (nf > 0) { /* a storm that fails nothing has no arrays to copy */
+            memcpy (failures->edge, edges, (size_t) nf * sizeof *edges);
+            memcpy (failures->fail_t, ft, (size_t) nf * sizeof *ft);
+            memcpy (failures->rest_t, rt, (size_t) nf * sizeof *rt);
+        }
         failures->n_failed = (uint32_t) nf;
     }
     rc = 0;
