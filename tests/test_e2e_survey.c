@@ -111,6 +111,7 @@ static void write_study (const char *name, char *path, size_t len)
     assert_int_equal (fclose (f), 0);
 }
 
+static long q_long (const char *fmt, ...) __attribute__ ((format (printf, 1, 2)));
 static long q_long (const char *fmt, ...)
 {
     char sql[2048];

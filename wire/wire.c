@@ -657,12 +657,14 @@ static int s_unpack_dists (const Resil__Config *m, config_t *c, uint32_t i, char
         if (c->dist[p].kind != DIST_NONE)
             return err_fail (err, err_len, "study blob: configs[%u]: two distributions on %s",
                              i, param_name (p));
-        if (d->kind >= DIST_COUNT || d->n_p != (size_t) dist_n_params ((int) d->kind))
+        if (d->kind == DIST_NONE || d->kind >= DIST_COUNT
+            || d->n_p != (size_t) dist_n_params ((int) d->kind))
             return err_fail (err, err_len,
                              "study blob: configs[%u].%s: distribution kind %u with %zu "
                              "parameters", i, param_name (p), d->kind, d->n_p);
         dist_t x = {.kind = (dist_kind_t) d->kind};
-        memcpy (x.p, d->p, d->n_p * sizeof (double));
+        if (d->n_p > 0) /* never NULL then: checked above */
+            memcpy (x.p, d->p, d->n_p * sizeof (double));
         char why[256];
         if (dist_check (&x, why, sizeof why) != 0)
             return err_fail (err, err_len, "study blob: configs[%u].%s: %s", i, param_name (p),
