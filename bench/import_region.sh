@@ -36,9 +36,9 @@ if [ ! -f "$dir/Master.dss" ]; then
   python3 bench/opendss_region.py "$dir" >&2
 fi
 
-out=$(mktemp /tmp/resil-bench-region-XXXXXX.out)
-tim=$(mktemp /tmp/resil-bench-region-XXXXXX.time)
-trap 'rm -f "$out" "$tim"' EXIT
+scratch=$(mktemp -d)
+trap 'rm -rf "$scratch"' EXIT
+out=$scratch/import.out tim=$scratch/import.time
 cmd=("$resil" import opendss --check --coord-unit m "$@" "$dir/Master.dss")
 rc=0
 if [ -x /usr/bin/time ] && [ -z "${RESIL_BENCH_NO_GNU_TIME:-}" ]; then
@@ -58,7 +58,6 @@ PY
   wall=$(tail -n 1 "$tim")
   rss_kb=$(tail -n 1 "$tim.rss")
   head -n -1 "$tim.rss" >&2 || true
-  rm -f "$tim.rss"
 fi
 awk -v w="$wall" -v k="$rss_kb" 'BEGIN {
   printf "wall_s: %s\nmax_rss_kb: %s\nmax_rss_mb: %.1f\n", w, k, k / 1024 }'

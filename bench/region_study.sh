@@ -19,7 +19,7 @@ dir=${RESIL_BENCH_DIR:-$here/var/bench-region}
 [ -f "$dir/Master.dss" ] || python3 "$here/bench/opendss_region.py" "$dir" >&2
 base=$(bench_cluster)
 ci=$(fresh_db "$base" bench_region)
-tmp=$(mktemp -d /tmp/resil-region-study-XXXXXX)
+tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"; drop_db "$base" bench_region' EXIT
 
 /usr/bin/time -f '%e %M' -o "$tmp/imp.time" "$bin/resil" import opendss --db "$ci" \

@@ -811,6 +811,20 @@ static int s_is_substation (const build_t *b, uint32_t v)
     return up >= b->o->sub_kv && b->kv[v] < b->o->sub_kv;
 }
 
+/* Adds a depot at bus unless one stands there. 0 / -1 (out of memory). */
+static int s_add_depot (build_t *b, uint32_t bus)
+{
+    for (uint32_t k = 0; k < b->n_depots; k++)
+        if (b->depot_bus[k] == bus)
+            return 0;
+    uint32_t *nd = realloc (b->depot_bus, (b->n_depots + 1) * sizeof *nd);
+    if (!nd)
+        return -1;
+    b->depot_bus = nd;
+    b->depot_bus[b->n_depots++] = bus;
+    return 0;
+}
+
 /* Phase 8: feeders and nodes. A source's tree is one feeder rooted at the
  * source unless its substation buses have two or more feeder heads (edges
  * leaving them downstream) in all: then each head starts a feeder rooted at
@@ -822,81 +836,44 @@ static int s_feeders (build_t *b)
     dss_model_t *m = b->m;
     uint32_t nb = m->n_bus, no = b->n_order;
     uint32_t *heads = calloc (b->n_src, sizeof *heads);
-    uint32_t *fid = malloc ((nb ? nb : 1) * sizeof *fid);
+    uint32_t *tree_first = malloc (b->n_src * sizeof *tree_first);
+    uint32_t *fid = malloc ((nb ? nb : 1) * sizeof *fid), *start = NULL;
     uint8_t *is_sub = calloc (nb ? nb : 1, 1);
-    if (!heads || !fid || !is_sub) {
-        free (heads);
-        free (fid);
-        free (is_sub);
-        return s_oom (b);
-    }
+    int rc = -1;
+    if (!heads || !tree_first || !fid || !is_sub)
+        goto done;
     for (uint32_t q = 0; q < no; q++) {
         uint32_t v = b->order[q], p = b->par[v];
         is_sub[v] = (uint8_t) s_is_substation (b, v);
         if (p != DSS_NONE && is_sub[p])
             heads[b->tree[v]]++;
     }
-    /* Feeder ids: per tree, the supply first when it splits, then one per
-     * head in breadth-first order; roots of heads' feeders are extra nodes. */
+    /* Feeder ids: per tree, the supply first when it splits (two heads or
+     * more), then one per head in breadth-first order; the root of a head's
+     * feeder is an extra node. */
     uint32_t nf = 0, n_roots = 0;
-    uint32_t *tree_first = malloc (b->n_src * sizeof *tree_first);
-    if (!tree_first) {
-        free (heads);
-        free (fid);
-        free (is_sub);
-        return s_oom (b);
-    }
     for (uint32_t t = 0; t < b->n_src; t++) {
         tree_first[t] = nf++;
         if (heads[t] < 2)
             heads[t] = 0;
     }
+    /* Depots: at each substation bus of a split tree, else at the source. */
     for (uint32_t q = 0; q < no; q++) {
         uint32_t v = b->order[q], p = b->par[v];
-        if (p == DSS_NONE)
-            fid[v] = tree_first[b->tree[v]];
-        else if (heads[b->tree[v]] && is_sub[p]) {
-            fid[v] = nf++;
-            n_roots++;
-        } else
-            fid[v] = fid[p];
-        if (heads[b->tree[v]] && is_sub[v]) {
-            int has = 0;
-            for (uint32_t k = 0; k < b->n_depots && !has; k++)
-                has = b->depot_bus[k] == v;
-            if (!has) {
-                uint32_t *nd = realloc (b->depot_bus, (b->n_depots + 1) * sizeof *nd);
-                if (!nd) {
-                    free (heads);
-                    free (fid);
-                    free (is_sub);
-                    free (tree_first);
-                    return s_oom (b);
-                }
-                b->depot_bus = nd;
-                b->depot_bus[b->n_depots++] = v;
-            }
-        }
+        bool head = p != DSS_NONE && heads[b->tree[v]] && is_sub[p];
+        fid[v] = p == DSS_NONE ? tree_first[b->tree[v]] : head ? nf++ : fid[p];
+        n_roots += head;
+        if (heads[b->tree[v]] && is_sub[v] && s_add_depot (b, v) != 0)
+            goto done;
     }
-    /* Trees that do not split get their depot at the source. */
     for (uint32_t t = 0; t < b->n_src; t++)
-        if (!heads[t]) {
-            uint32_t *nd = realloc (b->depot_bus, (b->n_depots + 1) * sizeof *nd);
-            if (!nd) {
-                free (heads);
-                free (fid);
-                free (is_sub);
-                free (tree_first);
-                return s_oom (b);
-            }
-            b->depot_bus = nd;
-            b->depot_bus[b->n_depots++] = b->src_bus[t];
-        }
+        if (!heads[t] && s_add_depot (b, b->src_bus[t]) != 0)
+            goto done;
     b->n_feeders = nf;
     b->n_nodes = no + n_roots;
     b->n_edges = no - b->n_src;
     uint32_t nn = b->n_nodes;
-    uint32_t *start = calloc ((size_t) nf + 1, sizeof *start);
+    start = calloc ((size_t) nf + 1, sizeof *start);
     b->node_of = malloc ((nb ? nb : 1) * sizeof *b->node_of);
     b->node_bus = malloc (nn * sizeof *b->node_bus);
     b->node_up = malloc (nn * sizeof *b->node_up);
@@ -904,14 +881,8 @@ static int s_feeders (build_t *b)
     b->node_feeder = malloc (nn * sizeof *b->node_feeder);
     b->edge_into = malloc (nn * sizeof *b->edge_into);
     if (!start || !b->node_of || !b->node_bus || !b->node_up || !b->node_via || !b->node_feeder
-        || !b->edge_into) {
-        free (heads);
-        free (fid);
-        free (is_sub);
-        free (tree_first);
-        free (start);
-        return s_oom (b);
-    }
+        || !b->edge_into)
+        goto done;
     for (uint32_t i = 0; i < nb; i++)
         b->node_of[i] = DSS_NONE;
     /* Counting sort by feeder keeps breadth-first order inside each; a
@@ -922,7 +893,6 @@ static int s_feeders (build_t *b)
     }
     for (uint32_t f = 0; f < nf; f++)
         start[f + 1] += start[f];
-    uint32_t ei = 0;
     for (uint32_t q = 0; q < no; q++) {
         uint32_t v = b->order[q], p = b->par[v];
         uint32_t f = fid[v], n = start[f]++;
@@ -933,7 +903,6 @@ static int s_feeders (build_t *b)
             b->node_up[n] = DSS_NONE;
             b->node_via[n] = DSS_NONE;
             b->node_feeder[n] = f;
-            b->edge_into[n] = DSS_NONE;
             up = n;
             n = start[f]++;
         }
@@ -942,22 +911,21 @@ static int s_feeders (build_t *b)
         b->node_up[n] = up;
         b->node_via[n] = b->via[v];
         b->node_feeder[n] = f;
-        b->edge_into[n] = DSS_NONE;
     }
     /* Edges in node order: each node's upstream node comes before it. */
-    for (uint32_t n = 0; n < nn; n++)
-        if (b->node_up[n] != DSS_NONE)
-            b->edge_into[n] = ei++;
-    uint32_t subs = 0;
+    for (uint32_t n = 0, ei = 0; n < nn; n++)
+        b->edge_into[n] = b->node_up[n] != DSS_NONE ? ei++ : DSS_NONE;
+    b->rep->substations = 0;
     for (uint32_t k = 0; k < b->n_depots; k++)
-        subs += is_sub[b->depot_bus[k]];
-    b->rep->substations = subs;
+        b->rep->substations += is_sub[b->depot_bus[k]];
+    rc = 0;
+done:
     free (heads);
+    free (tree_first);
     free (fid);
     free (is_sub);
-    free (tree_first);
     free (start);
-    return 0;
+    return rc == 0 ? 0 : s_oom (b);
 }
 
 /* Phase 9: the extent and the weather patches over it; allocates the area

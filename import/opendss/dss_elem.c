@@ -499,20 +499,16 @@ static int s_apply_pd (dss_model_t *m, uint32_t idx, const char *pname, const ds
     } else if (strcmp (pname, "enabled") == 0) {
         BOOL (d->enabled);
     } else if (strcmp (pname, "like") == 0) {
+        static const char *const names[] = {[DSS_C_REACTOR] = "reactor",
+                                            [DSS_C_CAPACITOR] = "capacitor",
+                                            [DSS_C_FAULT] = "fault"};
         char key[320];
-        const char *dot = strchr (label, '.');
-        char cls[64];
-        snprintf (cls, sizeof cls, "%.*s", dot ? (int) (dot - label) : 0, label);
-        const char *sp = strrchr (cls, ' ');
-        dss_lower (cls, sizeof cls, sp ? sp + 1 : cls);
-        dss_elem_key (DSS_C_REACTOR, cls, p->value, key, sizeof key);
+        dss_elem_key (d->cls, names[d->cls], p->value, key, sizeof key);
         uint32_t o = strmap_get (&m->pds.map, key);
         if (o == DSS_NONE)
             FAIL ("like='%s': no such element defined before", p->value);
-        dss_pd_t keep = *d;
-        *d = *DSS_ITEM (m->pds, dss_pd_t, o);
-        d->label = keep.label;
-        d->at = keep.at;
+        /* As for lines: the electrical definition, not the terminals or state. */
+        d->phases = DSS_ITEM (m->pds, dss_pd_t, o)->phases;
     }
     return 0;
 }
@@ -689,6 +685,7 @@ void dss_elem_defaults (dss_model_t *m, int c, uint32_t idx, char *label, dss_wh
         dss_pd_t *d = DSS_ITEM (*t, dss_pd_t, idx);
         d->label = label;
         d->at = at;
+        d->cls = c;
         d->bus[0] = d->bus[1] = DSS_NONE;
         d->phases = 3;
         d->enabled = 1;

@@ -93,6 +93,7 @@ typedef struct {
     char *label;
     dss_where_t at;
     uint32_t bus[2];
+    int cls;            /* DSS_C_REACTOR, DSS_C_CAPACITOR or DSS_C_FAULT */
     int phases, enabled, open;
 } dss_pd_t;
 

@@ -185,7 +185,6 @@ static int s_switch_cmd (dss_model_t *m, const dss_cmd_t *cmd, int is_open, int 
                          cmd->verb, ref);
     char low[320];
     dss_lower (low, sizeof low, ref);
-    (void) name;
     int c = dss_elem_class (cls);
     if (is_open && cmd->n_params >= 3 && !cmd->params[2].name) {
         dss_param_t pc = cmd->params[2];
@@ -197,7 +196,7 @@ static int s_switch_cmd (dss_model_t *m, const dss_cmd_t *cmd, int is_open, int 
         }
     }
     if (c == DSS_C_LOAD) {
-        uint32_t idx = strmap_get (&m->loads.map, low + strlen (cls) + 1);
+        uint32_t idx = strmap_get (&m->loads.map, low + (name - ref));
         if (idx == DSS_NONE) {
             dss_model_warn (m, "%s:%d: %s %s: no such load; ignored", cmd->file, cmd->line,
                             cmd->verb, ref);
